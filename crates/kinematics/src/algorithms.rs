@@ -1,0 +1,374 @@
+//! The kernels: forward kinematics, Jacobians, gravity, inverse dynamics, and the damped static
+//! maps between joint space and hand wrenches and twists. None allocates.
+
+use nalgebra::{Isometry3, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
+
+use crate::error::{check_input, KinematicsError};
+use crate::robot::{Placement, Robot, Workspace};
+
+/// The frame a Jacobian, wrench or twist is expressed in. The reference point is always the
+/// origin of the hand (tip) frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Frame {
+    /// Axes of the base frame.
+    #[default]
+    Base,
+    /// Axes of the hand (tip) frame.
+    Hand,
+}
+
+/// How the damped least-squares inverse reacts to the conditioning of the Jacobian.
+///
+/// The damping follows Nakamura and Hanafusa (1986): with manipulability
+/// w = sqrt(det(J J^T)), lambda^2 = `max_damping` * (1 - w / `manipulability_threshold`)^2 when
+/// w < threshold, else 0. Away from singularities the inverse is exact (the paper's eq. 9); near
+/// them it stays bounded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Damping {
+    /// Manipulability below which damping starts. Units m^3 for a 6-joint arm; the default suits
+    /// arms of about 0.7 m reach such as the Mico.
+    pub manipulability_threshold: f64,
+    /// lambda^2 at a singularity.
+    pub max_damping: f64,
+}
+
+impl Default for Damping {
+    fn default() -> Self {
+        Damping {
+            manipulability_threshold: 2e-3,
+            max_damping: 1e-3,
+        }
+    }
+}
+
+/// Conditioning of the last damped solve, reported with every wrench and twist.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Conditioning {
+    /// w = sqrt(det(J J^T)); 0 at a singularity.
+    pub manipulability: f64,
+    /// The lambda^2 that was applied.
+    pub damping: f64,
+    /// An estimate of the condition number of J: sqrt(max/min) of the pivots of the Cholesky
+    /// factor of J J^T (a lower bound of the true value; infinite at a singularity).
+    pub condition_estimate: f64,
+    /// True when damping was applied: the result is approximate and should be trusted less.
+    pub near_singular: bool,
+}
+
+/// A wrench estimated from joint torques.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WrenchEstimate {
+    /// [f; tau] in the base frame, about the hand origin (N, N m).
+    pub base: Vector6<f64>,
+    /// [f; tau] in the hand frame, about the hand origin (N, N m).
+    pub hand: Vector6<f64>,
+    /// How well-posed the solve was.
+    pub conditioning: Conditioning,
+}
+
+/// Rotates a `[linear; angular]` 6-vector by `r` (both halves).
+pub fn rotate6(r: &Matrix3<f64>, v: &Vector6<f64>) -> Vector6<f64> {
+    let lin = r * v.fixed_rows::<3>(0);
+    let ang = r * v.fixed_rows::<3>(3);
+    Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+}
+
+impl Robot {
+    /// Forward kinematics: the pose of the hand (tip) frame in the base frame. Every joint frame
+    /// is left in the workspace ([`Workspace::joint_frame`]).
+    ///
+    /// # Errors
+    /// `q` of the wrong length or non-finite.
+    pub fn forward(&self, q: &[f64], ws: &mut Workspace) -> Result<Isometry3<f64>, KinematicsError> {
+        self.check_workspace(ws)?;
+        check_input("q", q, self.dof())?;
+        self.forward_unchecked(q, ws);
+        Ok(ws.tip_pose())
+    }
+
+    pub(crate) fn forward_unchecked(&self, q: &[f64], ws: &mut Workspace) {
+        let mut rot = Matrix3::identity();
+        let mut pos = Vector3::zeros();
+        for (i, k) in self.model.kernels.iter().enumerate() {
+            pos += rot * k.origin.pos;
+            rot *= k.origin.rot;
+            if k.prismatic {
+                pos += rot.column(2) * q[i];
+                ws.pos[i] = pos;
+            } else {
+                ws.pos[i] = pos;
+                let (s, c) = q[i].sin_cos();
+                let c0 = rot.column(0).into_owned();
+                let c1 = rot.column(1).into_owned();
+                rot.set_column(0, &(c0 * c + c1 * s));
+                rot.set_column(1, &(c1 * c - c0 * s));
+            }
+            ws.rot[i] = rot;
+        }
+        let tip = &self.model.tip;
+        ws.tip = Placement {
+            pos: pos + rot * tip.pos,
+            rot: rot * tip.rot,
+        };
+    }
+
+    /// The geometric Jacobian (6 x n, linear rows first) of the hand origin, in the base or the
+    /// hand frame: [v; omega] = J qd.
+    ///
+    /// # Errors
+    /// `q` of the wrong length or non-finite.
+    pub fn jacobian<'w>(
+        &self,
+        q: &[f64],
+        frame: Frame,
+        ws: &'w mut Workspace,
+    ) -> Result<&'w Matrix6xX<f64>, KinematicsError> {
+        self.check_workspace(ws)?;
+        check_input("q", q, self.dof())?;
+        self.forward_unchecked(q, ws);
+        self.jacobian_from_frames(frame, ws);
+        Ok(&ws.jacobian)
+    }
+
+    fn jacobian_from_frames(&self, frame: Frame, ws: &mut Workspace) {
+        let tip = ws.tip.pos;
+        let to_hand = ws.tip.rot.transpose();
+        for (i, k) in self.model.kernels.iter().enumerate() {
+            let z = ws.rot[i].column(2).into_owned();
+            let (mut lin, mut ang) = if k.prismatic {
+                (z, Vector3::zeros())
+            } else {
+                (z.cross(&(tip - ws.pos[i])), z)
+            };
+            if frame == Frame::Hand {
+                lin = to_hand * lin;
+                ang = to_hand * ang;
+            }
+            let mut col = ws.jacobian.column_mut(i);
+            col.fixed_rows_mut::<3>(0).copy_from(&lin);
+            col.fixed_rows_mut::<3>(3).copy_from(&ang);
+        }
+    }
+
+    /// Gravity torques g(q): the joint torques (N m, or N for prismatic joints) that hold the arm
+    /// still against gravity.
+    ///
+    /// # Errors
+    /// `q` or `out` of the wrong length, `q` non-finite.
+    pub fn gravity_torques(
+        &self,
+        q: &[f64],
+        ws: &mut Workspace,
+        out: &mut [f64],
+    ) -> Result<(), KinematicsError> {
+        self.check_workspace(ws)?;
+        check_input("q", q, self.dof())?;
+        check_len("out", out, self.dof())?;
+        self.forward_unchecked(q, ws);
+        let g = self.model.gravity;
+        // Backward sweep of the subtree mass and first moment (both in the base frame).
+        let mut mass = 0.0;
+        let mut moment = Vector3::zeros();
+        for (i, k) in self.model.kernels.iter().enumerate().rev() {
+            mass += k.mass;
+            moment += (ws.pos[i] + ws.rot[i] * k.com) * k.mass;
+            let z = ws.rot[i].column(2);
+            out[i] = if k.prismatic {
+                -z.dot(&(g * mass))
+            } else {
+                -z.dot(&(moment - ws.pos[i] * mass).cross(&g))
+            };
+        }
+        Ok(())
+    }
+
+    /// Inverse dynamics by recursive Newton-Euler: tau = M(q) qdd + C(q, qd) qd + g(q).
+    ///
+    /// # Errors
+    /// Inputs of the wrong length or non-finite.
+    pub fn inverse_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        ws: &mut Workspace,
+        out: &mut [f64],
+    ) -> Result<(), KinematicsError> {
+        self.check_workspace(ws)?;
+        let n = self.dof();
+        check_input("q", q, n)?;
+        check_input("qd", qd, n)?;
+        check_input("qdd", qdd, n)?;
+        check_len("out", out, n)?;
+        self.forward_unchecked(q, ws);
+        // Forward pass in the base frame; the base accelerates at -g to account for gravity.
+        let mut omega = Vector3::zeros();
+        let mut alpha = Vector3::zeros();
+        let mut acc = -self.model.gravity;
+        let mut prev = Vector3::zeros();
+        for (i, k) in self.model.kernels.iter().enumerate() {
+            let z = ws.rot[i].column(2).into_owned();
+            let r = ws.pos[i] - prev;
+            acc += alpha.cross(&r) + omega.cross(&omega.cross(&r));
+            if k.prismatic {
+                // The frame origin slides along z: relative and Coriolis accelerations.
+                acc += z * qdd[i] + omega.cross(&z) * (2.0 * qd[i]);
+            } else {
+                alpha += z * qdd[i] + omega.cross(&z) * qd[i];
+                omega += z * qd[i];
+            }
+            prev = ws.pos[i];
+            // Force and moment (about the centre of mass) needed by body i.
+            let c = ws.rot[i] * k.com;
+            let a_c = acc + alpha.cross(&c) + omega.cross(&omega.cross(&c));
+            let inertia = ws.rot[i] * k.inertia * ws.rot[i].transpose();
+            ws.vec_b[i] = a_c * k.mass;
+            ws.vec_c[i] = inertia * alpha + omega.cross(&(inertia * omega));
+            ws.vec_d[i] = c;
+        }
+        // Backward pass: accumulate the wrench each joint transmits, about its frame origin.
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        let mut next_origin = Vector3::zeros();
+        for (i, k) in self.model.kernels.iter().enumerate().rev() {
+            let origin = ws.pos[i];
+            moment += (next_origin - origin).cross(&force);
+            moment += ws.vec_c[i] + ws.vec_d[i].cross(&ws.vec_b[i]);
+            force += ws.vec_b[i];
+            next_origin = origin;
+            let z = ws.rot[i].column(2);
+            out[i] = if k.prismatic { z.dot(&force) } else { z.dot(&moment) };
+        }
+        Ok(())
+    }
+
+    /// The paper's wrench estimate (eqs. 9-10): solves tau = J^T F for the wrench F at the hand
+    /// origin, F = (J J^T + lambda^2 I)^-1 J tau, and rotates it into the hand frame.
+    ///
+    /// Sign: if `tau` holds the generalised external torques (the joint torques an external
+    /// wrench F on the hand produces, tau = J^T F), the result is that wrench. The damped map is
+    /// left in the workspace ([`Workspace::wrench_map`]).
+    ///
+    /// # Errors
+    /// Inputs of the wrong length or non-finite.
+    pub fn wrench_from_torques(
+        &self,
+        q: &[f64],
+        tau: &[f64],
+        damping: &Damping,
+        ws: &mut Workspace,
+    ) -> Result<WrenchEstimate, KinematicsError> {
+        self.check_workspace(ws)?;
+        check_input("q", q, self.dof())?;
+        check_input("tau", tau, self.dof())?;
+        self.forward_unchecked(q, ws);
+        self.jacobian_from_frames(Frame::Base, ws);
+        let (chol, conditioning) = damped_factor(&ws.jacobian, damping);
+        // M = A^-1 J, column by column, so that F = M tau and Cov(F) = M Cov(tau) M^T.
+        let Workspace {
+            jacobian,
+            wrench_map,
+            ..
+        } = ws;
+        wrench_map.copy_from(jacobian);
+        for mut col in wrench_map.column_iter_mut() {
+            let mut v = Vector6::from(col.fixed_rows::<6>(0));
+            chol.solve_mut(&mut v);
+            col.copy_from(&v);
+        }
+        let base = &*wrench_map * nalgebra::DVectorView::from_slice(tau, tau.len());
+        let base = Vector6::from_column_slice(base.as_slice());
+        let hand = rotate6(&ws.tip.rot.transpose(), &base);
+        Ok(WrenchEstimate {
+            base,
+            hand,
+            conditioning,
+        })
+    }
+
+    /// Joint velocities that realise a hand twist [v; omega] (m/s, rad/s, about the hand origin),
+    /// by the damped least-squares inverse qd = J^T (J J^T + lambda^2 I)^-1 V.
+    ///
+    /// # Errors
+    /// Inputs of the wrong length or non-finite.
+    pub fn joint_velocities_from_twist(
+        &self,
+        q: &[f64],
+        twist: &Vector6<f64>,
+        frame: Frame,
+        damping: &Damping,
+        ws: &mut Workspace,
+        qd_out: &mut [f64],
+    ) -> Result<Conditioning, KinematicsError> {
+        self.check_workspace(ws)?;
+        check_input("q", q, self.dof())?;
+        check_input("twist", twist.as_slice(), 6)?;
+        check_len("qd_out", qd_out, self.dof())?;
+        self.forward_unchecked(q, ws);
+        self.jacobian_from_frames(Frame::Base, ws);
+        let base_twist = match frame {
+            Frame::Base => *twist,
+            Frame::Hand => rotate6(&ws.tip.rot, twist),
+        };
+        let (chol, conditioning) = damped_factor(&ws.jacobian, damping);
+        let mut y = base_twist;
+        chol.solve_mut(&mut y);
+        for (i, out) in qd_out.iter_mut().enumerate() {
+            *out = ws.jacobian.column(i).dot(&y);
+        }
+        Ok(conditioning)
+    }
+}
+
+fn check_len(argument: &'static str, values: &[f64], expected: usize) -> Result<(), KinematicsError> {
+    if values.len() == expected {
+        Ok(())
+    } else {
+        Err(KinematicsError::DimensionMismatch {
+            argument,
+            expected,
+            actual: values.len(),
+        })
+    }
+}
+
+/// Factors J J^T + lambda^2 I with the damping chosen from the manipulability.
+fn damped_factor(
+    jacobian: &Matrix6xX<f64>,
+    damping: &Damping,
+) -> (nalgebra::Cholesky<f64, nalgebra::U6>, Conditioning) {
+    let a: Matrix6<f64> = jacobian * jacobian.transpose();
+    let (manipulability, condition_estimate) = match a.cholesky() {
+        Some(ch) => {
+            let l = ch.l_dirty();
+            let d = l.diagonal();
+            let det_sqrt: f64 = d.iter().product();
+            let (mx, mn) = d
+                .iter()
+                .fold((0.0_f64, f64::INFINITY), |(mx, mn), v| (mx.max(*v), mn.min(*v)));
+            (det_sqrt.max(0.0), if mn > 0.0 { mx / mn } else { f64::INFINITY })
+        }
+        None => (0.0, f64::INFINITY),
+    };
+    let w0 = damping.manipulability_threshold;
+    let lambda2 = if manipulability < w0 {
+        damping.max_damping * (1.0 - manipulability / w0).powi(2)
+    } else {
+        0.0
+    };
+    // A small floor keeps the factorisation defined exactly at a singularity even when damping is
+    // configured off.
+    let chol = (a + Matrix6::identity() * lambda2)
+        .cholesky()
+        .or_else(|| (a + Matrix6::identity() * (lambda2 + 1e-9)).cholesky())
+        .unwrap_or_else(|| Matrix6::identity().cholesky().expect("identity is SPD"));
+    (
+        chol,
+        Conditioning {
+            manipulability,
+            damping: lambda2,
+            condition_estimate,
+            near_singular: lambda2 > 0.0,
+        },
+    )
+}

@@ -1,0 +1,138 @@
+//! The one error type of the kinematics crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong when loading a robot or calling an algorithm.
+///
+/// Each variant names its culprit (file, link, joint or argument) so that a caller can print it
+/// as is. Algorithms validate their inputs once, at the public boundary, and never panic.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum KinematicsError {
+    /// The URDF file could not be read.
+    #[error("cannot read URDF file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The URDF text is not well-formed XML or not a valid URDF document.
+    #[error("malformed URDF{}: {message}", file_suffix(.file))]
+    MalformedUrdf {
+        /// The file, when the URDF came from one.
+        file: Option<PathBuf>,
+        /// What the parser said.
+        message: String,
+    },
+    /// A link name that the robot does not have (misspelled, or from another robot).
+    #[error("unknown link '{link}' (the robot has: {available})")]
+    UnknownLink {
+        /// The name asked for.
+        link: String,
+        /// The robot's link names, comma separated.
+        available: String,
+    },
+    /// Two links or joints share a name, or a link has two parents.
+    #[error("invalid URDF tree: {message}")]
+    InvalidTree {
+        /// What is wrong, naming the link or joint.
+        message: String,
+    },
+    /// The tip link is not below the base link, so the two do not bound a serial chain.
+    #[error("links '{base}' and '{tip}' do not form a chain: '{tip}' is not a descendant of '{base}'")]
+    NotAChain {
+        /// The base link asked for.
+        base: String,
+        /// The tip link asked for.
+        tip: String,
+    },
+    /// A joint type this crate does not model (floating, planar, spherical) on the chain.
+    #[error("joint '{joint}' has unsupported type '{kind}' (supported: revolute, continuous, prismatic, fixed)")]
+    UnsupportedJoint {
+        /// The joint.
+        joint: String,
+        /// Its URDF type.
+        kind: String,
+    },
+    /// A joint axis of zero or non-finite length.
+    #[error("joint '{joint}' has an invalid axis {axis:?}")]
+    InvalidAxis {
+        /// The joint.
+        joint: String,
+        /// The axis as written.
+        axis: [f64; 3],
+    },
+    /// Joint limits with lower > upper, or negative velocity or effort limits.
+    #[error("joint '{joint}' has invalid limits: {message}")]
+    InvalidLimits {
+        /// The joint.
+        joint: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A link declares a zero, negative or non-finite mass.
+    #[error("link '{link}' has invalid mass {mass} kg (must be finite and > 0 when an inertia is given)")]
+    InvalidMass {
+        /// The link.
+        link: String,
+        /// The mass as written.
+        mass: f64,
+    },
+    /// A link's inertia tensor is not symmetric positive definite or violates the triangle inequality.
+    #[error("link '{link}' has an invalid inertia tensor: {message}")]
+    InvalidInertia {
+        /// The link.
+        link: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A non-finite number in the URDF (origin, axis, geometry).
+    #[error("non-finite value in {what}")]
+    NonFiniteModel {
+        /// Where, naming the link or joint.
+        what: String,
+    },
+    /// An input vector of the wrong length.
+    #[error("argument '{argument}' has length {actual}, expected {expected}")]
+    DimensionMismatch {
+        /// The argument.
+        argument: &'static str,
+        /// The robot's number of joints (or 6 for a wrench or twist).
+        expected: usize,
+        /// The length given.
+        actual: usize,
+    },
+    /// An input holding NaN or an infinity.
+    #[error("argument '{argument}' holds a non-finite value at index {index}")]
+    NonFiniteInput {
+        /// The argument.
+        argument: &'static str,
+        /// The first offending index.
+        index: usize,
+    },
+}
+
+fn file_suffix(file: &Option<PathBuf>) -> String {
+    file.as_ref().map(|f| format!(" in {}", f.display())).unwrap_or_default()
+}
+
+/// Checks length and finiteness of one input slice; the only validation the hot kernels need.
+pub(crate) fn check_input(
+    argument: &'static str,
+    values: &[f64],
+    expected: usize,
+) -> Result<(), KinematicsError> {
+    if values.len() != expected {
+        return Err(KinematicsError::DimensionMismatch {
+            argument,
+            expected,
+            actual: values.len(),
+        });
+    }
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(KinematicsError::NonFiniteInput { argument, index }),
+        None => Ok(()),
+    }
+}
