@@ -1,1 +1,6 @@
-//! placeholder
+//! Deep calibration of joint torque sensors (the paper's Sec. II-C).
+#![warn(missing_docs)]
+
+mod bias;
+
+pub use bias::{BiasModel, NoBias};

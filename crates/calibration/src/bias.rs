@@ -1,0 +1,53 @@
+//! The interface every bias model offers to the controller, called once per control tick.
+
+/// A model of the joint torque sensors' motion bias: tau_bias(q, qd) for all joints, so that
+/// the interaction torque is tau_int = tau_s - tau_bias.
+///
+/// Implementations must not allocate in [`BiasModel::predict`]: it runs inside the 1 kHz loop.
+/// Callers validate lengths and finiteness before calling.
+pub trait BiasModel: Send + std::fmt::Debug {
+    /// Number of joints.
+    fn dof(&self) -> usize;
+
+    /// Writes the predicted bias (N m) of every joint into `tau_bias`.
+    /// `q` (rad), `qd` (rad/s) and `tau_bias` all have length [`BiasModel::dof`].
+    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]);
+
+    /// Standard deviation per joint (N m) of the calibrated residual tau_s - tau_bias on held-out
+    /// free-motion data: the uncertainty the controller propagates into the wrench estimate.
+    fn residual_std(&self) -> &[f64];
+
+    /// A short stable name of the model kind ("none", "model-based", "paper-mlp", "full-state-mlp").
+    fn kind_name(&self) -> &'static str;
+}
+
+/// No calibration at all: tau_bias = 0. The raw sensor torques reach the estimator.
+#[derive(Clone, Debug)]
+pub struct NoBias {
+    residual_std: Vec<f64>,
+}
+
+impl NoBias {
+    /// A zero bias for `dof` joints whose raw residual is assumed to have `residual_std` (N m).
+    pub fn new(residual_std: Vec<f64>) -> Self {
+        NoBias { residual_std }
+    }
+}
+
+impl BiasModel for NoBias {
+    fn dof(&self) -> usize {
+        self.residual_std.len()
+    }
+
+    fn predict(&mut self, _q: &[f64], _qd: &[f64], tau_bias: &mut [f64]) {
+        tau_bias.fill(0.0);
+    }
+
+    fn residual_std(&self) -> &[f64] {
+        &self.residual_std
+    }
+
+    fn kind_name(&self) -> &'static str {
+        "none"
+    }
+}
