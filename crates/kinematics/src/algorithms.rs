@@ -25,8 +25,9 @@ pub enum Frame {
 /// them it stays bounded.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Damping {
-    /// Manipulability below which damping starts. Units m^3 for a 6-joint arm; the default suits
-    /// arms of about 0.7 m reach such as the Mico.
+    /// Manipulability below which damping starts. Units m^3 for a 6-joint arm. The default,
+    /// 1e-4, is about the 3rd percentile of the Mico's manipulability over its joint range (median
+    /// 3.6e-3), so ordinary poses are solved exactly.
     pub manipulability_threshold: f64,
     /// lambda^2 at a singularity.
     pub max_damping: f64,
@@ -35,7 +36,7 @@ pub struct Damping {
 impl Default for Damping {
     fn default() -> Self {
         Damping {
-            manipulability_threshold: 2e-3,
+            manipulability_threshold: 1e-4,
             max_damping: 1e-3,
         }
     }
@@ -79,7 +80,11 @@ impl Robot {
     ///
     /// # Errors
     /// `q` of the wrong length or non-finite.
-    pub fn forward(&self, q: &[f64], ws: &mut Workspace) -> Result<Isometry3<f64>, KinematicsError> {
+    pub fn forward(
+        &self,
+        q: &[f64],
+        ws: &mut Workspace,
+    ) -> Result<Isometry3<f64>, KinematicsError> {
         self.check_workspace(ws)?;
         check_input("q", q, self.dof())?;
         self.forward_unchecked(q, ws);
@@ -237,7 +242,11 @@ impl Robot {
             force += ws.vec_b[i];
             next_origin = origin;
             let z = ws.rot[i].column(2);
-            out[i] = if k.prismatic { z.dot(&force) } else { z.dot(&moment) };
+            out[i] = if k.prismatic {
+                z.dot(&force)
+            } else {
+                z.dot(&moment)
+            };
         }
         Ok(())
     }
@@ -320,7 +329,11 @@ impl Robot {
     }
 }
 
-fn check_len(argument: &'static str, values: &[f64], expected: usize) -> Result<(), KinematicsError> {
+fn check_len(
+    argument: &'static str,
+    values: &[f64],
+    expected: usize,
+) -> Result<(), KinematicsError> {
     if values.len() == expected {
         Ok(())
     } else {
@@ -343,10 +356,13 @@ fn damped_factor(
             let l = ch.l_dirty();
             let d = l.diagonal();
             let det_sqrt: f64 = d.iter().product();
-            let (mx, mn) = d
-                .iter()
-                .fold((0.0_f64, f64::INFINITY), |(mx, mn), v| (mx.max(*v), mn.min(*v)));
-            (det_sqrt.max(0.0), if mn > 0.0 { mx / mn } else { f64::INFINITY })
+            let (mx, mn) = d.iter().fold((0.0_f64, f64::INFINITY), |(mx, mn), v| {
+                (mx.max(*v), mn.min(*v))
+            });
+            (
+                det_sqrt.max(0.0),
+                if mn > 0.0 { mx / mn } else { f64::INFINITY },
+            )
         }
         None => (0.0, f64::INFINITY),
     };

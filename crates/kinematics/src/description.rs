@@ -361,7 +361,10 @@ fn finite(what: impl FnOnce() -> String, values: &[f64]) -> Result<(), Kinematic
     }
 }
 
-fn parse_pose(what: impl Fn() -> String, pose: &urdf_rs::Pose) -> Result<Isometry3<f64>, KinematicsError> {
+fn parse_pose(
+    what: impl Fn() -> String,
+    pose: &urdf_rs::Pose,
+) -> Result<Isometry3<f64>, KinematicsError> {
     finite(&what, &pose.xyz[..])?;
     finite(&what, &pose.rpy[..])?;
     Ok(urdf_pose(*pose.xyz, *pose.rpy))
@@ -370,9 +373,17 @@ fn parse_pose(what: impl Fn() -> String, pose: &urdf_rs::Pose) -> Result<Isometr
 fn parse_inertial(link: &urdf_rs::Link) -> Result<Option<Inertial>, KinematicsError> {
     let i = &link.inertial;
     let t = &i.inertia;
-    let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
-    let origin = parse_pose(|| format!("the inertial origin of link '{}'", link.name), &i.origin)?;
-    finite(|| format!("the inertia of link '{}'", link.name), tensor.as_slice())?;
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let origin = parse_pose(
+        || format!("the inertial origin of link '{}'", link.name),
+        &i.origin,
+    )?;
+    finite(
+        || format!("the inertia of link '{}'", link.name),
+        tensor.as_slice(),
+    )?;
     let mass = i.mass.value;
     let declared = mass != 0.0 || tensor.iter().any(|v| *v != 0.0);
     if !declared {
@@ -474,7 +485,11 @@ fn parse_joint(
             axis: raw,
         });
     }
-    let axis = if norm > 1e-12 { axis / norm } else { Vector3::z() };
+    let axis = if norm > 1e-12 {
+        axis / norm
+    } else {
+        Vector3::z()
+    };
     let l = &j.limit;
     let unlimited = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
     let (lower, upper) = match kind {

@@ -41,7 +41,9 @@ pub enum KinematicsError {
         message: String,
     },
     /// The tip link is not below the base link, so the two do not bound a serial chain.
-    #[error("links '{base}' and '{tip}' do not form a chain: '{tip}' is not a descendant of '{base}'")]
+    #[error(
+        "links '{base}' and '{tip}' do not form a chain: '{tip}' is not a descendant of '{base}'"
+    )]
     NotAChain {
         /// The base link asked for.
         base: String,
@@ -104,6 +106,16 @@ pub enum KinematicsError {
         /// The length given.
         actual: usize,
     },
+    /// Inverse kinematics did not reach the target (unreachable, or a joint limit in the way).
+    #[error("inverse kinematics did not converge after {iterations} iterations (position error {position_error:.3e} m, rotation error {rotation_error:.3e} rad)")]
+    IkNotConverged {
+        /// Iterations run.
+        iterations: usize,
+        /// Remaining position error, m.
+        position_error: f64,
+        /// Remaining rotation error, rad.
+        rotation_error: f64,
+    },
     /// An input holding NaN or an infinity.
     #[error("argument '{argument}' holds a non-finite value at index {index}")]
     NonFiniteInput {
@@ -115,7 +127,9 @@ pub enum KinematicsError {
 }
 
 fn file_suffix(file: &Option<PathBuf>) -> String {
-    file.as_ref().map(|f| format!(" in {}", f.display())).unwrap_or_default()
+    file.as_ref()
+        .map(|f| format!(" in {}", f.display()))
+        .unwrap_or_default()
 }
 
 /// Checks length and finiteness of one input slice; the only validation the hot kernels need.

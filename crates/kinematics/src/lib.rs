@@ -30,6 +30,7 @@
 mod algorithms;
 mod description;
 mod error;
+mod ik;
 mod robot;
 
 pub use algorithms::{rotate6, Conditioning, Damping, Frame, WrenchEstimate};
@@ -38,5 +39,6 @@ pub use description::{
     LinkDescription, Shape, MICO_BASE_LINK, MICO_HAND_LINK, MICO_URDF,
 };
 pub use error::KinematicsError;
+pub use ik::{IkOptions, IkReport};
 pub use nalgebra;
 pub use robot::{ChainJoint, Robot, Workspace, STANDARD_GRAVITY};

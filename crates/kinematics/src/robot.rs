@@ -130,7 +130,11 @@ impl Robot {
     ///
     /// # Errors
     /// Every error of [`Description::from_urdf_str`] and [`Description::chain`].
-    pub fn from_urdf_str(text: &str, base_link: &str, tip_link: &str) -> Result<Self, KinematicsError> {
+    pub fn from_urdf_str(
+        text: &str,
+        base_link: &str,
+        tip_link: &str,
+    ) -> Result<Self, KinematicsError> {
         Description::from_urdf_str(text)?.chain(base_link, tip_link)
     }
 
@@ -313,7 +317,9 @@ impl Description {
                 let frame = acc
                     * Isometry3::from_parts(
                         Vector3::zeros().into(),
-                        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(align)),
+                        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                            align,
+                        )),
                     );
                 kernels.push(JointKernel {
                     origin: Placement::from_isometry(&frame),

@@ -31,14 +31,22 @@ fn zero_pose() {
 
 #[test]
 fn vertical_ready_pose_points_the_hand_up() {
-    let pose = check(deg([270.0, 180.0, 180.0, 0.0, 0.0, 180.0]), [-0.06706, 0.0, 0.97688], 1e-4);
+    let pose = check(
+        deg([270.0, 180.0, 180.0, 0.0, 0.0, 180.0]),
+        [-0.06706, 0.0, 0.97688],
+        1e-4,
+    );
     let z = pose.rotation * nalgebra::Vector3::z();
     assert!((z - nalgebra::Vector3::z()).norm() < 1e-9, "tool z = {z}");
 }
 
 #[test]
 fn maintenance_candle_pose() {
-    let pose = check(deg([180.0, 180.0, 180.0, 180.0, 0.0, 90.0]), [0.0, 0.08106, 0.97688], 1e-4);
+    let pose = check(
+        deg([180.0, 180.0, 180.0, 180.0, 0.0, 90.0]),
+        [0.0, 0.08106, 0.97688],
+        1e-4,
+    );
     let z = pose.rotation * nalgebra::Vector3::z();
     assert!((z - nalgebra::Vector3::z()).norm() < 1e-9);
 }
@@ -47,15 +55,26 @@ fn maintenance_candle_pose() {
 fn readme_candle_bends_the_hand_by_the_wrist() {
     let pose = check(deg([180.0; 6]), [0.0, 0.25666, 0.67274], 1e-4);
     let z = pose.rotation * nalgebra::Vector3::z();
-    assert!((z - nalgebra::Vector3::new(0.0, 0.866, -0.5)).norm() < 1e-3, "tool z = {z}");
+    assert!(
+        (z - nalgebra::Vector3::new(0.0, 0.866, -0.5)).norm() < 1e-3,
+        "tool z = {z}"
+    );
 }
 
 #[test]
 fn srdf_home_pose() {
-    check([4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233], [0.21486, -0.20335, 0.41880], 1e-4);
+    check(
+        [4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233],
+        [0.21486, -0.20335, 0.41880],
+        1e-4,
+    );
 }
 
 #[test]
 fn gazebo_start_pose() {
-    check([0.0, 2.9, 1.3, 4.2, 1.4, 0.0], [-0.21439, -0.22985, 0.50554], 1e-4);
+    check(
+        [0.0, 2.9, 1.3, 4.2, 1.4, 0.0],
+        [-0.21439, -0.22985, 0.50554],
+        1e-4,
+    );
 }
