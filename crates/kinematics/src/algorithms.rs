@@ -285,8 +285,10 @@ impl Robot {
             chol.solve_mut(&mut v);
             col.copy_from(&v);
         }
-        let base = &*wrench_map * nalgebra::DVectorView::from_slice(tau, tau.len());
-        let base = Vector6::from_column_slice(base.as_slice());
+        let mut base = Vector6::zeros();
+        for (col, t) in wrench_map.column_iter().zip(tau) {
+            base += col * *t;
+        }
         let hand = rotate6(&ws.tip.rot.transpose(), &base);
         Ok(WrenchEstimate {
             base,
@@ -350,7 +352,11 @@ fn damped_factor(
     jacobian: &Matrix6xX<f64>,
     damping: &Damping,
 ) -> (nalgebra::Cholesky<f64, nalgebra::U6>, Conditioning) {
-    let a: Matrix6<f64> = jacobian * jacobian.transpose();
+    // J J^T summed column by column: `jacobian.transpose()` would allocate a dynamic matrix.
+    let mut a = Matrix6::zeros();
+    for col in jacobian.column_iter() {
+        a.ger(1.0, &col, &col, 1.0);
+    }
     let (manipulability, condition_estimate) = match a.cholesky() {
         Some(ch) => {
             let l = ch.l_dirty();

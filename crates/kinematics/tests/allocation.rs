@@ -1,0 +1,52 @@
+//! The 1 kHz kernels allocate nothing once the workspace exists. This test owns the process
+//! allocator, so it lives in its own test binary.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::Vector6;
+use tg_kinematics::{Damping, Frame, Robot};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn kernels_do_not_allocate() {
+    let robot = Robot::mico();
+    let mut ws = robot.workspace();
+    let q = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
+    let qd = [0.1, -0.2, 0.3, -0.1, 0.2, 0.05];
+    let tau = [0.0, 0.4, -0.3, 0.1, 0.05, 0.01];
+    let twist = Vector6::new(0.0, 0.0, 0.0055, 0.0, 0.0, 0.01);
+    let damping = Damping::default();
+    let mut out = [0.0; 6];
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for _ in 0..100 {
+        robot.forward(&q, &mut ws).unwrap();
+        robot.jacobian(&q, Frame::Hand, &mut ws).unwrap();
+        robot.gravity_torques(&q, &mut ws, &mut out).unwrap();
+        robot
+            .inverse_dynamics(&q, &qd, &qd, &mut ws, &mut out)
+            .unwrap();
+        robot
+            .wrench_from_torques(&q, &tau, &damping, &mut ws)
+            .unwrap();
+        robot
+            .joint_velocities_from_twist(&q, &twist, Frame::Hand, &damping, &mut ws, &mut out)
+            .unwrap();
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0);
+}
