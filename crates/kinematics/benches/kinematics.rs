@@ -114,6 +114,23 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
+    let sigma = [0.05, 0.2, 0.1, 0.04, 0.03, 0.02];
+    c.bench_function("wrench_estimate_with_uncertainty/mico6", |b| {
+        b.iter(|| {
+            black_box(
+                robot
+                    .wrench_from_torques_with_uncertainty(
+                        black_box(next()),
+                        &tau,
+                        &sigma,
+                        &damping,
+                        &mut ws,
+                    )
+                    .unwrap()
+                    .1,
+            )
+        })
+    });
     let twist = Vector6::new(0.0, 0.0, 0.0055, 0.0, 0.0, 0.01);
     c.bench_function("twist_to_joint_velocities/mico6", |b| {
         b.iter(|| {

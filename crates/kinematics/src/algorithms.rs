@@ -95,8 +95,8 @@ impl Robot {
         let mut rot = Matrix3::identity();
         let mut pos = Vector3::zeros();
         for (i, k) in self.model.kernels.iter().enumerate() {
-            pos += rot * k.origin.pos;
-            rot *= k.origin.rot;
+            pos += rot * k.origin_pos;
+            rot = k.origin_rot.right_multiply(&rot);
             if k.prismatic {
                 pos += rot.column(2) * q[i];
                 ws.pos[i] = pos;
@@ -226,9 +226,12 @@ impl Robot {
             // Force and moment (about the centre of mass) needed by body i.
             let c = ws.rot[i] * k.com;
             let a_c = acc + alpha.cross(&c) + omega.cross(&omega.cross(&c));
-            let inertia = ws.rot[i] * k.inertia * ws.rot[i].transpose();
+            // Euler's equation in the body frame: cheaper than rotating the inertia tensor.
+            let r_t = ws.rot[i].transpose();
+            let (alpha_local, omega_local) = (r_t * alpha, r_t * omega);
+            let spin = k.inertia * omega_local;
             ws.vec_b[i] = a_c * k.mass;
-            ws.vec_c[i] = inertia * alpha + omega.cross(&(inertia * omega));
+            ws.vec_c[i] = ws.rot[i] * (k.inertia * alpha_local + omega_local.cross(&spin));
             ws.vec_d[i] = c;
         }
         // Backward pass: accumulate the wrench each joint transmits, about its frame origin.
@@ -255,8 +258,7 @@ impl Robot {
     /// origin, F = (J J^T + lambda^2 I)^-1 J tau, and rotates it into the hand frame.
     ///
     /// Sign: if `tau` holds the generalised external torques (the joint torques an external
-    /// wrench F on the hand produces, tau = J^T F), the result is that wrench. The damped map is
-    /// left in the workspace ([`Workspace::wrench_map`]).
+    /// wrench F on the hand produces, tau = J^T F), the result is that wrench.
     ///
     /// # Errors
     /// Inputs of the wrong length or non-finite.
@@ -273,28 +275,65 @@ impl Robot {
         self.forward_unchecked(q, ws);
         self.jacobian_from_frames(Frame::Base, ws);
         let (chol, conditioning) = damped_factor(&ws.jacobian, damping);
-        // M = A^-1 J, column by column, so that F = M tau and Cov(F) = M Cov(tau) M^T.
+        let mut base = Vector6::zeros();
+        for (col, t) in ws.jacobian.column_iter().zip(tau) {
+            base += col * *t;
+        }
+        chol.solve_mut(&mut base);
+        Ok(WrenchEstimate {
+            base,
+            hand: rotate6(&ws.tip.rot.transpose(), &base),
+            conditioning,
+        })
+    }
+
+    /// [`Robot::wrench_from_torques`] plus the standard deviation of each hand-frame wrench
+    /// component, propagated from independent joint-torque errors of standard deviation
+    /// `tau_sigma`: Cov F = R6 M diag(sigma^2) M^T R6^T with M = (J J^T + lambda^2 I)^-1 J.
+    /// The map M (base frame) is left in the workspace ([`Workspace::wrench_map`]).
+    ///
+    /// # Errors
+    /// Inputs of the wrong length or non-finite.
+    pub fn wrench_from_torques_with_uncertainty(
+        &self,
+        q: &[f64],
+        tau: &[f64],
+        tau_sigma: &[f64],
+        damping: &Damping,
+        ws: &mut Workspace,
+    ) -> Result<(WrenchEstimate, Vector6<f64>), KinematicsError> {
+        self.check_workspace(ws)?;
+        check_input("q", q, self.dof())?;
+        check_input("tau", tau, self.dof())?;
+        check_input("tau_sigma", tau_sigma, self.dof())?;
+        self.forward_unchecked(q, ws);
+        self.jacobian_from_frames(Frame::Base, ws);
+        let (chol, conditioning) = damped_factor(&ws.jacobian, damping);
+        let to_hand = ws.tip.rot.transpose();
         let Workspace {
             jacobian,
             wrench_map,
             ..
         } = ws;
         wrench_map.copy_from(jacobian);
-        for mut col in wrench_map.column_iter_mut() {
-            let mut v = Vector6::from(col.fixed_rows::<6>(0));
-            chol.solve_mut(&mut v);
-            col.copy_from(&v);
-        }
         let mut base = Vector6::zeros();
-        for (col, t) in wrench_map.column_iter().zip(tau) {
-            base += col * *t;
+        let mut variance = Vector6::zeros();
+        for ((mut col, t), s) in wrench_map.column_iter_mut().zip(tau).zip(tau_sigma) {
+            let mut m = Vector6::from(col.fixed_rows::<6>(0));
+            chol.solve_mut(&mut m);
+            col.copy_from(&m);
+            base += m * *t;
+            let m_hand = rotate6(&to_hand, &m);
+            variance += m_hand.component_mul(&m_hand) * (s * s);
         }
-        let hand = rotate6(&ws.tip.rot.transpose(), &base);
-        Ok(WrenchEstimate {
-            base,
-            hand,
-            conditioning,
-        })
+        Ok((
+            WrenchEstimate {
+                base,
+                hand: rotate6(&to_hand, &base),
+                conditioning,
+            },
+            variance.map(f64::sqrt),
+        ))
     }
 
     /// Joint velocities that realise a hand twist [v; omega] (m/s, rad/s, about the hand origin),
@@ -357,10 +396,10 @@ fn damped_factor(
     for col in jacobian.column_iter() {
         a.ger(1.0, &col, &col, 1.0);
     }
-    let (manipulability, condition_estimate) = match a.cholesky() {
+    let undamped = a.cholesky();
+    let (manipulability, condition_estimate) = match &undamped {
         Some(ch) => {
-            let l = ch.l_dirty();
-            let d = l.diagonal();
+            let d = ch.l_dirty().diagonal();
             let det_sqrt: f64 = d.iter().product();
             let (mx, mn) = d.iter().fold((0.0_f64, f64::INFINITY), |(mx, mn), v| {
                 (mx.max(*v), mn.min(*v))
@@ -378,12 +417,16 @@ fn damped_factor(
     } else {
         0.0
     };
-    // A small floor keeps the factorisation defined exactly at a singularity even when damping is
-    // configured off.
-    let chol = (a + Matrix6::identity() * lambda2)
-        .cholesky()
-        .or_else(|| (a + Matrix6::identity() * (lambda2 + 1e-9)).cholesky())
-        .unwrap_or_else(|| Matrix6::identity().cholesky().expect("identity is SPD"));
+    let chol = match undamped {
+        // Away from singularities the undamped factor is the answer: no second factorisation.
+        Some(ch) if lambda2 == 0.0 => ch,
+        // A small floor keeps the factorisation defined exactly at a singularity even when
+        // damping is configured off.
+        _ => (a + Matrix6::identity() * lambda2)
+            .cholesky()
+            .or_else(|| (a + Matrix6::identity() * (lambda2 + 1e-9)).cholesky())
+            .unwrap_or_else(|| Matrix6::identity().cholesky().expect("identity is SPD")),
+    };
     (
         chol,
         Conditioning {

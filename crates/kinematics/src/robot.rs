@@ -40,11 +40,56 @@ impl Placement {
     }
 }
 
+/// A constant rotation in the form that is cheapest to multiply by. URDF placements are often
+/// quarter or half turns (four of the Mico's six are), and right-multiplying by a signed
+/// permutation only moves and negates columns.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum FixedRotation {
+    /// Column j of the product is `sign[j]` times column `source[j]` of the left factor.
+    SignedPermutation {
+        source: [usize; 3],
+        sign: [f64; 3],
+    },
+    General(Matrix3<f64>),
+}
+
+impl FixedRotation {
+    fn new(m: &Matrix3<f64>) -> Self {
+        let mut source = [0; 3];
+        let mut sign = [0.0; 3];
+        for j in 0..3 {
+            let col = m.column(j);
+            match (0..3).find(|&i| (col[i].abs() - 1.0).abs() < 1e-12) {
+                Some(i) if (0..3).all(|r| r == i || col[r].abs() < 1e-12) => {
+                    source[j] = i;
+                    sign[j] = col[i].signum();
+                }
+                _ => return FixedRotation::General(*m),
+            }
+        }
+        FixedRotation::SignedPermutation { source, sign }
+    }
+
+    /// `left * self`.
+    #[inline(always)]
+    pub(crate) fn right_multiply(&self, left: &Matrix3<f64>) -> Matrix3<f64> {
+        match self {
+            FixedRotation::SignedPermutation { source, sign } => Matrix3::from_columns(&[
+                left.column(source[0]) * sign[0],
+                left.column(source[1]) * sign[1],
+                left.column(source[2]) * sign[2],
+            ]),
+            FixedRotation::General(m) => left * m,
+        }
+    }
+}
+
 /// The hot data of one joint: what the kernels walk, kept apart from names and limits.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct JointKernel {
     /// Placement of this joint's frame (axis = local z) in the previous joint's moving frame.
-    pub(crate) origin: Placement,
+    pub(crate) origin_pos: Vector3<f64>,
+    pub(crate) origin_rot: FixedRotation,
     pub(crate) prismatic: bool,
     /// Body rigidly attached to this joint's moving frame, in that frame.
     pub(crate) mass: f64,
@@ -264,7 +309,7 @@ impl Workspace {
     }
 
     /// The damped map M = (J J^T + lambda^2 I)^-1 J from joint torques to the base-frame wrench,
-    /// from the last [`Robot::wrench_from_torques`] call: F_base = M tau. Used to propagate
+    /// from the last [`Robot::wrench_from_torques_with_uncertainty`] call: F_base = M tau. Used to propagate
     /// torque uncertainty into wrench uncertainty.
     pub fn wrench_map(&self) -> &Matrix6xX<f64> {
         &self.wrench_map
@@ -321,8 +366,10 @@ impl Description {
                             align,
                         )),
                     );
+                let origin = Placement::from_isometry(&frame);
                 kernels.push(JointKernel {
-                    origin: Placement::from_isometry(&frame),
+                    origin_pos: origin.pos,
+                    origin_rot: FixedRotation::new(&origin.rot),
                     prismatic: j.kind == JointKind::Prismatic,
                     mass: 0.0,
                     com: Vector3::zeros(),

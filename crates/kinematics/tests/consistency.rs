@@ -330,3 +330,40 @@ fn a_prismatic_joint_is_handled() {
         "F = m a on the slider"
     );
 }
+
+#[test]
+fn wrench_uncertainty_is_the_propagated_covariance() {
+    let robot = Robot::mico();
+    let mut ws = robot.workspace();
+    let q = POSES[0];
+    let tau = [0.1, -0.4, 0.3, 0.05, -0.02, 0.01];
+    let sigma = [0.05, 0.2, 0.1, 0.04, 0.03, 0.02];
+    let (est, sigma_hand) = robot
+        .wrench_from_torques_with_uncertainty(&q, &tau, &sigma, &Damping::default(), &mut ws)
+        .unwrap();
+    let plain = robot
+        .wrench_from_torques(&q, &tau, &Damping::default(), &mut ws)
+        .unwrap();
+    assert!((est.hand - plain.hand).norm() < 1e-12);
+    // Independent computation with dynamic matrices: J^{-T} for this square, regular Jacobian.
+    let j = nalgebra::DMatrix::from_column_slice(
+        6,
+        6,
+        robot.jacobian(&q, Frame::Hand, &mut ws).unwrap().as_slice(),
+    );
+    let j_inv_t = j.transpose().try_inverse().unwrap();
+    let cov = &j_inv_t
+        * nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+            6,
+            sigma.iter().map(|s| s * s),
+        ))
+        * j_inv_t.transpose();
+    for k in 0..6 {
+        assert!(
+            (sigma_hand[k] - cov[(k, k)].sqrt()).abs() < 1e-9,
+            "axis {k}: {} vs {}",
+            sigma_hand[k],
+            cov[(k, k)].sqrt()
+        );
+    }
+}
