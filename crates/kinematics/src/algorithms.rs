@@ -386,20 +386,82 @@ fn check_len(
     }
 }
 
+/// The Cholesky factor L (A = L L^T) of a symmetric positive definite 6 x 6 matrix, written out
+/// for this one size: nalgebra's generic factorisation costs several times more at 6 x 6, and
+/// the wrench estimate runs it every tick.
+#[derive(Clone, Copy, Debug)]
+struct Cholesky6 {
+    l: [[f64; 6]; 6],
+}
+
+impl Cholesky6 {
+    fn new(a: &Matrix6<f64>) -> Option<Self> {
+        let mut l = [[0.0; 6]; 6];
+        for j in 0..6 {
+            let mut d = a[(j, j)];
+            for k in 0..j {
+                d -= l[j][k] * l[j][k];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return None;
+            }
+            let ljj = d.sqrt();
+            l[j][j] = ljj;
+            let inv = 1.0 / ljj;
+            for i in j + 1..6 {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k];
+                }
+                l[i][j] = s * inv;
+            }
+        }
+        Some(Cholesky6 { l })
+    }
+
+    fn identity() -> Self {
+        let mut l = [[0.0; 6]; 6];
+        for (i, row) in l.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        Cholesky6 { l }
+    }
+
+    fn diagonal(&self) -> [f64; 6] {
+        std::array::from_fn(|i| self.l[i][i])
+    }
+
+    /// Solves A x = b in place.
+    fn solve_mut(&self, b: &mut Vector6<f64>) {
+        let l = &self.l;
+        for i in 0..6 {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[i][k] * b[k];
+            }
+            b[i] = s / l[i][i];
+        }
+        for i in (0..6).rev() {
+            let mut s = b[i];
+            for k in i + 1..6 {
+                s -= l[k][i] * b[k];
+            }
+            b[i] = s / l[i][i];
+        }
+    }
+}
+
 /// Factors J J^T + lambda^2 I with the damping chosen from the manipulability.
-fn damped_factor(
-    jacobian: &Matrix6xX<f64>,
-    damping: &Damping,
-) -> (nalgebra::Cholesky<f64, nalgebra::U6>, Conditioning) {
+fn damped_factor(jacobian: &Matrix6xX<f64>, damping: &Damping) -> (Cholesky6, Conditioning) {
     // J J^T summed column by column: `jacobian.transpose()` would allocate a dynamic matrix.
     let mut a = Matrix6::zeros();
     for col in jacobian.column_iter() {
         a.ger(1.0, &col, &col, 1.0);
     }
-    let undamped = a.cholesky();
+    let undamped = Cholesky6::new(&a);
     let (manipulability, condition_estimate) = match &undamped {
         Some(ch) => {
-            let d = ch.l_dirty().diagonal();
+            let d = ch.diagonal();
             let det_sqrt: f64 = d.iter().product();
             let (mx, mn) = d.iter().fold((0.0_f64, f64::INFINITY), |(mx, mn), v| {
                 (mx.max(*v), mn.min(*v))
@@ -422,10 +484,9 @@ fn damped_factor(
         Some(ch) if lambda2 == 0.0 => ch,
         // A small floor keeps the factorisation defined exactly at a singularity even when
         // damping is configured off.
-        _ => (a + Matrix6::identity() * lambda2)
-            .cholesky()
-            .or_else(|| (a + Matrix6::identity() * (lambda2 + 1e-9)).cholesky())
-            .unwrap_or_else(|| Matrix6::identity().cholesky().expect("identity is SPD")),
+        _ => Cholesky6::new(&(a + Matrix6::identity() * lambda2))
+            .or_else(|| Cholesky6::new(&(a + Matrix6::identity() * (lambda2 + 1e-9))))
+            .unwrap_or_else(Cholesky6::identity),
     };
     (
         chol,
