@@ -1,1 +1,62 @@
-//! placeholder
+//! Records tactile-grasp runs as MCAP files that Foxglove opens and Python reads, and reads
+//! them back.
+//!
+//! - **Writing** ([`Recorder`]): the control thread hands `Copy` payloads
+//!   ([`JointStatesSample`], [`JointTorquesSample`], [`WrenchSample`],
+//!   [`ControllerStateSample`], [`FramePoses`], [`GraspEvent`]) to a logger thread over a
+//!   bounded channel; nothing on the tick path allocates, and no compression runs there. The
+//!   logger thread writes JSON messages with `jsonschema` schemas into zstd chunks, closing a
+//!   chunk at least every 0.5 s of wall time so that a killed run loses about that much.
+//! - **Schemas**: Foxglove's well-known `foxglove.JointStates`, `foxglove.FrameTransforms` and
+//!   `foxglove.SceneUpdate`, plus the project's `tactile_grasp.Wrench`, `JointTorques`,
+//!   `ControllerState` and `GraspEvent` ([`topics`]; `docs/RECORDING.md` documents every field).
+//!   Timestamps are simulation time in ns. A metadata record `run_info` holds the run's
+//!   parameters, seed, calibration model identity and program version.
+//! - **Reading** ([`read_recording`]): every topic as columns (time + one column per field),
+//!   the metadata, and files cut short by a crash read up to the damaged chunk
+//!   ([`Recording::truncated`]). [`FreeMotionColumns`] turns a free-motion recording into
+//!   training data for the calibration.
+//!
+//! The crate depends on neither the controller nor the simulation: a real arm's logs can be
+//! written and read the same way.
+//!
+//! ```
+//! use tg_recorder::*;
+//! let path = std::env::temp_dir().join(format!("tg_recorder_lib_{}.mcap", std::process::id()));
+//! let mut rec = Recorder::builder(["j1"]).create(&path)?;
+//! rec.record_wrench_estimated(&WrenchSample {
+//!     t_ns: secs_to_ns(0.5),
+//!     wrench_hand: [0.0, 0.0, -2.5, 0.0, 0.0, -0.0625],
+//!     sigma_hand: Some([0.1; 6]),
+//! })?;
+//! rec.record_event(&GraspEvent { t_ns: secs_to_ns(0.5), kind: GraspEventKind::Contact, detail: "".into() })?;
+//! rec.finish()?;
+//!
+//! let run = read_recording(&path)?;
+//! let w = run.require(topics::WRENCH_ESTIMATED)?;
+//! assert_eq!(w.info.schema_name, "tactile_grasp.Wrench");
+//! assert_eq!(w.columns.get("force.z"), Some(&[-2.5][..]));
+//! assert_eq!(run.require(topics::EVENTS)?.columns.text("kind").unwrap()[0], "contact");
+//! # std::fs::remove_file(&path).ok();
+//! # Ok::<(), RecorderError>(())
+//! ```
+#![warn(missing_docs)]
+
+mod encode;
+mod error;
+mod messages;
+mod reader;
+pub mod topics;
+mod writer;
+
+pub use error::RecorderError;
+pub use messages::{
+    secs_to_ns, ControllerStateSample, Detail, FramePoses, GraspEvent, GraspEventKind, InlineStr,
+    JointStatesSample, JointTorquesSample, JointVector, Label, Pose, SceneEntity, Shape,
+    WrenchSample, MAX_FRAMES, MAX_JOINTS,
+};
+pub use reader::{
+    read_recording, read_recording_with, Columns, FreeMotionColumns, ReadOptions, Recording,
+    TopicData, TopicInfo, Truncation,
+};
+pub use writer::{Recorder, RecorderBuilder, RecorderOptions, RecordingStats, Tick};
