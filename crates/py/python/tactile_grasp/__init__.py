@@ -1,0 +1,39 @@
+"""tactile_grasp: grasping with joint-torque tactile sensing and deep calibration.
+
+The classes are implemented in Rust (the private module ``tactile_grasp._native``) and take and
+return float64 numpy arrays. SI units throughout (m, rad, N, N m, s); wrenches are
+``[f_x, f_y, f_z, tau_x, tau_y, tau_z]``, twists ``[v; omega]``, Jacobians 6 x n with the linear
+rows first, all about the hand-frame origin.
+
+- :class:`Arm`: kinematics and dynamics of the Mico (or any URDF chain).
+
+The Gymnasium environment lives in :mod:`tactile_grasp.env` and is registered when that module
+is imported (importing this package does not import gymnasium).
+"""
+
+from __future__ import annotations
+
+from tactile_grasp._native import Arm, __version__
+from tactile_grasp.exceptions import (
+    FileError,
+    FileFormatError,
+    InputError,
+    MissingFileError,
+    ModelError,
+    PanicError,
+    SimulationError,
+    TactileGraspError,
+)
+
+__all__ = [
+    "Arm",
+    "FileError",
+    "FileFormatError",
+    "InputError",
+    "MissingFileError",
+    "ModelError",
+    "PanicError",
+    "SimulationError",
+    "TactileGraspError",
+    "__version__",
+]

@@ -1,0 +1,73 @@
+"""The exceptions raised by tactile_grasp.
+
+Every error the package raises derives from :class:`TactileGraspError`, so one ``except`` clause
+catches them all. The classes that describe bad input or a failed file access also derive from
+the matching built-in (``ValueError``, ``OSError``, ``FileNotFoundError``), so code that already
+catches those keeps working.
+
+They are defined here, in Python, because a class with two bases (``InputError`` is both a
+``TactileGraspError`` and a ``ValueError``) cannot be declared from Rust with pyo3's
+``create_exception!``; the native module raises them through ``import_exception!``.
+
+Example:
+    >>> import numpy as np
+    >>> import tactile_grasp as tg
+    >>> try:
+    ...     tg.Arm.mico().forward(np.zeros(5))
+    ... except tg.InputError as e:
+    ...     print(e)
+    argument 'q' has length 5, expected 6
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "TactileGraspError",
+    "InputError",
+    "ModelError",
+    "FileFormatError",
+    "FileError",
+    "MissingFileError",
+    "SimulationError",
+    "PanicError",
+]
+
+
+class TactileGraspError(Exception):
+    """Base class of every error raised by tactile_grasp."""
+
+
+class InputError(TactileGraspError, ValueError):
+    """An argument is invalid: wrong dtype, length or shape, a non-contiguous array, a
+    non-finite value, an unknown name (link, frame, parameter set, object), or a value out of
+    its documented range. The message names the argument."""
+
+
+class ModelError(TactileGraspError):
+    """A model is unusable: a URDF that describes no valid chain, a bias model that does not
+    fit the robot (joint count or names), a parameter set that fails validation, or training
+    that diverged."""
+
+
+class FileFormatError(TactileGraspError, ValueError):
+    """A file exists and was read, but its content is not what was expected: malformed URDF,
+    safetensors, TOML parameters or MCAP. The message names the file and the field at fault."""
+
+
+class FileError(TactileGraspError, OSError):
+    """A file could not be read or written. ``errno``, ``strerror`` and ``filename`` are set as
+    for a built-in ``OSError``."""
+
+
+class MissingFileError(FileError, FileNotFoundError):
+    """A file that does not exist."""
+
+
+class SimulationError(TactileGraspError):
+    """The simulation could not carry out a request (for example a physics state that went
+    non-finite, or an episode asked of a finished simulation)."""
+
+
+class PanicError(TactileGraspError):
+    """An internal error (a Rust panic) was caught at the boundary. This is a bug in
+    tactile_grasp: please report it with the message."""

@@ -1,0 +1,444 @@
+//! `Arm`: the kinematics and dynamics of a serial arm (tg-kinematics' `Robot` plus its
+//! preallocated `Workspace`).
+
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use tg_kinematics::nalgebra::Vector6;
+use tg_kinematics::{Damping, Frame, Robot, Workspace};
+
+use crate::arrays::{matrix_out, read_into, vec_out};
+use crate::errors::{guard, input_error, io_error, kinematics_error};
+
+/// The largest arm the fixed-size stack buffers below serve; longer chains fall back to the heap.
+const STACK_DOF: usize = 12;
+
+/// Where an arm came from: what `repr` shows and what pickling rebuilds it from.
+#[derive(Clone, Debug)]
+pub(crate) enum ArmSource {
+    Mico,
+    Urdf {
+        /// The URDF text, so a pickled arm does not depend on the file still existing.
+        text: String,
+        /// The file it was read from, for `repr` only.
+        path: Option<String>,
+        base_link: String,
+        tip_link: String,
+    },
+}
+
+/// A serial arm: forward kinematics, Jacobians, gravity, inverse dynamics and the wrench
+/// estimate from joint torques.
+///
+/// Frames: "base" is the base link's frame (z up for the Mico), "hand" the tip link's frame. All
+/// Jacobians, wrenches and twists refer to the hand-frame origin, linear part first:
+/// wrenches are [f_x, f_y, f_z, tau_x, tau_y, tau_z] (N, N m), twists [v; omega] (m/s, rad/s).
+/// Arrays are float64 numpy arrays; joint vectors have `dof` entries.
+///
+/// `Arm()` with no argument is the bundled Kinova Mico, the same as `Arm.mico()`.
+///
+/// Example:
+///     >>> import numpy as np, tactile_grasp as tg
+///     >>> arm = tg.Arm.mico()
+///     >>> q = np.array([4.8, 2.9, 1.0, 4.2, 1.4, 1.3])
+///     >>> arm.forward(q).shape, arm.jacobian(q, frame="hand").shape
+///     ((4, 4), (6, 6))
+#[pyclass(module = "tactile_grasp", from_py_object)]
+#[derive(Clone, Debug)]
+pub struct Arm {
+    pub(crate) robot: Robot,
+    pub(crate) ws: Workspace,
+    pub(crate) source: ArmSource,
+}
+
+impl Arm {
+    pub(crate) fn from_robot(robot: Robot, source: ArmSource) -> Self {
+        let ws = robot.workspace();
+        Arm { robot, ws, source }
+    }
+
+    pub(crate) fn mico_arm() -> Self {
+        Arm::from_robot(Robot::mico(), ArmSource::Mico)
+    }
+}
+
+/// Parses the `frame` argument.
+pub(crate) fn parse_frame(frame: &str) -> PyResult<Frame> {
+    match frame {
+        "base" => Ok(Frame::Base),
+        "hand" => Ok(Frame::Hand),
+        other => Err(input_error(format!(
+            "argument 'frame' must be 'base' or 'hand', got '{other}'"
+        ))),
+    }
+}
+
+/// A joint-sized scratch buffer on the stack (heap only for arms longer than `STACK_DOF`).
+enum Buf {
+    Stack([f64; STACK_DOF], usize),
+    Heap(Vec<f64>),
+}
+
+impl Buf {
+    fn new(n: usize) -> Self {
+        if n <= STACK_DOF {
+            Buf::Stack([0.0; STACK_DOF], n)
+        } else {
+            Buf::Heap(vec![0.0; n])
+        }
+    }
+}
+
+impl std::ops::Deref for Buf {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        match self {
+            Buf::Stack(a, n) => &a[..*n],
+            Buf::Heap(v) => v,
+        }
+    }
+}
+
+impl std::ops::DerefMut for Buf {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        match self {
+            Buf::Stack(a, n) => &mut a[..*n],
+            Buf::Heap(v) => v,
+        }
+    }
+}
+
+impl Arm {
+    fn joint_arg(&self, argument: &str, obj: &Bound<'_, PyAny>) -> PyResult<Buf> {
+        let mut buf = Buf::new(self.robot.dof());
+        read_into(argument, obj, &mut buf)?;
+        Ok(buf)
+    }
+}
+
+#[pymethods]
+impl Arm {
+    #[new]
+    #[pyo3(signature = (urdf = None, base_link = None, tip_link = None))]
+    fn py_new(
+        urdf: Option<&str>,
+        base_link: Option<&str>,
+        tip_link: Option<&str>,
+    ) -> PyResult<Self> {
+        guard(|| match (urdf, base_link, tip_link) {
+            (None, None, None) => Ok(Arm::mico_arm()),
+            (Some(text), Some(base), Some(tip)) => Arm::from_urdf_string(text, base, tip),
+            _ => Err(input_error(
+                "Arm() takes either no argument (the bundled Mico) or all of urdf, base_link \
+                 and tip_link (URDF text); use Arm.from_urdf(path, base_link, tip_link) for a file",
+            )),
+        })
+    }
+
+    /// The bundled Kinova Mico (m1n6s200), from `m1n6s200_link_base` to the hand frame
+    /// `m1n6s200_end_effector` (z along the fingers).
+    #[staticmethod]
+    fn mico() -> PyResult<Self> {
+        guard(|| Ok(Arm::mico_arm()))
+    }
+
+    /// Loads a URDF file and takes the serial chain from `base_link` to `tip_link`.
+    ///
+    /// Raises:
+    ///     MissingFileError: the file does not exist.
+    ///     FileFormatError: the file is not a valid URDF document.
+    ///     InputError: a link is unknown, or the two links do not bound a chain.
+    ///     ModelError: the URDF describes an invalid model (limits, inertias, joint types).
+    #[staticmethod]
+    fn from_urdf(path: std::path::PathBuf, base_link: &str, tip_link: &str) -> PyResult<Self> {
+        guard(|| {
+            let text = std::fs::read_to_string(&path).map_err(|e| {
+                io_error(
+                    &path,
+                    &e,
+                    format!("cannot read URDF file {}: {e}", path.display()),
+                )
+            })?;
+            let robot =
+                Robot::from_urdf_file(&path, base_link, tip_link).map_err(kinematics_error)?;
+            Ok(Arm::from_robot(
+                robot,
+                ArmSource::Urdf {
+                    text,
+                    path: Some(path.display().to_string()),
+                    base_link: base_link.to_owned(),
+                    tip_link: tip_link.to_owned(),
+                },
+            ))
+        })
+    }
+
+    /// Parses URDF text and takes the serial chain from `base_link` to `tip_link`.
+    #[staticmethod]
+    fn from_urdf_string(urdf: &str, base_link: &str, tip_link: &str) -> PyResult<Self> {
+        guard(|| {
+            let robot =
+                Robot::from_urdf_str(urdf, base_link, tip_link).map_err(kinematics_error)?;
+            Ok(Arm::from_robot(
+                robot,
+                ArmSource::Urdf {
+                    text: urdf.to_owned(),
+                    path: None,
+                    base_link: base_link.to_owned(),
+                    tip_link: tip_link.to_owned(),
+                },
+            ))
+        })
+    }
+
+    /// Number of actuated joints.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.robot.dof()
+    }
+
+    /// Robot name from the URDF.
+    #[getter]
+    fn name(&self) -> &str {
+        self.robot.name()
+    }
+
+    /// Base link name (the frame called "base").
+    #[getter]
+    fn base_link(&self) -> &str {
+        self.robot.base_link()
+    }
+
+    /// Tip link name (the frame called "hand").
+    #[getter]
+    fn tip_link(&self) -> &str {
+        self.robot.tip_link()
+    }
+
+    /// Names of the actuated joints, from the base.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.robot.joints().iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// Lower position limits, rad (or m); -inf for continuous joints.
+    #[getter]
+    fn lower_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.limits(py, |l| l.lower)
+    }
+
+    /// Upper position limits, rad (or m); +inf for continuous joints.
+    #[getter]
+    fn upper_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.limits(py, |l| l.upper)
+    }
+
+    /// Velocity limits, rad/s (or m/s); +inf where the URDF gives none.
+    #[getter]
+    fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.limits(py, |l| l.velocity)
+    }
+
+    /// Effort limits, N m (or N); +inf where the URDF gives none.
+    #[getter]
+    fn effort_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.limits(py, |l| l.effort)
+    }
+
+    /// Gravity in the base frame, m/s^2.
+    #[getter]
+    fn gravity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let g = self.robot.gravity();
+        vec_out(py, g.as_slice())
+    }
+
+    /// Forward kinematics: the 4x4 homogeneous pose of the hand frame in the base frame.
+    ///
+    /// Raises:
+    ///     InputError: `q` is not a float64 vector of `dof` finite values.
+    fn forward<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        guard(|| {
+            let q = self.joint_arg("q", q)?;
+            let pose = self
+                .robot
+                .forward(&q, &mut self.ws)
+                .map_err(kinematics_error)?;
+            let m = pose.to_homogeneous();
+            Ok(matrix_out(py, 4, 4, |r, c| m[(r, c)]))
+        })
+    }
+
+    /// The geometric Jacobian of the hand origin, 6 x dof, linear rows first:
+    /// [v; omega] = J(q) qd, expressed in the `frame` ("base" or "hand") axes.
+    #[pyo3(signature = (q, frame = "base"))]
+    fn jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        guard(|| {
+            let frame = parse_frame(frame)?;
+            let q = self.joint_arg("q", q)?;
+            let j = self
+                .robot
+                .jacobian(&q, frame, &mut self.ws)
+                .map_err(kinematics_error)?;
+            Ok(matrix_out(py, 6, j.ncols(), |r, c| j[(r, c)]))
+        })
+    }
+
+    /// Gravity torques g(q), N m: the joint torques that hold the arm still.
+    fn gravity_torques<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| {
+            let q = self.joint_arg("q", q)?;
+            let mut out = Buf::new(self.robot.dof());
+            self.robot
+                .gravity_torques(&q, &mut self.ws, &mut out)
+                .map_err(kinematics_error)?;
+            Ok(vec_out(py, &out))
+        })
+    }
+
+    /// Inverse dynamics (recursive Newton-Euler): tau = M(q) qdd + C(q, qd) qd + g(q), N m.
+    fn inverse_dynamics<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| {
+            let q = self.joint_arg("q", q)?;
+            let qd = self.joint_arg("qd", qd)?;
+            let qdd = self.joint_arg("qdd", qdd)?;
+            let mut out = Buf::new(self.robot.dof());
+            self.robot
+                .inverse_dynamics(&q, &qd, &qdd, &mut self.ws, &mut out)
+                .map_err(kinematics_error)?;
+            Ok(vec_out(py, &out))
+        })
+    }
+
+    /// The wrench F = [f; tau] at the hand origin that produces the generalised joint torques
+    /// `tau`, i.e. the (damped) least-squares solution of tau = J(q)^T F (the paper's eqs. 9-10),
+    /// in the `frame` ("hand" or "base") axes.
+    ///
+    /// `tau` is passed straight through: give it the *external* joint torques (for sensed
+    /// torques, tau_ext = tau_bias - tau_s; the controller does this for you). Near singularities
+    /// the inverse is damped (Nakamura-Hanafusa) so the result stays bounded.
+    #[pyo3(signature = (q, tau, frame = "hand"))]
+    fn wrench_from_torques<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| {
+            let frame = parse_frame(frame)?;
+            let q = self.joint_arg("q", q)?;
+            let tau = self.joint_arg("tau", tau)?;
+            let est = self
+                .robot
+                .wrench_from_torques(&q, &tau, &Damping::default(), &mut self.ws)
+                .map_err(kinematics_error)?;
+            let w = match frame {
+                Frame::Base => est.base,
+                Frame::Hand => est.hand,
+            };
+            Ok(vec_out(py, w.as_slice()))
+        })
+    }
+
+    /// Joint velocities (rad/s) that realise the hand twist [v; omega] (m/s, rad/s, about the
+    /// hand origin, in the `frame` axes), by the damped least-squares inverse of J.
+    #[pyo3(signature = (q, twist, frame = "hand"))]
+    fn joint_velocities_from_twist<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        twist: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| {
+            let frame = parse_frame(frame)?;
+            let q = self.joint_arg("q", q)?;
+            let mut v = [0.0; 6];
+            read_into("twist", twist, &mut v)?;
+            let mut out = Buf::new(self.robot.dof());
+            self.robot
+                .joint_velocities_from_twist(
+                    &q,
+                    &Vector6::from(v),
+                    frame,
+                    &Damping::default(),
+                    &mut self.ws,
+                    &mut out,
+                )
+                .map_err(kinematics_error)?;
+            Ok(vec_out(py, &out))
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        match &self.source {
+            ArmSource::Mico => "Arm.mico()".to_owned(),
+            ArmSource::Urdf {
+                path: Some(path),
+                base_link,
+                tip_link,
+                ..
+            } => format!("Arm.from_urdf({path:?}, base_link={base_link:?}, tip_link={tip_link:?})"),
+            ArmSource::Urdf {
+                text,
+                base_link,
+                tip_link,
+                ..
+            } => format!(
+                "Arm.from_urdf_string(<{} characters>, base_link={base_link:?}, tip_link={tip_link:?})",
+                text.len()
+            ),
+        }
+    }
+
+    /// Pickle support: rebuilds the arm from its URDF text (or as the bundled Mico).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let cls = slf.get_type();
+        let this = slf.borrow();
+        match &this.source {
+            ArmSource::Mico => PyTuple::new(py, [cls.into_any(), PyTuple::empty(py).into_any()]),
+            ArmSource::Urdf {
+                text,
+                base_link,
+                tip_link,
+                ..
+            } => {
+                let args = (text.as_str(), base_link.as_str(), tip_link.as_str())
+                    .into_pyobject(py)?
+                    .into_any();
+                PyTuple::new(py, [cls.into_any(), args])
+            }
+        }
+    }
+}
+
+impl Arm {
+    fn limits<'py>(
+        &self,
+        py: Python<'py>,
+        f: impl Fn(&tg_kinematics::JointLimits) -> f64,
+    ) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self.robot.joints().iter().map(|j| f(&j.limits)).collect();
+        vec_out(py, &v)
+    }
+}

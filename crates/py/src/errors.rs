@@ -1,0 +1,88 @@
+//! The one place where Rust errors become Python exceptions, and where panics are stopped.
+//!
+//! The exception classes live in `tactile_grasp/exceptions.py` (a class with two bases such as
+//! `InputError(TactileGraspError, ValueError)` cannot be declared with `create_exception!`); they
+//! are imported here once, lazily, by `import_exception!`. Each Rust error type of the workspace
+//! has exactly one mapping function below.
+
+use std::any::Any;
+use std::io;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+use pyo3::prelude::*;
+use tg_kinematics::KinematicsError;
+
+pyo3::import_exception!(tactile_grasp.exceptions, TactileGraspError);
+pyo3::import_exception!(tactile_grasp.exceptions, InputError);
+pyo3::import_exception!(tactile_grasp.exceptions, ModelError);
+pyo3::import_exception!(tactile_grasp.exceptions, FileFormatError);
+pyo3::import_exception!(tactile_grasp.exceptions, FileError);
+pyo3::import_exception!(tactile_grasp.exceptions, MissingFileError);
+pyo3::import_exception!(tactile_grasp.exceptions, SimulationError);
+pyo3::import_exception!(tactile_grasp.exceptions, PanicError);
+
+/// Runs a binding body and turns a Rust panic into `PanicError`, so that pyo3's
+/// `PanicException` (a `BaseException`, which `except Exception` misses) never reaches Python.
+/// `catch_unwind` costs nothing on the path that does not panic.
+pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(result) => result,
+        Err(payload) => Err(PanicError::new_err(format!(
+            "internal error (a Rust panic, please report it): {}",
+            panic_message(payload.as_ref())
+        ))),
+    }
+}
+
+fn panic_message(payload: &(dyn Any + Send)) -> &str {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        s
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s
+    } else {
+        "(no message)"
+    }
+}
+
+/// An `InputError` naming the argument.
+pub(crate) fn input_error(message: impl Into<String>) -> PyErr {
+    InputError::new_err(message.into())
+}
+
+/// An I/O failure on `path`: `MissingFileError` (also a `FileNotFoundError`) when the file does
+/// not exist, else `FileError` (an `OSError`), with `errno`, `strerror` and `filename` set.
+pub(crate) fn io_error(path: &Path, source: &io::Error, message: String) -> PyErr {
+    let errno = source.raw_os_error().unwrap_or(0);
+    let filename = path.display().to_string();
+    if source.kind() == io::ErrorKind::NotFound {
+        MissingFileError::new_err((errno, message, filename))
+    } else {
+        FileError::new_err((errno, message, filename))
+    }
+}
+
+/// The mapping of the kinematics crate's errors.
+pub(crate) fn kinematics_error(e: KinematicsError) -> PyErr {
+    let message = e.to_string();
+    match &e {
+        KinematicsError::Io { path, source } => io_error(path, source, message),
+        KinematicsError::MalformedUrdf { .. } => FileFormatError::new_err(message),
+        // Link names are arguments of `Arm.from_urdf`.
+        KinematicsError::UnknownLink { .. } | KinematicsError::NotAChain { .. } => {
+            InputError::new_err(message)
+        }
+        KinematicsError::DimensionMismatch { .. } | KinematicsError::NonFiniteInput { .. } => {
+            InputError::new_err(message)
+        }
+        KinematicsError::InvalidTree { .. }
+        | KinematicsError::UnsupportedJoint { .. }
+        | KinematicsError::InvalidAxis { .. }
+        | KinematicsError::InvalidLimits { .. }
+        | KinematicsError::InvalidMass { .. }
+        | KinematicsError::InvalidInertia { .. }
+        | KinematicsError::NonFiniteModel { .. }
+        | KinematicsError::IkNotConverged { .. } => ModelError::new_err(message),
+        _ => TactileGraspError::new_err(message),
+    }
+}
