@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-use serde_json::Value;
+use serde::de::{DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
 use crate::error::RecorderError;
 use crate::topics;
@@ -111,7 +111,32 @@ pub struct Columns {
     numeric: Vec<Vec<f64>>,
     text_names: Vec<String>,
     text: Vec<Vec<String>>,
-    index: HashMap<String, Slot>,
+    index: HashMap<String, Slot, BuildFnv>,
+}
+
+/// FNV-1a: the column index is looked up once per leaf of every message, with short keys, where
+/// SipHash's DoS resistance buys nothing.
+#[derive(Debug, Clone, Copy, Default)]
+struct BuildFnv;
+
+struct Fnv(u64);
+
+impl std::hash::BuildHasher for BuildFnv {
+    type Hasher = Fnv;
+    fn build_hasher(&self) -> Fnv {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl std::hash::Hasher for Fnv {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -167,10 +192,9 @@ impl Columns {
         &self.text_names
     }
 
-    fn push(&mut self, t_ns: u64, msg: &Value) {
+    fn push(&mut self, t_ns: u64, json: &[u8]) -> serde_json::Result<()> {
         let row = self.t_ns.len();
-        let mut path = String::new();
-        flatten(msg, &mut path, &mut |p, leaf| {
+        let result = flatten_json(json, &mut |p, leaf| {
             let slot = match self.index.get(p) {
                 Some(s) => *s,
                 None => {
@@ -201,17 +225,22 @@ impl Columns {
                 _ => {}
             }
         });
+        // Fill what this message lacks; after a syntax error, also what it had (the row is
+        // dropped by the caller's error anyway, but the columns stay rectangular).
         for c in &mut self.numeric {
+            c.truncate(row + usize::from(result.is_ok()));
             if c.len() == row {
                 c.push(f64::NAN);
             }
         }
         for c in &mut self.text {
+            c.truncate(row + usize::from(result.is_ok()));
             if c.len() == row {
                 c.push(String::new());
             }
         }
         self.t_ns.push(t_ns);
+        result
     }
 }
 
@@ -220,35 +249,122 @@ enum Leaf<'a> {
     Text(&'a str),
 }
 
-fn flatten<'a>(v: &'a Value, path: &mut String, sink: &mut impl FnMut(&str, Leaf<'a>)) {
-    match v {
-        Value::Object(map) => {
-            for (k, v) in map {
-                if k == "timestamp" {
-                    continue;
-                }
-                let len = path.len();
-                if len > 0 {
-                    path.push('.');
-                }
-                path.push_str(k);
-                flatten(v, path, sink);
-                path.truncate(len);
-            }
-        }
-        Value::Array(items) => {
-            for (i, v) in items.iter().enumerate() {
-                let len = path.len();
-                let _ = write!(path, "[{i}]");
-                flatten(v, path, sink);
-                path.truncate(len);
-            }
-        }
-        Value::Number(n) => sink(path, Leaf::Number(n.as_f64().unwrap_or(f64::NAN))),
-        Value::Bool(b) => sink(path, Leaf::Number(if *b { 1.0 } else { 0.0 })),
-        Value::Null => sink(path, Leaf::Number(f64::NAN)),
-        Value::String(s) => sink(path, Leaf::Text(s)),
+/// Walks one JSON document and hands every leaf to `sink` with its path, without building a
+/// `serde_json::Value` (that tree of maps and strings cost three quarters of the read time).
+struct Flatten<'p, 's, F> {
+    path: &'p mut String,
+    sink: &'s mut F,
+}
+
+impl<'de, F: FnMut(&str, Leaf<'_>)> DeserializeSeed<'de> for Flatten<'_, '_, F> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
     }
+}
+
+impl<'de, F: FnMut(&str, Leaf<'_>)> Visitor<'de> for Flatten<'_, '_, F> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<(), E> {
+        (self.sink)(self.path, Leaf::Number(if v { 1.0 } else { 0.0 }));
+        Ok(())
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<(), E> {
+        (self.sink)(self.path, Leaf::Number(v as f64));
+        Ok(())
+    }
+    fn visit_u64<E>(self, v: u64) -> Result<(), E> {
+        (self.sink)(self.path, Leaf::Number(v as f64));
+        Ok(())
+    }
+    fn visit_f64<E>(self, v: f64) -> Result<(), E> {
+        (self.sink)(self.path, Leaf::Number(v));
+        Ok(())
+    }
+    fn visit_str<E>(self, v: &str) -> Result<(), E> {
+        (self.sink)(self.path, Leaf::Text(v));
+        Ok(())
+    }
+    fn visit_unit<E>(self) -> Result<(), E> {
+        (self.sink)(self.path, Leaf::Number(f64::NAN));
+        Ok(())
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let Flatten { path, sink } = self;
+        let len = path.len();
+        for i in 0.. {
+            let _ = write!(path, "[{i}]");
+            let more = seq.next_element_seed(Flatten {
+                path: &mut *path,
+                sink: &mut *sink,
+            })?;
+            path.truncate(len);
+            if more.is_none() {
+                break;
+            }
+        }
+        Ok(())
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        let Flatten { path, sink } = self;
+        let len = path.len();
+        loop {
+            if len > 0 {
+                path.push('.');
+            }
+            let key_start = path.len();
+            if map.next_key_seed(Key(&mut *path))?.is_none() {
+                path.truncate(len);
+                return Ok(());
+            }
+            if &path[key_start..] == "timestamp" {
+                map.next_value::<IgnoredAny>()?;
+            } else {
+                map.next_value_seed(Flatten {
+                    path: &mut *path,
+                    sink: &mut *sink,
+                })?;
+            }
+            path.truncate(len);
+        }
+    }
+}
+
+/// Appends a map key to the path.
+struct Key<'p>(&'p mut String);
+
+impl<'de> DeserializeSeed<'de> for Key<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for Key<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a string key")
+    }
+    fn visit_str<E>(self, v: &str) -> Result<(), E> {
+        self.0.push_str(v);
+        Ok(())
+    }
+}
+
+/// Flattens one JSON message into `sink`.
+fn flatten_json(data: &[u8], sink: &mut impl FnMut(&str, Leaf<'_>)) -> serde_json::Result<()> {
+    let mut de = serde_json::Deserializer::from_slice(data);
+    let mut path = String::with_capacity(64);
+    Flatten {
+        path: &mut path,
+        sink,
+    }
+    .deserialize(&mut de)?;
+    de.end()
 }
 
 impl Recording {
@@ -331,9 +447,9 @@ impl Recording {
                     "  TRUNCATED after {} bytes{}: {}",
                     t.bytes_read,
                     if t.after_data_end {
-                        " (after the data section: no message lost)"
+                        " (in the summary: no message lost)"
                     } else {
-                        ""
+                        " (the writer did not finish: killed or crashed; `mcap recover` rewrites it)"
                     },
                     t.reason
                 );
@@ -491,14 +607,14 @@ pub fn read_recording_with(
                     Some((a, b)) => (a.min(t), b.max(t)),
                 });
                 if d.info.decoded {
-                    let v: Value =
-                        serde_json::from_slice(&data).map_err(|source| RecorderError::Decode {
+                    d.columns
+                        .push(t, &data)
+                        .map_err(|source| RecorderError::Decode {
                             path: path.clone(),
                             topic: topic.clone(),
                             log_time_ns: t,
                             source,
                         })?;
-                    d.columns.push(t, &v);
                 }
             }
             Record::Metadata(m) => {
@@ -663,5 +779,62 @@ impl FreeMotionColumns {
             }
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_stay_rectangular_when_fields_come_and_go() {
+        let mut c = Columns::default();
+        c.push(
+            0,
+            br#"{"timestamp":{"sec":0,"nsec":0},"a":1,"s":"x","v":[1.5,null]}"#,
+        )
+        .unwrap();
+        c.push(1, br#"{"b":{"c":true},"v":[2.5,3.5,4.5]}"#).unwrap();
+        c.push(2, br#"{"a":"not a number","s":7,"n":{"k":{"x":-2}}}"#)
+            .unwrap();
+        assert_eq!(c.t_ns(), &[0, 1, 2]);
+        let nan_eq = |a: &[f64], b: &[f64]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+        };
+        let n = f64::NAN;
+        assert!(
+            nan_eq(c.get("a").unwrap(), &[1.0, n, n]),
+            "a keeps its numeric kind"
+        );
+        assert_eq!(c.text("s").unwrap(), &["x", "", ""]);
+        assert!(nan_eq(c.get("v[0]").unwrap(), &[1.5, 2.5, n]));
+        assert!(nan_eq(c.get("v[1]").unwrap(), &[n, 3.5, n]), "null is NaN");
+        assert!(nan_eq(c.get("v[2]").unwrap(), &[n, 4.5, n]));
+        assert!(
+            nan_eq(c.get("b.c").unwrap(), &[n, 1.0, n]),
+            "booleans are 0/1"
+        );
+        assert!(nan_eq(c.get("n.k.x").unwrap(), &[n, n, -2.0]));
+        assert!(
+            c.get("timestamp.sec").is_none(),
+            "timestamps are the log time"
+        );
+        assert_eq!(
+            c.numeric_names(),
+            &["a", "v[0]", "v[1]", "b.c", "v[2]", "n.k.x"]
+        );
+    }
+
+    #[test]
+    fn a_syntax_error_leaves_the_columns_rectangular() {
+        let mut c = Columns::default();
+        c.push(0, br#"{"a":1,"b":2}"#).unwrap();
+        assert!(c.push(1, br#"{"a":3,"b":"#).is_err());
+        assert_eq!(c.len(), 2);
+        assert_eq!(c.get("a").unwrap().len(), 2);
+        assert!(c.get("a").unwrap()[1].is_nan());
     }
 }

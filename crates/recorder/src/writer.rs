@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{Receiver, RecvTimeoutError, SendTimeoutError, Sender, TrySendError};
+use crossbeam_channel::{Receiver, SendTimeoutError, Sender, TryRecvError, TrySendError};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
 
@@ -700,14 +700,17 @@ impl Logger {
         rx: Receiver<Payload>,
         flush_interval_wall: Duration,
     ) -> Result<RecordingStats, RecorderError> {
+        // Poll and sleep rather than block on the channel: a blocked receiver makes every
+        // send on the control thread pay a futex wake-up (a syscall, microseconds), a polling
+        // one costs the sender a few atomic operations. The 1 ms sleep only delays writing.
+        const IDLE: Duration = Duration::from_millis(1);
         loop {
-            match rx.recv_deadline(self.last_flush_wall + flush_interval_wall) {
+            match rx.try_recv() {
                 Ok(p) => self.handle(p)?,
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => break,
+                Err(TryRecvError::Empty) => std::thread::sleep(IDLE),
+                Err(TryRecvError::Disconnected) => break,
             }
-            let now = Instant::now();
-            if now >= self.last_flush_wall + flush_interval_wall {
+            if Instant::now() >= self.last_flush_wall + flush_interval_wall {
                 self.flush()?;
             }
         }

@@ -570,3 +570,58 @@ fn read_options_skip_decoding_but_keep_counts() {
     }
     std::fs::remove_file(&path).ok();
 }
+
+#[test]
+fn foreign_channels_are_counted_and_bad_json_is_named() {
+    use std::collections::BTreeMap;
+    let path = temp_path("foreign");
+    {
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut w = mcap::WriteOptions::new().create(file).unwrap();
+        let proto = w.add_schema("pkg.Thing", "protobuf", b"\x00").unwrap();
+        let json = w.add_schema("pkg.Json", "jsonschema", b"{}").unwrap();
+        let a = w
+            .add_channel(proto, "/proto", "protobuf", &BTreeMap::new())
+            .unwrap();
+        let b = w
+            .add_channel(json, "/broken", "json", &BTreeMap::new())
+            .unwrap();
+        for (i, (ch, data)) in [(a, &b"\x08\x01"[..]), (b, &b"{\"x\": 1"[..])]
+            .into_iter()
+            .enumerate()
+        {
+            let h = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: 1,
+                log_time: 5 + i as u64,
+                publish_time: 5,
+            };
+            w.write_to_known_channel(&h, data).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let e = read_recording(&path).unwrap_err();
+    assert!(
+        matches!(&e, RecorderError::Decode { topic, log_time_ns: 6, .. } if topic == "/broken"),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("foreign") && e.to_string().contains("/broken"),
+        "{e}"
+    );
+    let run = read_recording_with(
+        &path,
+        &ReadOptions {
+            decode: true,
+            topics: Some(vec!["/proto".into()]),
+        },
+    )
+    .unwrap();
+    let p = &run.topics["/proto"];
+    assert_eq!(
+        (p.info.count, p.info.decoded, p.info.schema_name.as_str()),
+        (1, false, "pkg.Thing")
+    );
+    assert_eq!(run.topics["/broken"].info.count, 1);
+    std::fs::remove_file(&path).ok();
+}
