@@ -679,6 +679,24 @@ impl FreeMotionColumns {
     /// [`RecorderError::MissingTopic`] without `/joint_states`; [`RecorderError::BadTopic`]
     /// naming the field when positions or velocities are missing, no torque is available, or the
     /// two topics' times differ.
+    ///
+    /// ```
+    /// use tg_recorder::*;
+    /// let path = std::env::temp_dir().join(format!("tg_recorder_fm_{}.mcap", std::process::id()));
+    /// let mut rec = Recorder::builder(["j1", "j2"]).create(&path)?;
+    /// for k in 0..3u64 {
+    ///     let q = [0.1 * k as f64, 0.2];
+    ///     rec.record_joint_states(&JointStatesSample::new(k * 1_000_000, &q, &[0.5, -0.5], &[1.0, 2.0])?)?;
+    /// }
+    /// rec.finish()?;
+    /// let only_joints = ReadOptions { decode: true, topics: Some(vec![topics::JOINT_STATES.into()]) };
+    /// let data = FreeMotionColumns::from_recording(&read_recording_with(&path, &only_joints)?)?;
+    /// assert_eq!((data.dof(), data.len()), (2, 3));
+    /// assert_eq!(&data.q[2..4], &[0.1, 0.2]); // row 1, row-major
+    /// assert_eq!(data.t[2], 0.002);
+    /// # std::fs::remove_file(&path).ok();
+    /// # Ok::<(), RecorderError>(())
+    /// ```
     pub fn from_recording(rec: &Recording) -> Result<Self, RecorderError> {
         let js = rec.require(topics::JOINT_STATES)?;
         let bad = |topic: &str, message: String| RecorderError::BadTopic {

@@ -515,6 +515,12 @@ fn bad_input_gives_typed_errors() {
     assert!(matches!(e, RecorderError::Config { .. }), "{e}");
     let e = Recorder::builder(["a", "a"]).create(&path).unwrap_err();
     assert!(e.to_string().contains("'a' given twice"), "{e}");
+    // A full disk: the header cannot be written, and the error names the file.
+    let e = Recorder::builder(["a"]).create("/dev/full").unwrap_err();
+    assert!(
+        matches!(e, RecorderError::Write { .. }) && e.to_string().contains("/dev/full"),
+        "{e}"
+    );
     let e = Recorder::builder(["a"])
         .create("/nonexistent-dir/x.mcap")
         .unwrap_err();
