@@ -1,5 +1,7 @@
 //! The interface every bias model offers to the controller, called once per control tick.
 
+use crate::error::{check_input, check_len, CalibrationError};
+
 /// A model of the joint torque sensors' motion bias: tau_bias(q, qd) for all joints, so that
 /// the interaction torque is tau_int = tau_s - tau_bias.
 ///
@@ -19,6 +21,27 @@ pub trait BiasModel: Send + std::fmt::Debug {
 
     /// A short stable name of the model kind ("none", "model-based", "paper-mlp", "full-state-mlp").
     fn kind_name(&self) -> &'static str;
+
+    /// [`BiasModel::predict`] with the caller's checks done here: `q` and `qd` must have
+    /// [`BiasModel::dof`] finite values and `tau_bias` that length. For callers outside the
+    /// control loop (Python, tools); the loop validates its inputs once and calls `predict`.
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] or [`CalibrationError::NonFiniteData`] naming
+    /// the argument.
+    fn predict_checked(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_bias: &mut [f64],
+    ) -> Result<(), CalibrationError> {
+        let n = self.dof();
+        check_input("q", q, n)?;
+        check_input("qd", qd, n)?;
+        check_len("tau_bias", tau_bias, n)?;
+        self.predict(q, qd, tau_bias);
+        Ok(())
+    }
 }
 
 /// No calibration at all: tau_bias = 0. The raw sensor torques reach the estimator.
@@ -31,6 +54,12 @@ impl NoBias {
     /// A zero bias for `dof` joints whose raw residual is assumed to have `residual_std` (N m).
     pub fn new(residual_std: Vec<f64>) -> Self {
         NoBias { residual_std }
+    }
+}
+
+impl NoBias {
+    pub(crate) fn set_residual_std(&mut self, residual_std: Vec<f64>) {
+        self.residual_std = residual_std;
     }
 }
 

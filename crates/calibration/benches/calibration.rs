@@ -1,0 +1,140 @@
+//! Criterion benchmarks of the calibration crate: per-tick inference of every bias model kind
+//! and training throughput (time per optimiser step at batch 20, samples per second per epoch).
+//!
+//! `cargo bench -p tg-calibration --bench calibration -- --warm-up-time 1 --measurement-time 3`
+//! Results and the comparison with the PyTorch figures are in `docs/perf/calibration.md`.
+
+use std::hint::black_box;
+use std::ops::ControlFlow;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_calibration::{
+    set_avx2_enabled, train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, Optimizer,
+    TrainConfig, Trainer,
+};
+use tg_kinematics::Robot;
+
+fn data(samples: usize) -> (Robot, FreeMotionDataset, FreeMotionDataset) {
+    let robot = Robot::mico();
+    let all = free_motion(&robot, &SyntheticBias::mico_like(), samples, 0.01, 11).unwrap();
+    let (tr, va) = all.split(0.2, 100, 1).unwrap();
+    (robot, tr, va)
+}
+
+fn inference(c: &mut Criterion) {
+    let (robot, tr, va) = data(2000);
+    let cfg = TrainConfig {
+        epochs: 2,
+        ..TrainConfig::default()
+    };
+    let mut group = c.benchmark_group("inference-6-joint-tick");
+    for kind in BiasKind::ALL {
+        let (mut model, _): (AnyBiasModel, _) =
+            train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+        let mut out = [0.0; 6];
+        let mut k = 0;
+        group.bench_function(kind.name(), |b| {
+            b.iter(|| {
+                k = (k + 1) % va.len();
+                model.predict(black_box(va.q_row(k)), black_box(va.qd_row(k)), &mut out);
+                black_box(out[0])
+            })
+        });
+    }
+    group.finish();
+}
+
+/// One optimiser step at batch 20 for a network of the given widths.
+fn step_bench(c: &mut Criterion, group: &str, name: &str, sizes: &[usize]) {
+    let mut mlp = Mlp::new(sizes, 1).unwrap();
+    let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
+    let x: Vec<f64> = (0..20 * ni)
+        .map(|k| ((k * 7919) % 1000) as f64 / 500.0 - 1.0)
+        .collect();
+    let y: Vec<f64> = (0..20 * no)
+        .map(|k| ((k * 104_729) % 1000) as f64 / 500.0 - 1.0)
+        .collect();
+    let mut trainer = Trainer::new(&mlp, Optimizer::default(), 20, 1).unwrap();
+    let mut g = c.benchmark_group(group);
+    g.throughput(Throughput::Elements(20));
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            black_box(
+                trainer
+                    .step(&mut mlp, black_box(&x), black_box(&y))
+                    .unwrap(),
+            )
+        })
+    });
+    g.finish();
+}
+
+fn training_steps(c: &mut Criterion) {
+    step_bench(
+        c,
+        "train-step-batch20",
+        "paper-joint-2-32-32-1",
+        &[2, 32, 32, 1],
+    );
+    step_bench(
+        c,
+        "train-step-batch20",
+        "full-state-18-64-64-6",
+        &[18, 64, 64, 6],
+    );
+    // The PyTorch peer's network (performance-peers.md section 5), for a like-for-like ratio.
+    step_bench(
+        c,
+        "train-step-batch20",
+        "peer-12-128-128-6",
+        &[12, 128, 128, 6],
+    );
+    set_avx2_enabled(false);
+    step_bench(
+        c,
+        "train-step-batch20-no-avx2",
+        "peer-12-128-128-6",
+        &[12, 128, 128, 6],
+    );
+    step_bench(
+        c,
+        "train-step-batch20-no-avx2",
+        "paper-joint-2-32-32-1",
+        &[2, 32, 32, 1],
+    );
+    set_avx2_enabled(true);
+}
+
+/// Whole epochs of the paper setup (6 joint networks, batch 20) through the public `train`.
+fn training_epochs(c: &mut Criterion) {
+    let (robot, tr, va) = data(12_500);
+    let mut g = c.benchmark_group("train-epoch");
+    g.sample_size(10);
+    for kind in [
+        BiasKind::PaperMlp,
+        BiasKind::FullStateMlp,
+        BiasKind::ModelBased,
+    ] {
+        let cfg = TrainConfig {
+            epochs: 1,
+            ..TrainConfig::default()
+        };
+        g.throughput(Throughput::Elements(tr.len() as u64));
+        g.bench_function(format!("{}-{}-samples", kind.name(), tr.len()), |b| {
+            b.iter(|| {
+                train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+                    ControlFlow::Continue(())
+                })
+                .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, inference, training_steps, training_epochs);
+criterion_main!(benches);

@@ -1,0 +1,556 @@
+//! Free-motion data sets: samples of (t, q, qd, tau_s) recorded without contact.
+
+use std::fmt::Write as _;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::CalibrationError;
+use crate::rng;
+
+/// Samples of a free (contact-free) motion: time t (s), joint angles q (rad), velocities qd
+/// (rad/s) and sensed torques tau_s (N m), all row-major `[len, dof]` f64 buffers.
+///
+/// In free motion the whole sensed torque is bias, so the data set is what the bias models are
+/// fitted to and evaluated on. The constructor checks lengths and finiteness once, so every
+/// consumer can trust the buffers.
+///
+/// CSV files have the header `t,q1..qn,qd1..qn,tau1..taun` (any column order), one sample per
+/// line, and are read with [`FreeMotionDataset::load_csv`].
+///
+/// ```
+/// use tg_calibration::FreeMotionDataset;
+/// let data = FreeMotionDataset::from_columns(
+///     2,
+///     vec![0.0, 0.001],
+///     vec![0.1, 0.2, 0.11, 0.2],
+///     vec![10.0, 0.0, 10.0, 0.0],
+///     vec![0.5, -1.0, 0.51, -1.0],
+/// ).unwrap();
+/// assert_eq!((data.len(), data.dof()), (2, 2));
+/// assert_eq!(data.q_row(1), &[0.11, 0.2]);
+/// let mut csv = Vec::new();
+/// data.write_csv(&mut csv).unwrap();
+/// assert!(String::from_utf8(csv).unwrap().starts_with("t,q1,q2,qd1,qd2,tau1,tau2\n"));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct FreeMotionDataset {
+    dof: usize,
+    t: Vec<f64>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tau: Vec<f64>,
+    joint_names: Option<Vec<String>>,
+}
+
+/// Summary statistics of one channel.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChannelStats {
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Mean.
+    pub mean: f64,
+    /// Population standard deviation.
+    pub std: f64,
+}
+
+/// Per-joint summary statistics of a data set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatasetSummary {
+    /// Number of samples.
+    pub samples: usize,
+    /// Number of joints.
+    pub dof: usize,
+    /// Last minus first time stamp, s.
+    pub duration: f64,
+    /// Joint angles per joint, rad.
+    pub q: Vec<ChannelStats>,
+    /// Joint velocities per joint, rad/s.
+    pub qd: Vec<ChannelStats>,
+    /// Sensed torques per joint, N m.
+    pub tau: Vec<ChannelStats>,
+    /// Fraction of samples per joint with |qd| below 0.01 rad/s (where the direction is
+    /// ill-defined).
+    pub standstill_fraction: Vec<f64>,
+}
+
+impl FreeMotionDataset {
+    /// Builds a data set from its buffers: `t` has `len` values, `q`, `qd` and `tau` are
+    /// row-major `[len, dof]` (sample k, joint j at `k * dof + j`). This is the constructor the
+    /// recorder uses for recordings.
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidConfig`] for `dof = 0`, [`CalibrationError::DimensionMismatch`]
+    /// for inconsistent lengths, [`CalibrationError::NonFiniteData`] naming the buffer, sample
+    /// and joint of the first NaN or infinity.
+    pub fn from_columns(
+        dof: usize,
+        t: Vec<f64>,
+        q: Vec<f64>,
+        qd: Vec<f64>,
+        tau: Vec<f64>,
+    ) -> Result<Self, CalibrationError> {
+        if dof == 0 {
+            return Err(CalibrationError::InvalidConfig {
+                field: "dof",
+                message: "a data set needs at least one joint".into(),
+            });
+        }
+        let len = t.len();
+        for (argument, buf) in [("q", &q), ("qd", &qd), ("tau", &tau)] {
+            if buf.len() != len * dof {
+                return Err(CalibrationError::DimensionMismatch {
+                    argument,
+                    expected: len * dof,
+                    actual: buf.len(),
+                });
+            }
+        }
+        if let Some(k) = t.iter().position(|v| !v.is_finite()) {
+            return Err(CalibrationError::NonFiniteData {
+                field: "t",
+                sample: k,
+                joint: 0,
+            });
+        }
+        for (field, buf) in [("q", &q), ("qd", &qd), ("tau", &tau)] {
+            if let Some(k) = buf.iter().position(|v| !v.is_finite()) {
+                return Err(CalibrationError::NonFiniteData {
+                    field,
+                    sample: k / dof,
+                    joint: k % dof,
+                });
+            }
+        }
+        Ok(FreeMotionDataset {
+            dof,
+            t,
+            q,
+            qd,
+            tau,
+            joint_names: None,
+        })
+    }
+
+    /// Attaches joint names (stored into trained model files).
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] when the number of names is not `dof`.
+    pub fn with_joint_names(mut self, names: Vec<String>) -> Result<Self, CalibrationError> {
+        if names.len() != self.dof {
+            return Err(CalibrationError::DimensionMismatch {
+                argument: "joint_names",
+                expected: self.dof,
+                actual: names.len(),
+            });
+        }
+        self.joint_names = Some(names);
+        Ok(self)
+    }
+
+    /// Joint names, when known.
+    pub fn joint_names(&self) -> Option<&[String]> {
+        self.joint_names.as_deref()
+    }
+
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.dof
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True without samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Time stamps, s.
+    pub fn t(&self) -> &[f64] {
+        &self.t
+    }
+
+    /// Joint angles, row-major `[len, dof]`, rad.
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Joint velocities, row-major `[len, dof]`, rad/s.
+    pub fn qd(&self) -> &[f64] {
+        &self.qd
+    }
+
+    /// Sensed torques, row-major `[len, dof]`, N m.
+    pub fn tau(&self) -> &[f64] {
+        &self.tau
+    }
+
+    /// Joint angles of sample `k`.
+    pub fn q_row(&self, k: usize) -> &[f64] {
+        &self.q[k * self.dof..(k + 1) * self.dof]
+    }
+
+    /// Joint velocities of sample `k`.
+    pub fn qd_row(&self, k: usize) -> &[f64] {
+        &self.qd[k * self.dof..(k + 1) * self.dof]
+    }
+
+    /// Sensed torques of sample `k`.
+    pub fn tau_row(&self, k: usize) -> &[f64] {
+        &self.tau[k * self.dof..(k + 1) * self.dof]
+    }
+
+    /// The samples at `indices`, in that order (indices may repeat).
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] for an index past the end.
+    pub fn select(&self, indices: &[usize]) -> Result<Self, CalibrationError> {
+        if let Some(&bad) = indices.iter().find(|&&k| k >= self.len()) {
+            return Err(CalibrationError::DimensionMismatch {
+                argument: "sample index",
+                expected: self.len(),
+                actual: bad,
+            });
+        }
+        let n = self.dof;
+        let gather = |buf: &[f64]| -> Vec<f64> {
+            let mut out = Vec::with_capacity(indices.len() * n);
+            for &k in indices {
+                out.extend_from_slice(&buf[k * n..(k + 1) * n]);
+            }
+            out
+        };
+        Ok(FreeMotionDataset {
+            dof: n,
+            t: indices.iter().map(|&k| self.t[k]).collect(),
+            q: gather(&self.q),
+            qd: gather(&self.qd),
+            tau: gather(&self.tau),
+            joint_names: self.joint_names.clone(),
+        })
+    }
+
+    /// Splits into (training, validation) sets with a seeded shuffle: `validation_fraction`
+    /// of the samples (rounded, at least one of each) go to validation.
+    ///
+    /// Consecutive samples of a 1 kHz recording are almost identical, so a per-sample split
+    /// lets the validation set leak into training. `block_len` > 1 shuffles contiguous blocks
+    /// of that many samples instead (for example 1000 = one second at 1 kHz); both sets keep
+    /// their samples in time order.
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidConfig`] for a fraction outside (0, 1) or `block_len = 0`,
+    /// [`CalibrationError::NotEnoughData`] for fewer than two blocks.
+    pub fn split(
+        &self,
+        validation_fraction: f64,
+        block_len: usize,
+        seed: u64,
+    ) -> Result<(Self, Self), CalibrationError> {
+        if !(validation_fraction > 0.0 && validation_fraction < 1.0) {
+            return Err(CalibrationError::InvalidConfig {
+                field: "validation_fraction",
+                message: format!("{validation_fraction} is not in (0, 1)"),
+            });
+        }
+        if block_len == 0 {
+            return Err(CalibrationError::InvalidConfig {
+                field: "block_len",
+                message: "must be at least 1".into(),
+            });
+        }
+        let blocks = self.len().div_ceil(block_len);
+        if blocks < 2 {
+            return Err(CalibrationError::NotEnoughData {
+                what: "train/validation split",
+                needed: 2 * block_len,
+                actual: self.len(),
+            });
+        }
+        let n_val = ((blocks as f64 * validation_fraction).round() as usize).clamp(1, blocks - 1);
+        let mut order: Vec<usize> = (0..blocks).collect();
+        rng::shuffle(&mut rng::generator(seed, 0x73706c74), &mut order);
+        let mut is_val = vec![false; blocks];
+        for &b in &order[..n_val] {
+            is_val[b] = true;
+        }
+        let (mut train, mut val) = (Vec::new(), Vec::new());
+        for k in 0..self.len() {
+            if is_val[k / block_len] {
+                val.push(k);
+            } else {
+                train.push(k);
+            }
+        }
+        Ok((self.select(&train)?, self.select(&val)?))
+    }
+
+    /// Per-joint summary statistics.
+    pub fn summary(&self) -> DatasetSummary {
+        let stats = |buf: &[f64]| -> Vec<ChannelStats> {
+            (0..self.dof)
+                .map(|j| {
+                    let mut s = ChannelStats {
+                        min: f64::INFINITY,
+                        max: f64::NEG_INFINITY,
+                        mean: 0.0,
+                        std: 0.0,
+                    };
+                    let mut m2 = 0.0;
+                    for (k, row) in buf.chunks_exact(self.dof).enumerate() {
+                        let v = row[j];
+                        s.min = s.min.min(v);
+                        s.max = s.max.max(v);
+                        let d = v - s.mean;
+                        s.mean += d / (k + 1) as f64;
+                        m2 += d * (v - s.mean);
+                    }
+                    if !self.is_empty() {
+                        s.std = (m2 / self.len() as f64).sqrt();
+                    } else {
+                        s.min = f64::NAN;
+                        s.max = f64::NAN;
+                        s.mean = f64::NAN;
+                        s.std = f64::NAN;
+                    }
+                    s
+                })
+                .collect()
+        };
+        let standstill_fraction = (0..self.dof)
+            .map(|j| {
+                let still = self
+                    .qd
+                    .chunks_exact(self.dof)
+                    .filter(|r| r[j].abs() < 0.01)
+                    .count();
+                still as f64 / self.len().max(1) as f64
+            })
+            .collect();
+        DatasetSummary {
+            samples: self.len(),
+            dof: self.dof,
+            duration: match (self.t.first(), self.t.last()) {
+                (Some(a), Some(b)) => b - a,
+                _ => 0.0,
+            },
+            q: stats(&self.q),
+            qd: stats(&self.qd),
+            tau: stats(&self.tau),
+            standstill_fraction,
+        }
+    }
+
+    /// The CSV header for `dof` joints: `t,q1..qn,qd1..qn,tau1..taun`.
+    pub fn csv_header(dof: usize) -> String {
+        let mut h = String::from("t");
+        for prefix in ["q", "qd", "tau"] {
+            for j in 1..=dof {
+                let _ = write!(h, ",{prefix}{j}");
+            }
+        }
+        h
+    }
+
+    /// Writes the data set as CSV. Numbers use Rust's shortest round-trip formatting, so
+    /// reading the file back gives bit-identical values.
+    ///
+    /// # Errors
+    /// Whatever the writer returns.
+    pub fn write_csv(&self, mut out: impl Write) -> std::io::Result<()> {
+        writeln!(out, "{}", Self::csv_header(self.dof))?;
+        let mut line = String::new();
+        for k in 0..self.len() {
+            line.clear();
+            let _ = write!(line, "{}", self.t[k]);
+            for buf in [self.q_row(k), self.qd_row(k), self.tau_row(k)] {
+                for v in buf {
+                    let _ = write!(line, ",{v}");
+                }
+            }
+            writeln!(out, "{line}")?;
+        }
+        Ok(())
+    }
+
+    /// Saves the data set as a CSV file.
+    ///
+    /// # Errors
+    /// [`CalibrationError::Io`] naming the file.
+    pub fn save_csv(&self, path: impl AsRef<Path>) -> Result<(), CalibrationError> {
+        let path = path.as_ref();
+        let io = |source| CalibrationError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = std::fs::File::create(path).map_err(io)?;
+        let mut w = std::io::BufWriter::new(file);
+        self.write_csv(&mut w).map_err(io)?;
+        w.flush().map_err(io)
+    }
+
+    /// Loads a CSV file (see [`FreeMotionDataset::read_csv`]).
+    ///
+    /// # Errors
+    /// [`CalibrationError::Io`] or [`CalibrationError::Csv`] naming the file, line and column.
+    pub fn load_csv(path: impl AsRef<Path>) -> Result<Self, CalibrationError> {
+        let path = path.as_ref();
+        let file = std::fs::File::open(path).map_err(|source| CalibrationError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::read_csv(file, path)
+    }
+
+    /// Reads CSV text with the header `t,q1..qn,qd1..qn,tau1..taun` in any column order; `n`
+    /// is inferred from the header. Blank lines are skipped; fields may carry surrounding
+    /// spaces. `source` names the input in errors.
+    ///
+    /// # Errors
+    /// [`CalibrationError::Csv`] naming `source`, the 1-based line and the column for: a
+    /// missing, duplicate or unknown header column, a row with the wrong number of fields, a
+    /// number that does not parse or is not finite. [`CalibrationError::Io`] for read errors.
+    pub fn read_csv(input: impl Read, source: impl AsRef<Path>) -> Result<Self, CalibrationError> {
+        let path: PathBuf = source.as_ref().to_path_buf();
+        let csv_err = |line: usize, column: String, message: String| CalibrationError::Csv {
+            path: path.clone(),
+            line,
+            column,
+            message,
+        };
+        let mut lines = BufReader::new(input).lines().enumerate();
+        let header = loop {
+            match lines.next() {
+                Some((_, Ok(l))) if l.trim().is_empty() => continue,
+                Some((i, Ok(l))) => break (i + 1, l),
+                Some((_, Err(source))) => return Err(CalibrationError::Io { path, source }),
+                None => return Err(csv_err(1, "1".into(), "empty file: no header".into())),
+            }
+        };
+        let (header_line, header) = header;
+        let names: Vec<String> = header
+            .trim_start_matches('\u{feff}')
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .collect();
+        // Column k of the file goes to (buffer, joint): 0 = t, 1 = q, 2 = qd, 3 = tau.
+        let dof = names
+            .iter()
+            .filter(|n| parse_name(n).is_some_and(|(b, _)| b == 1))
+            .count();
+        if dof == 0 {
+            return Err(csv_err(
+                header_line,
+                "q1".into(),
+                "header has no joint-angle column q1..qn".into(),
+            ));
+        }
+        let mut slot_of_col = Vec::with_capacity(names.len());
+        let mut seen = vec![false; 1 + 3 * dof];
+        for (k, name) in names.iter().enumerate() {
+            let slot = match parse_name(name) {
+                Some((0, _)) => 0,
+                Some((b, j)) if j >= 1 && j <= dof => 1 + (b - 1) * dof + (j - 1),
+                _ => {
+                    return Err(csv_err(
+                        header_line,
+                        format!("{}", k + 1),
+                        format!("unknown column '{name}' (expected t, q1..q{dof}, qd1..qd{dof}, tau1..tau{dof})"),
+                    ))
+                }
+            };
+            if seen[slot] {
+                return Err(csv_err(
+                    header_line,
+                    name.clone(),
+                    "duplicate column".into(),
+                ));
+            }
+            seen[slot] = true;
+            slot_of_col.push(slot);
+        }
+        if let Some(missing) = seen.iter().position(|s| !s) {
+            let name = match missing {
+                0 => "t".to_string(),
+                s => format!("{}{}", ["q", "qd", "tau"][(s - 1) / dof], (s - 1) % dof + 1),
+            };
+            return Err(csv_err(header_line, name, "missing column".into()));
+        }
+        let (mut t, mut q, mut qd, mut tau) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut row = vec![0.0; 1 + 3 * dof];
+        for (i, line) in lines {
+            let line_no = i + 1;
+            let line = line.map_err(|source| CalibrationError::Io {
+                path: path.clone(),
+                source,
+            })?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let mut count = 0;
+            for (k, field) in line.split(',').enumerate() {
+                count += 1;
+                let Some(&slot) = slot_of_col.get(k) else {
+                    continue;
+                };
+                let v: f64 = field.trim().parse().map_err(|_| {
+                    csv_err(
+                        line_no,
+                        names[k].clone(),
+                        format!("'{}' is not a number", field.trim()),
+                    )
+                })?;
+                if !v.is_finite() {
+                    return Err(csv_err(
+                        line_no,
+                        names[k].clone(),
+                        format!("'{}' is not finite", field.trim()),
+                    ));
+                }
+                row[slot] = v;
+            }
+            if count != names.len() {
+                let column = names
+                    .get(count)
+                    .cloned()
+                    .unwrap_or_else(|| format!("{}", count));
+                return Err(csv_err(
+                    line_no,
+                    column,
+                    format!("row has {count} fields, the header has {}", names.len()),
+                ));
+            }
+            t.push(row[0]);
+            q.extend_from_slice(&row[1..1 + dof]);
+            qd.extend_from_slice(&row[1 + dof..1 + 2 * dof]);
+            tau.extend_from_slice(&row[1 + 2 * dof..]);
+        }
+        Self::from_columns(dof, t, q, qd, tau)
+    }
+}
+
+/// `t` -> (0, 0), `q3` -> (1, 3), `qd3` -> (2, 3), `tau3` -> (3, 3).
+fn parse_name(name: &str) -> Option<(usize, usize)> {
+    if name == "t" {
+        return Some((0, 0));
+    }
+    let (buffer, digits) = if let Some(d) = name.strip_prefix("tau") {
+        (3, d)
+    } else if let Some(d) = name.strip_prefix("qd") {
+        (2, d)
+    } else if let Some(d) = name.strip_prefix('q') {
+        (1, d)
+    } else {
+        return None;
+    };
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok().map(|j| (buffer, j))
+}

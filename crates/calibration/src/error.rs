@@ -1,0 +1,249 @@
+//! The one error type of the calibration crate.
+
+use std::path::PathBuf;
+
+use tg_kinematics::KinematicsError;
+
+/// Everything that can go wrong when loading data or models, training or evaluating.
+///
+/// Every variant names its culprit: the file, line and column of a CSV, the tensor of a model
+/// file, the field of a configuration, the joint of a fit. Model-file errors carry `file`, which
+/// is the path given to [`crate::AnyBiasModel::load`] or `<memory>` for
+/// [`crate::AnyBiasModel::from_bytes`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CalibrationError {
+    /// A file could not be read or written.
+    #[error("cannot access {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A CSV data file is malformed.
+    #[error("{path}:{line}: column '{column}': {message}")]
+    Csv {
+        /// The file (or the name given to the reader).
+        path: PathBuf,
+        /// 1-based line number (the header is line 1).
+        line: usize,
+        /// Column name from the header, or its 1-based index when the header itself is at fault.
+        column: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// An input slice or buffer of the wrong length.
+    #[error("argument '{argument}' has length {actual}, expected {expected}")]
+    DimensionMismatch {
+        /// The argument.
+        argument: &'static str,
+        /// The length required.
+        expected: usize,
+        /// The length given.
+        actual: usize,
+    },
+    /// A NaN or infinity in input data.
+    #[error("'{field}' holds a non-finite value at sample {sample}, joint {joint}")]
+    NonFiniteData {
+        /// The buffer ("t", "q", "qd", "tau", or an argument name).
+        field: &'static str,
+        /// 0-based sample (row) index.
+        sample: usize,
+        /// 0-based joint (column) index.
+        joint: usize,
+    },
+    /// A data set with too few samples for the operation.
+    #[error("{what}: needs at least {needed} samples, has {actual}")]
+    NotEnoughData {
+        /// What needed the data.
+        what: &'static str,
+        /// The minimum.
+        needed: usize,
+        /// What was given.
+        actual: usize,
+    },
+    /// A configuration or constructor argument out of range.
+    #[error("invalid '{field}': {message}")]
+    InvalidConfig {
+        /// The field or argument.
+        field: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A robot is needed (model-based kind) but none was given, or the file names no robot that
+    /// can be rebuilt.
+    #[error("the {kind} bias model needs a robot: {message}")]
+    RobotRequired {
+        /// The model kind.
+        kind: &'static str,
+        /// What to do.
+        message: String,
+    },
+    /// The robot given does not match the data or the model (number or names of joints).
+    #[error("robot mismatch: {message}")]
+    RobotMismatch {
+        /// What differs.
+        message: String,
+    },
+    /// The least-squares fit of the model-based baseline failed for one joint.
+    #[error("least-squares fit of joint {joint} failed: {message}")]
+    FitFailed {
+        /// 0-based joint index.
+        joint: usize,
+        /// What happened.
+        message: String,
+    },
+    /// An error from the kinematics crate (gravity, Jacobians, URDF).
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// The file is not a readable safetensors file (bad header, truncated data).
+    #[error("{file}: not a valid safetensors file: {message}")]
+    Safetensors {
+        /// The model file.
+        file: PathBuf,
+        /// What the safetensors parser said.
+        message: String,
+    },
+    /// The file is a safetensors file but not a tactile-grasp bias model, or a metadata entry
+    /// is missing or unreadable.
+    #[error("{file}: metadata '{key}': {message}")]
+    BadMetadata {
+        /// The model file.
+        file: PathBuf,
+        /// The `__metadata__` key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A `format_version` this build cannot read.
+    #[error("{file}: unsupported format_version '{found}' (this build reads version {supported})")]
+    UnsupportedVersion {
+        /// The model file.
+        file: PathBuf,
+        /// The version in the file.
+        found: String,
+        /// The version this build reads.
+        supported: &'static str,
+    },
+    /// A tensor the model kind needs is not in the file.
+    #[error("{file}: missing tensor '{tensor}'")]
+    MissingTensor {
+        /// The model file.
+        file: PathBuf,
+        /// The tensor name.
+        tensor: String,
+    },
+    /// A tensor that the architecture in the metadata does not explain (for example an extra
+    /// layer): the metadata and the weights disagree.
+    #[error("{file}: unexpected tensor '{tensor}' for a {kind} model with layers {layers}")]
+    UnexpectedTensor {
+        /// The model file.
+        file: PathBuf,
+        /// The tensor name.
+        tensor: String,
+        /// The model kind from the metadata.
+        kind: String,
+        /// The architecture from the metadata.
+        layers: String,
+    },
+    /// A tensor with another shape than the architecture implies.
+    #[error("{file}: tensor '{tensor}' has shape {actual:?}, expected {expected:?}")]
+    ShapeMismatch {
+        /// The model file.
+        file: PathBuf,
+        /// The tensor name.
+        tensor: String,
+        /// The shape required.
+        expected: Vec<usize>,
+        /// The shape in the file.
+        actual: Vec<usize>,
+    },
+    /// A tensor stored in a dtype other than F32 or F64.
+    #[error("{file}: tensor '{tensor}' has unsupported dtype {dtype} (F32 and F64 are read)")]
+    UnsupportedDtype {
+        /// The model file.
+        file: PathBuf,
+        /// The tensor name.
+        tensor: String,
+        /// The dtype in the file.
+        dtype: String,
+    },
+    /// A NaN or infinite weight, or a non-positive normalisation scale.
+    #[error("{file}: tensor '{tensor}' element {index} is invalid ({value}): {message}")]
+    InvalidTensorValue {
+        /// The model file.
+        file: PathBuf,
+        /// The tensor name.
+        tensor: String,
+        /// Flat (row-major) element index.
+        index: usize,
+        /// The value found.
+        value: f64,
+        /// Why it is rejected.
+        message: &'static str,
+    },
+}
+
+impl CalibrationError {
+    /// A short stable category for programmatic handling (Python maps these to exception
+    /// classes): `"io"`, `"data"`, `"config"`, `"robot"`, `"fit"`, `"kinematics"`, `"format"`.
+    pub fn category(&self) -> &'static str {
+        match self {
+            CalibrationError::Io { .. } => "io",
+            CalibrationError::Csv { .. }
+            | CalibrationError::DimensionMismatch { .. }
+            | CalibrationError::NonFiniteData { .. }
+            | CalibrationError::NotEnoughData { .. } => "data",
+            CalibrationError::InvalidConfig { .. } => "config",
+            CalibrationError::RobotRequired { .. } | CalibrationError::RobotMismatch { .. } => {
+                "robot"
+            }
+            CalibrationError::FitFailed { .. } => "fit",
+            CalibrationError::Kinematics(_) => "kinematics",
+            CalibrationError::Safetensors { .. }
+            | CalibrationError::BadMetadata { .. }
+            | CalibrationError::UnsupportedVersion { .. }
+            | CalibrationError::MissingTensor { .. }
+            | CalibrationError::UnexpectedTensor { .. }
+            | CalibrationError::ShapeMismatch { .. }
+            | CalibrationError::UnsupportedDtype { .. }
+            | CalibrationError::InvalidTensorValue { .. } => "format",
+        }
+    }
+}
+
+/// Checks the length of a slice argument.
+pub(crate) fn check_len(
+    argument: &'static str,
+    values: &[f64],
+    expected: usize,
+) -> Result<(), CalibrationError> {
+    if values.len() == expected {
+        Ok(())
+    } else {
+        Err(CalibrationError::DimensionMismatch {
+            argument,
+            expected,
+            actual: values.len(),
+        })
+    }
+}
+
+/// Checks length and finiteness of one per-joint input slice.
+pub(crate) fn check_input(
+    argument: &'static str,
+    values: &[f64],
+    expected: usize,
+) -> Result<(), CalibrationError> {
+    check_len(argument, values, expected)?;
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(joint) => Err(CalibrationError::NonFiniteData {
+            field: argument,
+            sample: 0,
+            joint,
+        }),
+        None => Ok(()),
+    }
+}

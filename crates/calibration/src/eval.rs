@@ -1,0 +1,195 @@
+//! Evaluation of a bias model on held-out free-motion data, in joint space and at the hand.
+
+use serde::{Deserialize, Serialize};
+use tg_kinematics::{Damping, Robot};
+
+use crate::bias::BiasModel;
+use crate::dataset::FreeMotionDataset;
+use crate::error::CalibrationError;
+
+/// A torque error expressed as a wrench error at the hand through
+/// [`Robot::wrench_from_torques`] (the paper's eqs. 9-10): RMS over samples, hand frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WrenchError {
+    /// RMS of the force norm |f|, N.
+    pub force_rms: f64,
+    /// RMS of the torque norm |tau|, N m.
+    pub torque_rms: f64,
+    /// RMS per axis `[fx, fy, fz, tx, ty, tz]` in the hand frame (N, N m).
+    pub axis_rms: [f64; 6],
+    /// Samples where the Jacobian was near singular and the damped inverse was used.
+    pub near_singular_samples: usize,
+}
+
+/// How well a bias model removes the bias from free-motion data it was not trained on.
+///
+/// In free motion the whole sensed torque is bias, so `raw_rmse` (the RMS of tau_s) is the
+/// error without calibration and `residual_rmse` (the RMS of tau_s - tau_bias) the error left
+/// after it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Model kind ([`BiasModel::kind_name`]).
+    pub kind: String,
+    /// Number of samples evaluated.
+    pub samples: usize,
+    /// Per-joint RMS of the raw sensed torque, N m.
+    pub raw_rmse: Vec<f64>,
+    /// Per-joint RMS of the calibrated residual tau_s - tau_bias, N m.
+    pub residual_rmse: Vec<f64>,
+    /// Per-joint mean of the calibrated residual (its systematic part), N m.
+    pub residual_mean: Vec<f64>,
+    /// Per-joint standard deviation of the calibrated residual, N m.
+    pub residual_std: Vec<f64>,
+    /// The raw torques as a hand wrench error (when a robot was given).
+    pub raw_wrench: Option<WrenchError>,
+    /// The calibrated residual as a hand wrench error (when a robot was given).
+    pub residual_wrench: Option<WrenchError>,
+}
+
+/// Per-joint mean, std and RMS of tau_s - tau_bias (`predict = false`: of tau_s alone).
+pub(crate) struct ResidualStats {
+    pub(crate) mean: Vec<f64>,
+    pub(crate) std: Vec<f64>,
+    pub(crate) rms: Vec<f64>,
+}
+
+/// Residuals of `model` over `data`: one `predict` per sample, in order.
+pub(crate) fn residuals(model: &mut dyn BiasModel, data: &FreeMotionDataset) -> Vec<f64> {
+    let n = data.dof();
+    let mut out = data.tau().to_vec();
+    let mut bias = vec![0.0; n];
+    for k in 0..data.len() {
+        model.predict(data.q_row(k), data.qd_row(k), &mut bias);
+        for j in 0..n {
+            out[k * n + j] -= bias[j];
+        }
+    }
+    out
+}
+
+pub(crate) fn stats(values: &[f64], dof: usize) -> ResidualStats {
+    let len = (values.len() / dof).max(1) as f64;
+    let mut mean = vec![0.0; dof];
+    let mut sq = vec![0.0; dof];
+    for row in values.chunks_exact(dof) {
+        for j in 0..dof {
+            mean[j] += row[j];
+            sq[j] += row[j] * row[j];
+        }
+    }
+    let mut std = vec![0.0; dof];
+    let mut rms = vec![0.0; dof];
+    for j in 0..dof {
+        mean[j] /= len;
+        rms[j] = (sq[j] / len).sqrt();
+        // Two-pass variance: exact mean first, then squared deviations.
+        std[j] = (values
+            .chunks_exact(dof)
+            .map(|r| (r[j] - mean[j]).powi(2))
+            .sum::<f64>()
+            / len)
+            .sqrt();
+    }
+    ResidualStats { mean, std, rms }
+}
+
+fn wrench_error(
+    robot: &Robot,
+    data: &FreeMotionDataset,
+    torques: &[f64],
+) -> Result<WrenchError, CalibrationError> {
+    let n = data.dof();
+    let mut ws = robot.workspace();
+    let damping = Damping::default();
+    let mut axis_sq = [0.0; 6];
+    let (mut f_sq, mut t_sq) = (0.0, 0.0);
+    let mut near = 0;
+    for k in 0..data.len() {
+        let est = robot.wrench_from_torques(
+            data.q_row(k),
+            &torques[k * n..(k + 1) * n],
+            &damping,
+            &mut ws,
+        )?;
+        let h = est.hand;
+        for a in 0..6 {
+            axis_sq[a] += h[a] * h[a];
+        }
+        f_sq += h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        t_sq += h[3] * h[3] + h[4] * h[4] + h[5] * h[5];
+        near += usize::from(est.conditioning.near_singular);
+    }
+    let len = data.len().max(1) as f64;
+    Ok(WrenchError {
+        force_rms: (f_sq / len).sqrt(),
+        torque_rms: (t_sq / len).sqrt(),
+        axis_rms: axis_sq.map(|s| (s / len).sqrt()),
+        near_singular_samples: near,
+    })
+}
+
+/// Evaluates `model` on held-out free-motion `data`: per-joint RMS of the raw and calibrated
+/// torques and, with a `robot`, both as hand wrench errors (damped inverse with
+/// [`Damping::default`]).
+///
+/// ```
+/// use tg_calibration::{evaluate, FreeMotionDataset, NoBias};
+/// let data = FreeMotionDataset::from_columns(1, vec![0.0, 1.0], vec![0.0, 0.1], vec![0.2, 0.2], vec![0.3, -0.3]).unwrap();
+/// let eval = evaluate(&mut NoBias::new(vec![0.0]), &data, None).unwrap();
+/// assert!((eval.raw_rmse[0] - 0.3).abs() < 1e-12);
+/// assert_eq!(eval.residual_rmse, eval.raw_rmse);
+/// ```
+///
+/// # Errors
+/// [`CalibrationError::RobotMismatch`] when the model, data and robot disagree on the number of
+/// joints; [`CalibrationError::NotEnoughData`] for an empty data set.
+pub fn evaluate(
+    model: &mut dyn BiasModel,
+    data: &FreeMotionDataset,
+    robot: Option<&Robot>,
+) -> Result<Evaluation, CalibrationError> {
+    let n = data.dof();
+    if model.dof() != n {
+        return Err(CalibrationError::RobotMismatch {
+            message: format!(
+                "the {} model has {} joints, the data {n}",
+                model.kind_name(),
+                model.dof()
+            ),
+        });
+    }
+    if let Some(r) = robot {
+        if r.dof() != n {
+            return Err(CalibrationError::RobotMismatch {
+                message: format!("robot '{}' has {} joints, the data {n}", r.name(), r.dof()),
+            });
+        }
+    }
+    if data.is_empty() {
+        return Err(CalibrationError::NotEnoughData {
+            what: "evaluation",
+            needed: 1,
+            actual: 0,
+        });
+    }
+    let residual = residuals(model, data);
+    let raw = stats(data.tau(), n);
+    let res = stats(&residual, n);
+    let (raw_wrench, residual_wrench) = match robot {
+        Some(r) => (
+            Some(wrench_error(r, data, data.tau())?),
+            Some(wrench_error(r, data, &residual)?),
+        ),
+        None => (None, None),
+    };
+    Ok(Evaluation {
+        kind: model.kind_name().to_string(),
+        samples: data.len(),
+        raw_rmse: raw.rms,
+        residual_rmse: res.rms,
+        residual_mean: res.mean,
+        residual_std: res.std,
+        raw_wrench,
+        residual_wrench,
+    })
+}

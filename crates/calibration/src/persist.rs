@@ -1,0 +1,665 @@
+//! Model files: safetensors with PyTorch `state_dict` names and layouts. The exact layout is
+//! specified in `crates/calibration/FORMAT.md`.
+
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+use tg_kinematics::nalgebra::Vector3;
+use tg_kinematics::Robot;
+
+use crate::bias::{BiasModel, NoBias};
+use crate::direction::Direction;
+use crate::error::CalibrationError;
+use crate::mlp::{Mlp, Normalization, NormalizedMlp};
+use crate::models::{
+    AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
+    RobotSource,
+};
+
+/// The value of the `format` metadata key.
+pub const FORMAT_NAME: &str = "tactile-grasp-bias";
+/// The `format_version` this build writes and reads.
+pub const FORMAT_VERSION: &str = "1";
+
+/// Element type of the tensors written to a model file. Both are read back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TensorDtype {
+    /// 32-bit floats, what PyTorch uses by default (the round trip is then exact only for
+    /// weights that are f32 already).
+    F32,
+    /// 64-bit floats: the exact weights (default).
+    #[default]
+    F64,
+}
+
+/// A named tensor on its way into a file.
+struct Tensor {
+    name: String,
+    shape: Vec<usize>,
+    data: Vec<f64>,
+}
+
+const NORMALIZATION_RULE: &str = "y = net((x - input_mean) / input_std) * output_std + output_mean";
+
+fn json<T: Serialize>(v: &T) -> String {
+    serde_json::to_string(v).expect("plain data serialises to JSON")
+}
+
+fn push_mlp(tensors: &mut Vec<Tensor>, prefix: &str, net: &NormalizedMlp) {
+    for l in 0..net.mlp.n_layers() {
+        let (n_in, n_out) = (net.mlp.sizes()[l], net.mlp.sizes()[l + 1]);
+        // nn.Sequential numbers its children; ReLUs take the odd indices.
+        tensors.push(Tensor {
+            name: format!("{prefix}{}.weight", 2 * l),
+            shape: vec![n_out, n_in],
+            data: net.mlp.torch_weight(l),
+        });
+        tensors.push(Tensor {
+            name: format!("{prefix}{}.bias", 2 * l),
+            shape: vec![n_out],
+            data: net.mlp.bias(l).to_vec(),
+        });
+    }
+    for (name, v) in [
+        ("input_mean", &net.input.mean),
+        ("input_std", &net.input.std),
+        ("output_mean", &net.output.mean),
+        ("output_std", &net.output.std),
+    ] {
+        tensors.push(Tensor {
+            name: format!("{prefix}{name}"),
+            shape: vec![v.len()],
+            data: v.clone(),
+        });
+    }
+}
+
+fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
+    let mut meta = HashMap::new();
+    meta.insert("format".into(), FORMAT_NAME.into());
+    meta.insert("format_version".into(), FORMAT_VERSION.into());
+    meta.insert("kind".into(), model.kind().name().into());
+    meta.insert("dof".into(), model.dof().to_string());
+    meta.insert("residual_std".into(), json(&model.residual_std()));
+    meta.insert(
+        "created_by".into(),
+        format!("tg-calibration {}", env!("CARGO_PKG_VERSION")),
+    );
+    if let Some(names) = model.joint_names() {
+        meta.insert("joint_names".into(), json(&names));
+    }
+    if let Some(d) = model.direction() {
+        meta.insert("direction".into(), json(&d));
+    }
+    let mut tensors = Vec::new();
+    match model {
+        AnyBiasModel::None(_) => {}
+        AnyBiasModel::PaperMlp(m) => {
+            meta.insert("features".into(), "q_dir".into());
+            meta.insert("layers".into(), json(&m.nets()[0].mlp.sizes()));
+            meta.insert("activation".into(), "relu".into());
+            meta.insert("normalization".into(), NORMALIZATION_RULE.into());
+            for (j, net) in m.nets().iter().enumerate() {
+                push_mlp(&mut tensors, &format!("joint{j}."), net);
+            }
+        }
+        AnyBiasModel::FullStateMlp(m) => {
+            meta.insert("features".into(), "sin_cos_dir".into());
+            meta.insert("layers".into(), json(&m.net().mlp.sizes()));
+            meta.insert("activation".into(), "relu".into());
+            meta.insert("normalization".into(), NORMALIZATION_RULE.into());
+            push_mlp(&mut tensors, "", m.net());
+        }
+        AnyBiasModel::ModelBased(m) => {
+            meta.insert("features".into(), "gravity_offset_coulomb_viscous".into());
+            let g = m.robot().gravity();
+            meta.insert("gravity".into(), json(&[g.x, g.y, g.z]));
+            meta.insert("base_link".into(), m.robot().base_link().into());
+            meta.insert("tip_link".into(), m.robot().tip_link().into());
+            let robot = match m.source() {
+                RobotSource::BundledMico => "bundled-mico",
+                RobotSource::Urdf { urdf, .. } => {
+                    meta.insert("urdf".into(), urdf.clone());
+                    "urdf"
+                }
+                RobotSource::External => "external",
+            };
+            meta.insert("robot".into(), robot.into());
+            let p = m.params();
+            for (name, v) in [
+                ("gravity_scale", &p.gravity_scale),
+                ("offset", &p.offset),
+                ("coulomb", &p.coulomb),
+                ("viscous", &p.viscous),
+            ] {
+                tensors.push(Tensor {
+                    name: name.into(),
+                    shape: vec![v.len()],
+                    data: v.clone(),
+                });
+            }
+        }
+    }
+    (tensors, meta)
+}
+
+impl AnyBiasModel {
+    /// The model as safetensors bytes with f64 tensors (see `FORMAT.md`). The Python bindings
+    /// pickle through this.
+    ///
+    /// # Errors
+    /// [`CalibrationError::Safetensors`] if the serialiser fails (it does not for valid models).
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CalibrationError> {
+        self.to_bytes_as(TensorDtype::F64)
+    }
+
+    /// The model as safetensors bytes with tensors of the given element type.
+    ///
+    /// # Errors
+    /// As [`AnyBiasModel::to_bytes`].
+    pub fn to_bytes_as(&self, dtype: TensorDtype) -> Result<Vec<u8>, CalibrationError> {
+        let (tensors, meta) = encode(self);
+        let bytes: Vec<Vec<u8>> = tensors
+            .iter()
+            .map(|t| match dtype {
+                TensorDtype::F64 => t.data.iter().flat_map(|v| v.to_le_bytes()).collect(),
+                TensorDtype::F32 => t
+                    .data
+                    .iter()
+                    .flat_map(|v| (*v as f32).to_le_bytes())
+                    .collect(),
+            })
+            .collect();
+        let st_dtype = match dtype {
+            TensorDtype::F64 => Dtype::F64,
+            TensorDtype::F32 => Dtype::F32,
+        };
+        let err = |e: safetensors::SafeTensorError| CalibrationError::Safetensors {
+            file: PathBuf::from("<memory>"),
+            message: e.to_string(),
+        };
+        let mut views = Vec::with_capacity(tensors.len());
+        for (t, b) in tensors.iter().zip(&bytes) {
+            views.push((
+                t.name.clone(),
+                TensorView::new(st_dtype, t.shape.clone(), b).map_err(err)?,
+            ));
+        }
+        safetensors::serialize(views, Some(meta)).map_err(err)
+    }
+
+    /// Saves the model to a safetensors file with f64 tensors.
+    ///
+    /// # Errors
+    /// [`CalibrationError::Io`] naming the file.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), CalibrationError> {
+        self.save_as(path, TensorDtype::F64)
+    }
+
+    /// Saves the model with tensors of the given element type (f32 for the smallest files).
+    ///
+    /// # Errors
+    /// [`CalibrationError::Io`] naming the file.
+    pub fn save_as(
+        &self,
+        path: impl AsRef<Path>,
+        dtype: TensorDtype,
+    ) -> Result<(), CalibrationError> {
+        let path = path.as_ref();
+        let bytes = self.to_bytes_as(dtype)?;
+        std::fs::write(path, bytes).map_err(|source| CalibrationError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Reads a model from safetensors bytes (f32 or f64 tensors). A model-based model is rebuilt
+    /// with the robot its metadata names (the bundled Mico or an embedded URDF).
+    ///
+    /// # Errors
+    /// Every format error of [`AnyBiasModel::load`], with the file named `<memory>`.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CalibrationError> {
+        decode(bytes, Path::new("<memory>"), None)
+    }
+
+    /// As [`AnyBiasModel::from_bytes`], using `robot` for a model-based model (checked against
+    /// the joint names in the file).
+    ///
+    /// # Errors
+    /// As [`AnyBiasModel::from_bytes`], and [`CalibrationError::RobotMismatch`].
+    pub fn from_bytes_with_robot(bytes: &[u8], robot: &Robot) -> Result<Self, CalibrationError> {
+        decode(bytes, Path::new("<memory>"), Some(robot))
+    }
+
+    /// Loads a model file.
+    ///
+    /// # Errors
+    /// [`CalibrationError::Io`]; [`CalibrationError::Safetensors`] for a file that is not
+    /// safetensors; [`CalibrationError::BadMetadata`] for a missing or malformed metadata entry
+    /// (or another format); [`CalibrationError::UnsupportedVersion`];
+    /// [`CalibrationError::MissingTensor`], [`CalibrationError::UnexpectedTensor`],
+    /// [`CalibrationError::ShapeMismatch`], [`CalibrationError::UnsupportedDtype`],
+    /// [`CalibrationError::InvalidTensorValue`] naming the tensor;
+    /// [`CalibrationError::RobotRequired`] for a model-based model whose robot is external.
+    /// Every error names the file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, CalibrationError> {
+        let path = path.as_ref();
+        let bytes = read(path)?;
+        decode(&bytes, path, None)
+    }
+
+    /// As [`AnyBiasModel::load`], using `robot` for a model-based model.
+    ///
+    /// # Errors
+    /// As [`AnyBiasModel::load`], and [`CalibrationError::RobotMismatch`].
+    pub fn load_with_robot(
+        path: impl AsRef<Path>,
+        robot: &Robot,
+    ) -> Result<Self, CalibrationError> {
+        let path = path.as_ref();
+        let bytes = read(path)?;
+        decode(&bytes, path, Some(robot))
+    }
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, CalibrationError> {
+    std::fs::read(path).map_err(|source| CalibrationError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Reads tensors by name, remembering which were used so that leftovers can be reported.
+struct Reader<'a> {
+    file: &'a Path,
+    st: SafeTensors<'a>,
+    used: HashSet<String>,
+}
+
+impl Reader<'_> {
+    fn get(&mut self, name: &str, shape: &[usize]) -> Result<Vec<f64>, CalibrationError> {
+        let file = self.file.to_path_buf();
+        let view = self
+            .st
+            .tensor(name)
+            .map_err(|_| CalibrationError::MissingTensor {
+                file: file.clone(),
+                tensor: name.into(),
+            })?;
+        self.used.insert(name.to_string());
+        if view.shape() != shape {
+            return Err(CalibrationError::ShapeMismatch {
+                file,
+                tensor: name.into(),
+                expected: shape.to_vec(),
+                actual: view.shape().to_vec(),
+            });
+        }
+        let data: Vec<f64> = match view.dtype() {
+            Dtype::F64 => view
+                .data()
+                .chunks_exact(8)
+                .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+                .collect(),
+            Dtype::F32 => view
+                .data()
+                .chunks_exact(4)
+                .map(|b| f64::from(f32::from_le_bytes(b.try_into().expect("4 bytes"))))
+                .collect(),
+            other => {
+                return Err(CalibrationError::UnsupportedDtype {
+                    file,
+                    tensor: name.into(),
+                    dtype: format!("{other:?}"),
+                })
+            }
+        };
+        if let Some(index) = data.iter().position(|v| !v.is_finite()) {
+            return Err(CalibrationError::InvalidTensorValue {
+                file,
+                tensor: name.into(),
+                index,
+                value: data[index],
+                message: "weights must be finite",
+            });
+        }
+        Ok(data)
+    }
+
+    fn get_positive(&mut self, name: &str, shape: &[usize]) -> Result<Vec<f64>, CalibrationError> {
+        let data = self.get(name, shape)?;
+        if let Some(index) = data.iter().position(|v| *v <= 0.0) {
+            return Err(CalibrationError::InvalidTensorValue {
+                file: self.file.to_path_buf(),
+                tensor: name.into(),
+                index,
+                value: data[index],
+                message: "a normalisation scale must be > 0",
+            });
+        }
+        Ok(data)
+    }
+
+    fn mlp(&mut self, prefix: &str, sizes: &[usize]) -> Result<NormalizedMlp, CalibrationError> {
+        let mut mlp =
+            Mlp::zeros(sizes).map_err(|e| bad_meta(self.file, "layers", e.to_string()))?;
+        for l in 0..sizes.len() - 1 {
+            let (n_in, n_out) = (sizes[l], sizes[l + 1]);
+            let w = self.get(&format!("{prefix}{}.weight", 2 * l), &[n_out, n_in])?;
+            let b = self.get(&format!("{prefix}{}.bias", 2 * l), &[n_out])?;
+            mlp.set_torch_layer(l, &w, &b)?;
+        }
+        let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
+        let input = Normalization {
+            mean: self.get(&format!("{prefix}input_mean"), &[ni])?,
+            std: self.get_positive(&format!("{prefix}input_std"), &[ni])?,
+        };
+        let output = Normalization {
+            mean: self.get(&format!("{prefix}output_mean"), &[no])?,
+            std: self.get_positive(&format!("{prefix}output_std"), &[no])?,
+        };
+        Ok(NormalizedMlp { mlp, input, output })
+    }
+
+    /// Fails on the first tensor (in name order) that was not read.
+    fn finish(&self, kind: &str, layers: &str) -> Result<(), CalibrationError> {
+        let mut names = self.st.names();
+        names.sort();
+        match names.into_iter().find(|n| !self.used.contains(*n)) {
+            Some(extra) => Err(CalibrationError::UnexpectedTensor {
+                file: self.file.to_path_buf(),
+                tensor: extra.to_string(),
+                kind: kind.into(),
+                layers: layers.into(),
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
+fn bad_meta(file: &Path, key: &str, message: impl Into<String>) -> CalibrationError {
+    CalibrationError::BadMetadata {
+        file: file.to_path_buf(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+struct Meta<'a> {
+    file: &'a Path,
+    map: HashMap<String, String>,
+}
+
+impl Meta<'_> {
+    fn get(&self, key: &str) -> Result<&str, CalibrationError> {
+        self.map
+            .get(key)
+            .map(String::as_str)
+            .ok_or_else(|| bad_meta(self.file, key, "missing"))
+    }
+
+    fn json<T: for<'de> Deserialize<'de>>(&self, key: &str) -> Result<T, CalibrationError> {
+        let text = self.get(key)?;
+        serde_json::from_str(text).map_err(|e| bad_meta(self.file, key, format!("'{text}': {e}")))
+    }
+
+    fn json_opt<T: for<'de> Deserialize<'de>>(
+        &self,
+        key: &str,
+    ) -> Result<Option<T>, CalibrationError> {
+        if self.map.contains_key(key) {
+            self.json(key).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    fn expect(&self, key: &str, value: &str) -> Result<(), CalibrationError> {
+        let found = self.get(key)?;
+        if found == value {
+            Ok(())
+        } else {
+            Err(bad_meta(
+                self.file,
+                key,
+                format!("'{found}', expected '{value}'"),
+            ))
+        }
+    }
+}
+
+fn decode(
+    bytes: &[u8],
+    file: &Path,
+    robot: Option<&Robot>,
+) -> Result<AnyBiasModel, CalibrationError> {
+    let st_err = |e: safetensors::SafeTensorError| CalibrationError::Safetensors {
+        file: file.to_path_buf(),
+        message: e.to_string(),
+    };
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(st_err)?;
+    let st = SafeTensors::deserialize(bytes).map_err(st_err)?;
+    let meta = Meta {
+        file,
+        map: header.metadata().clone().unwrap_or_default(),
+    };
+    let format = meta.get("format")?;
+    if format != FORMAT_NAME {
+        return Err(bad_meta(
+            file,
+            "format",
+            format!("'{format}' is not a {FORMAT_NAME} model file"),
+        ));
+    }
+    let version = meta.get("format_version")?;
+    if version != FORMAT_VERSION {
+        return Err(CalibrationError::UnsupportedVersion {
+            file: file.to_path_buf(),
+            found: version.into(),
+            supported: FORMAT_VERSION,
+        });
+    }
+    let kind_text = meta.get("kind")?;
+    let kind: BiasKind = kind_text
+        .parse()
+        .map_err(|_| bad_meta(file, "kind", format!("unknown kind '{kind_text}'")))?;
+    let dof: usize = meta
+        .get("dof")?
+        .parse()
+        .map_err(|e| bad_meta(file, "dof", format!("{e}")))?;
+    if dof == 0 {
+        return Err(bad_meta(file, "dof", "must be at least 1"));
+    }
+    let residual_std: Vec<f64> = meta.json("residual_std")?;
+    if residual_std.len() != dof || residual_std.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+        return Err(bad_meta(
+            file,
+            "residual_std",
+            format!("{residual_std:?}: needs {dof} finite values >= 0"),
+        ));
+    }
+    let joint_names: Option<Vec<String>> = meta.json_opt("joint_names")?;
+    if joint_names.as_ref().is_some_and(|n| n.len() != dof) {
+        return Err(bad_meta(file, "joint_names", format!("needs {dof} names")));
+    }
+    let direction = || -> Result<Direction, CalibrationError> {
+        let d: Direction = meta.json("direction")?;
+        d.validate()
+            .map_err(|e| bad_meta(file, "direction", e.to_string()))?;
+        Ok(d)
+    };
+    let layers = || -> Result<Vec<usize>, CalibrationError> {
+        meta.expect("activation", "relu")?;
+        let sizes: Vec<usize> = meta.json("layers")?;
+        if sizes.len() < 2 || sizes.contains(&0) {
+            return Err(bad_meta(
+                file,
+                "layers",
+                format!("{sizes:?} is not an architecture"),
+            ));
+        }
+        Ok(sizes)
+    };
+    let mut reader = Reader {
+        file,
+        st,
+        used: HashSet::new(),
+    };
+    let mut model: AnyBiasModel = match kind {
+        BiasKind::None => NoBias::new(residual_std).into(),
+        BiasKind::PaperMlp => {
+            meta.expect("features", "q_dir")?;
+            let sizes = layers()?;
+            if sizes[0] != 2 || sizes[sizes.len() - 1] != 1 {
+                return Err(bad_meta(
+                    file,
+                    "layers",
+                    format!("{sizes:?}: the paper model maps 2 inputs to 1 output"),
+                ));
+            }
+            let nets = (0..dof)
+                .map(|j| reader.mlp(&format!("joint{j}."), &sizes))
+                .collect::<Result<Vec<_>, _>>()?;
+            reader.finish(kind.name(), &json(&sizes))?;
+            PaperMlpBias::new(nets, direction()?, residual_std)?.into()
+        }
+        BiasKind::FullStateMlp => {
+            meta.expect("features", "sin_cos_dir")?;
+            let sizes = layers()?;
+            if sizes[0] != 3 * dof || sizes[sizes.len() - 1] != dof {
+                return Err(bad_meta(
+                    file,
+                    "layers",
+                    format!("{sizes:?}: a full-state model of {dof} joints maps {} inputs to {dof} outputs", 3 * dof),
+                ));
+            }
+            let net = reader.mlp("", &sizes)?;
+            reader.finish(kind.name(), &json(&sizes))?;
+            FullStateMlpBias::new(net, direction()?, residual_std)?.into()
+        }
+        BiasKind::ModelBased => {
+            meta.expect("features", "gravity_offset_coulomb_viscous")?;
+            let mut get = |name: &str| reader.get(name, &[dof]);
+            let params = PhysicalParams {
+                gravity_scale: get("gravity_scale")?,
+                offset: get("offset")?,
+                coulomb: get("coulomb")?,
+                viscous: get("viscous")?,
+            };
+            reader.finish(kind.name(), "[]")?;
+            let gravity: [f64; 3] = meta.json("gravity")?;
+            if gravity.iter().any(|g| !g.is_finite()) {
+                return Err(bad_meta(
+                    file,
+                    "gravity",
+                    format!("{gravity:?} is not finite"),
+                ));
+            }
+            let (robot, source) = rebuild_robot(&meta, robot)?;
+            let robot = robot.with_gravity(Vector3::from(gravity));
+            if robot.dof() != dof {
+                return Err(CalibrationError::RobotMismatch {
+                    message: format!(
+                        "{}: the model has {dof} joints, robot '{}' has {}",
+                        file.display(),
+                        robot.name(),
+                        robot.dof()
+                    ),
+                });
+            }
+            if let Some(names) = &joint_names {
+                let have: Vec<&str> = robot.joints().iter().map(|j| j.name.as_str()).collect();
+                if have != names.iter().map(String::as_str).collect::<Vec<_>>() {
+                    return Err(CalibrationError::RobotMismatch {
+                        message: format!(
+                            "{}: the model's joints are {names:?}, the robot's {have:?}",
+                            file.display()
+                        ),
+                    });
+                }
+            }
+            ModelBasedBias::new(&robot, params, direction()?, residual_std)?
+                .with_source(source)
+                .into()
+        }
+    };
+    if kind != BiasKind::None {
+        model.set_joint_names(joint_names)?;
+    }
+    Ok(model)
+}
+
+fn rebuild_robot(
+    meta: &Meta<'_>,
+    given: Option<&Robot>,
+) -> Result<(Robot, RobotSource), CalibrationError> {
+    let source = match meta.get("robot")? {
+        "bundled-mico" => RobotSource::BundledMico,
+        "urdf" => RobotSource::Urdf {
+            urdf: meta.get("urdf")?.to_string(),
+            base_link: meta.get("base_link")?.to_string(),
+            tip_link: meta.get("tip_link")?.to_string(),
+        },
+        "external" => RobotSource::External,
+        other => {
+            return Err(bad_meta(
+                meta.file,
+                "robot",
+                format!("unknown robot source '{other}'"),
+            ))
+        }
+    };
+    if let Some(robot) = given {
+        return Ok((robot.clone(), source));
+    }
+    let robot = match &source {
+        RobotSource::BundledMico => bundled_mico().clone(),
+        RobotSource::Urdf {
+            urdf,
+            base_link,
+            tip_link,
+        } => Robot::from_urdf_str(urdf, base_link, tip_link)?,
+        RobotSource::External => {
+            return Err(CalibrationError::RobotRequired {
+                kind: "model-based",
+                message: format!(
+                    "{} was fitted to an external robot; load it with load_with_robot / from_bytes_with_robot",
+                    meta.file.display()
+                ),
+            })
+        }
+    };
+    Ok((robot, source))
+}
+
+fn bundled_mico() -> &'static Robot {
+    static MICO: OnceLock<Robot> = OnceLock::new();
+    MICO.get_or_init(Robot::mico)
+}
+
+/// Whether `robot` is the bundled Mico (same chain, inertias and kinematics; gravity may
+/// differ, it is stored separately).
+pub(crate) fn is_bundled_mico(robot: &Robot) -> bool {
+    let mico = bundled_mico();
+    if robot.dof() != mico.dof()
+        || robot.name() != mico.name()
+        || robot.base_link() != mico.base_link()
+        || robot.tip_link() != mico.tip_link()
+        || robot.joints() != mico.joints()
+    {
+        return false;
+    }
+    if (0..robot.dof()).any(|i| robot.body_inertial(i) != mico.body_inertial(i)) {
+        return false;
+    }
+    let q = [0.3, 2.5, 1.5, -1.0, 0.8, 0.3];
+    let (mut wa, mut wb) = (robot.workspace(), mico.workspace());
+    matches!(
+        (robot.forward(&q, &mut wa), mico.forward(&q, &mut wb)),
+        (Ok(a), Ok(b)) if a == b
+    )
+}

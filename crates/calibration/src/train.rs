@@ -1,0 +1,569 @@
+//! The training entry point the command line and Python call: [`train`].
+
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use tg_kinematics::nalgebra::{DMatrix, DVector};
+use tg_kinematics::Robot;
+
+use crate::bias::NoBias;
+use crate::dataset::FreeMotionDataset;
+use crate::direction::Direction;
+use crate::error::CalibrationError;
+use crate::eval::{residuals, stats};
+use crate::mlp::{Mlp, Normalization, NormalizedMlp};
+use crate::models::{
+    full_state_features, paper_features, AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias,
+    PaperMlpBias, PhysicalParams,
+};
+use crate::optim::{Optimizer, Trainer};
+use crate::rng;
+
+/// Training settings. `Default` is the paper's setup (Sec. IV-A): 50 epochs, batch size 20,
+/// MSE loss, ReLU, "three-layer" networks (three `Linear` layers: 2 -> 32 -> 32 -> 1 per joint
+/// for the paper model, 3n -> 64 -> 64 -> n for the full-state model), with Adam at PyTorch's
+/// default learning rate (the paper names no optimiser).
+///
+/// Deserialises from TOML with every field optional:
+///
+/// ```
+/// use tg_calibration::{TrainConfig, Optimizer};
+/// let cfg: TrainConfig = toml::from_str("epochs = 10\noptimizer = { kind = \"sgd\", lr = 0.05 }").unwrap();
+/// assert_eq!(cfg.epochs, 10);
+/// assert_eq!(cfg.batch_size, 20);
+/// assert_eq!(cfg.optimizer, Optimizer::sgd(0.05, 0.0));
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Passes over the training set.
+    pub epochs: usize,
+    /// Samples per optimiser step.
+    pub batch_size: usize,
+    /// Optimiser and learning rate.
+    pub optimizer: Optimizer,
+    /// Seed of the weight initialisation and the shuffles: equal seeds give bit-identical
+    /// models.
+    pub seed: u64,
+    /// Direction convention at qd = 0.
+    pub direction: Direction,
+    /// Hidden widths of each joint's network in the paper model.
+    pub paper_hidden: Vec<usize>,
+    /// Hidden widths of the full-state network.
+    pub full_state_hidden: Vec<usize>,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            epochs: 50,
+            batch_size: 20,
+            optimizer: Optimizer::default(),
+            seed: 0,
+            direction: Direction::default(),
+            paper_hidden: vec![32, 32],
+            full_state_hidden: vec![64, 64],
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<(), CalibrationError> {
+        let bad = |field, message: &str| {
+            Err(CalibrationError::InvalidConfig {
+                field,
+                message: message.into(),
+            })
+        };
+        if self.epochs == 0 {
+            return bad("epochs", "must be at least 1");
+        }
+        if self.batch_size == 0 {
+            return bad("batch_size", "must be at least 1");
+        }
+        if self.paper_hidden.contains(&0) {
+            return bad("paper_hidden", "hidden widths must be at least 1");
+        }
+        if self.full_state_hidden.contains(&0) {
+            return bad("full_state_hidden", "hidden widths must be at least 1");
+        }
+        self.optimizer.validate()?;
+        self.direction.validate()
+    }
+}
+
+/// Progress after one epoch, handed to the callback of [`train`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpochReport {
+    /// The kind being trained.
+    pub kind: BiasKind,
+    /// 1-based epoch number.
+    pub epoch: usize,
+    /// Total epochs planned.
+    pub epochs: usize,
+    /// Mean training loss of the epoch: MSE in normalised output units (what the optimiser
+    /// minimises; 1.0 = as bad as predicting the mean).
+    pub train_loss: f64,
+    /// Per-joint validation RMSE of tau_s - tau_bias after the epoch, N m.
+    pub val_rmse: Vec<f64>,
+    /// Validation MSE averaged over joints, N^2 m^2.
+    pub val_mse: f64,
+    /// Optimiser steps so far, summed over the networks.
+    pub optimizer_steps: u64,
+    /// Wall time since training started, s.
+    pub elapsed_s: f64,
+}
+
+/// The outcome of [`train`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// The kind trained.
+    pub kind: BiasKind,
+    /// Epochs completed (less than planned when cancelled).
+    pub epochs_run: usize,
+    /// True when the callback stopped training early; the model is the one after the last
+    /// completed epoch.
+    pub cancelled: bool,
+    /// Training samples.
+    pub train_samples: usize,
+    /// Validation samples.
+    pub val_samples: usize,
+    /// Optimiser steps, summed over the networks (the paper model has one per joint).
+    pub optimizer_steps: u64,
+    /// Time spent in optimisation (shuffling, forward, backward, updates), s.
+    pub train_seconds: f64,
+    /// Wall time including feature preparation and validation passes, s.
+    pub total_seconds: f64,
+    /// Training throughput: data-set rows (one row = one (q, qd, tau) sample, through every
+    /// network of the model) per second of `train_seconds`.
+    pub samples_per_second: f64,
+    /// Final per-joint validation RMSE, N m.
+    pub val_rmse: Vec<f64>,
+    /// Final per-joint standard deviation of the validation residual, N m (the model's
+    /// [`BiasModel::residual_std`]).
+    pub residual_std: Vec<f64>,
+    /// One report per epoch.
+    pub history: Vec<EpochReport>,
+    /// Things the user should know (unidentifiable parameters, constant features).
+    pub warnings: Vec<String>,
+}
+
+/// Trains a bias model of `kind` on `train` and validates it on `val` (held-out free motion).
+///
+/// - [`BiasKind::None`]: nothing to fit; `residual_std` = std of the raw validation torques.
+/// - [`BiasKind::ModelBased`]: per-joint linear least squares on
+///   `[g_i(q), 1, dir(qd_i), qd_i]` with g from `robot` (required).
+/// - [`BiasKind::PaperMlp`], [`BiasKind::FullStateMlp`]: mini-batch training per `cfg`, with
+///   input and output normalisation fitted on `train`.
+///
+/// `progress` is called after every epoch (once for the kinds without epochs); returning
+/// `ControlFlow::Break(())` stops training and returns the model as it is, with
+/// [`TrainReport::cancelled`] set. Joint names come from `train` (or the robot).
+///
+/// ```
+/// use std::ops::ControlFlow;
+/// use tg_calibration::{train, BiasKind, BiasModel, FreeMotionDataset, TrainConfig};
+/// // One joint whose bias is 0.5 sin q plus 0.2 N m of friction against the motion.
+/// let n = 400;
+/// let q: Vec<f64> = (0..n).map(|k| (k as f64 * 0.05).sin() * 2.0).collect();
+/// let qd: Vec<f64> = (0..n).map(|k| (k as f64 * 0.05).cos() * 0.1).collect();
+/// let tau: Vec<f64> = q.iter().zip(&qd).map(|(q, qd)| 0.5 * q.sin() + 0.2 * qd.signum()).collect();
+/// let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+/// let data = FreeMotionDataset::from_columns(1, t, q, qd, tau).unwrap();
+/// let (train_set, val_set) = data.split(0.2, 1, 0).unwrap();
+/// let cfg = TrainConfig { epochs: 5, ..TrainConfig::default() };
+/// let mut epochs_seen = 0;
+/// let (model, report) = train(BiasKind::PaperMlp, &train_set, &val_set, &cfg, None, &mut |r| {
+///     epochs_seen = r.epoch;
+///     ControlFlow::Continue(())
+/// })
+/// .unwrap();
+/// assert_eq!((epochs_seen, report.epochs_run, model.dof()), (5, 5, 1));
+/// ```
+///
+/// # Errors
+/// [`CalibrationError::InvalidConfig`] for a bad `cfg`; [`CalibrationError::NotEnoughData`]
+/// for an empty training or validation set; [`CalibrationError::RobotMismatch`] when the sets or
+/// the robot disagree on the joints; [`CalibrationError::RobotRequired`] for the model-based
+/// kind without a robot; [`CalibrationError::FitFailed`] when a least-squares solve fails.
+pub fn train(
+    kind: BiasKind,
+    train: &FreeMotionDataset,
+    val: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    robot: Option<&Robot>,
+    progress: &mut dyn FnMut(&EpochReport) -> ControlFlow<()>,
+) -> Result<(AnyBiasModel, TrainReport), CalibrationError> {
+    cfg.validate()?;
+    let n = train.dof();
+    if val.dof() != n {
+        return Err(CalibrationError::RobotMismatch {
+            message: format!(
+                "training data has {n} joints, validation data {}",
+                val.dof()
+            ),
+        });
+    }
+    for (what, set) in [("training set", train), ("validation set", val)] {
+        if set.is_empty() {
+            return Err(CalibrationError::NotEnoughData {
+                what,
+                needed: 1,
+                actual: 0,
+            });
+        }
+    }
+    if let Some(r) = robot {
+        if r.dof() != n {
+            return Err(CalibrationError::RobotMismatch {
+                message: format!("robot '{}' has {} joints, the data {n}", r.name(), r.dof()),
+            });
+        }
+    }
+    let started = Instant::now();
+    let mut warnings = Vec::new();
+    let mut history = Vec::new();
+    let mut cancelled = false;
+    let mut steps = 0;
+    let mut train_seconds = 0.0;
+    let mut model: AnyBiasModel = match kind {
+        BiasKind::None => NoBias::new(vec![0.0; n]).into(),
+        BiasKind::ModelBased => {
+            let robot = robot.ok_or_else(|| CalibrationError::RobotRequired {
+                kind: "model-based",
+                message: "pass the robot whose URDF gravity the baseline uses".into(),
+            })?;
+            let t0 = Instant::now();
+            let params = fit_physical(robot, train, cfg.direction, &mut warnings)?;
+            train_seconds = t0.elapsed().as_secs_f64();
+            ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?.into()
+        }
+        BiasKind::PaperMlp | BiasKind::FullStateMlp => {
+            let mut jobs = if kind == BiasKind::PaperMlp {
+                paper_jobs(train, val, cfg, &mut warnings)?
+            } else {
+                vec![full_state_job(train, val, cfg, &mut warnings)?]
+            };
+            for epoch in 1..=cfg.epochs {
+                let t0 = Instant::now();
+                let mut loss = 0.0;
+                for job in &mut jobs {
+                    loss += job.trainer.epoch(&mut job.mlp, &job.x, &job.y)?;
+                }
+                train_seconds += t0.elapsed().as_secs_f64();
+                steps = jobs.iter().map(|j| j.trainer.steps()).sum();
+                let val_rmse = validate_jobs(&jobs, val)?;
+                let report = EpochReport {
+                    kind,
+                    epoch,
+                    epochs: cfg.epochs,
+                    train_loss: loss / jobs.len() as f64,
+                    val_mse: val_rmse.iter().map(|r| r * r).sum::<f64>() / n as f64,
+                    val_rmse,
+                    optimizer_steps: steps,
+                    elapsed_s: started.elapsed().as_secs_f64(),
+                };
+                let flow = progress(&report);
+                history.push(report);
+                if flow.is_break() {
+                    cancelled = epoch < cfg.epochs;
+                    break;
+                }
+            }
+            // A learning rate that is too large makes the weights overflow; say so instead of
+            // returning a model that predicts NaN.
+            if let Some(job) = jobs.iter().find(|j| j.mlp.first_non_finite().is_some()) {
+                return Err(CalibrationError::FitFailed {
+                    joint: job.first_joint,
+                    message: "training diverged (non-finite weights); lower the learning rate"
+                        .into(),
+                });
+            }
+            let direction = cfg.direction;
+            if kind == BiasKind::PaperMlp {
+                let nets = jobs.into_iter().map(NetJob::into_net).collect();
+                PaperMlpBias::new(nets, direction, vec![0.0; n])?.into()
+            } else {
+                let net = jobs.pop().expect("one job").into_net();
+                FullStateMlpBias::new(net, direction, vec![0.0; n])?.into()
+            }
+        }
+    };
+    // The final numbers come from the model's own predict(), the path the controller runs.
+    let res = stats(&residuals(&mut model, val), n);
+    model.set_residual_std(res.std.clone());
+    let names = train
+        .joint_names()
+        .map(<[String]>::to_vec)
+        .or_else(|| robot.map(|r| r.joints().iter().map(|j| j.name.clone()).collect()));
+    model.set_joint_names(names)?;
+    if history.is_empty() {
+        let report = EpochReport {
+            kind,
+            epoch: 1,
+            epochs: 1,
+            train_loss: f64::NAN,
+            val_mse: res.rms.iter().map(|r| r * r).sum::<f64>() / n as f64,
+            val_rmse: res.rms.clone(),
+            optimizer_steps: 0,
+            elapsed_s: started.elapsed().as_secs_f64(),
+        };
+        // Nothing is left to cancel, so the answer does not matter.
+        let _ = progress(&report);
+        history.push(report);
+    }
+    let epochs_run = history.len();
+    let rows = if matches!(kind, BiasKind::PaperMlp | BiasKind::FullStateMlp) {
+        (epochs_run * train.len()) as f64
+    } else {
+        train.len() as f64
+    };
+    let report = TrainReport {
+        kind,
+        epochs_run,
+        cancelled,
+        train_samples: train.len(),
+        val_samples: val.len(),
+        optimizer_steps: steps,
+        train_seconds,
+        total_seconds: started.elapsed().as_secs_f64(),
+        samples_per_second: if train_seconds > 0.0 {
+            rows / train_seconds
+        } else {
+            f64::INFINITY
+        },
+        val_rmse: res.rms,
+        residual_std: res.std,
+        history,
+        warnings,
+    };
+    Ok((model, report))
+}
+
+/// One network being trained, with its normalised data.
+struct NetJob {
+    mlp: Mlp,
+    trainer: Trainer,
+    input: Normalization,
+    output: Normalization,
+    /// Normalised training inputs and targets, row-major.
+    x: Vec<f64>,
+    y: Vec<f64>,
+    /// Normalised validation inputs.
+    x_val: Vec<f64>,
+    /// The network's outputs are the biases of joints `first_joint..first_joint + outputs`.
+    first_joint: usize,
+}
+
+impl NetJob {
+    fn new(
+        sizes: &[usize],
+        mut x: Vec<f64>,
+        mut y: Vec<f64>,
+        mut x_val: Vec<f64>,
+        first_joint: usize,
+        cfg: &TrainConfig,
+        stream: u64,
+    ) -> Result<Self, CalibrationError> {
+        let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
+        let input = Normalization::fit(&x, ni);
+        let output = Normalization::fit(&y, no);
+        for row in x.chunks_exact_mut(ni).chain(x_val.chunks_exact_mut(ni)) {
+            input.normalize(row);
+        }
+        for row in y.chunks_exact_mut(no) {
+            output.normalize(row);
+        }
+        let seed = rng::derive(cfg.seed, stream);
+        let mlp = Mlp::new(sizes, seed)?;
+        let trainer = Trainer::new(&mlp, cfg.optimizer, cfg.batch_size, seed)?;
+        Ok(NetJob {
+            mlp,
+            trainer,
+            input,
+            output,
+            x,
+            y,
+            x_val,
+            first_joint,
+        })
+    }
+
+    fn into_net(self) -> NormalizedMlp {
+        NormalizedMlp {
+            mlp: self.mlp,
+            input: self.input,
+            output: self.output,
+        }
+    }
+}
+
+fn sizes_with(inputs: usize, hidden: &[usize], outputs: usize) -> Vec<usize> {
+    let mut s = Vec::with_capacity(hidden.len() + 2);
+    s.push(inputs);
+    s.extend_from_slice(hidden);
+    s.push(outputs);
+    s
+}
+
+fn paper_jobs(
+    train: &FreeMotionDataset,
+    val: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<NetJob>, CalibrationError> {
+    let n = train.dof();
+    let sizes = sizes_with(2, &cfg.paper_hidden, 1);
+    let features = |set: &FreeMotionDataset, j: usize| -> Vec<f64> {
+        (0..set.len())
+            .flat_map(|k| paper_features(set.q_row(k)[j], set.qd_row(k)[j], &cfg.direction))
+            .collect()
+    };
+    (0..n)
+        .map(|j| {
+            let x = features(train, j);
+            if x.chunks_exact(2).all(|r| r[1] >= 0.0) || x.chunks_exact(2).all(|r| r[1] <= 0.0) {
+                warnings.push(format!(
+                    "joint {}: the training data moves in one direction only; the other direction's branch is extrapolated",
+                    j + 1
+                ));
+            }
+            let y = train.tau().chunks_exact(n).map(|r| r[j]).collect();
+            NetJob::new(&sizes, x, y, features(val, j), j, cfg, j as u64)
+        })
+        .collect()
+}
+
+fn full_state_job(
+    train: &FreeMotionDataset,
+    val: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    _warnings: &mut Vec<String>,
+) -> Result<NetJob, CalibrationError> {
+    let n = train.dof();
+    let sizes = sizes_with(3 * n, &cfg.full_state_hidden, n);
+    let features = |set: &FreeMotionDataset| -> Vec<f64> {
+        let mut x = vec![0.0; set.len() * 3 * n];
+        for (k, row) in x.chunks_exact_mut(3 * n).enumerate() {
+            full_state_features(set.q_row(k), set.qd_row(k), &cfg.direction, row);
+        }
+        x
+    };
+    NetJob::new(
+        &sizes,
+        features(train),
+        train.tau().to_vec(),
+        features(val),
+        0,
+        cfg,
+        1 << 32,
+    )
+}
+
+/// Per-joint validation RMSE of the jobs' current networks (batched inference).
+fn validate_jobs(jobs: &[NetJob], val: &FreeMotionDataset) -> Result<Vec<f64>, CalibrationError> {
+    let n = val.dof();
+    let mut sq = vec![0.0; n];
+    for job in jobs {
+        let no = job.mlp.n_outputs();
+        let mut pred = vec![0.0; val.len() * no];
+        job.mlp.forward_batch(&job.x_val, &mut pred)?;
+        for (k, row) in pred.chunks_exact_mut(no).enumerate() {
+            job.output.denormalize(row);
+            let tau = val.tau_row(k);
+            for (o, p) in row.iter().enumerate() {
+                let e = tau[job.first_joint + o] - p;
+                sq[job.first_joint + o] += e * e;
+            }
+        }
+    }
+    Ok(sq.iter().map(|s| (s / val.len() as f64).sqrt()).collect())
+}
+
+/// Least-squares fit of the physical parameters, one joint at a time.
+fn fit_physical(
+    robot: &Robot,
+    data: &FreeMotionDataset,
+    direction: Direction,
+    warnings: &mut Vec<String>,
+) -> Result<PhysicalParams, CalibrationError> {
+    let n = data.dof();
+    let len = data.len();
+    let mut g = vec![0.0; len * n];
+    let mut ws = robot.workspace();
+    for k in 0..len {
+        robot.gravity_torques(data.q_row(k), &mut ws, &mut g[k * n..(k + 1) * n])?;
+    }
+    let mut params = PhysicalParams::nominal(n);
+    const NAMES: [&str; 4] = ["gravity_scale", "offset", "coulomb", "viscous"];
+    for j in 0..n {
+        let column = |c: usize, k: usize| -> f64 {
+            match c {
+                0 => g[k * n + j],
+                1 => 1.0,
+                2 => direction.apply(data.qd_row(k)[j]),
+                _ => data.qd_row(k)[j],
+            }
+        };
+        // Scale every regressor to unit RMS so the singular values compare like with like; drop
+        // the ones that are zero on the whole data set (gravity on a vertical joint axis, no
+        // motion at all), which keep their nominal value.
+        let mut active = Vec::new();
+        let mut scale = Vec::new();
+        for c in 0..4 {
+            let rms = ((0..len).map(|k| column(c, k).powi(2)).sum::<f64>() / len as f64).sqrt();
+            if rms > 1e-9 {
+                active.push(c);
+                scale.push(rms);
+            } else {
+                warnings.push(format!(
+                    "joint {}: regressor '{}' is zero on every sample, {} kept at its nominal value",
+                    j + 1,
+                    NAMES[c],
+                    NAMES[c]
+                ));
+            }
+        }
+        let a = DMatrix::from_fn(len, active.len(), |k, i| column(active[i], k) / scale[i]);
+        let b = DVector::from_fn(len, |k, _| data.tau_row(k)[j]);
+        let svd = a.svd(true, true);
+        let s_max = svd.singular_values.max();
+        let tol = 1e-10 * s_max.max(f64::MIN_POSITIVE);
+        let rank = svd.singular_values.iter().filter(|s| **s > tol).count();
+        if rank < active.len() {
+            warnings.push(format!(
+                "joint {}: the regressors {:?} are not independent on this data (rank {rank} of {}); the minimum-norm fit is used (move the joint in both directions and at several speeds)",
+                j + 1,
+                active.iter().map(|&c| NAMES[c]).collect::<Vec<_>>(),
+                active.len()
+            ));
+        }
+        let x = svd
+            .solve(&b, tol)
+            .map_err(|message| CalibrationError::FitFailed {
+                joint: j,
+                message: message.to_string(),
+            })?;
+        for (i, &c) in active.iter().enumerate() {
+            let v = x[i] / scale[i];
+            if !v.is_finite() {
+                return Err(CalibrationError::FitFailed {
+                    joint: j,
+                    message: format!("{} came out non-finite", NAMES[c]),
+                });
+            }
+            match c {
+                0 => params.gravity_scale[j] = v,
+                1 => params.offset[j] = v,
+                2 => params.coulomb[j] = v,
+                _ => params.viscous[j] = v,
+            }
+        }
+    }
+    Ok(params)
+}

@@ -1,0 +1,198 @@
+//! Free-motion data sets: construction checks, CSV round trips and errors, splits, statistics.
+
+use tg_calibration::{CalibrationError, FreeMotionDataset};
+
+fn small() -> FreeMotionDataset {
+    let n = 10;
+    let t = (0..n).map(|k| k as f64 * 0.001).collect();
+    let q = (0..2 * n).map(|k| 0.1 * k as f64 + 1.0 / 3.0).collect();
+    let qd = (0..2 * n)
+        .map(|k| if k % 3 == 0 { 0.0 } else { -0.05 * k as f64 })
+        .collect();
+    let tau = (0..2 * n).map(|k| (k as f64).sin() * 1e-7 + 2.5).collect();
+    FreeMotionDataset::from_columns(2, t, q, qd, tau).unwrap()
+}
+
+fn csv_error(text: &str) -> (usize, String, String) {
+    match FreeMotionDataset::read_csv(text.as_bytes(), "rec.csv").unwrap_err() {
+        CalibrationError::Csv {
+            path,
+            line,
+            column,
+            message,
+        } => {
+            assert_eq!(path.to_str(), Some("rec.csv"));
+            (line, column, message)
+        }
+        other => panic!("unexpected {other}"),
+    }
+}
+
+#[test]
+fn csv_round_trip_is_bit_exact() {
+    let data = small();
+    let mut buf = Vec::new();
+    data.write_csv(&mut buf).unwrap();
+    let back = FreeMotionDataset::read_csv(buf.as_slice(), "mem").unwrap();
+    assert_eq!(back, data);
+    let path =
+        std::env::temp_dir().join(format!("tg-calibration-dataset-{}.csv", std::process::id()));
+    data.save_csv(&path).unwrap();
+    assert_eq!(FreeMotionDataset::load_csv(&path).unwrap(), data);
+    std::fs::remove_file(&path).unwrap();
+}
+
+#[test]
+fn csv_columns_may_come_in_any_order_and_n_is_inferred() {
+    let text = "tau1, qd1 ,q1,t\n\n0.5,0.1,0.2,0.0\n0.6,0.1,0.3,0.001\n";
+    let d = FreeMotionDataset::read_csv(text.as_bytes(), "x.csv").unwrap();
+    assert_eq!((d.dof(), d.len()), (1, 2));
+    assert_eq!(
+        (d.q(), d.qd(), d.tau(), d.t()),
+        (
+            &[0.2, 0.3][..],
+            &[0.1, 0.1][..],
+            &[0.5, 0.6][..],
+            &[0.0, 0.001][..]
+        )
+    );
+    assert_eq!(
+        FreeMotionDataset::csv_header(3),
+        "t,q1,q2,q3,qd1,qd2,qd3,tau1,tau2,tau3"
+    );
+}
+
+#[test]
+fn bad_csv_names_file_line_and_column() {
+    let header = "t,q1,q2,qd1,qd2,tau1,tau2\n";
+    let (line, column, msg) = csv_error(&format!("{header}0,1,2,3,4,5,6\n0,1,x2,3,4,5,6\n"));
+    assert_eq!((line, column.as_str()), (3, "q2"));
+    assert!(msg.contains("x2"), "{msg}");
+    let (line, column, _) = csv_error(&format!("{header}0,1,2,3,4,5\n"));
+    assert_eq!((line, column.as_str()), (2, "tau2"));
+    let (line, _, msg) = csv_error(&format!("{header}0,1,2,3,4,5,6,7\n"));
+    assert_eq!(line, 2);
+    assert!(msg.contains("8 fields"), "{msg}");
+    let (line, column, _) = csv_error(&format!("{header}0,1,2,3,4,NaN,6\n"));
+    assert_eq!((line, column.as_str()), (2, "tau1"));
+    let (line, column, _) = csv_error("t,q1,q2,qd1,qd2,tau1\n");
+    assert_eq!((line, column.as_str()), (1, "tau2"));
+    let (_, column, msg) = csv_error("t,q1,qd1,tau1,force\n");
+    assert_eq!(column, "5");
+    assert!(msg.contains("force"), "{msg}");
+    let (_, column, _) = csv_error("t,q1,q1,qd1,tau1\n");
+    assert_eq!(column, "q1");
+    let (_, column, _) = csv_error("t,qd1,tau1\n");
+    assert_eq!(column, "q1");
+    let (line, _, _) = csv_error("");
+    assert_eq!(line, 1);
+    let err = FreeMotionDataset::load_csv("/nonexistent/dir/rec.csv").unwrap_err();
+    assert!(
+        matches!(err, CalibrationError::Io { .. })
+            && err.to_string().contains("/nonexistent/dir/rec.csv")
+    );
+}
+
+#[test]
+fn from_columns_checks_lengths_and_finiteness() {
+    let err =
+        FreeMotionDataset::from_columns(2, vec![0.0], vec![0.0; 2], vec![0.0; 3], vec![0.0; 2])
+            .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            CalibrationError::DimensionMismatch {
+                argument: "qd",
+                expected: 2,
+                actual: 3
+            }
+        ),
+        "{err}"
+    );
+    let err = FreeMotionDataset::from_columns(
+        2,
+        vec![0.0, 1.0],
+        vec![0.0; 4],
+        vec![0.0; 4],
+        vec![0.0, 0.0, 0.0, f64::NAN],
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            CalibrationError::NonFiniteData {
+                field: "tau",
+                sample: 1,
+                joint: 1
+            }
+        ),
+        "{err}"
+    );
+    assert!(FreeMotionDataset::from_columns(0, vec![], vec![], vec![], vec![]).is_err());
+    assert!(small().with_joint_names(vec!["a".into()]).is_err());
+    let named = small()
+        .with_joint_names(vec!["a".into(), "b".into()])
+        .unwrap();
+    assert_eq!(named.joint_names().unwrap()[1], "b");
+}
+
+#[test]
+fn split_is_seeded_disjoint_and_complete() {
+    let n = 1000;
+    let data = FreeMotionDataset::from_columns(
+        1,
+        (0..n).map(|k| k as f64).collect(),
+        (0..n).map(|k| k as f64).collect(),
+        vec![0.1; n],
+        vec![0.0; n],
+    )
+    .unwrap();
+    for block in [1, 50] {
+        let (a, b) = data.split(0.2, block, 7).unwrap();
+        assert_eq!(a.len() + b.len(), n);
+        assert!((b.len() as f64 - 200.0).abs() <= block as f64);
+        let mut all: Vec<f64> = a.t().iter().chain(b.t()).copied().collect();
+        all.sort_by(f64::total_cmp);
+        assert_eq!(all, data.t());
+        // Time order is kept inside each set.
+        assert!(a.t().windows(2).all(|w| w[0] < w[1]) && b.t().windows(2).all(|w| w[0] < w[1]));
+        let (a2, _) = data.split(0.2, block, 7).unwrap();
+        assert_eq!(a, a2);
+        let (a3, _) = data.split(0.2, block, 8).unwrap();
+        assert_ne!(a, a3);
+        if block == 50 {
+            // Whole blocks: every validation sample's block-mates are validation samples too.
+            assert!(b
+                .t()
+                .iter()
+                .all(|t| b.t().contains(&((*t as usize / 50 * 50) as f64))));
+        }
+    }
+    assert!(data.split(0.0, 1, 0).is_err());
+    assert!(data.split(1.0, 1, 0).is_err());
+    assert!(data.split(0.5, 0, 0).is_err());
+    assert!(data.split(0.5, 1000, 0).is_err());
+    assert!(data.select(&[1000]).is_err());
+}
+
+#[test]
+fn summary_statistics_per_joint() {
+    let data = FreeMotionDataset::from_columns(
+        2,
+        vec![1.0, 2.0, 3.0, 4.0],
+        vec![1.0, 0.0, 2.0, 0.0, 3.0, 0.0, 4.0, 0.0],
+        vec![0.0, 1.0, 0.005, 1.0, 0.5, 1.0, 0.5, 1.0],
+        vec![-1.0, 5.0, 1.0, 5.0, -1.0, 5.0, 1.0, 5.0],
+    )
+    .unwrap();
+    let s = data.summary();
+    assert_eq!((s.samples, s.dof, s.duration), (4, 2, 3.0));
+    assert_eq!((s.q[0].min, s.q[0].max, s.q[0].mean), (1.0, 4.0, 2.5));
+    assert!((s.q[0].std - 1.25f64.sqrt()).abs() < 1e-12);
+    assert_eq!((s.tau[0].mean, s.tau[0].std), (0.0, 1.0));
+    assert_eq!((s.tau[1].mean, s.tau[1].std), (5.0, 0.0));
+    assert_eq!(s.standstill_fraction, vec![0.5, 0.0]);
+    assert!(serde_json::to_string(&s)
+        .unwrap()
+        .contains("standstill_fraction"));
+}

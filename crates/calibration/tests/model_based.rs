@@ -1,0 +1,178 @@
+//! The model-based baseline recovers known parameters from synthetic Mico data, and the
+//! evaluation reports joint-space and hand-wrench errors consistently.
+
+use std::ops::ControlFlow;
+
+use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_calibration::{
+    evaluate, train, AnyBiasModel, BiasKind, BiasModel, Direction, NoBias, TrainConfig,
+};
+use tg_kinematics::{Damping, Robot};
+
+#[test]
+fn least_squares_recovers_gravity_scale_offset_coulomb_and_viscous() {
+    let robot = Robot::mico();
+    let direction = Direction::Tanh { eps: 0.01 };
+    let mut truth = SyntheticBias::mico_like();
+    truth.ripple = vec![0.0; 6];
+    truth.noise_std = 0.02;
+    truth.friction_direction = direction;
+    let data = free_motion(&robot, &truth, 20_000, 0.01, 4).unwrap();
+    let (tr, va) = data.split(0.2, 200, 0).unwrap();
+    let cfg = TrainConfig {
+        direction,
+        ..TrainConfig::default()
+    };
+    let (model, report) = train(
+        BiasKind::ModelBased,
+        &tr,
+        &va,
+        &cfg,
+        Some(&robot),
+        &mut |_| ControlFlow::Continue(()),
+    )
+    .unwrap();
+    let AnyBiasModel::ModelBased(m) = &model else {
+        panic!("wrong kind")
+    };
+    let (got, want) = (m.params(), &truth.physical);
+    // RMS of each joint's URDF gravity torque over the training data: the wrist joints carry
+    // little gravity, so their scale is only determined to (torque error) / (g RMS).
+    let mut ws = robot.workspace();
+    let mut g_rms = [0.0; 6];
+    let mut g = [0.0; 6];
+    for k in 0..tr.len() {
+        robot.gravity_torques(tr.q_row(k), &mut ws, &mut g).unwrap();
+        for j in 0..6 {
+            g_rms[j] += g[j] * g[j] / tr.len() as f64;
+        }
+    }
+    let g_rms = g_rms.map(f64::sqrt);
+    assert!(
+        g_rms[0] < 1e-9 && g_rms[1] > 1.0 && g_rms[2] > 0.5,
+        "{g_rms:?}"
+    );
+    for j in 0..6 {
+        // Joint 1 turns about the vertical: gravity never loads it, its scale is unidentifiable
+        // and stays at the nominal 1 (with a warning).
+        if j > 0 {
+            let torque_error = (got.gravity_scale[j] - want.gravity_scale[j]).abs() * g_rms[j];
+            assert!(
+                torque_error < 2e-3,
+                "joint {j}: gravity term off by {torque_error} N m: {got:?}"
+            );
+        }
+        if g_rms[j] > 0.5 {
+            assert!(
+                (got.gravity_scale[j] - want.gravity_scale[j]).abs() < 1e-3,
+                "joint {j}: {got:?}"
+            );
+        }
+        assert!(
+            (got.offset[j] - want.offset[j]).abs() < 5e-3,
+            "joint {j} offset: {got:?}"
+        );
+        assert!(
+            (got.coulomb[j] - want.coulomb[j]).abs() < 5e-3,
+            "joint {j} coulomb: {got:?}"
+        );
+        assert!(
+            (got.viscous[j] - want.viscous[j]).abs() < 2e-2,
+            "joint {j} viscous: {got:?}"
+        );
+    }
+    assert_eq!(got.gravity_scale[0], 1.0);
+    assert!(
+        report
+            .warnings
+            .iter()
+            .any(|w| w.contains("joint 1") && w.contains("gravity_scale")),
+        "{:?}",
+        report.warnings
+    );
+    // What is left is the sensor noise.
+    for s in model.residual_std() {
+        assert!((s - 0.02).abs() < 0.003, "{:?}", model.residual_std());
+    }
+}
+
+#[test]
+fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand() {
+    let robot = Robot::mico();
+    let data = free_motion(&robot, &SyntheticBias::mico_like(), 4000, 0.01, 9).unwrap();
+    let (tr, va) = data.split(0.25, 100, 3).unwrap();
+    let cfg = TrainConfig {
+        epochs: 5,
+        ..TrainConfig::default()
+    };
+    let mut evals = vec![];
+    for kind in BiasKind::ALL {
+        let (mut model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let e = evaluate(&mut model, &va, Some(&robot)).unwrap();
+        assert_eq!(e.kind, kind.name());
+        assert_eq!(e.samples, va.len());
+        evals.push(e);
+    }
+    let none = &evals[0];
+    // Without calibration the residual is the raw torque.
+    assert_eq!(none.raw_rmse, none.residual_rmse);
+    assert_eq!(none.raw_wrench, none.residual_wrench);
+    // Every model removes much of the bias (gravity alone is several N m on joints 2 and 3);
+    // the paper model cannot see that joint 3's gravity depends on joint 2, so only the total
+    // is compared.
+    let total = |v: &[f64]| v.iter().map(|r| r * r).sum::<f64>();
+    for e in &evals[1..] {
+        assert!(
+            total(&e.residual_rmse) < 0.25 * total(&e.raw_rmse),
+            "{}: {:?} vs {:?}",
+            e.kind,
+            e.residual_rmse,
+            e.raw_rmse
+        );
+        let (raw, res) = (e.raw_wrench.unwrap(), e.residual_wrench.unwrap());
+        assert!(
+            res.force_rms < raw.force_rms && res.torque_rms < raw.torque_rms,
+            "{}",
+            e.kind
+        );
+        // The norm's RMS is the root of the summed per-axis mean squares.
+        let f2: f64 = res.axis_rms[..3].iter().map(|a| a * a).sum();
+        assert!((f2.sqrt() - res.force_rms).abs() < 1e-9 * (1.0 + res.force_rms));
+    }
+    // The model-based baseline has the truth's structure apart from the ripple: its residual is
+    // close to the ripple plus noise.
+    let mb = &evals[1];
+    assert!(
+        mb.residual_rmse.iter().all(|r| *r < 0.15),
+        "{:?}",
+        mb.residual_rmse
+    );
+    let json = serde_json::to_string(&evals).unwrap();
+    assert!(json.contains("residual_wrench"));
+}
+
+#[test]
+fn wrench_error_of_one_sample_is_the_kinematics_wrench() {
+    let robot = Robot::mico();
+    let data = free_motion(&robot, &SyntheticBias::mico_like(), 1, 0.01, 1).unwrap();
+    let e = evaluate(&mut NoBias::new(vec![0.0; 6]), &data, Some(&robot)).unwrap();
+    let mut ws = robot.workspace();
+    let w = robot
+        .wrench_from_torques(data.q_row(0), data.tau_row(0), &Damping::default(), &mut ws)
+        .unwrap();
+    let raw = e.raw_wrench.unwrap();
+    for a in 0..6 {
+        assert!((raw.axis_rms[a] - w.hand[a].abs()).abs() < 1e-12);
+    }
+    assert!((raw.force_rms - w.hand.fixed_rows::<3>(0).norm()).abs() < 1e-12);
+    assert!((raw.torque_rms - w.hand.fixed_rows::<3>(3).norm()).abs() < 1e-12);
+    // Without a robot there is no wrench; mismatched sizes are errors.
+    assert!(evaluate(&mut NoBias::new(vec![0.0; 6]), &data, None)
+        .unwrap()
+        .raw_wrench
+        .is_none());
+    assert!(evaluate(&mut NoBias::new(vec![0.0; 5]), &data, None).is_err());
+}
