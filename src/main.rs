@@ -1,1 +1,29 @@
-fn main() {}
+//! `tactile-grasp`: the command line. `main` only parses, dispatches and turns the outcome into
+//! an exit code (0 success, 1 error, 2 bad arguments); the work is in `cli/` and the library.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    // A bug must not print a raw panic trace at a user: one line, and the exit code of an error.
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("tactile-grasp: internal error: {info}");
+        eprintln!("please report this with the command you ran");
+    }));
+    let args = cli::Args::parse();
+    match cli::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            let mut source = e.source();
+            while let Some(s) = source {
+                eprintln!("  caused by: {s}");
+                source = s.source();
+            }
+            ExitCode::from(1)
+        }
+    }
+}

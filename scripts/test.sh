@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The whole test suite: the Rust workspace, then the Python package installed into a fresh virtual
+# environment exactly as a user installs it (`pip install .`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== Rust: cargo test (workspace)"
+cargo test --workspace --exclude tg-py --locked

@@ -1,0 +1,255 @@
+//! `tactile-grasp demo`: the paper end to end.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use tactile_grasp::pipeline::{self, GraspSetup};
+use tactile_grasp::plots;
+use tactile_grasp::report::{
+    self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary,
+};
+use tg_calibration::{BiasKind, TrainConfig};
+use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
+
+use super::shared::{self, Kind, Rate};
+
+/// The demo scene: see `docs/DEMO.md` for why this one.
+pub const DEMO_OBJECT: &str = "objects/soda_can_backstop.toml";
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output directory.
+    #[arg(long, default_value = "tactile-grasp-out")]
+    pub out: PathBuf,
+    /// A shortened run (short data collection, few epochs): for tests and a first look.
+    #[arg(long)]
+    pub quick: bool,
+    /// Seed of the data collection, the training and the grasp.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Control rate of the grasp.
+    #[arg(long, value_enum, default_value = "1000")]
+    pub rate: Rate,
+    /// The calibration the grasp uses (all kinds are trained and reported).
+    #[arg(long, value_enum, default_value = "paper-mlp")]
+    pub calibration: Kind,
+    /// Object scene file (default: the supported soda can, where the 2.5 N set-point is attainable).
+    #[arg(long)]
+    pub object: Option<PathBuf>,
+    /// Controller parameter set name or TOML file.
+    #[arg(long, default_value = "default")]
+    pub params: String,
+    /// Simulated seconds of free-motion data (default 90, or 20 with --quick).
+    #[arg(long)]
+    pub collect_seconds: Option<f64>,
+    /// Training epochs (default: the paper's 50, or 5 with --quick).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+}
+
+pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
+    let wall = Instant::now();
+    shared::ensure_dir(&args.out)?;
+    let object_path = args
+        .object
+        .clone()
+        .unwrap_or_else(|| shared::data_file(DEMO_OBJECT));
+    let object = ObjectSpec::from_file(&object_path)?;
+    let params = shared::load_params(&args.params)?;
+    let say = |msg: &str| {
+        if !quiet {
+            eprintln!("{msg}");
+        }
+    };
+
+    // 1. Free-motion data.
+    let duration = args
+        .collect_seconds
+        .unwrap_or(if args.quick { 20.0 } else { 90.0 });
+    say(&format!(
+        "[1/4] collecting {duration:.0} s of free-motion data in the simulation..."
+    ));
+    let sim_config = SimConfig::default();
+    let plan = ExcitationPlan {
+        duration,
+        seed: args.seed,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let (dataset, _log) = pipeline::collect(&sim_config, &plan)?;
+    let collect_wall = t0.elapsed().as_secs_f64();
+    let csv = args.out.join("free_motion.csv");
+    dataset.save_csv(&csv)?;
+
+    // 2. Deep calibration: every kind, so the report compares them.
+    let (train_set, val_set) = dataset.split(0.2, shared::SPLIT_BLOCK, args.seed)?;
+    let cfg = TrainConfig {
+        epochs: args.epochs.unwrap_or(if args.quick {
+            5
+        } else {
+            TrainConfig::default().epochs
+        }),
+        seed: args.seed,
+        ..TrainConfig::default()
+    };
+    say(&format!(
+        "[2/4] training the bias models on {} samples ({} epochs, batch {})...",
+        train_set.len(),
+        cfg.epochs,
+        cfg.batch_size
+    ));
+    let kinds = [
+        BiasKind::None,
+        BiasKind::ModelBased,
+        BiasKind::PaperMlp,
+        BiasKind::FullStateMlp,
+    ];
+    let mut runs = shared::train_with_progress(&kinds, &train_set, &val_set, &cfg, quiet)?;
+    let mut files = vec!["free_motion.csv".to_string()];
+    for run in &runs {
+        if run.model.kind() != BiasKind::None {
+            let name = format!("model_{}.safetensors", run.model.kind().name());
+            run.model.save(args.out.join(&name))?;
+            files.push(name);
+        }
+    }
+    let chosen_kind = BiasKind::from(args.calibration);
+    let chosen = runs
+        .iter()
+        .position(|r| r.model.kind() == chosen_kind)
+        .context("the chosen calibration kind was not trained")?;
+
+    // 3. Figures of the fit (Figs. 3-8), for the model the grasp uses.
+    say("[3/4] plotting the calibration fits...");
+    let fits = shared::joint_fits(&mut runs[chosen].model, &val_set, 6000);
+    plots::bias_fits(
+        &args.out.join("calibration_fits.svg"),
+        &fits,
+        &format!(
+            "Measured joint torque and fitted bias per direction ({} model, held-out data)",
+            chosen_kind.name()
+        ),
+    )?;
+    files.push("calibration_fits.svg".into());
+
+    // 4. The grasp, recorded.
+    say(&format!(
+        "[4/4] grasping '{}' at {} Hz with the {} calibration...",
+        object.name,
+        args.rate.hz(),
+        chosen_kind.name()
+    ));
+    let setup = GraspSetup {
+        object: object.clone(),
+        seed: args.seed,
+        sim: SimConfig {
+            control_rate_hz: args.rate.hz(),
+            ..sim_config
+        },
+        params: params.clone(),
+        max_time: if args.quick { 40.0 } else { 60.0 },
+    };
+    let model = runs[chosen].model.clone();
+    let run_info = vec![
+        (
+            "calibration_model".to_string(),
+            chosen_kind.name().to_string(),
+        ),
+        (
+            "calibration_val_rmse_Nm".to_string(),
+            format!("{:?}", runs[chosen].evaluation.residual_rmse),
+        ),
+    ];
+    let grasp =
+        pipeline::grasp_with_run_info(&setup, model, Some(&args.out.join("run.mcap")), &run_info)?;
+    files.push("run.mcap".into());
+    shared::grasp_profiles(
+        &args.out.join("grasp_profiles.svg"),
+        &grasp,
+        &params,
+        &format!(
+            "Grasp of '{}': hand-frame wrench from the joint torque sensors",
+            object.name
+        ),
+    )?;
+    files.push("grasp_profiles.svg".into());
+
+    // Summary and report.
+    let eval_of = |kind: BiasKind| {
+        runs.iter()
+            .find(|r| r.model.kind() == kind)
+            .map(|r| &r.evaluation)
+    };
+    let raw = eval_of(BiasKind::None).unwrap_or(&runs[chosen].evaluation);
+    let chosen_eval = &runs[chosen].evaluation;
+    let calibration = CalibrationSummary {
+        model: chosen_kind.name().to_string(),
+        rmse_raw_nm: chosen_eval.raw_rmse.clone(),
+        rmse_calibrated_nm: chosen_eval.residual_rmse.clone(),
+        wrench_force_rms_raw_n: raw.raw_wrench.as_ref().map(|w| w.force_rms),
+        wrench_force_rms_calibrated_n: chosen_eval.residual_wrench.as_ref().map(|w| w.force_rms),
+        all_models: runs
+            .iter()
+            .map(|r| ModelSummary {
+                kind: r.model.kind().name().to_string(),
+                rmse_calibrated_nm: r.evaluation.residual_rmse.clone(),
+                wrench_force_rms_n: r.evaluation.residual_wrench.as_ref().map(|w| w.force_rms),
+                train_seconds: r.train.as_ref().map(|t| t.train_seconds),
+                samples_per_second: r.train.as_ref().map(|t| t.samples_per_second),
+            })
+            .collect(),
+        train_samples: train_set.len(),
+        val_samples: val_set.len(),
+    };
+    let summary = Summary {
+        version: tactile_grasp::VERSION.to_string(),
+        calibration,
+        grasp: report::grasp_summary(&grasp, &setup),
+        sim: SimSummary {
+            real_time_factor: grasp.report.real_time_factor(),
+            collect_sim_seconds: duration,
+            collect_wall_seconds: collect_wall,
+        },
+        paper: Some(PaperValues {
+            v_dz: params.laws.v_dz,
+            contact_time_s: 6.0,
+            f_z_setpoint_n: -1.0 / params.laws.alpha_vz,
+            tau_z_expected_nm: params.laws.beta_wz * (-1.0 / params.laws.alpha_vz),
+        }),
+        files: {
+            files.push("summary.json".into());
+            files.push("report.md".into());
+            files
+        },
+        wall_seconds: wall.elapsed().as_secs_f64(),
+    };
+    report::write_summary(&args.out.join("summary.json"), &summary)?;
+    report::write_report(&args.out.join("report.md"), &summary)?;
+    let g = &summary.grasp;
+    println!(
+        "grasp {}: contact at {}, f_z in the regulation window {} (set-point {:.2} N), controller ended '{}'",
+        if g.success { "succeeded" } else { "FAILED" },
+        g.contact_time_s.map_or("—".into(), |t| format!("{t:.2} s")),
+        g.final_force_n.map_or("—".into(), |f| format!("{:.3} N", f[2])),
+        -1.0 / params.laws.alpha_vz,
+        g.final_status
+    );
+    println!(
+        "calibration ({}): mean joint RMS {:.3} N m raw -> {:.3} N m calibrated",
+        chosen_kind.name(),
+        mean(&summary.calibration.rmse_raw_nm),
+        mean(&summary.calibration.rmse_calibrated_nm)
+    );
+    println!(
+        "wrote {} (report.md, summary.json, figures, run.mcap) in {:.0} s",
+        args.out.display(),
+        summary.wall_seconds
+    );
+    Ok(())
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}

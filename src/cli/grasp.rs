@@ -1,0 +1,114 @@
+//! `tactile-grasp grasp`: one episode with a chosen model, object and parameters.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use tactile_grasp::pipeline::{self, GraspSetup};
+use tactile_grasp::report::{self, Summary};
+use tg_calibration::{AnyBiasModel, NoBias};
+use tg_kinematics::Robot;
+use tg_sim::{ObjectSpec, SimConfig};
+
+use super::shared::{self, Rate};
+
+#[derive(Debug, Args)]
+pub struct GraspArgs {
+    /// Object scene file (TOML, see docs/SIMULATION.md).
+    #[arg(long)]
+    pub object: PathBuf,
+    /// A trained bias model (safetensors). Without it, `--calibration none` is required.
+    #[arg(long, conflicts_with = "calibration")]
+    pub model: Option<PathBuf>,
+    /// Run without a model: `none` uses the raw sensor torques.
+    #[arg(long, value_parser = ["none"])]
+    pub calibration: Option<String>,
+    /// Controller parameter set name (default, table1, table1-published, experiment) or TOML file.
+    #[arg(long, default_value = "default")]
+    pub params: String,
+    /// Seed of the start pose and the sensor noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Control rate.
+    #[arg(long, value_enum, default_value = "1000")]
+    pub rate: Rate,
+    /// Longest episode, s.
+    #[arg(long, default_value_t = 60.0)]
+    pub max_time: f64,
+    /// Output directory (run.mcap, grasp_profiles.svg, summary.json, report.md).
+    #[arg(long, default_value = "tactile-grasp-out")]
+    pub out: PathBuf,
+}
+
+pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
+    let wall = std::time::Instant::now();
+    let object = ObjectSpec::from_file(&args.object)?;
+    let params = shared::load_params(&args.params)?;
+    let model = match (&args.model, args.calibration.as_deref()) {
+        (Some(path), _) => AnyBiasModel::load_with_robot(path, &Robot::mico())?,
+        (None, Some("none")) => AnyBiasModel::None(NoBias::new(vec![0.0; 6])),
+        _ => anyhow::bail!("give --model FILE (from `tactile-grasp train`) or --calibration none"),
+    };
+    shared::ensure_dir(&args.out)?;
+    let setup = GraspSetup {
+        object,
+        seed: args.seed,
+        sim: SimConfig {
+            control_rate_hz: args.rate.hz(),
+            ..Default::default()
+        },
+        params: params.clone(),
+        max_time: args.max_time,
+    };
+    let kind = model.kind().name().to_string();
+    let run = pipeline::grasp_with_run_info(
+        &setup,
+        model,
+        Some(&args.out.join("run.mcap")),
+        &[(
+            "calibration_model".to_string(),
+            args.model
+                .as_ref()
+                .map_or(kind.clone(), |p| p.display().to_string()),
+        )],
+    )?;
+    shared::grasp_profiles(
+        &args.out.join("grasp_profiles.svg"),
+        &run,
+        &params,
+        &format!("Grasp of '{}'", setup.object.name),
+    )?;
+    let summary = Summary {
+        version: tactile_grasp::VERSION.to_string(),
+        grasp: report::grasp_summary(&run, &setup),
+        sim: report::SimSummary {
+            real_time_factor: run.report.real_time_factor(),
+            ..Default::default()
+        },
+        calibration: report::CalibrationSummary {
+            model: kind,
+            ..Default::default()
+        },
+        paper: None,
+        files: vec![
+            "run.mcap".into(),
+            "grasp_profiles.svg".into(),
+            "summary.json".into(),
+            "report.md".into(),
+        ],
+        wall_seconds: wall.elapsed().as_secs_f64(),
+    };
+    report::write_summary(&args.out.join("summary.json"), &summary)?;
+    report::write_report(&args.out.join("report.md"), &summary)?;
+    let g = &summary.grasp;
+    println!(
+        "{}: success {}, contact {}, grasp {}, controller '{}', real-time factor {:.1}; wrote {}",
+        g.object,
+        g.success,
+        g.contact_time_s.map_or("—".into(), |t| format!("{t:.2} s")),
+        g.grasp_time_s.map_or("—".into(), |t| format!("{t:.2} s")),
+        g.final_status,
+        summary.sim.real_time_factor,
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,80 @@
+//! Argument parsing and dispatch, one module per subcommand.
+
+mod bench;
+mod collect;
+mod demo;
+mod grasp;
+mod inspect;
+mod shared;
+mod train;
+
+use clap::{Parser, Subcommand};
+
+/// Grasping with joint-torque tactile sensing and deep calibration (Baghbahari & Behal),
+/// on a simulated Kinova Mico.
+#[derive(Debug, Parser)]
+#[command(name = "tactile-grasp", version, about, long_about = None)]
+pub struct Args {
+    /// No progress bars (they are off anyway when stderr is not a terminal).
+    #[arg(long, global = true)]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The whole paper: collect free-motion data, train the deep calibration, report its fit,
+    /// grasp the soda can with the tactile controller; figures, recording and report in --out.
+    Demo(demo::DemoArgs),
+    /// Collect free-motion calibration data in the simulation (CSV or MCAP).
+    Collect(collect::CollectArgs),
+    /// Train a bias model from a free-motion CSV or recording; write safetensors.
+    Train(train::TrainArgs),
+    /// One grasp episode with a given model, object and parameters.
+    Grasp(grasp::GraspArgs),
+    /// Randomised grasp trials over an object set for each calibration mode, z-rotation law and
+    /// control rate.
+    Bench(bench::BenchArgs),
+    /// Summarise a recording.
+    Inspect(inspect::InspectArgs),
+}
+
+/// Runs a parsed command line.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.command {
+        Command::Demo(a) => demo::run(a, args.quiet),
+        Command::Collect(a) => collect::run(a, args.quiet),
+        Command::Train(a) => train::run(a, args.quiet),
+        Command::Grasp(a) => grasp::run(a, args.quiet),
+        Command::Bench(a) => bench::run(a, args.quiet),
+        Command::Inspect(a) => inspect::run(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_subcommand_parses() {
+        for line in [
+            "tactile-grasp demo --quick",
+            "tactile-grasp collect --out x.csv --duration 5",
+            "tactile-grasp train --data x.csv --kind paper-mlp --out m.safetensors",
+            "tactile-grasp grasp --object data/objects/soda_can.toml --calibration none",
+            "tactile-grasp bench --objects data/objects/bench.toml --trials 2",
+            "tactile-grasp inspect run.mcap",
+        ] {
+            Args::try_parse_from(line.split_whitespace()).unwrap_or_else(|e| panic!("{line}: {e}"));
+        }
+    }
+
+    #[test]
+    fn bad_arguments_are_rejected() {
+        assert!(Args::try_parse_from(["tactile-grasp", "train", "--kind", "paper-mlp"]).is_err());
+        assert!(Args::try_parse_from(["tactile-grasp", "grasp", "--rate", "fast"]).is_err());
+        assert!(Args::try_parse_from(["tactile-grasp", "fly"]).is_err());
+    }
+}

@@ -1,0 +1,263 @@
+//! What several subcommands share: argument types, file locations, the training loop with a
+//! progress bar, and the figures of a run.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::ValueEnum;
+use tactile_grasp::pipeline::{calibrate, CalibrationRun, GraspRun, GraspTrace};
+use tactile_grasp::plots::{self, JointFit, Panel, Series};
+use tactile_grasp::progress;
+use tg_calibration::{AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, TrainConfig};
+use tg_controller::ControllerParams;
+use tg_kinematics::Robot;
+
+/// The bundled data directory (`data/` of this repository), so that the defaults work from any
+/// working directory.
+pub const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
+
+/// A bundled file under `data/`.
+pub fn data_file(relative: &str) -> PathBuf {
+    Path::new(DATA_DIR).join(relative)
+}
+
+/// Calibration modes on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Kind {
+    /// No calibration: raw sensor torques.
+    None,
+    /// URDF gravity + offset + Coulomb + viscous friction, least squares.
+    ModelBased,
+    /// The paper's model: one MLP per joint on (q_i, direction_i).
+    PaperMlp,
+    /// One MLP on all joints' (sin q, cos q, direction).
+    FullStateMlp,
+}
+
+impl From<Kind> for BiasKind {
+    fn from(k: Kind) -> Self {
+        match k {
+            Kind::None => BiasKind::None,
+            Kind::ModelBased => BiasKind::ModelBased,
+            Kind::PaperMlp => BiasKind::PaperMlp,
+            Kind::FullStateMlp => BiasKind::FullStateMlp,
+        }
+    }
+}
+
+/// Control rates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Rate {
+    /// 1 kHz, the paper's rate.
+    #[value(name = "1000")]
+    Khz1,
+    /// 100 Hz, the real Mico API's rate.
+    #[value(name = "100")]
+    Hz100,
+}
+
+impl Rate {
+    pub fn hz(self) -> u32 {
+        match self {
+            Rate::Khz1 => 1000,
+            Rate::Hz100 => 100,
+        }
+    }
+}
+
+/// A bundled parameter set name or a TOML file.
+pub fn load_params(name_or_file: &str) -> anyhow::Result<ControllerParams> {
+    let path = Path::new(name_or_file);
+    if path.extension().is_some_and(|e| e == "toml") || path.exists() {
+        ControllerParams::from_toml_file(path)
+            .with_context(|| format!("loading controller parameters {}", path.display()))
+    } else {
+        Ok(ControllerParams::named(name_or_file)?)
+    }
+}
+
+/// Creates the output directory.
+pub fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the output directory {}", dir.display()))
+}
+
+/// Trains `kinds` with one progress bar per kind.
+pub fn train_with_progress(
+    kinds: &[BiasKind],
+    train_set: &FreeMotionDataset,
+    val_set: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    quiet: bool,
+) -> anyhow::Result<Vec<CalibrationRun>> {
+    let robot = Robot::mico();
+    let mut runs = Vec::new();
+    for &kind in kinds {
+        let bar = progress::bar(
+            cfg.epochs as u64,
+            &format!("training {}", kind.name()),
+            quiet,
+        );
+        let mut run = calibrate(&[kind], train_set, val_set, cfg, &robot, &mut |e| {
+            bar.set_position(e.epoch as u64);
+            bar.set_message(format!(
+                "training {} (val MSE {:.2e})",
+                kind.name(),
+                e.val_mse
+            ));
+        })?;
+        bar.finish_and_clear();
+        runs.append(&mut run);
+    }
+    Ok(runs)
+}
+
+/// The paper's Figs. 3-8 data for one model: per joint, measured torques split by the joint's
+/// direction of motion, and the model's predictions on the same samples, sorted by angle.
+pub fn joint_fits(
+    model: &mut AnyBiasModel,
+    data: &FreeMotionDataset,
+    max_points: usize,
+) -> Vec<JointFit> {
+    let n = data.dof();
+    let names: Vec<String> = data
+        .joint_names()
+        .map(|v| v.to_vec())
+        .unwrap_or_else(|| (1..=n).map(|i| format!("joint {i}")).collect());
+    let stride = data.len().div_ceil(max_points.max(1)).max(1);
+    let mut fits: Vec<JointFit> = names
+        .into_iter()
+        .map(|name| JointFit {
+            name,
+            ..Default::default()
+        })
+        .collect();
+    let mut pred = vec![0.0; n];
+    for k in (0..data.len()).step_by(stride) {
+        let (q, qd, tau) = (data.q_row(k), data.qd_row(k), data.tau_row(k));
+        model.predict(q, qd, &mut pred);
+        for j in 0..n {
+            // Static samples belong to neither direction's curve.
+            if qd[j].abs() < 1e-3 {
+                continue;
+            }
+            let f = &mut fits[j];
+            if qd[j] > 0.0 {
+                f.samples_positive.push((q[j], tau[j]));
+                f.fit_positive.push((q[j], pred[j]));
+            } else {
+                f.samples_negative.push((q[j], tau[j]));
+                f.fit_negative.push((q[j], pred[j]));
+            }
+        }
+    }
+    for f in &mut fits {
+        f.fit_positive.sort_by(|a, b| a.0.total_cmp(&b.0));
+        f.fit_negative.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    fits
+}
+
+/// The paper's Figs. 9-10: estimated (and true, dashed) hand forces and torques with the
+/// set-point -1/alpha_vz and the expected tau_z marked.
+pub fn grasp_profiles(
+    path: &Path,
+    run: &GraspRun,
+    params: &ControllerParams,
+    title: &str,
+) -> anyhow::Result<()> {
+    let tr: &GraspTrace = &run.trace;
+    let series = |k: usize, label: &str, truth: bool| Series {
+        label: label.to_string(),
+        points: tr
+            .t
+            .iter()
+            .zip(if truth {
+                &tr.wrench_true
+            } else {
+                &tr.wrench_estimated
+            })
+            .map(|(t, w)| (*t, w[k]))
+            .collect(),
+        dashed: truth,
+    };
+    let mut markers = Vec::new();
+    if let Some(t) = tr.contact_time() {
+        markers.push((t, "contact".to_string()));
+    }
+    if let Some(t) = tr.closing_time() {
+        markers.push((t, "closing".to_string()));
+    }
+    let fz = -1.0 / params.laws.alpha_vz;
+    let tau_z = params.laws.beta_wz * fz;
+    let force = Panel {
+        title: "hand-frame force (estimated; true dashed)".into(),
+        y_label: "force [N]".into(),
+        series: vec![
+            series(0, "f_x", false),
+            series(1, "f_y", false),
+            series(2, "f_z", false),
+            series(0, "f_x true", true),
+            series(1, "f_y true", true),
+            series(2, "f_z true", true),
+        ],
+        references: vec![(fz, format!("-1/alpha_vz = {fz:.2} N"))],
+        markers: markers.clone(),
+    };
+    let torque = Panel {
+        title: "hand-frame torque (estimated; true dashed)".into(),
+        y_label: "torque [N m]".into(),
+        series: vec![
+            series(3, "tau_x", false),
+            series(4, "tau_y", false),
+            series(5, "tau_z", false),
+            series(3, "tau_x true", true),
+            series(4, "tau_y true", true),
+            series(5, "tau_z true", true),
+        ],
+        references: vec![(
+            -tau_z,
+            format!("tau_z = -beta_wz f_z = {:+.4} N m (reaction)", -tau_z),
+        )],
+        markers,
+    };
+    plots::profiles(path, &[force, torque], title)?;
+    Ok(())
+}
+
+/// Validation blocks of contiguous samples (0.5 s at 1 kHz): neighbouring samples are nearly
+/// equal, so a per-sample split would leak the training data into the validation score.
+pub const SPLIT_BLOCK: usize = 500;
+
+/// Loads free-motion data from a CSV (`t,q1..q6,qd1..qd6,tau1..tau6`) or an MCAP recording.
+pub fn load_dataset(path: &Path) -> anyhow::Result<FreeMotionDataset> {
+    let is_mcap = path.extension().is_some_and(|e| e == "mcap");
+    if is_mcap {
+        let recording = tg_recorder::read_recording(path)?;
+        let c = tg_recorder::FreeMotionColumns::from_recording(&recording)?;
+        let dof = c.dof();
+        Ok(FreeMotionDataset::from_columns(dof, c.t, c.q, c.qd, c.tau)?
+            .with_joint_names(c.joint_names)?)
+    } else {
+        Ok(FreeMotionDataset::load_csv(path)?)
+    }
+}
+
+/// Per-joint statistics of a data set, on stderr.
+pub fn print_summary(s: &tg_calibration::DatasetSummary) {
+    eprintln!("{} samples over {:.1} s", s.samples, s.duration);
+    eprintln!("joint   q range [rad]      |qd| max [rad/s]  tau mean ± std [N m]  standstill");
+    for j in 0..s.dof {
+        let (q, qd, tau) = (&s.q[j], &s.qd[j], &s.tau[j]);
+        eprintln!(
+            "{:>5}   {:>6.2} .. {:<6.2}    {:>6.3}            {:>7.3} ± {:<6.3}       {:>4.0} %",
+            j + 1,
+            q.min,
+            q.max,
+            qd.max.abs().max(qd.min.abs()),
+            tau.mean,
+            tau.std,
+            100.0 * s.standstill_fraction[j]
+        );
+    }
+}

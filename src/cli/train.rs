@@ -1,0 +1,84 @@
+//! `tactile-grasp train`: a bias model from a free-motion CSV or recording.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use tg_calibration::{BiasKind, TrainConfig};
+
+use super::shared::{self, Kind};
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Free-motion data: a CSV with header `t,q1..q6,qd1..qd6,tau1..tau6` (SI units) or an
+    /// MCAP recording with `/joint_states`.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Model kind.
+    #[arg(long, value_enum, default_value = "paper-mlp")]
+    pub kind: Kind,
+    /// Output model (safetensors, PyTorch `nn.Sequential` layout; see crates/calibration/FORMAT.md).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Training configuration (TOML, fields of `TrainConfig`); defaults: the paper's 50 epochs, batch 20, Adam.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Epochs (overrides the configuration).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Seed of the split, the initialisation and the shuffle.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Held-out fraction for validation.
+    #[arg(long, default_value_t = 0.2)]
+    pub validation: f64,
+}
+
+pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
+    let kind = BiasKind::from(args.kind);
+    if kind == BiasKind::None {
+        anyhow::bail!(
+            "--kind none has nothing to train; choose model-based, paper-mlp or full-state-mlp"
+        );
+    }
+    let dataset = shared::load_dataset(&args.data)?;
+    let mut cfg = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let cfg: TrainConfig = toml::from_str(&text)
+                .with_context(|| format!("invalid training configuration {}", path.display()))?;
+            cfg.validate()
+                .with_context(|| format!("invalid training configuration {}", path.display()))?;
+            cfg
+        }
+        None => TrainConfig::default(),
+    };
+    cfg.seed = args.seed;
+    if let Some(e) = args.epochs {
+        cfg.epochs = e;
+    }
+    let (train_set, val_set) = dataset.split(args.validation, shared::SPLIT_BLOCK, args.seed)?;
+    let runs = shared::train_with_progress(&[kind], &train_set, &val_set, &cfg, quiet)?;
+    let run = &runs[0];
+    run.model.save(&args.out)?;
+    let e = &run.evaluation;
+    println!("{} model written to {}", kind.name(), args.out.display());
+    println!("held-out RMS per joint [N m]:");
+    for (j, (raw, cal)) in e.raw_rmse.iter().zip(&e.residual_rmse).enumerate() {
+        println!("  joint {}: raw {raw:.4} -> calibrated {cal:.4}", j + 1);
+    }
+    if let Some(w) = &e.residual_wrench {
+        println!(
+            "as a hand wrench error: force {:.3} N, torque {:.4} N m (RMS)",
+            w.force_rms, w.torque_rms
+        );
+    }
+    if let Some(t) = &run.train {
+        println!(
+            "{} samples, {} epochs in {:.1} s ({:.0} samples/s)",
+            t.train_samples, t.epochs_run, t.train_seconds, t.samples_per_second
+        );
+    }
+    Ok(())
+}

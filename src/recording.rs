@@ -1,0 +1,284 @@
+//! One grasp episode into an MCAP recording: joint states and torques, the estimated and the
+//! true hand wrench, the controller's state, link frames, the scene, and grasp events.
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, UnitQuaternion};
+use tg_controller::{Command, ControllerState};
+use tg_kinematics::{Robot, Workspace};
+use tg_recorder::{
+    secs_to_ns, ControllerStateSample, FramePoses, GraspEvent, GraspEventKind, JointStatesSample,
+    JointTorquesSample, JointVector, Pose, Recorder, RecordingStats, SceneEntity, Shape, Tick,
+    WrenchSample,
+};
+use tg_sim::{EpisodeReport, GroundTruth, ObjectShape, Observation, Sim};
+
+use crate::pipeline::{GraspSetup, PipelineError};
+
+/// Name of the simulated object's frame on `/tf`.
+pub const OBJECT_FRAME: &str = "object";
+
+/// Feeds an episode into a [`Recorder`]; allocation-free per tick.
+#[derive(Debug)]
+pub struct RunRecorder {
+    recorder: Recorder,
+    robot: Robot,
+    ws: Workspace,
+    last_status: &'static str,
+}
+
+fn pose(iso: &Isometry3<f64>) -> Pose {
+    let q: &UnitQuaternion<f64> = &iso.rotation;
+    Pose {
+        translation: iso.translation.vector.into(),
+        rotation_xyzw: [q.i, q.j, q.k, q.w],
+    }
+}
+
+impl RunRecorder {
+    /// Creates the recording with the scene of `sim` and the run's metadata.
+    ///
+    /// # Errors
+    /// The file cannot be created.
+    pub fn create(
+        path: &Path,
+        sim: &Sim,
+        setup: &GraspSetup,
+        run_info: &[(String, String)],
+    ) -> Result<Self, PipelineError> {
+        let robot = Robot::mico();
+        let names: Vec<String> = robot.joints().iter().map(|j| j.name.clone()).collect();
+        let base = robot.base_link().to_string();
+        let mut builder =
+            Recorder::builder(names.iter().map(String::as_str)).hand_frame(robot.tip_link());
+        for j in robot.joints() {
+            builder = builder.frame(base.as_str(), j.child_link.as_str());
+        }
+        builder = builder
+            .frame(base.as_str(), robot.tip_link())
+            .frame(base.as_str(), OBJECT_FRAME)
+            .scene_entity(SceneEntity {
+                id: "table".into(),
+                frame_id: base.clone(),
+                frame_locked: false,
+                shapes: vec![Shape::cube(
+                    Pose::from_translation([0.3, 0.0, tg_sim::TABLE_TOP - 0.01]),
+                    [1.2, 1.2, 0.02],
+                    [0.55, 0.45, 0.35, 1.0],
+                )],
+            });
+        let object = &setup.object;
+        let color = [0.8, 0.1, 0.1, 1.0];
+        let shapes = match object.shape {
+            ObjectShape::Cylinder { radius, height } => {
+                vec![Shape::cylinder(
+                    Pose::from_translation([0.0, 0.0, height / 2.0]),
+                    radius,
+                    height,
+                    color,
+                )]
+            }
+            ObjectShape::Box { size } => vec![Shape::cube(
+                Pose::from_translation([0.0, 0.0, size[2] / 2.0]),
+                size,
+                color,
+            )],
+            ObjectShape::Sphere { radius } => vec![Shape::sphere(
+                Pose::from_translation([0.0, 0.0, radius]),
+                radius,
+                color,
+            )],
+            ObjectShape::Bottle {
+                radius,
+                height,
+                neck_radius,
+                neck_height,
+            } => {
+                let body = height - neck_height;
+                vec![
+                    Shape::cylinder(
+                        Pose::from_translation([0.0, 0.0, body / 2.0]),
+                        radius,
+                        body,
+                        color,
+                    ),
+                    Shape::cylinder(
+                        Pose::from_translation([0.0, 0.0, body + neck_height / 2.0]),
+                        neck_radius,
+                        neck_height,
+                        color,
+                    ),
+                ]
+            }
+        };
+        builder = builder.scene_entity(SceneEntity {
+            id: object.name.clone(),
+            frame_id: OBJECT_FRAME.into(),
+            frame_locked: true,
+            shapes,
+        });
+        builder = builder
+            .run_info("program", "tactile-grasp")
+            .run_info("program_version", crate::VERSION)
+            .run_info("seed", setup.seed.to_string())
+            .run_info("object", object.name.clone())
+            .run_info("object_file", object.source.clone())
+            .run_info("control_rate_hz", setup.sim.control_rate_hz.to_string())
+            .run_info("controller_params", setup.params.to_toml_string())
+            .run_info("sim_config", format!("{:?}", setup.sim));
+        for (k, v) in run_info {
+            builder = builder.run_info(k.clone(), v.clone());
+        }
+        let _ = sim;
+        let ws = robot.workspace();
+        Ok(RunRecorder {
+            recorder: builder.create(path)?,
+            robot,
+            ws,
+            last_status: "approaching",
+        })
+    }
+
+    /// Records one control tick.
+    ///
+    /// # Errors
+    /// The recorder's logger stopped.
+    pub fn record(
+        &mut self,
+        obs: &Observation,
+        truth: &GroundTruth,
+        state: &ControllerState,
+        command: &Command,
+    ) -> Result<(), PipelineError> {
+        let t_ns = secs_to_ns(obs.t);
+        let joint_states = JointStatesSample::new(t_ns, &obs.q, &obs.qd, &obs.tau_measured)?;
+        let torques = JointTorquesSample {
+            t_ns,
+            measured: JointVector::from_slice("measured", &obs.tau_measured)?,
+            bias: JointVector::from_slice("bias", &state.tau_bias)?,
+            interaction: JointVector::from_slice("interaction", &state.tau_int)?,
+            true_transmitted: JointVector::from_slice("true_transmitted", &truth.tau_true)?,
+            true_external: JointVector::from_slice("true_external", &truth.tau_ext)?,
+        };
+        let wrench_estimated = WrenchSample {
+            t_ns,
+            wrench_hand: state.wrench.hand.into(),
+            sigma_hand: Some(state.wrench.sigma_hand.into()),
+        };
+        let wrench_true = WrenchSample {
+            t_ns,
+            wrench_hand: truth.contact_wrench_hand.into(),
+            sigma_hand: None,
+        };
+        let fault = match state.status {
+            tg_controller::GraspStatus::Fault { .. }
+            | tg_controller::GraspStatus::Failed { .. } => state.status.to_string(),
+            _ => String::new(),
+        };
+        let controller = ControllerStateSample {
+            t_ns,
+            velocity_state_hand: state.velocity_hand.into(),
+            twist_command_hand: state.twist_hand.into(),
+            joint_velocity_command: JointVector::from_slice(
+                "joint_velocity_command",
+                &command.joint_velocity,
+            )?,
+            finger_command: command.finger,
+            status: state.status.name().into(),
+            fault: fault.as_str().into(),
+            manipulability: state.wrench.conditioning.manipulability,
+        };
+        // Link frames from the measured joint angles; the hand and the object from the truth.
+        let mut frames = FramePoses::new(t_ns);
+        self.robot.forward(&obs.q, &mut self.ws)?;
+        for i in 0..self.robot.dof() {
+            frames.push(pose(&self.ws.joint_frame(i)))?;
+        }
+        frames.push(pose(&truth.hand_pose))?;
+        frames.push(truth.object_pose.as_ref().map_or(Pose::IDENTITY, pose))?;
+        self.recorder.record_tick(&Tick {
+            joint_states: &joint_states,
+            joint_torques: Some(&torques),
+            wrench_estimated: Some(&wrench_estimated),
+            wrench_true: Some(&wrench_true),
+            controller: Some(&controller),
+            frames: Some(&frames),
+        })?;
+        let status = state.status.name();
+        if status != self.last_status {
+            for kind in transition_events(self.last_status, status) {
+                self.recorder.record_event(&GraspEvent {
+                    t_ns,
+                    kind,
+                    detail: state.status.to_string().as_str().into(),
+                })?;
+            }
+            self.last_status = status;
+        }
+        Ok(())
+    }
+
+    /// Records the simulation's verdict as a final event and metadata record.
+    ///
+    /// # Errors
+    /// The recorder's logger stopped.
+    pub fn event_final(
+        &mut self,
+        report: &EpisodeReport,
+        final_status: &str,
+    ) -> Result<(), PipelineError> {
+        let m = &report.metrics;
+        let t_ns = secs_to_ns(m.duration);
+        let detail = format!(
+            "success={} contact={:?} grasp={:?} controller={final_status}",
+            m.success, m.time_to_first_contact, m.time_to_grasp
+        );
+        self.recorder.record_event(&GraspEvent {
+            t_ns,
+            kind: GraspEventKind::Info,
+            detail: detail.as_str().into(),
+        })?;
+        let mut meta = std::collections::BTreeMap::new();
+        meta.insert("success".to_string(), m.success.to_string());
+        meta.insert(
+            "time_to_first_contact_s".to_string(),
+            format!("{:?}", m.time_to_first_contact),
+        );
+        meta.insert(
+            "time_to_grasp_s".to_string(),
+            format!("{:?}", m.time_to_grasp),
+        );
+        meta.insert("max_lift_m".to_string(), m.max_lift.to_string());
+        meta.insert(
+            "final_controller_status".to_string(),
+            final_status.to_string(),
+        );
+        self.recorder.add_metadata("results", meta)?;
+        Ok(())
+    }
+
+    /// Finishes the file.
+    ///
+    /// # Errors
+    /// Writing the summary failed.
+    pub fn finish(self) -> Result<RecordingStats, PipelineError> {
+        Ok(self.recorder.finish()?)
+    }
+}
+
+/// The events a status change means (first contact may come together with closing).
+fn transition_events(from: &str, to: &str) -> impl Iterator<Item = GraspEventKind> {
+    let contact = (from == "approaching" && to != "approaching" && to != "fault")
+        .then_some(GraspEventKind::Contact);
+    let kind = match to {
+        "closing" => Some(GraspEventKind::Closing),
+        "grasped" => Some(GraspEventKind::Grasped),
+        "lifting" => Some(GraspEventKind::Lifting),
+        "lifted" => Some(GraspEventKind::Lifted),
+        "failed" => Some(GraspEventKind::Failed),
+        "fault" => Some(GraspEventKind::Fault),
+        "retreating" => Some(GraspEventKind::Info),
+        _ => None,
+    };
+    contact.into_iter().chain(kind)
+}

@@ -1,0 +1,317 @@
+//! `summary.json` and `report.md` of a demo or grasp run: the run's numbers beside the paper's.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::pipeline::PipelineError;
+
+/// The calibration part of the summary (held-out data).
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct CalibrationSummary {
+    /// The model the grasp used.
+    pub model: String,
+    /// Per-joint RMS of the raw measured torque in free motion, N m.
+    #[serde(rename = "rmse_raw_Nm")]
+    pub rmse_raw_nm: Vec<f64>,
+    /// Per-joint RMS of the calibrated residual tau_s - tau_bias, N m.
+    #[serde(rename = "rmse_calibrated_Nm")]
+    pub rmse_calibrated_nm: Vec<f64>,
+    /// The same residual as a hand force error (RMS of |f|), N, raw and calibrated.
+    #[serde(rename = "wrench_force_rms_raw_N")]
+    pub wrench_force_rms_raw_n: Option<f64>,
+    /// Calibrated.
+    #[serde(rename = "wrench_force_rms_calibrated_N")]
+    pub wrench_force_rms_calibrated_n: Option<f64>,
+    /// Every kind trained: name -> per-joint calibrated RMSE.
+    pub all_models: Vec<ModelSummary>,
+    /// Free-motion samples used for training / validation.
+    pub train_samples: usize,
+    /// Validation samples.
+    pub val_samples: usize,
+}
+
+/// One trained model's figures.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct ModelSummary {
+    /// Kind name.
+    pub kind: String,
+    /// Per-joint calibrated RMSE on held-out data, N m.
+    #[serde(rename = "rmse_calibrated_Nm")]
+    pub rmse_calibrated_nm: Vec<f64>,
+    /// Hand force error (RMS of |f|), N.
+    #[serde(rename = "wrench_force_rms_N")]
+    pub wrench_force_rms_n: Option<f64>,
+    /// Training time, s.
+    pub train_seconds: Option<f64>,
+    /// Training throughput, samples per second.
+    pub samples_per_second: Option<f64>,
+}
+
+/// The grasp part of the summary.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct GraspSummary {
+    /// Object scene name.
+    pub object: String,
+    /// Why this scene (attainability of the 2.5 N set-point).
+    pub scene_note: String,
+    /// Seed.
+    pub seed: u64,
+    /// Control rate, Hz.
+    pub rate_hz: u32,
+    /// Lifted and held (the simulation's verdict).
+    pub success: bool,
+    /// The controller's final status.
+    pub final_status: String,
+    /// First contact (controller's detection), s.
+    pub contact_time_s: Option<f64>,
+    /// First physical contact (simulation), s.
+    pub contact_time_true_s: Option<f64>,
+    /// Closing started, s.
+    pub closing_time_s: Option<f64>,
+    /// Grasp formed (simulation), s.
+    pub grasp_time_s: Option<f64>,
+    /// The regulation window the final values average over, s.
+    pub regulation_window_s: Option<[f64; 2]>,
+    /// Mean estimated hand force in the window [f_x, f_y, f_z], N.
+    #[serde(rename = "final_force_N")]
+    pub final_force_n: Option<[f64; 3]>,
+    /// Mean estimated hand torque in the window [tau_x, tau_y, tau_z], N m.
+    #[serde(rename = "final_torque_Nm")]
+    pub final_torque_nm: Option<[f64; 3]>,
+    /// The true values in the same window.
+    #[serde(rename = "final_force_true_N")]
+    pub final_force_true_n: Option<[f64; 3]>,
+    /// True torque.
+    #[serde(rename = "final_torque_true_Nm")]
+    pub final_torque_true_nm: Option<[f64; 3]>,
+    /// RMS of |f_estimated - f_true| after contact, N.
+    #[serde(rename = "estimate_error_rms_N")]
+    pub estimate_error_rms_n: Option<f64>,
+    /// Peak contact force, N.
+    #[serde(rename = "peak_force_N")]
+    pub peak_force_n: f64,
+    /// Largest object rise, m.
+    pub max_lift_m: f64,
+    /// Duration, s.
+    pub duration_s: f64,
+}
+
+/// Simulation figures.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct SimSummary {
+    /// Simulated seconds per wall-clock second of the grasp episode.
+    pub real_time_factor: f64,
+    /// Free-motion data collected, s of simulated time.
+    pub collect_sim_seconds: f64,
+    /// Wall time of the collection, s.
+    pub collect_wall_seconds: f64,
+}
+
+/// The paper's values the run is compared with.
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperValues {
+    /// v_dz, m/s.
+    pub v_dz: f64,
+    /// Contact after about this long at v_dz, s.
+    pub contact_time_s: f64,
+    /// f_z -> -1/alpha_vz, N.
+    pub f_z_setpoint_n: f64,
+    /// tau_z -> beta_wz f_z (the paper's sign: torque applied by the hand), N m.
+    pub tau_z_expected_nm: f64,
+}
+
+/// Everything `summary.json` holds.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Summary {
+    /// Program version.
+    pub version: String,
+    /// Calibration.
+    pub calibration: CalibrationSummary,
+    /// Grasp.
+    pub grasp: GraspSummary,
+    /// Simulation.
+    pub sim: SimSummary,
+    /// The paper's values.
+    pub paper: Option<PaperValues>,
+    /// Files written.
+    pub files: Vec<String>,
+    /// Wall time of the whole command, s.
+    pub wall_seconds: f64,
+}
+
+/// Writes `summary.json`.
+///
+/// # Errors
+/// The file cannot be written.
+pub fn write_summary(path: &Path, summary: &Summary) -> Result<(), PipelineError> {
+    let text = serde_json::to_string_pretty(summary).expect("plain data always serialises");
+    std::fs::write(path, text).map_err(|source| PipelineError::Io {
+        action: "write",
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn f3(v: Option<[f64; 3]>, digits: usize) -> String {
+    match v {
+        Some(v) => format!("({:.d$}, {:.d$}, {:.d$})", v[0], v[1], v[2], d = digits),
+        None => "—".into(),
+    }
+}
+
+fn opt(v: Option<f64>, digits: usize, unit: &str) -> String {
+    v.map_or("—".into(), |v| format!("{v:.digits$} {unit}"))
+}
+
+/// Writes the human-readable `report.md`.
+///
+/// # Errors
+/// The file cannot be written.
+pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
+    use std::fmt::Write as _;
+    let mut r = String::new();
+    let g = &s.grasp;
+    let c = &s.calibration;
+    let _ = writeln!(r, "# tactile-grasp run report\n");
+    let _ = writeln!(
+        r,
+        "Version {} · object `{}` · seed {} · control rate {} Hz · wall time {:.1} s\n",
+        s.version, g.object, g.seed, g.rate_hz, s.wall_seconds
+    );
+    let _ = writeln!(r, "**Scene.** {}\n", g.scene_note);
+    let _ = writeln!(r, "## Calibration (held-out free-motion data)\n");
+    let _ = writeln!(
+        r,
+        "{} training and {} validation samples. The grasp used the `{}` model.\n",
+        c.train_samples, c.val_samples, c.model
+    );
+    let _ = writeln!(
+        r,
+        "| joint | raw RMS [N m] | calibrated RMS [N m] |\n|---|---|---|"
+    );
+    for (i, (raw, cal)) in c.rmse_raw_nm.iter().zip(&c.rmse_calibrated_nm).enumerate() {
+        let _ = writeln!(r, "| {} | {raw:.3} | {cal:.3} |", i + 1);
+    }
+    let _ = writeln!(
+        r,
+        "\nAs a force error at the hand (RMS of |f|): raw {}, calibrated {}.\n",
+        opt(c.wrench_force_rms_raw_n, 2, "N"),
+        opt(c.wrench_force_rms_calibrated_n, 3, "N")
+    );
+    if !c.all_models.is_empty() {
+        let _ = writeln!(r, "| model | mean joint RMS [N m] | hand force RMS [N] | training time |\n|---|---|---|---|");
+        for m in &c.all_models {
+            let mean =
+                m.rmse_calibrated_nm.iter().sum::<f64>() / m.rmse_calibrated_nm.len().max(1) as f64;
+            let _ = writeln!(
+                r,
+                "| {} | {mean:.3} | {} | {} |",
+                m.kind,
+                opt(m.wrench_force_rms_n, 3, ""),
+                opt(m.train_seconds, 1, "s")
+            );
+        }
+        let _ = writeln!(r);
+    }
+    let _ = writeln!(r, "## Grasp, beside the paper\n");
+    let paper = s.paper.as_ref();
+    let _ = writeln!(r, "| quantity | this run | paper |\n|---|---|---|");
+    let _ = writeln!(
+        r,
+        "| contact detected after | {} | ≈ 6 s at v_dz = {} m/s |",
+        opt(g.contact_time_s, 2, "s"),
+        paper.map_or(0.0055, |p| p.v_dz)
+    );
+    let setpoint = paper.map_or(-2.5, |p| p.f_z_setpoint_n);
+    let _ = writeln!(
+        r,
+        "| f_z in the regulation window | {} | → {setpoint:.2} N (−1/α_vz) |",
+        g.final_force_n.map_or("—".into(), |f| format!(
+            "{:.3} N (true {:.3} N)",
+            f[2],
+            g.final_force_true_n.map_or(f64::NAN, |t| t[2])
+        ))
+    );
+    let _ = writeln!(
+        r,
+        "| f_x, f_y | {} | → 0 |",
+        g.final_force_n
+            .map_or("—".into(), |f| format!("{:.3}, {:.3} N", f[0], f[1]))
+    );
+    let _ = writeln!(
+        r,
+        "| τ_x, τ_y | {} | → 0 |",
+        g.final_torque_nm
+            .map_or("—".into(), |t| format!("{:.4}, {:.4} N m", t[0], t[1]))
+    );
+    let tau_z_paper = paper.map_or(-0.0625, |p| p.tau_z_expected_nm);
+    let _ = writeln!(
+        r,
+        "| τ_z (reaction on the hand) | {} | τ_z = β_ωz f_z = {tau_z_paper:.4} N m in the paper's sign (torque applied by the hand), i.e. {:+.4} N m as a reaction |",
+        g.final_torque_nm.map_or("—".into(), |t| format!("{:.4} N m", t[2])),
+        -tau_z_paper
+    );
+    let _ = writeln!(
+        r,
+        "| grasp formed | {} | ≈ 35 s after contact |",
+        opt(g.grasp_time_s, 2, "s")
+    );
+    let _ = writeln!(
+        r,
+        "| lifted and held 2 s | {} | yes |",
+        if g.success { "yes" } else { "no" }
+    );
+    let _ = writeln!(r, "\nWindow for the final values: {}. Estimated vs true force after contact: RMS error {}. Peak contact force {:.2} N; object lifted {:.1} mm; controller ended `{}`.\n",
+        g.regulation_window_s.map_or("—".into(), |w| format!("{:.2}–{:.2} s", w[0], w[1])),
+        opt(g.estimate_error_rms_n, 3, "N"), g.peak_force_n, g.max_lift_m * 1e3, g.final_status);
+    let _ = writeln!(
+        r,
+        "Final true values in the window: force {}, torque {}.\n",
+        f3(g.final_force_true_n, 3),
+        f3(g.final_torque_true_nm, 4)
+    );
+    let _ = writeln!(r, "## Simulation\n\nReal-time factor of the grasp episode: {:.1}×. Free-motion collection: {:.0} s simulated in {:.1} s.\n", s.sim.real_time_factor, s.sim.collect_sim_seconds, s.sim.collect_wall_seconds);
+    if !s.files.is_empty() {
+        let _ = writeln!(r, "## Files\n");
+        for f in &s.files {
+            let _ = writeln!(r, "- `{f}`");
+        }
+    }
+    std::fs::write(path, r).map_err(|source| PipelineError::Io {
+        action: "write",
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The grasp part of a summary from a run.
+pub fn grasp_summary(
+    run: &crate::pipeline::GraspRun,
+    setup: &crate::pipeline::GraspSetup,
+) -> GraspSummary {
+    let m = &run.report.metrics;
+    let window = run.trace.regulation_window(1.0);
+    let split = |w: &[f64; 6]| ([w[0], w[1], w[2]], [w[3], w[4], w[5]]);
+    GraspSummary {
+        object: setup.object.name.clone(),
+        scene_note: setup.object.description.clone(),
+        seed: setup.seed,
+        rate_hz: setup.sim.control_rate_hz,
+        success: m.success,
+        final_status: run.final_status.clone(),
+        contact_time_s: run.trace.contact_time(),
+        contact_time_true_s: m.time_to_first_contact,
+        closing_time_s: run.trace.closing_time(),
+        grasp_time_s: m.time_to_grasp,
+        regulation_window_s: window.map(|w| [w.0, w.1]),
+        final_force_n: window.map(|w| split(&w.2).0),
+        final_torque_nm: window.map(|w| split(&w.2).1),
+        final_force_true_n: window.map(|w| split(&w.3).0),
+        final_torque_true_nm: window.map(|w| split(&w.3).1),
+        estimate_error_rms_n: run.trace.force_estimate_rms(),
+        peak_force_n: m.peak_contact_force,
+        max_lift_m: m.max_lift,
+        duration_s: m.duration,
+    }
+}
