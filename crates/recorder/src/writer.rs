@@ -143,10 +143,9 @@ impl RecorderBuilder {
         )?;
         let backend = if self.options.threaded {
             let (tx, rx) = crossbeam_channel::bounded(self.options.channel_capacity);
-            let wall = self.options.flush_interval_wall;
             let handle = std::thread::Builder::new()
                 .name("tg-recorder".into())
-                .spawn(move || logger.run(rx, wall))
+                .spawn(move || logger.run(rx))
                 .map_err(|source| RecorderError::Io {
                     action: "start the logger thread for",
                     path: path.clone(),
@@ -538,14 +537,17 @@ impl Recorder {
                 }
                 Err(TrySendError::Disconnected(_)) => Err(self.stopped()),
             },
-            Backend::Inline(Some(logger)) => logger.handle(payload).map_err(|e| match e {
-                RecorderError::Write { path, source, .. } => RecorderError::Write {
-                    path,
-                    topic: Some(topic),
-                    source,
-                },
-                other => other,
-            }),
+            Backend::Inline(Some(logger)) => logger
+                .handle(payload)
+                .and_then(|()| logger.flush_if_due())
+                .map_err(|e| match e {
+                    RecorderError::Write { path, source, .. } => RecorderError::Write {
+                        path,
+                        topic: Some(topic),
+                        source,
+                    },
+                    other => other,
+                }),
             _ => Err(self.stopped()),
         }
     }
@@ -610,6 +612,7 @@ struct Logger {
     scene_period_ns: u64,
     next_scene_ns: Option<u64>,
     flush_interval_sim_ns: u64,
+    flush_interval_wall: Duration,
     last_flush_wall: Instant,
     last_flush_sim_ns: u64,
     unflushed: u64,
@@ -687,6 +690,7 @@ impl Logger {
             scene_period_ns: options.scene_period_ns.max(1),
             next_scene_ns: None,
             flush_interval_sim_ns: options.flush_interval_sim_ns.max(1),
+            flush_interval_wall: options.flush_interval_wall,
             last_flush_wall: Instant::now(),
             last_flush_sim_ns: 0,
             unflushed: 0,
@@ -695,11 +699,7 @@ impl Logger {
         })
     }
 
-    fn run(
-        mut self,
-        rx: Receiver<Payload>,
-        flush_interval_wall: Duration,
-    ) -> Result<RecordingStats, RecorderError> {
+    fn run(mut self, rx: Receiver<Payload>) -> Result<RecordingStats, RecorderError> {
         // Poll and sleep rather than block on the channel: a blocked receiver makes every
         // send on the control thread pay a futex wake-up (a syscall, microseconds), a polling
         // one costs the sender a few atomic operations. The 1 ms sleep only delays writing.
@@ -710,9 +710,7 @@ impl Logger {
                 Err(TryRecvError::Empty) => std::thread::sleep(IDLE),
                 Err(TryRecvError::Disconnected) => break,
             }
-            if Instant::now() >= self.last_flush_wall + flush_interval_wall {
-                self.flush()?;
-            }
+            self.flush_if_due()?;
         }
         self.finish()
     }
@@ -768,6 +766,14 @@ impl Logger {
         }
         .map_err(|e| self.json_bug(e))?;
         self.write(topic, t_ns)
+    }
+
+    /// Closes the open chunk when the wall-time flush interval has passed.
+    fn flush_if_due(&mut self) -> Result<(), RecorderError> {
+        if self.last_flush_wall.elapsed() >= self.flush_interval_wall {
+            self.flush()?;
+        }
+        Ok(())
     }
 
     fn write(&mut self, topic: Topic, t_ns: u64) -> Result<(), RecorderError> {
