@@ -32,3 +32,17 @@ def random_q(arm: tg.Arm, rng: np.random.Generator) -> np.ndarray:
     lo = np.where(np.isfinite(arm.lower_limits), arm.lower_limits, 0.0)
     hi = np.where(np.isfinite(arm.upper_limits), arm.upper_limits, 2 * np.pi)
     return rng.uniform(lo, hi)
+
+
+def free_motion(arm: tg.Arm, n: int = 4000, seed: int = 0) -> dict[str, np.ndarray]:
+    """Synthetic free motion of the Mico at 1 kHz: sinusoids around the home pose, with sensors
+    that read 1.1 x gravity, an offset and 0.3 N m of Coulomb friction (no contact)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 1e-3
+    phase = rng.uniform(0, 2 * np.pi, 6)
+    freq = rng.uniform(0.3, 0.8, 6)
+    q = HOME + 0.6 * np.sin(2 * np.pi * freq * t[:, None] + phase)
+    qd = 0.6 * 2 * np.pi * freq * np.cos(2 * np.pi * freq * t[:, None] + phase)
+    g = np.array([arm.gravity_torques(x) for x in q])
+    tau = 1.1 * g + 0.05 + 0.3 * np.tanh(qd / 0.01)
+    return {"t": t, "q": q, "qd": qd, "tau": tau}

@@ -185,7 +185,7 @@ def test_from_urdf_file_and_string(tmp_path: Path) -> None:
     path.write_text(urdf)
     arm = tg.Arm.from_urdf(path, "base", "tip")
     assert arm.dof == 2 and arm.joint_names == ["j1", "j2"]
-    assert repr(arm) == f"Arm.from_urdf({str(path)!r}, base_link='base', tip_link='tip')".replace("'", '"')
+    assert repr(arm) == f"Arm.from_urdf({str(path)!r}, base_link='base', tip_link='tip')"
     again = tg.Arm.from_urdf_string(urdf, "base", "tip")
     q = np.array([0.3, -0.4])
     np.testing.assert_array_equal(arm.forward(q), again.forward(q))

@@ -7,11 +7,8 @@ use pyo3::types::PyTuple;
 use tg_kinematics::nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot, Workspace};
 
-use crate::arrays::{matrix_out, read_into, vec_out};
+use crate::arrays::{matrix_out, read_into, vec_out, JointBuf};
 use crate::errors::{guard, input_error, io_error, kinematics_error};
-
-/// The largest arm the fixed-size stack buffers below serve; longer chains fall back to the heap.
-const STACK_DOF: usize = 12;
 
 /// Where an arm came from: what `repr` shows and what pickling rebuilds it from.
 #[derive(Clone, Debug)]
@@ -73,44 +70,9 @@ pub(crate) fn parse_frame(frame: &str) -> PyResult<Frame> {
     }
 }
 
-/// A joint-sized scratch buffer on the stack (heap only for arms longer than `STACK_DOF`).
-enum Buf {
-    Stack([f64; STACK_DOF], usize),
-    Heap(Vec<f64>),
-}
-
-impl Buf {
-    fn new(n: usize) -> Self {
-        if n <= STACK_DOF {
-            Buf::Stack([0.0; STACK_DOF], n)
-        } else {
-            Buf::Heap(vec![0.0; n])
-        }
-    }
-}
-
-impl std::ops::Deref for Buf {
-    type Target = [f64];
-    fn deref(&self) -> &[f64] {
-        match self {
-            Buf::Stack(a, n) => &a[..*n],
-            Buf::Heap(v) => v,
-        }
-    }
-}
-
-impl std::ops::DerefMut for Buf {
-    fn deref_mut(&mut self) -> &mut [f64] {
-        match self {
-            Buf::Stack(a, n) => &mut a[..*n],
-            Buf::Heap(v) => v,
-        }
-    }
-}
-
 impl Arm {
-    fn joint_arg(&self, argument: &str, obj: &Bound<'_, PyAny>) -> PyResult<Buf> {
-        let mut buf = Buf::new(self.robot.dof());
+    fn joint_arg(&self, argument: &str, obj: &Bound<'_, PyAny>) -> PyResult<JointBuf> {
+        let mut buf = JointBuf::new(self.robot.dof());
         read_into(argument, obj, &mut buf)?;
         Ok(buf)
     }
@@ -300,7 +262,7 @@ impl Arm {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         guard(|| {
             let q = self.joint_arg("q", q)?;
-            let mut out = Buf::new(self.robot.dof());
+            let mut out = JointBuf::new(self.robot.dof());
             self.robot
                 .gravity_torques(&q, &mut self.ws, &mut out)
                 .map_err(kinematics_error)?;
@@ -320,7 +282,7 @@ impl Arm {
             let q = self.joint_arg("q", q)?;
             let qd = self.joint_arg("qd", qd)?;
             let qdd = self.joint_arg("qdd", qdd)?;
-            let mut out = Buf::new(self.robot.dof());
+            let mut out = JointBuf::new(self.robot.dof());
             self.robot
                 .inverse_dynamics(&q, &qd, &qdd, &mut self.ws, &mut out)
                 .map_err(kinematics_error)?;
@@ -374,7 +336,7 @@ impl Arm {
             let q = self.joint_arg("q", q)?;
             let mut v = [0.0; 6];
             read_into("twist", twist, &mut v)?;
-            let mut out = Buf::new(self.robot.dof());
+            let mut out = JointBuf::new(self.robot.dof());
             self.robot
                 .joint_velocities_from_twist(
                     &q,
@@ -390,24 +352,7 @@ impl Arm {
     }
 
     fn __repr__(&self) -> String {
-        match &self.source {
-            ArmSource::Mico => "Arm.mico()".to_owned(),
-            ArmSource::Urdf {
-                path: Some(path),
-                base_link,
-                tip_link,
-                ..
-            } => format!("Arm.from_urdf({path:?}, base_link={base_link:?}, tip_link={tip_link:?})"),
-            ArmSource::Urdf {
-                text,
-                base_link,
-                tip_link,
-                ..
-            } => format!(
-                "Arm.from_urdf_string(<{} characters>, base_link={base_link:?}, tip_link={tip_link:?})",
-                text.len()
-            ),
-        }
+        repr(self)
     }
 
     /// Pickle support: rebuilds the arm from its URDF text (or as the bundled Mico).
@@ -441,4 +386,38 @@ impl Arm {
         let v: Vec<f64> = self.robot.joints().iter().map(|j| f(&j.limits)).collect();
         vec_out(py, &v)
     }
+}
+
+/// The constructor-like repr of an arm.
+pub(crate) fn repr(arm: &Arm) -> String {
+    match &arm.source {
+        ArmSource::Mico => "Arm.mico()".to_owned(),
+        ArmSource::Urdf {
+            path: Some(path),
+            base_link,
+            tip_link,
+            ..
+        } => format!(
+            "Arm.from_urdf({}, base_link={}, tip_link={})",
+            py_quote(path),
+            py_quote(base_link),
+            py_quote(tip_link)
+        ),
+        ArmSource::Urdf {
+            text,
+            base_link,
+            tip_link,
+            ..
+        } => format!(
+            "Arm.from_urdf_string(<{} characters>, base_link={}, tip_link={})",
+            text.len(),
+            py_quote(base_link),
+            py_quote(tip_link)
+        ),
+    }
+}
+
+/// A string as a Python literal in single quotes (what `repr(str)` gives for ordinary text).
+pub(crate) fn py_quote(s: &str) -> String {
+    format!("'{}'", s.replace('\\', "\\\\").replace('\'', "\\'"))
 }

@@ -54,6 +54,10 @@ pub(crate) fn read_matrix(
     cols: usize,
 ) -> PyResult<(usize, Vec<f64>)> {
     let (shape, v) = if let Ok(arr) = obj.cast::<PyArray2<f64>>() {
+        // `as_slice` also accepts Fortran order, which would be read transposed.
+        if !arr.is_c_contiguous() {
+            return Err(not_contiguous(argument));
+        }
         // SAFETY: as in `read_into`.
         let slice = unsafe { arr.as_slice() }.map_err(|_| not_contiguous(argument))?;
         (arr.shape().to_vec(), slice.to_vec())
@@ -66,7 +70,13 @@ pub(crate) fn read_matrix(
             shape_text(&shape)
         )));
     }
-    check_finite(argument, &v)?;
+    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+        return Err(input_error(format!(
+            "argument '{argument}' holds a non-finite value at row {}, column {}",
+            k / cols,
+            k % cols
+        )));
+    }
     Ok((shape[0], v))
 }
 
@@ -215,13 +225,40 @@ pub(crate) fn matrix_out<'py>(
     arr
 }
 
-/// A new rows x cols float64 array from C-order data.
-pub(crate) fn matrix_from_slice<'py>(
-    py: Python<'py>,
-    rows: usize,
-    cols: usize,
-    data: &[f64],
-) -> Bound<'py, PyArray2<f64>> {
-    debug_assert_eq!(data.len(), rows * cols);
-    matrix_out(py, rows, cols, |r, c| data[r * cols + c])
+/// The largest arm the fixed-size stack buffers serve; longer chains fall back to the heap.
+const STACK_DOF: usize = 12;
+
+/// A joint-sized scratch buffer on the stack (heap only for arms longer than `STACK_DOF`).
+pub(crate) enum JointBuf {
+    Stack([f64; STACK_DOF], usize),
+    Heap(Vec<f64>),
+}
+
+impl JointBuf {
+    pub(crate) fn new(n: usize) -> Self {
+        if n <= STACK_DOF {
+            JointBuf::Stack([0.0; STACK_DOF], n)
+        } else {
+            JointBuf::Heap(vec![0.0; n])
+        }
+    }
+}
+
+impl std::ops::Deref for JointBuf {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        match self {
+            JointBuf::Stack(a, n) => &a[..*n],
+            JointBuf::Heap(v) => v,
+        }
+    }
+}
+
+impl std::ops::DerefMut for JointBuf {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        match self {
+            JointBuf::Stack(a, n) => &mut a[..*n],
+            JointBuf::Heap(v) => v,
+        }
+    }
 }

@@ -11,6 +11,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use pyo3::prelude::*;
+use tg_calibration::CalibrationError;
+use tg_controller::ControllerError;
 use tg_kinematics::KinematicsError;
 
 pyo3::import_exception!(tactile_grasp.exceptions, TactileGraspError);
@@ -83,6 +85,52 @@ pub(crate) fn kinematics_error(e: KinematicsError) -> PyErr {
         | KinematicsError::InvalidInertia { .. }
         | KinematicsError::NonFiniteModel { .. }
         | KinematicsError::IkNotConverged { .. } => ModelError::new_err(message),
+        _ => TactileGraspError::new_err(message),
+    }
+}
+
+/// The mapping of the calibration crate's errors.
+pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
+    let message = e.to_string();
+    match e {
+        CalibrationError::Io { path, source } => io_error(&path, &source, message),
+        CalibrationError::Kinematics(k) => kinematics_error(k),
+        CalibrationError::DimensionMismatch { .. }
+        | CalibrationError::NonFiniteData { .. }
+        | CalibrationError::NotEnoughData { .. }
+        | CalibrationError::InvalidConfig { .. }
+        // A model fitted to an external robot loads only with `arm=`: a missing argument.
+        | CalibrationError::RobotRequired { .. } => InputError::new_err(message),
+        CalibrationError::RobotMismatch { .. } | CalibrationError::FitFailed { .. } => {
+            ModelError::new_err(message)
+        }
+        CalibrationError::Csv { .. }
+        | CalibrationError::Safetensors { .. }
+        | CalibrationError::BadMetadata { .. }
+        | CalibrationError::UnsupportedVersion { .. }
+        | CalibrationError::MissingTensor { .. }
+        | CalibrationError::UnexpectedTensor { .. }
+        | CalibrationError::ShapeMismatch { .. }
+        | CalibrationError::UnsupportedDtype { .. }
+        | CalibrationError::InvalidTensorValue { .. } => FileFormatError::new_err(message),
+        _ => TactileGraspError::new_err(message),
+    }
+}
+
+/// The mapping of the controller crate's errors.
+pub(crate) fn controller_error(e: ControllerError) -> PyErr {
+    let message = e.to_string();
+    match e {
+        ControllerError::Io { path, source } => io_error(&path, &source, message),
+        ControllerError::Kinematics(k) => kinematics_error(k),
+        ControllerError::ParamsSyntax { .. } => FileFormatError::new_err(message),
+        ControllerError::InvalidParameter { .. }
+        | ControllerError::UnknownParameterSet { .. }
+        | ControllerError::InvalidRate { .. }
+        | ControllerError::Input { .. } => InputError::new_err(message),
+        ControllerError::BiasModelDimension { .. } | ControllerError::InvalidResidualStd { .. } => {
+            ModelError::new_err(message)
+        }
         _ => TactileGraspError::new_err(message),
     }
 }

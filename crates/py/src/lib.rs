@@ -11,9 +11,14 @@
 
 mod arm;
 mod arrays;
+mod bias;
+mod controller;
 mod errors;
+mod pyjson;
 
 pub use arm::Arm;
+pub use bias::BiasModel;
+pub use controller::{ControllerParams, TactileController};
 
 use pyo3::prelude::*;
 
@@ -29,7 +34,7 @@ fn _debug_panic(message: &str) -> PyResult<()> {
 #[pyo3(name = "_native")]
 pub mod native {
     #[pymodule_export]
-    use super::{_debug_panic, Arm};
+    use super::{_debug_panic, Arm, BiasModel, ControllerParams, TactileController};
 
     use pyo3::prelude::*;
 

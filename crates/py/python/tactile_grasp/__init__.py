@@ -6,6 +6,8 @@ return float64 numpy arrays. SI units throughout (m, rad, N, N m, s); wrenches a
 rows first, all about the hand-frame origin.
 
 - :class:`Arm`: kinematics and dynamics of the Mico (or any URDF chain).
+- :class:`BiasModel`: the deep calibration of the joint torque sensors (train, predict, files).
+- :class:`ControllerParams`, :class:`TactileController`: the paper's tactile grasp controller.
 
 The Gymnasium environment lives in :mod:`tactile_grasp.env` and is registered when that module
 is imported (importing this package does not import gymnasium).
@@ -13,7 +15,13 @@ is imported (importing this package does not import gymnasium).
 
 from __future__ import annotations
 
-from tactile_grasp._native import Arm, __version__
+from tactile_grasp._native import (
+    Arm,
+    BiasModel,
+    ControllerParams,
+    TactileController,
+    __version__,
+)
 from tactile_grasp.exceptions import (
     FileError,
     FileFormatError,
@@ -27,6 +35,8 @@ from tactile_grasp.exceptions import (
 
 __all__ = [
     "Arm",
+    "BiasModel",
+    "ControllerParams",
     "FileError",
     "FileFormatError",
     "InputError",
@@ -34,6 +44,7 @@ __all__ = [
     "ModelError",
     "PanicError",
     "SimulationError",
+    "TactileController",
     "TactileGraspError",
     "__version__",
 ]

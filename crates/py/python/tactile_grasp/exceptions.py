@@ -45,8 +45,7 @@ class InputError(TactileGraspError, ValueError):
 
 class ModelError(TactileGraspError):
     """A model is unusable: a URDF that describes no valid chain, a bias model that does not
-    fit the robot (joint count or names), a parameter set that fails validation, or training
-    that diverged."""
+    fit the robot (joint count or names), or training that diverged."""
 
 
 class FileFormatError(TactileGraspError, ValueError):

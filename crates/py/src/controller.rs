@@ -1,0 +1,638 @@
+//! `ControllerParams` and `TactileController` (tg-controller).
+
+use std::path::PathBuf;
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use tg_calibration::AnyBiasModel;
+use tg_controller::{Command, ControllerParams as RsParams, ControllerState, SensorSample};
+use tg_kinematics::nalgebra::Vector6;
+
+use crate::arm::Arm;
+use crate::arrays::{finite_scalar, read_into, vec_out, JointBuf};
+use crate::bias::BiasModel;
+use crate::errors::{controller_error, guard, input_error};
+
+/// The controller's parameter set: the paper's Table I gains, the estimator filter, damping,
+/// finger closing, lift and safety limits (SI units; docs/CONTROLLER.md explains each).
+///
+/// Bundled sets: "default" (Table I, corrected z-rotation sign, latched closing), "table1",
+/// "table1-published" (the z-rotation law as printed) and "experiment" (eq. 45,
+/// alpha_wx = 0.0025). `ControllerParams()` is the default set.
+///
+/// Example:
+///     >>> p = tg.ControllerParams.named("default").replace({"laws.v_dz": 0.01})
+///     >>> p.to_dict()["laws"]["v_dz"]
+///     0.01
+#[pyclass(module = "tactile_grasp", from_py_object)]
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerParams {
+    pub(crate) params: RsParams,
+}
+
+fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<(String, toml::Value)>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, item) in t {
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten(&key, item, out);
+            }
+        }
+        other => out.push((prefix.to_owned(), other.clone())),
+    }
+}
+
+fn to_toml_value(params: &RsParams) -> toml::Value {
+    toml::Value::try_from(params).expect("the parameters always serialise to TOML")
+}
+
+/// A Python value as the TOML value of the same type as `like` (numbers may be ints).
+fn py_to_toml(key: &str, value: &Bound<'_, PyAny>, like: &toml::Value) -> PyResult<toml::Value> {
+    let wrong = |what: &str| {
+        input_error(format!(
+            "parameter '{key}' must be {what}, got {}",
+            value
+                .repr()
+                .map(|r| r.to_string())
+                .unwrap_or_else(|_| "?".into())
+        ))
+    };
+    Ok(match like {
+        toml::Value::Float(_) => {
+            if value.is_instance_of::<PyBool>() {
+                return Err(wrong("a number"));
+            }
+            let x: f64 = value.extract().map_err(|_| wrong("a number"))?;
+            toml::Value::Float(x)
+        }
+        toml::Value::Integer(_) => {
+            toml::Value::Integer(value.extract().map_err(|_| wrong("an integer"))?)
+        }
+        toml::Value::Boolean(_) => {
+            if !value.is_instance_of::<PyBool>() {
+                return Err(wrong("a bool"));
+            }
+            toml::Value::Boolean(value.extract()?)
+        }
+        toml::Value::String(_) => {
+            toml::Value::String(value.extract().map_err(|_| wrong("a string"))?)
+        }
+        toml::Value::Array(items) => {
+            let seq: Vec<Bound<'_, PyAny>> = value
+                .try_iter()
+                .map_err(|_| wrong(&format!("a sequence of {} values", items.len())))?
+                .collect::<PyResult<_>>()?;
+            if seq.len() != items.len() {
+                return Err(wrong(&format!("a sequence of {} values", items.len())));
+            }
+            let elem = items.first().cloned().unwrap_or(toml::Value::Float(0.0));
+            toml::Value::Array(
+                seq.iter()
+                    .map(|v| py_to_toml(key, v, &elem))
+                    .collect::<PyResult<_>>()?,
+            )
+        }
+        _ => return Err(wrong("a plain value")),
+    })
+}
+
+fn set_dotted(root: &mut toml::Value, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    let mut node = root;
+    let parts: Vec<&str> = key.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let table = node.as_table_mut().ok_or_else(|| {
+            input_error(format!(
+                "unknown parameter '{key}': '{}' is a value, not a section",
+                parts[..i].join(".")
+            ))
+        })?;
+        let available = table.keys().cloned().collect::<Vec<_>>().join(", ");
+        let child = table.get_mut(*part).ok_or_else(|| {
+            let section = if i == 0 {
+                "the parameters have".to_owned()
+            } else {
+                format!("'{}' has", parts[..i].join("."))
+            };
+            input_error(format!(
+                "unknown parameter '{key}' ({section}: {available})"
+            ))
+        })?;
+        if i + 1 == parts.len() {
+            if child.is_table() {
+                return Err(input_error(format!(
+                    "parameter '{key}' is a section; set its fields ('{key}.<field>')"
+                )));
+            }
+            *child = py_to_toml(key, value, child)?;
+            return Ok(());
+        }
+        node = child;
+    }
+    Err(input_error("empty parameter name"))
+}
+
+fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        toml::Value::Float(x) => PyFloat::new(py, *x).into_any(),
+        toml::Value::Integer(i) => PyInt::new(py, *i).into_any(),
+        toml::Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
+        toml::Value::String(s) => PyString::new(py, s).into_any(),
+        toml::Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(toml_to_py(py, item)?)?;
+            }
+            list.into_any()
+        }
+        toml::Value::Table(t) => {
+            let d = PyDict::new(py);
+            for (k, item) in t {
+                d.set_item(k, toml_to_py(py, item)?)?;
+            }
+            d.into_any()
+        }
+        toml::Value::Datetime(d) => PyString::new(py, &d.to_string()).into_any(),
+    })
+}
+
+fn repr_value(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(x) => format!("{x:?}"),
+        toml::Value::Boolean(b) => if *b { "True" } else { "False" }.to_owned(),
+        toml::Value::String(s) => format!("'{s}'"),
+        toml::Value::Array(items) => format!(
+            "[{}]",
+            items.iter().map(repr_value).collect::<Vec<_>>().join(", ")
+        ),
+        other => other.to_string(),
+    }
+}
+
+impl ControllerParams {
+    /// Resolves the `params` argument of the controller and the simulation: a
+    /// `ControllerParams`, a bundled set's name, or a TOML file path.
+    pub(crate) fn from_arg(obj: &Bound<'_, PyAny>) -> PyResult<RsParams> {
+        if let Ok(p) = obj.cast::<ControllerParams>() {
+            return Ok(p.borrow().params.clone());
+        }
+        if let Ok(name) = obj.extract::<String>() {
+            let is_bundled = RsParams::bundled_names().any(|n| n == name);
+            let looks_like_path =
+                name.ends_with(".toml") || name.contains(std::path::MAIN_SEPARATOR);
+            return if is_bundled || !looks_like_path {
+                RsParams::named(&name).map_err(controller_error)
+            } else {
+                RsParams::from_toml_file(&name).map_err(controller_error)
+            };
+        }
+        if let Ok(path) = obj.extract::<PathBuf>() {
+            return RsParams::from_toml_file(&path).map_err(controller_error);
+        }
+        Err(input_error(
+            "argument 'params' must be a ControllerParams, a bundled set's name or a TOML file path",
+        ))
+    }
+}
+
+#[pymethods]
+impl ControllerParams {
+    #[new]
+    #[pyo3(signature = (name = "default"))]
+    fn py_new(name: &str) -> PyResult<Self> {
+        Self::named(name)
+    }
+
+    /// A bundled parameter set by name (see `bundled_names()`).
+    #[staticmethod]
+    fn named(name: &str) -> PyResult<Self> {
+        guard(|| {
+            Ok(ControllerParams {
+                params: RsParams::named(name).map_err(controller_error)?,
+            })
+        })
+    }
+
+    /// Names of the bundled parameter sets.
+    #[staticmethod]
+    fn bundled_names() -> Vec<&'static str> {
+        RsParams::bundled_names().collect()
+    }
+
+    /// Loads and validates a TOML parameter file (every section and field present).
+    #[staticmethod]
+    fn from_toml(path: PathBuf) -> PyResult<Self> {
+        guard(|| {
+            Ok(ControllerParams {
+                params: RsParams::from_toml_file(&path).map_err(controller_error)?,
+            })
+        })
+    }
+
+    /// Parses and validates TOML text.
+    #[staticmethod]
+    fn from_toml_string(text: &str) -> PyResult<Self> {
+        guard(|| {
+            Ok(ControllerParams {
+                params: RsParams::from_toml_str(text, "<string>").map_err(controller_error)?,
+            })
+        })
+    }
+
+    /// The parameters as TOML text (the layout of the bundled files).
+    fn to_toml_string(&self) -> String {
+        self.params.to_toml_string()
+    }
+
+    /// Writes the parameters to a TOML file.
+    fn save(&self, path: PathBuf) -> PyResult<()> {
+        std::fs::write(&path, self.params.to_toml_string()).map_err(|e| {
+            crate::errors::io_error(&path, &e, format!("cannot write {}: {e}", path.display()))
+        })
+    }
+
+    /// The parameters as nested dicts, e.g. `p.to_dict()["laws"]["alpha_vz"]`.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        toml_to_py(py, &to_toml_value(&self.params))
+    }
+
+    /// A copy with some values changed, by dotted name: `p.replace({"laws.v_dz": 0.01})`.
+    /// The result is validated.
+    ///
+    /// Raises:
+    ///     InputError: an unknown name, a value of the wrong type or out of its range.
+    fn replace(&self, changes: &Bound<'_, PyDict>) -> PyResult<Self> {
+        guard(|| {
+            let mut v = to_toml_value(&self.params);
+            for (k, value) in changes.iter() {
+                let key: String = k.extract().map_err(|_| {
+                    input_error("parameter names must be strings such as 'laws.v_dz'")
+                })?;
+                set_dotted(&mut v, &key, &value)?;
+            }
+            let params: RsParams = v
+                .try_into()
+                .map_err(|e: toml::de::Error| input_error(format!("invalid parameters: {e}")))?;
+            params.validate().map_err(controller_error)?;
+            Ok(ControllerParams { params })
+        })
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<ControllerParams>()
+            .is_ok_and(|o| o.borrow().params == self.params)
+    }
+
+    /// `ControllerParams.named(<closest bundled set>)` plus a `replace` of what differs.
+    fn __repr__(&self) -> String {
+        let mut mine = Vec::new();
+        flatten("", &to_toml_value(&self.params), &mut mine);
+        let mut best: Option<(&str, Vec<String>)> = None;
+        for name in RsParams::bundled_names() {
+            let Ok(bundled) = RsParams::named(name) else {
+                continue;
+            };
+            let mut theirs = Vec::new();
+            flatten("", &to_toml_value(&bundled), &mut theirs);
+            let diff: Vec<String> = mine
+                .iter()
+                .filter(|(k, v)| theirs.iter().find(|(k2, _)| k2 == k).map(|(_, v2)| v2) != Some(v))
+                .map(|(k, v)| format!("'{k}': {}", repr_value(v)))
+                .collect();
+            if best.as_ref().is_none_or(|(_, d)| diff.len() < d.len()) {
+                best = Some((name, diff));
+            }
+        }
+        match best {
+            Some((name, diff)) if diff.is_empty() => format!("ControllerParams.named('{name}')"),
+            Some((name, diff)) => {
+                format!(
+                    "ControllerParams.named('{name}').replace({{{}}})",
+                    diff.join(", ")
+                )
+            }
+            None => "ControllerParams(...)".to_owned(),
+        }
+    }
+
+    /// Pickle support: through the TOML text.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let ctor = slf.get_type().getattr("from_toml_string")?;
+        let args = PyTuple::new(py, [slf.borrow().params.to_toml_string()])?;
+        PyTuple::new(py, [ctor, args.into_any()])
+    }
+}
+
+/// The paper's tactile grasp controller: joint torques -> bias model -> hand wrench -> velocity
+/// laws and finger closing -> joint velocity command. One `step` per control tick.
+///
+/// `bias` calibrates the torque sensors; `params` is a `ControllerParams`, a bundled set's name
+/// or a TOML file; `arm` defaults to the bundled Mico; `rate_hz` is the control rate (1000 in
+/// the paper, 100 on a real Mico).
+///
+/// After each `step`, the estimate and the grasp state are readable: `wrench` (hand frame,
+/// filtered and thresholded, what the laws use), `wrench_sigma`, `status`, `twist`, ...
+///
+/// Bad arguments raise `InputError` and leave the controller untouched. A sample whose time
+/// does not advance (or jumps past `safety.input_timeout`) puts the controller in the latched
+/// "fault" status with a zero command, as on a real arm, until `reset()`.
+///
+/// Example:
+///     >>> ctrl = tg.TactileController(tg.BiasModel.none(), "default", rate_hz=100.0)
+///     >>> qd_cmd, finger = ctrl.step(q, np.zeros(6), tau_s)   # doctest: +SKIP
+#[pyclass(module = "tactile_grasp")]
+#[derive(Debug)]
+pub struct TactileController {
+    pub(crate) ctrl: tg_controller::TactileController<AnyBiasModel>,
+    cmd: Command,
+    next_t: f64,
+    arm: Arm,
+}
+
+impl TactileController {
+    pub(crate) fn build(
+        bias: &BiasModel,
+        params: RsParams,
+        arm: Option<&Arm>,
+        rate_hz: f64,
+    ) -> PyResult<Self> {
+        let arm = arm.cloned().unwrap_or_else(Arm::mico_arm);
+        let ctrl = tg_controller::TactileController::new(
+            arm.robot.clone(),
+            bias.model.clone(),
+            params,
+            rate_hz,
+        )
+        .map_err(controller_error)?;
+        Ok(TactileController {
+            cmd: Command::new(arm.robot.dof()),
+            ctrl,
+            next_t: 0.0,
+            arm,
+        })
+    }
+
+    fn state(&self) -> &ControllerState {
+        self.ctrl.state()
+    }
+}
+
+fn opt_f64<'py>(py: Python<'py>, v: Option<f64>) -> Bound<'py, PyAny> {
+    match v {
+        Some(x) => PyFloat::new(py, x).into_any(),
+        None => py.None().into_bound(py),
+    }
+}
+
+fn v6<'py>(py: Python<'py>, v: &Vector6<f64>) -> Bound<'py, PyArray1<f64>> {
+    vec_out(py, v.as_slice())
+}
+
+#[pymethods]
+impl TactileController {
+    #[new]
+    #[pyo3(signature = (bias, params = None, *, arm = None, rate_hz = 1000.0))]
+    fn py_new(
+        bias: PyRef<'_, BiasModel>,
+        params: Option<&Bound<'_, PyAny>>,
+        arm: Option<PyRef<'_, Arm>>,
+        rate_hz: f64,
+    ) -> PyResult<Self> {
+        guard(|| {
+            let params = match params {
+                Some(p) => ControllerParams::from_arg(p)?,
+                None => RsParams::default(),
+            };
+            Self::build(&bias, params, arm.as_deref(), rate_hz)
+        })
+    }
+
+    /// One control tick. `q` (rad), `qd` (rad/s), `tau_s` (N m, the measured joint torques) are
+    /// float64 vectors of `dof` values; `t` is the sample time in s (default: the previous
+    /// sample's plus 1 / rate_hz, starting at 0); `finger_closure` the measured finger closure
+    /// (0 open .. 1 = 6800 Kinova units).
+    ///
+    /// Returns (joint_velocity, finger): the joint velocity command (rad/s, within the URDF
+    /// limits) and the finger target closure in [0, 1].
+    #[pyo3(signature = (q, qd, tau_s, *, t = None, finger_closure = 0.0))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau_s: &Bound<'py, PyAny>,
+        t: Option<f64>,
+        finger_closure: f64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+        guard(|| {
+            let n = self.cmd.joint_velocity.len();
+            let (mut qv, mut qdv, mut tv) = (JointBuf::new(n), JointBuf::new(n), JointBuf::new(n));
+            read_into("q", q, &mut qv)?;
+            read_into("qd", qd, &mut qdv)?;
+            read_into("tau_s", tau_s, &mut tv)?;
+            let finger_closure = finite_scalar("finger_closure", finger_closure)?;
+            let t = match t {
+                Some(t) => finite_scalar("t", t)?,
+                None => self.next_t,
+            };
+            let sample = SensorSample {
+                t,
+                q: &qv,
+                qd: &qdv,
+                tau_s: &tv,
+                finger_closure,
+            };
+            self.ctrl.step(&sample, &mut self.cmd);
+            self.next_t = t + 1.0 / self.ctrl.rate_hz();
+            Ok((vec_out(py, &self.cmd.joint_velocity), self.cmd.finger))
+        })
+    }
+
+    /// Back to the start of an attempt: status "approaching", fingers open, filters and
+    /// velocity state cleared, faults forgotten; the default time restarts at 0.
+    fn reset(&mut self) {
+        self.ctrl.reset();
+        self.next_t = 0.0;
+    }
+
+    /// Time of the last accepted sample, s.
+    #[getter]
+    fn t(&self) -> f64 {
+        self.state().t
+    }
+
+    /// The grasp status: "approaching", "in_contact", "closing", "grasped", "lifting",
+    /// "lifted", "retreating", "failed" or "fault".
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.state().status.name()
+    }
+
+    /// The status with its reason, e.g. "fault: 'q' holds a non-finite value at index 0".
+    #[getter]
+    fn status_detail(&self) -> String {
+        self.state().status.to_string()
+    }
+
+    /// Whether the object is held ("grasped", "lifting" or "lifted").
+    #[getter]
+    fn is_holding(&self) -> bool {
+        self.state().status.is_holding()
+    }
+
+    /// Whether the attempt is over ("lifted", "failed" or "fault").
+    #[getter]
+    fn is_final(&self) -> bool {
+        self.state().status.is_final()
+    }
+
+    /// The hand-frame wrench [f; tau] (N, N m) the laws use: low-passed, then thresholded.
+    /// The reaction on the hand: pushing along hand +z gives f_z < 0.
+    #[getter]
+    fn wrench<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        v6(py, &self.state().wrench.hand)
+    }
+
+    /// The hand-frame wrench low-passed, before the threshold.
+    #[getter]
+    fn wrench_filtered<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        v6(py, &self.state().wrench.hand_filtered)
+    }
+
+    /// The hand-frame wrench straight from this tick's torques.
+    #[getter]
+    fn wrench_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        v6(py, &self.state().wrench.hand_raw)
+    }
+
+    /// The wrench in the base frame, straight from this tick's torques.
+    #[getter]
+    fn wrench_base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        v6(py, &self.state().wrench.base)
+    }
+
+    /// Standard deviation of each component of `wrench_raw` (N, N m), from the bias model's
+    /// residual_std propagated through the Jacobian.
+    #[getter]
+    fn wrench_sigma<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        v6(py, &self.state().wrench.sigma_hand)
+    }
+
+    /// The bias model's prediction this tick, N m.
+    #[getter]
+    fn tau_bias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, &self.state().tau_bias)
+    }
+
+    /// tau_int = tau_s - tau_bias, N m.
+    #[getter]
+    fn tau_int<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, &self.state().tau_int)
+    }
+
+    /// The commanded hand twist [v; omega] (m/s, rad/s, hand frame) after speed caps and
+    /// singularity/limit scaling.
+    #[getter]
+    fn twist<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        v6(py, &self.state().twist_hand)
+    }
+
+    /// The finger target closure sent, [0, 1].
+    #[getter]
+    fn finger_target(&self) -> f64 {
+        self.state().finger_target
+    }
+
+    /// Time of the first detected contact, s (None before).
+    #[getter]
+    fn t_contact(&self) -> Option<f64> {
+        self.state().t_contact
+    }
+
+    /// Time the grasp was detected, s (None before).
+    #[getter]
+    fn t_grasped(&self) -> Option<f64> {
+        self.state().t_grasped
+    }
+
+    /// The whole state after the last tick as a dict (for logging): the attributes above plus
+    /// `velocity_hand`, `convergence`, `closing_rate`, `lift_height`, `manipulability`,
+    /// `near_singular`.
+    #[getter]
+    fn state_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.state();
+        let d = PyDict::new(py);
+        d.set_item("t", s.t)?;
+        d.set_item("status", s.status.name())?;
+        d.set_item("status_detail", s.status.to_string())?;
+        d.set_item("wrench", v6(py, &s.wrench.hand))?;
+        d.set_item("wrench_filtered", v6(py, &s.wrench.hand_filtered))?;
+        d.set_item("wrench_raw", v6(py, &s.wrench.hand_raw))?;
+        d.set_item("wrench_base", v6(py, &s.wrench.base))?;
+        d.set_item("wrench_sigma", v6(py, &s.wrench.sigma_hand))?;
+        d.set_item("tau_bias", vec_out(py, &s.tau_bias))?;
+        d.set_item("tau_int", vec_out(py, &s.tau_int))?;
+        d.set_item("velocity_hand", v6(py, &s.velocity_hand))?;
+        d.set_item("twist", v6(py, &s.twist_hand))?;
+        d.set_item("finger_target", s.finger_target)?;
+        d.set_item("convergence", s.convergence)?;
+        d.set_item("closing_rate", s.closing_rate)?;
+        d.set_item("t_contact", opt_f64(py, s.t_contact))?;
+        d.set_item("t_grasped", opt_f64(py, s.t_grasped))?;
+        d.set_item("lift_height", s.lift_height)?;
+        d.set_item("manipulability", s.wrench.conditioning.manipulability)?;
+        d.set_item("near_singular", s.wrench.conditioning.near_singular)?;
+        Ok(d)
+    }
+
+    /// The control rate, Hz.
+    #[getter]
+    fn rate_hz(&self) -> f64 {
+        self.ctrl.rate_hz()
+    }
+
+    /// Number of joints.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.cmd.joint_velocity.len()
+    }
+
+    /// A copy of the parameters.
+    #[getter]
+    fn params(&self) -> ControllerParams {
+        ControllerParams {
+            params: self.ctrl.params().clone(),
+        }
+    }
+
+    /// A copy of the bias model.
+    #[getter]
+    fn bias(&self) -> BiasModel {
+        BiasModel::new(self.ctrl.estimator().bias().clone())
+    }
+
+    /// A copy of the arm.
+    #[getter]
+    fn arm(&self) -> Arm {
+        self.arm.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        let params = ControllerParams {
+            params: self.ctrl.params().clone(),
+        };
+        format!(
+            "TactileController({}, {}, arm={}, rate_hz={:?})",
+            BiasModel::new(self.ctrl.estimator().bias().clone()).__repr__(),
+            params.__repr__(),
+            crate::arm::repr(&self.arm),
+            self.ctrl.rate_hz()
+        )
+    }
+}
