@@ -1,0 +1,231 @@
+//! One full control tick (bias model, estimator, laws, closing, joint-velocity mapping) and its
+//! parts. Run: `cargo bench -p tg-controller --bench controller -- --warm-up-time 1 --measurement-time 3`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use tg_calibration::{BiasModel, NoBias};
+use tg_controller::{
+    ClosingRule, Command, ControllerParams, JointVelocityMapper, SensorSample, TactileController,
+    TactileEstimator, TactileLaws,
+};
+use tg_kinematics::nalgebra::Vector6;
+use tg_kinematics::{Damping, Frame, Robot};
+
+const Q0: [f64; 6] = [4.8, 3.3, 1.3, 4.2, 1.4, 1.3];
+
+/// A stand-in with the cost of the calibration crate's full-state MLP: 18 inputs (q, qd, a
+/// direction feature per joint), ReLU hidden layers 64 and 64, 6 outputs, f64, preallocated.
+#[derive(Debug)]
+struct MlpStandIn {
+    sizes: [usize; 4],
+    weights: Vec<Vec<f64>>,
+    biases: Vec<Vec<f64>>,
+    act: [Vec<f64>; 2],
+    residual_std: Vec<f64>,
+}
+
+impl MlpStandIn {
+    fn new() -> Self {
+        let sizes = [18, 64, 64, 6];
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let weights = (0..3)
+            .map(|l| (0..sizes[l] * sizes[l + 1]).map(|_| next() * 0.3).collect())
+            .collect();
+        let biases = (0..3)
+            .map(|l| (0..sizes[l + 1]).map(|_| next() * 0.1).collect())
+            .collect();
+        MlpStandIn {
+            sizes,
+            weights,
+            biases,
+            act: [vec![0.0; 64], vec![0.0; 64]],
+            residual_std: vec![0.05; 6],
+        }
+    }
+}
+
+/// y = act(W x + b), with four partial sums per row so the compiler vectorises the dot product
+/// (an optimised inference kernel, not a naive one).
+fn layer(w: &[f64], b: &[f64], x: &[f64], y: &mut [f64], relu: bool) {
+    for (o, yo) in y.iter_mut().enumerate() {
+        let row = &w[o * x.len()..(o + 1) * x.len()];
+        let mut acc = [0.0; 4];
+        let (rc, xc) = (row.chunks_exact(4), x.chunks_exact(4));
+        let tail: f64 = rc
+            .remainder()
+            .iter()
+            .zip(xc.remainder())
+            .map(|(a, v)| a * v)
+            .sum();
+        for (r4, x4) in rc.zip(xc) {
+            for k in 0..4 {
+                acc[k] += r4[k] * x4[k];
+            }
+        }
+        let s = b[o] + tail + (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        *yo = if relu { s.max(0.0) } else { s };
+    }
+}
+
+impl BiasModel for MlpStandIn {
+    fn dof(&self) -> usize {
+        6
+    }
+    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+        let mut x = [0.0; 18];
+        for j in 0..6 {
+            x[j] = q[j];
+            x[6 + j] = qd[j];
+            x[12 + j] = (qd[j] / 0.01).tanh();
+        }
+        let [a0, a1] = &mut self.act;
+        layer(
+            &self.weights[0],
+            &self.biases[0],
+            &x,
+            &mut a0[..self.sizes[1]],
+            true,
+        );
+        layer(
+            &self.weights[1],
+            &self.biases[1],
+            a0,
+            &mut a1[..self.sizes[2]],
+            true,
+        );
+        layer(&self.weights[2], &self.biases[2], a1, tau_bias, false);
+    }
+    fn residual_std(&self) -> &[f64] {
+        &self.residual_std
+    }
+    fn kind_name(&self) -> &'static str {
+        "mlp-stand-in"
+    }
+}
+
+fn params() -> ControllerParams {
+    // Closing disabled so every iteration runs the laws in contact (no grasp, no timeout).
+    let mut p = ControllerParams::default();
+    p.closing.rule = ClosingRule::Disabled;
+    p
+}
+
+/// tau_s for a 2.5 N push along hand z with 0.2 N sideways and small torques, plus the bias
+/// model's own prediction, so that the estimated wrench is in contact whatever the bias model.
+fn contact_torques(robot: &Robot, bias: &mut impl BiasModel) -> Vec<f64> {
+    let w = Vector6::new(0.2, -0.15, -2.5, 0.01, -0.02, 0.06);
+    let mut ws = robot.workspace();
+    let j = robot.jacobian(&Q0, Frame::Hand, &mut ws).unwrap().clone();
+    let mut b = [0.0; 6];
+    bias.predict(&Q0, &[0.0; 6], &mut b);
+    (0..6).map(|i| b[i] - j.column(i).dot(&w)).collect()
+}
+
+fn tick<B: BiasModel>(c: &mut Criterion, name: &str, mut bias: B) {
+    let robot = Robot::mico();
+    let tau = contact_torques(&robot, &mut bias);
+    let mut ctrl = TactileController::new(robot, bias, params(), 1000.0).unwrap();
+    let mut cmd = Command::new(6);
+    let mut t = 0.0;
+    c.bench_function(&format!("controller_tick/{name}"), |b| {
+        b.iter(|| {
+            t += 1e-3;
+            let s = SensorSample {
+                t,
+                q: black_box(&Q0),
+                qd: black_box(&[0.0; 6]),
+                tau_s: black_box(&tau),
+                finger_closure: 0.0,
+            };
+            black_box(ctrl.step(&s, &mut cmd).twist_hand);
+        })
+    });
+    assert_eq!(
+        ctrl.state().status.name(),
+        "in_contact",
+        "the benchmark ran the contact path"
+    );
+}
+
+fn ticks(c: &mut Criterion) {
+    tick(c, "no-bias", NoBias::new(vec![0.05; 6]));
+    tick(c, "mlp-stand-in-18-64-64-6", MlpStandIn::new());
+}
+
+fn parts(c: &mut Criterion) {
+    let robot = Robot::mico();
+    let p = params();
+    let mut bias = NoBias::new(vec![0.05; 6]);
+    let tau = contact_torques(&robot, &mut bias);
+    let mut est = TactileEstimator::new(robot.clone(), bias, &p, 1000.0).unwrap();
+    c.bench_function("parts/estimator", |b| {
+        b.iter(|| {
+            black_box(
+                est.update(black_box(&Q0), black_box(&[0.0; 6]), black_box(&tau))
+                    .unwrap(),
+            )
+        })
+    });
+    let mut laws = TactileLaws::new(&p.laws, 1000.0).unwrap();
+    let w = Vector6::new(0.2, -0.15, -2.5, 0.01, -0.02, 0.06);
+    c.bench_function("parts/laws", |b| {
+        b.iter(|| black_box(laws.step(black_box(&w))))
+    });
+    let mut mapper = JointVelocityMapper::new(robot.clone(), &p, 1000.0).unwrap();
+    let v = Vector6::new(0.001, -0.002, 0.0055, 0.001, 0.0, -0.01);
+    let mut qd = [0.0; 6];
+    c.bench_function("parts/mapper", |b| {
+        b.iter(|| black_box(mapper.map(black_box(&Q0), black_box(&v), &mut qd).unwrap()))
+    });
+    let mut mlp = MlpStandIn::new();
+    let mut tau_bias = [0.0; 6];
+    c.bench_function("parts/mlp-stand-in-18-64-64-6", |b| {
+        b.iter(|| mlp.predict(black_box(&Q0), black_box(&[0.1; 6]), &mut tau_bias))
+    });
+    // The peers inside the tick: the kinematics crate's calls. The controller runs the first
+    // and reuses its factorisation instead of the second.
+    let mut ws = robot.workspace();
+    let damping = Damping::default();
+    let sigma = [0.05; 6];
+    let mut out = [0.0; 6];
+    c.bench_function("kinematics/wrench_from_torques_with_uncertainty", |b| {
+        b.iter(|| {
+            black_box(
+                robot
+                    .wrench_from_torques_with_uncertainty(
+                        black_box(&Q0),
+                        black_box(&tau),
+                        &sigma,
+                        &damping,
+                        &mut ws,
+                    )
+                    .unwrap(),
+            )
+        })
+    });
+    c.bench_function("kinematics/joint_velocities_from_twist", |b| {
+        b.iter(|| {
+            robot
+                .joint_velocities_from_twist(
+                    black_box(&Q0),
+                    black_box(&v),
+                    Frame::Hand,
+                    &damping,
+                    &mut ws,
+                    &mut out,
+                )
+                .unwrap();
+            black_box(out)
+        })
+    });
+}
+
+criterion_group!(benches, ticks, parts);
+criterion_main!(benches);

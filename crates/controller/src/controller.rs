@@ -1,0 +1,600 @@
+//! The whole controller: estimator, feedback laws, finger closing, grasp status, safety, and the
+//! joint velocity command.
+
+use std::fmt;
+
+use tg_calibration::BiasModel;
+use tg_kinematics::nalgebra::{Vector3, Vector6};
+use tg_kinematics::Robot;
+
+use crate::closing::{closing_rate, convergence_measure, FingerEvent, FingerMonitor};
+use crate::error::{ControllerError, FailureReason, FaultReason};
+use crate::estimator::{TactileEstimator, WrenchReading};
+use crate::laws::TactileLaws;
+use crate::mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
+use crate::params::{ClosingRule, ControllerParams};
+
+/// One tick's sensor data, borrowed from the caller (a simulation observation or a log record).
+#[derive(Clone, Copy, Debug)]
+pub struct SensorSample<'a> {
+    /// Time, s. Must increase from sample to sample, by at most `safety.input_timeout`.
+    pub t: f64,
+    /// Joint angles, rad.
+    pub q: &'a [f64],
+    /// Joint velocities, rad/s.
+    pub qd: &'a [f64],
+    /// Measured joint torques, N m (output-side sensors: at rest tau_s = g(q)).
+    pub tau_s: &'a [f64],
+    /// Measured finger closure, fraction of the full range (0 open, 1 = 6800 Kinova units).
+    pub finger_closure: f64,
+}
+
+/// The command the controller writes each tick. Allocate once with [`Command::new`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Command {
+    /// Joint velocities, rad/s, within the URDF velocity limits.
+    pub joint_velocity: Vec<f64>,
+    /// Finger target closure in [0, 1] (both fingers).
+    pub finger: f64,
+}
+
+impl Command {
+    /// A zero command for `dof` joints, fingers open.
+    pub fn new(dof: usize) -> Self {
+        Command {
+            joint_velocity: vec![0.0; dof],
+            finger: 0.0,
+        }
+    }
+}
+
+/// Where the grasp stands, derived from the tactile state and the measured finger closure.
+///
+/// A successful attempt runs Approaching -> (InContact) -> Closing -> Grasped -> Lifting -> Lifted.
+/// `Failed` and `Fault` hold the hand still until [`TactileController::reset`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum GraspStatus {
+    /// No contact yet: the approach law moves the hand along its z axis at v_dz.
+    Approaching,
+    /// Contact detected (latched), the finger target has not started to grow (the convergence
+    /// rule with errors far from converged, or closing disabled).
+    InContact,
+    /// The finger target grows.
+    Closing,
+    /// The fingers stalled short of full closure while in contact: the object is inside the hand.
+    /// The hand holds still for `closing.settle_time`.
+    Grasped,
+    /// Lifting at `lift.speed` along base +z.
+    Lifting,
+    /// Lifted by `lift.height`; holding.
+    Lifted,
+    /// The force or torque limit tripped: backing off along the sensed reaction.
+    Retreating {
+        /// |f| when the limit tripped, N.
+        force: f64,
+        /// |tau| when the limit tripped, N m.
+        torque: f64,
+    },
+    /// The attempt ended without a lifted object.
+    Failed {
+        /// Why.
+        reason: FailureReason,
+    },
+    /// The input could not be trusted: zero joint velocity.
+    Fault {
+        /// Why.
+        reason: FaultReason,
+    },
+}
+
+impl GraspStatus {
+    /// A short stable name: `approaching`, `in_contact`, `closing`, `grasped`, `lifting`,
+    /// `lifted`, `retreating`, `failed`, `fault`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            GraspStatus::Approaching => "approaching",
+            GraspStatus::InContact => "in_contact",
+            GraspStatus::Closing => "closing",
+            GraspStatus::Grasped => "grasped",
+            GraspStatus::Lifting => "lifting",
+            GraspStatus::Lifted => "lifted",
+            GraspStatus::Retreating { .. } => "retreating",
+            GraspStatus::Failed { .. } => "failed",
+            GraspStatus::Fault { .. } => "fault",
+        }
+    }
+
+    /// Whether the object is held (Grasped, Lifting or Lifted).
+    pub fn is_holding(&self) -> bool {
+        matches!(
+            self,
+            GraspStatus::Grasped | GraspStatus::Lifting | GraspStatus::Lifted
+        )
+    }
+
+    /// Whether the attempt is over: Lifted, Failed or Fault.
+    pub fn is_final(&self) -> bool {
+        matches!(
+            self,
+            GraspStatus::Lifted | GraspStatus::Failed { .. } | GraspStatus::Fault { .. }
+        )
+    }
+}
+
+impl fmt::Display for GraspStatus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GraspStatus::Retreating { force, torque } => {
+                write!(
+                    f,
+                    "retreating (|f| = {force:.3} N, |tau| = {torque:.4} N m)"
+                )
+            }
+            GraspStatus::Failed { reason } => write!(f, "failed: {reason}"),
+            GraspStatus::Fault { reason } => write!(f, "fault: {reason}"),
+            other => f.write_str(other.name()),
+        }
+    }
+}
+
+/// Everything the controller knows after a tick, for logging and for the caller's decisions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerState {
+    /// Time of the last accepted sample, s.
+    pub t: f64,
+    /// The grasp status.
+    pub status: GraspStatus,
+    /// The wrench estimate (hand wrench, its sigma, conditioning, base wrench).
+    pub wrench: WrenchReading,
+    /// Predicted bias torques, N m.
+    pub tau_bias: Vec<f64>,
+    /// tau_int = tau_s - tau_bias, N m.
+    pub tau_int: Vec<f64>,
+    /// The laws' velocity state `[v; omega]`, hand frame.
+    pub velocity_hand: Vector6<f64>,
+    /// The commanded hand twist `[v; omega]` after the command stage's scaling, hand frame.
+    pub twist_hand: Vector6<f64>,
+    /// What the command stage did (scales, conditioning).
+    pub mapping: MappingReport,
+    /// The finger target closure sent.
+    pub finger_target: f64,
+    /// The convergence measure of the closing rule, [0, 1].
+    pub convergence: f64,
+    /// The finger target's rate this tick, full range per second.
+    pub closing_rate: f64,
+    /// Time of the first detected contact, s.
+    pub t_contact: Option<f64>,
+    /// Time the grasp was detected, s.
+    pub t_grasped: Option<f64>,
+    /// Height the hand rose since the lift began, m.
+    pub lift_height: f64,
+}
+
+impl ControllerState {
+    fn new(dof: usize) -> Self {
+        ControllerState {
+            t: 0.0,
+            status: GraspStatus::Approaching,
+            wrench: WrenchReading::default(),
+            tau_bias: vec![0.0; dof],
+            tau_int: vec![0.0; dof],
+            velocity_hand: Vector6::zeros(),
+            twist_hand: Vector6::zeros(),
+            mapping: MappingReport::default(),
+            finger_target: 0.0,
+            convergence: 0.0,
+            closing_rate: 0.0,
+            t_contact: None,
+            t_grasped: None,
+            lift_height: 0.0,
+        }
+    }
+}
+
+/// The paper's tactile grasp controller, one [`step`](TactileController::step) per control tick.
+///
+/// Per tick: check the sample (lengths, finiteness, time advancing, no gap beyond
+/// `safety.input_timeout`) -> [`TactileEstimator`] (bias model, wrench, low-pass, threshold)
+/// -> force/torque limit -> contact detection and finger closing ([`ClosingRule`]) -> the
+/// feedback laws ([`TactileLaws`]) or the lift, back-off or hold twist -> [`JointVelocityMapper`]
+/// (speed caps, singularity slow-down, joint velocity and position limits). Nothing allocates
+/// after [`TactileController::new`]. It runs at 1 kHz and at 100 Hz with the same parameters:
+/// every parameter is in SI time units and the integrators are exact for any tick length.
+///
+/// The bias model `B` is generic: the command line uses the calibration crate's `AnyBiasModel`.
+///
+/// ```
+/// use tg_calibration::NoBias;
+/// use tg_controller::{Command, ControllerParams, GraspStatus, SensorSample, TactileController};
+/// use tg_kinematics::Robot;
+///
+/// let robot = Robot::mico();
+/// let q = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
+/// let mut g = [0.0; 6];
+/// robot.gravity_torques(&q, &mut robot.workspace(), &mut g).unwrap();
+/// // A bias model that knows gravity would go here; with NoBias, feed gravity-free torques.
+/// let mut ctrl = TactileController::new(robot, NoBias::new(vec![0.02; 6]), ControllerParams::default(), 1000.0).unwrap();
+/// let mut cmd = Command::new(6);
+/// let sample = SensorSample { t: 0.0, q: &q, qd: &[0.0; 6], tau_s: &[0.0; 6], finger_closure: 0.0 };
+/// let state = ctrl.step(&sample, &mut cmd);
+/// assert_eq!(state.status, GraspStatus::Approaching);
+/// assert!(state.twist_hand[2] > 0.0); // starting to move along hand +z
+///
+/// let bad = SensorSample { t: 0.001, q: &[f64::NAN; 6], ..sample };
+/// let state = ctrl.step(&bad, &mut cmd);
+/// assert_eq!(state.status.name(), "fault");
+/// assert!(cmd.joint_velocity.iter().all(|v| *v == 0.0));
+/// ```
+#[derive(Debug)]
+pub struct TactileController<B: BiasModel> {
+    params: ControllerParams,
+    rate_hz: f64,
+    dt: f64,
+    estimator: TactileEstimator<B>,
+    laws: TactileLaws,
+    mapper: JointVelocityMapper,
+    state: ControllerState,
+    t_prev: Option<f64>,
+    t_start: Option<f64>,
+    fingers: FingerMonitor,
+    retreat_twist: Vector6<f64>,
+    retreat_until: f64,
+    lift_start_z: f64,
+}
+
+impl<B: BiasModel> TactileController<B> {
+    /// A controller for `robot` (base frame = its base link, hand frame = its tip link) with a bias
+    /// model and parameters, run at `rate_hz` (1000 in the paper, 100 on a real Mico).
+    ///
+    /// # Errors
+    /// Invalid parameters or rate; a bias model that does not fit the robot.
+    pub fn new(
+        robot: Robot,
+        bias: B,
+        params: ControllerParams,
+        rate_hz: f64,
+    ) -> Result<Self, ControllerError> {
+        let estimator = TactileEstimator::new(robot.clone(), bias, &params, rate_hz)?;
+        let laws = TactileLaws::new(&params.laws, rate_hz)?;
+        let mapper = JointVelocityMapper::new(robot.clone(), &params, rate_hz)?;
+        Ok(TactileController {
+            state: ControllerState::new(robot.dof()),
+            params,
+            rate_hz,
+            dt: 1.0 / rate_hz,
+            estimator,
+            laws,
+            mapper,
+            t_prev: None,
+            t_start: None,
+            fingers: FingerMonitor::default(),
+            retreat_twist: Vector6::zeros(),
+            retreat_until: 0.0,
+            lift_start_z: 0.0,
+        })
+    }
+
+    /// One control tick: reads `sample`, writes `cmd`, returns the new state. Never fails and
+    /// never writes a non-finite command: bad input gives [`GraspStatus::Fault`] and zero joint
+    /// velocities (the finger target holds).
+    pub fn step(&mut self, sample: &SensorSample<'_>, cmd: &mut Command) -> &ControllerState {
+        if matches!(self.state.status, GraspStatus::Fault { .. }) {
+            // Also rewrite the finger target: a caller that builds a fresh command each tick
+            // must not open the hand (and drop the object) because of a fault.
+            cmd.joint_velocity.fill(0.0);
+            cmd.finger = self.state.finger_target;
+            return &self.state;
+        }
+        if let Err(reason) = self.tick(sample, cmd) {
+            self.state.status = GraspStatus::Fault { reason };
+            self.stop_command(cmd);
+        }
+        &self.state
+    }
+
+    /// Back to the start of an attempt: status Approaching, fingers open, filters and velocity
+    /// state cleared, faults and failures forgotten. Does not allocate.
+    pub fn reset(&mut self) {
+        self.estimator.reset();
+        self.laws.reset();
+        self.fingers.reset();
+        // Reuse the torque buffers: reset() may run inside a real-time loop too.
+        let mut tau_bias = std::mem::take(&mut self.state.tau_bias);
+        let mut tau_int = std::mem::take(&mut self.state.tau_int);
+        tau_bias.fill(0.0);
+        tau_int.fill(0.0);
+        self.state = ControllerState {
+            tau_bias,
+            tau_int,
+            ..ControllerState::new(0)
+        };
+        self.t_prev = None;
+        self.t_start = None;
+        self.retreat_twist = Vector6::zeros();
+    }
+
+    /// The state after the last tick.
+    pub fn state(&self) -> &ControllerState {
+        &self.state
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// The control rate, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        self.estimator.robot()
+    }
+
+    /// The estimator (its bias model, last reading and hand pose).
+    pub fn estimator(&self) -> &TactileEstimator<B> {
+        &self.estimator
+    }
+
+    /// The estimator, mutably (for example to reach the bias model).
+    pub fn estimator_mut(&mut self) -> &mut TactileEstimator<B> {
+        &mut self.estimator
+    }
+
+    fn stop_command(&mut self, cmd: &mut Command) {
+        cmd.joint_velocity.fill(0.0);
+        cmd.finger = self.state.finger_target;
+        self.laws.reset();
+        self.state.velocity_hand = Vector6::zeros();
+        self.state.twist_hand = Vector6::zeros();
+        self.state.closing_rate = 0.0;
+    }
+
+    fn tick(&mut self, s: &SensorSample<'_>, cmd: &mut Command) -> Result<(), FaultReason> {
+        let n = self.estimator.robot().dof();
+        if cmd.joint_velocity.len() != n {
+            return Err(FaultReason::WrongLength {
+                argument: "command.joint_velocity",
+                expected: n,
+                actual: cmd.joint_velocity.len(),
+            });
+        }
+        if !s.t.is_finite() {
+            return Err(FaultReason::NonFinite {
+                argument: "t",
+                index: 0,
+            });
+        }
+        if !s.finger_closure.is_finite() {
+            return Err(FaultReason::NonFinite {
+                argument: "finger_closure",
+                index: 0,
+            });
+        }
+        if let Some(previous) = self.t_prev {
+            if s.t <= previous {
+                return Err(FaultReason::TimeNotAdvancing { t: s.t, previous });
+            }
+            let timeout = self.params.safety.input_timeout;
+            if s.t - previous > timeout {
+                return Err(FaultReason::InputTimeout {
+                    gap: s.t - previous,
+                    timeout,
+                });
+            }
+        }
+        let reading = self.estimator.estimate(s.q, s.qd, s.tau_s)?;
+        self.t_prev = Some(s.t);
+        let t_start = *self.t_start.get_or_insert(s.t);
+        let st = &mut self.state;
+        st.t = s.t;
+        st.wrench = reading;
+        st.tau_bias.copy_from_slice(self.estimator.tau_bias());
+        st.tau_int.copy_from_slice(self.estimator.tau_int());
+
+        self.check_force_limits(&reading);
+        let w = reading.hand;
+        let c = &self.params.closing;
+        let contact = w.fixed_rows::<3>(0).norm() > c.contact_force
+            || w.fixed_rows::<3>(3).norm() > c.contact_torque;
+        if contact && self.state.t_contact.is_none() {
+            self.state.t_contact = Some(s.t);
+        }
+
+        let twist = match self.state.status {
+            GraspStatus::Approaching | GraspStatus::InContact | GraspStatus::Closing => {
+                self.grasp_phase(s, t_start, &w)
+            }
+            GraspStatus::Grasped | GraspStatus::Lifting | GraspStatus::Lifted => {
+                self.holding_phase(s)
+            }
+            GraspStatus::Retreating { force, torque } => {
+                if s.t >= self.retreat_until {
+                    self.state.status = GraspStatus::Failed {
+                        reason: FailureReason::ForceLimit { force, torque },
+                    };
+                    Vector6::zeros()
+                } else {
+                    self.retreat_twist
+                }
+            }
+            GraspStatus::Failed { .. } | GraspStatus::Fault { .. } => Vector6::zeros(),
+        };
+        if matches!(self.state.status, GraspStatus::Failed { .. }) {
+            self.laws.reset();
+        }
+
+        let ws = self.estimator.workspace();
+        let report = self.mapper.map_with_wrench_map(
+            s.q,
+            &twist,
+            &ws.tip_pose(),
+            ws.wrench_map(),
+            reading.conditioning,
+            &mut cmd.joint_velocity,
+        );
+        if cmd.joint_velocity.iter().any(|v| !v.is_finite()) {
+            return Err(FaultReason::NumericalFailure);
+        }
+        cmd.finger = self.state.finger_target;
+        let st = &mut self.state;
+        st.mapping = report;
+        st.twist_hand = report.twist_hand;
+        st.velocity_hand = self.laws.velocity();
+        Ok(())
+    }
+
+    /// The force and torque limits watch the low-passed wrench before the threshold.
+    fn check_force_limits(&mut self, reading: &WrenchReading) {
+        if matches!(
+            self.state.status,
+            GraspStatus::Retreating { .. } | GraspStatus::Failed { .. } | GraspStatus::Fault { .. }
+        ) {
+            return;
+        }
+        let s = &self.params.safety;
+        let f: Vector3<f64> = reading.hand_filtered.fixed_rows::<3>(0).into_owned();
+        let tau: Vector3<f64> = reading.hand_filtered.fixed_rows::<3>(3).into_owned();
+        let (fn_, tn) = (f.norm(), tau.norm());
+        if fn_ <= s.force_limit && tn <= s.torque_limit {
+            return;
+        }
+        // Moving along the reaction relieves it; each part at full speed when its own limit
+        // tripped, proportionally less otherwise, and fixed for the whole back-off.
+        let lin = if fn_ > 0.0 {
+            f * (s.retreat_speed * (fn_ / s.force_limit).min(1.0) / fn_)
+        } else {
+            Vector3::zeros()
+        };
+        let ang = if tn > 0.0 {
+            tau * (s.retreat_angular_speed * (tn / s.torque_limit).min(1.0) / tn)
+        } else {
+            Vector3::zeros()
+        };
+        self.retreat_twist = Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z);
+        self.retreat_until = self.state.t + s.retreat_time;
+        self.state.status = GraspStatus::Retreating {
+            force: fn_,
+            torque: tn,
+        };
+        self.laws.reset();
+    }
+
+    /// Approaching, InContact, Closing: the laws move the hand, the closing rule drives the
+    /// finger target, the measured closure tells a grasp from a miss.
+    fn grasp_phase(
+        &mut self,
+        s: &SensorSample<'_>,
+        t_start: f64,
+        w: &Vector6<f64>,
+    ) -> Vector6<f64> {
+        let c = &self.params.closing;
+        let Some(t_contact) = self.state.t_contact else {
+            self.state.status = GraspStatus::Approaching;
+            if s.t - t_start > c.approach_timeout {
+                self.state.status = GraspStatus::Failed {
+                    reason: FailureReason::NoContact,
+                };
+                return Vector6::zeros();
+            }
+            return self.run_laws(w);
+        };
+        let convergence = convergence_measure(c, self.params.laws.set_force(), w);
+        let rate = closing_rate(c, convergence);
+        self.state.convergence = convergence;
+        self.state.closing_rate = rate;
+        self.state.finger_target = (self.state.finger_target + rate * self.dt).min(c.max_closure);
+        self.state.status = if self.state.finger_target > 0.0 {
+            GraspStatus::Closing
+        } else {
+            GraspStatus::InContact
+        };
+        if c.rule != ClosingRule::Disabled && s.t - t_contact > c.grasp_timeout {
+            self.state.status = GraspStatus::Failed {
+                reason: FailureReason::GraspTimeout,
+            };
+            return Vector6::zeros();
+        }
+        if self.state.finger_target > 0.0 {
+            match self
+                .fingers
+                .update(c, s.t, self.state.finger_target, s.finger_closure)
+            {
+                FingerEvent::FullyClosed => {
+                    self.state.status = GraspStatus::Failed {
+                        reason: FailureReason::Missed,
+                    };
+                    return Vector6::zeros();
+                }
+                FingerEvent::Stalled if s.finger_closure >= c.min_grasp_closure => {
+                    self.state.status = GraspStatus::Grasped;
+                    self.state.t_grasped = Some(s.t);
+                    self.laws.reset();
+                    return Vector6::zeros();
+                }
+                _ => {}
+            }
+            if !c.approach_while_closing {
+                self.laws.reset();
+                return Vector6::zeros();
+            }
+        }
+        self.run_laws(w)
+    }
+
+    /// Grasped, Lifting, Lifted: the laws are frozen, the fingers keep squeezing, the hand
+    /// settles, lifts along base +z, then holds. Fully closed fingers mean the object is gone.
+    fn holding_phase(&mut self, s: &SensorSample<'_>) -> Vector6<f64> {
+        let c = &self.params.closing;
+        self.state.closing_rate = c.speed;
+        self.state.finger_target =
+            (self.state.finger_target + c.speed * self.dt).min(c.max_closure);
+        if s.finger_closure >= c.full_closure {
+            self.state.status = GraspStatus::Failed {
+                reason: FailureReason::Dropped,
+            };
+            return Vector6::zeros();
+        }
+        let pose = self.estimator.hand_pose();
+        match self.state.status {
+            GraspStatus::Grasped => {
+                let t_grasped = self.state.t_grasped.unwrap_or(s.t);
+                if s.t - t_grasped >= c.settle_time {
+                    self.state.status = GraspStatus::Lifting;
+                    self.lift_start_z = pose.translation.vector.z;
+                }
+                Vector6::zeros()
+            }
+            GraspStatus::Lifting => {
+                let lift = &self.params.lift;
+                self.state.lift_height = pose.translation.vector.z - self.lift_start_z;
+                if self.state.lift_height >= lift.height {
+                    self.state.status = GraspStatus::Lifted;
+                    return Vector6::zeros();
+                }
+                let v_hand = pose
+                    .rotation
+                    .inverse_transform_vector(&Vector3::new(0.0, 0.0, lift.speed));
+                Vector6::new(v_hand.x, v_hand.y, v_hand.z, 0.0, 0.0, 0.0)
+            }
+            _ => {
+                self.state.lift_height = pose.translation.vector.z - self.lift_start_z;
+                Vector6::zeros()
+            }
+        }
+    }
+
+    /// One tick of the laws; the velocity state obeys the hand speed caps too, so it does not
+    /// wind up beyond what the command stage lets through.
+    fn run_laws(&mut self, w: &Vector6<f64>) -> Vector6<f64> {
+        let v = self.laws.step(w);
+        let s = &self.params.safety;
+        let scale = speed_cap_scale(&v, s.max_linear_speed, s.max_angular_speed);
+        if scale < 1.0 {
+            self.laws.scale_velocity(scale);
+        }
+        self.laws.velocity()
+    }
+}

@@ -1,0 +1,299 @@
+//! The tactile estimator: joint torques -> bias-corrected torques -> hand-frame wrench, with a
+//! low-pass, the paper's threshold filter, the Jacobian's conditioning and a per-axis uncertainty.
+
+use tg_calibration::BiasModel;
+use tg_kinematics::nalgebra::{Isometry3, Vector6};
+use tg_kinematics::{Conditioning, Damping, KinematicsError, Robot, Workspace};
+
+use crate::error::{ControllerError, FaultReason};
+use crate::params::{ControllerParams, EstimatorParams};
+
+/// One tick's wrench estimate. Wrenches are `[f; tau]` about the hand origin (N, N m); the sensed
+/// wrench is the reaction of the environment on the hand (pushing along hand +z gives f_z < 0).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct WrenchReading {
+    /// The wrench the laws use: hand frame, low-passed, then thresholded per axis.
+    pub hand: Vector6<f64>,
+    /// Hand frame, low-passed, before the threshold (what the force limits watch).
+    pub hand_filtered: Vector6<f64>,
+    /// Hand frame, straight from the torques (no low-pass, no threshold).
+    pub hand_raw: Vector6<f64>,
+    /// Base frame, straight from the torques.
+    pub base: Vector6<f64>,
+    /// Standard deviation of each component of `hand_raw` from the bias model's residual error,
+    /// sqrt(diag(R6 M diag(sigma^2) M^T R6^T)), N and N m. It ignores the low-pass (conservative
+    /// for white noise, exact for a slowly varying calibration error).
+    pub sigma_hand: Vector6<f64>,
+    /// How well-posed the wrench solve was.
+    pub conditioning: Conditioning,
+}
+
+/// The estimator on its own, for replaying logged data from a real arm: one [`update`] per tick.
+///
+/// Pipeline: tau_bias = bias(q, qd); tau_int = tau_s - tau_bias (the paper's eq.);
+/// tau_ext = -tau_int; F_base = (J J^T + lambda^2 I)^-1 J tau_ext (eq. 9, damped near
+/// singularities); F_hand = blkdiag(R^T, R^T) F_base (eq. 10); a first-order low-pass
+/// (`estimator.low_pass_hz`, exact discretisation, so its time constant is the same at every
+/// rate); then the threshold filter: a component below its deadband reads 0, one above passes
+/// unchanged. Nothing here allocates after [`TactileEstimator::new`].
+///
+/// [`update`]: TactileEstimator::update
+///
+/// ```
+/// use tg_calibration::NoBias;
+/// use tg_controller::{ControllerParams, TactileEstimator};
+/// use tg_kinematics::Robot;
+///
+/// let robot = Robot::mico();
+/// let q = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
+/// let mut g = [0.0; 6];
+/// robot.gravity_torques(&q, &mut robot.workspace(), &mut g).unwrap();
+/// let bias = NoBias::new(vec![0.05; 6]);
+/// let mut est = TactileEstimator::new(robot, bias, &ControllerParams::default(), 1000.0).unwrap();
+/// // No bias model: the raw torques (here pure gravity) read as a large wrench.
+/// let reading = est.update(&q, &[0.0; 6], &g).unwrap();
+/// assert!(reading.hand_raw.fixed_rows::<3>(0).norm() > 1.0);
+/// assert!(reading.sigma_hand.iter().all(|s| *s > 0.0));
+/// ```
+#[derive(Debug)]
+pub struct TactileEstimator<B: BiasModel> {
+    robot: Robot,
+    ws: Workspace,
+    bias: B,
+    damping: Damping,
+    deadband: Vector6<f64>,
+    /// Low-pass gain per tick, 1 - exp(-2 pi f_c dt); 1 = off.
+    low_pass_gain: f64,
+    tau_bias: Vec<f64>,
+    tau_int: Vec<f64>,
+    tau_ext: Vec<f64>,
+    filtered: Option<Vector6<f64>>,
+    last: WrenchReading,
+}
+
+impl<B: BiasModel> TactileEstimator<B> {
+    /// An estimator for `robot` with a bias model, using `params.estimator` and `params.damping`,
+    /// run at `rate_hz`.
+    ///
+    /// # Errors
+    /// Invalid parameters or rate, a bias model whose `dof` or `residual_std` does not match the
+    /// robot, or a negative or non-finite residual std.
+    pub fn new(
+        robot: Robot,
+        bias: B,
+        params: &ControllerParams,
+        rate_hz: f64,
+    ) -> Result<Self, ControllerError> {
+        params.validate()?;
+        check_rate(rate_hz)?;
+        let n = robot.dof();
+        let kind = bias.kind_name();
+        if bias.dof() != n {
+            return Err(ControllerError::BiasModelDimension {
+                kind,
+                what: "dof",
+                expected: n,
+                actual: bias.dof(),
+            });
+        }
+        let std = bias.residual_std();
+        if std.len() != n {
+            return Err(ControllerError::BiasModelDimension {
+                kind,
+                what: "residual_std",
+                expected: n,
+                actual: std.len(),
+            });
+        }
+        if let Some(i) = std.iter().position(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(ControllerError::InvalidResidualStd {
+                kind,
+                joint: robot.joints()[i].name.clone(),
+                value: std[i],
+            });
+        }
+        let e: &EstimatorParams = &params.estimator;
+        let deadband = Vector6::new(
+            e.deadband_force[0],
+            e.deadband_force[1],
+            e.deadband_force[2],
+            e.deadband_torque[0],
+            e.deadband_torque[1],
+            e.deadband_torque[2],
+        );
+        let dt = 1.0 / rate_hz;
+        let low_pass_gain = if e.low_pass_hz > 0.0 {
+            1.0 - (-2.0 * std::f64::consts::PI * e.low_pass_hz * dt).exp()
+        } else {
+            1.0
+        };
+        Ok(TactileEstimator {
+            ws: robot.workspace(),
+            robot,
+            bias,
+            damping: params.damping.damping(),
+            deadband,
+            low_pass_gain,
+            tau_bias: vec![0.0; n],
+            tau_int: vec![0.0; n],
+            tau_ext: vec![0.0; n],
+            filtered: None,
+            last: WrenchReading::default(),
+        })
+    }
+
+    /// Estimates this tick's wrench from the joint angles `q` (rad), velocities `qd` (rad/s) and
+    /// measured joint torques `tau_s` (N m, output-side sensors: at rest tau_s = g(q)).
+    ///
+    /// # Errors
+    /// [`ControllerError::Input`]: a slice of the wrong length or holding a non-finite value, or
+    /// a non-finite bias prediction. The filter state is left untouched.
+    pub fn update(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_s: &[f64],
+    ) -> Result<WrenchReading, ControllerError> {
+        self.estimate(q, qd, tau_s)
+            .map_err(|reason| ControllerError::Input { reason })
+    }
+
+    pub(crate) fn estimate(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_s: &[f64],
+    ) -> Result<WrenchReading, FaultReason> {
+        let n = self.robot.dof();
+        check_slice("q", q, n)?;
+        check_slice("qd", qd, n)?;
+        check_slice("tau_s", tau_s, n)?;
+        self.bias.predict(q, qd, &mut self.tau_bias);
+        check_slice("tau_bias", &self.tau_bias, n)?;
+        for i in 0..n {
+            self.tau_int[i] = tau_s[i] - self.tau_bias[i];
+            self.tau_ext[i] = -self.tau_int[i];
+        }
+        let residual_std = self.bias.residual_std();
+        check_slice("residual_std", residual_std, n)?;
+        let (est, sigma_hand) = self
+            .robot
+            .wrench_from_torques_with_uncertainty(
+                q,
+                &self.tau_ext,
+                residual_std,
+                &self.damping,
+                &mut self.ws,
+            )
+            .map_err(|e| match e {
+                KinematicsError::DimensionMismatch {
+                    argument,
+                    expected,
+                    actual,
+                } => FaultReason::WrongLength {
+                    argument,
+                    expected,
+                    actual,
+                },
+                KinematicsError::NonFiniteInput { argument, index } => {
+                    FaultReason::NonFinite { argument, index }
+                }
+                // Nothing else can come out of a checked call on a valid robot and workspace.
+                _ => FaultReason::NumericalFailure,
+            })?;
+        let filtered = match self.filtered {
+            Some(prev) => prev + (est.hand - prev) * self.low_pass_gain,
+            // Start from the first sample rather than from zero: no start-up transient.
+            None => est.hand,
+        };
+        self.filtered = Some(filtered);
+        let mut hand = filtered;
+        for k in 0..6 {
+            if hand[k].abs() < self.deadband[k] {
+                hand[k] = 0.0;
+            }
+        }
+        self.last = WrenchReading {
+            hand,
+            hand_filtered: filtered,
+            hand_raw: est.hand,
+            base: est.base,
+            sigma_hand,
+            conditioning: est.conditioning,
+        };
+        Ok(self.last)
+    }
+
+    /// Forgets the low-pass state (the next sample starts it afresh).
+    pub fn reset(&mut self) {
+        self.filtered = None;
+        self.last = WrenchReading::default();
+    }
+
+    /// The last reading.
+    pub fn last(&self) -> &WrenchReading {
+        &self.last
+    }
+
+    /// tau_bias of the last update, N m.
+    pub fn tau_bias(&self) -> &[f64] {
+        &self.tau_bias
+    }
+
+    /// tau_int = tau_s - tau_bias of the last update, N m.
+    pub fn tau_int(&self) -> &[f64] {
+        &self.tau_int
+    }
+
+    /// Pose of the hand frame in the base frame at the last update's q.
+    pub fn hand_pose(&self) -> Isometry3<f64> {
+        self.ws.tip_pose()
+    }
+
+    /// The kinematics workspace after the last update: its Jacobian, wrench map and hand pose
+    /// are those of the last `q`.
+    pub fn workspace(&self) -> &Workspace {
+        &self.ws
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The bias model.
+    pub fn bias(&self) -> &B {
+        &self.bias
+    }
+
+    /// The bias model, mutably (for example to swap its weights between episodes).
+    pub fn bias_mut(&mut self) -> &mut B {
+        &mut self.bias
+    }
+}
+
+pub(crate) fn check_rate(rate_hz: f64) -> Result<(), ControllerError> {
+    if rate_hz.is_finite() && rate_hz > 0.0 {
+        Ok(())
+    } else {
+        Err(ControllerError::InvalidRate { rate_hz })
+    }
+}
+
+pub(crate) fn check_slice(
+    argument: &'static str,
+    values: &[f64],
+    expected: usize,
+) -> Result<(), FaultReason> {
+    if values.len() != expected {
+        return Err(FaultReason::WrongLength {
+            argument,
+            expected,
+            actual: values.len(),
+        });
+    }
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(FaultReason::NonFinite { argument, index }),
+        None => Ok(()),
+    }
+}

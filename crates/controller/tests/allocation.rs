@@ -1,0 +1,128 @@
+//! `TactileController::step` allocates nothing, in every state it can reach. This test owns the
+//! process allocator, so it lives in its own test binary.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use common::{controller, Fingers, MicoLoop, SpringContact, Q0};
+use tg_calibration::NoBias;
+use tg_controller::{Command, ControllerParams, SensorSample, TactileController};
+use tg_kinematics::Robot;
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn step_does_not_allocate_in_any_state() {
+    let mut seen = std::collections::BTreeSet::new();
+    let mut allocations = 0;
+    let mut ticks = 0;
+    for rate in [1000.0, 100.0] {
+        // A full successful attempt: approaching, closing, grasped, lifting, lifted.
+        let mut ctrl = controller(ControllerParams::default(), rate);
+        let mut env = MicoLoop::new(
+            Q0,
+            SpringContact::normal(0.01, 1000.0),
+            Fingers::new(Some(0.55)),
+            rate,
+        );
+        let mut cmd = Command::new(6);
+        for _ in 0..(15.0 * rate) as usize {
+            env.sense();
+            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let status = ctrl.step(&env.sample(), &mut cmd).status;
+            allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+            ticks += 1;
+            seen.insert(status.name());
+            env.apply(&cmd);
+        }
+        // Over force (starts 0.2 mm into a 1e5 N/m spring: 20 N): retreating, then failed.
+        let mut ctrl = controller(ControllerParams::default(), rate);
+        let mut env = MicoLoop::new(
+            Q0,
+            SpringContact::normal(-0.0002, 1e5),
+            Fingers::new(None),
+            rate,
+        );
+        for _ in 0..(2.0 * rate) as usize {
+            env.sense();
+            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let status = ctrl.step(&env.sample(), &mut cmd).status;
+            allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+            seen.insert(status.name());
+            env.apply(&cmd);
+        }
+        // Bad input: fault.
+        let nan = [f64::NAN; 6];
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let status = ctrl
+            .step(
+                &SensorSample {
+                    q: &nan,
+                    ..env.sample()
+                },
+                &mut cmd,
+            )
+            .status;
+        allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+        seen.insert(status.name());
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        ctrl.reset();
+        allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+    }
+    // The calibration crate's trivial model, too.
+    let mut ctrl = TactileController::new(
+        Robot::mico(),
+        NoBias::new(vec![0.05; 6]),
+        ControllerParams::default(),
+        1000.0,
+    )
+    .unwrap();
+    let mut cmd = Command::new(6);
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for k in 0..1000 {
+        let s = SensorSample {
+            t: k as f64 * 1e-3,
+            q: &Q0,
+            qd: &[0.0; 6],
+            tau_s: &[0.0; 6],
+            finger_closure: 0.0,
+        };
+        ctrl.step(&s, &mut cmd);
+    }
+    allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+    assert!(ticks > 10_000);
+    let expected = [
+        "approaching",
+        "closing",
+        "grasped",
+        "lifting",
+        "lifted",
+        "retreating",
+        "failed",
+        "fault",
+    ];
+    for name in expected {
+        assert!(seen.contains(name), "never reached {name}: {seen:?}");
+    }
+    assert_eq!(allocations, 0, "allocations in step over states {seen:?}");
+}

@@ -1,0 +1,154 @@
+//! The estimator on its own: sign, threshold filter, low-pass, propagated uncertainty.
+
+mod common;
+
+use common::{torques_for_wrench, GravityBias, Q0};
+use tg_controller::{ControllerError, ControllerParams, FaultReason, TactileEstimator};
+use tg_kinematics::nalgebra::{DMatrix, Matrix3, Vector6};
+use tg_kinematics::{Frame, Robot};
+
+fn estimator(low_pass_hz: f64, rate: f64) -> TactileEstimator<GravityBias> {
+    let robot = Robot::mico();
+    let mut p = ControllerParams::default();
+    p.estimator.low_pass_hz = low_pass_hz;
+    TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, rate).unwrap()
+}
+
+#[test]
+fn recovers_the_wrench_on_the_hand_with_the_reaction_sign() {
+    let mut est = estimator(0.0, 1000.0);
+    let w = Vector6::new(0.3, -0.4, -2.5, 0.02, -0.03, 0.06);
+    let tau = torques_for_wrench(est.robot(), &Q0, &w);
+    let r = est.update(&Q0, &[0.0; 6], &tau).unwrap();
+    assert!((r.hand_raw - w).norm() < 1e-9, "{}", r.hand_raw);
+    assert_eq!(
+        r.hand, r.hand_raw,
+        "all components above their thresholds pass unchanged"
+    );
+    // tau_int = tau_s - tau_bias = -J^T F.
+    let j = est
+        .robot()
+        .jacobian(&Q0, Frame::Hand, &mut est.robot().workspace())
+        .unwrap()
+        .clone();
+    for i in 0..6 {
+        assert!((est.tau_int()[i] + j.column(i).dot(&w)).abs() < 1e-12);
+    }
+    // Base frame = R6 hand.
+    let r_bh: Matrix3<f64> = *est.hand_pose().rotation.to_rotation_matrix().matrix();
+    assert!((tg_kinematics::rotate6(&r_bh, &r.hand_raw) - r.base).norm() < 1e-12);
+    assert!(!r.conditioning.near_singular && r.conditioning.manipulability > 5e-3);
+}
+
+#[test]
+fn threshold_filter_is_hard_zero_below_unchanged_above() {
+    let mut est = estimator(0.0, 1000.0);
+    // Deadbands 0.1 N and 0.005 N m.
+    let w = Vector6::new(0.09, 0.11, -2.5, 0.0049, -0.0051, 0.0);
+    let tau = torques_for_wrench(est.robot(), &Q0, &w);
+    let r = est.update(&Q0, &[0.0; 6], &tau).unwrap();
+    assert_eq!(r.hand[0], 0.0);
+    assert!((r.hand[1] - 0.11).abs() < 1e-9);
+    assert!((r.hand[2] + 2.5).abs() < 1e-9);
+    assert_eq!(r.hand[3], 0.0);
+    assert!((r.hand[4] + 0.0051).abs() < 1e-9);
+    assert!(
+        (r.hand_filtered - w).norm() < 1e-9,
+        "the unthresholded wrench is kept"
+    );
+}
+
+#[test]
+fn low_pass_has_the_same_time_constant_at_both_rates() {
+    for rate in [1000.0, 100.0] {
+        let fc = 2.0;
+        let mut est = estimator(fc, rate);
+        let zero = torques_for_wrench(est.robot(), &Q0, &Vector6::zeros());
+        let w = Vector6::new(0.0, 0.0, -2.0, 0.0, 0.0, 0.0);
+        let step = torques_for_wrench(est.robot(), &Q0, &w);
+        est.update(&Q0, &[0.0; 6], &zero).unwrap();
+        let tau_c = 1.0 / (2.0 * std::f64::consts::PI * fc);
+        let n = (tau_c * rate).round() as usize;
+        let mut r = None;
+        for _ in 0..n {
+            r = Some(est.update(&Q0, &[0.0; 6], &step).unwrap());
+        }
+        let fz = r.unwrap().hand_filtered[2];
+        let expected = -2.0 * (1.0 - (-(n as f64) / rate / tau_c).exp());
+        assert!(
+            (fz - expected).abs() < 1e-9,
+            "{rate} Hz: {fz} vs {expected}"
+        );
+        assert!((fz / -2.0 - 0.632).abs() < 0.03, "{rate} Hz: {fz}");
+    }
+}
+
+#[test]
+fn sigma_is_the_propagated_residual_std() {
+    let mut est = estimator(0.0, 1000.0);
+    let robot = est.robot().clone();
+    let tau = torques_for_wrench(&robot, &Q0, &Vector6::zeros());
+    let r = est.update(&Q0, &[0.0; 6], &tau).unwrap();
+    // Cov F_hand = R6 M diag(sigma^2) M^T R6^T with M = (J J^T)^-1 J (no damping at this pose):
+    // in the hand frame R6 M = (J_h J_h^T)^-1 J_h.
+    let j = DMatrix::from_column_slice(
+        6,
+        6,
+        robot
+            .jacobian(&Q0, Frame::Hand, &mut robot.workspace())
+            .unwrap()
+            .as_slice(),
+    );
+    let m = (&j * j.transpose()).try_inverse().unwrap() * &j;
+    let sigma = est.bias().std.clone();
+    let cov =
+        &m * DMatrix::from_diagonal(
+            &DMatrix::from_column_slice(6, 1, &sigma)
+                .map(|s| s * s)
+                .column(0),
+        ) * m.transpose();
+    for k in 0..6 {
+        let expected = cov[(k, k)].sqrt();
+        assert!(
+            (r.sigma_hand[k] - expected).abs() < 1e-9 * expected.max(1.0),
+            "axis {k}: {} vs {expected}",
+            r.sigma_hand[k]
+        );
+    }
+    // Lever arms of ~0.1-0.5 m make a 0.05 N m joint residual worth tenths of a newton.
+    assert!(
+        r.sigma_hand
+            .fixed_rows::<3>(0)
+            .iter()
+            .all(|s| (0.05..2.0).contains(s)),
+        "{}",
+        r.sigma_hand
+    );
+    // Twice the residual, twice the sigma.
+    est.bias_mut().std.iter_mut().for_each(|s| *s *= 2.0);
+    let r2 = est.update(&Q0, &[0.0; 6], &tau).unwrap();
+    assert!((r2.sigma_hand - r.sigma_hand * 2.0).norm() < 1e-12);
+}
+
+#[test]
+fn bad_input_is_an_error_naming_the_argument() {
+    let mut est = estimator(20.0, 1000.0);
+    let err = est.update(&Q0, &[0.0; 5], &[0.0; 6]).unwrap_err();
+    assert!(matches!(
+        err,
+        ControllerError::Input {
+            reason: FaultReason::WrongLength {
+                argument: "qd",
+                expected: 6,
+                actual: 5
+            }
+        }
+    ));
+    let err = est
+        .update(&Q0, &[0.0; 6], &[0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0])
+        .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "invalid input: 'tau_s' holds a non-finite value at index 1"
+    );
+}
