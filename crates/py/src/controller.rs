@@ -381,6 +381,10 @@ impl TactileController {
     fn state(&self) -> &ControllerState {
         self.ctrl.state()
     }
+
+    pub(crate) fn arm_source(&self) -> &crate::arm::ArmSource {
+        &self.arm.source
+    }
 }
 
 fn opt_f64<'py>(py: Python<'py>, v: Option<f64>) -> Bound<'py, PyAny> {

@@ -11,9 +11,12 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use pyo3::prelude::*;
+use tactile_grasp::PipelineError;
 use tg_calibration::CalibrationError;
 use tg_controller::ControllerError;
 use tg_kinematics::KinematicsError;
+use tg_recorder::RecorderError;
+use tg_sim::SimError;
 
 pyo3::import_exception!(tactile_grasp.exceptions, TactileGraspError);
 pyo3::import_exception!(tactile_grasp.exceptions, InputError);
@@ -131,6 +134,58 @@ pub(crate) fn controller_error(e: ControllerError) -> PyErr {
         ControllerError::BiasModelDimension { .. } | ControllerError::InvalidResidualStd { .. } => {
             ModelError::new_err(message)
         }
+        _ => TactileGraspError::new_err(message),
+    }
+}
+
+/// The mapping of the simulation crate's errors.
+pub(crate) fn sim_error(e: SimError) -> PyErr {
+    let message = e.to_string();
+    match e {
+        SimError::Io { path, source } => io_error(&path, &source, message),
+        SimError::Kinematics(k) => kinematics_error(k),
+        SimError::Toml { .. }
+        | SimError::MissingField { .. }
+        | SimError::InvalidField { .. }
+        | SimError::UnknownField { .. } => FileFormatError::new_err(message),
+        SimError::InvalidConfig { .. } | SimError::NonFiniteCommand { .. } => {
+            InputError::new_err(message)
+        }
+        SimError::Unreachable { .. } => SimulationError::new_err(message),
+        _ => SimulationError::new_err(message),
+    }
+}
+
+/// The mapping of the recorder crate's errors.
+pub(crate) fn recorder_error(e: RecorderError) -> PyErr {
+    let message = e.to_string();
+    match e {
+        RecorderError::Io { path, source, .. } => io_error(&path, &source, message),
+        RecorderError::Write { path, .. } | RecorderError::LoggerStopped { path } => {
+            FileError::new_err((0, message, path.display().to_string()))
+        }
+        RecorderError::NotMcap { .. }
+        | RecorderError::Decode { .. }
+        | RecorderError::BadTopic { .. } => FileFormatError::new_err(message),
+        RecorderError::MissingTopic { .. }
+        | RecorderError::WrongLength { .. }
+        | RecorderError::Config { .. } => InputError::new_err(message),
+        _ => TactileGraspError::new_err(message),
+    }
+}
+
+/// The mapping of the run pipeline's errors (the lead's `tactile_grasp` library): each wrapped
+/// crate error goes through its own mapping.
+pub(crate) fn pipeline_error(e: PipelineError) -> PyErr {
+    let message = e.to_string();
+    match e {
+        PipelineError::Io { path, source, .. } => io_error(&path, &source, message),
+        PipelineError::Kinematics(k) => kinematics_error(k),
+        PipelineError::Calibration(c) => calibration_error(c),
+        PipelineError::Controller(c) => controller_error(c),
+        PipelineError::Sim(s) => sim_error(s),
+        PipelineError::Recorder(r) => recorder_error(r),
+        PipelineError::Invalid(_) => InputError::new_err(message),
         _ => TactileGraspError::new_err(message),
     }
 }

@@ -15,10 +15,12 @@ mod bias;
 mod controller;
 mod errors;
 mod pyjson;
+mod sim;
 
 pub use arm::Arm;
 pub use bias::BiasModel;
 pub use controller::{ControllerParams, TactileController};
+pub use sim::{Sim, SimBatch};
 
 use pyo3::prelude::*;
 
@@ -34,7 +36,9 @@ fn _debug_panic(message: &str) -> PyResult<()> {
 #[pyo3(name = "_native")]
 pub mod native {
     #[pymodule_export]
-    use super::{_debug_panic, Arm, BiasModel, ControllerParams, TactileController};
+    use super::sim::{read_recording, recording_info};
+    #[pymodule_export]
+    use super::{_debug_panic, Arm, BiasModel, ControllerParams, Sim, SimBatch, TactileController};
 
     use pyo3::prelude::*;
 

@@ -8,6 +8,8 @@ rows first, all about the hand-frame origin.
 - :class:`Arm`: kinematics and dynamics of the Mico (or any URDF chain).
 - :class:`BiasModel`: the deep calibration of the joint torque sensors (train, predict, files).
 - :class:`ControllerParams`, :class:`TactileController`: the paper's tactile grasp controller.
+- :class:`Sim`, :class:`SimBatch`: the simulated Mico with objects (single and batched).
+- :func:`read_recording`, :func:`recording_info`: MCAP recordings of grasp episodes.
 
 The Gymnasium environment lives in :mod:`tactile_grasp.env` and is registered when that module
 is imported (importing this package does not import gymnasium).
@@ -19,8 +21,12 @@ from tactile_grasp._native import (
     Arm,
     BiasModel,
     ControllerParams,
+    Sim,
+    SimBatch,
     TactileController,
     __version__,
+    read_recording,
+    recording_info,
 )
 from tactile_grasp.exceptions import (
     FileError,
@@ -43,8 +49,12 @@ __all__ = [
     "MissingFileError",
     "ModelError",
     "PanicError",
+    "Sim",
+    "SimBatch",
     "SimulationError",
     "TactileController",
     "TactileGraspError",
     "__version__",
+    "read_recording",
+    "recording_info",
 ]

@@ -11,9 +11,13 @@ __all__ = [
     "Arm",
     "BiasModel",
     "ControllerParams",
+    "Sim",
+    "SimBatch",
     "TactileController",
     "__version__",
     "_debug_panic",
+    "read_recording",
+    "recording_info",
 ]
 __version__: str
 
@@ -196,3 +200,65 @@ class TactileController:
     def bias(self) -> BiasModel: ...
     @property
     def arm(self) -> Arm: ...
+
+@final
+class Sim:
+    def __new__(
+        cls,
+        object: str | PathLike[str] | None = None,
+        seed: int = 0,
+        control_rate_hz: int = 1000,
+        *,
+        start: _Vector | None = None,
+    ) -> Sim: ...
+    @staticmethod
+    def object_names() -> list[str]: ...
+    def reset(self, seed: int | None = None) -> dict[str, Any]: ...
+    def step(self, joint_velocity: _Vector, finger: float = 0.0) -> dict[str, Any]: ...
+    @property
+    def observation(self) -> dict[str, Any]: ...
+    @property
+    def ground_truth(self) -> dict[str, Any]: ...
+    @property
+    def metrics(self) -> dict[str, Any]: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def control_rate_hz(self) -> int: ...
+    @property
+    def object(self) -> str | None: ...
+    def run_grasp(
+        self,
+        controller: TactileController,
+        *,
+        seed: int | None = None,
+        max_time: float = 60.0,
+        record: _Path | None = None,
+    ) -> dict[str, Any]: ...
+    @staticmethod
+    def collect_free_motion(
+        duration: float = 60.0,
+        *,
+        seed: int = 0,
+        control_rate_hz: int = 1000,
+        speeds: _Vector | None = None,
+        center: _Vector | None = None,
+        range: _Vector | None = None,
+    ) -> dict[str, Any]: ...
+
+@final
+class SimBatch:
+    def __new__(
+        cls, num_envs: int, object: str | PathLike[str] | None = None, seed: int = 0, control_rate_hz: int = 1000
+    ) -> SimBatch: ...
+    @property
+    def num_envs(self) -> int: ...
+    def reset(self, index: int | None = None, seed: int | None = None) -> dict[str, Any]: ...
+    def step(self, joint_velocity: _Matrix, finger: _Vector | None = None) -> dict[str, Any]: ...
+    def metrics(self) -> list[dict[str, Any]]: ...
+    def ground_truth(self, index: int) -> dict[str, Any]: ...
+
+def read_recording(path: _Path) -> dict[str, dict[str, Any]]: ...
+def recording_info(path: _Path) -> dict[str, Any]: ...

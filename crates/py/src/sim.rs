@@ -1,0 +1,742 @@
+//! `Sim` and `SimBatch` (tg-sim), the grasp episode of the run pipeline, free-motion collection,
+//! and reading MCAP recordings (tg-recorder).
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
+use tactile_grasp::pipeline::{grasp, GraspRun, GraspSetup};
+use tg_kinematics::nalgebra::{Isometry3, Vector6};
+use tg_sim::{
+    EpisodeMetrics, ExcitationPlan, GroundTruth, JointCommand, ObjectSpec, Observation, Scene,
+    SimConfig, GRASP_WORKSPACE_CENTER,
+};
+
+use crate::arm::ArmSource;
+use crate::arrays::{finite_scalar, matrix_out, read_into, read_matrix, read_vec, vec_out};
+use crate::controller::TactileController;
+use crate::errors::{guard, input_error, pipeline_error, recorder_error, sim_error};
+
+include!(concat!(env!("OUT_DIR"), "/objects.rs"));
+
+/// The bundled object scenes that parse (the directory also holds set files such as
+/// `bench.toml`), by file stem.
+fn bundled_objects() -> &'static [(&'static str, ObjectSpec)] {
+    static OBJECTS: OnceLock<Vec<(&'static str, ObjectSpec)>> = OnceLock::new();
+    OBJECTS.get_or_init(|| {
+        BUNDLED_OBJECT_FILES
+            .iter()
+            .filter_map(|(stem, text)| {
+                ObjectSpec::from_toml_str(text, &format!("data/objects/{stem}.toml"))
+                    .ok()
+                    .map(|spec| (*stem, spec))
+            })
+            .collect()
+    })
+}
+
+/// Resolves the `object` argument: a bundled scene's name, or a path to an object TOML file.
+fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<ObjectSpec> {
+    if let Ok(name) = obj.extract::<String>() {
+        if let Some((_, spec)) = bundled_objects().iter().find(|(stem, _)| *stem == name) {
+            return Ok(spec.clone());
+        }
+        if !(name.ends_with(".toml") || name.contains(std::path::MAIN_SEPARATOR)) {
+            let names: Vec<&str> = bundled_objects().iter().map(|(s, _)| *s).collect();
+            return Err(input_error(format!(
+                "unknown object '{name}' (bundled: {}; or give the path of an object TOML file)",
+                names.join(", ")
+            )));
+        }
+    }
+    let path: PathBuf = obj.extract().map_err(|_| {
+        input_error("argument 'object' must be a bundled object's name, a file path or None")
+    })?;
+    ObjectSpec::from_file(&path).map_err(sim_error)
+}
+
+fn config_for(control_rate_hz: u32) -> PyResult<SimConfig> {
+    let config = SimConfig {
+        control_rate_hz,
+        ..SimConfig::default()
+    };
+    config.substeps().map_err(sim_error)?;
+    Ok(config)
+}
+
+fn pose_out<'py>(py: Python<'py>, pose: &Isometry3<f64>) -> Bound<'py, PyArray2<f64>> {
+    let m = pose.to_homogeneous();
+    matrix_out(py, 4, 4, |r, c| m[(r, c)])
+}
+
+fn observation_dict<'py>(py: Python<'py>, obs: &Observation) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("t", obs.t)?;
+    d.set_item("q", vec_out(py, &obs.q))?;
+    d.set_item("qd", vec_out(py, &obs.qd))?;
+    d.set_item("tau_s", vec_out(py, &obs.tau_measured))?;
+    d.set_item("finger_closure", vec_out(py, &obs.finger_closure))?;
+    Ok(d)
+}
+
+fn truth_dict<'py>(py: Python<'py>, t: &GroundTruth) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("tau_true", vec_out(py, &t.tau_true))?;
+    d.set_item("tau_ext", vec_out(py, &t.tau_ext))?;
+    d.set_item("sensor_bias", vec_out(py, &t.sensor_bias))?;
+    d.set_item(
+        "contact_wrench_hand",
+        vec_out(py, t.contact_wrench_hand.as_slice()),
+    )?;
+    d.set_item(
+        "contact_wrench_base",
+        vec_out(py, t.contact_wrench_base.as_slice()),
+    )?;
+    d.set_item(
+        "object_contact_force",
+        vec_out(py, t.object_contact_force.as_slice()),
+    )?;
+    d.set_item("finger_force", vec_out(py, &t.finger_force))?;
+    d.set_item("finger_torque", vec_out(py, &t.finger_torque))?;
+    d.set_item("hand_pose", pose_out(py, &t.hand_pose))?;
+    match &t.object_pose {
+        Some(p) => d.set_item("object_pose", pose_out(py, p))?,
+        None => d.set_item("object_pose", py.None())?,
+    }
+    d.set_item("penetration", t.penetration)?;
+    let c = PyDict::new(py);
+    c.set_item("finger_object", t.contacts.finger_object.to_vec())?;
+    c.set_item("palm_object", t.contacts.palm_object)?;
+    c.set_item("robot_object", t.contacts.robot_object)?;
+    c.set_item("object_table", t.contacts.object_table)?;
+    c.set_item("robot_fixture", t.contacts.robot_fixture)?;
+    d.set_item("contacts", c)?;
+    Ok(d)
+}
+
+fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("success", m.success)?;
+    d.set_item("duration", m.duration)?;
+    d.set_item("time_to_first_contact", m.time_to_first_contact)?;
+    d.set_item("time_to_grasp", m.time_to_grasp)?;
+    d.set_item("time_to_liftoff", m.time_to_liftoff)?;
+    d.set_item("time_of_success", m.time_of_success)?;
+    d.set_item("max_lift", m.max_lift)?;
+    d.set_item("peak_contact_force", m.peak_contact_force)?;
+    d.set_item("max_penetration", m.max_penetration)?;
+    d.set_item("object_displacement", m.object_displacement)?;
+    d.set_item("max_object_displacement", m.max_object_displacement)?;
+    d.set_item("max_object_tilt", m.max_object_tilt)?;
+    d.set_item("hold_slip", m.hold_slip)?;
+    Ok(d)
+}
+
+fn rows_out<'py>(py: Python<'py>, rows: &[[f64; 6]]) -> Bound<'py, PyArray2<f64>> {
+    matrix_out(py, rows.len(), 6, |r, c| rows[r][c])
+}
+
+fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let r = &run.report;
+    d.set_item("success", r.metrics.success)?;
+    d.set_item("metrics", metrics_dict(py, &r.metrics)?)?;
+    d.set_item("final_status", &run.final_status)?;
+    d.set_item("object", &r.object)?;
+    d.set_item("seed", r.seed)?;
+    d.set_item("control_steps", r.control_steps)?;
+    d.set_item("wall_time", r.wall_time)?;
+    d.set_item("real_time_factor", r.real_time_factor())?;
+    let tr = &run.trace;
+    let trace = PyDict::new(py);
+    trace.set_item("t", vec_out(py, &tr.t))?;
+    trace.set_item("wrench_estimated", rows_out(py, &tr.wrench_estimated))?;
+    trace.set_item("wrench_sigma", rows_out(py, &tr.wrench_sigma))?;
+    trace.set_item("wrench_true", rows_out(py, &tr.wrench_true))?;
+    trace.set_item("status", PyList::new(py, &tr.status)?)?;
+    trace.set_item("finger_target", vec_out(py, &tr.finger_target))?;
+    trace.set_item("finger_closure", vec_out(py, &tr.finger_closure))?;
+    trace.set_item("object_rise", vec_out(py, &tr.object_rise))?;
+    trace.set_item("manipulability", vec_out(py, &tr.manipulability))?;
+    d.set_item("trace", trace)?;
+    match &run.recording {
+        Some(s) => {
+            let rec = PyDict::new(py);
+            rec.set_item("path", s.path.display().to_string())?;
+            rec.set_item("messages", s.messages)?;
+            rec.set_item("bytes", s.bytes)?;
+            rec.set_item("chunks", s.chunks)?;
+            rec.set_item("dropped", s.dropped)?;
+            rec.set_item("topic_counts", s.topic_counts.clone())?;
+            d.set_item("recording", rec)?;
+        }
+        None => d.set_item("recording", py.None())?,
+    }
+    Ok(d)
+}
+
+/// The simulated Kinova Mico (rapier3d) with a table and one object scene, stepped one control
+/// period at a time with joint-velocity and finger commands, like the real arm.
+///
+/// `object` is a bundled scene's name (`Sim.object_names()`: "soda_can", "soda_can_backstop",
+/// ...), the path of an object TOML file, or None for free space (the arm alone, starting at
+/// `start`). `seed` draws the start pose and the sensor noise; `control_rate_hz` is 1000 (the
+/// paper) or 100 (the real Mico API); physics always runs at 1 kHz.
+///
+/// Observations are dicts of float64 arrays: `t` (s), `q` (rad), `qd` (rad/s), `tau_s` (the
+/// measured joint torques, N m: true transmitted torque + the sensor bias model) and
+/// `finger_closure` (2 fingers, 0 open .. ~1.08). `ground_truth` holds what a real arm cannot
+/// measure (the true contact wrench on the hand, the object pose, contacts).
+///
+/// Example:
+///     >>> sim = tg.Sim("soda_can", seed=1, control_rate_hz=100)
+///     >>> obs = sim.step(np.zeros(6), finger=0.0)
+///     >>> round(obs["t"], 3)
+///     0.01
+#[pyclass(module = "tactile_grasp")]
+pub struct Sim {
+    sim: tg_sim::Sim,
+    object: Option<ObjectSpec>,
+    config: SimConfig,
+}
+
+impl std::fmt::Debug for Sim {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.repr())
+    }
+}
+
+impl Sim {
+    fn build(object: Option<ObjectSpec>, start: [f64; 6], config: SimConfig) -> PyResult<Self> {
+        let scene = match &object {
+            Some(spec) => Scene::Object(Box::new(spec.clone())),
+            None => Scene::FreeSpace { start },
+        };
+        let sim = tg_sim::Sim::new(config.clone(), scene).map_err(sim_error)?;
+        Ok(Sim {
+            sim,
+            object,
+            config,
+        })
+    }
+
+    fn repr(&self) -> String {
+        let object = match &self.object {
+            Some(o) => crate::arm::py_quote(&o.name),
+            None => "None".into(),
+        };
+        format!(
+            "Sim(object={object}, seed={}, control_rate_hz={})",
+            self.sim.seed(),
+            self.config.control_rate_hz
+        )
+    }
+}
+
+/// Reads a command into a `JointCommand`, checking it.
+fn command(joint_velocity: &Bound<'_, PyAny>, finger: f64) -> PyResult<JointCommand> {
+    let mut cmd = JointCommand::default();
+    read_into("joint_velocity", joint_velocity, &mut cmd.joint_velocity)?;
+    cmd.finger = finite_scalar("finger", finger)?;
+    Ok(cmd)
+}
+
+#[pymethods]
+impl Sim {
+    #[new]
+    #[pyo3(signature = (object = None, seed = 0, control_rate_hz = 1000, *, start = None))]
+    fn py_new(
+        object: Option<&Bound<'_, PyAny>>,
+        seed: u64,
+        control_rate_hz: u32,
+        start: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        guard(|| {
+            let object = object
+                .filter(|o| !o.is_none())
+                .map(resolve_object)
+                .transpose()?;
+            let mut q0 = GRASP_WORKSPACE_CENTER;
+            if let Some(s) = start {
+                if object.is_some() {
+                    return Err(input_error(
+                        "argument 'start' is for free space (object=None); object scenes draw their start pose from the seed",
+                    ));
+                }
+                read_into("start", s, &mut q0)?;
+            }
+            let mut sim = Sim::build(object, q0, config_for(control_rate_hz)?)?;
+            if seed != 0 {
+                sim.sim.reset(seed).map_err(sim_error)?;
+            }
+            Ok(sim)
+        })
+    }
+
+    /// Names of the bundled object scenes.
+    #[staticmethod]
+    fn object_names() -> Vec<&'static str> {
+        bundled_objects().iter().map(|(s, _)| *s).collect()
+    }
+
+    /// Starts a new episode (start pose drawn with `seed`, default: the current seed) and
+    /// returns the first observation. Same scene + seed + commands = bit-identical run.
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let seed = seed.unwrap_or(self.sim.seed());
+            let obs = *self.sim.reset(seed).map_err(sim_error)?;
+            observation_dict(py, &obs)
+        })
+    }
+
+    /// Advances one control period holding the command: `joint_velocity` (6 values, rad/s,
+    /// clamped to the URDF limits) and `finger` (target closure, 0 open .. 1 closed). Returns
+    /// the new observation.
+    #[pyo3(signature = (joint_velocity, finger = 0.0))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        joint_velocity: &Bound<'py, PyAny>,
+        finger: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let cmd = command(joint_velocity, finger)?;
+            let obs = *self.sim.step(&cmd).map_err(sim_error)?;
+            observation_dict(py, &obs)
+        })
+    }
+
+    /// The last observation.
+    #[getter]
+    fn observation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        observation_dict(py, self.sim.observation())
+    }
+
+    /// What the simulation knows and a real arm does not, at the last observation:
+    /// `contact_wrench_hand` / `contact_wrench_base` (the true wrench ON the hand, [f; tau]
+    /// about the hand origin), `tau_true`, `tau_ext`, `sensor_bias`, `finger_force`,
+    /// `hand_pose` and `object_pose` (4x4 in the base frame), `penetration`, `contacts`.
+    #[getter]
+    fn ground_truth<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        truth_dict(py, self.sim.ground_truth())
+    }
+
+    /// The episode metrics so far (success, times to contact / grasp / lift-off, peak force,
+    /// object displacement and tilt, ...).
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        metrics_dict(py, &self.sim.metrics())
+    }
+
+    /// Simulated time since the reset, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// The seed of the current episode.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.sim.seed()
+    }
+
+    /// The control rate, Hz.
+    #[getter]
+    fn control_rate_hz(&self) -> u32 {
+        self.config.control_rate_hz
+    }
+
+    /// The object scene's name (None in free space).
+    #[getter]
+    fn object(&self) -> Option<String> {
+        self.object.as_ref().map(|o| o.name.clone())
+    }
+
+    /// Plays a whole grasp episode with `controller` (its parameters and bias model; its own
+    /// state is not used or changed) in Rust with the GIL released: a fresh episode of this
+    /// scene with `seed` (default: the current seed), until success, failure or `max_time`
+    /// seconds. `record` writes the episode to an MCAP file (Foxglove opens it;
+    /// `read_recording` reads it). This simulation's own state is not changed.
+    ///
+    /// Returns a dict: `success`, `metrics`, `final_status`, `control_steps`, `wall_time`,
+    /// `real_time_factor`, `trace` (per-tick arrays: `t`, `wrench_estimated`, `wrench_sigma`,
+    /// `wrench_true` (N x 6, hand frame), `status`, `finger_target`, `finger_closure`,
+    /// `object_rise`, `manipulability`) and `recording` (statistics, or None).
+    #[pyo3(signature = (controller, *, seed = None, max_time = 60.0, record = None))]
+    fn run_grasp<'py>(
+        &self,
+        py: Python<'py>,
+        controller: PyRef<'py, TactileController>,
+        seed: Option<u64>,
+        max_time: f64,
+        record: Option<PathBuf>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let Some(object) = &self.object else {
+                return Err(input_error(
+                    "run_grasp needs an object scene (this Sim is free space)",
+                ));
+            };
+            if !matches!(controller.arm_source(), ArmSource::Mico) {
+                return Err(input_error(
+                    "run_grasp needs a controller for the bundled Mico (the simulated arm)",
+                ));
+            }
+            let rate = self.config.control_rate_hz as f64;
+            if controller.ctrl.rate_hz() != rate {
+                return Err(input_error(format!(
+                    "the controller runs at {} Hz, the simulation at {rate} Hz",
+                    controller.ctrl.rate_hz()
+                )));
+            }
+            let max_time = finite_scalar("max_time", max_time)?;
+            let setup = GraspSetup {
+                object: object.clone(),
+                seed: seed.unwrap_or(self.sim.seed()),
+                sim: self.config.clone(),
+                params: controller.ctrl.params().clone(),
+                max_time,
+            };
+            let model = controller.ctrl.estimator().bias().clone();
+            drop(controller);
+            let run = py
+                .detach(|| grasp(&setup, model, record.as_deref()))
+                .map_err(pipeline_error)?;
+            grasp_dict(py, &run)
+        })
+    }
+
+    /// Free-motion data for the calibration (no contact): every joint swept both ways at
+    /// `speeds` (rad/s) about `center` (default: the grasp workspace) within `range` (rad),
+    /// then random multi-joint moves, for `duration` seconds of simulated time, with the GIL
+    /// released.
+    ///
+    /// Returns a dict of arrays: `t` (N,), `q`, `qd`, `tau` (the measured torques, N x 6),
+    /// `tau_true` (without the sensor bias), and `rate_hz`, `contact_rows` (rows with arm-table
+    /// contact; 0). `q`, `qd` and `tau` go straight into `BiasModel.train`.
+    #[staticmethod]
+    #[pyo3(signature = (duration = 60.0, *, seed = 0, control_rate_hz = 1000, speeds = None, center = None, range = None))]
+    fn collect_free_motion<'py>(
+        py: Python<'py>,
+        duration: f64,
+        seed: u64,
+        control_rate_hz: u32,
+        speeds: Option<&Bound<'py, PyAny>>,
+        center: Option<&Bound<'py, PyAny>>,
+        range: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let mut plan = ExcitationPlan {
+                duration: finite_scalar("duration", duration)?,
+                seed,
+                ..ExcitationPlan::default()
+            };
+            if let Some(s) = speeds {
+                plan.speeds = read_vec("speeds", s)?;
+            }
+            if let Some(c) = center {
+                read_into("center", c, &mut plan.center)?;
+            }
+            if let Some(r) = range {
+                read_into("range", r, &mut plan.range)?;
+            }
+            let config = config_for(control_rate_hz)?;
+            let log = py
+                .detach(|| tg_sim::collect_free_motion(&config, &plan))
+                .map_err(sim_error)?;
+            let d = PyDict::new(py);
+            let m = |v: &[f64]| matrix_out(py, log.rows, 6, |r, c| v[r * 6 + c]);
+            d.set_item("t", vec_out(py, &log.t))?;
+            d.set_item("q", m(&log.q))?;
+            d.set_item("qd", m(&log.qd))?;
+            d.set_item("tau", m(&log.tau_measured))?;
+            d.set_item("tau_true", m(&log.tau_true))?;
+            d.set_item("rate_hz", log.rate_hz)?;
+            d.set_item("contact_rows", log.contact_rows)?;
+            Ok(d)
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        self.repr()
+    }
+}
+
+/// N independent simulations of one object scene stepped together in one call, in parallel on
+/// all cores with the GIL released: the per-call cost of the Python boundary is paid once for N
+/// environments (reinforcement learning). Environment i starts with seed `seed + i`.
+///
+/// `step(joint_velocity (N, 6), finger (N,))` returns stacked observations: `t` (N,), `q`, `qd`,
+/// `tau_s` (N, 6), `finger_closure` (N, 2), and the true `contact_wrench_hand` (N, 6).
+#[pyclass(module = "tactile_grasp")]
+pub struct SimBatch {
+    sims: Vec<tg_sim::Sim>,
+    object: Option<ObjectSpec>,
+    config: SimConfig,
+    first_seed: u64,
+}
+
+impl std::fmt::Debug for SimBatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SimBatch(num_envs={})", self.sims.len())
+    }
+}
+
+fn batch_dict<'py>(py: Python<'py>, sims: &[tg_sim::Sim]) -> PyResult<Bound<'py, PyDict>> {
+    let n = sims.len();
+    let obs = |i: usize| sims[i].observation();
+    let d = PyDict::new(py);
+    let t: Vec<f64> = (0..n).map(|i| obs(i).t).collect();
+    d.set_item("t", vec_out(py, &t))?;
+    d.set_item("q", matrix_out(py, n, 6, |r, c| obs(r).q[c]))?;
+    d.set_item("qd", matrix_out(py, n, 6, |r, c| obs(r).qd[c]))?;
+    d.set_item("tau_s", matrix_out(py, n, 6, |r, c| obs(r).tau_measured[c]))?;
+    d.set_item(
+        "finger_closure",
+        matrix_out(py, n, 2, |r, c| obs(r).finger_closure[c]),
+    )?;
+    let w = |i: usize| -> Vector6<f64> { sims[i].ground_truth().contact_wrench_hand };
+    d.set_item("contact_wrench_hand", matrix_out(py, n, 6, |r, c| w(r)[c]))?;
+    Ok(d)
+}
+
+#[pymethods]
+impl SimBatch {
+    #[new]
+    #[pyo3(signature = (num_envs, object = None, seed = 0, control_rate_hz = 1000))]
+    fn py_new(
+        py: Python<'_>,
+        num_envs: usize,
+        object: Option<&Bound<'_, PyAny>>,
+        seed: u64,
+        control_rate_hz: u32,
+    ) -> PyResult<Self> {
+        guard(|| {
+            if num_envs == 0 {
+                return Err(input_error("argument 'num_envs' must be at least 1"));
+            }
+            let object = object
+                .filter(|o| !o.is_none())
+                .map(resolve_object)
+                .transpose()?;
+            let config = config_for(control_rate_hz)?;
+            let scene = match &object {
+                Some(spec) => Scene::Object(Box::new(spec.clone())),
+                None => Scene::FreeSpace {
+                    start: GRASP_WORKSPACE_CENTER,
+                },
+            };
+            let sims = py
+                .detach(|| {
+                    (0..num_envs as u64)
+                        .into_par_iter()
+                        .map(|i| {
+                            let mut sim = tg_sim::Sim::new(config.clone(), scene.clone())?;
+                            sim.reset(seed + i)?;
+                            Ok(sim)
+                        })
+                        .collect::<Result<Vec<_>, tg_sim::SimError>>()
+                })
+                .map_err(sim_error)?;
+            Ok(SimBatch {
+                sims,
+                object,
+                config,
+                first_seed: seed,
+            })
+        })
+    }
+
+    /// Number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.sims.len()
+    }
+
+    /// Resets environment `index` (default: all) with `seed` (default: its current seed) and
+    /// returns the stacked observations of all environments.
+    #[pyo3(signature = (index = None, seed = None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        index: Option<usize>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let n = self.sims.len();
+            match index {
+                Some(i) if i >= n => {
+                    return Err(input_error(format!(
+                        "argument 'index' is {i}, there are {n} environments"
+                    )))
+                }
+                Some(i) => {
+                    let s = seed.unwrap_or(self.sims[i].seed());
+                    self.sims[i].reset(s).map_err(sim_error)?;
+                }
+                None => {
+                    let sims = &mut self.sims;
+                    py.detach(|| {
+                        sims.par_iter_mut().try_for_each(|sim| {
+                            let s = seed.unwrap_or(sim.seed());
+                            sim.reset(s).map(|_| ())
+                        })
+                    })
+                    .map_err(sim_error)?;
+                }
+            }
+            batch_dict(py, &self.sims)
+        })
+    }
+
+    /// Advances every environment one control period: `joint_velocity` is (N, 6) rad/s,
+    /// `finger` (N,) target closures (default: all 0). Returns the stacked observations.
+    #[pyo3(signature = (joint_velocity, finger = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        joint_velocity: &Bound<'py, PyAny>,
+        finger: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let n = self.sims.len();
+            let (rows, v) = read_matrix("joint_velocity", joint_velocity, 6)?;
+            if rows != n {
+                return Err(input_error(format!(
+                    "argument 'joint_velocity' has {rows} rows, there are {n} environments"
+                )));
+            }
+            let f = match finger {
+                Some(f) => {
+                    let f = read_vec("finger", f)?;
+                    if f.len() != n {
+                        return Err(input_error(format!(
+                            "argument 'finger' has length {}, there are {n} environments",
+                            f.len()
+                        )));
+                    }
+                    f
+                }
+                None => vec![0.0; n],
+            };
+            let sims = &mut self.sims;
+            py.detach(|| {
+                sims.par_iter_mut().enumerate().try_for_each(|(i, sim)| {
+                    let mut cmd = JointCommand {
+                        finger: f[i],
+                        ..JointCommand::default()
+                    };
+                    cmd.joint_velocity.copy_from_slice(&v[6 * i..6 * i + 6]);
+                    sim.step(&cmd).map(|_| ())
+                })
+            })
+            .map_err(sim_error)?;
+            batch_dict(py, &self.sims)
+        })
+    }
+
+    /// The episode metrics of every environment.
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.sims
+            .iter()
+            .map(|s| metrics_dict(py, &s.metrics()))
+            .collect()
+    }
+
+    /// The ground truth of environment `index` (see `Sim.ground_truth`).
+    fn ground_truth<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+        match self.sims.get(index) {
+            Some(s) => truth_dict(py, s.ground_truth()),
+            None => Err(input_error(format!(
+                "argument 'index' is {index}, there are {} environments",
+                self.sims.len()
+            ))),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        let object = match &self.object {
+            Some(o) => crate::arm::py_quote(&o.name),
+            None => "None".into(),
+        };
+        format!(
+            "SimBatch({}, object={object}, seed={}, control_rate_hz={})",
+            self.sims.len(),
+            self.first_seed,
+            self.config.control_rate_hz
+        )
+    }
+}
+
+/// Reads an MCAP recording (from `Sim.run_grasp(..., record=...)` or the command line) into a
+/// dict per topic: `{"/wrench/estimated": {"t": seconds, "force.z": array, ...}, ...}`. Numeric
+/// fields are float64 arrays (missing values NaN), text fields lists of str. A file cut short by
+/// a crash is read up to the damaged chunk; `recording_info` says whether that happened.
+#[pyfunction]
+pub fn read_recording<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let rec = py
+            .detach(|| tg_recorder::read_recording(&path))
+            .map_err(recorder_error)?;
+        let out = PyDict::new(py);
+        for (name, topic) in &rec.topics {
+            let d = PyDict::new(py);
+            let c = &topic.columns;
+            d.set_item("t", vec_out(py, &c.t_secs()))?;
+            d.set_item("t_ns", PyArray1::from_slice(py, c.t_ns()))?;
+            for field in c.numeric_names() {
+                if let Some(values) = c.get(field) {
+                    d.set_item(field, vec_out(py, values))?;
+                }
+            }
+            for field in c.text_names() {
+                if let Some(values) = c.text(field) {
+                    d.set_item(field, PyList::new(py, values)?)?;
+                }
+            }
+            out.set_item(name, d)?;
+        }
+        Ok(out)
+    })
+}
+
+/// What a recording holds besides the messages: `metadata` (e.g. `["run_info"]["seed"]`),
+/// `topics` (schema name, message count, time range per topic), `library`, and `truncated`
+/// (None, or a dict with the `reason` a damaged or cut-short file stopped being read).
+#[pyfunction]
+pub fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let rec = py
+            .detach(|| tg_recorder::read_recording(&path))
+            .map_err(recorder_error)?;
+        let d = PyDict::new(py);
+        d.set_item("path", rec.path.display().to_string())?;
+        d.set_item("library", &rec.library)?;
+        d.set_item("metadata", rec.metadata.clone())?;
+        let topics = PyDict::new(py);
+        for (name, t) in &rec.topics {
+            let info = PyDict::new(py);
+            info.set_item("schema_name", &t.info.schema_name)?;
+            info.set_item("count", t.info.count)?;
+            info.set_item("time_range_ns", t.info.time_range_ns)?;
+            info.set_item("rate_hz", t.info.rate_hz())?;
+            topics.set_item(name, info)?;
+        }
+        d.set_item("topics", topics)?;
+        match &rec.truncated {
+            Some(tr) => {
+                let t = PyDict::new(py);
+                t.set_item("reason", &tr.reason)?;
+                t.set_item("bytes_read", tr.bytes_read)?;
+                t.set_item("after_data_end", tr.after_data_end)?;
+                d.set_item("truncated", t)?;
+            }
+            None => d.set_item("truncated", py.None())?,
+        }
+        Ok(d)
+    })
+}
