@@ -50,7 +50,16 @@ impl Direction {
     #[inline]
     pub fn apply(&self, qd: f64) -> f64 {
         match *self {
-            Direction::Tanh { eps } => (qd / eps).tanh(),
+            Direction::Tanh { eps } => {
+                let x = qd / eps;
+                // tanh(x) rounds to exactly ±1 in f64 beyond |x| = 19.1; skipping libm there
+                // saves most of its cost during deliberate motion.
+                if x.abs() >= 20.0 {
+                    x.signum()
+                } else {
+                    x.tanh()
+                }
+            }
             Direction::Deadband { eps } => {
                 if qd.abs() < eps || qd == 0.0 {
                     0.0

@@ -9,15 +9,21 @@ use crate::error::CalibrationError;
 
 /// A torque error expressed as a wrench error at the hand through
 /// [`Robot::wrench_from_torques`] (the paper's eqs. 9-10): RMS over samples, hand frame.
+///
+/// Samples where the Jacobian is near singular (the damped inverse is in use) are left out of
+/// the RMS and counted instead: there the wrench estimate is not valid (the paper excludes
+/// singular configurations too) and a few of them would dominate the figure.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WrenchError {
-    /// RMS of the force norm |f|, N.
+    /// RMS of the force norm |f|, N (NaN when no sample was well conditioned).
     pub force_rms: f64,
     /// RMS of the torque norm |tau|, N m.
     pub torque_rms: f64,
     /// RMS per axis `[fx, fy, fz, tx, ty, tz]` in the hand frame (N, N m).
     pub axis_rms: [f64; 6],
-    /// Samples where the Jacobian was near singular and the damped inverse was used.
+    /// Samples in the RMS.
+    pub samples: usize,
+    /// Samples left out because the Jacobian was near singular.
     pub near_singular_samples: usize,
 }
 
@@ -111,26 +117,31 @@ fn wrench_error(
             &damping,
             &mut ws,
         )?;
+        if est.conditioning.near_singular {
+            near += 1;
+            continue;
+        }
         let h = est.hand;
         for a in 0..6 {
             axis_sq[a] += h[a] * h[a];
         }
         f_sq += h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
         t_sq += h[3] * h[3] + h[4] * h[4] + h[5] * h[5];
-        near += usize::from(est.conditioning.near_singular);
     }
-    let len = data.len().max(1) as f64;
+    let used = data.len() - near;
+    let len = used as f64;
     Ok(WrenchError {
         force_rms: (f_sq / len).sqrt(),
         torque_rms: (t_sq / len).sqrt(),
         axis_rms: axis_sq.map(|s| (s / len).sqrt()),
+        samples: used,
         near_singular_samples: near,
     })
 }
 
 /// Evaluates `model` on held-out free-motion `data`: per-joint RMS of the raw and calibrated
-/// torques and, with a `robot`, both as hand wrench errors (damped inverse with
-/// [`Damping::default`]).
+/// torques and, with a `robot`, both as hand wrench errors over the well-conditioned samples
+/// ([`Damping::default`] decides which are near singular).
 ///
 /// ```
 /// use tg_calibration::{evaluate, FreeMotionDataset, NoBias};

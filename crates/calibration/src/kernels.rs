@@ -186,7 +186,7 @@ fn tile<const R: usize, const NV: usize>(
     }
     for (r, row) in acc.iter().enumerate() {
         let at = (i0 + r) * n + o;
-        let mut out = [0.0f64; 16];
+        let mut out = [0.0f64; 32];
         for (v, x) in row.iter().enumerate() {
             x.store(&mut out[4 * v..4 * v + 4]);
         }
@@ -196,7 +196,9 @@ fn tile<const R: usize, const NV: usize>(
     }
 }
 
-/// One R x 1 tile (a single column of C, for widths that are not multiples of 4).
+/// One R x 1 tile (a single column of C, for widths that are not multiples of 4). Each element
+/// is summed in four interleaved partial sums (kk mod 4), combined in a fixed order, so that a
+/// long dot product is not one serial chain of additions.
 #[inline(always)]
 fn tile_col<const R: usize>(
     i0: usize,
@@ -211,18 +213,27 @@ fn tile_col<const R: usize>(
     c: &mut [f64],
     post: Post<'_>,
 ) {
-    let mut acc = [bias.map_or(0.0, |b| b[o]); R];
-    for kk in 0..k {
-        let bv = b[kk * n + o];
-        let at = a_off + kk * a_ks;
-        let av = &a[at..at + R];
-        for r in 0..R {
-            acc[r] += av[r] * bv;
+    let mut acc = [[0.0f64; 4]; R];
+    let full = k / 4 * 4;
+    let mut kk = 0;
+    while kk < full {
+        for l in 0..4 {
+            let bv = b[(kk + l) * n + o];
+            let at = a_off + (kk + l) * a_ks;
+            let av = &a[at..at + R];
+            for r in 0..R {
+                acc[r][l] += av[r] * bv;
+            }
         }
+        kk += 4;
     }
-    for (r, v) in acc.iter().enumerate() {
+    for (r, parts) in acc.iter().enumerate() {
+        let mut v = bias.map_or(0.0, |b| b[o]) + ((parts[0] + parts[1]) + (parts[2] + parts[3]));
+        for t in full..k {
+            v += a[a_off + t * a_ks + r] * b[t * n + o];
+        }
         let at = (i0 + r) * n + o;
-        let mut one = [*v];
+        let mut one = [v];
         finish(&mut one, post, at);
         c[at] = one[0];
     }
@@ -243,7 +254,13 @@ fn panel<const R: usize>(
     post: Post<'_>,
 ) {
     let mut o = 0;
-    // With one or two rows, 16 columns give enough independent sums to hide the add latency.
+    // Thin panels need wide tiles to have enough independent sums to hide the add latency.
+    if R == 1 {
+        while o + 32 <= n {
+            tile::<R, 8>(i0, o, n, k, a, a_off, a_ks, b, bias, c, post);
+            o += 32;
+        }
+    }
     if R <= 2 {
         while o + 16 <= n {
             tile::<R, 4>(i0, o, n, k, a, a_off, a_ks, b, bias, c, post);

@@ -138,6 +138,11 @@ fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand()
             "{}",
             e.kind
         );
+        assert_eq!(res.samples + res.near_singular_samples, va.len());
+        assert!(
+            res.samples > va.len() / 2,
+            "most of the motion is well conditioned"
+        );
         // The norm's RMS is the root of the summed per-axis mean squares.
         let f2: f64 = res.axis_rms[..3].iter().map(|a| a * a).sum();
         assert!((f2.sqrt() - res.force_rms).abs() < 1e-9 * (1.0 + res.force_rms));
@@ -164,6 +169,11 @@ fn wrench_error_of_one_sample_is_the_kinematics_wrench() {
         .wrench_from_torques(data.q_row(0), data.tau_row(0), &Damping::default(), &mut ws)
         .unwrap();
     let raw = e.raw_wrench.unwrap();
+    assert!(
+        !w.conditioning.near_singular,
+        "pick a well-conditioned sample"
+    );
+    assert_eq!((raw.samples, raw.near_singular_samples), (1, 0));
     for a in 0..6 {
         assert!((raw.axis_rms[a] - w.hand[a].abs()).abs() < 1e-12);
     }

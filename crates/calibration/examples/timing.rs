@@ -1,0 +1,84 @@
+//! Load-robust timings on a shared machine: every figure is the minimum over 200 short chunks of
+//! repeated calls (as in `shared/reference/performance-peers.md`), next to which the criterion
+//! medians of `benches/calibration.rs` can be read.
+//!
+//! `cargo run --release -p tg-calibration --example timing`
+
+use std::hint::black_box;
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_calibration::{
+    avx2_active, train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer,
+};
+use tg_kinematics::Robot;
+
+/// Minimum over 200 short chunks (about a millisecond, shorter than a scheduler time slice) of
+/// the mean time of one call, in seconds.
+fn min_time(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..200)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            t.elapsed().as_secs_f64() / reps as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn main() {
+    println!("AVX2 kernels: {}", avx2_active());
+    let robot = Robot::mico();
+    let data = free_motion(&robot, &SyntheticBias::mico_like(), 2000, 0.01, 11).unwrap();
+    let (tr, va) = data.split(0.2, 100, 1).unwrap();
+    let cfg = TrainConfig {
+        epochs: 2,
+        ..TrainConfig::default()
+    };
+    println!("\nper-tick inference of the 6-joint bias (q, qd -> tau_bias):");
+    for kind in BiasKind::ALL {
+        let (mut model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let mut out = [0.0; 6];
+        let mut k = 0;
+        let t = min_time(500, || {
+            k = (k + 1) % va.len();
+            model.predict(black_box(va.q_row(k)), black_box(va.qd_row(k)), &mut out);
+            black_box(out[0]);
+        });
+        println!("  {:<15} {:>8.0} ns", kind.name(), t * 1e9);
+    }
+    println!("\none optimiser step (Adam) at batch 20:");
+    for sizes in [
+        vec![2usize, 32, 32, 1],
+        vec![18, 64, 64, 6],
+        vec![12, 128, 128, 6],
+    ] {
+        let mut mlp = Mlp::new(&sizes, 1).unwrap();
+        let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
+        let x: Vec<f64> = (0..20 * ni)
+            .map(|k| ((k * 7919) % 1000) as f64 / 500.0 - 1.0)
+            .collect();
+        let y: Vec<f64> = (0..20 * no)
+            .map(|k| ((k * 104_729) % 1000) as f64 / 500.0 - 1.0)
+            .collect();
+        let mut trainer = Trainer::new(&mlp, Optimizer::default(), 20, 1).unwrap();
+        let step = min_time(4, || {
+            black_box(trainer.step(&mut mlp, &x, &y).unwrap());
+        });
+        let grad = min_time(4, || {
+            black_box(trainer.loss_and_gradient(&mlp, &x, &y).unwrap().0);
+        });
+        println!(
+            "  {:<18} {:>7.1} us (forward+backward {:.1} us, update {:.1} us)",
+            format!("{sizes:?}"),
+            step * 1e6,
+            grad * 1e6,
+            (step - grad) * 1e6
+        );
+    }
+}
