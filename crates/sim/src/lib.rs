@@ -1,1 +1,57 @@
-//! placeholder
+//! Contact simulation of the Kinova Mico m1n6s200 on rapier3d, for the tactile-grasp project.
+//!
+//! The arm and gripper come from the same URDF the kinematics crate loads
+//! ([`tg_kinematics::Description::mico`]): one multibody in reduced coordinates with a fixed
+//! root, the URDF inertials set explicitly, the URDF collision primitives, no self contacts.
+//! The 6 arm joints take joint-velocity commands like the real Mico, through a servo on the
+//! integrated velocity reference with the URDF effort limits; the two underactuated fingers
+//! take a closure target with a grip-force limit.
+//!
+//! The joint torque sensors are computed by recursive Newton-Euler over the rapier link states
+//! plus the contact forces read back from the solver, and returned side by side: the true
+//! transmitted torque, the part due to contacts, and the measured torque = true + a seeded bias
+//! model ([`SensorBias`]). The true contact wrench on the hand scores every estimate in newtons.
+//!
+//! A scene is an object file from `data/objects/` ([`ObjectSpec`]) and a seed; sets of scenes
+//! for benchmarks are [`ObjectSet`]s. [`collect_free_motion`] produces the calibration data;
+//! [`run_episode`] and [`run_batch`] play episodes with a [`Policy`]. The model, the defaults and
+//! the deviations from a real Mico are documented in `docs/SIMULATION.md`.
+//!
+//! ```
+//! use tg_sim::{JointCommand, ObjectSpec, Sim, SimConfig};
+//! let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/objects/soda_can.toml")).unwrap();
+//! let mut sim = Sim::with_object(SimConfig::default(), can).unwrap();
+//! sim.reset(3).unwrap();
+//! let cmd = JointCommand { joint_velocity: [0.0; 6], finger: 0.0 };
+//! let obs = *sim.step(&cmd).unwrap();
+//! let truth = sim.ground_truth();
+//! assert_eq!(obs.t, 0.001);
+//! assert!(truth.contact_wrench_hand.norm() < 1e-9); // the palm starts ~30 mm from the can
+//! ```
+#![warn(missing_docs)]
+
+mod bias;
+mod episode;
+mod error;
+mod excitation;
+mod model;
+mod object;
+mod scene;
+mod sim;
+
+pub use bias::SensorBias;
+pub use episode::{
+    run_batch, run_episode, run_episode_with, EpisodeMetrics, EpisodeReport, Policy, GRIP_FORCE,
+    GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP,
+};
+pub use error::SimError;
+pub use excitation::{collect_free_motion, ExcitationPlan, FreeMotionLog, GRASP_WORKSPACE_CENTER};
+pub use model::{DriveConfig, FINGER_FULL_CLOSURE, FINGER_LEVER_ARM, FINGER_UNITS_FULL};
+pub use object::{
+    Approach, ApproachDirection, Backstop, Category, Friction, ObjectSet, ObjectShape, ObjectSpec,
+    Placement, Range, SetEntry, StartSample, DEFAULT_PLACEMENT,
+};
+pub use scene::{StartState, MIN_CLEARANCE, TABLE_TOP};
+pub use sim::{
+    ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, PHYSICS_DT,
+};

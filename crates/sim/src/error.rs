@@ -1,0 +1,82 @@
+//! The one error type of the simulation crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong when loading a scene or driving the simulation.
+///
+/// Each variant names its culprit (file and field, joint, argument) so that a caller can print
+/// it as is. Nothing in this crate panics on bad input.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file is not valid TOML.
+    #[error("{file}: not valid TOML: {message}")]
+    Toml {
+        /// The file (or `<string>` for text).
+        file: String,
+        /// What the parser said, with the line.
+        message: String,
+    },
+    /// A required field is absent.
+    #[error("{file}: missing field `{field}`")]
+    MissingField {
+        /// The file.
+        file: String,
+        /// Dotted path of the field, e.g. `object.mass`.
+        field: String,
+    },
+    /// A field has the wrong type, an out-of-range value or an unknown name.
+    #[error("{file}: field `{field}`: {message}")]
+    InvalidField {
+        /// The file.
+        file: String,
+        /// Dotted path of the field, e.g. `object.radius`.
+        field: String,
+        /// What is wrong, with the value found.
+        message: String,
+    },
+    /// A key that the format does not define (usually a typo).
+    #[error("{file}: unknown field `{field}` (allowed here: {allowed})")]
+    UnknownField {
+        /// The file.
+        file: String,
+        /// Dotted path of the key.
+        field: String,
+        /// The keys allowed in that table.
+        allowed: String,
+    },
+    /// A simulation setting out of its range.
+    #[error("invalid simulation setting `{setting}`: {message}")]
+    InvalidConfig {
+        /// The setting.
+        setting: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// No joint configuration puts the hand at the scene's start pose.
+    #[error("scene '{scene}': no start configuration: {message}")]
+    Unreachable {
+        /// The object scene.
+        scene: String,
+        /// Why (IK error, joint limit, reach).
+        message: String,
+    },
+    /// A command holding NaN or an infinity.
+    #[error("command field `{field}` holds a non-finite value")]
+    NonFiniteCommand {
+        /// The field (`joint_velocity[i]` or `finger`).
+        field: String,
+    },
+    /// The robot model could not be built.
+    #[error("robot model: {0}")]
+    Kinematics(#[from] tg_kinematics::KinematicsError),
+}
