@@ -55,9 +55,7 @@ impl NoBias {
     pub fn new(residual_std: Vec<f64>) -> Self {
         NoBias { residual_std }
     }
-}
 
-impl NoBias {
     pub(crate) fn set_residual_std(&mut self, residual_std: Vec<f64>) {
         self.residual_std = residual_std;
     }

@@ -382,6 +382,30 @@ impl NormalizedMlp {
         self.mlp.n_inputs() + self.mlp.scratch_len()
     }
 
+    /// Single-sample prediction in physical units. Does not allocate.
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] for wrong lengths of `x`, `y` or `scratch`
+    /// ([`NormalizedMlp::scratch_len`] values).
+    pub fn predict(
+        &self,
+        x: &[f64],
+        y: &mut [f64],
+        scratch: &mut [f64],
+    ) -> Result<(), CalibrationError> {
+        check_len("x", x, self.mlp.n_inputs())?;
+        check_len("y", y, self.mlp.n_outputs())?;
+        if scratch.len() < self.scratch_len() {
+            return Err(CalibrationError::DimensionMismatch {
+                argument: "scratch",
+                expected: self.scratch_len(),
+                actual: scratch.len(),
+            });
+        }
+        self.predict_unchecked(x, y, scratch);
+        Ok(())
+    }
+
     /// Single-sample prediction in physical units; `scratch` has [`NormalizedMlp::scratch_len`]
     /// values. The caller guarantees the lengths (checked in debug builds).
     #[inline]

@@ -145,7 +145,7 @@ pub struct TrainReport {
     /// Final per-joint validation RMSE, N m.
     pub val_rmse: Vec<f64>,
     /// Final per-joint standard deviation of the validation residual, N m (the model's
-    /// [`BiasModel::residual_std`]).
+    /// [`crate::BiasModel::residual_std`]).
     pub residual_std: Vec<f64>,
     /// One report per epoch.
     pub history: Vec<EpochReport>,
