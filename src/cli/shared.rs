@@ -82,7 +82,8 @@ pub fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create the output directory {}", dir.display()))
 }
 
-/// Trains `kinds` with one progress bar per kind.
+/// Trains `kinds` with one progress bar per kind, the kinds in parallel (one thread each:
+/// every trainer is single-threaded, and the machine this targets has two cores).
 pub fn train_with_progress(
     kinds: &[BiasKind],
     train_set: &FreeMotionDataset,
@@ -91,23 +92,31 @@ pub fn train_with_progress(
     quiet: bool,
 ) -> anyhow::Result<Vec<CalibrationRun>> {
     let robot = Robot::mico();
+    let bars = indicatif::MultiProgress::new();
+    let results: Vec<anyhow::Result<Vec<CalibrationRun>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = kinds
+            .iter()
+            .map(|&kind| {
+                let bar = bars.add(progress::bar(cfg.epochs as u64, &format!("training {}", kind.name()), quiet));
+                let robot = &robot;
+                scope.spawn(move || {
+                    let run = calibrate(&[kind], train_set, val_set, cfg, robot, &mut |e| {
+                        bar.set_position(e.epoch as u64);
+                        bar.set_message(format!("training {} (val MSE {:.2e})", kind.name(), e.val_mse));
+                    });
+                    bar.finish_and_clear();
+                    Ok(run?)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a training thread panicked"))))
+            .collect()
+    });
     let mut runs = Vec::new();
-    for &kind in kinds {
-        let bar = progress::bar(
-            cfg.epochs as u64,
-            &format!("training {}", kind.name()),
-            quiet,
-        );
-        let mut run = calibrate(&[kind], train_set, val_set, cfg, &robot, &mut |e| {
-            bar.set_position(e.epoch as u64);
-            bar.set_message(format!(
-                "training {} (val MSE {:.2e})",
-                kind.name(),
-                e.val_mse
-            ));
-        })?;
-        bar.finish_and_clear();
-        runs.append(&mut run);
+    for r in results {
+        runs.append(&mut r?);
     }
     Ok(runs)
 }
