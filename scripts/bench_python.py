@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""Per-call cost of the Python bindings, and simulation steps per second (single and batched).
+
+Run it in a virtual environment where the package is installed (scripts/test-python.sh leaves
+one in target/py-venv):
+
+    target/py-venv/bin/python scripts/bench_python.py            # markdown table on stdout
+    target/py-venv/bin/python scripts/bench_python.py --quick    # fewer repeats
+
+Each per-call figure is the median over `repeats` timing runs of the mean time per call in a run
+of `number` calls (timeit, garbage collector off). Python references measured in the same run
+(an empty function call, numpy's `q + 1.0`) put the figures in scale. This is a benchmark, not
+a test: nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import sys
+import timeit
+from collections.abc import Callable
+
+import numpy as np
+
+import tactile_grasp as tg
+
+HOME = np.array([4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233])
+
+
+def per_call(fn: Callable[[], object], number: int, repeats: int) -> tuple[float, float]:
+    """(median, min) seconds per call."""
+    runs = timeit.repeat(fn, number=number, repeat=repeats)
+    per = [r / number for r in runs]
+    return statistics.median(per), min(per)
+
+
+def fmt_time(s: float) -> str:
+    return f"{s * 1e9:,.0f} ns" if s < 1e-5 else f"{s * 1e6:,.1f} us"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats (noisier)")
+    args = ap.parse_args()
+    repeats = 7 if args.quick else 25
+    n_fast = 20_000 if args.quick else 50_000
+
+    arm = tg.Arm.mico()
+    q = HOME.copy()
+    zeros = np.zeros(6)
+    tau = arm.gravity_torques(q)
+
+    def noop() -> None:
+        pass
+
+    rows: list[tuple[str, float, float]] = []
+
+    def add(name: str, fn: Callable[[], object], number: int = n_fast) -> None:
+        med, lo = per_call(fn, number, repeats)
+        rows.append((name, med, lo))
+
+    add("Python: empty function call (reference)", noop)
+    add("numpy: q + 1.0 (reference)", lambda: q + 1.0)
+    add("Arm.forward(q) -> 4x4", lambda: arm.forward(q))
+    add("Arm.jacobian(q) -> 6x6", lambda: arm.jacobian(q))
+    add("Arm.jacobian(q, frame='hand')", lambda: arm.jacobian(q, frame="hand"))
+    add("Arm.gravity_torques(q)", lambda: arm.gravity_torques(q))
+    add("Arm.wrench_from_torques(q, tau)", lambda: arm.wrench_from_torques(q, tau))
+
+    data = tg.Sim.collect_free_motion(20.0, seed=0)
+    models = {
+        "none": tg.BiasModel.none(residual_std=np.full(6, 0.05)),
+        "model-based": tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"]),
+        "paper-mlp": tg.BiasModel.train("paper-mlp", data["q"], data["qd"], data["tau"], epochs=1, block_len=500),
+    }
+    for kind, model in models.items():
+        ctrl = tg.TactileController(model, "default", rate_hz=1000.0)
+        # Explicit times keep the controller out of its stale-input fault over long runs.
+        clock = iter(np.arange(10_000_000) * 1e-3)
+
+        def step(ctrl: tg.TactileController = ctrl, clock=clock) -> object:  # noqa: ANN001
+            return ctrl.step(q, zeros, tau, t=next(clock))
+
+        add(f"TactileController.step, bias '{kind}' (incl. next(clock))", step)
+    add("  next(clock) alone (subtract)", lambda it=iter(range(10**9)): next(it))
+    add("BiasModel.predict(q, qd), paper-mlp", lambda: models["paper-mlp"].predict(q, zeros))
+
+    print(f"## Python per-call cost ({platform.python_implementation()} {platform.python_version()}, "
+          f"numpy {np.__version__}, tactile_grasp {tg.__version__}, {platform.machine()})\n")
+    print("| call | median | min |")
+    print("|---|---|---|")
+    for name, med, lo in rows:
+        print(f"| {name} | {fmt_time(med)} | {fmt_time(lo)} |")
+
+    # Environment steps per second.
+    env_rows: list[tuple[str, float]] = []
+    steps = 200 if args.quick else 1000
+    for rate in (1000, 100):
+        sim = tg.Sim("soda_can", seed=1, control_rate_hz=rate)
+        cmd = np.zeros(6)
+        med, _ = per_call(lambda: sim.step(cmd), steps // (rate // 100 if rate == 1000 else 10) or 1, 3)
+        env_rows.append((f"Sim.step at {rate} Hz ({1000 // rate} physics steps)", 1.0 / med))
+    for n in (2, 4, 8):
+        batch = tg.SimBatch(n, "soda_can", seed=1, control_rate_hz=1000)
+        cmds = np.zeros((n, 6))
+        med, _ = per_call(lambda: batch.step(cmds), max(steps // 10, 10), 3)
+        env_rows.append((f"SimBatch({n}).step at 1000 Hz: env-steps/s", n / med))
+    try:
+        import gymnasium as gym
+
+        import tactile_grasp.env  # noqa: F401
+
+        env = gym.make("tactile_grasp/Grasp-v0", control_rate_hz=1000)
+        env.reset(seed=0)
+        action = np.zeros(7, dtype=np.float32)
+        med, _ = per_call(lambda: env.step(action), max(steps // 10, 10), 3)
+        env_rows.append(("gym.make('tactile_grasp/Grasp-v0', control_rate_hz=1000).step", 1.0 / med))
+    except ImportError:
+        pass
+    print("\n## Simulation steps per second (wall clock)\n")
+    print("| what | steps/s |")
+    print("|---|---|")
+    for name, rate in env_rows:
+        print(f"| {name} | {rate:,.0f} |")
+    print(f"\n(`{' '.join(sys.argv)}`)")
+
+
+if __name__ == "__main__":
+    main()
