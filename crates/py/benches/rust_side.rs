@@ -22,7 +22,9 @@ fn dataset(robot: &Robot) -> FreeMotionDataset {
     let (mut t, mut q, mut qd, mut tau) = (vec![], vec![], vec![], vec![]);
     for k in 0..4000 {
         let s = k as f64 * 1e-3;
-        let qk: Vec<f64> = (0..6).map(|j| HOME[j] + 0.5 * (2.0 * s + j as f64).sin()).collect();
+        let qk: Vec<f64> = (0..6)
+            .map(|j| HOME[j] + 0.5 * (2.0 * s + j as f64).sin())
+            .collect();
         let qdk: Vec<f64> = (0..6).map(|j| (2.0 * s + j as f64).cos()).collect();
         let mut g = [0.0; 6];
         robot.gravity_torques(&qk, &mut ws, &mut g).unwrap();
@@ -40,7 +42,9 @@ fn bench(c: &mut Criterion) {
     let mut out = [0.0; 36];
     c.bench_function("rust/jacobian_base_into_array", |b| {
         b.iter(|| {
-            let j = robot.jacobian(black_box(&HOME), Frame::Base, &mut ws).unwrap();
+            let j = robot
+                .jacobian(black_box(&HOME), Frame::Base, &mut ws)
+                .unwrap();
             for r in 0..6 {
                 for col in 0..6 {
                     out[r * 6 + col] = j[(r, col)];
@@ -63,17 +67,27 @@ fn bench(c: &mut Criterion) {
         ("none", NoBias::new(vec![0.05; 6]).into()),
         (
             "model-based",
-            train(BiasKind::ModelBased, &tr, &val, &cfg, Some(&robot), &mut |_| {
-                std::ops::ControlFlow::Continue(())
-            })
+            train(
+                BiasKind::ModelBased,
+                &tr,
+                &val,
+                &cfg,
+                Some(&robot),
+                &mut |_| std::ops::ControlFlow::Continue(()),
+            )
             .unwrap()
             .0,
         ),
         (
             "paper-mlp",
-            train(BiasKind::PaperMlp, &tr, &val, &cfg, Some(&robot), &mut |_| {
-                std::ops::ControlFlow::Continue(())
-            })
+            train(
+                BiasKind::PaperMlp,
+                &tr,
+                &val,
+                &cfg,
+                Some(&robot),
+                &mut |_| std::ops::ControlFlow::Continue(()),
+            )
             .unwrap()
             .0,
         ),
