@@ -6,3 +6,6 @@ cd "$(dirname "$0")/.."
 
 echo "== Rust: cargo test (workspace)"
 cargo test --workspace --exclude tg-py --locked
+
+echo "== Python: the package in a fresh virtual environment"
+bash scripts/test-python.sh
