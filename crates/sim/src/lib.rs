@@ -37,6 +37,7 @@ mod excitation;
 mod model;
 mod object;
 mod scene;
+mod scripted;
 mod sim;
 
 pub use bias::SensorBias;
@@ -52,6 +53,7 @@ pub use object::{
     Placement, Range, SetEntry, StartSample, DEFAULT_PLACEMENT,
 };
 pub use scene::{StartState, MIN_CLEARANCE, TABLE_TOP};
+pub use scripted::ScriptedGrasp;
 pub use sim::{
     ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, PHYSICS_DT,
 };

@@ -57,7 +57,7 @@ impl Default for SimConfig {
         SimConfig {
             control_rate_hz: 1000,
             solver_iterations: 1,
-            pgs_iterations: 8,
+            pgs_iterations: 4,
             contact_frequency_hz: 300.0,
             drive: DriveConfig::default(),
             bias: SensorBias::default(),
@@ -200,6 +200,8 @@ pub struct GroundTruth {
     pub penetration: f64,
     /// Contacts at the end of the period.
     pub contacts: ContactFlags,
+    /// Contact points pressing (positive normal impulse) at the last physics step.
+    pub contact_points: u32,
 }
 
 impl Default for GroundTruth {
@@ -218,6 +220,7 @@ impl Default for GroundTruth {
             object_velocity: None,
             penetration: 0.0,
             contacts: ContactFlags::default(),
+            contact_points: 0,
         }
     }
 }
@@ -236,6 +239,7 @@ pub(crate) struct StepState {
     pub(crate) object_force: Vector3<f64>,
     pub(crate) penetration: f64,
     pub(crate) contacts: ContactFlags,
+    pub(crate) contact_points: u32,
 }
 
 /// The rapier world of one episode, rebuilt by every reset so that episodes never share
@@ -506,6 +510,7 @@ impl Sim {
             acc.object_force += s.object_force;
             acc.penetration = acc.penetration.max(s.penetration);
             acc.contacts = s.contacts;
+            acc.contact_points = s.contact_points;
         }
         self.step_state = acc;
         self.read_state_into_obs();
@@ -632,6 +637,7 @@ impl Sim {
         let mut finger_force = [0.0; 2];
         let mut penetration: f64 = 0.0;
         let mut object_force = Vector3::zeros();
+        let mut points = 0;
         let inv_dt = 1.0 / PHYSICS_DT;
         let physics = &self.world.physics;
         let role_of = |tag: u128| -> Option<Role> {
@@ -669,6 +675,7 @@ impl Sim {
                         continue;
                     }
                     touching = true;
+                    points += 1;
                     normal_total += d.impulse as f64 * inv_dt;
                     let f1 = from_vec3(
                         dir1 * d.impulse + t1 * d.tangent_impulse[0] + t2 * d.tangent_impulse[1],
@@ -721,6 +728,7 @@ impl Sim {
         s.hand_force = hand_force;
         s.hand_moment = hand_moment;
         s.object_force = object_force;
+        s.contact_points = points;
         s.penetration = penetration;
         s.contacts = flags;
         s.finger_force = finger_force;
@@ -861,6 +869,7 @@ impl Sim {
                 .map(|h| from_vec3(self.world.physics.bodies[h].linvel())),
             penetration: s.penetration,
             contacts: s.contacts,
+            contact_points: s.contact_points,
         };
     }
 

@@ -6,7 +6,7 @@ mod common;
 use common::{object, phase, TwistPolicy};
 use tg_kinematics::nalgebra::Vector3;
 use tg_kinematics::Frame;
-use tg_sim::{run_episode_with, SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT};
+use tg_sim::{JointCommand, Policy, SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT};
 
 #[test]
 fn a_held_can_does_not_fall() {
@@ -31,7 +31,11 @@ fn a_held_can_does_not_fall() {
     let mut worst_newton: f64 = 0.0;
     let mut hold_sum = Vector3::zeros();
     let mut hold_n = 0.0;
-    let report = run_episode_with(&mut sim, &mut policy, approach + 12.0, |sim| {
+    // A manual loop rather than run_episode, which stops at success: hold for the full time.
+    let mut cmd = JointCommand::default();
+    while sim.time() < approach + 12.0 {
+        policy.act(sim.observation(), &mut cmd);
+        sim.step(&cmd).unwrap();
         let truth = sim.ground_truth();
         let v = truth.object_velocity.unwrap();
         let newton = (v - v_prev) / 1e-3 * mass - gravity * mass;
@@ -43,9 +47,8 @@ fn a_held_can_does_not_fall() {
             hold_sum += truth.contact_wrench_base.fixed_rows::<3>(0).into_owned();
             hold_n += 1.0;
         }
-    })
-    .unwrap();
-    let m = report.metrics;
+    }
+    let m = sim.metrics();
     let hold_weight_error = (hold_sum / hold_n - gravity * mass).norm();
     eprintln!("{m:#?}\nworst Newton residual {worst_newton:.2e} N, hold weight error {hold_weight_error:.2e} N");
     assert!(m.time_to_grasp.is_some(), "both fingers gripped");
