@@ -130,6 +130,20 @@ fn main() {
         );
     }
 
+    // The default calibration data collection.
+    {
+        let plan = tg_sim::ExcitationPlan::default();
+        let wall = Instant::now();
+        let log = tg_sim::collect_free_motion(&config, &plan).unwrap();
+        println!(
+            "free-motion collection (default plan, {} s, 1 kHz): {} rows in {:.1} s wall, {} rows in contact",
+            plan.duration,
+            log.rows,
+            wall.elapsed().as_secs_f64(),
+            log.contact_rows
+        );
+    }
+
     // Batch: the bench set's first episodes, every core.
     let set = ObjectSet::from_file(data("bench.toml")).unwrap();
     let all = set.episodes();

@@ -376,6 +376,11 @@ pub struct DriveConfig {
     /// Reflected rotor inertia added to each arm joint, kg m^2 (rotor side: the torque sensor
     /// does not see it).
     pub arm_armature: [f64; 6],
+    /// Gravity feed-forward, as the Mico's base controller does: the servo's set-point is
+    /// offset by g(q_ref)/Kp (the model's gravity torques), so the arm holds its reference
+    /// instead of sagging by g/Kp. The actuator torque is then
+    /// Kp (q_ref - q) + g(q_ref) + Kd (qd_ref - qd), within the effort limit.
+    pub gravity_compensation: bool,
     /// Grip-force limit, N, at [`FINGER_LEVER_ARM`] from the knuckle: the proximal motor's
     /// torque limit is `grip_force_limit * FINGER_LEVER_ARM`.
     pub grip_force_limit: f64,
@@ -408,6 +413,7 @@ impl Default for DriveConfig {
             arm_stiffness: [3000.0, 3000.0, 2000.0, 500.0, 500.0, 500.0],
             arm_damping: [80.0, 80.0, 36.0, 2.0, 5.0, 1.0],
             arm_armature: [0.0; 6],
+            gravity_compensation: true,
             grip_force_limit: 10.0,
             finger_stiffness: 20.0,
             finger_damping: 0.1,

@@ -542,6 +542,18 @@ impl Sim {
         let finger_vel = (finger_next - self.finger_ref) / dt;
         self.finger_ref = finger_next;
 
+        // Gravity compensation, as the Mico's base controller does: the servo's set-point is
+        // offset by g(q_ref)/Kp so that the PD holds the arm on its reference instead of
+        // sagging by g/Kp (and dropping for the first milliseconds after a reset).
+        let mut hold = [0.0; 6];
+        if drive.gravity_compensation
+            && self
+                .robot
+                .gravity_torques(&self.q_ref, &mut self.ws, &mut hold)
+                .is_err()
+        {
+            hold = [0.0; 6];
+        }
         let world = &mut self.world;
         let layout = &self.layout;
         let handles = &world.robot;
@@ -556,7 +568,7 @@ impl Sim {
                 if let Some(link) = mb.link_mut(handles.link_ids[b]) {
                     link.joint.data.set_motor(
                         JointAxis::AngX,
-                        (self.q_ref[i] - self.start.q[i]) as f32,
+                        (self.q_ref[i] - self.start.q[i] + hold[i] / drive.arm_stiffness[i]) as f32,
                         qd_ref[i] as f32,
                         drive.arm_stiffness[i] as f32,
                         drive.arm_damping[i] as f32,

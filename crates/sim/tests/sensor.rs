@@ -129,12 +129,17 @@ fn pressing_a_supported_can_the_estimate_matches_the_contact_wrench() {
         }
     }
     let (est, truth) = (sum_est / n, sum_true / n);
-    // Independent of the sensor: the servo torques kp (q_ref - q) balance gravity and the
-    // contact, so the wrench they imply checks the contact read-back.
+    // Independent of the sensor: the servo torques kp (q_ref - q) + g(q_ref) (the drive's
+    // gravity feed-forward) balance gravity and the contact, so the wrench they imply checks
+    // the contact read-back.
     let obs = *sim.observation();
     let kp = sim.config().drive.arm_stiffness;
+    let mut feed_forward = [0.0; 6];
+    robot
+        .gravity_torques(sim.joint_reference(), &mut ws, &mut feed_forward)
+        .unwrap();
     let servo: Vec<f64> = (0..6)
-        .map(|i| kp[i] * (sim.joint_reference()[i] - obs.q[i]))
+        .map(|i| kp[i] * (sim.joint_reference()[i] - obs.q[i]) + feed_forward[i])
         .collect();
     let mut servo_tau = [0.0; 6];
     servo_tau.copy_from_slice(&servo);
