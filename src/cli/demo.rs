@@ -16,7 +16,7 @@ use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 use super::shared::{self, Kind, Rate};
 
 /// The demo scene: see `docs/DEMO.md` for why this one.
-pub const DEMO_OBJECT: &str = "objects/soda_can_backstop.toml";
+pub const DEMO_OBJECT: &str = "objects/soda_can_heavy.toml";
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
@@ -32,10 +32,12 @@ pub struct DemoArgs {
     /// Control rate of the grasp.
     #[arg(long, value_enum, default_value = "1000")]
     pub rate: Rate,
-    /// The calibration the grasp uses (all kinds are trained and reported).
-    #[arg(long, value_enum, default_value = "paper-mlp")]
-    pub calibration: Kind,
-    /// Object scene file (default: the supported soda can, where the 2.5 N set-point is attainable).
+    /// The calibration the grasp uses (all kinds are trained and reported); default: the kind
+    /// with the smallest held-out hand-force error.
+    #[arg(long, value_enum)]
+    pub calibration: Option<Kind>,
+    /// Object scene file (default: the soda can filled to 2 kg, whose table friction takes the
+    /// paper's 2.5 N push; see docs/DEMO.md).
     #[arg(long)]
     pub object: Option<PathBuf>,
     /// Controller parameter set name or TOML file.
@@ -115,7 +117,10 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
             files.push(name);
         }
     }
-    let chosen_kind = BiasKind::from(args.calibration);
+    let chosen_kind = match args.calibration {
+        Some(kind) => BiasKind::from(kind),
+        None => best_kind(&runs),
+    };
     let chosen = runs
         .iter()
         .position(|r| r.model.kind() == chosen_kind)
@@ -248,6 +253,19 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         summary.wall_seconds
     );
     Ok(())
+}
+
+/// The trained kind whose held-out residual gives the smallest hand force error.
+fn best_kind(runs: &[tactile_grasp::pipeline::CalibrationRun]) -> BiasKind {
+    runs.iter()
+        .filter(|r| r.model.kind() != BiasKind::None)
+        .min_by(|a, b| {
+            let f = |r: &tactile_grasp::pipeline::CalibrationRun| {
+                r.evaluation.residual_wrench.as_ref().map_or(f64::INFINITY, |w| w.force_rms)
+            };
+            f(a).total_cmp(&f(b))
+        })
+        .map_or(BiasKind::PaperMlp, |r| r.model.kind())
 }
 
 fn mean(v: &[f64]) -> f64 {

@@ -68,6 +68,11 @@ pub struct TactileEstimator<B: BiasModel> {
     tau_int: Vec<f64>,
     tau_ext: Vec<f64>,
     filtered: Option<Vector6<f64>>,
+    /// Ticks the tare averages over (0 = no tare), ticks seen, their sum, and the result.
+    tare_ticks: usize,
+    tare_seen: usize,
+    tare_sum: Vector6<f64>,
+    tare: Vector6<f64>,
     last: WrenchReading,
 }
 
@@ -138,6 +143,10 @@ impl<B: BiasModel> TactileEstimator<B> {
             tau_int: vec![0.0; n],
             tau_ext: vec![0.0; n],
             filtered: None,
+            tare_ticks: (e.tare_time * rate_hz).round() as usize,
+            tare_seen: 0,
+            tare_sum: Vector6::zeros(),
+            tare: Vector6::zeros(),
             last: WrenchReading::default(),
         })
     }
@@ -201,10 +210,27 @@ impl<B: BiasModel> TactileEstimator<B> {
                 // Nothing else can come out of a checked call on a valid robot and workspace.
                 _ => FaultReason::NumericalFailure,
             })?;
+        if self.taring() {
+            self.tare_sum += est.hand;
+            self.tare_seen += 1;
+            if !self.taring() {
+                self.tare = self.tare_sum / self.tare_seen as f64;
+            }
+            self.last = WrenchReading {
+                hand: Vector6::zeros(),
+                hand_filtered: Vector6::zeros(),
+                hand_raw: est.hand,
+                base: est.base,
+                sigma_hand,
+                conditioning: est.conditioning,
+            };
+            return Ok(self.last);
+        }
+        let tared = est.hand - self.tare;
         let filtered = match self.filtered {
-            Some(prev) => prev + (est.hand - prev) * self.low_pass_gain,
+            Some(prev) => prev + (tared - prev) * self.low_pass_gain,
             // Start from the first sample rather than from zero: no start-up transient.
-            None => est.hand,
+            None => tared,
         };
         self.filtered = Some(filtered);
         let mut hand = filtered;
@@ -224,10 +250,23 @@ impl<B: BiasModel> TactileEstimator<B> {
         Ok(self.last)
     }
 
-    /// Forgets the low-pass state (the next sample starts it afresh).
+    /// Forgets the low-pass state and the tare (the next samples start both afresh).
     pub fn reset(&mut self) {
         self.filtered = None;
+        self.tare_seen = 0;
+        self.tare_sum = Vector6::zeros();
+        self.tare = Vector6::zeros();
         self.last = WrenchReading::default();
+    }
+
+    /// Whether the estimator is still averaging its tare (its readings are zero meanwhile).
+    pub fn taring(&self) -> bool {
+        self.tare_seen < self.tare_ticks
+    }
+
+    /// The tare subtracted from the hand wrench (zero until the tare is complete or without one).
+    pub fn tare(&self) -> &Vector6<f64> {
+        &self.tare
     }
 
     /// The last reading.

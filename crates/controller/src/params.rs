@@ -86,6 +86,11 @@ pub struct EstimatorParams {
     pub deadband_torque: [f64; 3],
     /// Cutoff of the first-order low-pass applied before the deadband, Hz. 0 disables it.
     pub low_pass_hz: f64,
+    /// Tare, s: the estimator averages the hand wrench over this long after a reset (the hand
+    /// in free space, before any contact) and subtracts that mean from then on, removing the
+    /// calibration's static residual at the start pose. The readings are zero while it tares.
+    /// 0 disables it (the paper has no tare).
+    pub tare_time: f64,
 }
 
 /// Damping of the least-squares inverses (wrench estimate and twist mapping); see
@@ -360,6 +365,7 @@ impl ControllerParams {
                 NonNegative,
             ),
             ("estimator.low_pass_hz", e.low_pass_hz, NonNegative),
+            ("estimator.tare_time", e.tare_time, NonNegative),
             (
                 "damping.manipulability_threshold",
                 d.manipulability_threshold,

@@ -38,7 +38,7 @@ fn step_does_not_allocate_in_any_state() {
     let mut ticks = 0;
     for rate in [1000.0, 100.0] {
         // A full successful attempt: approaching, closing, grasped, lifting, lifted.
-        let mut ctrl = controller(ControllerParams::default(), rate);
+        let mut ctrl = controller(ControllerParams::named("table1").unwrap(), rate);
         let mut env = MicoLoop::new(
             Q0,
             SpringContact::normal(0.01, 1000.0),
@@ -56,7 +56,7 @@ fn step_does_not_allocate_in_any_state() {
             env.apply(&cmd);
         }
         // Over force (starts 0.2 mm into a 1e5 N/m spring: 20 N): retreating, then failed.
-        let mut ctrl = controller(ControllerParams::default(), rate);
+        let mut ctrl = controller(ControllerParams::named("table1").unwrap(), rate);
         let mut env = MicoLoop::new(
             Q0,
             SpringContact::normal(-0.0002, 1e5),
@@ -93,7 +93,7 @@ fn step_does_not_allocate_in_any_state() {
     let mut ctrl = TactileController::new(
         Robot::mico(),
         NoBias::new(vec![0.05; 6]),
-        ControllerParams::default(),
+        ControllerParams::named("table1").unwrap(),
         1000.0,
     )
     .unwrap();

@@ -27,7 +27,9 @@ fn bundled_sets_load_and_the_default_is_table1() {
     }
     let d = ControllerParams::default();
     assert_eq!(d, ControllerParams::named("default").unwrap());
-    assert_eq!(d, ControllerParams::named("table1").unwrap());
+    // The default is Table I plus the tare (docs/CONTROLLER.md): same laws.
+    assert_eq!(d.laws, ControllerParams::named("table1").unwrap().laws);
+    assert!(d.estimator.tare_time > 0.0);
     assert_eq!(d.closing.rule, ClosingRule::Latched);
     assert_eq!(d.laws.z_rotation, ZRotationLaw::Corrected);
 }

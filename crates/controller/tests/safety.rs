@@ -46,7 +46,7 @@ fn assert_stopped(cmd: &Command) {
 
 #[test]
 fn over_force_backs_off_along_the_reaction_then_stops() {
-    let p = ControllerParams::default();
+    let p = ControllerParams::named("table1").unwrap();
     let mut ctrl = controller(p.clone(), 1000.0);
     let mut cmd = Command::new(6);
     // 20 N pushing back on the hand (against its approach) and a little sideways.
@@ -79,7 +79,7 @@ fn over_force_backs_off_along_the_reaction_then_stops() {
 
 #[test]
 fn over_torque_backs_off_rotating_along_the_reaction() {
-    let p = ControllerParams::default();
+    let p = ControllerParams::named("table1").unwrap();
     let mut ctrl = controller(p.clone(), 1000.0);
     let mut cmd = Command::new(6);
     let w = Vector6::new(0.0, 0.0, -1.0, 2.0, 0.0, 0.0);
@@ -97,7 +97,7 @@ fn over_torque_backs_off_rotating_along_the_reaction() {
 
 #[test]
 fn a_force_just_under_the_limit_does_not_trip_it() {
-    let p = ControllerParams::default();
+    let p = ControllerParams::named("table1").unwrap();
     let mut ctrl = controller(p.clone(), 1000.0);
     let mut cmd = Command::new(6);
     let w = Vector6::new(0.0, 0.0, -0.99 * p.safety.force_limit, 0.0, 0.0, 0.0);
@@ -133,7 +133,7 @@ fn non_finite_input_gives_a_zero_command_and_a_latched_fault() {
         ("finger_closure", 0),
     ];
     for (argument, index) in cases {
-        let mut ctrl = controller(ControllerParams::default(), 1000.0);
+        let mut ctrl = controller(ControllerParams::named("table1").unwrap(), 1000.0);
         let mut cmd = Command::new(6);
         for k in 0..10 {
             ctrl.step(&good_sample(k as f64 * 1e-3, &Q0, &tau), &mut cmd);
@@ -193,7 +193,7 @@ fn non_finite_input_gives_a_zero_command_and_a_latched_fault() {
 fn wrong_lengths_fault() {
     let robot = Robot::mico();
     let tau = torques_for_wrench(&robot, &Q0, &Vector6::zeros());
-    let mut ctrl = controller(ControllerParams::default(), 1000.0);
+    let mut ctrl = controller(ControllerParams::named("table1").unwrap(), 1000.0);
     let mut cmd = Command::new(6);
     let state = ctrl.step(
         &SensorSample {
@@ -214,7 +214,7 @@ fn wrong_lengths_fault() {
     );
     assert_stopped(&cmd);
 
-    let mut ctrl = controller(ControllerParams::default(), 1000.0);
+    let mut ctrl = controller(ControllerParams::named("table1").unwrap(), 1000.0);
     let state = ctrl.step(
         &SensorSample {
             tau_s: &[0.0; 7],
@@ -233,7 +233,7 @@ fn wrong_lengths_fault() {
         }
     );
 
-    let mut ctrl = controller(ControllerParams::default(), 1000.0);
+    let mut ctrl = controller(ControllerParams::named("table1").unwrap(), 1000.0);
     let mut short = Command::new(5);
     short.joint_velocity.fill(1.0);
     let state = ctrl.step(&good_sample(0.0, &Q0, &tau), &mut short);
@@ -245,7 +245,7 @@ fn wrong_lengths_fault() {
 fn stale_input_faults() {
     let robot = Robot::mico();
     let tau = torques_for_wrench(&robot, &Q0, &Vector6::zeros());
-    let p = ControllerParams::default();
+    let p = ControllerParams::named("table1").unwrap();
     // Time standing still, time going back, and a gap beyond the timeout.
     for (t1, expected) in [
         (
@@ -316,7 +316,7 @@ fn a_non_finite_bias_prediction_faults() {
     let bias = BrokenBias(GravityBias::new(&robot));
     let tau = torques_for_wrench(&robot, &Q0, &Vector6::zeros());
     let mut ctrl =
-        TactileController::new(robot, bias, ControllerParams::default(), 1000.0).unwrap();
+        TactileController::new(robot, bias, ControllerParams::named("table1").unwrap(), 1000.0).unwrap();
     let mut cmd = Command::new(6);
     let state = ctrl.step(&good_sample(0.0, &Q0, &tau), &mut cmd);
     assert_eq!(
@@ -333,7 +333,7 @@ fn a_non_finite_bias_prediction_faults() {
 
 #[test]
 fn hand_speed_is_capped_and_the_velocity_state_does_not_wind_up() {
-    let mut p = ControllerParams::default();
+    let mut p = ControllerParams::named("table1").unwrap();
     p.laws.alpha_vx = 10.0; // 5 N would ask for 50 m/s
     let cap = p.safety.max_linear_speed;
     let mut ctrl = controller(p, 1000.0);
@@ -372,7 +372,7 @@ fn realised(robot: &Robot, q: &[f64], qd: &[f64]) -> Vector6<f64> {
 fn commanded_twists_are_realised_by_the_joint_velocities() {
     let robot = Robot::mico();
     let mut mapper =
-        JointVelocityMapper::new(robot.clone(), &ControllerParams::default(), 1000.0).unwrap();
+        JointVelocityMapper::new(robot.clone(), &ControllerParams::named("table1").unwrap(), 1000.0).unwrap();
     let poses = [
         Q0,
         [4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233],
@@ -397,7 +397,7 @@ fn commanded_twists_are_realised_by_the_joint_velocities() {
 #[test]
 fn joint_velocity_limits_scale_the_whole_twist() {
     let robot = Robot::mico();
-    let mut p = ControllerParams::default();
+    let mut p = ControllerParams::named("table1").unwrap();
     p.safety.max_linear_speed = 10.0;
     p.safety.max_angular_speed = 10.0;
     let mut mapper = JointVelocityMapper::new(robot.clone(), &p, 1000.0).unwrap();
@@ -421,7 +421,7 @@ fn joint_velocity_limits_scale_the_whole_twist() {
 #[test]
 fn joints_never_cross_their_position_limits() {
     let robot = Robot::mico();
-    let p = ControllerParams::default();
+    let p = ControllerParams::named("table1").unwrap();
     let mut mapper = JointVelocityMapper::new(robot.clone(), &p, 1000.0).unwrap();
     let upper = robot.joints()[1].limits.upper;
     let mut q = Q0;
@@ -456,7 +456,7 @@ fn joints_never_cross_their_position_limits() {
 fn speed_drops_near_singularities() {
     let robot = Robot::mico();
     let v = Vector6::new(0.0, 0.0, 0.01, 0.0, 0.0, 0.0);
-    let mut p = ControllerParams::default();
+    let mut p = ControllerParams::named("table1").unwrap();
     let mut qd_full = [0.0; 6];
     JointVelocityMapper::new(robot.clone(), &p, 1000.0)
         .unwrap()
@@ -476,7 +476,7 @@ fn speed_drops_near_singularities() {
     }
     // At a singularity (all joints at pi: the arm straight up), the floor keeps a finite, slow
     // command so the hand can still move out.
-    let p = ControllerParams::default();
+    let p = ControllerParams::named("table1").unwrap();
     let mut mapper = JointVelocityMapper::new(robot.clone(), &p, 1000.0).unwrap();
     let q = [std::f64::consts::PI; 6];
     let r = mapper.map(&q, &v, &mut qd).unwrap();
@@ -488,7 +488,7 @@ fn speed_drops_near_singularities() {
 #[test]
 fn mapper_rejects_bad_input_with_an_error() {
     let robot = Robot::mico();
-    let mut mapper = JointVelocityMapper::new(robot, &ControllerParams::default(), 1000.0).unwrap();
+    let mut mapper = JointVelocityMapper::new(robot, &ControllerParams::named("table1").unwrap(), 1000.0).unwrap();
     let mut qd = [0.0; 6];
     let err = mapper
         .map(&Q0[..4], &Vector6::zeros(), &mut qd)
