@@ -6,7 +6,16 @@ use std::process::Command;
 
 fn run_demo(out: &Path) {
     let status = Command::new(env!("CARGO_BIN_EXE_tactile-grasp"))
-        .args(["demo", "--quick", "--quiet", "--collect-seconds", "12", "--epochs", "3", "--out"])
+        .args([
+            "demo",
+            "--quick",
+            "--quiet",
+            "--collect-seconds",
+            "12",
+            "--epochs",
+            "3",
+            "--out",
+        ])
         .arg(out)
         .status()
         .expect("the binary runs");
@@ -14,9 +23,13 @@ fn run_demo(out: &Path) {
 }
 
 fn number_array(v: &serde_json::Value, len: usize, what: &str) -> Vec<f64> {
-    let a = v.as_array().unwrap_or_else(|| panic!("{what} is not an array: {v}"));
+    let a = v
+        .as_array()
+        .unwrap_or_else(|| panic!("{what} is not an array: {v}"));
     assert_eq!(a.len(), len, "{what}");
-    a.iter().map(|x| x.as_f64().unwrap_or_else(|| panic!("{what}: {x}"))).collect()
+    a.iter()
+        .map(|x| x.as_f64().unwrap_or_else(|| panic!("{what}: {x}")))
+        .collect()
 }
 
 #[test]
@@ -28,26 +41,45 @@ fn shortened_demo_writes_summary_figures_and_a_readable_recording() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let raw = number_array(&summary["calibration"]["rmse_raw_Nm"], 6, "rmse_raw_Nm");
-    let cal = number_array(&summary["calibration"]["rmse_calibrated_Nm"], 6, "rmse_calibrated_Nm");
+    let cal = number_array(
+        &summary["calibration"]["rmse_calibrated_Nm"],
+        6,
+        "rmse_calibrated_Nm",
+    );
     // The calibration must remove most of the bias: gravity on joint 2 alone is several N m.
     assert!(raw[1] > 1.0, "raw joint-2 RMS {raw:?}");
     for j in 0..6 {
-        assert!(cal[j] < raw[j], "joint {j}: calibrated {} >= raw {}", cal[j], raw[j]);
+        assert!(
+            cal[j] < raw[j],
+            "joint {j}: calibrated {} >= raw {}",
+            cal[j],
+            raw[j]
+        );
     }
     let grasp = &summary["grasp"];
     assert!(grasp["success"].is_boolean());
     assert!(grasp["contact_time_s"].is_number(), "no contact: {grasp}");
     number_array(&grasp["final_force_N"], 3, "final_force_N");
     number_array(&grasp["final_torque_Nm"], 3, "final_torque_Nm");
-    assert!(grasp["estimate_error_rms_N"].as_f64().is_some_and(f64::is_finite));
-    assert!(summary["sim"]["real_time_factor"].as_f64().is_some_and(|r| r > 0.0));
+    assert!(grasp["estimate_error_rms_N"]
+        .as_f64()
+        .is_some_and(f64::is_finite));
+    assert!(summary["sim"]["real_time_factor"]
+        .as_f64()
+        .is_some_and(|r| r > 0.0));
 
     for figure in ["calibration_fits.svg", "grasp_profiles.svg"] {
         let svg = std::fs::read_to_string(out.join(figure)).unwrap();
-        assert!(svg.starts_with("<svg") && svg.contains("</svg>") && svg.contains("<polyline"), "{figure}");
+        assert!(
+            svg.starts_with("<svg") && svg.contains("</svg>") && svg.contains("<polyline"),
+            "{figure}"
+        );
     }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(report.contains("-2.50 N") && report.contains("0.0625"), "report compares with the paper");
+    assert!(
+        report.contains("-2.50 N") && report.contains("0.0625"),
+        "report compares with the paper"
+    );
 
     let recording = tg_recorder::read_recording(out.join("run.mcap")).unwrap();
     let schemas = recording.schema_names();
@@ -61,25 +93,48 @@ fn shortened_demo_writes_summary_figures_and_a_readable_recording() {
         ("/controller", "tactile_grasp.ControllerState"),
         ("/events", "tactile_grasp.GraspEvent"),
     ] {
-        assert_eq!(schemas.get(topic).copied(), Some(schema), "topic {topic}: {schemas:?}");
+        assert_eq!(
+            schemas.get(topic).copied(),
+            Some(schema),
+            "topic {topic}: {schemas:?}"
+        );
     }
     let states = recording.topic("/joint_states").unwrap();
-    assert!(states.columns.len() > 100, "joint states recorded at the control rate");
+    assert!(
+        states.columns.len() > 100,
+        "joint states recorded at the control rate"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
 fn bad_arguments_and_files_fail_cleanly() {
     let bin = env!("CARGO_BIN_EXE_tactile-grasp");
-    let usage = Command::new(bin).args(["grasp", "--rate", "fast"]).output().unwrap();
-    assert_eq!(usage.status.code(), Some(2), "clap usage errors exit with 2");
+    let usage = Command::new(bin)
+        .args(["grasp", "--rate", "fast"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        usage.status.code(),
+        Some(2),
+        "clap usage errors exit with 2"
+    );
     let missing = Command::new(bin)
-        .args(["grasp", "--object", "/nonexistent/can.toml", "--calibration", "none"])
+        .args([
+            "grasp",
+            "--object",
+            "/nonexistent/can.toml",
+            "--calibration",
+            "none",
+        ])
         .output()
         .unwrap();
     assert_eq!(missing.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&missing.stderr);
-    assert!(stderr.contains("/nonexistent/can.toml") && !stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("/nonexistent/can.toml") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
     let dir = std::env::temp_dir().join(format!("tg-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("bad.csv");
@@ -93,12 +148,18 @@ fn bad_arguments_and_files_fail_cleanly() {
         .unwrap();
     assert_eq!(bad.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&bad.stderr);
-    assert!(stderr.contains("bad.csv") && !stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("bad.csv") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
     let model = dir.join("model.safetensors");
     std::fs::write(&model, b"not a safetensors file").unwrap();
     let bad = Command::new(bin)
         .args(["grasp", "--object"])
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/data/objects/soda_can.toml"))
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/data/objects/soda_can.toml"
+        ))
         .arg("--model")
         .arg(&model)
         .output()

@@ -126,15 +126,20 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         .position(|r| r.model.kind() == chosen_kind)
         .context("the chosen calibration kind was not trained")?;
 
-    // 3. Figures of the fit (Figs. 3-8), for the model the grasp uses.
+    // 3. Figures of the fit (Figs. 3-8): the paper's per-joint model, whose bias of joint i
+    // depends on (q_i, direction_i) only, so it draws as one curve per direction.
     say("[3/4] plotting the calibration fits...");
-    let fits = shared::joint_fits(&mut runs[chosen].model, &val_set, 6000);
+    let paper = runs
+        .iter()
+        .position(|r| r.model.kind() == BiasKind::PaperMlp)
+        .unwrap_or(chosen);
+    let fits = shared::joint_fits(&mut runs[paper].model, &val_set, 6000);
     plots::bias_fits(
         &args.out.join("calibration_fits.svg"),
         &fits,
         &format!(
             "Measured joint torque and fitted bias per direction ({} model, held-out data)",
-            chosen_kind.name()
+            runs[paper].model.kind().name()
         ),
     )?;
     files.push("calibration_fits.svg".into());
@@ -261,7 +266,10 @@ fn best_kind(runs: &[tactile_grasp::pipeline::CalibrationRun]) -> BiasKind {
         .filter(|r| r.model.kind() != BiasKind::None)
         .min_by(|a, b| {
             let f = |r: &tactile_grasp::pipeline::CalibrationRun| {
-                r.evaluation.residual_wrench.as_ref().map_or(f64::INFINITY, |w| w.force_rms)
+                r.evaluation
+                    .residual_wrench
+                    .as_ref()
+                    .map_or(f64::INFINITY, |w| w.force_rms)
             };
             f(a).total_cmp(&f(b))
         })

@@ -97,12 +97,20 @@ pub fn train_with_progress(
         let handles: Vec<_> = kinds
             .iter()
             .map(|&kind| {
-                let bar = bars.add(progress::bar(cfg.epochs as u64, &format!("training {}", kind.name()), quiet));
+                let bar = bars.add(progress::bar(
+                    cfg.epochs as u64,
+                    &format!("training {}", kind.name()),
+                    quiet,
+                ));
                 let robot = &robot;
                 scope.spawn(move || {
                     let run = calibrate(&[kind], train_set, val_set, cfg, robot, &mut |e| {
                         bar.set_position(e.epoch as u64);
-                        bar.set_message(format!("training {} (val MSE {:.2e})", kind.name(), e.val_mse));
+                        bar.set_message(format!(
+                            "training {} (val MSE {:.2e})",
+                            kind.name(),
+                            e.val_mse
+                        ));
                     });
                     bar.finish_and_clear();
                     Ok(run?)
@@ -111,7 +119,10 @@ pub fn train_with_progress(
             .collect();
         handles
             .into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a training thread panicked"))))
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a training thread panicked")))
+            })
             .collect()
     });
     let mut runs = Vec::new();

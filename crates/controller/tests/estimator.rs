@@ -21,7 +21,8 @@ fn the_tare_removes_a_static_offset_and_reads_zero_while_it_averages() {
     let mut p = ControllerParams::default();
     p.estimator.low_pass_hz = 0.0;
     p.estimator.tare_time = 0.1;
-    let mut est = TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap();
+    let mut est =
+        TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap();
     // A calibration residual that reads as a constant 0.8 N / 0.03 N m wrench in free space.
     let offset = Vector6::new(0.8, -0.5, 0.3, 0.03, 0.0, -0.02);
     let free = torques_for_wrench(est.robot(), &Q0, &offset);
@@ -29,14 +30,21 @@ fn the_tare_removes_a_static_offset_and_reads_zero_while_it_averages() {
         assert!(est.taring());
         let r = est.update(&Q0, &[0.0; 6], &free).unwrap();
         assert_eq!(r.hand, Vector6::zeros(), "zero while taring");
-        assert!((r.hand_raw - offset).norm() < 1e-9, "the raw reading is untared");
+        assert!(
+            (r.hand_raw - offset).norm() < 1e-9,
+            "the raw reading is untared"
+        );
     }
     assert!(!est.taring());
     assert!((est.tare() - offset).norm() < 1e-9);
     let contact = Vector6::new(0.0, 0.0, -2.5, 0.0, 0.0, 0.06);
     let tau = torques_for_wrench(est.robot(), &Q0, &(offset + contact));
     let r = est.update(&Q0, &[0.0; 6], &tau).unwrap();
-    assert!((r.hand - contact).norm() < 1e-9, "only the contact remains: {}", r.hand);
+    assert!(
+        (r.hand - contact).norm() < 1e-9,
+        "only the contact remains: {}",
+        r.hand
+    );
     est.reset();
     assert!(est.taring(), "a reset tares again");
 }

@@ -315,8 +315,13 @@ fn a_non_finite_bias_prediction_faults() {
     let robot = Robot::mico();
     let bias = BrokenBias(GravityBias::new(&robot));
     let tau = torques_for_wrench(&robot, &Q0, &Vector6::zeros());
-    let mut ctrl =
-        TactileController::new(robot, bias, ControllerParams::named("table1").unwrap(), 1000.0).unwrap();
+    let mut ctrl = TactileController::new(
+        robot,
+        bias,
+        ControllerParams::named("table1").unwrap(),
+        1000.0,
+    )
+    .unwrap();
     let mut cmd = Command::new(6);
     let state = ctrl.step(&good_sample(0.0, &Q0, &tau), &mut cmd);
     assert_eq!(
@@ -371,8 +376,12 @@ fn realised(robot: &Robot, q: &[f64], qd: &[f64]) -> Vector6<f64> {
 #[test]
 fn commanded_twists_are_realised_by_the_joint_velocities() {
     let robot = Robot::mico();
-    let mut mapper =
-        JointVelocityMapper::new(robot.clone(), &ControllerParams::named("table1").unwrap(), 1000.0).unwrap();
+    let mut mapper = JointVelocityMapper::new(
+        robot.clone(),
+        &ControllerParams::named("table1").unwrap(),
+        1000.0,
+    )
+    .unwrap();
     let poses = [
         Q0,
         [4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233],
@@ -488,7 +497,9 @@ fn speed_drops_near_singularities() {
 #[test]
 fn mapper_rejects_bad_input_with_an_error() {
     let robot = Robot::mico();
-    let mut mapper = JointVelocityMapper::new(robot, &ControllerParams::named("table1").unwrap(), 1000.0).unwrap();
+    let mut mapper =
+        JointVelocityMapper::new(robot, &ControllerParams::named("table1").unwrap(), 1000.0)
+            .unwrap();
     let mut qd = [0.0; 6];
     let err = mapper
         .map(&Q0[..4], &Vector6::zeros(), &mut qd)

@@ -27,7 +27,14 @@ fn main() {
     let qs: Vec<[f64; 6]> = (0..64)
         .map(|k| {
             let s = k as f64 * 0.37;
-            [s.sin(), 2.5 + 0.5 * s.cos(), 1.5 + 0.3 * s.sin(), s, -s, 0.5 * s]
+            [
+                s.sin(),
+                2.5 + 0.5 * s.cos(),
+                1.5 + 0.3 * s.sin(),
+                s,
+                -s,
+                0.5 * s,
+            ]
         })
         .collect();
     let qd = [0.1, -0.2, 0.3, -0.1, 0.2, 0.05];
@@ -37,13 +44,84 @@ fn main() {
     let mut out = [0.0; 6];
     let twist = Vector6::new(0.0, 0.0, 0.0055, 0.0, 0.0, 0.01);
     let mut rows: Vec<(&str, f64)> = Vec::new();
-    rows.push(("forward (tip pose)", min_ns_per_call(|i| { black_box(robot.forward(black_box(&qs[i % 64]), &mut ws).unwrap()); })));
-    rows.push(("fk + jacobian", min_ns_per_call(|i| { black_box(robot.jacobian(black_box(&qs[i % 64]), Frame::Base, &mut ws).unwrap()[(0, 0)]); })));
-    rows.push(("gravity", min_ns_per_call(|i| { robot.gravity_torques(black_box(&qs[i % 64]), &mut ws, &mut out).unwrap(); black_box(out[1]); })));
-    rows.push(("inverse dynamics (RNEA)", min_ns_per_call(|i| { robot.inverse_dynamics(black_box(&qs[i % 64]), &qd, &qd, &mut ws, &mut out).unwrap(); black_box(out[1]); })));
-    rows.push(("wrench estimate", min_ns_per_call(|i| { black_box(robot.wrench_from_torques(black_box(&qs[i % 64]), &tau, &d, &mut ws).unwrap().hand); })));
-    rows.push(("wrench estimate + uncertainty", min_ns_per_call(|i| { black_box(robot.wrench_from_torques_with_uncertainty(black_box(&qs[i % 64]), &tau, &sigma, &d, &mut ws).unwrap().1); })));
-    rows.push(("twist -> joint velocities", min_ns_per_call(|i| { robot.joint_velocities_from_twist(black_box(&qs[i % 64]), &twist, Frame::Hand, &d, &mut ws, &mut out).unwrap(); black_box(out[0]); })));
+    rows.push((
+        "forward (tip pose)",
+        min_ns_per_call(|i| {
+            black_box(robot.forward(black_box(&qs[i % 64]), &mut ws).unwrap());
+        }),
+    ));
+    rows.push((
+        "fk + jacobian",
+        min_ns_per_call(|i| {
+            black_box(
+                robot
+                    .jacobian(black_box(&qs[i % 64]), Frame::Base, &mut ws)
+                    .unwrap()[(0, 0)],
+            );
+        }),
+    ));
+    rows.push((
+        "gravity",
+        min_ns_per_call(|i| {
+            robot
+                .gravity_torques(black_box(&qs[i % 64]), &mut ws, &mut out)
+                .unwrap();
+            black_box(out[1]);
+        }),
+    ));
+    rows.push((
+        "inverse dynamics (RNEA)",
+        min_ns_per_call(|i| {
+            robot
+                .inverse_dynamics(black_box(&qs[i % 64]), &qd, &qd, &mut ws, &mut out)
+                .unwrap();
+            black_box(out[1]);
+        }),
+    ));
+    rows.push((
+        "wrench estimate",
+        min_ns_per_call(|i| {
+            black_box(
+                robot
+                    .wrench_from_torques(black_box(&qs[i % 64]), &tau, &d, &mut ws)
+                    .unwrap()
+                    .hand,
+            );
+        }),
+    ));
+    rows.push((
+        "wrench estimate + uncertainty",
+        min_ns_per_call(|i| {
+            black_box(
+                robot
+                    .wrench_from_torques_with_uncertainty(
+                        black_box(&qs[i % 64]),
+                        &tau,
+                        &sigma,
+                        &d,
+                        &mut ws,
+                    )
+                    .unwrap()
+                    .1,
+            );
+        }),
+    ));
+    rows.push((
+        "twist -> joint velocities",
+        min_ns_per_call(|i| {
+            robot
+                .joint_velocities_from_twist(
+                    black_box(&qs[i % 64]),
+                    &twist,
+                    Frame::Hand,
+                    &d,
+                    &mut ws,
+                    &mut out,
+                )
+                .unwrap();
+            black_box(out[0]);
+        }),
+    ));
     // The peer, k 0.32, on the same URDF (collisions stripped: its urdf-rs 0.9 has no capsule).
     let mut urdf = String::new();
     let mut rest = MICO_URDF;
@@ -65,5 +143,8 @@ fn main() {
         println!("| {name} | {ns:.0} |");
     }
     println!("| k 0.32: set positions + jacobian | {k_fkj:.0} |");
-    println!("\nk / tactile-grasp for FK + Jacobian: {:.1}x", k_fkj / rows[1].1);
+    println!(
+        "\nk / tactile-grasp for FK + Jacobian: {:.1}x",
+        k_fkj / rows[1].1
+    );
 }
