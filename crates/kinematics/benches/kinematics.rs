@@ -3,7 +3,8 @@
 //!
 //! `cargo bench -p tg-kinematics --bench kinematics -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
 use nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot, MICO_URDF};
 
