@@ -4,8 +4,8 @@
 //! `cargo bench -p tg-kinematics --bench kinematics -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use std::hint::black_box;
 use nalgebra::Vector6;
+use std::hint::black_box;
 use tg_kinematics::{Damping, Frame, Robot, MICO_URDF};
 
 /// 64 configurations inside the joint limits, cycled through so the branch predictor and the
