@@ -13,8 +13,19 @@ fn main() -> ExitCode {
         eprintln!("tactile-grasp: internal error: {info}");
         eprintln!("please report this with the command you ran");
     }));
+    // Ctrl-C ends the running episode at its next control period, so the recording is finished
+    // (summary and index written) and the partial results are reported; a second Ctrl-C kills.
+    let _ = ctrlc::set_handler(|| {
+        if tactile_grasp::pipeline::stop_requested() {
+            std::process::exit(130);
+        }
+        eprintln!("tactile-grasp: interrupted, finishing the recording (Ctrl-C again to kill)");
+        tactile_grasp::pipeline::request_stop();
+    });
     let args = cli::Args::parse();
     match cli::run(args) {
+        // The files were finished, but the run did not complete.
+        Ok(()) if tactile_grasp::pipeline::stop_requested() => ExitCode::from(130),
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -7,6 +7,7 @@ use std::cell::Cell;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -23,6 +24,20 @@ use tg_sim::{
 
 use crate::policy::ControllerPolicy;
 use crate::recording::RunRecorder;
+
+/// Set by [`request_stop`] (the command line's Ctrl-C handler): running episodes end at their next
+/// control period, so their recordings are finished properly.
+static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// Asks every running episode to end at its next control period.
+pub fn request_stop() {
+    STOP_REQUESTED.store(true, Ordering::SeqCst);
+}
+
+/// Whether [`request_stop`] was called.
+pub fn stop_requested() -> bool {
+    STOP_REQUESTED.load(Ordering::SeqCst)
+}
 
 /// Everything that can stop a run, each naming what it was working on.
 #[derive(Debug, thiserror::Error)]
@@ -327,7 +342,7 @@ impl<B: BiasModel> Policy for TracingPolicy<B> {
     }
 
     fn done(&self) -> bool {
-        self.inner.done()
+        self.inner.done() || stop_requested()
     }
 }
 

@@ -168,3 +168,83 @@ fn bad_arguments_and_files_fail_cleanly() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("model.safetensors"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Ctrl-C during a recorded grasp ends the episode at the next control period and finishes the
+/// recording: it reads back complete (not truncated), and the exit status says "interrupted".
+#[test]
+fn ctrl_c_finishes_the_recording() {
+    let bin = env!("CARGO_BIN_EXE_tactile-grasp");
+    let dir = std::env::temp_dir().join(format!("tg-sigint-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("free.csv");
+    let model = dir.join("model.safetensors");
+    let ok = |args: &[&str]| {
+        let out = Command::new(bin).args(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    ok(&[
+        "collect",
+        "--quiet",
+        "--duration",
+        "20",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    ok(&[
+        "train",
+        "--quiet",
+        "--kind",
+        "model-based",
+        "--data",
+        csv.to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+    ]);
+    // Closing disabled and limits out of the way: the episode would run its full minute of
+    // simulated time (the approach timeout).
+    let params = dir.join("params.toml");
+    let mut p = tg_controller::ControllerParams::default();
+    p.closing.rule = tg_controller::ClosingRule::Disabled;
+    p.safety.force_limit = 1e6;
+    p.safety.torque_limit = 1e6;
+    let text = p.to_toml_string();
+    std::fs::write(&params, text).unwrap();
+    let out_dir = dir.join("run");
+    let mut child = Command::new(bin)
+        .args(["grasp", "--quiet", "--max-time", "600", "--object"])
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/data/objects/soda_can_heavy.toml"
+        ))
+        .arg("--model")
+        .arg(&model)
+        .arg("--params")
+        .arg(&params)
+        .arg("--out")
+        .arg(&out_dir)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "interrupted runs exit with 130");
+    let recording = tg_recorder::read_recording(out_dir.join("run.mcap")).unwrap();
+    assert!(
+        recording.truncated.is_none(),
+        "the recording was finished: {:?}",
+        recording.truncated
+    );
+    assert!(recording
+        .topic("/joint_states")
+        .is_some_and(|t| t.columns.len() > 100));
+    let _ = std::fs::remove_dir_all(&dir);
+}
