@@ -382,7 +382,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
         setup.sim.control_rate_hz as f64,
     )?;
     let recorder = match record {
-        Some(path) => Some(RunRecorder::create(path, &sim, setup, run_info)?),
+        Some(path) => Some(RunRecorder::create(path, setup, run_info)?),
         None => None,
     };
     let truth = Rc::new(Cell::new(*sim.ground_truth()));

@@ -5,13 +5,14 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, UnitQuaternion};
 use tg_controller::{Command, ControllerState};
+use tg_kinematics::Shape as KinShape;
 use tg_kinematics::{Robot, Workspace};
 use tg_recorder::{
     secs_to_ns, ControllerStateSample, FramePoses, GraspEvent, GraspEventKind, JointStatesSample,
     JointTorquesSample, JointVector, Pose, Recorder, RecordingStats, SceneEntity, Shape, Tick,
     WrenchSample,
 };
-use tg_sim::{EpisodeReport, GroundTruth, ObjectShape, Observation, Sim};
+use tg_sim::{EpisodeReport, GroundTruth, Observation};
 
 use crate::pipeline::{GraspSetup, PipelineError};
 
@@ -36,13 +37,12 @@ fn pose(iso: &Isometry3<f64>) -> Pose {
 }
 
 impl RunRecorder {
-    /// Creates the recording with the scene of `sim` and the run's metadata.
+    /// Creates the recording with the scene of `setup` and the run's metadata.
     ///
     /// # Errors
     /// The file cannot be created.
     pub fn create(
         path: &Path,
-        sim: &Sim,
         setup: &GraspSetup,
         run_info: &[(String, String)],
     ) -> Result<Self, PipelineError> {
@@ -69,48 +69,21 @@ impl RunRecorder {
             });
         let object = &setup.object;
         let color = [0.8, 0.1, 0.1, 1.0];
-        let shapes = match object.shape {
-            ObjectShape::Cylinder { radius, height } => {
-                vec![Shape::cylinder(
-                    Pose::from_translation([0.0, 0.0, height / 2.0]),
-                    radius,
-                    height,
-                    color,
-                )]
-            }
-            ObjectShape::Box { size } => vec![Shape::cube(
-                Pose::from_translation([0.0, 0.0, size[2] / 2.0]),
-                size,
-                color,
-            )],
-            ObjectShape::Sphere { radius } => vec![Shape::sphere(
-                Pose::from_translation([0.0, 0.0, radius]),
-                radius,
-                color,
-            )],
-            ObjectShape::Bottle {
-                radius,
-                height,
-                neck_radius,
-                neck_height,
-            } => {
-                let body = height - neck_height;
-                vec![
-                    Shape::cylinder(
-                        Pose::from_translation([0.0, 0.0, body / 2.0]),
-                        radius,
-                        body,
-                        color,
-                    ),
-                    Shape::cylinder(
-                        Pose::from_translation([0.0, 0.0, body + neck_height / 2.0]),
-                        neck_radius,
-                        neck_height,
-                        color,
-                    ),
-                ]
-            }
-        };
+        // The same primitives the simulation collides with.
+        let shapes = tg_sim::object_parts(&object.shape)
+            .iter()
+            .filter_map(|(at, part)| {
+                let p = pose(at);
+                match *part {
+                    KinShape::Box { size } => Some(Shape::cube(p, size.into(), color)),
+                    KinShape::Cylinder { radius, length } => {
+                        Some(Shape::cylinder(p, radius, length, color))
+                    }
+                    KinShape::Sphere { radius } => Some(Shape::sphere(p, radius, color)),
+                    _ => None,
+                }
+            })
+            .collect();
         builder = builder.scene_entity(SceneEntity {
             id: object.name.clone(),
             frame_id: OBJECT_FRAME.into(),
@@ -129,7 +102,6 @@ impl RunRecorder {
         for (k, v) in run_info {
             builder = builder.run_info(k.clone(), v.clone());
         }
-        let _ = sim;
         let ws = robot.workspace();
         Ok(RunRecorder {
             recorder: builder.create(path)?,

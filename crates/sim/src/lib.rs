@@ -52,7 +52,7 @@ pub use object::{
     Approach, ApproachDirection, Backstop, Category, Friction, ObjectSet, ObjectShape, ObjectSpec,
     Placement, Range, SetEntry, StartSample, DEFAULT_PLACEMENT,
 };
-pub use scene::{StartState, MIN_CLEARANCE, TABLE_TOP};
+pub use scene::{object_parts, StartState, MIN_CLEARANCE, TABLE_TOP};
 pub use scripted::ScriptedGrasp;
 pub use sim::{
     ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, PHYSICS_DT,

@@ -312,8 +312,9 @@ pub(crate) fn insert_object(
     h
 }
 
-/// The primitives of an object, in its frame (bottom centre, z up).
-fn object_parts(shape: &ObjectShape) -> Vec<(Isometry3<f64>, tg_kinematics::Shape)> {
+/// The primitive shapes an object is made of, each with its pose in the object's frame (bottom
+/// centre, z up): what the simulation collides with, and what a viewer should draw.
+pub fn object_parts(shape: &ObjectShape) -> Vec<(Isometry3<f64>, tg_kinematics::Shape)> {
     use tg_kinematics::Shape;
     let at = |z: f64| Isometry3::translation(0.0, 0.0, z);
     match shape {
