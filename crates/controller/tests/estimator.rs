@@ -9,7 +9,8 @@ use tg_kinematics::{Frame, Robot};
 
 fn estimator(low_pass_hz: f64, rate: f64) -> TactileEstimator<GravityBias> {
     let robot = Robot::mico();
-    let mut p = ControllerParams::default();
+    // The paper's thresholds (0.1 N, 0.005 N m) and no tare.
+    let mut p = ControllerParams::named("table1").unwrap();
     p.estimator.low_pass_hz = low_pass_hz;
     p.estimator.tare_time = 0.0;
     TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, rate).unwrap()

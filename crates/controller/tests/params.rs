@@ -77,7 +77,7 @@ fn unknown_missing_and_mistyped_fields_are_named() {
     assert!(s.contains("alpha_zv"), "{s}");
     let s = parse_err(&text.replace("beta_wz = 0.025", ""));
     assert!(s.contains("beta_wz"), "{s}");
-    let s = parse_err(&text.replace("force_limit = 15.0", "force_limit = \"high\""));
+    let s = parse_err(&text.replace("force_limit = 40.0", "force_limit = \"high\""));
     assert!(s.contains("force_limit"), "{s}");
     let s = parse_err(&text.replace("rule = \"latched\"", "rule = \"sometimes\""));
     assert!(s.contains("sometimes") && s.contains("latched"), "{s}");
