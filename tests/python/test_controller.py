@@ -78,7 +78,8 @@ def test_static_contact_reads_as_the_reaction_wrench(arm: tg.Arm, home: np.ndarr
     # wrench ON the hand. A gravity-exact bias model leaves F_hand.
     data = _gravity_data(arm)
     bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], block_len=200)
-    ctrl = tg.TactileController(bias, tg.ControllerParams().replace(RAW), rate_hz=1000.0)
+    # The paper's parameter set: no tare (the default tares the first 0.2 s of free space).
+    ctrl = tg.TactileController(bias, tg.ControllerParams.named("table1").replace(RAW), rate_hz=1000.0)
     f_hand = np.array([0.4, -0.3, -2.5, 0.02, -0.01, -0.0625])
     tau_s = arm.gravity_torques(home) - _hand_jacobian(arm, home).T @ f_hand
     ctrl.step(home, np.zeros(6), tau_s)
@@ -117,7 +118,8 @@ def test_approach_command_realises_the_twist(arm: tg.Arm, home: np.ndarray) -> N
 
 
 def test_contact_latches_and_fingers_close(arm: tg.Arm, home: np.ndarray) -> None:
-    ctrl = tg.TactileController(tg.BiasModel.none(), rate_hz=100.0)
+    # The paper's parameter set: contact latches at 0.1 N, no tare.
+    ctrl = tg.TactileController(tg.BiasModel.none(), "table1", rate_hz=100.0)
     # Pushing along hand +z into an object: reaction f_z < 0.
     tau_s = -_hand_jacobian(arm, home).T @ np.array([0.0, 0.0, -2.0, 0.0, 0.0, 0.0])
     for _ in range(20):
