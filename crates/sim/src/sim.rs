@@ -23,6 +23,9 @@ use crate::scene::{
 };
 use crate::EpisodeMetrics;
 
+#[cfg(test)]
+mod patch_check;
+
 /// Physics time step, s (1 kHz).
 pub const PHYSICS_DT: f64 = 1e-3;
 
@@ -46,6 +49,11 @@ pub struct SimConfig {
     /// Contact stiffness as a natural frequency, Hz (rapier's default is 30; 300 keeps the
     /// penetration well under a millimetre).
     pub contact_frequency_hz: f64,
+    /// Distance below which two shapes get contact constraints before they touch, m. Rapier's
+    /// default (2 cm) is sized for game scenes; here the fastest surface moves about 0.1 mm per
+    /// 1 ms step, and at 2 cm every link near the can or a neighbouring link carries idle
+    /// speculative contacts that cost solver rows (a third of a free-motion step).
+    pub prediction_distance: f64,
     /// Arm and gripper drives.
     pub drive: DriveConfig,
     /// Torque sensor bias model.
@@ -59,6 +67,7 @@ impl Default for SimConfig {
             solver_iterations: 1,
             pgs_iterations: 4,
             contact_frequency_hz: 300.0,
+            prediction_distance: 1e-3,
             drive: DriveConfig::default(),
             bias: SensorBias::default(),
         }
@@ -102,6 +111,12 @@ impl SimConfig {
             return Err(SimError::InvalidConfig {
                 setting: "contact_frequency_hz",
                 message: format!("{} must be > 0", self.contact_frequency_hz),
+            });
+        }
+        if !(self.prediction_distance > 0.0 && self.prediction_distance <= 0.1) {
+            return Err(SimError::InvalidConfig {
+                setting: "prediction_distance",
+                message: format!("{} m must be in (0, 0.1]", self.prediction_distance),
             });
         }
         self.drive.validate()?;
@@ -1017,6 +1032,8 @@ fn integration_parameters(config: &SimConfig) -> IntegrationParameters {
     };
     ip.dt = PHYSICS_DT as f32;
     ip.num_internal_pgs_iterations = config.pgs_iterations;
+    // `length_unit` stays 1 (metres), so the normalised distance is in metres.
+    ip.normalized_prediction_distance = config.prediction_distance as f32;
     let defaults = SpringCoefficients::<f32>::contact_defaults();
     ip.contact_softness =
         SpringCoefficients::new(config.contact_frequency_hz as f32, defaults.damping_ratio);
