@@ -4,6 +4,7 @@
 //!
 //! ```text
 //! cargo run --release -p tg-sim --example realtime [-- --episodes 3 --batch 22 --scene scene.json]
+//! (also --iters N, --pgs N, --prediction METRES to try other solver settings)
 //! ```
 //!
 //! `--scene FILE` writes the start configuration and the object pose of the measured grasp as
@@ -76,9 +77,12 @@ fn main() {
     if let Some(p) = pgs {
         config.pgs_iterations = p;
     }
+    if let Some(d) = arg("--prediction").map(|v| v.parse().unwrap()) {
+        config.prediction_distance = d;
+    }
     println!(
-        "settings: physics 1 kHz, solver_iterations {}, pgs_iterations {}, contact {} Hz",
-        config.solver_iterations, config.pgs_iterations, config.contact_frequency_hz
+        "settings: physics 1 kHz, solver_iterations {}, pgs_iterations {}, contact {} Hz, prediction distance {} m",
+        config.solver_iterations, config.pgs_iterations, config.contact_frequency_hz, config.prediction_distance
     );
     let can = ObjectSpec::from_file(data("soda_can_heavy.toml")).unwrap();
 
