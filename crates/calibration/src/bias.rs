@@ -22,6 +22,22 @@ pub trait BiasModel: Send + std::fmt::Debug {
     /// A short stable name of the model kind ("none", "model-based", "paper-mlp", "full-state-mlp").
     fn kind_name(&self) -> &'static str;
 
+    /// [`BiasModel::predict`] and, per joint, the predictive standard deviation (N m) of the
+    /// calibrated residual at this `(q, qd)`: what the estimator propagates into the hand wrench
+    /// and the contact detector's evidence threshold grows with. Models without a per-input
+    /// uncertainty return their [`BiasModel::residual_std`] (the default); an ensemble adds its
+    /// members' spread, so it reports a larger sigma where it extrapolates. Must not allocate.
+    fn predict_with_std(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_bias: &mut [f64],
+        tau_std: &mut [f64],
+    ) {
+        self.predict(q, qd, tau_bias);
+        tau_std.copy_from_slice(self.residual_std());
+    }
+
     /// [`BiasModel::predict`] with the caller's checks done here: `q` and `qd` must have
     /// [`BiasModel::dof`] finite values and `tau_bias` that length. For callers outside the
     /// control loop (Python, tools); the loop validates its inputs once and calls `predict`.

@@ -625,6 +625,22 @@ impl BiasModel for AnyBiasModel {
         }
     }
 
+    #[inline]
+    fn predict_with_std(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_bias: &mut [f64],
+        tau_std: &mut [f64],
+    ) {
+        match self {
+            AnyBiasModel::None(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
+            AnyBiasModel::ModelBased(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
+            AnyBiasModel::PaperMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
+            AnyBiasModel::FullStateMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
+        }
+    }
+
     fn residual_std(&self) -> &[f64] {
         match self {
             AnyBiasModel::None(m) => m.residual_std(),
