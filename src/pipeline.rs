@@ -15,13 +15,16 @@ use tg_calibration::{
     evaluate, train, AnyBiasModel, BiasKind, BiasModel, EpochReport, Evaluation, FreeMotionDataset,
     TrainConfig, TrainReport,
 };
-use tg_controller::{ControllerParams, TactileController, ZRotationLaw};
+use tg_controller::{
+    ClosingRule, ControllerParams, ControllerState, TactileController, ZRotationLaw,
+};
 use tg_kinematics::Robot;
 use tg_sim::{
     collect_free_motion, run_episode_with, EpisodeReport, ExcitationPlan, FreeMotionLog,
     GroundTruth, JointCommand, ObjectSpec, Observation, Policy, Sim, SimConfig,
 };
 
+use crate::oracle::Calibration;
 use crate::policy::ControllerPolicy;
 use crate::recording::RunRecorder;
 
@@ -213,6 +216,8 @@ pub struct GraspTrace {
     pub object_rise: Vec<f64>,
     /// Manipulability of the arm.
     pub manipulability: Vec<f64>,
+    /// Whether any robot link touched the object at the end of the period (the truth).
+    pub contact_true: Vec<bool>,
 }
 
 impl GraspTrace {
@@ -269,9 +274,30 @@ impl GraspTrace {
         ))
     }
 
-    /// RMS of |f_estimated - f_true| (force part, N) from the first contact to the end.
+    /// The mean of `rows` over the samples with `start <= t <= end`; `None` if there are none.
+    pub fn mean_between(&self, rows: &[[f64; 6]], start: f64, end: f64) -> Option<[f64; 6]> {
+        let i0 = self.index_at(start);
+        let i1 = self.t.partition_point(|x| *x <= end).min(rows.len());
+        if i0 >= i1 {
+            return None;
+        }
+        let mut m = [0.0; 6];
+        for r in &rows[i0..i1] {
+            for k in 0..6 {
+                m[k] += r[k];
+            }
+        }
+        Some(m.map(|v| v / (i1 - i0) as f64))
+    }
+
+    /// RMS of |f_estimated - f_true| (force part, N) from the detected contact to the end.
     pub fn force_estimate_rms(&self) -> Option<f64> {
-        let i0 = self.index_at(self.contact_time()?);
+        self.force_estimate_rms_since(self.contact_time())
+    }
+
+    /// RMS of |f_estimated - f_true| (force part, N) from `start` to the end.
+    pub fn force_estimate_rms_since(&self, start: Option<f64>) -> Option<f64> {
+        let i0 = self.index_at(start?);
         let n = self.t.len() - i0;
         if n == 0 {
             return None;
@@ -298,6 +324,126 @@ pub struct GraspRun {
     pub final_status: String,
     /// Recording statistics, when recorded.
     pub recording: Option<tg_recorder::RecordingStats>,
+    /// What the controller felt and did, graded against the simulation's truth.
+    pub outcome: GraspOutcome,
+}
+
+/// A detected contact counts as false when it comes more than this before the true first
+/// contact (or with no true contact at all), s: two 100 Hz periods, so a detection in the
+/// period of the touch is never false.
+pub const FALSE_CONTACT_TOLERANCE: f64 = 0.02;
+
+/// The fingers closed "on air" when no robot link touched the object during this long before
+/// the finger target started to grow, s (a bounce off the object is not air).
+pub const CLOSING_ON_AIR_WINDOW: f64 = 0.05;
+
+/// One episode graded against the truth: contact detection, closing, the regulation and the
+/// weighing. Times are seconds since the reset.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct GraspOutcome {
+    /// The simulation's verdict: lifted 5 cm and held 2 s.
+    pub success: bool,
+    /// `success`, and the contact was real and the fingers closed on the object: the
+    /// headline. A success that began with a false contact is luck, not touch.
+    pub tactile_success: bool,
+    /// First robot-object contact in the simulation.
+    pub true_contact_time_s: Option<f64>,
+    /// The controller's contact detection.
+    pub detected_contact_time_s: Option<f64>,
+    /// detected - true, when both happened and the detection is not false.
+    pub detection_latency_s: Option<f64>,
+    /// Detected while nothing touched: more than [`FALSE_CONTACT_TOLERANCE`] before the true
+    /// contact, or with no true contact at all.
+    pub false_contact: bool,
+    /// When the finger target started to grow.
+    pub closing_time_s: Option<f64>,
+    /// closing - detected contact.
+    pub closing_after_contact_s: Option<f64>,
+    /// The fingers started closing with no robot-object contact in the last
+    /// [`CLOSING_ON_AIR_WINDOW`].
+    pub closing_on_air: bool,
+    /// The regulated rule's settled window `[start, end]` that released the fingers.
+    pub settled_window_s: Option<[f64; 2]>,
+    /// The regulated rule closed on its timeout.
+    pub regulation_timed_out: bool,
+    /// Mean estimated hand wrench over the window before closing (the settled window, or the
+    /// last second before closing and after contact for the other rules), hand frame.
+    pub window_estimated: Option<[f64; 6]>,
+    /// Mean true contact wrench on the hand over the same window.
+    pub window_true: Option<[f64; 6]>,
+    /// RMS |f_estimated - f_true| from the true contact on, N.
+    pub force_estimate_rms_n: Option<f64>,
+    /// The controller's estimate of the held object's mass, kg.
+    pub mass_estimate_kg: Option<f64>,
+    /// The object's true mass, kg.
+    pub mass_true_kg: Option<f64>,
+}
+
+impl GraspOutcome {
+    /// Grades an episode: its report, its trace and the controller's last state.
+    pub fn grade(
+        report: &EpisodeReport,
+        trace: &GraspTrace,
+        state: &ControllerState,
+        mass_true_kg: Option<f64>,
+    ) -> Self {
+        let truth = report.metrics.time_to_first_contact;
+        let detected = state.t_contact;
+        let false_contact = match (detected, truth) {
+            (Some(d), Some(t)) => d < t - FALSE_CONTACT_TOLERANCE,
+            (Some(_), None) => true,
+            (None, _) => false,
+        };
+        let detection_latency_s = match (detected, truth) {
+            (Some(d), Some(t)) if !false_contact => Some(d - t),
+            _ => None,
+        };
+        let closing = state.t_closing;
+        let closing_on_air = closing.is_some_and(|tc| {
+            let (i0, i1) = (
+                trace.index_at(tc - CLOSING_ON_AIR_WINDOW),
+                (trace.index_at(tc) + 1).min(trace.t.len()),
+            );
+            !trace.contact_true[i0.min(i1)..i1].iter().any(|c| *c)
+        });
+        let window = match state.settled_window {
+            Some((a, b)) => Some((a, b)),
+            None => trace.regulation_window(1.0).map(|(a, b, _, _)| (a, b)),
+        };
+        let (window_estimated, window_true) = match window {
+            Some((a, b)) => (
+                trace.mean_between(&trace.wrench_estimated, a, b),
+                trace.mean_between(&trace.wrench_true, a, b),
+            ),
+            None => (None, None),
+        };
+        let success = report.metrics.success;
+        GraspOutcome {
+            success,
+            tactile_success: success && !false_contact && !closing_on_air,
+            true_contact_time_s: truth,
+            detected_contact_time_s: detected,
+            detection_latency_s,
+            false_contact,
+            closing_time_s: closing,
+            closing_after_contact_s: closing.zip(detected).map(|(c, d)| c - d),
+            closing_on_air,
+            settled_window_s: state.settled_window.map(|(a, b)| [a, b]),
+            regulation_timed_out: state.regulation_timed_out,
+            window_estimated,
+            window_true,
+            force_estimate_rms_n: trace.force_estimate_rms_since(truth),
+            mass_estimate_kg: state.mass_estimate,
+            mass_true_kg,
+        }
+    }
+
+    /// |estimated - true| mass, g.
+    pub fn mass_error_g(&self) -> Option<f64> {
+        self.mass_estimate_kg
+            .zip(self.mass_true_kg)
+            .map(|(e, t)| 1000.0 * (e - t).abs())
+    }
 }
 
 /// Wraps the controller policy to trace every tick and hand it to the recorder. The ground
@@ -332,6 +478,7 @@ impl<B: BiasModel> Policy for TracingPolicy<B> {
         );
         t.manipulability
             .push(state.wrench.conditioning.manipulability);
+        t.contact_true.push(truth.contacts.robot_object);
         if let Some(rec) = self.recorder.as_mut() {
             if let Err(e) = rec.record(obs, &truth, state, self.inner.command()) {
                 // Keep the episode running; the error is reported at the end.
@@ -405,6 +552,12 @@ pub fn grasp_with_run_info<B: BiasModel>(
         return Err(e);
     }
     let final_status = policy.inner.state().status.to_string();
+    let outcome = GraspOutcome::grade(
+        &report,
+        &policy.trace,
+        policy.inner.state(),
+        Some(setup.object.mass),
+    );
     let recording = match policy.recorder.take() {
         Some(mut rec) => {
             rec.event_final(&report, &final_status)?;
@@ -417,16 +570,138 @@ pub fn grasp_with_run_info<B: BiasModel>(
         trace: policy.trace,
         final_status,
         recording,
+        outcome,
     })
 }
 
-/// One benchmark cell: a calibration model, a z-rotation law and a control rate over every
-/// episode of an object set.
+/// The conditions a grasp starts under. A real arm does not start 3 cm from the object with a
+/// fresh tare: it comes from a pre-grasp pose, its tare ages, and the paper uses none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Condition {
+    /// The scene's own start (palm 2.5-3.5 cm from the object for most scenes) with the
+    /// parameters' tare of the free-space wrench there.
+    Near,
+    /// The paper's setup: the same start, no tare (`estimator.tare_time = 0`).
+    NoTare,
+    /// From a pre-grasp pose [`FAR_EXTRA_GAP`] farther out, tared there before the arm moves:
+    /// the tare ages over a ~20 s approach (the arm's configuration changes, the sensors
+    /// drift).
+    Far,
+}
+
+/// How much farther out the [`Condition::Far`] approach starts, m.
+pub const FAR_EXTRA_GAP: f64 = 0.09;
+
+impl Condition {
+    /// Every condition, in the tables' order.
+    pub const ALL: [Condition; 3] = [Condition::Near, Condition::NoTare, Condition::Far];
+
+    /// The stable name: "near", "no-tare", "far".
+    pub fn name(self) -> &'static str {
+        match self {
+            Condition::Near => "near",
+            Condition::NoTare => "no-tare",
+            Condition::Far => "far",
+        }
+    }
+
+    /// The scene and parameters of this condition, from the scene's own.
+    pub fn apply(self, object: &mut ObjectSpec, params: &mut ControllerParams) {
+        match self {
+            Condition::Near => {}
+            Condition::NoTare => params.estimator.tare_time = 0.0,
+            Condition::Far => {
+                object.approach.gap.lo += FAR_EXTRA_GAP;
+                object.approach.gap.hi += FAR_EXTRA_GAP;
+            }
+        }
+    }
+}
+
+impl std::str::FromStr for Condition {
+    type Err = PipelineError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Condition::ALL
+            .into_iter()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| {
+                PipelineError::Invalid(format!("unknown condition '{s}' (near, no-tare, far)"))
+            })
+    }
+}
+
+/// One benchmark configuration to play over the set.
+#[derive(Debug, Clone)]
+pub struct BenchCell {
+    /// The calibration.
+    pub calibration: Calibration,
+    /// z-rotation law.
+    pub z_law: ZRotationLaw,
+    /// Control rate, Hz.
+    pub rate_hz: u32,
+    /// Closing rule.
+    pub rule: ClosingRule,
+    /// Start condition.
+    pub condition: Condition,
+}
+
+impl BenchCell {
+    /// "calibration / rule / condition / z law / rate".
+    pub fn label(&self) -> String {
+        format!(
+            "{} / {} / {} / {} / {} Hz",
+            self.calibration.name(),
+            rule_name(self.rule),
+            self.condition.name(),
+            z_law_name(self.z_law),
+            self.rate_hz
+        )
+    }
+}
+
+/// The closing rule's name as in the parameter files.
+pub fn rule_name(rule: ClosingRule) -> &'static str {
+    match rule {
+        ClosingRule::Latched => "latched",
+        ClosingRule::Regulated => "regulated",
+        ClosingRule::Convergence => "convergence",
+        ClosingRule::Disabled => "disabled",
+    }
+}
+
+/// The z-rotation law's name as in the parameter files.
+pub fn z_law_name(law: ZRotationLaw) -> &'static str {
+    match law {
+        ZRotationLaw::Corrected => "corrected",
+        ZRotationLaw::Published => "published",
+    }
+}
+
+/// One benchmark episode: which cell, which scene and seed, and its graded outcome.
 #[derive(Debug, Clone, Serialize)]
-pub struct BenchRow {
+pub struct BenchEpisode {
+    /// Index of the cell in the `cells` argument.
+    pub cell: usize,
     /// Object scene.
     pub object: String,
     /// "attainable" or "hard".
+    pub category: String,
+    /// Episode seed.
+    pub seed: u64,
+    /// The controller's final status.
+    pub final_status: String,
+    /// The graded outcome.
+    pub outcome: GraspOutcome,
+}
+
+/// The aggregate of a group of benchmark episodes.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    /// Object scene ("all" for a summary over scenes).
+    pub object: String,
+    /// "attainable", "hard" or "all".
     pub category: String,
     /// Calibration kind.
     pub calibration: String,
@@ -434,37 +709,117 @@ pub struct BenchRow {
     pub z_law: String,
     /// Control rate, Hz.
     pub rate_hz: u32,
+    /// Closing rule.
+    pub rule: String,
+    /// Start condition.
+    pub condition: String,
     /// Episodes played.
     pub trials: usize,
-    /// Successful grasps (lifted and held).
+    /// Lifted and held (the simulation's verdict).
     pub successes: usize,
-    /// Mean time to first contact over the episodes that touched, s.
-    pub mean_contact_time_s: Option<f64>,
-    /// Mean time to grasp over the successes, s.
-    pub mean_grasp_time_s: Option<f64>,
-    /// Mean RMS |f_est - f_true| after contact, N.
-    #[serde(rename = "mean_estimate_error_N")]
-    pub mean_estimate_error_n: Option<f64>,
-    /// Mean |f_z - (-1/alpha_vz)| of the estimated force in the regulation window, N.
-    #[serde(rename = "mean_setpoint_error_N")]
-    pub mean_setpoint_error_n: Option<f64>,
+    /// Successes that began with a real contact and closed on the object: the headline.
+    pub tactile_successes: usize,
+    /// Contacts detected before anything touched.
+    pub false_contacts: usize,
+    /// Fingers that started closing with nothing touching.
+    pub closings_on_air: usize,
     /// Episodes that ended in a controller fault.
     pub faults: usize,
+    /// Median detection latency over the real detections, s.
+    pub median_latency_s: Option<f64>,
+    /// Median true first-contact time, s.
+    pub median_true_contact_s: Option<f64>,
+    /// Median closing time after the detected contact, s.
+    pub median_closing_after_contact_s: Option<f64>,
+    /// Episodes whose regulated rule found a settled window.
+    pub settled: usize,
+    /// Episodes whose regulated rule closed on its timeout.
+    pub timed_out: usize,
+    /// Episodes whose window f_z (estimated) is within 5 % of the set force.
+    pub fz_estimated_within_5pct: usize,
+    /// Episodes whose window f_z (true) is within 10 % of the set force.
+    pub fz_true_within_10pct: usize,
+    /// Median window f_z, estimated and true, N.
+    pub median_window_fz: Option<[f64; 2]>,
+    /// Median window |f_x, f_y|, estimated and true, N.
+    pub median_window_lateral: Option<[f64; 2]>,
+    /// Median window |tau_x, tau_y|, estimated and true, N m.
+    pub median_window_tilt: Option<[f64; 2]>,
+    /// Median RMS |f_est - f_true| after the true contact, N.
+    #[serde(rename = "median_estimate_error_N")]
+    pub median_estimate_error_n: Option<f64>,
+    /// Median |mass estimate - true mass| over the lifted episodes, g.
+    pub median_mass_error_g: Option<f64>,
 }
 
-/// One benchmark configuration to play over the set.
-#[derive(Debug, Clone)]
-pub struct BenchCell {
-    /// The calibration model.
-    pub model: AnyBiasModel,
-    /// z-rotation law.
-    pub z_law: ZRotationLaw,
-    /// Control rate, Hz.
-    pub rate_hz: u32,
+/// The median of `v` (`None` when empty).
+pub fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
 }
 
-/// Plays every episode of `episodes` for every cell, in parallel on all cores, and aggregates
-/// per (object, cell). `on_done` is called after each episode (progress bars).
+impl BenchRow {
+    /// Aggregates `episodes` (all of one cell) under the given object and category labels.
+    pub fn aggregate(
+        cell: &BenchCell,
+        object: &str,
+        category: &str,
+        episodes: &[&BenchEpisode],
+        set_force: f64,
+    ) -> Self {
+        let o = |f: &dyn Fn(&GraspOutcome) -> Option<f64>| {
+            median(episodes.iter().filter_map(|e| f(&e.outcome)).collect())
+        };
+        let count = |f: &dyn Fn(&BenchEpisode) -> bool| episodes.iter().filter(|e| f(e)).count();
+        let pair = |f: &dyn Fn(&[f64; 6]) -> f64| -> Option<[f64; 2]> {
+            let est = o(&|g| g.window_estimated.as_ref().map(f))?;
+            let tru = o(&|g| g.window_true.as_ref().map(f))?;
+            Some([est, tru])
+        };
+        let within = |w: &Option<[f64; 6]>, tol: f64| {
+            w.is_some_and(|w| (w[2] - set_force).abs() <= tol * set_force.abs())
+        };
+        BenchRow {
+            object: object.to_string(),
+            category: category.to_string(),
+            calibration: cell.calibration.name().to_string(),
+            z_law: z_law_name(cell.z_law).to_string(),
+            rate_hz: cell.rate_hz,
+            rule: rule_name(cell.rule).to_string(),
+            condition: cell.condition.name().to_string(),
+            trials: episodes.len(),
+            successes: count(&|e| e.outcome.success),
+            tactile_successes: count(&|e| e.outcome.tactile_success),
+            false_contacts: count(&|e| e.outcome.false_contact),
+            closings_on_air: count(&|e| e.outcome.closing_on_air),
+            faults: count(&|e| e.final_status.starts_with("fault")),
+            median_latency_s: o(&|g| g.detection_latency_s),
+            median_true_contact_s: o(&|g| g.true_contact_time_s),
+            median_closing_after_contact_s: o(&|g| g.closing_after_contact_s),
+            settled: count(&|e| e.outcome.settled_window_s.is_some()),
+            timed_out: count(&|e| e.outcome.regulation_timed_out),
+            fz_estimated_within_5pct: count(&|e| within(&e.outcome.window_estimated, 0.05)),
+            fz_true_within_10pct: count(&|e| within(&e.outcome.window_true, 0.10)),
+            median_window_fz: pair(&|w| w[2]),
+            median_window_lateral: pair(&|w| w[0].hypot(w[1])),
+            median_window_tilt: pair(&|w| w[3].hypot(w[4])),
+            median_estimate_error_n: o(&|g| g.force_estimate_rms_n),
+            median_mass_error_g: o(&|g| if g.success { g.mass_error_g() } else { None }),
+        }
+    }
+}
+
+/// Plays every episode of `episodes` for every cell, in parallel on all cores. `on_done` is
+/// called after each episode (progress bars). Returns every episode's graded outcome, in
+/// (cell, episode) order.
 ///
 /// # Errors
 /// The first simulation or controller error.
@@ -475,19 +830,25 @@ pub fn bench(
     base_params: &ControllerParams,
     max_time: f64,
     on_done: &(dyn Fn() + Sync),
-) -> Result<Vec<BenchRow>, PipelineError> {
+) -> Result<Vec<BenchEpisode>, PipelineError> {
     let jobs: Vec<(usize, usize)> = (0..cells.len())
         .flat_map(|c| (0..episodes.len()).map(move |e| (c, e)))
         .collect();
-    let results: Vec<Result<(usize, usize, GraspRun), PipelineError>> = jobs
+    let results: Vec<Result<BenchEpisode, PipelineError>> = jobs
         .par_iter()
         .map(|&(c, e)| {
+            if stop_requested() {
+                return Err(PipelineError::Invalid("interrupted".into()));
+            }
             let cell = &cells[c];
             let (object, seed) = episodes[e];
             let mut params = base_params.clone();
             params.laws.z_rotation = cell.z_law;
+            params.closing.rule = cell.rule;
+            let mut object = object.clone();
+            cell.condition.apply(&mut object, &mut params);
             let setup = GraspSetup {
-                object: object.clone(),
+                object,
                 seed,
                 sim: SimConfig {
                     control_rate_hz: cell.rate_hz,
@@ -496,74 +857,42 @@ pub fn bench(
                 params,
                 max_time,
             };
-            let run = grasp(&setup, cell.model.clone(), None)?;
+            let run = grasp(&setup, cell.calibration.clone(), None)?;
             on_done();
-            Ok((c, e, run))
+            Ok(BenchEpisode {
+                cell: c,
+                object: setup.object.name.clone(),
+                category: format!("{:?}", setup.object.category).to_lowercase(),
+                seed,
+                final_status: run.final_status,
+                outcome: run.outcome,
+            })
         })
         .collect();
-    let mut runs = Vec::with_capacity(results.len());
-    for r in results {
-        runs.push(r?);
-    }
-    let setpoint = -1.0 / base_params.laws.alpha_vz;
+    results.into_iter().collect()
+}
+
+/// Aggregates benchmark episodes per (cell, object), in cell order and then object order.
+pub fn bench_rows(
+    cells: &[BenchCell],
+    episodes: &[BenchEpisode],
+    set_force: f64,
+) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     for (c, cell) in cells.iter().enumerate() {
-        let mut objects: Vec<&str> = episodes.iter().map(|(o, _)| o.name.as_str()).collect();
-        objects.dedup();
-        for name in objects {
-            let group: Vec<&GraspRun> = runs
+        let mut objects: Vec<(&str, &str)> = Vec::new();
+        for e in episodes.iter().filter(|e| e.cell == c) {
+            if !objects.iter().any(|(o, _)| *o == e.object) {
+                objects.push((&e.object, &e.category));
+            }
+        }
+        for (object, category) in objects {
+            let group: Vec<&BenchEpisode> = episodes
                 .iter()
-                .filter(|(rc, e, _)| *rc == c && episodes[*e].0.name == name)
-                .map(|(_, _, run)| run)
+                .filter(|e| e.cell == c && e.object == object)
                 .collect();
-            let spec = episodes
-                .iter()
-                .find(|(o, _)| o.name == name)
-                .map(|(o, _)| *o);
-            let mean =
-                |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
-            rows.push(BenchRow {
-                object: name.to_string(),
-                category: spec.map_or(String::new(), |s| {
-                    format!("{:?}", s.category).to_lowercase()
-                }),
-                calibration: cell.model.kind().name().to_string(),
-                z_law: format!("{:?}", cell.z_law).to_lowercase(),
-                rate_hz: cell.rate_hz,
-                trials: group.len(),
-                successes: group.iter().filter(|r| r.report.metrics.success).count(),
-                mean_contact_time_s: mean(
-                    group
-                        .iter()
-                        .filter_map(|r| r.report.metrics.time_to_first_contact)
-                        .collect(),
-                ),
-                mean_grasp_time_s: mean(
-                    group
-                        .iter()
-                        .filter(|r| r.report.metrics.success)
-                        .filter_map(|r| r.report.metrics.time_to_grasp)
-                        .collect(),
-                ),
-                mean_estimate_error_n: mean(
-                    group
-                        .iter()
-                        .filter_map(|r| r.trace.force_estimate_rms())
-                        .collect(),
-                ),
-                mean_setpoint_error_n: mean(
-                    group
-                        .iter()
-                        .filter_map(|r| r.trace.regulation_window(1.0))
-                        .map(|(_, _, est, _)| (est[2] - setpoint).abs())
-                        .collect(),
-                ),
-                faults: group
-                    .iter()
-                    .filter(|r| r.final_status.starts_with("fault"))
-                    .count(),
-            });
+            rows.push(BenchRow::aggregate(cell, object, category, &group, set_force));
         }
     }
-    Ok(rows)
+    rows
 }

@@ -1,15 +1,17 @@
-//! `tactile-grasp bench`: randomised grasp trials for every calibration mode, z-rotation law and
-//! control rate, over an object set.
+//! `tactile-grasp bench`: randomised grasp trials for every calibration mode, closing rule, start
+//! condition, z-rotation law and control rate, over an object set, graded against the
+//! simulation's truth.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::Context;
 use clap::Args;
-use tactile_grasp::pipeline::{self, BenchCell, BenchRow};
+use tactile_grasp::oracle::{Calibration, OracleBias};
+use tactile_grasp::pipeline::{self, BenchCell, BenchEpisode, BenchRow, Condition};
 use tactile_grasp::{plots, progress};
 use tg_calibration::{AnyBiasModel, BiasKind, TrainConfig};
-use tg_controller::ZRotationLaw;
+use tg_controller::{ClosingRule, ZRotationLaw};
 use tg_kinematics::Robot;
 use tg_sim::{ExcitationPlan, ObjectSet, SimConfig};
 
@@ -27,16 +29,25 @@ pub struct BenchArgs {
     /// bench collects data and trains every kind first.
     #[arg(long)]
     pub models: Option<PathBuf>,
-    /// Calibration modes to compare.
+    /// Calibration modes to compare (`oracle`: the simulated sensor's exact deterministic bias,
+    /// the physical floor).
     #[arg(
         long,
         value_enum,
         value_delimiter = ',',
-        default_value = "none,model-based,paper-mlp,full-state-mlp"
+        default_value = "none,model-based,paper-mlp,full-state-mlp,oracle"
     )]
     pub calibration: Vec<Kind>,
+    /// Start conditions: `near` (the scene's start, tared), `no-tare` (the paper's setup),
+    /// `far` (9 cm farther out, tared before the arm moves).
+    #[arg(long, value_delimiter = ',', default_value = "near,no-tare,far", value_parser = ["near", "no-tare", "far"])]
+    pub condition: Vec<String>,
+    /// Closing rules to compare: `regulated` (the paper's: close once the force regulation
+    /// has settled) and `latched` (close on the first contact).
+    #[arg(long, value_delimiter = ',', default_value = "regulated,latched", value_parser = ["regulated", "latched"])]
+    pub rule: Vec<String>,
     /// z-rotation laws to compare.
-    #[arg(long, value_delimiter = ',', default_value = "corrected,published", value_parser = ["corrected", "published"])]
+    #[arg(long, value_delimiter = ',', default_value = "corrected", value_parser = ["corrected", "published"])]
     pub z_law: Vec<String>,
     /// Control rates to compare.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "1000,100")]
@@ -45,34 +56,31 @@ pub struct BenchArgs {
     #[arg(long, default_value = "default")]
     pub params: String,
     /// Longest episode, s.
-    #[arg(long, default_value_t = 45.0)]
+    #[arg(long, default_value_t = 70.0)]
     pub max_time: f64,
     /// Simulated seconds of free-motion data when training here.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 90.0)]
     pub collect_seconds: f64,
     /// Training epochs when training here.
     #[arg(long, default_value_t = 50)]
     pub epochs: usize,
-    /// Output directory (bench.md, bench.json, success_rates.svg).
+    /// Output directory (bench.md, bench.json, tactile_success.svg, success_rates.svg); git
+    /// ignores the default.
     #[arg(long, default_value = "tactile-grasp-bench")]
     pub out: PathBuf,
 }
 
 pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
     let wall = std::time::Instant::now();
-    shared::ensure_dir(&args.out)?;
+    let out = args.out.clone();
+    shared::ensure_dir(&out)?;
     let set_path = args
         .objects
         .clone()
         .unwrap_or_else(|| shared::data_file("objects/bench.toml"));
     let set = ObjectSet::from_file(&set_path)?;
     let params = shared::load_params(&args.params)?;
-    let kinds: Vec<BiasKind> = args
-        .calibration
-        .iter()
-        .map(|k| BiasKind::from(*k))
-        .collect();
-    let models = load_or_train(&args, &kinds, quiet)?;
+    let calibrations = load_or_train(&args, quiet)?;
     let laws: Vec<ZRotationLaw> = args
         .z_law
         .iter()
@@ -84,15 +92,37 @@ pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
             }
         })
         .collect();
+    let rules: Vec<ClosingRule> = args
+        .rule
+        .iter()
+        .map(|r| {
+            if r == "latched" {
+                ClosingRule::Latched
+            } else {
+                ClosingRule::Regulated
+            }
+        })
+        .collect();
+    let conditions: Vec<Condition> = args
+        .condition
+        .iter()
+        .map(|c| c.parse())
+        .collect::<Result<_, _>>()?;
     let mut cells = Vec::new();
-    for model in &models {
-        for &z_law in &laws {
-            for rate in &args.rate {
-                cells.push(BenchCell {
-                    model: model.clone(),
-                    z_law,
-                    rate_hz: rate.hz(),
-                });
+    for calibration in &calibrations {
+        for &rule in &rules {
+            for &condition in &conditions {
+                for &z_law in &laws {
+                    for rate in &args.rate {
+                        cells.push(BenchCell {
+                            calibration: calibration.clone(),
+                            z_law,
+                            rate_hz: rate.hz(),
+                            rule,
+                            condition,
+                        });
+                    }
+                }
             }
         }
     }
@@ -107,7 +137,7 @@ pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
     let total = (episodes.len() * cells.len()) as u64;
     let bar = progress::bar(total, "grasp trials", quiet);
     let done = AtomicU64::new(0);
-    let rows = pipeline::bench(
+    let played = pipeline::bench(
         &episodes,
         &cells,
         &SimConfig::default(),
@@ -118,128 +148,242 @@ pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
         },
     )?;
     bar.finish_and_clear();
-    let json = args.out.join("bench.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&rows)?)
+    let set_force = params.laws.set_force();
+    let rows = pipeline::bench_rows(&cells, &played, set_force);
+    let summary = summary_rows(&cells, &played, set_force);
+    let json = out.join("bench.json");
+    let doc = serde_json::json!({
+        "set": set.name,
+        "episodes_per_cell": episodes.len(),
+        "summary": summary,
+        "rows": rows,
+        "episodes": played,
+    });
+    std::fs::write(&json, serde_json::to_string_pretty(&doc)?)
         .with_context(|| format!("cannot write {}", json.display()))?;
-    let md = args.out.join("bench.md");
+    let md = out.join("bench.md");
     let table = markdown(
+        &summary,
         &rows,
         &set.name,
         episodes.len(),
         wall.elapsed().as_secs_f64(),
     );
     std::fs::write(&md, &table).with_context(|| format!("cannot write {}", md.display()))?;
+    let (row_labels, col_labels, values) = tactile_matrix(&summary);
+    plots::success_rates(
+        &out.join("tactile_success.svg"),
+        "Tactile success on the attainable scenes (a real contact, closed on the object, lifted and held)",
+        &row_labels,
+        &col_labels,
+        &values,
+    )?;
     let (row_labels, col_labels, values) = success_matrix(&rows);
     plots::success_rates(
-        &args.out.join("success_rates.svg"),
-        "Grasp success rate per object",
+        &out.join("success_rates.svg"),
+        "Tactile success rate per object",
         &row_labels,
         &col_labels,
         &values,
     )?;
     print!("{table}");
+    if !quiet {
+        eprintln!("wrote {}", out.display());
+    }
     Ok(())
 }
 
-fn load_or_train(
-    args: &BenchArgs,
-    kinds: &[BiasKind],
-    quiet: bool,
-) -> anyhow::Result<Vec<AnyBiasModel>> {
+/// Per cell, aggregated over the attainable scenes and over the hard ones.
+fn summary_rows(cells: &[BenchCell], played: &[BenchEpisode], set_force: f64) -> Vec<BenchRow> {
+    let mut rows = Vec::new();
+    for (c, cell) in cells.iter().enumerate() {
+        for category in ["attainable", "hard"] {
+            let group: Vec<&BenchEpisode> = played
+                .iter()
+                .filter(|e| e.cell == c && e.category == category)
+                .collect();
+            if !group.is_empty() {
+                rows.push(BenchRow::aggregate(cell, "all", category, &group, set_force));
+            }
+        }
+    }
+    rows
+}
+
+fn load_or_train(args: &BenchArgs, quiet: bool) -> anyhow::Result<Vec<Calibration>> {
     let robot = Robot::mico();
+    let trained: Vec<BiasKind> = args
+        .calibration
+        .iter()
+        .filter_map(|k| k.bias_kind())
+        .collect();
+    let mut models: Vec<AnyBiasModel> = Vec::new();
     if let Some(dir) = &args.models {
-        return kinds
-            .iter()
-            .map(|&k| {
-                if k == BiasKind::None {
-                    return Ok(AnyBiasModel::None(tg_calibration::NoBias::new(vec![
-                        0.0;
-                        6
-                    ])));
-                }
-                let path = dir.join(format!("model_{}.safetensors", k.name()));
+        for &k in &trained {
+            if k == BiasKind::None {
+                models.push(AnyBiasModel::None(tg_calibration::NoBias::new(vec![0.0; 6])));
+                continue;
+            }
+            let path = dir.join(format!("model_{}.safetensors", k.name()));
+            models.push(
                 AnyBiasModel::load_with_robot(&path, &robot)
-                    .with_context(|| format!("loading {}", path.display()))
-            })
-            .collect();
-    }
-    if !quiet {
-        eprintln!(
-            "collecting {:.0} s of free motion and training {} model kinds...",
-            args.collect_seconds,
-            kinds.len()
-        );
-    }
-    let plan = ExcitationPlan {
-        duration: args.collect_seconds,
-        ..Default::default()
-    };
-    let (dataset, _) = pipeline::collect(&SimConfig::default(), &plan)?;
-    let (train_set, val_set) = dataset.split(0.2, shared::SPLIT_BLOCK, 0)?;
-    let cfg = TrainConfig {
-        epochs: args.epochs,
-        ..Default::default()
-    };
-    Ok(
-        shared::train_with_progress(kinds, &train_set, &val_set, &cfg, quiet)?
+                    .with_context(|| format!("loading {}", path.display()))?,
+            );
+        }
+    } else if !trained.is_empty() {
+        if !quiet {
+            eprintln!(
+                "collecting {:.0} s of free motion and training {} model kinds...",
+                args.collect_seconds,
+                trained.len()
+            );
+        }
+        let plan = ExcitationPlan {
+            duration: args.collect_seconds,
+            ..Default::default()
+        };
+        let (dataset, _) = pipeline::collect(&SimConfig::default(), &plan)?;
+        let (train_set, val_set) = dataset.split(0.2, shared::SPLIT_BLOCK, 0)?;
+        let cfg = TrainConfig {
+            epochs: args.epochs,
+            ..Default::default()
+        };
+        models = shared::train_with_progress(&trained, &train_set, &val_set, &cfg, quiet)?
             .into_iter()
             .map(|r| r.model)
-            .collect(),
-    )
+            .collect();
+    }
+    let mut models = models.into_iter();
+    args.calibration
+        .iter()
+        .map(|k| match k.bias_kind() {
+            Some(_) => Ok(Calibration::Model(
+                models.next().context("a model for every kind")?,
+            )),
+            None => Ok(Calibration::Oracle(OracleBias::new(
+                robot.clone(),
+                SimConfig::default().bias,
+            )?)),
+        })
+        .collect()
 }
 
 fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".into(), |v| format!("{v:.digits$}"))
 }
 
-fn markdown(rows: &[BenchRow], set: &str, episodes: usize, wall: f64) -> String {
+fn pair(v: Option<[f64; 2]>, digits: usize) -> String {
+    v.map_or("—".into(), |[a, b]| format!("{a:.digits$} / {b:.digits$}"))
+}
+
+fn markdown(
+    summary: &[BenchRow],
+    rows: &[BenchRow],
+    set: &str,
+    episodes: usize,
+    wall: f64,
+) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
-    let _ = writeln!(s, "# Grasp benchmark: `{set}`\n\n{episodes} episodes per configuration, {wall:.0} s wall time.\n");
-    let _ = writeln!(s, "| object | category | calibration | z law | rate [Hz] | success | contact [s] | grasp [s] | estimate error [N] | f_z set-point error [N] | faults |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "# Grasp benchmark: `{set}`\n\n{episodes} episodes per configuration, {wall:.0} s wall time.\n\n\
+         **tactile success** = lifted 5 cm and held 2 s (the simulation's verdict) *and* the contact \
+         was real (detected no more than {tol:.0} ms before the true first contact) *and* the fingers \
+         closed on the object (a robot-object contact within {air:.0} ms before closing). Latency = \
+         detected − true first contact. Window = the settled window before closing (regulated rule) \
+         or the last second before closing; values are estimated / true.\n",
+        tol = 1000.0 * pipeline::FALSE_CONTACT_TOLERANCE,
+        air = 1000.0 * pipeline::CLOSING_ON_AIR_WINDOW,
+    );
+    let header = "| calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | closings on air | latency [s] | settled / timed out | f_z ±5 % est / ±10 % true | window f_z [N] | window \\|f_xy\\| [N] | window \\|τ_xy\\| [N m] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+    for category in ["attainable", "hard"] {
+        let _ = writeln!(s, "## Summary: {category} scenes\n\n{header}");
+        for r in summary.iter().filter(|r| r.category == category) {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | **{}/{}** | {}/{} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} |",
+                r.calibration, r.rule, r.condition, r.z_law, r.rate_hz,
+                r.tactile_successes, r.trials, r.successes, r.trials,
+                r.false_contacts, r.closings_on_air,
+                fmt(r.median_latency_s, 3),
+                r.settled, r.timed_out,
+                r.fz_estimated_within_5pct, r.fz_true_within_10pct,
+                pair(r.median_window_fz, 2),
+                pair(r.median_window_lateral, 2),
+                pair(r.median_window_tilt, 3),
+                fmt(r.median_estimate_error_n, 2),
+                fmt(r.median_mass_error_g, 0),
+                r.faults
+            );
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(s, "## Per object\n\n| object | category | calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | closings on air | latency [s] | true contact [s] | closing after contact [s] | window f_z [N] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {}/{} | {} | {} | {} | {} | {} |",
-            r.object,
-            r.category,
-            r.calibration,
-            r.z_law,
-            r.rate_hz,
-            r.successes,
-            r.trials,
-            fmt(r.mean_contact_time_s, 2),
-            fmt(r.mean_grasp_time_s, 2),
-            fmt(r.mean_estimate_error_n, 3),
-            fmt(r.mean_setpoint_error_n, 3),
+            "| {} | {} | {} | {} | {} | {} | {} | {}/{} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.object, r.category, r.calibration, r.rule, r.condition, r.z_law, r.rate_hz,
+            r.tactile_successes, r.trials, r.successes, r.trials,
+            r.false_contacts, r.closings_on_air,
+            fmt(r.median_latency_s, 3),
+            fmt(r.median_true_contact_s, 2),
+            fmt(r.median_closing_after_contact_s, 2),
+            pair(r.median_window_fz, 2),
+            fmt(r.median_estimate_error_n, 2),
+            fmt(r.median_mass_error_g, 0),
             r.faults
         );
     }
     s
 }
 
-/// Success rate per object (rows) and configuration (columns).
+fn rate(n: usize, of: usize) -> f64 {
+    n as f64 / of.max(1) as f64
+}
+
+/// Tactile success rate on the attainable scenes per calibration (rows) and configuration
+/// (columns).
+fn tactile_matrix(summary: &[BenchRow]) -> (Vec<String>, Vec<String>, Vec<Vec<f64>>) {
+    let attainable: Vec<&BenchRow> = summary.iter().filter(|r| r.category == "attainable").collect();
+    matrix(&attainable, |r| r.calibration.clone(), |r| {
+        format!("{} / {} / {} Hz", r.condition, r.rule, r.rate_hz)
+    })
+}
+
+/// Tactile success rate per object (rows) and configuration (columns).
 fn success_matrix(rows: &[BenchRow]) -> (Vec<String>, Vec<String>, Vec<Vec<f64>>) {
-    let mut objects: Vec<String> = Vec::new();
-    let mut configs: Vec<String> = Vec::new();
+    let all: Vec<&BenchRow> = rows.iter().collect();
+    matrix(&all, |r| r.object.clone(), |r| {
+        format!(
+            "{} / {} / {} / {} Hz",
+            r.calibration, r.condition, r.rule, r.rate_hz
+        )
+    })
+}
+
+fn matrix(
+    rows: &[&BenchRow],
+    row_key: impl Fn(&BenchRow) -> String,
+    col_key: impl Fn(&BenchRow) -> String,
+) -> (Vec<String>, Vec<String>, Vec<Vec<f64>>) {
+    let mut row_labels: Vec<String> = Vec::new();
+    let mut col_labels: Vec<String> = Vec::new();
     for r in rows {
-        if !objects.contains(&r.object) {
-            objects.push(r.object.clone());
+        let (a, b) = (row_key(r), col_key(r));
+        if !row_labels.contains(&a) {
+            row_labels.push(a);
         }
-        let c = format!("{} / {} / {} Hz", r.calibration, r.z_law, r.rate_hz);
-        if !configs.contains(&c) {
-            configs.push(c);
+        if !col_labels.contains(&b) {
+            col_labels.push(b);
         }
     }
-    let mut values = vec![vec![0.0; configs.len()]; objects.len()];
+    let mut values = vec![vec![0.0; col_labels.len()]; row_labels.len()];
     for r in rows {
-        let o = objects.iter().position(|x| *x == r.object).unwrap_or(0);
-        let c = configs
-            .iter()
-            .position(|x| *x == format!("{} / {} / {} Hz", r.calibration, r.z_law, r.rate_hz))
-            .unwrap_or(0);
-        values[o][c] = r.successes as f64 / r.trials.max(1) as f64;
+        let i = row_labels.iter().position(|x| *x == row_key(r)).unwrap_or(0);
+        let j = col_labels.iter().position(|x| *x == col_key(r)).unwrap_or(0);
+        values[i][j] = rate(r.tactile_successes, r.trials);
     }
-    (objects, configs, values)
+    (row_labels, col_labels, values)
 }

@@ -118,7 +118,9 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         }
     }
     let chosen_kind = match args.calibration {
-        Some(kind) => BiasKind::from(kind),
+        Some(kind) => kind
+            .bias_kind()
+            .context("--calibration oracle is for `bench`; the demo grasps with a trained model")?,
         None => best_kind(&runs),
     };
     let chosen = runs

@@ -32,15 +32,19 @@ pub enum Kind {
     PaperMlp,
     /// One MLP on all joints' (sin q, cos q, direction).
     FullStateMlp,
+    /// The simulated sensor's exact deterministic bias: the physical floor (simulation only).
+    Oracle,
 }
 
-impl From<Kind> for BiasKind {
-    fn from(k: Kind) -> Self {
-        match k {
-            Kind::None => BiasKind::None,
-            Kind::ModelBased => BiasKind::ModelBased,
-            Kind::PaperMlp => BiasKind::PaperMlp,
-            Kind::FullStateMlp => BiasKind::FullStateMlp,
+impl Kind {
+    /// The calibration crate's kind; `None` for the oracle, which is not a trained model.
+    pub fn bias_kind(self) -> Option<BiasKind> {
+        match self {
+            Kind::None => Some(BiasKind::None),
+            Kind::ModelBased => Some(BiasKind::ModelBased),
+            Kind::PaperMlp => Some(BiasKind::PaperMlp),
+            Kind::FullStateMlp => Some(BiasKind::FullStateMlp),
+            Kind::Oracle => None,
         }
     }
 }

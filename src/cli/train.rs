@@ -35,7 +35,11 @@ pub struct TrainArgs {
 }
 
 pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
-    let kind = BiasKind::from(args.kind);
+    let Some(kind) = args.kind.bias_kind() else {
+        anyhow::bail!(
+            "--kind oracle is the simulation's exact sensor model, not something to train"
+        );
+    };
     if kind == BiasKind::None {
         anyhow::bail!(
             "--kind none has nothing to train; choose model-based, paper-mlp or full-state-mlp"

@@ -24,7 +24,7 @@ pub fn convergence_measure(
 /// detected. `convergence` is [`convergence_measure`].
 pub fn closing_rate(params: &ClosingParams, convergence: f64) -> f64 {
     match params.rule {
-        ClosingRule::Latched => params.speed,
+        ClosingRule::Latched | ClosingRule::Regulated => params.speed,
         ClosingRule::Convergence => params.speed * convergence,
         ClosingRule::Disabled => 0.0,
     }
@@ -76,5 +76,57 @@ impl FingerMonitor {
 
     pub(crate) fn reset(&mut self) {
         self.mark = None;
+    }
+}
+
+/// The regulated rule's watch over the tactile state after contact: a window of readings that
+/// all stay in their bands (see [`ClosingRule::Regulated`]) and the window's mean contact force.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct RegulationMonitor {
+    /// Start of the current in-band window, and the sum and count of its f_z.
+    window: Option<(f64, f64, u64)>,
+}
+
+impl RegulationMonitor {
+    /// Feeds one low-passed hand wrench at time `t` and the z-rotation law's error on it (what
+    /// the law drives to zero: beta_wz f_z + tau_z in the corrected form); returns the settled window `[start, t]`
+    /// once it has lasted `settle_hold_time` with its mean f_z within `settle_force_tolerance`
+    /// of `set_force`. A window that lasted long enough but whose mean is off starts afresh
+    /// (tumbling windows), so the verdict always rests on the last `settle_hold_time`.
+    pub(crate) fn update(
+        &mut self,
+        params: &ClosingParams,
+        set_force: f64,
+        z_rotation_error: f64,
+        t: f64,
+        filtered: &Vector6<f64>,
+    ) -> Option<(f64, f64)> {
+        let w = filtered;
+        let in_band = (w[2] - set_force).abs() <= params.settle_force_band
+            && w[0].abs() <= params.settle_lateral_band
+            && w[1].abs() <= params.settle_lateral_band
+            && w[3].abs() <= params.settle_tilt_band
+            && w[4].abs() <= params.settle_tilt_band
+            && z_rotation_error.abs() <= params.settle_twist_band;
+        if !in_band {
+            self.window = None;
+            return None;
+        }
+        let (start, sum, n) = self.window.get_or_insert((t, 0.0, 0));
+        *sum += w[2];
+        *n += 1;
+        // Half a microsecond of slack: ticks land on multiples of the period.
+        if t - *start + 5e-7 < params.settle_hold_time {
+            return None;
+        }
+        let mean = *sum / *n as f64;
+        let settled = (mean - set_force).abs() <= params.settle_force_tolerance;
+        let window = (*start, t);
+        self.window = None;
+        settled.then_some(window)
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.window = None;
     }
 }

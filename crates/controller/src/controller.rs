@@ -5,9 +5,11 @@ use std::fmt;
 
 use tg_calibration::BiasModel;
 use tg_kinematics::nalgebra::{Vector3, Vector6};
-use tg_kinematics::Robot;
+use tg_kinematics::{Robot, STANDARD_GRAVITY};
 
-use crate::closing::{closing_rate, convergence_measure, FingerEvent, FingerMonitor};
+use crate::closing::{
+    closing_rate, convergence_measure, FingerEvent, FingerMonitor, RegulationMonitor,
+};
 use crate::error::{ControllerError, FailureReason, FaultReason};
 use crate::estimator::{TactileEstimator, WrenchReading};
 use crate::laws::TactileLaws;
@@ -166,8 +168,17 @@ pub struct ControllerState {
     pub t_contact: Option<f64>,
     /// Time the grasp was detected, s.
     pub t_grasped: Option<f64>,
+    /// Time the finger target started to grow, s.
+    pub t_closing: Option<f64>,
+    /// The regulated rule's settled window `[start, end]` that released the fingers, s.
+    pub settled_window: Option<(f64, f64)>,
+    /// Whether the regulated rule closed on its timeout instead of a settled window.
+    pub regulation_timed_out: bool,
     /// Height the hand rose since the lift began, m.
     pub lift_height: f64,
+    /// The held object's mass from the calibrated wrench while lifted and holding still, kg:
+    /// -mean(f_z base) / g over the hold after `lift.weigh_delay`, updated every tick.
+    pub mass_estimate: Option<f64>,
 }
 
 impl ControllerState {
@@ -186,7 +197,11 @@ impl ControllerState {
             closing_rate: 0.0,
             t_contact: None,
             t_grasped: None,
+            t_closing: None,
+            settled_window: None,
+            regulation_timed_out: false,
             lift_height: 0.0,
+            mass_estimate: None,
         }
     }
 }
@@ -237,9 +252,14 @@ pub struct TactileController<B: BiasModel> {
     t_prev: Option<f64>,
     t_start: Option<f64>,
     fingers: FingerMonitor,
+    regulation: RegulationMonitor,
     retreat_twist: Vector6<f64>,
     retreat_until: f64,
     lift_start_z: f64,
+    /// When the hand reached the lift height, and the running sum and count of the base-frame
+    /// vertical force since `lift.weigh_delay` after it.
+    t_lifted: Option<f64>,
+    weigh: (f64, u64),
 }
 
 impl<B: BiasModel> TactileController<B> {
@@ -268,9 +288,12 @@ impl<B: BiasModel> TactileController<B> {
             t_prev: None,
             t_start: None,
             fingers: FingerMonitor::default(),
+            regulation: RegulationMonitor::default(),
             retreat_twist: Vector6::zeros(),
             retreat_until: 0.0,
             lift_start_z: 0.0,
+            t_lifted: None,
+            weigh: (0.0, 0),
         })
     }
 
@@ -298,6 +321,9 @@ impl<B: BiasModel> TactileController<B> {
         self.estimator.reset();
         self.laws.reset();
         self.fingers.reset();
+        self.regulation.reset();
+        self.t_lifted = None;
+        self.weigh = (0.0, 0);
         // Reuse the torque buffers: reset() may run inside a real-time loop too.
         let mut tau_bias = std::mem::take(&mut self.state.tau_bias);
         let mut tau_int = std::mem::take(&mut self.state.tau_int);
@@ -397,8 +423,14 @@ impl<B: BiasModel> TactileController<B> {
         self.check_force_limits(&reading);
         let w = reading.hand;
         let c = &self.params.closing;
-        let contact = w.fixed_rows::<3>(0).norm() > c.contact_force
-            || w.fixed_rows::<3>(3).norm() > c.contact_torque;
+        // Evidence, not a fixed number: where the calibration is less sure than usual (an
+        // ensemble extrapolating), the reading must stand further above its uncertainty.
+        let excess = &reading.sigma_excess_hand;
+        let force_threshold = c.contact_force + c.contact_sigma * excess.fixed_rows::<3>(0).norm();
+        let torque_threshold =
+            c.contact_torque + c.contact_sigma * excess.fixed_rows::<3>(3).norm();
+        let contact = w.fixed_rows::<3>(0).norm() > force_threshold
+            || w.fixed_rows::<3>(3).norm() > torque_threshold;
         if contact && self.state.t_contact.is_none() {
             self.state.t_contact = Some(s.t);
         }
@@ -501,8 +533,26 @@ impl<B: BiasModel> TactileController<B> {
             }
             return self.run_laws(w);
         };
-        let convergence = convergence_measure(c, self.params.laws.set_force(), w);
-        let rate = closing_rate(c, convergence);
+        let set_force = self.params.laws.set_force();
+        let convergence = convergence_measure(c, set_force, w);
+        let rate = if c.rule == ClosingRule::Regulated && self.state.t_closing.is_none() {
+            let filtered = self.estimator.last().hand_filtered;
+            let z_error = self.params.laws.z_rotation_error(&filtered);
+            if let Some(window) = self.regulation.update(c, set_force, z_error, s.t, &filtered) {
+                self.state.settled_window = Some(window);
+                c.speed
+            } else if s.t - t_contact >= c.regulation_timeout {
+                self.state.regulation_timed_out = true;
+                c.speed
+            } else {
+                0.0
+            }
+        } else {
+            closing_rate(c, convergence)
+        };
+        if rate > 0.0 && self.state.t_closing.is_none() {
+            self.state.t_closing = Some(s.t);
+        }
         self.state.convergence = convergence;
         self.state.closing_rate = rate;
         self.state.finger_target = (self.state.finger_target + rate * self.dt).min(c.max_closure);
@@ -572,6 +622,7 @@ impl<B: BiasModel> TactileController<B> {
                 self.state.lift_height = pose.translation.vector.z - self.lift_start_z;
                 if self.state.lift_height >= lift.height {
                     self.state.status = GraspStatus::Lifted;
+                    self.t_lifted = Some(s.t);
                     return Vector6::zeros();
                 }
                 let v_hand = pose
@@ -581,6 +632,17 @@ impl<B: BiasModel> TactileController<B> {
             }
             _ => {
                 self.state.lift_height = pose.translation.vector.z - self.lift_start_z;
+                let t_lifted = *self.t_lifted.get_or_insert(s.t);
+                if s.t - t_lifted >= self.params.lift.weigh_delay {
+                    // The sensed force is the reaction on the hand: a held mass m reads
+                    // f_z = -m g in the base frame (z up).
+                    let f_hand = self.estimator.last().hand_filtered.fixed_rows::<3>(0).into_owned();
+                    let f_base = pose.rotation * f_hand;
+                    self.weigh.0 += f_base.z;
+                    self.weigh.1 += 1;
+                    self.state.mass_estimate =
+                        Some(-self.weigh.0 / self.weigh.1 as f64 / STANDARD_GRAVITY);
+                }
                 Vector6::zeros()
             }
         }

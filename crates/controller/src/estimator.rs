@@ -20,10 +20,16 @@ pub struct WrenchReading {
     pub hand_raw: Vector6<f64>,
     /// Base frame, straight from the torques.
     pub base: Vector6<f64>,
-    /// Standard deviation of each component of `hand_raw` from the bias model's residual error,
+    /// Standard deviation of each component of `hand_raw` from the bias model's predictive
+    /// uncertainty at this tick's (q, qd) ([`BiasModel::predict_with_std`]),
     /// sqrt(diag(R6 M diag(sigma^2) M^T R6^T)), N and N m. It ignores the low-pass (conservative
     /// for white noise, exact for a slowly varying calibration error).
     pub sigma_hand: Vector6<f64>,
+    /// The part of `sigma_hand` beyond the model's typical held-out residual: the same
+    /// propagation of max(0, sigma_tick^2 - residual_std^2) per joint. Zero for models whose
+    /// uncertainty does not depend on the input; an ensemble reports its members' disagreement
+    /// here where it extrapolates. The contact detector's evidence threshold grows with it.
+    pub sigma_excess_hand: Vector6<f64>,
     /// How well-posed the wrench solve was.
     pub conditioning: Conditioning,
 }
@@ -67,6 +73,7 @@ pub struct TactileEstimator<B: BiasModel> {
     tau_bias: Vec<f64>,
     tau_int: Vec<f64>,
     tau_ext: Vec<f64>,
+    tau_std: Vec<f64>,
     filtered: Option<Vector6<f64>>,
     /// Ticks the tare averages over (0 = no tare), ticks seen, their sum, and the result.
     tare_ticks: usize,
@@ -142,6 +149,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             tau_bias: vec![0.0; n],
             tau_int: vec![0.0; n],
             tau_ext: vec![0.0; n],
+            tau_std: vec![0.0; n],
             filtered: None,
             tare_ticks: (e.tare_time * rate_hz).round() as usize,
             tare_seen: 0,
@@ -177,20 +185,20 @@ impl<B: BiasModel> TactileEstimator<B> {
         check_slice("q", q, n)?;
         check_slice("qd", qd, n)?;
         check_slice("tau_s", tau_s, n)?;
-        self.bias.predict(q, qd, &mut self.tau_bias);
+        self.bias
+            .predict_with_std(q, qd, &mut self.tau_bias, &mut self.tau_std);
         check_slice("tau_bias", &self.tau_bias, n)?;
+        check_slice("tau_std", &self.tau_std, n)?;
         for i in 0..n {
             self.tau_int[i] = tau_s[i] - self.tau_bias[i];
             self.tau_ext[i] = -self.tau_int[i];
         }
-        let residual_std = self.bias.residual_std();
-        check_slice("residual_std", residual_std, n)?;
         let (est, sigma_hand) = self
             .robot
             .wrench_from_torques_with_uncertainty(
                 q,
                 &self.tau_ext,
-                residual_std,
+                &self.tau_std,
                 &self.damping,
                 &mut self.ws,
             )
@@ -210,6 +218,7 @@ impl<B: BiasModel> TactileEstimator<B> {
                 // Nothing else can come out of a checked call on a valid robot and workspace.
                 _ => FaultReason::NumericalFailure,
             })?;
+        let sigma_excess_hand = self.excess_sigma()?;
         if self.taring() {
             self.tare_sum += est.hand;
             self.tare_seen += 1;
@@ -222,6 +231,7 @@ impl<B: BiasModel> TactileEstimator<B> {
                 hand_raw: est.hand,
                 base: est.base,
                 sigma_hand,
+                sigma_excess_hand,
                 conditioning: est.conditioning,
             };
             return Ok(self.last);
@@ -245,9 +255,31 @@ impl<B: BiasModel> TactileEstimator<B> {
             hand_raw: est.hand,
             base: est.base,
             sigma_hand,
+            sigma_excess_hand,
             conditioning: est.conditioning,
         };
         Ok(self.last)
+    }
+
+    /// The hand-frame sigma of the predictive uncertainty beyond the typical residual, from the
+    /// wrench map the solve just left in the workspace (column i = the base wrench per unit
+    /// torque at joint i).
+    fn excess_sigma(&self) -> Result<Vector6<f64>, FaultReason> {
+        let typical = self.bias.residual_std();
+        check_slice("residual_std", typical, self.robot.dof())?;
+        let to_hand = self.ws.tip_pose().rotation.inverse();
+        let mut variance = Vector6::zeros();
+        for (i, col) in self.ws.wrench_map().column_iter().enumerate() {
+            let excess = (self.tau_std[i].powi(2) - typical[i].powi(2)).max(0.0);
+            if excess == 0.0 {
+                continue;
+            }
+            let f = to_hand * col.fixed_rows::<3>(0).into_owned();
+            let m = to_hand * col.fixed_rows::<3>(3).into_owned();
+            let hand = Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z);
+            variance += hand.component_mul(&hand) * excess;
+        }
+        Ok(variance.map(f64::sqrt))
     }
 
     /// Forgets the low-pass state and the tare (the next samples start both afresh).
@@ -277,6 +309,11 @@ impl<B: BiasModel> TactileEstimator<B> {
     /// tau_bias of the last update, N m.
     pub fn tau_bias(&self) -> &[f64] {
         &self.tau_bias
+    }
+
+    /// The bias model's predictive standard deviation per joint at the last update, N m.
+    pub fn tau_std(&self) -> &[f64] {
+        &self.tau_std
     }
 
     /// tau_int = tau_s - tau_bias of the last update, N m.

@@ -5,7 +5,7 @@ use tg_kinematics::nalgebra::Vector6;
 
 use crate::error::ControllerError;
 use crate::estimator::check_rate;
-use crate::params::{LawParams, ZRotationLaw};
+use crate::params::LawParams;
 
 /// The velocity dynamics vdot + b v = u of each hand axis `[v_x, v_y, v_z, w_x, w_y, w_z]`,
 /// with the commands
@@ -13,8 +13,8 @@ use crate::params::{LawParams, ZRotationLaw};
 /// - u_vx = alpha_vx f_x, u_vy = alpha_vy f_y (lateral compliance),
 /// - u_vz = b_z v_dz (1 + alpha_vz f_z) (approach, then hold f_z = -1/alpha_vz),
 /// - u_wx = alpha_wx tau_x, u_wy = alpha_wy tau_y (alignment about the contact),
-/// - u_wz = alpha_wz (beta_wz f_z + tau_z) ([`ZRotationLaw::Corrected`]) or
-///   alpha_wz (beta_wz f_z - tau_z) ([`ZRotationLaw::Published`]),
+/// - u_wz = alpha_wz (beta_wz f_z + tau_z) ([`ZRotationLaw::Corrected`](crate::ZRotationLaw::Corrected)) or
+///   alpha_wz (beta_wz f_z - tau_z) ([`ZRotationLaw::Published`](crate::ZRotationLaw::Published)),
 ///
 /// where `[f; tau]` is the sensed wrench in the hand frame, the reaction on the hand.
 ///
@@ -81,17 +81,13 @@ impl TactileLaws {
     pub fn input(&self, wrench_hand: &Vector6<f64>) -> Vector6<f64> {
         let p = &self.params;
         let w = wrench_hand;
-        let tau_z = match p.z_rotation {
-            ZRotationLaw::Corrected => w[5],
-            ZRotationLaw::Published => -w[5],
-        };
         Vector6::new(
             p.alpha_vx * w[0],
             p.alpha_vy * w[1],
             p.b_v[2] * p.v_dz * (1.0 + p.alpha_vz * w[2]),
             p.alpha_wx * w[3],
             p.alpha_wy * w[4],
-            p.alpha_wz * (p.beta_wz * w[2] + tau_z),
+            p.alpha_wz * p.z_rotation_error(w),
         )
     }
 

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use tg_kinematics::Damping;
+use tg_kinematics::{nalgebra, Damping};
 
 use crate::error::ControllerError;
 
@@ -32,6 +32,16 @@ pub enum ClosingRule {
     /// Close at `closing.speed` times the convergence measure
     /// c = exp(-((f_z - f_zf)/s1)^2 - |f_xy|^2/s2^2 - |tau_xy|^2/s3^2), from the first contact on.
     Convergence,
+    /// The paper's regulated grasp: after contact the laws regulate the force and align the
+    /// hand; the fingers close (latched from then on) once the regulation has settled: over a
+    /// window of `settle_hold_time` every low-passed reading stays in its band (f_z about
+    /// -1/alpha_vz, f_x and f_y, tau_x and tau_y about zero, the z-rotation law's input about
+    /// zero: the reaction tau_z about -beta_wz f_z, the hand applying beta_wz f_z) and the
+    /// window's mean f_z is within `settle_force_tolerance` of the set force. If that has not
+    /// happened `regulation_timeout` after the first contact, the fingers close anyway (the
+    /// object is at the hand, but cannot take the force or the estimate cannot resolve it) and
+    /// the state says so.
+    Regulated,
     /// Never close: only the approach laws run (log replays, tuning, the Sec. III-B tests).
     Disabled,
 }
@@ -72,6 +82,17 @@ impl LawParams {
     /// The force the approach law settles at, f_zf = -1/alpha_vz (N).
     pub fn set_force(&self) -> f64 {
         -1.0 / self.alpha_vz
+    }
+
+    /// What the z-rotation law drives to zero for a hand wrench `[f; tau]`: beta_wz f_z + tau_z
+    /// ([`ZRotationLaw::Corrected`]; the reaction tau_z settles at -beta_wz f_z) or
+    /// beta_wz f_z - tau_z ([`ZRotationLaw::Published`]), N m.
+    pub fn z_rotation_error(&self, wrench_hand: &nalgebra::Vector6<f64>) -> f64 {
+        let tau_z = match self.z_rotation {
+            ZRotationLaw::Corrected => wrench_hand[5],
+            ZRotationLaw::Published => -wrench_hand[5],
+        };
+        self.beta_wz * wrench_hand[2] + tau_z
     }
 }
 
@@ -124,6 +145,26 @@ pub struct ClosingParams {
     pub contact_force: f64,
     /// ... or when |tau| exceeds this, N m.
     pub contact_torque: f64,
+    /// Evidence factor k of the contact detector: contact needs |f| > contact_force +
+    /// k |sigma_excess_f| (and likewise for the torque), where sigma_excess is the bias model's
+    /// predictive uncertainty beyond its typical residual at this (q, qd), propagated to the
+    /// hand. An uncertain model waits instead of closing on air. 0 = the fixed thresholds.
+    pub contact_sigma: f64,
+    /// Regulated rule: the settled window's mean f_z must be within this of -1/alpha_vz, N.
+    pub settle_force_tolerance: f64,
+    /// Regulated rule: every low-passed f_z of the window within this of -1/alpha_vz, N.
+    pub settle_force_band: f64,
+    /// Regulated rule: every low-passed |f_x|, |f_y| of the window below this, N.
+    pub settle_lateral_band: f64,
+    /// Regulated rule: every low-passed |tau_x|, |tau_y| of the window below this, N m.
+    pub settle_tilt_band: f64,
+    /// Regulated rule: every low-passed z-rotation error ([`LawParams::z_rotation_error`],
+    /// |tau_z + beta_wz f_z| with the corrected law) of the window below this, N m.
+    pub settle_twist_band: f64,
+    /// Regulated rule: how long the readings must stay settled before the fingers close, s.
+    pub settle_hold_time: f64,
+    /// Regulated rule: close anyway this long after the first contact, s (inf: never).
+    pub regulation_timeout: f64,
     /// Closing speed of the finger target, fraction of the full range per second.
     pub speed: f64,
     /// Highest finger target, fraction of the full range (1 = 6800 Kinova units).
@@ -163,6 +204,9 @@ pub struct LiftParams {
     pub speed: f64,
     /// m.
     pub height: f64,
+    /// Weighing: once lifted, the controller waits this long for the lift's transient to
+    /// decay, then averages the base-frame vertical force into a mass estimate, s.
+    pub weigh_delay: f64,
 }
 
 /// Safety limits. Each has a safe default; see `docs/CONTROLLER.md`.
@@ -374,6 +418,22 @@ impl ControllerParams {
             ("damping.max_damping", d.max_damping, NonNegative),
             ("closing.contact_force", c.contact_force, Positive),
             ("closing.contact_torque", c.contact_torque, Positive),
+            ("closing.contact_sigma", c.contact_sigma, NonNegative),
+            (
+                "closing.settle_force_tolerance",
+                c.settle_force_tolerance,
+                Positive,
+            ),
+            ("closing.settle_force_band", c.settle_force_band, Positive),
+            ("closing.settle_lateral_band", c.settle_lateral_band, Positive),
+            ("closing.settle_tilt_band", c.settle_tilt_band, Positive),
+            ("closing.settle_twist_band", c.settle_twist_band, Positive),
+            ("closing.settle_hold_time", c.settle_hold_time, Positive),
+            (
+                "closing.regulation_timeout",
+                c.regulation_timeout,
+                PositiveOrInfinite,
+            ),
             ("closing.speed", c.speed, Positive),
             ("closing.max_closure", c.max_closure, Fraction),
             (
@@ -409,6 +469,7 @@ impl ControllerParams {
             ("closing.grasp_timeout", c.grasp_timeout, PositiveOrInfinite),
             ("lift.speed", self.lift.speed, NonNegative),
             ("lift.height", self.lift.height, NonNegative),
+            ("lift.weigh_delay", self.lift.weigh_delay, NonNegative),
             ("safety.force_limit", s.force_limit, Positive),
             ("safety.torque_limit", s.torque_limit, Positive),
             ("safety.retreat_speed", s.retreat_speed, NonNegative),
@@ -455,6 +516,15 @@ impl ControllerParams {
                 field: "closing.min_grasp_closure".to_string(),
                 value: c.min_grasp_closure,
                 requirement: "below closing.full_closure",
+            });
+        }
+        // The regulated rule must get to close before the attempt gives up.
+        if c.rule == ClosingRule::Regulated && c.regulation_timeout > c.grasp_timeout {
+            return Err(ControllerError::InvalidParameter {
+                file: file.to_string(),
+                field: "closing.regulation_timeout".to_string(),
+                value: c.regulation_timeout,
+                requirement: "at most closing.grasp_timeout",
             });
         }
         Ok(())

@@ -1,0 +1,194 @@
+//! The physical floor of the calibration problem: a bias model that knows the simulated
+//! sensor's deterministic bias exactly, and the calibration enum the benchmark plays.
+//!
+//! A calibration sees only (q, q̇). Everything that is a function of them, the oracle knows: the
+//! torque the arm transmits in free motion at zero acceleration (gravity and velocity terms of the
+//! same URDF the simulation is built from) plus the sensor model's deterministic part (offset, gain
+//! error on that torque, eccentricity, asymmetric Coulomb and viscous friction, ripple). What it
+//! cannot know is what no calibration from (q, q̇) can: the episode's drift, the vibration, the
+//! noise, the inertial torque M(q) q̈ and the gain error on contact torques. Its residual is the
+//! limit every learned model is measured against.
+
+use tg_calibration::{AnyBiasModel, BiasModel};
+use tg_kinematics::{Robot, Workspace};
+use tg_sim::SensorBias;
+
+/// The oracle calibration of a simulation's sensor model ([`tg_sim::SimConfig::bias`]).
+///
+/// ```
+/// use tactile_grasp::oracle::OracleBias;
+/// use tg_calibration::BiasModel;
+/// use tg_kinematics::Robot;
+/// use tg_sim::SensorBias;
+///
+/// let mut oracle = OracleBias::new(Robot::mico(), SensorBias::default()).unwrap();
+/// let q = [1.415, 1.564, 4.263, 0.859, 1.818, 2.134];
+/// let (mut tau_bias, mut std) = ([0.0; 6], [0.0; 6]);
+/// oracle.predict_with_std(&q, &[0.0; 6], &mut tau_bias, &mut std);
+/// // At rest: gravity plus the sensor's static bias, uncertain by the drift and noise only.
+/// assert!(tau_bias[1].abs() > 1.0);
+/// assert!(std.iter().all(|s| *s > 0.0 && *s < 0.2));
+/// ```
+#[derive(Clone, Debug)]
+pub struct OracleBias {
+    robot: Robot,
+    ws: Workspace,
+    sensor: SensorBias,
+    /// Stationary std of what remains at full speed, per joint (drift, vibration, noise).
+    residual_std: Vec<f64>,
+    zeros: Vec<f64>,
+    tau_rigid: Vec<f64>,
+}
+
+impl OracleBias {
+    /// The oracle of `sensor` on `robot` (the simulation's own arm: [`Robot::mico`]).
+    ///
+    /// # Errors
+    /// A robot whose dof is not the sensor model's six joints.
+    pub fn new(robot: Robot, sensor: SensorBias) -> Result<Self, crate::PipelineError> {
+        if robot.dof() != 6 {
+            return Err(crate::PipelineError::Invalid(format!(
+                "the oracle calibration models the simulated Mico's 6 joint sensors; robot '{}' has {} joints",
+                robot.name(),
+                robot.dof()
+            )));
+        }
+        let residual_std = (0..6)
+            .map(|i| stochastic_std(&sensor, i, 1.0))
+            .collect();
+        Ok(OracleBias {
+            ws: robot.workspace(),
+            robot,
+            sensor,
+            residual_std,
+            zeros: vec![0.0; 6],
+            tau_rigid: vec![0.0; 6],
+        })
+    }
+
+    /// The sensor model it knows.
+    pub fn sensor(&self) -> &SensorBias {
+        &self.sensor
+    }
+}
+
+/// The std of the sensor's stochastic terms at joint `i` when it moves at `moving` =
+/// tanh(|q̇| / eps) of full speed: drift and noise always, the vibration (a sine of amplitude v,
+/// so std v / sqrt 2) while moving.
+fn stochastic_std(sensor: &SensorBias, i: usize, moving: f64) -> f64 {
+    let vibration = sensor.vibration[i] * moving / std::f64::consts::SQRT_2;
+    (sensor.drift_std[i].powi(2) + vibration.powi(2) + sensor.noise_std[i].powi(2)).sqrt()
+}
+
+impl BiasModel for OracleBias {
+    fn dof(&self) -> usize {
+        6
+    }
+
+    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+        // The caller validated q and qd; NaN makes a violated contract visible.
+        if self
+            .robot
+            .inverse_dynamics(q, qd, &self.zeros, &mut self.ws, &mut self.tau_rigid)
+            .is_err()
+        {
+            tau_bias.fill(f64::NAN);
+            return;
+        }
+        for i in 0..6 {
+            let tau = self.tau_rigid[i];
+            tau_bias[i] = tau + self.sensor.deterministic(i, q[i], qd[i], tau);
+        }
+    }
+
+    fn predict_with_std(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_bias: &mut [f64],
+        tau_std: &mut [f64],
+    ) {
+        self.predict(q, qd, tau_bias);
+        for i in 0..6 {
+            let moving = (qd[i].abs() / self.sensor.sign_velocity).tanh();
+            tau_std[i] = stochastic_std(&self.sensor, i, moving);
+        }
+    }
+
+    fn residual_std(&self) -> &[f64] {
+        &self.residual_std
+    }
+
+    fn kind_name(&self) -> &'static str {
+        "oracle"
+    }
+}
+
+/// A calibration the benchmark and the demo can play: a trained or loaded model, or the oracle
+/// of the simulation's sensor.
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
+pub enum Calibration {
+    /// A bias model of the calibration crate (trained, loaded, or none).
+    Model(AnyBiasModel),
+    /// The simulation's oracle.
+    Oracle(OracleBias),
+}
+
+impl Calibration {
+    /// The kind name ("none", "model-based", ..., "oracle").
+    pub fn name(&self) -> &'static str {
+        match self {
+            Calibration::Model(m) => m.kind_name(),
+            Calibration::Oracle(o) => o.kind_name(),
+        }
+    }
+}
+
+impl From<AnyBiasModel> for Calibration {
+    fn from(m: AnyBiasModel) -> Self {
+        Calibration::Model(m)
+    }
+}
+
+impl BiasModel for Calibration {
+    fn dof(&self) -> usize {
+        match self {
+            Calibration::Model(m) => m.dof(),
+            Calibration::Oracle(o) => o.dof(),
+        }
+    }
+
+    #[inline]
+    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+        match self {
+            Calibration::Model(m) => m.predict(q, qd, tau_bias),
+            Calibration::Oracle(o) => o.predict(q, qd, tau_bias),
+        }
+    }
+
+    #[inline]
+    fn predict_with_std(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_bias: &mut [f64],
+        tau_std: &mut [f64],
+    ) {
+        match self {
+            Calibration::Model(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
+            Calibration::Oracle(o) => o.predict_with_std(q, qd, tau_bias, tau_std),
+        }
+    }
+
+    fn residual_std(&self) -> &[f64] {
+        match self {
+            Calibration::Model(m) => m.residual_std(),
+            Calibration::Oracle(o) => o.residual_std(),
+        }
+    }
+
+    fn kind_name(&self) -> &'static str {
+        self.name()
+    }
+}
