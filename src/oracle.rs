@@ -53,9 +53,7 @@ impl OracleBias {
                 robot.dof()
             )));
         }
-        let residual_std = (0..6)
-            .map(|i| stochastic_std(&sensor, i, 1.0))
-            .collect();
+        let residual_std = (0..6).map(|i| stochastic_std(&sensor, i, 1.0)).collect();
         Ok(OracleBias {
             ws: robot.workspace(),
             robot,

@@ -873,11 +873,7 @@ pub fn bench(
 }
 
 /// Aggregates benchmark episodes per (cell, object), in cell order and then object order.
-pub fn bench_rows(
-    cells: &[BenchCell],
-    episodes: &[BenchEpisode],
-    set_force: f64,
-) -> Vec<BenchRow> {
+pub fn bench_rows(cells: &[BenchCell], episodes: &[BenchEpisode], set_force: f64) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     for (c, cell) in cells.iter().enumerate() {
         let mut objects: Vec<(&str, &str)> = Vec::new();
@@ -891,7 +887,9 @@ pub fn bench_rows(
                 .iter()
                 .filter(|e| e.cell == c && e.object == object)
                 .collect();
-            rows.push(BenchRow::aggregate(cell, object, category, &group, set_force));
+            rows.push(BenchRow::aggregate(
+                cell, object, category, &group, set_force,
+            ));
         }
     }
     rows

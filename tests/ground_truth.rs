@@ -12,8 +12,11 @@ use tg_sim::{
 };
 
 fn object(name: &str) -> ObjectSpec {
-    ObjectSpec::from_file(format!("{}/data/objects/{name}.toml", env!("CARGO_MANIFEST_DIR")))
-        .unwrap()
+    ObjectSpec::from_file(format!(
+        "{}/data/objects/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
 }
 
 #[test]
@@ -40,7 +43,10 @@ fn the_oracle_reproduces_the_simulated_deterministic_bias() {
         let tau_true = FreeMotionLog::row(&log.tau_true, k);
         let tau_meas = FreeMotionLog::row(&log.tau_measured, k);
         oracle.predict_with_std(q, qd, &mut tau_bias, &mut std);
-        assert!(std.iter().all(|s| *s == 0.0), "no stochastic terms: {std:?}");
+        assert!(
+            std.iter().all(|s| *s == 0.0),
+            "no stochastic terms: {std:?}"
+        );
         robot
             .inverse_dynamics(q, qd, &[0.0; 6], &mut ws, &mut tau_rigid)
             .unwrap();
@@ -92,7 +98,9 @@ fn a_wrong_calibration_is_a_false_contact_and_no_tactile_success() {
     .unwrap();
     let o = &run.outcome;
     let t_true = o.true_contact_time_s.expect("the hand does reach the can");
-    let t_detected = o.detected_contact_time_s.expect("a contact is (wrongly) felt");
+    let t_detected = o
+        .detected_contact_time_s
+        .expect("a contact is (wrongly) felt");
     assert!(
         t_detected < t_true - tactile_grasp::pipeline::FALSE_CONTACT_TOLERANCE,
         "{t_detected} vs {t_true}"
@@ -127,5 +135,8 @@ fn a_lifted_object_of_known_mass_is_weighed() {
     assert!(o.success, "{}", run.final_status);
     let (estimate, truth) = (o.mass_estimate_kg.unwrap(), o.mass_true_kg.unwrap());
     // 2 kg can: within 100 g (5 %) with the floor calibration.
-    assert!((estimate - truth).abs() < 0.1, "{estimate} kg vs {truth} kg");
+    assert!(
+        (estimate - truth).abs() < 0.1,
+        "{estimate} kg vs {truth} kg"
+    );
 }

@@ -203,7 +203,9 @@ fn summary_rows(cells: &[BenchCell], played: &[BenchEpisode], set_force: f64) ->
                 .filter(|e| e.cell == c && e.category == category)
                 .collect();
             if !group.is_empty() {
-                rows.push(BenchRow::aggregate(cell, "all", category, &group, set_force));
+                rows.push(BenchRow::aggregate(
+                    cell, "all", category, &group, set_force,
+                ));
             }
         }
     }
@@ -221,7 +223,10 @@ fn load_or_train(args: &BenchArgs, quiet: bool) -> anyhow::Result<Vec<Calibratio
     if let Some(dir) = &args.models {
         for &k in &trained {
             if k == BiasKind::None {
-                models.push(AnyBiasModel::None(tg_calibration::NoBias::new(vec![0.0; 6])));
+                models.push(AnyBiasModel::None(tg_calibration::NoBias::new(vec![
+                    0.0;
+                    6
+                ])));
                 continue;
             }
             let path = dir.join(format!("model_{}.safetensors", k.name()));
@@ -273,7 +278,9 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
 }
 
 fn pair(v: Option<[f64; 2]>, digits: usize) -> String {
-    v.map_or("—".into(), |[a, b]| format!("{a:.digits$} / {b:.digits$}"))
+    v.map_or("—".into(), |[a, b]| {
+        format!("{a:.digits$} / {b:.digits$}")
+    })
 }
 
 fn markdown(
@@ -346,21 +353,30 @@ fn rate(n: usize, of: usize) -> f64 {
 /// Tactile success rate on the attainable scenes per calibration (rows) and configuration
 /// (columns).
 fn tactile_matrix(summary: &[BenchRow]) -> (Vec<String>, Vec<String>, Vec<Vec<f64>>) {
-    let attainable: Vec<&BenchRow> = summary.iter().filter(|r| r.category == "attainable").collect();
-    matrix(&attainable, |r| r.calibration.clone(), |r| {
-        format!("{} / {} / {} Hz", r.condition, r.rule, r.rate_hz)
-    })
+    let attainable: Vec<&BenchRow> = summary
+        .iter()
+        .filter(|r| r.category == "attainable")
+        .collect();
+    matrix(
+        &attainable,
+        |r| r.calibration.clone(),
+        |r| format!("{} / {} / {} Hz", r.condition, r.rule, r.rate_hz),
+    )
 }
 
 /// Tactile success rate per object (rows) and configuration (columns).
 fn success_matrix(rows: &[BenchRow]) -> (Vec<String>, Vec<String>, Vec<Vec<f64>>) {
     let all: Vec<&BenchRow> = rows.iter().collect();
-    matrix(&all, |r| r.object.clone(), |r| {
-        format!(
-            "{} / {} / {} / {} Hz",
-            r.calibration, r.condition, r.rule, r.rate_hz
-        )
-    })
+    matrix(
+        &all,
+        |r| r.object.clone(),
+        |r| {
+            format!(
+                "{} / {} / {} / {} Hz",
+                r.calibration, r.condition, r.rule, r.rate_hz
+            )
+        },
+    )
 }
 
 fn matrix(
@@ -381,8 +397,14 @@ fn matrix(
     }
     let mut values = vec![vec![0.0; col_labels.len()]; row_labels.len()];
     for r in rows {
-        let i = row_labels.iter().position(|x| *x == row_key(r)).unwrap_or(0);
-        let j = col_labels.iter().position(|x| *x == col_key(r)).unwrap_or(0);
+        let i = row_labels
+            .iter()
+            .position(|x| *x == row_key(r))
+            .unwrap_or(0);
+        let j = col_labels
+            .iter()
+            .position(|x| *x == col_key(r))
+            .unwrap_or(0);
         values[i][j] = rate(r.tactile_successes, r.trials);
     }
     (row_labels, col_labels, values)

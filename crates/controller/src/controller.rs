@@ -538,7 +538,10 @@ impl<B: BiasModel> TactileController<B> {
         let rate = if c.rule == ClosingRule::Regulated && self.state.t_closing.is_none() {
             let filtered = self.estimator.last().hand_filtered;
             let z_error = self.params.laws.z_rotation_error(&filtered);
-            if let Some(window) = self.regulation.update(c, set_force, z_error, s.t, &filtered) {
+            if let Some(window) = self
+                .regulation
+                .update(c, set_force, z_error, s.t, &filtered)
+            {
                 self.state.settled_window = Some(window);
                 c.speed
             } else if s.t - t_contact >= c.regulation_timeout {
@@ -636,7 +639,12 @@ impl<B: BiasModel> TactileController<B> {
                 if s.t - t_lifted >= self.params.lift.weigh_delay {
                     // The sensed force is the reaction on the hand: a held mass m reads
                     // f_z = -m g in the base frame (z up).
-                    let f_hand = self.estimator.last().hand_filtered.fixed_rows::<3>(0).into_owned();
+                    let f_hand = self
+                        .estimator
+                        .last()
+                        .hand_filtered
+                        .fixed_rows::<3>(0)
+                        .into_owned();
                     let f_base = pose.rotation * f_hand;
                     self.weigh.0 += f_base.z;
                     self.weigh.1 += 1;

@@ -425,7 +425,11 @@ impl ControllerParams {
                 Positive,
             ),
             ("closing.settle_force_band", c.settle_force_band, Positive),
-            ("closing.settle_lateral_band", c.settle_lateral_band, Positive),
+            (
+                "closing.settle_lateral_band",
+                c.settle_lateral_band,
+                Positive,
+            ),
             ("closing.settle_tilt_band", c.settle_tilt_band, Positive),
             ("closing.settle_twist_band", c.settle_twist_band, Positive),
             ("closing.settle_hold_time", c.settle_hold_time, Positive),

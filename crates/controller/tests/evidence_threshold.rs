@@ -49,7 +49,12 @@ fn detect(extra: f64) -> (f64, f64, f64) {
     };
     let mut ctrl = TactileController::new(robot, bias, p, 1000.0).unwrap();
     // A soft surface 10 mm ahead: the force grows slowly after the touch.
-    let mut env = MicoLoop::new(Q0, SpringContact::normal(0.01, 200.0), Fingers::new(None), 1000.0);
+    let mut env = MicoLoop::new(
+        Q0,
+        SpringContact::normal(0.01, 200.0),
+        Fingers::new(None),
+        1000.0,
+    );
     let mut cmd = Command::new(6);
     for _ in 0..20_000 {
         let state = env.tick(&mut ctrl, &mut cmd).clone();
@@ -74,6 +79,9 @@ fn an_uncertain_model_needs_more_evidence_before_it_calls_contact() {
     // 0.02 N m per joint beyond the usual propagates to a sizeable hand-force sigma, and the
     // detection waits until the reading stands k of them above the floor.
     assert!(excess_unsure > 0.05, "{excess_unsure}");
-    assert!(f_unsure > floor + k * excess_unsure, "{f_unsure} vs {excess_unsure}");
+    assert!(
+        f_unsure > floor + k * excess_unsure,
+        "{f_unsure} vs {excess_unsure}"
+    );
     assert!(t_unsure > t_sure + 0.1, "{t_unsure} vs {t_sure}");
 }

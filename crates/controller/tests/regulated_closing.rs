@@ -49,7 +49,12 @@ fn regulated_closing_waits_for_the_settled_force_on_a_stiff_spring() {
         // K_z = 5000 N/m: damping ratio ~0.15 (NOTES item 13), the force overshoots and rings.
         let ticks = run(p, SpringContact::full(0.03, 5000.0), rate, 70.0);
         let last = &ticks.last().unwrap().0;
-        assert_eq!(last.status, GraspStatus::Grasped, "{rate} Hz: {}", last.status);
+        assert_eq!(
+            last.status,
+            GraspStatus::Grasped,
+            "{rate} Hz: {}",
+            last.status
+        );
         let t_contact = last.t_contact.unwrap();
         let t_closing = last.t_closing.unwrap();
         let (w0, w1) = last.settled_window.expect("a settled window");
@@ -57,7 +62,10 @@ fn regulated_closing_waits_for_the_settled_force_on_a_stiff_spring() {
         // The window is the hold time long, ends at the closing tick, and comes seconds after
         // the contact: the overshoot and the ringing are not taken for the regulated force.
         assert!(w1 - w0 >= c.settle_hold_time - 1e-6, "{w0}..{w1}");
-        assert!((t_closing - w1).abs() < 1e-9, "closing {t_closing}, window end {w1}");
+        assert!(
+            (t_closing - w1).abs() < 1e-9,
+            "closing {t_closing}, window end {w1}"
+        );
         assert!(
             t_closing - t_contact > 3.0,
             "{rate} Hz: closed {} s after contact",
@@ -79,9 +87,16 @@ fn regulated_closing_waits_for_the_settled_force_on_a_stiff_spring() {
         assert!(window
             .iter()
             .all(|(s, _)| (s.wrench.hand_filtered[2] - set).abs() <= c.settle_force_band));
-        let mean_est = window.iter().map(|(s, _)| s.wrench.hand_filtered[2]).sum::<f64>() / n;
+        let mean_est = window
+            .iter()
+            .map(|(s, _)| s.wrench.hand_filtered[2])
+            .sum::<f64>()
+            / n;
         let mean_true = window.iter().map(|(_, w)| w[2]).sum::<f64>() / n;
-        assert!((mean_est - set).abs() <= c.settle_force_tolerance, "{mean_est}");
+        assert!(
+            (mean_est - set).abs() <= c.settle_force_tolerance,
+            "{mean_est}"
+        );
         assert!((mean_true - set).abs() <= 0.05 * set.abs(), "{mean_true}");
     }
 }

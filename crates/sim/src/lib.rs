@@ -50,7 +50,7 @@ pub use excitation::{collect_free_motion, ExcitationPlan, FreeMotionLog, GRASP_W
 pub use model::{DriveConfig, FINGER_FULL_CLOSURE, FINGER_LEVER_ARM, FINGER_UNITS_FULL};
 pub use object::{
     Approach, ApproachDirection, Backstop, Category, Friction, ObjectSet, ObjectShape, ObjectSpec,
-    Placement, Range, SetEntry, StartSample, DEFAULT_PLACEMENT,
+    Placement, Range, SetEntry, StartSample, DEFAULT_BACKSTOP_HEIGHT, DEFAULT_PLACEMENT,
 };
 pub use scene::{object_parts, StartState, MIN_CLEARANCE, TABLE_TOP};
 pub use scripted::ScriptedGrasp;

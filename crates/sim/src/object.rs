@@ -194,7 +194,14 @@ pub struct Placement {
 pub struct Backstop {
     /// Gap between the object's far side and the wall, m.
     pub gap: f64,
+    /// Height of the wall above the table, m (default 0.2). A low stop rail takes the push at
+    /// the object's foot and leaves the fingertips, which reach past the object's far side,
+    /// free to close.
+    pub height: f64,
 }
+
+/// The wall height when an object file gives none, m.
+pub const DEFAULT_BACKSTOP_HEIGHT: f64 = 0.2;
 
 /// One object scene, as loaded and validated from a TOML file.
 #[derive(Clone, Debug, PartialEq)]
@@ -382,9 +389,13 @@ impl ObjectSpec {
         };
         let backstop = match root.opt_table("backstop")? {
             Some(mut bs) => {
-                let b = Backstop {
-                    gap: bs.non_negative("gap")?,
+                let gap = bs.non_negative("gap")?;
+                let height = match bs.opt_non_negative("height")? {
+                    None => DEFAULT_BACKSTOP_HEIGHT,
+                    Some(h) if h > 0.0 && h <= 1.0 => h,
+                    Some(h) => return Err(bs.invalid("height", format!("{h} m must be in (0, 1]"))),
                 };
+                let b = Backstop { gap, height };
                 bs.finish()?;
                 Some(b)
             }

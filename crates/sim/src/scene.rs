@@ -288,14 +288,14 @@ pub(crate) fn insert_object(
         let thickness = 0.02;
         let centre = pose.translation.vector
             + ahead * (depth + b.gap + 0.5 * thickness)
-            + Vector3::new(0.0, 0.0, 0.1);
+            + Vector3::new(0.0, 0.0, 0.5 * b.height);
         let wall = world.bodies.insert(RigidBodyBuilder::fixed().pose(to_pose(
             &Isometry3::from_parts(
                 Translation3::from(centre),
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading),
             ),
         )));
-        let c = ColliderBuilder::cuboid(0.5 * thickness as f32, 0.15, 0.1)
+        let c = ColliderBuilder::cuboid(0.5 * thickness as f32, 0.15, 0.5 * b.height as f32)
             .friction(spec.friction.backstop as f32)
             .friction_combine_rule(CoefficientCombineRule::Multiply)
             .restitution(0.0)
