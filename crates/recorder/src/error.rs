@@ -93,6 +93,34 @@ pub enum RecorderError {
         /// What is wrong, naming the joint, frame or entity.
         message: String,
     },
+    /// The path names something other than a regular file (a device such as `/dev/zero`, a
+    /// FIFO, a directory), which could block the reader or never end.
+    #[error("{path} is not a regular file ({kind}); a recording must be one")]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is instead, e.g. "character device".
+        kind: &'static str,
+    },
+    /// Something in the file is over one of the [`ReadLimits`](crate::ReadLimits): the file
+    /// size, a record or message length, a JSON message's nesting depth or leaf count, a
+    /// topic's column count. The reader refuses before allocating for it.
+    #[error(
+        "recording {path}: {what} is {actual}, over the limit of {limit} \
+         (raise ReadLimits::{setting} and use read_recording_limited to read it)"
+    )]
+    LimitExceeded {
+        /// The file.
+        path: PathBuf,
+        /// What is too large, with its place in the file (topic, log time or byte offset).
+        what: String,
+        /// Its size (bytes, levels, leaves or columns, as `what` says).
+        actual: u64,
+        /// The limit.
+        limit: u64,
+        /// The [`ReadLimits`](crate::ReadLimits) field that sets the limit.
+        setting: &'static str,
+    },
     /// The logger thread stopped (after a write error or a panic); `finish` reports why.
     #[error("the logger thread of recording {path} has stopped; call finish() for the cause")]
     LoggerStopped {

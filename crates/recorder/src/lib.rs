@@ -56,7 +56,9 @@ pub use messages::{
     WrenchSample, MAX_FRAMES, MAX_JOINTS,
 };
 pub use reader::{
-    read_recording, read_recording_with, Columns, FreeMotionColumns, ReadOptions, Recording,
-    TopicData, TopicInfo, Truncation,
+    read_recording, read_recording_limited, read_recording_with, Columns, FreeMotionColumns,
+    ReadLimits, ReadOptions, Recording, TopicData, TopicInfo, Truncation,
 };
-pub use writer::{Recorder, RecorderBuilder, RecorderOptions, RecordingStats, Tick};
+pub use writer::{
+    OnFull, Recorder, RecorderBuilder, RecorderOptions, RecordingStats, Tick, RECORDER_STATS,
+};

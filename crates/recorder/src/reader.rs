@@ -3,11 +3,12 @@
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::Read;
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::McapError;
 use serde::de::{DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
 use crate::error::RecorderError;
@@ -30,6 +31,76 @@ impl Default for ReadOptions {
             topics: None,
         }
     }
+}
+
+/// Bounds on what a file may make the reader allocate, checked before allocating, so that a
+/// damaged or hostile file ends in [`RecorderError::LimitExceeded`] (or a [`Truncation`])
+/// instead of an out-of-memory abort. The defaults are far above what the recorder writes
+/// (1 MiB chunks, messages under 64 KiB, 100-odd leaves, depth 6); raise a field and call
+/// [`read_recording_limited`] for larger foreign files. `docs/RELIABILITY.md` lists them.
+///
+/// ```
+/// let mut limits = tg_recorder::ReadLimits::default();
+/// limits.max_file_bytes = 1 << 40; // a 1 TiB recording
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct ReadLimits {
+    /// Largest file accepted, in bytes (default 16 GiB; a 300 s run at 1 kHz is about 0.3 GB).
+    pub max_file_bytes: u64,
+    /// Largest record accepted, in bytes: a message, schema, channel or metadata record, in or
+    /// out of a chunk (default 64 MiB). Chunks themselves are streamed, so their size is only
+    /// checked against the file size. This bounds the reader's buffers.
+    pub max_record_bytes: u64,
+    /// Deepest nesting of arrays and objects in a JSON message (default 64; serde_json stops
+    /// at 128 anyway).
+    pub max_json_depth: usize,
+    /// Most leaves (numbers, strings, booleans, nulls) in one JSON message (default 100 000).
+    pub max_json_leaves: usize,
+    /// Most columns in one topic (default 10 000): every new leaf path is a column, and a
+    /// column is back-filled with a value per earlier message.
+    pub max_columns: usize,
+    /// Longest column name (path in the message), in bytes (default 1024).
+    pub max_column_name_bytes: usize,
+    /// Most decoded values (rows x columns, all topics; default 2^30, 8 GiB of `f64`): bounds
+    /// the decoded output when messages keep adding new fields.
+    pub max_cells: u64,
+    /// Most decoded values per byte of the file (default 4, and never below 2^20 in all):
+    /// a small file whose every message adds a field would otherwise decode into
+    /// rows x columns values, quadratic in its size. The recorder's files decode into about
+    /// 0.1 value per byte. The smaller of this and [`max_cells`](Self::max_cells) applies.
+    pub max_cells_per_file_byte: u64,
+}
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        Self {
+            max_file_bytes: 16 << 30,
+            max_record_bytes: 64 << 20,
+            max_json_depth: 64,
+            max_json_leaves: 100_000,
+            max_columns: 10_000,
+            max_column_name_bytes: 1024,
+            max_cells: 1 << 30,
+            max_cells_per_file_byte: 4,
+        }
+    }
+}
+
+/// Which limit a message broke, before the reader names the file and the place.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct LimitHit {
+    what: &'static str,
+    actual: u64,
+    limit: u64,
+    setting: &'static str,
+}
+
+/// Why [`Columns::push`] refused a message.
+#[derive(Debug)]
+enum PushError {
+    Json(serde_json::Error),
+    Limit(LimitHit),
 }
 
 /// A recording read back by [`read_recording`].
@@ -192,12 +263,63 @@ impl Columns {
         &self.text_names
     }
 
-    fn push(&mut self, t_ns: u64, json: &[u8]) -> serde_json::Result<()> {
+    /// Values held (rows x columns), what [`ReadLimits::max_cells`] bounds.
+    fn cells(&self) -> u64 {
+        self.t_ns.len() as u64 * (self.numeric.len() + self.text.len()) as u64
+    }
+
+    #[cfg(test)]
+    fn push(&mut self, t_ns: u64, json: &[u8]) -> Result<(), PushError> {
+        self.push_limited(t_ns, json, &ReadLimits::default(), u64::MAX)
+    }
+
+    /// Appends one message as a row. `max_cells` bounds [`cells`](Self::cells) after the
+    /// push; it is checked before a new column is allocated (a new column costs a value per
+    /// earlier row).
+    fn push_limited(
+        &mut self,
+        t_ns: u64,
+        json: &[u8],
+        limits: &ReadLimits,
+        max_cells: u64,
+    ) -> Result<(), PushError> {
         let row = self.t_ns.len();
-        let result = flatten_json(json, &mut |p, leaf| {
+        let result = flatten_json(json, limits, &mut |p, leaf| {
             let slot = match self.index.get(p) {
                 Some(s) => *s,
                 None => {
+                    let width = self.numeric.len() + self.text.len();
+                    let hit = |what, actual: usize, limit: usize, setting| LimitHit {
+                        what,
+                        actual: actual as u64,
+                        limit: limit as u64,
+                        setting,
+                    };
+                    if width >= limits.max_columns {
+                        return Err(hit(
+                            "columns of the topic",
+                            width + 1,
+                            limits.max_columns,
+                            "max_columns",
+                        ));
+                    }
+                    if p.len() > limits.max_column_name_bytes {
+                        return Err(hit(
+                            "length of a field path (bytes)",
+                            p.len(),
+                            limits.max_column_name_bytes,
+                            "max_column_name_bytes",
+                        ));
+                    }
+                    let cells = (row as u64 + 1).saturating_mul(width as u64 + 1);
+                    if cells > max_cells {
+                        return Err(LimitHit {
+                            what: "decoded values (rows x columns)",
+                            actual: cells,
+                            limit: max_cells,
+                            setting: "max_cells",
+                        });
+                    }
                     let s = match leaf {
                         Leaf::Number(_) => {
                             self.numeric_names.push(p.to_string());
@@ -224,6 +346,7 @@ impl Columns {
                 }
                 _ => {}
             }
+            Ok(())
         });
         // Fill what this message lacks; after a syntax error, also what it had (the row is
         // dropped by the caller's error anyway, but the columns stay rectangular).
@@ -251,66 +374,117 @@ enum Leaf<'a> {
 
 /// Walks one JSON document and hands every leaf to `sink` with its path, without building a
 /// `serde_json::Value` (that tree of maps and strings cost three quarters of the read time).
-struct Flatten<'p, 's, F> {
+/// `budget` bounds the nesting depth and the leaf count; the sink may refuse a leaf too.
+struct Flatten<'p, 's, 'b, F> {
     path: &'p mut String,
     sink: &'s mut F,
+    budget: &'b mut Budget,
 }
 
-impl<'de, F: FnMut(&str, Leaf<'_>)> DeserializeSeed<'de> for Flatten<'_, '_, F> {
+/// The running depth and leaf count of one message against their limits, and the limit that
+/// stopped it (serde's error type carries only a message, so the typed cause waits here).
+struct Budget {
+    depth: usize,
+    max_depth: usize,
+    leaves: usize,
+    max_leaves: usize,
+    hit: Option<LimitHit>,
+}
+
+impl<F: FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>> Flatten<'_, '_, '_, F> {
+    fn leaf<E: serde::de::Error>(self, leaf: Leaf<'_>) -> Result<(), E> {
+        let b = self.budget;
+        b.leaves += 1;
+        if b.leaves > b.max_leaves {
+            return Err(b.refuse(LimitHit {
+                what: "leaves of a JSON message",
+                actual: b.leaves as u64,
+                limit: b.max_leaves as u64,
+                setting: "max_json_leaves",
+            }));
+        }
+        (self.sink)(self.path, leaf).map_err(|hit| b.refuse(hit))
+    }
+}
+
+impl Budget {
+    fn refuse<E: serde::de::Error>(&mut self, hit: LimitHit) -> E {
+        let e = E::custom(format!("{} over the limit of {}", hit.what, hit.limit));
+        self.hit = Some(hit);
+        e
+    }
+
+    fn enter<E: serde::de::Error>(&mut self) -> Result<(), E> {
+        self.depth += 1;
+        if self.depth > self.max_depth {
+            return Err(self.refuse(LimitHit {
+                what: "nesting depth of a JSON message",
+                actual: self.depth as u64,
+                limit: self.max_depth as u64,
+                setting: "max_json_depth",
+            }));
+        }
+        Ok(())
+    }
+}
+
+impl<'de, F: FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>> DeserializeSeed<'de>
+    for Flatten<'_, '_, '_, F>
+{
     type Value = ();
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
         d.deserialize_any(self)
     }
 }
 
-impl<'de, F: FnMut(&str, Leaf<'_>)> Visitor<'de> for Flatten<'_, '_, F> {
+impl<'de, F: FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>> Visitor<'de>
+    for Flatten<'_, '_, '_, F>
+{
     type Value = ();
 
     fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("a JSON value")
     }
-    fn visit_bool<E>(self, v: bool) -> Result<(), E> {
-        (self.sink)(self.path, Leaf::Number(if v { 1.0 } else { 0.0 }));
-        Ok(())
+    fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<(), E> {
+        self.leaf(Leaf::Number(if v { 1.0 } else { 0.0 }))
     }
-    fn visit_i64<E>(self, v: i64) -> Result<(), E> {
-        (self.sink)(self.path, Leaf::Number(v as f64));
-        Ok(())
+    fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<(), E> {
+        self.leaf(Leaf::Number(v as f64))
     }
-    fn visit_u64<E>(self, v: u64) -> Result<(), E> {
-        (self.sink)(self.path, Leaf::Number(v as f64));
-        Ok(())
+    fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<(), E> {
+        self.leaf(Leaf::Number(v as f64))
     }
-    fn visit_f64<E>(self, v: f64) -> Result<(), E> {
-        (self.sink)(self.path, Leaf::Number(v));
-        Ok(())
+    fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<(), E> {
+        self.leaf(Leaf::Number(v))
     }
-    fn visit_str<E>(self, v: &str) -> Result<(), E> {
-        (self.sink)(self.path, Leaf::Text(v));
-        Ok(())
+    fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<(), E> {
+        self.leaf(Leaf::Text(v))
     }
-    fn visit_unit<E>(self) -> Result<(), E> {
-        (self.sink)(self.path, Leaf::Number(f64::NAN));
-        Ok(())
+    fn visit_unit<E: serde::de::Error>(self) -> Result<(), E> {
+        self.leaf(Leaf::Number(f64::NAN))
     }
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
-        let Flatten { path, sink } = self;
+        let Flatten { path, sink, budget } = self;
+        budget.enter()?;
         let len = path.len();
         for i in 0.. {
             let _ = write!(path, "[{i}]");
             let more = seq.next_element_seed(Flatten {
                 path: &mut *path,
                 sink: &mut *sink,
+                budget: &mut *budget,
             })?;
             path.truncate(len);
             if more.is_none() {
                 break;
             }
         }
+        budget.depth -= 1;
         Ok(())
     }
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
-        let Flatten { path, sink } = self;
+        let Flatten { path, sink, budget } = self;
+        budget.enter()?;
         let len = path.len();
         loop {
             if len > 0 {
@@ -319,6 +493,7 @@ impl<'de, F: FnMut(&str, Leaf<'_>)> Visitor<'de> for Flatten<'_, '_, F> {
             let key_start = path.len();
             if map.next_key_seed(Key(&mut *path))?.is_none() {
                 path.truncate(len);
+                budget.depth -= 1;
                 return Ok(());
             }
             if &path[key_start..] == "timestamp" {
@@ -327,6 +502,7 @@ impl<'de, F: FnMut(&str, Leaf<'_>)> Visitor<'de> for Flatten<'_, '_, F> {
                 map.next_value_seed(Flatten {
                     path: &mut *path,
                     sink: &mut *sink,
+                    budget: &mut *budget,
                 })?;
             }
             path.truncate(len);
@@ -355,16 +531,41 @@ impl<'de> Visitor<'de> for Key<'_> {
     }
 }
 
-/// Flattens one JSON message into `sink`.
-fn flatten_json(data: &[u8], sink: &mut impl FnMut(&str, Leaf<'_>)) -> serde_json::Result<()> {
+/// Flattens one JSON message into `sink`, within `limits`.
+fn flatten_json(
+    data: &[u8],
+    limits: &ReadLimits,
+    sink: &mut impl FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>,
+) -> Result<(), PushError> {
+    if data.len() as u64 > limits.max_record_bytes {
+        return Err(PushError::Limit(LimitHit {
+            what: "size of a JSON message (bytes)",
+            actual: data.len() as u64,
+            limit: limits.max_record_bytes,
+            setting: "max_record_bytes",
+        }));
+    }
     let mut de = serde_json::Deserializer::from_slice(data);
     let mut path = String::with_capacity(64);
-    Flatten {
+    let mut budget = Budget {
+        depth: 0,
+        max_depth: limits.max_json_depth,
+        leaves: 0,
+        max_leaves: limits.max_json_leaves,
+        hit: None,
+    };
+    let result = Flatten {
         path: &mut path,
         sink,
+        budget: &mut budget,
     }
-    .deserialize(&mut de)?;
-    de.end()
+    .deserialize(&mut de)
+    .and_then(|()| de.end());
+    match (result, budget.hit) {
+        (Ok(()), _) => Ok(()),
+        (Err(_), Some(hit)) => Err(PushError::Limit(hit)),
+        (Err(e), None) => Err(PushError::Json(e)),
+    }
 }
 
 impl Recording {
@@ -511,17 +712,82 @@ pub fn read_recording_with(
     path: impl AsRef<Path>,
     options: &ReadOptions,
 ) -> Result<Recording, RecorderError> {
+    read_recording_limited(path, options, &ReadLimits::default())
+}
+
+/// Size of the pieces the file is read in: the reader's buffer grows with the data that is
+/// actually there, never with a length the file merely claims.
+const READ_PIECE: usize = 256 * 1024;
+
+const OP_CHUNK: u8 = 0x06;
+const OP_FOOTER: u8 = 0x02;
+
+/// [`read_recording_with`] with explicit [`ReadLimits`], to read files larger than the
+/// defaults allow.
+///
+/// Before the `mcap` crate sees a byte, the file must be a regular file within
+/// [`ReadLimits::max_file_bytes`], and a walk over the top-level record headers (opcode u8 +
+/// length u64 LE after the 8-byte magic, skipped with buffered seeks) checks every record
+/// length against what is left of the file and every non-chunk record against
+/// [`ReadLimits::max_record_bytes`]. A record claiming more than the file holds ends the
+/// readable prefix (a [`Truncation`], as for a killed run); the `mcap` reader's own record
+/// length limit bounds the records inside chunks. The file is streamed in pieces: memory is the
+/// decoded columns plus about one chunk and one record.
+///
+/// # Errors
+/// As [`read_recording`], plus [`RecorderError::NotAFile`] for a device, FIFO or directory and
+/// [`RecorderError::LimitExceeded`] naming the file, the limit and the [`ReadLimits`] field.
+pub fn read_recording_limited(
+    path: impl AsRef<Path>,
+    options: &ReadOptions,
+    limits: &ReadLimits,
+) -> Result<Recording, RecorderError> {
     let path = path.as_ref().to_path_buf();
     let io = |action: &'static str, source| RecorderError::Io {
         action,
         path: path.clone(),
         source,
     };
+    // Checked before opening: opening a FIFO for reading blocks until a writer comes.
+    let meta = std::fs::metadata(&path).map_err(|e| io("open", e))?;
+    check_regular(&path, &meta)?;
     let mut file = File::open(&path).map_err(|e| io("open", e))?;
+    // Again on the opened file, which is what is read (the path may have been replaced).
+    let meta = file.metadata().map_err(|e| io("open", e))?;
+    check_regular(&path, &meta)?;
+    let file_len = meta.len();
+    if file_len > limits.max_file_bytes {
+        return Err(RecorderError::LimitExceeded {
+            path,
+            what: "file size (bytes)".into(),
+            actual: file_len,
+            limit: limits.max_file_bytes,
+            setting: "max_file_bytes",
+        });
+    }
+    let scan = scan_records(&mut file, file_len, limits).map_err(|e| match e {
+        ScanError::Io(e) => io("read", e),
+        ScanError::TooLarge {
+            offset,
+            opcode,
+            len,
+        } => RecorderError::LimitExceeded {
+            path: path.clone(),
+            what: format!("record at byte {offset} (opcode {opcode:#04x}) length (bytes)"),
+            actual: len,
+            limit: limits.max_record_bytes,
+            setting: "max_record_bytes",
+        },
+    })?;
+    file.seek(SeekFrom::Start(0)).map_err(|e| io("read", e))?;
+    let mut file = file.take(scan.end);
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_validate_chunk_crcs(true)
-            .with_validate_data_section_crc(false),
+            .with_validate_data_section_crc(false)
+            .with_record_length_limit(
+                usize::try_from(limits.max_record_bytes).unwrap_or(usize::MAX),
+            ),
     );
     let mut rec = Recording {
         path: path.clone(),
@@ -535,6 +801,16 @@ pub fn read_recording_with(
     let mut bytes_read = 0u64;
     let mut seen_header = false;
     let mut seen_data_end = false;
+    let mut cells = 0u64;
+    let by_size = limits
+        .max_cells_per_file_byte
+        .saturating_mul(file_len)
+        .max(1 << 20);
+    let (max_cells, cells_setting) = if limits.max_cells <= by_size {
+        (limits.max_cells, "max_cells")
+    } else {
+        (by_size, "max_cells_per_file_byte")
+    };
     let wanted = |topic: &str| {
         options.decode
             && options
@@ -546,11 +822,40 @@ pub fn read_recording_with(
         let event = match reader.next_event() {
             None => break None,
             Some(Ok(e)) => e,
+            Some(Err(McapError::RecordTooLarge { opcode, len })) => {
+                return Err(RecorderError::LimitExceeded {
+                    path,
+                    what: format!(
+                        "record (opcode {opcode:#04x}) before byte {bytes_read} length (bytes)"
+                    ),
+                    actual: len,
+                    limit: limits.max_record_bytes,
+                    setting: "max_record_bytes",
+                });
+            }
+            Some(Err(McapError::ChunkTooLarge(len))) => {
+                return Err(RecorderError::LimitExceeded {
+                    path,
+                    what: format!("chunk before byte {bytes_read} buffered data (bytes)"),
+                    actual: len,
+                    limit: limits.max_record_bytes,
+                    setting: "max_record_bytes",
+                });
+            }
+            Some(Err(McapError::UnexpectedEof)) if bytes_read == scan.end => {
+                break Some(
+                    scan.stop
+                        .clone()
+                        .unwrap_or_else(|| McapError::UnexpectedEof.to_string()),
+                )
+            }
             Some(Err(e)) => break Some(e.to_string()),
         };
         let (opcode, data) = match event {
             LinearReadEvent::ReadRequest(n) => {
-                let got = file.read(reader.insert(n)).map_err(|e| io("read", e))?;
+                let got = file
+                    .read(reader.insert(n.min(READ_PIECE)))
+                    .map_err(|e| io("read", e))?;
                 reader.notify_read(got);
                 bytes_read += got as u64;
                 continue;
@@ -607,14 +912,46 @@ pub fn read_recording_with(
                     Some((a, b)) => (a.min(t), b.max(t)),
                 });
                 if d.info.decoded {
-                    d.columns
-                        .push(t, &data)
-                        .map_err(|source| RecorderError::Decode {
+                    let before = d.columns.cells();
+                    let cap = max_cells.saturating_sub(cells - before);
+                    match d.columns.push_limited(t, &data, limits, cap) {
+                        Ok(()) => {}
+                        Err(PushError::Json(source)) => {
+                            return Err(RecorderError::Decode {
+                                path: path.clone(),
+                                topic: topic.clone(),
+                                log_time_ns: t,
+                                source,
+                            })
+                        }
+                        Err(PushError::Limit(mut hit)) => {
+                            if hit.setting == "max_cells" {
+                                hit.setting = cells_setting;
+                            }
+                            return Err(RecorderError::LimitExceeded {
+                                path: path.clone(),
+                                what: format!(
+                                    "topic {topic}, message at log time {t} ns: {}",
+                                    hit.what
+                                ),
+                                actual: hit.actual,
+                                limit: hit.limit,
+                                setting: hit.setting,
+                            });
+                        }
+                    }
+                    cells = cells - before + d.columns.cells();
+                    if cells > max_cells {
+                        return Err(RecorderError::LimitExceeded {
                             path: path.clone(),
-                            topic: topic.clone(),
-                            log_time_ns: t,
-                            source,
-                        })?;
+                            what: format!(
+                                "topic {topic}, message at log time {t} ns: decoded values (rows x columns, all topics)"
+                            ),
+                            actual: cells,
+                            limit: max_cells,
+                            setting: cells_setting,
+                        });
+                    }
                 }
             }
             Record::Metadata(m) => {
@@ -636,6 +973,209 @@ pub fn read_recording_with(
         after_data_end: seen_data_end,
     });
     Ok(rec)
+}
+
+/// Refuses devices, FIFOs, sockets and directories, naming what the path is.
+fn check_regular(path: &Path, meta: &std::fs::Metadata) -> Result<(), RecorderError> {
+    let ft = meta.file_type();
+    if ft.is_file() {
+        return Ok(());
+    }
+    let kind = if ft.is_dir() {
+        "a directory"
+    } else {
+        unix_kind(&ft)
+    };
+    Err(RecorderError::NotAFile {
+        path: path.to_path_buf(),
+        kind,
+    })
+}
+
+#[cfg(unix)]
+fn unix_kind(ft: &std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if ft.is_char_device() {
+        "a character device"
+    } else if ft.is_block_device() {
+        "a block device"
+    } else if ft.is_fifo() {
+        "a FIFO"
+    } else if ft.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
+}
+
+#[cfg(not(unix))]
+fn unix_kind(_: &std::fs::FileType) -> &'static str {
+    "not a regular file"
+}
+
+/// The readable prefix of a file by its top-level record headers.
+#[derive(Debug)]
+struct Scan {
+    /// Where the first record that does not fit in the file starts (else the file length).
+    end: u64,
+    /// Why the prefix ends early, if it does.
+    stop: Option<String>,
+}
+
+#[derive(Debug)]
+enum ScanError {
+    Io(std::io::Error),
+    TooLarge { offset: u64, opcode: u8, len: u64 },
+}
+
+/// Walks the top-level records: opcode u8 + length u64 LE, from byte 8 (after the magic) to
+/// the footer. Not a parser: it only checks each length against the bytes left in the file
+/// and, for records the `mcap` reader loads whole (all but chunks), against
+/// [`ReadLimits::max_record_bytes`]. Checking the magic and the contents is the reader's job.
+fn scan_records(file: &mut File, file_len: u64, limits: &ReadLimits) -> Result<Scan, ScanError> {
+    const MAGIC_LEN: u64 = 8;
+    const HEADER_LEN: u64 = 9;
+    let mut r = BufReader::with_capacity(64 * 1024, &*file);
+    let mut pos = MAGIC_LEN;
+    r.seek(SeekFrom::Start(pos)).map_err(ScanError::Io)?;
+    while pos + HEADER_LEN <= file_len {
+        let mut h = [0u8; HEADER_LEN as usize];
+        r.read_exact(&mut h).map_err(ScanError::Io)?;
+        let opcode = h[0];
+        let len = u64::from_le_bytes(h[1..].try_into().expect("8 bytes"));
+        let left = file_len - pos - HEADER_LEN;
+        if len > left {
+            let what = if opcode == OP_CHUNK {
+                "chunk"
+            } else {
+                "record"
+            };
+            return Ok(Scan {
+                end: pos,
+                stop: Some(format!(
+                    "{what} at byte {pos} (opcode {opcode:#04x}) claims {len} bytes, but the file \
+                     has {left} left: the file was cut short (a killed writer) or is damaged"
+                )),
+            });
+        }
+        if opcode != OP_CHUNK && len > limits.max_record_bytes {
+            return Err(ScanError::TooLarge {
+                offset: pos,
+                opcode,
+                len,
+            });
+        }
+        if opcode == OP_FOOTER {
+            break; // followed by the end magic only
+        }
+        let body_start = pos + HEADER_LEN;
+        let mut consumed = 0u64;
+        if opcode == OP_CHUNK {
+            let (read, damage) = scan_chunk(&mut r, body_start, len, limits)?;
+            consumed = read;
+            if let Some(reason) = damage {
+                return Ok(Scan {
+                    end: pos,
+                    stop: Some(reason),
+                });
+            }
+        }
+        // len <= left < file_len <= i64::MAX for any real file.
+        let skip = i64::try_from(len - consumed)
+            .map_err(|_| ScanError::Io(std::io::Error::other("length")))?;
+        r.seek_relative(skip).map_err(ScanError::Io)?;
+        pos = body_start + len;
+    }
+    Ok(Scan {
+        end: file_len,
+        stop: None,
+    })
+}
+
+/// Checks a chunk's header, and the records of an uncompressed chunk: the `mcap` reader
+/// trusts those lengths (a record longer than what is left of the chunk panics it with an
+/// overflow). Compressed chunks' records are bounded by the reader's record limit and by the
+/// decompressed size. Returns the bytes of the chunk body read, and why the chunk is damaged.
+fn scan_chunk(
+    r: &mut BufReader<&File>,
+    start: u64,
+    len: u64,
+    limits: &ReadLimits,
+) -> Result<(u64, Option<String>), ScanError> {
+    // message start and end time, uncompressed size, uncompressed crc, compression length.
+    const FIXED: u64 = 8 + 8 + 8 + 4 + 4;
+    let damaged = |what: String| format!("chunk at byte {}: {what}", start - 9);
+    if len < FIXED + 8 {
+        return Ok((
+            0,
+            Some(damaged(format!("{len} bytes are too few for a header"))),
+        ));
+    }
+    let mut fixed = [0u8; FIXED as usize];
+    r.read_exact(&mut fixed).map_err(ScanError::Io)?;
+    let compression_len = u64::from(u32::from_le_bytes(fixed[28..32].try_into().expect("4")));
+    if FIXED + compression_len + 8 > len {
+        return Ok((
+            FIXED,
+            Some(damaged(format!(
+                "its compression name claims {compression_len} bytes of a {len}-byte chunk"
+            ))),
+        ));
+    }
+    // Only the empty name (uncompressed) matters here; others are skipped unread.
+    r.seek_relative(compression_len as i64)
+        .map_err(ScanError::Io)?;
+    let mut size = [0u8; 8];
+    r.read_exact(&mut size).map_err(ScanError::Io)?;
+    let compressed_size = u64::from_le_bytes(size);
+    let mut read = FIXED + compression_len + 8;
+    let records_left = len - read;
+    if compressed_size > records_left {
+        return Ok((
+            read,
+            Some(damaged(format!(
+                "it claims {compressed_size} bytes of records, {records_left} are there"
+            ))),
+        ));
+    }
+    if compression_len > 0 {
+        return Ok((read, None));
+    }
+    let mut left = compressed_size;
+    while left > 0 {
+        let at = start + read;
+        if left < 9 {
+            return Ok((
+                read,
+                Some(damaged(format!("{left} stray bytes after its last record"))),
+            ));
+        }
+        let mut h = [0u8; 9];
+        r.read_exact(&mut h).map_err(ScanError::Io)?;
+        read += 9;
+        let inner = u64::from_le_bytes(h[1..].try_into().expect("8 bytes"));
+        if inner > limits.max_record_bytes {
+            return Err(ScanError::TooLarge {
+                offset: at,
+                opcode: h[0],
+                len: inner,
+            });
+        }
+        if inner > left - 9 {
+            return Ok((
+                read,
+                Some(damaged(format!(
+                    "the record at byte {at} (opcode {:#04x}) claims {inner} bytes, the chunk has {} left",
+                    h[0],
+                    left - 9
+                ))),
+            ));
+        }
+        r.seek_relative(inner as i64).map_err(ScanError::Io)?;
+        read += inner;
+        left -= 9 + inner;
+    }
+    Ok((read, None))
 }
 
 /// Free-motion samples from a recording, in the row-major layout the calibration trainer eats.

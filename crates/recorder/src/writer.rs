@@ -23,11 +23,14 @@ use crate::topics::{self, SCHEMAS};
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecorderOptions {
     /// Capacity of the channel to the logger thread, in messages (default 4096, about 0.7 s of
-    /// a 1 kHz run with all topics). Preallocated: about 1 kB per slot.
+    /// a 1 kHz run with all topics). Preallocated: about 1 kB per slot, so this is the bound of
+    /// the writer's queue memory ([`Recorder::queue_bytes`]).
     pub channel_capacity: usize,
-    /// How long a `record_*` call waits for room when the channel is full before it drops the
-    /// message and counts it (default 20 ms). Normally the channel never fills: the logger
-    /// writes 100 k messages/s and a 1 kHz run produces about 6 k.
+    /// What a `record_*` call does when the channel is full (default [`OnFull::Wait`]: it waits
+    /// for room, however long that takes, so no message is ever lost).
+    pub on_full: OnFull,
+    /// With [`OnFull::Drop`] only: how long a `record_*` call waits for room before it drops
+    /// the message and counts it (default 20 ms). Ignored with [`OnFull::Wait`].
     pub max_block: Duration,
     /// Close the open chunk at least this often in wall time (default 0.5 s), so that a kill
     /// loses at most this much of what the logger has received.
@@ -53,6 +56,7 @@ impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
             channel_capacity: 4096,
+            on_full: OnFull::Wait,
             max_block: Duration::from_millis(20),
             flush_interval_wall: Duration::from_millis(500),
             flush_interval_sim_ns: 1_000_000_000,
@@ -62,6 +66,21 @@ impl Default for RecorderOptions {
             threaded: true,
         }
     }
+}
+
+/// What a `record_*` call does when the logger thread has fallen behind and the channel is full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OnFull {
+    /// Wait for room (back-pressure): the caller, i.e. the simulation, slows down to the
+    /// logger's pace and the file holds every message. Memory stays bounded by the channel
+    /// capacity; time is not bounded. The default.
+    #[default]
+    Wait,
+    /// Real-time mode, opt-in: wait at most [`RecorderOptions::max_block`], then drop the
+    /// message. Drops are counted per topic in [`RecordingStats::dropped`] and
+    /// [`RecordingStats::dropped_by_topic`], and written to the file's `recorder_stats` metadata
+    /// record, so a lossy file says so.
+    Drop,
 }
 
 /// Configures and creates a [`Recorder`]; see [`Recorder::builder`].
@@ -165,6 +184,12 @@ impl RecorderBuilder {
             tf_period_ns: self.options.tf_period_ns,
             next_tf_ns: 0,
             max_block: self.options.max_block,
+            on_full: self.options.on_full,
+            channel_capacity: if self.options.threaded {
+                self.options.channel_capacity
+            } else {
+                0
+            },
             backend,
             counters: Counters::default(),
         })
@@ -221,15 +246,24 @@ pub struct RecordingStats {
     /// Earliest and latest message time (ns), if any message was written.
     pub time_range_ns: Option<(u64, u64)>,
     /// Messages dropped because the channel stayed full for
-    /// [`max_block`](RecorderOptions::max_block).
+    /// [`max_block`](RecorderOptions::max_block); always 0 with the default [`OnFull::Wait`].
     pub dropped: u64,
+    /// Dropped messages per topic (only topics with drops appear).
+    pub dropped_by_topic: BTreeMap<String, u64>,
     /// `record_*` calls that found the channel full and had to wait.
     pub blocked: u64,
 }
 
+/// Name of the metadata record that [`Recorder::finish`] writes last: the drop policy and
+/// the drop and wait counts (`on_full`, `dropped`, `dropped.<topic>`, `blocked`,
+/// `channel_capacity`).
+pub const RECORDER_STATS: &str = "recorder_stats";
+
+/// Tick-side counters: fixed arrays, so counting a drop does not allocate.
 #[derive(Debug, Default, Clone, Copy)]
 struct Counters {
     dropped: u64,
+    dropped_by_topic: [u64; N_TOPICS],
     blocked: u64,
 }
 
@@ -237,7 +271,9 @@ struct Counters {
 ///
 /// The control thread calls the `record_*` methods with `Copy` payloads; they check lengths,
 /// and hand the payload to a logger thread over a bounded, preallocated channel, without
-/// allocating. The logger thread serialises JSON, owns the `mcap::Writer` (single-threaded
+/// allocating. When the logger falls behind and the channel is full, the call waits for room
+/// (back-pressure, [`OnFull::Wait`]): the file is lossless and the queue's memory is bounded
+/// by [`queue_bytes`](Self::queue_bytes); only the opt-in [`OnFull::Drop`] drops (and counts). The logger thread serialises JSON, owns the `mcap::Writer` (single-threaded
 /// zstd) and closes the open chunk every 0.5 s of wall time and every 1 s of simulation time,
 /// so a `kill -9` loses about the last half second. [`finish`](Self::finish) (or `Drop`) drains
 /// the channel and writes the summary and footer.
@@ -273,6 +309,9 @@ pub struct Recorder {
     tf_period_ns: u64,
     next_tf_ns: u64,
     max_block: Duration,
+    on_full: OnFull,
+    /// 0 when writing inline.
+    channel_capacity: usize,
     backend: Backend,
     counters: Counters,
 }
@@ -301,6 +340,23 @@ enum Payload {
     Event(GraspEvent),
     Metadata(Box<Metadata>),
     Flush,
+}
+
+impl Payload {
+    /// The index in [`topics::TOPICS`] of the topic this payload is written to, if any.
+    fn topic_index(&self) -> Option<usize> {
+        let t = match self {
+            Payload::JointStates(_) => Topic::JointStates,
+            Payload::Torques(_) => Topic::JointTorques,
+            Payload::WrenchEstimated(_) => Topic::WrenchEstimated,
+            Payload::WrenchTrue(_) => Topic::WrenchTrue,
+            Payload::Controller(_) => Topic::Controller,
+            Payload::Frames(_) => Topic::Tf,
+            Payload::Event(_) => Topic::Events,
+            Payload::Metadata(_) | Payload::Flush => return None,
+        };
+        Some(t as usize)
+    }
 }
 
 impl Recorder {
@@ -334,9 +390,16 @@ impl Recorder {
         }
     }
 
-    /// Messages dropped so far because the channel stayed full.
+    /// Messages dropped so far because the channel stayed full (only with [`OnFull::Drop`]).
     pub fn dropped(&self) -> u64 {
         self.counters.dropped
+    }
+
+    /// Upper bound of the memory the channel to the logger thread holds, in bytes: capacity x
+    /// slot size, preallocated, whatever the length of the run (0 when writing inline). The
+    /// logger's own buffers (the open chunk, about [`RecorderOptions::chunk_size`]) come on top.
+    pub fn queue_bytes(&self) -> usize {
+        self.channel_capacity * std::mem::size_of::<Payload>()
     }
 
     /// Records `/joint_states`.
@@ -491,6 +554,18 @@ impl Recorder {
     }
 
     fn finish_inner(&mut self) -> Result<RecordingStats, RecorderError> {
+        // The counts go into the file itself, so that a lossy recording says so to any reader.
+        // Sent as an ordinary (waiting) message, behind everything already queued.
+        if !self.is_finished() {
+            let payload = Payload::Metadata(Box::new(self.stats_metadata()));
+            let sent = match &mut self.backend {
+                Backend::Thread { tx: Some(tx), .. } => tx.send(payload).is_ok(),
+                Backend::Inline(Some(logger)) => logger.handle(payload).is_ok(),
+                _ => false,
+            };
+            // On failure the logger has stopped; its own error is reported below.
+            let _ = sent;
+        }
         let result = match &mut self.backend {
             Backend::Thread { tx, handle } => {
                 // Dropping the sender lets the logger drain what is queued and then stop.
@@ -515,9 +590,47 @@ impl Recorder {
         };
         result.map(|mut stats| {
             stats.dropped = self.counters.dropped;
+            stats.dropped_by_topic = self.dropped_by_topic().collect();
             stats.blocked = self.counters.blocked;
             stats
         })
+    }
+
+    fn is_finished(&self) -> bool {
+        match &self.backend {
+            Backend::Thread { tx, .. } => tx.is_none(),
+            Backend::Inline(logger) => logger.is_none(),
+        }
+    }
+
+    fn dropped_by_topic(&self) -> impl Iterator<Item = (String, u64)> + '_ {
+        topics::TOPICS
+            .iter()
+            .zip(self.counters.dropped_by_topic)
+            .filter(|(_, n)| *n > 0)
+            .map(|((t, _), n)| ((*t).to_string(), n))
+    }
+
+    fn stats_metadata(&self) -> Metadata {
+        let mut m = BTreeMap::new();
+        let policy = match self.on_full {
+            OnFull::Wait => "wait".to_string(),
+            OnFull::Drop => format!("drop after {} us", self.max_block.as_micros()),
+        };
+        m.insert("on_full".to_string(), policy);
+        m.insert("dropped".to_string(), self.counters.dropped.to_string());
+        for (topic, n) in self.dropped_by_topic() {
+            m.insert(format!("dropped.{topic}"), n.to_string());
+        }
+        m.insert("blocked".to_string(), self.counters.blocked.to_string());
+        m.insert(
+            "channel_capacity".to_string(),
+            self.channel_capacity.to_string(),
+        );
+        Metadata {
+            name: RECORDER_STATS.into(),
+            metadata: m,
+        }
     }
 
     fn send(&mut self, payload: Payload, topic: &'static str) -> Result<(), RecorderError> {
@@ -526,13 +639,23 @@ impl Recorder {
                 Ok(()) => Ok(()),
                 Err(TrySendError::Full(payload)) => {
                     self.counters.blocked += 1;
-                    match tx.send_timeout(payload, self.max_block) {
-                        Ok(()) => Ok(()),
-                        Err(SendTimeoutError::Timeout(_)) => {
-                            self.counters.dropped += 1;
-                            Ok(())
-                        }
-                        Err(SendTimeoutError::Disconnected(_)) => Err(self.stopped()),
+                    match self.on_full {
+                        // Back-pressure: the simulation waits for the file, never the reverse.
+                        OnFull::Wait => match tx.send(payload) {
+                            Ok(()) => Ok(()),
+                            Err(_) => Err(self.stopped()),
+                        },
+                        OnFull::Drop => match tx.send_timeout(payload, self.max_block) {
+                            Ok(()) => Ok(()),
+                            Err(SendTimeoutError::Timeout(p)) => {
+                                self.counters.dropped += 1;
+                                if let Some(i) = p.topic_index() {
+                                    self.counters.dropped_by_topic[i] += 1;
+                                }
+                                Ok(())
+                            }
+                            Err(SendTimeoutError::Disconnected(_)) => Err(self.stopped()),
+                        },
                     }
                 }
                 Err(TrySendError::Disconnected(_)) => Err(self.stopped()),

@@ -631,3 +631,142 @@ fn foreign_channels_are_counted_and_bad_json_is_named() {
     assert_eq!(run.topics["/broken"].info.count, 1);
     std::fs::remove_file(&path).ok();
 }
+
+/// Keeps every core busy until dropped (or for at most `max`, so a hung test cannot leave the
+/// machine loaded): the logger thread then gets only a share of a core.
+struct Load {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl Load {
+    fn start(max: std::time::Duration) -> Self {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let threads = (0..cores)
+            .map(|i| {
+                let stop = stop.clone();
+                std::thread::spawn(move || {
+                    let start = std::time::Instant::now();
+                    let mut x = i as u64 | 1;
+                    while !stop.load(Ordering::Relaxed) && start.elapsed() < max {
+                        for _ in 0..10_000 {
+                            x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                        }
+                        std::hint::black_box(x);
+                    }
+                })
+            })
+            .collect();
+        Self { stop, threads }
+    }
+}
+
+impl Drop for Load {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            t.join().ok();
+        }
+    }
+}
+
+#[test]
+fn a_loaded_machine_loses_no_message() {
+    let _load = Load::start(std::time::Duration::from_secs(60));
+    let path = temp_path("loaded");
+    // A small queue makes the logger fall behind for sure, so the wait path is exercised.
+    let mut rec = builder()
+        .options(RecorderOptions {
+            channel_capacity: 32,
+            ..Default::default()
+        })
+        .create(&path)
+        .unwrap();
+    for k in 0..TICKS {
+        record(&mut rec, k).unwrap();
+    }
+    let stats = rec.finish().unwrap();
+    assert!(
+        stats.blocked > 0,
+        "the queue never filled: the test proves nothing"
+    );
+    assert_eq!((stats.dropped, stats.dropped_by_topic.len()), (0, 0));
+    let run = read_recording(&path).unwrap();
+    assert!(run.truncated.is_none(), "{:?}", run.truncated);
+    for topic in [
+        "/joint_states",
+        "/joint_torques",
+        "/wrench/estimated",
+        "/wrench/true",
+        "/controller",
+    ] {
+        let c = &run.require(topic).unwrap().columns;
+        assert!(
+            c.t_ns()
+                .iter()
+                .enumerate()
+                .all(|(k, &t)| t == k as u64 * DT_NS)
+                && c.len() as u64 == TICKS,
+            "{topic}: {} of {TICKS} messages, or a gap",
+            c.len()
+        );
+    }
+    assert_eq!(run.require("/tf").unwrap().info.count, TICKS / 10);
+    assert_eq!(run.require("/events").unwrap().info.count, 2);
+    let js = &run.require("/joint_states").unwrap().columns;
+    let q = js.get("joints[4].velocity").unwrap();
+    assert!((0..TICKS).all(|k| q[k as usize] == value(k, 4, 1)));
+    let md = &run.metadata[RECORDER_STATS];
+    assert_eq!(md["on_full"], "wait");
+    assert_eq!(md["dropped"], "0");
+    assert_eq!(md["blocked"], stats.blocked.to_string());
+    assert_eq!(md["channel_capacity"], "32");
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn the_opt_in_real_time_mode_counts_its_drops_in_the_file() {
+    let path = temp_path("lossy");
+    let mut rec = builder()
+        .options(RecorderOptions {
+            channel_capacity: 1,
+            on_full: OnFull::Drop,
+            max_block: std::time::Duration::ZERO,
+            ..Default::default()
+        })
+        .create(&path)
+        .unwrap();
+    for k in 0..TICKS {
+        record(&mut rec, k).unwrap();
+    }
+    assert!(rec.dropped() > 0, "a one-slot queue with no wait must drop");
+    let stats = rec.finish().unwrap();
+    assert_eq!(stats.dropped, rec_dropped_sum(&stats));
+    let run = read_recording(&path).unwrap();
+    let md = &run.metadata[RECORDER_STATS];
+    assert_eq!(md["dropped"], stats.dropped.to_string());
+    assert!(md["on_full"].starts_with("drop"), "{}", md["on_full"]);
+    // What the file holds plus what was dropped is what was handed over, per topic.
+    for (topic, handed) in [
+        ("/joint_states", TICKS),
+        ("/controller", TICKS),
+        ("/tf", TICKS / 10),
+    ] {
+        let in_file = run.require(topic).unwrap().info.count;
+        let dropped = stats.dropped_by_topic.get(topic).copied().unwrap_or(0);
+        assert_eq!(in_file + dropped, handed, "{topic}");
+        let key = format!("dropped.{topic}");
+        assert_eq!(
+            md.get(&key).map(String::as_str).unwrap_or("0"),
+            dropped.to_string(),
+            "{key}"
+        );
+    }
+    std::fs::remove_file(&path).ok();
+}
+
+fn rec_dropped_sum(stats: &RecordingStats) -> u64 {
+    stats.dropped_by_topic.values().sum()
+}
