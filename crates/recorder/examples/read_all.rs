@@ -1,0 +1,44 @@
+//! Reads a recording with every topic decoded (as `tactile-grasp train` and the Python
+//! bindings do) and prints the messages and decoded values per topic. Meant for measuring the
+//! reader's time and memory:
+//!
+//! ```text
+//! cargo run -p tg-recorder --example synthetic_run -- long.mcap 300
+//! cargo build -p tg-recorder --example read_all
+//! /usr/bin/time -v target/debug/examples/read_all long.mcap [--no-decode]
+//! ```
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(path) = args.first() else {
+        eprintln!("usage: read_all FILE.mcap [--no-decode]");
+        return ExitCode::from(2);
+    };
+    let options = tg_recorder::ReadOptions {
+        decode: !args.iter().any(|a| a == "--no-decode"),
+        topics: None,
+    };
+    match tg_recorder::read_recording_with(path, &options) {
+        Ok(run) => {
+            for (topic, d) in &run.topics {
+                let c = &d.columns;
+                let width = c.numeric_names().len() + c.text_names().len();
+                println!(
+                    "{topic}: {} messages, {} rows x {width} columns",
+                    d.info.count,
+                    c.len()
+                );
+            }
+            if let Some(t) = &run.truncated {
+                println!("truncated: {}", t.reason);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
