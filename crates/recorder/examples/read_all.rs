@@ -5,17 +5,36 @@
 //! ```text
 //! cargo run -p tg-recorder --example synthetic_run -- long.mcap 300
 //! cargo build -p tg-recorder --example read_all
-//! /usr/bin/time -v target/debug/examples/read_all long.mcap [--no-decode]
+//! /usr/bin/time -v target/debug/examples/read_all long.mcap [--no-decode | --free-motion]
 //! ```
+//!
+//! `--free-motion` reads what `tactile-grasp train` needs, with `FreeMotionColumns::read`.
 
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(path) = args.first() else {
-        eprintln!("usage: read_all FILE.mcap [--no-decode]");
+        eprintln!("usage: read_all FILE.mcap [--no-decode | --free-motion]");
         return ExitCode::from(2);
     };
+    if args.iter().any(|a| a == "--free-motion") {
+        return match tg_recorder::FreeMotionColumns::read(path) {
+            Ok(c) => {
+                println!(
+                    "{} samples of {} joints, {} skipped",
+                    c.len(),
+                    c.dof(),
+                    c.skipped
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     let options = tg_recorder::ReadOptions {
         decode: !args.iter().any(|a| a == "--no-decode"),
         topics: None,

@@ -65,10 +65,12 @@ pub struct ReadLimits {
     /// Most decoded values (rows x columns, all topics; default 2^30, 8 GiB of `f64`): bounds
     /// the decoded output when messages keep adding new fields.
     pub max_cells: u64,
-    /// Most decoded values per byte of the file (default 4, and never below 2^20 in all):
+    /// Most decoded values per byte of the file (default 16, and never below 2^20 in all):
     /// a small file whose every message adds a field would otherwise decode into
     /// rows x columns values, quadratic in its size. The recorder's files decode into about
-    /// 0.1 value per byte. The smaller of this and [`max_cells`](Self::max_cells) applies.
+    /// 0.12 value per byte (measured on a 300 s run); constant signals compress better and
+    /// decode into more values per byte, so raise this for a file it refuses.
+    /// The smaller of this and [`max_cells`](Self::max_cells) applies.
     pub max_cells_per_file_byte: u64,
 }
 
@@ -82,7 +84,7 @@ impl Default for ReadLimits {
             max_columns: 10_000,
             max_column_name_bytes: 1024,
             max_cells: 1 << 30,
-            max_cells_per_file_byte: 4,
+            max_cells_per_file_byte: 16,
         }
     }
 }
@@ -1211,6 +1213,23 @@ impl FreeMotionColumns {
         self.t.is_empty()
     }
 
+    /// Reads the free-motion samples of a recording, decoding only `/joint_states` and
+    /// `/joint_torques`: on a long run that is about half the memory of
+    /// [`read_recording`] + [`from_recording`](Self::from_recording), which decodes every topic.
+    ///
+    /// # Errors
+    /// As [`read_recording`] and [`from_recording`](Self::from_recording).
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, RecorderError> {
+        let options = ReadOptions {
+            decode: true,
+            topics: Some(vec![
+                topics::JOINT_STATES.to_string(),
+                topics::JOINT_TORQUES.to_string(),
+            ]),
+        };
+        Self::from_recording(&read_recording_with(path, &options)?)
+    }
+
     /// Takes q, qd from `/joint_states` and the measured torque from its `effort`, or from
     /// `/joint_torques` `measured` when the joint states carry no effort. Only samples whose
     /// values are all finite are kept (see [`skipped`](Self::skipped)).
@@ -1258,12 +1277,17 @@ impl FreeMotionColumns {
         if names.is_empty() {
             return Err(bad(topics::JOINT_STATES, "no joints[].name field".into()));
         }
-        let column =
-            |topic: &str, cols: &'_ Columns, field: String| -> Result<Vec<f64>, RecorderError> {
-                cols.get(&field)
-                    .map(<[f64]>::to_vec)
-                    .ok_or_else(|| bad(topic, format!("missing field {field}")))
-            };
+        // Borrowed, not copied: each column of a long run is megabytes.
+        fn column<'c>(
+            cols: &'c Columns,
+            field: String,
+            missing: impl FnOnce(String) -> RecorderError,
+        ) -> Result<&'c [f64], RecorderError> {
+            cols.get(&field)
+                .ok_or_else(|| missing(format!("missing field {field}")))
+        }
+        let js_missing = |m| bad(topics::JOINT_STATES, m);
+        let jt_missing = |m| bad(topics::JOINT_TORQUES, m);
         let mut q = Vec::new();
         let mut qd = Vec::new();
         let mut tau = Vec::new();
@@ -1297,19 +1321,11 @@ impl FreeMotionColumns {
             Some(&jt.columns)
         };
         for i in 0..names.len() {
-            q.push(column(
-                topics::JOINT_STATES,
-                c,
-                format!("joints[{i}].position"),
-            )?);
-            qd.push(column(
-                topics::JOINT_STATES,
-                c,
-                format!("joints[{i}].velocity"),
-            )?);
+            q.push(column(c, format!("joints[{i}].position"), js_missing)?);
+            qd.push(column(c, format!("joints[{i}].velocity"), js_missing)?);
             tau.push(match torques {
-                None => column(topics::JOINT_STATES, c, format!("joints[{i}].effort"))?,
-                Some(jt) => column(topics::JOINT_TORQUES, jt, format!("measured[{i}]"))?,
+                None => column(c, format!("joints[{i}].effort"), js_missing)?,
+                Some(jt) => column(jt, format!("measured[{i}]"), jt_missing)?,
             });
         }
         let dof = names.len();

@@ -273,9 +273,10 @@ struct Counters {
 /// and hand the payload to a logger thread over a bounded, preallocated channel, without
 /// allocating. When the logger falls behind and the channel is full, the call waits for room
 /// (back-pressure, [`OnFull::Wait`]): the file is lossless and the queue's memory is bounded
-/// by [`queue_bytes`](Self::queue_bytes); only the opt-in [`OnFull::Drop`] drops (and counts). The logger thread serialises JSON, owns the `mcap::Writer` (single-threaded
-/// zstd) and closes the open chunk every 0.5 s of wall time and every 1 s of simulation time,
-/// so a `kill -9` loses about the last half second. [`finish`](Self::finish) (or `Drop`) drains
+/// by [`queue_bytes`](Self::queue_bytes); only the opt-in [`OnFull::Drop`] drops (and counts).
+/// The logger thread serialises JSON, owns the `mcap::Writer` (single-threaded zstd) and
+/// closes the open chunk every 0.5 s of wall time and every 1 s of simulation time, so a
+/// `kill -9` loses about the last half second. [`finish`](Self::finish) (or `Drop`) drains
 /// the channel and writes the summary and footer.
 ///
 /// ```
@@ -639,13 +640,10 @@ impl Recorder {
                 Ok(()) => Ok(()),
                 Err(TrySendError::Full(payload)) => {
                     self.counters.blocked += 1;
-                    match self.on_full {
-                        // Back-pressure: the simulation waits for the file, never the reverse.
-                        OnFull::Wait => match tx.send(payload) {
-                            Ok(()) => Ok(()),
-                            Err(_) => Err(self.stopped()),
-                        },
-                        OnFull::Drop => match tx.send_timeout(payload, self.max_block) {
+                    // Metadata and flushes are not on the tick path: they always wait.
+                    let lossy = self.on_full == OnFull::Drop && payload.topic_index().is_some();
+                    if lossy {
+                        match tx.send_timeout(payload, self.max_block) {
                             Ok(()) => Ok(()),
                             Err(SendTimeoutError::Timeout(p)) => {
                                 self.counters.dropped += 1;
@@ -655,7 +653,10 @@ impl Recorder {
                                 Ok(())
                             }
                             Err(SendTimeoutError::Disconnected(_)) => Err(self.stopped()),
-                        },
+                        }
+                    } else {
+                        // Back-pressure: the simulation waits for the file, never the reverse.
+                        tx.send(payload).map_err(|_| self.stopped())
                     }
                 }
                 Err(TrySendError::Disconnected(_)) => Err(self.stopped()),

@@ -266,6 +266,11 @@ fn free_motion_columns_come_from_joint_states() {
     let (path, _) = write_run("free_motion", true);
     let run = read_recording(&path).unwrap();
     let fm = FreeMotionColumns::from_recording(&run).unwrap();
+    assert_eq!(
+        FreeMotionColumns::read(&path).unwrap(),
+        fm,
+        "decoding only the joint topics gives the same samples"
+    );
     assert_eq!(fm.joint_names, JOINTS);
     assert_eq!((fm.dof(), fm.len(), fm.skipped), (6, TICKS as usize, 0));
     for k in [0u64, 1, 1234, TICKS - 1] {
@@ -742,12 +747,19 @@ fn the_opt_in_real_time_mode_counts_its_drops_in_the_file() {
         record(&mut rec, k).unwrap();
     }
     assert!(rec.dropped() > 0, "a one-slot queue with no wait must drop");
+    // Metadata is not tick data: it waits for room even in the lossy mode.
+    for i in 0..50 {
+        let mut m = BTreeMap::new();
+        m.insert("i".to_string(), i.to_string());
+        rec.add_metadata(format!("result_{i}"), m).unwrap();
+    }
     let stats = rec.finish().unwrap();
     assert_eq!(stats.dropped, rec_dropped_sum(&stats));
     let run = read_recording(&path).unwrap();
     let md = &run.metadata[RECORDER_STATS];
     assert_eq!(md["dropped"], stats.dropped.to_string());
     assert!(md["on_full"].starts_with("drop"), "{}", md["on_full"]);
+    assert!((0..50).all(|i| run.metadata[&format!("result_{i}")]["i"] == i.to_string()));
     // What the file holds plus what was dropped is what was handed over, per topic.
     for (topic, handed) in [
         ("/joint_states", TICKS),
