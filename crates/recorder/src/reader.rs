@@ -1278,11 +1278,11 @@ impl FreeMotionColumns {
             return Err(bad(topics::JOINT_STATES, "no joints[].name field".into()));
         }
         // Borrowed, not copied: each column of a long run is megabytes.
-        fn column<'c>(
-            cols: &'c Columns,
+        fn column(
+            cols: &Columns,
             field: String,
             missing: impl FnOnce(String) -> RecorderError,
-        ) -> Result<&'c [f64], RecorderError> {
+        ) -> Result<&[f64], RecorderError> {
             cols.get(&field)
                 .ok_or_else(|| missing(format!("missing field {field}")))
         }
