@@ -6,7 +6,10 @@
 //!   [`ControllerStateSample`], [`FramePoses`], [`GraspEvent`]) to a logger thread over a
 //!   bounded channel; nothing on the tick path allocates, and no compression runs there. The
 //!   logger thread writes JSON messages with `jsonschema` schemas into zstd chunks, closing a
-//!   chunk at least every 0.5 s of wall time so that a killed run loses about that much.
+//!   chunk at least every 0.5 s of wall time so that a killed run loses about that much. A full
+//!   channel makes the caller wait ([`OnFull::Wait`]): recordings are lossless, with the
+//!   queue's memory bounded; dropping is an opt-in real-time mode that the file records
+//!   ([`RECORDER_STATS`]).
 //! - **Schemas**: Foxglove's well-known `foxglove.JointStates`, `foxglove.FrameTransforms` and
 //!   `foxglove.SceneUpdate`, plus the project's `tactile_grasp.Wrench`, `JointTorques`,
 //!   `ControllerState` and `GraspEvent` ([`topics`]; `docs/RECORDING.md` documents every field).
@@ -15,7 +18,10 @@
 //! - **Reading** ([`read_recording`]): every topic as columns (time + one column per field),
 //!   the metadata, and files cut short by a crash read up to the damaged chunk
 //!   ([`Recording::truncated`]). [`FreeMotionColumns`] turns a free-motion recording into
-//!   training data for the calibration.
+//!   training data for the calibration. Reading is bounded ([`ReadLimits`],
+//!   [`read_recording_limited`]): record lengths are checked against the file before anything
+//!   is allocated for them, and JSON decoding has depth, leaf and column limits, so a hostile
+//!   file ends in a typed error.
 //!
 //! The crate depends on neither the controller nor the simulation: a real arm's logs can be
 //! written and read the same way.
