@@ -202,6 +202,9 @@ pub struct GraspTrace {
     pub t: Vec<f64>,
     /// Estimated hand wrench [f; tau] (hand frame, reaction on the hand), N and N m.
     pub wrench_estimated: Vec<[f64; 6]>,
+    /// The same before the threshold filter (low-passed only): what the regulated rule and the
+    /// force limits watch, and the honest value of a component the deadband reads as zero.
+    pub wrench_filtered: Vec<[f64; 6]>,
     /// Its propagated standard deviation.
     pub wrench_sigma: Vec<[f64; 6]>,
     /// True contact wrench on the hand, same frame and sign.
@@ -366,8 +369,11 @@ pub struct GraspOutcome {
     pub settled_window_s: Option<[f64; 2]>,
     /// The regulated rule closed on its timeout.
     pub regulation_timed_out: bool,
-    /// Mean estimated hand wrench over the window before closing (the settled window, or the
-    /// last second before closing and after contact for the other rules), hand frame.
+    /// The window before closing: the regulated rule's settled window, or the last second
+    /// before closing and after contact for the other rules, s.
+    pub window_s: Option<[f64; 2]>,
+    /// Mean estimated hand wrench over that window (low-passed, before the threshold
+    /// filter), hand frame.
     pub window_estimated: Option<[f64; 6]>,
     /// Mean true contact wrench on the hand over the same window.
     pub window_true: Option<[f64; 6]>,
@@ -412,7 +418,7 @@ impl GraspOutcome {
         };
         let (window_estimated, window_true) = match window {
             Some((a, b)) => (
-                trace.mean_between(&trace.wrench_estimated, a, b),
+                trace.mean_between(&trace.wrench_filtered, a, b),
                 trace.mean_between(&trace.wrench_true, a, b),
             ),
             None => (None, None),
@@ -430,6 +436,7 @@ impl GraspOutcome {
             closing_on_air,
             settled_window_s: state.settled_window.map(|(a, b)| [a, b]),
             regulation_timed_out: state.regulation_timed_out,
+            window_s: window.map(|(a, b)| [a, b]),
             window_estimated,
             window_true,
             force_estimate_rms_n: trace.force_estimate_rms_since(truth),
@@ -465,6 +472,8 @@ impl<B: BiasModel> Policy for TracingPolicy<B> {
         let t = &mut self.trace;
         t.t.push(obs.t);
         t.wrench_estimated.push(to_array(&state.wrench.hand));
+        t.wrench_filtered
+            .push(to_array(&state.wrench.hand_filtered));
         t.wrench_sigma.push(to_array(&state.wrench.sigma_hand));
         t.wrench_true.push(to_array(&truth.contact_wrench_hand));
         t.status.push(state.status.name());

@@ -95,6 +95,31 @@ pub struct GraspSummary {
     pub max_lift_m: f64,
     /// Duration, s.
     pub duration_s: f64,
+    /// The closing rule played.
+    pub closing_rule: String,
+    /// First robot-object contact in the simulation, s (the same as `contact_time_true_s`).
+    pub true_contact_time_s: Option<f64>,
+    /// Detected - true first contact, s (none for a false contact).
+    pub detection_latency_s: Option<f64>,
+    /// Contact detected while nothing touched.
+    pub false_contact: bool,
+    /// The fingers started closing with nothing touching.
+    pub closing_on_air: bool,
+    /// Lifted and held, after a real contact and a closing on the object.
+    pub tactile_success: bool,
+    /// The regulated rule's settled window `[start, end]`, s.
+    pub settled_window_s: Option<[f64; 2]>,
+    /// The regulated rule closed on its timeout.
+    pub regulation_timed_out: bool,
+    /// Closing start - detected contact, s.
+    pub closing_after_contact_s: Option<f64>,
+    /// The controller's estimate of the held object's mass, kg.
+    pub mass_estimate_kg: Option<f64>,
+    /// The object's true mass, kg.
+    pub mass_true_kg: Option<f64>,
+    /// Deadband of the threshold filter [f_x, f_y, f_z, tau_x, tau_y, tau_z] (N, N m): the
+    /// laws read a component below it as zero.
+    pub deadband: [f64; 6],
 }
 
 /// Simulation figures.
@@ -254,13 +279,50 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
     );
     let _ = writeln!(
         r,
+        "| true first contact (simulation) / detection latency | {} / {} | |",
+        opt(g.true_contact_time_s, 3, "s"),
+        g.detection_latency_s.map_or(
+            if g.false_contact { "**false contact**".to_string() } else { "—".to_string() },
+            |l| format!("{:.0} ms", 1e3 * l)
+        )
+    );
+    let _ = writeln!(
+        r,
+        "| fingers closed after contact | {} ({}) | ≈ 35 s for the whole grasp |",
+        opt(g.closing_after_contact_s, 2, "s"),
+        match (g.closing_rule.as_str(), g.settled_window_s, g.regulation_timed_out) {
+            ("regulated", Some(w), _) => format!(
+                "regulated rule: settled {:.2}–{:.2} s", w[0], w[1]
+            ),
+            ("regulated", None, true) => "regulated rule: closed on its timeout".to_string(),
+            (rule, _, _) => format!("{rule} rule"),
+        }
+    );
+    let _ = writeln!(
+        r,
         "| grasp formed | {} | ≈ 35 s after contact |",
         opt(g.grasp_time_s, 2, "s")
     );
     let _ = writeln!(
         r,
+        "| weighed while holding still | {} (true {}) | — |",
+        g.mass_estimate_kg
+            .map_or("—".into(), |m| format!("{:.3} kg", m)),
+        g.mass_true_kg.map_or("—".into(), |m| format!("{:.3} kg", m))
+    );
+    let _ = writeln!(
+        r,
         "| lifted and held 2 s | {} | yes |",
         if g.success { "yes" } else { "no" }
+    );
+    let _ = writeln!(
+        r,
+        "\nThe final values are means over the window just before the fingers closed, of the \
+         low-passed estimate before the threshold filter. The laws read a component below its \
+         deadband ({:.2} N for forces, {:.3} N m for torques) as zero and do not act on it, so \
+         lateral forces and tilt torques under those values are where the regulation leaves \
+         them, not errors the laws failed to remove.",
+        g.deadband[0], g.deadband[3]
     );
     let _ = writeln!(r, "\nWindow for the final values: {}. Estimated vs true force after contact: RMS error {}. Peak contact force {:.2} N; object lifted {:.1} mm; controller ended `{}`.\n",
         g.regulation_window_s.map_or("—".into(), |w| format!("{:.2}–{:.2} s", w[0], w[1])),
@@ -291,8 +353,14 @@ pub fn grasp_summary(
     setup: &crate::pipeline::GraspSetup,
 ) -> GraspSummary {
     let m = &run.report.metrics;
-    let window = run.trace.regulation_window(1.0);
+    let o = &run.outcome;
+    let window = o
+        .window_s
+        .zip(o.window_estimated)
+        .zip(o.window_true)
+        .map(|((w, est), tru)| (w[0], w[1], est, tru));
     let split = |w: &[f64; 6]| ([w[0], w[1], w[2]], [w[3], w[4], w[5]]);
+    let e = &setup.params.estimator;
     GraspSummary {
         object: setup.object.name.clone(),
         scene_note: setup.object.description.clone(),
@@ -313,5 +381,24 @@ pub fn grasp_summary(
         peak_force_n: m.peak_contact_force,
         max_lift_m: m.max_lift,
         duration_s: m.duration,
+        closing_rule: crate::pipeline::rule_name(setup.params.closing.rule).to_string(),
+        true_contact_time_s: o.true_contact_time_s,
+        detection_latency_s: o.detection_latency_s,
+        false_contact: o.false_contact,
+        closing_on_air: o.closing_on_air,
+        tactile_success: o.tactile_success,
+        settled_window_s: o.settled_window_s,
+        regulation_timed_out: o.regulation_timed_out,
+        closing_after_contact_s: o.closing_after_contact_s,
+        mass_estimate_kg: o.mass_estimate_kg,
+        mass_true_kg: o.mass_true_kg,
+        deadband: [
+            e.deadband_force[0],
+            e.deadband_force[1],
+            e.deadband_force[2],
+            e.deadband_torque[0],
+            e.deadband_torque[1],
+            e.deadband_torque[2],
+        ],
     }
 }

@@ -11,6 +11,7 @@ use tactile_grasp::report::{
     self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary,
 };
 use tg_calibration::{BiasKind, TrainConfig};
+use tg_controller::ClosingRule;
 use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 
 use super::shared::{self, Kind, Rate};
@@ -32,8 +33,8 @@ pub struct DemoArgs {
     /// Control rate of the grasp.
     #[arg(long, value_enum, default_value = "1000")]
     pub rate: Rate,
-    /// The calibration the grasp uses (all kinds are trained and reported); default: the kind
-    /// with the smallest held-out hand-force error.
+    /// The calibration the grasp uses (all kinds are trained and reported); default: the
+    /// learned kind with the smallest held-out hand-force error.
     #[arg(long, value_enum)]
     pub calibration: Option<Kind>,
     /// Object scene file (default: the soda can filled to 2 kg, whose table friction takes the
@@ -43,6 +44,11 @@ pub struct DemoArgs {
     /// Controller parameter set name or TOML file.
     #[arg(long, default_value = "default")]
     pub params: String,
+    /// Closing rule of the grasp: `regulated` (the paper's experiment: approach, overshoot,
+    /// force regulation, then closing once it has settled) or `latched` (close on the first
+    /// contact, the fast rule for objects that cannot take the force).
+    #[arg(long, default_value = "regulated", value_parser = ["regulated", "latched", "params"])]
+    pub rule: String,
     /// Simulated seconds of free-motion data (default 90, or 20 with --quick).
     #[arg(long)]
     pub collect_seconds: Option<f64>,
@@ -59,7 +65,12 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| shared::data_file(DEMO_OBJECT));
     let object = ObjectSpec::from_file(&object_path)?;
-    let params = shared::load_params(&args.params)?;
+    let mut params = shared::load_params(&args.params)?;
+    match args.rule.as_str() {
+        "regulated" => params.closing.rule = ClosingRule::Regulated,
+        "latched" => params.closing.rule = ClosingRule::Latched,
+        _ => {}
+    }
     let say = |msg: &str| {
         if !quiet {
             eprintln!("{msg}");
@@ -262,10 +273,11 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The trained kind whose held-out residual gives the smallest hand force error.
+/// The learned kind (an MLP, not the physics baseline) whose held-out residual gives the
+/// smallest hand force error.
 fn best_kind(runs: &[tactile_grasp::pipeline::CalibrationRun]) -> BiasKind {
     runs.iter()
-        .filter(|r| r.model.kind() != BiasKind::None)
+        .filter(|r| !matches!(r.model.kind(), BiasKind::None | BiasKind::ModelBased))
         .min_by(|a, b| {
             let f = |r: &tactile_grasp::pipeline::CalibrationRun| {
                 r.evaluation
