@@ -19,7 +19,8 @@ pub trait BiasModel: Send + std::fmt::Debug {
     /// free-motion data: the uncertainty the controller propagates into the wrench estimate.
     fn residual_std(&self) -> &[f64];
 
-    /// A short stable name of the model kind ("none", "model-based", "paper-mlp", "full-state-mlp").
+    /// A short stable name of the model kind ("none", "model-based", "paper-mlp", "full-state-mlp",
+    /// "residual-mlp").
     fn kind_name(&self) -> &'static str;
 
     /// [`BiasModel::predict`] and, per joint, the predictive standard deviation (N m) of the

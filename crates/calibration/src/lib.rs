@@ -3,10 +3,14 @@
 //!
 //! - [`BiasModel`] is the per-tick interface the controller calls; [`AnyBiasModel`] is the
 //!   enum of every kind ([`NoBias`], [`ModelBasedBias`], [`PaperMlpBias`],
-//!   [`FullStateMlpBias`]) that is trained, saved, loaded and passed around.
+//!   [`FullStateMlpBias`], [`ResidualMlpBias`]) that is trained, saved, loaded and passed
+//!   around. The residual kind adds a per-input sigma ([`BiasModel::predict_with_std`]) that
+//!   grows away from the training data.
 //! - [`train`] fits any kind to a [`FreeMotionDataset`] with a [`TrainConfig`] (the paper's
 //!   50 epochs of batch 20 by default) and reports each epoch to a callback; [`evaluate`]
-//!   measures the residual in joint space and as a hand wrench.
+//!   measures the residual in joint space and as a hand wrench, and how often the predicted
+//!   sigma covers it. [`FreeMotionDataset::split_far`] holds out the configurations farthest
+//!   from the rest, to measure extrapolation.
 //! - [`Mlp`] and [`Trainer`] are the pure-Rust network and its mini-batch Adam/SGD trainer,
 //!   allocation-free per step and bit-for-bit reproducible for a seed.
 //! - Model files are safetensors with PyTorch `nn.Sequential` `state_dict` names; see
@@ -68,7 +72,7 @@ pub use kernels::{avx2_active, set_avx2_enabled};
 pub use mlp::{Mlp, Normalization, NormalizedMlp};
 pub use models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    RobotSource,
+    ResidualMlpBias, RobotSource,
 };
 pub use optim::{Optimizer, Trainer};
 pub use persist::{TensorDtype, FORMAT_NAME, FORMAT_VERSION};

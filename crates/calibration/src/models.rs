@@ -1,4 +1,4 @@
-//! The three trained bias models and [`AnyBiasModel`], the enum that is passed around, saved
+//! The four trained bias models and [`AnyBiasModel`], the enum that is passed around, saved
 //! and loaded.
 
 use serde::{Deserialize, Serialize};
@@ -7,7 +7,7 @@ use tg_kinematics::{Robot, Workspace};
 use crate::bias::{BiasModel, NoBias};
 use crate::direction::Direction;
 use crate::error::CalibrationError;
-use crate::mlp::NormalizedMlp;
+use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 
 /// The input features of the paper model for joint `i`: `[q_i, dir(qd_i)]`.
 #[inline]
@@ -24,6 +24,23 @@ pub(crate) fn full_state_features(q: &[f64], qd: &[f64], direction: &Direction, 
         out[j] = s;
         out[n + j] = c;
         out[2 * n + j] = direction.apply(qd[j]);
+    }
+}
+
+/// The input features of the residual model, in blocks of `n`:
+/// `[sin q_1..n, cos q_1..n, dir(qd_1..n), |dir(qd_1..n)|, qd_1..n]`. `|dir|` is the branch of
+/// the asymmetric Coulomb term 0.5 (F+ - F-) |s| that no odd function of qd can express.
+#[inline]
+pub(crate) fn residual_features(q: &[f64], qd: &[f64], direction: &Direction, out: &mut [f64]) {
+    let n = q.len();
+    for j in 0..n {
+        let (s, c) = q[j].sin_cos();
+        let d = direction.apply(qd[j]);
+        out[j] = s;
+        out[n + j] = c;
+        out[2 * n + j] = d;
+        out[3 * n + j] = d.abs();
+        out[4 * n + j] = qd[j];
     }
 }
 
@@ -432,6 +449,252 @@ impl BiasModel for ModelBasedBias {
     }
 }
 
+/// The physics baseline plus a deep ensemble trained on what it leaves:
+/// `tau_bias = baseline(q, qd) + mean_k net_k(x)`, with `x` the `5 n` features
+/// `[sin q, cos q, dir(qd), |dir(qd)|, qd]` of every joint (so the networks see the coupling
+/// between joints) and each `net_k` an [`Mlp`] between one shared input and output
+/// normalisation.
+///
+/// The baseline ([`ModelBasedBias`], fitted by least squares) carries what physics explains and
+/// extrapolates (gravity, Coulomb and viscous friction); the networks only learn the rest
+/// (eccentricity, asymmetric friction, ripple), so far from the training data the model falls
+/// back on physics rather than on an unconstrained network.
+///
+/// [`BiasModel::predict_with_std`] reports, per joint,
+/// `sqrt(aleatoric_j^2 + var_k(net_k,j(x)))`: the irreducible noise estimated on held-out data
+/// plus the members' spread at this input (the unbiased sample variance over the K members,
+/// because with K = 5 the plain variance understates the spread by a factor 4/5). The spread
+/// grows where the members extrapolate differently, so the sigma is larger away from the
+/// training data.
+///
+/// ```
+/// use tg_calibration::{BiasModel, Direction, Mlp, ModelBasedBias, Normalization, PhysicalParams, ResidualMlpBias};
+/// use tg_kinematics::Robot;
+/// let robot = Robot::mico();
+/// let baseline = ModelBasedBias::new(&robot, PhysicalParams::nominal(6), Direction::default(), vec![0.0; 6]).unwrap();
+/// let members = vec![Mlp::new(&[30, 8, 6], 1).unwrap(), Mlp::new(&[30, 8, 6], 2).unwrap()];
+/// let mut model = ResidualMlpBias::new(baseline, members, Normalization::identity(30),
+///     Normalization::identity(6), vec![0.05; 6], vec![0.06; 6]).unwrap();
+/// let (mut tau_bias, mut tau_std) = ([0.0; 6], [0.0; 6]);
+/// model.predict_with_std(&[3.0; 6], &[0.1; 6], &mut tau_bias, &mut tau_std);
+/// assert!(tau_std.iter().all(|s| *s >= 0.05));
+/// ```
+#[derive(Clone, Debug)]
+pub struct ResidualMlpBias {
+    baseline: ModelBasedBias,
+    members: Vec<Mlp>,
+    input: Normalization,
+    output: Normalization,
+    aleatoric_std: Vec<f64>,
+    residual_std: Vec<f64>,
+    joint_names: Option<Vec<String>>,
+    /// Normalised features of the current input, `5 n`.
+    features: Vec<f64>,
+    /// Every member's normalised output at the current input, `[K, n]`.
+    outputs: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl ResidualMlpBias {
+    /// A residual model from its baseline, its members (all of the same widths
+    /// `[5 n, ..., n]`), the shared normalisations, the per-joint aleatoric std (N m) and the
+    /// per-joint [`BiasModel::residual_std`] (N m). The direction convention is the baseline's.
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidConfig`] naming `members` (none, or widths that differ or do
+    /// not fit `5 n -> n`), `input` / `output` (normalisation of the wrong size or a std that is
+    /// not > 0), `aleatoric_std` or `residual_std` (negative or non-finite);
+    /// [`CalibrationError::DimensionMismatch`] for std vectors of the wrong length.
+    pub fn new(
+        baseline: ModelBasedBias,
+        members: Vec<Mlp>,
+        input: Normalization,
+        output: Normalization,
+        aleatoric_std: Vec<f64>,
+        residual_std: Vec<f64>,
+    ) -> Result<Self, CalibrationError> {
+        let n = baseline.dof();
+        let Some(first) = members.first() else {
+            return Err(CalibrationError::InvalidConfig {
+                field: "members",
+                message: "a residual model needs at least one member network".into(),
+            });
+        };
+        let sizes = first.sizes().to_vec();
+        if first.n_inputs() != 5 * n || first.n_outputs() != n {
+            return Err(CalibrationError::InvalidConfig {
+                field: "members",
+                message: format!(
+                    "member widths {sizes:?}; a residual model of {n} joints maps {} inputs to {n} outputs",
+                    5 * n
+                ),
+            });
+        }
+        if let Some(k) = members.iter().position(|m| m.sizes() != sizes.as_slice()) {
+            return Err(CalibrationError::InvalidConfig {
+                field: "members",
+                message: format!(
+                    "member {k} has widths {:?}, member 0 {sizes:?}; all members share one architecture",
+                    members[k].sizes()
+                ),
+            });
+        }
+        for (field, norm, dim) in [("input", &input, 5 * n), ("output", &output, n)] {
+            if norm.dim() != dim || norm.std.len() != dim {
+                return Err(CalibrationError::InvalidConfig {
+                    field,
+                    message: format!("normalisation of {} features, expected {dim}", norm.dim()),
+                });
+            }
+            if norm.std.iter().any(|s| !(s.is_finite() && *s > 0.0))
+                || norm.mean.iter().any(|m| !m.is_finite())
+            {
+                return Err(CalibrationError::InvalidConfig {
+                    field,
+                    message: "normalisation means must be finite and stds finite and > 0".into(),
+                });
+            }
+        }
+        check_std("aleatoric_std", &aleatoric_std, n)?;
+        check_residual_std(&residual_std, n)?;
+        let scratch = vec![0.0; first.scratch_len()];
+        Ok(ResidualMlpBias {
+            joint_names: baseline.joint_names.clone(),
+            features: vec![0.0; 5 * n],
+            outputs: vec![0.0; members.len() * n],
+            scratch,
+            baseline,
+            members,
+            input,
+            output,
+            aleatoric_std,
+            residual_std,
+        })
+    }
+
+    /// The physics baseline.
+    pub fn baseline(&self) -> &ModelBasedBias {
+        &self.baseline
+    }
+
+    /// The ensemble members (normalised units; see [`ResidualMlpBias::input`] and
+    /// [`ResidualMlpBias::output`]).
+    pub fn members(&self) -> &[Mlp] {
+        &self.members
+    }
+
+    /// The input normalisation shared by the members (`5 n` features).
+    pub fn input(&self) -> &Normalization {
+        &self.input
+    }
+
+    /// The output normalisation shared by the members (`n` residual torques).
+    pub fn output(&self) -> &Normalization {
+        &self.output
+    }
+
+    /// Per-joint aleatoric (irreducible) standard deviation, N m.
+    pub fn aleatoric_std(&self) -> &[f64] {
+        &self.aleatoric_std
+    }
+
+    /// The direction convention (the baseline's).
+    pub fn direction(&self) -> Direction {
+        self.baseline.direction
+    }
+
+    pub(crate) fn set_uncertainty(&mut self, aleatoric_std: Vec<f64>, residual_std: Vec<f64>) {
+        self.aleatoric_std = aleatoric_std;
+        self.residual_std = residual_std;
+    }
+
+    /// Baseline into `tau_bias`, every member's normalised output into `self.outputs`.
+    #[inline]
+    fn run_members(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+        self.baseline.predict(q, qd, tau_bias);
+        residual_features(q, qd, &self.baseline.direction, &mut self.features);
+        self.input.normalize(&mut self.features);
+        let n = tau_bias.len();
+        for (m, out) in self.members.iter().zip(self.outputs.chunks_exact_mut(n)) {
+            m.forward_unchecked(&self.features, 1, out, &mut self.scratch);
+        }
+    }
+
+    /// Mean of the members' outputs for joint `j` (normalised units).
+    #[inline]
+    fn member_mean(&self, j: usize, n: usize) -> f64 {
+        let k = self.members.len();
+        (0..k).map(|m| self.outputs[m * n + j]).sum::<f64>() / k as f64
+    }
+}
+
+fn check_std(field: &'static str, v: &[f64], dof: usize) -> Result<(), CalibrationError> {
+    if v.len() != dof {
+        return Err(CalibrationError::DimensionMismatch {
+            argument: field,
+            expected: dof,
+            actual: v.len(),
+        });
+    }
+    if let Some(j) = v.iter().position(|s| !(s.is_finite() && *s >= 0.0)) {
+        return Err(CalibrationError::InvalidConfig {
+            field,
+            message: format!("joint {j}: {} is not a finite value >= 0", v[j]),
+        });
+    }
+    Ok(())
+}
+
+impl BiasModel for ResidualMlpBias {
+    fn dof(&self) -> usize {
+        self.baseline.dof()
+    }
+
+    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+        self.run_members(q, qd, tau_bias);
+        let n = tau_bias.len();
+        for j in 0..n {
+            tau_bias[j] += self.member_mean(j, n) * self.output.std[j] + self.output.mean[j];
+        }
+    }
+
+    fn predict_with_std(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_bias: &mut [f64],
+        tau_std: &mut [f64],
+    ) {
+        self.run_members(q, qd, tau_bias);
+        let n = tau_bias.len();
+        let k = self.members.len();
+        for j in 0..n {
+            let mean = self.member_mean(j, n);
+            // Two passes (mean first) so that a small spread is not lost to cancellation.
+            let var = if k > 1 {
+                (0..k)
+                    .map(|m| (self.outputs[m * n + j] - mean).powi(2))
+                    .sum::<f64>()
+                    / (k - 1) as f64
+            } else {
+                0.0
+            };
+            let s = self.output.std[j];
+            tau_bias[j] += mean * s + self.output.mean[j];
+            let a = self.aleatoric_std[j];
+            tau_std[j] = (a * a + var * s * s).sqrt();
+        }
+    }
+
+    fn residual_std(&self) -> &[f64] {
+        &self.residual_std
+    }
+
+    fn kind_name(&self) -> &'static str {
+        "residual-mlp"
+    }
+}
+
 /// The kinds of bias model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -444,18 +707,23 @@ pub enum BiasKind {
     PaperMlp,
     /// One MLP on all joints' (sin q, cos q, dir) ([`FullStateMlpBias`]).
     FullStateMlp,
+    /// The model-based baseline plus an MLP ensemble on its residual, with a per-input sigma
+    /// ([`ResidualMlpBias`]).
+    ResidualMlp,
 }
 
 impl BiasKind {
     /// Every kind, in the order of the evaluation tables.
-    pub const ALL: [BiasKind; 4] = [
+    pub const ALL: [BiasKind; 5] = [
         BiasKind::None,
         BiasKind::ModelBased,
         BiasKind::PaperMlp,
         BiasKind::FullStateMlp,
+        BiasKind::ResidualMlp,
     ];
 
-    /// The stable name ("none", "model-based", "paper-mlp", "full-state-mlp"), as returned by
+    /// The stable name ("none", "model-based", "paper-mlp", "full-state-mlp", "residual-mlp"),
+    /// as returned by
     /// [`BiasModel::kind_name`] and stored in model files.
     pub fn name(self) -> &'static str {
         match self {
@@ -463,6 +731,7 @@ impl BiasKind {
             BiasKind::ModelBased => "model-based",
             BiasKind::PaperMlp => "paper-mlp",
             BiasKind::FullStateMlp => "full-state-mlp",
+            BiasKind::ResidualMlp => "residual-mlp",
         }
     }
 }
@@ -483,7 +752,7 @@ impl std::str::FromStr for BiasKind {
             .ok_or_else(|| CalibrationError::InvalidConfig {
                 field: "kind",
                 message: format!(
-                    "unknown bias model kind '{s}' (none, model-based, paper-mlp, full-state-mlp)"
+                    "unknown bias model kind '{s}' (none, model-based, paper-mlp, full-state-mlp, residual-mlp)"
                 ),
             })
     }
@@ -516,6 +785,8 @@ pub enum AnyBiasModel {
     PaperMlp(PaperMlpBias),
     /// The full-state MLP.
     FullStateMlp(FullStateMlpBias),
+    /// The baseline plus the residual ensemble.
+    ResidualMlp(ResidualMlpBias),
 }
 
 impl From<NoBias> for AnyBiasModel {
@@ -539,6 +810,12 @@ impl From<FullStateMlpBias> for AnyBiasModel {
     }
 }
 
+impl From<ResidualMlpBias> for AnyBiasModel {
+    fn from(m: ResidualMlpBias) -> Self {
+        AnyBiasModel::ResidualMlp(m)
+    }
+}
+
 impl AnyBiasModel {
     /// The model kind.
     pub fn kind(&self) -> BiasKind {
@@ -547,6 +824,7 @@ impl AnyBiasModel {
             AnyBiasModel::ModelBased(_) => BiasKind::ModelBased,
             AnyBiasModel::PaperMlp(_) => BiasKind::PaperMlp,
             AnyBiasModel::FullStateMlp(_) => BiasKind::FullStateMlp,
+            AnyBiasModel::ResidualMlp(_) => BiasKind::ResidualMlp,
         }
     }
 
@@ -557,6 +835,7 @@ impl AnyBiasModel {
             AnyBiasModel::ModelBased(m) => Some(m.direction),
             AnyBiasModel::PaperMlp(m) => Some(m.direction),
             AnyBiasModel::FullStateMlp(m) => Some(m.direction),
+            AnyBiasModel::ResidualMlp(m) => Some(m.direction()),
         }
     }
 
@@ -567,6 +846,7 @@ impl AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m.joint_names.as_deref(),
             AnyBiasModel::PaperMlp(m) => m.joint_names.as_deref(),
             AnyBiasModel::FullStateMlp(m) => m.joint_names.as_deref(),
+            AnyBiasModel::ResidualMlp(m) => m.joint_names.as_deref(),
         }
     }
 
@@ -581,6 +861,7 @@ impl AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m.joint_names = names,
             AnyBiasModel::PaperMlp(m) => m.joint_names = names,
             AnyBiasModel::FullStateMlp(m) => m.joint_names = names,
+            AnyBiasModel::ResidualMlp(m) => m.joint_names = names,
         }
         Ok(())
     }
@@ -591,6 +872,7 @@ impl AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m.residual_std = residual_std,
             AnyBiasModel::PaperMlp(m) => m.residual_std = residual_std,
             AnyBiasModel::FullStateMlp(m) => m.residual_std = residual_std,
+            AnyBiasModel::ResidualMlp(m) => m.residual_std = residual_std,
         }
     }
 
@@ -601,6 +883,7 @@ impl AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m,
             AnyBiasModel::PaperMlp(m) => m,
             AnyBiasModel::FullStateMlp(m) => m,
+            AnyBiasModel::ResidualMlp(m) => m,
         }
     }
 }
@@ -612,6 +895,7 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m.dof(),
             AnyBiasModel::PaperMlp(m) => m.dof(),
             AnyBiasModel::FullStateMlp(m) => m.dof(),
+            AnyBiasModel::ResidualMlp(m) => m.dof(),
         }
     }
 
@@ -622,6 +906,7 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m.predict(q, qd, tau_bias),
             AnyBiasModel::PaperMlp(m) => m.predict(q, qd, tau_bias),
             AnyBiasModel::FullStateMlp(m) => m.predict(q, qd, tau_bias),
+            AnyBiasModel::ResidualMlp(m) => m.predict(q, qd, tau_bias),
         }
     }
 
@@ -638,6 +923,7 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
             AnyBiasModel::PaperMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
             AnyBiasModel::FullStateMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
+            AnyBiasModel::ResidualMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
         }
     }
 
@@ -647,6 +933,7 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::ModelBased(m) => m.residual_std(),
             AnyBiasModel::PaperMlp(m) => m.residual_std(),
             AnyBiasModel::FullStateMlp(m) => m.residual_std(),
+            AnyBiasModel::ResidualMlp(m) => m.residual_std(),
         }
     }
 

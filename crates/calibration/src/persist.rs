@@ -16,7 +16,7 @@ use crate::error::CalibrationError;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    RobotSource,
+    ResidualMlpBias, RobotSource,
 };
 
 /// The value of the `format` metadata key.
@@ -50,25 +50,38 @@ fn json<T: Serialize>(v: &T) -> String {
 }
 
 fn push_mlp(tensors: &mut Vec<Tensor>, prefix: &str, net: &NormalizedMlp) {
-    for l in 0..net.mlp.n_layers() {
-        let (n_in, n_out) = (net.mlp.sizes()[l], net.mlp.sizes()[l + 1]);
+    push_layers(tensors, prefix, &net.mlp);
+    push_normalization(tensors, prefix, &net.input, &net.output);
+}
+
+fn push_layers(tensors: &mut Vec<Tensor>, prefix: &str, mlp: &Mlp) {
+    for l in 0..mlp.n_layers() {
+        let (n_in, n_out) = (mlp.sizes()[l], mlp.sizes()[l + 1]);
         // nn.Sequential numbers its children; ReLUs take the odd indices.
         tensors.push(Tensor {
             name: format!("{prefix}{}.weight", 2 * l),
             shape: vec![n_out, n_in],
-            data: net.mlp.torch_weight(l),
+            data: mlp.torch_weight(l),
         });
         tensors.push(Tensor {
             name: format!("{prefix}{}.bias", 2 * l),
             shape: vec![n_out],
-            data: net.mlp.bias(l).to_vec(),
+            data: mlp.bias(l).to_vec(),
         });
     }
+}
+
+fn push_normalization(
+    tensors: &mut Vec<Tensor>,
+    prefix: &str,
+    input: &Normalization,
+    output: &Normalization,
+) {
     for (name, v) in [
-        ("input_mean", &net.input.mean),
-        ("input_std", &net.input.std),
-        ("output_mean", &net.output.mean),
-        ("output_std", &net.output.std),
+        ("input_mean", &input.mean),
+        ("input_std", &input.std),
+        ("output_mean", &output.mean),
+        ("output_std", &output.std),
     ] {
         tensors.push(Tensor {
             name: format!("{prefix}{name}"),
@@ -115,36 +128,66 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
             push_mlp(&mut tensors, "", m.net());
         }
         AnyBiasModel::ModelBased(m) => {
-            meta.insert("features".into(), "gravity_offset_coulomb_viscous".into());
-            let g = m.robot().gravity();
-            meta.insert("gravity".into(), json(&[g.x, g.y, g.z]));
-            meta.insert("base_link".into(), m.robot().base_link().into());
-            meta.insert("tip_link".into(), m.robot().tip_link().into());
-            let robot = match m.source() {
-                RobotSource::BundledMico => "bundled-mico",
-                RobotSource::Urdf { urdf, .. } => {
-                    meta.insert("urdf".into(), urdf.clone());
-                    "urdf"
-                }
-                RobotSource::External => "external",
-            };
-            meta.insert("robot".into(), robot.into());
-            let p = m.params();
-            for (name, v) in [
-                ("gravity_scale", &p.gravity_scale),
-                ("offset", &p.offset),
-                ("coulomb", &p.coulomb),
-                ("viscous", &p.viscous),
-            ] {
-                tensors.push(Tensor {
-                    name: name.into(),
-                    shape: vec![v.len()],
-                    data: v.clone(),
-                });
+            meta.insert("features".into(), BASELINE_FEATURES.into());
+            encode_baseline(m, "", &mut tensors, &mut meta);
+        }
+        AnyBiasModel::ResidualMlp(m) => {
+            meta.insert("features".into(), RESIDUAL_FEATURES.into());
+            meta.insert("baseline".into(), BASELINE_FEATURES.into());
+            meta.insert("layers".into(), json(&m.members()[0].sizes()));
+            meta.insert("members".into(), m.members().len().to_string());
+            meta.insert("activation".into(), "relu".into());
+            meta.insert("normalization".into(), RESIDUAL_RULE.into());
+            meta.insert("aleatoric_std".into(), json(&m.aleatoric_std()));
+            encode_baseline(m.baseline(), "baseline.", &mut tensors, &mut meta);
+            for (k, member) in m.members().iter().enumerate() {
+                push_layers(&mut tensors, &format!("members.{k}."), member);
             }
+            push_normalization(&mut tensors, "", m.input(), m.output());
         }
     }
     (tensors, meta)
+}
+
+/// The `features` of a model-based model and the `baseline` of a residual one.
+const BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous";
+/// The `features` of a residual model.
+const RESIDUAL_FEATURES: &str = "sin_cos_dir_absdir_qd";
+const RESIDUAL_RULE: &str = "y = baseline + mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean";
+
+/// The robot metadata and the four parameter tensors of a model-based baseline.
+fn encode_baseline(
+    m: &ModelBasedBias,
+    prefix: &str,
+    tensors: &mut Vec<Tensor>,
+    meta: &mut HashMap<String, String>,
+) {
+    let g = m.robot().gravity();
+    meta.insert("gravity".into(), json(&[g.x, g.y, g.z]));
+    meta.insert("base_link".into(), m.robot().base_link().into());
+    meta.insert("tip_link".into(), m.robot().tip_link().into());
+    let robot = match m.source() {
+        RobotSource::BundledMico => "bundled-mico",
+        RobotSource::Urdf { urdf, .. } => {
+            meta.insert("urdf".into(), urdf.clone());
+            "urdf"
+        }
+        RobotSource::External => "external",
+    };
+    meta.insert("robot".into(), robot.into());
+    let p = m.params();
+    for (name, v) in [
+        ("gravity_scale", &p.gravity_scale),
+        ("offset", &p.offset),
+        ("coulomb", &p.coulomb),
+        ("viscous", &p.viscous),
+    ] {
+        tensors.push(Tensor {
+            name: format!("{prefix}{name}"),
+            shape: vec![v.len()],
+            data: v.clone(),
+        });
+    }
 }
 
 impl AnyBiasModel {
@@ -345,6 +388,12 @@ impl Reader<'_> {
     }
 
     fn mlp(&mut self, prefix: &str, sizes: &[usize]) -> Result<NormalizedMlp, CalibrationError> {
+        let mlp = self.layers(prefix, sizes)?;
+        let (input, output) = self.normalization(prefix, sizes)?;
+        Ok(NormalizedMlp { mlp, input, output })
+    }
+
+    fn layers(&mut self, prefix: &str, sizes: &[usize]) -> Result<Mlp, CalibrationError> {
         let mut mlp =
             Mlp::zeros(sizes).map_err(|e| bad_meta(self.file, "layers", e.to_string()))?;
         for l in 0..sizes.len() - 1 {
@@ -353,6 +402,14 @@ impl Reader<'_> {
             let b = self.get(&format!("{prefix}{}.bias", 2 * l), &[n_out])?;
             mlp.set_torch_layer(l, &w, &b)?;
         }
+        Ok(mlp)
+    }
+
+    fn normalization(
+        &mut self,
+        prefix: &str,
+        sizes: &[usize],
+    ) -> Result<(Normalization, Normalization), CalibrationError> {
         let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
         let input = Normalization {
             mean: self.get(&format!("{prefix}input_mean"), &[ni])?,
@@ -362,7 +419,7 @@ impl Reader<'_> {
             mean: self.get(&format!("{prefix}output_mean"), &[no])?,
             std: self.get_positive(&format!("{prefix}output_std"), &[no])?,
         };
-        Ok(NormalizedMlp { mlp, input, output })
+        Ok((input, output))
     }
 
     /// Fails on the first tensor (in name order) that was not read.
@@ -542,55 +599,115 @@ fn decode(
             FullStateMlpBias::new(net, direction()?, residual_std)?.into()
         }
         BiasKind::ModelBased => {
-            meta.expect("features", "gravity_offset_coulomb_viscous")?;
-            let mut get = |name: &str| reader.get(name, &[dof]);
-            let params = PhysicalParams {
-                gravity_scale: get("gravity_scale")?,
-                offset: get("offset")?,
-                coulomb: get("coulomb")?,
-                viscous: get("viscous")?,
-            };
+            meta.expect("features", BASELINE_FEATURES)?;
+            let params = read_params(&mut reader, "", dof)?;
             reader.finish(kind.name(), "[]")?;
-            let gravity: [f64; 3] = meta.json("gravity")?;
-            if gravity.iter().any(|g| !g.is_finite()) {
+            baseline(&meta, params, robot, dof, &joint_names, direction()?, residual_std)?.into()
+        }
+        BiasKind::ResidualMlp => {
+            meta.expect("features", RESIDUAL_FEATURES)?;
+            meta.expect("baseline", BASELINE_FEATURES)?;
+            let sizes = layers()?;
+            if sizes[0] != 5 * dof || sizes[sizes.len() - 1] != dof {
                 return Err(bad_meta(
                     file,
-                    "gravity",
-                    format!("{gravity:?} is not finite"),
+                    "layers",
+                    format!("{sizes:?}: a residual model of {dof} joints maps {} inputs to {dof} outputs", 5 * dof),
                 ));
             }
-            let (robot, source) = rebuild_robot(&meta, robot)?;
-            let robot = robot.with_gravity(Vector3::from(gravity));
-            if robot.dof() != dof {
-                return Err(CalibrationError::RobotMismatch {
-                    message: format!(
-                        "{}: the model has {dof} joints, robot '{}' has {}",
-                        file.display(),
-                        robot.name(),
-                        robot.dof()
-                    ),
-                });
+            let k: usize = meta
+                .get("members")?
+                .parse()
+                .map_err(|e| bad_meta(file, "members", format!("{e}")))?;
+            if k == 0 {
+                return Err(bad_meta(file, "members", "must be at least 1"));
             }
-            if let Some(names) = &joint_names {
-                let have: Vec<&str> = robot.joints().iter().map(|j| j.name.as_str()).collect();
-                if have != names.iter().map(String::as_str).collect::<Vec<_>>() {
-                    return Err(CalibrationError::RobotMismatch {
-                        message: format!(
-                            "{}: the model's joints are {names:?}, the robot's {have:?}",
-                            file.display()
-                        ),
-                    });
-                }
+            // Optional: a file written without it charges the whole residual std to noise.
+            let aleatoric: Vec<f64> = meta
+                .json_opt("aleatoric_std")?
+                .unwrap_or_else(|| residual_std.clone());
+            if aleatoric.len() != dof || aleatoric.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+                return Err(bad_meta(
+                    file,
+                    "aleatoric_std",
+                    format!("{aleatoric:?}: needs {dof} finite values >= 0"),
+                ));
             }
-            ModelBasedBias::new(&robot, params, direction()?, residual_std)?
-                .with_source(source)
-                .into()
+            let params = read_params(&mut reader, "baseline.", dof)?;
+            let members = (0..k)
+                .map(|m| reader.layers(&format!("members.{m}."), &sizes))
+                .collect::<Result<Vec<_>, _>>()?;
+            let (input, output) = reader.normalization("", &sizes)?;
+            reader.finish(kind.name(), &format!("{k} x {}", json(&sizes)))?;
+            let d = direction()?;
+            let base = baseline(&meta, params, robot, dof, &joint_names, d, vec![0.0; dof])?;
+            ResidualMlpBias::new(base, members, input, output, aleatoric, residual_std)?.into()
         }
     };
     if kind != BiasKind::None {
         model.set_joint_names(joint_names)?;
     }
     Ok(model)
+}
+
+fn read_params(
+    reader: &mut Reader<'_>,
+    prefix: &str,
+    dof: usize,
+) -> Result<PhysicalParams, CalibrationError> {
+    let mut get = |name: &str| reader.get(&format!("{prefix}{name}"), &[dof]);
+    Ok(PhysicalParams {
+        gravity_scale: get("gravity_scale")?,
+        offset: get("offset")?,
+        coulomb: get("coulomb")?,
+        viscous: get("viscous")?,
+    })
+}
+
+/// The model-based model (or the residual model's baseline) from its parameters and the robot
+/// the metadata names (or `given`), checked against the file's dof and joint names.
+fn baseline(
+    meta: &Meta<'_>,
+    params: PhysicalParams,
+    given: Option<&Robot>,
+    dof: usize,
+    joint_names: &Option<Vec<String>>,
+    direction: Direction,
+    residual_std: Vec<f64>,
+) -> Result<ModelBasedBias, CalibrationError> {
+    let file = meta.file;
+    let gravity: [f64; 3] = meta.json("gravity")?;
+    if gravity.iter().any(|g| !g.is_finite()) {
+        return Err(bad_meta(
+            file,
+            "gravity",
+            format!("{gravity:?} is not finite"),
+        ));
+    }
+    let (robot, source) = rebuild_robot(meta, given)?;
+    let robot = robot.with_gravity(Vector3::from(gravity));
+    if robot.dof() != dof {
+        return Err(CalibrationError::RobotMismatch {
+            message: format!(
+                "{}: the model has {dof} joints, robot '{}' has {}",
+                file.display(),
+                robot.name(),
+                robot.dof()
+            ),
+        });
+    }
+    if let Some(names) = joint_names {
+        let have: Vec<&str> = robot.joints().iter().map(|j| j.name.as_str()).collect();
+        if have != names.iter().map(String::as_str).collect::<Vec<_>>() {
+            return Err(CalibrationError::RobotMismatch {
+                message: format!(
+                    "{}: the model's joints are {names:?}, the robot's {have:?}",
+                    file.display()
+                ),
+            });
+        }
+    }
+    Ok(ModelBasedBias::new(&robot, params, direction, residual_std)?.with_source(source))
 }
 
 fn rebuild_robot(

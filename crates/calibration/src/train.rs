@@ -13,9 +13,10 @@ use crate::direction::Direction;
 use crate::error::CalibrationError;
 use crate::eval::{residuals, stats};
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
+use crate::bias::BiasModel;
 use crate::models::{
-    full_state_features, paper_features, AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias,
-    PaperMlpBias, PhysicalParams,
+    full_state_features, paper_features, residual_features, AnyBiasModel, BiasKind,
+    FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams, ResidualMlpBias,
 };
 use crate::optim::{Optimizer, Trainer};
 use crate::rng;
@@ -52,7 +53,24 @@ pub struct TrainConfig {
     pub paper_hidden: Vec<usize>,
     /// Hidden widths of the full-state network.
     pub full_state_hidden: Vec<usize>,
+    /// Hidden widths of each member of the residual ensemble (`5 n -> hidden -> n`).
+    pub residual_hidden: Vec<usize>,
+    /// Members of the residual ensemble (at least 2: one network has no spread to measure).
+    /// Member k is seeded with `seed + k`.
+    pub residual_members: usize,
+    /// Passes over the training set of each residual member.
+    pub residual_epochs: usize,
+    /// Samples per optimiser step of the residual members.
+    pub residual_batch_size: usize,
 }
+
+/// Default hidden widths of a residual member, chosen by measurement (`docs/perf/calibration.md`):
+/// small enough that the whole ensemble's inference stays under 2 us per tick.
+const DEFAULT_RESIDUAL_HIDDEN: [usize; 2] = [24, 24];
+/// Default epochs of a residual member.
+const DEFAULT_RESIDUAL_EPOCHS: usize = 20;
+/// Default batch of a residual member.
+const DEFAULT_RESIDUAL_BATCH: usize = 50;
 
 impl Default for TrainConfig {
     fn default() -> Self {
@@ -64,6 +82,10 @@ impl Default for TrainConfig {
             direction: Direction::default(),
             paper_hidden: vec![32, 32],
             full_state_hidden: vec![64, 64],
+            residual_hidden: DEFAULT_RESIDUAL_HIDDEN.to_vec(),
+            residual_members: 5,
+            residual_epochs: DEFAULT_RESIDUAL_EPOCHS,
+            residual_batch_size: DEFAULT_RESIDUAL_BATCH,
         }
     }
 }
@@ -91,6 +113,21 @@ impl TrainConfig {
         }
         if self.full_state_hidden.contains(&0) {
             return bad("full_state_hidden", "hidden widths must be at least 1");
+        }
+        if self.residual_hidden.contains(&0) {
+            return bad("residual_hidden", "hidden widths must be at least 1");
+        }
+        if self.residual_members < 2 {
+            return bad(
+                "residual_members",
+                "must be at least 2 (the ensemble's spread is its uncertainty)",
+            );
+        }
+        if self.residual_epochs == 0 {
+            return bad("residual_epochs", "must be at least 1");
+        }
+        if self.residual_batch_size == 0 {
+            return bad("residual_batch_size", "must be at least 1");
         }
         self.optimizer.validate()?;
         self.direction.validate()
@@ -160,6 +197,11 @@ pub struct TrainReport {
 ///   `[g_i(q), 1, dir(qd_i), qd_i]` with g from `robot` (required).
 /// - [`BiasKind::PaperMlp`], [`BiasKind::FullStateMlp`]: mini-batch training per `cfg`, with
 ///   input and output normalisation fitted on `train`.
+/// - [`BiasKind::ResidualMlp`]: the model-based fit (robot required), then
+///   `cfg.residual_members` networks trained for `cfg.residual_epochs` epochs of
+///   `cfg.residual_batch_size` on tau - baseline; afterwards the aleatoric std is estimated on
+///   `val` (see [`crate::ResidualMlpBias`]) and `residual_std` is the aleatoric plus the mean
+///   epistemic variance. `cfg.epochs` and `cfg.batch_size` do not apply to it.
 ///
 /// `progress` is called after every epoch (once for the kinds without epochs); returning
 /// `ControlFlow::Break(())` stops training and returns the model as it is, with
@@ -243,6 +285,47 @@ pub fn train(
             train_seconds = t0.elapsed().as_secs_f64();
             ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?.into()
         }
+        BiasKind::ResidualMlp => {
+            let robot = robot.ok_or_else(|| CalibrationError::RobotRequired {
+                kind: "residual-mlp",
+                message: "pass the robot whose URDF gravity the baseline uses".into(),
+            })?;
+            let t0 = Instant::now();
+            let params = fit_physical(robot, train, cfg.direction, &mut warnings)?;
+            train_seconds = t0.elapsed().as_secs_f64();
+            let baseline = ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?;
+            let mut ens = ResidualJob::new(baseline, train, val, cfg)?;
+            for epoch in 1..=cfg.residual_epochs {
+                let t0 = Instant::now();
+                let loss = ens.epoch()?;
+                train_seconds += t0.elapsed().as_secs_f64();
+                steps = ens.steps();
+                let val_rmse = ens.validate()?;
+                let report = EpochReport {
+                    kind,
+                    epoch,
+                    epochs: cfg.residual_epochs,
+                    train_loss: loss,
+                    val_mse: val_rmse.iter().map(|r| r * r).sum::<f64>() / n as f64,
+                    val_rmse,
+                    optimizer_steps: steps,
+                    elapsed_s: started.elapsed().as_secs_f64(),
+                };
+                let flow = progress(&report);
+                history.push(report);
+                if flow.is_break() {
+                    cancelled = epoch < cfg.residual_epochs;
+                    break;
+                }
+            }
+            if ens.members.iter().any(|m| m.first_non_finite().is_some()) {
+                return Err(CalibrationError::FitFailed {
+                    joint: 0,
+                    message: "residual training diverged (non-finite weights); lower the learning rate".into(),
+                });
+            }
+            ens.into_model()?.into()
+        }
         BiasKind::PaperMlp | BiasKind::FullStateMlp => {
             let mut jobs = if kind == BiasKind::PaperMlp {
                 paper_jobs(train, val, cfg, &mut warnings)?
@@ -297,6 +380,11 @@ pub fn train(
     // The final numbers come from the model's own predict(), the path the controller runs.
     let res = stats(&residuals(&mut model, val), n);
     model.set_residual_std(res.std.clone());
+    let mut residual_std = res.std.clone();
+    if let AnyBiasModel::ResidualMlp(m) = &mut model {
+        calibrate_uncertainty(m, val);
+        residual_std = m.residual_std().to_vec();
+    }
     let names = train
         .joint_names()
         .map(<[String]>::to_vec)
@@ -318,7 +406,10 @@ pub fn train(
         history.push(report);
     }
     let epochs_run = history.len();
-    let rows = if matches!(kind, BiasKind::PaperMlp | BiasKind::FullStateMlp) {
+    let rows = if matches!(
+        kind,
+        BiasKind::PaperMlp | BiasKind::FullStateMlp | BiasKind::ResidualMlp
+    ) {
         (epochs_run * train.len()) as f64
     } else {
         train.len() as f64
@@ -338,11 +429,168 @@ pub fn train(
             f64::INFINITY
         },
         val_rmse: res.rms,
-        residual_std: res.std,
+        residual_std,
         history,
         warnings,
     };
     Ok((model, report))
+}
+
+/// Estimates the aleatoric std of a trained residual model on held-out data `val` and sets it
+/// with the model's `residual_std`.
+///
+/// Per joint, with r the residual of the ensemble mean and v the members' variance at each
+/// sample: aleatoric^2 = max(0, mean(r^2) - mean(v)). If the members' spread were the whole
+/// error the held-out residual would have mean square mean(v); what it has beyond that is noise
+/// (and systematic error the spread does not see), which is charged to every input alike.
+/// `residual_std` = sqrt(aleatoric^2 + mean(v)) = the held-out RMS (floored at the mean
+/// spread), the figure a caller without per-input sigma should use.
+fn calibrate_uncertainty(model: &mut ResidualMlpBias, val: &FreeMotionDataset) {
+    let n = val.dof();
+    let (mut r2, mut v) = (vec![0.0; n], vec![0.0; n]);
+    // Zero aleatoric first, so that predict_with_std returns the members' spread alone.
+    model.set_uncertainty(vec![0.0; n], model.residual_std().to_vec());
+    let (mut bias, mut std) = (vec![0.0; n], vec![0.0; n]);
+    for k in 0..val.len() {
+        model.predict_with_std(val.q_row(k), val.qd_row(k), &mut bias, &mut std);
+        for j in 0..n {
+            let e = val.tau_row(k)[j] - bias[j];
+            r2[j] += e * e;
+            v[j] += std[j] * std[j];
+        }
+    }
+    let len = val.len().max(1) as f64;
+    let aleatoric: Vec<f64> = (0..n)
+        .map(|j| ((r2[j] - v[j]) / len).max(0.0).sqrt())
+        .collect();
+    let total = (0..n)
+        .map(|j| (aleatoric[j].powi(2) + v[j] / len).sqrt())
+        .collect();
+    model.set_uncertainty(aleatoric, total);
+}
+
+/// The residual ensemble being trained: the members, their trainers and the shared normalised
+/// data (features and targets = tau - baseline).
+struct ResidualJob {
+    baseline: ModelBasedBias,
+    members: Vec<Mlp>,
+    trainers: Vec<Trainer>,
+    input: Normalization,
+    output: Normalization,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    x_val: Vec<f64>,
+    /// Validation targets in physical units (tau - baseline).
+    y_val: Vec<f64>,
+}
+
+impl ResidualJob {
+    fn new(
+        mut baseline: ModelBasedBias,
+        train: &FreeMotionDataset,
+        val: &FreeMotionDataset,
+        cfg: &TrainConfig,
+    ) -> Result<Self, CalibrationError> {
+        let n = train.dof();
+        let sizes = sizes_with(5 * n, &cfg.residual_hidden, n);
+        let mut prepare = |set: &FreeMotionDataset| -> (Vec<f64>, Vec<f64>) {
+            let mut x = vec![0.0; set.len() * 5 * n];
+            let mut y = set.tau().to_vec();
+            let mut b = vec![0.0; n];
+            for k in 0..set.len() {
+                let (q, qd) = (set.q_row(k), set.qd_row(k));
+                residual_features(q, qd, &cfg.direction, &mut x[k * 5 * n..(k + 1) * 5 * n]);
+                baseline.predict(q, qd, &mut b);
+                for j in 0..n {
+                    y[k * n + j] -= b[j];
+                }
+            }
+            (x, y)
+        };
+        let (mut x, mut y) = prepare(train);
+        let (mut x_val, y_val) = prepare(val);
+        let input = Normalization::fit(&x, 5 * n);
+        let output = Normalization::fit(&y, n);
+        for row in x.chunks_exact_mut(5 * n).chain(x_val.chunks_exact_mut(5 * n)) {
+            input.normalize(row);
+        }
+        for row in y.chunks_exact_mut(n) {
+            output.normalize(row);
+        }
+        let mut members = Vec::with_capacity(cfg.residual_members);
+        let mut trainers = Vec::with_capacity(cfg.residual_members);
+        for k in 0..cfg.residual_members {
+            // Member k is the network a single-model run with seed + k would give.
+            let seed = rng::derive(cfg.seed.wrapping_add(k as u64), 2 << 32);
+            let mlp = Mlp::new(&sizes, seed)?;
+            trainers.push(Trainer::new(
+                &mlp,
+                cfg.optimizer,
+                cfg.residual_batch_size,
+                seed,
+            )?);
+            members.push(mlp);
+        }
+        Ok(ResidualJob {
+            baseline,
+            members,
+            trainers,
+            input,
+            output,
+            x,
+            y,
+            x_val,
+            y_val,
+        })
+    }
+
+    /// One epoch of every member; the mean of their losses.
+    fn epoch(&mut self) -> Result<f64, CalibrationError> {
+        let mut loss = 0.0;
+        for (m, t) in self.members.iter_mut().zip(&mut self.trainers) {
+            loss += t.epoch(m, &self.x, &self.y)?;
+        }
+        Ok(loss / self.members.len() as f64)
+    }
+
+    fn steps(&self) -> u64 {
+        self.trainers.iter().map(Trainer::steps).sum()
+    }
+
+    /// Per-joint validation RMSE of baseline + ensemble mean (batched).
+    fn validate(&self) -> Result<Vec<f64>, CalibrationError> {
+        let n = self.output.dim();
+        let rows = self.y_val.len() / n;
+        let mut sum = vec![0.0; rows * n];
+        let mut pred = vec![0.0; rows * n];
+        for m in &self.members {
+            m.forward_batch(&self.x_val, &mut pred)?;
+            for (s, p) in sum.iter_mut().zip(&pred) {
+                *s += p;
+            }
+        }
+        let k = self.members.len() as f64;
+        let mut sq = vec![0.0; n];
+        for (s, y) in sum.chunks_exact(n).zip(self.y_val.chunks_exact(n)) {
+            for j in 0..n {
+                let e = y[j] - (s[j] / k * self.output.std[j] + self.output.mean[j]);
+                sq[j] += e * e;
+            }
+        }
+        Ok(sq.iter().map(|s| (s / rows.max(1) as f64).sqrt()).collect())
+    }
+
+    fn into_model(self) -> Result<ResidualMlpBias, CalibrationError> {
+        let n = self.output.dim();
+        ResidualMlpBias::new(
+            self.baseline,
+            self.members,
+            self.input,
+            self.output,
+            vec![0.0; n],
+            vec![0.0; n],
+        )
+    }
 }
 
 /// One network being trained, with its normalised data.
