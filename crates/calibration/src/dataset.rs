@@ -291,6 +291,93 @@ impl FreeMotionDataset {
         Ok((self.select(&train)?, self.select(&val)?))
     }
 
+    /// Splits into (training, validation) sets where validation is the `validation_fraction`
+    /// of the samples farthest in configuration from the bulk of the data, so that evaluating
+    /// on it measures extrapolation rather than interpolation between interleaved blocks.
+    ///
+    /// The distance of sample k is `score_k = max_j |q_kj - median_j| / spread_j` with
+    /// `spread_j = 1.4826 * median_k |q_kj - median_j|` (the median absolute deviation, scaled
+    /// to equal the std of a Gaussian; robust to the far tail that is being held out). Joints
+    /// that do not move (spread 0) are left out of the max. The `round(len * fraction)`
+    /// highest scores (at least 1, at most len - 1) go to validation, ties broken by the later
+    /// sample, so every validation score is >= every training score ([`Self::far_scores`]).
+    /// Both sets keep their samples in time order.
+    ///
+    /// ```
+    /// use tg_calibration::FreeMotionDataset;
+    /// let q: Vec<f64> = (0..100).map(|k| k as f64 * 0.01).collect();
+    /// let data = FreeMotionDataset::from_columns(1, q.clone(), q, vec![0.1; 100], vec![0.0; 100]).unwrap();
+    /// let (train, val) = data.split_far(0.1).unwrap();
+    /// assert_eq!((train.len(), val.len()), (90, 10));
+    /// // The two ends of the sweep are held out.
+    /// assert!(val.q().iter().all(|q| *q < 0.06 || *q > 0.93));
+    /// ```
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidConfig`] for a fraction outside (0, 1),
+    /// [`CalibrationError::NotEnoughData`] for fewer than two samples.
+    pub fn split_far(&self, validation_fraction: f64) -> Result<(Self, Self), CalibrationError> {
+        if !(validation_fraction > 0.0 && validation_fraction < 1.0) {
+            return Err(CalibrationError::InvalidConfig {
+                field: "validation_fraction",
+                message: format!("{validation_fraction} is not in (0, 1)"),
+            });
+        }
+        let len = self.len();
+        if len < 2 {
+            return Err(CalibrationError::NotEnoughData {
+                what: "far train/validation split",
+                needed: 2,
+                actual: len,
+            });
+        }
+        let score = self.far_scores();
+        let n_val = ((len as f64 * validation_fraction).round() as usize).clamp(1, len - 1);
+        let mut order: Vec<usize> = (0..len).collect();
+        // Highest score first; equal scores: the later sample first (a stable, documented rule).
+        order.sort_by(|&a, &b| score[b].total_cmp(&score[a]).then(b.cmp(&a)));
+        let mut is_val = vec![false; len];
+        for &k in &order[..n_val] {
+            is_val[k] = true;
+        }
+        let (val, train): (Vec<usize>, Vec<usize>) = (0..len).partition(|&k| is_val[k]);
+        Ok((self.select(&train)?, self.select(&val)?))
+    }
+
+    /// The configuration distance of every sample that [`Self::split_far`] ranks by:
+    /// `max_j |q_kj - median_j| / (1.4826 MAD_j)` over the joints that move.
+    pub fn far_scores(&self) -> Vec<f64> {
+        let (n, len) = (self.dof, self.len());
+        let mut score = vec![0.0f64; len];
+        let mut col = vec![0.0; len];
+        let median = |v: &mut [f64]| -> f64 {
+            v.sort_by(f64::total_cmp);
+            let m = v.len() / 2;
+            if v.len() % 2 == 1 {
+                v[m]
+            } else {
+                0.5 * (v[m - 1] + v[m])
+            }
+        };
+        for j in 0..n {
+            for k in 0..len {
+                col[k] = self.q[k * n + j];
+            }
+            let med = median(&mut col);
+            for k in 0..len {
+                col[k] = (self.q[k * n + j] - med).abs();
+            }
+            let spread = 1.4826 * median(&mut col);
+            if !(spread > 0.0) {
+                continue;
+            }
+            for k in 0..len {
+                score[k] = score[k].max((self.q[k * n + j] - med).abs() / spread);
+            }
+        }
+        score
+    }
+
     /// Per-joint summary statistics.
     pub fn summary(&self) -> DatasetSummary {
         let stats = |buf: &[f64]| -> Vec<ChannelStats> {

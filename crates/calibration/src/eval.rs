@@ -50,6 +50,22 @@ pub struct Evaluation {
     pub raw_wrench: Option<WrenchError>,
     /// The calibrated residual as a hand wrench error (when a robot was given).
     pub residual_wrench: Option<WrenchError>,
+    /// Per joint, the fraction of samples whose residual |tau_s - tau_bias| is at most the
+    /// predicted standard deviation of [`BiasModel::predict_with_std`] (0.683 for a calibrated
+    /// Gaussian sigma).
+    #[serde(default)]
+    pub coverage_1sigma: Vec<f64>,
+    /// As `coverage_1sigma` for twice the predicted sigma (0.954 for a calibrated Gaussian).
+    #[serde(default)]
+    pub coverage_2sigma: Vec<f64>,
+    /// Per hand-frame force axis `[fx, fy, fz]`, the fraction of well-conditioned samples whose
+    /// residual force is within the sigma propagated from the joints' predicted sigmas
+    /// (independent joints, [`Robot::wrench_from_torques_with_uncertainty`]); with a robot only.
+    #[serde(default)]
+    pub force_coverage_1sigma: Option<[f64; 3]>,
+    /// As `force_coverage_1sigma` for twice the sigma.
+    #[serde(default)]
+    pub force_coverage_2sigma: Option<[f64; 3]>,
 }
 
 /// Per-joint mean, std and RMS of tau_s - tau_bias (`predict = false`: of tau_s alone).
@@ -99,6 +115,75 @@ pub(crate) fn stats(values: &[f64], dof: usize) -> ResidualStats {
     ResidualStats { mean, std, rms }
 }
 
+/// Residuals and predicted sigmas of `model` over `data`: one `predict_with_std` per sample.
+fn residuals_with_std(model: &mut dyn BiasModel, data: &FreeMotionDataset) -> (Vec<f64>, Vec<f64>) {
+    let n = data.dof();
+    let mut out = data.tau().to_vec();
+    let mut sigma = vec![0.0; data.len() * n];
+    let mut bias = vec![0.0; n];
+    for k in 0..data.len() {
+        model.predict_with_std(
+            data.q_row(k),
+            data.qd_row(k),
+            &mut bias,
+            &mut sigma[k * n..(k + 1) * n],
+        );
+        for j in 0..n {
+            out[k * n + j] -= bias[j];
+        }
+    }
+    (out, sigma)
+}
+
+/// Per-column fraction of `|residual| <= k sigma`, for k = 1 and 2.
+fn coverage(residual: &[f64], sigma: &[f64], dim: usize) -> (Vec<f64>, Vec<f64>) {
+    let (mut c1, mut c2) = (vec![0.0; dim], vec![0.0; dim]);
+    let rows = residual.len() / dim;
+    for (r, s) in residual.chunks_exact(dim).zip(sigma.chunks_exact(dim)) {
+        for j in 0..dim {
+            let e = r[j].abs();
+            c1[j] += f64::from(u8::from(e <= s[j]));
+            c2[j] += f64::from(u8::from(e <= 2.0 * s[j]));
+        }
+    }
+    let len = rows.max(1) as f64;
+    (
+        c1.iter().map(|c| c / len).collect(),
+        c2.iter().map(|c| c / len).collect(),
+    )
+}
+
+/// Hand-force coverage: the residual torques as a hand force against the force sigma propagated
+/// from the joint sigmas, over the well-conditioned samples.
+fn force_coverage(
+    robot: &Robot,
+    data: &FreeMotionDataset,
+    residual: &[f64],
+    sigma: &[f64],
+) -> Result<([f64; 3], [f64; 3]), CalibrationError> {
+    let n = data.dof();
+    let mut ws = robot.workspace();
+    let damping = Damping::default();
+    let (mut f_res, mut f_sig) = (Vec::new(), Vec::new());
+    for k in 0..data.len() {
+        let rows = k * n..(k + 1) * n;
+        let (est, std) = robot.wrench_from_torques_with_uncertainty(
+            data.q_row(k),
+            &residual[rows.clone()],
+            &sigma[rows],
+            &damping,
+            &mut ws,
+        )?;
+        if est.conditioning.near_singular {
+            continue;
+        }
+        f_res.extend_from_slice(&[est.hand[0], est.hand[1], est.hand[2]]);
+        f_sig.extend_from_slice(&[std[0], std[1], std[2]]);
+    }
+    let (c1, c2) = coverage(&f_res, &f_sig, 3);
+    Ok(([c1[0], c1[1], c1[2]], [c2[0], c2[1], c2[2]]))
+}
+
 fn wrench_error(
     robot: &Robot,
     data: &FreeMotionDataset,
@@ -141,7 +226,9 @@ fn wrench_error(
 
 /// Evaluates `model` on held-out free-motion `data`: per-joint RMS of the raw and calibrated
 /// torques and, with a `robot`, both as hand wrench errors over the well-conditioned samples
-/// ([`Damping::default`] decides which are near singular).
+/// ([`Damping::default`] decides which are near singular), and how often the sigma of
+/// [`BiasModel::predict_with_std`] covers the residual, per joint and (with a robot) per hand
+/// force axis.
 ///
 /// ```
 /// use tg_calibration::{evaluate, FreeMotionDataset, NoBias};
@@ -183,15 +270,18 @@ pub fn evaluate(
             actual: 0,
         });
     }
-    let residual = residuals(model, data);
+    // predict_with_std gives the same tau_bias as predict, so one pass serves both.
+    let (residual, sigma) = residuals_with_std(model, data);
     let raw = stats(data.tau(), n);
     let res = stats(&residual, n);
-    let (raw_wrench, residual_wrench) = match robot {
+    let (coverage_1sigma, coverage_2sigma) = coverage(&residual, &sigma, n);
+    let (raw_wrench, residual_wrench, force_cov) = match robot {
         Some(r) => (
             Some(wrench_error(r, data, data.tau())?),
             Some(wrench_error(r, data, &residual)?),
+            Some(force_coverage(r, data, &residual, &sigma)?),
         ),
-        None => (None, None),
+        None => (None, None, None),
     };
     Ok(Evaluation {
         kind: model.kind_name().to_string(),
@@ -202,5 +292,9 @@ pub fn evaluate(
         residual_std: res.std,
         raw_wrench,
         residual_wrench,
+        coverage_1sigma,
+        coverage_2sigma,
+        force_coverage_1sigma: force_cov.map(|c| c.0),
+        force_coverage_2sigma: force_cov.map(|c| c.1),
     })
 }

@@ -64,11 +64,13 @@ pub struct TrainConfig {
     pub residual_batch_size: usize,
 }
 
-/// Default hidden widths of a residual member, chosen by measurement (`docs/perf/calibration.md`):
-/// small enough that the whole ensemble's inference stays under 2 us per tick.
-const DEFAULT_RESIDUAL_HIDDEN: [usize; 2] = [24, 24];
-/// Default epochs of a residual member.
-const DEFAULT_RESIDUAL_EPOCHS: usize = 20;
+/// Default hidden widths of a residual member, chosen by measurement (`docs/perf/calibration.md`,
+/// example `residual_timing`): one hidden layer of 32 reached the noise floor on the synthetic
+/// Mico where two layers of 16 did not, and keeps the five members' inference near 1.5 us.
+const DEFAULT_RESIDUAL_HIDDEN: [usize; 1] = [32];
+/// Default epochs of a residual member (30 x 57,600 samples x 5 members: about 8 s on one
+/// loaded core).
+const DEFAULT_RESIDUAL_EPOCHS: usize = 30;
 /// Default batch of a residual member.
 const DEFAULT_RESIDUAL_BATCH: usize = 50;
 

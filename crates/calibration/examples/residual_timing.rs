@@ -1,0 +1,67 @@
+//! Chooses the residual ensemble's defaults by measurement: training time of all members on
+//! 72,000 samples of 6 joints, single-tick inference of the whole ensemble with its sigma, and
+//! the held-out error, for a few hidden widths / epochs / batches.
+//!
+//! `cargo run -p tg-calibration --example residual_timing -- [hidden=24,24] [epochs=20] [batch=50]`
+//! (the dev profile builds this crate at opt-level 3, as the tests run).
+
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_calibration::{evaluate, train, BiasKind, BiasModel, TrainConfig};
+use tg_kinematics::Robot;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut cfg = TrainConfig::default();
+    if let Some(h) = args.first() {
+        cfg.residual_hidden = h.split(',').map(|v| v.parse().expect("width")).collect();
+    }
+    if let Some(e) = args.get(1) {
+        cfg.residual_epochs = e.parse().expect("epochs");
+    }
+    if let Some(b) = args.get(2) {
+        cfg.residual_batch_size = b.parse().expect("batch");
+    }
+    let robot = Robot::mico();
+    let data = free_motion(&robot, &SyntheticBias::mico_like(), 72_000, 0.01, 2026).unwrap();
+    let (tr, va) = data.split(0.2, 1000, 7).unwrap();
+    let t0 = Instant::now();
+    let (mut model, report) = train(BiasKind::ResidualMlp, &tr, &va, &cfg, Some(&robot), &mut |_| {
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    let wall = t0.elapsed().as_secs_f64();
+    let (mut base, _) = train(BiasKind::ModelBased, &tr, &va, &cfg, Some(&robot), &mut |_| {
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    let eval = evaluate(&mut model, &va, Some(&robot)).unwrap();
+    let eval_base = evaluate(&mut base, &va, Some(&robot)).unwrap();
+    // Inference: minimum over chunks of 1000 ticks, robust to the shared machine's load.
+    let (mut b, mut s) = ([0.0; 6], [0.0; 6]);
+    let mut best = f64::INFINITY;
+    for _ in 0..200 {
+        let t = Instant::now();
+        for k in 0..1000 {
+            let k = k % va.len();
+            model.predict_with_std(va.q_row(k), va.qd_row(k), &mut b, &mut s);
+            std::hint::black_box(&b);
+        }
+        best = best.min(t.elapsed().as_secs_f64() / 1000.0);
+    }
+    println!(
+        "hidden {:?} epochs {} batch {}: train {:.2} s (wall {:.2} s), predict_with_std {:.3} us",
+        cfg.residual_hidden,
+        cfg.residual_epochs,
+        cfg.residual_batch_size,
+        report.train_seconds,
+        wall,
+        best * 1e6
+    );
+    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(" ");
+    println!("  baseline rmse  {}", fmt(&eval_base.residual_rmse));
+    println!("  residual rmse  {}", fmt(&eval.residual_rmse));
+    println!("  residual_std   {}", fmt(model.residual_std()));
+}
