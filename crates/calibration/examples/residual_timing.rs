@@ -28,14 +28,24 @@ fn main() {
     let data = free_motion(&robot, &SyntheticBias::mico_like(), 72_000, 0.01, 2026).unwrap();
     let (tr, va) = data.split(0.2, 1000, 7).unwrap();
     let t0 = Instant::now();
-    let (mut model, report) = train(BiasKind::ResidualMlp, &tr, &va, &cfg, Some(&robot), &mut |_| {
-        ControlFlow::Continue(())
-    })
+    let (mut model, report) = train(
+        BiasKind::ResidualMlp,
+        &tr,
+        &va,
+        &cfg,
+        Some(&robot),
+        &mut |_| ControlFlow::Continue(()),
+    )
     .unwrap();
     let wall = t0.elapsed().as_secs_f64();
-    let (mut base, _) = train(BiasKind::ModelBased, &tr, &va, &cfg, Some(&robot), &mut |_| {
-        ControlFlow::Continue(())
-    })
+    let (mut base, _) = train(
+        BiasKind::ModelBased,
+        &tr,
+        &va,
+        &cfg,
+        Some(&robot),
+        &mut |_| ControlFlow::Continue(()),
+    )
     .unwrap();
     let eval = evaluate(&mut model, &va, Some(&robot)).unwrap();
     let eval_base = evaluate(&mut base, &va, Some(&robot)).unwrap();
@@ -60,7 +70,12 @@ fn main() {
         wall,
         best * 1e6
     );
-    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(" ");
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.4}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     println!("  baseline rmse  {}", fmt(&eval_base.residual_rmse));
     println!("  residual rmse  {}", fmt(&eval.residual_rmse));
     println!("  residual_std   {}", fmt(model.residual_std()));

@@ -368,7 +368,7 @@ impl FreeMotionDataset {
                 col[k] = (self.q[k * n + j] - med).abs();
             }
             let spread = 1.4826 * median(&mut col);
-            if !(spread > 0.0) {
+            if spread.is_nan() || spread <= 0.0 {
                 continue;
             }
             for k in 0..len {

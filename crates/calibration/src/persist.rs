@@ -153,7 +153,8 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
 const BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous";
 /// The `features` of a residual model.
 const RESIDUAL_FEATURES: &str = "sin_cos_dir_absdir_qd";
-const RESIDUAL_RULE: &str = "y = baseline + mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean";
+const RESIDUAL_RULE: &str =
+    "y = baseline + mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean";
 
 /// The robot metadata and the four parameter tensors of a model-based baseline.
 fn encode_baseline(
@@ -602,7 +603,16 @@ fn decode(
             meta.expect("features", BASELINE_FEATURES)?;
             let params = read_params(&mut reader, "", dof)?;
             reader.finish(kind.name(), "[]")?;
-            baseline(&meta, params, robot, dof, &joint_names, direction()?, residual_std)?.into()
+            baseline(
+                &meta,
+                params,
+                robot,
+                dof,
+                &joint_names,
+                direction()?,
+                residual_std,
+            )?
+            .into()
         }
         BiasKind::ResidualMlp => {
             meta.expect("features", RESIDUAL_FEATURES)?;

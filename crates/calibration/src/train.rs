@@ -7,13 +7,13 @@ use serde::{Deserialize, Serialize};
 use tg_kinematics::nalgebra::{DMatrix, DVector};
 use tg_kinematics::Robot;
 
+use crate::bias::BiasModel;
 use crate::bias::NoBias;
 use crate::dataset::FreeMotionDataset;
 use crate::direction::Direction;
 use crate::error::CalibrationError;
 use crate::eval::{residuals, stats};
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
-use crate::bias::BiasModel;
 use crate::models::{
     full_state_features, paper_features, residual_features, AnyBiasModel, BiasKind,
     FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams, ResidualMlpBias,
@@ -323,7 +323,9 @@ pub fn train(
             if ens.members.iter().any(|m| m.first_non_finite().is_some()) {
                 return Err(CalibrationError::FitFailed {
                     joint: 0,
-                    message: "residual training diverged (non-finite weights); lower the learning rate".into(),
+                    message:
+                        "residual training diverged (non-finite weights); lower the learning rate"
+                            .into(),
                 });
             }
             ens.into_model()?.into()
@@ -513,7 +515,10 @@ impl ResidualJob {
         let (mut x_val, y_val) = prepare(val);
         let input = Normalization::fit(&x, 5 * n);
         let output = Normalization::fit(&y, n);
-        for row in x.chunks_exact_mut(5 * n).chain(x_val.chunks_exact_mut(5 * n)) {
+        for row in x
+            .chunks_exact_mut(5 * n)
+            .chain(x_val.chunks_exact_mut(5 * n))
+        {
             input.normalize(row);
         }
         for row in y.chunks_exact_mut(n) {

@@ -196,3 +196,57 @@ fn summary_statistics_per_joint() {
         .unwrap()
         .contains("standstill_fraction"));
 }
+
+#[test]
+fn split_far_holds_out_the_farthest_configurations() {
+    use tg_calibration::synthetic::{free_motion, SyntheticBias};
+    let robot = tg_kinematics::Robot::mico();
+    let data = free_motion(&robot, &SyntheticBias::mico_like(), 3001, 0.01, 9).unwrap();
+    let scores = data.far_scores();
+    for frac in [0.1, 0.25, 0.5] {
+        let (tr, va) = data.split_far(frac).unwrap();
+        let n_val = (3001.0 * frac as f64).round() as usize;
+        assert_eq!(
+            (tr.len(), va.len()),
+            (3001 - n_val, n_val),
+            "fraction {frac}"
+        );
+        // Scores of the whole set: every held-out sample is at least as far as every kept one.
+        let val_min = (0..data.len())
+            .filter(|&k| va.t().contains(&data.t()[k]))
+            .map(|k| scores[k])
+            .fold(f64::INFINITY, f64::min);
+        let train_max = (0..data.len())
+            .filter(|&k| tr.t().contains(&data.t()[k]))
+            .map(|k| scores[k])
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(val_min >= train_max, "{frac}: {val_min} < {train_max}");
+        assert!(val_min > 0.0);
+        // Time order is kept.
+        assert!(va.t().windows(2).all(|w| w[0] < w[1]));
+        assert!(tr.t().windows(2).all(|w| w[0] < w[1]));
+    }
+    for bad in [0.0, 1.0, -0.2, 1.5, f64::NAN] {
+        match data.split_far(bad).unwrap_err() {
+            CalibrationError::InvalidConfig { field, .. } => {
+                assert_eq!(field, "validation_fraction")
+            }
+            other => panic!("{bad}: {other}"),
+        }
+    }
+    let one = data.select(&[0]).unwrap();
+    assert!(matches!(
+        one.split_far(0.5).unwrap_err(),
+        CalibrationError::NotEnoughData { .. }
+    ));
+    // Far from the median means the extremes: a 1-joint sweep holds out its two ends.
+    let q: Vec<f64> = (0..200).map(|k| k as f64).collect();
+    let line =
+        FreeMotionDataset::from_columns(1, q.clone(), q, vec![0.1; 200], vec![0.0; 200]).unwrap();
+    let (_, va) = line.split_far(0.2).unwrap();
+    assert!(
+        va.q().iter().all(|q| *q < 21.0 || *q > 178.0),
+        "{:?}",
+        va.q()
+    );
+}

@@ -1,4 +1,4 @@
-//! `BiasModel::predict` of every kind, `Trainer::step` and `Trainer::epoch` allocate nothing,
+//! `BiasModel::predict` and `predict_with_std` of every kind, `Trainer::step` and `Trainer::epoch` allocate nothing,
 //! checked with a counting global allocator (own test binary). Only the test thread's
 //! allocations are counted, so the harness's threads do not interfere.
 
@@ -63,6 +63,7 @@ fn predict_does_not_allocate_for_any_kind() {
     let (tr, va) = data.split(0.25, 50, 0).unwrap();
     let cfg = TrainConfig {
         epochs: 1,
+        residual_epochs: 1,
         ..TrainConfig::default()
     };
     for kind in BiasKind::ALL {
@@ -90,6 +91,18 @@ fn predict_does_not_allocate_for_any_kind() {
                 .unwrap()
         });
         assert_eq!(n, 0, "{kind}: predict_checked allocated");
+        let mut sigma = [0.0; 6];
+        let n = allocations(|| {
+            for k in 0..va.len() {
+                model.predict_with_std(va.q_row(k), va.qd_row(k), &mut out, &mut sigma);
+                std::hint::black_box((&out, &sigma));
+            }
+        });
+        assert_eq!(n, 0, "{kind}: predict_with_std allocated {n} times");
+        assert!(
+            sigma.iter().all(|s| s.is_finite() && *s >= 0.0),
+            "{kind}: {sigma:?}"
+        );
     }
 }
 
