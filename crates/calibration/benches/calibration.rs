@@ -26,6 +26,7 @@ fn inference(c: &mut Criterion) {
     let (robot, tr, va) = data(2000);
     let cfg = TrainConfig {
         epochs: 2,
+        residual_epochs: 2,
         ..TrainConfig::default()
     };
     let mut group = c.benchmark_group("inference-6-joint-tick");
@@ -44,6 +45,22 @@ fn inference(c: &mut Criterion) {
                 black_box(out[0])
             })
         });
+        // The whole ensemble with its per-input sigma (the default members and widths).
+        if kind == BiasKind::ResidualMlp {
+            let mut sigma = [0.0; 6];
+            group.bench_function("residual-mlp-predict-with-std", |b| {
+                b.iter(|| {
+                    k = (k + 1) % va.len();
+                    model.predict_with_std(
+                        black_box(va.q_row(k)),
+                        black_box(va.qd_row(k)),
+                        &mut out,
+                        &mut sigma,
+                    );
+                    black_box(sigma[0])
+                })
+            });
+        }
     }
     group.finish();
 }
