@@ -442,6 +442,13 @@ fn files_round_trip_exactly_and_disagreeing_metadata_names_the_tensor() {
         CalibrationError::ShapeMismatch { tensor, .. } => assert_eq!(tensor, "input_std"),
         other => panic!("{other}"),
     }
+    // The minimal metadata a PyTorch exporter writes (model_format.py) loads the same model.
+    let mut m = meta.clone();
+    for key in ["base_link", "tip_link", "created_by", "joint_names"] {
+        m.remove(key);
+    }
+    let mut minimal = AnyBiasModel::from_bytes(&rebuild(&tensors, &m)).unwrap();
+    assert_eq!(bits(&mut minimal, &va), bits(&mut model, &va));
     // Without aleatoric_std the whole residual std is taken as noise.
     let mut m = meta.clone();
     m.remove("aleatoric_std");

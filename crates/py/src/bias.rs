@@ -26,6 +26,9 @@ use crate::pyjson::to_py;
 /// - ``"full-state-mlp"``: one MLP on every joint's (sin q, cos q, dir(qd)).
 /// - ``"model-based"``: URDF gravity with per-joint scale, offset, Coulomb and viscous friction,
 ///   fitted by least squares (a physics baseline).
+/// - ``"residual-mlp"``: the model-based baseline plus an ensemble of 5 MLPs on what it leaves,
+///   with a per-input sigma that grows away from the training data (its own epochs and batch:
+///   ``epochs`` and ``batch_size`` do not apply; ``hidden`` sets each member's widths).
 /// - ``"none"``: tau_bias = 0.
 ///
 /// dir(qd) is the smooth sign tanh(qd / eps) (default eps = 0.01 rad/s) or a deadband sign.
@@ -55,7 +58,7 @@ impl BiasModel {
 fn parse_kind(kind: &str) -> PyResult<BiasKind> {
     kind.parse().map_err(|_| {
         input_error(format!(
-            "argument 'kind' must be one of 'paper-mlp', 'full-state-mlp', 'model-based', 'none', got '{kind}'"
+            "argument 'kind' must be one of 'paper-mlp', 'full-state-mlp', 'model-based', 'residual-mlp', 'none', got '{kind}'"
         ))
     })
 }
@@ -242,6 +245,7 @@ impl BiasModel {
             if let Some(h) = hidden {
                 match kind {
                     BiasKind::FullStateMlp => cfg.full_state_hidden = h,
+                    BiasKind::ResidualMlp => cfg.residual_hidden = h,
                     _ => cfg.paper_hidden = h,
                 }
             }
@@ -328,6 +332,55 @@ impl BiasModel {
                 }
             });
             Ok(out.into_any())
+        })
+    }
+
+    /// The predicted bias torques and, per joint, their predictive standard deviation (N m),
+    /// as a tuple `(tau_bias, tau_std)`. The residual-mlp kind adds its ensemble's spread at
+    /// this input to the held-out noise level (larger far from the training data); the other
+    /// kinds return their `residual_std` for every input. Shapes as for `predict`.
+    fn predict_with_std<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        guard(|| {
+            let n = self.model.dof();
+            let batch = q.cast::<PyUntypedArray>().is_ok_and(|a| a.ndim() == 2);
+            if !batch {
+                let (mut qv, mut qdv) = (JointBuf::new(n), JointBuf::new(n));
+                let (mut out, mut std) = (JointBuf::new(n), JointBuf::new(n));
+                read_into("q", q, &mut qv)?;
+                read_into("qd", qd, &mut qdv)?;
+                self.model.predict_with_std(&qv, &qdv, &mut out, &mut std);
+                return Ok((vec_out(py, &out).into_any(), vec_out(py, &std).into_any()));
+            }
+            let (rows, qv) = read_matrix("q", q, n)?;
+            let (rows_qd, qdv) = read_matrix("qd", qd, n)?;
+            if rows_qd != rows {
+                return Err(input_error(format!(
+                    "argument 'qd' has {rows_qd} rows, 'q' has {rows}"
+                )));
+            }
+            let out = PyArray2::<f64>::zeros(py, [rows, n], false);
+            let std = PyArray2::<f64>::zeros(py, [rows, n], false);
+            // SAFETY: new arrays nobody else sees yet, C-contiguous.
+            let data = unsafe { out.as_slice_mut() }?;
+            let sd = unsafe { std.as_slice_mut() }?;
+            let model = &mut self.model;
+            py.detach(|| {
+                for k in 0..rows {
+                    let s = k * n..(k + 1) * n;
+                    model.predict_with_std(
+                        &qv[s.clone()],
+                        &qdv[s.clone()],
+                        &mut data[s.clone()],
+                        &mut sd[s],
+                    );
+                }
+            });
+            Ok((out.into_any(), std.into_any()))
         })
     }
 

@@ -25,7 +25,7 @@ __version__: str
 _Vector = NDArray[np.float64] | Sequence[float]
 _Frame = Literal["base", "hand"]
 _Matrix = NDArray[np.float64] | Sequence[Sequence[float]]
-_BiasKind = Literal["paper-mlp", "full-state-mlp", "model-based", "none"]
+_BiasKind = Literal["paper-mlp", "full-state-mlp", "model-based", "none", "residual-mlp"]
 _Dtype = Literal["float64", "float32"]
 _Path = str | PathLike[str]
 
@@ -101,6 +101,9 @@ class BiasModel:
         progress: Callable[[dict[str, Any]], object] | None = None,
     ) -> BiasModel: ...
     def predict(self, q: _Vector | _Matrix, qd: _Vector | _Matrix) -> NDArray[np.float64]: ...
+    def predict_with_std(
+        self, q: _Vector | _Matrix, qd: _Vector | _Matrix
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
     def evaluate(
         self, q: _Matrix, qd: _Matrix, tau: _Matrix, *, t: _Vector | None = None, arm: Arm | None = None
     ) -> dict[str, Any]: ...

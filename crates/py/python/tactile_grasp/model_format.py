@@ -15,6 +15,16 @@ tensors: ``input_mean``, ``input_std`` (3n values) and ``output_mean``, ``output
 The paper model (``kind="paper-mlp"``) is one such network per joint j, mapping
 ``[q_j, dir(qd_j)]`` to ``tau_bias_j``, with every tensor name prefixed by ``"joint{j}."``.
 
+The residual model (``kind="residual-mlp"``) is the model-based baseline
+``gravity_scale_i g_i(q) + offset_i + coulomb_i dir(qd_i) + viscous_i qd_i`` (tensors
+``baseline.gravity_scale``, ``baseline.offset``, ``baseline.coulomb``, ``baseline.viscous``, each
+of n values; g from the bundled Mico URDF) plus the mean of K networks
+``members.{k}.0.weight``, ``members.{k}.0.bias``, ``members.{k}.2.weight``, ... (an
+``nn.ModuleList`` of ``nn.Sequential``) on the 5n features
+``[sin q, cos q, dir(qd), |dir(qd)|, qd]`` (blocks of n), sharing one ``input_mean``,
+``input_std`` (5n) and ``output_mean``, ``output_std`` (n). Its sigma is
+``sqrt(aleatoric_std^2 + output_std^2 * var_k(members))`` with the unbiased (K - 1) variance.
+
 Example (PyTorch is not needed by tactile_grasp itself)::
 
     import safetensors.torch, torch
@@ -35,7 +45,8 @@ __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "bias_model_metadata"]
 FORMAT_NAME = "tactile-grasp-bias"
 FORMAT_VERSION = "1"
 
-_FEATURES = {"paper-mlp": "q_dir", "full-state-mlp": "sin_cos_dir"}
+_FEATURES = {"paper-mlp": "q_dir", "full-state-mlp": "sin_cos_dir", "residual-mlp": "sin_cos_dir_absdir_qd"}
+_BASELINE = "gravity_offset_coulomb_viscous"
 
 
 def bias_model_metadata(
@@ -47,20 +58,29 @@ def bias_model_metadata(
     direction: str = "tanh",
     direction_eps: float = 0.01,
     joint_names: Sequence[str] | None = None,
+    members: int | None = None,
+    aleatoric_std: Sequence[float] | None = None,
+    gravity: Sequence[float] = (0.0, 0.0, -9.81),
 ) -> dict[str, str]:
     """The ``__metadata__`` of a bias-model file for an MLP trained elsewhere.
 
     Args:
-        kind: ``"full-state-mlp"`` or ``"paper-mlp"``.
+        kind: ``"full-state-mlp"``, ``"paper-mlp"`` or ``"residual-mlp"``.
         dof: Number of joints.
         layers: Layer widths including input and output, e.g. ``[18, 64, 64, 6]`` for the
-            full-state model of 6 joints, ``[2, 32, 32, 1]`` for each network of the paper model.
+            full-state model of 6 joints, ``[2, 32, 32, 1]`` for each network of the paper model,
+            ``[30, 32, 6]`` for each member of the residual model of 6 joints.
         residual_std: Per-joint standard deviation of the calibrated residual (N m) on held-out
             data; the controller propagates it into the wrench uncertainty. Default 0.
         direction: ``"tanh"`` (``tanh(qd / eps)``) or ``"deadband"`` (0 inside ``|qd| < eps``,
             else the sign).
         direction_eps: The ``eps`` of the direction feature, rad/s.
         joint_names: URDF joint names, checked against the robot when given.
+        members: ``"residual-mlp"`` only (required): the number K of ensemble members.
+        aleatoric_std: ``"residual-mlp"`` only: per-joint aleatoric std (N m) under the members'
+            spread; default ``residual_std``.
+        gravity: ``"residual-mlp"`` only: the gravity vector of the baseline (base frame, m/s^2);
+            the baseline's robot is the bundled Mico.
 
     Raises:
         ValueError: an unknown kind or direction, or sizes that do not fit the kind.
@@ -70,7 +90,7 @@ def bias_model_metadata(
     if direction not in ("tanh", "deadband"):
         raise ValueError(f"direction must be 'tanh' or 'deadband', got {direction!r}")
     layers = [int(n) for n in layers]
-    expected = (3 * dof, dof) if kind == "full-state-mlp" else (2, 1)
+    expected = {"full-state-mlp": (3 * dof, dof), "paper-mlp": (2, 1), "residual-mlp": (5 * dof, dof)}[kind]
     if len(layers) < 2 or (layers[0], layers[-1]) != expected:
         raise ValueError(f"a {kind} model of {dof} joints needs layers {expected[0]} -> ... -> {expected[1]}, got {layers}")
     std = [0.0] * dof if residual_std is None else [float(s) for s in residual_std]
@@ -92,4 +112,24 @@ def bias_model_metadata(
         if len(joint_names) != dof:
             raise ValueError(f"joint_names needs {dof} names, got {len(joint_names)}")
         meta["joint_names"] = json.dumps(list(joint_names))
+    if kind == "residual-mlp":
+        if members is None or int(members) < 1:
+            raise ValueError(f"a residual-mlp model needs members >= 1, got {members!r}")
+        meta["members"] = str(int(members))
+        meta["baseline"] = _BASELINE
+        meta["robot"] = "bundled-mico"
+        g = [float(v) for v in gravity]
+        if len(g) != 3:
+            raise ValueError(f"gravity needs 3 values, got {len(g)}")
+        meta["gravity"] = json.dumps(g)
+        meta["normalization"] = (
+            "y = baseline + mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean"
+        )
+        if aleatoric_std is not None:
+            a = [float(v) for v in aleatoric_std]
+            if len(a) != dof:
+                raise ValueError(f"aleatoric_std needs {dof} values, got {len(a)}")
+            meta["aleatoric_std"] = json.dumps(a)
+    elif members is not None or aleatoric_std is not None:
+        raise ValueError("members and aleatoric_std apply to kind 'residual-mlp' only")
     return meta

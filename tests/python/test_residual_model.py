@@ -1,0 +1,117 @@
+"""The residual-mlp kind from outside Rust: a file written from numpy in the documented layout
+(as a PyTorch ``state_dict`` would be) loads, and its prediction and sigma match an independent
+numpy forward pass of the baseline plus the ensemble."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import safetensors.numpy
+from conftest import free_motion
+
+import tactile_grasp as tg
+from tactile_grasp.model_format import bias_model_metadata
+
+DOF = 6
+MEMBERS = 4
+SIZES = [5 * DOF, 16, 12, DOF]
+EPS = 0.01
+
+
+def _tensors(rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """An nn.ModuleList of nn.Sequential members, the shared normalisation and the baseline's
+    parameters, float32 as PyTorch writes them."""
+    t: dict[str, np.ndarray] = {}
+    for k in range(MEMBERS):
+        for layer, (n_in, n_out) in enumerate(zip(SIZES[:-1], SIZES[1:])):
+            t[f"members.{k}.{2 * layer}.weight"] = (rng.standard_normal((n_out, n_in)) / np.sqrt(n_in)).astype(np.float32)
+            t[f"members.{k}.{2 * layer}.bias"] = (0.1 * rng.standard_normal(n_out)).astype(np.float32)
+    t["input_mean"] = rng.normal(size=SIZES[0]).astype(np.float32)
+    t["input_std"] = rng.uniform(0.5, 2.0, SIZES[0]).astype(np.float32)
+    t["output_mean"] = (0.1 * rng.normal(size=DOF)).astype(np.float32)
+    t["output_std"] = rng.uniform(0.05, 0.2, DOF).astype(np.float32)
+    t["baseline.gravity_scale"] = rng.uniform(0.9, 1.1, DOF).astype(np.float32)
+    t["baseline.offset"] = rng.normal(scale=0.3, size=DOF).astype(np.float32)
+    t["baseline.coulomb"] = rng.uniform(0.1, 0.6, DOF).astype(np.float32)
+    t["baseline.viscous"] = rng.uniform(0.0, 0.5, DOF).astype(np.float32)
+    return t
+
+
+def _numpy_predict(
+    t: dict[str, np.ndarray], g: np.ndarray, q: np.ndarray, qd: np.ndarray, aleatoric: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """FORMAT.md's formula written out: baseline + mean of the members, and the sigma."""
+    t = {k: v.astype(np.float64) for k, v in t.items()}
+    d = np.tanh(qd / EPS)
+    baseline = t["baseline.gravity_scale"] * g + t["baseline.offset"] + t["baseline.coulomb"] * d + t["baseline.viscous"] * qd
+    x = np.concatenate([np.sin(q), np.cos(q), d, np.abs(d), qd], axis=1)
+    h0 = (x - t["input_mean"]) / t["input_std"]
+    outs = []
+    for k in range(MEMBERS):
+        h = h0
+        for layer in range(len(SIZES) - 1):
+            h = h @ t[f"members.{k}.{2 * layer}.weight"].T + t[f"members.{k}.{2 * layer}.bias"]
+            if layer < len(SIZES) - 2:
+                h = np.maximum(h, 0.0)
+        outs.append(h)
+    r = np.stack(outs)  # [K, N, n], normalised
+    bias = baseline + r.mean(axis=0) * t["output_std"] + t["output_mean"]
+    var = r.var(axis=0, ddof=1) * t["output_std"] ** 2
+    return bias, np.sqrt(aleatoric**2 + var)
+
+
+def test_a_numpy_written_residual_file_loads_and_predicts_the_documented_formula(tmp_path: Path) -> None:
+    arm = tg.Arm.mico()
+    data = free_motion(arm, n=2000, seed=3)
+    rng = np.random.default_rng(11)
+    tensors = _tensors(rng)
+    aleatoric = np.array([0.05, 0.06, 0.04, 0.02, 0.02, 0.01])
+    residual_std = aleatoric * 1.1
+    path = tmp_path / "residual.safetensors"
+    meta = bias_model_metadata(
+        "residual-mlp",
+        DOF,
+        SIZES,
+        members=MEMBERS,
+        residual_std=residual_std.tolist(),
+        aleatoric_std=aleatoric.tolist(),
+        joint_names=arm.joint_names,
+    )
+    safetensors.numpy.save_file(tensors, str(path), metadata=meta)
+    model = tg.BiasModel.load(path)
+    assert model.kind == "residual-mlp"
+    np.testing.assert_array_equal(model.residual_std, residual_std)
+
+    q, qd = data["q"][::20].copy(), data["qd"][::20].copy()
+    g = np.array([arm.gravity_torques(x) for x in q])
+    want_bias, want_std = _numpy_predict(tensors, g, q, qd, aleatoric)
+    np.testing.assert_allclose(model.predict(q, qd), want_bias, rtol=0, atol=1e-6)
+    bias, std = model.predict_with_std(q, qd)
+    np.testing.assert_allclose(bias, want_bias, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(std, want_std, rtol=0, atol=1e-6)
+    # The members disagree, so the sigma is above the noise level somewhere.
+    assert (std > aleatoric + 1e-3).any()
+    # One sample at a time gives the same.
+    b0, s0 = model.predict_with_std(q[0], qd[0])
+    np.testing.assert_allclose(b0, want_bias[0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(s0, want_std[0], rtol=0, atol=1e-6)
+
+
+def test_metadata_that_disagrees_with_the_tensors_names_the_tensor(tmp_path: Path) -> None:
+    tensors = _tensors(np.random.default_rng(12))
+    path = tmp_path / "bad_residual.safetensors"
+    meta = bias_model_metadata("residual-mlp", DOF, SIZES, members=MEMBERS + 1)
+    safetensors.numpy.save_file(tensors, str(path), metadata=meta)
+    with pytest.raises(tg.FileFormatError, match=f"members.{MEMBERS}.0.weight"):
+        tg.BiasModel.load(path)
+
+
+def test_metadata_helper_checks_the_residual_layout() -> None:
+    with pytest.raises(ValueError, match="needs layers 30"):
+        bias_model_metadata("residual-mlp", DOF, [18, 8, 6], members=2)
+    with pytest.raises(ValueError, match="members"):
+        bias_model_metadata("residual-mlp", DOF, SIZES)
+    with pytest.raises(ValueError, match="residual-mlp"):
+        bias_model_metadata("full-state-mlp", DOF, [18, 8, 6], members=2)
