@@ -61,6 +61,17 @@ fn main() {
         }
         best = best.min(t.elapsed().as_secs_f64() / 1000.0);
     }
+    let mut best_base = f64::INFINITY;
+    for _ in 0..200 {
+        let t = Instant::now();
+        for k in 0..1000 {
+            let k = k % va.len();
+            base.predict(va.q_row(k), va.qd_row(k), &mut b);
+            std::hint::black_box(&b);
+        }
+        best_base = best_base.min(t.elapsed().as_secs_f64() / 1000.0);
+    }
+    println!("model-based predict alone: {:.3} us", best_base * 1e6);
     println!(
         "hidden {:?} epochs {} batch {}: train {:.2} s (wall {:.2} s), predict_with_std {:.3} us",
         cfg.residual_hidden,

@@ -488,8 +488,17 @@ pub struct ResidualMlpBias {
     aleatoric_std: Vec<f64>,
     residual_std: Vec<f64>,
     joint_names: Option<Vec<String>>,
-    /// Normalised features of the current input, `5 n`.
+    /// Every member's first layer stacked into one `[5 n -> K h1]` layer with the input
+    /// normalisation folded in: the members share their input, so one wide matrix-vector
+    /// product replaces K narrow ones (derived from `members`, not stored in files).
+    first: Mlp,
+    /// The members without their first layer (`[h1, ..., n]`), run on the fused pre-activations
+    /// after ReLU; `None` for a member without hidden layers, whose output is `first`'s block.
+    tails: Vec<Option<Mlp>>,
+    /// Features of the current input, `5 n` (not normalised: `first` does that).
     features: Vec<f64>,
+    /// The fused first layer's output, `K h1`.
+    hidden: Vec<f64>,
     /// Every member's normalised output at the current input, `[K, n]`.
     outputs: Vec<f64>,
     scratch: Vec<f64>,
@@ -557,12 +566,49 @@ impl ResidualMlpBias {
         }
         check_std("aleatoric_std", &aleatoric_std, n)?;
         check_residual_std(&residual_std, n)?;
-        let scratch = vec![0.0; first.scratch_len()];
+        let h1 = sizes[1];
+        let k = members.len();
+        let mut weights: Vec<f64> = members.iter().flat_map(|m| m.torch_weight(0)).collect();
+        let mut biases: Vec<f64> = members.iter().flat_map(|m| m.bias(0).to_vec()).collect();
+        // The input normalisation folded into the fused layer, W' = W / std and
+        // b' = b - W (mean / std), so that a tick does no per-feature division. (The result
+        // differs from normalising first by rounding only, ~1e-16 relative.)
+        for (row, b) in weights.chunks_exact_mut(5 * n).zip(&mut biases) {
+            for ((w, m), sd) in row.iter_mut().zip(&input.mean).zip(&input.std) {
+                *b -= *w * m / sd;
+                *w /= sd;
+            }
+        }
+        let mut fused = Mlp::zeros(&[5 * n, k * h1])?;
+        fused.set_torch_layer(0, &weights, &biases)?;
+        let tails = members
+            .iter()
+            .map(|m| {
+                if m.n_layers() == 1 {
+                    return Ok(None);
+                }
+                let sizes = &m.sizes()[1..];
+                let w: Vec<Vec<f64>> = (1..m.n_layers()).map(|l| m.torch_weight(l)).collect();
+                let w: Vec<&[f64]> = w.iter().map(Vec::as_slice).collect();
+                let b: Vec<&[f64]> = (1..m.n_layers()).map(|l| m.bias(l)).collect();
+                Mlp::from_torch_layers(sizes, &w, &b).map(Some)
+            })
+            .collect::<Result<Vec<_>, CalibrationError>>()?;
+        let scratch_len = tails
+            .iter()
+            .flatten()
+            .map(Mlp::scratch_len)
+            .chain([fused.scratch_len()])
+            .max()
+            .unwrap_or(0);
         Ok(ResidualMlpBias {
             joint_names: baseline.joint_names.clone(),
+            first: fused,
+            tails,
             features: vec![0.0; 5 * n],
-            outputs: vec![0.0; members.len() * n],
-            scratch,
+            hidden: vec![0.0; k * h1],
+            outputs: vec![0.0; k * n],
+            scratch: vec![0.0; scratch_len],
             baseline,
             members,
             input,
@@ -611,12 +657,53 @@ impl ResidualMlpBias {
     /// Baseline into `tau_bias`, every member's normalised output into `self.outputs`.
     #[inline]
     fn run_members(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
-        self.baseline.predict(q, qd, tau_bias);
-        residual_features(q, qd, &self.baseline.direction, &mut self.features);
-        self.input.normalize(&mut self.features);
         let n = tau_bias.len();
-        for (m, out) in self.members.iter().zip(self.outputs.chunks_exact_mut(n)) {
-            m.forward_unchecked(&self.features, 1, out, &mut self.scratch);
+        residual_features(q, qd, &self.baseline.direction, &mut self.features);
+        // The baseline inline, reusing the direction feature instead of a second tanh per
+        // joint; the same operations in the same order as ModelBasedBias::predict.
+        let b = &mut self.baseline;
+        if b.robot.gravity_torques(q, &mut b.ws, &mut b.g).is_err() {
+            tau_bias.fill(f64::NAN);
+        } else {
+            let p = &b.params;
+            for j in 0..n {
+                tau_bias[j] = p.gravity_scale[j] * b.g[j]
+                    + p.offset[j]
+                    + p.coulomb[j] * self.features[2 * n + j]
+                    + p.viscous[j] * qd[j];
+            }
+        }
+        self.first
+            .forward_unchecked(&self.features, 1, &mut self.hidden, &mut self.scratch);
+        let h1 = self.hidden.len() / self.members.len();
+        for ((tail, h), out) in self
+            .tails
+            .iter()
+            .zip(self.hidden.chunks_exact_mut(h1))
+            .zip(self.outputs.chunks_exact_mut(n))
+        {
+            match tail {
+                // One output layer (the default architecture): a plain loop over W^T's rows
+                // costs less than a kernel call for a 32 x 6 matrix.
+                Some(t) if t.n_layers() == 1 => {
+                    let (w, bias) = t.params().split_at(h1 * n);
+                    out.copy_from_slice(bias);
+                    for (hi, row) in h.iter().zip(w.chunks_exact(n)) {
+                        // As the kernels' ReLU (NaN and -0 become +0).
+                        let a = if *hi > 0.0 { *hi } else { 0.0 };
+                        for (o, wv) in out.iter_mut().zip(row) {
+                            *o += a * wv;
+                        }
+                    }
+                }
+                Some(t) => {
+                    for v in h.iter_mut() {
+                        *v = if *v > 0.0 { *v } else { 0.0 };
+                    }
+                    t.forward_unchecked(h, 1, out, &mut self.scratch);
+                }
+                None => out.copy_from_slice(h),
+            }
         }
     }
 

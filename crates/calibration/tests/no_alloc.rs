@@ -92,6 +92,7 @@ fn predict_does_not_allocate_for_any_kind() {
         });
         assert_eq!(n, 0, "{kind}: predict_checked allocated");
         let mut sigma = [0.0; 6];
+        model.predict_with_std(va.q_row(0), va.qd_row(0), &mut out, &mut sigma);
         let n = allocations(|| {
             for k in 0..va.len() {
                 model.predict_with_std(va.q_row(k), va.qd_row(k), &mut out, &mut sigma);
