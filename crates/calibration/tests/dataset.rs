@@ -205,7 +205,7 @@ fn split_far_holds_out_the_farthest_configurations() {
     let scores = data.far_scores();
     for frac in [0.1, 0.25, 0.5] {
         let (tr, va) = data.split_far(frac).unwrap();
-        let n_val = (3001.0 * frac as f64).round() as usize;
+        let n_val = (3001.0 * frac).round() as usize;
         assert_eq!(
             (tr.len(), va.len()),
             (3001 - n_val, n_val),
