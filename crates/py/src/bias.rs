@@ -386,7 +386,9 @@ impl BiasModel {
 
     /// How well the model removes the bias from free-motion data (ideally held out): a dict
     /// with per-joint `raw_rmse`, `residual_rmse`, `residual_mean`, `residual_std` (N m) and, in
-    /// the hand frame, `raw_wrench` / `residual_wrench` (force and torque RMS, N and N m).
+    /// the hand frame, `raw_wrench` / `residual_wrench` (force and torque RMS, N and N m), and
+    /// how often the predicted sigma covers the residual: `coverage_1sigma`, `coverage_2sigma`
+    /// per joint and `force_coverage_1sigma`, `force_coverage_2sigma` per hand force axis.
     #[pyo3(signature = (q, qd, tau, *, t = None, arm = None))]
     fn evaluate<'py>(
         &mut self,
