@@ -458,3 +458,68 @@ fn files_round_trip_exactly_and_disagreeing_metadata_names_the_tensor() {
     };
     assert_eq!(r.aleatoric_std(), model.residual_std());
 }
+
+#[test]
+fn prediction_is_the_documented_formula_for_one_and_two_hidden_layers() {
+    let (robot, data) = sim_like(1500, 0.02, 37);
+    let (tr, va) = data.split(0.25, 100, 0).unwrap();
+    for hidden in [vec![8], vec![8, 5]] {
+        let cfg = TrainConfig {
+            residual_hidden: hidden.clone(),
+            ..small_cfg(3)
+        };
+        let AnyBiasModel::ResidualMlp(mut model) =
+            fit(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg)
+        else {
+            panic!("not residual");
+        };
+        let mut baseline = model.baseline().clone();
+        let dir = model.direction();
+        let k = model.members().len() as f64;
+        let mut scratch = vec![0.0; model.members()[0].scratch_len()];
+        let (mut b, mut s, mut base) = ([0.0; 6], [0.0; 6], [0.0; 6]);
+        for r in 0..va.len() {
+            let (q, qd) = (va.q_row(r), va.qd_row(r));
+            // FORMAT.md, written out: features, normalise, each member, mean and spread.
+            let mut x = [0.0; 30];
+            for j in 0..6 {
+                let d = dir.apply(qd[j]);
+                x[j] = q[j].sin();
+                x[6 + j] = q[j].cos();
+                x[12 + j] = d;
+                x[18 + j] = d.abs();
+                x[24 + j] = qd[j];
+            }
+            model.input().normalize(&mut x);
+            let outs: Vec<[f64; 6]> = model
+                .members()
+                .iter()
+                .map(|m| {
+                    let mut y = [0.0; 6];
+                    m.forward(&x, &mut y, &mut scratch).unwrap();
+                    y
+                })
+                .collect();
+            baseline.predict(q, qd, &mut base);
+            model.predict_with_std(q, qd, &mut b, &mut s);
+            for j in 0..6 {
+                let mean = outs.iter().map(|o| o[j]).sum::<f64>() / k;
+                let var = outs.iter().map(|o| (o[j] - mean).powi(2)).sum::<f64>() / (k - 1.0);
+                let (os, om) = (model.output().std[j], model.output().mean[j]);
+                let want = base[j] + mean * os + om;
+                let a = model.aleatoric_std()[j];
+                let want_s = (a * a + var * os * os).sqrt();
+                assert!(
+                    (b[j] - want).abs() < 1e-12,
+                    "{hidden:?} joint {j}: {} vs {want}",
+                    b[j]
+                );
+                assert!(
+                    (s[j] - want_s).abs() < 1e-12,
+                    "{hidden:?} joint {j}: {} vs {want_s}",
+                    s[j]
+                );
+            }
+        }
+    }
+}
