@@ -298,7 +298,8 @@ impl FreeMotionDataset {
     /// The distance of sample k is `score_k = max_j |q_kj - median_j| / spread_j` with
     /// `spread_j = 1.4826 * median_k |q_kj - median_j|` (the median absolute deviation, scaled
     /// to equal the std of a Gaussian; robust to the far tail that is being held out). Joints
-    /// that do not move (spread 0) are left out of the max. The `round(len * fraction)`
+    /// with spread 0 (still, or at one angle for more than half of the samples) are left out of
+    /// the max. The `round(len * fraction)`
     /// highest scores (at least 1, at most len - 1) go to validation, ties broken by the later
     /// sample, so every validation score is >= every training score ([`Self::far_scores`]).
     /// Both sets keep their samples in time order.
