@@ -46,6 +46,10 @@ pub struct ModelSummary {
     pub train_seconds: Option<f64>,
     /// Training throughput, samples per second.
     pub samples_per_second: Option<f64>,
+    /// Hand force error as a ratio to the oracle's (the physical floor), when known.
+    pub ratio_to_oracle: Option<f64>,
+    /// Fraction of held-out samples within ±1 and ±2 predicted sigma, mean over the joints.
+    pub coverage_sigma: Option<[f64; 2]>,
 }
 
 /// The grasp part of the summary.
@@ -225,18 +229,31 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         opt(c.wrench_force_rms_calibrated_n, 3, "N")
     );
     if !c.all_models.is_empty() {
-        let _ = writeln!(r, "| model | mean joint RMS [N m] | hand force RMS [N] | training time |\n|---|---|---|---|");
+        let _ = writeln!(r, "| model | mean joint RMS [N m] | hand force RMS [N] | × oracle | ±1σ / ±2σ coverage | training time |\n|---|---|---|---|---|---|");
         for m in &c.all_models {
             let mean =
                 m.rmse_calibrated_nm.iter().sum::<f64>() / m.rmse_calibrated_nm.len().max(1) as f64;
             let _ = writeln!(
                 r,
-                "| {} | {mean:.3} | {} | {} |",
+                "| {} | {mean:.3} | {} | {} | {} | {} |",
                 m.kind,
                 opt(m.wrench_force_rms_n, 3, ""),
+                opt(m.ratio_to_oracle, 2, ""),
+                m.coverage_sigma.map_or("—".into(), |[a, b]| format!(
+                    "{:.0} % / {:.0} %",
+                    100.0 * a,
+                    100.0 * b
+                )),
                 opt(m.train_seconds, 1, "s")
             );
         }
+        let _ = writeln!(
+            r,
+            "\nThe oracle knows the simulated sensor's deterministic bias exactly: what is left is \
+             the drift, vibration and noise no calibration from (q, q̇) can learn, and the inertial \
+             torques it cannot see. Coverage is the fraction of held-out samples whose residual \
+             lies within ±1σ and ±2σ of the model's predicted sigma (68 % and 95 % if calibrated)."
+        );
         let _ = writeln!(r);
     }
     let _ = writeln!(r, "## Grasp, beside the paper\n");

@@ -35,7 +35,7 @@ pub struct BenchArgs {
         long,
         value_enum,
         value_delimiter = ',',
-        default_value = "none,model-based,paper-mlp,full-state-mlp,oracle"
+        default_value = "none,model-based,paper-mlp,full-state-mlp,residual-mlp,oracle"
     )]
     pub calibration: Vec<Kind>,
     /// Start conditions: `near` (the scene's start, tared), `no-tare` (the paper's setup),

@@ -10,7 +10,9 @@ use tactile_grasp::plots;
 use tactile_grasp::report::{
     self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary,
 };
-use tg_calibration::{BiasKind, TrainConfig};
+use tactile_grasp::oracle::OracleBias;
+use tg_calibration::{evaluate, BiasKind, Evaluation, TrainConfig, TrainReport};
+use tg_kinematics::Robot;
 use tg_controller::ClosingRule;
 use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 
@@ -85,6 +87,7 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         "[1/4] collecting {duration:.0} s of free-motion data in the simulation..."
     ));
     let sim_config = SimConfig::default();
+    let sim_config_bias = sim_config.bias.clone();
     let plan = ExcitationPlan {
         duration,
         seed: args.seed,
@@ -118,6 +121,7 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         BiasKind::ModelBased,
         BiasKind::PaperMlp,
         BiasKind::FullStateMlp,
+        BiasKind::ResidualMlp,
     ];
     let mut runs = shared::train_with_progress(&kinds, &train_set, &val_set, &cfg, quiet)?;
     let mut files = vec!["free_motion.csv".to_string()];
@@ -206,6 +210,24 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
             .map(|r| &r.evaluation)
     };
     let raw = eval_of(BiasKind::None).unwrap_or(&runs[chosen].evaluation);
+    // The physical floor on the same held-out data.
+    let mut oracle = OracleBias::new(Robot::mico(), sim_config_bias.clone())?;
+    let oracle_eval = evaluate(&mut oracle, &val_set, Some(&Robot::mico()))?;
+    let oracle_force = oracle_eval.residual_wrench.as_ref().map(|w| w.force_rms);
+    let model_summary = |kind: &str, e: &Evaluation, train: Option<&TrainReport>| {
+        let force = e.residual_wrench.as_ref().map(|w| w.force_rms);
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        ModelSummary {
+            kind: kind.to_string(),
+            rmse_calibrated_nm: e.residual_rmse.clone(),
+            wrench_force_rms_n: force,
+            train_seconds: train.map(|t| t.train_seconds),
+            samples_per_second: train.map(|t| t.samples_per_second),
+            ratio_to_oracle: force.zip(oracle_force).map(|(f, o)| f / o),
+            coverage_sigma: (!e.coverage_1sigma.is_empty())
+                .then(|| [mean(&e.coverage_1sigma), mean(&e.coverage_2sigma)]),
+        }
+    };
     let chosen_eval = &runs[chosen].evaluation;
     let calibration = CalibrationSummary {
         model: chosen_kind.name().to_string(),
@@ -215,13 +237,8 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         wrench_force_rms_calibrated_n: chosen_eval.residual_wrench.as_ref().map(|w| w.force_rms),
         all_models: runs
             .iter()
-            .map(|r| ModelSummary {
-                kind: r.model.kind().name().to_string(),
-                rmse_calibrated_nm: r.evaluation.residual_rmse.clone(),
-                wrench_force_rms_n: r.evaluation.residual_wrench.as_ref().map(|w| w.force_rms),
-                train_seconds: r.train.as_ref().map(|t| t.train_seconds),
-                samples_per_second: r.train.as_ref().map(|t| t.samples_per_second),
-            })
+            .map(|r| model_summary(r.model.kind().name(), &r.evaluation, r.train.as_ref()))
+            .chain(std::iter::once(model_summary("oracle", &oracle_eval, None)))
             .collect(),
         train_samples: train_set.len(),
         val_samples: val_set.len(),

@@ -32,6 +32,9 @@ pub enum Kind {
     PaperMlp,
     /// One MLP on all joints' (sin q, cos q, direction).
     FullStateMlp,
+    /// Residual learning: the physics baseline plus an ensemble of MLPs trained on what it
+    /// leaves, with a per-input predictive sigma.
+    ResidualMlp,
     /// The simulated sensor's exact deterministic bias: the physical floor (simulation only).
     Oracle,
 }
@@ -44,6 +47,7 @@ impl Kind {
             Kind::ModelBased => Some(BiasKind::ModelBased),
             Kind::PaperMlp => Some(BiasKind::PaperMlp),
             Kind::FullStateMlp => Some(BiasKind::FullStateMlp),
+            Kind::ResidualMlp => Some(BiasKind::ResidualMlp),
             Kind::Oracle => None,
         }
     }
