@@ -6,6 +6,7 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use tg_calibration::{BiasModel, FreeMotionDataset};
 
 /// Errors from drawing, reduced to a message naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -31,11 +32,111 @@ pub struct JointFit {
     pub samples_positive: Vec<(f64, f64)>,
     /// Measured samples moving in the negative direction.
     pub samples_negative: Vec<(f64, f64)>,
-    /// Fitted bias while moving positive, as a curve over q (the model's own prediction on the
-    /// samples, sorted by q).
+    /// Fitted bias while moving positive (direction +1), as a curve over a sorted grid of q.
     pub fit_positive: Vec<(f64, f64)>,
-    /// Fitted bias while moving negative.
+    /// Fitted bias while moving negative (direction -1), as a curve over a sorted grid of q.
     pub fit_negative: Vec<(f64, f64)>,
+}
+
+/// Joint speeds below this, rad/s, count as standstill: such samples belong to neither
+/// direction's points.
+const STANDSTILL: f64 = 1e-3;
+
+/// The paper's Figs. 3-8 data for one model: per joint, the measured torques split by the
+/// joint's direction of motion (at most `max_points` samples, evenly thinned), and the model's
+/// bias as a curve over a sorted grid of `grid` angles spanning the angles each direction's
+/// samples cover, at direction +1 and -1 (joint velocity +-1 rad/s, where every direction
+/// convention has saturated). The other joints sit at the data's per-joint median angle; the
+/// paper's per-joint model ignores them, for the other kinds the curve is that slice.
+///
+/// ```
+/// use tactile_grasp::plots::joint_fits;
+/// use tg_calibration::{FreeMotionDataset, NoBias};
+/// let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.01).collect();
+/// let q: Vec<f64> = t.iter().flat_map(|s| [*s; 6]).collect();
+/// let qd = vec![1.0; 600];
+/// let data = FreeMotionDataset::from_columns(6, t, q, qd, vec![0.5; 600]).unwrap();
+/// let fits = joint_fits(&mut NoBias::new(vec![0.0; 6]), &data, 1000, 50);
+/// assert_eq!(fits[0].samples_positive.len(), 100);
+/// assert_eq!(fits[0].fit_positive.len(), 50);
+/// assert!(fits[0].samples_negative.is_empty() && fits[0].fit_negative.is_empty());
+/// ```
+pub fn joint_fits(
+    model: &mut dyn BiasModel,
+    data: &FreeMotionDataset,
+    max_points: usize,
+    grid: usize,
+) -> Vec<JointFit> {
+    let n = data.dof();
+    let names: Vec<String> = data
+        .joint_names()
+        .map(|v| v.to_vec())
+        .unwrap_or_else(|| (1..=n).map(|i| format!("joint {i}")).collect());
+    let stride = data.len().div_ceil(max_points.max(1)).max(1);
+    let mut fits: Vec<JointFit> = names
+        .into_iter()
+        .map(|name| JointFit {
+            name,
+            ..Default::default()
+        })
+        .collect();
+    for k in (0..data.len()).step_by(stride) {
+        let (q, qd, tau) = (data.q_row(k), data.qd_row(k), data.tau_row(k));
+        for j in 0..n {
+            if qd[j] > STANDSTILL {
+                fits[j].samples_positive.push((q[j], tau[j]));
+            } else if qd[j] < -STANDSTILL {
+                fits[j].samples_negative.push((q[j], tau[j]));
+            }
+        }
+    }
+    let median: Vec<f64> = (0..n)
+        .map(|j| {
+            let mut v: Vec<f64> = (0..data.len()).map(|k| data.q_row(k)[j]).collect();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(0.0)
+        })
+        .collect();
+    let mut pred = vec![0.0; n];
+    let grid = grid.max(2);
+    for (j, fit) in fits.iter_mut().enumerate() {
+        for (dir, samples, curve) in [
+            (1.0, &fit.samples_positive, &mut fit.fit_positive),
+            (-1.0, &fit.samples_negative, &mut fit.fit_negative),
+        ] {
+            if samples.is_empty() {
+                continue;
+            }
+            let (lo, hi) = samples
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                    (lo.min(p.0), hi.max(p.0))
+                });
+            let mut q = median.clone();
+            let mut qd = vec![0.0; n];
+            qd[j] = dir;
+            for g in 0..grid {
+                q[j] = lo + (hi - lo) * g as f64 / (grid - 1) as f64;
+                model.predict(&q, &qd, &mut pred);
+                curve.push((q[j], pred[j]));
+            }
+        }
+    }
+    fits
+}
+
+/// The paper's Figs. 3-8 of a trained model on (held-out) data, drawn by [`bias_fits`] from
+/// [`joint_fits`] (6000 measured points, a 200-point grid per direction).
+///
+/// # Errors
+/// The file cannot be written.
+pub fn calibration_fits(
+    path: &Path,
+    model: &mut dyn BiasModel,
+    data: &FreeMotionDataset,
+    title: &str,
+) -> Result<(), PlotError> {
+    bias_fits(path, &joint_fits(model, data, 6000, 200), title)
 }
 
 /// A time series with a label and colour index, for [`profiles`].
@@ -78,7 +179,8 @@ fn thin(points: &[(f64, f64)], max: usize) -> impl Iterator<Item = (f64, f64)> +
 }
 
 /// The paper's Figs. 3-8 in one SVG: per joint, the measured torque against the joint angle for
-/// both movement directions, and the fitted bias for each direction.
+/// both movement directions (small light dots) and the fitted bias curve of each direction, with
+/// one legend for all panels in a strip under the title, off the data.
 ///
 /// # Errors
 /// The file cannot be written.
@@ -86,37 +188,81 @@ pub fn bias_fits(path: &Path, joints: &[JointFit], title: &str) -> Result<(), Pl
     let err = plot_err(path);
     let cols = 3;
     let rows = joints.len().div_ceil(cols).max(1);
-    let root = SVGBackend::new(path, (1200, 380 * rows as u32)).into_drawing_area();
+    let root = SVGBackend::new(path, (1200, 360 * rows as u32 + 40)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let root = root
         .titled(title, ("sans-serif", 22))
         .map_err(|e| err(e.to_string()))?;
-    let areas = root.split_evenly((rows, cols));
+    let (legend, body) = root.split_vertically(34);
+    draw_fit_legend(&legend).map_err(&err)?;
+    let areas = body.split_evenly((rows, cols));
     for (joint, area) in joints.iter().zip(areas.iter()) {
         draw_joint_fit(area, joint).map_err(&err)?;
     }
     root.present().map_err(|e| err(e.to_string()))
 }
 
+/// The dots and lines of [`bias_fits`], explained once, in a strip of their own.
+fn draw_fit_legend(area: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String> {
+    let font = ("sans-serif", 14).into_font().color(&BLACK);
+    let (w, _) = area.dim_in_pixel();
+    let entries = [
+        (PALETTE[0], false, "measured, q' > 0"),
+        (PALETTE[1], false, "measured, q' < 0"),
+        (PALETTE[0], true, "fit, direction +1"),
+        (PALETTE[1], true, "fit, direction -1"),
+    ];
+    let step = 190;
+    let mut x = (w as i32 - step * entries.len() as i32) / 2;
+    let y = 16;
+    for (color, line, label) in entries {
+        if line {
+            area.draw(&PathElement::new(
+                vec![(x, y), (x + 24, y)],
+                color.stroke_width(3),
+            ))
+            .map_err(|e| e.to_string())?;
+        } else {
+            for dx in [4, 12, 20] {
+                area.draw(&Circle::new((x + dx, y), 2, color.mix(0.5).filled()))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        area.draw(&Text::new(label, (x + 32, y - 8), font.clone()))
+            .map_err(|e| e.to_string())?;
+        x += step;
+    }
+    Ok(())
+}
+
+/// The range of `values` without its outer `trim` fraction on each side (vibration spikes),
+/// padded.
+fn trimmed_range(values: impl Iterator<Item = f64>, trim: f64) -> (f64, f64) {
+    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return (-1.0, 1.0);
+    }
+    v.sort_by(f64::total_cmp);
+    let cut = ((v.len() as f64 * trim) as usize).min((v.len() - 1) / 2);
+    range(v[cut..v.len() - cut].iter().copied())
+}
+
 fn draw_joint_fit(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     joint: &JointFit,
 ) -> Result<(), String> {
-    let all = || {
-        joint
-            .samples_positive
-            .iter()
-            .chain(&joint.samples_negative)
-            .chain(&joint.fit_positive)
-            .chain(&joint.fit_negative)
-    };
-    let (x0, x1) = range(all().map(|p| p.0));
-    let (y0, y1) = range(all().map(|p| p.1));
+    let samples = || joint.samples_positive.iter().chain(&joint.samples_negative);
+    let fits = || joint.fit_positive.iter().chain(&joint.fit_negative);
+    let (x0, x1) = range(samples().chain(fits()).map(|p| p.0));
+    // The y axis shows the curves and all but the outer 0.5 % of the samples on each side.
+    let (y0, y1) = trimmed_range(samples().map(|p| p.1), 0.005);
+    let (f0, f1) = range(fits().map(|p| p.1));
+    let (y0, y1) = (y0.min(f0), y1.max(f1));
     let mut chart = ChartBuilder::on(area)
         .caption(&joint.name, ("sans-serif", 16))
         .margin(8)
-        .x_label_area_size(32)
-        .y_label_area_size(48)
+        .x_label_area_size(36)
+        .y_label_area_size(52)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
     chart
@@ -126,46 +272,28 @@ fn draw_joint_fit(
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(|e| e.to_string())?;
-    let dots = [
-        (
-            &joint.samples_positive,
-            PALETTE[0].mix(0.25),
-            "measured, q' > 0",
-        ),
-        (
-            &joint.samples_negative,
-            PALETTE[1].mix(0.25),
-            "measured, q' < 0",
-        ),
-    ];
-    for (points, color, label) in dots {
+    let inside = |p: &(f64, f64)| p.1 >= y0 && p.1 <= y1;
+    for (points, color) in [
+        (&joint.samples_positive, PALETTE[0]),
+        (&joint.samples_negative, PALETTE[1]),
+    ] {
         chart
-            .draw_series(thin(points, 1500).map(|p| Circle::new(p, 1, color.filled())))
-            .map_err(|e| e.to_string())?
-            .label(label)
-            .legend(move |(x, y)| Circle::new((x + 8, y), 3, color.filled()));
+            .draw_series(
+                thin(points, 1500)
+                    .filter(inside)
+                    .map(|p| Circle::new(p, 1, color.mix(0.18).filled())),
+            )
+            .map_err(|e| e.to_string())?;
     }
-    let fits = [
-        (&joint.fit_positive, PALETTE[0], "fit, q' > 0"),
-        (&joint.fit_negative, PALETTE[1], "fit, q' < 0"),
-    ];
-    for (points, color, label) in fits {
+    for (points, color) in [
+        (&joint.fit_positive, PALETTE[0]),
+        (&joint.fit_negative, PALETTE[1]),
+    ] {
         chart
-            .draw_series(LineSeries::new(thin(points, 400), color.stroke_width(2)))
-            .map_err(|e| e.to_string())?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-            });
+            .draw_series(LineSeries::new(points.iter().copied(), color.stroke_width(2)))
+            .map_err(|e| e.to_string())?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK.mix(0.3))
-        .label_font(("sans-serif", 11))
-        .draw()
-        .map_err(|e| e.to_string())
+    Ok(())
 }
 
 /// A panel of time series with horizontal reference lines (set-points), e.g. the paper's Fig. 9

@@ -133,14 +133,15 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         .iter()
         .position(|r| r.model.kind() == BiasKind::PaperMlp)
         .unwrap_or(chosen);
-    let fits = shared::joint_fits(&mut runs[paper].model, &val_set, 6000);
-    plots::bias_fits(
+    let title = format!(
+        "Measured joint torque and fitted bias per direction ({} model, held-out data)",
+        runs[paper].model.kind().name()
+    );
+    plots::calibration_fits(
         &args.out.join("calibration_fits.svg"),
-        &fits,
-        &format!(
-            "Measured joint torque and fitted bias per direction ({} model, held-out data)",
-            runs[paper].model.kind().name()
-        ),
+        &mut runs[paper].model,
+        &val_set,
+        &title,
     )?;
     files.push("calibration_fits.svg".into());
 

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::ValueEnum;
 use tactile_grasp::pipeline::{calibrate, CalibrationRun, GraspRun, GraspTrace};
-use tactile_grasp::plots::{self, JointFit, Panel, Series};
+use tactile_grasp::plots::{self, Panel, Series};
 use tactile_grasp::progress;
-use tg_calibration::{AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, TrainConfig};
+use tg_calibration::{BiasKind, FreeMotionDataset, TrainConfig};
 use tg_controller::ControllerParams;
 use tg_kinematics::Robot;
 
@@ -130,52 +130,6 @@ pub fn train_with_progress(
         runs.append(&mut r?);
     }
     Ok(runs)
-}
-
-/// The paper's Figs. 3-8 data for one model: per joint, measured torques split by the joint's
-/// direction of motion, and the model's predictions on the same samples, sorted by angle.
-pub fn joint_fits(
-    model: &mut AnyBiasModel,
-    data: &FreeMotionDataset,
-    max_points: usize,
-) -> Vec<JointFit> {
-    let n = data.dof();
-    let names: Vec<String> = data
-        .joint_names()
-        .map(|v| v.to_vec())
-        .unwrap_or_else(|| (1..=n).map(|i| format!("joint {i}")).collect());
-    let stride = data.len().div_ceil(max_points.max(1)).max(1);
-    let mut fits: Vec<JointFit> = names
-        .into_iter()
-        .map(|name| JointFit {
-            name,
-            ..Default::default()
-        })
-        .collect();
-    let mut pred = vec![0.0; n];
-    for k in (0..data.len()).step_by(stride) {
-        let (q, qd, tau) = (data.q_row(k), data.qd_row(k), data.tau_row(k));
-        model.predict(q, qd, &mut pred);
-        for j in 0..n {
-            // Static samples belong to neither direction's curve.
-            if qd[j].abs() < 1e-3 {
-                continue;
-            }
-            let f = &mut fits[j];
-            if qd[j] > 0.0 {
-                f.samples_positive.push((q[j], tau[j]));
-                f.fit_positive.push((q[j], pred[j]));
-            } else {
-                f.samples_negative.push((q[j], tau[j]));
-                f.fit_negative.push((q[j], pred[j]));
-            }
-        }
-    }
-    for f in &mut fits {
-        f.fit_positive.sort_by(|a, b| a.0.total_cmp(&b.0));
-        f.fit_negative.sort_by(|a, b| a.0.total_cmp(&b.0));
-    }
-    fits
 }
 
 /// The paper's Figs. 9-10: estimated (and true, dashed) hand forces and torques with the

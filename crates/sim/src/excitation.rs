@@ -1,9 +1,12 @@
 //! Free-motion data collection for the torque-sensor calibration: every joint swept both ways
-//! at several speeds, then random multi-joint motions, with no contact.
+//! at several speeds about one or more centres, an optional scripted tour (e.g. the approach and
+//! lift of every benchmark scene, [`ExcitationPlan::covering`]), then random multi-joint
+//! motions, with no contact.
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
+use crate::coverage::{joint_distance, medoids, GraspPhase, SceneConfiguration};
 use crate::error::SimError;
 use crate::scene::MIN_CLEARANCE;
 use crate::sim::{JointCommand, Scene, Sim, SimConfig};
@@ -35,6 +38,30 @@ pub struct ExcitationPlan {
     pub min_clearance: f64,
     /// Seed of the random multi-joint waypoints and of the sensor noise.
     pub seed: u64,
+    /// Further sweep centres after `center`, rad (empty by default): the single-joint sweeps
+    /// run about each centre in turn, with a move between them, and the random moves go about
+    /// a centre drawn among all. A centre that cannot be reached clear of the table is skipped
+    /// (counted in [`FreeMotionLog::skipped_moves`]).
+    pub extra_centers: Vec<[f64; 6]>,
+    /// Fraction of `duration` given to the single-joint sweeps, shared equally among the
+    /// centres (default 0.7).
+    pub sweep_fraction: f64,
+    /// Scripted moves after the sweeps, in order (empty by default). A move whose straight
+    /// path would come closer than `min_clearance` to the table goes through a centre from
+    /// which both legs are clear, or is skipped.
+    pub tour: Vec<Waypoint>,
+    /// Whether the time left after the sweeps and the tour goes to random multi-joint moves
+    /// (default `true`) or to repeating the sweeps (`false`: single-joint motion only).
+    pub multi_joint: bool,
+}
+
+/// One scripted move of [`ExcitationPlan::tour`]: a straight joint-space move to `q`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Waypoint {
+    /// Target configuration, rad.
+    pub q: [f64; 6],
+    /// Speed of the largest joint move, rad/s (clamped to the joint velocity limits).
+    pub speed: f64,
 }
 
 impl Default for ExcitationPlan {
@@ -48,8 +75,170 @@ impl Default for ExcitationPlan {
             dwell: 0.3,
             min_clearance: 0.015,
             seed: 0,
+            extra_centers: Vec::new(),
+            sweep_fraction: 0.7,
+            tour: Vec::new(),
+            multi_joint: true,
         }
     }
+}
+
+/// Joint speeds of the scripted approaches and lifts of [`ExcitationPlan::covering`], rad/s:
+/// the controller's approach at v_dz = 5.5 mm/s moves the Mico's joints at about 0.005-0.02
+/// rad/s, inside the tanh(qd / 0.01) transition of the direction feature, so the data must
+/// hold such speeds; 0.05 adds the faster end of the lift.
+pub const APPROACH_SPEEDS: [f64; 4] = [0.005, 0.01, 0.02, 0.05];
+
+impl ExcitationPlan {
+    /// The paper's data: every joint swept alone, both ways, at each speed, about the grasp
+    /// pose ([`GRASP_WORKSPACE_CENTER`]), repeated for `duration`; no multi-joint motion, so
+    /// that the bias of each joint depends on its own angle and direction only, the assumption
+    /// of the per-joint model (`paper-mlp`).
+    ///
+    /// ```
+    /// let plan = tg_sim::ExcitationPlan::single_joint_sweeps(90.0);
+    /// assert!(!plan.multi_joint && plan.sweep_fraction == 1.0);
+    /// ```
+    pub fn single_joint_sweeps(duration: f64) -> Self {
+        ExcitationPlan {
+            duration,
+            sweep_fraction: 1.0,
+            multi_joint: false,
+            ..Default::default()
+        }
+    }
+
+    /// A plan that covers the given scene configurations ([`crate::scene_configurations`]):
+    /// single-joint sweeps about `k` representative centres (medoids, so every centre is a
+    /// scene configuration known to be clear of the table; `k` grows with the spread of the
+    /// configurations, at most 8), then a tour through every configuration in which each
+    /// start -> contact -> lift is replayed at the controller's slow joint speeds
+    /// ([`APPROACH_SPEEDS`], cycled), then random multi-joint moves about the centres.
+    /// About 35 % of `duration` goes to the sweeps; the tour takes what it needs up to 50 %
+    /// (the remaining starts are visited at transfer speed only), the rest is random.
+    ///
+    /// ```
+    /// use tg_sim::{scene_configurations, ExcitationPlan, ObjectSpec};
+    /// let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"),
+    ///     "/../../data/objects/soda_can.toml")).unwrap();
+    /// let configs = scene_configurations(&[can], 0, 0).unwrap();
+    /// let plan = ExcitationPlan::covering(&configs, 240.0).unwrap();
+    /// assert!(plan.tour.len() >= configs.len());
+    /// ```
+    ///
+    /// # Errors
+    /// [`SimError::InvalidConfig`] for no configurations or a non-positive duration.
+    pub fn covering(configs: &[SceneConfiguration], duration: f64) -> Result<Self, SimError> {
+        let bad = |setting: &'static str, message: String| SimError::InvalidConfig {
+            setting,
+            message,
+        };
+        if configs.is_empty() {
+            return Err(bad("excitation.covering", "no configurations".into()));
+        }
+        if !(duration > 0.0 && duration.is_finite()) {
+            return Err(bad(
+                "excitation.duration",
+                format!("{duration} must be > 0"),
+            ));
+        }
+        let points: Vec<[f64; 6]> = configs.iter().map(|c| c.q).collect();
+        // Enough centres that each cluster fits in the sweep half-range (0.3 rad), at most 8
+        // so that each centre's sweeps keep a useful share of the time.
+        let mut k = 1;
+        let mut centres = medoids(&points, k);
+        while k < 8 && cluster_radius(&points, &centres) > 0.3 {
+            k += 1;
+            centres = medoids(&points, k);
+        }
+        let radius = cluster_radius(&points, &centres);
+        let centre_q: Vec<[f64; 6]> = centres.iter().map(|&c| points[c]).collect();
+
+        // The tour: the grasps in nearest-neighbour order from the first centre; within a
+        // grasp, start -> contact -> lift (the phases in their order of a real grasp).
+        let mut grasps: Vec<Vec<usize>> = Vec::new();
+        for (i, c) in configs.iter().enumerate() {
+            let same = grasps.last().is_some_and(|g: &Vec<usize>| {
+                let first = &configs[g[0]];
+                first.scene == c.scene && first.sample_index == c.sample_index
+            });
+            if same && c.phase != GraspPhase::Start {
+                if let Some(g) = grasps.last_mut() {
+                    g.push(i);
+                }
+            } else {
+                grasps.push(vec![i]);
+            }
+        }
+        let transfer = 0.3;
+        let budget = 0.5 * duration;
+        let mut used = 0.0;
+        let mut at = centre_q[0];
+        let mut left: Vec<usize> = (0..grasps.len()).collect();
+        let mut tour = Vec::new();
+        let mut slow = 0;
+        while !left.is_empty() {
+            let (pos, _) = left
+                .iter()
+                .enumerate()
+                .map(|(p, &g)| (p, joint_distance(&at, &points[grasps[g][0]])))
+                .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
+            let g = left.swap_remove(pos);
+            let first = points[grasps[g][0]];
+            used += joint_distance(&at, &first) / transfer + 2.0;
+            tour.push(Waypoint {
+                q: first,
+                speed: transfer,
+            });
+            at = first;
+            for &i in &grasps[g][1..] {
+                let d = joint_distance(&at, &points[i]);
+                let speed = if used < budget {
+                    let v = APPROACH_SPEEDS[slow % APPROACH_SPEEDS.len()];
+                    slow += 1;
+                    v
+                } else {
+                    transfer
+                };
+                used += d / speed + 1.0;
+                tour.push(Waypoint {
+                    q: points[i],
+                    speed,
+                });
+                at = points[i];
+            }
+        }
+        let min_clearance = configs
+            .iter()
+            .map(|c| c.clearance)
+            .fold(f64::INFINITY, f64::min);
+        Ok(ExcitationPlan {
+            duration,
+            center: centre_q[0],
+            extra_centers: centre_q[1..].to_vec(),
+            // Sweeps reach over each cluster and a little beyond.
+            range: [radius.max(0.15) + 0.1; 6],
+            speeds: vec![0.4, 0.15, 0.05, 0.015],
+            sweep_fraction: 0.35,
+            tour,
+            // Within 1 mm of the lowest scene configuration, never below MIN_CLEARANCE.
+            min_clearance: (min_clearance - 0.001).clamp(MIN_CLEARANCE, 0.015),
+            ..Default::default()
+        })
+    }
+}
+
+/// The largest distance from a point to its nearest centre.
+fn cluster_radius(points: &[[f64; 6]], centres: &[usize]) -> f64 {
+    points
+        .iter()
+        .map(|p| {
+            centres
+                .iter()
+                .map(|&c| joint_distance(&points[c], p))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Logged free motion, one row per control period; matrices are row-major `rows x 6`.
@@ -71,6 +260,8 @@ pub struct FreeMotionLog {
     pub tau_true: Vec<f64>,
     /// Rows during which any part of the arm touched the table (should be 0).
     pub contact_rows: usize,
+    /// Centres and tour moves skipped because no path to them stays clear of the table.
+    pub skipped_moves: usize,
 }
 
 impl FreeMotionLog {
@@ -142,25 +333,27 @@ fn path_clear(sim: &Sim, a: &[f64; 6], b: &[f64; 6], min_clearance: f64) -> bool
 
 /// The farthest point from `center` along joint `i` in direction `sign` within `range` whose
 /// whole path stays clear of the table.
+#[allow(clippy::too_many_arguments)]
 fn sweep_end(
     sim: &Sim,
     plan: &ExcitationPlan,
+    center: &[f64; 6],
     i: usize,
     sign: f64,
     lo: f64,
     hi: f64,
     range: f64,
 ) -> f64 {
-    let mut reach = plan.center[i];
+    let mut reach = center[i];
     let step = 0.01;
     let mut x = 0.0;
     while x + step <= range + 1e-12 {
         x += step;
-        let qi = plan.center[i] + sign * x;
+        let qi = center[i] + sign * x;
         if qi < lo || qi > hi {
             break;
         }
-        let mut q = plan.center;
+        let mut q = *center;
         q[i] = qi;
         if sim.clearance(&q) < plan.min_clearance {
             break;
@@ -225,6 +418,28 @@ pub fn collect_free_motion(
             format!("{} must be >= 0", plan.dwell),
         ));
     }
+    if !(plan.sweep_fraction > 0.0 && plan.sweep_fraction <= 1.0) {
+        return Err(bad(
+            "excitation.sweep_fraction",
+            format!("{} must be in (0, 1]", plan.sweep_fraction),
+        ));
+    }
+    if plan.extra_centers.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(bad(
+            "excitation.extra_centers",
+            "centres must be finite".into(),
+        ));
+    }
+    if plan
+        .tour
+        .iter()
+        .any(|w| !(w.speed > 0.0 && w.speed.is_finite()) || w.q.iter().any(|v| !v.is_finite()))
+    {
+        return Err(bad(
+            "excitation.tour",
+            "waypoints must be finite with speeds > 0".into(),
+        ));
+    }
     let mut sim = Sim::new(config.clone(), Scene::FreeSpace { start: plan.center })?;
     sim.reset(plan.seed)?;
     let min_clearance = plan.min_clearance.max(MIN_CLEARANCE);
@@ -243,37 +458,120 @@ pub fn collect_free_motion(
         .iter()
         .map(|j| (j.limits.lower, j.limits.upper, j.limits.velocity))
         .collect();
+    let vmax_all = limits.iter().fold(f64::INFINITY, |m, l| m.min(l.2));
+    let mut skipped = 0;
+    let centres: Vec<[f64; 6]> = std::iter::once(plan.center)
+        .chain(
+            plan.extra_centers
+                .iter()
+                .copied()
+                .filter(|c| sim.clearance(c) >= min_clearance),
+        )
+        .collect();
+    skipped += plan.extra_centers.len() + 1 - centres.len();
+    // A clear way from `a` to `b`: straight, else through a centre with both legs clear.
+    let route = |sim: &Sim, a: [f64; 6], b: [f64; 6], speed: f64| -> Option<Vec<Segment>> {
+        if path_clear(sim, &a, &b, min_clearance) {
+            return Some(vec![Segment {
+                from: a,
+                to: b,
+                speed,
+            }]);
+        }
+        centres
+            .iter()
+            .find(|c| path_clear(sim, &a, c, min_clearance) && path_clear(sim, c, &b, min_clearance))
+            .map(|c| {
+                vec![
+                    Segment {
+                        from: a,
+                        to: *c,
+                        speed,
+                    },
+                    Segment {
+                        from: *c,
+                        to: b,
+                        speed,
+                    },
+                ]
+            })
+    };
 
-    // Single-joint sweeps, both ways, at every speed, each within its share of the time.
-    let share = 0.7 * plan.duration / (6 * plan.speeds.len()) as f64;
+    // Single-joint sweeps about each centre, both ways, at every speed, each within its share
+    // of the time.
+    let share = plan.sweep_fraction * plan.duration
+        / (6 * plan.speeds.len() * centres.len()) as f64;
     let mut segments = Vec::new();
-    for &speed in &plan.speeds {
-        for i in 0..6 {
-            let (lo, hi, vmax) = limits[i];
-            let v = speed.min(0.95 * vmax);
-            // centre -> low -> high -> centre covers 4 x the amplitude.
-            let moving = (share - 3.0 * plan.dwell - 6.0 * v / plan.acceleration).max(0.0);
-            let amplitude = plan.range[i].min((v * moving / 4.0).max(0.05));
-            let low = sweep_end(&sim, plan, i, -1.0, lo, hi, amplitude);
-            let high = sweep_end(&sim, plan, i, 1.0, lo, hi, amplitude);
-            let mut a = plan.center;
-            a[i] = low;
-            let mut b = plan.center;
-            b[i] = high;
-            for (from, to) in [(plan.center, a), (a, b), (b, plan.center)] {
-                segments.push(Segment { from, to, speed: v });
+    let mut at = plan.center;
+    let mut swept = Vec::new();
+    for center in &centres {
+        if *center != at {
+            match route(&sim, at, *center, plan.speeds[0].min(0.95 * vmax_all)) {
+                Some(r) => segments.extend(r),
+                None => {
+                    skipped += 1;
+                    continue;
+                }
+            }
+            at = *center;
+        }
+        swept.push(*center);
+        for &speed in &plan.speeds {
+            for i in 0..6 {
+                let (lo, hi, vmax) = limits[i];
+                let v = speed.min(0.95 * vmax);
+                // centre -> low -> high -> centre covers 4 x the amplitude.
+                let moving = (share - 3.0 * plan.dwell - 6.0 * v / plan.acceleration).max(0.0);
+                let amplitude = plan.range[i].min((v * moving / 4.0).max(0.05));
+                let low = sweep_end(&sim, plan, center, i, -1.0, lo, hi, amplitude);
+                let high = sweep_end(&sim, plan, center, i, 1.0, lo, hi, amplitude);
+                let mut a = *center;
+                a[i] = low;
+                let mut b = *center;
+                b[i] = high;
+                for (from, to) in [(*center, a), (a, b), (b, *center)] {
+                    segments.push(Segment { from, to, speed: v });
+                }
             }
         }
     }
-    let vmax_all = limits.iter().fold(f64::INFINITY, |m, l| m.min(l.2));
+    for w in &plan.tour {
+        if sim.clearance(&w.q) < min_clearance {
+            skipped += 1;
+            continue;
+        }
+        match route(&sim, at, w.q, w.speed.min(0.95 * vmax_all)) {
+            Some(r) => {
+                segments.extend(r);
+                at = w.q;
+            }
+            None => skipped += 1,
+        }
+    }
+    // Single-joint only: the script repeats, so it must end where it starts.
+    let cycle = if plan.multi_joint {
+        Vec::new()
+    } else {
+        if at != plan.center {
+            if let Some(r) = route(&sim, at, plan.center, plan.speeds[0].min(0.95 * vmax_all)) {
+                segments.extend(r);
+            }
+        }
+        segments.clone()
+    };
     let mut rng = Pcg64::seed_from_u64(plan.seed);
     let mut next_random = |from: [f64; 6], sim: &Sim| -> Segment {
         for _ in 0..200 {
-            let mut to = plan.center;
+            // One centre: no draw, so that a one-centre plan keeps its historical waypoints.
+            let center = if swept.len() > 1 {
+                swept[rng.random_range(0..swept.len())]
+            } else {
+                plan.center
+            };
+            let mut to = center;
             for i in 0..6 {
                 let (lo, hi, _) = limits[i];
-                to[i] =
-                    (plan.center[i] + plan.range[i] * rng.random_range(-1.0..=1.0)).clamp(lo, hi);
+                to[i] = (center[i] + plan.range[i] * rng.random_range(-1.0..=1.0)).clamp(lo, hi);
             }
             if path_clear(sim, &from, &to, min_clearance) {
                 let speed =
@@ -300,6 +598,7 @@ pub fn collect_free_motion(
         tau_measured: Vec::with_capacity(6 * rows),
         tau_true: Vec::with_capacity(6 * rows),
         contact_rows: 0,
+        skipped_moves: skipped,
     };
     let mut scripted = segments.into_iter();
     let mut segment = scripted.next().unwrap_or(Segment {
@@ -314,6 +613,10 @@ pub fn collect_free_motion(
         if t > segment.profile(t, plan.acceleration).2 + plan.dwell {
             segment = match scripted.next() {
                 Some(seg) => seg,
+                None if !cycle.is_empty() => {
+                    scripted = cycle.clone().into_iter();
+                    scripted.next().unwrap_or(segment)
+                }
                 None => next_random(segment.to, &sim),
             };
             t0 = sim.time();

@@ -31,6 +31,7 @@
 #![warn(missing_docs)]
 
 mod bias;
+mod coverage;
 mod episode;
 mod error;
 mod excitation;
@@ -45,8 +46,15 @@ pub use episode::{
     run_batch, run_episode, run_episode_with, EpisodeMetrics, EpisodeReport, Policy, GRIP_FORCE,
     GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP,
 };
+pub use coverage::{
+    coverage_distances, joint_distance, sample_configurations, scene_configurations,
+    scene_samples, GraspPhase, SceneConfiguration, SCENE_LIFT,
+};
 pub use error::SimError;
-pub use excitation::{collect_free_motion, ExcitationPlan, FreeMotionLog, GRASP_WORKSPACE_CENTER};
+pub use excitation::{
+    collect_free_motion, ExcitationPlan, FreeMotionLog, Waypoint, APPROACH_SPEEDS,
+    GRASP_WORKSPACE_CENTER,
+};
 pub use model::{DriveConfig, FINGER_FULL_CLOSURE, FINGER_LEVER_ARM, FINGER_UNITS_FULL};
 pub use object::{
     Approach, ApproachDirection, Backstop, Category, Friction, ObjectSet, ObjectShape, ObjectSpec,
