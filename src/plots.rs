@@ -265,10 +265,15 @@ fn draw_joint_fit(
         .y_label_area_size(52)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
+    // As many decimals as a fifth of the span needs, so that the tick labels never run into
+    // each other on a narrow range.
+    let decimals = (-((x1 - x0) / 5.0).log10()).ceil().clamp(0.0, 6.0) as usize;
     chart
         .configure_mesh()
         .x_desc("q [rad]")
         .y_desc("torque [N m]")
+        .x_labels(6)
+        .x_label_formatter(&|x| format!("{x:.decimals$}"))
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(|e| e.to_string())?;
@@ -281,7 +286,7 @@ fn draw_joint_fit(
             .draw_series(
                 thin(points, 1500)
                     .filter(inside)
-                    .map(|p| Circle::new(p, 1, color.mix(0.18).filled())),
+                    .map(|p| Circle::new(p, 1, color.mix(0.25).filled())),
             )
             .map_err(|e| e.to_string())?;
     }
@@ -290,7 +295,10 @@ fn draw_joint_fit(
         (&joint.fit_negative, PALETTE[1]),
     ] {
         chart
-            .draw_series(LineSeries::new(points.iter().copied(), color.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                points.iter().copied(),
+                color.stroke_width(2),
+            ))
             .map_err(|e| e.to_string())?;
     }
     Ok(())

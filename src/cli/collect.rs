@@ -60,7 +60,10 @@ pub fn run(args: CollectArgs, quiet: bool) -> anyhow::Result<()> {
                 .unwrap_or_else(|| shared::data_file("objects/bench.toml"));
             let set = ObjectSet::from_file(&path)?;
             let objects: Vec<_> = set.entries.iter().map(|e| e.object.clone()).collect();
-            ExcitationPlan::covering(&scene_configurations(&objects, 4, args.seed)?, args.duration)?
+            ExcitationPlan::covering(
+                &scene_configurations(&objects, 4, args.seed)?,
+                args.duration,
+            )?
         }
     };
     let plan = ExcitationPlan {

@@ -34,6 +34,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         bench.extend(sample_configurations(object, &[object.sample_start(seed)])?);
     }
     let bench_q: Vec<[f64; 6]> = bench.iter().map(|c| c.q).collect();
+    // Benchmark draws far from every listed scene configuration: another IK branch.
+    let listed: Vec<f64> = configs.iter().flat_map(|c| c.q).collect();
+    for (c, d) in bench.iter().zip(coverage_distances(&listed, &bench_q)) {
+        if d > 0.5 {
+            println!(
+                "  off the listed configurations by {d:.2} rad: {} {:?} sample {:?} q {:.2?} clearance {:.1} mm",
+                c.scene, c.phase, c.sample, c.q, c.clearance * 1e3
+            );
+        }
+    }
     let covering = ExcitationPlan::covering(&configs, duration)?;
     println!(
         "covering plan: {} centres, {} tour moves, range {:.2} rad, min clearance {:.1} mm",
@@ -42,6 +52,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         covering.range[0],
         covering.min_clearance * 1e3
     );
+    let mut at = covering.center;
+    let mut tour_time = 0.0;
+    for w in &covering.tour {
+        tour_time += tg_sim::joint_distance(&at, &w.q) / w.speed + covering.dwell;
+        at = w.q;
+    }
+    println!("tour: about {tour_time:.0} s of moves and dwells");
+    for o in &objects {
+        let c: Vec<_> = configs.iter().filter(|c| c.scene == o.name).collect();
+        let lo = c.iter().map(|c| c.clearance).fold(f64::INFINITY, f64::min);
+        println!(
+            "    {:<24} {} configurations, lowest clearance {:.1} mm, start q {:.2?}",
+            o.name,
+            c.len(),
+            lo * 1e3,
+            c[0].q
+        );
+    }
     let default = ExcitationPlan {
         duration,
         ..Default::default()

@@ -58,7 +58,13 @@ pub fn scene_samples(spec: &ObjectSpec, random: usize, seed: u64) -> Vec<StartSa
     let varying: Vec<usize> = (0..5).filter(|&i| ranges[i].hi > ranges[i].lo).collect();
     let mut out = vec![spec.nominal_start()];
     for mask in 0..(1usize << varying.len()) {
-        let mut v = [a.gap.lo, a.lateral.lo, a.vertical.lo, a.yaw.lo, a.approach_yaw.lo];
+        let mut v = [
+            a.gap.lo,
+            a.lateral.lo,
+            a.vertical.lo,
+            a.yaw.lo,
+            a.approach_yaw.lo,
+        ];
         for (bit, &i) in varying.iter().enumerate() {
             if mask & (1 << bit) != 0 {
                 v[i] = ranges[i].hi;
@@ -280,4 +286,3 @@ pub(crate) fn medoids(points: &[[f64; 6]], k: usize) -> Vec<usize> {
     }
     centres
 }
-

@@ -47,8 +47,8 @@ pub struct ExcitationPlan {
     /// centres (default 0.7).
     pub sweep_fraction: f64,
     /// Scripted moves after the sweeps, in order (empty by default). A move whose straight
-    /// path would come closer than `min_clearance` to the table goes through a centre from
-    /// which both legs are clear, or is skipped.
+    /// path would come closer than `min_clearance` to the table goes through a centre, or rolls
+    /// the last joint first or last, whichever makes both legs clear, or is skipped.
     pub tour: Vec<Waypoint>,
     /// Whether the time left after the sweeps and the tour goes to random multi-joint moves
     /// (default `true`) or to repeating the sweeps (`false`: single-joint motion only).
@@ -109,13 +109,15 @@ impl ExcitationPlan {
     }
 
     /// A plan that covers the given scene configurations ([`crate::scene_configurations`]):
-    /// single-joint sweeps about `k` representative centres (medoids, so every centre is a
-    /// scene configuration known to be clear of the table; `k` grows with the spread of the
-    /// configurations, at most 8), then a tour through every configuration in which each
-    /// start -> contact -> lift is replayed at the controller's slow joint speeds
-    /// ([`APPROACH_SPEEDS`], cycled), then random multi-joint moves about the centres.
-    /// About 35 % of `duration` goes to the sweeps; the tour takes what it needs up to 50 %
-    /// (the remaining starts are visited at transfer speed only), the rest is random.
+    /// single-joint sweeps about `k` representative centres (k-medoids of the configurations,
+    /// `k` the smallest, at most 8, that puts every configuration within 0.3 rad of a centre;
+    /// each centre moved to its grasp's highest configuration, the lift, to stay clear of the
+    /// table), then a tour of grasps chosen so that every configuration is within 0.05 rad of
+    /// a toured one of the same phase: each entered from its lift configuration, then replayed
+    /// start -> contact -> lift at the controller's slow joint speeds ([`APPROACH_SPEEDS`],
+    /// cycled) as far as the tour fits in 55 % of `duration` (the others at 0.3 rad/s), then random
+    /// multi-joint moves about the centres. The sweeps (at 0.2 rad/s) get 20 % of `duration`;
+    /// with many scenes the tour needs several minutes (the bench set: about 480 s in all).
     ///
     /// ```
     /// use tg_sim::{scene_configurations, ExcitationPlan, ObjectSpec};
@@ -123,16 +125,15 @@ impl ExcitationPlan {
     ///     "/../../data/objects/soda_can.toml")).unwrap();
     /// let configs = scene_configurations(&[can], 0, 0).unwrap();
     /// let plan = ExcitationPlan::covering(&configs, 240.0).unwrap();
-    /// assert!(plan.tour.len() >= configs.len());
+    /// assert!(plan.tour.iter().all(|w| configs.iter().any(|c| c.q == w.q)));
+    /// assert!(plan.tour.iter().any(|w| w.speed <= 0.01));
     /// ```
     ///
     /// # Errors
     /// [`SimError::InvalidConfig`] for no configurations or a non-positive duration.
     pub fn covering(configs: &[SceneConfiguration], duration: f64) -> Result<Self, SimError> {
-        let bad = |setting: &'static str, message: String| SimError::InvalidConfig {
-            setting,
-            message,
-        };
+        let bad =
+            |setting: &'static str, message: String| SimError::InvalidConfig { setting, message };
         if configs.is_empty() {
             return Err(bad("excitation.covering", "no configurations".into()));
         }
@@ -152,10 +153,8 @@ impl ExcitationPlan {
             centres = medoids(&points, k);
         }
         let radius = cluster_radius(&points, &centres);
-        let centre_q: Vec<[f64; 6]> = centres.iter().map(|&c| points[c]).collect();
 
-        // The tour: the grasps in nearest-neighbour order from the first centre; within a
-        // grasp, start -> contact -> lift (the phases in their order of a real grasp).
+        // The grasps: start -> contact -> lift of one sample each.
         let mut grasps: Vec<Vec<usize>> = Vec::new();
         for (i, c) in configs.iter().enumerate() {
             let same = grasps.last().is_some_and(|g: &Vec<usize>| {
@@ -170,42 +169,92 @@ impl ExcitationPlan {
                 grasps.push(vec![i]);
             }
         }
+        let highest = |g: &Vec<usize>| {
+            g.iter()
+                .copied()
+                .max_by(|&a, &b| configs[a].clearance.total_cmp(&configs[b].clearance))
+                .unwrap_or(g[0])
+        };
+        let grasp_of = |i: usize| grasps.iter().position(|g| g.contains(&i)).unwrap_or(0);
+        // Centres at the highest configuration of the medoid's grasp (its lift): sweeps and
+        // moves about it keep farther from the table than about a start at table height.
+        let centre_q: Vec<[f64; 6]> = centres
+            .iter()
+            .map(|&c| points[highest(&grasps[grasp_of(c)])])
+            .collect();
+
+        // The tour visits enough grasps that every configuration is within TOUR_RADIUS of a
+        // visited one of the same phase (farthest first), in nearest-neighbour order; each is
+        // entered from above (its lift configuration) and replayed start -> contact -> lift.
+        const TOUR_RADIUS: f64 = 0.05;
+        let phase_distance = |g: usize, h: usize| {
+            grasps[g]
+                .iter()
+                .zip(&grasps[h])
+                .map(|(&a, &b)| joint_distance(&points[a], &points[b]))
+                .fold(0.0, f64::max)
+        };
+        let mut chosen: Vec<usize> = vec![0];
+        let mut gap: Vec<f64> = (0..grasps.len()).map(|g| phase_distance(0, g)).collect();
+        while let Some((far, d)) = gap
+            .iter()
+            .copied()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            if d <= TOUR_RADIUS {
+                break;
+            }
+            chosen.push(far);
+            for (g, x) in gap.iter_mut().enumerate() {
+                *x = x.min(phase_distance(far, g));
+            }
+        }
         let transfer = 0.3;
-        let budget = 0.5 * duration;
-        let mut used = 0.0;
+        let dwell = ExcitationPlan::default().dwell;
         let mut at = centre_q[0];
-        let mut left: Vec<usize> = (0..grasps.len()).collect();
         let mut tour = Vec::new();
-        let mut slow = 0;
-        while !left.is_empty() {
-            let (pos, _) = left
+        // Indices into `tour` of the approach and lift moves, which may go slow.
+        let mut replays = Vec::new();
+        while !chosen.is_empty() {
+            let (pos, _) = chosen
                 .iter()
                 .enumerate()
-                .map(|(p, &g)| (p, joint_distance(&at, &points[grasps[g][0]])))
+                .map(|(p, &g)| (p, joint_distance(&at, &points[highest(&grasps[g])])))
                 .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
-            let g = left.swap_remove(pos);
-            let first = points[grasps[g][0]];
-            used += joint_distance(&at, &first) / transfer + 2.0;
-            tour.push(Waypoint {
-                q: first,
-                speed: transfer,
-            });
-            at = first;
-            for &i in &grasps[g][1..] {
-                let d = joint_distance(&at, &points[i]);
-                let speed = if used < budget {
-                    let v = APPROACH_SPEEDS[slow % APPROACH_SPEEDS.len()];
-                    slow += 1;
-                    v
-                } else {
-                    transfer
-                };
-                used += d / speed + 1.0;
+            let g = chosen.swap_remove(pos);
+            for (n, &i) in std::iter::once(&highest(&grasps[g]))
+                .chain(&grasps[g])
+                .enumerate()
+            {
+                if n >= 2 {
+                    replays.push(tour.len());
+                }
                 tour.push(Waypoint {
                     q: points[i],
-                    speed,
+                    speed: transfer,
                 });
-                at = points[i];
+            }
+            at = points[grasps[g][grasps[g].len() - 1]];
+        }
+        // The whole tour at transfer speed, then as many replays slowed down as fit in the
+        // 55 % of the duration left to the tour (20 % sweeps, 25 % random moves).
+        let step = |from: &[f64; 6], w: &Waypoint| joint_distance(from, &w.q) / w.speed + dwell;
+        let mut from = centre_q[0];
+        let mut used = 0.0;
+        let mut lengths = Vec::with_capacity(tour.len());
+        for w in &tour {
+            used += step(&from, w);
+            lengths.push(joint_distance(&from, &w.q));
+            from = w.q;
+        }
+        let budget = 0.55 * duration;
+        for (n, &i) in replays.iter().enumerate() {
+            let v = APPROACH_SPEEDS[n % APPROACH_SPEEDS.len()];
+            let extra = lengths[i] / v - lengths[i] / transfer;
+            if used + extra <= budget {
+                tour[i].speed = v;
+                used += extra;
             }
         }
         let min_clearance = configs
@@ -218,8 +267,11 @@ impl ExcitationPlan {
             extra_centers: centre_q[1..].to_vec(),
             // Sweeps reach over each cluster and a little beyond.
             range: [radius.max(0.15) + 0.1; 6],
-            speeds: vec![0.4, 0.15, 0.05, 0.015],
-            sweep_fraction: 0.35,
+            // One sweep speed: with up to 8 centres even the shortest sweeps (0.05 rad each
+            // way) at several speeds would take the whole duration; the tour brings the slow
+            // speeds.
+            speeds: vec![0.2],
+            sweep_fraction: 0.2,
             tour,
             // Within 1 mm of the lowest scene configuration, never below MIN_CLEARANCE.
             min_clearance: (min_clearance - 0.001).clamp(MIN_CLEARANCE, 0.015),
@@ -478,18 +530,29 @@ pub fn collect_free_motion(
                 speed,
             }]);
         }
+        // Through a centre, or rolling the hand first (or last) where it is: the other IK
+        // branch of a scene differs mostly in the last joint, and rolling at table height
+        // sweeps the fingers through the table where rolling higher up does not.
+        let mut roll_first = a;
+        roll_first[5] = b[5];
+        let mut roll_last = b;
+        roll_last[5] = a[5];
         centres
             .iter()
-            .find(|c| path_clear(sim, &a, c, min_clearance) && path_clear(sim, c, &b, min_clearance))
+            .copied()
+            .chain([roll_first, roll_last])
+            .find(|c| {
+                path_clear(sim, &a, c, min_clearance) && path_clear(sim, c, &b, min_clearance)
+            })
             .map(|c| {
                 vec![
                     Segment {
                         from: a,
-                        to: *c,
+                        to: c,
                         speed,
                     },
                     Segment {
-                        from: *c,
+                        from: c,
                         to: b,
                         speed,
                     },
@@ -499,8 +562,8 @@ pub fn collect_free_motion(
 
     // Single-joint sweeps about each centre, both ways, at every speed, each within its share
     // of the time.
-    let share = plan.sweep_fraction * plan.duration
-        / (6 * plan.speeds.len() * centres.len()) as f64;
+    let share =
+        plan.sweep_fraction * plan.duration / (6 * plan.speeds.len() * centres.len()) as f64;
     let mut segments = Vec::new();
     let mut at = plan.center;
     let mut swept = Vec::new();

@@ -42,13 +42,13 @@ mod scripted;
 mod sim;
 
 pub use bias::SensorBias;
+pub use coverage::{
+    coverage_distances, joint_distance, sample_configurations, scene_configurations, scene_samples,
+    GraspPhase, SceneConfiguration, SCENE_LIFT,
+};
 pub use episode::{
     run_batch, run_episode, run_episode_with, EpisodeMetrics, EpisodeReport, Policy, GRIP_FORCE,
     GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP,
-};
-pub use coverage::{
-    coverage_distances, joint_distance, sample_configurations, scene_configurations,
-    scene_samples, GraspPhase, SceneConfiguration, SCENE_LIFT,
 };
 pub use error::SimError;
 pub use excitation::{
