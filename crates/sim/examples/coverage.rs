@@ -3,7 +3,7 @@
 //! exact start draws of every benchmark episode (held out: the covering plan is built from the
 //! range corners plus other random draws).
 //!
-//! `cargo run --release -p tg-sim --example coverage -- [duration=240] [set=data/objects/bench.toml]`
+//! `cargo run --release -p tg-sim --example coverage -- [duration=600] [set=data/objects/bench.toml]`
 
 use tg_sim::{
     collect_free_motion, coverage_distances, sample_configurations, scene_configurations,
@@ -12,7 +12,7 @@ use tg_sim::{
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let duration: f64 = args.first().map_or(Ok(240.0), |a| a.parse())?;
+    let duration: f64 = args.first().map_or(Ok(600.0), |a| a.parse())?;
     let set_path = args.get(1).cloned().unwrap_or_else(|| {
         format!(
             "{}/../../data/objects/bench.toml",

@@ -117,7 +117,8 @@ impl ExcitationPlan {
     /// start -> contact -> lift at the controller's slow joint speeds ([`APPROACH_SPEEDS`],
     /// cycled) as far as the tour fits in 55 % of `duration` (the others at 0.3 rad/s), then random
     /// multi-joint moves about the centres. The sweeps (at 0.2 rad/s) get 20 % of `duration`;
-    /// with many scenes the tour needs several minutes (the bench set: about 480 s in all).
+    /// with many scenes the tour needs minutes: for `bench.toml` use about 600 s (measured: every
+    /// configuration but two off-branch ball episodes within 0.105 rad, `tests/coverage.rs`).
     ///
     /// ```
     /// use tg_sim::{scene_configurations, ExcitationPlan, ObjectSpec};
