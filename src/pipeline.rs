@@ -94,6 +94,25 @@ pub fn collect(
     Ok((dataset, log))
 }
 
+/// The free-motion excitation of the demo and the benchmark: sweeps about, and a tour through,
+/// the start, contact and lift configurations of every scene of `objects` (four draws of each
+/// scene's ranges besides their corners), so that a calibration has seen the configurations
+/// the grasps use (`tg_sim::ExcitationPlan::covering`).
+///
+/// # Errors
+/// A scene whose start pose cannot be solved, or a bad duration.
+pub fn covering_plan(
+    objects: &[ObjectSpec],
+    duration: f64,
+    seed: u64,
+) -> Result<ExcitationPlan, PipelineError> {
+    let configs = tg_sim::scene_configurations(objects, 4, seed)?;
+    Ok(ExcitationPlan {
+        seed,
+        ..ExcitationPlan::covering(&configs, duration)?
+    })
+}
+
 /// The calibration data set of a simulation log, with the Mico's joint names.
 ///
 /// # Errors

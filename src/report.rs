@@ -299,7 +299,11 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         "| true first contact (simulation) / detection latency | {} / {} | |",
         opt(g.true_contact_time_s, 3, "s"),
         g.detection_latency_s.map_or(
-            if g.false_contact { "**false contact**".to_string() } else { "—".to_string() },
+            if g.false_contact {
+                "**false contact**".to_string()
+            } else {
+                "—".to_string()
+            },
             |l| format!("{:.0} ms", 1e3 * l)
         )
     );
@@ -307,10 +311,13 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         r,
         "| fingers closed after contact | {} ({}) | ≈ 35 s for the whole grasp |",
         opt(g.closing_after_contact_s, 2, "s"),
-        match (g.closing_rule.as_str(), g.settled_window_s, g.regulation_timed_out) {
-            ("regulated", Some(w), _) => format!(
-                "regulated rule: settled {:.2}–{:.2} s", w[0], w[1]
-            ),
+        match (
+            g.closing_rule.as_str(),
+            g.settled_window_s,
+            g.regulation_timed_out
+        ) {
+            ("regulated", Some(w), _) =>
+                format!("regulated rule: settled {:.2}–{:.2} s", w[0], w[1]),
             ("regulated", None, true) => "regulated rule: closed on its timeout".to_string(),
             (rule, _, _) => format!("{rule} rule"),
         }
@@ -325,7 +332,8 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         "| weighed while holding still | {} (true {}) | — |",
         g.mass_estimate_kg
             .map_or("—".into(), |m| format!("{:.3} kg", m)),
-        g.mass_true_kg.map_or("—".into(), |m| format!("{:.3} kg", m))
+        g.mass_true_kg
+            .map_or("—".into(), |m| format!("{:.3} kg", m))
     );
     let _ = writeln!(
         r,

@@ -13,7 +13,7 @@ use tactile_grasp::{plots, progress};
 use tg_calibration::{AnyBiasModel, BiasKind, TrainConfig};
 use tg_controller::{ClosingRule, ZRotationLaw};
 use tg_kinematics::Robot;
-use tg_sim::{ExcitationPlan, ObjectSet, SimConfig};
+use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
 
 use super::shared::{self, Kind, Rate};
 
@@ -59,7 +59,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 70.0)]
     pub max_time: f64,
     /// Simulated seconds of free-motion data when training here.
-    #[arg(long, default_value_t = 90.0)]
+    #[arg(long, default_value_t = 120.0)]
     pub collect_seconds: f64,
     /// Training epochs when training here.
     #[arg(long, default_value_t = 50)]
@@ -80,7 +80,7 @@ pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
         .unwrap_or_else(|| shared::data_file("objects/bench.toml"));
     let set = ObjectSet::from_file(&set_path)?;
     let params = shared::load_params(&args.params)?;
-    let calibrations = load_or_train(&args, quiet)?;
+    let calibrations = load_or_train(&args, &set, quiet)?;
     let laws: Vec<ZRotationLaw> = args
         .z_law
         .iter()
@@ -212,7 +212,11 @@ fn summary_rows(cells: &[BenchCell], played: &[BenchEpisode], set_force: f64) ->
     rows
 }
 
-fn load_or_train(args: &BenchArgs, quiet: bool) -> anyhow::Result<Vec<Calibration>> {
+fn load_or_train(
+    args: &BenchArgs,
+    set: &ObjectSet,
+    quiet: bool,
+) -> anyhow::Result<Vec<Calibration>> {
     let robot = Robot::mico();
     let trained: Vec<BiasKind> = args
         .calibration
@@ -243,10 +247,8 @@ fn load_or_train(args: &BenchArgs, quiet: bool) -> anyhow::Result<Vec<Calibratio
                 trained.len()
             );
         }
-        let plan = ExcitationPlan {
-            duration: args.collect_seconds,
-            ..Default::default()
-        };
+        let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
+        let plan = pipeline::covering_plan(&objects, args.collect_seconds, 0)?;
         let (dataset, _) = pipeline::collect(&SimConfig::default(), &plan)?;
         let (train_set, val_set) = dataset.split(0.2, shared::SPLIT_BLOCK, 0)?;
         let cfg = TrainConfig {

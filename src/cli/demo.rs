@@ -5,16 +5,16 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
+use tactile_grasp::oracle::OracleBias;
 use tactile_grasp::pipeline::{self, GraspSetup};
 use tactile_grasp::plots;
 use tactile_grasp::report::{
     self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary,
 };
-use tactile_grasp::oracle::OracleBias;
 use tg_calibration::{evaluate, BiasKind, Evaluation, TrainConfig, TrainReport};
-use tg_kinematics::Robot;
 use tg_controller::ClosingRule;
-use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
+use tg_kinematics::Robot;
+use tg_sim::{ExcitationPlan, ObjectSet, ObjectSpec, SimConfig};
 
 use super::shared::{self, Kind, Rate};
 
@@ -51,7 +51,7 @@ pub struct DemoArgs {
     /// contact, the fast rule for objects that cannot take the force).
     #[arg(long, default_value = "regulated", value_parser = ["regulated", "latched", "params"])]
     pub rule: String,
-    /// Simulated seconds of free-motion data (default 90, or 20 with --quick).
+    /// Simulated seconds of free-motion data (default 120, or 20 with --quick).
     #[arg(long)]
     pub collect_seconds: Option<f64>,
     /// Training epochs (default: the paper's 50, or 5 with --quick).
@@ -82,16 +82,24 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     // 1. Free-motion data.
     let duration = args
         .collect_seconds
-        .unwrap_or(if args.quick { 20.0 } else { 90.0 });
+        .unwrap_or(if args.quick { 20.0 } else { 120.0 });
     say(&format!(
         "[1/4] collecting {duration:.0} s of free-motion data in the simulation..."
     ));
     let sim_config = SimConfig::default();
     let sim_config_bias = sim_config.bias.clone();
-    let plan = ExcitationPlan {
-        duration,
-        seed: args.seed,
-        ..Default::default()
+    // The excitation covers every benchmark scene's configurations (docs/CALIBRATION.md); the
+    // quick run keeps the plain sweeps about the grasp pose.
+    let plan = if args.quick {
+        ExcitationPlan {
+            duration,
+            seed: args.seed,
+            ..Default::default()
+        }
+    } else {
+        let set = ObjectSet::from_file(shared::data_file("objects/bench.toml"))?;
+        let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
+        pipeline::covering_plan(&objects, duration, args.seed)?
     };
     let t0 = Instant::now();
     let (dataset, _log) = pipeline::collect(&sim_config, &plan)?;

@@ -589,6 +589,11 @@ impl TactileController {
         d.set_item("closing_rate", s.closing_rate)?;
         d.set_item("t_contact", opt_f64(py, s.t_contact))?;
         d.set_item("t_grasped", opt_f64(py, s.t_grasped))?;
+        d.set_item("t_closing", opt_f64(py, s.t_closing))?;
+        d.set_item("settled_window", s.settled_window.into_pyobject(py)?)?;
+        d.set_item("regulation_timed_out", s.regulation_timed_out)?;
+        d.set_item("mass_estimate", opt_f64(py, s.mass_estimate))?;
+        d.set_item("wrench_sigma_excess", v6(py, &s.wrench.sigma_excess_hand))?;
         d.set_item("lift_height", s.lift_height)?;
         d.set_item("manipulability", s.wrench.conditioning.manipulability)?;
         d.set_item("near_singular", s.wrench.conditioning.near_singular)?;

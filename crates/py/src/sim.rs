@@ -161,7 +161,12 @@ fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDic
     trace.set_item("finger_closure", vec_out(py, &tr.finger_closure))?;
     trace.set_item("object_rise", vec_out(py, &tr.object_rise))?;
     trace.set_item("manipulability", vec_out(py, &tr.manipulability))?;
+    trace.set_item("wrench_filtered", rows_out(py, &tr.wrench_filtered))?;
+    trace.set_item("contact_true", PyList::new(py, &tr.contact_true)?)?;
     d.set_item("trace", trace)?;
+    // Graded against the simulation's truth: false contacts, closings on air, the settled
+    // window, the mass estimate (see tactile_grasp::pipeline::GraspOutcome).
+    d.set_item("outcome", crate::pyjson::to_py(py, &run.outcome)?)?;
     match &run.recording {
         Some(s) => {
             let rec = PyDict::new(py);

@@ -1,0 +1,94 @@
+//! The calibration table of `docs/CALIBRATION.md`: every model kind trained with several seeds
+//! on the demo's data, scored on the interleaved held-out blocks and on the far split, as a
+//! ratio to the oracle (the simulated sensor's exact deterministic bias), with sigma coverage.
+//!
+//! `cargo run --release --example calibration_seeds -- [seeds=5] [collect_seconds=120]`
+//!
+//! Writes nothing; prints a markdown table.
+
+use tactile_grasp::oracle::OracleBias;
+use tactile_grasp::pipeline::{self, calibrate};
+use tg_calibration::{evaluate, BiasKind, Evaluation, FreeMotionDataset, TrainConfig};
+use tg_kinematics::Robot;
+use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
+
+fn force(e: &Evaluation) -> f64 {
+    e.residual_wrench.as_ref().map_or(f64::NAN, |w| w.force_rms)
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, var.sqrt())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let seeds: u64 = args.first().map_or(Ok(5), |a| a.parse())?;
+    let duration: f64 = args.get(1).map_or(Ok(120.0), |a| a.parse())?;
+    let set = ObjectSet::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/objects/bench.toml"
+    ))?;
+    let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
+    let sim = SimConfig::default();
+    let plan = pipeline::covering_plan(&objects, duration, 0)?;
+    let (data, _) = pipeline::collect(&sim, &plan)?;
+    let robot = Robot::mico();
+    let splits: [(&str, (FreeMotionDataset, FreeMotionDataset)); 2] = [
+        ("interleaved", data.split(0.2, 500, 0)?),
+        ("far", data.split_far(0.2)?),
+    ];
+    let kinds = [
+        BiasKind::ModelBased,
+        BiasKind::PaperMlp,
+        BiasKind::FullStateMlp,
+        BiasKind::ResidualMlp,
+    ];
+    println!("{duration:.0} s of covering free motion, {seeds} training seeds, 50 epochs\n");
+    println!("| split | model | hand force RMS [N], mean ± sd | × oracle | sd / mean | ±1σ coverage | ±2σ coverage |");
+    println!("|---|---|---|---|---|---|---|");
+    for (name, (train_set, val_set)) in &splits {
+        let mut oracle = OracleBias::new(robot.clone(), sim.bias.clone())?;
+        let floor = evaluate(&mut oracle, val_set, Some(&robot))?;
+        let floor_force = force(&floor);
+        for &kind in &kinds {
+            let runs: Vec<Evaluation> = (0..seeds)
+                .map(|seed| {
+                    let cfg = TrainConfig {
+                        seed,
+                        ..TrainConfig::default()
+                    };
+                    calibrate(&[kind], train_set, val_set, &cfg, &robot, &mut |_| {})
+                        .map(|mut r| r.remove(0).evaluation)
+                })
+                .collect::<Result<_, _>>()?;
+            let f: Vec<f64> = runs.iter().map(force).collect();
+            let (m, sd) = mean_sd(&f);
+            let cov = |pick: fn(&Evaluation) -> &Vec<f64>| {
+                let all: Vec<f64> = runs
+                    .iter()
+                    .map(|e| pick(e).iter().sum::<f64>() / pick(e).len().max(1) as f64)
+                    .collect();
+                mean_sd(&all).0
+            };
+            println!(
+                "| {name} | {} | {m:.3} ± {sd:.3} | {:.2} | {:.1} % | {:.0} % | {:.0} % |",
+                kind.name(),
+                m / floor_force,
+                100.0 * sd / m,
+                100.0 * cov(|e| &e.coverage_1sigma),
+                100.0 * cov(|e| &e.coverage_2sigma),
+            );
+        }
+        let c1 = floor.coverage_1sigma.iter().sum::<f64>() / 6.0;
+        let c2 = floor.coverage_2sigma.iter().sum::<f64>() / 6.0;
+        println!(
+            "| {name} | oracle | {floor_force:.3} | 1.00 | — | {:.0} % | {:.0} % |",
+            100.0 * c1,
+            100.0 * c2
+        );
+    }
+    Ok(())
+}
