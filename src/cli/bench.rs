@@ -305,6 +305,42 @@ fn markdown(
         tol = 1000.0 * pipeline::FALSE_CONTACT_TOLERANCE,
         air = 1000.0 * pipeline::CLOSING_ON_AIR_WINDOW,
     );
+    // The headline: per calibration, over every configuration played, attainable scenes.
+    let _ = writeln!(
+        s,
+        "## Per calibration (attainable scenes, every rule, condition and rate played)\n\n\
+         | calibration | tactile success | success | false contacts | closings on air | median latency [s] | median estimate error [N] | median mass error [g] |\n\
+         |---|---|---|---|---|---|---|---|"
+    );
+    let mut names: Vec<&str> = Vec::new();
+    for r in summary {
+        if !names.contains(&r.calibration.as_str()) {
+            names.push(&r.calibration);
+        }
+    }
+    for name in names {
+        let rows: Vec<&BenchRow> = summary
+            .iter()
+            .filter(|r| r.calibration == name && r.category == "attainable")
+            .collect();
+        let sum = |f: fn(&BenchRow) -> usize| rows.iter().map(|r| f(r)).sum::<usize>();
+        let med = |f: fn(&BenchRow) -> Option<f64>| {
+            pipeline::median(rows.iter().filter_map(|r| f(r)).collect())
+        };
+        let trials = sum(|r| r.trials);
+        let _ = writeln!(
+            s,
+            "| {name} | **{}/{trials}** | {}/{trials} | {} | {} | {} | {} | {} |",
+            sum(|r| r.tactile_successes),
+            sum(|r| r.successes),
+            sum(|r| r.false_contacts),
+            sum(|r| r.closings_on_air),
+            fmt(med(|r| r.median_latency_s), 3),
+            fmt(med(|r| r.median_estimate_error_n), 2),
+            fmt(med(|r| r.median_mass_error_g), 0),
+        );
+    }
+    let _ = writeln!(s);
     let header = "| calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | closings on air | latency [s] | settled / timed out | f_z ±5 % est / ±10 % true | window f_z [N] | window \\|f_xy\\| [N] | window \\|τ_xy\\| [N m] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
     for category in ["attainable", "hard"] {
         let _ = writeln!(s, "## Summary: {category} scenes\n\n{header}");

@@ -164,10 +164,13 @@ pub fn grasp_profiles(
         dashed: truth,
     };
     let mut markers = Vec::new();
-    if let Some(t) = tr.contact_time() {
+    if let Some(t) = run.outcome.detected_contact_time_s {
         markers.push((t, "contact".to_string()));
     }
-    if let Some(t) = tr.closing_time() {
+    if let Some([start, _]) = run.outcome.settled_window_s {
+        markers.push((start, "settled".to_string()));
+    }
+    if let Some(t) = run.outcome.closing_time_s {
         markers.push((t, "closing".to_string()));
     }
     let fz = -1.0 / params.laws.alpha_vz;

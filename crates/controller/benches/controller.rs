@@ -4,7 +4,10 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tg_calibration::{BiasModel, NoBias};
+use tg_calibration::{
+    BiasModel, Direction, Mlp, ModelBasedBias, NoBias, Normalization, PhysicalParams,
+    ResidualMlpBias,
+};
 use tg_controller::{
     ClosingRule, Command, ControllerParams, JointVelocityMapper, SensorSample, TactileController,
     TactileEstimator, TactileLaws,
@@ -154,9 +157,36 @@ fn tick<B: BiasModel>(c: &mut Criterion, name: &str, mut bias: B) {
     );
 }
 
+/// The calibration crate's residual model at its default size (the model-based baseline plus
+/// five 30-32-6 members): the whole tick with the model the demo grasps with. Inference cost
+/// does not depend on the weights, so untrained members serve.
+fn residual_model(robot: &Robot) -> ResidualMlpBias {
+    let n = robot.dof();
+    let baseline = ModelBasedBias::new(
+        robot,
+        PhysicalParams::nominal(n),
+        Direction::default(),
+        vec![0.05; n],
+    )
+    .expect("nominal parameters");
+    let members = (0..5)
+        .map(|k| Mlp::new(&[5 * n, 32, n], k).expect("valid sizes"))
+        .collect();
+    ResidualMlpBias::new(
+        baseline,
+        members,
+        Normalization::identity(5 * n),
+        Normalization::identity(n),
+        vec![0.05; n],
+        vec![0.05; n],
+    )
+    .expect("consistent sizes")
+}
+
 fn ticks(c: &mut Criterion) {
     tick(c, "no-bias", NoBias::new(vec![0.05; 6]));
     tick(c, "mlp-stand-in-18-64-64-6", MlpStandIn::new());
+    tick(c, "residual-mlp", residual_model(&Robot::mico()));
 }
 
 fn parts(c: &mut Criterion) {

@@ -425,10 +425,17 @@ impl<B: BiasModel> TactileController<B> {
         let c = &self.params.closing;
         // Evidence, not a fixed number: where the calibration is less sure than usual (an
         // ensemble extrapolating), the reading must stand further above its uncertainty.
+        // The evidence threshold never rises past 0.8 |f_zf|: the regulation itself settles the
+        // contact force at |f_zf|, so a higher threshold could never fire and the hand would push
+        // on undetected; the torque threshold is capped in the same proportion.
         let excess = &reading.sigma_excess_hand;
-        let force_threshold = c.contact_force + c.contact_sigma * excess.fixed_rows::<3>(0).norm();
-        let torque_threshold =
-            c.contact_torque + c.contact_sigma * excess.fixed_rows::<3>(3).norm();
+        let cap = (0.8 * self.params.laws.set_force().abs() / c.contact_force).max(1.0);
+        let force_threshold = (c.contact_force
+            + c.contact_sigma * excess.fixed_rows::<3>(0).norm())
+        .min(cap * c.contact_force);
+        let torque_threshold = (c.contact_torque
+            + c.contact_sigma * excess.fixed_rows::<3>(3).norm())
+        .min(cap * c.contact_torque);
         let contact = w.fixed_rows::<3>(0).norm() > force_threshold
             || w.fixed_rows::<3>(3).norm() > torque_threshold;
         if contact && self.state.t_contact.is_none() {
