@@ -19,7 +19,7 @@ use tg_sim::{ExcitationPlan, ObjectSet, ObjectSpec, SimConfig};
 use super::shared::{self, Kind, Rate};
 
 /// The demo scene: see `docs/DEMO.md` for why this one.
-pub const DEMO_OBJECT: &str = "objects/soda_can_heavy.toml";
+pub const DEMO_OBJECT: &str = "objects/soda_can_backstop.toml";
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {

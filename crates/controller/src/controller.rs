@@ -425,17 +425,10 @@ impl<B: BiasModel> TactileController<B> {
         let c = &self.params.closing;
         // Evidence, not a fixed number: where the calibration is less sure than usual (an
         // ensemble extrapolating), the reading must stand further above its uncertainty.
-        // The evidence threshold never rises past 0.8 |f_zf|: the regulation itself settles the
-        // contact force at |f_zf|, so a higher threshold could never fire and the hand would push
-        // on undetected; the torque threshold is capped in the same proportion.
         let excess = &reading.sigma_excess_hand;
-        let cap = (0.8 * self.params.laws.set_force().abs() / c.contact_force).max(1.0);
-        let force_threshold = (c.contact_force
-            + c.contact_sigma * excess.fixed_rows::<3>(0).norm())
-        .min(cap * c.contact_force);
-        let torque_threshold = (c.contact_torque
-            + c.contact_sigma * excess.fixed_rows::<3>(3).norm())
-        .min(cap * c.contact_torque);
+        let force_threshold = c.contact_force + c.contact_sigma * excess.fixed_rows::<3>(0).norm();
+        let torque_threshold =
+            c.contact_torque + c.contact_sigma * excess.fixed_rows::<3>(3).norm();
         let contact = w.fixed_rows::<3>(0).norm() > force_threshold
             || w.fixed_rows::<3>(3).norm() > torque_threshold;
         if contact && self.state.t_contact.is_none() {
@@ -635,32 +628,42 @@ impl<B: BiasModel> TactileController<B> {
                     self.t_lifted = Some(s.t);
                     return Vector6::zeros();
                 }
+                // The second half of the lift is at constant speed, the object clear of the
+                // table: no inertial force, so it weighs as well as holding still does, and an
+                // episode that ends soon after the lift still gets its weight.
+                let (height, speed) = (lift.height, lift.speed);
+                if self.state.lift_height >= 0.5 * height {
+                    self.weigh_tick(&pose);
+                }
                 let v_hand = pose
                     .rotation
-                    .inverse_transform_vector(&Vector3::new(0.0, 0.0, lift.speed));
+                    .inverse_transform_vector(&Vector3::new(0.0, 0.0, speed));
                 Vector6::new(v_hand.x, v_hand.y, v_hand.z, 0.0, 0.0, 0.0)
             }
             _ => {
                 self.state.lift_height = pose.translation.vector.z - self.lift_start_z;
                 let t_lifted = *self.t_lifted.get_or_insert(s.t);
                 if s.t - t_lifted >= self.params.lift.weigh_delay {
-                    // The sensed force is the reaction on the hand: a held mass m reads
-                    // f_z = -m g in the base frame (z up).
-                    let f_hand = self
-                        .estimator
-                        .last()
-                        .hand_filtered
-                        .fixed_rows::<3>(0)
-                        .into_owned();
-                    let f_base = pose.rotation * f_hand;
-                    self.weigh.0 += f_base.z;
-                    self.weigh.1 += 1;
-                    self.state.mass_estimate =
-                        Some(-self.weigh.0 / self.weigh.1 as f64 / STANDARD_GRAVITY);
+                    self.weigh_tick(&pose);
                 }
                 Vector6::zeros()
             }
         }
+    }
+
+    /// Adds this tick's base-frame vertical force to the mass estimate. The sensed force is the
+    /// reaction on the hand: a held mass m reads f_z = -m g in the base frame (z up).
+    fn weigh_tick(&mut self, pose: &tg_kinematics::nalgebra::Isometry3<f64>) {
+        let f_hand = self
+            .estimator
+            .last()
+            .hand_filtered
+            .fixed_rows::<3>(0)
+            .into_owned();
+        let f_base = pose.rotation * f_hand;
+        self.weigh.0 += f_base.z;
+        self.weigh.1 += 1;
+        self.state.mass_estimate = Some(-self.weigh.0 / self.weigh.1 as f64 / STANDARD_GRAVITY);
     }
 
     /// One tick of the laws; the velocity state obeys the hand speed caps too, so it does not

@@ -204,8 +204,9 @@ pub struct LiftParams {
     pub speed: f64,
     /// m.
     pub height: f64,
-    /// Weighing: once lifted, the controller waits this long for the lift's transient to
-    /// decay, then averages the base-frame vertical force into a mass estimate, s.
+    /// Weighing: the controller averages the base-frame vertical force into a mass estimate
+    /// over the second half of the lift (constant speed) and, once lifted, from this long after
+    /// the stop (the stop's transient), s.
     pub weigh_delay: f64,
 }
 
