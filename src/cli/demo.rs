@@ -39,7 +39,7 @@ pub struct DemoArgs {
     /// learned kind with the smallest held-out hand-force error.
     #[arg(long, value_enum)]
     pub calibration: Option<Kind>,
-    /// Object scene file (default: the soda can filled to 2 kg, whose table friction takes the
+    /// Object scene file (default: the paper's 0.35 kg can against a low stop rail, which takes the
     /// paper's 2.5 N push; see docs/DEMO.md).
     #[arg(long)]
     pub object: Option<PathBuf>,
