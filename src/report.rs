@@ -385,7 +385,6 @@ pub fn grasp_summary(
         .zip(o.window_true)
         .map(|((w, est), tru)| (w[0], w[1], est, tru));
     let split = |w: &[f64; 6]| ([w[0], w[1], w[2]], [w[3], w[4], w[5]]);
-    let e = &setup.params.estimator;
     GraspSummary {
         object: setup.object.name.clone(),
         scene_note: setup.object.description.clone(),
@@ -417,13 +416,6 @@ pub fn grasp_summary(
         closing_after_contact_s: o.closing_after_contact_s,
         mass_estimate_kg: o.mass_estimate_kg,
         mass_true_kg: o.mass_true_kg,
-        deadband: [
-            e.deadband_force[0],
-            e.deadband_force[1],
-            e.deadband_force[2],
-            e.deadband_torque[0],
-            e.deadband_torque[1],
-            e.deadband_torque[2],
-        ],
+        deadband: setup.params.estimator.deadband(),
     }
 }

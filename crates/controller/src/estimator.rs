@@ -125,14 +125,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             });
         }
         let e: &EstimatorParams = &params.estimator;
-        let deadband = Vector6::new(
-            e.deadband_force[0],
-            e.deadband_force[1],
-            e.deadband_force[2],
-            e.deadband_torque[0],
-            e.deadband_torque[1],
-            e.deadband_torque[2],
-        );
+        let deadband = Vector6::from(e.deadband());
         let dt = 1.0 / rate_hz;
         let low_pass_gain = if e.low_pass_hz > 0.0 {
             1.0 - (-2.0 * std::f64::consts::PI * e.low_pass_hz * dt).exp()

@@ -114,6 +114,15 @@ pub struct EstimatorParams {
     pub tare_time: f64,
 }
 
+impl EstimatorParams {
+    /// The threshold filter's deadband per hand-wrench component `[f_x, f_y, f_z, tau_x,
+    /// tau_y, tau_z]` (N, N m).
+    pub fn deadband(&self) -> [f64; 6] {
+        let (f, t) = (self.deadband_force, self.deadband_torque);
+        [f[0], f[1], f[2], t[0], t[1], t[2]]
+    }
+}
+
 /// Damping of the least-squares inverses (wrench estimate and twist mapping); see
 /// [`tg_kinematics::Damping`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
