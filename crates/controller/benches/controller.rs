@@ -115,8 +115,14 @@ impl BiasModel for MlpStandIn {
 
 fn params() -> ControllerParams {
     // Closing disabled so every iteration runs the laws in contact (no grasp, no timeout).
+    // No tare: a tare would average the constant contact wrench of the first ticks away and
+    // leave the approach path running until its timeout.
     let mut p = ControllerParams::default();
     p.closing.rule = ClosingRule::Disabled;
+    p.estimator.tare_time = 0.0;
+    // The residual model's untrained members disagree widely; the evidence threshold would then
+    // wait. Its sigma is still computed every tick; only the verdict is the fixed threshold's.
+    p.closing.contact_sigma = 0.0;
     p
 }
 
@@ -153,7 +159,8 @@ fn tick<B: BiasModel>(c: &mut Criterion, name: &str, mut bias: B) {
     assert_eq!(
         ctrl.state().status.name(),
         "in_contact",
-        "the benchmark ran the contact path"
+        "the benchmark ran the contact path: {}",
+        ctrl.state().status
     );
 }
 
