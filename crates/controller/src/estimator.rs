@@ -3,7 +3,7 @@
 
 use tg_calibration::BiasModel;
 use tg_kinematics::nalgebra::{Isometry3, Vector6};
-use tg_kinematics::{Conditioning, Damping, KinematicsError, Robot, Workspace};
+use tg_kinematics::{rotate6, Conditioning, Damping, KinematicsError, Robot, Workspace};
 
 use crate::error::{ControllerError, FaultReason};
 use crate::params::{ControllerParams, EstimatorParams};
@@ -260,17 +260,17 @@ impl<B: BiasModel> TactileEstimator<B> {
     fn excess_sigma(&self) -> Result<Vector6<f64>, FaultReason> {
         let typical = self.bias.residual_std();
         check_slice("residual_std", typical, self.robot.dof())?;
-        let to_hand = self.ws.tip_pose().rotation.inverse();
+        let excess = |i: usize| (self.tau_std[i].powi(2) - typical[i].powi(2)).max(0.0);
+        // Models whose sigma does not depend on the input (all but an ensemble) end here, so
+        // the 1 kHz tick pays nothing for them.
+        if (0..self.robot.dof()).all(|i| excess(i) == 0.0) {
+            return Ok(Vector6::zeros());
+        }
+        let to_hand = self.ws.tip_pose().rotation.to_rotation_matrix().transpose();
         let mut variance = Vector6::zeros();
         for (i, col) in self.ws.wrench_map().column_iter().enumerate() {
-            let excess = (self.tau_std[i].powi(2) - typical[i].powi(2)).max(0.0);
-            if excess == 0.0 {
-                continue;
-            }
-            let f = to_hand * col.fixed_rows::<3>(0).into_owned();
-            let m = to_hand * col.fixed_rows::<3>(3).into_owned();
-            let hand = Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z);
-            variance += hand.component_mul(&hand) * excess;
+            let hand = rotate6(to_hand.matrix(), &Vector6::from(col.fixed_rows::<6>(0)));
+            variance += hand.component_mul(&hand) * excess(i);
         }
         Ok(variance.map(f64::sqrt))
     }
