@@ -56,6 +56,17 @@ fn shortened_demo_writes_summary_figures_and_a_readable_recording() {
             raw[j]
         );
     }
+    // A grasp never mixes its files into the demo's folder: it is refused, naming the folder.
+    let mixed = Command::new(env!("CARGO_BIN_EXE_tactile-grasp"))
+        .args(["grasp", "--quiet", "--calibration", "none", "--object"])
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/data/objects/soda_can.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&mixed.stderr);
+    assert_eq!(mixed.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("`demo` run") && !stderr.contains("panicked"), "{stderr}");
     let grasp = &summary["grasp"];
     assert!(grasp["success"].is_boolean());
     assert!(grasp["contact_time_s"].is_number(), "no contact: {grasp}");

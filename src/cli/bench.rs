@@ -73,7 +73,7 @@ pub struct BenchArgs {
 pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
     let wall = std::time::Instant::now();
     let out = args.out.clone();
-    shared::ensure_dir(&out)?;
+    shared::claim_out_dir(&out, "bench")?;
     let set_path = args
         .objects
         .clone()

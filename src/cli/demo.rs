@@ -61,7 +61,7 @@ pub struct DemoArgs {
 
 pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
     let wall = Instant::now();
-    shared::ensure_dir(&args.out)?;
+    shared::claim_out_dir(&args.out, "demo")?;
     let object_path = args
         .object
         .clone()

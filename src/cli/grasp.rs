@@ -34,9 +34,11 @@ pub struct GraspArgs {
     /// Longest episode, s.
     #[arg(long, default_value_t = 60.0)]
     pub max_time: f64,
-    /// Output directory (run.mcap, grasp_profiles.svg, summary.json, report.md).
-    #[arg(long, default_value = "tactile-grasp-out")]
-    pub out: PathBuf,
+    /// Output directory (run.mcap, grasp_profiles.svg, summary.json, report.md). Default: a
+    /// folder per object and seed, `tactile-grasp-out/grasp-<object>-seed<seed>`, beside (never
+    /// among) a demo's outputs. A folder of another command's outputs is refused.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
@@ -48,7 +50,8 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
         (None, Some("none")) => AnyBiasModel::None(NoBias::new(vec![0.0; 6])),
         _ => anyhow::bail!("give --model FILE (from `tactile-grasp train`) or --calibration none"),
     };
-    shared::ensure_dir(&args.out)?;
+    let out = args.out.clone().unwrap_or_else(|| default_out(&args.object, args.seed));
+    shared::claim_out_dir(&out, "grasp")?;
     let setup = GraspSetup {
         object,
         seed: args.seed,
@@ -63,7 +66,7 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
     let run = pipeline::grasp_with_run_info(
         &setup,
         model,
-        Some(&args.out.join("run.mcap")),
+        Some(&out.join("run.mcap")),
         &[(
             "calibration_model".to_string(),
             args.model
@@ -72,7 +75,7 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
         )],
     )?;
     shared::grasp_profiles(
-        &args.out.join("grasp_profiles.svg"),
+        &out.join("grasp_profiles.svg"),
         &run,
         &params,
         &format!("Grasp of '{}'", setup.object.name),
@@ -97,8 +100,8 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
         ],
         wall_seconds: wall.elapsed().as_secs_f64(),
     };
-    report::write_summary(&args.out.join("summary.json"), &summary)?;
-    report::write_report(&args.out.join("report.md"), &summary)?;
+    report::write_summary(&out.join("summary.json"), &summary)?;
+    report::write_report(&out.join("report.md"), &summary)?;
     let g = &summary.grasp;
     println!(
         "{}: success {}, contact {}, grasp {}, controller '{}', real-time factor {:.1}; wrote {}",
@@ -108,7 +111,15 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
         g.grasp_time_s.map_or("—".into(), |t| format!("{t:.2} s")),
         g.final_status,
         summary.sim.real_time_factor,
-        args.out.display()
+        out.display()
     );
     Ok(())
+}
+
+/// `tactile-grasp-out/grasp-<object file stem>-seed<seed>`.
+fn default_out(object: &std::path::Path, seed: u64) -> PathBuf {
+    let stem = object
+        .file_stem()
+        .map_or_else(|| "object".into(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("tactile-grasp-out").join(format!("grasp-{stem}-seed{seed}"))
 }

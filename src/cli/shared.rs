@@ -90,6 +90,50 @@ pub fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create the output directory {}", dir.display()))
 }
 
+/// The file that marks a folder as one command's outputs, so that another command never mixes
+/// its files into it.
+pub const RUN_MARKER: &str = ".tactile-grasp-run";
+
+/// Creates (or reuses) `dir` as the output folder of `command`.
+///
+/// A folder is reused only if it is empty or if the same command wrote it (its [`RUN_MARKER`]
+/// names `command`): re-running a command refreshes its own outputs, but a `grasp` never lands
+/// among a `demo`'s files, nor in a folder that tactile-grasp did not make.
+pub fn claim_out_dir(dir: &Path, command: &str) -> anyhow::Result<()> {
+    let marker = dir.join(RUN_MARKER);
+    if dir.exists() {
+        anyhow::ensure!(
+            dir.is_dir(),
+            "the output path {} exists and is not a directory",
+            dir.display()
+        );
+        match std::fs::read_to_string(&marker) {
+            Ok(text) => {
+                let owner = text.trim();
+                anyhow::ensure!(
+                    owner == command,
+                    "{} holds the outputs of a `{owner}` run: `{command}` would mix its files into \
+                     them; give another --out",
+                    dir.display()
+                );
+            }
+            Err(_) => {
+                let mut entries = std::fs::read_dir(dir)
+                    .with_context(|| format!("cannot list the output directory {}", dir.display()))?;
+                anyhow::ensure!(
+                    entries.next().is_none(),
+                    "the output directory {} is not empty and was not written by tactile-grasp; \
+                     give an empty or new --out",
+                    dir.display()
+                );
+            }
+        }
+    }
+    ensure_dir(dir)?;
+    std::fs::write(&marker, format!("{command}\n"))
+        .with_context(|| format!("cannot write {}", marker.display()))
+}
+
 /// Trains `kinds` with one progress bar per kind, the kinds in parallel (one thread each:
 /// every trainer is single-threaded, and the machine this targets has two cores).
 pub fn train_with_progress(
