@@ -20,12 +20,15 @@ use tg_sim::SimError;
 
 pyo3::import_exception!(tactile_grasp.exceptions, TactileGraspError);
 pyo3::import_exception!(tactile_grasp.exceptions, InputError);
+pyo3::import_exception!(tactile_grasp.exceptions, InputTypeError);
+pyo3::import_exception!(tactile_grasp.exceptions, InputOverflowError);
 pyo3::import_exception!(tactile_grasp.exceptions, ModelError);
 pyo3::import_exception!(tactile_grasp.exceptions, FileFormatError);
 pyo3::import_exception!(tactile_grasp.exceptions, FileError);
 pyo3::import_exception!(tactile_grasp.exceptions, MissingFileError);
 pyo3::import_exception!(tactile_grasp.exceptions, SimulationError);
 pyo3::import_exception!(tactile_grasp.exceptions, PanicError);
+pyo3::import_exception!(tactile_grasp.exceptions, ConcurrentUseError);
 
 /// Runs a binding body and turns a Rust panic into `PanicError`, so that pyo3's
 /// `PanicException` (a `BaseException`, which `except Exception` misses) never reaches Python.
@@ -47,6 +50,47 @@ fn panic_message(payload: &(dyn Any + Send)) -> &str {
         s
     } else {
         "(no message)"
+    }
+}
+
+/// A constructor argument converted by pyo3 with pyo3's errors mapped into the package's tree:
+/// `TypeError` -> `InputTypeError`, `OverflowError` -> `InputOverflowError`, other `ValueError`s
+/// -> `InputError`. The methods and functions get the same mapping from the Python package's
+/// one wrapper (`tactile_grasp/_boundary.py`), which a native type's `__new__` cannot have.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Checked<T>(pub T);
+
+impl<'a, 'py, T: FromPyObject<'a, 'py>> FromPyObject<'a, 'py> for Checked<T> {
+    type Error = PyErr;
+
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let py = obj.py();
+        T::extract(obj)
+            .map(Checked)
+            .map_err(|e| into_tree(py, e.into()))
+    }
+}
+
+/// pyo3's conversion errors as the package's exceptions (see [`Checked`]).
+pub(crate) fn into_tree(py: Python<'_>, e: PyErr) -> PyErr {
+    use pyo3::exceptions::{PyOverflowError, PyRuntimeError, PyTypeError, PyValueError};
+    if e.is_instance_of::<TactileGraspError>(py) {
+        e
+    } else if e.is_instance_of::<PyOverflowError>(py) {
+        InputOverflowError::new_err(e.value(py).to_string())
+    } else if e.is_instance_of::<PyTypeError>(py) {
+        InputTypeError::new_err(e.value(py).to_string())
+    } else if e.is_instance_of::<PyValueError>(py) {
+        InputError::new_err(e.value(py).to_string())
+    } else if e.is_instance_of::<PyRuntimeError>(py) && e.value(py).to_string().contains("borrowed")
+    {
+        // pyo3's PyBorrowError: the object is in a call (GIL released) on another thread.
+        ConcurrentUseError::new_err(format!(
+            "{}: the object is busy in a call from another thread",
+            e.value(py)
+        ))
+    } else {
+        e
     }
 }
 
@@ -164,6 +208,10 @@ pub(crate) fn recorder_error(e: RecorderError) -> PyErr {
         RecorderError::Write { path, .. } | RecorderError::LoggerStopped { path } => {
             FileError::new_err((0, message, path.display().to_string()))
         }
+        RecorderError::NotAFile { path, .. } => {
+            FileError::new_err((0, message, path.display().to_string()))
+        }
+        RecorderError::LimitExceeded { .. } => FileFormatError::new_err(message),
         RecorderError::NotMcap { .. }
         | RecorderError::Decode { .. }
         | RecorderError::BadTopic { .. } => FileFormatError::new_err(message),

@@ -17,7 +17,12 @@ is imported (importing this package does not import gymnasium).
 
 from __future__ import annotations
 
-from tactile_grasp._native import (
+from tactile_grasp import _boundary, _native
+
+# Before anything is re-exported: every native call raises only the package's exceptions.
+_boundary.install(_native)
+
+from tactile_grasp._native import (  # noqa: E402
     Arm,
     BiasModel,
     ControllerParams,
@@ -28,10 +33,13 @@ from tactile_grasp._native import (
     read_recording,
     recording_info,
 )
-from tactile_grasp.exceptions import (
+from tactile_grasp.exceptions import (  # noqa: E402
+    ConcurrentUseError,
     FileError,
     FileFormatError,
     InputError,
+    InputOverflowError,
+    InputTypeError,
     MissingFileError,
     ModelError,
     PanicError,
@@ -42,10 +50,13 @@ from tactile_grasp.exceptions import (
 __all__ = [
     "Arm",
     "BiasModel",
+    "ConcurrentUseError",
     "ControllerParams",
     "FileError",
     "FileFormatError",
     "InputError",
+    "InputOverflowError",
+    "InputTypeError",
     "MissingFileError",
     "ModelError",
     "PanicError",

@@ -24,11 +24,14 @@ from __future__ import annotations
 __all__ = [
     "TactileGraspError",
     "InputError",
+    "InputTypeError",
+    "InputOverflowError",
     "ModelError",
     "FileFormatError",
     "FileError",
     "MissingFileError",
     "SimulationError",
+    "ConcurrentUseError",
     "PanicError",
 ]
 
@@ -41,6 +44,16 @@ class InputError(TactileGraspError, ValueError):
     """An argument is invalid: wrong dtype, length or shape, a non-contiguous array, a
     non-finite value, an unknown name (link, frame, parameter set, object), or a value out of
     its documented range. The message names the argument."""
+
+
+class InputTypeError(InputError, TypeError):
+    """An argument of the wrong type, e.g. ``frame=None`` where a string is expected, or a
+    float where an integer is. Also a ``TypeError``, as Python's own would be."""
+
+
+class InputOverflowError(InputError, OverflowError):
+    """An integer argument outside the range of its type, e.g. ``epochs=-1`` or
+    ``seed=2**64``. Also an ``OverflowError``, as Python's own would be."""
 
 
 class ModelError(TactileGraspError):
@@ -65,6 +78,12 @@ class MissingFileError(FileError, FileNotFoundError):
 class SimulationError(TactileGraspError):
     """The simulation could not carry out a request (for example a physics state that went
     non-finite, or an episode asked of a finished simulation)."""
+
+
+class ConcurrentUseError(TactileGraspError, RuntimeError):
+    """An object was used from two threads at once while one call on it was running with the
+    GIL released (for example two ``BiasModel.predict`` batches on one model). The call that
+    raised did nothing; give each thread its own object, or serialise the calls."""
 
 
 class PanicError(TactileGraspError):

@@ -1,0 +1,121 @@
+"""Puts every call into the native module under the package's exception tree, once, at import.
+
+pyo3 converts the arguments of a binding before the binding's own code (and its checks) runs,
+and raises Python's built-in errors when that fails: a ``TypeError`` for ``frame=None``, an
+``OverflowError`` for ``epochs=-1``, a ``RuntimeError("Already borrowed")`` when a second thread
+calls into an object whose first call released the GIL. :func:`install` replaces every method,
+static method, class method and function of the native module by a thin wrapper that re-raises
+those as :class:`InputTypeError`, :class:`InputOverflowError`, :class:`InputError` and
+:class:`ConcurrentUseError` (all :class:`TactileGraspError`, and still the built-in they were).
+
+The wrappers touch nothing on the way in; the happy path costs one Python call frame (about
+0.1 us, measured in docs/perf/python.md). Only errors raised by the native code itself are
+converted: an exception from a user's callback (``BiasModel.train(progress=...)``) has a Python
+frame under the wrapper's and propagates unchanged.
+
+Constructors (``Sim(...)``) cannot be wrapped this way (a Python ``__new__`` on a native type
+would call itself); the bindings convert their arguments with the same mapping in Rust
+(``crates/py/src/errors.rs``, ``Checked``).
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+import types
+from collections.abc import Callable
+from typing import Any
+
+from tactile_grasp.exceptions import (
+    ConcurrentUseError,
+    InputError,
+    InputOverflowError,
+    InputTypeError,
+    TactileGraspError,
+)
+
+_NOTE = re.compile(r"while processing '([^']*)'")
+_CONVERTED = (TypeError, OverflowError, ValueError, RuntimeError)
+
+
+def translate(e: BaseException) -> BaseException | None:
+    """The package's exception for a built-in one raised by the native module (None: keep it).
+
+    The message names the argument when pyo3 said which one (in a ``__notes__`` entry)."""
+    if isinstance(e, TactileGraspError) or not isinstance(e, _CONVERTED):
+        return None
+    message = str(e)
+    for note in getattr(e, "__notes__", ()):
+        m = _NOTE.search(note)
+        if m and m.group(1) not in message:
+            message = f"argument '{m.group(1)}': {message}"
+    cls: type[BaseException]
+    if isinstance(e, OverflowError):
+        cls = InputOverflowError
+    elif isinstance(e, TypeError):
+        cls = InputTypeError
+    elif isinstance(e, ValueError):  # e.g. a str with a NUL byte or a lone surrogate for a path
+        cls = InputError
+    elif "borrowed" in message:  # pyo3's PyBorrowError / PyBorrowMutError
+        cls = ConcurrentUseError
+        message = (
+            f"{message}: this object is busy in a call from another thread "
+            "(give each thread its own object, or serialise the calls)"
+        )
+    else:
+        return None
+    return cls(message)
+
+
+def _wrap(f: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(f)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return f(*args, **kwargs)
+        except _CONVERTED as e:
+            # Raised by native code only if no Python frame lies under this one.
+            if e.__traceback__ is not None and e.__traceback__.tb_next is not None:
+                raise
+            new = translate(e)
+            if new is None:
+                raise
+            raise new from None
+
+    return call
+
+
+def install(module: types.ModuleType) -> None:
+    """Wraps the functions and the classes' methods of ``module`` (the native module) in place.
+    Idempotent."""
+    if getattr(module, "_boundary_installed", False):
+        return
+    for name in dir(module):
+        obj = getattr(module, name)
+        if isinstance(obj, types.BuiltinFunctionType):
+            setattr(module, name, _wrap(obj))
+        elif isinstance(obj, type) and obj.__module__ in ("tactile_grasp", module.__name__):
+            _install_class(obj)
+    module._boundary_installed = True  # type: ignore[attr-defined]
+
+
+def _install_class(cls: type) -> None:
+    for name, attr in list(vars(cls).items()):
+        if isinstance(attr, staticmethod):
+            setattr(cls, name, staticmethod(_wrap(attr.__func__)))
+        elif isinstance(attr, types.ClassMethodDescriptorType):
+            body = _unbind(_wrap(getattr(cls, name)))
+            body.__wrapped__ = attr  # type: ignore[attr-defined]  # the signature with `cls`
+            setattr(cls, name, classmethod(body))
+        elif isinstance(attr, types.MethodDescriptorType):
+            setattr(cls, name, _wrap(attr))
+        # getset descriptors take no arguments; slot wrappers (__repr__, __eq__) accept any.
+
+
+def _unbind(f: Callable[..., Any]) -> Callable[..., Any]:
+    """A class method body from a function bound to the class (the native types are final)."""
+
+    @functools.wraps(f)
+    def call(_cls: type, *args: Any, **kwargs: Any) -> Any:
+        return f(*args, **kwargs)
+
+    return call
