@@ -868,36 +868,53 @@ pub fn bench(
             if stop_requested() {
                 return Err(PipelineError::Invalid("interrupted".into()));
             }
-            let cell = &cells[c];
             let (object, seed) = episodes[e];
-            let mut params = base_params.clone();
-            params.laws.z_rotation = cell.z_law;
-            params.closing.rule = cell.rule;
-            let mut object = object.clone();
-            cell.condition.apply(&mut object, &mut params);
-            let setup = GraspSetup {
-                object,
-                seed,
-                sim: SimConfig {
-                    control_rate_hz: cell.rate_hz,
-                    ..base_sim.clone()
-                },
-                params,
-                max_time,
-            };
-            let run = grasp(&setup, cell.calibration.clone(), None)?;
+            let played = bench_episode(&cells[c], c, object, seed, base_sim, base_params, max_time);
             on_done();
-            Ok(BenchEpisode {
-                cell: c,
-                object: setup.object.name.clone(),
-                category: format!("{:?}", setup.object.category).to_lowercase(),
-                seed,
-                final_status: run.final_status,
-                outcome: run.outcome,
-            })
+            played
         })
         .collect();
     results.into_iter().collect()
+}
+
+/// One episode of [`bench`]: `cell` (its index `c` is recorded) on `object` with `seed`. The
+/// Python package's sweeps call this per episode, so their results equal the command line's.
+///
+/// # Errors
+/// A simulation or controller error.
+pub fn bench_episode(
+    cell: &BenchCell,
+    c: usize,
+    object: &ObjectSpec,
+    seed: u64,
+    base_sim: &SimConfig,
+    base_params: &ControllerParams,
+    max_time: f64,
+) -> Result<BenchEpisode, PipelineError> {
+    let mut params = base_params.clone();
+    params.laws.z_rotation = cell.z_law;
+    params.closing.rule = cell.rule;
+    let mut object = object.clone();
+    cell.condition.apply(&mut object, &mut params);
+    let setup = GraspSetup {
+        object,
+        seed,
+        sim: SimConfig {
+            control_rate_hz: cell.rate_hz,
+            ..base_sim.clone()
+        },
+        params,
+        max_time,
+    };
+    let run = grasp(&setup, cell.calibration.clone(), None)?;
+    Ok(BenchEpisode {
+        cell: c,
+        object: setup.object.name.clone(),
+        category: format!("{:?}", setup.object.category).to_lowercase(),
+        seed,
+        final_status: run.final_status,
+        outcome: run.outcome,
+    })
 }
 
 /// Aggregates benchmark episodes per (cell, object), in cell order and then object order.

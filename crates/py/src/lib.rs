@@ -11,6 +11,7 @@
 
 mod arm;
 mod arrays;
+mod bench;
 mod bias;
 mod controller;
 mod errors;
@@ -35,6 +36,8 @@ fn _debug_panic(message: &str) -> PyResult<()> {
 #[pymodule]
 #[pyo3(name = "_native")]
 pub mod native {
+    #[pymodule_export]
+    use super::bench::{_bench_episode, _bench_set};
     #[pymodule_export]
     use super::sim::{read_recording, recording_info};
     #[pymodule_export]
