@@ -3,7 +3,6 @@ simulations, free-motion collection, grasp episodes (GIL released) and recording
 
 from __future__ import annotations
 
-import pickle
 import threading
 from pathlib import Path
 
@@ -201,8 +200,3 @@ def test_run_grasp_argument_checks(bias: tg.BiasModel) -> None:
         tg.Sim(None).run_grasp(tg.TactileController(bias))
     with pytest.raises(tg.InputError, match="the controller runs at 1000 Hz, the simulation at 100 Hz"):
         tg.Sim("soda_can", control_rate_hz=100).run_grasp(tg.TactileController(bias))
-
-
-def test_sim_is_not_picklable() -> None:
-    with pytest.raises(TypeError):
-        pickle.dumps(tg.Sim("soda_can", control_rate_hz=100))

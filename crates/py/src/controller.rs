@@ -12,7 +12,7 @@ use tg_kinematics::nalgebra::Vector6;
 use crate::arm::Arm;
 use crate::arrays::{finite_scalar, read_into, vec_out, JointBuf};
 use crate::bias::BiasModel;
-use crate::errors::{controller_error, guard, input_error};
+use crate::errors::{controller_error, guard, input_error, Checked};
 
 /// The controller's parameter set: the paper's Table I gains, the estimator filter, damping,
 /// finger closing, lift and safety limits (SI units; docs/CONTROLLER.md explains each).
@@ -202,9 +202,9 @@ impl ControllerParams {
 #[pymethods]
 impl ControllerParams {
     #[new]
-    #[pyo3(signature = (name = "default"))]
-    fn py_new(name: &str) -> PyResult<Self> {
-        Self::named(name)
+    #[pyo3(signature = (name = Checked("default".to_owned())), text_signature = "(name='default')")]
+    fn py_new(name: Checked<String>) -> PyResult<Self> {
+        Self::named(&name.0)
     }
 
     /// A bundled parameter set by name (see `bundled_names()`).
@@ -353,6 +353,9 @@ pub struct TactileController {
     cmd: Command,
     next_t: f64,
     arm: Arm,
+    /// Every sample stepped since the last reset, `[t, finger_closure, q, qd, tau_s]` rows:
+    /// pickling replays them (the controller is deterministic).
+    log: Vec<f64>,
 }
 
 impl TactileController {
@@ -375,7 +378,30 @@ impl TactileController {
             ctrl,
             next_t: 0.0,
             arm,
+            log: Vec::new(),
         })
+    }
+
+    /// Values per logged sample.
+    fn stride(&self) -> usize {
+        3 * self.cmd.joint_velocity.len() + 2
+    }
+
+    /// One tick on checked inputs, logged for pickling.
+    fn tick(&mut self, t: f64, q: &[f64], qd: &[f64], tau_s: &[f64], finger_closure: f64) {
+        let sample = SensorSample {
+            t,
+            q,
+            qd,
+            tau_s,
+            finger_closure,
+        };
+        self.ctrl.step(&sample, &mut self.cmd);
+        self.next_t = t + 1.0 / self.ctrl.rate_hz();
+        self.log.extend([t, finger_closure]);
+        self.log.extend_from_slice(q);
+        self.log.extend_from_slice(qd);
+        self.log.extend_from_slice(tau_s);
     }
 
     fn state(&self) -> &ControllerState {
@@ -401,13 +427,17 @@ fn v6<'py>(py: Python<'py>, v: &Vector6<f64>) -> Bound<'py, PyArray1<f64>> {
 #[pymethods]
 impl TactileController {
     #[new]
-    #[pyo3(signature = (bias, params = None, *, arm = None, rate_hz = 1000.0))]
+    #[pyo3(
+        signature = (bias, params = None, *, arm = None, rate_hz = Checked(1000.0)),
+        text_signature = "(bias, params=None, *, arm=None, rate_hz=1000.0)"
+    )]
     fn py_new(
-        bias: PyRef<'_, BiasModel>,
+        bias: Checked<PyRef<'_, BiasModel>>,
         params: Option<&Bound<'_, PyAny>>,
-        arm: Option<PyRef<'_, Arm>>,
-        rate_hz: f64,
+        arm: Option<Checked<PyRef<'_, Arm>>>,
+        rate_hz: Checked<f64>,
     ) -> PyResult<Self> {
+        let (Checked(bias), arm, Checked(rate_hz)) = (bias, arm.map(|a| a.0), rate_hz);
         guard(|| {
             let params = match params {
                 Some(p) => ControllerParams::from_arg(p)?,
@@ -445,15 +475,7 @@ impl TactileController {
                 Some(t) => finite_scalar("t", t)?,
                 None => self.next_t,
             };
-            let sample = SensorSample {
-                t,
-                q: &qv,
-                qd: &qdv,
-                tau_s: &tv,
-                finger_closure,
-            };
-            self.ctrl.step(&sample, &mut self.cmd);
-            self.next_t = t + 1.0 / self.ctrl.rate_hz();
+            self.tick(t, &qv, &qdv, &tv, finger_closure);
             Ok((vec_out(py, &self.cmd.joint_velocity), self.cmd.finger))
         })
     }
@@ -463,6 +485,50 @@ impl TactileController {
     fn reset(&mut self) {
         self.ctrl.reset();
         self.next_t = 0.0;
+        self.log.clear();
+    }
+
+    /// Pickle support: the bias model, the parameters, the arm, the rate and the samples since
+    /// the last reset, which unpickling replays: the copy continues bit-identically. Costs
+    /// (3 dof + 2) x 8 bytes and one tick per step since the reset.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let me = slf.borrow();
+        let bytes: Vec<u8> = me.log.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let args = (
+            BiasModel::new(me.ctrl.estimator().bias().clone()),
+            ControllerParams {
+                params: me.ctrl.params().clone(),
+            },
+            me.arm.clone(),
+            me.ctrl.rate_hz(),
+            pyo3::types::PyBytes::new(py, &bytes),
+        )
+            .into_pyobject(py)?;
+        let ctor = slf.get_type().getattr("_from_state")?;
+        PyTuple::new(py, [ctor, args.into_any()])
+    }
+
+    /// The inverse of `__reduce__` (not for direct use).
+    #[staticmethod]
+    fn _from_state(
+        bias: PyRef<'_, BiasModel>,
+        params: PyRef<'_, ControllerParams>,
+        arm: PyRef<'_, Arm>,
+        rate_hz: f64,
+        samples: &[u8],
+    ) -> PyResult<Self> {
+        guard(|| {
+            let mut ctrl = Self::build(&bias, params.params.clone(), Some(&*arm), rate_hz)?;
+            let n = ctrl.cmd.joint_velocity.len();
+            let log = crate::sim::f64_rows("samples", samples, ctrl.stride())?;
+            for row in log.chunks_exact(ctrl.stride()) {
+                let (q, rest) = row[2..].split_at(n);
+                let (qd, tau_s) = rest.split_at(n);
+                ctrl.tick(row[0], q, qd, tau_s, row[1]);
+            }
+            Ok(ctrl)
+        })
     }
 
     /// Time of the last accepted sample, s.

@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 use tactile_grasp::pipeline::{grasp, GraspRun, GraspSetup};
 use tg_kinematics::nalgebra::{Isometry3, Vector6};
@@ -18,13 +18,13 @@ use tg_sim::{
 use crate::arm::ArmSource;
 use crate::arrays::{finite_scalar, matrix_out, read_into, read_matrix, read_vec, vec_out};
 use crate::controller::TactileController;
-use crate::errors::{guard, input_error, pipeline_error, recorder_error, sim_error};
+use crate::errors::{guard, input_error, pipeline_error, recorder_error, sim_error, Checked};
 
 include!(concat!(env!("OUT_DIR"), "/objects.rs"));
 
 /// The bundled object scenes that parse (the directory also holds set files such as
 /// `bench.toml`), by file stem.
-fn bundled_objects() -> &'static [(&'static str, ObjectSpec)] {
+pub(crate) fn bundled_objects() -> &'static [(&'static str, ObjectSpec)] {
     static OBJECTS: OnceLock<Vec<(&'static str, ObjectSpec)>> = OnceLock::new();
     OBJECTS.get_or_init(|| {
         BUNDLED_OBJECT_FILES
@@ -38,11 +38,63 @@ fn bundled_objects() -> &'static [(&'static str, ObjectSpec)] {
     })
 }
 
+/// Where a scene came from: what pickling rebuilds it from (a file need not exist any more).
+#[derive(Clone, Debug)]
+pub(crate) enum SceneSource {
+    /// A bundled scene, by name.
+    Bundled(String),
+    /// An object TOML file's text and the name it was read under (for errors).
+    Toml { text: String, source: String },
+}
+
+impl SceneSource {
+    pub(crate) fn parse(&self) -> PyResult<ObjectSpec> {
+        match self {
+            SceneSource::Bundled(name) => bundled_objects()
+                .iter()
+                .find(|(stem, _)| *stem == name)
+                .map(|(_, spec)| spec.clone())
+                .ok_or_else(|| input_error(format!("unknown bundled object '{name}'"))),
+            SceneSource::Toml { text, source } => {
+                ObjectSpec::from_toml_str(text, source).map_err(sim_error)
+            }
+        }
+    }
+
+    /// The pickled form: `(name, None, None)` or `(None, text, source)`.
+    pub(crate) fn state(&self) -> (Option<&str>, Option<&str>, Option<&str>) {
+        match self {
+            SceneSource::Bundled(name) => (Some(name), None, None),
+            SceneSource::Toml { text, source } => (None, Some(text), Some(source)),
+        }
+    }
+
+    pub(crate) fn from_state(
+        name: Option<String>,
+        text: Option<String>,
+        source: Option<String>,
+    ) -> PyResult<Option<Self>> {
+        Ok(match (name, text) {
+            (Some(name), None) => Some(SceneSource::Bundled(name)),
+            (None, Some(text)) => Some(SceneSource::Toml {
+                text,
+                source: source.unwrap_or_else(|| "<pickle>".into()),
+            }),
+            (None, None) => None,
+            (Some(_), Some(_)) => {
+                return Err(input_error(
+                    "a pickled scene has a bundled name or a TOML text, not both",
+                ))
+            }
+        })
+    }
+}
+
 /// Resolves the `object` argument: a bundled scene's name, or a path to an object TOML file.
-fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<ObjectSpec> {
+fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<(ObjectSpec, SceneSource)> {
     if let Ok(name) = obj.extract::<String>() {
-        if let Some((_, spec)) = bundled_objects().iter().find(|(stem, _)| *stem == name) {
-            return Ok(spec.clone());
+        if let Some((stem, spec)) = bundled_objects().iter().find(|(stem, _)| *stem == name) {
+            return Ok((spec.clone(), SceneSource::Bundled((*stem).to_owned())));
         }
         if !(name.ends_with(".toml") || name.contains(std::path::MAIN_SEPARATOR)) {
             let names: Vec<&str> = bundled_objects().iter().map(|(s, _)| *s).collect();
@@ -53,9 +105,76 @@ fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<ObjectSpec> {
         }
     }
     let path: PathBuf = obj.extract().map_err(|_| {
-        input_error("argument 'object' must be a bundled object's name, a file path or None")
+        crate::errors::InputTypeError::new_err(
+            "argument 'object' must be a bundled object's name, a file path or None",
+        )
     })?;
-    ObjectSpec::from_file(&path).map_err(sim_error)
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| sim_error(tg_sim::SimError::Io { path, source: e }))?;
+    let spec = ObjectSpec::from_toml_str(&text, &source).map_err(sim_error)?;
+    Ok((spec, SceneSource::Toml { text, source }))
+}
+
+/// The optional `object` argument of `Sim` and `SimBatch`.
+fn resolve_scene(object: Option<&Bound<'_, PyAny>>) -> PyResult<Option<(ObjectSpec, SceneSource)>> {
+    object
+        .filter(|o| !o.is_none())
+        .map(resolve_object)
+        .transpose()
+}
+
+/// One joint-velocity command and the finger target, as logged for replay.
+type LoggedCommand = [f64; 7];
+
+fn log_entry(cmd: &JointCommand) -> LoggedCommand {
+    let mut e = [0.0; 7];
+    e[..6].copy_from_slice(&cmd.joint_velocity);
+    e[6] = cmd.finger;
+    e
+}
+
+fn log_command(e: &LoggedCommand) -> JointCommand {
+    let mut cmd = JointCommand {
+        finger: e[6],
+        ..JointCommand::default()
+    };
+    cmd.joint_velocity.copy_from_slice(&e[..6]);
+    cmd
+}
+
+/// Little-endian float64 bytes (the pickled command log).
+fn f64_bytes<'py>(py: Python<'py>, values: impl Iterator<Item = f64>) -> Bound<'py, PyBytes> {
+    let bytes: Vec<u8> = values.flat_map(f64::to_le_bytes).collect();
+    PyBytes::new(py, &bytes)
+}
+
+/// The inverse of [`f64_bytes`], in rows of `stride` values.
+pub(crate) fn f64_rows(argument: &str, bytes: &[u8], stride: usize) -> PyResult<Vec<f64>> {
+    if bytes.len() % (8 * stride) != 0 {
+        return Err(input_error(format!(
+            "argument '{argument}' has {} bytes, not a whole number of {stride}-value rows",
+            bytes.len()
+        )));
+    }
+    Ok(bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect())
+}
+
+fn replay(sim: &mut tg_sim::Sim, log: &[LoggedCommand]) -> Result<(), tg_sim::SimError> {
+    for e in log {
+        sim.step(&log_command(e))?;
+    }
+    Ok(())
+}
+
+fn commands_from_bytes(argument: &str, bytes: &[u8]) -> PyResult<Vec<LoggedCommand>> {
+    let v = f64_rows(argument, bytes, 7)?;
+    Ok(v.chunks_exact(7)
+        .map(|c| c.try_into().expect("7 values"))
+        .collect())
 }
 
 fn config_for(control_rate_hz: u32) -> PyResult<SimConfig> {
@@ -205,7 +324,13 @@ fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDic
 pub struct Sim {
     sim: tg_sim::Sim,
     object: Option<ObjectSpec>,
+    /// What pickling rebuilds the scene from.
+    scene: Option<SceneSource>,
     config: SimConfig,
+    /// The free-space start pose.
+    start: [f64; 6],
+    /// Every command since the last reset: pickling replays them (the run is deterministic).
+    log: Vec<LoggedCommand>,
 }
 
 impl std::fmt::Debug for Sim {
@@ -215,16 +340,29 @@ impl std::fmt::Debug for Sim {
 }
 
 impl Sim {
-    fn build(object: Option<ObjectSpec>, start: [f64; 6], config: SimConfig) -> PyResult<Self> {
-        let scene = match &object {
+    /// A new simulation; `seed` 0 is the state right after construction, any other seed a reset.
+    fn build(
+        scene: Option<(ObjectSpec, SceneSource)>,
+        start: [f64; 6],
+        config: SimConfig,
+        seed: u64,
+    ) -> PyResult<Self> {
+        let (object, scene) = scene.unzip();
+        let world = match &object {
             Some(spec) => Scene::Object(Box::new(spec.clone())),
             None => Scene::FreeSpace { start },
         };
-        let sim = tg_sim::Sim::new(config.clone(), scene).map_err(sim_error)?;
+        let mut sim = tg_sim::Sim::new(config.clone(), world).map_err(sim_error)?;
+        if seed != 0 {
+            sim.reset(seed).map_err(sim_error)?;
+        }
         Ok(Sim {
             sim,
             object,
+            scene,
             config,
+            start,
+            log: Vec::new(),
         })
     }
 
@@ -252,18 +390,19 @@ fn command(joint_velocity: &Bound<'_, PyAny>, finger: f64) -> PyResult<JointComm
 #[pymethods]
 impl Sim {
     #[new]
-    #[pyo3(signature = (object = None, seed = 0, control_rate_hz = 1000, *, start = None))]
+    #[pyo3(
+        signature = (object = None, seed = Checked(0), control_rate_hz = Checked(1000), *, start = None),
+        text_signature = "(object=None, seed=0, control_rate_hz=1000, *, start=None)"
+    )]
     fn py_new(
         object: Option<&Bound<'_, PyAny>>,
-        seed: u64,
-        control_rate_hz: u32,
+        seed: Checked<u64>,
+        control_rate_hz: Checked<u32>,
         start: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let (Checked(seed), Checked(control_rate_hz)) = (seed, control_rate_hz);
         guard(|| {
-            let object = object
-                .filter(|o| !o.is_none())
-                .map(resolve_object)
-                .transpose()?;
+            let object = resolve_scene(object)?;
             let mut q0 = GRASP_WORKSPACE_CENTER;
             if let Some(s) = start {
                 if object.is_some() {
@@ -273,10 +412,59 @@ impl Sim {
                 }
                 read_into("start", s, &mut q0)?;
             }
-            let mut sim = Sim::build(object, q0, config_for(control_rate_hz)?)?;
-            if seed != 0 {
-                sim.sim.reset(seed).map_err(sim_error)?;
-            }
+            Sim::build(object, q0, config_for(control_rate_hz)?, seed)
+        })
+    }
+
+    /// Pickle support: the scene, the seed and the commands since the last reset, which
+    /// unpickling replays (the simulation is deterministic, so the copy continues
+    /// bit-identically). Costs 56 bytes and one simulation step per step since the reset.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let me = slf.borrow();
+        let (name, text, source) = me
+            .scene
+            .as_ref()
+            .map(SceneSource::state)
+            .unwrap_or_default();
+        let args = (
+            name,
+            text,
+            source,
+            me.start.to_vec(),
+            me.sim.seed(),
+            me.config.control_rate_hz,
+            f64_bytes(py, me.log.iter().flatten().copied()),
+        )
+            .into_pyobject(py)?;
+        let ctor = slf.get_type().getattr("_from_state")?;
+        PyTuple::new(py, [ctor, args.into_any()])
+    }
+
+    /// The inverse of `__reduce__` (not for direct use).
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
+    fn _from_state(
+        py: Python<'_>,
+        object_name: Option<String>,
+        object_toml: Option<String>,
+        object_source: Option<String>,
+        start: [f64; 6],
+        seed: u64,
+        control_rate_hz: u32,
+        commands: &[u8],
+    ) -> PyResult<Self> {
+        guard(|| {
+            let scene = SceneSource::from_state(object_name, object_toml, object_source)?;
+            let scene = match scene {
+                Some(s) => Some((s.parse()?, s)),
+                None => None,
+            };
+            let log = commands_from_bytes("commands", commands)?;
+            let mut sim = Sim::build(scene, start, config_for(control_rate_hz)?, seed)?;
+            py.detach(|| replay(&mut sim.sim, &log))
+                .map_err(sim_error)?;
+            sim.log = log;
             Ok(sim)
         })
     }
@@ -294,6 +482,7 @@ impl Sim {
         guard(|| {
             let seed = seed.unwrap_or(self.sim.seed());
             let obs = *self.sim.reset(seed).map_err(sim_error)?;
+            self.log.clear();
             observation_dict(py, &obs)
         })
     }
@@ -311,6 +500,7 @@ impl Sim {
         guard(|| {
             let cmd = command(joint_velocity, finger)?;
             let obs = *self.sim.step(&cmd).map_err(sim_error)?;
+            self.log.push(log_entry(&cmd));
             observation_dict(py, &obs)
         })
     }
@@ -480,9 +670,54 @@ impl Sim {
 #[pyclass(module = "tactile_grasp")]
 pub struct SimBatch {
     sims: Vec<tg_sim::Sim>,
+    /// Per environment, the commands since its last reset (pickling replays them).
+    logs: Vec<Vec<LoggedCommand>>,
     object: Option<ObjectSpec>,
+    scene: Option<SceneSource>,
     config: SimConfig,
     first_seed: u64,
+}
+
+/// The most environments one `SimBatch` holds (each is a full simulation, about 1 MB).
+pub const MAX_ENVS: usize = 4096;
+
+impl SimBatch {
+    /// `seeds.len()` environments of one scene, environment i reset with `seeds[i]`.
+    fn build(
+        py: Python<'_>,
+        scene: Option<(ObjectSpec, SceneSource)>,
+        config: SimConfig,
+        seeds: &[u64],
+        first_seed: u64,
+    ) -> PyResult<Self> {
+        let (object, scene) = scene.unzip();
+        let world = match &object {
+            Some(spec) => Scene::Object(Box::new(spec.clone())),
+            None => Scene::FreeSpace {
+                start: GRASP_WORKSPACE_CENTER,
+            },
+        };
+        let sims = py
+            .detach(|| {
+                seeds
+                    .par_iter()
+                    .map(|&seed| {
+                        let mut sim = tg_sim::Sim::new(config.clone(), world.clone())?;
+                        sim.reset(seed)?;
+                        Ok(sim)
+                    })
+                    .collect::<Result<Vec<_>, tg_sim::SimError>>()
+            })
+            .map_err(sim_error)?;
+        Ok(SimBatch {
+            logs: vec![Vec::new(); sims.len()],
+            sims,
+            object,
+            scene,
+            config,
+            first_seed,
+        })
+    }
 }
 
 impl std::fmt::Debug for SimBatch {
@@ -512,47 +747,106 @@ fn batch_dict<'py>(py: Python<'py>, sims: &[tg_sim::Sim]) -> PyResult<Bound<'py,
 #[pymethods]
 impl SimBatch {
     #[new]
-    #[pyo3(signature = (num_envs, object = None, seed = 0, control_rate_hz = 1000))]
+    #[pyo3(
+        signature = (num_envs, object = None, seed = Checked(0), control_rate_hz = Checked(1000)),
+        text_signature = "(num_envs, object=None, seed=0, control_rate_hz=1000)"
+    )]
     fn py_new(
         py: Python<'_>,
-        num_envs: usize,
+        num_envs: Checked<usize>,
         object: Option<&Bound<'_, PyAny>>,
-        seed: u64,
+        seed: Checked<u64>,
+        control_rate_hz: Checked<u32>,
+    ) -> PyResult<Self> {
+        let (Checked(num_envs), Checked(seed)) = (num_envs, seed);
+        guard(|| {
+            if !(1..=MAX_ENVS).contains(&num_envs) {
+                return Err(input_error(format!(
+                    "argument 'num_envs' must be in 1..={MAX_ENVS}, got {num_envs}"
+                )));
+            }
+            let Some(last) = seed.checked_add(num_envs as u64 - 1) else {
+                return Err(input_error(format!(
+                    "argument 'seed' is {seed}: the seeds seed..seed + num_envs - 1 overflow 2**64"
+                )));
+            };
+            let scene = resolve_scene(object)?;
+            let config = config_for(control_rate_hz.0)?;
+            let seeds: Vec<u64> = (seed..=last).collect();
+            SimBatch::build(py, scene, config, &seeds, seed)
+        })
+    }
+
+    /// Pickle support: the scene, each environment's seed and its commands since its last
+    /// reset, which unpickling replays (bit-identical continuation; see `Sim.__reduce__`).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let me = slf.borrow();
+        let (name, text, source) = me
+            .scene
+            .as_ref()
+            .map(SceneSource::state)
+            .unwrap_or_default();
+        let seeds: Vec<u64> = me.sims.iter().map(tg_sim::Sim::seed).collect();
+        let logs: Vec<Bound<'py, PyBytes>> = me
+            .logs
+            .iter()
+            .map(|l| f64_bytes(py, l.iter().flatten().copied()))
+            .collect();
+        let args = (
+            name,
+            text,
+            source,
+            me.config.control_rate_hz,
+            me.first_seed,
+            seeds,
+            logs,
+        )
+            .into_pyobject(py)?;
+        let ctor = slf.get_type().getattr("_from_state")?;
+        PyTuple::new(py, [ctor, args.into_any()])
+    }
+
+    /// The inverse of `__reduce__` (not for direct use).
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
+    fn _from_state(
+        py: Python<'_>,
+        object_name: Option<String>,
+        object_toml: Option<String>,
+        object_source: Option<String>,
         control_rate_hz: u32,
+        first_seed: u64,
+        seeds: Vec<u64>,
+        commands: Vec<Vec<u8>>,
     ) -> PyResult<Self> {
         guard(|| {
-            if num_envs == 0 {
-                return Err(input_error("argument 'num_envs' must be at least 1"));
+            if seeds.is_empty() || seeds.len() > MAX_ENVS || commands.len() != seeds.len() {
+                return Err(input_error(format!(
+                    "a pickled SimBatch needs 1..={MAX_ENVS} seeds and one command log each, got {} and {}",
+                    seeds.len(),
+                    commands.len()
+                )));
             }
-            let object = object
-                .filter(|o| !o.is_none())
-                .map(resolve_object)
-                .transpose()?;
-            let config = config_for(control_rate_hz)?;
-            let scene = match &object {
-                Some(spec) => Scene::Object(Box::new(spec.clone())),
-                None => Scene::FreeSpace {
-                    start: GRASP_WORKSPACE_CENTER,
-                },
+            let scene = match SceneSource::from_state(object_name, object_toml, object_source)? {
+                Some(s) => Some((s.parse()?, s)),
+                None => None,
             };
-            let sims = py
-                .detach(|| {
-                    (0..num_envs as u64)
-                        .into_par_iter()
-                        .map(|i| {
-                            let mut sim = tg_sim::Sim::new(config.clone(), scene.clone())?;
-                            sim.reset(seed + i)?;
-                            Ok(sim)
-                        })
-                        .collect::<Result<Vec<_>, tg_sim::SimError>>()
-                })
-                .map_err(sim_error)?;
-            Ok(SimBatch {
-                sims,
-                object,
-                config,
-                first_seed: seed,
+            let logs = commands
+                .iter()
+                .map(|c| commands_from_bytes("commands", c))
+                .collect::<PyResult<Vec<_>>>()?;
+            let mut batch =
+                SimBatch::build(py, scene, config_for(control_rate_hz)?, &seeds, first_seed)?;
+            let sims = &mut batch.sims;
+            py.detach(|| {
+                sims.par_iter_mut()
+                    .zip(&logs)
+                    .try_for_each(|(sim, log)| replay(sim, log))
             })
+            .map_err(sim_error)?;
+            batch.logs = logs;
+            Ok(batch)
         })
     }
 
@@ -582,12 +876,14 @@ impl SimBatch {
                 Some(i) => {
                     let s = seed.unwrap_or(self.sims[i].seed());
                     self.sims[i].reset(s).map_err(sim_error)?;
+                    self.logs[i].clear();
                 }
                 None => {
-                    let sims = &mut self.sims;
+                    let (sims, logs) = (&mut self.sims, &mut self.logs);
                     py.detach(|| {
-                        sims.par_iter_mut().try_for_each(|sim| {
+                        sims.par_iter_mut().zip(logs).try_for_each(|(sim, log)| {
                             let s = seed.unwrap_or(sim.seed());
+                            log.clear();
                             sim.reset(s).map(|_| ())
                         })
                     })
@@ -628,16 +924,21 @@ impl SimBatch {
                 }
                 None => vec![0.0; n],
             };
-            let sims = &mut self.sims;
+            let (sims, logs) = (&mut self.sims, &mut self.logs);
             py.detach(|| {
-                sims.par_iter_mut().enumerate().try_for_each(|(i, sim)| {
-                    let mut cmd = JointCommand {
-                        finger: f[i],
-                        ..JointCommand::default()
-                    };
-                    cmd.joint_velocity.copy_from_slice(&v[6 * i..6 * i + 6]);
-                    sim.step(&cmd).map(|_| ())
-                })
+                sims.par_iter_mut()
+                    .zip(logs)
+                    .enumerate()
+                    .try_for_each(|(i, (sim, log))| {
+                        let mut cmd = JointCommand {
+                            finger: f[i],
+                            ..JointCommand::default()
+                        };
+                        cmd.joint_velocity.copy_from_slice(&v[6 * i..6 * i + 6]);
+                        sim.step(&cmd)?;
+                        log.push(log_entry(&cmd));
+                        Ok::<(), tg_sim::SimError>(())
+                    })
             })
             .map_err(sim_error)?;
             batch_dict(py, &self.sims)

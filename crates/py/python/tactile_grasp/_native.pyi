@@ -15,6 +15,8 @@ __all__ = [
     "SimBatch",
     "TactileController",
     "__version__",
+    "_bench_episode",
+    "_bench_set",
     "_debug_panic",
     "read_recording",
     "recording_info",
@@ -30,6 +32,23 @@ _Dtype = Literal["float64", "float32"]
 _Path = str | PathLike[str]
 
 def _debug_panic(message: str) -> None: ...
+
+# (bundled name, TOML text, TOML source): one of the first two is set.
+_Scene = tuple[str | None, str | None, str | None]
+
+def _bench_episode(
+    cell: int,
+    calibration: BiasModel | str,
+    rule: str,
+    condition: str,
+    z_law: str,
+    rate_hz: int,
+    scene: _Scene,
+    seed: int,
+    params: ControllerParams,
+    max_time: float,
+) -> dict[str, Any]: ...
+def _bench_set(path: _Path | None = None, trials: int | None = None) -> tuple[str, list[tuple[_Scene, int]]]: ...
 
 @final
 class Arm:
@@ -203,6 +222,11 @@ class TactileController:
     def bias(self) -> BiasModel: ...
     @property
     def arm(self) -> Arm: ...
+    def __reduce__(self) -> tuple[Any, ...]: ...
+    @staticmethod
+    def _from_state(
+        bias: BiasModel, params: ControllerParams, arm: Arm, rate_hz: float, samples: bytes
+    ) -> TactileController: ...
 
 @final
 class Sim:
@@ -250,6 +274,17 @@ class Sim:
         center: _Vector | None = None,
         range: _Vector | None = None,
     ) -> dict[str, Any]: ...
+    def __reduce__(self) -> tuple[Any, ...]: ...
+    @staticmethod
+    def _from_state(
+        object_name: str | None,
+        object_toml: str | None,
+        object_source: str | None,
+        start: Sequence[float],
+        seed: int,
+        control_rate_hz: int,
+        commands: bytes,
+    ) -> Sim: ...
 
 @final
 class SimBatch:
@@ -262,6 +297,17 @@ class SimBatch:
     def step(self, joint_velocity: _Matrix, finger: _Vector | None = None) -> dict[str, Any]: ...
     def metrics(self) -> list[dict[str, Any]]: ...
     def ground_truth(self, index: int) -> dict[str, Any]: ...
+    def __reduce__(self) -> tuple[Any, ...]: ...
+    @staticmethod
+    def _from_state(
+        object_name: str | None,
+        object_toml: str | None,
+        object_source: str | None,
+        control_rate_hz: int,
+        first_seed: int,
+        seeds: Sequence[int],
+        commands: Sequence[bytes],
+    ) -> SimBatch: ...
 
 def read_recording(path: _Path) -> dict[str, dict[str, Any]]: ...
 def recording_info(path: _Path) -> dict[str, Any]: ...
