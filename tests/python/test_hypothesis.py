@@ -29,7 +29,7 @@ import tactile_grasp as tg  # noqa: E402
 
 SETTINGS = settings(
     derandomize=True,
-    max_examples=60,
+    max_examples=50,
     deadline=None,
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],

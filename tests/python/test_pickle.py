@@ -82,8 +82,8 @@ def test_start_pose_and_reset_clear_the_log() -> None:
     same(clone.observation, sim.observation)
     for v, f in commands(10):
         sim.step(v, f)
-    # 56 bytes per logged step
-    assert len(pickle.dumps(sim)) - small == 10 * 56
+    # 56 bytes per logged step (plus a few of pickle's length framing)
+    assert 10 * 56 <= len(pickle.dumps(sim)) - small <= 10 * 56 + 8
 
 
 def test_corrupt_state_raises_input_error() -> None:

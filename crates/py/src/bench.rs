@@ -178,13 +178,16 @@ fn entry_files(set_path: &Path) -> PyResult<Vec<PathBuf>> {
 
 /// A set entry's scene: by name when it equals a bundled scene, else its file's text.
 fn scene_of(object: &ObjectSpec, file: &Path) -> PyResult<SceneSource> {
-    if let Some((stem, _)) = bundled_objects().iter().find(|(_, spec)| spec == object) {
+    // Parsed under the entry's file name, as the set reader did (a spec remembers its source).
+    let source = file.display().to_string();
+    let same_as_bundled = |(stem, text): &&(&str, &str)| {
+        bundled_objects().iter().any(|(s, _)| s == stem)
+            && ObjectSpec::from_toml_str(text, &source).is_ok_and(|spec| spec == *object)
+    };
+    if let Some((stem, _)) = BUNDLED_OBJECT_FILES.iter().find(same_as_bundled) {
         return Ok(SceneSource::Bundled((*stem).to_owned()));
     }
     let text = std::fs::read_to_string(file)
         .map_err(|e| io_error(file, &e, format!("cannot read {}: {e}", file.display())))?;
-    Ok(SceneSource::Toml {
-        text,
-        source: file.display().to_string(),
-    })
+    Ok(SceneSource::Toml { text, source })
 }

@@ -151,7 +151,7 @@ fn f64_bytes<'py>(py: Python<'py>, values: impl Iterator<Item = f64>) -> Bound<'
 
 /// The inverse of [`f64_bytes`], in rows of `stride` values.
 pub(crate) fn f64_rows(argument: &str, bytes: &[u8], stride: usize) -> PyResult<Vec<f64>> {
-    if bytes.len() % (8 * stride) != 0 {
+    if !bytes.len().is_multiple_of(8 * stride) {
         return Err(input_error(format!(
             "argument '{argument}' has {} bytes, not a whole number of {stride}-value rows",
             bytes.len()

@@ -4,12 +4,12 @@ pyo3 converts the arguments of a binding before the binding's own code (and its 
 and raises Python's built-in errors when that fails: a ``TypeError`` for ``frame=None``, an
 ``OverflowError`` for ``epochs=-1``, a ``RuntimeError("Already borrowed")`` when a second thread
 calls into an object whose first call released the GIL. :func:`install` replaces every method,
-static method, class method and function of the native module by a thin wrapper that re-raises
+static method, class method (made a static method: see :func:`_install_class`) and function of the native module by a thin wrapper that re-raises
 those as :class:`InputTypeError`, :class:`InputOverflowError`, :class:`InputError` and
 :class:`ConcurrentUseError` (all :class:`TactileGraspError`, and still the built-in they were).
 
-The wrappers touch nothing on the way in; the happy path costs one Python call frame (about
-0.1 us, measured in docs/perf/python.md). Only errors raised by the native code itself are
+The wrappers touch nothing on the way in; the happy path costs one Python call frame with
+argument packing, about 4-5 empty Python calls (docs/PYTHON.md, "Input checking and errors"). Only errors raised by the native code itself are
 converted: an exception from a user's callback (``BiasModel.train(progress=...)``) has a Python
 frame under the wrapper's and propagates unchanged.
 
@@ -92,30 +92,30 @@ def install(module: types.ModuleType) -> None:
     for name in dir(module):
         obj = getattr(module, name)
         if isinstance(obj, types.BuiltinFunctionType):
-            setattr(module, name, _wrap(obj))
+            f = _wrap(obj)
+            f.__module__ = module.__name__
+            setattr(module, name, f)
         elif isinstance(obj, type) and obj.__module__ in ("tactile_grasp", module.__name__):
-            _install_class(obj)
+            _install_class(obj, module.__name__)
     module._boundary_installed = True  # type: ignore[attr-defined]
 
 
-def _install_class(cls: type) -> None:
+def _install_class(cls: type, module_name: str) -> None:
     for name, attr in list(vars(cls).items()):
         if isinstance(attr, staticmethod):
-            setattr(cls, name, staticmethod(_wrap(attr.__func__)))
+            setattr(cls, name, staticmethod(_named(_wrap(attr.__func__), cls, name, module_name)))
         elif isinstance(attr, types.ClassMethodDescriptorType):
-            body = _unbind(_wrap(getattr(cls, name)))
-            body.__wrapped__ = attr  # type: ignore[attr-defined]  # the signature with `cls`
-            setattr(cls, name, classmethod(body))
+            # A static method around the method bound to the class (the native types are final,
+            # so no subclass could ask for another `cls`): unlike a Python classmethod it pickles
+            # by reference, also with cloudpickle (Ray), which `BiasModel.__reduce__` needs.
+            setattr(cls, name, staticmethod(_named(_wrap(getattr(cls, name)), cls, name, module_name)))
         elif isinstance(attr, types.MethodDescriptorType):
-            setattr(cls, name, _wrap(attr))
+            setattr(cls, name, _named(_wrap(attr), cls, name, module_name))
         # getset descriptors take no arguments; slot wrappers (__repr__, __eq__) accept any.
 
 
-def _unbind(f: Callable[..., Any]) -> Callable[..., Any]:
-    """A class method body from a function bound to the class (the native types are final)."""
-
-    @functools.wraps(f)
-    def call(_cls: type, *args: Any, **kwargs: Any) -> Any:
-        return f(*args, **kwargs)
-
-    return call
+def _named(f: Callable[..., Any], cls: type, name: str, module_name: str) -> Callable[..., Any]:
+    """Names a wrapper as the attribute it replaces, so pickle finds it by reference."""
+    f.__module__ = module_name
+    f.__qualname__ = f"{cls.__name__}.{name}"
+    return f
