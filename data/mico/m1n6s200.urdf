@@ -4,8 +4,10 @@
 
   Kinematics, limits and inertials: Kinovarobotics/kinova-ros @ 924781d3 (noetic-devel), kinova_description,
   expanded with xacro; Copyright (c) 2017, Kinova Robotics inc., BSD 3-Clause (see NOTICE beside this file).
-  Collision shapes: primitives (cylinder, capsule, box) that contain every vertex of Kinova's meshes,
-  written by the tactile-grasp project; capsules use urdf-rs's <capsule radius length> (axis = local z).
+  Collision shapes: primitives (cylinder, sphere, box) that contain every vertex of Kinova's meshes,
+  written by the tactile-grasp project. This is the standard URDF 1.0 file that urdfdom, Pinocchio,
+  yourdfpy and urdf_parser_py load: each capsule of the simulation's variant m1n6s200.sim.urdf is written
+  here as a cylinder and two end spheres (the same solid). See README.md beside this file.
 
   Frames (documented in docs/FRAMES.md):
     root / m1n6s200_link_base  the base frame ("_base"): z up, the Kinova API base frame.
@@ -65,10 +67,23 @@
       <mass value="0.85968"/>
       <inertia ixx="0.004670909316288" ixy="0" ixz="0" iyy="0.00038685599999999993" iyz="0" izz="0.004670909316288"/>
     </inertial>
+    <!-- capsule radius 0.04671 length 0.29 (m1n6s200.sim.urdf): a cylinder and two end spheres -->
     <collision>
       <origin xyz="0 -0.145 -0.02192" rpy="1.5707963267948966 0 0"/>
       <geometry>
-      <capsule radius="0.04671" length="0.29"/>
+        <cylinder radius="0.04671" length="0.29"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 -0.29 -0.02192" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.04671"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 0.0 -0.02192" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.04671"/>
       </geometry>
     </collision>
   </link>
@@ -86,10 +101,23 @@
       <mass value="0.606"/>
       <inertia ixx="0.0003837984648" ixy="0" ixz="0" iyy="0.0001212" iyz="0" izz="0.0003837984648"/>
     </inertial>
+    <!-- capsule radius 0.04516 length 0.091 (m1n6s200.sim.urdf): a cylinder and two end spheres -->
     <collision>
       <origin xyz="0 0.04671 -0.01004" rpy="1.5707963267948966 0 0"/>
       <geometry>
-      <capsule radius="0.04516" length="0.091"/>
+        <cylinder radius="0.04516" length="0.091"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 0.00121 -0.01004" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.04516"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 0.09221 -0.01004" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.04516"/>
       </geometry>
     </collision>
   </link>
@@ -107,10 +135,23 @@
       <mass value="0.426367"/>
       <inertia ixx="7.734969059999999e-05" ixy="0" ixz="0" iyy="7.734969059999999e-05" iyz="0" izz="0.0001428"/>
     </inertial>
+    <!-- capsule radius 0.03879 length 0.0521 (m1n6s200.sim.urdf): a cylinder and two end spheres -->
     <collision>
       <origin xyz="0 -0.018505 -0.03205" rpy="2.6179938779914944 0 0"/>
       <geometry>
-      <capsule radius="0.03879" length="0.0521"/>
+        <cylinder radius="0.03879" length="0.0521"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 -0.03153 -0.054609961768585" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.03879"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 -0.00548 -0.009490038231415" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.03879"/>
       </geometry>
     </collision>
   </link>
@@ -128,10 +169,23 @@
       <mass value="0.426367"/>
       <inertia ixx="7.734969059999999e-05" ixy="0" ixz="0" iyy="7.734969059999999e-05" iyz="0" izz="0.0001428"/>
     </inertial>
+    <!-- capsule radius 0.03879 length 0.0521 (m1n6s200.sim.urdf): a cylinder and two end spheres -->
     <collision>
       <origin xyz="0 -0.018505 -0.03205" rpy="2.6179938779914944 0 0"/>
       <geometry>
-      <capsule radius="0.03879" length="0.0521"/>
+        <cylinder radius="0.03879" length="0.0521"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 -0.03153 -0.054609961768585" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.03879"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.0 -0.00548 -0.009490038231415" rpy="0 0 0"/>
+      <geometry>
+        <sphere radius="0.03879"/>
       </geometry>
     </collision>
   </link>

@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
-use crate::error::{check_input, KinematicsError};
+use crate::error::{check_input, check_output, KinematicsError};
 use crate::robot::{Placement, Robot, Workspace};
 
 /// The frame a Jacobian, wrench or twist is expressed in. The reference point is always the
@@ -159,7 +159,8 @@ impl Robot {
     /// still against gravity.
     ///
     /// # Errors
-    /// `q` or `out` of the wrong length, `q` non-finite.
+    /// `q` or `out` of the wrong length, `q` non-finite; [`KinematicsError::NonFiniteOutput`]
+    /// on overflow.
     pub fn gravity_torques(
         &self,
         q: &[f64],
@@ -184,13 +185,14 @@ impl Robot {
                 -z.dot(&(moment - ws.pos[i] * mass).cross(&g))
             };
         }
-        Ok(())
+        check_output("gravity_torques", out)
     }
 
     /// Inverse dynamics by recursive Newton-Euler: tau = M(q) qdd + C(q, qd) qd + g(q).
     ///
     /// # Errors
-    /// Inputs of the wrong length or non-finite.
+    /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
+    /// finite but huge inputs (say 1e308) overflow.
     pub fn inverse_dynamics(
         &self,
         q: &[f64],
@@ -251,7 +253,7 @@ impl Robot {
                 z.dot(&moment)
             };
         }
-        Ok(())
+        check_output("tau", out)
     }
 
     /// The paper's wrench estimate (eqs. 9-10): solves tau = J^T F for the wrench F at the hand
@@ -261,7 +263,8 @@ impl Robot {
     /// wrench F on the hand produces, tau = J^T F), the result is that wrench.
     ///
     /// # Errors
-    /// Inputs of the wrong length or non-finite.
+    /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
+    /// finite but huge inputs overflow.
     pub fn wrench_from_torques(
         &self,
         q: &[f64],
@@ -280,6 +283,8 @@ impl Robot {
             base += col * *t;
         }
         chol.solve_mut(&mut base);
+        // The hand-frame wrench is a rotation of this one: finite exactly when it is.
+        check_output("wrench", base.as_slice())?;
         Ok(WrenchEstimate {
             base,
             hand: rotate6(&ws.tip.rot.transpose(), &base),
@@ -293,7 +298,8 @@ impl Robot {
     /// The map M (base frame) is left in the workspace ([`Workspace::wrench_map`]).
     ///
     /// # Errors
-    /// Inputs of the wrong length or non-finite.
+    /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
+    /// finite but huge inputs overflow.
     pub fn wrench_from_torques_with_uncertainty(
         &self,
         q: &[f64],
@@ -326,6 +332,8 @@ impl Robot {
             let m_hand = rotate6(&to_hand, &m);
             variance += m_hand.component_mul(&m_hand) * (s * s);
         }
+        check_output("wrench", base.as_slice())?;
+        check_output("wrench_std", variance.as_slice())?;
         Ok((
             WrenchEstimate {
                 base,
@@ -340,7 +348,8 @@ impl Robot {
     /// by the damped least-squares inverse qd = J^T (J J^T + lambda^2 I)^-1 V.
     ///
     /// # Errors
-    /// Inputs of the wrong length or non-finite.
+    /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
+    /// finite but huge inputs overflow.
     pub fn joint_velocities_from_twist(
         &self,
         q: &[f64],
@@ -366,6 +375,7 @@ impl Robot {
         for (i, out) in qd_out.iter_mut().enumerate() {
             *out = ws.jacobian.column(i).dot(&y);
         }
+        check_output("qd", qd_out)?;
         Ok(conditioning)
     }
 }

@@ -9,6 +9,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::error::KinematicsError;
+use crate::limits::{read_urdf_file, scan, without_spans, UrdfLimits};
 
 /// Joint types, as in URDF.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,10 +81,13 @@ impl Inertial {
     /// The sum of two inertials given in the same frame (parallel-axis theorem).
     pub fn combined(&self, other: &Inertial) -> Inertial {
         let mass = self.mass + other.mass;
-        if mass <= 0.0 {
-            return Inertial::zero();
-        }
-        let com = (self.com * self.mass + other.com * other.mass) / mass;
+        // Massless parts still carry rotational inertia (URDFs give inertias with zero mass,
+        // and Pinocchio keeps them); their centre of mass is then immaterial.
+        let com = if mass > 0.0 {
+            (self.com * self.mass + other.com * other.mass) / mass
+        } else {
+            Vector3::zeros()
+        };
         let shift = |i: &Inertial| {
             let d = i.com - com;
             i.inertia + i.mass * (Matrix3::identity() * d.dot(&d) - d * d.transpose())
@@ -179,10 +183,115 @@ pub struct Description {
     /// Joints, in file order.
     pub joints: Vec<JointDescription>,
     parent_joint: Vec<Option<usize>>,
+    warnings: Vec<UrdfWarning>,
 }
 
-/// The bundled Kinova Mico m1n6s200 URDF (`data/mico/m1n6s200.urdf`).
+/// Tolerance on the principal moments of an inertia tensor, kg m^2: a moment down to
+/// `-(INERTIA_RELATIVE_TOLERANCE * largest + INERTIA_ABSOLUTE_TOLERANCE)` counts as round-off, and
+/// so does a triangle-inequality excess up to `INERTIA_RELATIVE_TOLERANCE * largest +
+/// INERTIA_ABSOLUTE_TOLERANCE`.
+pub const INERTIA_RELATIVE_TOLERANCE: f64 = 1e-9;
+/// The absolute part of the inertia tolerance, kg m^2 (a 1 g sphere of 1 mm radius has 4e-10).
+pub const INERTIA_ABSOLUTE_TOLERANCE: f64 = 1e-12;
+
+/// Something in a URDF that urdfdom and Pinocchio accept but that is physically doubtful. The
+/// value is kept as written (so the dynamics agree with Pinocchio) and reported here; see
+/// [`Description::warnings`].
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum UrdfWarning {
+    /// A mass with an all-zero inertia tensor: a point mass.
+    PointMass {
+        /// The link.
+        link: String,
+        /// Its mass, kg.
+        mass: f64,
+    },
+    /// An inertia tensor with zero mass: it still resists angular acceleration.
+    InertiaWithoutMass {
+        /// The link.
+        link: String,
+    },
+    /// A slightly negative principal moment, within the round-off tolerance.
+    InertiaRoundOff {
+        /// The link.
+        link: String,
+        /// The smallest principal moment, kg m^2.
+        smallest: f64,
+    },
+    /// A principal moment negative beyond round-off: no rigid body has this inertia.
+    InertiaNotPositive {
+        /// The link.
+        link: String,
+        /// The principal moments, ascending, kg m^2.
+        moments: [f64; 3],
+    },
+    /// The largest principal moment exceeds the sum of the other two beyond the tolerance: no
+    /// rigid body has this inertia.
+    TriangleInequality {
+        /// The link.
+        link: String,
+        /// The principal moments, ascending, kg m^2.
+        moments: [f64; 3],
+    },
+}
+
+impl UrdfWarning {
+    /// The link the warning is about.
+    pub fn link(&self) -> &str {
+        match self {
+            UrdfWarning::PointMass { link, .. }
+            | UrdfWarning::InertiaWithoutMass { link }
+            | UrdfWarning::InertiaRoundOff { link, .. }
+            | UrdfWarning::InertiaNotPositive { link, .. }
+            | UrdfWarning::TriangleInequality { link, .. } => link,
+        }
+    }
+}
+
+impl std::fmt::Display for UrdfWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UrdfWarning::PointMass { link, mass } => write!(
+                f,
+                "link '{link}' is a point mass ({mass} kg with a zero inertia tensor)"
+            ),
+            UrdfWarning::InertiaWithoutMass { link } => {
+                write!(f, "link '{link}' has an inertia tensor but zero mass")
+            }
+            UrdfWarning::InertiaRoundOff { link, smallest } => write!(
+                f,
+                "link '{link}' has a principal moment of inertia of {smallest:.3e} kg m^2 \
+                 (negative within round-off, kept as written)"
+            ),
+            UrdfWarning::InertiaNotPositive {
+                link,
+                moments: [a, b, c],
+            } => write!(
+                f,
+                "link '{link}' has principal moments {a:.3e}, {b:.3e}, {c:.3e} kg m^2, not all \
+                 >= 0 (physically impossible, kept as written)"
+            ),
+            UrdfWarning::TriangleInequality {
+                link,
+                moments: [a, b, c],
+            } => write!(
+                f,
+                "link '{link}' has principal moments {a:.3e}, {b:.3e}, {c:.3e} kg m^2 that \
+                 violate the triangle inequality (physically impossible, kept as written)"
+            ),
+        }
+    }
+}
+
+/// The bundled Kinova Mico m1n6s200 URDF (`data/mico/m1n6s200.urdf`), standard URDF 1.0 that
+/// urdfdom, Pinocchio, yourdfpy and urdf_parser_py load: collision capsules are written as a
+/// cylinder and two spheres.
 pub const MICO_URDF: &str = include_str!("../../../data/mico/m1n6s200.urdf");
+/// The simulation's variant of [`MICO_URDF`] (`data/mico/m1n6s200.sim.urdf`): the same links,
+/// joints and inertials, with urdf-rs `<capsule>` collision shapes (one rapier capsule each,
+/// where the standard file needs three shapes).
+pub const MICO_SIM_URDF: &str = include_str!("../../../data/mico/m1n6s200.sim.urdf");
 /// Base link of the bundled Mico.
 pub const MICO_BASE_LINK: &str = "m1n6s200_link_base";
 /// Hand (tool) link of the bundled Mico: z along the fingers, toward the object.
@@ -202,36 +311,79 @@ impl Description {
         Self::from_urdf_str(MICO_URDF).expect("the bundled Mico URDF is valid")
     }
 
-    /// Parses and validates a URDF file.
+    /// The bundled Mico with the simulation's capsule collision shapes ([`MICO_SIM_URDF`]).
+    pub fn mico_sim() -> Self {
+        Self::from_urdf_str(MICO_SIM_URDF).expect("the bundled simulation Mico URDF is valid")
+    }
+
+    /// Parses and validates a URDF file within the default [`UrdfLimits`].
     ///
     /// # Errors
-    /// [`KinematicsError::Io`] when the file cannot be read, and every error of
-    /// [`Description::from_urdf_str`], with the file named.
+    /// Every error of [`Description::from_urdf_file_with_limits`].
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self, KinematicsError> {
+        Self::from_urdf_file_with_limits(path, &UrdfLimits::default())
+    }
+
+    /// Parses and validates a URDF file within `limits`.
+    ///
+    /// # Errors
+    /// [`KinematicsError::Io`] when the file cannot be read,
+    /// [`KinematicsError::NotARegularFile`] for a directory or device, and every error of
+    /// [`Description::from_urdf_str_with_limits`], with the file named.
+    pub fn from_urdf_file_with_limits(
+        path: impl AsRef<Path>,
+        limits: &UrdfLimits,
+    ) -> Result<Self, KinematicsError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| KinematicsError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_urdf_str(&text).map_err(|e| match e {
+        let text = read_urdf_file(path, limits)?;
+        Self::from_urdf_str_with_limits(&text, limits).map_err(|e| match e {
             KinematicsError::MalformedUrdf { message, .. } => KinematicsError::MalformedUrdf {
                 file: Some(path.to_path_buf()),
                 message,
+            },
+            KinematicsError::UrdfLimitExceeded {
+                limit, value, max, ..
+            } => KinematicsError::UrdfLimitExceeded {
+                file: Some(path.to_path_buf()),
+                limit,
+                value,
+                max,
             },
             other => other,
         })
     }
 
-    /// Parses and validates URDF text.
+    /// Parses and validates URDF text within the default [`UrdfLimits`].
     ///
     /// # Errors
-    /// Malformed XML, duplicate names, a link with two parents, a joint naming an unknown link,
-    /// invalid axes, limits, masses or inertias, non-finite numbers.
+    /// Every error of [`Description::from_urdf_str_with_limits`].
     pub fn from_urdf_str(text: &str) -> Result<Self, KinematicsError> {
-        let urdf = urdf_rs::read_from_string(text).map_err(|e| KinematicsError::MalformedUrdf {
-            file: None,
-            message: e.to_string(),
-        })?;
+        Self::from_urdf_str_with_limits(text, &UrdfLimits::default())
+    }
+
+    /// Parses and validates URDF text within `limits`.
+    ///
+    /// Accepts what urdfdom (and so Pinocchio) accepts: visual-only elements (`<visual>`,
+    /// `<material>`, textures) are ignored unparsed, and doubtful inertials (point masses,
+    /// round-off, impossible tensors) are kept as written and reported in
+    /// [`Description::warnings`].
+    ///
+    /// # Errors
+    /// [`KinematicsError::UrdfLimitExceeded`] before parsing; malformed XML, duplicate names, a
+    /// link with two parents, a joint naming an unknown link, invalid axes or limits, negative
+    /// or non-finite masses, non-finite numbers.
+    pub fn from_urdf_str_with_limits(
+        text: &str,
+        limits: &UrdfLimits,
+    ) -> Result<Self, KinematicsError> {
+        let scanned = scan(text, limits)?;
+        let text = without_spans(text, &scanned.visual_spans);
+        let urdf =
+            urdf_rs::read_from_string(&text).map_err(|e| KinematicsError::MalformedUrdf {
+                file: None,
+                message: e.to_string(),
+            })?;
+        let mut warnings = Vec::new();
         let mut index = HashMap::new();
         let mut links = Vec::with_capacity(urdf.links.len());
         for link in &urdf.links {
@@ -242,7 +394,7 @@ impl Description {
             }
             links.push(LinkDescription {
                 name: link.name.clone(),
-                inertial: parse_inertial(link)?,
+                inertial: parse_inertial(link, &mut warnings)?,
                 collisions: link
                     .collision
                     .iter()
@@ -288,12 +440,20 @@ impl Description {
             parent_joint[child] = Some(joints.len());
             joints.push(parse_joint(j, parent, child)?);
         }
+        check_acyclic(&links, &joints, &parent_joint)?;
         Ok(Description {
             name: urdf.name,
             links,
             joints,
             parent_joint,
+            warnings,
         })
+    }
+
+    /// What the URDF has that urdfdom accepts but that is physically doubtful, one entry per
+    /// link and problem (empty for the bundled Mico).
+    pub fn warnings(&self) -> &[UrdfWarning] {
+        &self.warnings
     }
 
     /// Index of a link by name.
@@ -353,6 +513,41 @@ impl Description {
     }
 }
 
+/// Refuses joints that form a cycle (each link then has one parent, but some never reach a root),
+/// which would make every walk up the tree loop for ever. One pass per link with memoised roots.
+fn check_acyclic(
+    links: &[LinkDescription],
+    joints: &[JointDescription],
+    parent_joint: &[Option<usize>],
+) -> Result<(), KinematicsError> {
+    // 0 = not visited, 1 = on the current walk, 2 = reaches a root.
+    let mut state = vec![0u8; links.len()];
+    let mut walk = Vec::new();
+    for start in 0..links.len() {
+        let mut link = start;
+        while state[link] == 0 {
+            state[link] = 1;
+            walk.push(link);
+            match parent_joint[link] {
+                Some(j) => link = joints[j].parent,
+                None => break,
+            }
+        }
+        if state[link] == 1 && parent_joint[link].is_some() {
+            return Err(KinematicsError::InvalidTree {
+                message: format!(
+                    "the joints form a cycle through link '{}'",
+                    links[link].name
+                ),
+            });
+        }
+        for l in walk.drain(..) {
+            state[l] = 2;
+        }
+    }
+    Ok(())
+}
+
 fn finite(what: impl FnOnce() -> String, values: &[f64]) -> Result<(), KinematicsError> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
@@ -370,7 +565,10 @@ fn parse_pose(
     Ok(urdf_pose(*pose.xyz, *pose.rpy))
 }
 
-fn parse_inertial(link: &urdf_rs::Link) -> Result<Option<Inertial>, KinematicsError> {
+fn parse_inertial(
+    link: &urdf_rs::Link,
+    warnings: &mut Vec<UrdfWarning>,
+) -> Result<Option<Inertial>, KinematicsError> {
     let i = &link.inertial;
     let t = &i.inertia;
     let tensor = Matrix3::new(
@@ -385,32 +583,18 @@ fn parse_inertial(link: &urdf_rs::Link) -> Result<Option<Inertial>, KinematicsEr
         tensor.as_slice(),
     )?;
     let mass = i.mass.value;
-    let declared = mass != 0.0 || tensor.iter().any(|v| *v != 0.0);
-    if !declared {
+    let has_tensor = tensor.iter().any(|v| *v != 0.0);
+    if mass == 0.0 && !has_tensor {
         return Ok(None);
     }
-    if !(mass.is_finite() && mass > 0.0) {
+    if !(mass.is_finite() && mass >= 0.0) {
         return Err(KinematicsError::InvalidMass {
             link: link.name.clone(),
             mass,
         });
     }
-    let eig = tensor.symmetric_eigenvalues();
-    let (a, b, c) = (eig[0], eig[1], eig[2]);
-    if eig.iter().any(|e| *e <= 0.0) {
-        return Err(KinematicsError::InvalidInertia {
-            link: link.name.clone(),
-            message: format!("principal moments {a:.3e}, {b:.3e}, {c:.3e} are not all positive"),
-        });
-    }
-    let tol = 1e-9 * (a + b + c);
-    if a + b + tol < c || a + c + tol < b || b + c + tol < a {
-        return Err(KinematicsError::InvalidInertia {
-            link: link.name.clone(),
-            message: format!(
-                "principal moments {a:.3e}, {b:.3e}, {c:.3e} violate the triangle inequality"
-            ),
-        });
+    if let Some(w) = inertia_warning(&link.name, mass, &tensor) {
+        warnings.push(w);
     }
     let local = Inertial {
         mass,
@@ -418,6 +602,33 @@ fn parse_inertial(link: &urdf_rs::Link) -> Result<Option<Inertial>, KinematicsEr
         inertia: tensor,
     };
     Ok(Some(local.transformed(&origin)))
+}
+
+/// The one warning an inertial deserves, if any (see [`INERTIA_RELATIVE_TOLERANCE`]).
+fn inertia_warning(link: &str, mass: f64, tensor: &Matrix3<f64>) -> Option<UrdfWarning> {
+    let link = link.to_string();
+    let has_tensor = tensor.iter().any(|v| *v != 0.0);
+    if !has_tensor {
+        return Some(UrdfWarning::PointMass { link, mass });
+    }
+    if mass == 0.0 {
+        return Some(UrdfWarning::InertiaWithoutMass { link });
+    }
+    let eig = tensor.symmetric_eigenvalues();
+    let mut moments = [eig[0], eig[1], eig[2]];
+    moments.sort_by(f64::total_cmp);
+    let [a, b, c] = moments;
+    let largest = a.abs().max(c.abs());
+    let tol = INERTIA_RELATIVE_TOLERANCE * largest + INERTIA_ABSOLUTE_TOLERANCE;
+    if a < -tol {
+        Some(UrdfWarning::InertiaNotPositive { link, moments })
+    } else if a < 0.0 {
+        Some(UrdfWarning::InertiaRoundOff { link, smallest: a })
+    } else if a + b + tol < c {
+        Some(UrdfWarning::TriangleInequality { link, moments })
+    } else {
+        None
+    }
 }
 
 fn parse_collision(link: &str, c: &urdf_rs::Collision) -> Result<Collision, KinematicsError> {

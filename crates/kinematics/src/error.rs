@@ -82,7 +82,9 @@ pub enum KinematicsError {
         /// The mass as written.
         mass: f64,
     },
-    /// A link's inertia tensor is not symmetric positive definite or violates the triangle inequality.
+    /// A link's inertia tensor is unusable. The loader no longer returns it: tensors that are
+    /// not positive definite or violate the triangle inequality load, as in urdfdom, with a
+    /// [`UrdfWarning`](crate::UrdfWarning). Kept for callers that match on it.
     #[error("link '{link}' has an invalid inertia tensor: {message}")]
     InvalidInertia {
         /// The link.
@@ -115,6 +117,37 @@ pub enum KinematicsError {
         position_error: f64,
         /// Remaining rotation error, rad.
         rotation_error: f64,
+    },
+    /// A URDF document over one of its [`UrdfLimits`](crate::UrdfLimits), refused before parsing.
+    #[error("URDF{} exceeds {limit} = {max}: {value} (raise UrdfLimits::{limit} to accept it)", file_suffix(.file))]
+    UrdfLimitExceeded {
+        /// The file, when the URDF came from one.
+        file: Option<PathBuf>,
+        /// The limit, as the field of `UrdfLimits`: `max_bytes`, `max_depth` or `max_elements`.
+        limit: &'static str,
+        /// The size, depth or count found (counting stops at the first excess).
+        value: usize,
+        /// The limit in force.
+        max: usize,
+    },
+    /// A path where a URDF file was expected names a directory, a device or a FIFO.
+    #[error("cannot read URDF file {path}: it is {kind}, not a regular file")]
+    NotARegularFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is instead.
+        kind: &'static str,
+    },
+    /// An algorithm produced NaN or an infinity from finite inputs (inputs so large that the
+    /// arithmetic overflowed).
+    #[error(
+        "output '{output}' is non-finite at index {index} (the inputs are finite but too large)"
+    )]
+    NonFiniteOutput {
+        /// The output.
+        output: &'static str,
+        /// The first offending index.
+        index: usize,
     },
     /// An input holding NaN or an infinity.
     #[error("argument '{argument}' holds a non-finite value at index {index}")]
@@ -149,4 +182,15 @@ pub(crate) fn check_input(
         Some(index) => Err(KinematicsError::NonFiniteInput { argument, index }),
         None => Ok(()),
     }
+}
+
+/// Checks an output slice for NaN and infinities: overflow from huge but finite inputs.
+#[inline]
+pub(crate) fn check_output(output: &'static str, values: &[f64]) -> Result<(), KinematicsError> {
+    // The sum of finite numbers can overflow, so test each: n compares, cheap beside the kernels.
+    if values.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    let index = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+    Err(KinematicsError::NonFiniteOutput { output, index })
 }

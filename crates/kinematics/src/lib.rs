@@ -31,14 +31,17 @@ mod algorithms;
 mod description;
 mod error;
 mod ik;
+mod limits;
 mod robot;
 
 pub use algorithms::{rotate6, Conditioning, Damping, Frame, WrenchEstimate};
 pub use description::{
     urdf_pose, Collision, Description, Inertial, JointDescription, JointKind, JointLimits,
-    LinkDescription, Shape, MICO_BASE_LINK, MICO_HAND_LINK, MICO_URDF,
+    LinkDescription, Shape, UrdfWarning, INERTIA_ABSOLUTE_TOLERANCE, INERTIA_RELATIVE_TOLERANCE,
+    MICO_BASE_LINK, MICO_HAND_LINK, MICO_SIM_URDF, MICO_URDF,
 };
 pub use error::KinematicsError;
 pub use ik::{IkOptions, IkReport};
+pub use limits::{read_urdf_file, UrdfLimits};
 pub use nalgebra;
 pub use robot::{ChainJoint, Robot, Workspace, STANDARD_GRAVITY};

@@ -349,6 +349,13 @@ impl Description {
             }
             v
         };
+        // Off-chain joints by parent link, built once: the lumping below stays linear in size.
+        let mut off_chain: Vec<Vec<usize>> = vec![Vec::new(); self.links.len()];
+        for (ji, j) in self.joints.iter().enumerate() {
+            if !on_path[ji] {
+                off_chain[j.parent].push(ji);
+            }
+        }
         let mut joints = Vec::new();
         let mut kernels: Vec<JointKernel> = Vec::new();
         // Placement of the current link frame in the previous moving joint frame (or the base).
@@ -391,7 +398,7 @@ impl Description {
             }
             // Lump this link and the off-chain subtrees hanging from it into the current body.
             if let Some(body) = kernels.last_mut() {
-                let lumped = self.subtree_inertial(j.child, &on_path);
+                let lumped = self.subtree_inertial(j.child, &off_chain);
                 let mut inertial = Inertial {
                     mass: body.mass,
                     com: body.com,
@@ -418,14 +425,30 @@ impl Description {
     }
 
     /// Mass of `link` plus every descendant not reached through a chain joint, in `link`'s frame.
-    fn subtree_inertial(&self, link: usize, on_path: &[bool]) -> Inertial {
-        let mut total = self.links[link].inertial.unwrap_or_else(Inertial::zero);
-        for (ji, j) in self.joints.iter().enumerate() {
-            if j.parent == link && !on_path[ji] {
-                let sub = self.subtree_inertial(j.child, on_path);
-                total = total.combined(&sub.transformed(&j.origin));
+    ///
+    /// Iterative (an explicit post-order stack), so a hostile tree of a million links in a row
+    /// cannot overflow the call stack.
+    fn subtree_inertial(&self, link: usize, children: &[Vec<usize>]) -> Inertial {
+        // Each entry: (link, the joint that reached it). Sums flow child -> parent in `total`.
+        let mut total: std::collections::HashMap<usize, Inertial> = Default::default();
+        let mut stack = vec![(link, None::<usize>, false)];
+        while let Some((l, via, expanded)) = stack.pop() {
+            if !expanded {
+                stack.push((l, via, true));
+                for &ji in &children[l] {
+                    stack.push((self.joints[ji].child, Some(ji), false));
+                }
+                continue;
             }
+            let mut sum = self.links[l].inertial.unwrap_or_else(Inertial::zero);
+            for &ji in &children[l] {
+                let child = self.joints[ji].child;
+                if let Some(sub) = total.remove(&child) {
+                    sum = sum.combined(&sub.transformed(&self.joints[ji].origin));
+                }
+            }
+            total.insert(l, sum);
         }
-        total
+        total.remove(&link).unwrap_or_else(Inertial::zero)
     }
 }

@@ -1,6 +1,6 @@
 //! Every kind of bad input gets a typed error that names the culprit, never a panic.
 
-use tg_kinematics::{Damping, Description, Frame, KinematicsError, Robot, MICO_URDF};
+use tg_kinematics::{Damping, Description, Frame, KinematicsError, Robot, UrdfWarning, MICO_URDF};
 
 fn mico_with(from: &str, to: &str) -> String {
     assert!(MICO_URDF.contains(from), "fixture text not found: {from}");
@@ -81,8 +81,8 @@ fn unsupported_joint_types_are_named() {
 }
 
 #[test]
-fn zero_and_negative_masses_are_rejected() {
-    for mass in ["0", "-0.5", "nan"] {
+fn negative_and_non_finite_masses_are_rejected() {
+    for mass in ["-0.5", "-1e-300", "nan", "inf"] {
         let text = mico_with(
             r#"<mass value="0.606"/>"#,
             &format!(r#"<mass value="{mass}"/>"#),
@@ -95,21 +95,30 @@ fn zero_and_negative_masses_are_rejected() {
     }
 }
 
+/// Tensors no rigid body has load (urdfdom and Pinocchio load them) with a warning naming the
+/// link; the unit tests of each tolerance case are in tests/urdf_tolerances.rs.
 #[test]
-fn non_positive_definite_inertias_are_rejected() {
+fn impossible_inertias_load_with_a_warning() {
     let negative = mico_with(r#"iyy="0.0001212""#, r#"iyy="-0.0001212""#);
-    let err = Description::from_urdf_str(&negative).unwrap_err();
+    let d = Description::from_urdf_str(&negative).unwrap();
     assert!(
-        matches!(&err, KinematicsError::InvalidInertia { link, .. } if link == "m1n6s200_link_3"),
-        "{err}"
+        matches!(&d.warnings(), [UrdfWarning::InertiaNotPositive { link, .. }] if link == "m1n6s200_link_3"),
+        "{:?}",
+        d.warnings()
     );
     // Positive moments that no rigid body can have: Izz > Ixx + Iyy.
     let triangle = mico_with(
         r#"ixx="0.0003837984648" ixy="0" ixz="0" iyy="0.0001212" iyz="0" izz="0.0003837984648""#,
         r#"ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.001""#,
     );
-    let err = Description::from_urdf_str(&triangle).unwrap_err();
-    assert!(err.to_string().contains("triangle"), "{err}");
+    let d = Description::from_urdf_str(&triangle).unwrap();
+    assert_eq!(d.warnings().len(), 1);
+    assert!(
+        d.warnings()[0].to_string().contains("triangle"),
+        "{}",
+        d.warnings()[0]
+    );
+    assert!(Description::mico().warnings().is_empty());
 }
 
 #[test]

@@ -133,7 +133,7 @@ struct Solver {
 impl Solver {
     fn new() -> Result<Self, SimError> {
         let robot = Robot::mico();
-        let layout = RobotLayout::new(&Description::mico(), &robot)?;
+        let layout = RobotLayout::new(&Description::mico_sim(), &robot)?;
         let ws = robot.workspace();
         Ok(Solver { robot, layout, ws })
     }

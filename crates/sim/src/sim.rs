@@ -337,7 +337,7 @@ impl Sim {
     pub fn new(config: SimConfig, scene: Scene) -> Result<Self, SimError> {
         config.validate()?;
         let substeps = config.substeps()?;
-        let desc = Description::mico();
+        let desc = Description::mico_sim();
         let robot = Robot::mico();
         let ws = robot.workspace();
         let layout = RobotLayout::new(&desc, &robot)?;
