@@ -243,3 +243,50 @@ fn wrong_lengths_and_non_finite_inputs_are_rejected_by_every_algorithm() {
         "{err}"
     );
 }
+
+#[test]
+fn huge_finite_inputs_give_a_non_finite_output_error_not_nan() {
+    let r = Robot::mico();
+    let mut ws = r.workspace();
+    let q = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
+    let huge = [1e308; 6];
+    let mut out = [0.0; 6];
+    let err = r
+        .inverse_dynamics(&q, &huge, &huge, &mut ws, &mut out)
+        .unwrap_err();
+    assert!(
+        matches!(err, KinematicsError::NonFiniteOutput { output: "tau", .. }),
+        "{err}"
+    );
+    let err = r
+        .wrench_from_torques(&q, &huge, &Damping::default(), &mut ws)
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            KinematicsError::NonFiniteOutput {
+                output: "wrench",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let twist = tg_kinematics::nalgebra::Vector6::from_element(1e308);
+    let err = r
+        .joint_velocities_from_twist(
+            &q,
+            &twist,
+            Frame::Hand,
+            &Damping::default(),
+            &mut ws,
+            &mut out,
+        )
+        .unwrap_err();
+    assert!(
+        matches!(err, KinematicsError::NonFiniteOutput { output: "qd", .. }),
+        "{err}"
+    );
+    // Ordinary inputs still pass.
+    r.inverse_dynamics(&q, &[0.1; 6], &[0.1; 6], &mut ws, &mut out)
+        .unwrap();
+}

@@ -5,10 +5,12 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use tg_kinematics::nalgebra::Vector6;
-use tg_kinematics::{Damping, Frame, Robot, Workspace};
+use tg_kinematics::{
+    read_urdf_file, Damping, Description, Frame, KinematicsError, Robot, UrdfLimits, Workspace,
+};
 
 use crate::arrays::{matrix_out, read_into, vec_out, JointBuf};
-use crate::errors::{guard, input_error, io_error, kinematics_error};
+use crate::errors::{guard, input_error, kinematics_error, urdf_warning};
 
 /// Where an arm came from: what `repr` shows and what pickling rebuilds it from.
 #[derive(Clone, Debug)]
@@ -57,6 +59,47 @@ impl Arm {
     pub(crate) fn mico_arm() -> Self {
         Arm::from_robot(Robot::mico(), ArmSource::Mico)
     }
+
+    /// URDF text to an arm, warnings emitted (also what unpickling runs).
+    pub(crate) fn from_urdf_text(
+        py: Python<'_>,
+        text: &str,
+        base_link: &str,
+        tip_link: &str,
+    ) -> PyResult<Self> {
+        let description = Description::from_urdf_str(text).map_err(kinematics_error)?;
+        let source = ArmSource::Urdf {
+            text: text.to_owned(),
+            path: None,
+            base_link: base_link.to_owned(),
+            tip_link: tip_link.to_owned(),
+        };
+        Arm::from_description(py, &description, source)
+    }
+
+    /// The chain of a parsed URDF, its warnings (each naming its link) passed to
+    /// `warnings.warn` as `UrdfWarning`s before the arm is returned.
+    fn from_description(
+        py: Python<'_>,
+        description: &Description,
+        source: ArmSource,
+    ) -> PyResult<Self> {
+        let (base_link, tip_link) = match &source {
+            ArmSource::Urdf {
+                base_link,
+                tip_link,
+                ..
+            } => (base_link.as_str(), tip_link.as_str()),
+            ArmSource::Mico => (tg_kinematics::MICO_BASE_LINK, tg_kinematics::MICO_HAND_LINK),
+        };
+        let robot = description
+            .chain(base_link, tip_link)
+            .map_err(kinematics_error)?;
+        for w in description.warnings() {
+            urdf_warning(py, &w.to_string())?;
+        }
+        Ok(Arm::from_robot(robot, source))
+    }
 }
 
 /// Parses the `frame` argument.
@@ -83,13 +126,14 @@ impl Arm {
     #[new]
     #[pyo3(signature = (urdf = None, base_link = None, tip_link = None))]
     fn py_new(
+        py: Python<'_>,
         urdf: Option<&str>,
         base_link: Option<&str>,
         tip_link: Option<&str>,
     ) -> PyResult<Self> {
         guard(|| match (urdf, base_link, tip_link) {
             (None, None, None) => Ok(Arm::mico_arm()),
-            (Some(text), Some(base), Some(tip)) => Arm::from_urdf_string(text, base, tip),
+            (Some(text), Some(base), Some(tip)) => Arm::from_urdf_text(py, text, base, tip),
             _ => Err(input_error(
                 "Arm() takes either no argument (the bundled Mico) or all of urdf, base_link \
                  and tip_link (URDF text); use Arm.from_urdf(path, base_link, tip_link) for a file",
@@ -106,51 +150,71 @@ impl Arm {
 
     /// Loads a URDF file and takes the serial chain from `base_link` to `tip_link`.
     ///
+    /// What urdfdom accepts loads: visual elements are ignored, and doubtful inertials (point
+    /// masses, round-off, tensors no rigid body has) are kept as written, each reported with
+    /// `warnings.warn(..., UrdfWarning)` naming the link.
+    ///
     /// Raises:
     ///     MissingFileError: the file does not exist.
-    ///     FileFormatError: the file is not a valid URDF document.
+    ///     FileError: the path is a directory or device, or cannot be read.
+    ///     FileFormatError: the file is not a valid URDF document, or exceeds the size (64 MiB),
+    ///         nesting (128) or element-count (1,000,000) limit.
     ///     InputError: a link is unknown, or the two links do not bound a chain.
-    ///     ModelError: the URDF describes an invalid model (limits, inertias, joint types).
+    ///     ModelError: the URDF describes an invalid model (limits, masses, joint types).
     #[staticmethod]
-    fn from_urdf(path: std::path::PathBuf, base_link: &str, tip_link: &str) -> PyResult<Self> {
+    fn from_urdf(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        base_link: &str,
+        tip_link: &str,
+    ) -> PyResult<Self> {
         guard(|| {
-            let text = std::fs::read_to_string(&path).map_err(|e| {
-                io_error(
-                    &path,
-                    &e,
-                    format!("cannot read URDF file {}: {e}", path.display()),
-                )
+            let text = read_urdf_file(&path, &UrdfLimits::default()).map_err(kinematics_error)?;
+            let description = Description::from_urdf_str(&text).map_err(|e| {
+                kinematics_error(match e {
+                    KinematicsError::MalformedUrdf { message, .. } => {
+                        KinematicsError::MalformedUrdf {
+                            file: Some(path.clone()),
+                            message,
+                        }
+                    }
+                    KinematicsError::UrdfLimitExceeded {
+                        limit, value, max, ..
+                    } => KinematicsError::UrdfLimitExceeded {
+                        file: Some(path.clone()),
+                        limit,
+                        value,
+                        max,
+                    },
+                    other => other,
+                })
             })?;
-            let robot =
-                Robot::from_urdf_file(&path, base_link, tip_link).map_err(kinematics_error)?;
-            Ok(Arm::from_robot(
-                robot,
-                ArmSource::Urdf {
-                    text,
-                    path: Some(path.display().to_string()),
-                    base_link: base_link.to_owned(),
-                    tip_link: tip_link.to_owned(),
-                },
-            ))
+            let source = ArmSource::Urdf {
+                text,
+                path: Some(path.display().to_string()),
+                base_link: base_link.to_owned(),
+                tip_link: tip_link.to_owned(),
+            };
+            Arm::from_description(py, &description, source)
         })
     }
 
-    /// Parses URDF text and takes the serial chain from `base_link` to `tip_link`.
+    /// Parses URDF text and takes the serial chain from `base_link` to `tip_link`; the same
+    /// tolerances, warnings and limits as `from_urdf`.
     #[staticmethod]
-    fn from_urdf_string(urdf: &str, base_link: &str, tip_link: &str) -> PyResult<Self> {
-        guard(|| {
-            let robot =
-                Robot::from_urdf_str(urdf, base_link, tip_link).map_err(kinematics_error)?;
-            Ok(Arm::from_robot(
-                robot,
-                ArmSource::Urdf {
-                    text: urdf.to_owned(),
-                    path: None,
-                    base_link: base_link.to_owned(),
-                    tip_link: tip_link.to_owned(),
-                },
-            ))
-        })
+    fn from_urdf_string(
+        py: Python<'_>,
+        urdf: &str,
+        base_link: &str,
+        tip_link: &str,
+    ) -> PyResult<Self> {
+        guard(|| Arm::from_urdf_text(py, urdf, base_link, tip_link))
+    }
+
+    /// Total mass moved by the joints, kg (the bodies off the chain lumped in).
+    #[getter]
+    fn moving_mass(&self) -> f64 {
+        self.robot.moving_mass()
     }
 
     /// Number of actuated joints.

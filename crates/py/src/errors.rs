@@ -26,6 +26,15 @@ pyo3::import_exception!(tactile_grasp.exceptions, FileError);
 pyo3::import_exception!(tactile_grasp.exceptions, MissingFileError);
 pyo3::import_exception!(tactile_grasp.exceptions, SimulationError);
 pyo3::import_exception!(tactile_grasp.exceptions, PanicError);
+pyo3::import_exception!(tactile_grasp.exceptions, UrdfWarning);
+
+/// `warnings.warn(message, UrdfWarning)`: a URDF that loads but is physically doubtful. Returns
+/// the error when a filter turned the warning into one.
+pub(crate) fn urdf_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    let message = std::ffi::CString::new(message.replace('\0', " "))
+        .map_err(|e| TactileGraspError::new_err(e.to_string()))?;
+    PyErr::warn(py, &py.get_type::<UrdfWarning>(), &message, 1)
+}
 
 /// Runs a binding body and turns a Rust panic into `PanicError`, so that pyo3's
 /// `PanicException` (a `BaseException`, which `except Exception` misses) never reaches Python.
@@ -72,14 +81,20 @@ pub(crate) fn kinematics_error(e: KinematicsError) -> PyErr {
     let message = e.to_string();
     match &e {
         KinematicsError::Io { path, source } => io_error(path, source, message),
-        KinematicsError::MalformedUrdf { .. } => FileFormatError::new_err(message),
+        KinematicsError::MalformedUrdf { .. } | KinematicsError::UrdfLimitExceeded { .. } => {
+            FileFormatError::new_err(message)
+        }
+        KinematicsError::NotARegularFile { path, .. } => {
+            FileError::new_err((0, message, path.display().to_string()))
+        }
         // Link names are arguments of `Arm.from_urdf`.
         KinematicsError::UnknownLink { .. } | KinematicsError::NotAChain { .. } => {
             InputError::new_err(message)
         }
-        KinematicsError::DimensionMismatch { .. } | KinematicsError::NonFiniteInput { .. } => {
-            InputError::new_err(message)
-        }
+        // Non-finite outputs come from huge inputs.
+        KinematicsError::DimensionMismatch { .. }
+        | KinematicsError::NonFiniteInput { .. }
+        | KinematicsError::NonFiniteOutput { .. } => InputError::new_err(message),
         KinematicsError::InvalidTree { .. }
         | KinematicsError::UnsupportedJoint { .. }
         | KinematicsError::InvalidAxis { .. }

@@ -37,6 +37,7 @@ from tactile_grasp.exceptions import (
     PanicError,
     SimulationError,
     TactileGraspError,
+    UrdfWarning,
 )
 
 __all__ = [
@@ -54,6 +55,7 @@ __all__ = [
     "SimulationError",
     "TactileController",
     "TactileGraspError",
+    "UrdfWarning",
     "__version__",
     "read_recording",
     "recording_info",

@@ -30,6 +30,7 @@ __all__ = [
     "MissingFileError",
     "SimulationError",
     "PanicError",
+    "UrdfWarning",
 ]
 
 
@@ -70,3 +71,10 @@ class SimulationError(TactileGraspError):
 class PanicError(TactileGraspError):
     """An internal error (a Rust panic) was caught at the boundary. This is a bug in
     tactile_grasp: please report it with the message."""
+
+
+class UrdfWarning(UserWarning):
+    """A URDF loaded, as urdfdom and Pinocchio load it, but describes something physically
+    doubtful: a point mass, an inertia without mass, a negative principal moment (round-off or
+    worse), or moments that violate the triangle inequality. The values are kept as written;
+    the message names the link."""
