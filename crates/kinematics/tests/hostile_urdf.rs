@@ -74,6 +74,9 @@ fn limit(
     }
 }
 
+/// Judges one outcome: `Err` is a failure message.
+type Verdict<'a> = dyn Fn(&Result<Description, KinematicsError>) -> Result<(), String> + 'a;
+
 fn any_outcome(_: &Result<Description, KinematicsError>) -> Result<(), String> {
     Ok(())
 }
@@ -82,9 +85,7 @@ fn any_outcome(_: &Result<Description, KinematicsError>) -> Result<(), String> {
 fn run_corpus() -> Vec<String> {
     let mut failures = Vec::new();
     let mut check =
-        |name: &str,
-         result: Result<Description, KinematicsError>,
-         verdict: &dyn Fn(&Result<Description, KinematicsError>) -> Result<(), String>| {
+        |name: &str, result: Result<Description, KinematicsError>, verdict: &Verdict<'_>| {
             if let Err(e) = verdict(&result) {
                 failures.push(format!("{name}: {e}"));
             }
