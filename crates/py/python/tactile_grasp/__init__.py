@@ -45,6 +45,7 @@ from tactile_grasp.exceptions import (  # noqa: E402
     PanicError,
     SimulationError,
     TactileGraspError,
+    UrdfWarning,
 )
 
 __all__ = [
@@ -65,6 +66,7 @@ __all__ = [
     "SimulationError",
     "TactileController",
     "TactileGraspError",
+    "UrdfWarning",
     "__version__",
     "read_recording",
     "recording_info",
