@@ -11,6 +11,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod estimate;
 pub mod oracle;
 pub mod pipeline;
 pub mod plots;

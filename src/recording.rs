@@ -212,14 +212,13 @@ impl RunRecorder {
         })?;
         let mut meta = std::collections::BTreeMap::new();
         meta.insert("success".to_string(), m.success.to_string());
+        // "none" rather than Rust's `None` / `Some(1.2)`: inspect shows these to people.
+        let secs = |t: Option<f64>| t.map_or_else(|| "none".to_string(), |t| t.to_string());
         meta.insert(
             "time_to_first_contact_s".to_string(),
-            format!("{:?}", m.time_to_first_contact),
+            secs(m.time_to_first_contact),
         );
-        meta.insert(
-            "time_to_grasp_s".to_string(),
-            format!("{:?}", m.time_to_grasp),
-        );
+        meta.insert("time_to_grasp_s".to_string(), secs(m.time_to_grasp));
         meta.insert("max_lift_m".to_string(), m.max_lift.to_string());
         meta.insert(
             "final_controller_status".to_string(),

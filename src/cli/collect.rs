@@ -2,8 +2,13 @@
 
 use std::path::PathBuf;
 
+use std::path::Path;
+
 use clap::{Args, ValueEnum};
 use tactile_grasp::pipeline;
+use tg_kinematics::Robot;
+use tg_recorder::{JointStatesSample, JointTorquesSample, JointVector, Recorder};
+use tg_sim::FreeMotionLog;
 use tg_sim::{scene_configurations, ExcitationPlan, ObjectSet, SimConfig};
 
 use super::shared::{self, Rate};
@@ -22,7 +27,8 @@ pub enum Excitation {
 
 #[derive(Debug, Args)]
 pub struct CollectArgs {
-    /// Output CSV (`t,q1..q6,qd1..qd6,tau1..tau6`, SI units).
+    /// Output: `.csv` (`t,q1..q6,qd1..qd6,tau1..tau6`, SI units) or `.mcap` (a recording with
+    /// `/joint_states` and `/joint_torques`, which `train --data` reads and Foxglove opens).
     #[arg(long)]
     pub out: PathBuf,
     /// Simulated seconds of excitation.
@@ -70,11 +76,16 @@ pub fn run(args: CollectArgs, quiet: bool) -> anyhow::Result<()> {
         seed: args.seed,
         ..plan
     };
+    // Checked before the minutes of simulation, not after.
+    let format = OutFormat::of(&args.out)?;
     if !quiet {
         eprintln!("collecting {:.0} s of free motion...", args.duration);
     }
     let (dataset, log) = pipeline::collect(&config, &plan)?;
-    dataset.save_csv(&args.out)?;
+    match format {
+        OutFormat::Csv => dataset.save_csv(&args.out)?,
+        OutFormat::Mcap => write_mcap(&args.out, &log, args.seed)?,
+    }
     let s = dataset.summary();
     println!(
         "wrote {} samples ({} rows touched the table) to {}",
@@ -85,5 +96,65 @@ pub fn run(args: CollectArgs, quiet: bool) -> anyhow::Result<()> {
     if !quiet {
         super::shared::print_summary(&s);
     }
+    Ok(())
+}
+
+/// What `--out` names, by its extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum OutFormat {
+    Csv,
+    Mcap,
+}
+
+impl OutFormat {
+    fn of(path: &Path) -> anyhow::Result<Self> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("csv") => Ok(OutFormat::Csv),
+            Some("mcap") => Ok(OutFormat::Mcap),
+            other => anyhow::bail!(
+                "--out {}: the extension {} is neither .csv nor .mcap; name the file for the format wanted",
+                path.display(),
+                other.map_or("(none)".to_string(), |e| format!(".{e}"))
+            ),
+        }
+    }
+}
+
+/// The free-motion log as a recording: q, qd, tau_s on `/joint_states`, the measured and the
+/// true transmitted torques on `/joint_torques` (no calibration ran: bias and interaction are
+/// unknown, and nothing is touched on purpose, so no external torque is claimed either).
+fn write_mcap(path: &Path, log: &FreeMotionLog, seed: u64) -> anyhow::Result<()> {
+    let robot = Robot::mico();
+    let names: Vec<&str> = robot.joints().iter().map(|j| j.name.as_str()).collect();
+    let mut rec = Recorder::builder(names.iter().copied())
+        .hand_frame(robot.tip_link())
+        .run_info("program", "tactile-grasp collect")
+        .run_info("program_version", tactile_grasp::VERSION)
+        .run_info("seed", seed.to_string())
+        .run_info("control_rate_hz", log.rate_hz.to_string())
+        .create(path)?;
+    let n = names.len();
+    for k in 0..log.rows {
+        let t_ns = tg_recorder::secs_to_ns(log.t[k]);
+        let tau = FreeMotionLog::row(&log.tau_measured, k);
+        rec.record_joint_states(&JointStatesSample::new(
+            t_ns,
+            FreeMotionLog::row(&log.q, k),
+            FreeMotionLog::row(&log.qd, k),
+            tau,
+        )?)?;
+        rec.record_joint_torques(&JointTorquesSample {
+            t_ns,
+            measured: JointVector::from_slice("measured", tau)?,
+            bias: JointVector::unknown(n),
+            interaction: JointVector::unknown(n),
+            true_transmitted: JointVector::from_slice(
+                "true_transmitted",
+                FreeMotionLog::row(&log.tau_true, k),
+            )?,
+            true_external: JointVector::unknown(n),
+        })?;
+    }
+    rec.finish()?;
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! `tactile-grasp inspect`: what a recording holds.
+//! `tactile-grasp inspect`: what a recording or a ROS 2 bag holds.
 
 use std::path::PathBuf;
 
@@ -6,12 +6,27 @@ use clap::Args;
 
 #[derive(Debug, Args)]
 pub struct InspectArgs {
-    /// The MCAP file (also one cut short by a crash).
+    /// The MCAP file (also one cut short by a crash) or rosbag2 directory.
     pub file: PathBuf,
+    /// Print the summary as JSON (for scripts) instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 pub fn run(args: InspectArgs) -> anyhow::Result<()> {
-    let recording = tg_recorder::read_recording(&args.file)?;
-    print!("{}", recording.describe());
+    // Only counts, times and schemas: inspecting a long run decodes nothing.
+    let options = tg_recorder::ReadOptions {
+        decode: false,
+        topics: None,
+    };
+    let recording = tg_recorder::read_recording_with(&args.file, &options)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&recording.summary_json())?
+        );
+    } else {
+        print!("{}", recording.describe());
+    }
     Ok(())
 }

@@ -3,6 +3,7 @@
 mod bench;
 mod collect;
 mod demo;
+mod estimate;
 mod grasp;
 mod inspect;
 mod shared;
@@ -37,8 +38,11 @@ pub enum Command {
     /// Randomised grasp trials over an object set for each calibration mode, z-rotation law and
     /// control rate.
     Bench(bench::BenchArgs),
-    /// Summarise a recording.
+    /// Summarise a recording or a ROS 2 bag.
     Inspect(inspect::InspectArgs),
+    /// The hand wrench (with sigma) and contact events of a recorded session (a ROS 2 bag of
+    /// JointState or a recording), from a bias model: MCAP for Foxglove and CSV.
+    Estimate(estimate::EstimateArgs),
 }
 
 /// Runs a parsed command line.
@@ -50,6 +54,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Grasp(a) => grasp::run(a, args.quiet),
         Command::Bench(a) => bench::run(a, args.quiet),
         Command::Inspect(a) => inspect::run(a),
+        Command::Estimate(a) => estimate::run(a, args.quiet),
     }
 }
 
@@ -66,6 +71,9 @@ mod tests {
             "tactile-grasp grasp --object data/objects/soda_can.toml --calibration none",
             "tactile-grasp bench --objects data/objects/bench.toml --trials 2",
             "tactile-grasp inspect run.mcap",
+            "tactile-grasp inspect --json run.mcap",
+            "tactile-grasp train --data bag --topic /m1n6s200_driver/out/joint_state --time log --out m.safetensors",
+            "tactile-grasp estimate --data bag.mcap --model m.safetensors --params table1 --out o",
         ] {
             Args::try_parse_from(line.split_whitespace()).unwrap_or_else(|e| panic!("{line}: {e}"));
         }
@@ -76,5 +84,17 @@ mod tests {
         assert!(Args::try_parse_from(["tactile-grasp", "train", "--kind", "paper-mlp"]).is_err());
         assert!(Args::try_parse_from(["tactile-grasp", "grasp", "--rate", "fast"]).is_err());
         assert!(Args::try_parse_from(["tactile-grasp", "fly"]).is_err());
+        assert!(Args::try_parse_from(["tactile-grasp", "estimate", "--data", "b.mcap"]).is_err());
+        assert!(Args::try_parse_from([
+            "tactile-grasp",
+            "train",
+            "--data",
+            "b",
+            "--out",
+            "m",
+            "--time",
+            "wall"
+        ])
+        .is_err());
     }
 }

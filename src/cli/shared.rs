@@ -75,13 +75,39 @@ impl Rate {
 
 /// A bundled parameter set name or a TOML file.
 pub fn load_params(name_or_file: &str) -> anyhow::Result<ControllerParams> {
-    let path = Path::new(name_or_file);
-    if path.extension().is_some_and(|e| e == "toml") || path.exists() {
-        ControllerParams::from_toml_file(path)
-            .with_context(|| format!("loading controller parameters {}", path.display()))
-    } else {
-        Ok(ControllerParams::named(name_or_file)?)
+    tactile_grasp::estimate::load_params(name_or_file)
+        .with_context(|| format!("loading controller parameters {name_or_file}"))
+}
+
+/// Which timestamps of a ROS log to use (`--time`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, ValueEnum)]
+pub enum Time {
+    /// The messages' header stamps (the log time when every stamp is zero, which is said).
+    #[default]
+    Header,
+    /// The bag's log (receive) time.
+    Log,
+}
+
+impl Time {
+    pub fn source(self) -> tg_recorder::TimeSource {
+        match self {
+            Time::Header => tg_recorder::TimeSource::Header,
+            Time::Log => tg_recorder::TimeSource::Log,
+        }
     }
+}
+
+/// Where joint data comes from in a log: `--topic` and `--time`.
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct LogArgs {
+    /// The JointState topic of a ROS 2 bag (e.g. /m1n6s200_driver/out/joint_state); default:
+    /// the bag's only sensor_msgs/msg/JointState topic.
+    #[arg(long)]
+    pub topic: Option<String>,
+    /// Timestamps of a ROS log: the messages' header stamps or the bag's log time.
+    #[arg(long, value_enum, default_value = "header")]
+    pub time: Time,
 }
 
 /// Creates the output directory.
@@ -214,18 +240,56 @@ pub fn grasp_profiles(
 /// equal, so a per-sample split would leak the training data into the validation score.
 pub const SPLIT_BLOCK: usize = 500;
 
-/// Loads free-motion data from a CSV (`t,q1..q6,qd1..qd6,tau1..tau6`) or an MCAP recording.
-pub fn load_dataset(path: &Path) -> anyhow::Result<FreeMotionDataset> {
-    let is_mcap = path.extension().is_some_and(|e| e == "mcap");
-    if is_mcap {
-        let recording = tg_recorder::read_recording(path)?;
-        let c = tg_recorder::FreeMotionColumns::from_recording(&recording)?;
-        let dof = c.dof();
-        Ok(FreeMotionDataset::from_columns(dof, c.t, c.q, c.qd, c.tau)?
-            .with_joint_names(c.joint_names)?)
-    } else {
-        Ok(FreeMotionDataset::load_csv(path)?)
+/// Loads free-motion data from a CSV (`t,q1..q6,qd1..qd6,tau1..tau6`), a recording of this
+/// project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of JointState messages, which
+/// is told by its content, never by its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an
+/// error with its conversion command.
+pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionDataset> {
+    match tg_recorder::ros2::detect(path)? {
+        tg_recorder::LogFormat::Other => {
+            if log.topic.is_some() {
+                anyhow::bail!(
+                    "--topic {} needs an MCAP file or a rosbag2 directory; {} is neither (a CSV?)",
+                    log.topic.as_deref().unwrap_or_default(),
+                    path.display()
+                );
+            }
+            Ok(FreeMotionDataset::load_csv(path)?)
+        }
+        _ => {
+            let joint_log = read_log(path, log)?;
+            let c = joint_log.samples;
+            let dof = c.dof();
+            Ok(FreeMotionDataset::from_columns(dof, c.t, c.q, c.qd, c.tau)?
+                .with_joint_names(c.joint_names)?)
+        }
     }
+}
+
+/// The Mico's joint samples from a log, with what was chosen said on stderr.
+pub fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_recorder::JointLog> {
+    let joint_log =
+        tactile_grasp::estimate::read_joint_log(path, log.topic.as_deref(), log.time.source())?;
+    eprintln!(
+        "{}: topic {} ({}), {} samples, {} time{}",
+        path.display(),
+        joint_log.topic,
+        joint_log.schema_name,
+        joint_log.samples.len(),
+        joint_log.time_used.name(),
+        if joint_log.samples.skipped > 0 {
+            format!(
+                ", {} samples with a non-finite value left out",
+                joint_log.samples.skipped
+            )
+        } else {
+            String::new()
+        }
+    );
+    if let Some(note) = &joint_log.time_note {
+        eprintln!("note: {note}");
+    }
+    Ok(joint_log)
 }
 
 /// Per-joint statistics of a data set, on stderr.

@@ -10,10 +10,13 @@ use super::shared::{self, Kind};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Free-motion data: a CSV with header `t,q1..q6,qd1..qd6,tau1..tau6` (SI units) or an
-    /// MCAP recording with `/joint_states`.
+    /// Free-motion data: a CSV with header `t,q1..q6,qd1..qd6,tau1..tau6` (SI units), a
+    /// recording with `/joint_states`, or a ROS 2 bag (MCAP file or rosbag2 directory) of
+    /// sensor_msgs/msg/JointState with the joint torques in `effort` (docs/REAL_ARM.md).
     #[arg(long)]
     pub data: PathBuf,
+    #[command(flatten)]
+    pub log: shared::LogArgs,
     /// Model kind.
     #[arg(long, value_enum, default_value = "paper-mlp")]
     pub kind: Kind,
@@ -45,7 +48,7 @@ pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
             "--kind none has nothing to train; choose model-based, paper-mlp or full-state-mlp"
         );
     }
-    let dataset = shared::load_dataset(&args.data)?;
+    let dataset = shared::load_dataset(&args.data, &args.log)?;
     let mut cfg = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)

@@ -422,15 +422,7 @@ impl<B: BiasModel> TactileController<B> {
 
         self.check_force_limits(&reading);
         let w = reading.hand;
-        let c = &self.params.closing;
-        // Evidence, not a fixed number: where the calibration is less sure than usual (an
-        // ensemble extrapolating), the reading must stand further above its uncertainty.
-        let excess = &reading.sigma_excess_hand;
-        let force_threshold = c.contact_force + c.contact_sigma * excess.fixed_rows::<3>(0).norm();
-        let torque_threshold =
-            c.contact_torque + c.contact_sigma * excess.fixed_rows::<3>(3).norm();
-        let contact = w.fixed_rows::<3>(0).norm() > force_threshold
-            || w.fixed_rows::<3>(3).norm() > torque_threshold;
+        let contact = reading.contact(&self.params.closing);
         if contact && self.state.t_contact.is_none() {
             self.state.t_contact = Some(s.t);
         }

@@ -6,7 +6,7 @@ use tg_kinematics::nalgebra::{Isometry3, Vector6};
 use tg_kinematics::{rotate6, Conditioning, Damping, KinematicsError, Robot, Workspace};
 
 use crate::error::{ControllerError, FaultReason};
-use crate::params::{ControllerParams, EstimatorParams};
+use crate::params::{ClosingParams, ControllerParams, EstimatorParams};
 
 /// One tick's wrench estimate. Wrenches are `[f; tau]` about the hand origin (N, N m); the sensed
 /// wrench is the reaction of the environment on the hand (pushing along hand +z gives f_z < 0).
@@ -32,6 +32,23 @@ pub struct WrenchReading {
     pub sigma_excess_hand: Vector6<f64>,
     /// How well-posed the wrench solve was.
     pub conditioning: Conditioning,
+}
+
+impl WrenchReading {
+    /// The controller's contact test: the thresholded hand force or torque is above
+    /// `closing.contact_force` / `contact_torque`, each raised by `contact_sigma` times the
+    /// norm of the excess sigma of its three components. Evidence, not a fixed number: where
+    /// the calibration is less sure than usual (an ensemble extrapolating), the reading must
+    /// stand further above its uncertainty. Offline estimation of a log uses the same test.
+    pub fn contact(&self, closing: &ClosingParams) -> bool {
+        let c = closing;
+        let excess = &self.sigma_excess_hand;
+        let force_threshold = c.contact_force + c.contact_sigma * excess.fixed_rows::<3>(0).norm();
+        let torque_threshold =
+            c.contact_torque + c.contact_sigma * excess.fixed_rows::<3>(3).norm();
+        self.hand.fixed_rows::<3>(0).norm() > force_threshold
+            || self.hand.fixed_rows::<3>(3).norm() > torque_threshold
+    }
 }
 
 /// The estimator on its own, for replaying logged data from a real arm: one [`update`] per tick.

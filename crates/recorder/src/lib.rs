@@ -23,6 +23,11 @@
 //!   is allocated for them, and JSON decoding has depth, leaf and column limits, so a hostile
 //!   file ends in a typed error.
 //!
+//! - **ROS logs** ([`ros2`]): ROS 2 bags (an MCAP file or a rosbag2 directory) with
+//!   `sensor_msgs/msg/JointState` in CDR are read like recordings; [`JointLog`] takes a robot's
+//!   joints from them by name. ROS 1 bags and sqlite3 bags are refused with the conversion
+//!   command.
+//!
 //! The crate depends on neither the controller nor the simulation: a real arm's logs can be
 //! written and read the same way.
 //!
@@ -52,6 +57,7 @@ mod encode;
 mod error;
 mod messages;
 mod reader;
+pub mod ros2;
 pub mod topics;
 mod writer;
 
@@ -62,9 +68,10 @@ pub use messages::{
     WrenchSample, MAX_FRAMES, MAX_JOINTS,
 };
 pub use reader::{
-    read_recording, read_recording_limited, read_recording_with, Columns, FreeMotionColumns,
+    read_recording, read_recording_limited, read_recording_with, Clock, Columns, FreeMotionColumns,
     ReadLimits, ReadOptions, Recording, TopicData, TopicInfo, Truncation,
 };
+pub use ros2::{JointLog, JointLogOptions, LogFormat, TimeSource};
 pub use writer::{
     OnFull, Recorder, RecorderBuilder, RecorderOptions, RecordingStats, Tick, RECORDER_STATS,
 };

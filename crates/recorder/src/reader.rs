@@ -285,8 +285,22 @@ impl Columns {
         limits: &ReadLimits,
         max_cells: u64,
     ) -> Result<(), PushError> {
+        self.push_with(t_ns, limits, max_cells, |sink| {
+            flatten_json(json, limits, sink)
+        })
+    }
+
+    /// Appends one row whose leaves `fill` hands to its sink (a JSON walk, a decoded CDR
+    /// message), with the column limits of [`push_limited`](Self::push_limited).
+    fn push_with<E>(
+        &mut self,
+        t_ns: u64,
+        limits: &ReadLimits,
+        max_cells: u64,
+        fill: impl FnOnce(&mut dyn FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>) -> Result<(), E>,
+    ) -> Result<(), E> {
         let row = self.t_ns.len();
-        let result = flatten_json(json, limits, &mut |p, leaf| {
+        let result = fill(&mut |p, leaf| {
             let slot = match self.index.get(p) {
                 Some(s) => *s,
                 None => {
@@ -369,7 +383,8 @@ impl Columns {
     }
 }
 
-enum Leaf<'a> {
+/// One value of a message on its way into [`Columns`].
+pub(crate) enum Leaf<'a> {
     Number(f64),
     Text(&'a str),
 }
@@ -537,8 +552,9 @@ impl<'de> Visitor<'de> for Key<'_> {
 fn flatten_json(
     data: &[u8],
     limits: &ReadLimits,
-    sink: &mut impl FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>,
+    sink: &mut dyn FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>,
 ) -> Result<(), PushError> {
+    let mut sink = sink;
     if data.len() as u64 > limits.max_record_bytes {
         return Err(PushError::Limit(LimitHit {
             what: "size of a JSON message (bytes)",
@@ -558,7 +574,7 @@ fn flatten_json(
     };
     let result = Flatten {
         path: &mut path,
-        sink,
+        sink: &mut sink,
         budget: &mut budget,
     }
     .deserialize(&mut de)
@@ -611,8 +627,32 @@ impl Recording {
         self.topics.values().map(|d| d.info.count).sum()
     }
 
-    /// A human-readable summary: topics with schema, count, rate and time range; metadata;
-    /// truncation. This is what `tactile-grasp inspect` prints.
+    /// What the timestamps count: the `run_info` record's `time_base` when the writer said
+    /// (tg-recorder files do: "simulation time, ns", or a wall clock for estimates of real
+    /// logs), else judged from the values: stamps after 2001 (above 1e18 ns) are a UNIX wall
+    /// clock, as ROS bags have; smaller ones a clock that starts near zero.
+    pub fn clock(&self) -> Clock {
+        if let Some(base) = self
+            .metadata
+            .get(topics::RUN_INFO)
+            .and_then(|m| m.get("time_base"))
+        {
+            if base.starts_with("simulation") {
+                return Clock::Simulation;
+            }
+            if base.starts_with("wall") || base.starts_with("UNIX") {
+                return Clock::Wall;
+            }
+        }
+        match self.time_range_ns() {
+            Some((a, _)) if a >= 1_000_000_000_000_000_000 => Clock::Wall,
+            _ => Clock::Relative,
+        }
+    }
+
+    /// A human-readable summary: topics with schema, encoding, count, rate and time range;
+    /// metadata (long values shortened); truncation. This is what `tactile-grasp inspect`
+    /// prints ([`summary_json`](Self::summary_json) is the machine form).
     pub fn describe(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "recording {}", self.path.display());
@@ -625,14 +665,26 @@ impl Recording {
                 &self.library
             }
         );
+        let clock = self.clock();
+        // Wall-clock stamps are shown from the first message, with its UTC date.
+        let origin = match clock {
+            Clock::Wall => self.time_range_ns().map_or(0, |(a, _)| a),
+            _ => 0,
+        };
+        let secs = |t: u64| (t.saturating_sub(origin)) as f64 * 1e-9;
         match self.time_range_ns() {
             Some((a, b)) => {
+                let what = match clock {
+                    Clock::Simulation => "simulation time".to_string(),
+                    Clock::Wall => format!("wall-clock time from {} UTC", utc(a)),
+                    Clock::Relative => "log time".to_string(),
+                };
                 let _ = writeln!(
                     s,
-                    "  {} messages, simulation time {:.3} s .. {:.3} s ({:.3} s)",
+                    "  {} messages, {what}: {:.3} s .. {:.3} s ({:.3} s)",
                     self.message_count(),
-                    a as f64 * 1e-9,
-                    b as f64 * 1e-9,
+                    secs(a),
+                    secs(b),
                     (b - a) as f64 * 1e-9
                 );
             }
@@ -660,6 +712,13 @@ impl Recording {
         }
         let _ = writeln!(s, "  topics:");
         let width = self.topics.keys().map(|t| t.len()).max().unwrap_or(0);
+        let schema_width = self
+            .topics
+            .values()
+            .map(|d| d.info.schema_name.len())
+            .max()
+            .unwrap_or(0)
+            .max(6);
         for (topic, d) in &self.topics {
             let i = &d.info;
             let rate = i
@@ -668,22 +727,132 @@ impl Recording {
                 .unwrap_or_else(|| "       - Hz".into());
             let range = i
                 .time_range_ns
-                .map(|(a, b)| format!("{:.3} .. {:.3} s", a as f64 * 1e-9, b as f64 * 1e-9))
+                .map(|(a, b)| format!("{:.3} .. {:.3} s", secs(a), secs(b)))
                 .unwrap_or_default();
+            let readable = if i.decodable() {
+                ""
+            } else {
+                "  (not decodable)"
+            };
             let _ = writeln!(
                 s,
-                "    {topic:width$}  {:30} {:>8} msgs {rate}  {range}",
-                i.schema_name, i.count
+                "    {topic:width$}  {:schema_width$}  {:5} {:>8} msgs {rate}  {range}{readable}",
+                if i.schema_name.is_empty() {
+                    "-"
+                } else {
+                    i.schema_name.as_str()
+                },
+                i.message_encoding,
+                i.count
             );
         }
         for (name, entries) in &self.metadata {
             let _ = writeln!(s, "  metadata {name}:");
             for (k, v) in entries {
-                let _ = writeln!(s, "    {k} = {v}");
+                let _ = writeln!(s, "    {k} = {}", one_line(v));
             }
         }
         s
     }
+
+    /// The summary as JSON (`tactile-grasp inspect --json`): path, library, clock, time range,
+    /// truncation, and per topic its schema, encodings, count, rate, time range, whether it is
+    /// decodable, channel metadata; the metadata records in full.
+    pub fn summary_json(&self) -> serde_json::Value {
+        let topics: serde_json::Map<String, serde_json::Value> = self
+            .topics
+            .iter()
+            .map(|(t, d)| {
+                let i = &d.info;
+                (
+                    t.clone(),
+                    serde_json::json!({
+                        "schema_name": i.schema_name,
+                        "schema_encoding": i.schema_encoding,
+                        "message_encoding": i.message_encoding,
+                        "count": i.count,
+                        "rate_hz": i.rate_hz(),
+                        "time_range_ns": i.time_range_ns.map(|(a, b)| [a, b]),
+                        "decodable": i.decodable(),
+                        "channel_metadata": i.channel_metadata,
+                    }),
+                )
+            })
+            .collect();
+        serde_json::json!({
+            "path": self.path.display().to_string(),
+            "library": self.library,
+            "clock": self.clock().name(),
+            "messages": self.message_count(),
+            "time_range_ns": self.time_range_ns().map(|(a, b)| [a, b]),
+            "truncated": self.truncated.as_ref().map(|t| serde_json::json!({
+                "reason": t.reason,
+                "bytes_read": t.bytes_read,
+                "after_data_end": t.after_data_end,
+            })),
+            "topics": topics,
+            "metadata": self.metadata,
+        })
+    }
+}
+
+/// What a recording's timestamps count ([`Recording::clock`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    /// Simulated time from the episode's start.
+    Simulation,
+    /// A UNIX wall clock (ns since 1970, UTC): ROS bags, estimates of real logs.
+    Wall,
+    /// Neither said nor recognisable: a clock starting near zero.
+    Relative,
+}
+
+impl Clock {
+    /// `"simulation"`, `"wall"` or `"relative"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Clock::Simulation => "simulation",
+            Clock::Wall => "wall",
+            Clock::Relative => "relative",
+        }
+    }
+}
+
+/// A metadata value on one line: short single-line values as they are; a multi-line value
+/// (TOML parameters) or a long one (a configuration dump) by its size, pointing to `--json`.
+fn one_line(v: &str) -> String {
+    let lines = v.lines().count();
+    if lines > 1 {
+        format!("({lines} lines; `inspect --json` shows them)")
+    } else if v.chars().count() > 80 {
+        format!("({} characters; `inspect --json` shows it)", v.chars().count())
+    } else {
+        v.to_string()
+    }
+}
+
+/// `YYYY-MM-DD hh:mm:ss.sss` of a UNIX time in ns (proleptic Gregorian, UTC).
+fn utc(t_ns: u64) -> String {
+    let secs = t_ns / 1_000_000_000;
+    let ms = (t_ns % 1_000_000_000) / 1_000_000;
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}.{ms:03}",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
 }
 
 /// Reads a recording, decoding every JSON topic into [`Columns`].
@@ -745,6 +914,102 @@ pub fn read_recording_limited(
     limits: &ReadLimits,
 ) -> Result<Recording, RecorderError> {
     let path = path.as_ref().to_path_buf();
+    let mut rec = Recording {
+        path: path.clone(),
+        library: String::new(),
+        metadata: BTreeMap::new(),
+        topics: BTreeMap::new(),
+        truncated: None,
+    };
+    // A rosbag2 directory: its split files, read one after the other into one recording.
+    let is_dir = std::fs::metadata(&path).is_ok_and(|m| m.is_dir());
+    let files = if is_dir {
+        crate::ros2::bag_files(&path)?
+    } else {
+        vec![path.clone()]
+    };
+    let total: u64 = files
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum();
+    let mut budget = CellBudget::new(limits, total);
+    for file in &files {
+        let truncated = read_file_into(&mut rec, file, options, limits, &mut budget)?;
+        if truncated.is_some() {
+            rec.truncated = truncated;
+            // The later splits would leave a hole in the time line; the reader stops here as
+            // it does within a file.
+            break;
+        }
+    }
+    Ok(rec)
+}
+
+/// The decoded-values budget of a read: [`ReadLimits::max_cells`], or the per-byte limit of the
+/// files' total size, whichever is smaller.
+struct CellBudget {
+    used: u64,
+    max: u64,
+    setting: &'static str,
+}
+
+impl CellBudget {
+    fn new(limits: &ReadLimits, total_bytes: u64) -> Self {
+        let by_size = limits
+            .max_cells_per_file_byte
+            .saturating_mul(total_bytes)
+            .max(1 << 20);
+        let (max, setting) = if limits.max_cells <= by_size {
+            (limits.max_cells, "max_cells")
+        } else {
+            (by_size, "max_cells_per_file_byte")
+        };
+        CellBudget {
+            used: 0,
+            max,
+            setting,
+        }
+    }
+}
+
+/// How a channel's messages become columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Decoder {
+    Json,
+    Ros2JointState,
+}
+
+impl Decoder {
+    fn of(message_encoding: &str, schema_name: &str) -> Option<Self> {
+        if message_encoding == "json" {
+            Some(Decoder::Json)
+        } else if crate::ros2::is_ros2_joint_state(message_encoding, schema_name) {
+            Some(Decoder::Ros2JointState)
+        } else {
+            None
+        }
+    }
+}
+
+impl TopicInfo {
+    /// Whether this reader can decode the topic's messages: JSON (the project's recordings)
+    /// or CDR `sensor_msgs/msg/JointState` (ROS 2 bags). Others are only counted.
+    pub fn decodable(&self) -> bool {
+        Decoder::of(&self.message_encoding, &self.schema_name).is_some()
+    }
+}
+
+/// Reads one MCAP file into `rec` (topics of the same name merge, for split bags), returning
+/// where it stopped early.
+fn read_file_into(
+    rec: &mut Recording,
+    path: &Path,
+    options: &ReadOptions,
+    limits: &ReadLimits,
+    budget: &mut CellBudget,
+) -> Result<Option<Truncation>, RecorderError> {
+    let path = path.to_path_buf();
     let io = |action: &'static str, source| RecorderError::Io {
         action,
         path: path.clone(),
@@ -767,6 +1032,13 @@ pub fn read_recording_limited(
             setting: "max_file_bytes",
         });
     }
+    let mut head = [0u8; 16];
+    let got = file
+        .by_ref()
+        .take(16)
+        .read(&mut head)
+        .map_err(|e| io("read", e))?;
+    crate::ros2::check_not_foreign_bag(&path, &head[..got])?;
     let scan = scan_records(&mut file, file_len, limits).map_err(|e| match e {
         ScanError::Io(e) => io("read", e),
         ScanError::TooLarge {
@@ -791,28 +1063,13 @@ pub fn read_recording_limited(
                 usize::try_from(limits.max_record_bytes).unwrap_or(usize::MAX),
             ),
     );
-    let mut rec = Recording {
-        path: path.clone(),
-        library: String::new(),
-        metadata: BTreeMap::new(),
-        topics: BTreeMap::new(),
-        truncated: None,
-    };
     let mut schemas: HashMap<u16, (String, String)> = HashMap::new();
-    let mut channels: HashMap<u16, String> = HashMap::new();
+    let mut channels: HashMap<u16, (String, Option<Decoder>)> = HashMap::new();
     let mut bytes_read = 0u64;
     let mut seen_header = false;
     let mut seen_data_end = false;
-    let mut cells = 0u64;
-    let by_size = limits
-        .max_cells_per_file_byte
-        .saturating_mul(file_len)
-        .max(1 << 20);
-    let (max_cells, cells_setting) = if limits.max_cells <= by_size {
-        (limits.max_cells, "max_cells")
-    } else {
-        (by_size, "max_cells_per_file_byte")
-    };
+    let max_cells = budget.max;
+    let cells_setting = budget.setting;
     let wanted = |topic: &str| {
         options.decode
             && options
@@ -871,7 +1128,9 @@ pub fn read_recording_limited(
         match record {
             Record::Header(h) => {
                 seen_header = true;
-                rec.library = h.library;
+                if rec.library.is_empty() {
+                    rec.library = h.library;
+                }
             }
             Record::Schema { header, .. } => {
                 schemas.insert(header.id, (header.name, header.encoding));
@@ -879,7 +1138,9 @@ pub fn read_recording_limited(
             Record::Channel(c) => {
                 let (schema_name, schema_encoding) =
                     schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                channels.insert(c.id, c.topic.clone());
+                let decoder =
+                    Decoder::of(&c.message_encoding, &schema_name).filter(|_| wanted(&c.topic));
+                channels.insert(c.id, (c.topic.clone(), decoder));
                 rec.topics
                     .entry(c.topic.clone())
                     .or_insert_with(|| TopicData {
@@ -887,7 +1148,7 @@ pub fn read_recording_limited(
                             topic: c.topic.clone(),
                             schema_name,
                             schema_encoding,
-                            decoded: c.message_encoding == "json" && wanted(&c.topic),
+                            decoded: decoder.is_some(),
                             message_encoding: c.message_encoding,
                             channel_metadata: c.metadata,
                             count: 0,
@@ -897,7 +1158,7 @@ pub fn read_recording_limited(
                     });
             }
             Record::Message { header, data } => {
-                let Some(topic) = channels.get(&header.channel_id) else {
+                let Some((topic, decoder)) = channels.get(&header.channel_id) else {
                     break Some(format!(
                         "message on channel {} that has no channel record",
                         header.channel_id
@@ -913,47 +1174,65 @@ pub fn read_recording_limited(
                     None => (t, t),
                     Some((a, b)) => (a.min(t), b.max(t)),
                 });
-                if d.info.decoded {
-                    let before = d.columns.cells();
-                    let cap = max_cells.saturating_sub(cells - before);
-                    match d.columns.push_limited(t, &data, limits, cap) {
-                        Ok(()) => {}
-                        Err(PushError::Json(source)) => {
-                            return Err(RecorderError::Decode {
+                // A split bag's channel of the same topic but another encoding is not mixed in.
+                let Some(decoder) = decoder.filter(|_| d.info.decoded) else {
+                    continue;
+                };
+                let before = d.columns.cells();
+                let cap = max_cells.saturating_sub(budget.used - before);
+                let pushed = match decoder {
+                    Decoder::Json => d.columns.push_limited(t, &data, limits, cap),
+                    Decoder::Ros2JointState => {
+                        let msg = crate::ros2::JointState::from_cdr(&data).map_err(|reason| {
+                            RecorderError::CdrDecode {
                                 path: path.clone(),
                                 topic: topic.clone(),
                                 log_time_ns: t,
-                                source,
-                            })
-                        }
-                        Err(PushError::Limit(mut hit)) => {
-                            if hit.setting == "max_cells" {
-                                hit.setting = cells_setting;
+                                reason,
                             }
-                            return Err(RecorderError::LimitExceeded {
-                                path: path.clone(),
-                                what: format!(
-                                    "topic {topic}, message at log time {t} ns: {}",
-                                    hit.what
-                                ),
-                                actual: hit.actual,
-                                limit: hit.limit,
-                                setting: hit.setting,
-                            });
-                        }
+                        })?;
+                        d.columns
+                            .push_with(t, limits, cap, |sink| msg.leaves(sink))
+                            .map_err(PushError::Limit)
                     }
-                    cells = cells - before + d.columns.cells();
-                    if cells > max_cells {
+                };
+                match pushed {
+                    Ok(()) => {}
+                    Err(PushError::Json(source)) => {
+                        return Err(RecorderError::Decode {
+                            path: path.clone(),
+                            topic: topic.clone(),
+                            log_time_ns: t,
+                            source,
+                        })
+                    }
+                    Err(PushError::Limit(mut hit)) => {
+                        if hit.setting == "max_cells" {
+                            hit.setting = cells_setting;
+                        }
                         return Err(RecorderError::LimitExceeded {
                             path: path.clone(),
                             what: format!(
-                                "topic {topic}, message at log time {t} ns: decoded values (rows x columns, all topics)"
+                                "topic {topic}, message at log time {t} ns: {}",
+                                hit.what
                             ),
-                            actual: cells,
-                            limit: max_cells,
-                            setting: cells_setting,
+                            actual: hit.actual,
+                            limit: hit.limit,
+                            setting: hit.setting,
                         });
                     }
+                }
+                budget.used = budget.used - before + d.columns.cells();
+                if budget.used > max_cells {
+                    return Err(RecorderError::LimitExceeded {
+                        path: path.clone(),
+                        what: format!(
+                            "topic {topic}, message at log time {t} ns: decoded values (rows x columns, all topics)"
+                        ),
+                        actual: budget.used,
+                        limit: max_cells,
+                        setting: cells_setting,
+                    });
                 }
             }
             Record::Metadata(m) => {
@@ -969,12 +1248,11 @@ pub fn read_recording_limited(
             reason: stop.unwrap_or_else(|| "no header record".into()),
         });
     }
-    rec.truncated = stop.map(|reason| Truncation {
+    Ok(stop.map(|reason| Truncation {
         reason,
         bytes_read,
         after_data_end: seen_data_end,
-    });
-    Ok(rec)
+    }))
 }
 
 /// Refuses devices, FIFOs, sockets and directories, naming what the path is.
@@ -1400,6 +1678,13 @@ mod tests {
             c.numeric_names(),
             &["a", "v[0]", "v[1]", "b.c", "v[2]", "n.k.x"]
         );
+    }
+
+    #[test]
+    fn utc_dates() {
+        assert_eq!(utc(0), "1970-01-01 00:00:00.000");
+        // 2024-02-29 12:34:56.789 UTC
+        assert_eq!(utc(1_709_210_096_789_000_000), "2024-02-29 12:34:56.789");
     }
 
     #[test]

@@ -117,7 +117,10 @@ impl RecorderBuilder {
     }
 
     /// Adds a key to the `run_info` metadata record. Recommended keys: `program_version`,
-    /// `seed`, `calibration_model`, and `param.<name>` for each parameter.
+    /// `seed`, `calibration_model`, and `param.<name>` for each parameter. `time_base` says
+    /// what the timestamps count (default `simulation time, ns`; `wall clock (UNIX), ns` for
+    /// the timestamps of a real arm's log), which [`Recording::clock`](crate::Recording::clock)
+    /// reads.
     pub fn run_info(mut self, key: impl Into<String>, value: impl Into<String>) -> Self {
         self.run_info.insert(key.into(), value.into());
         self
@@ -148,7 +151,10 @@ impl RecorderBuilder {
         run_info
             .entry("recorder_version".into())
             .or_insert_with(|| env!("CARGO_PKG_VERSION").into());
-        run_info.insert("time_base".into(), "simulation time, ns".into());
+        // A caller replaying a real arm's log sets "wall clock (UNIX), ns" with run_info().
+        run_info
+            .entry("time_base".into())
+            .or_insert_with(|| "simulation time, ns".into());
         run_info.insert("joint_names".into(), self.joint_names.join(","));
         let logger = Logger::new(
             path.clone(),

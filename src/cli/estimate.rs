@@ -1,0 +1,79 @@
+//! `tactile-grasp estimate`: the hand wrench and contact events of a recorded session.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use tactile_grasp::estimate;
+use tg_calibration::AnyBiasModel;
+use tg_kinematics::Robot;
+
+use super::shared;
+
+#[derive(Debug, Args)]
+pub struct EstimateArgs {
+    /// The log: a ROS 2 bag (MCAP file or rosbag2 directory) of sensor_msgs/msg/JointState, or
+    /// a recording of this project.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The bias model (safetensors, from `tactile-grasp train`).
+    #[arg(long)]
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub log: shared::LogArgs,
+    /// Controller parameter set name (default, table1, table1-published, experiment) or TOML
+    /// file: the estimator's low-pass, threshold and tare, and the contact test's thresholds.
+    #[arg(long, default_value = "default")]
+    pub params: String,
+    /// Output directory (estimate.mcap, estimate.csv).
+    #[arg(long, default_value = "tactile-grasp-estimate")]
+    pub out: PathBuf,
+}
+
+pub fn run(args: EstimateArgs, quiet: bool) -> anyhow::Result<()> {
+    let params = shared::load_params(&args.params)?;
+    let robot = Robot::mico();
+    let model = AnyBiasModel::load_with_robot(&args.model, &robot)?;
+    let log = shared::read_log(&args.data, &args.log)?;
+    let run = estimate::estimate(&log, model, robot.clone(), &params)?;
+    shared::ensure_dir(&args.out)?;
+    let mcap = args.out.join("estimate.mcap");
+    let csv = args.out.join("estimate.csv");
+    run.write_mcap(
+        &mcap,
+        &log,
+        &robot,
+        &[
+            ("source".to_string(), args.data.display().to_string()),
+            (
+                "calibration_model".to_string(),
+                args.model.display().to_string(),
+            ),
+            ("controller_params".to_string(), params.to_toml_string()),
+        ],
+    )?;
+    run.write_csv(&csv)?;
+    if !quiet {
+        eprintln!(
+            "estimator at {:.1} Hz (the median sample interval); tare over the first {} samples ({:.2} s)",
+            run.rate_hz,
+            run.tare_samples,
+            run.tare_samples as f64 / run.rate_hz
+        );
+    }
+    let contacts = run
+        .events
+        .iter()
+        .filter(|e| e.kind == tg_recorder::GraspEventKind::Contact)
+        .count();
+    println!(
+        "{} samples, {} contact(s){}; wrote {} and {}",
+        run.t.len(),
+        contacts,
+        run.events
+            .first()
+            .map_or(String::new(), |e| format!(", first at {:.3} s", e.t)),
+        mcap.display(),
+        csv.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,331 @@
+//! Offline estimation from a log: the calibration (bias model) and the controller's estimator
+//! replayed over a recorded session, giving the hand wrench with its sigma and the contact
+//! events, written as an MCAP recording that Foxglove plots and as a CSV.
+//!
+//! The log is a ROS 2 bag of `sensor_msgs/msg/JointState` (a real Kinova arm's driver) or a
+//! recording of this project ([`read_joint_log`]). The estimator is
+//! [`tg_controller::TactileEstimator`] with the controller's parameters, run at the log's rate
+//! (the median sample interval): bias model, interaction torque, damped wrench solve, hand
+//! frame, low-pass, threshold. Its tare averages the first `estimator.tare_time` seconds of the
+//! log, so the log should start with the arm free of contact (the hand reads zero meanwhile).
+//! The contact test is the controller's own ([`tg_controller::WrenchReading::contact`], with its
+//! evidence threshold): a `contact` event where it starts to hold, `released` where it stops.
+//!
+//! ```no_run
+//! use tactile_grasp::estimate::{estimate, read_joint_log};
+//! use tg_calibration::AnyBiasModel;
+//! use tg_controller::ControllerParams;
+//! use tg_kinematics::Robot;
+//! let log = read_joint_log("session.mcap".as_ref(), None, tg_recorder::TimeSource::Header)?;
+//! let model = AnyBiasModel::load_with_robot("model.safetensors", &Robot::mico())?;
+//! let run = estimate(&log, model, Robot::mico(), &ControllerParams::default())?;
+//! println!("{} contacts", run.events.len());
+//! # Ok::<(), tactile_grasp::PipelineError>(())
+//! ```
+
+use std::io::Write as _;
+use std::path::Path;
+
+use tg_calibration::BiasModel;
+use tg_controller::{ControllerParams, TactileEstimator};
+use tg_kinematics::Robot;
+use tg_recorder::{
+    GraspEvent, GraspEventKind, JointLog, JointLogOptions, JointStatesSample, JointTorquesSample,
+    JointVector, Recorder, TimeSource, WrenchSample,
+};
+
+use crate::pipeline::PipelineError;
+
+/// A change of the contact test's verdict.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactEvent {
+    /// Time since the log's first sample, s.
+    pub t: f64,
+    /// [`GraspEventKind::Contact`] when contact starts, [`GraspEventKind::Released`] when it
+    /// ends.
+    pub kind: GraspEventKind,
+}
+
+/// The estimate over a log, one row per sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimateRun {
+    /// Time since the first sample, s.
+    pub t: Vec<f64>,
+    /// Absolute time of the first sample, ns (the log's clock).
+    pub start_ns: u64,
+    /// Hand wrench `[f; tau]` (hand frame, reaction on the hand, N and N m) as the controller
+    /// sees it: tared, low-passed, thresholded. Zero during the tare.
+    pub wrench_hand: Vec<[f64; 6]>,
+    /// The same before the threshold.
+    pub wrench_filtered: Vec<[f64; 6]>,
+    /// Standard deviation of each component from the bias model's uncertainty.
+    pub sigma_hand: Vec<[f64; 6]>,
+    /// Predicted bias torques per sample, row-major, N m.
+    pub tau_bias: Vec<f64>,
+    /// Interaction torques tau_s - tau_bias per sample, row-major, N m.
+    pub tau_int: Vec<f64>,
+    /// The contact test per sample.
+    pub contact: Vec<bool>,
+    /// Where the contact test changes.
+    pub events: Vec<ContactEvent>,
+    /// The rate the estimator ran at (from the median sample interval), Hz.
+    pub rate_hz: f64,
+    /// The tare subtracted from the hand wrench.
+    pub tare: [f64; 6],
+    /// Samples the tare averaged.
+    pub tare_samples: usize,
+}
+
+/// Controller parameters by bundled set name (`default`, `table1`, ...) or TOML file.
+///
+/// # Errors
+/// An unknown name, an unreadable or invalid file.
+pub fn load_params(name_or_file: &str) -> Result<ControllerParams, PipelineError> {
+    let path = Path::new(name_or_file);
+    if path.extension().is_some_and(|e| e == "toml") || path.exists() {
+        Ok(ControllerParams::from_toml_file(path)?)
+    } else {
+        Ok(ControllerParams::named(name_or_file)?)
+    }
+}
+
+/// The Mico's joint samples from a log (ROS 2 bag or recording), by the URDF's joint names.
+///
+/// # Errors
+/// The recorder's typed errors (see [`tg_recorder::JointLog::from_recording`]).
+pub fn read_joint_log(
+    path: &Path,
+    topic: Option<&str>,
+    time: TimeSource,
+) -> Result<JointLog, PipelineError> {
+    let joints = Robot::mico()
+        .joints()
+        .iter()
+        .map(|j| j.name.clone())
+        .collect();
+    Ok(JointLog::read(
+        path,
+        &JointLogOptions {
+            topic: topic.map(str::to_string),
+            time,
+            joints,
+        },
+    )?)
+}
+
+/// The median interval of increasing sample times, as a rate.
+fn log_rate_hz(t: &[f64]) -> Option<f64> {
+    let mut dt: Vec<f64> = t
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .collect();
+    if dt.is_empty() {
+        return None;
+    }
+    let mid = dt.len() / 2;
+    let (_, m, _) = dt.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(1.0 / *m)
+}
+
+/// Replays `log` through the controller's estimator with `model` and `params`.
+///
+/// # Errors
+/// [`PipelineError::Invalid`] for a log of fewer than two samples or whose joints are not the
+/// robot's; the estimator's errors (a model that does not fit the robot, a non-finite
+/// prediction).
+pub fn estimate<B: BiasModel>(
+    log: &JointLog,
+    model: B,
+    robot: Robot,
+    params: &ControllerParams,
+) -> Result<EstimateRun, PipelineError> {
+    let s = &log.samples;
+    let n = robot.dof();
+    if s.dof() != n {
+        return Err(PipelineError::Invalid(format!(
+            "topic {} gives {} joints, robot '{}' has {n}",
+            log.topic,
+            s.dof(),
+            robot.name()
+        )));
+    }
+    let rate_hz = log_rate_hz(&s.t).ok_or_else(|| {
+        PipelineError::Invalid(format!(
+            "topic {} has {} samples with increasing times; estimation needs at least two",
+            log.topic,
+            s.len()
+        ))
+    })?;
+    let mut est = TactileEstimator::new(robot, model, params, rate_hz)?;
+    let rows = s.len();
+    let mut run = EstimateRun {
+        t: s.t.clone(),
+        start_ns: log.start_ns,
+        wrench_hand: Vec::with_capacity(rows),
+        wrench_filtered: Vec::with_capacity(rows),
+        sigma_hand: Vec::with_capacity(rows),
+        tau_bias: Vec::with_capacity(rows * n),
+        tau_int: Vec::with_capacity(rows * n),
+        contact: Vec::with_capacity(rows),
+        events: Vec::new(),
+        rate_hz,
+        tare: [0.0; 6],
+        tare_samples: 0,
+    };
+    fn row(buf: &[f64], k: usize, n: usize) -> &[f64] {
+        &buf[k * n..(k + 1) * n]
+    }
+    let mut in_contact = false;
+    for k in 0..rows {
+        let taring = est.taring();
+        let reading = est.update(row(&s.q, k, n), row(&s.qd, k, n), row(&s.tau, k, n))?;
+        if taring {
+            run.tare_samples += 1;
+        }
+        let contact = reading.contact(&params.closing);
+        if contact != in_contact {
+            run.events.push(ContactEvent {
+                t: s.t[k],
+                kind: if contact {
+                    GraspEventKind::Contact
+                } else {
+                    GraspEventKind::Released
+                },
+            });
+            in_contact = contact;
+        }
+        run.wrench_hand.push(reading.hand.into());
+        run.wrench_filtered.push(reading.hand_filtered.into());
+        run.sigma_hand.push(reading.sigma_hand.into());
+        run.tau_bias.extend_from_slice(est.tau_bias());
+        run.tau_int.extend_from_slice(est.tau_int());
+        run.contact.push(contact);
+    }
+    run.tare = (*est.tare()).into();
+    Ok(run)
+}
+
+impl EstimateRun {
+    /// Absolute time of row `k`, ns.
+    pub fn t_ns(&self, k: usize) -> u64 {
+        self.start_ns + tg_recorder::secs_to_ns(self.t[k])
+    }
+
+    /// Writes the estimate as an MCAP recording with the grasp recordings' topics and schemas:
+    /// `/joint_states` (the log's q, qd, tau_s), `/joint_torques` (measured, bias,
+    /// interaction; the truth unknown), `/wrench/estimated` (hand wrench and sigma), `/events`
+    /// (contact, released). Times are the log's (a UNIX wall clock for a ROS bag).
+    ///
+    /// # Errors
+    /// The file cannot be written.
+    pub fn write_mcap(
+        &self,
+        path: &Path,
+        log: &JointLog,
+        robot: &Robot,
+        run_info: &[(String, String)],
+    ) -> Result<(), PipelineError> {
+        let s = &log.samples;
+        let n = s.dof();
+        let wall = self.start_ns >= 1_000_000_000_000_000_000;
+        let mut builder = Recorder::builder(s.joint_names.iter().map(String::as_str))
+            .hand_frame(robot.tip_link())
+            .run_info("program", "tactile-grasp estimate")
+            .run_info("program_version", crate::VERSION)
+            .run_info(
+                "time_base",
+                if wall {
+                    "wall clock (UNIX), ns"
+                } else {
+                    "log time, ns"
+                },
+            )
+            .run_info("source_topic", log.topic.clone())
+            .run_info("source_time", log.time_used.name())
+            .run_info("estimator_rate_hz", format!("{:.3}", self.rate_hz))
+            .run_info("tare_samples", self.tare_samples.to_string());
+        if let Some(note) = &log.time_note {
+            builder = builder.run_info("source_time_note", note.clone());
+        }
+        for (k, v) in run_info {
+            builder = builder.run_info(k.clone(), v.clone());
+        }
+        let mut rec = builder.create(path)?;
+        let row = |buf: &[f64], k: usize| -> Vec<f64> { buf[k * n..(k + 1) * n].to_vec() };
+        let mut events = self.events.iter().peekable();
+        for k in 0..self.t.len() {
+            let t_ns = self.t_ns(k);
+            rec.record_joint_states(&JointStatesSample::new(
+                t_ns,
+                &row(&s.q, k),
+                &row(&s.qd, k),
+                &row(&s.tau, k),
+            )?)?;
+            rec.record_joint_torques(&JointTorquesSample {
+                t_ns,
+                measured: JointVector::from_slice("measured", &row(&s.tau, k))?,
+                bias: JointVector::from_slice("bias", &row(&self.tau_bias, k))?,
+                interaction: JointVector::from_slice("interaction", &row(&self.tau_int, k))?,
+                true_transmitted: JointVector::unknown(n),
+                true_external: JointVector::unknown(n),
+            })?;
+            rec.record_wrench_estimated(&WrenchSample {
+                t_ns,
+                wrench_hand: self.wrench_hand[k],
+                sigma_hand: Some(self.sigma_hand[k]),
+            })?;
+            while let Some(e) = events.next_if(|e| e.t <= self.t[k]) {
+                rec.record_event(&GraspEvent {
+                    t_ns,
+                    kind: e.kind,
+                    detail: "".into(),
+                })?;
+            }
+        }
+        rec.finish()?;
+        Ok(())
+    }
+
+    /// Writes the estimate as CSV: `t,t_ns,force_x..torque_z,sigma_force_x..sigma_torque_z,
+    /// contact` (s, ns, N, N m, 0/1), the thresholded hand wrench as the controller sees it.
+    ///
+    /// # Errors
+    /// The file cannot be written.
+    pub fn write_csv(&self, path: &Path) -> Result<(), PipelineError> {
+        let io = |source| PipelineError::Io {
+            action: "write",
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = std::fs::File::create(path).map_err(io)?;
+        let mut w = std::io::BufWriter::new(file);
+        let axes = [
+            "force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z",
+        ];
+        let sigma: Vec<String> = axes.iter().map(|a| format!("sigma_{a}")).collect();
+        writeln!(w, "t,t_ns,{},{},contact", axes.join(","), sigma.join(",")).map_err(io)?;
+        for k in 0..self.t.len() {
+            let mut line = format!("{},{}", self.t[k], self.t_ns(k));
+            for v in self.wrench_hand[k].iter().chain(&self.sigma_hand[k]) {
+                line.push(',');
+                line.push_str(&v.to_string());
+            }
+            writeln!(w, "{line},{}", u8::from(self.contact[k])).map_err(io)?;
+        }
+        w.flush().map_err(io)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rate_is_the_median_interval() {
+        let t = [0.0, 0.01, 0.02, 0.05, 0.06, 0.07];
+        assert!((log_rate_hz(&t).unwrap() - 100.0).abs() < 1e-9);
+        assert_eq!(log_rate_hz(&[1.0]), None);
+        assert_eq!(log_rate_hz(&[1.0, 1.0]), None);
+    }
+}
