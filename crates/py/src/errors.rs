@@ -167,6 +167,17 @@ pub(crate) fn recorder_error(e: RecorderError) -> PyErr {
         RecorderError::NotMcap { .. }
         | RecorderError::Decode { .. }
         | RecorderError::BadTopic { .. } => FileFormatError::new_err(message),
+        // ROS logs: a bag that must be converted first, or content that is not what it should
+        // be, is a file-format problem; a topic or joint the caller picked is an input one.
+        RecorderError::Ros1Bag { .. }
+        | RecorderError::Sqlite3Bag { .. }
+        | RecorderError::NotABag { .. }
+        | RecorderError::Undecodable { .. }
+        | RecorderError::CdrDecode { .. }
+        | RecorderError::MissingJoint { .. } => FileFormatError::new_err(message),
+        RecorderError::NotJointState { .. }
+        | RecorderError::NoJointStateTopic { .. }
+        | RecorderError::SeveralJointStateTopics { .. } => InputError::new_err(message),
         RecorderError::MissingTopic { .. }
         | RecorderError::WrongLength { .. }
         | RecorderError::Config { .. } => InputError::new_err(message),

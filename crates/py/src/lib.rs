@@ -15,6 +15,7 @@ mod bias;
 mod controller;
 mod errors;
 mod pyjson;
+mod recording;
 mod sim;
 
 pub use arm::Arm;
@@ -36,7 +37,7 @@ fn _debug_panic(message: &str) -> PyResult<()> {
 #[pyo3(name = "_native")]
 pub mod native {
     #[pymodule_export]
-    use super::sim::{read_recording, recording_info};
+    use super::recording::{estimate, read_joint_states, read_recording, recording_info};
     #[pymodule_export]
     use super::{_debug_panic, Arm, BiasModel, ControllerParams, Sim, SimBatch, TactileController};
 

@@ -825,7 +825,10 @@ fn one_line(v: &str) -> String {
     if lines > 1 {
         format!("({lines} lines; `inspect --json` shows them)")
     } else if v.chars().count() > 80 {
-        format!("({} characters; `inspect --json` shows it)", v.chars().count())
+        format!(
+            "({} characters; `inspect --json` shows it)",
+            v.chars().count()
+        )
     } else {
         v.to_string()
     }

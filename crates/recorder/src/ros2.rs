@@ -630,7 +630,8 @@ impl JointLog {
                 continue;
             }
             let t0 = *start_ns.get_or_insert(t_ns);
-            out.t.push((t_ns as f64 - t0 as f64) * 1e-9);
+            // In integers first: UNIX ns as f64 would be 256 ns coarse.
+            out.t.push((t_ns as i128 - t0 as i128) as f64 * 1e-9);
             for j in 0..dof {
                 out.q.push(value(0, j));
             }
@@ -767,7 +768,9 @@ mod tests {
     #[test]
     fn bad_cdr_is_an_error_not_a_panic() {
         let le = msg().to_cdr();
-        assert!(JointState::from_cdr(&le[..3]).unwrap_err().contains("4-byte"));
+        assert!(JointState::from_cdr(&le[..3])
+            .unwrap_err()
+            .contains("4-byte"));
         let mut xcdr2 = le.clone();
         xcdr2[1] = 0x07;
         assert!(JointState::from_cdr(&xcdr2)
@@ -803,6 +806,13 @@ mod tests {
         assert_eq!(TimeSource::from_name("wall"), None);
         let t = Time::from_ns(1_765_324_800_000_000_123);
         assert_eq!(t.to_ns(), Some(1_765_324_800_000_000_123));
-        assert_eq!(Time { sec: -1, nanosec: 0 }.to_ns(), None);
+        assert_eq!(
+            Time {
+                sec: -1,
+                nanosec: 0
+            }
+            .to_ns(),
+            None
+        );
     }
 }

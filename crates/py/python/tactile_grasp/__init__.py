@@ -9,7 +9,9 @@ rows first, all about the hand-frame origin.
 - :class:`BiasModel`: the deep calibration of the joint torque sensors (train, predict, files).
 - :class:`ControllerParams`, :class:`TactileController`: the paper's tactile grasp controller.
 - :class:`Sim`, :class:`SimBatch`: the simulated Mico with objects (single and batched).
-- :func:`read_recording`, :func:`recording_info`: MCAP recordings of grasp episodes.
+- :func:`read_recording`, :func:`recording_info`: MCAP recordings of grasp episodes and ROS 2 bags.
+- :func:`read_joint_states`, :func:`estimate`: a real arm's ROS 2 bag of JointState: its joint
+  samples, and the hand wrench and contact events estimated offline (docs/REAL_ARM.md).
 
 The Gymnasium environment lives in :mod:`tactile_grasp.env` and is registered when that module
 is imported (importing this package does not import gymnasium).
@@ -25,6 +27,8 @@ from tactile_grasp._native import (
     SimBatch,
     TactileController,
     __version__,
+    estimate,
+    read_joint_states,
     read_recording,
     recording_info,
 )
@@ -55,6 +59,8 @@ __all__ = [
     "TactileController",
     "TactileGraspError",
     "__version__",
+    "estimate",
+    "read_joint_states",
     "read_recording",
     "recording_info",
 ]

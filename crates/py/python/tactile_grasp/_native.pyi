@@ -16,6 +16,8 @@ __all__ = [
     "TactileController",
     "__version__",
     "_debug_panic",
+    "estimate",
+    "read_joint_states",
     "read_recording",
     "recording_info",
 ]
@@ -263,5 +265,18 @@ class SimBatch:
     def metrics(self) -> list[dict[str, Any]]: ...
     def ground_truth(self, index: int) -> dict[str, Any]: ...
 
-def read_recording(path: _Path) -> dict[str, dict[str, Any]]: ...
+def read_recording(
+    path: _Path, topics: Sequence[str] | None = None
+) -> dict[str, dict[str, Any]]: ...
 def recording_info(path: _Path) -> dict[str, Any]: ...
+def read_joint_states(
+    path: _Path, topic: str | None = None, time: Literal["header", "log"] = "header"
+) -> dict[str, Any]: ...
+def estimate(
+    data: _Path,
+    model: BiasModel | _Path,
+    topic: str | None = None,
+    time: Literal["header", "log"] = "header",
+    params: ControllerParams | str | None = None,
+    out: _Path | None = None,
+) -> dict[str, Any]: ...
