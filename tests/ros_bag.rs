@@ -357,7 +357,7 @@ fn estimate_on_the_grasp_bag_matches_the_loop_and_the_truth() {
     let tr = &f.run.trace;
     assert_eq!(run.wrench_hand.len(), tr.t.len());
     // The same estimator on the same samples: equal but for the rate, which the replay takes
-    // from the stamps (100 Hz within 1e-9, so the low-pass gain differs in the last digits).
+    // from the ns stamps (so the low-pass gain may differ in the last digits; measured 5e-14 N).
     let mut worst: f64 = 0.0;
     for (a, b) in run.wrench_hand.iter().zip(&tr.wrench_estimated) {
         for k in 0..6 {
@@ -365,7 +365,7 @@ fn estimate_on_the_grasp_bag_matches_the_loop_and_the_truth() {
         }
     }
     eprintln!("offline vs in-loop: worst difference {worst:.3e}");
-    assert!(worst < 1e-3, "offline vs in-loop: {worst}");
+    assert!(worst < 1e-9, "offline vs in-loop: {worst}");
     for (a, b) in run.sigma_hand.iter().zip(&tr.wrench_sigma) {
         for k in 0..6 {
             assert!((a[k] - b[k]).abs() < 1e-9);
