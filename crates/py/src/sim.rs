@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use numpy::{PyArray1, PyArray2};
+use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
@@ -18,7 +18,7 @@ use tg_sim::{
 use crate::arm::ArmSource;
 use crate::arrays::{finite_scalar, matrix_out, read_into, read_matrix, read_vec, vec_out};
 use crate::controller::TactileController;
-use crate::errors::{guard, input_error, pipeline_error, recorder_error, sim_error};
+use crate::errors::{guard, input_error, pipeline_error, sim_error};
 
 include!(concat!(env!("OUT_DIR"), "/objects.rs"));
 

@@ -1,0 +1,296 @@
+//! Recordings and ROS logs from Python: `read_recording`, `recording_info`, `read_joint_states`
+//! and `estimate` (the hand wrench and contact events of a recorded session).
+
+use std::path::PathBuf;
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+// `as app`: #[pyfunction] makes a module named after the function `estimate`.
+use tactile_grasp::estimate::{self as app, EstimateRun};
+use tg_calibration::AnyBiasModel;
+use tg_kinematics::Robot;
+use tg_recorder::{JointLog, ReadOptions, RecorderError, Recording, TimeSource};
+
+use crate::arrays::{matrix_out, vec_out};
+use crate::bias::BiasModel;
+use crate::controller::ControllerParams;
+use crate::errors::{calibration_error, guard, input_error, pipeline_error, recorder_error};
+
+fn rows_out<'py>(py: Python<'py>, rows: &[[f64; 6]]) -> Bound<'py, numpy::PyArray2<f64>> {
+    matrix_out(py, rows.len(), 6, |r, c| rows[r][c])
+}
+
+fn time_source(time: &str) -> PyResult<TimeSource> {
+    TimeSource::from_name(time).ok_or_else(|| {
+        input_error(format!(
+            "argument 'time' is '{time}', expected 'header' or 'log'"
+        ))
+    })
+}
+
+/// The recording with the asked topics decoded, refusing a topic that cannot be: an empty
+/// array would look like a topic without messages.
+fn read_decoded(path: &PathBuf, topics: Option<Vec<String>>) -> Result<Recording, RecorderError> {
+    let options = ReadOptions {
+        decode: true,
+        topics: topics.clone(),
+    };
+    let rec = tg_recorder::read_recording_with(path, &options)?;
+    let check = |name: &str| -> Result<(), RecorderError> {
+        let d = rec.require(name)?;
+        if d.info.decodable() {
+            Ok(())
+        } else {
+            Err(RecorderError::Undecodable {
+                path: rec.path.clone(),
+                topic: name.to_string(),
+                schema: d.info.schema_name.clone(),
+                encoding: d.info.message_encoding.clone(),
+            })
+        }
+    };
+    match &topics {
+        Some(t) => t.iter().try_for_each(|n| check(n))?,
+        None => rec.topics.keys().try_for_each(|n| check(n))?,
+    }
+    Ok(rec)
+}
+
+/// Reads an MCAP recording (from `Sim.run_grasp(..., record=...)` or the command line) or a
+/// ROS 2 bag (an MCAP file or a rosbag2 directory) into a dict per topic:
+/// `{"/wrench/estimated": {"t": seconds, "force.z": array, ...}, ...}`. `t` / `t_ns` are the
+/// log times; numeric fields are float64 arrays (missing values NaN), text fields lists of str.
+/// A ROS 2 `sensor_msgs/msg/JointState` topic gives `header.stamp.sec`, `name[0]`,
+/// `position[0]`, `effort[0]`, ... (`read_joint_states` matches the names to the arm's).
+/// `topics` restricts the read to those topics. A topic that cannot be decoded (neither JSON
+/// nor a CDR JointState) raises `FileFormatError` naming it and its schema; pass `topics` to
+/// read the others. A ROS 1 bag or a sqlite3 bag raises with the conversion command. A file cut
+/// short by a crash is read up to the damaged chunk; `recording_info` says whether that
+/// happened.
+#[pyfunction]
+#[pyo3(signature = (path, topics=None))]
+pub fn read_recording<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    topics: Option<Vec<String>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let rec = py
+            .detach(|| read_decoded(&path, topics))
+            .map_err(recorder_error)?;
+        let out = PyDict::new(py);
+        for (name, topic) in &rec.topics {
+            if !topic.info.decoded {
+                continue; // not asked for
+            }
+            let d = PyDict::new(py);
+            let c = &topic.columns;
+            d.set_item("t", vec_out(py, &c.t_secs()))?;
+            d.set_item("t_ns", PyArray1::from_slice(py, c.t_ns()))?;
+            for field in c.numeric_names() {
+                if let Some(values) = c.get(field) {
+                    d.set_item(field, vec_out(py, values))?;
+                }
+            }
+            for field in c.text_names() {
+                if let Some(values) = c.text(field) {
+                    d.set_item(field, PyList::new(py, values)?)?;
+                }
+            }
+            out.set_item(name, d)?;
+        }
+        Ok(out)
+    })
+}
+
+/// What a recording or ROS 2 bag holds besides the messages: `metadata` (e.g.
+/// `["run_info"]["seed"]`), `topics` (schema name, message encoding, whether it is decodable,
+/// message count, time range, rate per topic), `clock` (`"simulation"`, `"wall"` for UNIX
+/// stamps as ROS bags have, or `"relative"`), `library`, and `truncated` (None, or a dict with
+/// the `reason` a damaged or cut-short file stopped being read).
+#[pyfunction]
+pub fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let options = ReadOptions {
+            decode: false,
+            topics: None,
+        };
+        let rec = py
+            .detach(|| tg_recorder::read_recording_with(&path, &options))
+            .map_err(recorder_error)?;
+        let d = PyDict::new(py);
+        d.set_item("path", rec.path.display().to_string())?;
+        d.set_item("library", &rec.library)?;
+        d.set_item("clock", rec.clock().name())?;
+        d.set_item("metadata", rec.metadata.clone())?;
+        let topics = PyDict::new(py);
+        for (name, t) in &rec.topics {
+            let info = PyDict::new(py);
+            info.set_item("schema_name", &t.info.schema_name)?;
+            info.set_item("message_encoding", &t.info.message_encoding)?;
+            info.set_item("decodable", t.info.decodable())?;
+            info.set_item("count", t.info.count)?;
+            info.set_item("time_range_ns", t.info.time_range_ns)?;
+            info.set_item("rate_hz", t.info.rate_hz())?;
+            topics.set_item(name, info)?;
+        }
+        d.set_item("topics", topics)?;
+        match &rec.truncated {
+            Some(tr) => {
+                let t = PyDict::new(py);
+                t.set_item("reason", &tr.reason)?;
+                t.set_item("bytes_read", tr.bytes_read)?;
+                t.set_item("after_data_end", tr.after_data_end)?;
+                d.set_item("truncated", t)?;
+            }
+            None => d.set_item("truncated", py.None())?,
+        }
+        Ok(d)
+    })
+}
+
+fn joint_log_dict<'py>(py: Python<'py>, log: &JointLog) -> PyResult<Bound<'py, PyDict>> {
+    let c = &log.samples;
+    let n = c.dof();
+    let d = PyDict::new(py);
+    d.set_item("t", vec_out(py, &c.t))?;
+    d.set_item("start_ns", log.start_ns)?;
+    for (key, buf) in [("q", &c.q), ("qd", &c.qd), ("tau", &c.tau)] {
+        d.set_item(key, matrix_out(py, c.len(), n, |r, j| buf[r * n + j]))?;
+    }
+    d.set_item("joint_names", c.joint_names.clone())?;
+    d.set_item("skipped", c.skipped)?;
+    d.set_item("topic", &log.topic)?;
+    d.set_item("schema_name", &log.schema_name)?;
+    d.set_item("time", log.time_used.name())?;
+    d.set_item("time_note", log.time_note.clone())?;
+    Ok(d)
+}
+
+/// The Mico's joint samples from a ROS 2 bag (MCAP file or rosbag2 directory) of
+/// `sensor_msgs/msg/JointState`, or from a recording: `q`, `qd`, `tau` (N x 6, the URDF's joint
+/// order, matched by name; finger joints ignored), `t` (s since the first sample), `start_ns`,
+/// `topic`, `time` (`"header"` or `"log"`, what was used) and `time_note` (why, when it is not
+/// what was asked: zero header stamps). `topic` defaults to the bag's only JointState topic;
+/// `time="header"` uses the message stamps, `"log"` the bag's receive time. Feed `q, qd, tau`
+/// to `BiasModel.train`.
+#[pyfunction]
+#[pyo3(signature = (path, topic=None, time="header"))]
+pub fn read_joint_states<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    topic: Option<String>,
+    time: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let time = time_source(time)?;
+        let log = py
+            .detach(|| app::read_joint_log(&path, topic.as_deref(), time))
+            .map_err(pipeline_error)?;
+        joint_log_dict(py, &log)
+    })
+}
+
+fn estimate_dict<'py>(
+    py: Python<'py>,
+    log: &JointLog,
+    run: &EstimateRun,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("t", vec_out(py, &run.t))?;
+    d.set_item("start_ns", run.start_ns)?;
+    d.set_item("wrench_hand", rows_out(py, &run.wrench_hand))?;
+    d.set_item("wrench_filtered", rows_out(py, &run.wrench_filtered))?;
+    d.set_item("sigma_hand", rows_out(py, &run.sigma_hand))?;
+    d.set_item("contact", PyArray1::from_slice(py, &run.contact))?;
+    let events = PyList::empty(py);
+    for e in &run.events {
+        let ev = PyDict::new(py);
+        ev.set_item("t", e.t)?;
+        ev.set_item("kind", e.kind.as_str())?;
+        events.append(ev)?;
+    }
+    d.set_item("events", events)?;
+    d.set_item("rate_hz", run.rate_hz)?;
+    d.set_item("tare", run.tare.to_vec())?;
+    d.set_item("tare_samples", run.tare_samples)?;
+    d.set_item("topic", &log.topic)?;
+    d.set_item("time", log.time_used.name())?;
+    d.set_item("time_note", log.time_note.clone())?;
+    Ok(d)
+}
+
+/// Offline estimation of a recorded session (`tactile-grasp estimate`): the bias model and the
+/// controller's estimator replayed over the log's joint samples at the log's rate, with the
+/// controller's contact test. `data`: a ROS 2 bag of JointState or a recording; `model`: a
+/// `BiasModel` or a safetensors path; `params`: a `ControllerParams`, a bundled set name or a
+/// TOML path. The estimator tares over the first `estimator.tare_time` seconds of the log
+/// (start the log with the arm free). Returns `t`, `wrench_hand` (N x 6, hand frame, reaction
+/// on the hand, as the controller sees it), `wrench_filtered` (before the threshold),
+/// `sigma_hand`, `contact` (bool per sample), `events` (`[{"t", "kind"}]`: contact /
+/// released), `rate_hz`, `tare`, `topic`, `time`, `time_note`. With `out`, also writes
+/// `out/estimate.mcap` (Foxglove) and `out/estimate.csv`.
+#[pyfunction]
+#[pyo3(signature = (data, model, topic=None, time="header", params=None, out=None))]
+pub fn estimate<'py>(
+    py: Python<'py>,
+    data: PathBuf,
+    model: &Bound<'py, PyAny>,
+    topic: Option<String>,
+    time: &str,
+    params: Option<&Bound<'py, PyAny>>,
+    out: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let time = time_source(time)?;
+        let robot = Robot::mico();
+        let model: AnyBiasModel = if let Ok(m) = model.cast::<BiasModel>() {
+            m.borrow().model.clone()
+        } else if let Ok(path) = model.extract::<PathBuf>() {
+            AnyBiasModel::load_with_robot(&path, &robot).map_err(calibration_error)?
+        } else {
+            return Err(input_error(
+                "argument 'model' must be a BiasModel or the path of a model file",
+            ));
+        };
+        let params = match params {
+            None => tg_controller::ControllerParams::default(),
+            Some(p) => {
+                if let Ok(p) = p.cast::<ControllerParams>() {
+                    p.borrow().params.clone()
+                } else if let Ok(name) = p.extract::<String>() {
+                    app::load_params(&name).map_err(pipeline_error)?
+                } else {
+                    return Err(input_error(
+                        "argument 'params' must be a ControllerParams, a parameter set name or a TOML path",
+                    ));
+                }
+            }
+        };
+        let (log, run) = py
+            .detach(|| -> Result<_, tactile_grasp::PipelineError> {
+                let log = app::read_joint_log(&data, topic.as_deref(), time)?;
+                let run = app::estimate(&log, model, robot.clone(), &params)?;
+                if let Some(dir) = &out {
+                    std::fs::create_dir_all(dir).map_err(|source| {
+                        tactile_grasp::PipelineError::Io {
+                            action: "create",
+                            path: dir.clone(),
+                            source,
+                        }
+                    })?;
+                    run.write_mcap(
+                        &dir.join("estimate.mcap"),
+                        &log,
+                        &robot,
+                        &[("source".to_string(), data.display().to_string())],
+                    )?;
+                    run.write_csv(&dir.join("estimate.csv"))?;
+                }
+                Ok((log, run))
+            })
+            .map_err(pipeline_error)?;
+        estimate_dict(py, &log, &run)
+    })
+}

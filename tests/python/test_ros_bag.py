@@ -1,0 +1,143 @@
+"""ROS 2 bags from Python: read_joint_states, read_recording and estimate on a bag of
+sensor_msgs/msg/JointState as the Kinova driver logs it, written here with the official
+mcap-ros2-support writer (an encoder independent of tactile_grasp's)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tactile_grasp as tg
+
+from conftest import free_motion
+
+mcap_ros2_writer = pytest.importorskip("mcap_ros2.writer")
+
+TOPIC = "/m1n6s200_driver/out/joint_state"
+EPOCH_NS = 1_765_324_800_000_000_000  # 2025-12-10 UTC
+JOINT_STATE_DEF = """std_msgs/Header header
+string[] name
+float64[] position
+float64[] velocity
+float64[] effort
+================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+"""
+ARM = [f"m1n6s200_joint_{i}" for i in range(1, 7)]
+FINGERS = ["m1n6s200_joint_finger_1", "m1n6s200_joint_finger_2"]
+
+
+def write_bag(path: Path, data: dict[str, np.ndarray], *, extra_string_topic: bool = False) -> None:
+    """Joint states at the samples of `data`, finger joints included and the order rotated from
+    message to message; optionally a std_msgs/msg/String topic beside them."""
+    with open(path, "wb") as f:
+        w = mcap_ros2_writer.Writer(f)
+        js = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_DEF)
+        text = w.register_msgdef("std_msgs/msg/String", "string data\n")
+        names = ARM + FINGERS
+        for k, t in enumerate(data["t"]):
+            stamp = EPOCH_NS + round(t * 1e9)
+            order = np.roll(np.arange(8), k)
+            pos = np.concatenate([data["q"][k], [0.3, 0.3]])
+            vel = np.concatenate([data["qd"][k], [0.0, 0.0]])
+            eff = np.concatenate([data["tau"][k], [0.05, -0.05]])
+            msg = {
+                "header": {"stamp": {"sec": stamp // 10**9, "nanosec": stamp % 10**9}, "frame_id": ""},
+                "name": [names[i] for i in order],
+                "position": [float(pos[i]) for i in order],
+                "velocity": [float(vel[i]) for i in order],
+                "effort": [float(eff[i]) for i in order],
+            }
+            w.write_message(TOPIC, js, msg, log_time=stamp + 2_000_000, sequence=k)
+            if extra_string_topic and k % 100 == 0:
+                w.write_message("/chatter", text, {"data": "hi"}, log_time=stamp, sequence=k)
+        w.finish()
+
+
+@pytest.fixture
+def free(arm: tg.Arm) -> dict[str, np.ndarray]:
+    return free_motion(arm, n=1500)
+
+
+def test_joint_states_come_back_by_name(tmp_path: Path, free: dict[str, np.ndarray]) -> None:
+    bag = tmp_path / "free.mcap"
+    write_bag(bag, free)
+    d = tg.read_joint_states(bag)
+    assert d["topic"] == TOPIC
+    assert d["joint_names"] == ARM
+    np.testing.assert_array_equal(d["q"], free["q"])
+    np.testing.assert_array_equal(d["qd"], free["qd"])
+    np.testing.assert_array_equal(d["tau"], free["tau"])
+    np.testing.assert_allclose(d["t"], free["t"], atol=1e-9)
+    assert d["start_ns"] == EPOCH_NS and d["time"] == "header" and d["time_note"] is None
+    assert tg.read_joint_states(bag, time="log")["start_ns"] == EPOCH_NS + 2_000_000
+    # The raw columns, as the message has them.
+    raw = tg.read_recording(bag)[TOPIC]
+    assert raw["name[0]"][0] == ARM[0]  # message 0 in URDF order
+    assert raw["name[0]"][1] == FINGERS[1]  # message 1 rotated by one
+    assert raw["header.stamp.sec"][0] == EPOCH_NS // 10**9
+    info = tg.recording_info(bag)
+    assert info["clock"] == "wall"
+    assert info["topics"][TOPIC]["schema_name"] == "sensor_msgs/msg/JointState"
+    assert info["topics"][TOPIC]["decodable"]
+    with pytest.raises(tg.InputError, match="'time'"):
+        tg.read_joint_states(bag, time="wall")
+
+
+def test_undecodable_channels_raise_instead_of_reading_empty(
+    tmp_path: Path, free: dict[str, np.ndarray]
+) -> None:
+    bag = tmp_path / "two_topics.mcap"
+    write_bag(bag, free, extra_string_topic=True)
+    with pytest.raises(tg.FileFormatError, match="/chatter.*std_msgs/msg/String"):
+        tg.read_recording(bag)
+    only = tg.read_recording(bag, topics=[TOPIC])
+    assert list(only) == [TOPIC] and len(only[TOPIC]["t"]) == len(free["t"])
+    assert not tg.recording_info(bag)["topics"]["/chatter"]["decodable"]
+    with pytest.raises(tg.InputError, match="/chatter.*std_msgs/msg/String"):
+        tg.read_joint_states(bag, topic="/chatter")
+    ros1 = tmp_path / "old.bag"
+    ros1.write_bytes(b"#ROSBAG V2.0\n")
+    with pytest.raises(tg.FileFormatError, match="rosbags-convert"):
+        tg.read_recording(ros1)
+
+
+def test_estimate_a_bag(tmp_path: Path, arm: tg.Arm, free: dict[str, np.ndarray]) -> None:
+    bag = tmp_path / "session.mcap"
+    write_bag(bag, free)
+    model = tg.BiasModel.train("model-based", free["q"], free["qd"], free["tau"])
+    out = tmp_path / "est"
+    est = tg.estimate(bag, model, params="default", out=out)
+    n = len(free["t"])
+    assert est["wrench_hand"].shape == (n, 6) and est["sigma_hand"].shape == (n, 6)
+    assert est["contact"].dtype == np.bool_ and est["contact"].shape == (n,)
+    assert est["rate_hz"] == pytest.approx(1000.0)
+    assert est["tare_samples"] == 200  # default.toml: 0.2 s at 1 kHz
+    # Free motion with a calibration fitted to it: no contact, a small wrench.
+    assert not est["contact"].any() and est["events"] == []
+    assert np.abs(est["wrench_filtered"][200:, :3]).max() < 2.0
+    assert (out / "estimate.csv").exists()
+    info = tg.recording_info(out / "estimate.mcap")
+    assert info["clock"] == "wall"
+    assert info["topics"]["/wrench/estimated"]["count"] == n
+    # A model file works as well as a BiasModel.
+    path = tmp_path / "m.safetensors"
+    model.save(path)
+    again = tg.estimate(bag, path)
+    np.testing.assert_array_equal(again["wrench_hand"], est["wrench_hand"])
+    # A calibration that is 5 N m off on joint 2 reads as contact, after the tare.
+    wrong = dict(free)
+    wrong["tau"] = free["tau"].copy()
+    wrong["tau"][n // 2 :, 1] += 5.0
+    write_bag(tmp_path / "push.mcap", wrong)
+    pushed = tg.estimate(tmp_path / "push.mcap", model)
+    assert [e["kind"] for e in pushed["events"]][:1] == ["contact"]
+    assert pushed["events"][0]["t"] == pytest.approx(free["t"][n // 2], abs=0.01)
