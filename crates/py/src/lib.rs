@@ -16,6 +16,7 @@ mod bias;
 mod controller;
 mod errors;
 mod pyjson;
+mod recording;
 mod sim;
 
 pub use arm::Arm;
@@ -39,7 +40,7 @@ pub mod native {
     #[pymodule_export]
     use super::bench::{_bench_episode, _bench_set};
     #[pymodule_export]
-    use super::sim::{read_recording, recording_info};
+    use super::recording::{estimate, read_joint_states, read_recording, recording_info};
     #[pymodule_export]
     use super::{_debug_panic, Arm, BiasModel, ControllerParams, Sim, SimBatch, TactileController};
 

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use numpy::{PyArray1, PyArray2};
+use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 use rayon::prelude::*;
@@ -18,7 +18,7 @@ use tg_sim::{
 use crate::arm::ArmSource;
 use crate::arrays::{finite_scalar, matrix_out, read_into, read_matrix, read_vec, vec_out};
 use crate::controller::TactileController;
-use crate::errors::{guard, input_error, pipeline_error, recorder_error, sim_error, Checked};
+use crate::errors::{guard, input_error, pipeline_error, sim_error, Checked};
 
 include!(concat!(env!("OUT_DIR"), "/objects.rs"));
 
@@ -976,73 +976,4 @@ impl SimBatch {
             self.config.control_rate_hz
         )
     }
-}
-
-/// Reads an MCAP recording (from `Sim.run_grasp(..., record=...)` or the command line) into a
-/// dict per topic: `{"/wrench/estimated": {"t": seconds, "force.z": array, ...}, ...}`. Numeric
-/// fields are float64 arrays (missing values NaN), text fields lists of str. A file cut short by
-/// a crash is read up to the damaged chunk; `recording_info` says whether that happened.
-#[pyfunction]
-pub fn read_recording<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    guard(|| {
-        let rec = py
-            .detach(|| tg_recorder::read_recording(&path))
-            .map_err(recorder_error)?;
-        let out = PyDict::new(py);
-        for (name, topic) in &rec.topics {
-            let d = PyDict::new(py);
-            let c = &topic.columns;
-            d.set_item("t", vec_out(py, &c.t_secs()))?;
-            d.set_item("t_ns", PyArray1::from_slice(py, c.t_ns()))?;
-            for field in c.numeric_names() {
-                if let Some(values) = c.get(field) {
-                    d.set_item(field, vec_out(py, values))?;
-                }
-            }
-            for field in c.text_names() {
-                if let Some(values) = c.text(field) {
-                    d.set_item(field, PyList::new(py, values)?)?;
-                }
-            }
-            out.set_item(name, d)?;
-        }
-        Ok(out)
-    })
-}
-
-/// What a recording holds besides the messages: `metadata` (e.g. `["run_info"]["seed"]`),
-/// `topics` (schema name, message count, time range per topic), `library`, and `truncated`
-/// (None, or a dict with the `reason` a damaged or cut-short file stopped being read).
-#[pyfunction]
-pub fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    guard(|| {
-        let rec = py
-            .detach(|| tg_recorder::read_recording(&path))
-            .map_err(recorder_error)?;
-        let d = PyDict::new(py);
-        d.set_item("path", rec.path.display().to_string())?;
-        d.set_item("library", &rec.library)?;
-        d.set_item("metadata", rec.metadata.clone())?;
-        let topics = PyDict::new(py);
-        for (name, t) in &rec.topics {
-            let info = PyDict::new(py);
-            info.set_item("schema_name", &t.info.schema_name)?;
-            info.set_item("count", t.info.count)?;
-            info.set_item("time_range_ns", t.info.time_range_ns)?;
-            info.set_item("rate_hz", t.info.rate_hz())?;
-            topics.set_item(name, info)?;
-        }
-        d.set_item("topics", topics)?;
-        match &rec.truncated {
-            Some(tr) => {
-                let t = PyDict::new(py);
-                t.set_item("reason", &tr.reason)?;
-                t.set_item("bytes_read", tr.bytes_read)?;
-                t.set_item("after_data_end", tr.after_data_end)?;
-                d.set_item("truncated", t)?;
-            }
-            None => d.set_item("truncated", py.None())?,
-        }
-        Ok(d)
-    })
 }
