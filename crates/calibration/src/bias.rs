@@ -73,6 +73,23 @@ impl NoBias {
         NoBias { residual_std }
     }
 
+    /// A zero bias for `dof` joints with a residual std of 0, after checking `dof` against
+    /// [`crate::limits::MAX_DOF`] (callers taking a joint count from a user should come here
+    /// before allocating anything of that size).
+    ///
+    /// ```
+    /// use tg_calibration::{BiasModel, NoBias};
+    /// assert_eq!(NoBias::with_dof(6).unwrap().dof(), 6);
+    /// assert!(NoBias::with_dof(1 << 40).is_err());
+    /// ```
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidConfig`] for `dof` outside `1..=MAX_DOF`.
+    pub fn with_dof(dof: usize) -> Result<Self, CalibrationError> {
+        crate::limits::check_dof("dof", dof)?;
+        Ok(NoBias::new(vec![0.0; dof]))
+    }
+
     pub(crate) fn set_residual_std(&mut self, residual_std: Vec<f64>) {
         self.residual_std = residual_std;
     }

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::CalibrationError;
+use crate::limits;
 use crate::rng;
 
 /// Samples of a free (contact-free) motion: time t (s), joint angles q (rad), velocities qd
@@ -83,9 +84,11 @@ impl FreeMotionDataset {
     /// recorder uses for recordings.
     ///
     /// # Errors
-    /// [`CalibrationError::InvalidConfig`] for `dof = 0`, [`CalibrationError::DimensionMismatch`]
-    /// for inconsistent lengths, [`CalibrationError::NonFiniteData`] naming the buffer, sample
-    /// and joint of the first NaN or infinity.
+    /// [`CalibrationError::InvalidConfig`] for `dof` outside `1..=`[`crate::limits::MAX_DOF`],
+    /// [`CalibrationError::DimensionMismatch`] for inconsistent lengths,
+    /// [`CalibrationError::NonFiniteData`] naming the buffer, sample and joint of the first NaN
+    /// or infinity, [`CalibrationError::OutOfRange`] for the first value past its physical
+    /// range ([`crate::limits::MAX_ABS_Q`], `MAX_ABS_QD`, `MAX_ABS_TAU`, `MAX_ABS_T`).
     pub fn from_columns(
         dof: usize,
         t: Vec<f64>,
@@ -93,12 +96,7 @@ impl FreeMotionDataset {
         qd: Vec<f64>,
         tau: Vec<f64>,
     ) -> Result<Self, CalibrationError> {
-        if dof == 0 {
-            return Err(CalibrationError::InvalidConfig {
-                field: "dof",
-                message: "a data set needs at least one joint".into(),
-            });
-        }
+        limits::check_dof("dof", dof)?;
         let len = t.len();
         for (argument, buf) in [("q", &q), ("qd", &qd), ("tau", &tau)] {
             if buf.len() != len * dof {
@@ -122,6 +120,23 @@ impl FreeMotionDataset {
                     field,
                     sample: k / dof,
                     joint: k % dof,
+                });
+            }
+        }
+        for (field, buf, per_row) in [
+            ("t", &t, 1),
+            ("q", &q, dof),
+            ("qd", &qd, dof),
+            ("tau", &tau, dof),
+        ] {
+            let limit = limits::data_limit(field);
+            if let Some(k) = buf.iter().position(|v| v.abs() > limit) {
+                return Err(CalibrationError::OutOfRange {
+                    field,
+                    sample: k / per_row,
+                    joint: k % per_row,
+                    value: buf[k],
+                    limit,
                 });
             }
         }
@@ -246,7 +261,8 @@ impl FreeMotionDataset {
     ///
     /// # Errors
     /// [`CalibrationError::InvalidConfig`] for a fraction outside (0, 1) or `block_len = 0`,
-    /// [`CalibrationError::NotEnoughData`] for fewer than two blocks.
+    /// [`CalibrationError::NotEnoughData`] for fewer than two blocks, that is for at most
+    /// `block_len` samples (the message says `block_len + 1` are needed, which is the check).
     pub fn split(
         &self,
         validation_fraction: f64,
@@ -267,9 +283,10 @@ impl FreeMotionDataset {
         }
         let blocks = self.len().div_ceil(block_len);
         if blocks < 2 {
+            // Two blocks, the second possibly partial: one sample more than a block.
             return Err(CalibrationError::NotEnoughData {
-                what: "train/validation split",
-                needed: 2 * block_len,
+                what: "train/validation split (more samples than one block)",
+                needed: block_len.saturating_add(1),
                 actual: self.len(),
             });
         }
@@ -502,8 +519,9 @@ impl FreeMotionDataset {
     ///
     /// # Errors
     /// [`CalibrationError::Csv`] naming `source`, the 1-based line and the column for: a
-    /// missing, duplicate or unknown header column, a row with the wrong number of fields, a
-    /// number that does not parse or is not finite. [`CalibrationError::Io`] for read errors.
+    /// missing, duplicate or unknown header column, more than [`crate::limits::MAX_DOF`]
+    /// joints, a row with the wrong number of fields, a number that does not parse, is not
+    /// finite or is outside its physical range ([`crate::limits::MAX_ABS_Q`] and the others). [`CalibrationError::Io`] for read errors.
     pub fn read_csv(input: impl Read, source: impl AsRef<Path>) -> Result<Self, CalibrationError> {
         let path: PathBuf = source.as_ref().to_path_buf();
         let csv_err = |line: usize, column: String, message: String| CalibrationError::Csv {
@@ -539,6 +557,18 @@ impl FreeMotionDataset {
                 "header has no joint-angle column q1..qn".into(),
             ));
         }
+        if dof > limits::MAX_DOF {
+            return Err(csv_err(
+                header_line,
+                "q1".into(),
+                format!(
+                    "header has {dof} joint-angle columns, at most {} joints are read",
+                    limits::MAX_DOF
+                ),
+            ));
+        }
+        const FIELDS: [&str; 4] = ["t", "q", "qd", "tau"];
+        let field_of_slot = |slot: usize| FIELDS[if slot == 0 { 0 } else { 1 + (slot - 1) / dof }];
         let mut slot_of_col = Vec::with_capacity(names.len());
         let mut seen = vec![false; 1 + 3 * dof];
         for (k, name) in names.iter().enumerate() {
@@ -599,6 +629,14 @@ impl FreeMotionDataset {
                         line_no,
                         names[k].clone(),
                         format!("'{}' is not finite", field.trim()),
+                    ));
+                }
+                let limit = limits::data_limit(field_of_slot(slot));
+                if v.abs() > limit {
+                    return Err(csv_err(
+                        line_no,
+                        names[k].clone(),
+                        format!("{v} is outside the physical range |value| <= {limit}"),
                     ));
                 }
                 row[slot] = v;

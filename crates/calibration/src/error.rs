@@ -54,6 +54,20 @@ pub enum CalibrationError {
         /// 0-based joint (column) index.
         joint: usize,
     },
+    /// A value outside its physical range in input data (see [`crate::limits`]).
+    #[error("'{field}' value {value} at sample {sample}, joint {joint} is outside its range (|{field}| <= {limit})")]
+    OutOfRange {
+        /// The buffer ("t", "q", "qd", "tau").
+        field: &'static str,
+        /// 0-based sample (row) index.
+        sample: usize,
+        /// 0-based joint (column) index.
+        joint: usize,
+        /// The value found.
+        value: f64,
+        /// The largest magnitude accepted.
+        limit: f64,
+    },
     /// A data set with too few samples for the operation.
     #[error("{what}: needs at least {needed} samples, has {actual}")]
     NotEnoughData {
@@ -70,6 +84,36 @@ pub enum CalibrationError {
         /// The field or argument.
         field: &'static str,
         /// What is wrong.
+        message: String,
+    },
+    /// A training configuration file that is not valid TOML, or has an unknown or mistyped
+    /// field (the parser's message names it and the line).
+    #[error("invalid training configuration {file}: {message}")]
+    ConfigSyntax {
+        /// The file.
+        file: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A training configuration file with a value out of its range.
+    #[error("invalid training configuration {file}: '{field}': {message}")]
+    InvalidConfigFile {
+        /// The file.
+        file: PathBuf,
+        /// The field.
+        field: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// Training diverged: a non-finite loss, or a validation MSE past
+    /// [`crate::limits::DIVERGENCE_FACTOR`] times its reference. The model is discarded.
+    #[error("training of the {kind} model diverged at epoch {epoch}: {message}; lower the learning rate")]
+    Diverged {
+        /// The model kind.
+        kind: &'static str,
+        /// The 1-based epoch at which it was detected.
+        epoch: usize,
+        /// What was seen (the loss or the validation MSE and its bound).
         message: String,
     },
     /// A robot is needed (model-based kind) but none was given, or the file names no robot that
@@ -195,12 +239,15 @@ impl CalibrationError {
             CalibrationError::Csv { .. }
             | CalibrationError::DimensionMismatch { .. }
             | CalibrationError::NonFiniteData { .. }
+            | CalibrationError::OutOfRange { .. }
             | CalibrationError::NotEnoughData { .. } => "data",
-            CalibrationError::InvalidConfig { .. } => "config",
+            CalibrationError::InvalidConfig { .. }
+            | CalibrationError::ConfigSyntax { .. }
+            | CalibrationError::InvalidConfigFile { .. } => "config",
             CalibrationError::RobotRequired { .. } | CalibrationError::RobotMismatch { .. } => {
                 "robot"
             }
-            CalibrationError::FitFailed { .. } => "fit",
+            CalibrationError::FitFailed { .. } | CalibrationError::Diverged { .. } => "fit",
             CalibrationError::Kinematics(_) => "kinematics",
             CalibrationError::Safetensors { .. }
             | CalibrationError::BadMetadata { .. }

@@ -55,6 +55,7 @@ mod direction;
 mod error;
 mod eval;
 mod kernels;
+pub mod limits;
 mod mlp;
 mod models;
 mod optim;

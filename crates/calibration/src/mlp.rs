@@ -4,7 +4,41 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check_len, CalibrationError};
 use crate::kernels::{self, Layer};
+use crate::limits;
 use crate::rng;
+
+/// The number of parameters of a network of widths `sizes`, after checking the sizes against
+/// [`limits`]: at most [`limits::MAX_HIDDEN_LAYERS`] hidden layers, widths up to
+/// [`limits::MAX_LAYER_WIDTH`] and [`limits::MAX_PARAMETERS`] in all (checked arithmetic, so a
+/// claimed width near `usize::MAX` is an error, not an overflow).
+pub(crate) fn parameter_count(sizes: &[usize]) -> Result<usize, CalibrationError> {
+    let bad = |message: String| CalibrationError::InvalidConfig {
+        field: "layers",
+        message,
+    };
+    if sizes.len() > limits::MAX_HIDDEN_LAYERS + 2 {
+        return Err(bad(format!(
+            "{} hidden layers, at most {} are allowed",
+            sizes.len().saturating_sub(2),
+            limits::MAX_HIDDEN_LAYERS
+        )));
+    }
+    if let Some(&w) = sizes.iter().find(|&&w| w > limits::MAX_LAYER_WIDTH) {
+        return Err(bad(format!(
+            "{sizes:?}: width {w} is over the limit of {}",
+            limits::MAX_LAYER_WIDTH
+        )));
+    }
+    // Widths are at most 4096 and there are at most 17 layers: no overflow possible.
+    let count: usize = sizes.windows(2).map(|p| p[0] * p[1] + p[1]).sum();
+    if count > limits::MAX_PARAMETERS {
+        return Err(bad(format!(
+            "{sizes:?} has {count} parameters, over the limit of {}",
+            limits::MAX_PARAMETERS
+        )));
+    }
+    Ok(count)
+}
 
 /// A multilayer perceptron `Linear, ReLU, Linear, ..., ReLU, Linear` (no activation after the
 /// last layer), the layout of a PyTorch `nn.Sequential` of `nn.Linear` and `nn.ReLU`.
@@ -40,7 +74,8 @@ impl Mlp {
     /// seeded generator, so a seed always gives the same network.
     ///
     /// # Errors
-    /// [`CalibrationError::InvalidConfig`] for fewer than two sizes or a zero width.
+    /// [`CalibrationError::InvalidConfig`] for fewer than two sizes, a zero width, or sizes
+    /// past [`crate::limits`] (width, hidden layers, parameters).
     pub fn new(sizes: &[usize], seed: u64) -> Result<Self, CalibrationError> {
         let mut mlp = Mlp::zeros(sizes)?;
         let mut g = rng::generator(seed, 0x6d6c70);
@@ -70,6 +105,7 @@ impl Mlp {
                 message: format!("{sizes:?}: width {k} is zero"),
             });
         }
+        parameter_count(sizes)?;
         let mut layers = Vec::with_capacity(sizes.len() - 1);
         let mut off = 0;
         for pair in sizes.windows(2) {

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::CalibrationError;
 use crate::kernels;
+use crate::limits;
 use crate::mlp::Mlp;
 use crate::rng;
 
@@ -80,7 +81,8 @@ impl Optimizer {
         Optimizer::Sgd { lr, momentum }
     }
 
-    /// Checks the hyper-parameter ranges.
+    /// Checks the hyper-parameter ranges (the learning rate in (0,
+    /// [`crate::limits::MAX_LEARNING_RATE`]]).
     ///
     /// # Errors
     /// [`CalibrationError::InvalidConfig`] naming the field.
@@ -96,8 +98,8 @@ impl Optimizer {
                 beta2,
                 eps,
             } => {
-                if !(lr.is_finite() && lr > 0.0) {
-                    return Err(bad("optimizer.lr", lr, "> 0"));
+                if !(lr.is_finite() && lr > 0.0 && lr <= limits::MAX_LEARNING_RATE) {
+                    return Err(bad("optimizer.lr", lr, "(0, 1]"));
                 }
                 if !(0.0..1.0).contains(&beta1) {
                     return Err(bad("optimizer.beta1", beta1, "[0, 1)"));
@@ -110,8 +112,8 @@ impl Optimizer {
                 }
             }
             Optimizer::Sgd { lr, momentum } => {
-                if !(lr.is_finite() && lr > 0.0) {
-                    return Err(bad("optimizer.lr", lr, "> 0"));
+                if !(lr.is_finite() && lr > 0.0 && lr <= limits::MAX_LEARNING_RATE) {
+                    return Err(bad("optimizer.lr", lr, "(0, 1]"));
                 }
                 if !(0.0..1.0).contains(&momentum) {
                     return Err(bad("optimizer.momentum", momentum, "[0, 1)"));
@@ -175,7 +177,9 @@ impl Trainer {
     /// shuffling seeded by `seed`.
     ///
     /// # Errors
-    /// [`CalibrationError::InvalidConfig`] for `batch_size = 0` or bad optimiser parameters.
+    /// [`CalibrationError::InvalidConfig`] for `batch_size = 0`, a batch past
+    /// [`crate::limits::MAX_BATCH_SIZE`] or [`crate::limits::MAX_BATCH_VALUES`], or bad
+    /// optimiser parameters.
     pub fn new(
         mlp: &Mlp,
         optimizer: Optimizer,
@@ -187,6 +191,26 @@ impl Trainer {
             return Err(CalibrationError::InvalidConfig {
                 field: "batch_size",
                 message: "must be at least 1".into(),
+            });
+        }
+        if batch_size > limits::MAX_BATCH_SIZE {
+            return Err(CalibrationError::InvalidConfig {
+                field: "batch_size",
+                message: format!(
+                    "{batch_size} is over the limit of {}",
+                    limits::MAX_BATCH_SIZE
+                ),
+            });
+        }
+        let width_sum: usize = mlp.sizes().iter().sum();
+        let values = batch_size.saturating_mul(width_sum);
+        if values > limits::MAX_BATCH_VALUES {
+            return Err(CalibrationError::InvalidConfig {
+                field: "batch_size",
+                message: format!(
+                    "{batch_size} samples x {width_sum} activations = {values} values per batch, over the limit of {}",
+                    limits::MAX_BATCH_VALUES
+                ),
             });
         }
         let sizes = mlp.sizes().to_vec();

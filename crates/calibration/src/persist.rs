@@ -13,6 +13,7 @@ use tg_kinematics::Robot;
 use crate::bias::{BiasModel, NoBias};
 use crate::direction::Direction;
 use crate::error::CalibrationError;
+use crate::limits;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
@@ -394,7 +395,39 @@ impl Reader<'_> {
         Ok(NormalizedMlp { mlp, input, output })
     }
 
+    /// The shape a tensor has in the file's header (no data is read).
+    fn header_shape(&self, name: &str) -> Result<Vec<usize>, CalibrationError> {
+        self.st
+            .tensor(name)
+            .map(|v| v.shape().to_vec())
+            .map_err(|_| CalibrationError::MissingTensor {
+                file: self.file.to_path_buf(),
+                tensor: name.into(),
+            })
+    }
+
     fn layers(&mut self, prefix: &str, sizes: &[usize]) -> Result<Mlp, CalibrationError> {
+        // Metadata and tensors must agree before the network is allocated: a claimed width is
+        // believed only when the file holds the weights for it.
+        for l in 0..sizes.len() - 1 {
+            for (name, shape) in [
+                (
+                    format!("{prefix}{}.weight", 2 * l),
+                    vec![sizes[l + 1], sizes[l]],
+                ),
+                (format!("{prefix}{}.bias", 2 * l), vec![sizes[l + 1]]),
+            ] {
+                let actual = self.header_shape(&name)?;
+                if actual != shape {
+                    return Err(CalibrationError::ShapeMismatch {
+                        file: self.file.to_path_buf(),
+                        tensor: name,
+                        expected: shape,
+                        actual,
+                    });
+                }
+            }
+        }
         let mut mlp =
             Mlp::zeros(sizes).map_err(|e| bad_meta(self.file, "layers", e.to_string()))?;
         for l in 0..sizes.len() - 1 {
@@ -529,8 +562,12 @@ fn decode(
         .get("dof")?
         .parse()
         .map_err(|e| bad_meta(file, "dof", format!("{e}")))?;
-    if dof == 0 {
-        return Err(bad_meta(file, "dof", "must be at least 1"));
+    if !(1..=limits::MAX_DOF).contains(&dof) {
+        return Err(bad_meta(
+            file,
+            "dof",
+            format!("{dof} is not in 1..={}", limits::MAX_DOF),
+        ));
     }
     let residual_std: Vec<f64> = meta.json("residual_std")?;
     if residual_std.len() != dof || residual_std.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
@@ -560,6 +597,7 @@ fn decode(
                 format!("{sizes:?} is not an architecture"),
             ));
         }
+        crate::mlp::parameter_count(&sizes).map_err(|e| bad_meta(file, "layers", e.to_string()))?;
         Ok(sizes)
     };
     let mut reader = Reader {
@@ -568,7 +606,12 @@ fn decode(
         used: HashSet::new(),
     };
     let mut model: AnyBiasModel = match kind {
-        BiasKind::None => NoBias::new(residual_std).into(),
+        BiasKind::None => {
+            // A file of kind none that carries weights is a mislabelled model: running it
+            // uncalibrated would be silent.
+            reader.finish(kind.name(), "[]")?;
+            NoBias::new(residual_std).into()
+        }
         BiasKind::PaperMlp => {
             meta.expect("features", "q_dir")?;
             let sizes = layers()?;
@@ -629,8 +672,12 @@ fn decode(
                 .get("members")?
                 .parse()
                 .map_err(|e| bad_meta(file, "members", format!("{e}")))?;
-            if k == 0 {
-                return Err(bad_meta(file, "members", "must be at least 1"));
+            if !(1..=limits::MAX_MEMBERS).contains(&k) {
+                return Err(bad_meta(
+                    file,
+                    "members",
+                    format!("{k} is not in 1..={}", limits::MAX_MEMBERS),
+                ));
             }
             // Optional: a file written without it charges the whole residual std to noise.
             let aleatoric: Vec<f64> = meta

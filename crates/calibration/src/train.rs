@@ -13,6 +13,7 @@ use crate::dataset::FreeMotionDataset;
 use crate::direction::Direction;
 use crate::error::CalibrationError;
 use crate::eval::{residuals, stats};
+use crate::limits;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
     full_state_features, paper_features, residual_features, AnyBiasModel, BiasKind,
@@ -93,7 +94,55 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    /// Checks every field.
+    /// Parses and checks a training configuration (TOML, every field optional); `file` names
+    /// it in errors.
+    ///
+    /// ```
+    /// use tg_calibration::TrainConfig;
+    /// let err = TrainConfig::from_toml_str("batch_size = 1000000000", "big.toml").unwrap_err();
+    /// assert!(err.to_string().contains("big.toml") && err.to_string().contains("batch_size"));
+    /// ```
+    ///
+    /// # Errors
+    /// [`CalibrationError::ConfigSyntax`] (not TOML, unknown or mistyped field, a negative
+    /// count), [`CalibrationError::InvalidConfigFile`] naming the field out of range.
+    pub fn from_toml_str(
+        text: &str,
+        file: impl AsRef<std::path::Path>,
+    ) -> Result<Self, CalibrationError> {
+        let file = file.as_ref().to_path_buf();
+        let cfg: TrainConfig =
+            toml::from_str(text).map_err(|e| CalibrationError::ConfigSyntax {
+                file: file.clone(),
+                message: e.to_string(),
+            })?;
+        cfg.validate().map_err(|e| match e {
+            CalibrationError::InvalidConfig { field, message } => {
+                CalibrationError::InvalidConfigFile {
+                    file,
+                    field,
+                    message,
+                }
+            }
+            other => other,
+        })?;
+        Ok(cfg)
+    }
+
+    /// Reads and checks a training configuration file.
+    ///
+    /// # Errors
+    /// [`CalibrationError::Io`], and as [`TrainConfig::from_toml_str`].
+    pub fn from_toml_file(path: impl AsRef<std::path::Path>) -> Result<Self, CalibrationError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Checks every field against its range in [`crate::limits`].
     ///
     /// # Errors
     /// [`CalibrationError::InvalidConfig`] naming the field.
@@ -104,20 +153,39 @@ impl TrainConfig {
                 message: message.into(),
             })
         };
-        if self.epochs == 0 {
-            return bad("epochs", "must be at least 1");
-        }
-        if self.batch_size == 0 {
-            return bad("batch_size", "must be at least 1");
-        }
-        if self.paper_hidden.contains(&0) {
-            return bad("paper_hidden", "hidden widths must be at least 1");
-        }
-        if self.full_state_hidden.contains(&0) {
-            return bad("full_state_hidden", "hidden widths must be at least 1");
-        }
-        if self.residual_hidden.contains(&0) {
-            return bad("residual_hidden", "hidden widths must be at least 1");
+        let count = |field, v: usize, max: usize| {
+            if (1..=max).contains(&v) {
+                Ok(())
+            } else {
+                bad(field, &format!("{v} is not in 1..={max}"))
+            }
+        };
+        count("epochs", self.epochs, limits::MAX_EPOCHS)?;
+        count("batch_size", self.batch_size, limits::MAX_BATCH_SIZE)?;
+        for (field, hidden) in [
+            ("paper_hidden", &self.paper_hidden),
+            ("full_state_hidden", &self.full_state_hidden),
+            ("residual_hidden", &self.residual_hidden),
+        ] {
+            if hidden.len() > limits::MAX_HIDDEN_LAYERS {
+                return bad(
+                    field,
+                    &format!(
+                        "{} hidden layers, at most {} are allowed",
+                        hidden.len(),
+                        limits::MAX_HIDDEN_LAYERS
+                    ),
+                );
+            }
+            if let Some(w) = hidden
+                .iter()
+                .find(|&&w| !(1..=limits::MAX_LAYER_WIDTH).contains(&w))
+            {
+                return bad(
+                    field,
+                    &format!("hidden width {w} is not in 1..={}", limits::MAX_LAYER_WIDTH),
+                );
+            }
         }
         if self.residual_members < 2 {
             return bad(
@@ -125,12 +193,17 @@ impl TrainConfig {
                 "must be at least 2 (the ensemble's spread is its uncertainty)",
             );
         }
-        if self.residual_epochs == 0 {
-            return bad("residual_epochs", "must be at least 1");
-        }
-        if self.residual_batch_size == 0 {
-            return bad("residual_batch_size", "must be at least 1");
-        }
+        count(
+            "residual_members",
+            self.residual_members,
+            limits::MAX_MEMBERS,
+        )?;
+        count("residual_epochs", self.residual_epochs, limits::MAX_EPOCHS)?;
+        count(
+            "residual_batch_size",
+            self.residual_batch_size,
+            limits::MAX_BATCH_SIZE,
+        )?;
         self.optimizer.validate()?;
         self.direction.validate()
     }
@@ -297,6 +370,7 @@ pub fn train(
             train_seconds = t0.elapsed().as_secs_f64();
             let baseline = ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?;
             let mut ens = ResidualJob::new(baseline, train, val, cfg)?;
+            let watch = DivergenceWatch::new(kind, &ens.validate()?, val);
             for epoch in 1..=cfg.residual_epochs {
                 let t0 = Instant::now();
                 let loss = ens.epoch()?;
@@ -313,6 +387,7 @@ pub fn train(
                     optimizer_steps: steps,
                     elapsed_s: started.elapsed().as_secs_f64(),
                 };
+                watch.check(&report)?;
                 let flow = progress(&report);
                 history.push(report);
                 if flow.is_break() {
@@ -336,6 +411,8 @@ pub fn train(
             } else {
                 vec![full_state_job(train, val, cfg, &mut warnings)?]
             };
+            let start = validate_jobs(&jobs, val)?;
+            let watch = DivergenceWatch::new(kind, &start, val);
             for epoch in 1..=cfg.epochs {
                 let t0 = Instant::now();
                 let mut loss = 0.0;
@@ -355,6 +432,7 @@ pub fn train(
                     optimizer_steps: steps,
                     elapsed_s: started.elapsed().as_secs_f64(),
                 };
+                watch.check(&report)?;
                 let flow = progress(&report);
                 history.push(report);
                 if flow.is_break() {
@@ -438,6 +516,51 @@ pub fn train(
         warnings,
     };
     Ok((model, report))
+}
+
+/// Detects a diverging run after every epoch: a non-finite training loss or validation MSE,
+/// or a validation MSE past [`limits::DIVERGENCE_FACTOR`] times the reference (the larger of
+/// the untrained model's validation MSE and the raw torques' mean square), whatever the
+/// optimiser.
+struct DivergenceWatch {
+    kind: BiasKind,
+    reference: f64,
+}
+
+impl DivergenceWatch {
+    fn new(kind: BiasKind, start_rmse: &[f64], val: &FreeMotionDataset) -> Self {
+        let n = val.dof().max(1) as f64;
+        let start = start_rmse.iter().map(|r| r * r).sum::<f64>() / n;
+        let raw = val.tau().iter().map(|t| t * t).sum::<f64>() / (val.tau().len().max(1) as f64);
+        // A floor for data that is all zeros: any real torque residual is far above it.
+        let reference = if start.is_finite() { start } else { 0.0 }
+            .max(raw)
+            .max(1e-12);
+        DivergenceWatch { kind, reference }
+    }
+
+    fn check(&self, r: &EpochReport) -> Result<(), CalibrationError> {
+        let limit = limits::DIVERGENCE_FACTOR * self.reference;
+        let message = if !r.train_loss.is_finite() {
+            format!("the training loss is {}", r.train_loss)
+        } else if !r.val_mse.is_finite() {
+            format!("the validation MSE is {}", r.val_mse)
+        } else if r.val_mse > limit {
+            format!(
+                "the validation MSE {:.3e} N^2 m^2 is over {} x its reference {:.3e}",
+                r.val_mse,
+                limits::DIVERGENCE_FACTOR,
+                self.reference
+            )
+        } else {
+            return Ok(());
+        };
+        Err(CalibrationError::Diverged {
+            kind: self.kind.name(),
+            epoch: r.epoch,
+            message,
+        })
+    }
 }
 
 /// Estimates the aleatoric std of a trained residual model on held-out data `val` and sets it

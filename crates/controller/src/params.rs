@@ -8,6 +8,52 @@ use tg_kinematics::{nalgebra, Damping};
 
 use crate::error::ControllerError;
 
+/// Upper bound of `safety.max_linear_speed`, m/s: the Mico's commonly quoted maximum Cartesian
+/// speed (20 cm/s; `FACTS.md` section 6, not verified against a Kinova document). Every other
+/// hand speed (`laws.v_dz`, `lift.speed`, `safety.retreat_speed`) is bounded by the cap itself.
+pub const MAX_HAND_LINEAR_SPEED: f64 = 0.2;
+/// Upper bound of `safety.max_angular_speed`, rad/s: the wrist joints' URDF velocity limit
+/// (48 deg/s); one wrist joint alone turns the hand this fast.
+pub const MAX_HAND_ANGULAR_SPEED: f64 = 0.8378;
+/// Upper bound of `estimator.tare_time`, s.
+pub const MAX_TARE_TIME: f64 = 1.0;
+/// The farthest the hand may travel during the tare, m: `tare_time * v_dz` must not exceed it.
+/// Every start must leave at least [`MIN_START_GAP`] between the palm and the object, so the
+/// tare window always closes before the hand can touch anything (on a real arm too: place the
+/// hand at least that far from the object).
+pub const MAX_TARE_TRAVEL: f64 = 0.005;
+/// The smallest palm-to-object gap a start may have, m (twice [`MAX_TARE_TRAVEL`]). The
+/// simulation's object files are checked against the same figure (`tg_sim::MIN_START_GAP`).
+pub const MIN_START_GAP: f64 = 0.01;
+/// Upper bound of `safety.force_limit`, N: about what the 80 N m shoulder can push at the
+/// Mico's 0.7 m reach (114 N), and below the fingers' 120 N actuator.
+pub const MAX_FORCE_LIMIT: f64 = 100.0;
+/// Upper bound of `safety.torque_limit`, N m: the wrist joints' effort limit.
+pub const MAX_TORQUE_LIMIT: f64 = 20.0;
+/// Upper bound of the feedback gains `alpha_*` (per N or per N m). At the force limit a gain of
+/// 10 asks for 1000 m/s^2; the speed caps bound the result anyway, larger gains only chatter.
+pub const MAX_GAIN: f64 = 10.0;
+/// Upper bound of |beta_wz|, m: a lever arm larger than the hand is not a torque-per-force.
+pub const MAX_BETA_WZ: f64 = 0.5;
+/// Upper bound of the damping-to-inertia ratios `b_v`, `b_w`, 1/s: at the real Mico's 100 Hz
+/// command rate b dt stays at or below 1, where the discretised velocity dynamics are well damped.
+pub const MAX_DAMPING_RATIO: f64 = 100.0;
+/// Upper bound of `estimator.low_pass_hz`: the Nyquist frequency of 1 kHz sampling.
+pub const MAX_LOW_PASS_HZ: f64 = 500.0;
+/// Upper bound of `safety.retreat_time`, s (at most 5 cm of retreat at 1 cm/s).
+pub const MAX_RETREAT_TIME: f64 = 5.0;
+/// Upper bound of `lift.height`, m.
+pub const MAX_LIFT_HEIGHT: f64 = 0.5;
+
+/// A 3-vector field: exactly three numbers. serde's `[f64; 3]` takes the first three of a
+/// longer TOML array and drops the rest silently.
+fn exactly_three<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    // The array is bounded by the text already read, so collecting it is safe.
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice())
+        .map_err(|_| serde::de::Error::invalid_length(v.len(), &"exactly 3 numbers"))
+}
+
 /// Which sign the z-rotation law gives the sensed torque tau_z (see `docs/CONTROLLER.md`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -71,8 +117,10 @@ pub struct LawParams {
     /// Torque per unit force that ends the z rotation, m.
     pub beta_wz: f64,
     /// Damping-to-inertia ratios b_x, b_y, b_z of the linear velocity dynamics, 1/s.
+    #[serde(deserialize_with = "exactly_three")]
     pub b_v: [f64; 3],
     /// Damping-to-inertia ratios b_wx, b_wy, b_wz of the angular velocity dynamics, 1/s.
+    #[serde(deserialize_with = "exactly_three")]
     pub b_w: [f64; 3],
     /// The sign of tau_z in the z-rotation law.
     pub z_rotation: ZRotationLaw,
@@ -102,8 +150,10 @@ impl LawParams {
 pub struct EstimatorParams {
     /// Deadband on f_x, f_y, f_z (hand frame), N: a component below it reads 0, one above it
     /// passes unchanged (the paper's threshold filter). 0 disables.
+    #[serde(deserialize_with = "exactly_three")]
     pub deadband_force: [f64; 3],
     /// Deadband on tau_x, tau_y, tau_z (hand frame), N m.
+    #[serde(deserialize_with = "exactly_three")]
     pub deadband_torque: [f64; 3],
     /// Cutoff of the first-order low-pass applied before the deadband, Hz. 0 disables it.
     pub low_pass_hz: f64,
@@ -373,21 +423,92 @@ impl ControllerParams {
         let d = &self.damping;
         let c = &self.closing;
         let s = &self.safety;
+        // The speed caps first: other fields are bounded by them.
         let checks: &[(&str, f64, Requirement)] = &[
-            ("laws.v_dz", l.v_dz, Finite),
-            ("laws.alpha_vx", l.alpha_vx, NonNegative),
-            ("laws.alpha_vy", l.alpha_vy, NonNegative),
-            ("laws.alpha_vz", l.alpha_vz, Positive),
-            ("laws.alpha_wx", l.alpha_wx, NonNegative),
-            ("laws.alpha_wy", l.alpha_wy, NonNegative),
-            ("laws.alpha_wz", l.alpha_wz, NonNegative),
-            ("laws.beta_wz", l.beta_wz, Finite),
-            ("laws.b_v[0]", l.b_v[0], NonNegative),
-            ("laws.b_v[1]", l.b_v[1], NonNegative),
-            ("laws.b_v[2]", l.b_v[2], NonNegative),
-            ("laws.b_w[0]", l.b_w[0], NonNegative),
-            ("laws.b_w[1]", l.b_w[1], NonNegative),
-            ("laws.b_w[2]", l.b_w[2], NonNegative),
+            (
+                "safety.max_linear_speed",
+                s.max_linear_speed,
+                PositiveAtMost(MAX_HAND_LINEAR_SPEED, "finite, in (0, 0.2] m/s"),
+            ),
+            (
+                "safety.max_angular_speed",
+                s.max_angular_speed,
+                PositiveAtMost(MAX_HAND_ANGULAR_SPEED, "finite, in (0, 0.8378] rad/s"),
+            ),
+            (
+                "laws.v_dz",
+                l.v_dz,
+                In(
+                    0.0,
+                    s.max_linear_speed,
+                    "finite, in [0, safety.max_linear_speed] m/s",
+                ),
+            ),
+            (
+                "laws.alpha_vx",
+                l.alpha_vx,
+                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
+            ),
+            (
+                "laws.alpha_vy",
+                l.alpha_vy,
+                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
+            ),
+            (
+                "laws.alpha_vz",
+                l.alpha_vz,
+                PositiveAtMost(MAX_GAIN, "finite, in (0, 10] 1/N"),
+            ),
+            (
+                "laws.alpha_wx",
+                l.alpha_wx,
+                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
+            ),
+            (
+                "laws.alpha_wy",
+                l.alpha_wy,
+                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
+            ),
+            (
+                "laws.alpha_wz",
+                l.alpha_wz,
+                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
+            ),
+            (
+                "laws.beta_wz",
+                l.beta_wz,
+                In(-MAX_BETA_WZ, MAX_BETA_WZ, "finite, in [-0.5, 0.5] m"),
+            ),
+            (
+                "laws.b_v[0]",
+                l.b_v[0],
+                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
+            ),
+            (
+                "laws.b_v[1]",
+                l.b_v[1],
+                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
+            ),
+            (
+                "laws.b_v[2]",
+                l.b_v[2],
+                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
+            ),
+            (
+                "laws.b_w[0]",
+                l.b_w[0],
+                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
+            ),
+            (
+                "laws.b_w[1]",
+                l.b_w[1],
+                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
+            ),
+            (
+                "laws.b_w[2]",
+                l.b_w[2],
+                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
+            ),
             (
                 "estimator.deadband_force[0]",
                 e.deadband_force[0],
@@ -418,8 +539,16 @@ impl ControllerParams {
                 e.deadband_torque[2],
                 NonNegative,
             ),
-            ("estimator.low_pass_hz", e.low_pass_hz, NonNegative),
-            ("estimator.tare_time", e.tare_time, NonNegative),
+            (
+                "estimator.low_pass_hz",
+                e.low_pass_hz,
+                In(0.0, MAX_LOW_PASS_HZ, "finite, in [0, 500] Hz"),
+            ),
+            (
+                "estimator.tare_time",
+                e.tare_time,
+                In(0.0, MAX_TARE_TIME, "finite, in [0, 1] s"),
+            ),
             (
                 "damping.manipulability_threshold",
                 d.manipulability_threshold,
@@ -448,7 +577,11 @@ impl ControllerParams {
                 c.regulation_timeout,
                 PositiveOrInfinite,
             ),
-            ("closing.speed", c.speed, Positive),
+            (
+                "closing.speed",
+                c.speed,
+                PositiveAtMost(10.0, "finite, in (0, 10] per second"),
+            ),
             ("closing.max_closure", c.max_closure, Fraction),
             (
                 "closing.convergence_force_scale",
@@ -481,20 +614,54 @@ impl ControllerParams {
                 PositiveOrInfinite,
             ),
             ("closing.grasp_timeout", c.grasp_timeout, PositiveOrInfinite),
-            ("lift.speed", self.lift.speed, NonNegative),
-            ("lift.height", self.lift.height, NonNegative),
+            (
+                "lift.speed",
+                self.lift.speed,
+                In(
+                    0.0,
+                    s.max_linear_speed,
+                    "finite, in [0, safety.max_linear_speed] m/s",
+                ),
+            ),
+            (
+                "lift.height",
+                self.lift.height,
+                In(0.0, MAX_LIFT_HEIGHT, "finite, in [0, 0.5] m"),
+            ),
             ("lift.weigh_delay", self.lift.weigh_delay, NonNegative),
-            ("safety.force_limit", s.force_limit, Positive),
-            ("safety.torque_limit", s.torque_limit, Positive),
-            ("safety.retreat_speed", s.retreat_speed, NonNegative),
+            (
+                "safety.force_limit",
+                s.force_limit,
+                PositiveAtMost(MAX_FORCE_LIMIT, "finite, in (0, 100] N"),
+            ),
+            (
+                "safety.torque_limit",
+                s.torque_limit,
+                PositiveAtMost(MAX_TORQUE_LIMIT, "finite, in (0, 20] N m"),
+            ),
+            (
+                "safety.retreat_speed",
+                s.retreat_speed,
+                In(
+                    0.0,
+                    s.max_linear_speed,
+                    "finite, in [0, safety.max_linear_speed] m/s",
+                ),
+            ),
             (
                 "safety.retreat_angular_speed",
                 s.retreat_angular_speed,
-                NonNegative,
+                In(
+                    0.0,
+                    s.max_angular_speed,
+                    "finite, in [0, safety.max_angular_speed] rad/s",
+                ),
             ),
-            ("safety.retreat_time", s.retreat_time, NonNegative),
-            ("safety.max_linear_speed", s.max_linear_speed, Positive),
-            ("safety.max_angular_speed", s.max_angular_speed, Positive),
+            (
+                "safety.retreat_time",
+                s.retreat_time,
+                In(0.0, MAX_RETREAT_TIME, "finite, in [0, 5] s"),
+            ),
             ("safety.input_timeout", s.input_timeout, PositiveOrInfinite),
             (
                 "safety.slow_manipulability",
@@ -523,6 +690,29 @@ impl ControllerParams {
                 });
             }
         }
+        // The tare must end before the hand can reach anything: the approach moves the hand at
+        // most v_dz (the speed cap bounds it too) while the estimator reads zero, and a contact
+        // made then would be averaged into the offset and subtracted from every later reading.
+        let tare_travel = e.tare_time * l.v_dz.min(s.max_linear_speed);
+        if tare_travel > MAX_TARE_TRAVEL {
+            return Err(ControllerError::InvalidParameter {
+                file: file.to_string(),
+                field: "estimator.tare_time".to_string(),
+                value: e.tare_time,
+                requirement: "short enough that the hand travels at most MAX_TARE_TRAVEL = 5 mm \
+                              during the tare (tare_time * laws.v_dz <= 0.005 m)",
+            });
+        }
+        // The regulated contact force must be one the safety limit lets the hand reach.
+        if 1.0 / l.alpha_vz >= s.force_limit {
+            return Err(ControllerError::InvalidParameter {
+                file: file.to_string(),
+                field: "laws.alpha_vz".to_string(),
+                value: l.alpha_vz,
+                requirement: "large enough that the set force 1/alpha_vz is below \
+                              safety.force_limit",
+            });
+        }
         // Cross-field rules: a grasp must be distinguishable from closing on nothing.
         if c.min_grasp_closure >= c.full_closure {
             return Err(ControllerError::InvalidParameter {
@@ -547,17 +737,21 @@ impl ControllerParams {
 
 #[derive(Clone, Copy, Debug)]
 enum Requirement {
-    Finite,
     NonNegative,
     Positive,
     PositiveOrInfinite,
     Fraction,
+    /// Finite and in `[lo, hi]`; the text says so in the field's units.
+    In(f64, f64, &'static str),
+    /// Finite and in `(0, hi]`.
+    PositiveAtMost(f64, &'static str),
 }
 
 impl Requirement {
     fn holds(self, v: f64) -> bool {
         match self {
-            Requirement::Finite => v.is_finite(),
+            Requirement::In(lo, hi, _) => v.is_finite() && v >= lo && v <= hi,
+            Requirement::PositiveAtMost(hi, _) => v.is_finite() && v > 0.0 && v <= hi,
             Requirement::NonNegative => v.is_finite() && v >= 0.0,
             Requirement::Positive => v.is_finite() && v > 0.0,
             Requirement::PositiveOrInfinite => v > 0.0,
@@ -567,7 +761,7 @@ impl Requirement {
 
     fn text(self) -> &'static str {
         match self {
-            Requirement::Finite => "finite",
+            Requirement::In(_, _, text) | Requirement::PositiveAtMost(_, text) => text,
             Requirement::NonNegative => "finite and >= 0",
             Requirement::Positive => "finite and > 0",
             Requirement::PositiveOrInfinite => "> 0 (inf allowed)",

@@ -1,0 +1,703 @@
+//! Hostile and random inputs to every loader of the crate: training configurations, the
+//! training call itself, CSV data sets and safetensors model files. Each ends in a typed
+//! error naming the file and the field (or tensor), or in a valid result; never in a panic or
+//! an allocation of a claimed size.
+//!
+//! - `hostile_corpus`: the fuzz campaign's cases (issue 15) and their neighbours;
+//! - `training_that_diverges_is_an_error`: a run that blows up is `Diverged`, not a model;
+//! - property tests (256 cases each by default, `PROPTEST_CASES` to change) over mutated
+//!   configurations, CSV text, random bytes, mutated model files and mutated metadata;
+//! - on Linux the corpus runs again in a child process under `setrlimit(RLIMIT_AS)` = 1 GiB,
+//!   where an allocation of a claimed size aborts the child.
+
+use std::collections::HashMap;
+use std::ops::ControlFlow;
+use std::sync::OnceLock;
+
+use proptest::prelude::*;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_calibration::{
+    limits, train, AnyBiasModel, BiasKind, CalibrationError, FreeMotionDataset, Mlp, NoBias,
+    Optimizer, TrainConfig, Trainer,
+};
+use tg_kinematics::Robot;
+
+fn sets() -> &'static (FreeMotionDataset, FreeMotionDataset) {
+    static SETS: OnceLock<(FreeMotionDataset, FreeMotionDataset)> = OnceLock::new();
+    SETS.get_or_init(|| {
+        let all = free_motion(&Robot::mico(), &SyntheticBias::mico_like(), 400, 0.01, 3).unwrap();
+        all.split(0.25, 50, 0).unwrap()
+    })
+}
+
+fn run(kind: BiasKind, cfg: &TrainConfig) -> Result<AnyBiasModel, CalibrationError> {
+    let (tr, va) = sets();
+    let robot = Robot::mico();
+    train(kind, tr, va, cfg, Some(&robot), &mut |_| {
+        ControlFlow::Continue(())
+    })
+    .map(|(m, _)| m)
+}
+
+/// Small valid model files of the kinds with tensors.
+fn model_bytes() -> &'static [(BiasKind, Vec<u8>)] {
+    static FILES: OnceLock<Vec<(BiasKind, Vec<u8>)>> = OnceLock::new();
+    FILES.get_or_init(|| {
+        let cfg = TrainConfig {
+            epochs: 1,
+            paper_hidden: vec![4],
+            full_state_hidden: vec![4],
+            residual_hidden: vec![4],
+            residual_members: 2,
+            residual_epochs: 1,
+            ..TrainConfig::default()
+        };
+        [
+            BiasKind::None,
+            BiasKind::PaperMlp,
+            BiasKind::FullStateMlp,
+            BiasKind::ModelBased,
+            BiasKind::ResidualMlp,
+        ]
+        .into_iter()
+        .map(|k| (k, run(k, &cfg).unwrap().to_bytes().unwrap()))
+        .collect()
+    })
+}
+
+fn bytes_of(kind: BiasKind) -> Vec<u8> {
+    model_bytes()
+        .iter()
+        .find(|(k, _)| *k == kind)
+        .unwrap()
+        .1
+        .clone()
+}
+
+/// A model file's tensors and metadata, to edit and write back.
+struct Parts {
+    tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)>,
+    meta: HashMap<String, String>,
+}
+
+fn parts(bytes: &[u8]) -> Parts {
+    let (_, header) = SafeTensors::read_metadata(bytes).unwrap();
+    let st = SafeTensors::deserialize(bytes).unwrap();
+    let mut tensors: Vec<_> = st
+        .tensors()
+        .into_iter()
+        .map(|(n, v)| (n, v.dtype(), v.shape().to_vec(), v.data().to_vec()))
+        .collect();
+    tensors.sort_by(|a, b| a.0.cmp(&b.0));
+    Parts {
+        tensors,
+        meta: header.metadata().clone().unwrap_or_default(),
+    }
+}
+
+fn write(p: &Parts) -> Vec<u8> {
+    let views: Vec<(String, TensorView<'_>)> = p
+        .tensors
+        .iter()
+        .map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).unwrap()))
+        .collect();
+    safetensors::serialize(views, Some(p.meta.clone())).unwrap()
+}
+
+fn with_meta(kind: BiasKind, key: &str, value: &str) -> Vec<u8> {
+    let mut p = parts(&bytes_of(kind));
+    p.meta.insert(key.into(), value.into());
+    write(&p)
+}
+
+fn config_err(text: &str) -> Result<TrainConfig, CalibrationError> {
+    TrainConfig::from_toml_str(text, "hostile.toml")
+}
+
+/// A CSV of `rows` samples of one joint, with q set by `q`.
+fn csv(rows: usize, q: impl Fn(usize) -> String) -> String {
+    let mut s = String::from("t,q1,qd1,tau1\n");
+    for k in 0..rows {
+        s.push_str(&format!(
+            "{},{},{},{}\n",
+            k as f64 * 1e-3,
+            q(k),
+            0.1 * ((k as f64) * 0.01).cos(),
+            0.2
+        ));
+    }
+    s
+}
+
+/// One hostile case: its name and whether it ended as it must.
+type Case = (&'static str, Box<dyn Fn() -> Result<(), String>>);
+
+fn expect<T: std::fmt::Debug>(
+    r: Result<T, CalibrationError>,
+    ok: impl Fn(&CalibrationError) -> bool,
+) -> Result<(), String> {
+    match r {
+        Err(e) if ok(&e) => Ok(()),
+        other => Err(format!("{other:?}")),
+    }
+}
+
+fn names(e: &CalibrationError, words: &[&str]) -> bool {
+    let s = e.to_string();
+    words.iter().all(|w| s.contains(w))
+}
+
+fn corpus() -> Vec<Case> {
+    let big = usize::MAX / 2;
+    vec![
+        // Training configurations: sizes taken on trust.
+        (
+            "config batch_size = 1e9",
+            Box::new(|| {
+                expect(config_err("batch_size = 1000000000"), |e| {
+                    matches!(
+                        e,
+                        CalibrationError::InvalidConfigFile {
+                            field: "batch_size",
+                            ..
+                        }
+                    ) && names(e, &["hostile.toml", "batch_size"])
+                })
+            }),
+        ),
+        (
+            "config hidden = [2^40]",
+            Box::new(|| {
+                expect(config_err("paper_hidden = [1099511627776]"), |e| {
+                    names(e, &["hostile.toml", "paper_hidden"])
+                })
+            }),
+        ),
+        (
+            "config hidden near i64::MAX",
+            Box::new(|| {
+                expect(
+                    config_err("full_state_hidden = [9223372036854775807, 2]"),
+                    |e| names(e, &["hostile.toml", "full_state_hidden"]),
+                )
+            }),
+        ),
+        (
+            "config 100 hidden layers",
+            Box::new(|| {
+                let h = vec!["4"; 100].join(", ");
+                expect(config_err(&format!("residual_hidden = [{h}]")), |e| {
+                    names(e, &["hostile.toml", "residual_hidden"])
+                })
+            }),
+        ),
+        (
+            "config negative epochs",
+            Box::new(|| {
+                expect(config_err("epochs = -1"), |e| {
+                    matches!(e, CalibrationError::ConfigSyntax { .. })
+                        && names(e, &["hostile.toml", "epochs"])
+                })
+            }),
+        ),
+        (
+            "config epochs = 1e12",
+            Box::new(|| {
+                expect(config_err("epochs = 1000000000000"), |e| {
+                    names(e, &["hostile.toml", "epochs"])
+                })
+            }),
+        ),
+        (
+            "config members = 1e9",
+            Box::new(|| {
+                expect(config_err("residual_members = 1000000000"), |e| {
+                    names(e, &["hostile.toml", "residual_members"])
+                })
+            }),
+        ),
+        (
+            "config adam lr = 1e6",
+            Box::new(|| {
+                expect(
+                    config_err("optimizer = { kind = \"adam\", lr = 1e6 }"),
+                    |e| names(e, &["hostile.toml", "optimizer.lr"]),
+                )
+            }),
+        ),
+        (
+            "config sgd lr = nan",
+            Box::new(|| {
+                expect(
+                    config_err("optimizer = { kind = \"sgd\", lr = nan }"),
+                    |e| names(e, &["hostile.toml", "optimizer.lr"]),
+                )
+            }),
+        ),
+        // The same through the training call (what BiasModel.train reaches).
+        (
+            "train batch_size = 1e9",
+            Box::new(|| {
+                let cfg = TrainConfig {
+                    batch_size: 1_000_000_000,
+                    ..TrainConfig::default()
+                };
+                expect(run(BiasKind::PaperMlp, &cfg), |e| names(e, &["batch_size"]))
+            }),
+        ),
+        (
+            "train hidden = [2^40]",
+            Box::new(|| {
+                let cfg = TrainConfig {
+                    paper_hidden: vec![1 << 40],
+                    ..TrainConfig::default()
+                };
+                expect(run(BiasKind::PaperMlp, &cfg), |e| {
+                    names(e, &["paper_hidden"])
+                })
+            }),
+        ),
+        (
+            "train hidden near usize::MAX",
+            Box::new(move || {
+                let cfg = TrainConfig {
+                    full_state_hidden: vec![big, big],
+                    ..TrainConfig::default()
+                };
+                expect(run(BiasKind::FullStateMlp, &cfg), |e| {
+                    names(e, &["full_state_hidden"])
+                })
+            }),
+        ),
+        (
+            "train residual batch 2^40",
+            Box::new(|| {
+                let cfg = TrainConfig {
+                    residual_batch_size: 1 << 40,
+                    ..TrainConfig::default()
+                };
+                expect(run(BiasKind::ResidualMlp, &cfg), |e| {
+                    names(e, &["residual_batch_size"])
+                })
+            }),
+        ),
+        (
+            "train adam lr = 1e6",
+            Box::new(|| {
+                let cfg = TrainConfig {
+                    optimizer: Optimizer::adam(1e6),
+                    ..TrainConfig::default()
+                };
+                expect(run(BiasKind::PaperMlp, &cfg), |e| {
+                    names(e, &["optimizer.lr"])
+                })
+            }),
+        ),
+        // A network of widths within the limit but too many parameters in all.
+        (
+            "mlp 4096 x 4096",
+            Box::new(|| {
+                expect(Mlp::zeros(&[4096, 4096, 4096]), |e| {
+                    names(e, &["layers", "parameters"])
+                })
+            }),
+        ),
+        (
+            "mlp width near usize::MAX",
+            Box::new(move || expect(Mlp::new(&[2, big, 1], 0), |e| names(e, &["layers"]))),
+        ),
+        (
+            "trainer batch x widths",
+            Box::new(|| {
+                let mlp = Mlp::new(&[64, 4096, 64], 0).unwrap();
+                expect(Trainer::new(&mlp, Optimizer::default(), 60_000, 0), |e| {
+                    names(e, &["batch_size"])
+                })
+            }),
+        ),
+        (
+            "no-bias dof 2^40",
+            Box::new(|| expect(NoBias::with_dof(1 << 40), |e| names(e, &["dof"]))),
+        ),
+        // Data sets.
+        (
+            "csv every q = 1e308",
+            Box::new(|| {
+                let text = csv(50, |_| "1e308".into());
+                expect(
+                    FreeMotionDataset::read_csv(text.as_bytes(), "big.csv"),
+                    |e| {
+                        matches!(e, CalibrationError::Csv { line: 2, column, .. } if column == "q1")
+                            && names(e, &["big.csv"])
+                    },
+                )
+            }),
+        ),
+        (
+            "csv qd = 1e6",
+            Box::new(|| {
+                let text = "t,q1,qd1,tau1\n0,0.1,1e6,0.2\n";
+                expect(
+                    FreeMotionDataset::read_csv(text.as_bytes(), "fast.csv"),
+                    |e| matches!(e, CalibrationError::Csv { column, .. } if column == "qd1"),
+                )
+            }),
+        ),
+        (
+            "csv 100 000 joints",
+            Box::new(|| {
+                let header: Vec<String> = std::iter::once("t".to_string())
+                    .chain(
+                        (1..=100_000)
+                            .flat_map(|j| [format!("q{j}"), format!("qd{j}"), format!("tau{j}")]),
+                    )
+                    .collect();
+                let text = header.join(",") + "\n";
+                expect(
+                    FreeMotionDataset::read_csv(text.as_bytes(), "wide.csv"),
+                    |e| matches!(e, CalibrationError::Csv { .. }) && names(e, &["wide.csv", "64"]),
+                )
+            }),
+        ),
+        (
+            "columns tau = -1e300",
+            Box::new(|| {
+                expect(
+                    FreeMotionDataset::from_columns(
+                        1,
+                        vec![0.0],
+                        vec![0.0],
+                        vec![0.0],
+                        vec![-1e300],
+                    ),
+                    |e| matches!(e, CalibrationError::OutOfRange { field: "tau", .. }),
+                )
+            }),
+        ),
+        (
+            "split: the message states the check",
+            Box::new(|| {
+                // 999 rows and blocks of 1000: one block, refused, and the message says 1001.
+                let data = FreeMotionDataset::read_csv(
+                    csv(999, |k| format!("{}", k as f64 * 1e-3)).as_bytes(),
+                    "short.csv",
+                )
+                .map_err(|e| e.to_string())?;
+                match data.split(0.2, 1000, 0) {
+                    Err(CalibrationError::NotEnoughData {
+                        needed: 1001,
+                        actual: 999,
+                        ..
+                    }) => {}
+                    other => return Err(format!("{other:?}")),
+                }
+                // Exactly what the message says is enough.
+                let data = FreeMotionDataset::read_csv(
+                    csv(1001, |k| format!("{}", k as f64 * 1e-3)).as_bytes(),
+                    "ok.csv",
+                )
+                .map_err(|e| e.to_string())?;
+                data.split(0.2, 1000, 0)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
+        ),
+        // Model files whose metadata claims sizes the tensors do not back.
+        (
+            "model layers [2,1e9,1]",
+            Box::new(|| {
+                let b = with_meta(BiasKind::PaperMlp, "layers", "[2,1000000000,1]");
+                expect(AnyBiasModel::from_bytes(&b), |e| {
+                    names(e, &["<memory>", "layers"])
+                })
+            }),
+        ),
+        (
+            "model layers [2,4000,1] (within limits, not in the tensors)",
+            Box::new(|| {
+                let b = with_meta(BiasKind::PaperMlp, "layers", "[2,4000,1]");
+                expect(AnyBiasModel::from_bytes(&b), |e| {
+                    matches!(e, CalibrationError::ShapeMismatch { .. })
+                })
+            }),
+        ),
+        (
+            "model layers with 18 hidden layers",
+            Box::new(|| {
+                let b = with_meta(
+                    BiasKind::FullStateMlp,
+                    "layers",
+                    &format!("[18,{}6]", "4,".repeat(18)),
+                );
+                expect(AnyBiasModel::from_bytes(&b), |e| names(e, &["layers"]))
+            }),
+        ),
+        (
+            "model layers near u64::MAX",
+            Box::new(|| {
+                let b = with_meta(BiasKind::PaperMlp, "layers", "[2,18446744073709551615,1]");
+                expect(AnyBiasModel::from_bytes(&b), |e| names(e, &["layers"]))
+            }),
+        ),
+        (
+            "model dof 2^40",
+            Box::new(|| {
+                let b = with_meta(BiasKind::PaperMlp, "dof", "1099511627776");
+                expect(AnyBiasModel::from_bytes(&b), |e| names(e, &["dof"]))
+            }),
+        ),
+        (
+            "model members 1e9",
+            Box::new(|| {
+                let b = with_meta(BiasKind::ResidualMlp, "members", "1000000000");
+                expect(AnyBiasModel::from_bytes(&b), |e| names(e, &["members"]))
+            }),
+        ),
+        (
+            "model kind none with tensors",
+            Box::new(|| {
+                let mut p = parts(&bytes_of(BiasKind::PaperMlp));
+                p.meta.insert("kind".into(), "none".into());
+                expect(
+                    AnyBiasModel::from_bytes(&write(&p)),
+                    |e| matches!(e, CalibrationError::UnexpectedTensor { kind, .. } if kind == "none"),
+                )
+            }),
+        ),
+    ]
+}
+
+fn run_corpus() -> Vec<String> {
+    corpus()
+        .into_iter()
+        .filter_map(|(name, case)| case().err().map(|e| format!("{name}: {e}")))
+        .collect()
+}
+
+#[test]
+fn hostile_corpus() {
+    let failures = run_corpus();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn hostile_corpus_under_an_address_space_limit() {
+    const CHILD_ENV: &str = "TG_CALIBRATION_HOSTILE_CHILD";
+    const NAME: &str = "hostile_corpus_under_an_address_space_limit";
+    if std::env::var_os(CHILD_ENV).is_some() {
+        let limit = libc::rlimit {
+            rlim_cur: 1 << 30,
+            rlim_max: 1 << 30,
+        };
+        // SAFETY: setrlimit with a valid struct; it only lowers this process's limit.
+        assert_eq!(unsafe { libc::setrlimit(libc::RLIMIT_AS, &limit) }, 0);
+        let mut probe: Vec<u8> = Vec::new();
+        assert!(
+            probe.try_reserve(2 << 30).is_err(),
+            "RLIMIT_AS not in force"
+        );
+        let failures = run_corpus();
+        assert!(failures.is_empty(), "{}", failures.join("\n"));
+        return;
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", NAME, "--nocapture", "--test-threads=1"])
+        .env(CHILD_ENV, "1")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "child under RLIMIT_AS failed ({}):\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn training_that_diverges_is_an_error() {
+    // SGD at the largest accepted rate with heavy momentum on the full-state network: the
+    // weights blow up within a few epochs. Whatever the epoch, the run must end in Diverged,
+    // never in a model.
+    let cfg = TrainConfig {
+        epochs: 20,
+        optimizer: Optimizer::sgd(limits::MAX_LEARNING_RATE, 0.99),
+        full_state_hidden: vec![256, 256],
+        ..TrainConfig::default()
+    };
+    match run(BiasKind::FullStateMlp, &cfg) {
+        Err(CalibrationError::Diverged {
+            kind,
+            epoch,
+            message,
+        }) => {
+            assert_eq!(kind, "full-state-mlp");
+            assert!((1..=20).contains(&epoch), "{epoch}");
+            assert!(
+                message.contains("MSE") || message.contains("loss"),
+                "{message}"
+            );
+        }
+        other => panic!("expected Diverged, got {other:?}"),
+    }
+    // The paper's settings on the same data train and stay within the bound.
+    let cfg = TrainConfig {
+        epochs: 3,
+        ..TrainConfig::default()
+    };
+    run(BiasKind::FullStateMlp, &cfg).unwrap();
+}
+
+/// A config value: plausible numbers, boundaries, garbage.
+fn config_value() -> impl Strategy<Value = String> {
+    prop_oneof![
+        any::<i64>().prop_map(|v| v.to_string()),
+        (0i64..100).prop_map(|v| v.to_string()),
+        any::<f64>().prop_map(|v| format!("{v:?}")),
+        prop::collection::vec(any::<u32>(), 0..4).prop_map(|v| format!("{v:?}")),
+        prop::collection::vec(any::<i64>(), 0..3).prop_map(|v| format!("{v:?}")),
+        (any::<f64>(), any::<f64>())
+            .prop_map(|(a, b)| format!("{{ kind = \"sgd\", lr = {a:?}, momentum = {b:?} }}")),
+        any::<f64>().prop_map(|a| format!("{{ kind = \"adam\", lr = {a:?} }}")),
+        Just("\"x\"".to_string()),
+        Just("nan".to_string()),
+    ]
+}
+
+const CONFIG_KEYS: [&str; 12] = [
+    "epochs",
+    "batch_size",
+    "optimizer",
+    "seed",
+    "paper_hidden",
+    "full_state_hidden",
+    "residual_hidden",
+    "residual_members",
+    "residual_epochs",
+    "residual_batch_size",
+    "direction",
+    "unknown_key",
+];
+
+/// `default` property-test cases, or `PROPTEST_CASES` when set; failures are not persisted
+/// (no test writes into the repository).
+fn config(default: u32) -> ProptestConfig {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default);
+    ProptestConfig {
+        failure_persistence: None,
+        ..ProptestConfig::with_cases(cases)
+    }
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// Random training configurations: a typed error naming the file, or a config that
+    /// validates and whose networks can be built.
+    #[test]
+    fn training_configurations(entries in prop::collection::vec((0usize..12, config_value()), 0..5)) {
+        let text: String = entries
+            .iter()
+            .map(|(k, v)| format!("{} = {v}\n", CONFIG_KEYS[*k]))
+            .collect();
+        match TrainConfig::from_toml_str(&text, "fuzz.toml") {
+            Ok(cfg) => {
+                prop_assert!(cfg.validate().is_ok());
+                for h in [&cfg.paper_hidden, &cfg.full_state_hidden, &cfg.residual_hidden] {
+                    let mut sizes = vec![30];
+                    sizes.extend(h);
+                    sizes.push(6);
+                    // Either the network fits the limits, or the error says why.
+                    if let Ok(mlp) = Mlp::zeros(&sizes) {
+                        let _ = Trainer::new(&mlp, cfg.optimizer, cfg.batch_size, 0);
+                    }
+                }
+            }
+            Err(e) => prop_assert!(e.to_string().contains("fuzz.toml"), "{}", e),
+        }
+    }
+
+    /// Random CSV text built from plausible and hostile cells.
+    #[test]
+    fn csv_text(rows in prop::collection::vec(prop::collection::vec(
+        prop_oneof![
+            any::<f64>().prop_map(|v| format!("{v:?}")),
+            (-2.0f64..2.0).prop_map(|v| format!("{v}")),
+            Just(String::new()),
+            Just("1e308".to_string()),
+            Just("x".to_string()),
+        ], 0..6), 0..8),
+        header in prop_oneof![
+            Just("t,q1,qd1,tau1".to_string()),
+            Just("t,q1,q2,qd1,qd2,tau1,tau2".to_string()),
+            Just("q1,t,tau1,qd1".to_string()),
+            Just("t,q1,q1,qd1,tau1".to_string()),
+            Just("t,q99999999999999999999,qd1,tau1".to_string()),
+            ".{0,40}",
+        ]) {
+        let text = std::iter::once(header)
+            .chain(rows.iter().map(|r| r.join(",")))
+            .collect::<Vec<_>>()
+            .join("\n");
+        match FreeMotionDataset::read_csv(text.as_bytes(), "fuzz.csv") {
+            Ok(d) => {
+                prop_assert!(d.q().iter().all(|v| v.abs() <= limits::MAX_ABS_Q));
+                prop_assert!(d.qd().iter().all(|v| v.abs() <= limits::MAX_ABS_QD));
+                prop_assert!(d.tau().iter().all(|v| v.abs() <= limits::MAX_ABS_TAU));
+            }
+            Err(e) => prop_assert!(e.to_string().contains("fuzz.csv"), "{}", e),
+        }
+    }
+
+    /// Random bytes, and random bytes after a valid 8-byte header length.
+    #[test]
+    fn random_model_bytes(mut bytes in prop::collection::vec(any::<u8>(), 0..512), claim in any::<u64>()) {
+        prop_assert!(AnyBiasModel::from_bytes(&bytes).is_err());
+        bytes.splice(0..0, claim.to_le_bytes());
+        prop_assert!(AnyBiasModel::from_bytes(&bytes).is_err());
+    }
+
+    /// Valid model files with bytes overwritten: a typed error, or a model that predicts
+    /// finite values.
+    #[test]
+    fn mutated_model_files(kind in 0usize..5, edits in prop::collection::vec((any::<usize>(), any::<u8>()), 1..6)) {
+        let mut bytes = model_bytes()[kind].1.clone();
+        for (at, b) in edits {
+            let i = at % bytes.len();
+            bytes[i] = b;
+        }
+        if let Ok(mut m) = AnyBiasModel::from_bytes(&bytes) {
+            use tg_calibration::BiasModel;
+            let n = m.dof();
+            let mut out = vec![0.0; n];
+            m.predict_checked(&vec![0.5; n], &vec![0.1; n], &mut out).unwrap();
+            prop_assert!(out.iter().all(|v| v.is_finite()));
+        }
+    }
+
+    /// Valid model files with one metadata entry replaced by a hostile value.
+    #[test]
+    fn mutated_metadata(kind in 0usize..5, key in prop_oneof![
+            Just("kind"), Just("dof"), Just("layers"), Just("members"), Just("residual_std"),
+            Just("aleatoric_std"), Just("joint_names"), Just("direction"), Just("gravity"),
+            Just("robot"), Just("format_version"), Just("features"),
+        ], value in prop_oneof![
+            any::<u64>().prop_map(|v| v.to_string()),
+            prop::collection::vec(any::<u64>(), 0..5).prop_map(|v| format!("{v:?}")),
+            prop::collection::vec(0u64..70, 0..5).prop_map(|v| format!("{v:?}")),
+            prop::collection::vec(any::<f64>(), 0..7).prop_map(|v| format!("{v:?}")),
+            Just("none".to_string()), Just("paper-mlp".to_string()), Just("residual-mlp".to_string()),
+            Just("external".to_string()), Just("[2,1000000000,1]".to_string()), Just("{".to_string()),
+        ]) {
+        let b = with_meta(model_bytes()[kind].0, key, &value);
+        if let Ok(m) = AnyBiasModel::from_bytes(&b) {
+            use tg_calibration::BiasModel;
+            prop_assert!(m.dof() <= limits::MAX_DOF);
+        }
+    }
+}
