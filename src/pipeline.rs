@@ -402,6 +402,13 @@ pub struct GraspOutcome {
     pub mass_estimate_kg: Option<f64>,
     /// The object's true mass, kg.
     pub mass_true_kg: Option<f64>,
+    /// The true contact force on the hand exceeded `safety.force_limit` at some physics step
+    /// (1 kHz), whatever the estimator reported.
+    pub force_limit_exceeded: bool,
+    /// ... at a control sample where the estimate (low-passed |f|, what the limit watches) was
+    /// at or below the limit: the safety stop could not have tripped. An unsafe run the
+    /// controller did not see.
+    pub force_limit_unseen: bool,
 }
 
 impl GraspOutcome {
@@ -411,6 +418,7 @@ impl GraspOutcome {
         trace: &GraspTrace,
         state: &ControllerState,
         mass_true_kg: Option<f64>,
+        force_limit: f64,
     ) -> Self {
         let truth = report.metrics.time_to_first_contact;
         let detected = state.t_contact;
@@ -461,6 +469,13 @@ impl GraspOutcome {
             force_estimate_rms_n: trace.force_estimate_rms_since(truth),
             mass_estimate_kg: state.mass_estimate,
             mass_true_kg,
+            force_limit_exceeded: report.metrics.peak_contact_force > force_limit,
+            force_limit_unseen: trace.wrench_true.iter().zip(&trace.wrench_filtered).any(
+                |(truth, estimate)| {
+                    let norm = |w: &[f64; 6]| w[..3].iter().map(|v| v * v).sum::<f64>().sqrt();
+                    norm(truth) > force_limit && norm(estimate) <= force_limit
+                },
+            ),
         }
     }
 
@@ -585,6 +600,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
         &policy.trace,
         policy.inner.state(),
         Some(setup.object.mass),
+        setup.params.safety.force_limit,
     );
     let recording = match policy.recorder.take() {
         Some(mut rec) => {

@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::Args;
 use tg_calibration::{BiasKind, TrainConfig};
 
@@ -47,20 +46,14 @@ pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
     }
     let dataset = shared::load_dataset(&args.data)?;
     let mut cfg = match &args.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read {}", path.display()))?;
-            let cfg: TrainConfig = toml::from_str(&text)
-                .with_context(|| format!("invalid training configuration {}", path.display()))?;
-            cfg.validate()
-                .with_context(|| format!("invalid training configuration {}", path.display()))?;
-            cfg
-        }
+        // The errors name the file and the field.
+        Some(path) => TrainConfig::from_toml_file(path)?,
         None => TrainConfig::default(),
     };
     cfg.seed = args.seed;
     if let Some(e) = args.epochs {
         cfg.epochs = e;
+        cfg.validate()?;
     }
     let (train_set, val_set) = dataset.split(args.validation, shared::SPLIT_BLOCK, args.seed)?;
     let runs = shared::train_with_progress(&[kind], &train_set, &val_set, &cfg, quiet)?;

@@ -38,9 +38,9 @@ pub const MAX_LEARNING_RATE: f64 = 1.0;
 /// the larger of the untrained network's validation MSE and the raw torques' mean square (what
 /// no calibration at all would score). Ten times the RMS of either is no longer a calibration.
 pub const DIVERGENCE_FACTOR: f64 = 100.0;
-/// Largest |q| accepted in a data set, rad (16 turns of a continuous joint): anything beyond
+/// Largest |q| accepted in a data set, rad (160 turns of a continuous joint): anything beyond
 /// is a unit error (degrees) or garbage.
-pub const MAX_ABS_Q: f64 = 100.0;
+pub const MAX_ABS_Q: f64 = 1000.0;
 /// Largest |qd| accepted in a data set, rad/s: 12 times the Mico's fastest URDF joint speed
 /// (0.84 rad/s), room for the firmware's factor-2 velocity quirk and for other arms.
 pub const MAX_ABS_QD: f64 = 10.0;

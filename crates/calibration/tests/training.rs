@@ -177,7 +177,18 @@ fn divergence_is_an_error_not_a_nan_model() {
         ControlFlow::Continue(())
     })
     .unwrap_err();
-    assert!(matches!(err, CalibrationError::FitFailed { .. }), "{err}");
+    // A learning rate of 1e6 is refused before training (tests/hostile.rs has a run that
+    // diverges within the accepted range and ends in Diverged).
+    assert!(
+        matches!(
+            err,
+            CalibrationError::InvalidConfig {
+                field: "optimizer.lr",
+                ..
+            }
+        ),
+        "{err}"
+    );
 }
 
 #[test]

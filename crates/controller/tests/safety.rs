@@ -407,13 +407,14 @@ fn commanded_twists_are_realised_by_the_joint_velocities() {
 fn joint_velocity_limits_scale_the_whole_twist() {
     let robot = Robot::mico();
     let mut p = ControllerParams::named("table1").unwrap();
-    p.safety.max_linear_speed = 10.0;
-    p.safety.max_angular_speed = 10.0;
+    // The largest caps the parameters accept, and a twist under them: the joints bind.
+    p.safety.max_linear_speed = tg_controller::MAX_HAND_LINEAR_SPEED;
+    p.safety.max_angular_speed = tg_controller::MAX_HAND_ANGULAR_SPEED;
     let mut mapper = JointVelocityMapper::new(robot.clone(), &p, 1000.0).unwrap();
-    let v = Vector6::new(0.3, -0.2, 0.25, 0.5, 0.0, -0.8);
+    let v = Vector6::new(0.12, -0.08, 0.1, 0.3, 0.0, -0.75);
     let mut qd = [0.0; 6];
     let r = mapper.map(&Q0, &v, &mut qd).unwrap();
-    assert!(r.velocity_scale < 0.5, "{r:?}");
+    assert!(r.velocity_scale < 1.0, "{r:?}");
     // The binding joint runs exactly at its limit, none beyond.
     let ratios: Vec<f64> = qd
         .iter()

@@ -70,6 +70,21 @@ pub enum SimError {
         /// Why (IK error, joint limit, reach).
         message: String,
     },
+    /// The start pose puts the arm inside the object, the table or a fixture (or the object
+    /// inside a fixture), found before the first tick: the first physics step would push the
+    /// bodies apart with an arbitrarily large force.
+    #[error("{file}: scene '{scene}' (seed {seed}) starts in contact: {contacts}; change the object's size, approach or placement")]
+    StartInContact {
+        /// The object file.
+        file: String,
+        /// The scene name.
+        scene: String,
+        /// The reset seed.
+        seed: u64,
+        /// The pairs of bodies that overlap, with their depth, e.g.
+        /// `m1n6s200_link_finger_tip_1 / backstop (4.2 mm)`.
+        contacts: String,
+    },
     /// A command holding NaN or an infinity.
     #[error("command field `{field}` holds a non-finite value")]
     NonFiniteCommand {

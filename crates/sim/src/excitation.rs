@@ -416,6 +416,10 @@ fn sweep_end(
     reach
 }
 
+/// Longest free-motion collection, s (30 min). The log holds about 200 bytes per 1 kHz sample,
+/// so this is about 360 MB; the default plan collects 240 s.
+pub const MAX_COLLECT_DURATION: f64 = 1800.0;
+
 /// Runs the excitation and logs it.
 ///
 /// ```
@@ -435,16 +439,31 @@ pub fn collect_free_motion(
     plan: &ExcitationPlan,
 ) -> Result<FreeMotionLog, SimError> {
     let bad = |setting: &'static str, message: String| SimError::InvalidConfig { setting, message };
-    if !(plan.duration > 0.0 && plan.duration.is_finite()) {
+    if !(plan.duration > 0.0 && plan.duration <= MAX_COLLECT_DURATION) {
         return Err(bad(
             "excitation.duration",
-            format!("{} must be > 0", plan.duration),
+            format!(
+                "{} s must be in (0, {MAX_COLLECT_DURATION}] s",
+                plan.duration
+            ),
         ));
     }
-    if plan.speeds.is_empty() || plan.speeds.iter().any(|v| !(*v > 0.0 && v.is_finite())) {
+    // The slowest URDF joint speed limit (joints 1-3, 36 deg/s): faster sweeps would be
+    // clamped by the drives and log another speed than planned.
+    const MAX_SWEEP_SPEED: f64 = 0.6283;
+    if plan.speeds.is_empty()
+        || plan.speeds.len() > 64
+        || plan
+            .speeds
+            .iter()
+            .any(|v| !(*v > 0.0 && *v <= MAX_SWEEP_SPEED))
+    {
         return Err(bad(
             "excitation.speeds",
-            format!("{:?} must be non-empty and > 0", plan.speeds),
+            format!(
+                "{:?} must hold 1 to 64 speeds in (0, {MAX_SWEEP_SPEED}] rad/s",
+                plan.speeds
+            ),
         ));
     }
     if !(plan.acceleration > 0.0 && plan.acceleration.is_finite()) {

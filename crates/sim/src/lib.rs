@@ -53,14 +53,17 @@ pub use episode::{
 pub use error::SimError;
 pub use excitation::{
     collect_free_motion, ExcitationPlan, FreeMotionLog, Waypoint, APPROACH_SPEEDS,
-    GRASP_WORKSPACE_CENTER,
+    GRASP_WORKSPACE_CENTER, MAX_COLLECT_DURATION,
 };
 pub use model::{DriveConfig, FINGER_FULL_CLOSURE, FINGER_LEVER_ARM, FINGER_UNITS_FULL};
 pub use object::{
-    Approach, ApproachDirection, Backstop, Category, Friction, ObjectSet, ObjectShape, ObjectSpec,
-    Placement, Range, SetEntry, StartSample, DEFAULT_BACKSTOP_HEIGHT, DEFAULT_PLACEMENT,
+    Approach, ApproachDirection, Backstop, Category, Friction, Limit, ObjectSet, ObjectShape,
+    ObjectSpec, Placement, Range, SetEntry, StartSample, APPROACH_YAW, BACKSTOP_GAP, BOX_EDGE,
+    DEFAULT_BACKSTOP_HEIGHT, DEFAULT_PLACEMENT, FRICTION, GAP, HAND_HEIGHT, HEIGHT, MASS,
+    MAX_PLACEMENT_REACH, MAX_SET_COUNT, MAX_SET_ENTRIES, MIN_START_GAP, OFFSET, PLACEMENT, RADIUS,
+    YAW,
 };
-pub use scene::{object_parts, StartState, MIN_CLEARANCE, TABLE_TOP};
+pub use scene::{object_parts, StartState, MIN_CLEARANCE, START_PENETRATION_TOLERANCE, TABLE_TOP};
 pub use scripted::ScriptedGrasp;
 pub use sim::{
     ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, PHYSICS_DT,

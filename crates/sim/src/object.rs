@@ -203,6 +203,57 @@ pub struct Backstop {
 /// The wall height when an object file gives none, m.
 pub const DEFAULT_BACKSTOP_HEIGHT: f64 = 0.2;
 
+/// A documented range of an object-file field: `lo <= value <= hi` (`docs/RELIABILITY.md`,
+/// "Sizes and ranges", gives the reasons).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limit {
+    /// Smallest value.
+    pub lo: f64,
+    /// Largest value.
+    pub hi: f64,
+    /// The unit, for messages.
+    pub unit: &'static str,
+}
+
+const fn limit(lo: f64, hi: f64, unit: &'static str) -> Limit {
+    Limit { lo, hi, unit }
+}
+
+/// Radii (and neck radii) of round objects, m: from 5 mm (a pen) to 60 mm, half the open
+/// fingers' 122 mm span.
+pub const RADIUS: Limit = limit(0.005, 0.06, "m");
+/// Heights of cylinders and bottles, m.
+pub const HEIGHT: Limit = limit(0.01, 0.5, "m");
+/// Box edges, m.
+pub const BOX_EDGE: Limit = limit(0.01, 0.5, "m");
+/// Object mass, kg (the Mico lifts about 2 kg; heavier objects stand for immovable ones).
+pub const MASS: Limit = limit(1e-3, 10.0, "kg");
+/// Coulomb coefficients.
+pub const FRICTION: Limit = limit(0.0, 2.0, "");
+/// Height of the hand axis above the table for a horizontal approach, m.
+pub const HAND_HEIGHT: Limit = limit(0.01, 0.5, "m");
+/// Palm-to-object start gap, m: at least [`MIN_START_GAP`] (the controller's tare ends within
+/// 5 mm of travel, `tg_controller::MAX_TARE_TRAVEL`), at most 20 cm (36 s at 5.5 mm/s).
+pub const GAP: Limit = limit(MIN_START_GAP, 0.2, "m");
+/// Lateral and vertical start offsets, m: within the open fingers' half span.
+pub const OFFSET: Limit = limit(-0.06, 0.06, "m");
+/// Object yaw and placement heading, rad.
+pub const YAW: Limit = limit(-std::f64::consts::PI, std::f64::consts::PI, "rad");
+/// Approach misalignment, rad (about 29 degrees; the files use up to 0.3).
+pub const APPROACH_YAW: Limit = limit(-0.5, 0.5, "rad");
+/// Placement coordinates, m.
+pub const PLACEMENT: Limit = limit(-0.7, 0.7, "m");
+/// Gap between the object and its backstop, m.
+pub const BACKSTOP_GAP: Limit = limit(0.0, 0.1, "m");
+/// The smallest palm-to-object start gap, m; equal to `tg_controller::MIN_START_GAP`.
+pub const MIN_START_GAP: f64 = 0.01;
+/// Largest horizontal distance of an object from the base axis, m (the Mico's reach).
+pub const MAX_PLACEMENT_REACH: f64 = 0.7;
+/// Most episodes of one set entry.
+pub const MAX_SET_COUNT: usize = 10_000;
+/// Most entries of a set file.
+pub const MAX_SET_ENTRIES: usize = 1_000;
+
 /// One object scene, as loaded and validated from a TOML file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObjectSpec {
@@ -289,20 +340,20 @@ impl ObjectSpec {
         let shape_name = obj.string("shape")?;
         let shape = match shape_name.as_str() {
             "cylinder" => ObjectShape::Cylinder {
-                radius: obj.positive("radius")?,
-                height: obj.positive("height")?,
+                radius: obj.within("radius", RADIUS)?,
+                height: obj.within("height", HEIGHT)?,
             },
             "box" => ObjectShape::Box {
                 size: obj.positive3("size")?,
             },
             "sphere" => ObjectShape::Sphere {
-                radius: obj.positive("radius")?,
+                radius: obj.within("radius", RADIUS)?,
             },
             "bottle" => {
-                let radius = obj.positive("radius")?;
-                let height = obj.positive("height")?;
-                let neck_radius = obj.positive("neck_radius")?;
-                let neck_height = obj.positive("neck_height")?;
+                let radius = obj.within("radius", RADIUS)?;
+                let height = obj.within("height", HEIGHT)?;
+                let neck_radius = obj.within("neck_radius", RADIUS)?;
+                let neck_height = obj.within("neck_height", HEIGHT)?;
                 if neck_radius >= radius {
                     return Err(obj.invalid(
                         "neck_radius",
@@ -329,17 +380,17 @@ impl ObjectSpec {
                 ))
             }
         };
-        let mass = obj.positive("mass")?;
+        let mass = obj.within("mass", MASS)?;
         obj.finish()?;
 
         let mut fr = root.table("friction")?;
-        let table_mu = fr.non_negative("table")?;
-        let hand_mu = fr.non_negative("hand")?;
+        let table_mu = fr.within("table", FRICTION)?;
+        let hand_mu = fr.within("hand", FRICTION)?;
         let friction = Friction {
             table: table_mu,
             fingers: hand_mu,
-            palm: fr.opt_non_negative("palm")?.unwrap_or(hand_mu),
-            backstop: fr.opt_non_negative("backstop")?.unwrap_or(table_mu),
+            palm: fr.opt_within("palm", FRICTION)?.unwrap_or(hand_mu),
+            backstop: fr.opt_within("backstop", FRICTION)?.unwrap_or(table_mu),
         };
         fr.finish()?;
 
@@ -354,34 +405,48 @@ impl ObjectSpec {
                 ))
             }
         };
-        let height = ap.opt_f64("height")?;
-        if let Some(h) = height {
-            if h <= 0.0 {
-                return Err(ap.invalid("height", format!("{h} must be > 0")));
-            }
-        }
+        let height = ap.opt_within("height", HAND_HEIGHT)?;
         let gap = ap.range("gap")?;
-        if gap.lo < 0.0 {
-            return Err(ap.invalid("gap", format!("[{}, {}] must be >= 0", gap.lo, gap.hi)));
-        }
+        ap.range_within("gap", gap, GAP)?;
+        let mut offset = |key: &'static str, limit: Limit| -> Result<Range, SimError> {
+            let r = ap.opt_range(key)?.unwrap_or(Range::fixed(0.0));
+            ap.range_within(key, r, limit)?;
+            Ok(r)
+        };
         let approach = Approach {
             direction,
             height,
             gap,
-            lateral: ap.opt_range("lateral")?.unwrap_or(Range::fixed(0.0)),
-            vertical: ap.opt_range("vertical")?.unwrap_or(Range::fixed(0.0)),
-            yaw: ap.opt_range("yaw")?.unwrap_or(Range::fixed(0.0)),
-            approach_yaw: ap.opt_range("approach_yaw")?.unwrap_or(Range::fixed(0.0)),
+            lateral: offset("lateral", OFFSET)?,
+            vertical: offset("vertical", OFFSET)?,
+            yaw: offset("yaw", YAW)?,
+            approach_yaw: offset("approach_yaw", APPROACH_YAW)?,
         };
         ap.finish()?;
 
         let placement = match root.opt_table("placement")? {
             Some(mut pl) => {
                 let p = Placement {
-                    x: pl.opt_f64("x")?.unwrap_or(DEFAULT_PLACEMENT.x),
-                    y: pl.opt_f64("y")?.unwrap_or(DEFAULT_PLACEMENT.y),
-                    heading: pl.opt_f64("heading")?.unwrap_or(DEFAULT_PLACEMENT.heading),
+                    x: pl
+                        .opt_within("x", PLACEMENT)?
+                        .unwrap_or(DEFAULT_PLACEMENT.x),
+                    y: pl
+                        .opt_within("y", PLACEMENT)?
+                        .unwrap_or(DEFAULT_PLACEMENT.y),
+                    heading: pl
+                        .opt_within("heading", YAW)?
+                        .unwrap_or(DEFAULT_PLACEMENT.heading),
                 };
+                let reach = p.x.hypot(p.y);
+                if reach > MAX_PLACEMENT_REACH {
+                    return Err(pl.invalid(
+                        "x",
+                        format!(
+                            "the object at ({}, {}) is {reach:.3} m from the base axis, beyond the Mico's {MAX_PLACEMENT_REACH} m reach",
+                            p.x, p.y
+                        ),
+                    ));
+                }
                 pl.finish()?;
                 p
             }
@@ -389,7 +454,7 @@ impl ObjectSpec {
         };
         let backstop = match root.opt_table("backstop")? {
             Some(mut bs) => {
-                let gap = bs.non_negative("gap")?;
+                let gap = bs.within("gap", BACKSTOP_GAP)?;
                 let height = match bs.opt_non_negative("height")? {
                     None => DEFAULT_BACKSTOP_HEIGHT,
                     Some(h) if h > 0.0 && h <= 1.0 => h,
@@ -489,11 +554,20 @@ impl ObjectSet {
         let description = root.opt_string("description")?.unwrap_or_default();
         let list = root.array_of_tables("entry")?;
         let mut entries: Vec<SetEntry> = Vec::with_capacity(list.len());
+        if list.len() > MAX_SET_ENTRIES {
+            return Err(root.invalid(
+                "entry",
+                format!(
+                    "{} entries, at most {MAX_SET_ENTRIES} are allowed",
+                    list.len()
+                ),
+            ));
+        }
         for mut e in list {
             let file: PathBuf = dir.join(e.string("object")?);
             let count = e.integer("count")?;
-            if count < 1 {
-                return Err(e.invalid("count", format!("{count} must be >= 1")));
+            if !(1..=MAX_SET_COUNT as i64).contains(&count) {
+                return Err(e.invalid("count", format!("{count} must be in 1..={MAX_SET_COUNT}")));
             }
             let first_seed = e.opt_integer("seed")?.unwrap_or(0);
             if first_seed < 0 {
@@ -641,14 +715,6 @@ impl<'a> Fields<'a> {
         }
     }
 
-    fn check_positive(&self, key: &str, x: f64) -> Result<f64, SimError> {
-        if x > 0.0 {
-            Ok(x)
-        } else {
-            Err(self.invalid(key, format!("{x} must be > 0")))
-        }
-    }
-
     fn check_non_negative(&self, key: &str, x: f64) -> Result<f64, SimError> {
         if x >= 0.0 {
             Ok(x)
@@ -657,14 +723,41 @@ impl<'a> Fields<'a> {
         }
     }
 
-    fn positive(&mut self, key: &'static str) -> Result<f64, SimError> {
-        let x = self.f64(key)?;
-        self.check_positive(key, x)
+    fn check_within(&self, key: &str, x: f64, limit: Limit) -> Result<f64, SimError> {
+        if x >= limit.lo && x <= limit.hi {
+            Ok(x)
+        } else {
+            Err(self.invalid(
+                key,
+                format!("{x} must be in [{}, {}] {}", limit.lo, limit.hi, limit.unit),
+            ))
+        }
     }
 
-    fn non_negative(&mut self, key: &'static str) -> Result<f64, SimError> {
+    fn within(&mut self, key: &'static str, limit: Limit) -> Result<f64, SimError> {
         let x = self.f64(key)?;
-        self.check_non_negative(key, x)
+        self.check_within(key, x, limit)
+    }
+
+    fn opt_within(&mut self, key: &'static str, limit: Limit) -> Result<Option<f64>, SimError> {
+        match self.opt_f64(key)? {
+            None => Ok(None),
+            Some(x) => self.check_within(key, x, limit).map(Some),
+        }
+    }
+
+    fn range_within(&self, key: &str, r: Range, limit: Limit) -> Result<(), SimError> {
+        if r.lo >= limit.lo && r.hi <= limit.hi {
+            Ok(())
+        } else {
+            Err(self.invalid(
+                key,
+                format!(
+                    "[{}, {}] must lie within [{}, {}] {}",
+                    r.lo, r.hi, limit.lo, limit.hi, limit.unit
+                ),
+            ))
+        }
     }
 
     fn opt_non_negative(&mut self, key: &'static str) -> Result<Option<f64>, SimError> {
@@ -698,7 +791,7 @@ impl<'a> Fields<'a> {
             .ok_or_else(|| self.type_error(key, "an array of 3 numbers", v))?;
         let mut out = [0.0; 3];
         for (o, x) in out.iter_mut().zip(arr) {
-            *o = self.check_positive(key, self.number(key, x)?)?;
+            *o = self.check_within(key, self.number(key, x)?, BOX_EDGE)?;
         }
         Ok(out)
     }

@@ -26,6 +26,78 @@ pub const TABLE_TOP: f64 = 0.0;
 /// Smallest clearance between the arm and the table accepted for a start or excitation pose, m.
 pub const MIN_CLEARANCE: f64 = 0.005;
 
+/// Overlap between two bodies accepted at a reset, m: the table carries the base and the
+/// object touching it (distance 0 up to f32 rounding), and a backstop may touch its object.
+/// Anything deeper is a scene that starts inside a body.
+pub const START_PENETRATION_TOLERANCE: f64 = 1e-3;
+
+/// Every pair of colliders that can collide (robot vs object and fixtures, object vs fixtures)
+/// and overlap by more than [`START_PENETRATION_TOLERANCE`] in the world as built, before the
+/// first step, as `"a / b (depth mm)"`, deepest first.
+pub(crate) fn start_contacts(physics: &PhysicsWorld, layout: &RobotLayout) -> Vec<String> {
+    let name = |tag: u128| -> String {
+        match tag {
+            TAG_OBJECT => "object".into(),
+            TAG_TABLE => "table".into(),
+            TAG_BACKSTOP => "backstop".into(),
+            i => layout
+                .bodies
+                .get((i as usize).wrapping_sub(1))
+                .map_or_else(|| format!("robot body {i}"), |b| b.name.clone()),
+        }
+    };
+    let is_robot = |tag: u128| tag < TAG_OBJECT;
+    let colliders: Vec<_> = physics
+        .colliders
+        .iter()
+        .map(|(_, c)| {
+            // The world pose from the parent, which the builder placed: a collider's own
+            // position is only synchronised by the first step.
+            let pose = match (c.parent(), c.position_wrt_parent()) {
+                (Some(h), Some(rel)) => physics
+                    .bodies
+                    .get(h)
+                    .map_or(*c.position(), |b| *b.position() * *rel),
+                _ => *c.position(),
+            };
+            (c.user_data, pose, c)
+        })
+        .collect();
+    let mut found: Vec<(f64, String)> = Vec::new();
+    for (i, (tag_a, pose_a, a)) in colliders.iter().enumerate() {
+        for (tag_b, pose_b, b) in &colliders[i + 1..] {
+            let fixtures = !is_robot(*tag_a)
+                && !is_robot(*tag_b)
+                && *tag_a != TAG_OBJECT
+                && *tag_b != TAG_OBJECT;
+            if (is_robot(*tag_a) && is_robot(*tag_b)) || fixtures {
+                continue;
+            }
+            if !a.collision_groups().test(b.collision_groups()) {
+                continue;
+            }
+            if let Ok(Some(c)) =
+                rapier3d::parry::query::contact(pose_a, a.shape(), pose_b, b.shape(), 0.0)
+            {
+                let depth = -f64::from(c.dist);
+                if depth > START_PENETRATION_TOLERANCE {
+                    found.push((
+                        depth,
+                        format!(
+                            "{} / {} ({:.1} mm)",
+                            name(*tag_a),
+                            name(*tag_b),
+                            depth * 1e3
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    found.sort_by(|x, y| y.0.total_cmp(&x.0));
+    found.into_iter().map(|(_, s)| s).collect()
+}
+
 /// The start of an episode: the drawn offsets, the arm configuration and the object's pose.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StartState {

@@ -19,7 +19,8 @@ use crate::model::{
 };
 use crate::object::{ObjectSpec, StartSample};
 use crate::scene::{
-    insert_object, insert_table, solve_start, StartState, TAG_BACKSTOP, TAG_OBJECT, TAG_TABLE,
+    insert_object, insert_table, solve_start, start_contacts, StartState, TAG_BACKSTOP, TAG_OBJECT,
+    TAG_TABLE,
 };
 use crate::EpisodeMetrics;
 
@@ -413,7 +414,10 @@ impl Sim {
     /// world, and seeds the sensor noise. Same scene + seed + commands = bit-identical run.
     ///
     /// # Errors
-    /// [`SimError::Unreachable`] when no arm configuration reaches the drawn start pose.
+    /// [`SimError::Unreachable`] when no arm configuration reaches the drawn start pose;
+    /// [`SimError::StartInContact`] when the start puts the arm inside the object, the table or
+    /// the backstop, or the object inside a fixture (checked with rapier's contact query on the
+    /// world as built, before the first tick). After an error, reset again before stepping.
     pub fn reset(&mut self, seed: u64) -> Result<&Observation, SimError> {
         self.start = match &self.scene {
             Scene::FreeSpace { start } => {
@@ -435,6 +439,17 @@ impl Sim {
         };
         self.seed = seed;
         self.build_world();
+        if let Scene::Object(spec) = &self.scene {
+            let contacts = start_contacts(&self.world.physics, &self.layout);
+            if !contacts.is_empty() {
+                return Err(SimError::StartInContact {
+                    file: spec.source.clone(),
+                    scene: spec.name.clone(),
+                    seed,
+                    contacts: contacts.join(", "),
+                });
+            }
+        }
         self.q_ref = self.start.q;
         self.finger_ref = 0.0;
         self.t = 0.0;

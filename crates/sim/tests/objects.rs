@@ -85,7 +85,7 @@ fn negative_size_is_named() {
 #[test]
 fn negative_mass_is_named() {
     let m = expect_field_error(&GOOD.replace("mass = 0.35", "mass = -1.0"), "object.mass");
-    assert!(m.contains("must be > 0"), "{m}");
+    assert!(m.contains("must be in [0.001, 10] kg"), "{m}");
 }
 
 #[test]
