@@ -20,9 +20,11 @@ rm -rf "$venv"
 # maturin must never try to download a Rust toolchain; the machine's cargo builds the extension.
 export MATURIN_NO_INSTALL_RUST=1
 
-echo "== pip install \".[test]\""
+# ray and urdf are optional extras for users; the test run installs them so that the Ray sweep and
+# the example-robot-data comparison with Pinocchio run here (about 1.5 min of the install).
+echo "== pip install \".[test,ray,urdf]\""
 start=$(date +%s)
-python -m pip install --quiet --disable-pip-version-check ".[test]"
+python -m pip install --quiet --disable-pip-version-check ".[test,ray,urdf]"
 echo "   installed in $(( $(date +%s) - start )) s"
 
 # Import from the installed package only: run from a directory that has no tactile_grasp/.

@@ -59,14 +59,20 @@ fn shortened_demo_writes_summary_figures_and_a_readable_recording() {
     // A grasp never mixes its files into the demo's folder: it is refused, naming the folder.
     let mixed = Command::new(env!("CARGO_BIN_EXE_tactile-grasp"))
         .args(["grasp", "--quiet", "--calibration", "none", "--object"])
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/data/objects/soda_can.toml"))
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/data/objects/soda_can.toml"
+        ))
         .arg("--out")
         .arg(&out)
         .output()
         .expect("the binary runs");
     let stderr = String::from_utf8_lossy(&mixed.stderr);
     assert_eq!(mixed.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("`demo` run") && !stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("`demo` run") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
     let grasp = &summary["grasp"];
     assert!(grasp["success"].is_boolean());
     assert!(grasp["contact_time_s"].is_number(), "no contact: {grasp}");
@@ -221,8 +227,8 @@ fn ctrl_c_finishes_the_recording() {
     let params = dir.join("params.toml");
     let mut p = tg_controller::ControllerParams::default();
     p.closing.rule = tg_controller::ClosingRule::Disabled;
-    p.safety.force_limit = 1e6;
-    p.safety.torque_limit = 1e6;
+    p.safety.force_limit = tg_controller::MAX_FORCE_LIMIT;
+    p.safety.torque_limit = tg_controller::MAX_TORQUE_LIMIT;
     let text = p.to_toml_string();
     std::fs::write(&params, text).unwrap();
     let out_dir = dir.join("run");

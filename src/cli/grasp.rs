@@ -50,7 +50,10 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
         (None, Some("none")) => AnyBiasModel::None(NoBias::new(vec![0.0; 6])),
         _ => anyhow::bail!("give --model FILE (from `tactile-grasp train`) or --calibration none"),
     };
-    let out = args.out.clone().unwrap_or_else(|| default_out(&args.object, args.seed));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out(&args.object, args.seed));
     shared::claim_out_dir(&out, "grasp")?;
     let setup = GraspSetup {
         object,

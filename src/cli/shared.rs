@@ -144,8 +144,9 @@ pub fn claim_out_dir(dir: &Path, command: &str) -> anyhow::Result<()> {
                 );
             }
             Err(_) => {
-                let mut entries = std::fs::read_dir(dir)
-                    .with_context(|| format!("cannot list the output directory {}", dir.display()))?;
+                let mut entries = std::fs::read_dir(dir).with_context(|| {
+                    format!("cannot list the output directory {}", dir.display())
+                })?;
                 anyhow::ensure!(
                     entries.next().is_none(),
                     "the output directory {} is not empty and was not written by tactile-grasp; \

@@ -276,8 +276,12 @@ def test_bad_training_input(data: dict[str, np.ndarray]) -> None:
         tg.BiasModel.train("paper-mlp", q, qd, tau, validation_fraction=1.5)
     with pytest.raises(tg.InputError, match="train/validation split"):
         tg.BiasModel.train("paper-mlp", q[:100], qd[:100], tau[:100], block_len=1000)
-    with pytest.raises(tg.ModelError, match="diverged"):
-        tg.BiasModel.train("full-state-mlp", q, qd, tau * 1e6, epochs=3, block_len=200, optimizer="sgd", learning_rate=1e6)
+    # A learning rate past the documented range is refused before training (a diverging run in
+    # range ends in Diverged: crates/calibration/tests/hostile.rs).
+    with pytest.raises(tg.InputError):
+        tg.BiasModel.train("full-state-mlp", q, qd, tau, epochs=3, block_len=200, optimizer="sgd", learning_rate=1e6)
+    with pytest.raises(tg.InputError):
+        tg.BiasModel.train("full-state-mlp", q, qd, tau * 1e6, epochs=3, block_len=200)
 
 
 def test_bad_predict_input(models: dict[str, tg.BiasModel]) -> None:

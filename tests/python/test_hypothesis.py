@@ -234,9 +234,8 @@ def test_functions(name: str) -> None:
         check()
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError, reason="Arm's constructor (arm.rs) does not convert its arguments yet")
-def test_arm_constructor_gap() -> None:
-    try:
+def test_arm_constructor_converts_its_arguments() -> None:
+    with pytest.raises(tg.InputTypeError):
         tg.Arm(5)  # type: ignore[arg-type]
-    except tg.TactileGraspError:
-        pass
+    with pytest.raises(tg.InputError):
+        tg.Arm("<robot/>")  # only some of urdf, base_link, tip_link

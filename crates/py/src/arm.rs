@@ -10,7 +10,7 @@ use tg_kinematics::{
 };
 
 use crate::arrays::{matrix_out, read_into, vec_out, JointBuf};
-use crate::errors::{guard, input_error, kinematics_error, urdf_warning};
+use crate::errors::{guard, input_error, kinematics_error, urdf_warning, Checked};
 
 /// Where an arm came from: what `repr` shows and what pickling rebuilds it from.
 #[derive(Clone, Debug)]
@@ -127,13 +127,15 @@ impl Arm {
     #[pyo3(signature = (urdf = None, base_link = None, tip_link = None))]
     fn py_new(
         py: Python<'_>,
-        urdf: Option<&str>,
-        base_link: Option<&str>,
-        tip_link: Option<&str>,
+        urdf: Option<Checked<String>>,
+        base_link: Option<Checked<String>>,
+        tip_link: Option<Checked<String>>,
     ) -> PyResult<Self> {
         guard(|| match (urdf, base_link, tip_link) {
             (None, None, None) => Ok(Arm::mico_arm()),
-            (Some(text), Some(base), Some(tip)) => Arm::from_urdf_text(py, text, base, tip),
+            (Some(Checked(text)), Some(Checked(base)), Some(Checked(tip))) => {
+                Arm::from_urdf_text(py, &text, &base, &tip)
+            }
             _ => Err(input_error(
                 "Arm() takes either no argument (the bundled Mico) or all of urdf, base_link \
                  and tip_link (URDF text); use Arm.from_urdf(path, base_link, tip_link) for a file",

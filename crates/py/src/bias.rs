@@ -153,6 +153,8 @@ impl BiasModel {
             if dof == 0 {
                 return Err(input_error("argument 'dof' must be at least 1"));
             }
+            // The range check comes before the allocation: `none(2**40)` must not try 8 TB.
+            tg_calibration::limits::check_dof("dof", dof).map_err(calibration_error)?;
             let mut std = vec![0.0; dof];
             if let Some(s) = residual_std {
                 read_into("residual_std", s, &mut std)?;
