@@ -141,7 +141,7 @@ fn every_committed_parameter_file_loads() {
 #[test]
 fn the_tare_window_ends_before_the_hand_reaches_the_nearest_start() {
     // By construction: the largest accepted tare travels less than the smallest start gap.
-    assert!(MAX_TARE_TRAVEL < MIN_START_GAP);
+    const { assert!(MAX_TARE_TRAVEL < MIN_START_GAP) };
     for name in ControllerParams::bundled_names() {
         let p = ControllerParams::named(name).unwrap();
         assert!(
