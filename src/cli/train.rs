@@ -47,12 +47,13 @@ pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
             "--kind none has nothing to train; choose model-based, paper-mlp or full-state-mlp"
         );
     }
-    let dataset = shared::load_dataset(&args.data, &args.log)?;
+    // The configuration first: a mistake in it should not wait for a large log to load.
     let mut cfg = match &args.config {
         // The errors name the file and the field.
         Some(path) => TrainConfig::from_toml_file(path)?,
         None => TrainConfig::default(),
     };
+    let dataset = shared::load_dataset(&args.data, &args.log)?;
     cfg.seed = args.seed;
     if let Some(e) = args.epochs {
         cfg.epochs = e;

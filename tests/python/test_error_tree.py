@@ -81,6 +81,28 @@ def test_recorder_errors_map_into_the_tree(tmp_path: Path) -> None:
         tg.read_recording(tmp_path / "nothing.mcap")
 
 
+@pytest.mark.parametrize(
+    "load",
+    [
+        pytest.param(lambda p: tg.Sim(object=p), id="Sim(object=)"),
+        pytest.param(tg.ControllerParams.from_toml, id="ControllerParams.from_toml"),
+        pytest.param(tg.BiasModel.load, id="BiasModel.load"),
+        pytest.param(lambda p: tg.Arm.from_urdf(p, "root", "m1n6s200_end_effector"), id="Arm.from_urdf"),
+        pytest.param(tg.read_recording, id="read_recording"),
+    ],
+)
+def test_every_loader_refuses_a_device_and_an_oversized_file(load, tmp_path: Path) -> None:
+    # /dev/zero never ends: a loader that read it whole would exhaust memory.
+    with pytest.raises(tg.FileError, match="/dev/zero.*not a regular file"):
+        load("/dev/zero")
+    # 1 GiB + 1 byte, sparse: over every loader's bound, so refused by its size alone.
+    big = tmp_path / "big"
+    with open(big, "wb") as f:
+        f.truncate((1 << 30) + 1)
+    with pytest.raises(tg.FileFormatError, match="big"):
+        load(str(big))
+
+
 def test_wrappers_keep_signatures_and_docs() -> None:
     assert "frame" in str(inspect.signature(tg.Arm.jacobian))
     assert tg.Sim.step.__doc__ and "control period" in tg.Sim.step.__doc__

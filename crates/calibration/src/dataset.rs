@@ -1,7 +1,7 @@
 //! Free-motion data sets: samples of (t, q, qd, tau_s) recorded without contact.
 
 use std::fmt::Write as _;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -506,10 +506,7 @@ impl FreeMotionDataset {
     /// [`CalibrationError::Io`] or [`CalibrationError::Csv`] naming the file, line and column.
     pub fn load_csv(path: impl AsRef<Path>) -> Result<Self, CalibrationError> {
         let path = path.as_ref();
-        let file = std::fs::File::open(path).map_err(|source| CalibrationError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let (file, _) = tg_input::open_bounded(path, tg_input::MAX_CSV_BYTES, "CSV dataset")?;
         Self::read_csv(file, path)
     }
 
@@ -530,12 +527,25 @@ impl FreeMotionDataset {
             column,
             message,
         };
-        let mut lines = BufReader::new(input).lines().enumerate();
+        let mut lines =
+            tg_input::BoundedLines::new(BufReader::new(input), tg_input::MAX_CSV_LINE_BYTES)
+                .enumerate();
+        // Bad bytes and overlong lines are the data's fault, at that line; the rest is I/O.
+        let read_err = |line: usize, source: std::io::Error| {
+            if source.kind() == std::io::ErrorKind::InvalidData {
+                csv_err(line, "*".into(), source.to_string())
+            } else {
+                CalibrationError::Io {
+                    path: path.clone(),
+                    source,
+                }
+            }
+        };
         let header = loop {
             match lines.next() {
                 Some((_, Ok(l))) if l.trim().is_empty() => continue,
                 Some((i, Ok(l))) => break (i + 1, l),
-                Some((_, Err(source))) => return Err(CalibrationError::Io { path, source }),
+                Some((i, Err(source))) => return Err(read_err(i + 1, source)),
                 None => return Err(csv_err(1, "1".into(), "empty file: no header".into())),
             }
         };
@@ -604,10 +614,7 @@ impl FreeMotionDataset {
         let mut row = vec![0.0; 1 + 3 * dof];
         for (i, line) in lines {
             let line_no = i + 1;
-            let line = line.map_err(|source| CalibrationError::Io {
-                path: path.clone(),
-                source,
-            })?;
+            let line = line.map_err(|source| read_err(line_no, source))?;
             if line.trim().is_empty() {
                 continue;
             }

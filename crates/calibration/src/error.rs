@@ -22,6 +22,9 @@ pub enum CalibrationError {
         #[source]
         source: std::io::Error,
     },
+    /// A data file could not be read: not a regular file, over its size bound, or an OS error.
+    #[error(transparent)]
+    InputFile(#[from] tg_input::InputFileError),
     /// A CSV data file is malformed.
     #[error("{path}:{line}: column '{column}': {message}")]
     Csv {
@@ -235,7 +238,7 @@ impl CalibrationError {
     /// classes): `"io"`, `"data"`, `"config"`, `"robot"`, `"fit"`, `"kinematics"`, `"format"`.
     pub fn category(&self) -> &'static str {
         match self {
-            CalibrationError::Io { .. } => "io",
+            CalibrationError::Io { .. } | CalibrationError::InputFile(_) => "io",
             CalibrationError::Csv { .. }
             | CalibrationError::DimensionMismatch { .. }
             | CalibrationError::NonFiniteData { .. }

@@ -312,10 +312,11 @@ impl AnyBiasModel {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, CalibrationError> {
-    std::fs::read(path).map_err(|source| CalibrationError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    Ok(tg_input::read_bytes(
+        path,
+        tg_input::MAX_MODEL_BYTES,
+        "bias-model file",
+    )?)
 }
 
 /// Reads tensors by name, remembering which were used so that leftovers can be reported.

@@ -135,10 +135,7 @@ impl TrainConfig {
     /// [`CalibrationError::Io`], and as [`TrainConfig::from_toml_str`].
     pub fn from_toml_file(path: impl AsRef<std::path::Path>) -> Result<Self, CalibrationError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = tg_input::read_text(path, tg_input::MAX_CONFIG_BYTES, "training configuration")?;
         Self::from_toml_str(&text, path)
     }
 

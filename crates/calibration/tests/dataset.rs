@@ -88,7 +88,7 @@ fn bad_csv_names_file_line_and_column() {
     assert_eq!(line, 1);
     let err = FreeMotionDataset::load_csv("/nonexistent/dir/rec.csv").unwrap_err();
     assert!(
-        matches!(err, CalibrationError::Io { .. })
+        matches!(&err, CalibrationError::InputFile(f) if f.io_error().is_some())
             && err.to_string().contains("/nonexistent/dir/rec.csv")
     );
 }

@@ -345,7 +345,23 @@ fn corpus() -> Vec<Case> {
             }),
         ),
         (
-            "csv 100 000 joints",
+            "csv 65 joints",
+            Box::new(|| {
+                let header: Vec<String> = std::iter::once("t".to_string())
+                    .chain(
+                        (1..=65)
+                            .flat_map(|j| [format!("q{j}"), format!("qd{j}"), format!("tau{j}")]),
+                    )
+                    .collect();
+                let text = header.join(",") + "\n";
+                expect(
+                    FreeMotionDataset::read_csv(text.as_bytes(), "wide.csv"),
+                    |e| matches!(e, CalibrationError::Csv { .. }) && names(e, &["wide.csv", "64"]),
+                )
+            }),
+        ),
+        (
+            "csv header of 100 000 joints, longer than a line may be",
             Box::new(|| {
                 let header: Vec<String> = std::iter::once("t".to_string())
                     .chain(
@@ -356,7 +372,10 @@ fn corpus() -> Vec<Case> {
                 let text = header.join(",") + "\n";
                 expect(
                     FreeMotionDataset::read_csv(text.as_bytes(), "wide.csv"),
-                    |e| matches!(e, CalibrationError::Csv { .. }) && names(e, &["wide.csv", "64"]),
+                    |e| {
+                        matches!(e, CalibrationError::Csv { .. })
+                            && names(e, &["wide.csv", "longer than 65536 bytes"])
+                    },
                 )
             }),
         ),

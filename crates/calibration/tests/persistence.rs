@@ -343,7 +343,10 @@ fn wrong_shape_unknown_version_dtype_and_non_finite_weights() {
         CalibrationError::Safetensors { .. }
     ));
     let err = AnyBiasModel::load("/nonexistent/model.safetensors").unwrap_err();
-    assert!(matches!(err, CalibrationError::Io { .. }), "{err}");
+    assert!(
+        matches!(&err, CalibrationError::InputFile(f) if f.io_error().is_some()),
+        "{err}"
+    );
     assert_eq!(err.category(), "io");
 }
 

@@ -1,7 +1,6 @@
 //! The controller's error type, and the reasons carried by its fault and failure states.
 
 use std::fmt;
-use std::path::PathBuf;
 
 use tg_kinematics::KinematicsError;
 
@@ -14,15 +13,10 @@ use tg_kinematics::KinematicsError;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ControllerError {
-    /// A parameter file could not be read.
-    #[error("cannot read parameter file {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The operating-system error.
-        #[source]
-        source: std::io::Error,
-    },
+    /// A parameter file could not be read: missing, not a regular file, over
+    /// [`tg_input::MAX_CONFIG_BYTES`], or not UTF-8.
+    #[error(transparent)]
+    InputFile(#[from] tg_input::InputFileError),
     /// A parameter file is not valid TOML, has an unknown or missing field, or a value of the
     /// wrong type. `message` is the TOML parser's, which names the field and the line.
     #[error("invalid parameter file {file}: {message}")]

@@ -378,14 +378,11 @@ impl ControllerParams {
     /// Loads and validates a TOML parameter file.
     ///
     /// # Errors
-    /// [`ControllerError::Io`], [`ControllerError::ParamsSyntax`] (unknown, missing or mistyped
+    /// [`ControllerError::InputFile`], [`ControllerError::ParamsSyntax`] (unknown, missing or mistyped
     /// field, naming it), [`ControllerError::InvalidParameter`].
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self, ControllerError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ControllerError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = tg_input::read_text(path, tg_input::MAX_CONFIG_BYTES, "parameter file")?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 

@@ -144,7 +144,7 @@ fn out_of_range_values_are_named() {
 #[test]
 fn file_and_set_errors_name_the_culprit() {
     let err = ControllerParams::from_toml_file("/nonexistent/params.toml").unwrap_err();
-    assert!(matches!(err, ControllerError::Io { .. }));
+    assert!(matches!(err, ControllerError::InputFile(_)));
     assert!(
         err.to_string().contains("/nonexistent/params.toml"),
         "{err}"

@@ -8,7 +8,6 @@
 //! loop over the bytes that counts depth and elements without recursing or allocating per
 //! element, so hostile nesting is refused before any parser sees it.
 
-use std::io::Read;
 use std::path::Path;
 
 use crate::error::KinematicsError;
@@ -69,73 +68,33 @@ fn exceeded(limit: &'static str, value: usize, max: usize) -> KinematicsError {
 /// [`KinematicsError::NotARegularFile`], or [`KinematicsError::UrdfLimitExceeded`] (`max_bytes`),
 /// each naming the file.
 pub fn read_urdf_file(path: &Path, limits: &UrdfLimits) -> Result<String, KinematicsError> {
-    let io = |source| KinematicsError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let not_regular = |meta: &std::fs::Metadata| KinematicsError::NotARegularFile {
-        path: path.to_path_buf(),
-        kind: file_kind(meta),
-    };
-    // Stat before opening: opening a FIFO for reading blocks until a writer appears.
-    let meta = std::fs::metadata(path).map_err(io)?;
-    if !meta.is_file() {
-        return Err(not_regular(&meta));
-    }
-    let file = std::fs::File::open(path).map_err(io)?;
-    // And after: the path may have been replaced in between.
-    let meta = file.metadata().map_err(io)?;
-    if !meta.is_file() {
-        return Err(not_regular(&meta));
-    }
-    let too_big = |value: u64| KinematicsError::UrdfLimitExceeded {
-        file: Some(path.to_path_buf()),
-        limit: "max_bytes",
-        value: usize::try_from(value).unwrap_or(usize::MAX),
-        max: limits.max_bytes,
-    };
-    let max = limits.max_bytes as u64;
-    if meta.len() > max {
-        return Err(too_big(meta.len()));
-    }
-    // The length can change between the stat and the read: read at most one byte past the limit.
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(max.saturating_add(1))
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
-    if bytes.len() as u64 > max {
-        return Err(too_big(bytes.len() as u64));
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        io(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("not UTF-8 text: {e}"),
-        ))
+    use tg_input::InputFileError;
+    tg_input::read_text(path, limits.max_bytes as u64, "URDF file").map_err(|e| match e {
+        InputFileError::NotARegularFile { path, kind, .. } => {
+            KinematicsError::NotARegularFile { path, kind }
+        }
+        InputFileError::TooLarge {
+            path, size, max, ..
+        } => KinematicsError::UrdfLimitExceeded {
+            file: Some(path),
+            limit: "max_bytes",
+            value: usize::try_from(size).unwrap_or(usize::MAX),
+            max: usize::try_from(max).unwrap_or(usize::MAX),
+        },
+        InputFileError::NotUtf8 { path, source, .. } => KinematicsError::Io {
+            path,
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("not UTF-8 text: {source}"),
+            ),
+        },
+        InputFileError::Io { path, source, .. } => KinematicsError::Io { path, source },
+        // `InputFileError` is non-exhaustive; its message names the file.
+        other => KinematicsError::Io {
+            path: other.path().to_path_buf(),
+            source: std::io::Error::other(other.to_string()),
+        },
     })
-}
-
-fn file_kind(meta: &std::fs::Metadata) -> &'static str {
-    let t = meta.file_type();
-    if t.is_dir() {
-        return "a directory";
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if t.is_char_device() {
-            return "a character device";
-        }
-        if t.is_block_device() {
-            return "a block device";
-        }
-        if t.is_fifo() {
-            return "a FIFO";
-        }
-        if t.is_socket() {
-            return "a socket";
-        }
-    }
-    "not a regular file"
 }
 
 /// What the scan learnt: the byte ranges of visual-only elements to drop before parsing.

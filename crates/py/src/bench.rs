@@ -153,13 +153,7 @@ fn bundled_set() -> PyResult<(ObjectSet, Vec<PathBuf>)> {
 
 /// The object file of each `[[entry]]` of a set file already read by `ObjectSet::from_file`.
 fn entry_files(set_path: &Path) -> PyResult<Vec<PathBuf>> {
-    let text = std::fs::read_to_string(set_path).map_err(|e| {
-        io_error(
-            set_path,
-            &e,
-            format!("cannot read {}: {e}", set_path.display()),
-        )
-    })?;
+    let text = tg_sim::read_scene_file(set_path).map_err(sim_error)?;
     let table: toml::Table =
         toml::from_str(&text).map_err(|e| input_error(format!("{}: {e}", set_path.display())))?;
     let dir = set_path.parent().unwrap_or(Path::new(""));
@@ -187,7 +181,6 @@ fn scene_of(object: &ObjectSpec, file: &Path) -> PyResult<SceneSource> {
     if let Some((stem, _)) = BUNDLED_OBJECT_FILES.iter().find(same_as_bundled) {
         return Ok(SceneSource::Bundled((*stem).to_owned()));
     }
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| io_error(file, &e, format!("cannot read {}: {e}", file.display())))?;
+    let text = tg_sim::read_scene_file(file).map_err(sim_error)?;
     Ok(SceneSource::Toml { text, source })
 }

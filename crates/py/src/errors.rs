@@ -120,6 +120,19 @@ pub(crate) fn io_error(path: &Path, source: &io::Error, message: String) -> PyEr
     }
 }
 
+/// The mapping of a file that could not be read ([`tg_input`], used by every loader).
+pub(crate) fn input_file_error(e: &tg_input::InputFileError) -> PyErr {
+    use tg_input::InputFileError;
+    let message = e.to_string();
+    match e {
+        InputFileError::Io { path, source, .. } => io_error(path, source, message),
+        InputFileError::NotARegularFile { path, .. } => {
+            FileError::new_err((0, message, path.display().to_string()))
+        }
+        _ => FileFormatError::new_err(message),
+    }
+}
+
 /// The mapping of the kinematics crate's errors.
 pub(crate) fn kinematics_error(e: KinematicsError) -> PyErr {
     let message = e.to_string();
@@ -156,6 +169,7 @@ pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
     let message = e.to_string();
     match e {
         CalibrationError::Io { path, source } => io_error(&path, &source, message),
+        CalibrationError::InputFile(f) => input_file_error(&f),
         CalibrationError::Kinematics(k) => kinematics_error(k),
         CalibrationError::DimensionMismatch { .. }
         | CalibrationError::NonFiniteData { .. }
@@ -187,7 +201,7 @@ pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
 pub(crate) fn controller_error(e: ControllerError) -> PyErr {
     let message = e.to_string();
     match e {
-        ControllerError::Io { path, source } => io_error(&path, &source, message),
+        ControllerError::InputFile(f) => input_file_error(&f),
         ControllerError::Kinematics(k) => kinematics_error(k),
         ControllerError::ParamsSyntax { .. } => FileFormatError::new_err(message),
         ControllerError::InvalidParameter { .. }
@@ -205,7 +219,7 @@ pub(crate) fn controller_error(e: ControllerError) -> PyErr {
 pub(crate) fn sim_error(e: SimError) -> PyErr {
     let message = e.to_string();
     match e {
-        SimError::Io { path, source } => io_error(&path, &source, message),
+        SimError::InputFile(f) => input_file_error(&f),
         SimError::Kinematics(k) => kinematics_error(k),
         SimError::Toml { .. }
         | SimError::MissingField { .. }

@@ -110,8 +110,7 @@ fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<(ObjectSpec, SceneSource)>
         )
     })?;
     let source = path.display().to_string();
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| sim_error(tg_sim::SimError::Io { path, source: e }))?;
+    let text = tg_sim::read_scene_file(&path).map_err(sim_error)?;
     let spec = ObjectSpec::from_toml_str(&text, &source).map_err(sim_error)?;
     Ok((spec, SceneSource::Toml { text, source }))
 }

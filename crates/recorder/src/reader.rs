@@ -1018,14 +1018,13 @@ fn read_file_into(
         path: path.clone(),
         source,
     };
-    // Checked before opening: opening a FIFO for reading blocks until a writer comes.
-    let meta = std::fs::metadata(&path).map_err(|e| io("open", e))?;
-    check_regular(&path, &meta)?;
-    let mut file = File::open(&path).map_err(|e| io("open", e))?;
-    // Again on the opened file, which is what is read (the path may have been replaced).
-    let meta = file.metadata().map_err(|e| io("open", e))?;
-    check_regular(&path, &meta)?;
-    let file_len = meta.len();
+    let (mut file, file_len) = tg_input::open_regular(&path, "recording").map_err(|e| match e {
+        tg_input::InputFileError::NotARegularFile { path, kind, .. } => {
+            RecorderError::NotAFile { path, kind }
+        }
+        tg_input::InputFileError::Io { source, .. } => io("open", source),
+        other => io("open", std::io::Error::other(other.to_string())),
+    })?;
     if file_len > limits.max_file_bytes {
         return Err(RecorderError::LimitExceeded {
             path,
@@ -1256,44 +1255,6 @@ fn read_file_into(
         bytes_read,
         after_data_end: seen_data_end,
     }))
-}
-
-/// Refuses devices, FIFOs, sockets and directories, naming what the path is.
-fn check_regular(path: &Path, meta: &std::fs::Metadata) -> Result<(), RecorderError> {
-    let ft = meta.file_type();
-    if ft.is_file() {
-        return Ok(());
-    }
-    let kind = if ft.is_dir() {
-        "a directory"
-    } else {
-        unix_kind(&ft)
-    };
-    Err(RecorderError::NotAFile {
-        path: path.to_path_buf(),
-        kind,
-    })
-}
-
-#[cfg(unix)]
-fn unix_kind(ft: &std::fs::FileType) -> &'static str {
-    use std::os::unix::fs::FileTypeExt;
-    if ft.is_char_device() {
-        "a character device"
-    } else if ft.is_block_device() {
-        "a block device"
-    } else if ft.is_fifo() {
-        "a FIFO"
-    } else if ft.is_socket() {
-        "a socket"
-    } else {
-        "not a regular file"
-    }
-}
-
-#[cfg(not(unix))]
-fn unix_kind(_: &std::fs::FileType) -> &'static str {
-    "not a regular file"
 }
 
 /// The readable prefix of a file by its top-level record headers.

@@ -1,7 +1,5 @@
 //! The one error type of the simulation crate.
 
-use std::path::PathBuf;
-
 /// Everything that can go wrong when loading a scene or driving the simulation.
 ///
 /// Each variant names its culprit (file and field, joint, argument) so that a caller can print
@@ -9,15 +7,10 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
-    /// A file could not be read.
-    #[error("cannot read {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The operating-system error.
-        #[source]
-        source: std::io::Error,
-    },
+    /// An object or object-set file could not be read: missing, not a regular file, over
+    /// [`tg_input::MAX_CONFIG_BYTES`], or not UTF-8.
+    #[error(transparent)]
+    InputFile(#[from] tg_input::InputFileError),
     /// A file is not valid TOML.
     #[error("{file}: not valid TOML: {message}")]
     Toml {

@@ -57,9 +57,9 @@ pub use excitation::{
 };
 pub use model::{DriveConfig, FINGER_FULL_CLOSURE, FINGER_LEVER_ARM, FINGER_UNITS_FULL};
 pub use object::{
-    Approach, ApproachDirection, Backstop, Category, Friction, Limit, ObjectSet, ObjectShape,
-    ObjectSpec, Placement, Range, SetEntry, StartSample, APPROACH_YAW, BACKSTOP_GAP, BOX_EDGE,
-    DEFAULT_BACKSTOP_HEIGHT, DEFAULT_PLACEMENT, FRICTION, GAP, HAND_HEIGHT, HEIGHT, MASS,
+    read_scene_file, Approach, ApproachDirection, Backstop, Category, Friction, Limit, ObjectSet,
+    ObjectShape, ObjectSpec, Placement, Range, SetEntry, StartSample, APPROACH_YAW, BACKSTOP_GAP,
+    BOX_EDGE, DEFAULT_BACKSTOP_HEIGHT, DEFAULT_PLACEMENT, FRICTION, GAP, HAND_HEIGHT, HEIGHT, MASS,
     MAX_PLACEMENT_REACH, MAX_SET_COUNT, MAX_SET_ENTRIES, MIN_START_GAP, OFFSET, PLACEMENT, RADIUS,
     YAW,
 };

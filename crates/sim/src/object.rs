@@ -308,11 +308,11 @@ impl ObjectSpec {
     /// Loads and validates an object file.
     ///
     /// # Errors
-    /// [`SimError::Io`], [`SimError::Toml`], and a [`SimError::MissingField`],
+    /// [`SimError::InputFile`], [`SimError::Toml`], and a [`SimError::MissingField`],
     /// [`SimError::InvalidField`] or [`SimError::UnknownField`] naming the file and the field.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, SimError> {
         let path = path.as_ref();
-        let text = read(path)?;
+        let text = read_scene_file(path)?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
@@ -546,7 +546,7 @@ impl ObjectSet {
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, SimError> {
         let path = path.as_ref();
         let source = path.display().to_string();
-        let text = read(path)?;
+        let text = read_scene_file(path)?;
         let table = parse(&text, &source)?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut root = Fields::new(&table, "", &source);
@@ -605,11 +605,13 @@ impl ObjectSet {
     }
 }
 
-fn read(path: &Path) -> Result<String, SimError> {
-    std::fs::read_to_string(path).map_err(|source| SimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+/// Reads an object or object-set file within [`tg_input::MAX_CONFIG_BYTES`].
+pub fn read_scene_file(path: &Path) -> Result<String, SimError> {
+    Ok(tg_input::read_text(
+        path,
+        tg_input::MAX_CONFIG_BYTES,
+        "object file",
+    )?)
 }
 
 fn parse(text: &str, source: &str) -> Result<Table, SimError> {

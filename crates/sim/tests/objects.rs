@@ -163,7 +163,7 @@ fn shape_specific_fields_are_checked() {
 #[test]
 fn bad_files_and_sets_name_the_file() {
     match ObjectSpec::from_file(data("no_such_object.toml")) {
-        Err(SimError::Io { path, .. }) => assert!(path.ends_with("no_such_object.toml")),
+        Err(SimError::InputFile(e)) => assert!(e.path().ends_with("no_such_object.toml")),
         other => panic!("expected an I/O error, got {other:?}"),
     }
     let err = ObjectSpec::from_toml_str("name = [", "broken.toml").unwrap_err();
