@@ -1,8 +1,9 @@
 """Every URDF of example-robot-data that Pinocchio loads must load here and agree with Pinocchio.
 
 For each file the longest chain (most moving joints) from the root link to a leaf is taken; the
-rest of the tree is lumped into it, which in Pinocchio is `buildReducedModel` with every other
-joint locked at its neutral position. At random configurations within the limits, the hand
+rest of the tree is lumped into it, which in Pinocchio's full model is every other joint held at
+its neutral position with zero velocity and acceleration (the chain's rows and columns of its
+Jacobian, gravity, RNEA and mass matrix are compared). At random configurations within the limits, the hand
 pose, the base-frame Jacobian (joint axes and placements), gravity torques, inverse dynamics
 and the mass matrix must agree within 1e-9 (relative to the size of the value), and so must the
 moving mass. Doubtful inertials (point masses, inertias without mass) must come with a
@@ -86,26 +87,16 @@ def _exact_inertial_warnings(root: ET.Element) -> list[str]:
 
 
 def _close(ours: np.ndarray, theirs: np.ndarray, what: str) -> None:
+    ours, theirs = np.asarray(ours, dtype=float), np.asarray(theirs, dtype=float)
+    # Same shape, never broadcast: eigenpy hands a 6x1 Jacobian back as a vector of 6, and
+    # (6, 1) - (6,) would compare every entry with every other.
+    assert ours.shape == theirs.shape, f"{what}: shape {ours.shape} against {theirs.shape}"
     scale = max(1.0, float(np.abs(theirs).max(initial=0.0)))
-    err = float(np.abs(np.asarray(ours) - np.asarray(theirs)).max(initial=0.0))
+    err = float(np.abs(ours - theirs).max(initial=0.0))
     assert err <= TOL * scale, f"{what}: max difference {err:.3e} (scale {scale:.3e})"
 
 
-# Found by this test and not yet explained: listed so that the run says so, strict so that a fix
-# shows up.
-KNOWN_DISAGREEMENTS = {
-    "iris_description/robots/iris.urdf": "base-frame Jacobian differs by 1.0 on the rotor chain",
-}
-
-
-def _case(p: Path) -> object:
-    rel = str(p.relative_to(ROBOTS))
-    if rel in KNOWN_DISAGREEMENTS:
-        return pytest.param(p, id=rel, marks=pytest.mark.xfail(strict=True, reason=KNOWN_DISAGREEMENTS[rel]))
-    return pytest.param(p, id=rel)
-
-
-@pytest.mark.parametrize("path", [_case(p) for p in URDFS])
+@pytest.mark.parametrize("path", URDFS, ids=lambda p: str(p.relative_to(ROBOTS)))
 def test_loads_and_agrees_with_pinocchio(path: Path) -> None:
     try:
         full = pin.buildModelFromUrdf(str(path))
@@ -125,44 +116,46 @@ def test_loads_and_agrees_with_pinocchio(path: Path) -> None:
 
     chain = arm.joint_names
     assert len(chain) == dof
-    locked = [full.getJointId(n) for n in full.names[1:] if n not in chain]
-    try:
-        model = pin.buildReducedModel(full, locked, pin.neutral(full))
-    except ValueError as e:
-        # The file loaded here (asserted above); only the comparison needs Pinocchio's reduced
-        # chain, which it cannot build when a link and a joint share a name (anymal's "LF_HAA").
-        pytest.skip(f"Pinocchio cannot reduce this model to the chain: {e}")
-    assert list(model.names[1:]) == chain
-    data = model.createData()
-    frame = model.getFrameId(tip, pin.BODY)
-    _close(arm.moving_mass, sum(i.mass for i in model.inertias[1:]), "moving mass")
+    # The chain inside Pinocchio's full model: the other joints held at their neutral position
+    # with zero velocity and acceleration, which is exactly the rigid lumping done here. (No
+    # `buildReducedModel`: it refuses models where a link and a joint share a name.)
+    ids = [full.getJointId(n) for n in chain]
+    assert all(i < full.njoints for i in ids), (chain, list(full.names))
+    data = full.createData()
+    frame = full.getFrameId(tip, pin.BODY)
+    v_index = [full.joints[i].idx_v for i in ids]
+    assert all(full.joints[i].nv == 1 for i in ids)
+    moving = sum(full.inertias[j].mass for j in full.subtrees[ids[0]])
+    _close(arm.moving_mass, moving, "moving mass")
 
-    rng = np.random.default_rng(len(chain) * 1000 + len(str(path)))
+    rng = np.random.default_rng(len(chain) * 1000 + len(str(path.relative_to(ROBOTS))))
     lo = np.where(np.isfinite(arm.lower_limits), arm.lower_limits, -np.pi)
     hi = np.where(np.isfinite(arm.upper_limits), arm.upper_limits, np.pi)
     for _ in range(3):
         q = rng.uniform(lo, hi)
         qd = rng.normal(size=dof)
         qdd = rng.normal(size=dof)
-        # Pinocchio stores a continuous joint's angle as (cos, sin).
-        q_pin = np.concatenate(
-            [
-                [np.cos(qi), np.sin(qi)] if model.joints[i + 1].nq == 2 else [qi]
-                for i, qi in enumerate(q)
-            ]
-        )
-        pin.framesForwardKinematics(model, data, q_pin)
+        q_pin = pin.neutral(full)
+        v_pin, a_pin = np.zeros(full.nv), np.zeros(full.nv)
+        for i, qi, qdi, qddi in zip(ids, q, qd, qdd):
+            joint = full.joints[i]
+            # Pinocchio stores a continuous joint's angle as (cos, sin).
+            q_pin[joint.idx_q : joint.idx_q + joint.nq] = [np.cos(qi), np.sin(qi)] if joint.nq == 2 else [qi]
+            v_pin[joint.idx_v], a_pin[joint.idx_v] = qdi, qddi
+        pin.framesForwardKinematics(full, data, q_pin)
         _close(arm.forward(q), data.oMf[frame].homogeneous, "hand pose")
-        jac = pin.computeFrameJacobian(model, data, q_pin, frame, pin.LOCAL_WORLD_ALIGNED)
-        _close(arm.jacobian(q, frame="base"), jac, "base-frame Jacobian")
-        _close(arm.gravity_torques(q), pin.computeGeneralizedGravity(model, data, q_pin), "gravity")
-        _close(arm.inverse_dynamics(q, qd, qdd), pin.rnea(model, data, q_pin, qd, qdd), "RNEA")
-        mass_matrix = pin.crba(model, data, q_pin)
+        jac = pin.computeFrameJacobian(full, data, q_pin, frame, pin.LOCAL_WORLD_ALIGNED)
+        _close(arm.jacobian(q, frame="base"), jac[:, v_index], "base-frame Jacobian")
+        gravity = pin.computeGeneralizedGravity(full, data, q_pin)
+        _close(arm.gravity_torques(q), gravity[v_index], "gravity")
+        rnea = pin.rnea(full, data, q_pin, v_pin, a_pin)
+        _close(arm.inverse_dynamics(q, qd, qdd), rnea[v_index], "RNEA")
+        mass_matrix = pin.crba(full, data, q_pin)
         mass_matrix = np.triu(mass_matrix) + np.triu(mass_matrix, 1).T
         zero = np.zeros(dof)
         bias = arm.inverse_dynamics(q, zero, zero)
         ours = np.column_stack([arm.inverse_dynamics(q, zero, e) - bias for e in np.eye(dof)])
-        _close(ours, mass_matrix, "mass matrix")
+        _close(ours, mass_matrix[np.ix_(v_index, v_index)], "mass matrix")
 
 
 def test_the_survey_covers_the_package() -> None:
