@@ -15,17 +15,19 @@ fn main() -> ExitCode {
     }));
     // Ctrl-C ends the running episode at its next control period, so the recording is finished
     // (summary and index written) and the partial results are reported; a second Ctrl-C kills.
-    let _ = ctrlc::set_handler(|| {
-        if tactile_grasp::pipeline::stop_requested() {
+    let cancel = tg_app::Cancel::new();
+    let handler = cancel.clone();
+    let _ = ctrlc::set_handler(move || {
+        if handler.is_cancelled() {
             std::process::exit(130);
         }
         eprintln!("tactile-grasp: interrupted, finishing the recording (Ctrl-C again to kill)");
-        tactile_grasp::pipeline::request_stop();
+        handler.cancel();
     });
     let args = cli::Args::parse();
-    match cli::run(args) {
+    match cli::run(args, &cancel) {
         // The files were finished, but the run did not complete.
-        Ok(()) if tactile_grasp::pipeline::stop_requested() => ExitCode::from(130),
+        Ok(()) if cancel.is_cancelled() => ExitCode::from(130),
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

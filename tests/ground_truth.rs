@@ -2,8 +2,8 @@
 //! simulated sensor's deterministic bias, a deliberately wrong calibration is caught as a false
 //! contact, and a lifted object of known mass is weighed.
 
-use tactile_grasp::oracle::{Calibration, OracleBias};
-use tactile_grasp::pipeline::{grasp, GraspSetup};
+use tg_app::oracle::{Calibration, OracleBias};
+use tg_app::pipeline::{grasp, GraspSetup};
 use tg_calibration::BiasModel;
 use tg_controller::{ClosingRule, ControllerParams};
 use tg_kinematics::Robot;
@@ -102,7 +102,7 @@ fn a_wrong_calibration_is_a_false_contact_and_no_tactile_success() {
         .detected_contact_time_s
         .expect("a contact is (wrongly) felt");
     assert!(
-        t_detected < t_true - tactile_grasp::pipeline::FALSE_CONTACT_TOLERANCE,
+        t_detected < t_true - tg_app::pipeline::FALSE_CONTACT_TOLERANCE,
         "{t_detected} vs {t_true}"
     );
     assert!(o.false_contact);

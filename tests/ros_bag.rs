@@ -13,9 +13,9 @@ use std::sync::OnceLock;
 
 use byteorder::LittleEndian;
 use serde::Serialize;
-use tactile_grasp::estimate::{estimate, read_joint_log};
-use tactile_grasp::oracle::OracleBias;
-use tactile_grasp::pipeline::{self, GraspRun, GraspSetup};
+use tg_app::estimate::{estimate, read_joint_log};
+use tg_app::oracle::OracleBias;
+use tg_app::pipeline::{self, GraspRun, GraspSetup};
 use tg_calibration::{AnyBiasModel, BiasModel};
 use tg_controller::ControllerParams;
 use tg_kinematics::Robot;
@@ -509,16 +509,16 @@ fn a_rosbag2_directory_reads_like_its_files() {
     assert!(
         matches!(
             e,
-            tactile_grasp::PipelineError::Recorder(RecorderError::Sqlite3Bag { .. })
+            tg_app::PipelineError::Recorder(RecorderError::Sqlite3Bag { .. })
         ),
         "{text}"
     );
     assert!(text.contains("rosbags-convert --src") && text.contains("--dst-storage mcap"));
 }
 
-fn recorder_error(e: tactile_grasp::PipelineError) -> RecorderError {
+fn recorder_error(e: tg_app::PipelineError) -> RecorderError {
     match e {
-        tactile_grasp::PipelineError::Recorder(r) => r,
+        tg_app::PipelineError::Recorder(r) => r,
         other => panic!("not a recorder error: {other}"),
     }
 }

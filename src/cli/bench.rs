@@ -5,11 +5,12 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::progress;
 use anyhow::Context;
 use clap::Args;
-use tactile_grasp::oracle::{Calibration, OracleBias};
-use tactile_grasp::pipeline::{self, BenchCell, BenchEpisode, BenchRow, Condition};
-use tactile_grasp::{plots, progress};
+use tg_app::oracle::{Calibration, OracleBias};
+use tg_app::pipeline::{self, BenchCell, BenchEpisode, BenchRow, Condition};
+use tg_app::plots;
 use tg_calibration::{AnyBiasModel, BiasKind, TrainConfig};
 use tg_controller::{ClosingRule, ZRotationLaw};
 use tg_kinematics::Robot;
@@ -70,7 +71,7 @@ pub struct BenchArgs {
     pub out: PathBuf,
 }
 
-pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
+pub fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let wall = std::time::Instant::now();
     let out = args.out.clone();
     shared::claim_out_dir(&out, "bench")?;
@@ -146,6 +147,7 @@ pub fn run(args: BenchArgs, quiet: bool) -> anyhow::Result<()> {
         &|| {
             bar.set_position(done.fetch_add(1, Ordering::Relaxed) + 1);
         },
+        cancel,
     )?;
     bar.finish_and_clear();
     let set_force = params.laws.set_force();

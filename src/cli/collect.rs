@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::path::Path;
 
 use clap::{Args, ValueEnum};
-use tactile_grasp::pipeline;
+use tg_app::pipeline;
 use tg_kinematics::Robot;
 use tg_recorder::{JointStatesSample, JointTorquesSample, JointVector, Recorder};
 use tg_sim::FreeMotionLog;
@@ -129,7 +129,7 @@ fn write_mcap(path: &Path, log: &FreeMotionLog, seed: u64) -> anyhow::Result<()>
     let mut rec = Recorder::builder(names.iter().copied())
         .hand_frame(robot.tip_link())
         .run_info("program", "tactile-grasp collect")
-        .run_info("program_version", tactile_grasp::VERSION)
+        .run_info("program_version", tg_app::VERSION)
         .run_info("seed", seed.to_string())
         .run_info("control_rate_hz", log.rate_hz.to_string())
         .create(path)?;

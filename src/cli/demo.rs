@@ -5,12 +5,10 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use tactile_grasp::oracle::OracleBias;
-use tactile_grasp::pipeline::{self, GraspSetup};
-use tactile_grasp::plots;
-use tactile_grasp::report::{
-    self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary,
-};
+use tg_app::oracle::OracleBias;
+use tg_app::pipeline::{self, GraspSetup};
+use tg_app::plots;
+use tg_app::report::{self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary};
 use tg_calibration::{evaluate, BiasKind, Evaluation, TrainConfig, TrainReport};
 use tg_controller::ClosingRule;
 use tg_kinematics::Robot;
@@ -59,7 +57,7 @@ pub struct DemoArgs {
     pub epochs: Option<usize>,
 }
 
-pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
+pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let wall = Instant::now();
     shared::claim_out_dir(&args.out, "demo")?;
     let object_path = args
@@ -198,8 +196,13 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
             format!("{:?}", runs[chosen].evaluation.residual_rmse),
         ),
     ];
-    let grasp =
-        pipeline::grasp_with_run_info(&setup, model, Some(&args.out.join("run.mcap")), &run_info)?;
+    let grasp = pipeline::grasp_with_run_info(
+        &setup,
+        model,
+        Some(&args.out.join("run.mcap")),
+        &run_info,
+        cancel,
+    )?;
     files.push("run.mcap".into());
     shared::grasp_profiles(
         &args.out.join("grasp_profiles.svg"),
@@ -253,7 +256,7 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
         val_samples: val_set.len(),
     };
     let summary = Summary {
-        version: tactile_grasp::VERSION.to_string(),
+        version: tg_app::VERSION.to_string(),
         calibration,
         grasp: report::grasp_summary(&grasp, &setup),
         sim: SimSummary {
@@ -301,11 +304,11 @@ pub fn run(args: DemoArgs, quiet: bool) -> anyhow::Result<()> {
 
 /// The learned kind (an MLP, not the physics baseline) whose held-out residual gives the
 /// smallest hand force error.
-fn best_kind(runs: &[tactile_grasp::pipeline::CalibrationRun]) -> BiasKind {
+fn best_kind(runs: &[tg_app::pipeline::CalibrationRun]) -> BiasKind {
     runs.iter()
         .filter(|r| !matches!(r.model.kind(), BiasKind::None | BiasKind::ModelBased))
         .min_by(|a, b| {
-            let f = |r: &tactile_grasp::pipeline::CalibrationRun| {
+            let f = |r: &tg_app::pipeline::CalibrationRun| {
                 r.evaluation
                     .residual_wrench
                     .as_ref()

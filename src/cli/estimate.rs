@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use tactile_grasp::estimate;
+use tg_app::estimate;
 use tg_calibration::AnyBiasModel;
 use tg_kinematics::Robot;
 

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use tactile_grasp::pipeline::{self, GraspSetup};
-use tactile_grasp::report::{self, Summary};
+use tg_app::pipeline::{self, GraspSetup};
+use tg_app::report::{self, Summary};
 use tg_calibration::{AnyBiasModel, NoBias};
 use tg_kinematics::Robot;
 use tg_sim::{ObjectSpec, SimConfig};
@@ -41,7 +41,7 @@ pub struct GraspArgs {
     pub out: Option<PathBuf>,
 }
 
-pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
+pub fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let wall = std::time::Instant::now();
     let object = ObjectSpec::from_file(&args.object)?;
     let params = shared::load_params(&args.params)?;
@@ -76,6 +76,7 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
                 .as_ref()
                 .map_or(kind.clone(), |p| p.display().to_string()),
         )],
+        cancel,
     )?;
     shared::grasp_profiles(
         &out.join("grasp_profiles.svg"),
@@ -84,7 +85,7 @@ pub fn run(args: GraspArgs, _quiet: bool) -> anyhow::Result<()> {
         &format!("Grasp of '{}'", setup.object.name),
     )?;
     let summary = Summary {
-        version: tactile_grasp::VERSION.to_string(),
+        version: tg_app::VERSION.to_string(),
         grasp: report::grasp_summary(&run, &setup),
         sim: report::SimSummary {
             real_time_factor: run.report.real_time_factor(),

@@ -6,6 +6,7 @@ mod demo;
 mod estimate;
 mod grasp;
 mod inspect;
+mod progress;
 mod shared;
 mod train;
 
@@ -45,14 +46,15 @@ pub enum Command {
     Estimate(estimate::EstimateArgs),
 }
 
-/// Runs a parsed command line.
-pub fn run(args: Args) -> anyhow::Result<()> {
+/// Runs a parsed command line. `cancel` (Ctrl-C) ends a running grasp episode or benchmark at its
+/// next control period, its recording finished.
+pub fn run(args: Args, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     match args.command {
-        Command::Demo(a) => demo::run(a, args.quiet),
+        Command::Demo(a) => demo::run(a, args.quiet, cancel),
         Command::Collect(a) => collect::run(a, args.quiet),
         Command::Train(a) => train::run(a, args.quiet),
-        Command::Grasp(a) => grasp::run(a, args.quiet),
-        Command::Bench(a) => bench::run(a, args.quiet),
+        Command::Grasp(a) => grasp::run(a, args.quiet, cancel),
+        Command::Bench(a) => bench::run(a, args.quiet, cancel),
         Command::Inspect(a) => inspect::run(a),
         Command::Estimate(a) => estimate::run(a, args.quiet),
     }

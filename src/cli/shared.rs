@@ -3,11 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
+use super::progress;
 use anyhow::Context;
 use clap::ValueEnum;
-use tactile_grasp::pipeline::{calibrate, CalibrationRun, GraspRun, GraspTrace};
-use tactile_grasp::plots::{self, Panel, Series};
-use tactile_grasp::progress;
+use tg_app::pipeline::{calibrate, CalibrationRun, GraspRun, GraspTrace};
+use tg_app::plots::{self, Panel, Series};
 use tg_calibration::{BiasKind, FreeMotionDataset, TrainConfig};
 use tg_controller::ControllerParams;
 use tg_kinematics::Robot;
@@ -75,7 +75,7 @@ impl Rate {
 
 /// A bundled parameter set name or a TOML file.
 pub fn load_params(name_or_file: &str) -> anyhow::Result<ControllerParams> {
-    tactile_grasp::estimate::load_params(name_or_file)
+    tg_app::estimate::load_params(name_or_file)
         .with_context(|| format!("loading controller parameters {name_or_file}"))
 }
 
@@ -314,7 +314,7 @@ pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionData
 /// The Mico's joint samples from a log, with what was chosen said on stderr.
 pub fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_recorder::JointLog> {
     let joint_log =
-        tactile_grasp::estimate::read_joint_log(path, log.topic.as_deref(), log.time.source())?;
+        tg_app::estimate::read_joint_log(path, log.topic.as_deref(), log.time.source())?;
     eprintln!(
         "{}: topic {} ({}), {} samples, {} time{}",
         path.display(),

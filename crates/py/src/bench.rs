@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use serde::de::DeserializeOwned;
-use tactile_grasp::oracle::{Calibration, OracleBias};
-use tactile_grasp::pipeline::{bench_episode, BenchCell, Condition};
+use tg_app::oracle::{Calibration, OracleBias};
+use tg_app::pipeline::{bench_episode, BenchCell, Condition};
 use tg_kinematics::Robot;
 use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
 
@@ -80,20 +80,23 @@ pub fn _bench_episode<'py>(
         let base_params = params.params.clone();
         drop(params);
         crate::arrays::finite_scalar("max_time", max_time)?;
-        let episode = py
-            .detach(|| {
-                bench_episode(
-                    &cell_spec,
-                    cell,
-                    &object,
-                    seed,
-                    &SimConfig::default(),
-                    &base_params,
-                    max_time,
-                )
-            })
-            .map_err(pipeline_error)?;
-        to_py(py, &episode)
+        let (cancel, raised) = crate::interrupt::signal_cancel();
+        let episode = py.detach(|| {
+            bench_episode(
+                &cell_spec,
+                cell,
+                &object,
+                seed,
+                &SimConfig::default(),
+                &base_params,
+                max_time,
+                &cancel,
+            )
+        });
+        if let Some(e) = crate::interrupt::take_raised(&raised) {
+            return Err(e);
+        }
+        to_py(py, &episode.map_err(pipeline_error)?)
     })
 }
 

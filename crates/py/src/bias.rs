@@ -256,17 +256,15 @@ impl BiasModel {
                 .map_err(calibration_error)?;
             let mut callback_error: Option<PyErr> = None;
             let result = py.detach(|| {
+                // Every epoch, with or without a callback: Ctrl-C stops the training.
                 let mut on_epoch = |report: &tg_calibration::EpochReport| {
-                    let Some(cb) = &progress else {
-                        return ControlFlow::Continue(());
-                    };
                     Python::attach(|py| {
-                        let outcome = py.check_signals().and_then(|()| {
-                            let r = to_py(py, report)?;
-                            cb.call1(py, (r,))
+                        let outcome = py.check_signals().and_then(|()| match &progress {
+                            Some(cb) => cb.call1(py, (to_py(py, report)?,)).map(Some),
+                            None => Ok(None),
                         });
                         match outcome {
-                            Ok(v) if v.bind(py).is(pyo3::types::PyBool::new(py, false)) => {
+                            Ok(Some(v)) if v.bind(py).is(pyo3::types::PyBool::new(py, false)) => {
                                 ControlFlow::Break(())
                             }
                             Ok(_) => ControlFlow::Continue(()),

@@ -11,7 +11,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use pyo3::prelude::*;
-use tactile_grasp::PipelineError;
+use tg_app::PipelineError;
 use tg_calibration::CalibrationError;
 use tg_controller::ControllerError;
 use tg_kinematics::KinematicsError;
@@ -266,7 +266,7 @@ pub(crate) fn recorder_error(e: RecorderError) -> PyErr {
     }
 }
 
-/// The mapping of the run pipeline's errors (the lead's `tactile_grasp` library): each wrapped
+/// The mapping of the run pipeline's errors (`tg-app`, the application library): each wrapped
 /// crate error goes through its own mapping.
 pub(crate) fn pipeline_error(e: PipelineError) -> PyErr {
     let message = e.to_string();

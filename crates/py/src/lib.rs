@@ -15,6 +15,7 @@ mod bench;
 mod bias;
 mod controller;
 mod errors;
+mod interrupt;
 mod pyjson;
 mod recording;
 mod sim;

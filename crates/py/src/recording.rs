@@ -7,7 +7,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 // `as app`: #[pyfunction] makes a module named after the function `estimate`.
-use tactile_grasp::estimate::{self as app, EstimateRun};
+use tg_app::estimate::{self as app, EstimateRun};
 use tg_calibration::AnyBiasModel;
 use tg_kinematics::Robot;
 use tg_recorder::{JointLog, ReadOptions, RecorderError, Recording, TimeSource};
@@ -269,16 +269,14 @@ pub fn estimate<'py>(
             }
         };
         let (log, run) = py
-            .detach(|| -> Result<_, tactile_grasp::PipelineError> {
+            .detach(|| -> Result<_, tg_app::PipelineError> {
                 let log = app::read_joint_log(&data, topic.as_deref(), time)?;
                 let run = app::estimate(&log, model, robot.clone(), &params)?;
                 if let Some(dir) = &out {
-                    std::fs::create_dir_all(dir).map_err(|source| {
-                        tactile_grasp::PipelineError::Io {
-                            action: "create",
-                            path: dir.clone(),
-                            source,
-                        }
+                    std::fs::create_dir_all(dir).map_err(|source| tg_app::PipelineError::Io {
+                        action: "create",
+                        path: dir.clone(),
+                        source,
                     })?;
                     run.write_mcap(
                         &dir.join("estimate.mcap"),

@@ -8,7 +8,7 @@ use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 use rayon::prelude::*;
-use tactile_grasp::pipeline::{grasp, GraspRun, GraspSetup};
+use tg_app::pipeline::{grasp_with_run_info, GraspRun, GraspSetup};
 use tg_kinematics::nalgebra::{Isometry3, Vector6};
 use tg_sim::{
     EpisodeMetrics, ExcitationPlan, GroundTruth, JointCommand, ObjectSpec, Observation, Scene,
@@ -283,7 +283,7 @@ fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDic
     trace.set_item("contact_true", PyList::new(py, &tr.contact_true)?)?;
     d.set_item("trace", trace)?;
     // Graded against the simulation's truth: false contacts, closings on air, the settled
-    // window, the mass estimate (see tactile_grasp::pipeline::GraspOutcome).
+    // window, the mass estimate (see tg_app::pipeline::GraspOutcome).
     d.set_item("outcome", crate::pyjson::to_py(py, &run.outcome)?)?;
     match &run.recording {
         Some(s) => {
@@ -597,10 +597,15 @@ impl Sim {
             };
             let model = controller.ctrl.estimator().bias().clone();
             drop(controller);
-            let run = py
-                .detach(|| grasp(&setup, model, record.as_deref()))
-                .map_err(pipeline_error)?;
-            grasp_dict(py, &run)
+            // Ctrl-C ends the episode at its next control period (the recording finished) and
+            // raises KeyboardInterrupt here.
+            let (cancel, raised) = crate::interrupt::signal_cancel();
+            let run =
+                py.detach(|| grasp_with_run_info(&setup, model, record.as_deref(), &[], &cancel));
+            if let Some(e) = crate::interrupt::take_raised(&raised) {
+                return Err(e);
+            }
+            grasp_dict(py, &run.map_err(pipeline_error)?)
         })
     }
 

@@ -16,7 +16,7 @@ use tg_sim::SensorBias;
 /// The oracle calibration of a simulation's sensor model ([`tg_sim::SimConfig::bias`]).
 ///
 /// ```
-/// use tactile_grasp::oracle::OracleBias;
+/// use tg_app::oracle::OracleBias;
 /// use tg_calibration::BiasModel;
 /// use tg_kinematics::Robot;
 /// use tg_sim::SensorBias;

@@ -6,8 +6,8 @@
 //!
 //! Writes nothing; prints a markdown table.
 
-use tactile_grasp::oracle::OracleBias;
-use tactile_grasp::pipeline::{self, calibrate};
+use tg_app::oracle::OracleBias;
+use tg_app::pipeline::{self, calibrate};
 use tg_calibration::{evaluate, BiasKind, Evaluation, FreeMotionDataset, TrainConfig};
 use tg_kinematics::Robot;
 use tg_sim::{ObjectSet, ObjectSpec, SimConfig};

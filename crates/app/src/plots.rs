@@ -50,7 +50,7 @@ const STANDSTILL: f64 = 1e-3;
 /// paper's per-joint model ignores them, for the other kinds the curve is that slice.
 ///
 /// ```
-/// use tactile_grasp::plots::joint_fits;
+/// use tg_app::plots::joint_fits;
 /// use tg_calibration::{FreeMotionDataset, NoBias};
 /// let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.01).collect();
 /// let q: Vec<f64> = t.iter().flat_map(|s| [*s; 6]).collect();

@@ -7,7 +7,6 @@ use std::cell::Cell;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -24,23 +23,10 @@ use tg_sim::{
     GroundTruth, JointCommand, ObjectSpec, Observation, Policy, Sim, SimConfig,
 };
 
+use crate::cancel::Cancel;
 use crate::oracle::Calibration;
 use crate::policy::ControllerPolicy;
 use crate::recording::RunRecorder;
-
-/// Set by [`request_stop`] (the command line's Ctrl-C handler): running episodes end at their next
-/// control period, so their recordings are finished properly.
-static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
-
-/// Asks every running episode to end at its next control period.
-pub fn request_stop() {
-    STOP_REQUESTED.store(true, Ordering::SeqCst);
-}
-
-/// Whether [`request_stop`] was called.
-pub fn stop_requested() -> bool {
-    STOP_REQUESTED.load(Ordering::SeqCst)
-}
 
 /// Everything that can stop a run, each naming what it was working on.
 #[derive(Debug, thiserror::Error)]
@@ -72,9 +58,9 @@ pub enum PipelineError {
     /// Recording.
     #[error(transparent)]
     Recorder(#[from] tg_recorder::RecorderError),
-    /// A figure.
-    #[error(transparent)]
-    Plot(#[from] crate::plots::PlotError),
+    /// The run was cancelled ([`Cancel`]) before it ended.
+    #[error("interrupted: the run was cancelled before it ended")]
+    Cancelled,
     /// An argument combination that cannot work.
     #[error("{0}")]
     Invalid(String),
@@ -496,6 +482,7 @@ struct TracingPolicy<B: BiasModel> {
     trace: GraspTrace,
     recorder: Option<RunRecorder>,
     record_error: Option<PipelineError>,
+    cancel: Cancel,
 }
 
 impl<B: BiasModel> Policy for TracingPolicy<B> {
@@ -532,7 +519,7 @@ impl<B: BiasModel> Policy for TracingPolicy<B> {
     }
 
     fn done(&self) -> bool {
-        self.inner.done() || stop_requested()
+        self.inner.done() || self.cancel.is_cancelled()
     }
 }
 
@@ -550,10 +537,12 @@ pub fn grasp<B: BiasModel>(
     model: B,
     record: Option<&Path>,
 ) -> Result<GraspRun, PipelineError> {
-    grasp_with_run_info(setup, model, record, &[])
+    grasp_with_run_info(setup, model, record, &[], &Cancel::new())
 }
 
-/// [`grasp`] with extra `run_info` metadata for the recording (calibration identity, ...).
+/// [`grasp`] with extra `run_info` metadata for the recording (calibration identity, ...), and
+/// a `cancel` token: once cancelled, the episode ends at its next control period and the run
+/// returns what was played (the recording finished properly).
 ///
 /// # Errors
 /// As [`grasp`].
@@ -562,6 +551,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
     model: B,
     record: Option<&Path>,
     run_info: &[(String, String)],
+    cancel: &Cancel,
 ) -> Result<GraspRun, PipelineError> {
     let mut sim = Sim::with_object(setup.sim.clone(), setup.object.clone())?;
     sim.reset(setup.seed)?;
@@ -587,6 +577,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
         trace: GraspTrace::default(),
         recorder,
         record_error: None,
+        cancel: cancel.clone(),
     };
     let report = run_episode_with(&mut sim, &mut policy, setup.max_time, |sim| {
         truth.set(*sim.ground_truth())
@@ -866,7 +857,9 @@ impl BenchRow {
 /// (cell, episode) order.
 ///
 /// # Errors
-/// The first simulation or controller error.
+/// The first simulation or controller error; [`PipelineError::Cancelled`] once `cancel` is
+/// cancelled (the running episodes end at their next control period, no other starts, and no
+/// partly played episode is graded).
 pub fn bench(
     episodes: &[(&ObjectSpec, u64)],
     cells: &[BenchCell],
@@ -874,6 +867,7 @@ pub fn bench(
     base_params: &ControllerParams,
     max_time: f64,
     on_done: &(dyn Fn() + Sync),
+    cancel: &Cancel,
 ) -> Result<Vec<BenchEpisode>, PipelineError> {
     let jobs: Vec<(usize, usize)> = (0..cells.len())
         .flat_map(|c| (0..episodes.len()).map(move |e| (c, e)))
@@ -881,15 +875,27 @@ pub fn bench(
     let results: Vec<Result<BenchEpisode, PipelineError>> = jobs
         .par_iter()
         .map(|&(c, e)| {
-            if stop_requested() {
-                return Err(PipelineError::Invalid("interrupted".into()));
+            if cancel.is_cancelled() {
+                return Err(PipelineError::Cancelled);
             }
             let (object, seed) = episodes[e];
-            let played = bench_episode(&cells[c], c, object, seed, base_sim, base_params, max_time);
+            let played = bench_episode(
+                &cells[c],
+                c,
+                object,
+                seed,
+                base_sim,
+                base_params,
+                max_time,
+                cancel,
+            );
             on_done();
             played
         })
         .collect();
+    if cancel.is_cancelled() {
+        return Err(PipelineError::Cancelled);
+    }
     results.into_iter().collect()
 }
 
@@ -897,7 +903,8 @@ pub fn bench(
 /// Python package's sweeps call this per episode, so their results equal the command line's.
 ///
 /// # Errors
-/// A simulation or controller error.
+/// A simulation or controller error; [`PipelineError::Cancelled`] if `cancel` was cancelled
+/// before the episode ended (a partly played episode is not graded).
 pub fn bench_episode(
     cell: &BenchCell,
     c: usize,
@@ -906,6 +913,7 @@ pub fn bench_episode(
     base_sim: &SimConfig,
     base_params: &ControllerParams,
     max_time: f64,
+    cancel: &Cancel,
 ) -> Result<BenchEpisode, PipelineError> {
     let mut params = base_params.clone();
     params.laws.z_rotation = cell.z_law;
@@ -922,7 +930,10 @@ pub fn bench_episode(
         params,
         max_time,
     };
-    let run = grasp(&setup, cell.calibration.clone(), None)?;
+    let run = grasp_with_run_info(&setup, cell.calibration.clone(), None, &[], cancel)?;
+    if cancel.is_cancelled() {
+        return Err(PipelineError::Cancelled);
+    }
     Ok(BenchEpisode {
         cell: c,
         object: setup.object.name.clone(),

@@ -12,7 +12,7 @@
 //! evidence threshold): a `contact` event where it starts to hold, `released` where it stops.
 //!
 //! ```no_run
-//! use tactile_grasp::estimate::{estimate, read_joint_log};
+//! use tg_app::estimate::{estimate, read_joint_log};
 //! use tg_calibration::AnyBiasModel;
 //! use tg_controller::ControllerParams;
 //! use tg_kinematics::Robot;
@@ -20,7 +20,7 @@
 //! let model = AnyBiasModel::load_with_robot("model.safetensors", &Robot::mico())?;
 //! let run = estimate(&log, model, Robot::mico(), &ControllerParams::default())?;
 //! println!("{} contacts", run.events.len());
-//! # Ok::<(), tactile_grasp::PipelineError>(())
+//! # Ok::<(), tg_app::PipelineError>(())
 //! ```
 
 use std::io::Write as _;

@@ -1,0 +1,31 @@
+//! `tg-app`, the application library: the pieces that turn the crates into runs: the
+//! controller as a policy of the simulation (or of any arm that speaks [`tg_sim::Policy`]), the
+//! run pipeline (collect → train → evaluate → grasp), the benchmark and its grading against the
+//! simulation's truth, offline estimation from logs, recordings, reports and, with the feature
+//! `plots`, figures. The command line (the root package `tactile-grasp`) and the Python module
+//! (`crates/py`) both call these; neither holds logic of its own beyond its interface.
+//!
+//! ```no_run
+//! use tg_app::pipeline::{GraspSetup, grasp};
+//! let setup = GraspSetup::new(tg_sim::ObjectSpec::from_file("data/objects/soda_can_backstop.toml").unwrap());
+//! let run = grasp(&setup, tg_calibration::AnyBiasModel::None(tg_calibration::NoBias::new(vec![0.0; 6])), None).unwrap();
+//! println!("success: {}", run.report.metrics.success);
+//! ```
+#![warn(missing_docs)]
+
+pub mod cancel;
+pub mod estimate;
+pub mod oracle;
+pub mod pipeline;
+#[cfg(feature = "plots")]
+pub mod plots;
+pub mod policy;
+pub mod recording;
+pub mod report;
+
+pub use cancel::Cancel;
+pub use pipeline::PipelineError;
+pub use policy::ControllerPolicy;
+
+/// The program version, recorded in every run's metadata.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
