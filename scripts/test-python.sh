@@ -22,9 +22,16 @@ export MATURIN_NO_INSTALL_RUST=1
 
 # ray and urdf are optional extras for users; the test run installs them so that the Ray sweep and
 # the example-robot-data comparison with Pinocchio run here (about 1.5 min of the install).
-echo "== pip install \".[test,ray,urdf]\""
+# The wheel is built by pip through maturin exactly as a user's `pip install .`, from the same
+# pyproject.toml, but in cargo's dev profile (dependencies at opt-level 3, as the Rust tests):
+# it then reuses what `cargo test` just compiled and builds only pyo3 and the bindings (about 1
+# min) instead of a cold release build of the whole graph (about 13 min on 2 cores). The code
+# is the same; only the optimisation differs. TG_WHEEL_PROFILE=release tests the shipped build.
+profile=${TG_WHEEL_PROFILE:-dev}
+echo "== pip install \".[test,ray,urdf]\" (wheel profile: $profile)"
 start=$(date +%s)
-python -m pip install --quiet --disable-pip-version-check ".[test,ray,urdf]"
+MATURIN_PEP517_ARGS="--profile $profile" \
+  python -m pip install --quiet --disable-pip-version-check ".[test,ray,urdf]"
 echo "   installed in $(( $(date +%s) - start )) s"
 
 # Import from the installed package only: run from a directory that has no tactile_grasp/.

@@ -2,7 +2,7 @@
 //! on the demo's data, scored on the interleaved held-out blocks and on the far split, as a
 //! ratio to the oracle (the simulated sensor's exact deterministic bias), with sigma coverage.
 //!
-//! `cargo run --release --example calibration_seeds -- [seeds=5] [collect_seconds=120]`
+//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=120]`
 //!
 //! Writes nothing; prints a markdown table.
 

@@ -10,8 +10,8 @@ use std::ops::ControlFlow;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use tg_calibration::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
-    set_avx2_enabled, train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, Optimizer,
-    TrainConfig, Trainer,
+    train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, Optimizer, Simd, TrainConfig,
+    Trainer,
 };
 use tg_kinematics::Robot;
 
@@ -66,7 +66,7 @@ fn inference(c: &mut Criterion) {
 }
 
 /// One optimiser step at batch 20 for a network of the given widths.
-fn step_bench(c: &mut Criterion, group: &str, name: &str, sizes: &[usize]) {
+fn step_bench(c: &mut Criterion, group: &str, name: &str, sizes: &[usize], simd: Simd) {
     let mut mlp = Mlp::new(sizes, 1).unwrap();
     let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
     let x: Vec<f64> = (0..20 * ni)
@@ -75,7 +75,9 @@ fn step_bench(c: &mut Criterion, group: &str, name: &str, sizes: &[usize]) {
     let y: Vec<f64> = (0..20 * no)
         .map(|k| ((k * 104_729) % 1000) as f64 / 500.0 - 1.0)
         .collect();
-    let mut trainer = Trainer::new(&mlp, Optimizer::default(), 20, 1).unwrap();
+    let mut trainer = Trainer::new(&mlp, Optimizer::default(), 20, 1)
+        .unwrap()
+        .with_simd(simd);
     let mut g = c.benchmark_group(group);
     g.throughput(Throughput::Elements(20));
     g.bench_function(name, |b| {
@@ -96,12 +98,14 @@ fn training_steps(c: &mut Criterion) {
         "train-step-batch20",
         "paper-joint-2-32-32-1",
         &[2, 32, 32, 1],
+        Simd::Auto,
     );
     step_bench(
         c,
         "train-step-batch20",
         "full-state-18-64-64-6",
         &[18, 64, 64, 6],
+        Simd::Auto,
     );
     // The PyTorch peer's network (performance-peers.md section 5), for a like-for-like ratio.
     step_bench(
@@ -109,21 +113,22 @@ fn training_steps(c: &mut Criterion) {
         "train-step-batch20",
         "peer-12-128-128-6",
         &[12, 128, 128, 6],
+        Simd::Auto,
     );
-    set_avx2_enabled(false);
     step_bench(
         c,
         "train-step-batch20-no-avx2",
         "peer-12-128-128-6",
         &[12, 128, 128, 6],
+        Simd::Baseline,
     );
     step_bench(
         c,
         "train-step-batch20-no-avx2",
         "paper-joint-2-32-32-1",
         &[2, 32, 32, 1],
+        Simd::Baseline,
     );
-    set_avx2_enabled(true);
 }
 
 /// Whole epochs of the paper setup (6 joint networks, batch 20) through the public `train`.

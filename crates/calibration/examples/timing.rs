@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use tg_calibration::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
-    avx2_active, train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer,
+    avx2_available, train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer,
 };
 use tg_kinematics::Robot;
 
@@ -29,7 +29,7 @@ fn min_time(reps: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    println!("AVX2 kernels: {}", avx2_active());
+    println!("AVX2 kernels: {}", avx2_available());
     let robot = Robot::mico();
     let data = free_motion(&robot, &SyntheticBias::mico_like(), 2000, 0.01, 11).unwrap();
     let (tr, va) = data.split(0.2, 100, 1).unwrap();

@@ -11,23 +11,31 @@
 //! `[n_out]`, so the forward pass and the weight gradient are AXPYs along contiguous output
 //! rows, which vectorise without reassociating sums.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
-/// Global switch for the AVX2 code path (on by default where the CPU has AVX2).
-static AVX2_ALLOWED: AtomicBool = AtomicBool::new(true);
-
-/// Enables or disables the AVX2 versions of the kernels (for benchmarks and for the test that
-/// checks both paths give identical bits). Results are bit-identical either way; only speed
-/// changes.
-pub fn set_avx2_enabled(enabled: bool) {
-    AVX2_ALLOWED.store(enabled, Ordering::Relaxed);
+/// Which compiled version of the kernels a trainer runs. Results are bit-identical either way
+/// (see the module documentation); only speed changes. A setting of the caller's workspace
+/// ([`Trainer::with_simd`](crate::Trainer::with_simd)), never of the process, so a benchmark or
+/// a test can run both side by side.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Simd {
+    /// AVX2 where this CPU has it, else the baseline.
+    #[default]
+    Auto,
+    /// The baseline x86-64 (SSE2) code everywhere.
+    Baseline,
 }
 
-/// Whether the kernels currently run their AVX2 versions.
-pub fn avx2_active() -> bool {
+impl Simd {
+    /// Whether kernels run with this setting use their AVX2 versions on this CPU.
+    pub fn uses_avx2(self) -> bool {
+        self == Simd::Auto && avx2_available()
+    }
+}
+
+/// Whether this CPU can run the AVX2 versions of the kernels.
+pub fn avx2_available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        AVX2_ALLOWED.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2")
+        std::arch::is_x86_feature_detected!("avx2")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -35,22 +43,24 @@ pub fn avx2_active() -> bool {
     }
 }
 
-/// Defines `$name` that runs `$body` compiled with AVX2 when available, else the baseline.
+/// Defines `$name(simd, ..)` that runs `$body` compiled with AVX2 when `simd` allows it and the
+/// CPU has it, else the baseline.
 macro_rules! multiversion {
     ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:ident;) => {
         $(#[$m])*
-        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+        $vis fn $name(simd: Simd, $($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx2")]
                 unsafe fn with_avx2($($arg: $ty),*) $(-> $ret)? {
                     $body($($arg),*)
                 }
-                if avx2_active() {
-                    // SAFETY: `avx2_active` checked that this CPU supports AVX2.
+                if simd.uses_avx2() {
+                    // SAFETY: `uses_avx2` checked that this CPU supports AVX2.
                     return unsafe { with_avx2($($arg),*) };
                 }
             }
+            let _ = simd;
             $body($($arg),*)
         }
     };
@@ -657,4 +667,45 @@ fn sgd_body(params: &mut [f64], grads: &[f64], velocity: &mut [f64], lr: f64, mo
 multiversion! {
     /// One SGD update with (optional) momentum.
     pub(crate) fn sgd(params: &mut [f64], grads: &[f64], velocity: &mut [f64], lr: f64, momentum: f64) => sgd_body;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Mlp;
+
+    /// Inference and SGD, which the training test (`tests/simd_paths.rs`) does not run in both
+    /// versions: the same bits from each.
+    #[test]
+    fn inference_and_sgd_agree_bit_for_bit_in_both_versions() {
+        let mlp = Mlp::new(&[5, 19, 13, 3], 3).unwrap();
+        let rows = 37;
+        let x: Vec<f64> = (0..rows * 5).map(|k| (k as f64 * 0.61).sin()).collect();
+        let widest = 19;
+        let run = |simd: Simd| {
+            let mut bufs = vec![0.0; 2 * rows * mlp.max_hidden()];
+            let mut pack = vec![0.0; PANEL_ROWS * widest];
+            let mut y = vec![0.0; rows * 3];
+            infer(
+                simd,
+                mlp.layers(),
+                mlp.params(),
+                &x,
+                rows,
+                &mut bufs,
+                &mut pack,
+                &mut y,
+            );
+            let mut params = mlp.params().to_vec();
+            let grads: Vec<f64> = (0..params.len()).map(|k| (k as f64 * 0.37).cos()).collect();
+            let mut velocity = vec![0.1; params.len()];
+            sgd(simd, &mut params, &grads, &mut velocity, 1e-2, 0.9);
+            y.iter()
+                .chain(&params)
+                .chain(&velocity)
+                .map(|v| v.to_bits())
+                .collect::<Vec<u64>>()
+        };
+        assert_eq!(run(Simd::Auto), run(Simd::Baseline));
+    }
 }

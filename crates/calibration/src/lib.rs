@@ -69,7 +69,7 @@ pub use dataset::{ChannelStats, DatasetSummary, FreeMotionDataset};
 pub use direction::Direction;
 pub use error::CalibrationError;
 pub use eval::{evaluate, Evaluation, WrenchError};
-pub use kernels::{avx2_active, set_avx2_enabled};
+pub use kernels::{avx2_available, Simd};
 pub use mlp::{Mlp, Normalization, NormalizedMlp};
 pub use models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,

@@ -285,7 +285,9 @@ impl Mlp {
     ) {
         let (bufs, rest) = scratch.split_at_mut(2 * rows * self.max_hidden());
         let widest = self.sizes.iter().copied().max().unwrap_or(1);
+        // Inference follows the CPU; the trainer's choice is its own (`Trainer::with_simd`).
         kernels::infer(
+            kernels::Simd::Auto,
             &self.layers,
             &self.params,
             x,

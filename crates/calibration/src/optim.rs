@@ -4,7 +4,7 @@ use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
 use crate::error::CalibrationError;
-use crate::kernels;
+use crate::kernels::{self, Simd};
 use crate::limits;
 use crate::mlp::Mlp;
 use crate::rng;
@@ -169,6 +169,7 @@ pub struct Trainer {
     beta1_t: f64,
     beta2_t: f64,
     perm: Vec<usize>,
+    simd: Simd,
     rng: Pcg64,
 }
 
@@ -239,9 +240,22 @@ impl Trainer {
             beta1_t: 1.0,
             beta2_t: 1.0,
             perm: Vec::new(),
+            simd: Simd::Auto,
             rng: rng::generator(seed, 0x7368_7566),
             sizes,
         })
+    }
+
+    /// The same trainer running the kernels compiled for `simd` ([`Simd::Auto`] by default).
+    /// The results are bit-identical for every setting; benchmarks compare their speeds.
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.simd = simd;
+        self
+    }
+
+    /// The kernels this trainer runs.
+    pub fn simd(&self) -> Simd {
+        self.simd
     }
 
     /// The batch size.
@@ -333,6 +347,7 @@ impl Trainer {
 
     fn backprop(&mut self, mlp: &Mlp, rows: usize) -> f64 {
         kernels::forward_backward(
+            self.simd,
             mlp.layers(),
             mlp.params(),
             &mut self.acts,
@@ -358,6 +373,7 @@ impl Trainer {
                 self.beta1_t *= beta1;
                 self.beta2_t *= beta2;
                 kernels::adam(
+                    self.simd,
                     mlp.params_mut(),
                     &self.grads,
                     &mut self.m,
@@ -371,7 +387,14 @@ impl Trainer {
                 );
             }
             Optimizer::Sgd { lr, momentum } => {
-                kernels::sgd(mlp.params_mut(), &self.grads, &mut self.m, lr, momentum);
+                kernels::sgd(
+                    self.simd,
+                    mlp.params_mut(),
+                    &self.grads,
+                    &mut self.m,
+                    lr,
+                    momentum,
+                );
             }
         }
     }
