@@ -2,14 +2,32 @@
 //! device that never ends (`/dev/zero`), a FIFO (opening it blocks until a writer comes), a
 //! directory, a file over its size bound, a CSV line without end. Each must end promptly in a
 //! non-zero exit whose message names the file, never in a panic, a hang or an allocation of the
-//! device's length.
+//! device's length (each command runs under a 2 GiB address-space limit).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The address space each command may use: a loader that read `/dev/zero` or an endless line
+/// would hit it and abort instead of passing after filling memory.
+const ADDRESS_SPACE_BYTES: u64 = 2 << 30;
+
 fn bin() -> Command {
+    use std::os::unix::process::CommandExt;
     let mut c = Command::new(env!("CARGO_BIN_EXE_tactile-grasp"));
     c.arg("--quiet");
+    // SAFETY: setrlimit is async-signal-safe; the closure touches nothing else.
+    unsafe {
+        c.pre_exec(|| {
+            let limit = libc::rlimit {
+                rlim_cur: ADDRESS_SPACE_BYTES,
+                rlim_max: ADDRESS_SPACE_BYTES,
+            };
+            if libc::setrlimit(libc::RLIMIT_AS, &limit) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
     c
 }
 
