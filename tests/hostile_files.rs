@@ -15,18 +15,9 @@ fn bin() -> Command {
     use std::os::unix::process::CommandExt;
     let mut c = Command::new(env!("CARGO_BIN_EXE_tactile-grasp"));
     c.arg("--quiet");
-    // SAFETY: setrlimit is async-signal-safe; the closure touches nothing else.
+    // SAFETY: the hook only makes the setrlimit system call between fork and exec.
     unsafe {
-        c.pre_exec(|| {
-            let limit = libc::rlimit {
-                rlim_cur: ADDRESS_SPACE_BYTES,
-                rlim_max: ADDRESS_SPACE_BYTES,
-            };
-            if libc::setrlimit(libc::RLIMIT_AS, &limit) != 0 {
-                return Err(std::io::Error::last_os_error());
-            }
-            Ok(())
-        });
+        c.pre_exec(|| tg_test_support::set_address_space_limit(ADDRESS_SPACE_BYTES));
     }
     c
 }

@@ -503,35 +503,13 @@ fn hostile_corpus() {
 #[cfg(target_os = "linux")]
 #[test]
 fn hostile_corpus_under_an_address_space_limit() {
-    const CHILD_ENV: &str = "TG_CALIBRATION_HOSTILE_CHILD";
-    const NAME: &str = "hostile_corpus_under_an_address_space_limit";
-    if std::env::var_os(CHILD_ENV).is_some() {
-        let limit = libc::rlimit {
-            rlim_cur: 1 << 30,
-            rlim_max: 1 << 30,
-        };
-        // SAFETY: setrlimit with a valid struct; it only lowers this process's limit.
-        assert_eq!(unsafe { libc::setrlimit(libc::RLIMIT_AS, &limit) }, 0);
-        let mut probe: Vec<u8> = Vec::new();
-        assert!(
-            probe.try_reserve(2 << 30).is_err(),
-            "RLIMIT_AS not in force"
-        );
-        let failures = run_corpus();
-        assert!(failures.is_empty(), "{}", failures.join("\n"));
-        return;
-    }
-    let out = std::process::Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", NAME, "--nocapture", "--test-threads=1"])
-        .env(CHILD_ENV, "1")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "child under RLIMIT_AS failed ({}):\n{}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+    tg_test_support::in_child_under_address_limit(
+        "hostile_corpus_under_an_address_space_limit",
+        tg_test_support::HOSTILE_ADDRESS_SPACE_BYTES,
+        || {
+            let failures = run_corpus();
+            assert!(failures.is_empty(), "{}", failures.join("\n"));
+        },
     );
 }
 
