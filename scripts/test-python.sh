@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Python package's tests, run the way a user installs it: a FRESH virtual environment under
-# target/py-venv, `pip install ".[test]"` from the repository root (maturin builds crates/py),
-# then pytest on tests/python, the notebooks through nbmake, and mypy.stubtest on the native
+# target/py-venv, the test extras installed by uv, then `pip install .` from the repository root
+# (maturin builds crates/py), then pytest on tests/python, the notebooks through nbmake, and mypy.stubtest on the native
 # module's hand-written stub. Exits non-zero on any failure.
 #
 #   scripts/test-python.sh            # everything
@@ -20,19 +20,36 @@ rm -rf "$venv"
 # maturin must never try to download a Rust toolchain; the machine's cargo builds the extension.
 export MATURIN_NO_INSTALL_RUST=1
 
-# ray and urdf are optional extras for users; the test run installs them so that the Ray sweep and
-# the example-robot-data comparison with Pinocchio run here (about 1.5 min of the install).
-# The wheel is built by pip through maturin exactly as a user's `pip install .`, from the same
-# pyproject.toml, but in cargo's dev profile (dependencies at opt-level 3, as the Rust tests):
-# it then reuses what `cargo test` just compiled and builds only pyo3 and the bindings (about 1
-# min) instead of a cold release build of the whole graph (about 13 min on 2 cores). The code
-# is the same; only the optimisation differs. TG_WHEEL_PROFILE=release tests the shipped build.
-profile=${TG_WHEEL_PROFILE:-dev}
-echo "== pip install \".[test,ray,urdf]\" (wheel profile: $profile)"
+# The third-party requirements (the `test`, `ray` and `urdf` extras of pyproject.toml) are
+# installed by uv, from PyPI like pip but with parallel downloads and a cache that works here
+# (this machine's index sends no cacheable responses, so pip downloaded about 400 MB on every
+# run: 3.5 min of the test command, against 35 s for uv from a cold cache and 15 s warm).
+# ray and urdf are optional extras for users; the test run installs them so that the Ray sweep
+# and the example-robot-data comparison with Pinocchio run here.
+echo "== uv pip install -r pyproject.toml --extra test --extra ray --extra urdf"
 start=$(date +%s)
-MATURIN_PEP517_ARGS="--profile $profile" \
-  python -m pip install --quiet --disable-pip-version-check ".[test,ray,urdf]"
+python -m pip install --quiet --disable-pip-version-check uv
+uv pip install --quiet -r pyproject.toml --extra test --extra ray --extra urdf
 echo "   installed in $(( $(date +%s) - start )) s"
+
+# The package itself is installed by pip exactly as a user's `pip install .`: a PEP 517 build
+# through maturin from the same pyproject.toml, in an isolated build environment. The only
+# difference is cargo's dev profile (dependencies at opt-level 3, as the Rust tests): the build
+# then reuses what `cargo test` just compiled and builds only pyo3 and the bindings instead of a
+# cold release build of the whole graph (about 13 min on 2 cores). The code is the same; only
+# the optimisation differs. TG_WHEEL_PROFILE=release tests the shipped build.
+profile=${TG_WHEEL_PROFILE:-dev}
+maturin_args="--profile $profile"
+if [ "$profile" = dev ]; then
+  # The features the workspace's dev-dependencies switch on, so the graph equals the one cargo
+  # test built (crates/py/Cargo.toml, scripts/wheel-features.py).
+  maturin_args="$maturin_args --features test-build-reuse"
+fi
+echo "== pip install --no-deps . (maturin $maturin_args)"
+start=$(date +%s)
+MATURIN_PEP517_ARGS="$maturin_args" \
+  python -m pip install --quiet --disable-pip-version-check --no-deps .
+echo "   built and installed in $(( $(date +%s) - start )) s"
 
 # Import from the installed package only: run from a directory that has no tactile_grasp/.
 python -c "import tactile_grasp, sys; print('   tactile_grasp', tactile_grasp.__version__, 'from', tactile_grasp.__file__)"

@@ -4,8 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# The Python bindings' crate is built here too (its Rust side links libpython), so that the wheel
+# built next shares this build's dependency graph and reuses its artifacts.
 echo "== Rust: cargo test (workspace)"
-cargo test --workspace --exclude tg-py --locked
+cargo test --workspace --locked
 
 echo "== Python: the package in a fresh virtual environment"
 bash scripts/test-python.sh

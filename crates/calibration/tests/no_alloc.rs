@@ -1,59 +1,24 @@
 //! `BiasModel::predict` and `predict_with_std` of every kind, `Trainer::step` and `Trainer::epoch` allocate nothing,
-//! checked with a counting global allocator (own test binary). Only the test thread's
-//! allocations are counted, so the harness's threads do not interfere.
+//! checked with the shared counting allocator. Only the test thread's allocations are counted, so
+//! the harness's threads do not interfere.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use tg_calibration::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer};
 use tg_kinematics::Robot;
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    static ACTIVE: Cell<bool> = const { Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ACTIVE.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ACTIVE.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use tg_test_support::alloc::{count_allocations, counter_is_installed, CountingAllocator};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Allocations made by `f` on this thread.
-fn allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    ACTIVE.with(|a| a.set(true));
-    f();
-    ACTIVE.with(|a| a.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+fn allocations(f: impl FnOnce()) -> u64 {
+    count_allocations(f).1
 }
 
 #[test]
 fn the_counter_sees_allocations() {
-    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+    assert!(counter_is_installed());
 }
 
 #[test]

@@ -1,38 +1,20 @@
-//! `TactileController::step` allocates nothing, in every state it can reach. This test owns the
-//! process allocator, so it lives in its own test binary.
+//! `TactileController::step` allocates nothing, in every state it can reach (the shared counting
+//! allocator, this thread's allocations only).
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{controller, Fingers, MicoLoop, SpringContact, Q0};
 use tg_calibration::NoBias;
 use tg_controller::{Command, ControllerParams, SensorSample, TactileController};
 use tg_kinematics::Robot;
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use tg_test_support::alloc::{allocations_on_this_thread, counter_is_installed, CountingAllocator};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn step_does_not_allocate_in_any_state() {
+    assert!(counter_is_installed());
     let mut seen = std::collections::BTreeSet::new();
     let mut allocations = 0;
     let mut ticks = 0;
@@ -48,9 +30,9 @@ fn step_does_not_allocate_in_any_state() {
         let mut cmd = Command::new(6);
         for _ in 0..(15.0 * rate) as usize {
             env.sense();
-            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let before = allocations_on_this_thread();
             let status = ctrl.step(&env.sample(), &mut cmd).status;
-            allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+            allocations += allocations_on_this_thread() - before;
             ticks += 1;
             seen.insert(status.name());
             env.apply(&cmd);
@@ -65,15 +47,15 @@ fn step_does_not_allocate_in_any_state() {
         );
         for _ in 0..(2.0 * rate) as usize {
             env.sense();
-            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let before = allocations_on_this_thread();
             let status = ctrl.step(&env.sample(), &mut cmd).status;
-            allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+            allocations += allocations_on_this_thread() - before;
             seen.insert(status.name());
             env.apply(&cmd);
         }
         // Bad input: fault.
         let nan = [f64::NAN; 6];
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations_on_this_thread();
         let status = ctrl
             .step(
                 &SensorSample {
@@ -83,11 +65,11 @@ fn step_does_not_allocate_in_any_state() {
                 &mut cmd,
             )
             .status;
-        allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+        allocations += allocations_on_this_thread() - before;
         seen.insert(status.name());
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations_on_this_thread();
         ctrl.reset();
-        allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+        allocations += allocations_on_this_thread() - before;
     }
     // The calibration crate's trivial model, too.
     let mut ctrl = TactileController::new(
@@ -98,7 +80,7 @@ fn step_does_not_allocate_in_any_state() {
     )
     .unwrap();
     let mut cmd = Command::new(6);
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations_on_this_thread();
     for k in 0..1000 {
         let s = SensorSample {
             t: k as f64 * 1e-3,
@@ -109,7 +91,7 @@ fn step_does_not_allocate_in_any_state() {
         };
         ctrl.step(&s, &mut cmd);
     }
-    allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+    allocations += allocations_on_this_thread() - before;
     assert!(ticks > 10_000);
     let expected = [
         "approaching",

@@ -1,27 +1,12 @@
-//! The 1 kHz kernels allocate nothing once the workspace exists. This test owns the process
-//! allocator, so it lives in its own test binary.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+//! The 1 kHz kernels allocate nothing once the workspace exists (the shared counting allocator,
+//! this thread's allocations only).
 
 use nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot};
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use tg_test_support::alloc::{allocations_on_this_thread, counter_is_installed, CountingAllocator};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn kernels_do_not_allocate() {
@@ -33,7 +18,8 @@ fn kernels_do_not_allocate() {
     let twist = Vector6::new(0.0, 0.0, 0.0055, 0.0, 0.0, 0.01);
     let damping = Damping::default();
     let mut out = [0.0; 6];
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(counter_is_installed());
+    let before = allocations_on_this_thread();
     for _ in 0..100 {
         robot.forward(&q, &mut ws).unwrap();
         robot.jacobian(&q, Frame::Hand, &mut ws).unwrap();
@@ -48,5 +34,5 @@ fn kernels_do_not_allocate() {
             .joint_velocities_from_twist(&q, &twist, Frame::Hand, &damping, &mut ws, &mut out)
             .unwrap();
     }
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0);
+    assert_eq!(allocations_on_this_thread() - before, 0);
 }

@@ -2,57 +2,25 @@
 //! correct result, without allocating for the sizes they claim.
 //!
 //! Two guards, so that a regression fails loudly rather than taking the machine down:
-//! - a counting global allocator (hence this separate test binary) records the largest single
-//!   allocation and the peak of live heap bytes while each case is read;
+//! - the shared counting allocator records the largest single allocation and the peak of live
+//!   heap bytes while each case is read (process-wide figures: this binary's tests run one at a
+//!   time, under `SERIAL`);
 //! - on Linux the whole corpus is read once more in a child process (this binary re-executed)
 //!   under `setrlimit(RLIMIT_AS)` of 1 GiB, where an attempt to allocate a claimed terabyte
 //!   aborts the child instead of swapping.
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use common::temp_path;
 use tg_recorder::*;
-
-struct Counting;
-
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-static LARGEST: AtomicUsize = AtomicUsize::new(0);
-
-fn grow(n: usize) {
-    let live = LIVE.fetch_add(n, Ordering::Relaxed) + n;
-    PEAK.fetch_max(live, Ordering::Relaxed);
-    LARGEST.fetch_max(n, Ordering::Relaxed);
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        grow(layout.size());
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        grow(layout.size());
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-        grow(new_size);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use tg_test_support::alloc::{largest_request, peak_bytes, reset_peaks, CountingAllocator};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// The tests of this binary measure allocations process-wide: one at a time.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -470,9 +438,7 @@ fn run_corpus(measure: bool) -> Vec<String> {
     let mut failures = Vec::new();
     for c in corpus() {
         std::fs::write(&path, &c.bytes).unwrap();
-        let base = LIVE.load(Ordering::Relaxed);
-        PEAK.store(base, Ordering::Relaxed);
-        LARGEST.store(0, Ordering::Relaxed);
+        let base = reset_peaks();
         // A panic (in the mcap crate, say) is a failure of this case, not of the run.
         match std::panic::catch_unwind(|| check(&c, &path)) {
             Ok(Ok(())) => {}
@@ -480,10 +446,7 @@ fn run_corpus(measure: bool) -> Vec<String> {
             Err(_) => failures.push(format!("{}: panicked", c.name)),
         }
         if measure {
-            let (largest, peak) = (
-                LARGEST.load(Ordering::Relaxed),
-                PEAK.load(Ordering::Relaxed).saturating_sub(base),
-            );
+            let (largest, peak) = (largest_request(), peak_bytes().saturating_sub(base));
             if largest > ALLOC_BOUND || peak > ALLOC_BOUND {
                 failures.push(format!(
                     "{}: allocated {largest} bytes at once, {peak} bytes live at peak (bound {ALLOC_BOUND})",
@@ -513,9 +476,9 @@ fn hostile_files_end_in_typed_errors_without_large_allocations() {
 fn the_counting_allocator_sees_large_allocations() {
     // Otherwise the bound above proves nothing.
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    LARGEST.store(0, Ordering::Relaxed);
+    reset_peaks();
     drop(std::hint::black_box(vec![0u8; ALLOC_BOUND + 1]));
-    assert!(LARGEST.load(Ordering::Relaxed) > ALLOC_BOUND);
+    assert!(largest_request() > ALLOC_BOUND);
 }
 
 #[test]

@@ -1,52 +1,20 @@
 //! A 300 s episode at 1 kHz (the fixture's messages, the shapes the pipeline writes) keeps
 //! every message, with the writer's memory bounded by its queue and chunk, not by the run.
 //!
-//! A counting global allocator (hence its own test binary) tracks the live heap bytes of the
-//! whole process, logger thread included.
+//! The shared counting allocator tracks the live heap bytes of the whole process, logger thread
+//! included (a process-wide figure, hence this binary's single test).
 //!
 //! `TG_RECORDER_LONG_SECONDS=3600 cargo test -p tg-recorder --release --test long_episode`
 //! runs it longer.
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use common::*;
 use tg_recorder::*;
-
-struct Counting;
-
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-fn grow(n: usize) {
-    let live = LIVE.fetch_add(n, Ordering::Relaxed) + n;
-    PEAK.fetch_max(live, Ordering::Relaxed);
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        grow(layout.size());
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        grow(layout.size());
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-        grow(new_size);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use tg_test_support::alloc::{peak_bytes, reset_peaks, CountingAllocator};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Heap the writer may hold beyond its preallocated queue: the open chunk (1 MiB
 /// uncompressed), its compressed copy, zstd's context, the JSON buffer and the indexes of a
@@ -62,19 +30,18 @@ fn a_300_s_episode_at_1_khz_keeps_every_message_in_bounded_memory() {
         .unwrap_or(300);
     let ticks = seconds * 1000;
     let path = temp_path("long_episode");
-    let base = LIVE.load(Ordering::Relaxed);
-    PEAK.store(base, Ordering::Relaxed);
+    let base = reset_peaks();
     let mut rec = builder().create(&path).unwrap();
     let queue = rec.queue_bytes();
     let mut peak_at_30s = 0;
     for k in 0..ticks {
         record(&mut rec, k).unwrap();
         if k == 30_000 {
-            peak_at_30s = PEAK.load(Ordering::Relaxed) - base;
+            peak_at_30s = peak_bytes() - base;
         }
     }
     let stats = rec.finish().unwrap();
-    let peak = PEAK.load(Ordering::Relaxed) - base;
+    let peak = peak_bytes() - base;
     println!(
         "{seconds} s: {} messages, {} bytes, {} chunks, {} waits; writer heap peak {:.1} MiB \
          (queue {:.1} MiB; {:.1} MiB after 30 s)",

@@ -1,65 +1,26 @@
 //! The tick-side `record_*` calls allocate nothing.
 //!
-//! A counting global allocator (hence its own test binary) counts the allocations made by the
-//! calling thread only: the logger thread allocates freely (JSON buffers, zstd), which is the
-//! point of having it.
+//! The shared counting allocator counts the allocations made by the calling thread only: the
+//! logger thread allocates freely (JSON buffers, zstd), which is the point of having it.
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use common::*;
 use tg_recorder::*;
-
-struct Counting;
-
-static COUNTED: AtomicU64 = AtomicU64::new(0);
-thread_local! {
-    static ACTIVE: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if ACTIVE.with(Cell::get) {
-        COUNTED.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use tg_test_support::alloc::{count_allocations, counter_is_installed, CountingAllocator};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Allocations made by this thread while running `f`.
 fn allocations(f: impl FnOnce()) -> u64 {
-    let before = COUNTED.load(Ordering::Relaxed);
-    ACTIVE.with(|a| a.set(true));
-    f();
-    ACTIVE.with(|a| a.set(false));
-    COUNTED.load(Ordering::Relaxed) - before
+    count_allocations(f).1
 }
 
 #[test]
 fn record_calls_do_not_allocate() {
     // The counter must see allocations at all, or the test proves nothing.
-    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
+    assert!(counter_is_installed());
 
     let path = temp_path("no_alloc");
     let mut rec = builder().create(&path).unwrap();

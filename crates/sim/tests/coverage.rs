@@ -76,7 +76,16 @@ fn the_covering_plan_reaches_the_benchmark_configurations_and_the_default_does_n
     let config = SimConfig::default();
 
     let covering = ExcitationPlan::covering(&configs, duration).unwrap();
-    let log = collect_free_motion(&config, &covering).unwrap();
+    let default = ExcitationPlan {
+        duration,
+        ..Default::default()
+    };
+    // The two 600 s collections are independent: one per core (most of this suite's time).
+    let (log, old) = std::thread::scope(|s| {
+        let other = s.spawn(|| collect_free_motion(&config, &default).unwrap());
+        let log = collect_free_motion(&config, &covering).unwrap();
+        (log, other.join().expect("the default plan's collection"))
+    });
     assert_eq!(log.contact_rows, 0, "the arm touched the table");
     let near = coverage_distances(&log.q, &held_out_q);
     // Configurations more than 1 rad from every sample (another IK branch, see the top): counted
@@ -84,11 +93,6 @@ fn the_covering_plan_reaches_the_benchmark_configurations_and_the_default_does_n
     let (off, on): (Vec<usize>, Vec<usize>) = (0..near.len()).partition(|&i| near[i] > 1.0);
     let worst = on.iter().map(|&i| near[i]).fold(0.0, f64::max);
 
-    let default = ExcitationPlan {
-        duration,
-        ..Default::default()
-    };
-    let old = collect_free_motion(&config, &default).unwrap();
     assert_eq!(old.contact_rows, 0);
     let far = coverage_distances(&old.q, &held_out_q);
     let old_worst = on.iter().map(|&i| far[i]).fold(0.0, f64::max);

@@ -1,9 +1,13 @@
 //! Test aids shared by the workspace's test suites. Only ever a dev-dependency: nothing here is
 //! part of a shipped API.
 //!
-//! The hostile-input suites run their corpus a second time in a child process whose address
+//! - [`alloc`]: the counting global allocator of the allocation tests ("the 1 kHz loop allocates
+//!   nothing", "a 300 s recording stays in bounded memory").
+//! - [`in_child_under_address_limit`]: the hostile-input suites run their corpus a second time in a child process whose address
 //! space is capped, so that an allocation of a size taken on trust (a claimed terabyte, a read of
 //! `/dev/zero`) aborts the child instead of passing after filling memory.
+
+pub mod alloc;
 
 /// The cap the hostile-input suites run under: far above what any case legitimately needs.
 pub const HOSTILE_ADDRESS_SPACE_BYTES: u64 = 1 << 30;
