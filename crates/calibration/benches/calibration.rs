@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::ops::ControlFlow;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, Optimizer, Simd, TrainConfig,
     Trainer,

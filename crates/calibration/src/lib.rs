@@ -60,8 +60,7 @@ mod mlp;
 mod models;
 mod optim;
 mod persist;
-mod rng;
-pub mod synthetic;
+pub mod rng;
 mod train;
 
 pub use bias::{BiasModel, NoBias};

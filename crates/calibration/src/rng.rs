@@ -5,6 +5,16 @@
 //! `SeedableRng::seed_from_u64`, and turns them into numbers with the two functions below rather
 //! than with `rand`'s distributions, whose algorithms may change between `rand` releases. So a
 //! seed gives the same model for as long as `rand_pcg` keeps its stream.
+//!
+//! [`generator`] and [`uniform`] are public so that code outside the crate that must draw the
+//! same documented streams (the workspace's synthetic test data, a reproduction in another
+//! language) does not re-implement them.
+//!
+//! ```
+//! let mut g = tg_calibration::rng::generator(0, 1);
+//! let u = tg_calibration::rng::uniform(&mut g);
+//! assert!((0.0..1.0).contains(&u));
+//! ```
 
 use rand::{RngCore, SeedableRng};
 use rand_pcg::Pcg64;
@@ -21,12 +31,12 @@ pub(crate) fn derive(seed: u64, stream: u64) -> u64 {
 
 /// The generator for `seed`, with `stream` selecting an independent sequence (for example one
 /// per joint network).
-pub(crate) fn generator(seed: u64, stream: u64) -> Pcg64 {
+pub fn generator(seed: u64, stream: u64) -> Pcg64 {
     Pcg64::seed_from_u64(derive(seed, stream))
 }
 
 /// Uniform in [0, 1) with 53 random bits.
-pub(crate) fn uniform(rng: &mut Pcg64) -> f64 {
+pub fn uniform(rng: &mut Pcg64) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 

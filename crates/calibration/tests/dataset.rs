@@ -199,7 +199,7 @@ fn summary_statistics_per_joint() {
 
 #[test]
 fn split_far_holds_out_the_farthest_configurations() {
-    use tg_calibration::synthetic::{free_motion, SyntheticBias};
+    use tg_test_support::synthetic::{free_motion, SyntheticBias};
     let robot = tg_kinematics::Robot::mico();
     let data = free_motion(&robot, &SyntheticBias::mico_like(), 3001, 0.01, 9).unwrap();
     let scores = data.far_scores();

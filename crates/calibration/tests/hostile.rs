@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 
 use proptest::prelude::*;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
-use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     limits, train, AnyBiasModel, BiasKind, CalibrationError, FreeMotionDataset, Mlp, NoBias,
     Optimizer, TrainConfig, Trainer,

@@ -3,7 +3,7 @@
 
 use std::ops::ControlFlow;
 
-use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     evaluate, train, AnyBiasModel, BiasKind, BiasModel, Direction, NoBias, TrainConfig,
 };

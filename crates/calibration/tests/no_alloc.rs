@@ -3,7 +3,7 @@
 //! the harness's threads do not interfere.
 
 use std::ops::ControlFlow;
-use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer};
 use tg_kinematics::Robot;
 use tg_test_support::alloc::{count_allocations, counter_is_installed, CountingAllocator};

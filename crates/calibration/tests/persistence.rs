@@ -6,7 +6,7 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
-use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset, TensorDtype,
     TrainConfig,

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::ops::ControlFlow;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
-use tg_calibration::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     evaluate, train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset,
     TrainConfig,

@@ -7,35 +7,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector6;
 use std::hint::black_box;
 use tg_kinematics::{Damping, Frame, Robot, MICO_URDF};
-
-/// 64 configurations inside the joint limits, cycled through so the branch predictor and the
-/// caches see realistic variety.
-fn configurations(robot: &Robot) -> Vec<[f64; 6]> {
-    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
-    (0..64)
-        .map(|_| {
-            let mut q = [0.0; 6];
-            for (qi, joint) in q.iter_mut().zip(robot.joints()) {
-                state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                let u = (state >> 11) as f64 / (1u64 << 53) as f64;
-                let (lo, hi) = if joint.limits.lower.is_finite() {
-                    (joint.limits.lower, joint.limits.upper)
-                } else {
-                    (-3.0, 3.0)
-                };
-                *qi = lo + u * (hi - lo);
-            }
-            q
-        })
-        .collect()
-}
+use tg_test_support::kinematics::{configurations, urdf_without_collisions};
 
 fn bench(c: &mut Criterion) {
     let robot = Robot::mico();
     let mut ws = robot.workspace();
-    let qs = configurations(&robot);
+    // 64 configurations cycled through, so the branch predictor and the caches see variety.
+    let qs = configurations(&robot, 64);
     let qd = [0.1, -0.2, 0.3, -0.1, 0.2, 0.05];
     let qdd = [0.5, -0.3, 0.2, 0.1, -0.4, 0.3];
     let tau = [0.05, 0.4, -0.3, 0.1, 0.05, 0.01];
@@ -55,7 +33,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     // The peer: k 0.32 loads the same URDF (collision shapes removed: k's urdf-rs 0.9 has no capsule).
-    let urdf_for_k = strip_collisions(MICO_URDF);
+    let urdf_for_k = urdf_without_collisions(MICO_URDF);
     let dir = std::env::temp_dir().join("tg-kinematics-bench");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("mico.urdf");
@@ -72,19 +50,7 @@ fn bench(c: &mut Criterion) {
     });
     group.finish();
 
-    // Cross-check that the peer computes the same thing, so the comparison is fair.
-    let q = qs[3];
-    arm.set_joint_positions_unchecked(&q);
-    let jk = k::jacobian(&arm);
-    let jt = robot.jacobian(&q, Frame::Base, &mut ws).unwrap().clone();
-    for r in 0..6 {
-        for col in 0..6 {
-            assert!(
-                (jk[(r, col)] - jt[(r, col)]).abs() < 1e-9,
-                "k and tactile-grasp disagree at ({r},{col})"
-            );
-        }
-    }
+    // That k computes the same thing is the test tests/k_agreement.rs.
 
     c.bench_function("forward/mico6", |b| {
         b.iter(|| black_box(robot.forward(black_box(next()), &mut ws).unwrap()))
@@ -148,18 +114,6 @@ fn bench(c: &mut Criterion) {
             black_box(out[0])
         })
     });
-}
-
-fn strip_collisions(urdf: &str) -> String {
-    let mut out = String::with_capacity(urdf.len());
-    let mut rest = urdf;
-    while let Some(start) = rest.find("<collision>") {
-        out.push_str(&rest[..start]);
-        let end = rest[start..].find("</collision>").unwrap() + start + "</collision>".len();
-        rest = &rest[end..];
-    }
-    out.push_str(rest);
-    out
 }
 
 criterion_group!(benches, bench);

@@ -5,8 +5,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use tg_test_support::scripted::ScriptedGrasp;
 use tg_sim::{
-    JointCommand, ObjectSpec, Policy, Scene, ScriptedGrasp, Sim, SimConfig, GRASP_WORKSPACE_CENTER,
+    JointCommand, ObjectSpec, Policy, Scene, Sim, SimConfig, GRASP_WORKSPACE_CENTER,
 };
 
 fn can() -> ObjectSpec {

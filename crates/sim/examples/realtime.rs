@@ -12,8 +12,9 @@
 
 use std::time::Instant;
 
+use tg_test_support::scripted::ScriptedGrasp;
 use tg_sim::{
-    run_batch, JointCommand, ObjectSet, ObjectSpec, Policy, Scene, ScriptedGrasp, Sim, SimConfig,
+    run_batch, JointCommand, ObjectSet, ObjectSpec, Policy, Scene, Sim, SimConfig,
     GRASP_WORKSPACE_CENTER,
 };
 

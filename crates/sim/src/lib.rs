@@ -38,7 +38,6 @@ mod excitation;
 mod model;
 mod object;
 mod scene;
-mod scripted;
 mod sim;
 
 pub use bias::SensorBias;
@@ -64,7 +63,6 @@ pub use object::{
     YAW,
 };
 pub use scene::{object_parts, StartState, MIN_CLEARANCE, START_PENETRATION_TOLERANCE, TABLE_TOP};
-pub use scripted::ScriptedGrasp;
 pub use sim::{
     ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, PHYSICS_DT,
 };

@@ -3,11 +3,19 @@
 //!
 //! - [`alloc`]: the counting global allocator of the allocation tests ("the 1 kHz loop allocates
 //!   nothing", "a 300 s recording stays in bounded memory").
-//! - [`in_child_under_address_limit`]: the hostile-input suites run their corpus a second time in a child process whose address
-//! space is capped, so that an allocation of a size taken on trust (a claimed terabyte, a read of
-//! `/dev/zero`) aborts the child instead of passing after filling memory.
+//! - [`kinematics`]: configurations inside a robot's limits, a URDF without collisions for `k`.
+//! - [`scripted::ScriptedGrasp`]: the open-loop grasp baseline (an oracle policy that knows the
+//!   gap) of the simulation's tests, benchmarks and examples.
+//! - [`synthetic`]: free-motion data with a known bias, for the calibration's tests and benches.
+//! - [`in_child_under_address_limit`]: the hostile-input suites run their corpus a second time
+//!   in a child process whose address space is capped, so that an allocation of a size taken on
+//!   trust (a claimed terabyte, a read of `/dev/zero`) aborts the child instead of passing after
+//!   filling memory.
 
 pub mod alloc;
+pub mod kinematics;
+pub mod scripted;
+pub mod synthetic;
 
 /// The cap the hostile-input suites run under: far above what any case legitimately needs.
 pub const HOSTILE_ADDRESS_SPACE_BYTES: u64 = 1 << 30;

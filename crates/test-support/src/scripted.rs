@@ -3,14 +3,14 @@
 use nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot, Workspace};
 
-use crate::episode::Policy;
-use crate::sim::{JointCommand, Observation};
+use tg_sim::{JointCommand, Observation, Policy};
 
 /// An open-loop grasp that knows the start gap (an oracle: no sensing): approach along hand
 /// +z, stop short of the object, close the fingers, lift straight up, hold.
 ///
 /// ```
-/// use tg_sim::{run_episode, ObjectSpec, ScriptedGrasp, Sim, SimConfig};
+/// use tg_sim::{run_episode, ObjectSpec, Sim, SimConfig};
+/// use tg_test_support::scripted::ScriptedGrasp;
 /// let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/objects/soda_can_heavy.toml")).unwrap();
 /// let mut sim = Sim::with_object(SimConfig::default(), can).unwrap();
 /// sim.reset(2).unwrap();

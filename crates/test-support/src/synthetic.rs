@@ -8,11 +8,8 @@ use std::f64::consts::PI;
 
 use tg_kinematics::Robot;
 
-use crate::dataset::FreeMotionDataset;
-use crate::direction::Direction;
-use crate::error::CalibrationError;
-use crate::models::PhysicalParams;
-use crate::rng;
+use tg_calibration::rng;
+use tg_calibration::{CalibrationError, Direction, FreeMotionDataset, PhysicalParams};
 
 /// The true bias of a synthetic sensor:
 /// `tau_s_i = gravity_scale_i g_i(q) + offset_i + coulomb_i friction_direction(qd_i)
