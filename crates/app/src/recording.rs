@@ -162,9 +162,8 @@ impl RunRecorder {
         };
         // Link frames from the measured joint angles; the hand and the object from the truth.
         let mut frames = FramePoses::new(t_ns);
-        self.robot.forward(&obs.q, &mut self.ws)?;
-        for i in 0..self.robot.dof() {
-            frames.push(pose(&self.ws.joint_frame(i)))?;
+        for frame in self.robot.joint_frames(&obs.q, &mut self.ws)?.iter() {
+            frames.push(pose(&frame))?;
         }
         frames.push(pose(&truth.hand_pose))?;
         frames.push(truth.object_pose.as_ref().map_or(Pose::IDENTITY, pose))?;

@@ -167,13 +167,14 @@ fn force_coverage(
     let (mut f_res, mut f_sig) = (Vec::new(), Vec::new());
     for k in 0..data.len() {
         let rows = k * n..(k + 1) * n;
-        let (est, std) = robot.wrench_from_torques_with_uncertainty(
+        let solve = robot.wrench_from_torques_with_uncertainty(
             data.q_row(k),
             &residual[rows.clone()],
             &sigma[rows],
             &damping,
             &mut ws,
         )?;
+        let (est, std) = (solve.estimate, solve.std_hand);
         if est.conditioning.near_singular {
             continue;
         }

@@ -243,6 +243,7 @@ fn parts(c: &mut Criterion) {
                         &damping,
                         &mut ws,
                     )
+                    .map(|r| (r.estimate, r.std_hand))
                     .unwrap(),
             )
         })

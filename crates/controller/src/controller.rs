@@ -4,7 +4,7 @@
 use std::fmt;
 
 use tg_calibration::BiasModel;
-use tg_kinematics::nalgebra::{Vector3, Vector6};
+use tg_kinematics::nalgebra::{Isometry3, Matrix6xX, Vector3, Vector6};
 use tg_kinematics::{Robot, STANDARD_GRAVITY};
 
 use crate::closing::{
@@ -260,6 +260,9 @@ pub struct TactileController<B: BiasModel> {
     /// vertical force since `lift.weigh_delay` after it.
     t_lifted: Option<f64>,
     weigh: (f64, u64),
+    /// This tick's damped wrench map from the estimator's solve, copied (6 x n, no allocation)
+    /// so that the phases between the estimate and the mapping may borrow `self` mutably.
+    wrench_map: Matrix6xX<f64>,
 }
 
 impl<B: BiasModel> TactileController<B> {
@@ -294,6 +297,7 @@ impl<B: BiasModel> TactileController<B> {
             lift_start_z: 0.0,
             t_lifted: None,
             weigh: (0.0, 0),
+            wrench_map: Matrix6xX::zeros(robot.dof()),
         })
     }
 
@@ -411,7 +415,9 @@ impl<B: BiasModel> TactileController<B> {
                 });
             }
         }
-        let reading = self.estimator.estimate(s.q, s.qd, s.tau_s)?;
+        let estimate = self.estimator.estimate(s.q, s.qd, s.tau_s)?;
+        let (reading, hand_pose) = (estimate.reading, estimate.hand_pose);
+        self.wrench_map.copy_from(estimate.wrench_map);
         self.t_prev = Some(s.t);
         let t_start = *self.t_start.get_or_insert(s.t);
         let st = &mut self.state;
@@ -432,7 +438,7 @@ impl<B: BiasModel> TactileController<B> {
                 self.grasp_phase(s, t_start, &w)
             }
             GraspStatus::Grasped | GraspStatus::Lifting | GraspStatus::Lifted => {
-                self.holding_phase(s)
+                self.holding_phase(s, &hand_pose)
             }
             GraspStatus::Retreating { force, torque } => {
                 if s.t >= self.retreat_until {
@@ -450,12 +456,11 @@ impl<B: BiasModel> TactileController<B> {
             self.laws.reset();
         }
 
-        let ws = self.estimator.workspace();
         let report = self.mapper.map_with_wrench_map(
             s.q,
             &twist,
-            &ws.tip_pose(),
-            ws.wrench_map(),
+            &hand_pose,
+            &self.wrench_map,
             reading.conditioning,
             &mut cmd.joint_velocity,
         );
@@ -591,7 +596,7 @@ impl<B: BiasModel> TactileController<B> {
 
     /// Grasped, Lifting, Lifted: the laws are frozen, the fingers keep squeezing, the hand
     /// settles, lifts along base +z, then holds. Fully closed fingers mean the object is gone.
-    fn holding_phase(&mut self, s: &SensorSample<'_>) -> Vector6<f64> {
+    fn holding_phase(&mut self, s: &SensorSample<'_>, pose: &Isometry3<f64>) -> Vector6<f64> {
         let c = &self.params.closing;
         self.state.closing_rate = c.speed;
         self.state.finger_target =
@@ -602,7 +607,6 @@ impl<B: BiasModel> TactileController<B> {
             };
             return Vector6::zeros();
         }
-        let pose = self.estimator.hand_pose();
         match self.state.status {
             GraspStatus::Grasped => {
                 let t_grasped = self.state.t_grasped.unwrap_or(s.t);
@@ -625,7 +629,7 @@ impl<B: BiasModel> TactileController<B> {
                 // episode that ends soon after the lift still gets its weight.
                 let (height, speed) = (lift.height, lift.speed);
                 if self.state.lift_height >= 0.5 * height {
-                    self.weigh_tick(&pose);
+                    self.weigh_tick(pose);
                 }
                 let v_hand = pose
                     .rotation
@@ -636,7 +640,7 @@ impl<B: BiasModel> TactileController<B> {
                 self.state.lift_height = pose.translation.vector.z - self.lift_start_z;
                 let t_lifted = *self.t_lifted.get_or_insert(s.t);
                 if s.t - t_lifted >= self.params.lift.weigh_delay {
-                    self.weigh_tick(&pose);
+                    self.weigh_tick(pose);
                 }
                 Vector6::zeros()
             }
@@ -645,7 +649,7 @@ impl<B: BiasModel> TactileController<B> {
 
     /// Adds this tick's base-frame vertical force to the mass estimate. The sensed force is the
     /// reaction on the hand: a held mass m reads f_z = -m g in the base frame (z up).
-    fn weigh_tick(&mut self, pose: &tg_kinematics::nalgebra::Isometry3<f64>) {
+    fn weigh_tick(&mut self, pose: &Isometry3<f64>) {
         let f_hand = self
             .estimator
             .last()

@@ -2,7 +2,7 @@
 //! low-pass, the paper's threshold filter, the Jacobian's conditioning and a per-axis uncertainty.
 
 use tg_calibration::BiasModel;
-use tg_kinematics::nalgebra::{Isometry3, Vector6};
+use tg_kinematics::nalgebra::{Isometry3, Matrix6xX, Vector6};
 use tg_kinematics::{rotate6, Conditioning, Damping, KinematicsError, Robot, Workspace};
 
 use crate::error::{ControllerError, FaultReason};
@@ -98,6 +98,17 @@ pub struct TactileEstimator<B: BiasModel> {
     tare_sum: Vector6<f64>,
     tare: Vector6<f64>,
     last: WrenchReading,
+    /// The hand pose at the last update's q, from that update's wrench solve.
+    hand_pose: Isometry3<f64>,
+}
+
+/// What one estimator tick computed, for the controller: the reading, and the hand pose and
+/// damped wrench map M = (J J^T + lambda^2 I)^-1 J (base frame) of the solve at this tick's q.
+/// The map borrows the estimator's workspace: it is this call's, not whatever ran last.
+pub(crate) struct Estimate<'e> {
+    pub(crate) reading: WrenchReading,
+    pub(crate) hand_pose: Isometry3<f64>,
+    pub(crate) wrench_map: &'e Matrix6xX<f64>,
 }
 
 impl<B: BiasModel> TactileEstimator<B> {
@@ -166,6 +177,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             tare_sum: Vector6::zeros(),
             tare: Vector6::zeros(),
             last: WrenchReading::default(),
+            hand_pose: Isometry3::identity(),
         })
     }
 
@@ -182,15 +194,18 @@ impl<B: BiasModel> TactileEstimator<B> {
         tau_s: &[f64],
     ) -> Result<WrenchReading, ControllerError> {
         self.estimate(q, qd, tau_s)
+            .map(|e| e.reading)
             .map_err(|reason| ControllerError::Input { reason })
     }
 
+    /// One tick. Only fields are touched after the solve (no `&self` method), so that the
+    /// returned map can borrow the workspace while the filter state is updated.
     pub(crate) fn estimate(
         &mut self,
         q: &[f64],
         qd: &[f64],
         tau_s: &[f64],
-    ) -> Result<WrenchReading, FaultReason> {
+    ) -> Result<Estimate<'_>, FaultReason> {
         let n = self.robot.dof();
         check_slice("q", q, n)?;
         check_slice("qd", qd, n)?;
@@ -203,7 +218,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             self.tau_int[i] = tau_s[i] - self.tau_bias[i];
             self.tau_ext[i] = -self.tau_int[i];
         }
-        let (est, sigma_hand) = self
+        let solve = self
             .robot
             .wrench_from_torques_with_uncertainty(
                 q,
@@ -228,11 +243,20 @@ impl<B: BiasModel> TactileEstimator<B> {
                 // Nothing else can come out of a checked call on a valid robot and workspace.
                 _ => FaultReason::NumericalFailure,
             })?;
-        let sigma_excess_hand = self.excess_sigma()?;
-        if self.taring() {
+        let (est, sigma_hand) = (solve.estimate, solve.std_hand);
+        let hand_pose = solve.hand_pose();
+        let sigma_excess_hand = excess_sigma(
+            self.bias.residual_std(),
+            &self.tau_std,
+            &hand_pose,
+            solve.wrench_map,
+        )?;
+        self.hand_pose = hand_pose;
+        let taring = |seen: usize, ticks: usize| seen < ticks;
+        if taring(self.tare_seen, self.tare_ticks) {
             self.tare_sum += est.hand;
             self.tare_seen += 1;
-            if !self.taring() {
+            if !taring(self.tare_seen, self.tare_ticks) {
                 self.tare = self.tare_sum / self.tare_seen as f64;
             }
             self.last = WrenchReading {
@@ -244,7 +268,11 @@ impl<B: BiasModel> TactileEstimator<B> {
                 sigma_excess_hand,
                 conditioning: est.conditioning,
             };
-            return Ok(self.last);
+            return Ok(Estimate {
+                reading: self.last,
+                hand_pose,
+                wrench_map: solve.wrench_map,
+            });
         }
         let tared = est.hand - self.tare;
         let filtered = match self.filtered {
@@ -268,28 +296,11 @@ impl<B: BiasModel> TactileEstimator<B> {
             sigma_excess_hand,
             conditioning: est.conditioning,
         };
-        Ok(self.last)
-    }
-
-    /// The hand-frame sigma of the predictive uncertainty beyond the typical residual, from the
-    /// wrench map the solve just left in the workspace (column i = the base wrench per unit
-    /// torque at joint i).
-    fn excess_sigma(&self) -> Result<Vector6<f64>, FaultReason> {
-        let typical = self.bias.residual_std();
-        check_slice("residual_std", typical, self.robot.dof())?;
-        let excess = |i: usize| (self.tau_std[i].powi(2) - typical[i].powi(2)).max(0.0);
-        // Models whose sigma does not depend on the input (all but an ensemble) end here, so
-        // the 1 kHz tick pays nothing for them.
-        if (0..self.robot.dof()).all(|i| excess(i) == 0.0) {
-            return Ok(Vector6::zeros());
-        }
-        let to_hand = self.ws.tip_pose().rotation.to_rotation_matrix().transpose();
-        let mut variance = Vector6::zeros();
-        for (i, col) in self.ws.wrench_map().column_iter().enumerate() {
-            let hand = rotate6(to_hand.matrix(), &Vector6::from(col.fixed_rows::<6>(0)));
-            variance += hand.component_mul(&hand) * excess(i);
-        }
-        Ok(variance.map(f64::sqrt))
+        Ok(Estimate {
+            reading: self.last,
+            hand_pose,
+            wrench_map: solve.wrench_map,
+        })
     }
 
     /// Forgets the low-pass state and the tare (the next samples start both afresh).
@@ -331,15 +342,10 @@ impl<B: BiasModel> TactileEstimator<B> {
         &self.tau_int
     }
 
-    /// Pose of the hand frame in the base frame at the last update's q.
+    /// Pose of the hand frame in the base frame at the last update's q (the identity before the
+    /// first), as that update's wrench solve computed it.
     pub fn hand_pose(&self) -> Isometry3<f64> {
-        self.ws.tip_pose()
-    }
-
-    /// The kinematics workspace after the last update: its Jacobian, wrench map and hand pose
-    /// are those of the last `q`.
-    pub fn workspace(&self) -> &Workspace {
-        &self.ws
+        self.hand_pose
     }
 
     /// The robot.
@@ -356,6 +362,32 @@ impl<B: BiasModel> TactileEstimator<B> {
     pub fn bias_mut(&mut self) -> &mut B {
         &mut self.bias
     }
+}
+
+/// The hand-frame sigma of the predictive uncertainty beyond the typical residual, from the
+/// wrench map of this tick's solve (column i = the base wrench per unit torque at joint i) and
+/// the hand pose of the same solve.
+fn excess_sigma(
+    typical: &[f64],
+    tau_std: &[f64],
+    hand_pose: &Isometry3<f64>,
+    wrench_map: &Matrix6xX<f64>,
+) -> Result<Vector6<f64>, FaultReason> {
+    let n = tau_std.len();
+    check_slice("residual_std", typical, n)?;
+    let excess = |i: usize| (tau_std[i].powi(2) - typical[i].powi(2)).max(0.0);
+    // Models whose sigma does not depend on the input (all but an ensemble) end here, so
+    // the 1 kHz tick pays nothing for them.
+    if (0..n).all(|i| excess(i) == 0.0) {
+        return Ok(Vector6::zeros());
+    }
+    let to_hand = hand_pose.rotation.to_rotation_matrix().transpose();
+    let mut variance = Vector6::zeros();
+    for (i, col) in wrench_map.column_iter().enumerate() {
+        let hand = rotate6(to_hand.matrix(), &Vector6::from(col.fixed_rows::<6>(0)));
+        variance += hand.component_mul(&hand) * excess(i);
+    }
+    Ok(variance.map(f64::sqrt))
 }
 
 pub(crate) fn check_rate(rate_hz: f64) -> Result<(), ControllerError> {

@@ -272,7 +272,7 @@ mod tests {
             [4.8, 3.3, 1.3, 4.2, 1.4, 1.3],
             [3.1, 3.1, 3.2, 3.1, 3.2, 3.1],
         ] {
-            let (est, _) = robot
+            let solve = robot
                 .wrench_from_torques_with_uncertainty(&q, &[0.1; 6], &[0.05; 6], &damping, &mut ws)
                 .unwrap();
             let mut a = [0.0; 6];
@@ -281,9 +281,9 @@ mod tests {
             let rb = mapper.map_with_wrench_map(
                 &q,
                 &twist,
-                &ws.tip_pose(),
-                ws.wrench_map(),
-                est.conditioning,
+                &solve.hand_pose(),
+                solve.wrench_map,
+                solve.estimate.conditioning,
                 &mut b,
             );
             for i in 0..6 {

@@ -128,7 +128,7 @@ fn bench(c: &mut Criterion) {
                         &mut ws,
                     )
                     .unwrap()
-                    .1,
+                    .std_hand,
             )
         })
     });

@@ -102,7 +102,7 @@ fn main() {
                         &mut ws,
                     )
                     .unwrap()
-                    .1,
+                    .std_hand,
             );
         }),
     ));

@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
 use crate::error::{check_input, check_output, KinematicsError};
-use crate::robot::{Placement, Robot, Workspace};
+use crate::robot::{to_isometry, JointFrames, Placement, Robot, Workspace};
 
 /// The frame a Jacobian, wrench or twist is expressed in. The reference point is always the
 /// origin of the hand (tip) frame.
@@ -67,6 +67,31 @@ pub struct WrenchEstimate {
     pub conditioning: Conditioning,
 }
 
+/// What [`Robot::wrench_from_torques_with_uncertainty`] computed at one `q`: the estimate, its
+/// uncertainty, the damped map it solved with and the hand pose. The map is borrowed from the
+/// workspace the call filled, so it cannot outlive the call's borrow nor be read after another
+/// call.
+#[derive(Clone, Copy, Debug)]
+pub struct WrenchWithUncertainty<'w> {
+    /// The wrench, as [`Robot::wrench_from_torques`] gives it.
+    pub estimate: WrenchEstimate,
+    /// Standard deviation of each hand-frame wrench component (N, N m).
+    pub std_hand: Vector6<f64>,
+    /// The damped map M = (J J^T + lambda^2 I)^-1 J (6 x n, base frame) from joint torques to
+    /// the base-frame wrench: F_base = M tau. Column i is the base wrench per unit torque at
+    /// joint i; M^T is also the damped inverse that maps a base twist to joint velocities.
+    pub wrench_map: &'w Matrix6xX<f64>,
+    hand: Placement,
+}
+
+impl WrenchWithUncertainty<'_> {
+    /// Pose of the hand frame in the base frame at the call's `q` (what [`Robot::forward`]
+    /// returns there).
+    pub fn hand_pose(&self) -> Isometry3<f64> {
+        to_isometry(&self.hand)
+    }
+}
+
 /// Rotates a `[linear; angular]` 6-vector by `r` (both halves).
 pub fn rotate6(r: &Matrix3<f64>, v: &Vector6<f64>) -> Vector6<f64> {
     let lin = r * v.fixed_rows::<3>(0);
@@ -75,11 +100,12 @@ pub fn rotate6(r: &Matrix3<f64>, v: &Vector6<f64>) -> Vector6<f64> {
 }
 
 impl Robot {
-    /// Forward kinematics: the pose of the hand (tip) frame in the base frame. Every joint frame
-    /// is left in the workspace ([`Workspace::joint_frame`]).
+    /// Forward kinematics: the pose of the hand (tip) frame in the base frame.
+    /// [`Robot::joint_frames`] returns every joint frame as well.
     ///
     /// # Errors
-    /// `q` of the wrong length or non-finite.
+    /// `q` of the wrong length or non-finite; a workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
     pub fn forward(
         &self,
         q: &[f64],
@@ -88,7 +114,25 @@ impl Robot {
         self.check_workspace(ws)?;
         check_input("q", q, self.dof())?;
         self.forward_unchecked(q, ws);
-        Ok(ws.tip_pose())
+        Ok(to_isometry(&ws.tip))
+    }
+
+    /// Forward kinematics with every joint frame: the moving frame of each joint (axis = local
+    /// z) and the hand frame, in the base frame, at `q`. The view borrows `ws`.
+    ///
+    /// # Errors
+    /// `q` of the wrong length or non-finite; a workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
+    pub fn joint_frames<'w>(
+        &self,
+        q: &[f64],
+        ws: &'w mut Workspace,
+    ) -> Result<JointFrames<'w>, KinematicsError> {
+        self.check_workspace(ws)?;
+        check_input("q", q, self.dof())?;
+        self.forward_unchecked(q, ws);
+        let ws: &'w Workspace = ws;
+        Ok(JointFrames::new(&ws.rot, &ws.pos, ws.tip))
     }
 
     pub(crate) fn forward_unchecked(&self, q: &[f64], ws: &mut Workspace) {
@@ -118,10 +162,12 @@ impl Robot {
     }
 
     /// The geometric Jacobian (6 x n, linear rows first) of the hand origin, in the base or the
-    /// hand frame: [v; omega] = J qd.
+    /// hand frame: [v; omega] = J qd. The matrix is borrowed from `ws`: clone it to keep it
+    /// past the next call.
     ///
     /// # Errors
-    /// `q` of the wrong length or non-finite.
+    /// `q` of the wrong length or non-finite; a workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
     pub fn jacobian<'w>(
         &self,
         q: &[f64],
@@ -160,7 +206,8 @@ impl Robot {
     ///
     /// # Errors
     /// `q` or `out` of the wrong length, `q` non-finite; [`KinematicsError::NonFiniteOutput`]
-    /// on overflow.
+    /// on overflow. A workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
     pub fn gravity_torques(
         &self,
         q: &[f64],
@@ -192,7 +239,8 @@ impl Robot {
     ///
     /// # Errors
     /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
-    /// finite but huge inputs (say 1e308) overflow.
+    /// finite but huge inputs (say 1e308) overflow. A workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
     pub fn inverse_dynamics(
         &self,
         q: &[f64],
@@ -264,7 +312,8 @@ impl Robot {
     ///
     /// # Errors
     /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
-    /// finite but huge inputs overflow.
+    /// finite but huge inputs overflow. A workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
     pub fn wrench_from_torques(
         &self,
         q: &[f64],
@@ -295,19 +344,21 @@ impl Robot {
     /// [`Robot::wrench_from_torques`] plus the standard deviation of each hand-frame wrench
     /// component, propagated from independent joint-torque errors of standard deviation
     /// `tau_sigma`: Cov F = R6 M diag(sigma^2) M^T R6^T with M = (J J^T + lambda^2 I)^-1 J.
-    /// The map M (base frame) is left in the workspace ([`Workspace::wrench_map`]).
+    /// The result also carries M (base frame, borrowed from `ws`) and the hand pose, for callers
+    /// that propagate other torque uncertainties or reuse the damped inverse at the same `q`.
     ///
     /// # Errors
     /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
-    /// finite but huge inputs overflow.
-    pub fn wrench_from_torques_with_uncertainty(
+    /// finite but huge inputs overflow. A workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
+    pub fn wrench_from_torques_with_uncertainty<'w>(
         &self,
         q: &[f64],
         tau: &[f64],
         tau_sigma: &[f64],
         damping: &Damping,
-        ws: &mut Workspace,
-    ) -> Result<(WrenchEstimate, Vector6<f64>), KinematicsError> {
+        ws: &'w mut Workspace,
+    ) -> Result<WrenchWithUncertainty<'w>, KinematicsError> {
         self.check_workspace(ws)?;
         check_input("q", q, self.dof())?;
         check_input("tau", tau, self.dof())?;
@@ -316,6 +367,7 @@ impl Robot {
         self.jacobian_from_frames(Frame::Base, ws);
         let (chol, conditioning) = damped_factor(&ws.jacobian, damping);
         let to_hand = ws.tip.rot.transpose();
+        let hand = ws.tip;
         let Workspace {
             jacobian,
             wrench_map,
@@ -334,14 +386,16 @@ impl Robot {
         }
         check_output("wrench", base.as_slice())?;
         check_output("wrench_std", variance.as_slice())?;
-        Ok((
-            WrenchEstimate {
+        Ok(WrenchWithUncertainty {
+            estimate: WrenchEstimate {
                 base,
                 hand: rotate6(&to_hand, &base),
                 conditioning,
             },
-            variance.map(f64::sqrt),
-        ))
+            std_hand: variance.map(f64::sqrt),
+            wrench_map,
+            hand,
+        })
     }
 
     /// Joint velocities that realise a hand twist [v; omega] (m/s, rad/s, about the hand origin),
@@ -349,7 +403,8 @@ impl Robot {
     ///
     /// # Errors
     /// Inputs of the wrong length or non-finite; [`KinematicsError::NonFiniteOutput`] when
-    /// finite but huge inputs overflow.
+    /// finite but huge inputs overflow. A workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]).
     pub fn joint_velocities_from_twist(
         &self,
         q: &[f64],

@@ -108,6 +108,25 @@ pub enum KinematicsError {
         /// The length given.
         actual: usize,
     },
+    /// A [`Workspace`](crate::Workspace) made by another model of the same dof: each workspace
+    /// is stamped with the [`fingerprint`](crate::Robot::fingerprint) of the robot whose
+    /// [`workspace`](crate::Robot::workspace) made it. The names may be equal (a copy of the
+    /// robot with another gravity is another model); the fingerprints tell the two apart.
+    #[error("workspace was made for robot '{workspace_robot}' ({workspace_dof} joints, model {workspace_fingerprint:016x}), called with robot '{robot}' ({dof} joints, model {fingerprint:016x}); make one with that robot's workspace()")]
+    ForeignWorkspace {
+        /// Name of the robot that made the workspace.
+        workspace_robot: String,
+        /// Its number of joints.
+        workspace_dof: usize,
+        /// Its model fingerprint.
+        workspace_fingerprint: u64,
+        /// Name of the robot the workspace was handed to.
+        robot: String,
+        /// Its number of joints.
+        dof: usize,
+        /// Its model fingerprint.
+        fingerprint: u64,
+    },
     /// Inverse kinematics did not reach the target (unreachable, or a joint limit in the way).
     #[error("inverse kinematics did not converge after {iterations} iterations (position error {position_error:.3e} m, rotation error {rotation_error:.3e} rad)")]
     IkNotConverged {

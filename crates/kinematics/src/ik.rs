@@ -53,7 +53,9 @@ impl Robot {
     /// starting from `q_seed` and staying within the joint limits. The result is written to `q_out`.
     ///
     /// # Errors
-    /// Bad input lengths or values, or [`KinematicsError::IkNotConverged`] with the remaining error.
+    /// Bad input lengths or values, a workspace of another robot
+    /// ([`KinematicsError::ForeignWorkspace`]), or [`KinematicsError::IkNotConverged`] with the
+    /// remaining error.
     pub fn inverse_kinematics(
         &self,
         target: &Isometry3<f64>,
@@ -62,6 +64,7 @@ impl Robot {
         ws: &mut Workspace,
         q_out: &mut [f64],
     ) -> Result<IkReport, KinematicsError> {
+        self.check_workspace(ws)?;
         let n = self.dof();
         check_input("q_seed", q_seed, n)?;
         if q_out.len() != n {

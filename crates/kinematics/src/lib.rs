@@ -6,6 +6,11 @@
 //! The design follows Pinocchio's model/data split: a [`Description`] is the parsed and
 //! validated URDF tree; [`Robot`] is the immutable serial-chain model extracted from it; a
 //! [`Workspace`] holds every buffer the algorithms touch, so the 1 kHz loop allocates nothing.
+//! Unlike Pinocchio's `Data`, a workspace is never read for results: every algorithm returns
+//! what it computed (a value, a view borrowing the workspace such as [`JointFrames`], or into
+//! the caller's output slice), and a workspace is stamped with its model's
+//! [`fingerprint`](Robot::fingerprint), so handing it to another robot is an error
+//! ([`KinematicsError::ForeignWorkspace`]), not silently accepted.
 //!
 //! # Conventions (see `docs/FRAMES.md`)
 //! - SI units: m, rad, N, N m, s. Gravity defaults to (0, 0, -9.81) m/s^2 in the base frame.
@@ -34,7 +39,9 @@ mod ik;
 mod limits;
 mod robot;
 
-pub use algorithms::{rotate6, Conditioning, Damping, Frame, WrenchEstimate};
+pub use algorithms::{
+    rotate6, Conditioning, Damping, Frame, WrenchEstimate, WrenchWithUncertainty,
+};
 pub use description::{
     urdf_pose, Collision, Description, Inertial, JointDescription, JointKind, JointLimits,
     LinkDescription, Shape, UrdfWarning, INERTIA_ABSOLUTE_TOLERANCE, INERTIA_RELATIVE_TOLERANCE,
@@ -44,4 +51,4 @@ pub use error::KinematicsError;
 pub use ik::{IkOptions, IkReport};
 pub use limits::{read_urdf_file, UrdfLimits};
 pub use nalgebra;
-pub use robot::{ChainJoint, Robot, Workspace, STANDARD_GRAVITY};
+pub use robot::{ChainJoint, JointFrames, Robot, Workspace, STANDARD_GRAVITY};

@@ -108,6 +108,103 @@ pub(crate) struct Model {
     pub(crate) tip: Placement,
     /// Gravity in the base frame, m/s^2.
     pub(crate) gravity: Vector3<f64>,
+    /// [`Model::structural_fingerprint`] of the fields above, computed once when the model is
+    /// built; what a [`Workspace`] is stamped with.
+    pub(crate) fingerprint: u64,
+}
+
+impl Model {
+    /// Seals a model: computes its fingerprint and shares it behind an `Arc`.
+    fn into_robot(mut self) -> Robot {
+        self.fingerprint = self.structural_fingerprint();
+        Robot {
+            model: Arc::new(self),
+        }
+    }
+
+    /// A 64-bit FNV-1a hash of everything the algorithms read (and the names the user sees):
+    /// names, joint kinds and limits, every kernel number bit for bit, the tip placement and
+    /// gravity. Deterministic (no per-process seed), so equal models built anywhere, in any
+    /// process, get the same value.
+    fn structural_fingerprint(&self) -> u64 {
+        let mut h = Fnv1a::new();
+        h.str(&self.name);
+        h.str(&self.base_link);
+        h.str(&self.tip_link);
+        h.u64(self.joints.len() as u64);
+        for j in &self.joints {
+            h.str(&j.name);
+            h.u64(match j.kind {
+                JointKind::Revolute => 0,
+                JointKind::Continuous => 1,
+                JointKind::Prismatic => 2,
+                JointKind::Fixed => 3,
+            });
+            let l = &j.limits;
+            h.f64s(&[l.lower, l.upper, l.velocity, l.effort]);
+            h.str(&j.child_link);
+        }
+        for k in &self.kernels {
+            h.f64s(k.origin_pos.as_slice());
+            match &k.origin_rot {
+                FixedRotation::SignedPermutation { source, sign } => {
+                    h.u64(0);
+                    for (s, g) in source.iter().zip(sign) {
+                        h.u64(*s as u64);
+                        h.f64(*g);
+                    }
+                }
+                FixedRotation::General(m) => {
+                    h.u64(1);
+                    h.f64s(m.as_slice());
+                }
+            }
+            h.u64(u64::from(k.prismatic));
+            h.f64(k.mass);
+            h.f64s(k.com.as_slice());
+            h.f64s(k.inertia.as_slice());
+        }
+        h.f64s(self.tip.rot.as_slice());
+        h.f64s(self.tip.pos.as_slice());
+        h.f64s(self.gravity.as_slice());
+        h.0
+    }
+}
+
+/// 64-bit FNV-1a: tiny, seedless and stable across Rust versions (unlike `DefaultHasher`).
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    fn new() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+
+    fn bytes(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= u64::from(*b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    fn u64(&mut self, v: u64) {
+        self.bytes(&v.to_le_bytes());
+    }
+
+    fn f64(&mut self, v: f64) {
+        self.u64(v.to_bits());
+    }
+
+    fn f64s(&mut self, vs: &[f64]) {
+        for v in vs {
+            self.f64(*v);
+        }
+    }
+
+    /// Length-prefixed, so ("ab", "c") and ("a", "bc") differ.
+    fn str(&mut self, s: &str) {
+        self.u64(s.len() as u64);
+        self.bytes(s.as_bytes());
+    }
 }
 
 /// An immutable kinematic and dynamic model of a serial chain from a base link to a tip (hand)
@@ -133,10 +230,23 @@ pub struct Robot {
 }
 
 /// Per-caller scratch memory for the algorithms, made by [`Robot::workspace`]. After creation no
-/// algorithm allocates. One workspace per thread; results of the last call stay readable in it.
+/// algorithm allocates. One workspace per thread.
+///
+/// A workspace is scratch only: it holds no result a caller can read. Every algorithm returns
+/// what it computed (a value, a view borrowed from the workspace for as long as the call's
+/// borrow lasts, or into an output the caller passes), so nothing depends on which algorithm
+/// ran last or with which `q`.
+///
+/// A workspace belongs to one model: it is stamped with its robot's
+/// [`fingerprint`](Robot::fingerprint), and every algorithm refuses, with
+/// [`KinematicsError::ForeignWorkspace`], a workspace stamped by another model (a workspace of
+/// another dof gets [`KinematicsError::DimensionMismatch`] for the argument `"workspace"`).
 #[derive(Clone, Debug)]
 pub struct Workspace {
     pub(crate) n: usize,
+    /// The fingerprint and the name of the model that made this workspace.
+    pub(crate) fingerprint: u64,
+    pub(crate) robot_name: String,
     /// Rotation of each joint's moving frame in the base frame.
     pub(crate) rot: Vec<Matrix3<f64>>,
     /// Origin of each joint's frame in the base frame.
@@ -148,6 +258,64 @@ pub struct Workspace {
     pub(crate) vec_b: Vec<Vector3<f64>>,
     pub(crate) vec_c: Vec<Vector3<f64>>,
     pub(crate) vec_d: Vec<Vector3<f64>>,
+}
+
+/// The frames of one forward-kinematics call ([`Robot::joint_frames`]): each joint's moving
+/// frame and the hand frame, in the base frame, at that call's `q`. It borrows the workspace the
+/// call filled, so no later call can change it while it is alive.
+#[derive(Clone, Copy, Debug)]
+pub struct JointFrames<'w> {
+    rot: &'w [Matrix3<f64>],
+    pos: &'w [Vector3<f64>],
+    tip: Placement,
+}
+
+impl<'w> JointFrames<'w> {
+    pub(crate) fn new(rot: &'w [Matrix3<f64>], pos: &'w [Vector3<f64>], tip: Placement) -> Self {
+        JointFrames { rot, pos, tip }
+    }
+
+    /// Number of joint frames (the robot's dof).
+    pub fn len(&self) -> usize {
+        self.rot.len()
+    }
+
+    /// Whether the chain has no actuated joint.
+    pub fn is_empty(&self) -> bool {
+        self.rot.is_empty()
+    }
+
+    /// Pose in the base frame of joint `i`'s moving frame (its axis is the local z axis).
+    ///
+    /// # Panics
+    /// `i >= len()`; [`JointFrames::get`] returns `None` instead.
+    pub fn joint(&self, i: usize) -> Isometry3<f64> {
+        to_isometry(&Placement {
+            rot: self.rot[i],
+            pos: self.pos[i],
+        })
+    }
+
+    /// [`JointFrames::joint`], or `None` for `i >= len()`.
+    pub fn get(&self, i: usize) -> Option<Isometry3<f64>> {
+        (i < self.len()).then(|| self.joint(i))
+    }
+
+    /// The joint frames from the base, as [`JointFrames::joint`] gives them.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = Isometry3<f64>> + 'w {
+        let (rot, pos) = (self.rot, self.pos);
+        (0..rot.len()).map(move |i| {
+            to_isometry(&Placement {
+                rot: rot[i],
+                pos: pos[i],
+            })
+        })
+    }
+
+    /// Pose of the hand (tip) frame in the base frame: what [`Robot::forward`] returns.
+    pub fn hand(&self) -> Isometry3<f64> {
+        to_isometry(&self.tip)
+    }
 }
 
 impl Robot {
@@ -185,8 +353,12 @@ impl Robot {
 
     /// A copy of this robot with another gravity vector (base frame, m/s^2). The default is
     /// `(0, 0, -9.81)`: the base frame's z axis points up.
+    ///
+    /// The copy is another model (its gravity torques and inverse dynamics differ), with its own
+    /// [`fingerprint`](Robot::fingerprint): a workspace of `self` is refused by it, unless
+    /// `gravity` equals `self`'s, which gives the same model back.
     pub fn with_gravity(&self, gravity: Vector3<f64>) -> Self {
-        let model = Model {
+        Model {
             name: self.model.name.clone(),
             base_link: self.model.base_link.clone(),
             tip_link: self.model.tip_link.clone(),
@@ -194,10 +366,9 @@ impl Robot {
             kernels: self.model.kernels.clone(),
             tip: self.model.tip,
             gravity,
-        };
-        Robot {
-            model: Arc::new(model),
+            fingerprint: 0,
         }
+        .into_robot()
     }
 
     /// Number of actuated joints (degrees of freedom).
@@ -245,11 +416,38 @@ impl Robot {
         })
     }
 
-    /// Scratch memory for this robot's algorithms.
+    /// A 64-bit structural fingerprint of the model: a hash of everything the algorithms read
+    /// (names, joint kinds and limits, placements, inertias bit for bit, gravity). It is what a
+    /// [`Workspace`] is stamped with. Clones share it; so do models built separately from the
+    /// same URDF and links (two calls of [`Robot::mico`], a robot rebuilt from a saved file, an
+    /// unpickled Python `Arm`); [`Robot::with_gravity`] with another gravity changes it.
+    /// Stable across processes and platforms, but not a format: it may change between
+    /// versions of this crate, so do not persist it.
+    pub fn fingerprint(&self) -> u64 {
+        self.model.fingerprint
+    }
+
+    /// Scratch memory for this robot's algorithms, stamped with this model's identity: every
+    /// algorithm of another model refuses it ([`KinematicsError::ForeignWorkspace`]).
+    ///
+    /// The identity is the structural [`fingerprint`](Robot::fingerprint), not a per-build
+    /// counter. Why: the point is to catch a workspace handed to the wrong *model*, not to the
+    /// wrong *object*. Models equal in every number compute bit-identical results, so refusing
+    /// one's workspace for the other would only break honest code: [`Robot::mico`] called in
+    /// two places (the simulation and the controller each build one), a robot rebuilt from the
+    /// URDF stored in a calibration file, a Python `Arm` unpickled in a worker (it is rebuilt
+    /// from its URDF text), all of which a per-build id would tell apart. A model that differs
+    /// in anything, including only gravity ([`Robot::with_gravity`]) or the links a chain was
+    /// cut between ([`Description::chain`]), gets another fingerprint. The cost is one hash when
+    /// the model is built and one integer comparison per call; a 64-bit collision between two
+    /// different models of the same dof is the only way a foreign workspace passes, and it
+    /// would still be memory-safe (the dof is checked separately).
     pub fn workspace(&self) -> Workspace {
         let n = self.dof();
         Workspace {
             n,
+            fingerprint: self.model.fingerprint,
+            robot_name: self.model.name.clone(),
             rot: vec![Matrix3::identity(); n],
             pos: vec![Vector3::zeros(); n],
             tip: Placement {
@@ -264,12 +462,24 @@ impl Robot {
         }
     }
 
+    /// Refuses a workspace of another dof (`DimensionMismatch`, as before workspaces had an
+    /// identity) or of another model of the same dof (`ForeignWorkspace`).
     pub(crate) fn check_workspace(&self, ws: &Workspace) -> Result<(), KinematicsError> {
         if ws.n != self.dof() {
             return Err(KinematicsError::DimensionMismatch {
                 argument: "workspace",
                 expected: self.dof(),
                 actual: ws.n,
+            });
+        }
+        if ws.fingerprint != self.model.fingerprint {
+            return Err(KinematicsError::ForeignWorkspace {
+                workspace_robot: ws.robot_name.clone(),
+                workspace_dof: ws.n,
+                workspace_fingerprint: ws.fingerprint,
+                robot: self.model.name.clone(),
+                dof: self.dof(),
+                fingerprint: self.model.fingerprint,
             });
         }
         Ok(())
@@ -288,35 +498,9 @@ impl Workspace {
     pub fn dof(&self) -> usize {
         self.n
     }
-
-    /// Pose of the tip (hand) frame in the base frame from the last kinematic call.
-    pub fn tip_pose(&self) -> Isometry3<f64> {
-        to_isometry(&self.tip)
-    }
-
-    /// Pose in the base frame of joint `i`'s moving frame (its axis is the local z axis) from the
-    /// last kinematic call.
-    pub fn joint_frame(&self, i: usize) -> Isometry3<f64> {
-        to_isometry(&Placement {
-            rot: self.rot[i],
-            pos: self.pos[i],
-        })
-    }
-
-    /// The Jacobian from the last [`Robot::jacobian`] or wrench/twist call.
-    pub fn jacobian(&self) -> &Matrix6xX<f64> {
-        &self.jacobian
-    }
-
-    /// The damped map M = (J J^T + lambda^2 I)^-1 J from joint torques to the base-frame wrench,
-    /// from the last [`Robot::wrench_from_torques_with_uncertainty`] call: F_base = M tau. Used to propagate
-    /// torque uncertainty into wrench uncertainty.
-    pub fn wrench_map(&self) -> &Matrix6xX<f64> {
-        &self.wrench_map
-    }
 }
 
-fn to_isometry(p: &Placement) -> Isometry3<f64> {
+pub(crate) fn to_isometry(p: &Placement) -> Isometry3<f64> {
     let rot = Rotation3::from_matrix_unchecked(p.rot);
     Isometry3::from_parts(p.pos.into(), UnitQuaternion::from_rotation_matrix(&rot))
 }
@@ -411,17 +595,17 @@ impl Description {
             }
         }
         let tip = Placement::from_isometry(&acc);
-        Ok(Robot {
-            model: Arc::new(Model {
-                name: self.name.clone(),
-                base_link: base_link.to_string(),
-                tip_link: tip_link.to_string(),
-                joints,
-                kernels,
-                tip,
-                gravity: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
-            }),
-        })
+        Ok(Model {
+            name: self.name.clone(),
+            base_link: base_link.to_string(),
+            tip_link: tip_link.to_string(),
+            joints,
+            kernels,
+            tip,
+            gravity: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
+            fingerprint: 0,
+        }
+        .into_robot())
     }
 
     /// Mass of `link` plus every descendant not reached through a chain joint, in `link`'s frame.

@@ -36,6 +36,8 @@ fn kernels_do_not_allocate() {
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for _ in 0..100 {
         robot.forward(&q, &mut ws).unwrap();
+        let frames = robot.joint_frames(&q, &mut ws).unwrap();
+        std::hint::black_box((frames.hand(), frames.iter().last()));
         robot.jacobian(&q, Frame::Hand, &mut ws).unwrap();
         robot.gravity_torques(&q, &mut ws, &mut out).unwrap();
         robot
@@ -44,6 +46,10 @@ fn kernels_do_not_allocate() {
         robot
             .wrench_from_torques(&q, &tau, &damping, &mut ws)
             .unwrap();
+        let with_std = robot
+            .wrench_from_torques_with_uncertainty(&q, &tau, &[0.05; 6], &damping, &mut ws)
+            .unwrap();
+        std::hint::black_box((with_std.hand_pose(), with_std.wrench_map[(0, 0)]));
         robot
             .joint_velocities_from_twist(&q, &twist, Frame::Hand, &damping, &mut ws, &mut out)
             .unwrap();

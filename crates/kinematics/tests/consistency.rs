@@ -44,11 +44,11 @@ fn jacobian_matches_finite_differences_of_fk_in_both_frames() {
 
 fn potential_energy(robot: &Robot, q: &[f64; 6]) -> f64 {
     let mut ws = robot.workspace();
-    robot.forward(q, &mut ws).unwrap();
+    let frames = robot.joint_frames(q, &mut ws).unwrap();
     (0..robot.dof())
         .map(|i| {
             let b = robot.body_inertial(i).unwrap();
-            let c = ws.joint_frame(i) * nalgebra::Point3::from(b.com);
+            let c = frames.joint(i) * nalgebra::Point3::from(b.com);
             -b.mass * robot.gravity().dot(&c.coords)
         })
         .sum()
@@ -107,8 +107,8 @@ fn kinetic_energy(robot: &Robot, q: &[f64; 6], qd: &[f64; 6]) -> f64 {
         qm[i] -= h * qd[i];
     }
     let frames = |q: &[f64; 6], ws: &mut tg_kinematics::Workspace| {
-        robot.forward(q, ws).unwrap();
-        (0..6).map(|i| ws.joint_frame(i)).collect::<Vec<_>>()
+        let frames = robot.joint_frames(q, ws).unwrap();
+        (0..6).map(|i| frames.joint(i)).collect::<Vec<_>>()
     };
     let fp = frames(&qp, &mut ws);
     let fm = frames(&qm, &mut ws);
@@ -338,9 +338,10 @@ fn wrench_uncertainty_is_the_propagated_covariance() {
     let q = POSES[0];
     let tau = [0.1, -0.4, 0.3, 0.05, -0.02, 0.01];
     let sigma = [0.05, 0.2, 0.1, 0.04, 0.03, 0.02];
-    let (est, sigma_hand) = robot
+    let r = robot
         .wrench_from_torques_with_uncertainty(&q, &tau, &sigma, &Damping::default(), &mut ws)
         .unwrap();
+    let (est, sigma_hand) = (r.estimate, r.std_hand);
     let plain = robot
         .wrench_from_torques(&q, &tau, &Damping::default(), &mut ws)
         .unwrap();
