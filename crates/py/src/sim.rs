@@ -11,8 +11,8 @@ use rayon::prelude::*;
 use tg_app::pipeline::{grasp_with_run_info, GraspRun, GraspSetup};
 use tg_kinematics::nalgebra::{Isometry3, Vector6};
 use tg_sim::{
-    EpisodeMetrics, ExcitationPlan, GroundTruth, JointCommand, ObjectSpec, Observation, Scene,
-    SimConfig, GRASP_WORKSPACE_CENTER,
+    EpisodeGrader, EpisodeMetrics, ExcitationPlan, GroundTruth, JointCommand, ObjectSpec,
+    Observation, Scene, SimConfig, GRASP_WORKSPACE_CENTER,
 };
 
 use crate::arm::ArmSource;
@@ -162,9 +162,14 @@ pub(crate) fn f64_rows(argument: &str, bytes: &[u8], stride: usize) -> PyResult<
         .collect())
 }
 
-fn replay(sim: &mut tg_sim::Sim, log: &[LoggedCommand]) -> Result<(), tg_sim::SimError> {
+/// Replays `log` on a simulation right after its reset, grading it as it goes.
+fn replay(
+    sim: &mut tg_sim::Sim,
+    grader: &mut EpisodeGrader,
+    log: &[LoggedCommand],
+) -> Result<(), tg_sim::SimError> {
     for e in log {
-        sim.step(&log_command(e))?;
+        sim.step_observed(&log_command(e), |t| grader.observe(t))?;
     }
     Ok(())
 }
@@ -322,6 +327,8 @@ fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDic
 #[pyclass(module = "tactile_grasp")]
 pub struct Sim {
     sim: tg_sim::Sim,
+    /// Grades the episode since the last reset from every physics step's truth (`metrics`).
+    grader: EpisodeGrader,
     object: Option<ObjectSpec>,
     /// What pickling rebuilds the scene from.
     scene: Option<SceneSource>,
@@ -356,6 +363,7 @@ impl Sim {
             sim.reset(seed).map_err(sim_error)?;
         }
         Ok(Sim {
+            grader: EpisodeGrader::begin(sim.step_truth()),
             sim,
             object,
             scene,
@@ -461,7 +469,7 @@ impl Sim {
             };
             let log = commands_from_bytes("commands", commands)?;
             let mut sim = Sim::build(scene, start, config_for(control_rate_hz)?, seed)?;
-            py.detach(|| replay(&mut sim.sim, &log))
+            py.detach(|| replay(&mut sim.sim, &mut sim.grader, &log))
                 .map_err(sim_error)?;
             sim.log = log;
             Ok(sim)
@@ -481,6 +489,7 @@ impl Sim {
         guard(|| {
             let seed = seed.unwrap_or(self.sim.seed());
             let obs = *self.sim.reset(seed).map_err(sim_error)?;
+            self.grader = EpisodeGrader::begin(self.sim.step_truth());
             self.log.clear();
             observation_dict(py, &obs)
         })
@@ -498,7 +507,11 @@ impl Sim {
     ) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
             let cmd = command(joint_velocity, finger)?;
-            let obs = *self.sim.step(&cmd).map_err(sim_error)?;
+            let grader = &mut self.grader;
+            let obs = *self
+                .sim
+                .step_observed(&cmd, |t| grader.observe(t))
+                .map_err(sim_error)?;
             self.log.push(log_entry(&cmd));
             observation_dict(py, &obs)
         })
@@ -523,7 +536,7 @@ impl Sim {
     /// object displacement and tilt, ...).
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        metrics_dict(py, &self.sim.metrics())
+        metrics_dict(py, &self.grader.metrics())
     }
 
     /// Simulated time since the reset, s.
@@ -674,6 +687,8 @@ impl Sim {
 #[pyclass(module = "tactile_grasp")]
 pub struct SimBatch {
     sims: Vec<tg_sim::Sim>,
+    /// Per environment, the grader of its episode since its last reset (`metrics`).
+    graders: Vec<EpisodeGrader>,
     /// Per environment, the commands since its last reset (pickling replays them).
     logs: Vec<Vec<LoggedCommand>>,
     object: Option<ObjectSpec>,
@@ -715,6 +730,10 @@ impl SimBatch {
             .map_err(sim_error)?;
         Ok(SimBatch {
             logs: vec![Vec::new(); sims.len()],
+            graders: sims
+                .iter()
+                .map(|s| EpisodeGrader::begin(s.step_truth()))
+                .collect(),
             sims,
             object,
             scene,
@@ -842,11 +861,12 @@ impl SimBatch {
                 .collect::<PyResult<Vec<_>>>()?;
             let mut batch =
                 SimBatch::build(py, scene, config_for(control_rate_hz)?, &seeds, first_seed)?;
-            let sims = &mut batch.sims;
+            let (sims, graders) = (&mut batch.sims, &mut batch.graders);
             py.detach(|| {
                 sims.par_iter_mut()
+                    .zip(graders)
                     .zip(&logs)
-                    .try_for_each(|(sim, log)| replay(sim, log))
+                    .try_for_each(|((sim, grader), log)| replay(sim, grader, log))
             })
             .map_err(sim_error)?;
             batch.logs = logs;
@@ -880,16 +900,21 @@ impl SimBatch {
                 Some(i) => {
                     let s = seed.unwrap_or(self.sims[i].seed());
                     self.sims[i].reset(s).map_err(sim_error)?;
+                    self.graders[i] = EpisodeGrader::begin(self.sims[i].step_truth());
                     self.logs[i].clear();
                 }
                 None => {
-                    let (sims, logs) = (&mut self.sims, &mut self.logs);
+                    let (sims, graders, logs) = (&mut self.sims, &mut self.graders, &mut self.logs);
                     py.detach(|| {
-                        sims.par_iter_mut().zip(logs).try_for_each(|(sim, log)| {
-                            let s = seed.unwrap_or(sim.seed());
-                            log.clear();
-                            sim.reset(s).map(|_| ())
-                        })
+                        sims.par_iter_mut().zip(graders).zip(logs).try_for_each(
+                            |((sim, grader), log)| {
+                                let s = seed.unwrap_or(sim.seed());
+                                log.clear();
+                                sim.reset(s)?;
+                                *grader = EpisodeGrader::begin(sim.step_truth());
+                                Ok::<(), tg_sim::SimError>(())
+                            },
+                        )
                     })
                     .map_err(sim_error)?;
                 }
@@ -928,18 +953,19 @@ impl SimBatch {
                 }
                 None => vec![0.0; n],
             };
-            let (sims, logs) = (&mut self.sims, &mut self.logs);
+            let (sims, graders, logs) = (&mut self.sims, &mut self.graders, &mut self.logs);
             py.detach(|| {
                 sims.par_iter_mut()
+                    .zip(graders)
                     .zip(logs)
                     .enumerate()
-                    .try_for_each(|(i, (sim, log))| {
+                    .try_for_each(|(i, ((sim, grader), log))| {
                         let mut cmd = JointCommand {
                             finger: f[i],
                             ..JointCommand::default()
                         };
                         cmd.joint_velocity.copy_from_slice(&v[6 * i..6 * i + 6]);
-                        sim.step(&cmd)?;
+                        sim.step_observed(&cmd, |t| grader.observe(t))?;
                         log.push(log_entry(&cmd));
                         Ok::<(), tg_sim::SimError>(())
                     })
@@ -951,9 +977,9 @@ impl SimBatch {
 
     /// The episode metrics of every environment.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        self.sims
+        self.graders
             .iter()
-            .map(|s| metrics_dict(py, &s.metrics()))
+            .map(|g| metrics_dict(py, &g.metrics()))
             .collect()
     }
 

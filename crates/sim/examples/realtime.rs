@@ -13,8 +13,8 @@
 use std::time::Instant;
 
 use tg_sim::{
-    run_batch, JointCommand, ObjectSet, ObjectSpec, Policy, Scene, ScriptedGrasp, Sim, SimConfig,
-    GRASP_WORKSPACE_CENTER,
+    run_batch, EpisodeGrader, JointCommand, ObjectSet, ObjectSpec, Policy, Scene, ScriptedGrasp,
+    Sim, SimConfig, GRASP_WORKSPACE_CENTER,
 };
 
 /// CPU time of this thread, s (Linux; falls back to 0 elsewhere).
@@ -45,16 +45,17 @@ fn episode(config: &SimConfig, object: &ObjectSpec, seed: u64, length: f64) -> (
     sim.reset(seed).unwrap();
     let mut policy = ScriptedGrasp::new(sim.start().sample.gap);
     let mut cmd = JointCommand::default();
+    let mut grader = EpisodeGrader::begin(sim.step_truth());
     let (wall, cpu) = (Instant::now(), thread_cpu());
     while sim.time() < length - 1e-9 {
         policy.act(sim.observation(), &mut cmd);
-        sim.step(&cmd).unwrap();
+        sim.step_observed(&cmd, |t| grader.observe(t)).unwrap();
     }
     let (wall, cpu) = (wall.elapsed().as_secs_f64(), thread_cpu() - cpu);
     (
         length / wall,
         if cpu > 0.0 { length / cpu } else { f64::NAN },
-        sim.metrics().success,
+        grader.metrics().success,
     )
 }
 

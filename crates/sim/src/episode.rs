@@ -1,24 +1,14 @@
-//! Episodes: the [`Policy`] interface, episode metrics, and the single and batch runners.
+//! Episodes: the [`Policy`] interface and the single and batch runners. An episode owns its
+//! [`EpisodeGrader`] and feeds it the ground truth of every physics step.
 
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
 
 use crate::error::SimError;
+use crate::grading::{EpisodeGrader, EpisodeMetrics};
 use crate::object::{Category, ObjectSpec};
-use crate::sim::{ContactFlags, JointCommand, Observation, Sim, SimConfig};
-
-/// Height the object must rise for a lift to count, m.
-pub const LIFT_HEIGHT: f64 = 0.05;
-/// How long a lifted object must be held, s.
-pub const HOLD_TIME: f64 = 2.0;
-/// Largest slip of the object relative to the hand during the hold, m.
-pub const MAX_SLIP: f64 = 0.01;
-/// Normal force above which a finger counts as gripping, N.
-pub const GRIP_FORCE: f64 = 0.5;
-/// How long both fingers must grip for the grasp to count as formed, s.
-pub const GRIP_TIME: f64 = 0.1;
+use crate::sim::{JointCommand, Observation, Sim, SimConfig};
 
 /// A controller driving the simulation through commands only (as it would drive a real arm).
 pub trait Policy {
@@ -28,145 +18,6 @@ pub trait Policy {
     /// True when the policy wants to end the episode early.
     fn done(&self) -> bool {
         false
-    }
-}
-
-/// What happened in an episode. Times are seconds since the reset.
-///
-/// Definitions:
-/// - first contact: the first physics step with any robot-object contact;
-/// - grasp: both fingers press the object with at least [`GRIP_FORCE`] each, continuously for
-///   [`GRIP_TIME`]; `time_to_grasp` is the start of that interval;
-/// - lift-off: both fingers touch the object and the object does not touch the table;
-/// - success: the object's frame rose at least [`LIFT_HEIGHT`] above its start, off the
-///   table, and then stayed within [`MAX_SLIP`] of its position in the hand frame for
-///   [`HOLD_TIME`], off the table the whole time.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct EpisodeMetrics {
-    /// Simulated time, s.
-    pub duration: f64,
-    /// First robot-object contact.
-    pub time_to_first_contact: Option<f64>,
-    /// Grasp formed (see the definitions).
-    pub time_to_grasp: Option<f64>,
-    /// First lift-off.
-    pub time_to_liftoff: Option<f64>,
-    /// Success (see the definitions).
-    pub success: bool,
-    /// End of the successful hold.
-    pub time_of_success: Option<f64>,
-    /// Largest rise of the object above its start, m.
-    pub max_lift: f64,
-    /// Largest total contact force on the hand, N (1 kHz samples).
-    pub peak_contact_force: f64,
-    /// Deepest penetration of any contact, m.
-    pub max_penetration: f64,
-    /// Horizontal displacement of the object on the table: at the grasp, or at the end when
-    /// no grasp formed, m.
-    pub object_displacement: f64,
-    /// Largest horizontal displacement of the object while it touched the table, m.
-    pub max_object_displacement: f64,
-    /// Largest tilt of the object's z axis from the vertical, rad.
-    pub max_object_tilt: f64,
-    /// Slip relative to the hand during the successful hold (or the longest hold), m.
-    pub hold_slip: f64,
-}
-
-/// Online computation of [`EpisodeMetrics`], updated at every physics step.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct MetricsTracker {
-    m: EpisodeMetrics,
-    start: Option<Vector3<f64>>,
-    grip_since: Option<f64>,
-    hold: Option<(f64, Vector3<f64>, f64)>,
-    best_hold: f64,
-}
-
-impl MetricsTracker {
-    pub(crate) fn begin(&mut self, object: &Isometry3<f64>, _hand: &Isometry3<f64>) {
-        self.start = Some(object.translation.vector);
-    }
-
-    pub(crate) fn update(
-        &mut self,
-        t: f64,
-        object: &Isometry3<f64>,
-        hand: &Isometry3<f64>,
-        contacts: &ContactFlags,
-        finger_force: &[f64; 2],
-        hand_force: f64,
-        penetration: f64,
-    ) {
-        let Some(start) = self.start else { return };
-        let m = &mut self.m;
-        let p = object.translation.vector;
-        m.peak_contact_force = m.peak_contact_force.max(hand_force);
-        m.max_penetration = m.max_penetration.max(penetration);
-        let tilt = (object.rotation * Vector3::z()).z.clamp(-1.0, 1.0).acos();
-        m.max_object_tilt = m.max_object_tilt.max(tilt);
-        let lift = p.z - start.z;
-        m.max_lift = m.max_lift.max(lift);
-        let horizontal = ((p.x - start.x).powi(2) + (p.y - start.y).powi(2)).sqrt();
-        if contacts.object_table {
-            m.max_object_displacement = m.max_object_displacement.max(horizontal);
-        }
-        if m.time_to_grasp.is_none() {
-            m.object_displacement = horizontal;
-        }
-        if m.time_to_first_contact.is_none() && contacts.robot_object {
-            m.time_to_first_contact = Some(t);
-        }
-        let gripping = finger_force[0] >= GRIP_FORCE && finger_force[1] >= GRIP_FORCE;
-        if gripping {
-            let since = *self.grip_since.get_or_insert(t);
-            if m.time_to_grasp.is_none() && t - since >= GRIP_TIME - 1e-9 {
-                m.time_to_grasp = Some(since);
-            }
-        } else {
-            self.grip_since = None;
-        }
-        let both = contacts.finger_object[0] && contacts.finger_object[1];
-        let off_table = !contacts.object_table;
-        if m.time_to_liftoff.is_none() && both && off_table {
-            m.time_to_liftoff = Some(t);
-        }
-        if m.success {
-            return;
-        }
-        let in_hand = hand
-            .inverse_transform_point(&nalgebra::Point3::from(p))
-            .coords;
-        match self.hold {
-            Some((t0, p0, _)) => {
-                let slip = (in_hand - p0).norm();
-                if slip > MAX_SLIP || !off_table {
-                    self.hold = None;
-                } else {
-                    self.hold = Some((t0, p0, slip.max(self.hold.map(|h| h.2).unwrap_or(0.0))));
-                    let held = t - t0;
-                    if held > self.best_hold {
-                        self.best_hold = held;
-                        m.hold_slip = self.hold.map(|h| h.2).unwrap_or(0.0);
-                    }
-                    if held >= HOLD_TIME - 1e-9 {
-                        m.success = true;
-                        m.time_of_success = Some(t);
-                    }
-                }
-            }
-            None => {
-                if lift >= LIFT_HEIGHT && off_table && both {
-                    self.hold = Some((t, in_hand, 0.0));
-                }
-            }
-        }
-    }
-
-    pub(crate) fn metrics(&self, t: f64) -> EpisodeMetrics {
-        EpisodeMetrics {
-            duration: t,
-            ..self.m
-        }
     }
 }
 
@@ -196,7 +47,9 @@ impl EpisodeReport {
 
 /// Plays one episode from the simulation's current state (call [`Sim::reset`] first): asks
 /// the policy for a command every control period, until `max_time` of simulated time, success
-/// (the metrics cannot change their verdict any more) or [`Policy::done`].
+/// (the metrics cannot change their verdict any more) or [`Policy::done`]. The metrics come
+/// from an [`EpisodeGrader`] begun at the current state ([`Sim::step_truth`]) and fed every
+/// physics step.
 ///
 /// ```
 /// use tg_sim::{run_episode, JointCommand, Observation, Policy, Scene, Sim, SimConfig};
@@ -236,12 +89,13 @@ pub fn run_episode_with(
     let mut cmd = JointCommand::default();
     let mut steps = 0;
     let period = 1.0 / sim.config().control_rate_hz as f64;
+    let mut grader = EpisodeGrader::begin(sim.step_truth());
     while sim.time() + 0.5 * period < max_time && !policy.done() {
         policy.act(sim.observation(), &mut cmd);
-        sim.step(&cmd)?;
+        sim.step_observed(&cmd, |truth| grader.observe(truth))?;
         steps += 1;
         on_step(sim);
-        if sim.metrics().success {
+        if grader.succeeded() {
             break;
         }
     }
@@ -253,7 +107,7 @@ pub fn run_episode_with(
         object,
         category,
         seed: sim.seed(),
-        metrics: sim.metrics(),
+        metrics: grader.metrics(),
         control_steps: steps,
         wall_time: wall.elapsed().as_secs_f64(),
     })

@@ -14,8 +14,10 @@
 //!
 //! A scene is an object file from `data/objects/` ([`ObjectSpec`]) and a seed; sets of scenes
 //! for benchmarks are [`ObjectSet`]s. [`collect_free_motion`] produces the calibration data;
-//! [`run_episode`] and [`run_batch`] play episodes with a [`Policy`]. The model, the defaults and
-//! the deviations from a real Mico are documented in `docs/SIMULATION.md`.
+//! [`run_episode`] and [`run_batch`] play episodes with a [`Policy`], graded by an
+//! [`EpisodeGrader`] that observes the ground truth of every physics step ([`StepTruth`],
+//! [`Sim::step_observed`]) from outside the simulation. The model, the defaults and the
+//! deviations from a real Mico are documented in `docs/SIMULATION.md`.
 //!
 //! ```
 //! use tg_sim::{JointCommand, ObjectSpec, Sim, SimConfig};
@@ -35,6 +37,7 @@ mod coverage;
 mod episode;
 mod error;
 mod excitation;
+mod grading;
 mod model;
 mod object;
 mod scene;
@@ -46,14 +49,14 @@ pub use coverage::{
     coverage_distances, joint_distance, sample_configurations, scene_configurations, scene_samples,
     GraspPhase, SceneConfiguration, SCENE_LIFT,
 };
-pub use episode::{
-    run_batch, run_episode, run_episode_with, EpisodeMetrics, EpisodeReport, Policy, GRIP_FORCE,
-    GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP,
-};
+pub use episode::{run_batch, run_episode, run_episode_with, EpisodeReport, Policy};
 pub use error::SimError;
 pub use excitation::{
     collect_free_motion, ExcitationPlan, FreeMotionLog, Waypoint, APPROACH_SPEEDS,
     GRASP_WORKSPACE_CENTER, MAX_COLLECT_DURATION,
+};
+pub use grading::{
+    EpisodeGrader, EpisodeMetrics, GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP,
 };
 pub use model::{DriveConfig, FINGER_FULL_CLOSURE, FINGER_LEVER_ARM, FINGER_UNITS_FULL};
 pub use object::{
@@ -66,5 +69,6 @@ pub use object::{
 pub use scene::{object_parts, StartState, MIN_CLEARANCE, START_PENETRATION_TOLERANCE, TABLE_TOP};
 pub use scripted::ScriptedGrasp;
 pub use sim::{
-    ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, PHYSICS_DT,
+    ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, StepTruth,
+    PHYSICS_DT,
 };

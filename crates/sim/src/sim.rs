@@ -1,6 +1,8 @@
 //! The simulation: [`Sim`] owns one rapier world with the arm, the gripper, the table and the
 //! object, advances it one control period per [`Sim::step`], and samples the joint torque
-//! sensors.
+//! sensors. Each physics step's ground truth ([`StepTruth`]) goes to an observer
+//! ([`Sim::step_observed`]); what the truth means for the episode (grading) is not the
+//! simulation's business.
 
 use nalgebra::{Isometry3, Matrix3, Vector3, Vector6};
 use rapier3d::prelude::{
@@ -11,7 +13,6 @@ use rapier3d::utils::OrthonormalBasis;
 use tg_kinematics::{Description, Robot, Workspace};
 
 use crate::bias::{BiasState, SensorBias};
-use crate::episode::MetricsTracker;
 use crate::error::SimError;
 use crate::model::{
     from_pose, from_vec3, insert_robot, DriveConfig, RobotHandles, RobotLayout, Role,
@@ -22,7 +23,6 @@ use crate::scene::{
     insert_object, insert_table, solve_start, start_contacts, StartState, TAG_BACKSTOP, TAG_OBJECT,
     TAG_TABLE,
 };
-use crate::EpisodeMetrics;
 
 #[cfg(test)]
 mod patch_check;
@@ -241,6 +241,27 @@ impl Default for GroundTruth {
     }
 }
 
+/// The ground truth of one physics step (1 ms, not averaged over the control period), handed
+/// to the observer of [`Sim::step_observed`] after every physics step, for whoever watches the
+/// episode from outside (grading, logging). SI units; poses in the base frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepTruth {
+    /// Simulation time at the end of the physics step, s since the reset.
+    pub time: f64,
+    /// Object pose (bottom centre, z up), base frame; `None` in free space.
+    pub object_pose: Option<Isometry3<f64>>,
+    /// Hand (tool) frame pose, base frame.
+    pub hand_pose: Isometry3<f64>,
+    /// Contacts at this step.
+    pub contacts: ContactFlags,
+    /// Normal contact force between each finger and the object at this step, N.
+    pub finger_force: [f64; 2],
+    /// Norm of the total contact force on the hand (link 6 and the fingers) at this step, N.
+    pub hand_force: f64,
+    /// Deepest penetration of any contact at this step, m (>= 0).
+    pub penetration: f64,
+}
+
 /// One physics step's contact and sensor state (before averaging).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct StepState {
@@ -312,7 +333,7 @@ pub struct Sim {
     obs: Observation,
     truth: GroundTruth,
     bias_state: BiasState,
-    metrics: MetricsTracker,
+    step_truth: StepTruth,
     scratch: SensorScratch,
     step_state: StepState,
     gravity: Vector3<f64>,
@@ -391,7 +412,15 @@ impl Sim {
             obs: Observation::default(),
             truth: GroundTruth::default(),
             bias_state,
-            metrics: MetricsTracker::default(),
+            step_truth: StepTruth {
+                time: 0.0,
+                object_pose: None,
+                hand_pose: Isometry3::identity(),
+                contacts: ContactFlags::default(),
+                finger_force: [0.0; 2],
+                hand_force: 0.0,
+                penetration: 0.0,
+            },
             scratch,
             step_state: StepState::default(),
             limits,
@@ -455,7 +484,6 @@ impl Sim {
         self.t = 0.0;
         self.steps = 0;
         self.bias_state = BiasState::new(&self.config.bias, seed);
-        self.metrics = MetricsTracker::default();
         self.step_state = StepState::default();
         self.read_state_into_obs();
         // The sample at t = 0: the arm at rest under gravity.
@@ -464,9 +492,7 @@ impl Sim {
             .gravity_torques(&self.obs.q, &mut self.ws, &mut g)?;
         self.step_state.tau_true = g;
         self.finish_sample(1.0);
-        if let Some(pose) = self.truth.object_pose {
-            self.metrics.begin(&pose, &self.truth.hand_pose);
-        }
+        self.step_truth = self.read_step_truth();
         Ok(&self.obs)
     }
 
@@ -511,6 +537,32 @@ impl Sim {
     /// # Errors
     /// [`SimError::NonFiniteCommand`] for NaN or infinite commands (the state is unchanged).
     pub fn step(&mut self, cmd: &JointCommand) -> Result<&Observation, SimError> {
+        self.step_observed(cmd, |_| {})
+    }
+
+    /// [`Sim::step`], handing the ground truth of every physics step of the control period to
+    /// `observer`, in order (one call per physics step: 1 at 1 kHz control, 10 at 100 Hz). No
+    /// allocation on the way.
+    ///
+    /// ```
+    /// use tg_sim::{JointCommand, Scene, Sim, SimConfig};
+    /// let config = SimConfig { control_rate_hz: 100, ..Default::default() };
+    /// let start = [1.415, 2.2, 4.3, 0.86, 1.8, 2.1];
+    /// let mut sim = Sim::new(config, Scene::FreeSpace { start }).unwrap();
+    /// let mut times = Vec::new();
+    /// sim.step_observed(&JointCommand::default(), |truth| times.push(truth.time)).unwrap();
+    /// assert_eq!(times.len(), 10);
+    /// assert_eq!(*times.last().unwrap(), sim.time());
+    /// assert_eq!(sim.step_truth().time, sim.time());
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Sim::step`]; the observer is not called then.
+    pub fn step_observed(
+        &mut self,
+        cmd: &JointCommand,
+        mut observer: impl FnMut(&StepTruth),
+    ) -> Result<&Observation, SimError> {
         for (i, v) in cmd.joint_velocity.iter().enumerate() {
             if !v.is_finite() {
                 return Err(SimError::NonFiniteCommand {
@@ -526,6 +578,8 @@ impl Sim {
         let mut acc = StepState::default();
         for _ in 0..self.substeps {
             self.physics_step(cmd);
+            self.step_truth = self.read_step_truth();
+            observer(&self.step_truth);
             let s = &self.step_state;
             for i in 0..6 {
                 acc.tau_true[i] += s.tau_true[i];
@@ -649,20 +703,22 @@ impl Sim {
         self.steps += 1;
         self.read_contacts();
         self.newton_euler();
-        if let Some(h) = self.world.object {
-            let pose = from_pose(self.world.physics.bodies[h].position());
-            let hand = self.hand_pose();
-            let s = &self.step_state;
-            let force = s.hand_force.norm();
-            self.metrics.update(
-                self.t,
-                &pose,
-                &hand,
-                &s.contacts,
-                &s.finger_force,
-                force,
-                s.penetration,
-            );
+    }
+
+    /// The ground truth of the physics step just taken (of the start state after a reset).
+    fn read_step_truth(&self) -> StepTruth {
+        let s = &self.step_state;
+        StepTruth {
+            time: self.t,
+            object_pose: self
+                .world
+                .object
+                .map(|h| from_pose(self.world.physics.bodies[h].position())),
+            hand_pose: self.hand_pose(),
+            contacts: s.contacts,
+            finger_force: s.finger_force,
+            hand_force: s.hand_force.norm(),
+            penetration: s.penetration,
         }
     }
 
@@ -925,9 +981,11 @@ impl Sim {
         &self.truth
     }
 
-    /// Episode metrics so far.
-    pub fn metrics(&self) -> EpisodeMetrics {
-        self.metrics.metrics(self.t)
+    /// The ground truth of the last physics step (after a reset: the start state, no
+    /// contacts), as [`Sim::step_observed`] handed it out: where an observer of the episode
+    /// starts.
+    pub fn step_truth(&self) -> &StepTruth {
+        &self.step_truth
     }
 
     /// Simulation time, s.

@@ -6,7 +6,9 @@ mod common;
 use common::{object, phase, TwistPolicy};
 use tg_kinematics::nalgebra::Vector3;
 use tg_kinematics::Frame;
-use tg_sim::{JointCommand, Policy, SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT};
+use tg_sim::{
+    EpisodeGrader, JointCommand, Policy, SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT,
+};
 
 #[test]
 fn a_held_can_does_not_fall() {
@@ -33,9 +35,10 @@ fn a_held_can_does_not_fall() {
     let mut hold_n = 0.0;
     // A manual loop rather than run_episode, which stops at success: hold for the full time.
     let mut cmd = JointCommand::default();
+    let mut grader = EpisodeGrader::begin(sim.step_truth());
     while sim.time() < approach + 12.0 {
         policy.act(sim.observation(), &mut cmd);
-        sim.step(&cmd).unwrap();
+        sim.step_observed(&cmd, |t| grader.observe(t)).unwrap();
         let truth = sim.ground_truth();
         let v = truth.object_velocity.unwrap();
         let newton = (v - v_prev) / 1e-3 * mass - gravity * mass;
@@ -48,7 +51,7 @@ fn a_held_can_does_not_fall() {
             hold_n += 1.0;
         }
     }
-    let m = sim.metrics();
+    let m = grader.metrics();
     let hold_weight_error = (hold_sum / hold_n - gravity * mass).norm();
     eprintln!("{m:#?}\nworst Newton residual {worst_newton:.2e} N, hold weight error {hold_weight_error:.2e} N");
     assert!(m.time_to_grasp.is_some(), "both fingers gripped");

@@ -5,7 +5,7 @@ mod common;
 
 use common::{estimate, object, phase, TwistPolicy};
 use tg_kinematics::{Frame, Robot};
-use tg_sim::{JointCommand, Policy, Scene, SensorBias, Sim, SimConfig};
+use tg_sim::{EpisodeGrader, JointCommand, Policy, Scene, SensorBias, Sim, SimConfig};
 
 fn no_bias() -> SimConfig {
     SimConfig {
@@ -116,9 +116,10 @@ fn pressing_a_supported_can_the_estimate_matches_the_contact_wrench() {
     let mut sum_est = tg_kinematics::nalgebra::Vector6::zeros();
     let mut sum_true = tg_kinematics::nalgebra::Vector6::zeros();
     let mut n = 0.0;
+    let mut grader = EpisodeGrader::begin(sim.step_truth());
     while sim.time() < total {
         policy.act(sim.observation(), &mut cmd);
-        sim.step(&cmd).unwrap();
+        sim.step_observed(&cmd, |t| grader.observe(t)).unwrap();
         if sim.time() > total - 0.5 {
             let obs = *sim.observation();
             let mut g = [0.0; 6];
@@ -174,5 +175,5 @@ fn pressing_a_supported_can_the_estimate_matches_the_contact_wrench() {
         m_err < 0.03 * f_true * 0.1 + 1e-3,
         "moment estimate {est:?} vs true {truth:?}"
     );
-    assert!(sim.metrics().max_penetration < 1e-3);
+    assert!(grader.metrics().max_penetration < 1e-3);
 }
