@@ -26,7 +26,7 @@ use tg_sim::{
 use crate::cancel::Cancel;
 use crate::oracle::Calibration;
 use crate::policy::ControllerPolicy;
-use crate::recording::RunRecorder;
+use crate::recording::{RecordedRun, RecordingError, RunRecorder};
 
 /// Everything that can stop a run, each naming what it was working on.
 #[derive(Debug, thiserror::Error)]
@@ -64,6 +64,15 @@ pub enum PipelineError {
     /// An argument combination that cannot work.
     #[error("{0}")]
     Invalid(String),
+}
+
+impl From<RecordingError> for PipelineError {
+    fn from(e: RecordingError) -> Self {
+        match e {
+            RecordingError::Recorder(e) => PipelineError::Recorder(e),
+            RecordingError::Kinematics(e) => PipelineError::Kinematics(e),
+        }
+    }
 }
 
 /// Free-motion data for calibration: the simulation's excitation routine, turned into the
@@ -195,6 +204,16 @@ impl GraspSetup {
             sim: SimConfig::default(),
             params: ControllerParams::default(),
             max_time: 60.0,
+        }
+    }
+
+    /// What a recording of this episode says about it.
+    pub fn recorded_run(&self) -> RecordedRun<'_> {
+        RecordedRun {
+            object: &self.object,
+            seed: self.seed,
+            sim: &self.sim,
+            params: &self.params,
         }
     }
 }
@@ -512,7 +531,7 @@ impl<B: BiasModel> Policy for TracingPolicy<B> {
         if let Some(rec) = self.recorder.as_mut() {
             if let Err(e) = rec.record(obs, &truth, state, self.inner.command()) {
                 // Keep the episode running; the error is reported at the end.
-                self.record_error.get_or_insert(e);
+                self.record_error.get_or_insert(e.into());
                 self.recorder = None;
             }
         }
@@ -562,7 +581,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
         setup.sim.control_rate_hz as f64,
     )?;
     let recorder = match record {
-        Some(path) => Some(RunRecorder::create(path, setup, run_info)?),
+        Some(path) => Some(RunRecorder::create(path, &setup.recorded_run(), run_info)?),
         None => None,
     };
     let truth = Rc::new(Cell::new(*sim.ground_truth()));

@@ -4,20 +4,43 @@
 use std::path::Path;
 
 use nalgebra::{Isometry3, UnitQuaternion};
-use tg_controller::{Command, ControllerState};
+use tg_controller::{Command, ControllerParams, ControllerState};
 use tg_kinematics::Shape as KinShape;
-use tg_kinematics::{Robot, Workspace};
+use tg_kinematics::{KinematicsError, Robot, Workspace};
 use tg_recorder::{
     secs_to_ns, ControllerStateSample, FramePoses, GraspEvent, GraspEventKind, JointStatesSample,
-    JointTorquesSample, JointVector, Pose, Recorder, RecordingStats, SceneEntity, Shape, Tick,
-    WrenchSample,
+    JointTorquesSample, JointVector, Pose, Recorder, RecorderError, RecordingStats, SceneEntity,
+    Shape, Tick, WrenchSample,
 };
-use tg_sim::{EpisodeReport, GroundTruth, Observation};
-
-use crate::pipeline::{GraspSetup, PipelineError};
+use tg_sim::{EpisodeReport, GroundTruth, ObjectSpec, Observation, SimConfig};
 
 /// Name of the simulated object's frame on `/tf`.
 pub const OBJECT_FRAME: &str = "object";
+
+/// Why a recording failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecordingError {
+    /// Creating, writing or finishing the file.
+    #[error(transparent)]
+    Recorder(#[from] RecorderError),
+    /// The link frames of a tick (forward kinematics of the measured joint angles).
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+}
+
+/// The run a recording holds: its scene, and the settings written into its metadata.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedRun<'a> {
+    /// The object scene (drawn as the simulation collides with it).
+    pub object: &'a ObjectSpec,
+    /// Seed of the start pose and the sensor noise.
+    pub seed: u64,
+    /// Simulation settings.
+    pub sim: &'a SimConfig,
+    /// Controller parameters.
+    pub params: &'a ControllerParams,
+}
 
 /// Feeds an episode into a [`Recorder`]; allocation-free per tick.
 #[derive(Debug)]
@@ -37,15 +60,15 @@ fn pose(iso: &Isometry3<f64>) -> Pose {
 }
 
 impl RunRecorder {
-    /// Creates the recording with the scene of `setup` and the run's metadata.
+    /// Creates the recording with the scene of `run`, its settings and `run_info` as metadata.
     ///
     /// # Errors
     /// The file cannot be created.
     pub fn create(
         path: &Path,
-        setup: &GraspSetup,
+        run: &RecordedRun<'_>,
         run_info: &[(String, String)],
-    ) -> Result<Self, PipelineError> {
+    ) -> Result<Self, RecordingError> {
         let robot = Robot::mico();
         let names: Vec<String> = robot.joints().iter().map(|j| j.name.clone()).collect();
         let base = robot.base_link().to_string();
@@ -67,7 +90,7 @@ impl RunRecorder {
                     [0.55, 0.45, 0.35, 1.0],
                 )],
             });
-        let object = &setup.object;
+        let object = run.object;
         let color = [0.8, 0.1, 0.1, 1.0];
         // The same primitives the simulation collides with.
         let shapes = tg_sim::object_parts(&object.shape)
@@ -93,12 +116,12 @@ impl RunRecorder {
         builder = builder
             .run_info("program", "tactile-grasp")
             .run_info("program_version", crate::VERSION)
-            .run_info("seed", setup.seed.to_string())
+            .run_info("seed", run.seed.to_string())
             .run_info("object", object.name.clone())
             .run_info("object_file", object.source.clone())
-            .run_info("control_rate_hz", setup.sim.control_rate_hz.to_string())
-            .run_info("controller_params", setup.params.to_toml_string())
-            .run_info("sim_config", format!("{:?}", setup.sim));
+            .run_info("control_rate_hz", run.sim.control_rate_hz.to_string())
+            .run_info("controller_params", run.params.to_toml_string())
+            .run_info("sim_config", format!("{:?}", run.sim));
         for (k, v) in run_info {
             builder = builder.run_info(k.clone(), v.clone());
         }
@@ -121,7 +144,7 @@ impl RunRecorder {
         truth: &GroundTruth,
         state: &ControllerState,
         command: &Command,
-    ) -> Result<(), PipelineError> {
+    ) -> Result<(), RecordingError> {
         let t_ns = secs_to_ns(obs.t);
         let joint_states = JointStatesSample::new(t_ns, &obs.q, &obs.qd, &obs.tau_measured)?;
         let torques = JointTorquesSample {
@@ -198,7 +221,7 @@ impl RunRecorder {
         &mut self,
         report: &EpisodeReport,
         final_status: &str,
-    ) -> Result<(), PipelineError> {
+    ) -> Result<(), RecordingError> {
         let m = &report.metrics;
         let t_ns = secs_to_ns(m.duration);
         let detail = format!(
@@ -232,7 +255,7 @@ impl RunRecorder {
     ///
     /// # Errors
     /// Writing the summary failed.
-    pub fn finish(self) -> Result<RecordingStats, PipelineError> {
+    pub fn finish(self) -> Result<RecordingStats, RecordingError> {
         Ok(self.recorder.finish()?)
     }
 }
