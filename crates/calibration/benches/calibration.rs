@@ -8,12 +8,12 @@ use std::hint::black_box;
 use std::ops::ControlFlow;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, Optimizer, Simd, TrainConfig,
     Trainer,
 };
 use tg_kinematics::Robot;
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 fn data(samples: usize) -> (Robot, FreeMotionDataset, FreeMotionDataset) {
     let robot = Robot::mico();

@@ -6,9 +6,9 @@
 
 use std::ops::ControlFlow;
 
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{evaluate, train, BiasKind, TrainConfig};
 use tg_kinematics::Robot;
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 fn main() {
     let args: Vec<usize> = std::env::args()

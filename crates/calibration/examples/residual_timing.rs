@@ -8,9 +8,9 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{evaluate, train, BiasKind, BiasModel, TrainConfig};
 use tg_kinematics::Robot;
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -8,11 +8,11 @@ use std::hint::black_box;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     avx2_available, train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer,
 };
 use tg_kinematics::Robot;
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 /// Minimum over 200 short chunks (about a millisecond, shorter than a scheduler time slice) of
 /// the mean time of one call, in seconds.

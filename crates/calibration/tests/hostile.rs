@@ -16,12 +16,12 @@ use std::sync::OnceLock;
 
 use proptest::prelude::*;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     limits, train, AnyBiasModel, BiasKind, CalibrationError, FreeMotionDataset, Mlp, NoBias,
     Optimizer, TrainConfig, Trainer,
 };
 use tg_kinematics::Robot;
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 fn sets() -> &'static (FreeMotionDataset, FreeMotionDataset) {
     static SETS: OnceLock<(FreeMotionDataset, FreeMotionDataset)> = OnceLock::new();

@@ -3,11 +3,11 @@
 
 use std::ops::ControlFlow;
 
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     evaluate, train, AnyBiasModel, BiasKind, BiasModel, Direction, NoBias, TrainConfig,
 };
 use tg_kinematics::{Damping, Robot};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 #[test]
 fn least_squares_recovers_gravity_scale_offset_coulomb_and_viscous() {

@@ -6,12 +6,12 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset, TensorDtype,
     TrainConfig,
 };
 use tg_kinematics::{Robot, MICO_URDF};
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 fn data() -> (Robot, FreeMotionDataset, FreeMotionDataset) {
     let robot = Robot::mico();

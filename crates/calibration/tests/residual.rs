@@ -7,12 +7,12 @@ use std::collections::HashMap;
 use std::ops::ControlFlow;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
-use tg_test_support::synthetic::{free_motion, SyntheticBias};
 use tg_calibration::{
     evaluate, train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset,
     TrainConfig,
 };
 use tg_kinematics::Robot;
+use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 const NOISE: f64 = 0.05;
 

@@ -32,8 +32,8 @@ fn hand_pose_and_jacobian_agree_with_k() {
         let theirs = arm.end_transform();
         let ours = robot.forward(&q, &mut ws).unwrap();
         for i in 0..3 {
-            worst_position =
-                worst_position.max((theirs.translation.vector[i] - ours.translation.vector[i]).abs());
+            worst_position = worst_position
+                .max((theirs.translation.vector[i] - ours.translation.vector[i]).abs());
         }
         let (r_theirs, r_ours) = (
             theirs.rotation.to_rotation_matrix(),
@@ -56,6 +56,12 @@ fn hand_pose_and_jacobian_agree_with_k() {
             }
         }
     }
-    assert!(worst_position < TOL, "hand positions differ by {worst_position:e} m");
-    assert!(worst_jacobian < TOL, "Jacobians differ by {worst_jacobian:e}");
+    assert!(
+        worst_position < TOL,
+        "hand positions differ by {worst_position:e} m"
+    );
+    assert!(
+        worst_jacobian < TOL,
+        "Jacobians differ by {worst_jacobian:e}"
+    );
 }

@@ -5,10 +5,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use tg_sim::{JointCommand, ObjectSpec, Policy, Scene, Sim, SimConfig, GRASP_WORKSPACE_CENTER};
 use tg_test_support::scripted::ScriptedGrasp;
-use tg_sim::{
-    JointCommand, ObjectSpec, Policy, Scene, Sim, SimConfig, GRASP_WORKSPACE_CENTER,
-};
 
 fn can() -> ObjectSpec {
     ObjectSpec::from_file(concat!(

@@ -12,11 +12,11 @@
 
 use std::time::Instant;
 
-use tg_test_support::scripted::ScriptedGrasp;
 use tg_sim::{
-    run_batch, JointCommand, ObjectSet, ObjectSpec, Policy, Scene, Sim, SimConfig,
+    run_batch, EpisodeGrader, JointCommand, ObjectSet, ObjectSpec, Policy, Scene, Sim, SimConfig,
     GRASP_WORKSPACE_CENTER,
 };
+use tg_test_support::scripted::ScriptedGrasp;
 
 /// CPU time of this thread, s (Linux; falls back to 0 elsewhere).
 fn thread_cpu() -> f64 {
@@ -46,16 +46,17 @@ fn episode(config: &SimConfig, object: &ObjectSpec, seed: u64, length: f64) -> (
     sim.reset(seed).unwrap();
     let mut policy = ScriptedGrasp::new(sim.start().sample.gap);
     let mut cmd = JointCommand::default();
+    let mut grader = EpisodeGrader::begin(sim.step_truth());
     let (wall, cpu) = (Instant::now(), thread_cpu());
     while sim.time() < length - 1e-9 {
         policy.act(sim.observation(), &mut cmd);
-        sim.step(&cmd).unwrap();
+        sim.step_observed(&cmd, |t| grader.observe(t)).unwrap();
     }
     let (wall, cpu) = (wall.elapsed().as_secs_f64(), thread_cpu() - cpu);
     (
         length / wall,
         if cpu > 0.0 { length / cpu } else { f64::NAN },
-        sim.metrics().success,
+        grader.metrics().success,
     )
 }
 
