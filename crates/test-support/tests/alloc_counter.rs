@@ -18,7 +18,8 @@ fn counts_this_threads_allocations_only() {
     });
     assert_eq!(none, 0);
     let ((), two) = count_allocations(|| {
-        let mut v: Vec<u64> = Vec::with_capacity(1);
+        // black_box: the vector must really be made with room for one, then grown.
+        let mut v: Vec<u64> = std::hint::black_box(Vec::with_capacity(1));
         v.push(1);
         v.push(2); // grows: a realloc
         std::hint::black_box(&v);
