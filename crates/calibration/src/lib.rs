@@ -61,6 +61,7 @@ mod models;
 mod optim;
 mod persist;
 mod rng;
+mod robot_source;
 pub mod synthetic;
 mod train;
 
@@ -73,8 +74,9 @@ pub use kernels::{avx2_available, Simd};
 pub use mlp::{Mlp, Normalization, NormalizedMlp};
 pub use models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    ResidualMlpBias, RobotSource,
+    ResidualMlpBias,
 };
 pub use optim::{Optimizer, Trainer};
 pub use persist::{TensorDtype, FORMAT_NAME, FORMAT_VERSION};
+pub use robot_source::RobotSource;
 pub use train::{train, EpochReport, TrainConfig, TrainReport};

@@ -8,6 +8,7 @@ use crate::bias::{BiasModel, NoBias};
 use crate::direction::Direction;
 use crate::error::CalibrationError;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
+use crate::robot_source::RobotSource;
 
 /// The input features of the paper model for joint `i`: `[q_i, dir(qd_i)]`.
 #[inline]
@@ -311,26 +312,6 @@ impl PhysicalParams {
     }
 }
 
-/// Where the robot of a model-based bias came from, so a saved model can rebuild it.
-#[derive(Clone, Debug, PartialEq)]
-#[non_exhaustive]
-pub enum RobotSource {
-    /// The bundled Kinova Mico ([`Robot::mico`]).
-    BundledMico,
-    /// A URDF document and the chain's base and tip links.
-    Urdf {
-        /// The URDF text.
-        urdf: String,
-        /// Base link of the chain.
-        base_link: String,
-        /// Tip (hand) link of the chain.
-        tip_link: String,
-    },
-    /// Unknown: loading the saved model needs the robot passed in
-    /// ([`AnyBiasModel::load_with_robot`]).
-    External,
-}
-
 /// The physics baseline the paper does not have: URDF gravity plus per-joint offset, Coulomb
 /// and viscous friction, fitted by linear least squares. Holds a [`Robot`] and its
 /// [`Workspace`] so that [`BiasModel::predict`] does not allocate.
@@ -375,11 +356,7 @@ impl ModelBasedBias {
         check_residual_std(&residual_std, n)?;
         Ok(ModelBasedBias {
             ws: robot.workspace(),
-            source: if crate::persist::is_bundled_mico(robot) {
-                RobotSource::BundledMico
-            } else {
-                RobotSource::External
-            },
+            source: RobotSource::detect(robot),
             robot: robot.clone(),
             params,
             direction,

@@ -3,7 +3,6 @@
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
@@ -17,8 +16,9 @@ use crate::limits;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    ResidualMlpBias, RobotSource,
+    ResidualMlpBias,
 };
+use crate::robot_source::{bundled_mico, RobotSource};
 
 /// The value of the `format` metadata key.
 pub const FORMAT_NAME: &str = "tactile-grasp-bias";
@@ -809,32 +809,4 @@ fn rebuild_robot(
         }
     };
     Ok((robot, source))
-}
-
-fn bundled_mico() -> &'static Robot {
-    static MICO: OnceLock<Robot> = OnceLock::new();
-    MICO.get_or_init(Robot::mico)
-}
-
-/// Whether `robot` is the bundled Mico (same chain, inertias and kinematics; gravity may
-/// differ, it is stored separately).
-pub(crate) fn is_bundled_mico(robot: &Robot) -> bool {
-    let mico = bundled_mico();
-    if robot.dof() != mico.dof()
-        || robot.name() != mico.name()
-        || robot.base_link() != mico.base_link()
-        || robot.tip_link() != mico.tip_link()
-        || robot.joints() != mico.joints()
-    {
-        return false;
-    }
-    if (0..robot.dof()).any(|i| robot.body_inertial(i) != mico.body_inertial(i)) {
-        return false;
-    }
-    let q = [0.3, 2.5, 1.5, -1.0, 0.8, 0.3];
-    let (mut wa, mut wb) = (robot.workspace(), mico.workspace());
-    matches!(
-        (robot.forward(&q, &mut wa), mico.forward(&q, &mut wb)),
-        (Ok(a), Ok(b)) if a == b
-    )
 }
