@@ -34,7 +34,8 @@ fn the_oracle_reproduces_the_simulated_deterministic_bias() {
     let log: FreeMotionLog = collect_free_motion(&config, &plan).unwrap();
     let robot = Robot::mico();
     let mut ws = robot.workspace();
-    let mut oracle = OracleBias::new(robot.clone(), sensor.clone()).unwrap();
+    let oracle = OracleBias::new(robot.clone(), sensor.clone()).unwrap();
+    let mut oracle_ws = oracle.workspace();
     let (mut tau_bias, mut std, mut tau_rigid) = ([0.0; 6], [0.0; 6], [0.0; 6]);
     let (mut worst_sensor, mut worst_oracle): (f64, f64) = (0.0, 0.0);
     for k in 0..log.rows {
@@ -42,7 +43,7 @@ fn the_oracle_reproduces_the_simulated_deterministic_bias() {
         let qd = FreeMotionLog::row(&log.qd, k);
         let tau_true = FreeMotionLog::row(&log.tau_true, k);
         let tau_meas = FreeMotionLog::row(&log.tau_measured, k);
-        oracle.predict_with_std(q, qd, &mut tau_bias, &mut std);
+        oracle.predict_with_std(q, qd, &mut oracle_ws, &mut tau_bias, &mut std);
         assert!(
             std.iter().all(|s| *s == 0.0),
             "no stochastic terms: {std:?}"

@@ -331,14 +331,15 @@ fn a_bag_gives_the_samples_and_the_model_of_its_csv() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let robot = Robot::mico();
-    let mut a = AnyBiasModel::load_with_robot(&from_bag, &robot).unwrap();
-    let mut b = AnyBiasModel::load_with_robot(&from_csv, &robot).unwrap();
+    let a = AnyBiasModel::load_with_robot(&from_bag, &robot).unwrap();
+    let b = AnyBiasModel::load_with_robot(&from_csv, &robot).unwrap();
     let (mut ta, mut tb) = ([0.0; 6], [0.0; 6]);
+    let (mut wa, mut wb) = (a.workspace(), b.workspace());
     for k in (0..f.free.len()).step_by(97) {
         let q = &f.free.q[k * 6..k * 6 + 6];
         let qd = &f.free.qd[k * 6..k * 6 + 6];
-        a.predict(q, qd, &mut ta);
-        b.predict(q, qd, &mut tb);
+        a.predict(q, qd, &mut wa, &mut ta);
+        b.predict(q, qd, &mut wb, &mut tb);
         assert_eq!(ta, tb, "sample {k}");
     }
     assert!(

@@ -129,7 +129,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
         BiasKind::FullStateMlp,
         BiasKind::ResidualMlp,
     ];
-    let mut runs = shared::train_with_progress(&kinds, &train_set, &val_set, &cfg, quiet)?;
+    let runs = shared::train_with_progress(&kinds, &train_set, &val_set, &cfg, quiet)?;
     let mut files = vec!["free_motion.csv".to_string()];
     for run in &runs {
         if run.model.kind() != BiasKind::None {
@@ -162,7 +162,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     );
     plots::calibration_fits(
         &args.out.join("calibration_fits.svg"),
-        &mut runs[paper].model,
+        &runs[paper].model,
         &val_set,
         &title,
     )?;
@@ -223,8 +223,8 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     };
     let raw = eval_of(BiasKind::None).unwrap_or(&runs[chosen].evaluation);
     // The physical floor on the same held-out data.
-    let mut oracle = OracleBias::new(Robot::mico(), sim_config_bias.clone())?;
-    let oracle_eval = evaluate(&mut oracle, &val_set, Some(&Robot::mico()))?;
+    let oracle = OracleBias::new(Robot::mico(), sim_config_bias.clone())?;
+    let oracle_eval = evaluate(&oracle, &val_set, Some(&Robot::mico()))?;
     let oracle_force = oracle_eval.residual_wrench.as_ref().map(|w| w.force_rms);
     let model_summary = |kind: &str, e: &Evaluation, train: Option<&TrainReport>| {
         let force = e.residual_wrench.as_ref().map(|w| w.force_rms);

@@ -50,8 +50,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| split | model | hand force RMS [N], mean ± sd | × oracle | sd / mean | ±1σ coverage | ±2σ coverage |");
     println!("|---|---|---|---|---|---|---|");
     for (name, (train_set, val_set)) in &splits {
-        let mut oracle = OracleBias::new(robot.clone(), sim.bias.clone())?;
-        let floor = evaluate(&mut oracle, val_set, Some(&robot))?;
+        let oracle = OracleBias::new(robot.clone(), sim.bias.clone())?;
+        let floor = evaluate(&oracle, val_set, Some(&robot))?;
         let floor_force = force(&floor);
         for &kind in &kinds {
             let runs: Vec<Evaluation> = (0..seeds)

@@ -9,8 +9,8 @@
 //! noise, the inertial torque M(q) q̈ and the gain error on contact torques. Its residual is the
 //! limit every learned model is measured against.
 
-use tg_calibration::{AnyBiasModel, BiasModel};
-use tg_kinematics::{Robot, Workspace};
+use tg_calibration::{AnyBiasModel, BiasModel, BiasWorkspace, WorkspaceShape};
+use tg_kinematics::Robot;
 use tg_sim::SensorBias;
 
 /// The oracle calibration of a simulation's sensor model ([`tg_sim::SimConfig::bias`]).
@@ -21,10 +21,11 @@ use tg_sim::SensorBias;
 /// use tg_kinematics::Robot;
 /// use tg_sim::SensorBias;
 ///
-/// let mut oracle = OracleBias::new(Robot::mico(), SensorBias::default()).unwrap();
+/// let oracle = OracleBias::new(Robot::mico(), SensorBias::default()).unwrap();
 /// let q = [1.415, 1.564, 4.263, 0.859, 1.818, 2.134];
 /// let (mut tau_bias, mut std) = ([0.0; 6], [0.0; 6]);
-/// oracle.predict_with_std(&q, &[0.0; 6], &mut tau_bias, &mut std);
+/// let mut ws = oracle.workspace();
+/// oracle.predict_with_std(&q, &[0.0; 6], &mut ws, &mut tau_bias, &mut std);
 /// // At rest: gravity plus the sensor's static bias, uncertain by the drift and noise only.
 /// assert!(tau_bias[1].abs() > 1.0);
 /// assert!(std.iter().all(|s| *s > 0.0 && *s < 0.2));
@@ -32,12 +33,12 @@ use tg_sim::SensorBias;
 #[derive(Clone, Debug)]
 pub struct OracleBias {
     robot: Robot,
-    ws: Workspace,
     sensor: SensorBias,
     /// Stationary std of what remains at full speed, per joint (drift, vibration, noise).
     residual_std: Vec<f64>,
-    zeros: Vec<f64>,
-    tau_rigid: Vec<f64>,
+    /// The workspace: zero accelerations and the rigid-body torques (6 each), and the robot's
+    /// kinematics workspace for the inverse dynamics.
+    shape: WorkspaceShape,
 }
 
 impl OracleBias {
@@ -55,12 +56,12 @@ impl OracleBias {
         }
         let residual_std = (0..6).map(|i| stochastic_std(&sensor, i, 1.0)).collect();
         Ok(OracleBias {
-            ws: robot.workspace(),
             robot,
             sensor,
             residual_std,
-            zeros: vec![0.0; 6],
-            tau_rigid: vec![0.0; 6],
+            shape: WorkspaceShape::new("oracle", 6)
+                .with_buffer(12)
+                .with_kinematics(),
         })
     }
 
@@ -83,30 +84,47 @@ impl BiasModel for OracleBias {
         6
     }
 
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
-        // The caller validated q and qd; NaN makes a violated contract visible.
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+
+    fn workspace(&self) -> BiasWorkspace {
+        BiasWorkspace::new(self.shape.clone(), Some(&self.robot))
+    }
+
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        // A workspace of another model, or inputs the caller did not validate: NaN makes the
+        // violated contract visible (the controller faults on it).
+        let Some((buffer, Some(kin))) = ws.parts_for(&self.shape) else {
+            tau_bias.fill(f64::NAN);
+            return;
+        };
+        let (zeros, tau_rigid) = buffer.split_at_mut(6);
+        // Written every call: the buffer's content between calls is unspecified.
+        zeros.fill(0.0);
         if self
             .robot
-            .inverse_dynamics(q, qd, &self.zeros, &mut self.ws, &mut self.tau_rigid)
+            .inverse_dynamics(q, qd, zeros, kin, tau_rigid)
             .is_err()
         {
             tau_bias.fill(f64::NAN);
             return;
         }
         for i in 0..6 {
-            let tau = self.tau_rigid[i];
+            let tau = tau_rigid[i];
             tau_bias[i] = tau + self.sensor.deterministic(i, q[i], qd[i], tau);
         }
     }
 
     fn predict_with_std(
-        &mut self,
+        &self,
         q: &[f64],
         qd: &[f64],
+        ws: &mut BiasWorkspace,
         tau_bias: &mut [f64],
         tau_std: &mut [f64],
     ) {
-        self.predict(q, qd, tau_bias);
+        self.predict(q, qd, ws, tau_bias);
         for i in 0..6 {
             let moving = (qd[i].abs() / self.sensor.sign_velocity).tanh();
             tau_std[i] = stochastic_std(&self.sensor, i, moving);
@@ -157,25 +175,40 @@ impl BiasModel for Calibration {
         }
     }
 
-    #[inline]
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+    fn workspace_shape(&self) -> &WorkspaceShape {
         match self {
-            Calibration::Model(m) => m.predict(q, qd, tau_bias),
-            Calibration::Oracle(o) => o.predict(q, qd, tau_bias),
+            Calibration::Model(m) => m.workspace_shape(),
+            Calibration::Oracle(o) => o.workspace_shape(),
+        }
+    }
+
+    fn workspace(&self) -> BiasWorkspace {
+        match self {
+            Calibration::Model(m) => m.workspace(),
+            Calibration::Oracle(o) => o.workspace(),
+        }
+    }
+
+    #[inline]
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        match self {
+            Calibration::Model(m) => m.predict(q, qd, ws, tau_bias),
+            Calibration::Oracle(o) => o.predict(q, qd, ws, tau_bias),
         }
     }
 
     #[inline]
     fn predict_with_std(
-        &mut self,
+        &self,
         q: &[f64],
         qd: &[f64],
+        ws: &mut BiasWorkspace,
         tau_bias: &mut [f64],
         tau_std: &mut [f64],
     ) {
         match self {
-            Calibration::Model(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
-            Calibration::Oracle(o) => o.predict_with_std(q, qd, tau_bias, tau_std),
+            Calibration::Model(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
+            Calibration::Oracle(o) => o.predict_with_std(q, qd, ws, tau_bias, tau_std),
         }
     }
 

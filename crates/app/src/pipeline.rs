@@ -146,9 +146,9 @@ pub fn calibrate(
     kinds
         .iter()
         .map(|&kind| {
-            let (mut model, report) = if kind == BiasKind::None {
+            let (model, report) = if kind == BiasKind::None {
                 let raw = evaluate(
-                    &mut tg_calibration::NoBias::new(vec![0.0; train_set.dof()]),
+                    &tg_calibration::NoBias::new(vec![0.0; train_set.dof()]),
                     train_set,
                     None,
                 )?;
@@ -161,7 +161,7 @@ pub fn calibrate(
                 })?;
                 (m, Some(r))
             };
-            let evaluation = evaluate(model.as_dyn_mut(), val_set, Some(robot))?;
+            let evaluation = evaluate(model.as_dyn(), val_set, Some(robot))?;
             Ok(CalibrationRun {
                 model,
                 train: report,

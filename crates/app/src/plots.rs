@@ -56,13 +56,13 @@ const STANDSTILL: f64 = 1e-3;
 /// let q: Vec<f64> = t.iter().flat_map(|s| [*s; 6]).collect();
 /// let qd = vec![1.0; 600];
 /// let data = FreeMotionDataset::from_columns(6, t, q, qd, vec![0.5; 600]).unwrap();
-/// let fits = joint_fits(&mut NoBias::new(vec![0.0; 6]), &data, 1000, 50);
+/// let fits = joint_fits(&NoBias::new(vec![0.0; 6]), &data, 1000, 50);
 /// assert_eq!(fits[0].samples_positive.len(), 100);
 /// assert_eq!(fits[0].fit_positive.len(), 50);
 /// assert!(fits[0].samples_negative.is_empty() && fits[0].fit_negative.is_empty());
 /// ```
 pub fn joint_fits(
-    model: &mut dyn BiasModel,
+    model: &dyn BiasModel,
     data: &FreeMotionDataset,
     max_points: usize,
     grid: usize,
@@ -98,6 +98,7 @@ pub fn joint_fits(
         })
         .collect();
     let mut pred = vec![0.0; n];
+    let mut ws = model.workspace();
     let grid = grid.max(2);
     for (j, fit) in fits.iter_mut().enumerate() {
         for (dir, samples, curve) in [
@@ -117,7 +118,7 @@ pub fn joint_fits(
             qd[j] = dir;
             for g in 0..grid {
                 q[j] = lo + (hi - lo) * g as f64 / (grid - 1) as f64;
-                model.predict(&q, &qd, &mut pred);
+                model.predict(&q, &qd, &mut ws, &mut pred);
                 curve.push((q[j], pred[j]));
             }
         }
@@ -132,7 +133,7 @@ pub fn joint_fits(
 /// The file cannot be written.
 pub fn calibration_fits(
     path: &Path,
-    model: &mut dyn BiasModel,
+    model: &dyn BiasModel,
     data: &FreeMotionDataset,
     title: &str,
 ) -> Result<(), PlotError> {

@@ -31,17 +31,22 @@ fn inference(c: &mut Criterion) {
     };
     let mut group = c.benchmark_group("inference-6-joint-tick");
     for kind in BiasKind::ALL {
-        let (mut model, _): (AnyBiasModel, _) =
-            train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-                ControlFlow::Continue(())
-            })
-            .unwrap();
+        let (model, _): (AnyBiasModel, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let mut ws = model.workspace();
         let mut out = [0.0; 6];
         let mut k = 0;
         group.bench_function(kind.name(), |b| {
             b.iter(|| {
                 k = (k + 1) % va.len();
-                model.predict(black_box(va.q_row(k)), black_box(va.qd_row(k)), &mut out);
+                model.predict(
+                    black_box(va.q_row(k)),
+                    black_box(va.qd_row(k)),
+                    &mut ws,
+                    &mut out,
+                );
                 black_box(out[0])
             })
         });
@@ -54,6 +59,7 @@ fn inference(c: &mut Criterion) {
                     model.predict_with_std(
                         black_box(va.q_row(k)),
                         black_box(va.qd_row(k)),
+                        &mut ws,
                         &mut out,
                         &mut sigma,
                     );

@@ -43,11 +43,11 @@ fn main() {
     );
     let mut excluded = 0;
     for kind in BiasKind::ALL {
-        let (mut model, report) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+        let (model, report) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
-        let e = evaluate(&mut model, &va, Some(&robot)).unwrap();
+        let e = evaluate(&model, &va, Some(&robot)).unwrap();
         let w = e.residual_wrench.unwrap();
         excluded = w.near_singular_samples;
         let rmse: Vec<String> = e.residual_rmse.iter().map(|r| format!("{r:.3}")).collect();

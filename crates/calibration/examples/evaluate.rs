@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fraction: f64 = args.get(2).map_or(Ok(0.2), |a| a.parse())?;
     let block: usize = args.get(3).map_or(Ok(500), |a| a.parse())?;
     let seed: u64 = args.get(4).map_or(Ok(0), |a| a.parse())?;
-    let mut model = AnyBiasModel::load(model_path)?;
+    let model = AnyBiasModel::load(model_path)?;
     let data = FreeMotionDataset::load_csv(data_path)?;
     let scored = if fraction > 0.0 {
         data.split(fraction, block, seed)?.1
@@ -25,7 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         data
     };
     let robot = Robot::mico();
-    let e = evaluate(&mut model, &scored, Some(&robot))?;
+    let e = evaluate(&model, &scored, Some(&robot))?;
     println!(
         "{} model on {} samples of {data_path}",
         model.kind().name(),

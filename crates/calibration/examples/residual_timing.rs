@@ -28,7 +28,7 @@ fn main() {
     let data = free_motion(&robot, &SyntheticBias::mico_like(), 72_000, 0.01, 2026).unwrap();
     let (tr, va) = data.split(0.2, 1000, 7).unwrap();
     let t0 = Instant::now();
-    let (mut model, report) = train(
+    let (model, report) = train(
         BiasKind::ResidualMlp,
         &tr,
         &va,
@@ -38,7 +38,7 @@ fn main() {
     )
     .unwrap();
     let wall = t0.elapsed().as_secs_f64();
-    let (mut base, _) = train(
+    let (base, _) = train(
         BiasKind::ModelBased,
         &tr,
         &va,
@@ -47,8 +47,9 @@ fn main() {
         &mut |_| ControlFlow::Continue(()),
     )
     .unwrap();
-    let eval = evaluate(&mut model, &va, Some(&robot)).unwrap();
-    let eval_base = evaluate(&mut base, &va, Some(&robot)).unwrap();
+    let eval = evaluate(&model, &va, Some(&robot)).unwrap();
+    let eval_base = evaluate(&base, &va, Some(&robot)).unwrap();
+    let (mut ws, mut ws_base) = (model.workspace(), base.workspace());
     // Inference: minimum over chunks of 1000 ticks, robust to the shared machine's load.
     let (mut b, mut s) = ([0.0; 6], [0.0; 6]);
     let mut best = f64::INFINITY;
@@ -56,7 +57,7 @@ fn main() {
         let t = Instant::now();
         for k in 0..1000 {
             let k = k % va.len();
-            model.predict_with_std(va.q_row(k), va.qd_row(k), &mut b, &mut s);
+            model.predict_with_std(va.q_row(k), va.qd_row(k), &mut ws, &mut b, &mut s);
             std::hint::black_box(&b);
         }
         best = best.min(t.elapsed().as_secs_f64() / 1000.0);
@@ -66,7 +67,7 @@ fn main() {
         let t = Instant::now();
         for k in 0..1000 {
             let k = k % va.len();
-            base.predict(va.q_row(k), va.qd_row(k), &mut b);
+            base.predict(va.q_row(k), va.qd_row(k), &mut ws_base, &mut b);
             std::hint::black_box(&b);
         }
         best_base = best_base.min(t.elapsed().as_secs_f64() / 1000.0);

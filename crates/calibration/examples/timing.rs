@@ -39,15 +39,21 @@ fn main() {
     };
     println!("\nper-tick inference of the 6-joint bias (q, qd -> tau_bias):");
     for kind in BiasKind::ALL {
-        let (mut model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+        let (model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
+        let mut ws = model.workspace();
         let mut out = [0.0; 6];
         let mut k = 0;
         let t = min_time(500, || {
             k = (k + 1) % va.len();
-            model.predict(black_box(va.q_row(k)), black_box(va.qd_row(k)), &mut out);
+            model.predict(
+                black_box(va.q_row(k)),
+                black_box(va.qd_row(k)),
+                &mut ws,
+                &mut out,
+            );
             black_box(out[0]);
         });
         println!("  {:<15} {:>8.0} ns", kind.name(), t * 1e9);

@@ -47,6 +47,18 @@ pub enum CalibrationError {
         /// The length given.
         actual: usize,
     },
+    /// A [`crate::BiasWorkspace`] made for a model of another shape than the one it was given
+    /// to (kind, dof, number of networks, layer widths, buffer length or kinematics workspace).
+    #[error("bias workspace mismatch in {what}: the model is a {model}, the workspace was made for a {workspace}; make the workspace with this model's workspace()")]
+    WorkspaceMismatch {
+        /// What differs first: `kind`, `dof`, `number of networks`, `layer widths`,
+        /// `buffer length` or `kinematics workspace`.
+        what: &'static str,
+        /// The model's [`crate::WorkspaceShape`], displayed.
+        model: String,
+        /// The workspace's shape, displayed.
+        workspace: String,
+    },
     /// A NaN or infinity in input data.
     #[error("'{field}' holds a non-finite value at sample {sample}, joint {joint}")]
     NonFiniteData {
@@ -241,6 +253,7 @@ impl CalibrationError {
             CalibrationError::Io { .. } | CalibrationError::InputFile(_) => "io",
             CalibrationError::Csv { .. }
             | CalibrationError::DimensionMismatch { .. }
+            | CalibrationError::WorkspaceMismatch { .. }
             | CalibrationError::NonFiniteData { .. }
             | CalibrationError::OutOfRange { .. }
             | CalibrationError::NotEnoughData { .. } => "data",

@@ -76,12 +76,13 @@ pub(crate) struct ResidualStats {
 }
 
 /// Residuals of `model` over `data`: one `predict` per sample, in order.
-pub(crate) fn residuals(model: &mut dyn BiasModel, data: &FreeMotionDataset) -> Vec<f64> {
+pub(crate) fn residuals(model: &dyn BiasModel, data: &FreeMotionDataset) -> Vec<f64> {
     let n = data.dof();
     let mut out = data.tau().to_vec();
     let mut bias = vec![0.0; n];
+    let mut ws = model.workspace();
     for k in 0..data.len() {
-        model.predict(data.q_row(k), data.qd_row(k), &mut bias);
+        model.predict(data.q_row(k), data.qd_row(k), &mut ws, &mut bias);
         for j in 0..n {
             out[k * n + j] -= bias[j];
         }
@@ -116,15 +117,17 @@ pub(crate) fn stats(values: &[f64], dof: usize) -> ResidualStats {
 }
 
 /// Residuals and predicted sigmas of `model` over `data`: one `predict_with_std` per sample.
-fn residuals_with_std(model: &mut dyn BiasModel, data: &FreeMotionDataset) -> (Vec<f64>, Vec<f64>) {
+fn residuals_with_std(model: &dyn BiasModel, data: &FreeMotionDataset) -> (Vec<f64>, Vec<f64>) {
     let n = data.dof();
     let mut out = data.tau().to_vec();
     let mut sigma = vec![0.0; data.len() * n];
     let mut bias = vec![0.0; n];
+    let mut ws = model.workspace();
     for k in 0..data.len() {
         model.predict_with_std(
             data.q_row(k),
             data.qd_row(k),
+            &mut ws,
             &mut bias,
             &mut sigma[k * n..(k + 1) * n],
         );
@@ -233,7 +236,7 @@ fn wrench_error(
 /// ```
 /// use tg_calibration::{evaluate, FreeMotionDataset, NoBias};
 /// let data = FreeMotionDataset::from_columns(1, vec![0.0, 1.0], vec![0.0, 0.1], vec![0.2, 0.2], vec![0.3, -0.3]).unwrap();
-/// let eval = evaluate(&mut NoBias::new(vec![0.0]), &data, None).unwrap();
+/// let eval = evaluate(&NoBias::new(vec![0.0]), &data, None).unwrap();
 /// assert!((eval.raw_rmse[0] - 0.3).abs() < 1e-12);
 /// assert_eq!(eval.residual_rmse, eval.raw_rmse);
 /// ```
@@ -242,7 +245,7 @@ fn wrench_error(
 /// [`CalibrationError::RobotMismatch`] when the model, data and robot disagree on the number of
 /// joints; [`CalibrationError::NotEnoughData`] for an empty data set.
 pub fn evaluate(
-    model: &mut dyn BiasModel,
+    model: &dyn BiasModel,
     data: &FreeMotionDataset,
     robot: Option<&Robot>,
 ) -> Result<Evaluation, CalibrationError> {

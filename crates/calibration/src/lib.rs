@@ -5,7 +5,10 @@
 //!   enum of every kind ([`NoBias`], [`ModelBasedBias`], [`PaperMlpBias`],
 //!   [`FullStateMlpBias`], [`ResidualMlpBias`]) that is trained, saved, loaded and passed
 //!   around. The residual kind adds a per-input sigma ([`BiasModel::predict_with_std`]) that
-//!   grows away from the training data.
+//!   grows away from the training data. Models are immutable in use: a prediction takes
+//!   `&self` and writes only into a caller-owned [`BiasWorkspace`] ([`BiasModel::workspace`]),
+//!   so one model serves several threads, each with its own workspace; a workspace of another
+//!   [`WorkspaceShape`] is refused.
 //! - [`train`] fits any kind to a [`FreeMotionDataset`] with a [`TrainConfig`] (the paper's
 //!   50 epochs of batch 20 by default) and reports each epoch to a callback; [`evaluate`]
 //!   measures the residual in joint space and as a hand wrench, and how often the predicted
@@ -38,14 +41,16 @@
 //! }
 //! let data = FreeMotionDataset::from_columns(6, t, q, qd, tau).unwrap();
 //! let (train_set, val_set) = data.split(0.25, 50, 1).unwrap();
-//! let (mut model, _) = train(BiasKind::ModelBased, &train_set, &val_set, &TrainConfig::default(),
+//! let (model, _) = train(BiasKind::ModelBased, &train_set, &val_set, &TrainConfig::default(),
 //!                            Some(&robot), &mut |_| ControlFlow::Continue(())).unwrap();
-//! let eval = evaluate(&mut model, &val_set, Some(&robot)).unwrap();
+//! let eval = evaluate(&model, &val_set, Some(&robot)).unwrap();
 //! assert!(eval.residual_rmse.iter().all(|r| *r < 0.05));
 //! let bytes = model.to_bytes().unwrap();
-//! let mut again = AnyBiasModel::from_bytes(&bytes).unwrap();
+//! let again = AnyBiasModel::from_bytes(&bytes).unwrap();
+//! // The model is immutable data; the caller owns the workspace a prediction runs in.
+//! let mut ws = again.workspace();
 //! let mut tau_bias = [0.0; 6];
-//! again.predict(val_set.q_row(0), val_set.qd_row(0), &mut tau_bias);
+//! again.predict(val_set.q_row(0), val_set.qd_row(0), &mut ws, &mut tau_bias);
 //! ```
 #![warn(missing_docs)]
 
@@ -65,7 +70,7 @@ mod robot_source;
 pub mod synthetic;
 mod train;
 
-pub use bias::{BiasModel, NoBias};
+pub use bias::{BiasModel, BiasWorkspace, NoBias, WorkspaceShape};
 pub use dataset::{ChannelStats, DatasetSummary, FreeMotionDataset};
 pub use direction::Direction;
 pub use error::CalibrationError;

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use tg_kinematics::{Robot, Workspace};
 
-use crate::bias::{BiasModel, NoBias};
+use crate::bias::{refuse, BiasModel, BiasWorkspace, NoBias, WorkspaceShape};
 use crate::direction::Direction;
 use crate::error::CalibrationError;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
@@ -86,7 +86,7 @@ pub struct PaperMlpBias {
     direction: Direction,
     residual_std: Vec<f64>,
     joint_names: Option<Vec<String>>,
-    scratch: Vec<f64>,
+    shape: WorkspaceShape,
 }
 
 impl PaperMlpBias {
@@ -126,13 +126,18 @@ impl PaperMlpBias {
             }
         }
         check_residual_std(&residual_std, nets.len())?;
-        let scratch = vec![0.0; nets.iter().map(|n| n.scratch_len()).max().unwrap_or(0)];
+        // One buffer serves every joint's network in turn.
+        let buffer = nets.iter().map(|n| n.scratch_len()).max().unwrap_or(0);
+        let shape = nets.iter().fold(
+            WorkspaceShape::new("paper-mlp", nets.len()).with_buffer(buffer),
+            |shape, net| shape.with_network(net.mlp.sizes()),
+        );
         Ok(PaperMlpBias {
             nets,
             direction,
             residual_std,
             joint_names: None,
-            scratch,
+            shape,
         })
     }
 
@@ -152,10 +157,17 @@ impl BiasModel for PaperMlpBias {
         self.nets.len()
     }
 
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let Some((scratch, _)) = ws.parts_for(&self.shape) else {
+            return refuse(tau_bias);
+        };
         for (j, net) in self.nets.iter().enumerate() {
             let x = paper_features(q[j], qd[j], &self.direction);
-            net.predict_unchecked(&x, &mut tau_bias[j..j + 1], &mut self.scratch);
+            net.predict_unchecked(&x, &mut tau_bias[j..j + 1], scratch);
         }
     }
 
@@ -177,8 +189,7 @@ pub struct FullStateMlpBias {
     direction: Direction,
     residual_std: Vec<f64>,
     joint_names: Option<Vec<String>>,
-    features: Vec<f64>,
-    scratch: Vec<f64>,
+    shape: WorkspaceShape,
 }
 
 impl FullStateMlpBias {
@@ -208,9 +219,12 @@ impl FullStateMlpBias {
             });
         }
         check_residual_std(&residual_std, n)?;
+        // The 3 n features, then the network's scratch.
+        let shape = WorkspaceShape::new("full-state-mlp", n)
+            .with_buffer(3 * n + net.scratch_len())
+            .with_network(net.mlp.sizes());
         Ok(FullStateMlpBias {
-            features: vec![0.0; 3 * n],
-            scratch: vec![0.0; net.scratch_len()],
+            shape,
             net,
             direction,
             residual_std,
@@ -234,10 +248,17 @@ impl BiasModel for FullStateMlpBias {
         self.net.mlp.n_outputs()
     }
 
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
-        full_state_features(q, qd, &self.direction, &mut self.features);
-        self.net
-            .predict_unchecked(&self.features, tau_bias, &mut self.scratch);
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let Some((buffer, _)) = ws.parts_for(&self.shape) else {
+            return refuse(tau_bias);
+        };
+        let (features, scratch) = buffer.split_at_mut(3 * self.dof());
+        full_state_features(q, qd, &self.direction, features);
+        self.net.predict_unchecked(features, tau_bias, scratch);
     }
 
     fn residual_std(&self) -> &[f64] {
@@ -313,18 +334,18 @@ impl PhysicalParams {
 }
 
 /// The physics baseline the paper does not have: URDF gravity plus per-joint offset, Coulomb
-/// and viscous friction, fitted by linear least squares. Holds a [`Robot`] and its
-/// [`Workspace`] so that [`BiasModel::predict`] does not allocate.
+/// and viscous friction, fitted by linear least squares. Holds a [`Robot`]; its
+/// [`BiasModel::workspace`] holds the robot's kinematics [`Workspace`] and the gravity torques,
+/// so that [`BiasModel::predict`] does not allocate.
 #[derive(Clone, Debug)]
 pub struct ModelBasedBias {
     robot: Robot,
-    ws: Workspace,
     source: RobotSource,
     params: PhysicalParams,
     direction: Direction,
     residual_std: Vec<f64>,
     joint_names: Option<Vec<String>>,
-    g: Vec<f64>,
+    shape: WorkspaceShape,
 }
 
 impl ModelBasedBias {
@@ -355,14 +376,16 @@ impl ModelBasedBias {
         }
         check_residual_std(&residual_std, n)?;
         Ok(ModelBasedBias {
-            ws: robot.workspace(),
+            // The gravity torques g(q), and the kinematics workspace they are computed in.
+            shape: WorkspaceShape::new("model-based", n)
+                .with_buffer(n)
+                .with_kinematics(),
             source: RobotSource::detect(robot),
             robot: robot.clone(),
             params,
             direction,
             residual_std,
             joint_names: Some(robot.joints().iter().map(|j| j.name.clone()).collect()),
-            g: vec![0.0; n],
         })
     }
 
@@ -398,19 +421,26 @@ impl BiasModel for ModelBasedBias {
         self.params.dof()
     }
 
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+
+    fn workspace(&self) -> BiasWorkspace {
+        BiasWorkspace::new(self.shape.clone(), Some(&self.robot))
+    }
+
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let Some((g, Some(kin))) = ws.parts_for(&self.shape) else {
+            return refuse(tau_bias);
+        };
         // The caller validated q, so this cannot fail; NaN makes a violated contract visible.
-        if self
-            .robot
-            .gravity_torques(q, &mut self.ws, &mut self.g)
-            .is_err()
-        {
+        if self.robot.gravity_torques(q, kin, g).is_err() {
             tau_bias.fill(f64::NAN);
             return;
         }
         let p = &self.params;
         for j in 0..tau_bias.len() {
-            tau_bias[j] = p.gravity_scale[j] * self.g[j]
+            tau_bias[j] = p.gravity_scale[j] * g[j]
                 + p.offset[j]
                 + p.coulomb[j] * self.direction.apply(qd[j])
                 + p.viscous[j] * qd[j];
@@ -450,10 +480,11 @@ impl BiasModel for ModelBasedBias {
 /// let robot = Robot::mico();
 /// let baseline = ModelBasedBias::new(&robot, PhysicalParams::nominal(6), Direction::default(), vec![0.0; 6]).unwrap();
 /// let members = vec![Mlp::new(&[30, 8, 6], 1).unwrap(), Mlp::new(&[30, 8, 6], 2).unwrap()];
-/// let mut model = ResidualMlpBias::new(baseline, members, Normalization::identity(30),
+/// let model = ResidualMlpBias::new(baseline, members, Normalization::identity(30),
 ///     Normalization::identity(6), vec![0.05; 6], vec![0.06; 6]).unwrap();
+/// let mut ws = model.workspace();
 /// let (mut tau_bias, mut tau_std) = ([0.0; 6], [0.0; 6]);
-/// model.predict_with_std(&[3.0; 6], &[0.1; 6], &mut tau_bias, &mut tau_std);
+/// model.predict_with_std(&[3.0; 6], &[0.1; 6], &mut ws, &mut tau_bias, &mut tau_std);
 /// assert!(tau_std.iter().all(|s| *s >= 0.05));
 /// ```
 #[derive(Clone, Debug)]
@@ -472,13 +503,11 @@ pub struct ResidualMlpBias {
     /// The members without their first layer (`[h1, ..., n]`), run on the fused pre-activations
     /// after ReLU; `None` for a member without hidden layers, whose output is `first`'s block.
     tails: Vec<Option<Mlp>>,
-    /// Features of the current input, `5 n` (not normalised: `first` does that).
-    features: Vec<f64>,
-    /// The fused first layer's output, `K h1`.
-    hidden: Vec<f64>,
-    /// Every member's normalised output at the current input, `[K, n]`.
-    outputs: Vec<f64>,
-    scratch: Vec<f64>,
+    /// The workspace: the baseline's gravity torques (`n`) and kinematics workspace, the
+    /// features of the current input (`5 n`, not normalised: `first` does that), the fused
+    /// first layer's output (`K h1`), every member's normalised output (`[K, n]`), then the
+    /// networks' scratch.
+    shape: WorkspaceShape,
 }
 
 impl ResidualMlpBias {
@@ -578,14 +607,17 @@ impl ResidualMlpBias {
             .chain([fused.scratch_len()])
             .max()
             .unwrap_or(0);
+        let shape = members.iter().fold(
+            WorkspaceShape::new("residual-mlp", n)
+                .with_buffer(n + 5 * n + k * h1 + k * n + scratch_len)
+                .with_kinematics(),
+            |shape, m| shape.with_network(m.sizes()),
+        );
         Ok(ResidualMlpBias {
             joint_names: baseline.joint_names.clone(),
             first: fused,
             tails,
-            features: vec![0.0; 5 * n],
-            hidden: vec![0.0; k * h1],
-            outputs: vec![0.0; k * n],
-            scratch: vec![0.0; scratch_len],
+            shape,
             baseline,
             members,
             input,
@@ -631,33 +663,55 @@ impl ResidualMlpBias {
         self.residual_std = residual_std;
     }
 
-    /// Baseline into `tau_bias`, every member's normalised output into `self.outputs`.
+    /// The workspace's buffer and kinematics workspace, if `ws` fits this model.
     #[inline]
-    fn run_members(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
-        let n = tau_bias.len();
-        residual_features(q, qd, &self.baseline.direction, &mut self.features);
+    fn parts<'w>(&self, ws: &'w mut BiasWorkspace) -> Option<(&'w mut [f64], &'w mut Workspace)> {
+        match ws.parts_for(&self.shape) {
+            Some((buffer, Some(kin))) => Some((buffer, kin)),
+            _ => None,
+        }
+    }
+
+    /// Baseline into `tau_bias`; returns every member's normalised output at this input
+    /// (`[K, n]`, in `buffer`). `buffer` and `kin` are the parts of a workspace of this
+    /// model's shape.
+    #[inline]
+    fn run_members<'w>(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        buffer: &'w mut [f64],
+        kin: &mut Workspace,
+        tau_bias: &mut [f64],
+    ) -> &'w [f64] {
+        let n = self.baseline.dof();
+        let k = self.members.len();
+        let h1 = self.first.n_outputs() / k;
+        let (g, rest) = buffer.split_at_mut(n);
+        let (features, rest) = rest.split_at_mut(5 * n);
+        let (hidden, rest) = rest.split_at_mut(k * h1);
+        let (outputs, scratch) = rest.split_at_mut(k * n);
+        residual_features(q, qd, &self.baseline.direction, features);
         // The baseline inline, reusing the direction feature instead of a second tanh per
         // joint; the same operations in the same order as ModelBasedBias::predict.
-        let b = &mut self.baseline;
-        if b.robot.gravity_torques(q, &mut b.ws, &mut b.g).is_err() {
+        let b = &self.baseline;
+        if b.robot.gravity_torques(q, kin, g).is_err() {
             tau_bias.fill(f64::NAN);
         } else {
             let p = &b.params;
             for j in 0..n {
-                tau_bias[j] = p.gravity_scale[j] * b.g[j]
+                tau_bias[j] = p.gravity_scale[j] * g[j]
                     + p.offset[j]
-                    + p.coulomb[j] * self.features[2 * n + j]
+                    + p.coulomb[j] * features[2 * n + j]
                     + p.viscous[j] * qd[j];
             }
         }
-        self.first
-            .forward_unchecked(&self.features, 1, &mut self.hidden, &mut self.scratch);
-        let h1 = self.hidden.len() / self.members.len();
+        self.first.forward_unchecked(features, 1, hidden, scratch);
         for ((tail, h), out) in self
             .tails
             .iter()
-            .zip(self.hidden.chunks_exact_mut(h1))
-            .zip(self.outputs.chunks_exact_mut(n))
+            .zip(hidden.chunks_exact_mut(h1))
+            .zip(outputs.chunks_exact_mut(n))
         {
             match tail {
                 // One output layer (the default architecture): a plain loop over W^T's rows
@@ -677,19 +731,20 @@ impl ResidualMlpBias {
                     for v in h.iter_mut() {
                         *v = if *v > 0.0 { *v } else { 0.0 };
                     }
-                    t.forward_unchecked(h, 1, out, &mut self.scratch);
+                    t.forward_unchecked(h, 1, out, scratch);
                 }
                 None => out.copy_from_slice(h),
             }
         }
+        outputs
     }
+}
 
-    /// Mean of the members' outputs for joint `j` (normalised units).
-    #[inline]
-    fn member_mean(&self, j: usize, n: usize) -> f64 {
-        let k = self.members.len();
-        (0..k).map(|m| self.outputs[m * n + j]).sum::<f64>() / k as f64
-    }
+/// Mean of the members' outputs for joint `j` (normalised units); `outputs` is `[K, n]`.
+#[inline]
+fn member_mean(outputs: &[f64], j: usize, n: usize) -> f64 {
+    let k = outputs.len() / n;
+    (0..k).map(|m| outputs[m * n + j]).sum::<f64>() / k as f64
 }
 
 fn check_std(field: &'static str, v: &[f64], dof: usize) -> Result<(), CalibrationError> {
@@ -714,30 +769,46 @@ impl BiasModel for ResidualMlpBias {
         self.baseline.dof()
     }
 
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
-        self.run_members(q, qd, tau_bias);
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+
+    fn workspace(&self) -> BiasWorkspace {
+        BiasWorkspace::new(self.shape.clone(), Some(&self.baseline.robot))
+    }
+
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let Some((buffer, kin)) = self.parts(ws) else {
+            return refuse(tau_bias);
+        };
+        let outputs = self.run_members(q, qd, buffer, kin, tau_bias);
         let n = tau_bias.len();
         for j in 0..n {
-            tau_bias[j] += self.member_mean(j, n) * self.output.std[j] + self.output.mean[j];
+            tau_bias[j] += member_mean(outputs, j, n) * self.output.std[j] + self.output.mean[j];
         }
     }
 
     fn predict_with_std(
-        &mut self,
+        &self,
         q: &[f64],
         qd: &[f64],
+        ws: &mut BiasWorkspace,
         tau_bias: &mut [f64],
         tau_std: &mut [f64],
     ) {
-        self.run_members(q, qd, tau_bias);
+        let Some((buffer, kin)) = self.parts(ws) else {
+            refuse(tau_std);
+            return refuse(tau_bias);
+        };
+        let outputs = self.run_members(q, qd, buffer, kin, tau_bias);
         let n = tau_bias.len();
         let k = self.members.len();
         for j in 0..n {
-            let mean = self.member_mean(j, n);
+            let mean = member_mean(outputs, j, n);
             // Two passes (mean first) so that a small spread is not lost to cancellation.
             let var = if k > 1 {
                 (0..k)
-                    .map(|m| (self.outputs[m * n + j] - mean).powi(2))
+                    .map(|m| (outputs[m * n + j] - mean).powi(2))
                     .sum::<f64>()
                     / (k - 1) as f64
             } else {
@@ -827,18 +898,19 @@ impl std::str::FromStr for BiasKind {
 ///
 /// ```
 /// use tg_calibration::{AnyBiasModel, BiasModel, NoBias};
-/// let mut model = AnyBiasModel::from(NoBias::new(vec![0.1; 6]));
+/// let model = AnyBiasModel::from(NoBias::new(vec![0.1; 6]));
 /// let bytes = model.to_bytes().unwrap();
-/// let mut back = AnyBiasModel::from_bytes(&bytes).unwrap();
+/// let back = AnyBiasModel::from_bytes(&bytes).unwrap();
+/// let mut ws = back.workspace();
 /// let mut tau_bias = [1.0; 6];
-/// back.predict(&[0.0; 6], &[0.0; 6], &mut tau_bias);
+/// back.predict(&[0.0; 6], &[0.0; 6], &mut ws, &mut tau_bias);
 /// assert_eq!(tau_bias, [0.0; 6]);
 /// assert_eq!(back.kind_name(), model.kind_name());
 /// ```
 #[derive(Clone, Debug)]
 #[non_exhaustive]
-// A model is built once and then used in place; the size difference between the variants (the
-// model-based one holds a kinematics workspace) never costs a copy in the control loop.
+// A model is built once and then used in place; the size difference between the variants
+// never costs a copy in the control loop.
 #[allow(clippy::large_enum_variant)]
 pub enum AnyBiasModel {
     /// No calibration.
@@ -941,7 +1013,7 @@ impl AnyBiasModel {
     }
 
     /// The model as a trait object, for code written against [`BiasModel`].
-    pub fn as_dyn_mut(&mut self) -> &mut dyn BiasModel {
+    pub fn as_dyn(&self) -> &dyn BiasModel {
         match self {
             AnyBiasModel::None(m) => m,
             AnyBiasModel::ModelBased(m) => m,
@@ -963,31 +1035,52 @@ impl BiasModel for AnyBiasModel {
         }
     }
 
-    #[inline]
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+    fn workspace_shape(&self) -> &WorkspaceShape {
         match self {
-            AnyBiasModel::None(m) => m.predict(q, qd, tau_bias),
-            AnyBiasModel::ModelBased(m) => m.predict(q, qd, tau_bias),
-            AnyBiasModel::PaperMlp(m) => m.predict(q, qd, tau_bias),
-            AnyBiasModel::FullStateMlp(m) => m.predict(q, qd, tau_bias),
-            AnyBiasModel::ResidualMlp(m) => m.predict(q, qd, tau_bias),
+            AnyBiasModel::None(m) => m.workspace_shape(),
+            AnyBiasModel::ModelBased(m) => m.workspace_shape(),
+            AnyBiasModel::PaperMlp(m) => m.workspace_shape(),
+            AnyBiasModel::FullStateMlp(m) => m.workspace_shape(),
+            AnyBiasModel::ResidualMlp(m) => m.workspace_shape(),
+        }
+    }
+
+    fn workspace(&self) -> BiasWorkspace {
+        match self {
+            AnyBiasModel::None(m) => m.workspace(),
+            AnyBiasModel::ModelBased(m) => m.workspace(),
+            AnyBiasModel::PaperMlp(m) => m.workspace(),
+            AnyBiasModel::FullStateMlp(m) => m.workspace(),
+            AnyBiasModel::ResidualMlp(m) => m.workspace(),
+        }
+    }
+
+    #[inline]
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        match self {
+            AnyBiasModel::None(m) => m.predict(q, qd, ws, tau_bias),
+            AnyBiasModel::ModelBased(m) => m.predict(q, qd, ws, tau_bias),
+            AnyBiasModel::PaperMlp(m) => m.predict(q, qd, ws, tau_bias),
+            AnyBiasModel::FullStateMlp(m) => m.predict(q, qd, ws, tau_bias),
+            AnyBiasModel::ResidualMlp(m) => m.predict(q, qd, ws, tau_bias),
         }
     }
 
     #[inline]
     fn predict_with_std(
-        &mut self,
+        &self,
         q: &[f64],
         qd: &[f64],
+        ws: &mut BiasWorkspace,
         tau_bias: &mut [f64],
         tau_std: &mut [f64],
     ) {
         match self {
-            AnyBiasModel::None(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
-            AnyBiasModel::ModelBased(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
-            AnyBiasModel::PaperMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
-            AnyBiasModel::FullStateMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
-            AnyBiasModel::ResidualMlp(m) => m.predict_with_std(q, qd, tau_bias, tau_std),
+            AnyBiasModel::None(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
+            AnyBiasModel::ModelBased(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
+            AnyBiasModel::PaperMlp(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
+            AnyBiasModel::FullStateMlp(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
+            AnyBiasModel::ResidualMlp(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
         }
     }
 

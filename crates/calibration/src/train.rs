@@ -457,7 +457,7 @@ pub fn train(
         }
     };
     // The final numbers come from the model's own predict(), the path the controller runs.
-    let res = stats(&residuals(&mut model, val), n);
+    let res = stats(&residuals(&model, val), n);
     model.set_residual_std(res.std.clone());
     let mut residual_std = res.std.clone();
     if let AnyBiasModel::ResidualMlp(m) = &mut model {
@@ -575,8 +575,9 @@ fn calibrate_uncertainty(model: &mut ResidualMlpBias, val: &FreeMotionDataset) {
     // Zero aleatoric first, so that predict_with_std returns the members' spread alone.
     model.set_uncertainty(vec![0.0; n], model.residual_std().to_vec());
     let (mut bias, mut std) = (vec![0.0; n], vec![0.0; n]);
+    let mut ws = model.workspace();
     for k in 0..val.len() {
-        model.predict_with_std(val.q_row(k), val.qd_row(k), &mut bias, &mut std);
+        model.predict_with_std(val.q_row(k), val.qd_row(k), &mut ws, &mut bias, &mut std);
         for j in 0..n {
             let e = val.tau_row(k)[j] - bias[j];
             r2[j] += e * e;
@@ -610,13 +611,14 @@ struct ResidualJob {
 
 impl ResidualJob {
     fn new(
-        mut baseline: ModelBasedBias,
+        baseline: ModelBasedBias,
         train: &FreeMotionDataset,
         val: &FreeMotionDataset,
         cfg: &TrainConfig,
     ) -> Result<Self, CalibrationError> {
         let n = train.dof();
         let sizes = sizes_with(5 * n, &cfg.residual_hidden, n);
+        let mut ws = baseline.workspace();
         let mut prepare = |set: &FreeMotionDataset| -> (Vec<f64>, Vec<f64>) {
             let mut x = vec![0.0; set.len() * 5 * n];
             let mut y = set.tau().to_vec();
@@ -624,7 +626,7 @@ impl ResidualJob {
             for k in 0..set.len() {
                 let (q, qd) = (set.q_row(k), set.qd_row(k));
                 residual_features(q, qd, &cfg.direction, &mut x[k * 5 * n..(k + 1) * 5 * n]);
-                baseline.predict(q, qd, &mut b);
+                baseline.predict(q, qd, &mut ws, &mut b);
                 for j in 0..n {
                     y[k * n + j] -= b[j];
                 }

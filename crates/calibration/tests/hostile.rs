@@ -668,11 +668,11 @@ proptest! {
             let i = at % bytes.len();
             bytes[i] = b;
         }
-        if let Ok(mut m) = AnyBiasModel::from_bytes(&bytes) {
+        if let Ok(m) = AnyBiasModel::from_bytes(&bytes) {
             use tg_calibration::BiasModel;
             let n = m.dof();
             let mut out = vec![0.0; n];
-            m.predict_checked(&vec![0.5; n], &vec![0.1; n], &mut out).unwrap();
+            m.predict_checked(&vec![0.5; n], &vec![0.1; n], &mut m.workspace(), &mut out).unwrap();
             prop_assert!(out.iter().all(|v| v.is_finite()));
         }
     }

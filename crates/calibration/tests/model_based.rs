@@ -107,11 +107,11 @@ fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand()
     };
     let mut evals = vec![];
     for kind in BiasKind::ALL {
-        let (mut model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+        let (model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
-        let e = evaluate(&mut model, &va, Some(&robot)).unwrap();
+        let e = evaluate(&model, &va, Some(&robot)).unwrap();
         assert_eq!(e.kind, kind.name());
         assert_eq!(e.samples, va.len());
         evals.push(e);
@@ -163,7 +163,7 @@ fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand()
 fn wrench_error_of_one_sample_is_the_kinematics_wrench() {
     let robot = Robot::mico();
     let data = free_motion(&robot, &SyntheticBias::mico_like(), 1, 0.01, 1).unwrap();
-    let e = evaluate(&mut NoBias::new(vec![0.0; 6]), &data, Some(&robot)).unwrap();
+    let e = evaluate(&NoBias::new(vec![0.0; 6]), &data, Some(&robot)).unwrap();
     let mut ws = robot.workspace();
     let w = robot
         .wrench_from_torques(data.q_row(0), data.tau_row(0), &Damping::default(), &mut ws)
@@ -180,9 +180,9 @@ fn wrench_error_of_one_sample_is_the_kinematics_wrench() {
     assert!((raw.force_rms - w.hand.fixed_rows::<3>(0).norm()).abs() < 1e-12);
     assert!((raw.torque_rms - w.hand.fixed_rows::<3>(3).norm()).abs() < 1e-12);
     // Without a robot there is no wrench; mismatched sizes are errors.
-    assert!(evaluate(&mut NoBias::new(vec![0.0; 6]), &data, None)
+    assert!(evaluate(&NoBias::new(vec![0.0; 6]), &data, None)
         .unwrap()
         .raw_wrench
         .is_none());
-    assert!(evaluate(&mut NoBias::new(vec![0.0; 5]), &data, None).is_err());
+    assert!(evaluate(&NoBias::new(vec![0.0; 5]), &data, None).is_err());
 }

@@ -1,4 +1,5 @@
-//! `BiasModel::predict` and `predict_with_std` of every kind, `Trainer::step` and `Trainer::epoch` allocate nothing,
+//! `BiasModel::predict` and `predict_with_std` of every kind (checked or not, with a workspace made
+//! once before the loop; also when refusing a foreign workspace), `Trainer::step` and `Trainer::epoch` allocate nothing,
 //! checked with a counting global allocator (own test binary). Only the test thread's
 //! allocations are counted, so the harness's threads do not interfere.
 
@@ -8,7 +9,7 @@ use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use tg_calibration::synthetic::{free_motion, SyntheticBias};
-use tg_calibration::{train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer};
+use tg_calibration::{train, BiasKind, BiasModel, Mlp, NoBias, Optimizer, TrainConfig, Trainer};
 use tg_kinematics::Robot;
 
 struct Counting;
@@ -67,15 +68,17 @@ fn predict_does_not_allocate_for_any_kind() {
         ..TrainConfig::default()
     };
     for kind in BiasKind::ALL {
-        let (mut model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+        let (model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
+        // The workspace is made once, before the loop; the model is only read.
+        let mut ws = model.workspace();
         let mut out = [0.0; 6];
-        model.predict(va.q_row(0), va.qd_row(0), &mut out);
+        model.predict(va.q_row(0), va.qd_row(0), &mut ws, &mut out);
         let n = allocations(|| {
             for k in 0..va.len() {
-                model.predict(va.q_row(k), va.qd_row(k), &mut out);
+                model.predict(va.q_row(k), va.qd_row(k), &mut ws, &mut out);
                 std::hint::black_box(&out);
             }
         });
@@ -87,23 +90,39 @@ fn predict_does_not_allocate_for_any_kind() {
         );
         let n = allocations(|| {
             model
-                .predict_checked(va.q_row(1), va.qd_row(1), &mut out)
+                .predict_checked(va.q_row(1), va.qd_row(1), &mut ws, &mut out)
                 .unwrap()
         });
         assert_eq!(n, 0, "{kind}: predict_checked allocated");
         let mut sigma = [0.0; 6];
-        model.predict_with_std(va.q_row(0), va.qd_row(0), &mut out, &mut sigma);
+        model.predict_with_std(va.q_row(0), va.qd_row(0), &mut ws, &mut out, &mut sigma);
         let n = allocations(|| {
             for k in 0..va.len() {
-                model.predict_with_std(va.q_row(k), va.qd_row(k), &mut out, &mut sigma);
+                model.predict_with_std(va.q_row(k), va.qd_row(k), &mut ws, &mut out, &mut sigma);
                 std::hint::black_box((&out, &sigma));
             }
+            model
+                .predict_with_std_checked(va.q_row(2), va.qd_row(2), &mut ws, &mut out, &mut sigma)
+                .unwrap();
         });
         assert_eq!(n, 0, "{kind}: predict_with_std allocated {n} times");
         assert!(
             sigma.iter().all(|s| s.is_finite() && *s >= 0.0),
             "{kind}: {sigma:?}"
         );
+        // A foreign workspace on the unchecked path: NaN, no panic and no allocation either.
+        let other = if kind == BiasKind::None {
+            NoBias::new(vec![0.0; 5]).workspace()
+        } else {
+            NoBias::new(vec![0.0; 6]).workspace()
+        };
+        let mut other = other;
+        let n = allocations(|| {
+            model.predict(va.q_row(0), va.qd_row(0), &mut other, &mut out);
+            model.predict_with_std(va.q_row(0), va.qd_row(0), &mut other, &mut out, &mut sigma);
+        });
+        assert_eq!(n, 0, "{kind}: refusing a workspace allocated");
+        assert!(out.iter().all(|v| v.is_nan()), "{kind}: {out:?}");
     }
 }
 

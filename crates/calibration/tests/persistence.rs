@@ -33,11 +33,12 @@ fn trained(kind: BiasKind) -> (AnyBiasModel, FreeMotionDataset) {
     (m, va)
 }
 
-fn predictions(model: &mut AnyBiasModel, data: &FreeMotionDataset) -> Vec<u64> {
+fn predictions(model: &AnyBiasModel, data: &FreeMotionDataset) -> Vec<u64> {
     let mut out = vec![0.0; data.dof()];
     let mut bits = vec![];
+    let mut ws = model.workspace();
     for k in 0..data.len() {
-        model.predict(data.q_row(k), data.qd_row(k), &mut out);
+        model.predict(data.q_row(k), data.qd_row(k), &mut ws, &mut out);
         bits.extend(out.iter().map(|v| v.to_bits()));
     }
     bits
@@ -105,15 +106,15 @@ fn rand_name() -> u64 {
 #[test]
 fn every_kind_round_trips_exactly_through_bytes_and_files() {
     for kind in BiasKind::ALL {
-        let (mut model, va) = trained(kind);
-        let before = predictions(&mut model, &va);
-        let mut back = AnyBiasModel::from_bytes(&model.to_bytes().unwrap()).unwrap();
+        let (model, va) = trained(kind);
+        let before = predictions(&model, &va);
+        let back = AnyBiasModel::from_bytes(&model.to_bytes().unwrap()).unwrap();
         assert_eq!(back.kind(), kind);
         assert_eq!(back.residual_std(), model.residual_std());
         assert_eq!(back.joint_names(), model.joint_names());
         assert_eq!(back.direction(), model.direction());
         assert_eq!(
-            predictions(&mut back, &va),
+            predictions(&back, &va),
             before,
             "{kind}: predictions changed"
         );
@@ -122,13 +123,9 @@ fn every_kind_round_trips_exactly_through_bytes_and_files() {
             std::process::id()
         ));
         model.save(&path).unwrap();
-        let mut loaded = AnyBiasModel::load(&path).unwrap();
+        let loaded = AnyBiasModel::load(&path).unwrap();
         std::fs::remove_file(&path).unwrap();
-        assert_eq!(
-            predictions(&mut loaded, &va),
-            before,
-            "{kind}: file round trip"
-        );
+        assert_eq!(predictions(&loaded, &va), before, "{kind}: file round trip");
     }
 }
 
@@ -145,10 +142,12 @@ fn f32_files_load_with_the_f32_rounded_weights() {
         assert_eq!(*y, f64::from(*x as f32));
     }
     // f32 weights predict within f32 precision of the f64 model.
-    let (mut m64, mut m32) = (model.clone(), back);
+    let (m64, m32) = (model.clone(), back);
     let (mut o1, mut o2) = ([0.0; 6], [0.0; 6]);
-    m64.predict(va.q_row(3), va.qd_row(3), &mut o1);
-    m32.predict(va.q_row(3), va.qd_row(3), &mut o2);
+    // One workspace serves both: the f32 file gives a model of the same shape.
+    let mut ws = m64.workspace();
+    m64.predict(va.q_row(3), va.qd_row(3), &mut ws, &mut o1);
+    m32.predict(va.q_row(3), va.qd_row(3), &mut ws, &mut o2);
     for j in 0..6 {
         assert!((o1[j] - o2[j]).abs() < 1e-4 * (1.0 + o1[j].abs()));
     }
@@ -189,10 +188,10 @@ fn a_hand_written_pytorch_style_paper_file_loads_and_computes_the_documented_for
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .collect();
     let bytes = Parts { tensors, meta }.bytes();
-    let mut model = AnyBiasModel::from_bytes(&bytes).unwrap();
+    let model = AnyBiasModel::from_bytes(&bytes).unwrap();
     // x = (q, dir) = (3, -1): normalised (1, -1); hidden relu(1, 1.5); out 2 + 4.5 + 0.25.
     let mut out = [0.0];
-    model.predict(&[3.0], &[-0.2], &mut out);
+    model.predict(&[3.0], &[-0.2], &mut model.workspace(), &mut out);
     assert_eq!(out[0], 6.75 * 0.5 + 10.0);
     assert_eq!(model.residual_std(), &[0.1]);
 }
@@ -369,9 +368,9 @@ fn model_based_files_rebuild_their_robot() {
             tip_link: m.robot().tip_link().into(),
         })
         .into();
-    let mut back = AnyBiasModel::from_bytes(&with_urdf.to_bytes().unwrap()).unwrap();
-    let mut orig = model.clone();
-    assert_eq!(predictions(&mut back, &va), predictions(&mut orig, &va));
+    let back = AnyBiasModel::from_bytes(&with_urdf.to_bytes().unwrap()).unwrap();
+    let orig = model.clone();
+    assert_eq!(predictions(&back, &va), predictions(&orig, &va));
 
     // An external robot must be passed in, and must match the joints in the file.
     let external: AnyBiasModel = m
@@ -384,8 +383,8 @@ fn model_based_files_rebuild_their_robot() {
         matches!(err, CalibrationError::RobotRequired { .. }),
         "{err}"
     );
-    let mut with = AnyBiasModel::from_bytes_with_robot(&bytes, m.robot()).unwrap();
-    assert_eq!(predictions(&mut with, &va), predictions(&mut orig, &va));
+    let with = AnyBiasModel::from_bytes_with_robot(&bytes, m.robot()).unwrap();
+    assert_eq!(predictions(&with, &va), predictions(&orig, &va));
     let mut p = parts(&bytes);
     p.meta
         .insert("joint_names".into(), r#"["a","b","c","d","e","f"]"#.into());

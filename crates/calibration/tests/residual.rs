@@ -76,10 +76,10 @@ fn residual_model_removes_most_of_what_the_baseline_leaves() {
     let (tr, rest) = data.split(0.4, 500, 3).unwrap();
     let (va, test) = rest.split(0.5, 500, 4).unwrap();
     let cfg = TrainConfig::default();
-    let mut base = fit(BiasKind::ModelBased, &tr, &va, &robot, &cfg);
-    let mut res = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg);
-    let eb = evaluate(&mut base, &test, Some(&robot)).unwrap();
-    let er = evaluate(&mut res, &test, Some(&robot)).unwrap();
+    let base = fit(BiasKind::ModelBased, &tr, &va, &robot, &cfg);
+    let res = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg);
+    let eb = evaluate(&base, &test, Some(&robot)).unwrap();
+    let er = evaluate(&res, &test, Some(&robot)).unwrap();
     let (xb, xr) = (excess(&eb.residual_rmse), excess(&er.residual_rmse));
     eprintln!(
         "baseline rmse {:?}\nresidual rmse {:?}",
@@ -111,7 +111,7 @@ fn sigma_coverage_is_calibrated_on_data_with_known_noise() {
     let (robot, data) = sim_like(40_000, 0.025, 32);
     let (tr, rest) = data.split(0.4, 500, 5).unwrap();
     let (va, test) = rest.split(0.5, 500, 6).unwrap();
-    let mut model = fit(
+    let model = fit(
         BiasKind::ResidualMlp,
         &tr,
         &va,
@@ -122,7 +122,7 @@ fn sigma_coverage_is_calibrated_on_data_with_known_noise() {
         panic!("not a residual model");
     };
     let aleatoric = m.aleatoric_std().to_vec();
-    let e = evaluate(&mut model, &test, Some(&robot)).unwrap();
+    let e = evaluate(&model, &test, Some(&robot)).unwrap();
     eprintln!("aleatoric {aleatoric:?}");
     eprintln!("coverage 1 sigma {:?}", e.coverage_1sigma);
     eprintln!("coverage 2 sigma {:?}", e.coverage_2sigma);
@@ -158,24 +158,25 @@ fn sigma_coverage_is_calibrated_on_data_with_known_noise() {
         assert!((0.92..=0.98).contains(&f2[a]), "force axis {a}: {}", f2[a]);
     }
     // A model that reports sigma = 0 covers nothing: the measure can fail.
-    let mut none = fit(BiasKind::None, &tr, &va, &robot, &TrainConfig::default());
-    let mut zero = AnyBiasModel::from(tg_calibration::NoBias::new(vec![0.0; 6]));
-    let ez = evaluate(&mut zero, &test, None).unwrap();
+    let none = fit(BiasKind::None, &tr, &va, &robot, &TrainConfig::default());
+    let zero = AnyBiasModel::from(tg_calibration::NoBias::new(vec![0.0; 6]));
+    let ez = evaluate(&zero, &test, None).unwrap();
     assert!(ez.coverage_1sigma.iter().all(|c| *c < 0.01));
-    let en = evaluate(&mut none, &test, None).unwrap();
+    let en = evaluate(&none, &test, None).unwrap();
     assert_eq!(en.coverage_1sigma.len(), 6);
 }
 
 /// The members' spread: the predictive variance minus the aleatoric part.
-fn mean_epistemic(model: &mut AnyBiasModel, data: &FreeMotionDataset) -> f64 {
+fn mean_epistemic(model: &AnyBiasModel, data: &FreeMotionDataset) -> f64 {
     let AnyBiasModel::ResidualMlp(m) = model else {
         panic!("not a residual model");
     };
     let a: Vec<f64> = m.aleatoric_std().to_vec();
     let (mut b, mut s) = ([0.0; 6], [0.0; 6]);
     let mut sum = 0.0;
+    let mut ws = m.workspace();
     for k in 0..data.len() {
-        m.predict_with_std(data.q_row(k), data.qd_row(k), &mut b, &mut s);
+        m.predict_with_std(data.q_row(k), data.qd_row(k), &mut ws, &mut b, &mut s);
         for j in 0..6 {
             sum += (s[j] * s[j] - a[j] * a[j]).max(0.0);
         }
@@ -187,28 +188,26 @@ fn mean_epistemic(model: &mut AnyBiasModel, data: &FreeMotionDataset) -> f64 {
 fn ensemble_sigma_is_larger_far_from_the_training_data() {
     let (robot, data) = sim_like(16_000, 0.05, 33);
     let (tr, far) = data.split_far(0.15).unwrap();
-    let mut model = fit(
+    let model = fit(
         BiasKind::ResidualMlp,
         &tr,
         &far,
         &robot,
         &TrainConfig::default(),
     );
-    let (on, off) = (
-        mean_epistemic(&mut model, &tr),
-        mean_epistemic(&mut model, &far),
-    );
+    let (on, off) = (mean_epistemic(&model, &tr), mean_epistemic(&model, &far));
     eprintln!("epistemic sigma: training data {on:.4}, far data {off:.4}");
     assert!(off > 1.5 * on, "far {off} vs training {on}");
     // And the total sigma, what the estimator uses, is larger too.
     let (b, mut s_on, mut s_off) = (&mut [0.0; 6], 0.0, 0.0);
     let mut s = [0.0; 6];
+    let mut ws = model.workspace();
     for k in 0..tr.len() {
-        model.predict_with_std(tr.q_row(k), tr.qd_row(k), b, &mut s);
+        model.predict_with_std(tr.q_row(k), tr.qd_row(k), &mut ws, b, &mut s);
         s_on += s.iter().sum::<f64>() / tr.len() as f64;
     }
     for k in 0..far.len() {
-        model.predict_with_std(far.q_row(k), far.qd_row(k), b, &mut s);
+        model.predict_with_std(far.q_row(k), far.qd_row(k), &mut ws, b, &mut s);
         s_off += s.iter().sum::<f64>() / far.len() as f64;
     }
     assert!(s_off > s_on, "{s_off} vs {s_on}");
@@ -228,11 +227,11 @@ fn small_cfg(seed: u64) -> TrainConfig {
 fn training_is_bit_reproducible_for_a_seed() {
     let (robot, data) = sim_like(3000, 0.01, 34);
     let (tr, va) = data.split(0.25, 100, 0).unwrap();
-    let mut a = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(7));
-    let mut b = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(7));
-    let mut c = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(8));
+    let a = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(7));
+    let b = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(7));
+    let c = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(8));
     // (Not the file bytes: the metadata map's order is not fixed.)
-    let (pa, pb, pc) = (bits(&mut a, &va), bits(&mut b, &va), bits(&mut c, &va));
+    let (pa, pb, pc) = (bits(&a, &va), bits(&b, &va), bits(&c, &va));
     assert!(pa == pb, "same seed, different predictions");
     assert!(pa != pc, "different seeds, same predictions");
     assert_eq!(a.residual_std(), b.residual_std());
@@ -334,14 +333,15 @@ fn bad_residual_settings_are_typed_errors_naming_the_field() {
 }
 
 /// Bits of predict_with_std (bias and sigma) over `data`.
-fn bits(model: &mut AnyBiasModel, data: &FreeMotionDataset) -> Vec<u64> {
+fn bits(model: &AnyBiasModel, data: &FreeMotionDataset) -> Vec<u64> {
     let (mut b, mut s) = ([0.0; 6], [0.0; 6]);
     let mut out = vec![];
+    let mut ws = model.workspace();
     for k in 0..data.len() {
-        model.predict_with_std(data.q_row(k), data.qd_row(k), &mut b, &mut s);
+        model.predict_with_std(data.q_row(k), data.qd_row(k), &mut ws, &mut b, &mut s);
         out.extend(b.iter().chain(&s).map(|v| v.to_bits()));
         let mut p = [0.0; 6];
-        model.predict(data.q_row(k), data.qd_row(k), &mut p);
+        model.predict(data.q_row(k), data.qd_row(k), &mut ws, &mut p);
         assert_eq!(p, b, "predict and predict_with_std disagree");
     }
     out
@@ -372,12 +372,12 @@ fn rebuild(tensors: &Tensors, meta: &HashMap<String, String>) -> Vec<u8> {
 fn files_round_trip_exactly_and_disagreeing_metadata_names_the_tensor() {
     let (robot, data) = sim_like(2000, 0.01, 36);
     let (tr, va) = data.split(0.25, 100, 0).unwrap();
-    let mut model = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(1));
+    let model = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &small_cfg(1));
     let bytes = model.to_bytes().unwrap();
-    let mut back = AnyBiasModel::from_bytes(&bytes).unwrap();
+    let back = AnyBiasModel::from_bytes(&bytes).unwrap();
     assert_eq!(back.kind(), BiasKind::ResidualMlp);
     assert_eq!(back.residual_std(), model.residual_std());
-    assert_eq!(bits(&mut back, &va), bits(&mut model, &va));
+    assert_eq!(bits(&back, &va), bits(&model, &va));
 
     let (tensors, meta) = parts(&bytes);
     let names: Vec<&str> = tensors.iter().map(|t| t.0.as_str()).collect();
@@ -447,8 +447,8 @@ fn files_round_trip_exactly_and_disagreeing_metadata_names_the_tensor() {
     for key in ["base_link", "tip_link", "created_by", "joint_names"] {
         m.remove(key);
     }
-    let mut minimal = AnyBiasModel::from_bytes(&rebuild(&tensors, &m)).unwrap();
-    assert_eq!(bits(&mut minimal, &va), bits(&mut model, &va));
+    let minimal = AnyBiasModel::from_bytes(&rebuild(&tensors, &m)).unwrap();
+    assert_eq!(bits(&minimal, &va), bits(&model, &va));
     // Without aleatoric_std the whole residual std is taken as noise.
     let mut m = meta.clone();
     m.remove("aleatoric_std");
@@ -468,12 +468,11 @@ fn prediction_is_the_documented_formula_for_one_and_two_hidden_layers() {
             residual_hidden: hidden.clone(),
             ..small_cfg(3)
         };
-        let AnyBiasModel::ResidualMlp(mut model) =
-            fit(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg)
+        let AnyBiasModel::ResidualMlp(model) = fit(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg)
         else {
             panic!("not residual");
         };
-        let mut baseline = model.baseline().clone();
+        let baseline = model.baseline().clone();
         let dir = model.direction();
         let k = model.members().len() as f64;
         let mut scratch = vec![0.0; model.members()[0].scratch_len()];
@@ -500,8 +499,8 @@ fn prediction_is_the_documented_formula_for_one_and_two_hidden_layers() {
                     y
                 })
                 .collect();
-            baseline.predict(q, qd, &mut base);
-            model.predict_with_std(q, qd, &mut b, &mut s);
+            baseline.predict(q, qd, &mut baseline.workspace(), &mut base);
+            model.predict_with_std(q, qd, &mut model.workspace(), &mut b, &mut s);
             for j in 0..6 {
                 let mean = outs.iter().map(|o| o[j]).sum::<f64>() / k;
                 let var = outs.iter().map(|o| (o[j] - mean).powi(2)).sum::<f64>() / (k - 1.0);

@@ -37,7 +37,7 @@ fn sweep(samples: usize, dt: f64) -> FreeMotionDataset {
 fn paper_model_learns_a_direction_dependent_sinusoid() {
     let data = sweep(5000, 0.05);
     let (tr, va) = data.split(0.2, 25, 1).unwrap();
-    let (mut model, report) = train(
+    let (model, report) = train(
         BiasKind::PaperMlp,
         &tr,
         &va,
@@ -52,11 +52,12 @@ fn paper_model_learns_a_direction_dependent_sinusoid() {
     let mut worst = 0.0_f64;
     let mut sq = 0.0;
     let mut count = 0;
+    let mut ws = model.workspace();
     for i in 0..=200 {
         let q = -2.4 + 4.8 * i as f64 / 200.0;
         for qd in [0.2, -0.2] {
             let mut out = [0.0];
-            model.predict(&[q], &[qd], &mut out);
+            model.predict(&[q], &[qd], &mut ws, &mut out);
             let e = out[0] - truth(q, qd);
             worst = worst.max(e.abs());
             sq += e * e;

@@ -5,8 +5,8 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use tg_calibration::{
-    BiasModel, Direction, Mlp, ModelBasedBias, NoBias, Normalization, PhysicalParams,
-    ResidualMlpBias,
+    BiasModel, BiasWorkspace, Direction, Mlp, ModelBasedBias, NoBias, Normalization,
+    PhysicalParams, ResidualMlpBias, WorkspaceShape,
 };
 use tg_controller::{
     ClosingRule, Command, ControllerParams, JointVelocityMapper, SensorSample, TactileController,
@@ -18,14 +18,15 @@ use tg_kinematics::{Damping, Frame, Robot};
 const Q0: [f64; 6] = [4.8, 3.3, 1.3, 4.2, 1.4, 1.3];
 
 /// A stand-in with the cost of the calibration crate's full-state MLP: 18 inputs (q, qd, a
-/// direction feature per joint), ReLU hidden layers 64 and 64, 6 outputs, f64, preallocated.
+/// direction feature per joint), ReLU hidden layers 64 and 64, 6 outputs, f64; its two
+/// activation buffers live in the workspace.
 #[derive(Debug)]
 struct MlpStandIn {
     sizes: [usize; 4],
     weights: Vec<Vec<f64>>,
     biases: Vec<Vec<f64>>,
-    act: [Vec<f64>; 2],
     residual_std: Vec<f64>,
+    shape: WorkspaceShape,
 }
 
 impl MlpStandIn {
@@ -48,8 +49,10 @@ impl MlpStandIn {
             sizes,
             weights,
             biases,
-            act: [vec![0.0; 64], vec![0.0; 64]],
             residual_std: vec![0.05; 6],
+            shape: WorkspaceShape::new("mlp-stand-in", 6)
+                .with_buffer(2 * 64)
+                .with_network(&sizes),
         }
     }
 }
@@ -81,14 +84,21 @@ impl BiasModel for MlpStandIn {
     fn dof(&self) -> usize {
         6
     }
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let Some((buffer, _)) = ws.parts_for(&self.shape) else {
+            tau_bias.fill(f64::NAN);
+            return;
+        };
+        let (a0, a1) = buffer.split_at_mut(64);
         let mut x = [0.0; 18];
         for j in 0..6 {
             x[j] = q[j];
             x[6 + j] = qd[j];
             x[12 + j] = (qd[j] / 0.01).tanh();
         }
-        let [a0, a1] = &mut self.act;
         layer(
             &self.weights[0],
             &self.biases[0],
@@ -128,18 +138,18 @@ fn params() -> ControllerParams {
 
 /// tau_s for a 2.5 N push along hand z with 0.2 N sideways and small torques, plus the bias
 /// model's own prediction, so that the estimated wrench is in contact whatever the bias model.
-fn contact_torques(robot: &Robot, bias: &mut impl BiasModel) -> Vec<f64> {
+fn contact_torques(robot: &Robot, bias: &impl BiasModel) -> Vec<f64> {
     let w = Vector6::new(0.2, -0.15, -2.5, 0.01, -0.02, 0.06);
     let mut ws = robot.workspace();
     let j = robot.jacobian(&Q0, Frame::Hand, &mut ws).unwrap().clone();
     let mut b = [0.0; 6];
-    bias.predict(&Q0, &[0.0; 6], &mut b);
+    bias.predict(&Q0, &[0.0; 6], &mut bias.workspace(), &mut b);
     (0..6).map(|i| b[i] - j.column(i).dot(&w)).collect()
 }
 
-fn tick<B: BiasModel>(c: &mut Criterion, name: &str, mut bias: B) {
+fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B) {
     let robot = Robot::mico();
-    let tau = contact_torques(&robot, &mut bias);
+    let tau = contact_torques(&robot, &bias);
     let mut ctrl = TactileController::new(robot, bias, params(), 1000.0).unwrap();
     let mut cmd = Command::new(6);
     let mut t = 0.0;
@@ -199,8 +209,8 @@ fn ticks(c: &mut Criterion) {
 fn parts(c: &mut Criterion) {
     let robot = Robot::mico();
     let p = params();
-    let mut bias = NoBias::new(vec![0.05; 6]);
-    let tau = contact_torques(&robot, &mut bias);
+    let bias = NoBias::new(vec![0.05; 6]);
+    let tau = contact_torques(&robot, &bias);
     let mut est = TactileEstimator::new(robot.clone(), bias, &p, 1000.0).unwrap();
     c.bench_function("parts/estimator", |b| {
         b.iter(|| {
@@ -221,10 +231,18 @@ fn parts(c: &mut Criterion) {
     c.bench_function("parts/mapper", |b| {
         b.iter(|| black_box(mapper.map(black_box(&Q0), black_box(&v), &mut qd).unwrap()))
     });
-    let mut mlp = MlpStandIn::new();
+    let mlp = MlpStandIn::new();
+    let mut mlp_ws = mlp.workspace();
     let mut tau_bias = [0.0; 6];
     c.bench_function("parts/mlp-stand-in-18-64-64-6", |b| {
-        b.iter(|| mlp.predict(black_box(&Q0), black_box(&[0.1; 6]), &mut tau_bias))
+        b.iter(|| {
+            mlp.predict(
+                black_box(&Q0),
+                black_box(&[0.1; 6]),
+                &mut mlp_ws,
+                &mut tau_bias,
+            )
+        })
     });
     // The peers inside the tick: the kinematics crate's calls. The controller runs the first
     // and reuses its factorisation instead of the second.

@@ -58,6 +58,17 @@ pub enum ControllerError {
         /// The bias model's.
         actual: usize,
     },
+    /// The bias model's workspace ([`BiasModel::workspace`](tg_calibration::BiasModel::workspace))
+    /// does not fit the model: a [`BiasModel`](tg_calibration::BiasModel) implementation whose
+    /// `workspace()` and `workspace_shape()` disagree.
+    #[error("bias model '{kind}': {source}")]
+    BiasWorkspace {
+        /// [`BiasModel::kind_name`](tg_calibration::BiasModel::kind_name).
+        kind: &'static str,
+        /// The calibration crate's [`CalibrationError::WorkspaceMismatch`](tg_calibration::CalibrationError::WorkspaceMismatch).
+        #[source]
+        source: tg_calibration::CalibrationError,
+    },
     /// A residual standard deviation that is negative or not finite.
     #[error(
         "bias model '{kind}': residual_std of joint '{joint}' is {value} (must be finite and >= 0)"

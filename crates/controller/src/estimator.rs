@@ -1,7 +1,7 @@
 //! The tactile estimator: joint torques -> bias-corrected torques -> hand-frame wrench, with a
 //! low-pass, the paper's threshold filter, the Jacobian's conditioning and a per-axis uncertainty.
 
-use tg_calibration::BiasModel;
+use tg_calibration::{BiasModel, BiasWorkspace};
 use tg_kinematics::nalgebra::{Isometry3, Vector6};
 use tg_kinematics::{rotate6, Conditioning, Damping, KinematicsError, Robot, Workspace};
 
@@ -60,6 +60,10 @@ impl WrenchReading {
 /// rate); then the threshold filter: a component below its deadband reads 0, one above passes
 /// unchanged. Nothing here allocates after [`TactileEstimator::new`].
 ///
+/// The estimator owns the bias model's [`BiasWorkspace`] (made by the model once, in `new`, and
+/// checked against it there) as it owns the kinematics [`Workspace`]: the model itself is only
+/// read.
+///
 /// [`update`]: TactileEstimator::update
 ///
 /// ```
@@ -83,6 +87,7 @@ pub struct TactileEstimator<B: BiasModel> {
     robot: Robot,
     ws: Workspace,
     bias: B,
+    bias_ws: BiasWorkspace,
     damping: Damping,
     deadband: Vector6<f64>,
     /// Low-pass gain per tick, 1 - exp(-2 pi f_c dt); 1 = off.
@@ -106,7 +111,8 @@ impl<B: BiasModel> TactileEstimator<B> {
     ///
     /// # Errors
     /// Invalid parameters or rate, a bias model whose `dof` or `residual_std` does not match the
-    /// robot, or a negative or non-finite residual std.
+    /// robot, a negative or non-finite residual std, or a bias model whose
+    /// [`BiasModel::workspace`] does not fit its own [`BiasModel::workspace_shape`].
     pub fn new(
         robot: Robot,
         bias: B,
@@ -141,6 +147,11 @@ impl<B: BiasModel> TactileEstimator<B> {
                 value: std[i],
             });
         }
+        // The one check of the bias workspace: made here by the model itself, so the unchecked
+        // per-tick prediction always gets a workspace of its shape.
+        let bias_ws = bias.workspace();
+        bias.check_workspace(&bias_ws)
+            .map_err(|source| ControllerError::BiasWorkspace { kind, source })?;
         let e: &EstimatorParams = &params.estimator;
         let deadband = Vector6::from(e.deadband());
         let dt = 1.0 / rate_hz;
@@ -153,6 +164,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             ws: robot.workspace(),
             robot,
             bias,
+            bias_ws,
             damping: params.damping.damping(),
             deadband,
             low_pass_gain,
@@ -195,8 +207,13 @@ impl<B: BiasModel> TactileEstimator<B> {
         check_slice("q", q, n)?;
         check_slice("qd", qd, n)?;
         check_slice("tau_s", tau_s, n)?;
-        self.bias
-            .predict_with_std(q, qd, &mut self.tau_bias, &mut self.tau_std);
+        self.bias.predict_with_std(
+            q,
+            qd,
+            &mut self.bias_ws,
+            &mut self.tau_bias,
+            &mut self.tau_std,
+        );
         check_slice("tau_bias", &self.tau_bias, n)?;
         check_slice("tau_std", &self.tau_std, n)?;
         for i in 0..n {
@@ -352,9 +369,40 @@ impl<B: BiasModel> TactileEstimator<B> {
         &self.bias
     }
 
-    /// The bias model, mutably (for example to swap its weights between episodes).
+    /// The bias model, mutably (for example to swap its weights between episodes). The
+    /// estimator keeps the workspace it made for the model in [`TactileEstimator::new`]: a
+    /// replacement of another [`tg_calibration::WorkspaceShape`] (kind, widths, ensemble size)
+    /// makes every following update fail with a non-finite `tau_bias`
+    /// ([`FaultReason::NonFinite`]), never a panic; call
+    /// [`TactileEstimator::refresh_bias_workspace`] after such a swap.
     pub fn bias_mut(&mut self) -> &mut B {
         &mut self.bias
+    }
+
+    /// Makes a new bias workspace for the current model if the one held no longer fits it
+    /// (after [`TactileEstimator::bias_mut`] replaced the model by one of another shape).
+    /// Allocates only then; a no-op otherwise.
+    ///
+    /// # Errors
+    /// [`ControllerError::BiasWorkspace`] when the model's own workspace does not fit it.
+    pub fn refresh_bias_workspace(&mut self) -> Result<(), ControllerError> {
+        if self.bias_ws.fits(self.bias.workspace_shape()) {
+            return Ok(());
+        }
+        let ws = self.bias.workspace();
+        self.bias
+            .check_workspace(&ws)
+            .map_err(|source| ControllerError::BiasWorkspace {
+                kind: self.bias.kind_name(),
+                source,
+            })?;
+        self.bias_ws = ws;
+        Ok(())
+    }
+
+    /// The bias model's workspace (its buffers hold the last update's intermediate values).
+    pub fn bias_workspace(&self) -> &BiasWorkspace {
+        &self.bias_ws
     }
 }
 

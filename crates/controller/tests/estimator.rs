@@ -188,3 +188,90 @@ fn bad_input_is_an_error_naming_the_argument() {
         "invalid input: 'tau_s' holds a non-finite value at index 1"
     );
 }
+
+#[test]
+fn a_swapped_bias_model_of_another_shape_faults_until_its_workspace_is_refreshed() {
+    use tg_calibration::{AnyBiasModel, Direction, ModelBasedBias, NoBias, PhysicalParams};
+    let robot = Robot::mico();
+    let mut p = ControllerParams::named("table1").unwrap();
+    p.estimator.tare_time = 0.0;
+    let none = AnyBiasModel::from(NoBias::new(vec![0.05; 6]));
+    let mut est = TactileEstimator::new(robot.clone(), none, &p, 1000.0).unwrap();
+    let tau = torques_for_wrench(&robot, &Q0, &Vector6::zeros());
+    est.update(&Q0, &[0.0; 6], &tau).unwrap();
+    // The URDF gravity itself: with it the gravity-only torques read as no wrench.
+    let gravity = ModelBasedBias::new(
+        &robot,
+        PhysicalParams::nominal(6),
+        Direction::default(),
+        vec![0.05; 6],
+    )
+    .unwrap();
+    *est.bias_mut() = gravity.into();
+    // The estimator still holds the no-bias workspace: the model refuses it (NaN), the update
+    // fails by name, nothing panics.
+    let err = est.update(&Q0, &[0.0; 6], &tau).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ControllerError::Input {
+                reason: FaultReason::NonFinite {
+                    argument: "tau_bias",
+                    ..
+                }
+            }
+        ),
+        "{err}"
+    );
+    est.refresh_bias_workspace().unwrap();
+    assert!(est.bias_workspace().shape().kinematics());
+    let r = est.update(&Q0, &[0.0; 6], &tau).unwrap();
+    assert!(r.hand_raw.norm() < 1e-9, "{}", r.hand_raw);
+    // Refreshing a fitting workspace changes nothing.
+    est.refresh_bias_workspace().unwrap();
+}
+
+#[test]
+fn a_bias_model_whose_workspace_does_not_fit_it_is_refused_at_construction() {
+    use tg_calibration::{BiasModel, BiasWorkspace, WorkspaceShape};
+    /// Claims a kinematics workspace but keeps the default `workspace()`, which has none.
+    #[derive(Debug)]
+    struct Forgetful(GravityBias);
+    impl BiasModel for Forgetful {
+        fn dof(&self) -> usize {
+            6
+        }
+        fn workspace_shape(&self) -> &WorkspaceShape {
+            self.0.workspace_shape()
+        }
+        fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+            self.0.predict(q, qd, ws, tau_bias);
+        }
+        fn residual_std(&self) -> &[f64] {
+            self.0.residual_std()
+        }
+        fn kind_name(&self) -> &'static str {
+            "forgetful"
+        }
+    }
+    let robot = Robot::mico();
+    let bias = Forgetful(GravityBias::new(&robot));
+    let err = TactileEstimator::new(robot, bias, &ControllerParams::default(), 1000.0).unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            ControllerError::BiasWorkspace {
+                kind: "forgetful",
+                source: tg_calibration::CalibrationError::WorkspaceMismatch {
+                    what: "kinematics workspace",
+                    ..
+                }
+            }
+        ),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("mismatch in kinematics workspace"),
+        "{err}"
+    );
+}

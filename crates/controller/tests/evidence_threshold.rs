@@ -4,7 +4,7 @@
 mod common;
 
 use common::{Fingers, GravityBias, MicoLoop, SpringContact, Q0};
-use tg_calibration::BiasModel;
+use tg_calibration::{BiasModel, BiasWorkspace, WorkspaceShape};
 use tg_controller::{ClosingRule, Command, ControllerParams, TactileController};
 use tg_kinematics::Robot;
 
@@ -20,11 +20,24 @@ impl BiasModel for Unsure {
     fn dof(&self) -> usize {
         6
     }
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
-        self.inner.predict(q, qd, tau_bias);
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        self.inner.workspace_shape()
     }
-    fn predict_with_std(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64], std: &mut [f64]) {
-        self.inner.predict(q, qd, tau_bias);
+    fn workspace(&self) -> BiasWorkspace {
+        self.inner.workspace()
+    }
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        self.inner.predict(q, qd, ws, tau_bias);
+    }
+    fn predict_with_std(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        ws: &mut BiasWorkspace,
+        tau_bias: &mut [f64],
+        std: &mut [f64],
+    ) {
+        self.inner.predict(q, qd, ws, tau_bias);
         for (s, typical) in std.iter_mut().zip(self.inner.residual_std()) {
             *s = (typical * typical + self.extra * self.extra).sqrt();
         }

@@ -298,8 +298,20 @@ impl BiasModel for BrokenBias {
     fn dof(&self) -> usize {
         6
     }
-    fn predict(&mut self, q: &[f64], qd: &[f64], tau_bias: &mut [f64]) {
-        self.0.predict(q, qd, tau_bias);
+    fn workspace_shape(&self) -> &tg_calibration::WorkspaceShape {
+        self.0.workspace_shape()
+    }
+    fn workspace(&self) -> tg_calibration::BiasWorkspace {
+        self.0.workspace()
+    }
+    fn predict(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        ws: &mut tg_calibration::BiasWorkspace,
+        tau_bias: &mut [f64],
+    ) {
+        self.0.predict(q, qd, ws, tau_bias);
         tau_bias[1] = f64::NAN;
     }
     fn residual_std(&self) -> &[f64] {

@@ -2,7 +2,7 @@
 //! spring contact environment of the paper's Sec. III-B around the Mico, and a finger model.
 #![allow(dead_code)]
 
-use tg_calibration::BiasModel;
+use tg_calibration::{BiasModel, BiasWorkspace, WorkspaceShape};
 use tg_controller::{Command, ControllerParams, ControllerState, SensorSample, TactileController};
 use tg_kinematics::nalgebra::{DVector, Isometry3, Matrix3, Rotation3, Vector3, Vector6};
 use tg_kinematics::{Frame, Robot, Workspace};
@@ -14,16 +14,16 @@ pub const Q0: [f64; 6] = [4.8, 3.3, 1.3, 4.2, 1.4, 1.3];
 #[derive(Debug)]
 pub struct GravityBias {
     pub robot: Robot,
-    pub ws: Workspace,
     pub std: Vec<f64>,
+    pub shape: WorkspaceShape,
 }
 
 impl GravityBias {
     pub fn new(robot: &Robot) -> Self {
         GravityBias {
             robot: robot.clone(),
-            ws: robot.workspace(),
             std: vec![0.05; robot.dof()],
+            shape: WorkspaceShape::new("test-gravity", robot.dof()).with_kinematics(),
         }
     }
 }
@@ -32,10 +32,18 @@ impl BiasModel for GravityBias {
     fn dof(&self) -> usize {
         self.robot.dof()
     }
-    fn predict(&mut self, q: &[f64], _qd: &[f64], tau_bias: &mut [f64]) {
-        self.robot
-            .gravity_torques(q, &mut self.ws, tau_bias)
-            .unwrap();
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+    fn workspace(&self) -> BiasWorkspace {
+        BiasWorkspace::new(self.shape.clone(), Some(&self.robot))
+    }
+    fn predict(&self, q: &[f64], _qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let Some((_, Some(kin))) = ws.parts_for(&self.shape) else {
+            tau_bias.fill(f64::NAN);
+            return;
+        };
+        self.robot.gravity_torques(q, kin, tau_bias).unwrap();
     }
     fn residual_std(&self) -> &[f64] {
         &self.std
