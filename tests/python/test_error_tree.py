@@ -155,5 +155,5 @@ def test_a_model_shared_by_two_threads(home: np.ndarray) -> None:
     for t in threads:
         t.join()
     assert errors == []
-    for e in busy:
-        assert "another thread" in str(e)
+    # A model is immutable: its batches run side by side, none is refused.
+    assert busy == []

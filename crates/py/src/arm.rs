@@ -1,5 +1,7 @@
-//! `Arm`: the kinematics and dynamics of a serial arm (tg-kinematics' `Robot` plus its
-//! preallocated `Workspace`).
+//! `Arm`: the kinematics and dynamics of a serial arm (tg-kinematics' `Robot` plus a
+//! preallocated `Workspace`, lent to one call at a time).
+
+use std::sync::{Mutex, TryLockError};
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -36,24 +38,46 @@ pub(crate) enum ArmSource {
 ///
 /// `Arm()` with no argument is the bundled Kinova Mico, the same as `Arm.mico()`.
 ///
+/// An arm is immutable and can be shared by threads: each call computes in a preallocated
+/// workspace, or in one of its own when another thread's call is using that one.
+///
 /// Example:
 ///     >>> import numpy as np, tactile_grasp as tg
 ///     >>> arm = tg.Arm.mico()
 ///     >>> q = np.array([4.8, 2.9, 1.0, 4.2, 1.4, 1.3])
 ///     >>> arm.forward(q).shape, arm.jacobian(q, frame="hand").shape
 ///     ((4, 4), (6, 6))
-#[pyclass(module = "tactile_grasp", from_py_object)]
-#[derive(Clone, Debug)]
+#[pyclass(module = "tactile_grasp", frozen, from_py_object)]
+#[derive(Debug)]
 pub struct Arm {
     pub(crate) robot: Robot,
-    pub(crate) ws: Workspace,
+    /// The workspace of the calls (the robot is immutable data; this is its only scratch).
+    ws: Mutex<Workspace>,
     pub(crate) source: ArmSource,
+}
+
+impl Clone for Arm {
+    fn clone(&self) -> Self {
+        Arm::from_robot(self.robot.clone(), self.source.clone())
+    }
 }
 
 impl Arm {
     pub(crate) fn from_robot(robot: Robot, source: ArmSource) -> Self {
-        let ws = robot.workspace();
+        let ws = Mutex::new(robot.workspace());
         Arm { robot, ws, source }
+    }
+
+    /// Runs `f` in the arm's workspace or, while another thread's call holds it (possible only
+    /// without a GIL, as the calls never release it), in a new one: sharing an arm never
+    /// raises. A poisoned lock (a panic inside `f`, caught by `guard`) is taken over: every
+    /// algorithm overwrites the workspace before reading it.
+    fn with_ws<R>(&self, f: impl FnOnce(&mut Workspace) -> R) -> R {
+        match self.ws.try_lock() {
+            Ok(mut ws) => f(&mut ws),
+            Err(TryLockError::Poisoned(p)) => f(&mut p.into_inner()),
+            Err(TryLockError::WouldBlock) => f(&mut self.robot.workspace()),
+        }
     }
 
     pub(crate) fn mico_arm() -> Self {
@@ -285,15 +309,14 @@ impl Arm {
     /// Raises:
     ///     InputError: `q` is not a float64 vector of `dof` finite values.
     fn forward<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| {
             let q = self.joint_arg("q", q)?;
             let pose = self
-                .robot
-                .forward(&q, &mut self.ws)
+                .with_ws(|ws| self.robot.forward(&q, ws))
                 .map_err(kinematics_error)?;
             let m = pose.to_homogeneous();
             Ok(matrix_out(py, 4, 4, |r, c| m[(r, c)]))
@@ -304,7 +327,7 @@ impl Arm {
     /// [v; omega] = J(q) qd, expressed in the `frame` ("base" or "hand") axes.
     #[pyo3(signature = (q, frame = "base"))]
     fn jacobian<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         frame: &str,
@@ -312,25 +335,26 @@ impl Arm {
         guard(|| {
             let frame = parse_frame(frame)?;
             let q = self.joint_arg("q", q)?;
-            let j = self
-                .robot
-                .jacobian(&q, frame, &mut self.ws)
-                .map_err(kinematics_error)?;
-            Ok(matrix_out(py, 6, j.ncols(), |r, c| j[(r, c)]))
+            self.with_ws(|ws| {
+                let j = self
+                    .robot
+                    .jacobian(&q, frame, ws)
+                    .map_err(kinematics_error)?;
+                Ok(matrix_out(py, 6, j.ncols(), |r, c| j[(r, c)]))
+            })
         })
     }
 
     /// Gravity torques g(q), N m: the joint torques that hold the arm still.
     fn gravity_torques<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         guard(|| {
             let q = self.joint_arg("q", q)?;
             let mut out = JointBuf::new(self.robot.dof());
-            self.robot
-                .gravity_torques(&q, &mut self.ws, &mut out)
+            self.with_ws(|ws| self.robot.gravity_torques(&q, ws, &mut out))
                 .map_err(kinematics_error)?;
             Ok(vec_out(py, &out))
         })
@@ -338,7 +362,7 @@ impl Arm {
 
     /// Inverse dynamics (recursive Newton-Euler): tau = M(q) qdd + C(q, qd) qd + g(q), N m.
     fn inverse_dynamics<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
@@ -349,8 +373,7 @@ impl Arm {
             let qd = self.joint_arg("qd", qd)?;
             let qdd = self.joint_arg("qdd", qdd)?;
             let mut out = JointBuf::new(self.robot.dof());
-            self.robot
-                .inverse_dynamics(&q, &qd, &qdd, &mut self.ws, &mut out)
+            self.with_ws(|ws| self.robot.inverse_dynamics(&q, &qd, &qdd, ws, &mut out))
                 .map_err(kinematics_error)?;
             Ok(vec_out(py, &out))
         })
@@ -365,7 +388,7 @@ impl Arm {
     /// the inverse is damped (Nakamura-Hanafusa) so the result stays bounded.
     #[pyo3(signature = (q, tau, frame = "hand"))]
     fn wrench_from_torques<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
@@ -376,8 +399,10 @@ impl Arm {
             let q = self.joint_arg("q", q)?;
             let tau = self.joint_arg("tau", tau)?;
             let est = self
-                .robot
-                .wrench_from_torques(&q, &tau, &Damping::default(), &mut self.ws)
+                .with_ws(|ws| {
+                    self.robot
+                        .wrench_from_torques(&q, &tau, &Damping::default(), ws)
+                })
                 .map_err(kinematics_error)?;
             let w = match frame {
                 Frame::Base => est.base,
@@ -391,7 +416,7 @@ impl Arm {
     /// hand origin, in the `frame` axes), by the damped least-squares inverse of J.
     #[pyo3(signature = (q, twist, frame = "hand"))]
     fn joint_velocities_from_twist<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         twist: &Bound<'py, PyAny>,
@@ -403,16 +428,17 @@ impl Arm {
             let mut v = [0.0; 6];
             read_into("twist", twist, &mut v)?;
             let mut out = JointBuf::new(self.robot.dof());
-            self.robot
-                .joint_velocities_from_twist(
+            self.with_ws(|ws| {
+                self.robot.joint_velocities_from_twist(
                     &q,
                     &Vector6::from(v),
                     frame,
                     &Damping::default(),
-                    &mut self.ws,
+                    ws,
                     &mut out,
                 )
-                .map_err(kinematics_error)?;
+            })
+            .map_err(kinematics_error)?;
             Ok(vec_out(py, &out))
         })
     }
@@ -425,7 +451,7 @@ impl Arm {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let cls = slf.get_type();
-        let this = slf.borrow();
+        let this = slf.get();
         match &this.source {
             ArmSource::Mico => PyTuple::new(py, [cls.into_any(), PyTuple::empty(py).into_any()]),
             ArmSource::Urdf {

@@ -2,13 +2,14 @@
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
+use std::sync::Mutex;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyTuple, PyType};
 use tg_calibration::{
-    evaluate, train, AnyBiasModel, BiasKind, BiasModel as _, Direction, FreeMotionDataset, NoBias,
-    Optimizer, TensorDtype, TrainConfig, TrainReport,
+    evaluate, train, AnyBiasModel, BiasKind, BiasModel as _, BiasWorkspace, Direction,
+    FreeMotionDataset, NoBias, Optimizer, TensorDtype, TrainConfig, TrainReport,
 };
 use tg_kinematics::Robot;
 
@@ -36,21 +37,77 @@ use crate::pyjson::to_py;
 /// Model files are safetensors with PyTorch ``nn.Sequential`` state-dict names, so a network
 /// trained in PyTorch loads here (see docs/PYTHON.md and the calibration crate's FORMAT.md).
 ///
+/// A model is immutable: every method only reads it, so one model can be shared by threads
+/// (their `predict` batches run at once, the GIL released, each in its own workspace).
+///
 /// Example:
 ///     >>> model = tg.BiasModel.train("paper-mlp", q, qd, tau, epochs=20)  # doctest: +SKIP
 ///     >>> model.predict(q[0], qd[0])                                    # doctest: +SKIP
-#[pyclass(module = "tactile_grasp", from_py_object)]
-#[derive(Clone, Debug)]
+#[pyclass(module = "tactile_grasp", frozen, from_py_object)]
+#[derive(Debug)]
 pub struct BiasModel {
     pub(crate) model: AnyBiasModel,
     report: Option<TrainReport>,
+    workspaces: WorkspacePool,
+}
+
+impl Clone for BiasModel {
+    fn clone(&self) -> Self {
+        BiasModel {
+            model: self.model.clone(),
+            report: self.report.clone(),
+            workspaces: WorkspacePool::default(),
+        }
+    }
 }
 
 impl BiasModel {
     pub(crate) fn new(model: AnyBiasModel) -> Self {
+        BiasModel::with_report(model, None)
+    }
+
+    fn with_report(model: AnyBiasModel, report: Option<TrainReport>) -> Self {
         BiasModel {
             model,
-            report: None,
+            report,
+            workspaces: WorkspacePool::default(),
+        }
+    }
+
+    /// Runs `f` with a workspace of the model: one a finished call left in the pool, or a new
+    /// one. Several threads at once each get their own.
+    fn with_workspace<R>(&self, f: impl FnOnce(&AnyBiasModel, &mut BiasWorkspace) -> R) -> R {
+        let mut ws = self
+            .workspaces
+            .take()
+            .unwrap_or_else(|| self.model.workspace());
+        let r = f(&self.model, &mut ws);
+        self.workspaces.give(ws);
+        r
+    }
+}
+
+/// The workspaces of a Python `BiasModel`'s finished calls, so that a call does not allocate
+/// one (a model-based workspace is a dozen buffers) unless several threads predict at once.
+/// The lock is held only to pop or push; a poisoned lock (never expected: nothing panics while
+/// holding it) just means fresh workspaces.
+#[derive(Debug, Default)]
+struct WorkspacePool(Mutex<Vec<BiasWorkspace>>);
+
+impl WorkspacePool {
+    /// At most this many idle workspaces are kept (threads predicting at once beyond it
+    /// allocate their own for the call).
+    const KEEP: usize = 16;
+
+    fn take(&self) -> Option<BiasWorkspace> {
+        self.0.lock().ok()?.pop()
+    }
+
+    fn give(&self, ws: BiasWorkspace) {
+        if let Ok(mut idle) = self.0.lock() {
+            if idle.len() < Self::KEEP {
+                idle.push(ws);
+            }
         }
     }
 }
@@ -288,17 +345,14 @@ impl BiasModel {
                 return Err(e);
             }
             let (model, report) = result.map_err(calibration_error)?;
-            Ok(BiasModel {
-                model,
-                report: Some(report),
-            })
+            Ok(BiasModel::with_report(model, Some(report)))
         })
     }
 
     /// The predicted bias torques (N m). `q` and `qd` are one sample (dof,) or a batch
     /// (N, dof); the result has the same shape.
     fn predict<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
@@ -311,7 +365,7 @@ impl BiasModel {
                     (JointBuf::new(n), JointBuf::new(n), JointBuf::new(n));
                 read_into("q", q, &mut qv)?;
                 read_into("qd", qd, &mut qdv)?;
-                self.model.predict(&qv, &qdv, &mut out);
+                self.with_workspace(|model, ws| model.predict(&qv, &qdv, ws, &mut out));
                 return Ok(vec_out(py, &out).into_any());
             }
             let (rows, qv) = read_matrix("q", q, n)?;
@@ -324,12 +378,13 @@ impl BiasModel {
             let out = PyArray2::<f64>::zeros(py, [rows, n], false);
             // SAFETY: a new array nobody else sees yet, C-contiguous.
             let data = unsafe { out.as_slice_mut() }?;
-            let model = &mut self.model;
             py.detach(|| {
-                for k in 0..rows {
-                    let s = k * n..(k + 1) * n;
-                    model.predict(&qv[s.clone()], &qdv[s.clone()], &mut data[s]);
-                }
+                self.with_workspace(|model, ws| {
+                    for k in 0..rows {
+                        let s = k * n..(k + 1) * n;
+                        model.predict(&qv[s.clone()], &qdv[s.clone()], ws, &mut data[s]);
+                    }
+                })
             });
             Ok(out.into_any())
         })
@@ -340,7 +395,7 @@ impl BiasModel {
     /// this input to the held-out noise level (larger far from the training data); the other
     /// kinds return their `residual_std` for every input. Shapes as for `predict`.
     fn predict_with_std<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
@@ -353,7 +408,9 @@ impl BiasModel {
                 let (mut out, mut std) = (JointBuf::new(n), JointBuf::new(n));
                 read_into("q", q, &mut qv)?;
                 read_into("qd", qd, &mut qdv)?;
-                self.model.predict_with_std(&qv, &qdv, &mut out, &mut std);
+                self.with_workspace(|model, ws| {
+                    model.predict_with_std(&qv, &qdv, ws, &mut out, &mut std)
+                });
                 return Ok((vec_out(py, &out).into_any(), vec_out(py, &std).into_any()));
             }
             let (rows, qv) = read_matrix("q", q, n)?;
@@ -368,17 +425,19 @@ impl BiasModel {
             // SAFETY: new arrays nobody else sees yet, C-contiguous.
             let data = unsafe { out.as_slice_mut() }?;
             let sd = unsafe { std.as_slice_mut() }?;
-            let model = &mut self.model;
             py.detach(|| {
-                for k in 0..rows {
-                    let s = k * n..(k + 1) * n;
-                    model.predict_with_std(
-                        &qv[s.clone()],
-                        &qdv[s.clone()],
-                        &mut data[s.clone()],
-                        &mut sd[s],
-                    );
-                }
+                self.with_workspace(|model, ws| {
+                    for k in 0..rows {
+                        let s = k * n..(k + 1) * n;
+                        model.predict_with_std(
+                            &qv[s.clone()],
+                            &qdv[s.clone()],
+                            ws,
+                            &mut data[s.clone()],
+                            &mut sd[s],
+                        );
+                    }
+                })
             });
             Ok((out.into_any(), std.into_any()))
         })
@@ -391,7 +450,7 @@ impl BiasModel {
     /// per joint and `force_coverage_1sigma`, `force_coverage_2sigma` per hand force axis.
     #[pyo3(signature = (q, qd, tau, *, t = None, arm = None))]
     fn evaluate<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
@@ -402,9 +461,8 @@ impl BiasModel {
         guard(|| {
             let data = dataset_from_arrays(q, qd, tau, t)?;
             let robot = robot_for(arm.as_deref(), data.dof());
-            let model = &mut self.model;
             let eval = py
-                .detach(|| evaluate(model, &data, robot.as_ref()))
+                .detach(|| evaluate(&self.model, &data, robot.as_ref()))
                 .map_err(calibration_error)?;
             to_py(py, &eval)
         })
@@ -533,7 +591,7 @@ impl BiasModel {
     /// Pickle support: through the model file's bytes (float64, exact).
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
-        let bytes = slf.borrow().model.to_bytes().map_err(calibration_error)?;
+        let bytes = slf.get().model.to_bytes().map_err(calibration_error)?;
         let ctor = slf.get_type().getattr("from_bytes")?;
         let args = PyTuple::new(py, [PyBytes::new(py, &bytes)])?;
         PyTuple::new(py, [ctor, args.into_any()])

@@ -12,7 +12,7 @@ use tg_kinematics::nalgebra::Vector6;
 use crate::arm::Arm;
 use crate::arrays::{finite_scalar, read_into, vec_out, JointBuf};
 use crate::bias::BiasModel;
-use crate::errors::{controller_error, guard, input_error, Checked};
+use crate::errors::{controller_error, exclusive, guard, input_error, shared, Checked};
 
 /// The controller's parameter set: the paper's Table I gains, the estimator filter, damping,
 /// finger closing, lift and safety limits (SI units; docs/CONTROLLER.md explains each).
@@ -25,7 +25,7 @@ use crate::errors::{controller_error, guard, input_error, Checked};
 ///     >>> p = tg.ControllerParams.named("default").replace({"laws.v_dz": 0.01})
 ///     >>> p.to_dict()["laws"]["v_dz"]
 ///     0.01
-#[pyclass(module = "tactile_grasp", from_py_object)]
+#[pyclass(module = "tactile_grasp", frozen, from_py_object)]
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerParams {
     pub(crate) params: RsParams,
@@ -178,7 +178,7 @@ impl ControllerParams {
     /// `ControllerParams`, a bundled set's name, or a TOML file path.
     pub(crate) fn from_arg(obj: &Bound<'_, PyAny>) -> PyResult<RsParams> {
         if let Ok(p) = obj.cast::<ControllerParams>() {
-            return Ok(p.borrow().params.clone());
+            return Ok(p.get().params.clone());
         }
         if let Ok(name) = obj.extract::<String>() {
             let is_bundled = RsParams::bundled_names().any(|n| n == name);
@@ -285,7 +285,7 @@ impl ControllerParams {
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other
             .cast::<ControllerParams>()
-            .is_ok_and(|o| o.borrow().params == self.params)
+            .is_ok_and(|o| o.get().params == self.params)
     }
 
     /// `ControllerParams.named(<closest bundled set>)` plus a `replace` of what differs.
@@ -324,7 +324,7 @@ impl ControllerParams {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let ctor = slf.get_type().getattr("from_toml_string")?;
-        let args = PyTuple::new(py, [slf.borrow().params.to_toml_string()])?;
+        let args = PyTuple::new(py, [slf.get().params.to_toml_string()])?;
         PyTuple::new(py, [ctor, args.into_any()])
     }
 }
@@ -346,6 +346,10 @@ impl ControllerParams {
 /// Example:
 ///     >>> ctrl = tg.TactileController(tg.BiasModel.none(), "default", rate_hz=100.0)
 ///     >>> qd_cmd, finger = ctrl.step(q, np.zeros(6), tau_s)   # doctest: +SKIP
+///
+/// A controller is the state of one grasp attempt and cannot be shared by threads: a call
+/// while another thread's call is using it raises `ConcurrentUseError` (each thread should make
+/// its own controller). Its bias model and parameters are shared freely.
 #[pyclass(module = "tactile_grasp")]
 #[derive(Debug)]
 pub struct TactileController {
@@ -456,7 +460,7 @@ impl TactileController {
     /// limits) and the finger target closure in [0, 1].
     #[pyo3(signature = (q, qd, tau_s, *, t = None, finger_closure = 0.0))]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
@@ -464,8 +468,9 @@ impl TactileController {
         t: Option<f64>,
         finger_closure: f64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+        let mut me = exclusive(slf)?;
         guard(|| {
-            let n = self.cmd.joint_velocity.len();
+            let n = me.cmd.joint_velocity.len();
             let (mut qv, mut qdv, mut tv) = (JointBuf::new(n), JointBuf::new(n), JointBuf::new(n));
             read_into("q", q, &mut qv)?;
             read_into("qd", qd, &mut qdv)?;
@@ -473,19 +478,21 @@ impl TactileController {
             let finger_closure = finite_scalar("finger_closure", finger_closure)?;
             let t = match t {
                 Some(t) => finite_scalar("t", t)?,
-                None => self.next_t,
+                None => me.next_t,
             };
-            self.tick(t, &qv, &qdv, &tv, finger_closure);
-            Ok((vec_out(py, &self.cmd.joint_velocity), self.cmd.finger))
+            me.tick(t, &qv, &qdv, &tv, finger_closure);
+            Ok((vec_out(py, &me.cmd.joint_velocity), me.cmd.finger))
         })
     }
 
     /// Back to the start of an attempt: status "approaching", fingers open, filters and
     /// velocity state cleared, faults forgotten; the default time restarts at 0.
-    fn reset(&mut self) {
-        self.ctrl.reset();
-        self.next_t = 0.0;
-        self.log.clear();
+    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
+        let mut me = exclusive(slf)?;
+        me.ctrl.reset();
+        me.next_t = 0.0;
+        me.log.clear();
+        Ok(())
     }
 
     /// Pickle support: the bias model, the parameters, the arm, the rate and the samples since
@@ -493,7 +500,7 @@ impl TactileController {
     /// (3 dof + 2) x 8 bytes and one tick per step since the reset.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
-        let me = slf.borrow();
+        let me = shared(slf)?;
         let bytes: Vec<u8> = me.log.iter().flat_map(|v| v.to_le_bytes()).collect();
         let args = (
             BiasModel::new(me.ctrl.estimator().bias().clone()),
@@ -533,110 +540,142 @@ impl TactileController {
 
     /// Time of the last accepted sample, s.
     #[getter]
-    fn t(&self) -> f64 {
-        self.state().t
+    fn t(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let me = shared(slf)?;
+        Ok(me.state().t)
     }
 
     /// The grasp status: "approaching", "in_contact", "closing", "grasped", "lifting",
     /// "lifted", "retreating", "failed" or "fault".
     #[getter]
-    fn status(&self) -> &'static str {
-        self.state().status.name()
+    fn status(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
+        let me = shared(slf)?;
+        Ok(me.state().status.name())
     }
 
     /// The status with its reason, e.g. "fault: 'q' holds a non-finite value at index 0".
     #[getter]
-    fn status_detail(&self) -> String {
-        self.state().status.to_string()
+    fn status_detail(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let me = shared(slf)?;
+        Ok(me.state().status.to_string())
     }
 
     /// Whether the object is held ("grasped", "lifting" or "lifted").
     #[getter]
-    fn is_holding(&self) -> bool {
-        self.state().status.is_holding()
+    fn is_holding(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let me = shared(slf)?;
+        Ok(me.state().status.is_holding())
     }
 
     /// Whether the attempt is over ("lifted", "failed" or "fault").
     #[getter]
-    fn is_final(&self) -> bool {
-        self.state().status.is_final()
+    fn is_final(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let me = shared(slf)?;
+        Ok(me.state().status.is_final())
     }
 
     /// The hand-frame wrench [f; tau] (N, N m) the laws use: low-passed, then thresholded.
     /// The reaction on the hand: pushing along hand +z gives f_z < 0.
     #[getter]
-    fn wrench<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        v6(py, &self.state().wrench.hand)
+    fn wrench<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(v6(py, &me.state().wrench.hand))
     }
 
     /// The hand-frame wrench low-passed, before the threshold.
     #[getter]
-    fn wrench_filtered<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        v6(py, &self.state().wrench.hand_filtered)
+    fn wrench_filtered<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(v6(py, &me.state().wrench.hand_filtered))
     }
 
     /// The hand-frame wrench straight from this tick's torques.
     #[getter]
-    fn wrench_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        v6(py, &self.state().wrench.hand_raw)
+    fn wrench_raw<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(v6(py, &me.state().wrench.hand_raw))
     }
 
     /// The wrench in the base frame, straight from this tick's torques.
     #[getter]
-    fn wrench_base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        v6(py, &self.state().wrench.base)
+    fn wrench_base<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(v6(py, &me.state().wrench.base))
     }
 
     /// Standard deviation of each component of `wrench_raw` (N, N m), from the bias model's
     /// residual_std propagated through the Jacobian.
     #[getter]
-    fn wrench_sigma<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        v6(py, &self.state().wrench.sigma_hand)
+    fn wrench_sigma<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(v6(py, &me.state().wrench.sigma_hand))
     }
 
     /// The bias model's prediction this tick, N m.
     #[getter]
-    fn tau_bias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, &self.state().tau_bias)
+    fn tau_bias<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(vec_out(py, &me.state().tau_bias))
     }
 
     /// tau_int = tau_s - tau_bias, N m.
     #[getter]
-    fn tau_int<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, &self.state().tau_int)
+    fn tau_int<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(vec_out(py, &me.state().tau_int))
     }
 
     /// The commanded hand twist [v; omega] (m/s, rad/s, hand frame) after speed caps and
     /// singularity/limit scaling.
     #[getter]
-    fn twist<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        v6(py, &self.state().twist_hand)
+    fn twist<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let me = shared(slf)?;
+        Ok(v6(py, &me.state().twist_hand))
     }
 
     /// The finger target closure sent, [0, 1].
     #[getter]
-    fn finger_target(&self) -> f64 {
-        self.state().finger_target
+    fn finger_target(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let me = shared(slf)?;
+        Ok(me.state().finger_target)
     }
 
     /// Time of the first detected contact, s (None before).
     #[getter]
-    fn t_contact(&self) -> Option<f64> {
-        self.state().t_contact
+    fn t_contact(slf: &Bound<'_, Self>) -> PyResult<Option<f64>> {
+        let me = shared(slf)?;
+        Ok(me.state().t_contact)
     }
 
     /// Time the grasp was detected, s (None before).
     #[getter]
-    fn t_grasped(&self) -> Option<f64> {
-        self.state().t_grasped
+    fn t_grasped(slf: &Bound<'_, Self>) -> PyResult<Option<f64>> {
+        let me = shared(slf)?;
+        Ok(me.state().t_grasped)
     }
 
     /// The whole state after the last tick as a dict (for logging): the attributes above plus
     /// `velocity_hand`, `convergence`, `closing_rate`, `lift_height`, `manipulability`,
     /// `near_singular`.
     #[getter]
-    fn state_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.state();
+    fn state_dict<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let me = shared(slf)?;
+        let s = me.state();
         let d = PyDict::new(py);
         d.set_item("t", s.t)?;
         d.set_item("status", s.status.name())?;
@@ -668,46 +707,52 @@ impl TactileController {
 
     /// The control rate, Hz.
     #[getter]
-    fn rate_hz(&self) -> f64 {
-        self.ctrl.rate_hz()
+    fn rate_hz(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let me = shared(slf)?;
+        Ok(me.ctrl.rate_hz())
     }
 
     /// Number of joints.
     #[getter]
-    fn dof(&self) -> usize {
-        self.cmd.joint_velocity.len()
+    fn dof(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let me = shared(slf)?;
+        Ok(me.cmd.joint_velocity.len())
     }
 
     /// A copy of the parameters.
     #[getter]
-    fn params(&self) -> ControllerParams {
-        ControllerParams {
-            params: self.ctrl.params().clone(),
-        }
+    fn params(slf: &Bound<'_, Self>) -> PyResult<ControllerParams> {
+        let me = shared(slf)?;
+        Ok(ControllerParams {
+            params: me.ctrl.params().clone(),
+        })
     }
 
     /// A copy of the bias model.
     #[getter]
-    fn bias(&self) -> BiasModel {
-        BiasModel::new(self.ctrl.estimator().bias().clone())
+    fn bias(slf: &Bound<'_, Self>) -> PyResult<BiasModel> {
+        let me = shared(slf)?;
+        Ok(BiasModel::new(me.ctrl.estimator().bias().clone()))
     }
 
     /// A copy of the arm.
     #[getter]
-    fn arm(&self) -> Arm {
-        self.arm.clone()
+    fn arm(slf: &Bound<'_, Self>) -> PyResult<Arm> {
+        let me = shared(slf)?;
+        Ok(me.arm.clone())
     }
 
-    fn __repr__(&self) -> String {
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let me = shared(slf)?;
         let params = ControllerParams {
-            params: self.ctrl.params().clone(),
+            params: me.ctrl.params().clone(),
         };
-        format!(
+        Ok(format!(
             "TactileController({}, {}, arm={}, rate_hz={:?})",
-            BiasModel::new(self.ctrl.estimator().bias().clone()).__repr__(),
+            BiasModel::new(me.ctrl.estimator().bias().clone()).__repr__(),
             params.__repr__(),
-            crate::arm::repr(&self.arm),
-            self.ctrl.rate_hz()
-        )
+            crate::arm::repr(&me.arm),
+            me.ctrl.rate_hz()
+        ))
     }
 }

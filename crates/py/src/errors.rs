@@ -11,6 +11,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use pyo3::prelude::*;
+use pyo3::PyClass;
 use tg_app::PipelineError;
 use tg_calibration::CalibrationError;
 use tg_controller::ControllerError;
@@ -93,14 +94,42 @@ pub(crate) fn into_tree(py: Python<'_>, e: PyErr) -> PyErr {
         InputError::new_err(e.value(py).to_string())
     } else if e.is_instance_of::<PyRuntimeError>(py) && e.value(py).to_string().contains("borrowed")
     {
-        // pyo3's PyBorrowError: the object is in a call (GIL released) on another thread.
+        // pyo3's PyBorrowError: the object is in a call (GIL released) on another thread. A
+        // backstop: the classes that cannot be shared borrow through `exclusive` / `shared`,
+        // which raise ConcurrentUseError themselves, and the others are frozen.
         ConcurrentUseError::new_err(format!(
-            "{}: the object is busy in a call from another thread",
+            "{}: the object is in use by another thread; each thread should make its own",
             e.value(py)
         ))
     } else {
         e
     }
+}
+
+/// The `ConcurrentUseError` of an object of class `T` that a call on another thread is using.
+fn in_use<T: PyClass>() -> PyErr {
+    ConcurrentUseError::new_err(format!(
+        "this {name} is in use by another thread (a call on it is running); each thread should \
+         make its own {name} (or serialise the calls)",
+        name = T::NAME
+    ))
+}
+
+/// `slf` borrowed for a call that changes it, or `ConcurrentUseError` (instead of pyo3's
+/// "Already borrowed" `RuntimeError`) when a call on another thread holds it: every method of
+/// the classes that cannot be shared (`Sim`, `SimBatch`, `TactileController`) takes `slf`
+/// and comes here first, getters and dunders included.
+pub(crate) fn exclusive<'py, T>(slf: &Bound<'py, T>) -> PyResult<PyRefMut<'py, T>>
+where
+    T: PyClass<Frozen = pyo3::pyclass::boolean_struct::False>,
+{
+    slf.try_borrow_mut().map_err(|_| in_use::<T>())
+}
+
+/// `slf` borrowed for a call that only reads it (several may run at once), or
+/// `ConcurrentUseError` while a call that changes it runs on another thread.
+pub(crate) fn shared<'py, T: PyClass>(slf: &Bound<'py, T>) -> PyResult<PyRef<'py, T>> {
+    slf.try_borrow().map_err(|_| in_use::<T>())
 }
 
 /// An `InputError` naming the argument.
@@ -172,6 +201,7 @@ pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
         CalibrationError::InputFile(f) => input_file_error(&f),
         CalibrationError::Kinematics(k) => kinematics_error(k),
         CalibrationError::DimensionMismatch { .. }
+        | CalibrationError::WorkspaceMismatch { .. }
         | CalibrationError::NonFiniteData { .. }
         | CalibrationError::NotEnoughData { .. }
         | CalibrationError::InvalidConfig { .. }
@@ -208,9 +238,9 @@ pub(crate) fn controller_error(e: ControllerError) -> PyErr {
         | ControllerError::UnknownParameterSet { .. }
         | ControllerError::InvalidRate { .. }
         | ControllerError::Input { .. } => InputError::new_err(message),
-        ControllerError::BiasModelDimension { .. } | ControllerError::InvalidResidualStd { .. } => {
-            ModelError::new_err(message)
-        }
+        ControllerError::BiasModelDimension { .. }
+        | ControllerError::InvalidResidualStd { .. }
+        | ControllerError::BiasWorkspace { .. } => ModelError::new_err(message),
         _ => TactileGraspError::new_err(message),
     }
 }

@@ -18,7 +18,7 @@ use tg_sim::{
 use crate::arm::ArmSource;
 use crate::arrays::{finite_scalar, matrix_out, read_into, read_matrix, read_vec, vec_out};
 use crate::controller::TactileController;
-use crate::errors::{guard, input_error, pipeline_error, sim_error, Checked};
+use crate::errors::{exclusive, guard, input_error, pipeline_error, shared, sim_error, Checked};
 
 include!(concat!(env!("OUT_DIR"), "/objects.rs"));
 
@@ -314,6 +314,10 @@ fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDic
 /// `finger_closure` (2 fingers, 0 open .. ~1.08). `ground_truth` holds what a real arm cannot
 /// measure (the true contact wrench on the hand, the object pose, contacts).
 ///
+/// A simulation cannot be shared by threads: a call that changes it (`step`, `reset`) while
+/// another thread's call is using it (`run_grasp` runs with the GIL released) raises
+/// `ConcurrentUseError`; each thread should make its own `Sim`.
+///
 /// Example:
 ///     >>> sim = tg.Sim("soda_can", seed=1, control_rate_hz=100)
 ///     >>> obs = sim.step(np.zeros(6), finger=0.0)
@@ -420,7 +424,7 @@ impl Sim {
     /// bit-identically). Costs 56 bytes and one simulation step per step since the reset.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
-        let me = slf.borrow();
+        let me = shared(slf)?;
         let (name, text, source) = me
             .scene
             .as_ref()
@@ -477,11 +481,16 @@ impl Sim {
     /// Starts a new episode (start pose drawn with `seed`, default: the current seed) and
     /// returns the first observation. Same scene + seed + commands = bit-identical run.
     #[pyo3(signature = (seed = None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyDict>> {
+    fn reset<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut me = exclusive(slf)?;
         guard(|| {
-            let seed = seed.unwrap_or(self.sim.seed());
-            let obs = *self.sim.reset(seed).map_err(sim_error)?;
-            self.log.clear();
+            let seed = seed.unwrap_or(me.sim.seed());
+            let obs = *me.sim.reset(seed).map_err(sim_error)?;
+            me.log.clear();
             observation_dict(py, &obs)
         })
     }
@@ -491,23 +500,25 @@ impl Sim {
     /// the new observation.
     #[pyo3(signature = (joint_velocity, finger = 0.0))]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         joint_velocity: &Bound<'py, PyAny>,
         finger: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let mut me = exclusive(slf)?;
         guard(|| {
             let cmd = command(joint_velocity, finger)?;
-            let obs = *self.sim.step(&cmd).map_err(sim_error)?;
-            self.log.push(log_entry(&cmd));
+            let obs = *me.sim.step(&cmd).map_err(sim_error)?;
+            me.log.push(log_entry(&cmd));
             observation_dict(py, &obs)
         })
     }
 
     /// The last observation.
     #[getter]
-    fn observation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        observation_dict(py, self.sim.observation())
+    fn observation<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let me = shared(slf)?;
+        observation_dict(py, me.sim.observation())
     }
 
     /// What the simulation knows and a real arm does not, at the last observation:
@@ -515,39 +526,45 @@ impl Sim {
     /// about the hand origin), `tau_true`, `tau_ext`, `sensor_bias`, `finger_force`,
     /// `hand_pose` and `object_pose` (4x4 in the base frame), `penetration`, `contacts`.
     #[getter]
-    fn ground_truth<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        truth_dict(py, self.sim.ground_truth())
+    fn ground_truth<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let me = shared(slf)?;
+        truth_dict(py, me.sim.ground_truth())
     }
 
     /// The episode metrics so far (success, times to contact / grasp / lift-off, peak force,
     /// object displacement and tilt, ...).
     #[getter]
-    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        metrics_dict(py, &self.sim.metrics())
+    fn metrics<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let me = shared(slf)?;
+        metrics_dict(py, &me.sim.metrics())
     }
 
     /// Simulated time since the reset, s.
     #[getter]
-    fn time(&self) -> f64 {
-        self.sim.time()
+    fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let me = shared(slf)?;
+        Ok(me.sim.time())
     }
 
     /// The seed of the current episode.
     #[getter]
-    fn seed(&self) -> u64 {
-        self.sim.seed()
+    fn seed(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        let me = shared(slf)?;
+        Ok(me.sim.seed())
     }
 
     /// The control rate, Hz.
     #[getter]
-    fn control_rate_hz(&self) -> u32 {
-        self.config.control_rate_hz
+    fn control_rate_hz(slf: &Bound<'_, Self>) -> PyResult<u32> {
+        let me = shared(slf)?;
+        Ok(me.config.control_rate_hz)
     }
 
     /// The object scene's name (None in free space).
     #[getter]
-    fn object(&self) -> Option<String> {
-        self.object.as_ref().map(|o| o.name.clone())
+    fn object(slf: &Bound<'_, Self>) -> PyResult<Option<String>> {
+        let me = shared(slf)?;
+        Ok(me.object.as_ref().map(|o| o.name.clone()))
     }
 
     /// Plays a whole grasp episode with `controller` (its parameters and bias model; its own
@@ -562,15 +579,19 @@ impl Sim {
     /// `object_rise`, `manipulability`) and `recording` (statistics, or None).
     #[pyo3(signature = (controller, *, seed = None, max_time = 60.0, record = None))]
     fn run_grasp<'py>(
-        &self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
-        controller: PyRef<'py, TactileController>,
+        controller: &Bound<'py, TactileController>,
         seed: Option<u64>,
         max_time: f64,
         record: Option<PathBuf>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        // Held (shared) for the whole episode: reads of this Sim from other threads go on,
+        // calls that change it raise ConcurrentUseError meanwhile.
+        let me = shared(slf)?;
+        let controller = shared(controller)?;
         guard(|| {
-            let Some(object) = &self.object else {
+            let Some(object) = &me.object else {
                 return Err(input_error(
                     "run_grasp needs an object scene (this Sim is free space)",
                 ));
@@ -580,7 +601,7 @@ impl Sim {
                     "run_grasp needs a controller for the bundled Mico (the simulated arm)",
                 ));
             }
-            let rate = self.config.control_rate_hz as f64;
+            let rate = me.config.control_rate_hz as f64;
             if controller.ctrl.rate_hz() != rate {
                 return Err(input_error(format!(
                     "the controller runs at {} Hz, the simulation at {rate} Hz",
@@ -590,8 +611,8 @@ impl Sim {
             let max_time = finite_scalar("max_time", max_time)?;
             let setup = GraspSetup {
                 object: object.clone(),
-                seed: seed.unwrap_or(self.sim.seed()),
-                sim: self.config.clone(),
+                seed: seed.unwrap_or(me.sim.seed()),
+                sim: me.config.clone(),
                 params: controller.ctrl.params().clone(),
                 max_time,
             };
@@ -660,8 +681,9 @@ impl Sim {
         })
     }
 
-    fn __repr__(&self) -> String {
-        self.repr()
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let me = shared(slf)?;
+        Ok(me.repr())
     }
 }
 
@@ -671,6 +693,9 @@ impl Sim {
 ///
 /// `step(joint_velocity (N, 6), finger (N,))` returns stacked observations: `t` (N,), `q`, `qd`,
 /// `tau_s` (N, 6), `finger_closure` (N, 2), and the true `contact_wrench_hand` (N, 6).
+///
+/// A batch cannot be shared by threads: any call while another thread's `step` or `reset`
+/// runs (the GIL released) raises `ConcurrentUseError`; each thread should make its own.
 #[pyclass(module = "tactile_grasp")]
 pub struct SimBatch {
     sims: Vec<tg_sim::Sim>,
@@ -785,7 +810,7 @@ impl SimBatch {
     /// reset, which unpickling replays (bit-identical continuation; see `Sim.__reduce__`).
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
-        let me = slf.borrow();
+        let me = shared(slf)?;
         let (name, text, source) = me
             .scene
             .as_ref()
@@ -856,21 +881,24 @@ impl SimBatch {
 
     /// Number of environments.
     #[getter]
-    fn num_envs(&self) -> usize {
-        self.sims.len()
+    fn num_envs(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let me = shared(slf)?;
+        Ok(me.sims.len())
     }
 
     /// Resets environment `index` (default: all) with `seed` (default: its current seed) and
     /// returns the stacked observations of all environments.
     #[pyo3(signature = (index = None, seed = None))]
     fn reset<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         index: Option<usize>,
         seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let mut me = exclusive(slf)?;
+        let me = &mut *me;
         guard(|| {
-            let n = self.sims.len();
+            let n = me.sims.len();
             match index {
                 Some(i) if i >= n => {
                     return Err(input_error(format!(
@@ -878,12 +906,12 @@ impl SimBatch {
                     )))
                 }
                 Some(i) => {
-                    let s = seed.unwrap_or(self.sims[i].seed());
-                    self.sims[i].reset(s).map_err(sim_error)?;
-                    self.logs[i].clear();
+                    let s = seed.unwrap_or(me.sims[i].seed());
+                    me.sims[i].reset(s).map_err(sim_error)?;
+                    me.logs[i].clear();
                 }
                 None => {
-                    let (sims, logs) = (&mut self.sims, &mut self.logs);
+                    let (sims, logs) = (&mut me.sims, &mut me.logs);
                     py.detach(|| {
                         sims.par_iter_mut().zip(logs).try_for_each(|(sim, log)| {
                             let s = seed.unwrap_or(sim.seed());
@@ -894,7 +922,7 @@ impl SimBatch {
                     .map_err(sim_error)?;
                 }
             }
-            batch_dict(py, &self.sims)
+            batch_dict(py, &me.sims)
         })
     }
 
@@ -902,13 +930,15 @@ impl SimBatch {
     /// `finger` (N,) target closures (default: all 0). Returns the stacked observations.
     #[pyo3(signature = (joint_velocity, finger = None))]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         joint_velocity: &Bound<'py, PyAny>,
         finger: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let mut me = exclusive(slf)?;
+        let me = &mut *me;
         guard(|| {
-            let n = self.sims.len();
+            let n = me.sims.len();
             let (rows, v) = read_matrix("joint_velocity", joint_velocity, 6)?;
             if rows != n {
                 return Err(input_error(format!(
@@ -928,7 +958,7 @@ impl SimBatch {
                 }
                 None => vec![0.0; n],
             };
-            let (sims, logs) = (&mut self.sims, &mut self.logs);
+            let (sims, logs) = (&mut me.sims, &mut me.logs);
             py.detach(|| {
                 sims.par_iter_mut()
                     .zip(logs)
@@ -945,39 +975,46 @@ impl SimBatch {
                     })
             })
             .map_err(sim_error)?;
-            batch_dict(py, &self.sims)
+            batch_dict(py, &me.sims)
         })
     }
 
     /// The episode metrics of every environment.
-    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        self.sims
+    fn metrics<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let me = shared(slf)?;
+        me.sims
             .iter()
             .map(|s| metrics_dict(py, &s.metrics()))
             .collect()
     }
 
     /// The ground truth of environment `index` (see `Sim.ground_truth`).
-    fn ground_truth<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
-        match self.sims.get(index) {
+    fn ground_truth<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        index: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let me = shared(slf)?;
+        match me.sims.get(index) {
             Some(s) => truth_dict(py, s.ground_truth()),
             None => Err(input_error(format!(
                 "argument 'index' is {index}, there are {} environments",
-                self.sims.len()
+                me.sims.len()
             ))),
         }
     }
 
-    fn __repr__(&self) -> String {
-        let object = match &self.object {
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let me = shared(slf)?;
+        let object = match &me.object {
             Some(o) => crate::arm::py_quote(&o.name),
             None => "None".into(),
         };
-        format!(
+        Ok(format!(
             "SimBatch({}, object={object}, seed={}, control_rate_hz={})",
-            self.sims.len(),
-            self.first_seed,
-            self.config.control_rate_hz
-        )
+            me.sims.len(),
+            me.first_seed,
+            me.config.control_rate_hz
+        ))
     }
 }

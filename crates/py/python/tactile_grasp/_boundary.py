@@ -2,8 +2,10 @@
 
 pyo3 converts the arguments of a binding before the binding's own code (and its checks) runs,
 and raises Python's built-in errors when that fails: a ``TypeError`` for ``frame=None``, an
-``OverflowError`` for ``epochs=-1``, a ``RuntimeError("Already borrowed")`` when a second thread
-calls into an object whose first call released the GIL. :func:`install` replaces every method,
+``OverflowError`` for ``epochs=-1``, and would raise a ``RuntimeError("Already borrowed")`` when
+a second thread calls into an object whose first call released the GIL (a backstop here: the
+bindings borrow their objects themselves and raise :class:`ConcurrentUseError`, getters and
+``repr`` included, which this wrapper cannot reach). :func:`install` replaces every method,
 static method, class method (made a static method: see :func:`_install_class`) and function of the native module by a thin wrapper that re-raises
 those as :class:`InputTypeError`, :class:`InputOverflowError`, :class:`InputError` and
 :class:`ConcurrentUseError` (all :class:`TactileGraspError`, and still the built-in they were).
@@ -59,8 +61,8 @@ def translate(e: BaseException) -> BaseException | None:
     elif "borrowed" in message:  # pyo3's PyBorrowError / PyBorrowMutError
         cls = ConcurrentUseError
         message = (
-            f"{message}: this object is busy in a call from another thread "
-            "(give each thread its own object, or serialise the calls)"
+            f"{message}: this object is in use by another thread; "
+            "each thread should make its own (or serialise the calls)"
         )
     else:
         return None

@@ -52,6 +52,7 @@ def _bench_episode(
 ) -> dict[str, Any]: ...
 def _bench_set(path: _Path | None = None, trials: int | None = None) -> tuple[str, list[tuple[_Scene, int]]]: ...
 
+# Immutable: threads share an arm (a call lends its workspace, or makes one for a concurrent call).
 @final
 class Arm:
     def __new__(
@@ -97,6 +98,7 @@ class Arm:
     ) -> NDArray[np.float64]: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
 
+# Immutable: threads share a model; concurrent predict batches run at once (GIL released).
 @final
 class BiasModel:
     @staticmethod
@@ -152,6 +154,7 @@ class BiasModel:
     def training_report(self) -> dict[str, Any] | None: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
 
+# Immutable: shared freely.
 @final
 class ControllerParams:
     def __new__(cls, name: str = "default") -> ControllerParams: ...
@@ -170,6 +173,7 @@ class ControllerParams:
     def __eq__(self, other: object, /) -> bool: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
 
+# The state of one attempt: a call while another thread's call uses it raises ConcurrentUseError.
 @final
 class TactileController:
     def __new__(
@@ -234,6 +238,7 @@ class TactileController:
         bias: BiasModel, params: ControllerParams, arm: Arm, rate_hz: float, samples: bytes
     ) -> TactileController: ...
 
+# Not shareable: step/reset during another thread's run_grasp raise ConcurrentUseError.
 @final
 class Sim:
     def __new__(
@@ -292,6 +297,7 @@ class Sim:
         commands: bytes,
     ) -> Sim: ...
 
+# Not shareable: any call during another thread's step/reset raises ConcurrentUseError.
 @final
 class SimBatch:
     def __new__(

@@ -82,9 +82,12 @@ class SimulationError(TactileGraspError):
 
 
 class ConcurrentUseError(TactileGraspError, RuntimeError):
-    """An object was used from two threads at once while one call on it was running with the
-    GIL released (for example two ``BiasModel.predict`` batches on one model). The call that
-    raised did nothing; give each thread its own object, or serialise the calls."""
+    """An object that holds the state of a run (a ``Sim``, a ``SimBatch``, a
+    ``TactileController``) was used from a second thread while a call on it was running, for
+    example ``sim.step`` while another thread's ``sim.run_grasp`` runs with the GIL released.
+    The call that raised did nothing; each thread should make its own object (or serialise the
+    calls). ``BiasModel``, ``Arm`` and ``ControllerParams`` are immutable and never raise it:
+    share them freely."""
 
 
 class PanicError(TactileGraspError):
