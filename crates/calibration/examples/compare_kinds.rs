@@ -1,5 +1,5 @@
 //! Trains every bias model kind with the paper's setup on synthetic Mico free motion with a
-//! known bias (`tg_calibration::synthetic`) and evaluates them on held-out motion: joint RMSE
+//! known bias (`tg_test_support::synthetic`) and evaluates them on held-out motion: joint RMSE
 //! before and after calibration and the residual as a wrench error at the hand.
 //!
 //! `cargo run --release -p tg-calibration --example compare_kinds -- [samples=100000] [epochs=50]`
@@ -43,11 +43,11 @@ fn main() {
     );
     let mut excluded = 0;
     for kind in BiasKind::ALL {
-        let (mut model, report) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+        let (model, report) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
-        let e = evaluate(&mut model, &va, Some(&robot)).unwrap();
+        let e = evaluate(&model, &va, Some(&robot)).unwrap();
         let w = e.residual_wrench.unwrap();
         excluded = w.near_singular_samples;
         let rmse: Vec<String> = e.residual_rmse.iter().map(|r| format!("{r:.3}")).collect();

@@ -64,7 +64,7 @@ impl SyntheticBias {
 /// limits, under 0.6 rad/s), with sensor torques from `bias`.
 ///
 /// ```
-/// use tg_calibration::synthetic::{free_motion, SyntheticBias};
+/// use tg_test_support::synthetic::{free_motion, SyntheticBias};
 /// use tg_kinematics::Robot;
 /// let data = free_motion(&Robot::mico(), &SyntheticBias::mico_like(), 1000, 0.01, 3).unwrap();
 /// assert_eq!((data.len(), data.dof()), (1000, 6));
