@@ -45,6 +45,11 @@ if [ "$profile" = dev ]; then
   # test built (crates/py/Cargo.toml, scripts/wheel-features.py).
   maturin_args="$maturin_args --features test-build-reuse"
 fi
+if [ "$profile" = dev ] && ! "$python" scripts/wheel-features.py > /dev/null; then
+  # Only a cost, never a wrong result: the wheel then rebuilds what differs.
+  echo "   note: the test wheel's features differ from cargo test's (scripts/wheel-features.py);"
+  echo "   the build below recompiles those crates"
+fi
 echo "== pip install --no-deps . (maturin $maturin_args)"
 start=$(date +%s)
 MATURIN_PEP517_ARGS="$maturin_args" \
