@@ -17,6 +17,16 @@ import pytest
 import tactile_grasp as tg
 
 
+@pytest.fixture(autouse=True)
+def _python_handles_sigint():
+    # Python installs its KeyboardInterrupt handler only when it inherits SIGINT at its default;
+    # a shell starts background jobs (`cmd &`) with SIGINT ignored, and then these tests would
+    # test nothing but that. Ctrl-C in a terminal is what they are about, so they install it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _sigint_after(seconds: float) -> threading.Timer:
     # A real SIGINT to this process, as the terminal sends on Ctrl-C; Python's handler runs on the
     # main thread, which is inside the native call.
