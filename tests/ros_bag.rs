@@ -340,7 +340,14 @@ fn a_bag_gives_the_samples_and_the_model_of_its_csv() {
         let qd = &f.free.qd[k * 6..k * 6 + 6];
         a.predict(q, qd, &mut wa, &mut ta);
         b.predict(q, qd, &mut wb, &mut tb);
-        assert_eq!(ta, tb, "sample {k}");
+        // Equal up to round-off: the bag's stamps are integer nanoseconds and the CSV's times
+        // decimal text, and training differentiates q̇ over them (the inertia removal).
+        for j in 0..6 {
+            assert!(
+                (ta[j] - tb[j]).abs() <= 1e-9 * (1.0 + ta[j].abs()),
+                "sample {k}: {ta:?} vs {tb:?}"
+            );
+        }
     }
     assert!(
         ta.iter().any(|v| v.abs() > 0.1),

@@ -251,7 +251,11 @@ fn load_or_train(
         }
         let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
         let plan = pipeline::covering_plan(&objects, args.collect_seconds, 0)?;
-        let (dataset, _) = pipeline::collect(&SimConfig::default(), &plan)?;
+        let dataset = pipeline::collect_sessions(
+            &SimConfig::default(),
+            &plan,
+            pipeline::CALIBRATION_SESSIONS,
+        )?;
         let (train_set, val_set) = dataset.split(0.2, shared::SPLIT_BLOCK, 0)?;
         let cfg = TrainConfig {
             epochs: args.epochs,

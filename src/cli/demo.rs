@@ -81,8 +81,13 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     let duration = args
         .collect_seconds
         .unwrap_or(if args.quick { 20.0 } else { 120.0 });
+    let sessions = if args.quick {
+        1
+    } else {
+        pipeline::CALIBRATION_SESSIONS
+    };
     say(&format!(
-        "[1/4] collecting {duration:.0} s of free-motion data in the simulation..."
+        "[1/4] collecting {sessions} x {duration:.0} s of free-motion data in the simulation..."
     ));
     let sim_config = SimConfig::default();
     let sim_config_bias = sim_config.bias.clone();
@@ -100,7 +105,8 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
         pipeline::covering_plan(&objects, duration, args.seed)?
     };
     let t0 = Instant::now();
-    let (dataset, _log) = pipeline::collect(&sim_config, &plan)?;
+    // Several sessions, so that no single recording's sensor drift is learned as an offset.
+    let dataset = pipeline::collect_sessions(&sim_config, &plan, sessions)?;
     let collect_wall = t0.elapsed().as_secs_f64();
     let csv = args.out.join("free_motion.csv");
     dataset.save_csv(&csv)?;
@@ -130,6 +136,13 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
         BiasKind::ResidualMlp,
     ];
     let runs = shared::train_with_progress(&kinds, &train_set, &val_set, &cfg, quiet)?;
+    // The held-out data as the models were scored on them (quasi-static: the inertial torque
+    // taken out), for the figures and the oracle's score.
+    let scored_val = if cfg.remove_inertia {
+        val_set.without_inertia(&Robot::mico())?
+    } else {
+        val_set.clone()
+    };
     let mut files = vec!["free_motion.csv".to_string()];
     for run in &runs {
         if run.model.kind() != BiasKind::None {
@@ -163,7 +176,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     plots::calibration_fits(
         &args.out.join("calibration_fits.svg"),
         &runs[paper].model,
-        &val_set,
+        &scored_val,
         &title,
     )?;
     files.push("calibration_fits.svg".into());
@@ -224,7 +237,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     let raw = eval_of(BiasKind::None).unwrap_or(&runs[chosen].evaluation);
     // The physical floor on the same held-out data.
     let oracle = OracleBias::new(Robot::mico(), sim_config_bias.clone())?;
-    let oracle_eval = evaluate(&oracle, &val_set, Some(&Robot::mico()))?;
+    let oracle_eval = evaluate(&oracle, &scored_val, Some(&Robot::mico()))?;
     let oracle_force = oracle_eval.residual_wrench.as_ref().map(|w| w.force_rms);
     let model_summary = |kind: &str, e: &Evaluation, train: Option<&TrainReport>| {
         let force = e.residual_wrench.as_ref().map(|w| w.force_rms);
@@ -261,7 +274,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
         grasp: report::grasp_summary(&grasp, &setup),
         sim: SimSummary {
             real_time_factor: grasp.report.real_time_factor(),
-            collect_sim_seconds: duration,
+            collect_sim_seconds: duration * sessions as f64,
             collect_wall_seconds: collect_wall,
         },
         paper: Some(PaperValues {

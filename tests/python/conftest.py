@@ -34,15 +34,21 @@ def random_q(arm: tg.Arm, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(lo, hi)
 
 
-def free_motion(arm: tg.Arm, n: int = 4000, seed: int = 0) -> dict[str, np.ndarray]:
+def free_motion(arm: tg.Arm, n: int = 4000, seed: int = 0, inertia: bool = True) -> dict[str, np.ndarray]:
     """Synthetic free motion of the Mico at 1 kHz: sinusoids around the home pose, with sensors
-    that read 1.1 x gravity, an offset and 0.3 N m of Coulomb friction (no contact)."""
+    that read 1.1 x gravity, an offset and 0.3 N m of Coulomb friction (no contact), plus the
+    arm's inertial torque (unless ``inertia`` is False)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 1e-3
     phase = rng.uniform(0, 2 * np.pi, 6)
     freq = rng.uniform(0.3, 0.8, 6)
     q = HOME + 0.6 * np.sin(2 * np.pi * freq * t[:, None] + phase)
     qd = 0.6 * 2 * np.pi * freq * np.cos(2 * np.pi * freq * t[:, None] + phase)
+    qdd = -0.6 * (2 * np.pi * freq) ** 2 * np.sin(2 * np.pi * freq * t[:, None] + phase)
     g = np.array([arm.gravity_torques(x) for x in q])
+    # What a torque sensor reads in free motion includes the arm's inertial torque M(q) qdd,
+    # which training takes out again (remove_inertia).
     tau = 1.1 * g + 0.05 + 0.3 * np.tanh(qd / 0.01)
+    if inertia:
+        tau = tau + np.array([arm.inverse_dynamics(a, b, c) - arm.inverse_dynamics(a, b, 0 * c) for a, b, c in zip(q, qd, qdd)])
     return {"t": t, "q": q, "qd": qd, "tau": tau}

@@ -65,9 +65,13 @@ def test_training_reduces_the_residual(models: dict[str, tg.BiasModel], data: di
         assert np.all(np.array(ev["residual_rmse"]) < np.array(raw["residual_rmse"])), kind
         assert ev["residual_wrench"]["force_rms"] < ev["raw_wrench"]["force_rms"]
     # The physics baseline is the exact model of these sensors: it fits to the direction
-    # smoothing error only.
+    # smoothing error and what the differentiation leaves of the inertial torque (qdd from qd
+    # over +-5 ms: an error of about qddd h^2 / 6, up to 1e-3 N m on these fast sinusoids).
     ev = models["model-based"].evaluate(data["q"], data["qd"], data["tau"])
-    assert max(ev["residual_rmse"]) < 1e-6
+    assert max(ev["residual_rmse"]) < 2e-3
+    # Scored with the inertial torque left in, the same model is far worse: the removal matters.
+    raw_inertia = models["model-based"].evaluate(data["q"], data["qd"], data["tau"], remove_inertia=False)
+    assert max(raw_inertia["residual_rmse"]) > 10 * max(ev["residual_rmse"])
 
 
 def test_properties_and_report(models: dict[str, tg.BiasModel]) -> None:
@@ -106,7 +110,8 @@ def test_model_based_predicts_its_physics(models: dict[str, tg.BiasModel], data:
     arm = tg.Arm.mico()
     q, qd = data["q"][::250].copy(), data["qd"][::250].copy()
     g = np.array([arm.gravity_torques(x) for x in q])
-    np.testing.assert_allclose(models["model-based"].predict(q, qd), 1.1 * g + 0.05 + 0.3 * np.tanh(qd / 0.01), atol=1e-6)
+    # Within what the inertia removal leaves (see test_training_reduces_the_residual).
+    np.testing.assert_allclose(models["model-based"].predict(q, qd), 1.1 * g + 0.05 + 0.3 * np.tanh(qd / 0.01), atol=2e-3)
 
 
 @pytest.mark.parametrize("kind", KINDS)

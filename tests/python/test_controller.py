@@ -77,7 +77,8 @@ def test_static_contact_reads_as_the_reaction_wrench(arm: tg.Arm, home: np.ndarr
     # Convention (docs/FRAMES.md): in static contact tau_s = g(q) - J^T F_hand, with F_hand the
     # wrench ON the hand. A gravity-exact bias model leaves F_hand.
     data = _gravity_data(arm)
-    bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], block_len=200)
+    # These torques are exactly g(q), with no inertial part to take out.
+    bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], block_len=200, remove_inertia=False)
     # The paper's parameter set: no tare (the default tares the first 0.2 s of free space).
     ctrl = tg.TactileController(bias, tg.ControllerParams.named("table1").replace(RAW), rate_hz=1000.0)
     f_hand = np.array([0.4, -0.3, -2.5, 0.02, -0.01, -0.0625])

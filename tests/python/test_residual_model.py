@@ -36,6 +36,9 @@ def _tensors(rng: np.random.Generator) -> dict[str, np.ndarray]:
     t["baseline.offset"] = rng.normal(scale=0.3, size=DOF).astype(np.float32)
     t["baseline.coulomb"] = rng.uniform(0.1, 0.6, DOF).astype(np.float32)
     t["baseline.viscous"] = rng.uniform(0.0, 0.5, DOF).astype(np.float32)
+    t["baseline.coulomb_asymmetry"] = rng.normal(scale=0.05, size=DOF).astype(np.float32)
+    t["baseline.eccentricity_sin"] = rng.normal(scale=0.1, size=DOF).astype(np.float32)
+    t["baseline.eccentricity_cos"] = rng.normal(scale=0.1, size=DOF).astype(np.float32)
     return t
 
 
@@ -46,6 +49,13 @@ def _numpy_predict(
     t = {k: v.astype(np.float64) for k, v in t.items()}
     d = np.tanh(qd / EPS)
     baseline = t["baseline.gravity_scale"] * g + t["baseline.offset"] + t["baseline.coulomb"] * d + t["baseline.viscous"] * qd
+    if "baseline.coulomb_asymmetry" in t:
+        baseline = (
+            baseline
+            + t["baseline.coulomb_asymmetry"] * np.abs(d)
+            + t["baseline.eccentricity_sin"] * np.sin(q)
+            + t["baseline.eccentricity_cos"] * np.cos(q)
+        )
     x = np.concatenate([np.sin(q), np.cos(q), d, np.abs(d), qd], axis=1)
     h0 = (x - t["input_mean"]) / t["input_std"]
     outs = []
@@ -99,6 +109,28 @@ def test_a_numpy_written_residual_file_loads_and_predicts_the_documented_formula
     np.testing.assert_allclose(s0, want_std[0], rtol=0, atol=1e-6)
 
 
+def test_a_classic_baseline_file_loads_with_the_extended_terms_zero(tmp_path: Path) -> None:
+    arm = tg.Arm.mico()
+    data = free_motion(arm, n=400, seed=4)
+    tensors = _tensors(np.random.default_rng(13))
+    for name in ("coulomb_asymmetry", "eccentricity_sin", "eccentricity_cos"):
+        del tensors[f"baseline.{name}"]
+    path = tmp_path / "classic.safetensors"
+    meta = bias_model_metadata("residual-mlp", DOF, SIZES, members=MEMBERS, baseline="classic")
+    safetensors.numpy.save_file(tensors, str(path), metadata=meta)
+    model = tg.BiasModel.load(path)
+    q, qd = data["q"][::20].copy(), data["qd"][::20].copy()
+    g = np.array([arm.gravity_torques(x) for x in q])
+    want_bias, _ = _numpy_predict(tensors, g, q, qd, np.zeros(DOF))
+    np.testing.assert_allclose(model.predict(q, qd), want_bias, rtol=0, atol=1e-6)
+    # An extended file without its extended tensors names the one missing.
+    path2 = tmp_path / "missing.safetensors"
+    meta2 = bias_model_metadata("residual-mlp", DOF, SIZES, members=MEMBERS)
+    safetensors.numpy.save_file(tensors, str(path2), metadata=meta2)
+    with pytest.raises(tg.FileFormatError, match="baseline.coulomb_asymmetry"):
+        tg.BiasModel.load(path2)
+
+
 def test_metadata_that_disagrees_with_the_tensors_names_the_tensor(tmp_path: Path) -> None:
     tensors = _tensors(np.random.default_rng(12))
     path = tmp_path / "bad_residual.safetensors"
@@ -115,3 +147,5 @@ def test_metadata_helper_checks_the_residual_layout() -> None:
         bias_model_metadata("residual-mlp", DOF, SIZES)
     with pytest.raises(ValueError, match="residual-mlp"):
         bias_model_metadata("full-state-mlp", DOF, [18, 8, 6], members=2)
+    with pytest.raises(ValueError, match="baseline"):
+        bias_model_metadata("residual-mlp", DOF, SIZES, members=2, baseline="quadratic")

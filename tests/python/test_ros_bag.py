@@ -64,7 +64,10 @@ def write_bag(path: Path, data: dict[str, np.ndarray], *, extra_string_topic: bo
 
 @pytest.fixture
 def free(arm: tg.Arm) -> dict[str, np.ndarray]:
-    return free_motion(arm, n=1500)
+    # Without the inertial torque: the offline estimator, like the controller, is built for
+    # quasi-static contact and does not subtract M(q) qdd, and these sinusoids accelerate at up
+    # to 15 rad/s^2, which would read as a contact.
+    return free_motion(arm, n=1500, inertia=False)
 
 
 def test_joint_states_come_back_by_name(tmp_path: Path, free: dict[str, np.ndarray]) -> None:
@@ -113,7 +116,7 @@ def test_undecodable_channels_raise_instead_of_reading_empty(
 def test_estimate_a_bag(tmp_path: Path, arm: tg.Arm, free: dict[str, np.ndarray]) -> None:
     bag = tmp_path / "session.mcap"
     write_bag(bag, free)
-    model = tg.BiasModel.train("model-based", free["q"], free["qd"], free["tau"])
+    model = tg.BiasModel.train("model-based", free["q"], free["qd"], free["tau"], remove_inertia=False)
     out = tmp_path / "est"
     est = tg.estimate(bag, model, params="default", out=out)
     n = len(free["t"])

@@ -2,7 +2,10 @@
 //! on the demo's data, scored on the interleaved held-out blocks and on the far split, as a
 //! ratio to the oracle (the simulated sensor's exact deterministic bias), with sigma coverage.
 //!
-//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=120]`
+//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=120] [kinds]`
+//!
+//! `kinds` is a comma-separated list (default: model-based, paper-mlp, full-state-mlp,
+//! residual-mlp).
 //!
 //! Writes nothing; prints a markdown table.
 
@@ -29,29 +32,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let duration: f64 = args.get(1).map_or(Ok(120.0), |a| a.parse())?;
     let set = ObjectSet::from_file(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/data/objects/bench.toml"
+        "/../../data/objects/bench.toml"
     ))?;
     let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
     let sim = SimConfig::default();
     let plan = pipeline::covering_plan(&objects, duration, 0)?;
-    let (data, _) = pipeline::collect(&sim, &plan)?;
+    let data = pipeline::collect_sessions(&sim, &plan, pipeline::CALIBRATION_SESSIONS)?;
     let robot = Robot::mico();
+
     let splits: [(&str, (FreeMotionDataset, FreeMotionDataset)); 2] = [
         ("interleaved", data.split(0.2, 500, 0)?),
         ("far", data.split_far(0.2)?),
     ];
-    let kinds = [
-        BiasKind::ModelBased,
-        BiasKind::PaperMlp,
-        BiasKind::FullStateMlp,
-        BiasKind::ResidualMlp,
-    ];
+    let kinds: Vec<BiasKind> = match args.get(2) {
+        Some(list) => list.split(',').map(str::parse).collect::<Result<_, _>>()?,
+        None => vec![
+            BiasKind::ModelBased,
+            BiasKind::PaperMlp,
+            BiasKind::FullStateMlp,
+            BiasKind::ResidualMlp,
+        ],
+    };
     println!("{duration:.0} s of covering free motion, {seeds} training seeds, 50 epochs\n");
     println!("| split | model | hand force RMS [N], mean ± sd | × oracle | sd / mean | ±1σ coverage | ±2σ coverage |");
     println!("|---|---|---|---|---|---|---|");
     for (name, (train_set, val_set)) in &splits {
         let oracle = OracleBias::new(robot.clone(), sim.bias.clone())?;
-        let floor = evaluate(&oracle, val_set, Some(&robot))?;
+        // Scored at rest, as `calibrate` scores the trained models.
+        let floor = evaluate(&oracle, &val_set.without_inertia(&robot)?, Some(&robot))?;
         let floor_force = force(&floor);
         for &kind in &kinds {
             let runs: Vec<Evaluation> = (0..seeds)

@@ -89,6 +89,68 @@ pub fn collect(
     Ok((dataset, log))
 }
 
+/// How many recording sessions the demo and the benchmark collect their calibration data in
+/// ([`collect_sessions`]).
+pub const CALIBRATION_SESSIONS: usize = 4;
+
+/// Free-motion data from `sessions` recordings of `plan` (seeds `plan.seed`, `plan.seed + 1`,
+/// ...), each keeping every `sessions`-th sample, so that the data set has the size of one
+/// recording. The recordings run in parallel.
+///
+/// A joint torque sensor's offset drifts, and differs from one session to the next (the
+/// simulation draws each episode's drift afresh). A calibration fitted to one recording learns
+/// that recording's drift as part of its offsets and carries it into every later episode, on
+/// top of the episode's own drift: measured on the benchmark's backstop and large-can scenes
+/// without a tare, that made every learned model feel a contact before the touch. Several
+/// sessions average the drift out of the offsets (its error falls as 1/sqrt(sessions)). The
+/// sessions are laid end to end in time with a 1 s gap, so that nothing differentiates across
+/// them ([`FreeMotionDataset::without_inertia`]).
+///
+/// # Errors
+/// Simulation or data set errors; `sessions = 0`.
+pub fn collect_sessions(
+    config: &SimConfig,
+    plan: &ExcitationPlan,
+    sessions: usize,
+) -> Result<FreeMotionDataset, PipelineError> {
+    if sessions == 0 {
+        return Err(PipelineError::Invalid(
+            "at least one recording session is needed".into(),
+        ));
+    }
+    let parts: Vec<FreeMotionDataset> = (0..sessions)
+        .into_par_iter()
+        .map(|k| {
+            let session = ExcitationPlan {
+                seed: plan.seed.wrapping_add(k as u64),
+                ..plan.clone()
+            };
+            let (data, _) = collect(config, &session)?;
+            let kept: Vec<usize> = (k % sessions..data.len()).step_by(sessions).collect();
+            Ok(data.select(&kept)?)
+        })
+        .collect::<Result<_, PipelineError>>()?;
+    let (mut t, mut q, mut qd, mut tau) = (vec![], vec![], vec![], vec![]);
+    let mut offset = 0.0;
+    for part in &parts {
+        t.extend(part.t().iter().map(|v| v + offset));
+        q.extend_from_slice(part.q());
+        qd.extend_from_slice(part.qd());
+        tau.extend_from_slice(part.tau());
+        offset = t.last().copied().unwrap_or(0.0) + 1.0;
+    }
+    let names = parts[0]
+        .joint_names()
+        .map(<[String]>::to_vec)
+        .unwrap_or_default();
+    let data = FreeMotionDataset::from_columns(parts[0].dof(), t, q, qd, tau)?;
+    Ok(if names.is_empty() {
+        data
+    } else {
+        data.with_joint_names(names)?
+    })
+}
+
 /// The free-motion excitation of the demo and the benchmark: sweeps about, and a tour through,
 /// the start, contact and lift configurations of every scene of `objects` (four draws of each
 /// scene's ranges besides their corners), so that a calibration has seen the configurations
@@ -139,8 +201,10 @@ pub struct CalibrationRun {
     pub evaluation: Evaluation,
 }
 
-/// Trains each requested kind on `train_set`, evaluates it on `val_set`. `progress` sees every
-/// epoch of every kind.
+/// Trains each requested kind on `train_set`, evaluates it on `val_set` (without the inertial
+/// torque when `cfg.remove_inertia`, as the models were trained: see
+/// [`tg_calibration::FreeMotionDataset::without_inertia`]). `progress` sees every epoch of
+/// every kind.
 ///
 /// # Errors
 /// Training or evaluation errors.
@@ -152,6 +216,13 @@ pub fn calibrate(
     robot: &Robot,
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<Vec<CalibrationRun>, PipelineError> {
+    let quasi_static;
+    let scored = if cfg.remove_inertia {
+        quasi_static = val_set.without_inertia(robot)?;
+        &quasi_static
+    } else {
+        val_set
+    };
     kinds
         .iter()
         .map(|&kind| {
@@ -170,7 +241,7 @@ pub fn calibrate(
                 })?;
                 (m, Some(r))
             };
-            let evaluation = evaluate(model.as_dyn(), val_set, Some(robot))?;
+            let evaluation = evaluate(model.as_dyn(), scored, Some(robot))?;
             Ok(CalibrationRun {
                 model,
                 train: report,

@@ -249,10 +249,13 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         }
         let _ = writeln!(
             r,
-            "\nThe oracle knows the simulated sensor's deterministic bias exactly: what is left is \
-             the drift, vibration and noise no calibration from (q, q̇) can learn, and the inertial \
-             torques it cannot see. Coverage is the fraction of held-out samples whose residual \
-             lies within ±1σ and ±2σ of the model's predicted sigma (68 % and 95 % if calibrated)."
+            "\nThe torques are scored at rest: the arm's inertial torque M(q) q̈ is taken out of the \
+             data, as it was for training. The oracle knows the simulated sensor's deterministic \
+             bias exactly: what is left is the drift, vibration and noise no calibration from \
+             (q, q̇) can learn. A learned model can score below it on data from the recording it \
+             was trained on, whose drift its fitted offsets absorbed; a later episode drifts \
+             elsewhere. Coverage is the fraction of held-out samples whose residual lies within \
+             ±1σ and ±2σ of the model's predicted sigma (68 % and 95 % if calibrated)."
         );
         let _ = writeln!(r);
     }

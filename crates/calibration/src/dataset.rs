@@ -251,6 +251,103 @@ impl FreeMotionDataset {
         })
     }
 
+    /// The same samples with the rigid-body inertial torque `M(q) q̈` of `robot` taken out of
+    /// the sensed torques: the quasi-static bias that a calibration from (q, q̇) can learn.
+    ///
+    /// A calibration predicts the torque at zero acceleration (in a grasp the arm moves at a
+    /// few millimetres per second), but free-motion data accelerate by up to 2 rad/s²; the
+    /// inertial torque is then a trajectory-dependent part of the target. A network can absorb it
+    /// along trajectories that repeat, and that does not carry to configurations the data did
+    /// not visit. q̈ is the central difference of q̇ over about ±5 ms, within runs of samples
+    /// evenly spaced in time (a gap larger than 1.5 median steps starts a new run; at a run's
+    /// ends the difference is one-sided, and a run of one sample keeps q̈ = 0). The masses and inertias are the URDF's; a real arm's
+    /// URDF errors stay in the target, as they would without this.
+    ///
+    /// ```
+    /// use tg_calibration::FreeMotionDataset;
+    /// use tg_kinematics::Robot;
+    /// let robot = Robot::mico();
+    /// let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.001).collect();
+    /// // Joint 1 accelerating at 1 rad/s², every other joint at rest.
+    /// let q: Vec<f64> = t.iter().flat_map(|t| [0.5 * t * t, 2.9, 1.3, -2.1, 1.4, 0.0]).collect();
+    /// let qd: Vec<f64> = t.iter().flat_map(|t| [*t, 0.0, 0.0, 0.0, 0.0, 0.0]).collect();
+    /// let tau = vec![0.0; 600];
+    /// let data = FreeMotionDataset::from_columns(6, t, q, qd, tau).unwrap();
+    /// let quasi_static = data.without_inertia(&robot).unwrap();
+    /// // Joint 1's own inertia about its axis is removed: a negative torque at k = 50.
+    /// assert!(quasi_static.tau_row(50)[0] < 0.0);
+    /// ```
+    ///
+    /// # Errors
+    /// [`CalibrationError::RobotMismatch`] when `robot` has another number of joints;
+    /// [`CalibrationError::Kinematics`] when the dynamics fail (non-finite output).
+    pub fn without_inertia(&self, robot: &tg_kinematics::Robot) -> Result<Self, CalibrationError> {
+        let n = self.dof;
+        if robot.dof() != n {
+            return Err(CalibrationError::RobotMismatch {
+                message: format!(
+                    "the data have {n} joints, robot '{}' has {}",
+                    robot.name(),
+                    robot.dof()
+                ),
+            });
+        }
+        let len = self.len();
+        let mut steps: Vec<f64> = self.t.windows(2).map(|w| w[1] - w[0]).collect();
+        let dt = if steps.is_empty() {
+            0.0
+        } else {
+            let mid = steps.len() / 2;
+            *steps.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
+        // Run boundaries: run[k] is the first sample of the run holding sample k.
+        let mut start = vec![0usize; len];
+        for k in 1..len {
+            let gap = self.t[k] - self.t[k - 1];
+            start[k] = if dt > 0.0 && gap > 0.0 && gap <= 1.5 * dt {
+                start[k - 1]
+            } else {
+                k
+            };
+        }
+        let mut end = vec![len; len];
+        for k in (0..len).rev() {
+            end[k] = if k + 1 < len && start[k + 1] == start[k] {
+                end[k + 1]
+            } else {
+                k + 1
+            };
+        }
+        let half = if dt > 0.0 {
+            ((0.005 / dt).round() as usize).max(1)
+        } else {
+            1
+        };
+        let mut out = self.clone();
+        let mut ws = robot.workspace();
+        let (mut qdd, mut with, mut without) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let zero = vec![0.0; n];
+        for k in 0..len {
+            // Central where the run allows, one-sided at its ends.
+            let (back, ahead) = (half.min(k - start[k]), half.min(end[k] - 1 - k));
+            if back + ahead == 0 {
+                continue;
+            }
+            let (a, b) = (k - back, k + ahead);
+            let span = self.t[b] - self.t[a];
+            for j in 0..n {
+                qdd[j] = (self.qd[b * n + j] - self.qd[a * n + j]) / span;
+            }
+            let (q, qd) = (self.q_row(k), self.qd_row(k));
+            robot.inverse_dynamics(q, qd, &qdd, &mut ws, &mut with)?;
+            robot.inverse_dynamics(q, qd, &zero, &mut ws, &mut without)?;
+            for j in 0..n {
+                out.tau[k * n + j] -= with[j] - without[j];
+            }
+        }
+        Ok(out)
+    }
+
     /// Splits into (training, validation) sets with a seeded shuffle: `validation_fraction`
     /// of the samples (rounded, at least one of each) go to validation.
     ///

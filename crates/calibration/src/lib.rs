@@ -41,7 +41,9 @@
 //! }
 //! let data = FreeMotionDataset::from_columns(6, t, q, qd, tau).unwrap();
 //! let (train_set, val_set) = data.split(0.25, 50, 1).unwrap();
-//! let (model, _) = train(BiasKind::ModelBased, &train_set, &val_set, &TrainConfig::default(),
+//! // These made-up torques carry no inertial part, so there is none to take out.
+//! let cfg = TrainConfig { remove_inertia: false, ..TrainConfig::default() };
+//! let (model, _) = train(BiasKind::ModelBased, &train_set, &val_set, &cfg,
 //!                            Some(&robot), &mut |_| ControlFlow::Continue(())).unwrap();
 //! let eval = evaluate(&model, &val_set, Some(&robot)).unwrap();
 //! assert!(eval.residual_rmse.iter().all(|r| *r < 0.05));

@@ -380,6 +380,27 @@ impl Normalization {
         Normalization { mean, std }
     }
 
+    /// As [`Normalization::fit`], with each feature's std raised to at least `floor[j]`.
+    ///
+    /// For features of a known physical range (sin q, a direction in [-1, 1], a speed under
+    /// the joint limit) the floor is a fraction of that range: a feature that the training data
+    /// cover only narrowly is then not magnified, so that an input outside the data stays a few
+    /// normalised units away instead of tens, and the network's ReLU extrapolation stays small.
+    ///
+    /// ```
+    /// use tg_calibration::Normalization;
+    /// // Column 0 spreads by 0.005 and is floored at 0.5; column 1 spreads by 1.0.
+    /// let n = Normalization::fit_floored(&[1.0, 0.0, 1.01, 2.0], 2, &[0.5, 0.1]);
+    /// assert_eq!(n.std, vec![0.5, 1.0]);
+    /// ```
+    pub fn fit_floored(data: &[f64], dim: usize, floor: &[f64]) -> Self {
+        let mut fitted = Normalization::fit(data, dim);
+        for (s, f) in fitted.std.iter_mut().zip(floor) {
+            *s = s.max(*f);
+        }
+        fitted
+    }
+
     /// Number of features.
     pub fn dim(&self) -> usize {
         self.mean.len()

@@ -271,7 +271,19 @@ impl BiasModel for FullStateMlpBias {
 }
 
 /// Parameters of the model-based baseline, one value per joint:
-/// `tau_bias_i = gravity_scale_i * g_i(q) + offset_i + coulomb_i * dir(qd_i) + viscous_i * qd_i`.
+///
+/// ```text
+/// tau_bias_i = gravity_scale_i g_i(q) + offset_i
+///            + coulomb_i dir(qd_i) + coulomb_asymmetry_i |dir(qd_i)| + viscous_i qd_i
+///            + eccentricity_sin_i sin(q_i) + eccentricity_cos_i cos(q_i)
+/// ```
+///
+/// The gravity scale absorbs a sensor gain error and wrong URDF masses; offset, Coulomb and
+/// viscous friction are the classic friction model; the asymmetry is the difference between the
+/// friction in the two directions (F+ != F-, which no odd function of qd expresses); the
+/// eccentricity terms are a once-per-turn sensor error a sin(q + phi) = a cos(phi) sin(q) +
+/// a sin(phi) cos(q), which strain-gauge joint torque sensors on a strain-wave gear show. All
+/// seven enter linearly, so they are fitted by (regularised) least squares.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhysicalParams {
     /// Scale of the URDF gravity torque (1 = the URDF's masses are right), dimensionless.
@@ -282,6 +294,15 @@ pub struct PhysicalParams {
     pub coulomb: Vec<f64>,
     /// Viscous friction, N m s / rad.
     pub viscous: Vec<f64>,
+    /// Half the difference of the Coulomb friction moving up and down (F+ - F-) / 2, N m.
+    #[serde(default)]
+    pub coulomb_asymmetry: Vec<f64>,
+    /// Once-per-turn sensor error, the coefficient of sin(q_i), N m.
+    #[serde(default)]
+    pub eccentricity_sin: Vec<f64>,
+    /// Once-per-turn sensor error, the coefficient of cos(q_i), N m.
+    #[serde(default)]
+    pub eccentricity_cos: Vec<f64>,
 }
 
 impl PhysicalParams {
@@ -292,7 +313,51 @@ impl PhysicalParams {
             offset: vec![0.0; dof],
             coulomb: vec![0.0; dof],
             viscous: vec![0.0; dof],
+            coulomb_asymmetry: vec![0.0; dof],
+            eccentricity_sin: vec![0.0; dof],
+            eccentricity_cos: vec![0.0; dof],
         }
+    }
+
+    /// The classic four-term model (gravity scale, offset, Coulomb, viscous), the other terms
+    /// zero: what model files of format 1 without the extended baseline hold.
+    pub fn classic(
+        gravity_scale: Vec<f64>,
+        offset: Vec<f64>,
+        coulomb: Vec<f64>,
+        viscous: Vec<f64>,
+    ) -> Self {
+        let n = gravity_scale.len();
+        PhysicalParams {
+            gravity_scale,
+            offset,
+            coulomb,
+            viscous,
+            ..PhysicalParams::nominal(n)
+        }
+    }
+
+    /// The baseline torque of joint `j` from its regressors: the URDF gravity torque `g`,
+    /// `sin q`, `cos q`, the direction feature `dir(qd)` and `qd`. One function serves the
+    /// model-based model and the residual model's inline baseline, so both compute it with the
+    /// same operations in the same order.
+    #[inline]
+    pub(crate) fn torque(
+        &self,
+        j: usize,
+        g: f64,
+        sin_q: f64,
+        cos_q: f64,
+        dir: f64,
+        qd: f64,
+    ) -> f64 {
+        self.gravity_scale[j] * g
+            + self.offset[j]
+            + self.coulomb[j] * dir
+            + self.coulomb_asymmetry[j] * dir.abs()
+            + self.viscous[j] * qd
+            + self.eccentricity_sin[j] * sin_q
+            + self.eccentricity_cos[j] * cos_q
     }
 
     /// Number of joints.
@@ -306,6 +371,9 @@ impl PhysicalParams {
             ("offset", &self.offset),
             ("coulomb", &self.coulomb),
             ("viscous", &self.viscous),
+            ("coulomb_asymmetry", &self.coulomb_asymmetry),
+            ("eccentricity_sin", &self.eccentricity_sin),
+            ("eccentricity_cos", &self.eccentricity_cos),
         ] {
             if v.len() != n {
                 return Err(CalibrationError::DimensionMismatch {
@@ -320,6 +388,9 @@ impl PhysicalParams {
             ("offset", &self.offset),
             ("coulomb", &self.coulomb),
             ("viscous", &self.viscous),
+            ("coulomb_asymmetry", &self.coulomb_asymmetry),
+            ("eccentricity_sin", &self.eccentricity_sin),
+            ("eccentricity_cos", &self.eccentricity_cos),
         ] {
             if let Some(j) = v.iter().position(|x| !x.is_finite()) {
                 return Err(CalibrationError::NonFiniteData {
@@ -334,7 +405,8 @@ impl PhysicalParams {
 }
 
 /// The physics baseline the paper does not have: URDF gravity plus per-joint offset, Coulomb
-/// and viscous friction, fitted by linear least squares. Holds a [`Robot`]; its
+/// friction and its asymmetry, viscous friction and a once-per-turn sensor error
+/// ([`PhysicalParams`]), fitted by regularised linear least squares. Holds a [`Robot`]; its
 /// [`BiasModel::workspace`] holds the robot's kinematics [`Workspace`] and the gravity torques,
 /// so that [`BiasModel::predict`] does not allocate.
 #[derive(Clone, Debug)]
@@ -440,10 +512,8 @@ impl BiasModel for ModelBasedBias {
         }
         let p = &self.params;
         for j in 0..tau_bias.len() {
-            tau_bias[j] = p.gravity_scale[j] * g[j]
-                + p.offset[j]
-                + p.coulomb[j] * self.direction.apply(qd[j])
-                + p.viscous[j] * qd[j];
+            let (s, c) = q[j].sin_cos();
+            tau_bias[j] = p.torque(j, g[j], s, c, self.direction.apply(qd[j]), qd[j]);
         }
     }
 
@@ -692,18 +762,23 @@ impl ResidualMlpBias {
         let (hidden, rest) = rest.split_at_mut(k * h1);
         let (outputs, scratch) = rest.split_at_mut(k * n);
         residual_features(q, qd, &self.baseline.direction, features);
-        // The baseline inline, reusing the direction feature instead of a second tanh per
-        // joint; the same operations in the same order as ModelBasedBias::predict.
+        // The baseline inline, reusing the features' sin, cos and direction instead of a second
+        // sin_cos and tanh per joint; PhysicalParams::torque keeps it bit-identical to
+        // ModelBasedBias::predict.
         let b = &self.baseline;
         if b.robot.gravity_torques(q, kin, g).is_err() {
             tau_bias.fill(f64::NAN);
         } else {
             let p = &b.params;
             for j in 0..n {
-                tau_bias[j] = p.gravity_scale[j] * g[j]
-                    + p.offset[j]
-                    + p.coulomb[j] * features[2 * n + j]
-                    + p.viscous[j] * qd[j];
+                tau_bias[j] = p.torque(
+                    j,
+                    g[j],
+                    features[j],
+                    features[n + j],
+                    features[2 * n + j],
+                    qd[j],
+                );
             }
         }
         self.first.forward_unchecked(features, 1, hidden, scratch);
@@ -836,7 +911,8 @@ impl BiasModel for ResidualMlpBias {
 pub enum BiasKind {
     /// No calibration ([`NoBias`]).
     None,
-    /// URDF gravity + offset + Coulomb + viscous friction ([`ModelBasedBias`]).
+    /// URDF gravity + offset + Coulomb friction and its asymmetry + viscous friction +
+    /// once-per-turn sensor error ([`ModelBasedBias`]).
     ModelBased,
     /// One MLP per joint on (q_i, dir_i), the paper's model ([`PaperMlpBias`]).
     PaperMlp,

@@ -150,8 +150,12 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
     (tensors, meta)
 }
 
-/// The `features` of a model-based model and the `baseline` of a residual one.
-const BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous";
+/// The `features` of a model-based model and the `baseline` of a residual one: the seven terms
+/// of [`PhysicalParams`].
+const BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous_asymmetry_eccentricity";
+/// The classic four-term baseline, as files written before the extended terms hold it; read
+/// with the other terms zero.
+const CLASSIC_BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous";
 /// The `features` of a residual model.
 const RESIDUAL_FEATURES: &str = "sin_cos_dir_absdir_qd";
 const RESIDUAL_RULE: &str =
@@ -183,6 +187,9 @@ fn encode_baseline(
         ("offset", &p.offset),
         ("coulomb", &p.coulomb),
         ("viscous", &p.viscous),
+        ("coulomb_asymmetry", &p.coulomb_asymmetry),
+        ("eccentricity_sin", &p.eccentricity_sin),
+        ("eccentricity_cos", &p.eccentricity_cos),
     ] {
         tensors.push(Tensor {
             name: format!("{prefix}{name}"),
@@ -644,8 +651,8 @@ fn decode(
             FullStateMlpBias::new(net, direction()?, residual_std)?.into()
         }
         BiasKind::ModelBased => {
-            meta.expect("features", BASELINE_FEATURES)?;
-            let params = read_params(&mut reader, "", dof)?;
+            let terms = baseline_terms(&meta, "features")?;
+            let params = read_params(&mut reader, "", dof, terms)?;
             reader.finish(kind.name(), "[]")?;
             baseline(
                 &meta,
@@ -660,7 +667,7 @@ fn decode(
         }
         BiasKind::ResidualMlp => {
             meta.expect("features", RESIDUAL_FEATURES)?;
-            meta.expect("baseline", BASELINE_FEATURES)?;
+            let terms = baseline_terms(&meta, "baseline")?;
             let sizes = layers()?;
             if sizes[0] != 5 * dof || sizes[sizes.len() - 1] != dof {
                 return Err(bad_meta(
@@ -691,7 +698,7 @@ fn decode(
                     format!("{aleatoric:?}: needs {dof} finite values >= 0"),
                 ));
             }
-            let params = read_params(&mut reader, "baseline.", dof)?;
+            let params = read_params(&mut reader, "baseline.", dof, terms)?;
             let members = (0..k)
                 .map(|m| reader.layers(&format!("members.{m}."), &sizes))
                 .collect::<Result<Vec<_>, _>>()?;
@@ -708,17 +715,48 @@ fn decode(
     Ok(model)
 }
 
+/// Which baseline a file holds, from its metadata `key`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum BaselineTerms {
+    /// Gravity scale, offset, Coulomb and viscous friction.
+    Classic,
+    /// The classic terms plus the Coulomb asymmetry and the eccentricity.
+    Extended,
+}
+
+fn baseline_terms(meta: &Meta<'_>, key: &str) -> Result<BaselineTerms, CalibrationError> {
+    match meta.get(key)? {
+        BASELINE_FEATURES => Ok(BaselineTerms::Extended),
+        CLASSIC_BASELINE_FEATURES => Ok(BaselineTerms::Classic),
+        found => Err(bad_meta(
+            meta.file,
+            key,
+            format!("'{found}', expected '{BASELINE_FEATURES}' or '{CLASSIC_BASELINE_FEATURES}'"),
+        )),
+    }
+}
+
 fn read_params(
     reader: &mut Reader<'_>,
     prefix: &str,
     dof: usize,
+    terms: BaselineTerms,
 ) -> Result<PhysicalParams, CalibrationError> {
     let mut get = |name: &str| reader.get(&format!("{prefix}{name}"), &[dof]);
-    Ok(PhysicalParams {
-        gravity_scale: get("gravity_scale")?,
-        offset: get("offset")?,
-        coulomb: get("coulomb")?,
-        viscous: get("viscous")?,
+    let classic = PhysicalParams::classic(
+        get("gravity_scale")?,
+        get("offset")?,
+        get("coulomb")?,
+        get("viscous")?,
+    );
+    Ok(match terms {
+        BaselineTerms::Classic => classic,
+        BaselineTerms::Extended => PhysicalParams {
+            coulomb_asymmetry: get("coulomb_asymmetry")?,
+            eccentricity_sin: get("eccentricity_sin")?,
+            eccentricity_cos: get("eccentricity_cos")?,
+            ..classic
+        },
     })
 }
 

@@ -63,6 +63,11 @@ pub struct TrainConfig {
     pub residual_epochs: usize,
     /// Samples per optimiser step of the residual members.
     pub residual_batch_size: usize,
+    /// Train on the quasi-static torque: take the URDF's inertial torque M(q) q̈ out of the
+    /// targets first ([`FreeMotionDataset::without_inertia`]; needs the robot, so the kinds
+    /// trained without one ignore it). On by default: the models predict the torque at rest,
+    /// and the excitation's accelerations would otherwise be a target they can only memorise.
+    pub remove_inertia: bool,
 }
 
 /// Default hidden widths of a residual member, chosen by measurement (`docs/perf/calibration.md`,
@@ -89,6 +94,7 @@ impl Default for TrainConfig {
             residual_members: 5,
             residual_epochs: DEFAULT_RESIDUAL_EPOCHS,
             residual_batch_size: DEFAULT_RESIDUAL_BATCH,
+            remove_inertia: true,
         }
     }
 }
@@ -339,6 +345,14 @@ pub fn train(
             });
         }
     }
+    let quasi_static;
+    let (train, val) = match robot {
+        Some(r) if cfg.remove_inertia => {
+            quasi_static = (train.without_inertia(r)?, val.without_inertia(r)?);
+            (&quasi_static.0, &quasi_static.1)
+        }
+        _ => (train, val),
+    };
     let started = Instant::now();
     let mut warnings = Vec::new();
     let mut history = Vec::new();
@@ -594,6 +608,17 @@ fn calibrate_uncertainty(model: &mut ResidualMlpBias, val: &FreeMotionDataset) {
     model.set_uncertainty(aleatoric, total);
 }
 
+/// The smallest input std of the residual model's features ([`Normalization::fit_floored`]), in
+/// blocks of `n`: a quarter of the range of sin q, cos q, dir and |dir| (each within [-1, 1]),
+/// and 0.1 rad/s for q̇ (the excitation moves at up to 0.63 rad/s). A joint that the data move
+/// over 0.4 rad has a sin q spread of about 0.1; normalised by that, a grasp pose 0.3 rad away
+/// would sit six units out, where the members' ReLU extrapolations disagree by newtons.
+fn residual_feature_floor(n: usize) -> Vec<f64> {
+    let mut floor = vec![0.25; 5 * n];
+    floor[4 * n..].fill(0.1);
+    floor
+}
+
 /// The residual ensemble being trained: the members, their trainers and the shared normalised
 /// data (features and targets = tau - baseline).
 struct ResidualJob {
@@ -635,7 +660,7 @@ impl ResidualJob {
         };
         let (mut x, mut y) = prepare(train);
         let (mut x_val, y_val) = prepare(val);
-        let input = Normalization::fit(&x, 5 * n);
+        let input = Normalization::fit_floored(&x, 5 * n, &residual_feature_floor(n));
         let output = Normalization::fit(&y, n);
         for row in x
             .chunks_exact_mut(5 * n)
@@ -862,7 +887,31 @@ fn validate_jobs(jobs: &[NetJob], val: &FreeMotionDataset) -> Result<Vec<f64>, C
     Ok(sq.iter().map(|s| (s / val.len() as f64).sqrt()).collect())
 }
 
-/// Least-squares fit of the physical parameters, one joint at a time.
+/// Names of the baseline's regressors, in the order [`fit_physical`] solves for them.
+const REGRESSORS: [&str; 7] = [
+    "gravity_scale",
+    "offset",
+    "coulomb",
+    "viscous",
+    "coulomb_asymmetry",
+    "eccentricity_sin",
+    "eccentricity_cos",
+];
+
+/// The first regressor of the extended baseline; the ones before it are the classic model.
+const FIRST_EXTENDED: usize = 4;
+
+/// Ridge weight of the extended regressors, relative to the data, in units where every
+/// regressor has unit RMS: a combination of them that the data determine with less than
+/// about 3 % of its own scale (sqrt of this) is shrunk towards zero rather than fitted. Over the
+/// 0.4-0.8 rad that a joint may cover in a grasp data set, sin q and cos q are nearly collinear
+/// with the offset and, for the shoulder and elbow, with the gravity torque; without the ridge
+/// their fitted amplitudes cancel inside the data and blow up outside it.
+const EXTENDED_RIDGE: f64 = 1e-3;
+
+/// Regularised least-squares fit of the physical parameters, one joint at a time (see
+/// [`PhysicalParams`]): the classic terms by plain least squares, the extended ones
+/// (asymmetry, eccentricity) with a small ridge ([`EXTENDED_RIDGE`]).
 fn fit_physical(
     robot: &Robot,
     data: &FreeMotionDataset,
@@ -877,14 +926,18 @@ fn fit_physical(
         robot.gravity_torques(data.q_row(k), &mut ws, &mut g[k * n..(k + 1) * n])?;
     }
     let mut params = PhysicalParams::nominal(n);
-    const NAMES: [&str; 4] = ["gravity_scale", "offset", "coulomb", "viscous"];
     for j in 0..n {
         let column = |c: usize, k: usize| -> f64 {
+            let q = data.q_row(k)[j];
+            let qd = data.qd_row(k)[j];
             match c {
                 0 => g[k * n + j],
                 1 => 1.0,
-                2 => direction.apply(data.qd_row(k)[j]),
-                _ => data.qd_row(k)[j],
+                2 => direction.apply(qd),
+                3 => qd,
+                4 => direction.apply(qd).abs(),
+                5 => q.sin(),
+                _ => q.cos(),
             }
         };
         // Scale every regressor to unit RMS so the singular values compare like with like; drop
@@ -892,22 +945,41 @@ fn fit_physical(
         // motion at all), which keep their nominal value.
         let mut active = Vec::new();
         let mut scale = Vec::new();
-        for c in 0..4 {
+        for c in 0..REGRESSORS.len() {
             let rms = ((0..len).map(|k| column(c, k).powi(2)).sum::<f64>() / len as f64).sqrt();
             if rms > 1e-9 {
                 active.push(c);
                 scale.push(rms);
-            } else {
+            } else if c <= FIRST_EXTENDED {
                 warnings.push(format!(
                     "joint {}: regressor '{}' is zero on every sample, {} kept at its nominal value",
                     j + 1,
-                    NAMES[c],
-                    NAMES[c]
+                    REGRESSORS[c],
+                    REGRESSORS[c]
                 ));
             }
         }
-        let a = DMatrix::from_fn(len, active.len(), |k, i| column(active[i], k) / scale[i]);
-        let b = DVector::from_fn(len, |k, _| data.tau_row(k)[j]);
+        // The ridge as extra rows sqrt(ridge len) e_i below the data, one per extended column.
+        let ridged: Vec<usize> = (0..active.len())
+            .filter(|&i| active[i] >= FIRST_EXTENDED)
+            .collect();
+        let weight = (EXTENDED_RIDGE * len as f64).sqrt();
+        let a = DMatrix::from_fn(len + ridged.len(), active.len(), |k, i| {
+            if k < len {
+                column(active[i], k) / scale[i]
+            } else if ridged[k - len] == i {
+                weight
+            } else {
+                0.0
+            }
+        });
+        let b = DVector::from_fn(len + ridged.len(), |k, _| {
+            if k < len {
+                data.tau_row(k)[j]
+            } else {
+                0.0
+            }
+        });
         let svd = a.svd(true, true);
         let s_max = svd.singular_values.max();
         let tol = 1e-10 * s_max.max(f64::MIN_POSITIVE);
@@ -916,7 +988,7 @@ fn fit_physical(
             warnings.push(format!(
                 "joint {}: the regressors {:?} are not independent on this data (rank {rank} of {}); the minimum-norm fit is used (move the joint in both directions and at several speeds)",
                 j + 1,
-                active.iter().map(|&c| NAMES[c]).collect::<Vec<_>>(),
+                active.iter().map(|&c| REGRESSORS[c]).collect::<Vec<_>>(),
                 active.len()
             ));
         }
@@ -931,15 +1003,19 @@ fn fit_physical(
             if !v.is_finite() {
                 return Err(CalibrationError::FitFailed {
                     joint: j,
-                    message: format!("{} came out non-finite", NAMES[c]),
+                    message: format!("{} came out non-finite", REGRESSORS[c]),
                 });
             }
-            match c {
-                0 => params.gravity_scale[j] = v,
-                1 => params.offset[j] = v,
-                2 => params.coulomb[j] = v,
-                _ => params.viscous[j] = v,
-            }
+            let target = match c {
+                0 => &mut params.gravity_scale,
+                1 => &mut params.offset,
+                2 => &mut params.coulomb,
+                3 => &mut params.viscous,
+                4 => &mut params.coulomb_asymmetry,
+                5 => &mut params.eccentricity_sin,
+                _ => &mut params.eccentricity_cos,
+            };
+            target[j] = v;
         }
     }
     Ok(params)

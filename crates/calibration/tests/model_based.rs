@@ -10,11 +10,15 @@ use tg_kinematics::{Damping, Robot};
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 #[test]
-fn least_squares_recovers_gravity_scale_offset_coulomb_and_viscous() {
+fn least_squares_recovers_every_physical_term() {
     let robot = Robot::mico();
     let direction = Direction::Tanh { eps: 0.01 };
     let mut truth = SyntheticBias::mico_like();
     truth.ripple = vec![0.0; 6];
+    // The simulated Mico's asymmetric friction and once-per-turn sensor error, in size.
+    truth.physical.coulomb_asymmetry = vec![0.04, 0.05, 0.025, 0.01, 0.015, 0.005];
+    truth.physical.eccentricity_sin = vec![0.04, -0.08, 0.12, -0.04, -0.02, 0.02];
+    truth.physical.eccentricity_cos = vec![0.11, -0.2, 0.13, 0.03, 0.045, 0.02];
     truth.noise_std = 0.02;
     truth.friction_direction = direction;
     let data = free_motion(&robot, &truth, 20_000, 0.01, 4).unwrap();
@@ -80,6 +84,20 @@ fn least_squares_recovers_gravity_scale_offset_coulomb_and_viscous() {
             (got.viscous[j] - want.viscous[j]).abs() < 2e-2,
             "joint {j} viscous: {got:?}"
         );
+        assert!(
+            (got.coulomb_asymmetry[j] - want.coulomb_asymmetry[j]).abs() < 5e-3,
+            "joint {j} asymmetry: {got:?}"
+        );
+        // The once-per-turn error as an amplitude at the joint's angles: within 5 mN m.
+        for q in [-1.0f64, 0.0, 1.0, 2.0] {
+            let e = |p: &tg_calibration::PhysicalParams| {
+                p.eccentricity_sin[j] * q.sin() + p.eccentricity_cos[j] * q.cos()
+            };
+            assert!(
+                (e(got) - e(want)).abs() < 5e-3,
+                "joint {j} eccentricity: {got:?}"
+            );
+        }
     }
     assert_eq!(got.gravity_scale[0], 1.0);
     assert!(
@@ -105,6 +123,8 @@ fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand()
         epochs: 5,
         ..TrainConfig::default()
     };
+    // Scored as trained: on the quasi-static torque (the free motion's inertia taken out).
+    let va = va.without_inertia(&robot).unwrap();
     let mut evals = vec![];
     for kind in BiasKind::ALL {
         let (model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
@@ -148,10 +168,11 @@ fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand()
         assert!((f2.sqrt() - res.force_rms).abs() < 1e-9 * (1.0 + res.force_rms));
     }
     // The model-based baseline has the truth's structure apart from the ripple: its residual is
-    // close to the ripple plus noise.
+    // close to the ripple plus noise (0.06-0.11 N m RMS; the once-per-turn terms alias a little
+    // of the training blocks' sin 2q ripple, which the held-out blocks do not share).
     let mb = &evals[1];
     assert!(
-        mb.residual_rmse.iter().all(|r| *r < 0.15),
+        mb.residual_rmse.iter().all(|r| *r < 0.16),
         "{:?}",
         mb.residual_rmse
     );
@@ -185,4 +206,37 @@ fn wrench_error_of_one_sample_is_the_kinematics_wrench() {
         .raw_wrench
         .is_none());
     assert!(evaluate(&NoBias::new(vec![0.0; 5]), &data, None).is_err());
+}
+
+#[test]
+fn without_inertia_leaves_the_quasi_static_bias_also_across_split_gaps() {
+    let robot = Robot::mico();
+    let mut truth = SyntheticBias::mico_like();
+    truth.noise_std = 0.0;
+    let data = free_motion(&robot, &truth, 4000, 0.001, 5).unwrap();
+    // Blocks of 0.2 s in shuffled order: every block edge is a gap to difference across.
+    let (blocks, _) = data.split(0.5, 200, 1).unwrap();
+    for set in [&data, &blocks] {
+        let quasi_static = set.without_inertia(&robot).unwrap();
+        let mut ws = robot.workspace();
+        let (mut g, mut b) = ([0.0; 6], [0.0; 6]);
+        let (mut raw_err, mut left) = (0.0f64, 0.0f64);
+        for k in 0..set.len() {
+            robot
+                .gravity_torques(set.q_row(k), &mut ws, &mut g)
+                .unwrap();
+            truth.evaluate(set.q_row(k), set.qd_row(k), &g, &mut b);
+            for j in 0..6 {
+                raw_err = raw_err.max((set.tau_row(k)[j] - b[j]).abs());
+                left = left.max((quasi_static.tau_row(k)[j] - b[j]).abs());
+            }
+        }
+        // The free motion's inertial torque is tens of mN m; what the differences leave of it
+        // is a thousandth of that.
+        assert!(raw_err > 0.01, "the data carry inertia: {raw_err}");
+        assert!(
+            left < 1e-4,
+            "inertia left after removal: {left} of {raw_err}"
+        );
+    }
 }

@@ -25,8 +25,11 @@ use crate::pyjson::to_py;
 ///
 /// - ``"paper-mlp"``: the paper's model, one ReLU MLP per joint on (q_i, dir(qd_i)).
 /// - ``"full-state-mlp"``: one MLP on every joint's (sin q, cos q, dir(qd)).
-/// - ``"model-based"``: URDF gravity with per-joint scale, offset, Coulomb and viscous friction,
-///   fitted by least squares (a physics baseline).
+/// - ``"model-based"``: URDF gravity with per-joint scale, offset, Coulomb friction (with its
+///   up/down asymmetry), viscous friction and a once-per-turn sensor error, fitted by
+///   regularised least squares (a physics baseline). Every trained kind learns the torque at
+///   rest: the arm's inertial torque M(q) qdd is taken out of the data first (qdd from qd and
+///   ``t``).
 /// - ``"residual-mlp"``: the model-based baseline plus an ensemble of 5 MLPs on what it leaves,
 ///   with a per-input sigma that grows away from the training data (its own epochs and batch:
 ///   ``epochs`` and ``batch_size`` do not apply; ``hidden`` sets each member's widths).
@@ -238,6 +241,10 @@ impl BiasModel {
     /// bundled Mico for 6-joint data) gives the gravity of the model-based kind and the joint
     /// names. The GIL is released while training.
     ///
+    /// With `remove_inertia` (the default, when there is an arm) the models learn the torque at
+    /// rest: the arm's inertial torque M(q) qdd is taken out of `tau` first, with qdd the
+    /// difference of `qd` over about 5 ms of `t` (pass `t` for data not sampled at 1 kHz).
+    ///
     /// `progress(report)` is called after every epoch with a dict (`epoch`, `epochs`,
     /// `train_loss`, `val_rmse`, `val_mse`, `elapsed_s`, ...). Returning False stops training
     /// early and keeps the model of the last epoch; an exception raised by the callback (or a
@@ -251,7 +258,7 @@ impl BiasModel {
         kind, q, qd, tau, *, t = None, arm = None, epochs = 50, batch_size = 20,
         learning_rate = 1e-3, optimizer = "adam", momentum = 0.0, seed = 0,
         validation_fraction = 0.2, block_len = 1000, hidden = None, direction = "tanh",
-        direction_eps = 0.01, progress = None
+        direction_eps = 0.01, remove_inertia = true, progress = None
     ))]
     fn train(
         py: Python<'_>,
@@ -272,6 +279,7 @@ impl BiasModel {
         hidden: Option<Vec<usize>>,
         direction: &str,
         direction_eps: f64,
+        remove_inertia: bool,
         progress: Option<Py<PyAny>>,
     ) -> PyResult<Self> {
         guard(|| {
@@ -299,6 +307,7 @@ impl BiasModel {
                 optimizer,
                 seed,
                 direction: parse_direction(direction, direction_eps)?,
+                remove_inertia,
                 ..TrainConfig::default()
             };
             if let Some(h) = hidden {
@@ -448,7 +457,9 @@ impl BiasModel {
     /// the hand frame, `raw_wrench` / `residual_wrench` (force and torque RMS, N and N m), and
     /// how often the predicted sigma covers the residual: `coverage_1sigma`, `coverage_2sigma`
     /// per joint and `force_coverage_1sigma`, `force_coverage_2sigma` per hand force axis.
-    #[pyo3(signature = (q, qd, tau, *, t = None, arm = None))]
+    /// With `remove_inertia` (default, when there is an arm) the data are scored at rest, as
+    /// `BiasModel.train` trains: the arm's inertial torque is taken out of `tau` first.
+    #[pyo3(signature = (q, qd, tau, *, t = None, arm = None, remove_inertia = true))]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
@@ -457,10 +468,17 @@ impl BiasModel {
         tau: &Bound<'py, PyAny>,
         t: Option<&Bound<'py, PyAny>>,
         arm: Option<PyRef<'py, Arm>>,
+        remove_inertia: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
         guard(|| {
             let data = dataset_from_arrays(q, qd, tau, t)?;
             let robot = robot_for(arm.as_deref(), data.dof());
+            let data = match &robot {
+                Some(r) if remove_inertia && r.dof() == data.dof() => {
+                    data.without_inertia(r).map_err(calibration_error)?
+                }
+                _ => data,
+            };
             let eval = py
                 .detach(|| evaluate(&self.model, &data, robot.as_ref()))
                 .map_err(calibration_error)?;

@@ -11,12 +11,11 @@ use tg_kinematics::Robot;
 use tg_calibration::rng;
 use tg_calibration::{CalibrationError, Direction, FreeMotionDataset, PhysicalParams};
 
-/// The true bias of a synthetic sensor:
-/// `tau_s_i = gravity_scale_i g_i(q) + offset_i + coulomb_i friction_direction(qd_i)
-///  + viscous_i qd_i + ripple_i sin(2 q_i) + noise`.
+/// The true bias of a synthetic sensor: the model-based structure ([`PhysicalParams`], with
+/// `friction_direction` for its `dir`) plus `ripple_i sin(2 q_i) + noise`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SyntheticBias {
-    /// Gravity scale, offset, Coulomb and viscous friction per joint.
+    /// The model-based terms per joint (`mico_like` sets the classic four).
     pub physical: PhysicalParams,
     /// How the true Coulomb friction switches sign (real friction: a few mrad/s wide).
     pub friction_direction: Direction,
@@ -33,12 +32,12 @@ impl SyntheticBias {
     /// and 0.05 N m of noise; friction switches sign over about ±2 mrad/s.
     pub fn mico_like() -> Self {
         SyntheticBias {
-            physical: PhysicalParams {
-                gravity_scale: vec![1.0, 1.06, 0.95, 1.04, 0.97, 1.02],
-                offset: vec![0.30, -0.45, 0.25, -0.12, 0.08, 0.05],
-                coulomb: vec![0.55, 0.60, 0.45, 0.25, 0.22, 0.20],
-                viscous: vec![0.40, 0.50, 0.35, 0.15, 0.12, 0.10],
-            },
+            physical: PhysicalParams::classic(
+                vec![1.0, 1.06, 0.95, 1.04, 0.97, 1.02],
+                vec![0.30, -0.45, 0.25, -0.12, 0.08, 0.05],
+                vec![0.55, 0.60, 0.45, 0.25, 0.22, 0.20],
+                vec![0.40, 0.50, 0.35, 0.15, 0.12, 0.10],
+            ),
             friction_direction: Direction::Tanh { eps: 0.002 },
             ripple: vec![0.10, 0.15, 0.12, 0.06, 0.05, 0.05],
             noise_std: 0.05,
@@ -50,10 +49,15 @@ impl SyntheticBias {
     pub fn evaluate(&self, q: &[f64], qd: &[f64], g: &[f64], out: &mut [f64]) {
         let p = &self.physical;
         for j in 0..out.len() {
+            let d = self.friction_direction.apply(qd[j]);
+            let (s, c) = q[j].sin_cos();
             out[j] = p.gravity_scale[j] * g[j]
                 + p.offset[j]
-                + p.coulomb[j] * self.friction_direction.apply(qd[j])
+                + p.coulomb[j] * d
+                + p.coulomb_asymmetry[j] * d.abs()
                 + p.viscous[j] * qd[j]
+                + p.eccentricity_sin[j] * s
+                + p.eccentricity_cos[j] * c
                 + self.ripple[j] * (2.0 * q[j]).sin();
         }
     }
@@ -61,7 +65,8 @@ impl SyntheticBias {
 
 /// `samples` samples at `dt` seconds of a smooth free motion of `robot` that sweeps each joint
 /// back and forth (two incommensurate sinusoids per joint with seeded phases, inside the joint
-/// limits, under 0.6 rad/s), with sensor torques from `bias`.
+/// limits, under 0.6 rad/s), with sensor torques from `bias` plus the arm's inertial torque
+/// M(q) q̈ (which [`FreeMotionDataset::without_inertia`] takes out again).
 ///
 /// ```
 /// use tg_test_support::synthetic::{free_motion, SyntheticBias};
@@ -116,21 +121,32 @@ pub fn free_motion(
         Vec::with_capacity(samples * n),
         Vec::with_capacity(samples * n),
     );
-    let (mut qk, mut qdk, mut g, mut b) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut qk, mut qdk, mut qddk) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut g, mut b, mut with, mut without) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let zero = vec![0.0; n];
     for k in 0..samples {
         let s = k as f64 * dt;
         for j in 0..n {
             let [c, a, w1, w2, p1, p2] = motion[j];
             // 0.7 and 0.3 of the amplitude keep the sum inside it.
-            qk[j] = c + a * (0.7 * (w1 * s + p1).sin() + 0.3 * (w2 * s + p2).sin());
-            qdk[j] = a * (0.7 * w1 * (w1 * s + p1).cos() + 0.3 * w2 * (w2 * s + p2).cos());
+            let (s1, c1) = (w1 * s + p1).sin_cos();
+            let (s2, c2) = (w2 * s + p2).sin_cos();
+            qk[j] = c + a * (0.7 * s1 + 0.3 * s2);
+            qdk[j] = a * (0.7 * w1 * c1 + 0.3 * w2 * c2);
+            qddk[j] = -a * (0.7 * w1 * w1 * s1 + 0.3 * w2 * w2 * s2);
         }
         robot.gravity_torques(&qk, &mut ws, &mut g)?;
         bias.evaluate(&qk, &qdk, &g, &mut b);
+        // The arm's own inertial torque M(q) q̈, as a torque sensor in free motion measures it.
+        robot.inverse_dynamics(&qk, &qdk, &qddk, &mut ws, &mut with)?;
+        robot.inverse_dynamics(&qk, &qdk, &zero, &mut ws, &mut without)?;
         t.push(s);
         q.extend_from_slice(&qk);
         qd.extend_from_slice(&qdk);
-        tau.extend(b.iter().map(|v| v + bias.noise_std * gaussian(&mut g_rng)));
+        tau.extend(
+            (0..n).map(|j| b[j] + with[j] - without[j] + bias.noise_std * gaussian(&mut g_rng)),
+        );
     }
     let names = robot.joints().iter().map(|j| j.name.clone()).collect();
     FreeMotionDataset::from_columns(n, t, q, qd, tau)?.with_joint_names(names)

@@ -123,6 +123,7 @@ class BiasModel:
         hidden: Sequence[int] | None = None,
         direction: Literal["tanh", "deadband"] = "tanh",
         direction_eps: float = 0.01,
+        remove_inertia: bool = True,
         progress: Callable[[dict[str, Any]], object] | None = None,
     ) -> BiasModel: ...
     def predict(self, q: _Vector | _Matrix, qd: _Vector | _Matrix) -> NDArray[np.float64]: ...
@@ -130,7 +131,14 @@ class BiasModel:
         self, q: _Vector | _Matrix, qd: _Vector | _Matrix
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
     def evaluate(
-        self, q: _Matrix, qd: _Matrix, tau: _Matrix, *, t: _Vector | None = None, arm: Arm | None = None
+        self,
+        q: _Matrix,
+        qd: _Matrix,
+        tau: _Matrix,
+        *,
+        t: _Vector | None = None,
+        arm: Arm | None = None,
+        remove_inertia: bool = True,
     ) -> dict[str, Any]: ...
     def save(self, path: _Path, dtype: _Dtype = "float64") -> None: ...
     @staticmethod

@@ -16,9 +16,12 @@ The paper model (``kind="paper-mlp"``) is one such network per joint j, mapping
 ``[q_j, dir(qd_j)]`` to ``tau_bias_j``, with every tensor name prefixed by ``"joint{j}."``.
 
 The residual model (``kind="residual-mlp"``) is the model-based baseline
-``gravity_scale_i g_i(q) + offset_i + coulomb_i dir(qd_i) + viscous_i qd_i`` (tensors
-``baseline.gravity_scale``, ``baseline.offset``, ``baseline.coulomb``, ``baseline.viscous``, each
-of n values; g from the bundled Mico URDF) plus the mean of K networks
+``gravity_scale_i g_i(q) + offset_i + coulomb_i dir(qd_i) + viscous_i qd_i
++ coulomb_asymmetry_i |dir(qd_i)| + eccentricity_sin_i sin(q_i) + eccentricity_cos_i cos(q_i)``
+(tensors ``baseline.gravity_scale``, ``baseline.offset``, ``baseline.coulomb``,
+``baseline.viscous``, ``baseline.coulomb_asymmetry``, ``baseline.eccentricity_sin``,
+``baseline.eccentricity_cos``, each of n values; g from the bundled Mico URDF; with
+``baseline="classic"`` only the first four) plus the mean of K networks
 ``members.{k}.0.weight``, ``members.{k}.0.bias``, ``members.{k}.2.weight``, ... (an
 ``nn.ModuleList`` of ``nn.Sequential``) on the 5n features
 ``[sin q, cos q, dir(qd), |dir(qd)|, qd]`` (blocks of n), sharing one ``input_mean``,
@@ -46,7 +49,10 @@ FORMAT_NAME = "tactile-grasp-bias"
 FORMAT_VERSION = "1"
 
 _FEATURES = {"paper-mlp": "q_dir", "full-state-mlp": "sin_cos_dir", "residual-mlp": "sin_cos_dir_absdir_qd"}
-_BASELINE = "gravity_offset_coulomb_viscous"
+_BASELINES = {
+    "extended": "gravity_offset_coulomb_viscous_asymmetry_eccentricity",
+    "classic": "gravity_offset_coulomb_viscous",
+}
 
 
 def bias_model_metadata(
@@ -61,6 +67,7 @@ def bias_model_metadata(
     members: int | None = None,
     aleatoric_std: Sequence[float] | None = None,
     gravity: Sequence[float] = (0.0, 0.0, -9.81),
+    baseline: str = "extended",
 ) -> dict[str, str]:
     """The ``__metadata__`` of a bias-model file for an MLP trained elsewhere.
 
@@ -81,6 +88,8 @@ def bias_model_metadata(
             spread; default ``residual_std``.
         gravity: ``"residual-mlp"`` only: the gravity vector of the baseline (base frame, m/s^2);
             the baseline's robot is the bundled Mico.
+        baseline: ``"residual-mlp"`` only: ``"extended"`` (the seven baseline tensors) or
+            ``"classic"`` (gravity scale, offset, Coulomb and viscous friction only).
 
     Raises:
         ValueError: an unknown kind or direction, or sizes that do not fit the kind.
@@ -116,7 +125,9 @@ def bias_model_metadata(
         if members is None or int(members) < 1:
             raise ValueError(f"a residual-mlp model needs members >= 1, got {members!r}")
         meta["members"] = str(int(members))
-        meta["baseline"] = _BASELINE
+        if baseline not in _BASELINES:
+            raise ValueError(f"baseline must be one of {sorted(_BASELINES)}, got {baseline!r}")
+        meta["baseline"] = _BASELINES[baseline]
         meta["robot"] = "bundled-mico"
         g = [float(v) for v in gravity]
         if len(g) != 3:
