@@ -126,7 +126,7 @@ pub fn collect_sessions(
                 ..plan.clone()
             };
             let (data, _) = collect(config, &session)?;
-            let kept: Vec<usize> = (k % sessions..data.len()).step_by(sessions).collect();
+            let kept: Vec<usize> = (k..data.len()).step_by(sessions).collect();
             Ok(data.select(&kept)?)
         })
         .collect::<Result<_, PipelineError>>()?;
@@ -139,15 +139,10 @@ pub fn collect_sessions(
         tau.extend_from_slice(part.tau());
         offset = t.last().copied().unwrap_or(0.0) + 1.0;
     }
-    let names = parts[0]
-        .joint_names()
-        .map(<[String]>::to_vec)
-        .unwrap_or_default();
     let data = FreeMotionDataset::from_columns(parts[0].dof(), t, q, qd, tau)?;
-    Ok(if names.is_empty() {
-        data
-    } else {
-        data.with_joint_names(names)?
+    Ok(match parts[0].joint_names() {
+        Some(names) => data.with_joint_names(names.to_vec())?,
+        None => data,
     })
 }
 
@@ -216,12 +211,21 @@ pub fn calibrate(
     robot: &Robot,
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<Vec<CalibrationRun>, PipelineError> {
+    // The inertia comes out once here, for training and scoring alike, rather than once more
+    // inside every `train` call.
     let quasi_static;
-    let scored = if cfg.remove_inertia {
-        quasi_static = val_set.without_inertia(robot)?;
-        &quasi_static
+    let (fit_set, scored, cfg) = if cfg.remove_inertia {
+        quasi_static = (
+            train_set.without_inertia(robot)?,
+            val_set.without_inertia(robot)?,
+            TrainConfig {
+                remove_inertia: false,
+                ..cfg.clone()
+            },
+        );
+        (&quasi_static.0, &quasi_static.1, &quasi_static.2)
     } else {
-        val_set
+        (train_set, val_set, cfg)
     };
     kinds
         .iter()
@@ -235,7 +239,7 @@ pub fn calibrate(
                 let model = AnyBiasModel::None(tg_calibration::NoBias::new(raw.raw_rmse.clone()));
                 (model, None)
             } else {
-                let (m, r) = train(kind, train_set, val_set, cfg, Some(robot), &mut |e| {
+                let (m, r) = train(kind, fit_set, scored, cfg, Some(robot), &mut |e| {
                     progress(e);
                     ControlFlow::Continue(())
                 })?;
