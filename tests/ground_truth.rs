@@ -1,6 +1,7 @@
 //! Episodes graded against the simulation's truth: the oracle calibration reproduces the
 //! simulated sensor's deterministic bias, a deliberately wrong calibration is caught as a false
-//! contact, and a lifted object of known mass is weighed.
+//! contact (told from a real collision with the table), and a lifted object of known mass is
+//! weighed.
 
 use tg_app::oracle::{Calibration, OracleBias};
 use tg_app::pipeline::{grasp, GraspSetup};
@@ -107,6 +108,8 @@ fn a_wrong_calibration_is_a_false_contact_and_no_tactile_success() {
         "{t_detected} vs {t_true}"
     );
     assert!(o.false_contact);
+    // A phantom of the calibration: nothing, the table included, touched the arm.
+    assert!(!o.false_contact_on_fixture);
     assert!(o.detection_latency_s.is_none());
     assert!(!o.tactile_success);
 
@@ -140,4 +143,77 @@ fn a_lifted_object_of_known_mass_is_weighed() {
         (estimate - truth).abs() < 0.1,
         "{estimate} kg vs {truth} kg"
     );
+}
+
+/// A graded episode built by hand: 3 s at 1 kHz, the object first touched at 2 s, contact
+/// detected at 1.2 s, and the arm on the table over `fixture` (s).
+fn grade_synthetic(fixture: std::ops::Range<f64>) -> tg_app::pipeline::GraspOutcome {
+    use tg_calibration::NoBias;
+    use tg_controller::{Command, SensorSample, TactileController};
+
+    let mut trace = tg_app::pipeline::GraspTrace::default();
+    for k in 0..3000 {
+        let t = k as f64 * 1e-3;
+        trace.t.push(t);
+        trace.wrench_estimated.push([0.0; 6]);
+        trace.wrench_filtered.push([0.0; 6]);
+        trace.wrench_sigma.push([0.0; 6]);
+        trace.wrench_true.push([0.0; 6]);
+        trace.status.push("approaching");
+        trace.finger_target.push(0.0);
+        trace.finger_closure.push(0.0);
+        trace.object_rise.push(0.0);
+        trace.manipulability.push(0.01);
+        trace.contact_true.push(t >= 2.0);
+        trace.fixture_true.push(fixture.contains(&t));
+    }
+    let robot = Robot::mico();
+    let mut ctrl = TactileController::new(
+        robot,
+        NoBias::new(vec![0.02; 6]),
+        ControllerParams::default(),
+        1000.0,
+    )
+    .unwrap();
+    let q = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
+    let sample = SensorSample {
+        t: 0.0,
+        q: &q,
+        qd: &[0.0; 6],
+        tau_s: &[0.0; 6],
+        finger_closure: 0.0,
+    };
+    let mut state = ctrl.step(&sample, &mut Command::new(6)).clone();
+    state.t_contact = Some(1.2);
+    let report = tg_sim::EpisodeReport {
+        object: "synthetic".into(),
+        category: None,
+        seed: 0,
+        metrics: tg_sim::EpisodeMetrics {
+            time_to_first_contact: Some(2.0),
+            ..Default::default()
+        },
+        control_steps: 3000,
+        wall_time: 0.0,
+    };
+    tg_app::pipeline::GraspOutcome::grade(&report, &trace, &state, None, 40.0)
+}
+
+#[test]
+fn a_false_contact_while_the_arm_strikes_the_table_is_told_from_a_phantom() {
+    // The arm on the table just before the detection: a real force, felt on the wrong thing.
+    let struck = grade_synthetic(1.1..1.5);
+    assert!(
+        struck.false_contact && struck.false_contact_on_fixture,
+        "{struck:?}"
+    );
+    // Nothing touching anything before the detection: a phantom of the calibration.
+    let phantom = grade_synthetic(2.5..2.6);
+    assert!(
+        phantom.false_contact && !phantom.false_contact_on_fixture,
+        "{phantom:?}"
+    );
+    // A table contact long before the detection does not explain it.
+    let earlier = grade_synthetic(0.2..0.4);
+    assert!(!earlier.false_contact_on_fixture, "{earlier:?}");
 }

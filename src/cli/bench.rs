@@ -285,6 +285,15 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".into(), |v| format!("{v:.digits$}"))
 }
 
+/// "3" or "3 (1 on a fixture)".
+fn false_contacts(all: usize, on_fixture: usize) -> String {
+    if on_fixture == 0 {
+        all.to_string()
+    } else {
+        format!("{all} ({on_fixture} on a fixture)")
+    }
+}
+
 fn pair(v: Option<[f64; 2]>, digits: usize) -> String {
     v.map_or("—".into(), |[a, b]| {
         format!("{a:.digits$} / {b:.digits$}")
@@ -306,7 +315,8 @@ fn markdown(
          **tactile success** = lifted 5 cm and held 2 s (the simulation's verdict) *and* the contact \
          was real (detected no more than {tol:.0} ms before the true first contact) *and* the fingers \
          closed on the object (a robot-object contact within {air:.0} ms before closing). Latency = \
-         detected − true first contact. Window = the settled window before closing (regulated rule) \
+         detected − true first contact. False contacts marked \"(k on a fixture)\" came while a robot \
+         link struck the table or the backstop: a real force, felt on the wrong thing. Window = the settled window before closing (regulated rule) \
          or the last second before closing; values are estimated / true.\n",
         tol = 1000.0 * pipeline::FALSE_CONTACT_TOLERANCE,
         air = 1000.0 * pipeline::CLOSING_ON_AIR_WINDOW,
@@ -339,7 +349,10 @@ fn markdown(
             "| {name} | **{}/{trials}** | {}/{trials} | {} | {} | {} | {} | {} |",
             sum(|r| r.tactile_successes),
             sum(|r| r.successes),
-            sum(|r| r.false_contacts),
+            false_contacts(
+                sum(|r| r.false_contacts),
+                sum(|r| r.false_contacts_on_fixture)
+            ),
             sum(|r| r.closings_on_air),
             fmt(med(|r| r.median_latency_s), 3),
             fmt(med(|r| r.median_estimate_error_n), 2),
@@ -356,7 +369,7 @@ fn markdown(
                 "| {} | {} | {} | {} | {} | **{}/{}** | {}/{} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} |",
                 r.calibration, r.rule, r.condition, r.z_law, r.rate_hz,
                 r.tactile_successes, r.trials, r.successes, r.trials,
-                r.false_contacts, r.closings_on_air,
+                false_contacts(r.false_contacts, r.false_contacts_on_fixture), r.closings_on_air,
                 fmt(r.median_latency_s, 3),
                 r.settled, r.timed_out,
                 r.fz_estimated_within_5pct, r.fz_true_within_10pct,

@@ -1,7 +1,9 @@
 //! Diagnostic: the estimated hand force during the free approach (before the true first
 //! contact) per scene, calibration and condition: what makes a false contact.
 //!
-//! `cargo run -p tg-app --example approach_error -- MODELS_DIR [condition=no-tare] [seeds=2]`
+//! `cargo run -p tg-app --example approach_error -- MODELS_DIR [condition=no-tare] [seeds=2]
+//! [object] [max_time=40]`; env TG_REGULATED=1 plays the regulated rule (else the default's),
+//! TG_RATE=100 the 100 Hz rate.
 
 use tg_app::oracle::{Calibration, OracleBias};
 use tg_app::pipeline::{grasp, Condition, GraspSetup};
@@ -51,6 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         SimConfig::default().bias,
     )?));
     let only: Option<&str> = args.get(3).map(String::as_str);
+    let max_time: f64 = args.get(4).map_or(Ok(40.0), |a| a.parse())?;
     println!("| object | seed | calibration | true contact [s] | detected [s] | max |f| before contact [N] | at [s] | f at 0.3 s [N] | sigma_f at max |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for (i, entry) in set.entries.iter().enumerate() {
@@ -62,7 +65,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for cal in &calibrations {
                 let mut setup = GraspSetup::new(entry.object.clone());
                 setup.seed = seed;
-                setup.max_time = 40.0;
+                setup.max_time = max_time;
+                if let Some(rate) = std::env::var("TG_RATE").ok().and_then(|r| r.parse().ok()) {
+                    setup.sim.control_rate_hz = rate;
+                }
+                if std::env::var_os("TG_REGULATED").is_some() {
+                    setup.params.closing.rule = tg_controller::ClosingRule::Regulated;
+                }
                 condition.apply(&mut setup.object, &mut setup.params);
                 let run = grasp(&setup, cal.clone(), None)?;
                 let tr = &run.trace;
@@ -85,13 +94,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     }
                 }
                 if let Some(spec) = std::env::var_os("TG_TRACE") {
-                    // TG_TRACE=from,step (s): print the trace from `from` every `step`.
+                    // TG_TRACE=from,step[,to] (s): print the trace from `from` every `step`,
+                    // until `to` (default: 1 s after the true first contact).
                     let spec = spec.to_string_lossy().to_string();
                     let mut parts = spec.split(',').map(|v| v.parse::<f64>().unwrap_or(0.0));
                     let mut next = parts.next().unwrap_or(0.0);
                     let step = parts.next().filter(|s| *s > 0.0).unwrap_or(0.25);
+                    let until = parts.next().unwrap_or(t_true + 1.0);
                     for k in 0..tr.t.len() {
-                        if tr.t[k] >= next && tr.t[k] < t_true + 1.0 {
+                        if tr.t[k] >= next && tr.t[k] < until {
                             next += step;
                             let (e, t) = (tr.wrench_filtered[k], tr.wrench_true[k]);
                             println!(

@@ -8,8 +8,9 @@
 //! (the median sample interval): bias model, interaction torque, damped wrench solve, hand
 //! frame, low-pass, threshold. Its tare averages the first `estimator.tare_time` seconds of the
 //! log, so the log should start with the arm free of contact (the hand reads zero meanwhile).
-//! The contact test is the controller's own ([`tg_controller::WrenchReading::contact`], with its
-//! evidence threshold): a `contact` event where it starts to hold, `released` where it stops.
+//! The contact test is the controller's own ([`tg_controller::ContactDetector`]: its evidence
+//! threshold, held for `closing.contact_hold_time`): a `contact` event where it is confirmed,
+//! `released` where it stops holding.
 //!
 //! ```no_run
 //! use tg_app::estimate::{estimate, read_joint_log};
@@ -27,7 +28,7 @@ use std::io::Write as _;
 use std::path::Path;
 
 use tg_calibration::BiasModel;
-use tg_controller::{ControllerParams, TactileEstimator};
+use tg_controller::{ContactDetector, ControllerParams, TactileEstimator};
 use tg_kinematics::Robot;
 use tg_recorder::{
     GraspEvent, GraspEventKind, JointLog, JointLogOptions, JointStatesSample, JointTorquesSample,
@@ -177,13 +178,14 @@ pub fn estimate<B: BiasModel>(
         &buf[k * n..(k + 1) * n]
     }
     let mut in_contact = false;
+    let mut detector = ContactDetector::default();
     for k in 0..rows {
         let taring = est.taring();
         let reading = est.update(row(&s.q, k, n), row(&s.qd, k, n), row(&s.tau, k, n))?;
         if taring {
             run.tare_samples += 1;
         }
-        let contact = reading.contact(&params.closing);
+        let contact = detector.update(&params.closing, &reading, s.t[k]);
         if contact != in_contact {
             run.events.push(ContactEvent {
                 t: s.t[k],

@@ -320,6 +320,8 @@ pub struct GraspTrace {
     pub manipulability: Vec<f64>,
     /// Whether any robot link touched the object at the end of the period (the truth).
     pub contact_true: Vec<bool>,
+    /// Whether any robot link touches the table or the backstop (simulation truth).
+    pub fixture_true: Vec<bool>,
 }
 
 impl GraspTrace {
@@ -435,6 +437,11 @@ pub struct GraspRun {
 /// period of the touch is never false.
 pub const FALSE_CONTACT_TOLERANCE: f64 = 0.02;
 
+/// A false contact counts as a collision with a fixture when a robot link touched the table or
+/// the backstop during this long before the detection, s: the detection's hold time and the
+/// low-pass's lag, with margin.
+pub const FIXTURE_CONTACT_WINDOW: f64 = 0.2;
+
 /// The fingers closed "on air" when no robot link touched the object during this long before
 /// the finger target started to grow, s (a bounce off the object is not air).
 pub const CLOSING_ON_AIR_WINDOW: f64 = 0.05;
@@ -457,6 +464,10 @@ pub struct GraspOutcome {
     /// Detected while nothing touched: more than [`FALSE_CONTACT_TOLERANCE`] before the true
     /// contact, or with no true contact at all.
     pub false_contact: bool,
+    /// A false contact while a robot link touched the table or the backstop (within
+    /// [`FIXTURE_CONTACT_WINDOW`] before the detection): the estimator felt a real force, on
+    /// the wrong thing, not a phantom of its calibration.
+    pub false_contact_on_fixture: bool,
     /// When the finger target started to grow.
     pub closing_time_s: Option<f64>,
     /// closing - detected contact.
@@ -511,6 +522,14 @@ impl GraspOutcome {
             (Some(d), Some(t)) if !false_contact => Some(d - t),
             _ => None,
         };
+        let false_contact_on_fixture = false_contact
+            && detected.is_some_and(|d| {
+                let (i0, i1) = (
+                    trace.index_at(d - FIXTURE_CONTACT_WINDOW),
+                    (trace.index_at(d) + 1).min(trace.fixture_true.len()),
+                );
+                trace.fixture_true[i0.min(i1)..i1].iter().any(|c| *c)
+            });
         let closing = state.t_closing;
         let closing_on_air = closing.is_some_and(|tc| {
             let (i0, i1) = (
@@ -538,6 +557,7 @@ impl GraspOutcome {
             detected_contact_time_s: detected,
             detection_latency_s,
             false_contact,
+            false_contact_on_fixture,
             closing_time_s: closing,
             closing_after_contact_s: closing.zip(detected).map(|(c, d)| c - d),
             closing_on_air,
@@ -603,6 +623,7 @@ impl<B: BiasModel> Policy for TracingPolicy<B> {
         t.manipulability
             .push(state.wrench.conditioning.manipulability);
         t.contact_true.push(truth.contacts.robot_object);
+        t.fixture_true.push(truth.contacts.robot_fixture);
         if let Some(rec) = self.recorder.as_mut() {
             if let Err(e) = rec.record(obs, &truth, state, self.inner.command()) {
                 // Keep the episode running; the error is reported at the end.
@@ -850,6 +871,8 @@ pub struct BenchRow {
     pub tactile_successes: usize,
     /// Contacts detected before anything touched.
     pub false_contacts: usize,
+    /// ... of which while the arm struck the table or the backstop (a real force).
+    pub false_contacts_on_fixture: usize,
     /// Fingers that started closing with nothing touching.
     pub closings_on_air: usize,
     /// Episodes that ended in a controller fault.
@@ -928,6 +951,7 @@ impl BenchRow {
             successes: count(&|e| e.outcome.success),
             tactile_successes: count(&|e| e.outcome.tactile_success),
             false_contacts: count(&|e| e.outcome.false_contact),
+            false_contacts_on_fixture: count(&|e| e.outcome.false_contact_on_fixture),
             closings_on_air: count(&|e| e.outcome.closing_on_air),
             faults: count(&|e| e.final_status.starts_with("fault")),
             median_latency_s: o(&|g| g.detection_latency_s),

@@ -107,6 +107,8 @@ pub struct GraspSummary {
     pub detection_latency_s: Option<f64>,
     /// Contact detected while nothing touched.
     pub false_contact: bool,
+    /// ... while the arm struck the table or the backstop (a real force on the wrong thing).
+    pub false_contact_on_fixture: bool,
     /// The fingers started closing with nothing touching.
     pub closing_on_air: bool,
     /// Lifted and held, after a real contact and a closing on the object.
@@ -302,7 +304,9 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         "| true first contact (simulation) / detection latency | {} / {} | |",
         opt(g.true_contact_time_s, 3, "s"),
         g.detection_latency_s.map_or(
-            if g.false_contact {
+            if g.false_contact_on_fixture {
+                "**false contact** (the arm struck a fixture)".to_string()
+            } else if g.false_contact {
                 "**false contact**".to_string()
             } else {
                 "—".to_string()
@@ -412,6 +416,7 @@ pub fn grasp_summary(
         true_contact_time_s: o.true_contact_time_s,
         detection_latency_s: o.detection_latency_s,
         false_contact: o.false_contact,
+        false_contact_on_fixture: o.false_contact_on_fixture,
         closing_on_air: o.closing_on_air,
         tactile_success: o.tactile_success,
         settled_window_s: o.settled_window_s,

@@ -3,6 +3,7 @@
 
 use tg_kinematics::nalgebra::Vector6;
 
+use crate::estimator::WrenchReading;
 use crate::params::{ClosingParams, ClosingRule};
 
 /// The convergence measure c = exp(-((f_z - f_zf)/s1)^2 - |f_xy|^2/s2^2 - |tau_xy|^2/s3^2) in
@@ -81,10 +82,15 @@ impl FingerMonitor {
 
 /// The regulated rule's watch over the tactile state after contact: a window of readings that
 /// all stay in their bands (see [`ClosingRule::Regulated`]) and the window's mean contact force.
+/// The bands are checked on the readings smoothed once more (`settle_low_pass_hz`), so that the
+/// estimator's noise does not break a window whose trend has settled; the mean is the
+/// readings' own.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct RegulationMonitor {
     /// Start of the current in-band window, and the sum and count of its f_z.
     window: Option<(f64, f64, u64)>,
+    /// The smoothed wrench and z-rotation error, and the time of the last reading.
+    smoothed: Option<(Vector6<f64>, f64, f64)>,
 }
 
 impl RegulationMonitor {
@@ -101,19 +107,19 @@ impl RegulationMonitor {
         t: f64,
         filtered: &Vector6<f64>,
     ) -> Option<(f64, f64)> {
-        let w = filtered;
+        let (w, z) = self.smooth(params.settle_low_pass_hz, t, filtered, z_rotation_error);
         let in_band = (w[2] - set_force).abs() <= params.settle_force_band
             && w[0].abs() <= params.settle_lateral_band
             && w[1].abs() <= params.settle_lateral_band
             && w[3].abs() <= params.settle_tilt_band
             && w[4].abs() <= params.settle_tilt_band
-            && z_rotation_error.abs() <= params.settle_twist_band;
+            && z.abs() <= params.settle_twist_band;
         if !in_band {
             self.window = None;
             return None;
         }
         let (start, sum, n) = self.window.get_or_insert((t, 0.0, 0));
-        *sum += w[2];
+        *sum += filtered[2];
         *n += 1;
         // Half a microsecond of slack: ticks land on multiples of the period.
         if t - *start + 5e-7 < params.settle_hold_time {
@@ -126,7 +132,74 @@ impl RegulationMonitor {
         settled.then_some(window)
     }
 
+    /// A first-order low-pass at `cutoff_hz` (0: none), exact for any tick length, started at
+    /// the first reading after contact.
+    fn smooth(
+        &mut self,
+        cutoff_hz: f64,
+        t: f64,
+        wrench: &Vector6<f64>,
+        z_rotation_error: f64,
+    ) -> (Vector6<f64>, f64) {
+        let (w, z) = match self.smoothed {
+            Some((w, z, t_last)) if cutoff_hz > 0.0 => {
+                let a = 1.0 - (-2.0 * std::f64::consts::PI * cutoff_hz * (t - t_last)).exp();
+                (w + (wrench - w) * a, z + (z_rotation_error - z) * a)
+            }
+            _ => (*wrench, z_rotation_error),
+        };
+        self.smoothed = Some((w, z, t));
+        (w, z)
+    }
+
     pub(crate) fn reset(&mut self) {
-        self.window = None;
+        *self = Self::default();
+    }
+}
+
+/// Contact detection with a hold time: [`WrenchReading::contact`] must hold on every tick for
+/// `closing.contact_hold_time` before it counts. The arm's own motion lifts the estimate past
+/// the threshold for 10-20 ms at a time (a joint reversing under Coulomb friction); a touch
+/// holds. The controller latches the first confirmation; the offline estimator reports every
+/// confirmed contact and its release.
+///
+/// ```
+/// use tg_controller::{ContactDetector, ControllerParams, WrenchReading};
+///
+/// let mut closing = ControllerParams::default().closing;
+/// closing.contact_hold_time = 0.01;
+/// let mut touch = WrenchReading::default();
+/// touch.hand[2] = -3.0; // above the 1.5 N contact force
+/// let mut detector = ContactDetector::default();
+/// // 1 kHz: the onset tick and 9 more are not yet enough, the 11th tick confirms.
+/// let confirmed: Vec<bool> = (0..12)
+///     .map(|k| detector.update(&closing, &touch, k as f64 * 1e-3))
+///     .collect();
+/// assert_eq!(confirmed.iter().position(|c| *c), Some(10));
+/// assert!(!detector.update(&closing, &WrenchReading::default(), 0.012));
+/// ```
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactDetector {
+    /// Since when the contact test has held on every tick.
+    onset: Option<f64>,
+}
+
+impl ContactDetector {
+    /// Feeds one reading at time `t`, s; whether the contact test has now held for
+    /// `contact_hold_time` (always the test itself when that is 0). A tick without contact
+    /// starts the wait again.
+    pub fn update(&mut self, params: &ClosingParams, reading: &WrenchReading, t: f64) -> bool {
+        if !reading.contact(params) {
+            self.onset = None;
+            return false;
+        }
+        let onset = *self.onset.get_or_insert(t);
+        // Half a microsecond of slack: ticks land on multiples of the period.
+        t - onset + 5e-7 >= params.contact_hold_time
+    }
+
+    /// Forgets a pending onset.
+    pub fn reset(&mut self) {
+        self.onset = None;
     }
 }

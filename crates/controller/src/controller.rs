@@ -8,7 +8,8 @@ use tg_kinematics::nalgebra::{Isometry3, Matrix6xX, Vector3, Vector6};
 use tg_kinematics::{Robot, STANDARD_GRAVITY};
 
 use crate::closing::{
-    closing_rate, convergence_measure, FingerEvent, FingerMonitor, RegulationMonitor,
+    closing_rate, convergence_measure, ContactDetector, FingerEvent, FingerMonitor,
+    RegulationMonitor,
 };
 use crate::error::{ControllerError, FailureReason, FaultReason};
 use crate::estimator::{TactileEstimator, WrenchReading};
@@ -164,7 +165,8 @@ pub struct ControllerState {
     pub convergence: f64,
     /// The finger target's rate this tick, full range per second.
     pub closing_rate: f64,
-    /// Time of the first detected contact, s.
+    /// Time contact was detected, s: the tick on which the contact test had held for
+    /// `closing.contact_hold_time` (the touch itself began that long before).
     pub t_contact: Option<f64>,
     /// Time the grasp was detected, s.
     pub t_grasped: Option<f64>,
@@ -251,6 +253,7 @@ pub struct TactileController<B: BiasModel> {
     state: ControllerState,
     t_prev: Option<f64>,
     t_start: Option<f64>,
+    contact: ContactDetector,
     fingers: FingerMonitor,
     regulation: RegulationMonitor,
     retreat_twist: Vector6<f64>,
@@ -290,6 +293,7 @@ impl<B: BiasModel> TactileController<B> {
             mapper,
             t_prev: None,
             t_start: None,
+            contact: ContactDetector::default(),
             fingers: FingerMonitor::default(),
             regulation: RegulationMonitor::default(),
             retreat_twist: Vector6::zeros(),
@@ -340,6 +344,7 @@ impl<B: BiasModel> TactileController<B> {
         };
         self.t_prev = None;
         self.t_start = None;
+        self.contact.reset();
         self.retreat_twist = Vector6::zeros();
     }
 
@@ -428,8 +433,9 @@ impl<B: BiasModel> TactileController<B> {
 
         self.check_force_limits(&reading);
         let w = reading.hand;
-        let contact = reading.contact(&self.params.closing);
-        if contact && self.state.t_contact.is_none() {
+        if self.state.t_contact.is_none()
+            && self.contact.update(&self.params.closing, &reading, s.t)
+        {
             self.state.t_contact = Some(s.t);
         }
 
@@ -528,7 +534,12 @@ impl<B: BiasModel> TactileController<B> {
                 };
                 return Vector6::zeros();
             }
-            return self.run_laws(w);
+            if self.params.laws.align_before_contact {
+                return self.run_laws(w);
+            }
+            // Nothing to align with yet: only the approach law acts, so that the estimate's
+            // error in free space does not steer the hand.
+            return self.run_laws(&Vector6::new(0.0, 0.0, w[2], 0.0, 0.0, 0.0));
         };
         let set_force = self.params.laws.set_force();
         let convergence = convergence_measure(c, set_force, w);

@@ -17,6 +17,9 @@ pub const MAX_HAND_LINEAR_SPEED: f64 = 0.2;
 pub const MAX_HAND_ANGULAR_SPEED: f64 = 0.8378;
 /// Upper bound of `estimator.tare_time`, s.
 pub const MAX_TARE_TIME: f64 = 1.0;
+/// Upper bound of `closing.contact_hold_time`, s: a touch confirmed later than this has already
+/// pressed for a second at the approach speed.
+pub const MAX_CONTACT_HOLD_TIME: f64 = 1.0;
 /// The farthest the hand may travel during the tare, m: `tare_time * v_dz` must not exceed it.
 /// Every start must leave at least [`MIN_START_GAP`] between the palm and the object, so the
 /// tare window always closes before the hand can touch anything (on a real arm too: place the
@@ -124,6 +127,12 @@ pub struct LawParams {
     pub b_w: [f64; 3],
     /// The sign of tau_z in the z-rotation law.
     pub z_rotation: ZRotationLaw,
+    /// Whether the lateral and rotational laws act before contact is detected. The paper's
+    /// laws run all the time, and with a perfect estimate they do nothing in free space; with
+    /// a real one they integrate its error (0.05-0.2 N m of tilt torque above the 0.02 N m
+    /// deadband turns the hand 10 degrees in a few seconds, until the wrist strikes the
+    /// table). `false`: before contact only the approach law acts.
+    pub align_before_contact: bool,
 }
 
 impl LawParams {
@@ -209,6 +218,10 @@ pub struct ClosingParams {
     /// predictive uncertainty beyond its typical residual at this (q, qd), propagated to the
     /// hand. An uncertain model waits instead of closing on air. 0 = the fixed thresholds.
     pub contact_sigma: f64,
+    /// Contact is detected only once the contact test has held on every tick for this long, s
+    /// (0: on the first tick). The arm's own motion lifts the estimate past the threshold for
+    /// 10-20 ms at a time (a joint reversing, the fingers' vibration); a touch holds.
+    pub contact_hold_time: f64,
     /// Regulated rule: the settled window's mean f_z must be within this of -1/alpha_vz, N.
     pub settle_force_tolerance: f64,
     /// Regulated rule: every low-passed f_z of the window within this of -1/alpha_vz, N.
@@ -222,6 +235,10 @@ pub struct ClosingParams {
     pub settle_twist_band: f64,
     /// Regulated rule: how long the readings must stay settled before the fingers close, s.
     pub settle_hold_time: f64,
+    /// Regulated rule: the bands are checked on the low-passed readings smoothed once more by
+    /// a first-order low-pass at this cutoff, Hz (0: the readings themselves). The mean of
+    /// the window is the readings' own.
+    pub settle_low_pass_hz: f64,
     /// Regulated rule: close anyway this long after the first contact, s (inf: never).
     pub regulation_timeout: f64,
     /// Closing speed of the finger target, fraction of the full range per second.
@@ -556,6 +573,11 @@ impl ControllerParams {
             ("closing.contact_torque", c.contact_torque, Positive),
             ("closing.contact_sigma", c.contact_sigma, NonNegative),
             (
+                "closing.contact_hold_time",
+                c.contact_hold_time,
+                In(0.0, MAX_CONTACT_HOLD_TIME, "finite, in [0, 1] s"),
+            ),
+            (
                 "closing.settle_force_tolerance",
                 c.settle_force_tolerance,
                 Positive,
@@ -569,6 +591,11 @@ impl ControllerParams {
             ("closing.settle_tilt_band", c.settle_tilt_band, Positive),
             ("closing.settle_twist_band", c.settle_twist_band, Positive),
             ("closing.settle_hold_time", c.settle_hold_time, Positive),
+            (
+                "closing.settle_low_pass_hz",
+                c.settle_low_pass_hz,
+                In(0.0, MAX_LOW_PASS_HZ, "finite, in [0, 500] Hz"),
+            ),
             (
                 "closing.regulation_timeout",
                 c.regulation_timeout,

@@ -98,3 +98,66 @@ fn an_uncertain_model_needs_more_evidence_before_it_calls_contact() {
     );
     assert!(t_unsure > t_sure + 0.1, "{t_unsure} vs {t_sure}");
 }
+
+/// The contact time of an approach towards a stiff surface 10 mm ahead, with a 20 ms burst of
+/// a 3 N phantom force (a transient of the arm's own motion) at 0.5 s, and the time the true
+/// force first passed the contact threshold.
+fn detect_with_transient(hold: f64) -> (f64, f64) {
+    let mut p = ControllerParams::default();
+    p.closing.rule = ClosingRule::Disabled;
+    p.closing.contact_hold_time = hold;
+    p.estimator.tare_time = 0.0;
+    let floor = p.closing.contact_force;
+    let robot = Robot::mico();
+    let mut ctrl =
+        TactileController::new(robot.clone(), GravityBias::new(&robot), p, 1000.0).unwrap();
+    let mut env = MicoLoop::new(
+        Q0,
+        SpringContact::normal(0.01, 2000.0),
+        Fingers::new(None),
+        1000.0,
+    );
+    let mut cmd = Command::new(6);
+    let phantom = tg_kinematics::nalgebra::Vector6::new(0.0, 0.0, -3.0, 0.0, 0.0, 0.0);
+    let mut t_true = f64::INFINITY;
+    for _ in 0..20_000 {
+        env.sense();
+        if (0.5..0.52).contains(&env.t) {
+            let with = common::torques_for_wrench(&env.robot, &env.q, &phantom);
+            let without = common::torques_for_wrench(&env.robot, &env.q, &Default::default());
+            for i in 0..6 {
+                env.tau_s[i] += with[i] - without[i];
+            }
+        }
+        if t_true.is_infinite() && env.true_wrench_hand.fixed_rows::<3>(0).norm() > floor {
+            t_true = env.t;
+        }
+        let state = ctrl.step(&env.sample(), &mut cmd).clone();
+        env.apply(&cmd);
+        if let Some(t) = state.t_contact {
+            return (t, t_true);
+        }
+    }
+    panic!("no contact with hold time {hold}");
+}
+
+#[test]
+fn a_transient_shorter_than_the_hold_time_is_not_a_contact() {
+    let hold = ControllerParams::default().closing.contact_hold_time;
+    assert!(
+        hold > 0.02,
+        "the default hold must outlast a 20 ms transient: {hold}"
+    );
+    // Without a hold the burst is taken for a touch.
+    let (t_now, _) = detect_with_transient(0.0);
+    assert!((0.5..0.53).contains(&t_now), "{t_now}");
+    // With it the detector waits for the surface, and confirms the touch `hold` after the
+    // filtered estimate crossed the threshold (the 20 Hz low-pass lags the truth by ~8 ms).
+    let (t_held, t_true) = detect_with_transient(hold);
+    assert!(t_true > 1.0, "{t_true}");
+    let lag = t_held - t_true;
+    assert!(
+        lag >= hold && lag < hold + 0.03,
+        "{t_held} vs true {t_true}"
+    );
+}

@@ -361,3 +361,49 @@ fn timeouts_end_the_attempt() {
         }
     );
 }
+
+/// The hand's rotation after `seconds` of free approach (nothing within reach) with a constant
+/// phantom tilt torque of 0.1 N m in the estimate: above the 0.02 N m deadband, below the
+/// 0.3 N m contact threshold, as an aged tare leaves it.
+fn turn_in_free_space(align_before_contact: bool, seconds: f64) -> (f64, f64) {
+    let mut p = ControllerParams::default();
+    p.estimator.tare_time = 0.0;
+    p.laws.align_before_contact = align_before_contact;
+    let mut ctrl = controller(p, 1000.0);
+    let mut env = MicoLoop::new(
+        Q0,
+        SpringContact::normal(1.0, 1000.0),
+        Fingers::new(None),
+        1000.0,
+    );
+    let mut cmd = Command::new(6);
+    let phantom = tg_kinematics::nalgebra::Vector6::new(0.0, 0.0, 0.0, 0.1, 0.0, 0.0);
+    for _ in 0..(seconds * 1000.0) as usize {
+        env.sense();
+        let with = common::torques_for_wrench(&env.robot, &env.q, &phantom);
+        let without = common::torques_for_wrench(&env.robot, &env.q, &Default::default());
+        for i in 0..6 {
+            env.tau_s[i] += with[i] - without[i];
+        }
+        let state = ctrl.step(&env.sample(), &mut cmd).clone();
+        assert!(
+            state.t_contact.is_none(),
+            "a phantom below the threshold is no contact"
+        );
+        env.apply(&cmd);
+    }
+    let (d, phi) = env.relative_pose();
+    (phi.norm(), d.z)
+}
+
+#[test]
+fn before_contact_only_the_approach_law_steers_the_hand() {
+    // The default: the hand goes straight along its z axis, however wrong the tilt estimate.
+    let (turn, advance) = turn_in_free_space(false, 3.0);
+    assert!(turn < 1e-6, "turned {turn} rad");
+    assert!(advance > 0.01, "advanced {advance} m");
+    // The paper's laws from the start integrate the phantom: 0.25 (rad/s^2)/(N m) x 0.1 N m
+    // settles at 0.025 rad/s, about 0.05 rad in 3 s.
+    let (turn, _) = turn_in_free_space(true, 3.0);
+    assert!(turn > 0.03, "turned only {turn} rad");
+}

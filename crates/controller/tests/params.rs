@@ -27,8 +27,12 @@ fn bundled_sets_load_and_the_default_is_table1() {
     }
     let d = ControllerParams::default();
     assert_eq!(d, ControllerParams::named("default").unwrap());
-    // The default is Table I plus the tare (docs/CONTROLLER.md): same laws.
-    assert_eq!(d.laws, ControllerParams::named("table1").unwrap().laws);
+    // The default is Table I plus the tare, with the alignment laws waiting for contact
+    // (docs/CONTROLLER.md): the same gains.
+    let mut laws = d.laws.clone();
+    assert!(!laws.align_before_contact);
+    laws.align_before_contact = true;
+    assert_eq!(laws, ControllerParams::named("table1").unwrap().laws);
     assert!(d.estimator.tare_time > 0.0);
     assert_eq!(d.closing.rule, ClosingRule::Latched);
     assert_eq!(d.laws.z_rotation, ZRotationLaw::Corrected);

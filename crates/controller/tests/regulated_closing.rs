@@ -129,3 +129,66 @@ fn a_regulation_timeout_beyond_the_grasp_timeout_is_refused() {
     let err = p.validate().unwrap_err().to_string();
     assert!(err.contains("closing.regulation_timeout"), "{err}");
 }
+
+/// Runs the regulated rule on the stiff spring with white noise of `noise_n` N (std, per tick,
+/// on every force axis of the sensed hand wrench) until the fingers start closing; whether
+/// it settled, and when it closed after contact.
+fn close_with_noise(settle_low_pass_hz: f64, noise_n: f64) -> (bool, f64) {
+    let mut p = regulated();
+    p.closing.settle_low_pass_hz = settle_low_pass_hz;
+    p.closing.regulation_timeout = 20.0;
+    let mut ctrl = controller(p, 1000.0);
+    let mut env = MicoLoop::new(
+        Q0,
+        SpringContact::full(0.03, 5000.0),
+        Fingers::new(Some(0.55)),
+        1000.0,
+    );
+    let mut cmd = Command::new(6);
+    // A fixed-seed generator: the sum of 12 uniforms minus 6 is close to N(0, 1).
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut uniform = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..60_000 {
+        env.sense();
+        let mut noise = tg_kinematics::nalgebra::Vector6::zeros();
+        for k in 0..3 {
+            noise[k] = noise_n * ((0..12).map(|_| uniform()).sum::<f64>() - 6.0);
+        }
+        let with = common::torques_for_wrench(&env.robot, &env.q, &noise);
+        let without = common::torques_for_wrench(&env.robot, &env.q, &Default::default());
+        for i in 0..6 {
+            env.tau_s[i] += with[i] - without[i];
+        }
+        let state = ctrl.step(&env.sample(), &mut cmd).clone();
+        env.apply(&cmd);
+        if let (Some(tc), Some(t0)) = (state.t_closing, state.t_contact) {
+            return (state.settled_window.is_some(), tc - t0);
+        }
+    }
+    panic!("the fingers never started closing");
+}
+
+#[test]
+fn the_settle_bands_look_through_the_estimators_noise() {
+    // 1.2 N per tick is about 0.3 N on the 20 Hz low-passed reading: single readings leave
+    // the 0.5 N bands every few hundred milliseconds, so no 1 s window of them stays inside.
+    let (settled, after) = close_with_noise(0.0, 1.2);
+    assert!(
+        !settled,
+        "settled {after} s after contact on the raw readings"
+    );
+    // Smoothed once more at the default 2 Hz the trend is what is checked, and it settles.
+    let default_hz = ControllerParams::default().closing.settle_low_pass_hz;
+    assert!(default_hz > 0.0);
+    let (settled, after) = close_with_noise(default_hz, 1.2);
+    assert!(settled, "timed out after {after} s");
+    assert!(
+        after > 3.0 && after < 20.0,
+        "closed {after} s after contact"
+    );
+}
