@@ -148,4 +148,7 @@ def test_estimate_a_bag(tmp_path: Path, arm: tg.Arm, free: dict[str, np.ndarray]
     write_bag(tmp_path / "push.mcap", wrong)
     pushed = tg.estimate(tmp_path / "push.mcap", model)
     assert [e["kind"] for e in pushed["events"]][:1] == ["contact"]
-    assert pushed["events"][0]["t"] == pytest.approx(free["t"][n // 2], abs=0.01)
+    # Confirmed once the contact test has held for the default hold time (0.05 s) after the step.
+    hold = tg.ControllerParams().to_dict()["closing"]["contact_hold_time"]
+    assert hold > 0.0
+    assert pushed["events"][0]["t"] == pytest.approx(free["t"][n // 2] + hold, abs=0.01)
