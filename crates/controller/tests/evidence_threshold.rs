@@ -123,11 +123,7 @@ fn detect_with_transient(hold: f64) -> (f64, f64) {
     for _ in 0..20_000 {
         env.sense();
         if (0.5..0.52).contains(&env.t) {
-            let with = common::torques_for_wrench(&env.robot, &env.q, &phantom);
-            let without = common::torques_for_wrench(&env.robot, &env.q, &Default::default());
-            for i in 0..6 {
-                env.tau_s[i] += with[i] - without[i];
-            }
+            env.add_phantom(&phantom);
         }
         if t_true.is_infinite() && env.true_wrench_hand.fixed_rows::<3>(0).norm() > floor {
             t_true = env.t;

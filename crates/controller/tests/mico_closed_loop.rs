@@ -380,11 +380,7 @@ fn turn_in_free_space(align_before_contact: bool, seconds: f64) -> (f64, f64) {
     let phantom = tg_kinematics::nalgebra::Vector6::new(0.0, 0.0, 0.0, 0.1, 0.0, 0.0);
     for _ in 0..(seconds * 1000.0) as usize {
         env.sense();
-        let with = common::torques_for_wrench(&env.robot, &env.q, &phantom);
-        let without = common::torques_for_wrench(&env.robot, &env.q, &Default::default());
-        for i in 0..6 {
-            env.tau_s[i] += with[i] - without[i];
-        }
+        env.add_phantom(&phantom);
         let state = ctrl.step(&env.sample(), &mut cmd).clone();
         assert!(
             state.t_contact.is_none(),

@@ -159,11 +159,7 @@ fn close_with_noise(settle_low_pass_hz: f64, noise_n: f64) -> (bool, f64) {
         for k in 0..3 {
             noise[k] = noise_n * ((0..12).map(|_| uniform()).sum::<f64>() - 6.0);
         }
-        let with = common::torques_for_wrench(&env.robot, &env.q, &noise);
-        let without = common::torques_for_wrench(&env.robot, &env.q, &Default::default());
-        for i in 0..6 {
-            env.tau_s[i] += with[i] - without[i];
-        }
+        env.add_phantom(&noise);
         let state = ctrl.step(&env.sample(), &mut cmd).clone();
         env.apply(&cmd);
         if let (Some(tc), Some(t0)) = (state.t_closing, state.t_contact) {

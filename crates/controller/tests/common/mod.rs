@@ -253,6 +253,18 @@ impl MicoLoop {
         }
     }
 
+    /// Adds to the sensed torques what a phantom wrench `w_hand` (hand frame) would add: an
+    /// error of the estimate with nothing touching. Call after `sense`.
+    pub fn add_phantom(&mut self, w_hand: &Vector6<f64>) {
+        let j = self
+            .robot
+            .jacobian(&self.q, Frame::Hand, &mut self.ws)
+            .unwrap();
+        for i in 0..6 {
+            self.tau_s[i] -= j.column(i).dot(w_hand);
+        }
+    }
+
     pub fn sample(&self) -> SensorSample<'_> {
         SensorSample {
             t: self.t,
