@@ -378,6 +378,14 @@ impl GraspTrace {
         ))
     }
 
+    /// Whether any of the per-sample `flags` (one of the trace's truth columns) is set in the
+    /// `window` s up to and including the sample at `t`.
+    pub fn any_before(&self, flags: &[bool], t: f64, window: f64) -> bool {
+        let i1 = (self.index_at(t) + 1).min(flags.len());
+        let i0 = self.index_at(t - window).min(i1);
+        flags[i0..i1].iter().any(|f| *f)
+    }
+
     /// The mean of `rows` over the samples with `start <= t <= end`; `None` if there are none.
     pub fn mean_between(&self, rows: &[[f64; 6]], start: f64, end: f64) -> Option<[f64; 6]> {
         let i0 = self.index_at(start);
@@ -523,21 +531,11 @@ impl GraspOutcome {
             _ => None,
         };
         let false_contact_on_fixture = false_contact
-            && detected.is_some_and(|d| {
-                let (i0, i1) = (
-                    trace.index_at(d - FIXTURE_CONTACT_WINDOW),
-                    (trace.index_at(d) + 1).min(trace.fixture_true.len()),
-                );
-                trace.fixture_true[i0.min(i1)..i1].iter().any(|c| *c)
-            });
+            && detected
+                .is_some_and(|d| trace.any_before(&trace.fixture_true, d, FIXTURE_CONTACT_WINDOW));
         let closing = state.t_closing;
-        let closing_on_air = closing.is_some_and(|tc| {
-            let (i0, i1) = (
-                trace.index_at(tc - CLOSING_ON_AIR_WINDOW),
-                (trace.index_at(tc) + 1).min(trace.t.len()),
-            );
-            !trace.contact_true[i0.min(i1)..i1].iter().any(|c| *c)
-        });
+        let closing_on_air = closing
+            .is_some_and(|tc| !trace.any_before(&trace.contact_true, tc, CLOSING_ON_AIR_WINDOW));
         let window = match state.settled_window {
             Some((a, b)) => Some((a, b)),
             None => trace.regulation_window(1.0).map(|(a, b, _, _)| (a, b)),

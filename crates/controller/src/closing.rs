@@ -3,8 +3,12 @@
 
 use tg_kinematics::nalgebra::Vector6;
 
-use crate::estimator::WrenchReading;
+use crate::estimator::{low_pass_gain, WrenchReading};
 use crate::params::{ClosingParams, ClosingRule};
+
+/// Slack of the hold-time comparisons, s: ticks land on multiples of the period, up to the
+/// rounding of `t`.
+const TICK_SLACK: f64 = 5e-7;
 
 /// The convergence measure c = exp(-((f_z - f_zf)/s1)^2 - |f_xy|^2/s2^2 - |tau_xy|^2/s3^2) in
 /// [0, 1]: 1 when the contact force sits at its set value and the lateral forces and tilt torques
@@ -85,15 +89,26 @@ impl FingerMonitor {
 /// The bands are checked on the readings smoothed once more (`settle_low_pass_hz`), so that the
 /// estimator's noise does not break a window whose trend has settled; the mean is the
 /// readings' own.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub(crate) struct RegulationMonitor {
     /// Start of the current in-band window, and the sum and count of its f_z.
     window: Option<(f64, f64, u64)>,
-    /// The smoothed wrench and z-rotation error, and the time of the last reading.
-    smoothed: Option<(Vector6<f64>, f64, f64)>,
+    /// The smoothed wrench and z-rotation error, from the first reading after contact.
+    smoothed: Option<(Vector6<f64>, f64)>,
+    /// The smoothing's gain per tick ([`low_pass_gain`] of `settle_low_pass_hz`).
+    gain: f64,
 }
 
 impl RegulationMonitor {
+    /// A monitor for readings every `dt` s.
+    pub(crate) fn new(params: &ClosingParams, dt: f64) -> Self {
+        RegulationMonitor {
+            window: None,
+            smoothed: None,
+            gain: low_pass_gain(params.settle_low_pass_hz, dt),
+        }
+    }
+
     /// Feeds one low-passed hand wrench at time `t` and the z-rotation law's error on it (what
     /// the law drives to zero: beta_wz f_z + tau_z in the corrected form); returns the settled window `[start, t]`
     /// once it has lasted `settle_hold_time` with its mean f_z within `settle_force_tolerance`
@@ -107,7 +122,7 @@ impl RegulationMonitor {
         t: f64,
         filtered: &Vector6<f64>,
     ) -> Option<(f64, f64)> {
-        let (w, z) = self.smooth(params.settle_low_pass_hz, t, filtered, z_rotation_error);
+        let (w, z) = self.smooth(filtered, z_rotation_error);
         let in_band = (w[2] - set_force).abs() <= params.settle_force_band
             && w[0].abs() <= params.settle_lateral_band
             && w[1].abs() <= params.settle_lateral_band
@@ -121,8 +136,7 @@ impl RegulationMonitor {
         let (start, sum, n) = self.window.get_or_insert((t, 0.0, 0));
         *sum += filtered[2];
         *n += 1;
-        // Half a microsecond of slack: ticks land on multiples of the period.
-        if t - *start + 5e-7 < params.settle_hold_time {
+        if t - *start + TICK_SLACK < params.settle_hold_time {
             return None;
         }
         let mean = *sum / *n as f64;
@@ -132,28 +146,20 @@ impl RegulationMonitor {
         settled.then_some(window)
     }
 
-    /// A first-order low-pass at `cutoff_hz` (0: none), exact for any tick length, started at
-    /// the first reading after contact.
-    fn smooth(
-        &mut self,
-        cutoff_hz: f64,
-        t: f64,
-        wrench: &Vector6<f64>,
-        z_rotation_error: f64,
-    ) -> (Vector6<f64>, f64) {
-        let (w, z) = match self.smoothed {
-            Some((w, z, t_last)) if cutoff_hz > 0.0 => {
-                let a = 1.0 - (-2.0 * std::f64::consts::PI * cutoff_hz * (t - t_last)).exp();
-                (w + (wrench - w) * a, z + (z_rotation_error - z) * a)
-            }
-            _ => (*wrench, z_rotation_error),
+    /// The readings smoothed once more, started at the first reading after contact.
+    fn smooth(&mut self, wrench: &Vector6<f64>, z_rotation_error: f64) -> (Vector6<f64>, f64) {
+        let a = self.gain;
+        let smoothed = match self.smoothed {
+            Some((w, z)) => (w + (wrench - w) * a, z + (z_rotation_error - z) * a),
+            None => (*wrench, z_rotation_error),
         };
-        self.smoothed = Some((w, z, t));
-        (w, z)
+        self.smoothed = Some(smoothed);
+        smoothed
     }
 
     pub(crate) fn reset(&mut self) {
-        *self = Self::default();
+        self.window = None;
+        self.smoothed = None;
     }
 }
 
@@ -194,8 +200,7 @@ impl ContactDetector {
             return false;
         }
         let onset = *self.onset.get_or_insert(t);
-        // Half a microsecond of slack: ticks land on multiples of the period.
-        t - onset + 5e-7 >= params.contact_hold_time
+        t - onset + TICK_SLACK >= params.contact_hold_time
     }
 
     /// Forgets a pending onset.

@@ -283,6 +283,7 @@ impl<B: BiasModel> TactileController<B> {
         let estimator = TactileEstimator::new(robot.clone(), bias, &params, rate_hz)?;
         let laws = TactileLaws::new(&params.laws, rate_hz)?;
         let mapper = JointVelocityMapper::new(robot.clone(), &params, rate_hz)?;
+        let regulation = RegulationMonitor::new(&params.closing, 1.0 / rate_hz);
         Ok(TactileController {
             state: ControllerState::new(robot.dof()),
             params,
@@ -295,7 +296,7 @@ impl<B: BiasModel> TactileController<B> {
             t_start: None,
             contact: ContactDetector::default(),
             fingers: FingerMonitor::default(),
-            regulation: RegulationMonitor::default(),
+            regulation,
             retreat_twist: Vector6::zeros(),
             retreat_until: 0.0,
             lift_start_z: 0.0,

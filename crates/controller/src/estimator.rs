@@ -51,6 +51,17 @@ impl WrenchReading {
     }
 }
 
+/// The gain a of the exact discretisation y += a (x - y) of a first-order low-pass at
+/// `cutoff_hz` sampled every `dt` s (1: no filtering, for a cutoff of 0), so that its time
+/// constant is the same at every rate.
+pub(crate) fn low_pass_gain(cutoff_hz: f64, dt: f64) -> f64 {
+    if cutoff_hz > 0.0 {
+        1.0 - (-2.0 * std::f64::consts::PI * cutoff_hz * dt).exp()
+    } else {
+        1.0
+    }
+}
+
 /// The estimator on its own, for replaying logged data from a real arm: one [`update`] per tick.
 ///
 /// Pipeline: tau_bias = bias(q, qd); tau_int = tau_s - tau_bias (the paper's eq.);
@@ -166,11 +177,7 @@ impl<B: BiasModel> TactileEstimator<B> {
         let e: &EstimatorParams = &params.estimator;
         let deadband = Vector6::from(e.deadband());
         let dt = 1.0 / rate_hz;
-        let low_pass_gain = if e.low_pass_hz > 0.0 {
-            1.0 - (-2.0 * std::f64::consts::PI * e.low_pass_hz * dt).exp()
-        } else {
-            1.0
-        };
+        let low_pass_gain = low_pass_gain(e.low_pass_hz, dt);
         Ok(TactileEstimator {
             ws: robot.workspace(),
             robot,
