@@ -63,6 +63,12 @@ pub struct TrainConfig {
     pub residual_epochs: usize,
     /// Samples per optimiser step of the residual members.
     pub residual_batch_size: usize,
+    /// Fraction of the training set (in blocks of [`GAIN_HOLDOUT_BLOCK`] samples) that the
+    /// residual members do not train on and that fits each joint's residual gain in [0, 1]
+    /// instead: the ensemble's correction is added only as far as data it has not seen
+    /// confirm it (`docs/CALIBRATION.md`, "A residual that must earn its place"). 0 trains on
+    /// everything and adds the correction whole (gain 1).
+    pub residual_gain_holdout: f64,
     /// Train on the quasi-static torque: take the URDF's inertial torque M(q) q̈ out of the
     /// targets first ([`FreeMotionDataset::without_inertia`]; needs the robot, so the kinds
     /// trained without one ignore it). On by default: the models predict the torque at rest,
@@ -79,6 +85,13 @@ const DEFAULT_RESIDUAL_HIDDEN: [usize; 1] = [32];
 const DEFAULT_RESIDUAL_EPOCHS: usize = 30;
 /// Default batch of a residual member.
 const DEFAULT_RESIDUAL_BATCH: usize = 50;
+/// Default [`TrainConfig::residual_gain_holdout`]: the fraction the pipeline also scores on.
+const DEFAULT_GAIN_HOLDOUT: f64 = 0.2;
+/// Block length of the gain holdout, samples: contiguous blocks, because neighbouring samples
+/// of a recording are nearly equal and a per-sample holdout would confirm what was memorised.
+pub const GAIN_HOLDOUT_BLOCK: usize = 500;
+/// Seed of the gain holdout's block shuffle.
+const GAIN_HOLDOUT_SEED: u64 = 0x6761_696e;
 
 impl Default for TrainConfig {
     fn default() -> Self {
@@ -94,6 +107,7 @@ impl Default for TrainConfig {
             residual_members: 5,
             residual_epochs: DEFAULT_RESIDUAL_EPOCHS,
             residual_batch_size: DEFAULT_RESIDUAL_BATCH,
+            residual_gain_holdout: DEFAULT_GAIN_HOLDOUT,
             remove_inertia: true,
         }
     }
@@ -207,6 +221,12 @@ impl TrainConfig {
             self.residual_batch_size,
             limits::MAX_BATCH_SIZE,
         )?;
+        if !(0.0..0.9).contains(&self.residual_gain_holdout) {
+            return bad(
+                "residual_gain_holdout",
+                &format!("{} is not in [0, 0.9)", self.residual_gain_holdout),
+            );
+        }
         self.optimizer.validate()?;
         self.direction.validate()
     }
@@ -262,6 +282,10 @@ pub struct TrainReport {
     /// Final per-joint standard deviation of the validation residual, N m (the model's
     /// [`crate::BiasModel::residual_std`]).
     pub residual_std: Vec<f64>,
+    /// Per-joint gain of the residual ensemble's correction, fitted on the gain holdout
+    /// ([`TrainConfig::residual_gain_holdout`]); `None` for the other kinds.
+    #[serde(default)]
+    pub residual_gain: Option<Vec<f64>>,
     /// One report per epoch.
     pub history: Vec<EpochReport>,
     /// Things the user should know (unidentifiable parameters, constant features).
@@ -359,6 +383,9 @@ pub fn train(
     let mut cancelled = false;
     let mut steps = 0;
     let mut train_seconds = 0.0;
+    // Rows trained on, when not epochs x training samples (the residual kind's pilot).
+    let mut trained_rows = None;
+    let mut residual_gain = None;
     let mut model: AnyBiasModel = match kind {
         BiasKind::None => NoBias::new(vec![0.0; n]).into(),
         BiasKind::ModelBased => {
@@ -380,40 +407,41 @@ pub fn train(
             let params = fit_physical(robot, train, cfg.direction, &mut warnings)?;
             train_seconds = t0.elapsed().as_secs_f64();
             let baseline = ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?;
-            let mut ens = ResidualJob::new(baseline, train, val, cfg)?;
-            let watch = DivergenceWatch::new(kind, &ens.validate()?, val);
-            for epoch in 1..=cfg.residual_epochs {
-                let t0 = Instant::now();
-                let loss = ens.epoch()?;
-                train_seconds += t0.elapsed().as_secs_f64();
-                steps = ens.steps();
-                let val_rmse = ens.validate()?;
-                let report = EpochReport {
-                    kind,
-                    epoch,
-                    epochs: cfg.residual_epochs,
-                    train_loss: loss,
-                    val_mse: val_rmse.iter().map(|r| r * r).sum::<f64>() / n as f64,
-                    val_rmse,
-                    optimizer_steps: steps,
-                    elapsed_s: started.elapsed().as_secs_f64(),
-                };
-                watch.check(&report)?;
-                let flow = progress(&report);
-                history.push(report);
-                if flow.is_break() {
-                    cancelled = epoch < cfg.residual_epochs;
-                    break;
+            // The gain of the correction is fitted on blocks that a pilot ensemble did not train
+            // on; the ensemble kept is then trained on every sample, with the pilot's gain (the
+            // pilot saw less data, so its gain errs on the side of the baseline).
+            let holdout = gain_holdout(train, cfg, &mut warnings)?;
+            let phases = if holdout.is_some() { 2 } else { 1 };
+            let mut log = EpochLog {
+                started,
+                total: phases * cfg.residual_epochs,
+                train_seconds,
+                steps: 0,
+                rows: 0,
+                history: Vec::new(),
+            };
+            let mut gain = vec![1.0; n];
+            let mut ens = None;
+            if let Some((fit, confirm)) = &holdout {
+                let mut pilot = ResidualJob::new(baseline.clone(), fit, val, cfg)?;
+                cancelled = log.run(&mut pilot, kind, cfg.residual_epochs, val, progress)?;
+                gain = pilot.fit_gain(confirm)?;
+                if cancelled {
+                    ens = Some(pilot);
                 }
             }
-            if ens.members.iter().any(|m| m.first_non_finite().is_some()) {
-                return Err(CalibrationError::FitFailed {
-                    joint: 0,
-                    message:
-                        "residual training diverged (non-finite weights); lower the learning rate"
-                            .into(),
-                });
-            }
+            let mut ens = match ens {
+                Some(pilot) => pilot,
+                None => {
+                    let mut full = ResidualJob::new(baseline, train, val, cfg)?;
+                    cancelled = log.run(&mut full, kind, cfg.residual_epochs, val, progress)?;
+                    full
+                }
+            };
+            (train_seconds, steps, history) = (log.train_seconds, log.steps, log.history);
+            trained_rows = Some(log.rows);
+            ens.apply_gain(&gain)?;
+            residual_gain = Some(gain);
             ens.into_model()?.into()
         }
         BiasKind::PaperMlp | BiasKind::FullStateMlp => {
@@ -499,14 +527,11 @@ pub fn train(
         history.push(report);
     }
     let epochs_run = history.len();
-    let rows = if matches!(
-        kind,
-        BiasKind::PaperMlp | BiasKind::FullStateMlp | BiasKind::ResidualMlp
-    ) {
-        (epochs_run * train.len()) as f64
-    } else {
-        train.len() as f64
-    };
+    let rows = match kind {
+        BiasKind::PaperMlp | BiasKind::FullStateMlp => epochs_run * train.len(),
+        BiasKind::ResidualMlp => trained_rows.unwrap_or(epochs_run * train.len()),
+        BiasKind::None | BiasKind::ModelBased => train.len(),
+    } as f64;
     let report = TrainReport {
         kind,
         epochs_run,
@@ -523,6 +548,7 @@ pub fn train(
         },
         val_rmse: res.rms,
         residual_std,
+        residual_gain,
         history,
         warnings,
     };
@@ -619,10 +645,133 @@ fn residual_feature_floor(n: usize) -> Vec<f64> {
     floor
 }
 
+/// The residual model's raw (not normalised) features of every sample of `set`, row-major
+/// `[len, 5 n]`, and its targets tau - baseline, `[len, n]`.
+fn residual_inputs(
+    baseline: &ModelBasedBias,
+    direction: &Direction,
+    set: &FreeMotionDataset,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = set.dof();
+    let mut ws = baseline.workspace();
+    let mut x = vec![0.0; set.len() * 5 * n];
+    let mut y = set.tau().to_vec();
+    let mut b = vec![0.0; n];
+    for k in 0..set.len() {
+        let (q, qd) = (set.q_row(k), set.qd_row(k));
+        residual_features(q, qd, direction, &mut x[k * 5 * n..(k + 1) * 5 * n]);
+        baseline.predict(q, qd, &mut ws, &mut b);
+        for j in 0..n {
+            y[k * n + j] -= b[j];
+        }
+    }
+    (x, y)
+}
+
+/// Splits the gain holdout off the training set: `(members' training set, holdout)`, or `None`
+/// (gain 1, with a warning unless the holdout is switched off) when the set is too small to
+/// hold out whole blocks.
+fn gain_holdout(
+    train: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    warnings: &mut Vec<String>,
+) -> Result<Option<(FreeMotionDataset, FreeMotionDataset)>, CalibrationError> {
+    if cfg.residual_gain_holdout == 0.0 {
+        return Ok(None);
+    }
+    // Five blocks at least, so that the holdout is not one stretch of one motion.
+    if train.len() < 5 * GAIN_HOLDOUT_BLOCK {
+        warnings.push(format!(
+            "residual gain: {} training samples are too few to hold out blocks of {} \
+             (at least {} needed); the ensemble's correction is added whole (gain 1)",
+            train.len(),
+            GAIN_HOLDOUT_BLOCK,
+            5 * GAIN_HOLDOUT_BLOCK
+        ));
+        return Ok(None);
+    }
+    // The same blocks for every seed: member k stays the network that a run with seed + k
+    // trains, on the same samples.
+    train
+        .split(
+            cfg.residual_gain_holdout,
+            GAIN_HOLDOUT_BLOCK,
+            GAIN_HOLDOUT_SEED,
+        )
+        .map(Some)
+}
+
+/// The epochs of a residual training, which may run two ensembles in turn (the gain's pilot,
+/// then the one kept): one numbering, one history, one cancellation.
+struct EpochLog {
+    started: Instant,
+    /// Epochs planned over every ensemble.
+    total: usize,
+    train_seconds: f64,
+    /// Optimiser steps of the ensembles finished before the current one.
+    steps: u64,
+    /// Training rows passed through the ensembles (one row per sample and epoch).
+    rows: usize,
+    history: Vec<EpochReport>,
+}
+
+impl EpochLog {
+    /// Trains `ens` for `epochs` epochs, reporting each; true when the callback stopped it
+    /// (before the last planned epoch of the whole training). Checks the weights afterwards.
+    fn run(
+        &mut self,
+        ens: &mut ResidualJob,
+        kind: BiasKind,
+        epochs: usize,
+        val: &FreeMotionDataset,
+        progress: &mut dyn FnMut(&EpochReport) -> ControlFlow<()>,
+    ) -> Result<bool, CalibrationError> {
+        let n = val.dof();
+        let watch = DivergenceWatch::new(kind, &ens.validate()?, val);
+        let steps_before = self.steps;
+        let mut stopped = false;
+        for _ in 0..epochs {
+            let t0 = Instant::now();
+            let loss = ens.epoch()?;
+            self.train_seconds += t0.elapsed().as_secs_f64();
+            self.rows += ens.rows();
+            let val_rmse = ens.validate()?;
+            let report = EpochReport {
+                kind,
+                epoch: self.history.len() + 1,
+                epochs: self.total,
+                train_loss: loss,
+                val_mse: val_rmse.iter().map(|r| r * r).sum::<f64>() / n as f64,
+                val_rmse,
+                optimizer_steps: steps_before + ens.steps(),
+                elapsed_s: self.started.elapsed().as_secs_f64(),
+            };
+            watch.check(&report)?;
+            let flow = progress(&report);
+            let epoch = report.epoch;
+            self.history.push(report);
+            if flow.is_break() {
+                stopped = epoch < self.total;
+                break;
+            }
+        }
+        self.steps = steps_before + ens.steps();
+        if ens.members.iter().any(|m| m.first_non_finite().is_some()) {
+            return Err(CalibrationError::FitFailed {
+                joint: 0,
+                message: "residual training diverged (non-finite weights); lower the learning rate"
+                    .into(),
+            });
+        }
+        Ok(stopped)
+    }
+}
+
 /// The residual ensemble being trained: the members, their trainers and the shared normalised
 /// data (features and targets = tau - baseline).
 struct ResidualJob {
     baseline: ModelBasedBias,
+    direction: Direction,
     members: Vec<Mlp>,
     trainers: Vec<Trainer>,
     input: Normalization,
@@ -643,23 +792,8 @@ impl ResidualJob {
     ) -> Result<Self, CalibrationError> {
         let n = train.dof();
         let sizes = sizes_with(5 * n, &cfg.residual_hidden, n);
-        let mut ws = baseline.workspace();
-        let mut prepare = |set: &FreeMotionDataset| -> (Vec<f64>, Vec<f64>) {
-            let mut x = vec![0.0; set.len() * 5 * n];
-            let mut y = set.tau().to_vec();
-            let mut b = vec![0.0; n];
-            for k in 0..set.len() {
-                let (q, qd) = (set.q_row(k), set.qd_row(k));
-                residual_features(q, qd, &cfg.direction, &mut x[k * 5 * n..(k + 1) * 5 * n]);
-                baseline.predict(q, qd, &mut ws, &mut b);
-                for j in 0..n {
-                    y[k * n + j] -= b[j];
-                }
-            }
-            (x, y)
-        };
-        let (mut x, mut y) = prepare(train);
-        let (mut x_val, y_val) = prepare(val);
+        let (mut x, mut y) = residual_inputs(&baseline, &cfg.direction, train);
+        let (mut x_val, y_val) = residual_inputs(&baseline, &cfg.direction, val);
         let input = Normalization::fit_floored(&x, 5 * n, &residual_feature_floor(n));
         let output = Normalization::fit(&y, n);
         for row in x
@@ -687,6 +821,7 @@ impl ResidualJob {
         }
         Ok(ResidualJob {
             baseline,
+            direction: cfg.direction,
             members,
             trainers,
             input,
@@ -711,27 +846,98 @@ impl ResidualJob {
         self.trainers.iter().map(Trainer::steps).sum()
     }
 
-    /// Per-joint validation RMSE of baseline + ensemble mean (batched).
-    fn validate(&self) -> Result<Vec<f64>, CalibrationError> {
+    /// Training samples of one epoch.
+    fn rows(&self) -> usize {
+        self.y.len() / self.output.dim()
+    }
+
+    /// The ensemble mean's correction in N m, `[rows, n]`, for normalised inputs `x`
+    /// (batched).
+    fn mean_correction(&self, x: &[f64]) -> Result<Vec<f64>, CalibrationError> {
         let n = self.output.dim();
-        let rows = self.y_val.len() / n;
+        let rows = x.len() / self.input.dim();
         let mut sum = vec![0.0; rows * n];
         let mut pred = vec![0.0; rows * n];
         for m in &self.members {
-            m.forward_batch(&self.x_val, &mut pred)?;
+            m.forward_batch(x, &mut pred)?;
             for (s, p) in sum.iter_mut().zip(&pred) {
                 *s += p;
             }
         }
         let k = self.members.len() as f64;
-        let mut sq = vec![0.0; n];
-        for (s, y) in sum.chunks_exact(n).zip(self.y_val.chunks_exact(n)) {
+        for row in sum.chunks_exact_mut(n) {
             for j in 0..n {
-                let e = y[j] - (s[j] / k * self.output.std[j] + self.output.mean[j]);
-                sq[j] += e * e;
+                row[j] = row[j] / k * self.output.std[j] + self.output.mean[j];
+            }
+        }
+        Ok(sum)
+    }
+
+    /// Per-joint validation RMSE of baseline + ensemble mean.
+    fn validate(&self) -> Result<Vec<f64>, CalibrationError> {
+        let n = self.output.dim();
+        let rows = self.y_val.len() / n;
+        let correction = self.mean_correction(&self.x_val)?;
+        let mut sq = vec![0.0; n];
+        for (c, y) in correction.chunks_exact(n).zip(self.y_val.chunks_exact(n)) {
+            for j in 0..n {
+                sq[j] += (y[j] - c[j]).powi(2);
             }
         }
         Ok(sq.iter().map(|s| (s / rows.max(1) as f64).sqrt()).collect())
+    }
+
+    /// Per joint, the gain g in [0, 1] of the correction c that minimises the holdout's
+    /// squared error of (tau - baseline) - g c: the least-squares g = <r, c> / <c, c>,
+    /// clamped. A correction the unseen data do not bear out (it only fits the members' own
+    /// noise) gets a gain near 0, and the model falls back to its baseline there.
+    fn fit_gain(&self, holdout: &FreeMotionDataset) -> Result<Vec<f64>, CalibrationError> {
+        let n = self.output.dim();
+        let (mut x, y) = residual_inputs(&self.baseline, &self.direction, holdout);
+        for row in x.chunks_exact_mut(self.input.dim()) {
+            self.input.normalize(row);
+        }
+        let correction = self.mean_correction(&x)?;
+        let (mut rc, mut cc) = (vec![0.0; n], vec![0.0; n]);
+        for (c, r) in correction.chunks_exact(n).zip(y.chunks_exact(n)) {
+            for j in 0..n {
+                rc[j] += r[j] * c[j];
+                cc[j] += c[j] * c[j];
+            }
+        }
+        Ok((0..n)
+            .map(|j| {
+                let g = rc[j] / cc[j];
+                if g.is_finite() {
+                    g.clamp(0.0, 1.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect())
+    }
+
+    /// Scales joint j's correction by `gain[j]`: the members' output rows (so that their spread,
+    /// the epistemic sigma, shrinks with it) and the output mean. The file format is unchanged:
+    /// a gain is folded into weights a PyTorch model would have.
+    fn apply_gain(&mut self, gain: &[f64]) -> Result<(), CalibrationError> {
+        for m in &mut self.members {
+            let last = m.n_layers() - 1;
+            let mut w = m.torch_weight(last);
+            let mut b = m.bias(last).to_vec();
+            let inputs = w.len() / b.len();
+            for (j, g) in gain.iter().enumerate() {
+                w[j * inputs..(j + 1) * inputs]
+                    .iter_mut()
+                    .for_each(|v| *v *= g);
+                b[j] *= g;
+            }
+            m.set_torch_layer(last, &w, &b)?;
+        }
+        for (mean, g) in self.output.mean.iter_mut().zip(gain) {
+            *mean *= g;
+        }
+        Ok(())
     }
 
     fn into_model(self) -> Result<ResidualMlpBias, CalibrationError> {

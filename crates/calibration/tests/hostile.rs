@@ -563,7 +563,7 @@ fn config_value() -> impl Strategy<Value = String> {
     ]
 }
 
-const CONFIG_KEYS: [&str; 12] = [
+const CONFIG_KEYS: [&str; 13] = [
     "epochs",
     "batch_size",
     "optimizer",
@@ -574,6 +574,7 @@ const CONFIG_KEYS: [&str; 12] = [
     "residual_members",
     "residual_epochs",
     "residual_batch_size",
+    "residual_gain_holdout",
     "direction",
     "unknown_key",
 ];
@@ -597,7 +598,7 @@ proptest! {
     /// Random training configurations: a typed error naming the file, or a config that
     /// validates and whose networks can be built.
     #[test]
-    fn training_configurations(entries in prop::collection::vec((0usize..12, config_value()), 0..5)) {
+    fn training_configurations(entries in prop::collection::vec((0usize..CONFIG_KEYS.len(), config_value()), 0..5)) {
         let text: String = entries
             .iter()
             .map(|(k, v)| format!("{} = {v}\n", CONFIG_KEYS[*k]))

@@ -575,3 +575,66 @@ fn a_classic_four_term_baseline_file_reads_with_the_extended_terms_zero() {
         other => panic!("{other}"),
     }
 }
+
+/// The residual's gain: data whose bias the baseline expresses exactly leave the members only
+/// noise to fit, and the gain fitted on the holdout takes that correction (nearly) out, so the
+/// residual model is no worse than its baseline on unseen data; a residual the baseline cannot
+/// express keeps (nearly) its whole gain.
+#[test]
+fn a_correction_the_holdout_does_not_confirm_is_shrunk_away() {
+    let robot = Robot::mico();
+    let cfg = TrainConfig::default();
+    let exact = SyntheticBias {
+        friction_direction: cfg.direction,
+        ripple: vec![0.0; 6],
+        noise_std: NOISE,
+        ..SyntheticBias::mico_like()
+    };
+    let data = free_motion(&robot, &exact, 40_000, 0.025, 36).unwrap();
+    let (tr, rest) = data.split(0.4, 500, 7).unwrap();
+    let (va, test) = rest.split(0.5, 500, 8).unwrap();
+    let (res, report) = train(
+        BiasKind::ResidualMlp,
+        &tr,
+        &va,
+        &cfg,
+        Some(&robot),
+        &mut |_| ControlFlow::Continue(()),
+    )
+    .unwrap();
+    let base = fit(BiasKind::ModelBased, &tr, &va, &robot, &cfg);
+    let gain = report
+        .residual_gain
+        .expect("a residual model reports its gain");
+    let test = test.without_inertia(&robot).unwrap();
+    let (eb, er) = (
+        evaluate(&base, &test, Some(&robot)).unwrap(),
+        evaluate(&res, &test, Some(&robot)).unwrap(),
+    );
+    let (fb, fr) = (
+        eb.residual_wrench.unwrap().force_rms,
+        er.residual_wrench.unwrap().force_rms,
+    );
+    eprintln!("gain {gain:?}\nhand force rms: baseline {fb:.4} N, residual {fr:.4} N");
+    assert!(gain.iter().all(|g| (0.0..=1.0).contains(g)));
+    let mean_gain = gain.iter().sum::<f64>() / 6.0;
+    assert!(mean_gain < 0.5, "mean gain {mean_gain} on pure noise");
+    assert!(fr <= fb * 1.01, "residual {fr} N against baseline {fb} N");
+
+    // The same pipeline on a residual the baseline cannot express (sin 2q ripple and more).
+    let (robot, data) = sim_like(40_000, 0.025, 31);
+    let (tr, rest) = data.split(0.4, 500, 3).unwrap();
+    let (va, _) = rest.split(0.5, 500, 4).unwrap();
+    let (_, report) = train(
+        BiasKind::ResidualMlp,
+        &tr,
+        &va,
+        &cfg,
+        Some(&robot),
+        &mut |_| ControlFlow::Continue(()),
+    )
+    .unwrap();
+    let gain = report.residual_gain.unwrap();
+    eprintln!("gain with a real residual {gain:?}");
+    assert!(gain.iter().all(|g| *g > 0.8), "{gain:?}");
+}
