@@ -2,7 +2,7 @@
 //! overhead of the bindings is the difference of the two (same machine, same profile):
 //!
 //! ```text
-//! cargo bench -p tg-py --bench rust_side --profile dev -- --warm-up-time 1 --measurement-time 3
+//! cargo bench -p tg-app --bench rust_side --profile dev -- --warm-up-time 1 --measurement-time 3
 //! ```
 //!
 //! (`--profile dev` matches the wheel `pip install .` builds; see `docs/perf/python.md`.)
