@@ -149,3 +149,23 @@ def test_metadata_helper_checks_the_residual_layout() -> None:
         bias_model_metadata("full-state-mlp", DOF, [18, 8, 6], members=2)
     with pytest.raises(ValueError, match="baseline"):
         bias_model_metadata("residual-mlp", DOF, SIZES, members=2, baseline="quadratic")
+
+
+def test_training_reports_the_residual_gain_and_can_switch_it_off() -> None:
+    # Sensors that read 1.1 x gravity, an offset and Coulomb friction: all of it is in the
+    # physics baseline, so what the members learn is noise and the held-out gain shrinks it.
+    data = free_motion(tg.Arm.mico(), n=8000)
+    args = (data["q"], data["qd"], data["tau"])
+    shrunk = tg.BiasModel.train("residual-mlp", *args, t=data["t"], block_len=200, hidden=[8])
+    report = shrunk.training_report
+    assert report is not None
+    gain = np.asarray(report["residual_gain"])
+    assert gain.shape == (6,) and np.all((gain >= 0.0) & (gain <= 1.0))
+    assert gain.mean() < 0.5  # measured 0.09 (0.21, 0, 0.04, 0, 0.27, 0)
+    whole = tg.BiasModel.train(
+        "residual-mlp", *args, t=data["t"], block_len=200, hidden=[8], residual_gain_holdout=0.0
+    )
+    assert whole.training_report is not None
+    np.testing.assert_array_equal(whole.training_report["residual_gain"], np.ones(6))
+    with pytest.raises(tg.InputError, match="residual_gain_holdout"):
+        tg.BiasModel.train("residual-mlp", *args, t=data["t"], block_len=200, residual_gain_holdout=0.95)

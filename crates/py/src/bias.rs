@@ -245,6 +245,10 @@ impl BiasModel {
     /// rest: the arm's inertial torque M(q) qdd is taken out of `tau` first, with qdd the
     /// difference of `qd` over about 5 ms of `t` (pass `t` for data not sampled at 1 kHz).
     ///
+    /// For "residual-mlp", `residual_gain_holdout` (default 0.2) is the fraction of the training
+    /// blocks a pilot ensemble leaves out to fit each joint's gain of the correction in [0, 1]
+    /// (the report's `residual_gain`); 0 adds the correction whole.
+    ///
     /// `progress(report)` is called after every epoch with a dict (`epoch`, `epochs`,
     /// `train_loss`, `val_rmse`, `val_mse`, `elapsed_s`, ...). Returning False stops training
     /// early and keeps the model of the last epoch; an exception raised by the callback (or a
@@ -258,7 +262,7 @@ impl BiasModel {
         kind, q, qd, tau, *, t = None, arm = None, epochs = 50, batch_size = 20,
         learning_rate = 1e-3, optimizer = "adam", momentum = 0.0, seed = 0,
         validation_fraction = 0.2, block_len = 1000, hidden = None, direction = "tanh",
-        direction_eps = 0.01, remove_inertia = true, progress = None
+        direction_eps = 0.01, remove_inertia = true, residual_gain_holdout = 0.2, progress = None
     ))]
     fn train(
         py: Python<'_>,
@@ -280,6 +284,7 @@ impl BiasModel {
         direction: &str,
         direction_eps: f64,
         remove_inertia: bool,
+        residual_gain_holdout: f64,
         progress: Option<Py<PyAny>>,
     ) -> PyResult<Self> {
         guard(|| {
@@ -308,6 +313,7 @@ impl BiasModel {
                 seed,
                 direction: parse_direction(direction, direction_eps)?,
                 remove_inertia,
+                residual_gain_holdout,
                 ..TrainConfig::default()
             };
             if let Some(h) = hidden {
@@ -547,7 +553,7 @@ impl BiasModel {
         })
     }
 
-    /// "paper-mlp", "full-state-mlp", "model-based" or "none".
+    /// "none", "model-based", "paper-mlp", "full-state-mlp" or "residual-mlp".
     #[getter]
     fn kind(&self) -> &'static str {
         self.model.kind().name()
