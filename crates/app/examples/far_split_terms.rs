@@ -1,0 +1,122 @@
+//! Diagnostic: why the physics baseline extrapolates short on the far split. The model-based
+//! calibration is fitted on the inner 80 % of the demo's data (`split_far`), and scored on the
+//! outer 20 % with its fitted terms replaced, one group at a time, by the simulated sensor's
+//! true values (the sensor model is linear in the baseline's terms but for the gear ripple):
+//! which term the data did not determine.
+//!
+//! `cargo run --release -p tg-app --example far_split_terms -- [collect_seconds=120]`
+//!
+//! Writes nothing; prints a markdown table.
+
+use tg_app::oracle::OracleBias;
+use tg_app::pipeline::{self, calibrate};
+use tg_calibration::{
+    evaluate, AnyBiasModel, BiasKind, ModelBasedBias, PhysicalParams, TrainConfig,
+};
+use tg_kinematics::Robot;
+use tg_sim::{ObjectSet, ObjectSpec, SensorBias, SimConfig};
+
+/// The baseline's terms as the simulated sensor has them (`tg_sim::SensorBias`, module docs):
+/// gravity scale 1 + k (the URDF's masses are the simulation's), the offset, the Coulomb
+/// friction's mean and half difference, the viscous friction, a sin(q + φ) as sin q and cos q
+/// coefficients.
+fn true_params(bias: &SensorBias) -> PhysicalParams {
+    let n = 6;
+    let mut p = PhysicalParams::nominal(n);
+    for j in 0..n {
+        p.gravity_scale[j] = 1.0 + bias.gain_error[j];
+        p.offset[j] = bias.offset[j];
+        p.coulomb[j] = 0.5 * (bias.coulomb_positive[j] + bias.coulomb_negative[j]);
+        p.coulomb_asymmetry[j] = 0.5 * (bias.coulomb_positive[j] - bias.coulomb_negative[j]);
+        p.viscous[j] = bias.viscous[j];
+        let (s, c) = bias.eccentricity_phase[j].sin_cos();
+        p.eccentricity_sin[j] = bias.eccentricity[j] * c;
+        p.eccentricity_cos[j] = bias.eccentricity[j] * s;
+    }
+    p
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let duration: f64 = std::env::args().nth(1).map_or(Ok(120.0), |a| a.parse())?;
+    let set = ObjectSet::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/objects/bench.toml"
+    ))?;
+    let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
+    let sim = SimConfig::default();
+    let plan = pipeline::covering_plan(&objects, duration, 0)?;
+    let data = pipeline::collect_sessions(&sim, &plan, pipeline::CALIBRATION_SESSIONS)?;
+    let robot = Robot::mico();
+    let (train_set, far) = data.split_far(0.2)?;
+    let cfg = TrainConfig::default();
+    let runs = calibrate(
+        &[BiasKind::ModelBased],
+        &train_set,
+        &far,
+        &cfg,
+        &robot,
+        &mut |_| {},
+    )?;
+    let AnyBiasModel::ModelBased(fitted) = &runs[0].model else {
+        return Err("not a model-based model".into());
+    };
+    let fitted_params = fitted.params().clone();
+    let truth = true_params(&sim.bias);
+    let far_at_rest = far.without_inertia(&robot)?;
+    let score = |p: &PhysicalParams| -> Result<f64, Box<dyn std::error::Error>> {
+        let m = ModelBasedBias::new(&robot, p.clone(), cfg.direction, vec![0.0; 6])?;
+        let e = evaluate(&m, &far_at_rest, Some(&robot))?;
+        Ok(e.residual_wrench.map_or(f64::NAN, |w| w.force_rms))
+    };
+    let oracle = OracleBias::new(robot.clone(), sim.bias.clone())?;
+    let floor = evaluate(&oracle, &far_at_rest, Some(&robot))?
+        .residual_wrench
+        .map_or(f64::NAN, |w| w.force_rms);
+    type Swap = fn(&mut PhysicalParams, &PhysicalParams);
+    let swaps: [(&str, Swap); 6] = [
+        ("fitted (model-based)", |_, _| {}),
+        ("true gravity scale (1 + gain error)", |p, t| {
+            p.gravity_scale.clone_from(&t.gravity_scale)
+        }),
+        ("true offset", |p, t| p.offset.clone_from(&t.offset)),
+        ("true eccentricity", |p, t| {
+            p.eccentricity_sin.clone_from(&t.eccentricity_sin);
+            p.eccentricity_cos.clone_from(&t.eccentricity_cos);
+        }),
+        ("true gravity scale, offset and eccentricity", |p, t| {
+            p.gravity_scale.clone_from(&t.gravity_scale);
+            p.offset.clone_from(&t.offset);
+            p.eccentricity_sin.clone_from(&t.eccentricity_sin);
+            p.eccentricity_cos.clone_from(&t.eccentricity_cos);
+        }),
+        ("every term true (the oracle without the ripple)", |p, t| {
+            *p = t.clone()
+        }),
+    ];
+    println!("{duration:.0} s of covering free motion x 4 sessions; fitted on the inner 80 %, scored on the far 20 %\n");
+    println!("| baseline | far-split hand force RMS [N] | × oracle |");
+    println!("|---|---|---|");
+    for (name, swap) in swaps {
+        let mut p = fitted_params.clone();
+        swap(&mut p, &truth);
+        let f = score(&p)?;
+        println!("| {name} | {f:.3} | {:.2} |", f / floor);
+    }
+    println!("| oracle | {floor:.3} | 1.00 |");
+    println!("\nper joint, fitted / true:");
+    for j in 0..6 {
+        println!(
+            "joint {}: gravity scale {:.4} / {:.4}, offset {:+.3} / {:+.3}, ecc sin {:+.3} / {:+.3}, ecc cos {:+.3} / {:+.3}",
+            j + 1,
+            fitted_params.gravity_scale[j],
+            truth.gravity_scale[j],
+            fitted_params.offset[j],
+            truth.offset[j],
+            fitted_params.eccentricity_sin[j],
+            truth.eccentricity_sin[j],
+            fitted_params.eccentricity_cos[j],
+            truth.eccentricity_cos[j]
+        );
+    }
+    Ok(())
+}
