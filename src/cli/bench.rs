@@ -81,7 +81,7 @@ pub fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Res
         .unwrap_or_else(|| shared::data_file("objects/bench.toml"));
     let set = ObjectSet::from_file(&set_path)?;
     let params = shared::load_params(&args.params)?;
-    let calibrations = load_or_train(&args, &set, quiet)?;
+    let calibrations = load_or_train(&args, &set, quiet, cancel)?;
     let laws: Vec<ZRotationLaw> = args
         .z_law
         .iter()
@@ -218,6 +218,7 @@ fn load_or_train(
     args: &BenchArgs,
     set: &ObjectSet,
     quiet: bool,
+    cancel: &tg_app::Cancel,
 ) -> anyhow::Result<Vec<Calibration>> {
     let robot = Robot::mico();
     let trained: Vec<BiasKind> = args
@@ -255,6 +256,7 @@ fn load_or_train(
             &SimConfig::default(),
             &plan,
             pipeline::CALIBRATION_SESSIONS,
+            cancel,
         )?;
         let (train_set, val_set) = dataset.split(0.2, shared::SPLIT_BLOCK, 0)?;
         let cfg = TrainConfig {

@@ -48,7 +48,7 @@ pub struct CollectArgs {
     pub objects: Option<PathBuf>,
 }
 
-pub fn run(args: CollectArgs, quiet: bool) -> anyhow::Result<()> {
+pub fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let config = SimConfig {
         control_rate_hz: args.rate.hz(),
         ..Default::default()
@@ -81,7 +81,7 @@ pub fn run(args: CollectArgs, quiet: bool) -> anyhow::Result<()> {
     if !quiet {
         eprintln!("collecting {:.0} s of free motion...", args.duration);
     }
-    let (dataset, log) = pipeline::collect(&config, &plan)?;
+    let (dataset, log) = pipeline::collect(&config, &plan, cancel)?;
     match format {
         OutFormat::Csv => dataset.save_csv(&args.out)?,
         OutFormat::Mcap => write_mcap(&args.out, &log, args.seed)?,

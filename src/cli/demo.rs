@@ -106,7 +106,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     };
     let t0 = Instant::now();
     // Several sessions, so that no single recording's sensor drift is learned as an offset.
-    let dataset = pipeline::collect_sessions(&sim_config, &plan, sessions)?;
+    let dataset = pipeline::collect_sessions(&sim_config, &plan, sessions, cancel)?;
     let collect_wall = t0.elapsed().as_secs_f64();
     let csv = args.out.join("free_motion.csv");
     dataset.save_csv(&csv)?;

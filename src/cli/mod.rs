@@ -51,7 +51,7 @@ pub enum Command {
 pub fn run(args: Args, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     match args.command {
         Command::Demo(a) => demo::run(a, args.quiet, cancel),
-        Command::Collect(a) => collect::run(a, args.quiet),
+        Command::Collect(a) => collect::run(a, args.quiet, cancel),
         Command::Train(a) => train::run(a, args.quiet),
         Command::Grasp(a) => grasp::run(a, args.quiet, cancel),
         Command::Bench(a) => bench::run(a, args.quiet, cancel),

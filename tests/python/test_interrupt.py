@@ -75,3 +75,20 @@ def test_ctrl_c_stops_training_without_a_progress_callback() -> None:
     timer.join()
     # Stopped within a few epochs of the signal, not after 5000.
     assert elapsed < 0.5 + 0.02 * 5000 * per_epoch, (elapsed, per_epoch)
+
+
+def test_ctrl_c_stops_a_free_motion_collection() -> None:
+    # A short collection measures this machine's pace, as above.
+    start = time.perf_counter()
+    short = tg.Sim.collect_free_motion(duration=1.0)
+    per_sim_second = time.perf_counter() - start
+    timer = _sigint_after(0.3)
+    start = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        tg.Sim.collect_free_motion(duration=1800.0)
+    elapsed = time.perf_counter() - start
+    timer.join()
+    assert elapsed < 0.05 * 1800.0 * per_sim_second, (elapsed, per_sim_second)
+    # Nothing is left running or half-set: the next collection is the same as before.
+    again = tg.Sim.collect_free_motion(duration=1.0)
+    np.testing.assert_array_equal(again["tau"], short["tau"])

@@ -29,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sim.bias.drift_std = [0.0; 6];
         let objects: Vec<_> = set.entries.iter().map(|e| e.object.clone()).collect();
         let plan = tg_app::pipeline::covering_plan(&objects, 120.0, 0)?;
-        let (data, _) = tg_app::pipeline::collect(&sim, &plan)?;
+        let (data, _) = tg_app::pipeline::collect(&sim, &plan, &tg_app::Cancel::new())?;
         let (tr, va) = data.split(0.2, 500, 0)?;
         let runs = tg_app::pipeline::calibrate(
             &[BiasKind::ModelBased],

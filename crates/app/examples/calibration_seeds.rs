@@ -37,7 +37,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
     let sim = SimConfig::default();
     let plan = pipeline::covering_plan(&objects, duration, 0)?;
-    let data = pipeline::collect_sessions(&sim, &plan, pipeline::CALIBRATION_SESSIONS)?;
+    let data = pipeline::collect_sessions(
+        &sim,
+        &plan,
+        pipeline::CALIBRATION_SESSIONS,
+        &tg_app::Cancel::new(),
+    )?;
     let robot = Robot::mico();
 
     let splits: [(&str, (FreeMotionDataset, FreeMotionDataset)); 2] = [

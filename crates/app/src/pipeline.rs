@@ -19,7 +19,7 @@ use tg_controller::{
 };
 use tg_kinematics::Robot;
 use tg_sim::{
-    collect_free_motion, run_episode_with, EpisodeReport, ExcitationPlan, FreeMotionLog,
+    collect_free_motion_until, run_episode_with, EpisodeReport, ExcitationPlan, FreeMotionLog,
     GroundTruth, JointCommand, ObjectSpec, Observation, Policy, Sim, SimConfig,
 };
 
@@ -76,15 +76,23 @@ impl From<RecordingError> for PipelineError {
 }
 
 /// Free-motion data for calibration: the simulation's excitation routine, turned into the
-/// calibration crate's data set (measured torques only; the truth stays in the log).
+/// calibration crate's data set (measured torques only; the truth stays in the log). `cancel`
+/// ends it within 0.1 s of simulated time.
 ///
 /// # Errors
-/// Simulation or data set errors.
+/// Simulation or data set errors; [`PipelineError::Cancelled`] when `cancel` fired.
 pub fn collect(
     config: &SimConfig,
     plan: &ExcitationPlan,
+    cancel: &Cancel,
 ) -> Result<(FreeMotionDataset, FreeMotionLog), PipelineError> {
-    let log = collect_free_motion(config, plan)?;
+    let log =
+        collect_free_motion_until(config, plan, &|| cancel.is_cancelled()).map_err(
+            |e| match e {
+                tg_sim::SimError::Cancelled { .. } => PipelineError::Cancelled,
+                other => PipelineError::Sim(other),
+            },
+        )?;
     let dataset = dataset_from_log(&log)?;
     Ok((dataset, log))
 }
@@ -112,6 +120,7 @@ pub fn collect_sessions(
     config: &SimConfig,
     plan: &ExcitationPlan,
     sessions: usize,
+    cancel: &Cancel,
 ) -> Result<FreeMotionDataset, PipelineError> {
     if sessions == 0 {
         return Err(PipelineError::Invalid(
@@ -125,7 +134,7 @@ pub fn collect_sessions(
                 seed: plan.seed.wrapping_add(k as u64),
                 ..plan.clone()
             };
-            let (data, _) = collect(config, &session)?;
+            let (data, _) = collect(config, &session, cancel)?;
             let kept: Vec<usize> = (k..data.len()).step_by(sessions).collect();
             Ok(data.select(&kept)?)
         })

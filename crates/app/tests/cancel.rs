@@ -5,11 +5,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use tg_app::oracle::Calibration;
-use tg_app::pipeline::{bench, grasp_with_run_info, BenchCell, Condition, GraspSetup};
+use tg_app::pipeline::{bench, collect, grasp_with_run_info, BenchCell, Condition, GraspSetup};
 use tg_app::{Cancel, PipelineError};
 use tg_calibration::{AnyBiasModel, NoBias};
 use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
-use tg_sim::{ObjectSpec, SimConfig};
+use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 
 fn setup() -> GraspSetup {
     let object = ObjectSpec::from_file(concat!(
@@ -95,4 +95,32 @@ fn a_cancelled_benchmark_is_an_error_not_a_result() {
     )
     .unwrap_err();
     assert!(matches!(err, PipelineError::Cancelled), "{err}");
+}
+
+#[test]
+fn a_cancelled_collection_is_an_error_not_a_data_set_and_the_next_one_is_whole() {
+    let plan = ExcitationPlan {
+        duration: 600.0,
+        ..ExcitationPlan::default()
+    };
+    // Cancelled at the third look (every 0.1 s of simulated time): 0.2 s into 600 s.
+    let looks = Arc::new(AtomicU64::new(0));
+    let counter = looks.clone();
+    let cancel = Cancel::with_poll(move || counter.fetch_add(1, Ordering::SeqCst) + 1 >= 3);
+    let started = std::time::Instant::now();
+    let err = collect(&SimConfig::default(), &plan, &cancel).unwrap_err();
+    assert!(matches!(err, PipelineError::Cancelled), "{err}");
+    assert_eq!(looks.load(Ordering::SeqCst), 3);
+    // 600 s of collection take tens of seconds; 0.2 s of it, milliseconds.
+    assert!(
+        started.elapsed().as_secs_f64() < 5.0,
+        "{:?}",
+        started.elapsed()
+    );
+    let short = ExcitationPlan {
+        duration: 0.5,
+        ..ExcitationPlan::default()
+    };
+    let (data, _) = collect(&SimConfig::default(), &short, &Cancel::new()).unwrap();
+    assert_eq!(data.len(), 500);
 }

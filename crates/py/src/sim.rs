@@ -647,7 +647,7 @@ impl Sim {
     /// Free-motion data for the calibration (no contact): every joint swept both ways at
     /// `speeds` (rad/s) about `center` (default: the grasp workspace) within `range` (rad),
     /// then random multi-joint moves, for `duration` seconds of simulated time, with the GIL
-    /// released.
+    /// released. Ctrl-C stops it within 0.1 s of simulated time and raises KeyboardInterrupt.
     ///
     /// Returns a dict of arrays: `t` (N,), `q`, `qd`, `tau` (the measured torques, N x 6),
     /// `tau_true` (without the sensor bias), and `rate_hz`, `contact_rows` (rows with arm-table
@@ -679,9 +679,16 @@ impl Sim {
                 read_into("range", r, &mut plan.range)?;
             }
             let config = config_for(control_rate_hz)?;
-            let log = py
-                .detach(|| tg_sim::collect_free_motion(&config, &plan))
-                .map_err(sim_error)?;
+            // Ctrl-C stops the collection within 0.1 s of simulated time and raises
+            // KeyboardInterrupt here.
+            let (cancel, raised) = crate::interrupt::signal_cancel();
+            let log = py.detach(|| {
+                tg_sim::collect_free_motion_until(&config, &plan, &|| cancel.is_cancelled())
+            });
+            if let Some(e) = crate::interrupt::take_raised(&raised) {
+                return Err(e);
+            }
+            let log = log.map_err(sim_error)?;
             let d = PyDict::new(py);
             let m = |v: &[f64]| matrix_out(py, log.rows, 6, |r, c| v[r * 6 + c]);
             d.set_item("t", vec_out(py, &log.t))?;

@@ -87,4 +87,12 @@ pub enum SimError {
     /// The robot model could not be built.
     #[error("robot model: {0}")]
     Kinematics(#[from] tg_kinematics::KinematicsError),
+    /// A long run was asked to stop ([`crate::collect_free_motion_until`]).
+    #[error("cancelled after {after_s:.1} s of the {of_s:.1} s collection")]
+    Cancelled {
+        /// Simulated time reached, s.
+        after_s: f64,
+        /// Simulated time planned, s.
+        of_s: f64,
+    },
 }

@@ -438,6 +438,33 @@ pub fn collect_free_motion(
     config: &SimConfig,
     plan: &ExcitationPlan,
 ) -> Result<FreeMotionLog, SimError> {
+    collect_free_motion_until(config, plan, &|| false)
+}
+
+/// Control ticks between two looks at the stop request of [`collect_free_motion_until`]: 0.1 s
+/// of simulated time at 1 kHz, a few milliseconds of wall time.
+const STOP_CHECK_TICKS: usize = 100;
+
+/// [`collect_free_motion`] that ends early when `stop` returns true (asked every
+/// [`STOP_CHECK_TICKS`] control ticks, so a Ctrl-C handler or a Python signal check can end a
+/// long collection within milliseconds). With a `stop` that never fires the log is bit for bit
+/// that of `collect_free_motion`.
+///
+/// ```
+/// use tg_sim::{collect_free_motion_until, ExcitationPlan, SimConfig, SimError};
+/// let plan = ExcitationPlan { duration: 60.0, ..Default::default() };
+/// let err = collect_free_motion_until(&SimConfig::default(), &plan, &|| true).unwrap_err();
+/// assert!(matches!(err, SimError::Cancelled { .. }));
+/// ```
+///
+/// # Errors
+/// As [`collect_free_motion`], and [`SimError::Cancelled`] (with the simulated time reached)
+/// when `stop` fired.
+pub fn collect_free_motion_until(
+    config: &SimConfig,
+    plan: &ExcitationPlan,
+    stop: &dyn Fn() -> bool,
+) -> Result<FreeMotionLog, SimError> {
     let bad = |setting: &'static str, message: String| SimError::InvalidConfig { setting, message };
     if !(plan.duration > 0.0 && plan.duration <= MAX_COLLECT_DURATION) {
         return Err(bad(
@@ -691,7 +718,13 @@ pub fn collect_free_motion(
     });
     let mut t0 = 0.0;
     let mut cmd = JointCommand::default();
-    for _ in 0..rows {
+    for row in 0..rows {
+        if row % STOP_CHECK_TICKS == 0 && stop() {
+            return Err(SimError::Cancelled {
+                after_s: sim.time(),
+                of_s: plan.duration,
+            });
+        }
         let mut t = sim.time() + period - t0;
         if t > segment.profile(t, plan.acceleration).2 + plan.dwell {
             segment = match scripted.next() {

@@ -51,8 +51,8 @@ pub use coverage::{
 pub use episode::{run_batch, run_episode, run_episode_with, EpisodeReport, Policy};
 pub use error::SimError;
 pub use excitation::{
-    collect_free_motion, ExcitationPlan, FreeMotionLog, Waypoint, APPROACH_SPEEDS,
-    GRASP_WORKSPACE_CENTER, MAX_COLLECT_DURATION,
+    collect_free_motion, collect_free_motion_until, ExcitationPlan, FreeMotionLog, Waypoint,
+    APPROACH_SPEEDS, GRASP_WORKSPACE_CENTER, MAX_COLLECT_DURATION,
 };
 pub use grading::{
     EpisodeGrader, EpisodeMetrics, GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP,

@@ -6,7 +6,8 @@ use common::object;
 use tg_kinematics::nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot};
 use tg_sim::{
-    collect_free_motion, ExcitationPlan, JointCommand, Scene, SensorBias, Sim, SimConfig, SimError,
+    collect_free_motion, collect_free_motion_until, ExcitationPlan, JointCommand, Scene,
+    SensorBias, Sim, SimConfig, SimError,
 };
 
 /// The default bias, mapped to the hand like an uncalibrated estimator would, is 1-3 N in the
@@ -232,4 +233,35 @@ fn excitation_covers_both_directions_of_every_joint_without_contact() {
             ..
         })
     ));
+}
+
+#[test]
+fn a_collection_stops_when_asked_and_is_unchanged_when_not() {
+    let plan = ExcitationPlan {
+        duration: 1.0,
+        ..Default::default()
+    };
+    let config = SimConfig::default();
+    let whole = collect_free_motion(&config, &plan).unwrap();
+    let never = collect_free_motion_until(&config, &plan, &|| false).unwrap();
+    assert_eq!(never.tau_measured, whole.tau_measured);
+    assert_eq!(never.q, whole.q);
+    // Asked on the first tick and every 100 ticks after: stopping at the fourth look ends the
+    // collection 0.3 s into the plan's 1800 s.
+    let looks = std::cell::Cell::new(0);
+    let long = ExcitationPlan {
+        duration: 1800.0,
+        ..Default::default()
+    };
+    let stop = || {
+        looks.set(looks.get() + 1);
+        looks.get() >= 4
+    };
+    match collect_free_motion_until(&config, &long, &stop) {
+        Err(SimError::Cancelled { after_s, of_s }) => {
+            assert!((after_s - 0.3).abs() < 1e-9, "stopped at {after_s} s");
+            assert_eq!(of_s, 1800.0);
+        }
+        other => panic!("expected a cancelled collection, got {other:?}"),
+    }
 }
