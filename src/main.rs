@@ -36,7 +36,13 @@ fn main() -> ExitCode {
                 eprintln!("  caused by: {s}");
                 source = s.source();
             }
-            ExitCode::from(1)
+            // A run that Ctrl-C stopped before it had anything to finish (a collection) ends
+            // with the interrupt's code, like one that finished its files.
+            if cancel.is_cancelled() {
+                ExitCode::from(130)
+            } else {
+                ExitCode::from(1)
+            }
         }
     }
 }

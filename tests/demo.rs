@@ -265,3 +265,42 @@ fn ctrl_c_finishes_the_recording() {
         .is_some_and(|t| t.columns.len() > 100));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Ctrl-C during a long collection stops it within a fraction of a second of simulated time:
+/// nothing half-written is left, the message says it was interrupted, and the exit status is
+/// the interrupt's.
+#[test]
+fn ctrl_c_stops_a_collection_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("tg-sigint-collect-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("free.csv");
+    let child = Command::new(env!("CARGO_BIN_EXE_tactile-grasp"))
+        .args(["collect", "--quiet", "--duration", "1800", "--out"])
+        .arg(&csv)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let started = std::time::Instant::now();
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    // 1800 s of collection take minutes; the stop comes at the next 0.1 s of simulated time.
+    assert!(
+        started.elapsed() < std::time::Duration::from_secs(10),
+        "{:?}",
+        started.elapsed()
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "interrupted runs exit with 130"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    assert!(!csv.exists(), "a cancelled collection writes nothing");
+    let _ = std::fs::remove_dir_all(&dir);
+}
