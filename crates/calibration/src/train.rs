@@ -383,7 +383,7 @@ pub fn train(
     let mut cancelled = false;
     let mut steps = 0;
     let mut train_seconds = 0.0;
-    // Rows trained on, when not epochs x training samples (the residual kind's pilot).
+    // Rows the networks trained on, over every epoch (and the residual kind's pilot).
     let mut trained_rows = None;
     let mut residual_gain = None;
     let mut model: AnyBiasModel = match kind {
@@ -412,14 +412,7 @@ pub fn train(
             // pilot saw less data, so its gain errs on the side of the baseline).
             let holdout = gain_holdout(train, cfg, &mut warnings)?;
             let phases = if holdout.is_some() { 2 } else { 1 };
-            let mut log = EpochLog {
-                started,
-                total: phases * cfg.residual_epochs,
-                train_seconds,
-                steps: 0,
-                rows: 0,
-                history: Vec::new(),
-            };
+            let mut log = EpochLog::new(started, phases * cfg.residual_epochs, train_seconds);
             let mut gain = vec![1.0; n];
             let mut ens = None;
             if let Some((fit, confirm)) = &holdout {
@@ -445,49 +438,21 @@ pub fn train(
             ens.into_model()?.into()
         }
         BiasKind::PaperMlp | BiasKind::FullStateMlp => {
-            let mut jobs = if kind == BiasKind::PaperMlp {
+            let jobs = if kind == BiasKind::PaperMlp {
                 paper_jobs(train, val, cfg, &mut warnings)?
             } else {
                 vec![full_state_job(train, val, cfg, &mut warnings)?]
             };
-            let start = validate_jobs(&jobs, val)?;
-            let watch = DivergenceWatch::new(kind, &start, val);
-            for epoch in 1..=cfg.epochs {
-                let t0 = Instant::now();
-                let mut loss = 0.0;
-                for job in &mut jobs {
-                    loss += job.trainer.epoch(&mut job.mlp, &job.x, &job.y)?;
-                }
-                train_seconds += t0.elapsed().as_secs_f64();
-                steps = jobs.iter().map(|j| j.trainer.steps()).sum();
-                let val_rmse = validate_jobs(&jobs, val)?;
-                let report = EpochReport {
-                    kind,
-                    epoch,
-                    epochs: cfg.epochs,
-                    train_loss: loss / jobs.len() as f64,
-                    val_mse: val_rmse.iter().map(|r| r * r).sum::<f64>() / n as f64,
-                    val_rmse,
-                    optimizer_steps: steps,
-                    elapsed_s: started.elapsed().as_secs_f64(),
-                };
-                watch.check(&report)?;
-                let flow = progress(&report);
-                history.push(report);
-                if flow.is_break() {
-                    cancelled = epoch < cfg.epochs;
-                    break;
-                }
-            }
-            // A learning rate that is too large makes the weights overflow; say so instead of
-            // returning a model that predicts NaN.
-            if let Some(job) = jobs.iter().find(|j| j.mlp.first_non_finite().is_some()) {
-                return Err(CalibrationError::FitFailed {
-                    joint: job.first_joint,
-                    message: "training diverged (non-finite weights); lower the learning rate"
-                        .into(),
-                });
-            }
+            let mut nets = NetJobs {
+                jobs,
+                val,
+                rows: train.len(),
+            };
+            let mut log = EpochLog::new(started, cfg.epochs, train_seconds);
+            cancelled = log.run(&mut nets, kind, cfg.epochs, val, progress)?;
+            (train_seconds, steps, history) = (log.train_seconds, log.steps, log.history);
+            trained_rows = Some(log.rows);
+            let mut jobs = nets.jobs;
             let direction = cfg.direction;
             if kind == BiasKind::PaperMlp {
                 let nets = jobs.into_iter().map(NetJob::into_net).collect();
@@ -527,11 +492,8 @@ pub fn train(
         history.push(report);
     }
     let epochs_run = history.len();
-    let rows = match kind {
-        BiasKind::PaperMlp | BiasKind::FullStateMlp => epochs_run * train.len(),
-        BiasKind::ResidualMlp => trained_rows.unwrap_or(epochs_run * train.len()),
-        BiasKind::None | BiasKind::ModelBased => train.len(),
-    } as f64;
+    // The networks pass every training row once per epoch; the least-squares kinds once.
+    let rows = trained_rows.unwrap_or(train.len()) as f64;
     let report = TrainReport {
         kind,
         epochs_run,
@@ -716,26 +678,38 @@ struct EpochLog {
 }
 
 impl EpochLog {
-    /// Trains `ens` for `epochs` epochs, reporting each; true when the callback stopped it
+    /// A log of `total` planned epochs, started at `started`, after `train_seconds` of fitting.
+    fn new(started: Instant, total: usize, train_seconds: f64) -> Self {
+        EpochLog {
+            started,
+            total,
+            train_seconds,
+            steps: 0,
+            rows: 0,
+            history: Vec::new(),
+        }
+    }
+
+    /// Trains `job` for `epochs` epochs, reporting each; true when the callback stopped it
     /// (before the last planned epoch of the whole training). Checks the weights afterwards.
     fn run(
         &mut self,
-        ens: &mut ResidualJob,
+        job: &mut dyn EpochTrainer,
         kind: BiasKind,
         epochs: usize,
         val: &FreeMotionDataset,
         progress: &mut dyn FnMut(&EpochReport) -> ControlFlow<()>,
     ) -> Result<bool, CalibrationError> {
         let n = val.dof();
-        let watch = DivergenceWatch::new(kind, &ens.validate()?, val);
+        let watch = DivergenceWatch::new(kind, &job.validate()?, val);
         let steps_before = self.steps;
         let mut stopped = false;
         for _ in 0..epochs {
             let t0 = Instant::now();
-            let loss = ens.epoch()?;
+            let loss = job.epoch()?;
             self.train_seconds += t0.elapsed().as_secs_f64();
-            self.rows += ens.rows();
-            let val_rmse = ens.validate()?;
+            self.rows += job.rows();
+            let val_rmse = job.validate()?;
             let report = EpochReport {
                 kind,
                 epoch: self.history.len() + 1,
@@ -743,7 +717,7 @@ impl EpochLog {
                 train_loss: loss,
                 val_mse: val_rmse.iter().map(|r| r * r).sum::<f64>() / n as f64,
                 val_rmse,
-                optimizer_steps: steps_before + ens.steps(),
+                optimizer_steps: steps_before + job.steps(),
                 elapsed_s: self.started.elapsed().as_secs_f64(),
             };
             watch.check(&report)?;
@@ -755,15 +729,68 @@ impl EpochLog {
                 break;
             }
         }
-        self.steps = steps_before + ens.steps();
-        if ens.members.iter().any(|m| m.first_non_finite().is_some()) {
-            return Err(CalibrationError::FitFailed {
-                joint: 0,
-                message: "residual training diverged (non-finite weights); lower the learning rate"
-                    .into(),
-            });
-        }
+        self.steps = steps_before + job.steps();
+        // A learning rate that is too large makes the weights overflow; say so instead of
+        // returning a model that predicts NaN.
+        job.check_finite()?;
         Ok(stopped)
+    }
+}
+
+/// What [`EpochLog::run`] trains: one or more networks, an epoch at a time.
+trait EpochTrainer {
+    /// One epoch of every network; the mean of their losses.
+    fn epoch(&mut self) -> Result<f64, CalibrationError>;
+    /// Optimiser steps so far, summed over the networks.
+    fn steps(&self) -> u64;
+    /// Training samples of one epoch.
+    fn rows(&self) -> usize;
+    /// Per-joint validation RMSE of the model being trained, N m.
+    fn validate(&self) -> Result<Vec<f64>, CalibrationError>;
+    /// [`CalibrationError::FitFailed`] when a weight is not finite.
+    fn check_finite(&self) -> Result<(), CalibrationError>;
+}
+
+/// The paper's per-joint networks or the full-state network, with the validation set.
+struct NetJobs<'v> {
+    jobs: Vec<NetJob>,
+    val: &'v FreeMotionDataset,
+    rows: usize,
+}
+
+impl EpochTrainer for NetJobs<'_> {
+    fn epoch(&mut self) -> Result<f64, CalibrationError> {
+        let mut loss = 0.0;
+        for job in &mut self.jobs {
+            loss += job.trainer.epoch(&mut job.mlp, &job.x, &job.y)?;
+        }
+        Ok(loss / self.jobs.len() as f64)
+    }
+
+    fn steps(&self) -> u64 {
+        self.jobs.iter().map(|j| j.trainer.steps()).sum()
+    }
+
+    fn rows(&self) -> usize {
+        self.rows
+    }
+
+    fn validate(&self) -> Result<Vec<f64>, CalibrationError> {
+        validate_jobs(&self.jobs, self.val)
+    }
+
+    fn check_finite(&self) -> Result<(), CalibrationError> {
+        match self
+            .jobs
+            .iter()
+            .find(|j| j.mlp.first_non_finite().is_some())
+        {
+            Some(job) => Err(CalibrationError::FitFailed {
+                joint: job.first_joint,
+                message: "training diverged (non-finite weights); lower the learning rate".into(),
+            }),
+            None => Ok(()),
+        }
     }
 }
 
@@ -833,24 +860,6 @@ impl ResidualJob {
         })
     }
 
-    /// One epoch of every member; the mean of their losses.
-    fn epoch(&mut self) -> Result<f64, CalibrationError> {
-        let mut loss = 0.0;
-        for (m, t) in self.members.iter_mut().zip(&mut self.trainers) {
-            loss += t.epoch(m, &self.x, &self.y)?;
-        }
-        Ok(loss / self.members.len() as f64)
-    }
-
-    fn steps(&self) -> u64 {
-        self.trainers.iter().map(Trainer::steps).sum()
-    }
-
-    /// Training samples of one epoch.
-    fn rows(&self) -> usize {
-        self.y.len() / self.output.dim()
-    }
-
     /// The ensemble mean's correction in N m, `[rows, n]`, for normalised inputs `x`
     /// (batched).
     fn mean_correction(&self, x: &[f64]) -> Result<Vec<f64>, CalibrationError> {
@@ -871,20 +880,6 @@ impl ResidualJob {
             }
         }
         Ok(sum)
-    }
-
-    /// Per-joint validation RMSE of baseline + ensemble mean.
-    fn validate(&self) -> Result<Vec<f64>, CalibrationError> {
-        let n = self.output.dim();
-        let rows = self.y_val.len() / n;
-        let correction = self.mean_correction(&self.x_val)?;
-        let mut sq = vec![0.0; n];
-        for (c, y) in correction.chunks_exact(n).zip(self.y_val.chunks_exact(n)) {
-            for j in 0..n {
-                sq[j] += (y[j] - c[j]).powi(2);
-            }
-        }
-        Ok(sq.iter().map(|s| (s / rows.max(1) as f64).sqrt()).collect())
     }
 
     /// Per joint, the gain g in [0, 1] of the correction c that minimises the holdout's
@@ -950,6 +945,49 @@ impl ResidualJob {
             vec![0.0; n],
             vec![0.0; n],
         )
+    }
+}
+
+impl EpochTrainer for ResidualJob {
+    fn epoch(&mut self) -> Result<f64, CalibrationError> {
+        let mut loss = 0.0;
+        for (m, t) in self.members.iter_mut().zip(&mut self.trainers) {
+            loss += t.epoch(m, &self.x, &self.y)?;
+        }
+        Ok(loss / self.members.len() as f64)
+    }
+
+    fn steps(&self) -> u64 {
+        self.trainers.iter().map(Trainer::steps).sum()
+    }
+
+    fn rows(&self) -> usize {
+        self.y.len() / self.output.dim()
+    }
+
+    /// Baseline + ensemble mean.
+    fn validate(&self) -> Result<Vec<f64>, CalibrationError> {
+        let n = self.output.dim();
+        let rows = self.y_val.len() / n;
+        let correction = self.mean_correction(&self.x_val)?;
+        let mut sq = vec![0.0; n];
+        for (c, y) in correction.chunks_exact(n).zip(self.y_val.chunks_exact(n)) {
+            for j in 0..n {
+                sq[j] += (y[j] - c[j]).powi(2);
+            }
+        }
+        Ok(sq.iter().map(|s| (s / rows.max(1) as f64).sqrt()).collect())
+    }
+
+    fn check_finite(&self) -> Result<(), CalibrationError> {
+        if self.members.iter().any(|m| m.first_non_finite().is_some()) {
+            return Err(CalibrationError::FitFailed {
+                joint: 0,
+                message: "residual training diverged (non-finite weights); lower the learning rate"
+                    .into(),
+            });
+        }
+        Ok(())
     }
 }
 
