@@ -57,11 +57,20 @@ fn fit(
     robot: &Robot,
     cfg: &TrainConfig,
 ) -> AnyBiasModel {
+    fit_with_report(kind, tr, va, robot, cfg).0
+}
+
+fn fit_with_report(
+    kind: BiasKind,
+    tr: &FreeMotionDataset,
+    va: &FreeMotionDataset,
+    robot: &Robot,
+    cfg: &TrainConfig,
+) -> (AnyBiasModel, tg_calibration::TrainReport) {
     train(kind, tr, va, cfg, Some(robot), &mut |_| {
         ControlFlow::Continue(())
     })
     .unwrap()
-    .0
 }
 
 /// Per joint, the RMS error above the noise floor: sqrt(max(0, rmse^2 - noise^2)).
@@ -593,15 +602,7 @@ fn a_correction_the_holdout_does_not_confirm_is_shrunk_away() {
     let data = free_motion(&robot, &exact, 40_000, 0.025, 36).unwrap();
     let (tr, rest) = data.split(0.4, 500, 7).unwrap();
     let (va, test) = rest.split(0.5, 500, 8).unwrap();
-    let (res, report) = train(
-        BiasKind::ResidualMlp,
-        &tr,
-        &va,
-        &cfg,
-        Some(&robot),
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap();
+    let (res, report) = fit_with_report(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg);
     let base = fit(BiasKind::ModelBased, &tr, &va, &robot, &cfg);
     let gain = report
         .residual_gain
@@ -625,15 +626,7 @@ fn a_correction_the_holdout_does_not_confirm_is_shrunk_away() {
     let (robot, data) = sim_like(40_000, 0.025, 31);
     let (tr, rest) = data.split(0.4, 500, 3).unwrap();
     let (va, _) = rest.split(0.5, 500, 4).unwrap();
-    let (_, report) = train(
-        BiasKind::ResidualMlp,
-        &tr,
-        &va,
-        &cfg,
-        Some(&robot),
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap();
+    let (_, report) = fit_with_report(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg);
     let gain = report.residual_gain.unwrap();
     eprintln!("gain with a real residual {gain:?}");
     assert!(gain.iter().all(|g| *g > 0.8), "{gain:?}");
