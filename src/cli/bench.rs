@@ -14,7 +14,7 @@ use tg_app::plots;
 use tg_calibration::{AnyBiasModel, BiasKind, TrainConfig};
 use tg_controller::{ClosingRule, ZRotationLaw};
 use tg_kinematics::Robot;
-use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
+use tg_sim::{ObjectSet, SimConfig};
 
 use super::shared::{self, Kind, Rate};
 
@@ -250,12 +250,11 @@ fn load_or_train(
                 trained.len()
             );
         }
-        let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
-        let plan = pipeline::covering_plan(&objects, args.collect_seconds, 0)?;
-        let dataset = pipeline::collect_sessions(
+        let dataset = pipeline::collect_covering(
             &SimConfig::default(),
-            &plan,
-            pipeline::CALIBRATION_SESSIONS,
+            set,
+            args.collect_seconds,
+            0,
             cancel,
         )?;
         let (train_set, val_set) = dataset.split(0.2, shared::SPLIT_BLOCK, 0)?;

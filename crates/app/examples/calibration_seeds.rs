@@ -13,7 +13,7 @@ use tg_app::oracle::OracleBias;
 use tg_app::pipeline::{self, calibrate};
 use tg_calibration::{evaluate, BiasKind, Evaluation, FreeMotionDataset, TrainConfig};
 use tg_kinematics::Robot;
-use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
+use tg_sim::{ObjectSet, SimConfig};
 
 fn force(e: &Evaluation) -> f64 {
     e.residual_wrench.as_ref().map_or(f64::NAN, |w| w.force_rms)
@@ -34,15 +34,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/objects/bench.toml"
     ))?;
-    let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
     let sim = SimConfig::default();
-    let plan = pipeline::covering_plan(&objects, duration, 0)?;
-    let data = pipeline::collect_sessions(
-        &sim,
-        &plan,
-        pipeline::CALIBRATION_SESSIONS,
-        &tg_app::Cancel::new(),
-    )?;
+    let data = pipeline::collect_covering(&sim, &set, duration, 0, &tg_app::Cancel::new())?;
     let robot = Robot::mico();
 
     let splits: [(&str, (FreeMotionDataset, FreeMotionDataset)); 2] = [

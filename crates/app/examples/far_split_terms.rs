@@ -14,7 +14,7 @@ use tg_calibration::{
     evaluate, AnyBiasModel, BiasKind, ModelBasedBias, PhysicalParams, TrainConfig,
 };
 use tg_kinematics::Robot;
-use tg_sim::{ObjectSet, ObjectSpec, SensorBias, SimConfig};
+use tg_sim::{ObjectSet, SensorBias, SimConfig};
 
 /// The baseline's terms as the simulated sensor has them (`tg_sim::SensorBias`, module docs):
 /// gravity scale 1 + k (the URDF's masses are the simulation's), the offset, the Coulomb
@@ -42,15 +42,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/objects/bench.toml"
     ))?;
-    let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
     let sim = SimConfig::default();
-    let plan = pipeline::covering_plan(&objects, duration, 0)?;
-    let data = pipeline::collect_sessions(
-        &sim,
-        &plan,
-        pipeline::CALIBRATION_SESSIONS,
-        &tg_app::Cancel::new(),
-    )?;
+    let data = pipeline::collect_covering(&sim, &set, duration, 0, &tg_app::Cancel::new())?;
     let robot = Robot::mico();
     let (train_set, far) = data.split_far(0.2)?;
     let cfg = TrainConfig::default();

@@ -20,7 +20,7 @@ use tg_controller::{
 use tg_kinematics::Robot;
 use tg_sim::{
     collect_free_motion_until, run_episode_with, EpisodeReport, ExcitationPlan, FreeMotionLog,
-    GroundTruth, JointCommand, ObjectSpec, Observation, Policy, Sim, SimConfig,
+    GroundTruth, JointCommand, ObjectSet, ObjectSpec, Observation, Policy, Sim, SimConfig,
 };
 
 use crate::cancel::Cancel;
@@ -172,6 +172,24 @@ pub fn covering_plan(
         seed,
         ..ExcitationPlan::covering(&configs, duration)?
     })
+}
+
+/// The calibration data of the demo and the benchmark: [`CALIBRATION_SESSIONS`] recordings
+/// ([`collect_sessions`]) of the excitation that covers every scene of `set`
+/// ([`covering_plan`]), `duration` s each.
+///
+/// # Errors
+/// As [`covering_plan`] and [`collect_sessions`].
+pub fn collect_covering(
+    config: &SimConfig,
+    set: &ObjectSet,
+    duration: f64,
+    seed: u64,
+    cancel: &Cancel,
+) -> Result<FreeMotionDataset, PipelineError> {
+    let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
+    let plan = covering_plan(&objects, duration, seed)?;
+    collect_sessions(config, &plan, CALIBRATION_SESSIONS, cancel)
 }
 
 /// The calibration data set of a simulation log, with the Mico's joint names.
