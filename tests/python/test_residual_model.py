@@ -39,6 +39,10 @@ def _tensors(rng: np.random.Generator) -> dict[str, np.ndarray]:
     t["baseline.coulomb_asymmetry"] = rng.normal(scale=0.05, size=DOF).astype(np.float32)
     t["baseline.eccentricity_sin"] = rng.normal(scale=0.1, size=DOF).astype(np.float32)
     t["baseline.eccentricity_cos"] = rng.normal(scale=0.1, size=DOF).astype(np.float32)
+    t["baseline.ripple_order"] = np.array([4, 0, 5, 8, 0, 9], dtype=np.float32)
+    has_ripple = t["baseline.ripple_order"] > 0
+    t["baseline.ripple_sin"] = (has_ripple * rng.normal(scale=0.05, size=DOF)).astype(np.float32)
+    t["baseline.ripple_cos"] = (has_ripple * rng.normal(scale=0.05, size=DOF)).astype(np.float32)
     return t
 
 
@@ -56,6 +60,9 @@ def _numpy_predict(
             + t["baseline.eccentricity_sin"] * np.sin(q)
             + t["baseline.eccentricity_cos"] * np.cos(q)
         )
+    if "baseline.ripple_order" in t:
+        n = t["baseline.ripple_order"]
+        baseline = baseline + t["baseline.ripple_sin"] * np.sin(n * q) + t["baseline.ripple_cos"] * np.cos(n * q)
     x = np.concatenate([np.sin(q), np.cos(q), d, np.abs(d), qd], axis=1)
     h0 = (x - t["input_mean"]) / t["input_std"]
     outs = []
@@ -113,7 +120,7 @@ def test_a_classic_baseline_file_loads_with_the_extended_terms_zero(tmp_path: Pa
     arm = tg.Arm.mico()
     data = free_motion(arm, n=400, seed=4)
     tensors = _tensors(np.random.default_rng(13))
-    for name in ("coulomb_asymmetry", "eccentricity_sin", "eccentricity_cos"):
+    for name in ("coulomb_asymmetry", "eccentricity_sin", "eccentricity_cos", "ripple_order", "ripple_sin", "ripple_cos"):
         del tensors[f"baseline.{name}"]
     path = tmp_path / "classic.safetensors"
     meta = bias_model_metadata("residual-mlp", DOF, SIZES, members=MEMBERS, baseline="classic")
@@ -129,6 +136,33 @@ def test_a_classic_baseline_file_loads_with_the_extended_terms_zero(tmp_path: Pa
     safetensors.numpy.save_file(tensors, str(path2), metadata=meta2)
     with pytest.raises(tg.FileFormatError, match="baseline.coulomb_asymmetry"):
         tg.BiasModel.load(path2)
+
+
+def test_a_baseline_file_without_the_gear_ripple_loads_and_a_ripple_of_order_zero_must_vanish(tmp_path: Path) -> None:
+    arm = tg.Arm.mico()
+    data = free_motion(arm, n=400, seed=5)
+    tensors = _tensors(np.random.default_rng(14))
+    q, qd = data["q"][::20].copy(), data["qd"][::20].copy()
+    g = np.array([arm.gravity_torques(x) for x in q])
+    # The ripple's order matters: the file as written predicts the formula with it.
+    path = tmp_path / "ripple.safetensors"
+    safetensors.numpy.save_file(tensors, str(path), metadata=bias_model_metadata("residual-mlp", DOF, SIZES, members=MEMBERS))
+    with_ripple, _ = _numpy_predict(tensors, g, q, qd, np.zeros(DOF))
+    np.testing.assert_allclose(tg.BiasModel.load(path).predict(q, qd), with_ripple, rtol=0, atol=1e-6)
+    # Written before the ripple: the seven extended tensors and baseline="extended".
+    older = {k: v for k, v in tensors.items() if not k.startswith("baseline.ripple_")}
+    path = tmp_path / "extended.safetensors"
+    meta = bias_model_metadata("residual-mlp", DOF, SIZES, members=MEMBERS, baseline="extended")
+    safetensors.numpy.save_file(older, str(path), metadata=meta)
+    want, _ = _numpy_predict(older, g, q, qd, np.zeros(DOF))
+    np.testing.assert_allclose(tg.BiasModel.load(path).predict(q, qd), want, rtol=0, atol=1e-6)
+    assert np.abs(want - with_ripple).max() > 1e-3
+    # Order 0 with a coefficient is refused, naming the joint.
+    tensors["baseline.ripple_cos"][1] = 0.2
+    path = tmp_path / "bad_order.safetensors"
+    safetensors.numpy.save_file(tensors, str(path), metadata=bias_model_metadata("residual-mlp", DOF, SIZES, members=MEMBERS))
+    with pytest.raises(tg.FileFormatError, match="baseline.ripple_cos"):
+        tg.BiasModel.load(path)
 
 
 def test_metadata_that_disagrees_with_the_tensors_names_the_tensor(tmp_path: Path) -> None:

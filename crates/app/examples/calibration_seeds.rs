@@ -2,10 +2,11 @@
 //! on the demo's data, scored on the interleaved held-out blocks and on the far split, as a
 //! ratio to the oracle (the simulated sensor's exact deterministic bias), with sigma coverage.
 //!
-//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=120] [kinds]`
+//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=120] [kinds] [recording_seed=0]`
 //!
 //! `kinds` is a comma-separated list (default: model-based, paper-mlp, full-state-mlp,
-//! residual-mlp).
+//! residual-mlp). `recording_seed` seeds the free-motion recording (0 is the demo's); the far
+//! split's ratio to the oracle depends on it more than on the training seed.
 //!
 //! Writes nothing; prints a markdown table.
 
@@ -30,12 +31,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let seeds: u64 = args.first().map_or(Ok(5), |a| a.parse())?;
     let duration: f64 = args.get(1).map_or(Ok(120.0), |a| a.parse())?;
+    let recording_seed: u64 = args.get(3).map_or(Ok(0), |a| a.parse())?;
     let set = ObjectSet::from_file(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/objects/bench.toml"
     ))?;
     let sim = SimConfig::default();
-    let data = pipeline::collect_covering(&sim, &set, duration, 0, &tg_app::Cancel::new())?;
+    let data =
+        pipeline::collect_covering(&sim, &set, duration, recording_seed, &tg_app::Cancel::new())?;
     let robot = Robot::mico();
 
     let splits: [(&str, (FreeMotionDataset, FreeMotionDataset)); 2] = [
@@ -51,7 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             BiasKind::ResidualMlp,
         ],
     };
-    println!("{duration:.0} s of covering free motion, {seeds} training seeds, 50 epochs\n");
+    println!("{duration:.0} s of covering free motion (recording seed {recording_seed}), {seeds} training seeds, 50 epochs\n");
     println!("| split | model | hand force RMS [N], mean ± sd | × oracle | sd / mean | ±1σ coverage | ±2σ coverage |");
     println!("|---|---|---|---|---|---|---|");
     for (name, (train_set, val_set)) in &splits {

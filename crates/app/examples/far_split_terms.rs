@@ -1,7 +1,7 @@
 //! Diagnostic: why the physics baseline extrapolates short on the far split. The model-based
 //! calibration is fitted on the inner 80 % of the demo's data (`split_far`), and scored on the
 //! outer 20 % with its fitted terms replaced, one group at a time, by the simulated sensor's
-//! true values (the sensor model is linear in the baseline's terms but for the gear ripple):
+//! true values (given the ripple's order, the sensor model is linear in the baseline's terms):
 //! which term the data did not determine.
 //!
 //! `cargo run --release -p tg-app --example far_split_terms -- [collect_seconds=120]`
@@ -19,7 +19,7 @@ use tg_sim::{ObjectSet, SensorBias, SimConfig};
 /// The baseline's terms as the simulated sensor has them (`tg_sim::SensorBias`, module docs):
 /// gravity scale 1 + k (the URDF's masses are the simulation's), the offset, the Coulomb
 /// friction's mean and half difference, the viscous friction, a sin(q + φ) as sin q and cos q
-/// coefficients.
+/// coefficients, r sin(n q + ψ) likewise.
 fn true_params(bias: &SensorBias) -> PhysicalParams {
     let n = 6;
     let mut p = PhysicalParams::nominal(n);
@@ -32,6 +32,10 @@ fn true_params(bias: &SensorBias) -> PhysicalParams {
         let (s, c) = bias.eccentricity_phase[j].sin_cos();
         p.eccentricity_sin[j] = bias.eccentricity[j] * c;
         p.eccentricity_cos[j] = bias.eccentricity[j] * s;
+        let (s, c) = bias.ripple_phase[j].sin_cos();
+        p.ripple_order[j] = bias.ripple_order[j];
+        p.ripple_sin[j] = bias.ripple[j] * c;
+        p.ripple_cos[j] = bias.ripple[j] * s;
     }
     p
 }
@@ -71,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .residual_wrench
         .map_or(f64::NAN, |w| w.force_rms);
     type Swap = fn(&mut PhysicalParams, &PhysicalParams);
-    let swaps: [(&str, Swap); 6] = [
+    let swaps: [(&str, Swap); 7] = [
         ("fitted (model-based)", |_, _| {}),
         ("true gravity scale (1 + gain error)", |p, t| {
             p.gravity_scale.clone_from(&t.gravity_scale)
@@ -81,15 +85,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             p.eccentricity_sin.clone_from(&t.eccentricity_sin);
             p.eccentricity_cos.clone_from(&t.eccentricity_cos);
         }),
+        ("true ripple (order and amplitude)", |p, t| {
+            p.ripple_order.clone_from(&t.ripple_order);
+            p.ripple_sin.clone_from(&t.ripple_sin);
+            p.ripple_cos.clone_from(&t.ripple_cos);
+        }),
         ("true gravity scale, offset and eccentricity", |p, t| {
             p.gravity_scale.clone_from(&t.gravity_scale);
             p.offset.clone_from(&t.offset);
             p.eccentricity_sin.clone_from(&t.eccentricity_sin);
             p.eccentricity_cos.clone_from(&t.eccentricity_cos);
         }),
-        ("every term true (the oracle without the ripple)", |p, t| {
-            *p = t.clone()
-        }),
+        (
+            "every term true (the oracle but for k τ's inertial part)",
+            |p, t| *p = t.clone(),
+        ),
     ];
     println!("{duration:.0} s of covering free motion x 4 sessions; fitted on the inner 80 %, scored on the far 20 %\n");
     println!("| baseline | far-split hand force RMS [N] | × oracle |");
@@ -104,7 +114,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("\nper joint, fitted / true:");
     for j in 0..6 {
         println!(
-            "joint {}: gravity scale {:.4} / {:.4}, offset {:+.3} / {:+.3}, ecc sin {:+.3} / {:+.3}, ecc cos {:+.3} / {:+.3}",
+            "joint {}: gravity scale {:.4} / {:.4}, offset {:+.3} / {:+.3}, ecc sin {:+.3} / {:+.3}, ecc cos {:+.3} / {:+.3}, ripple order {} / {}, sin {:+.3} / {:+.3}, cos {:+.3} / {:+.3}",
             j + 1,
             fitted_params.gravity_scale[j],
             truth.gravity_scale[j],
@@ -113,7 +123,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             fitted_params.eccentricity_sin[j],
             truth.eccentricity_sin[j],
             fitted_params.eccentricity_cos[j],
-            truth.eccentricity_cos[j]
+            truth.eccentricity_cos[j],
+            fitted_params.ripple_order[j],
+            truth.ripple_order[j],
+            fitted_params.ripple_sin[j],
+            truth.ripple_sin[j],
+            fitted_params.ripple_cos[j],
+            truth.ripple_cos[j]
         );
     }
     Ok(())

@@ -7,10 +7,11 @@
 use std::hint::black_box;
 use std::ops::ControlFlow;
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
 use tg_calibration::{
-    train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, Optimizer, Simd, TrainConfig,
-    Trainer,
+    train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, ModelBasedBias, Optimizer,
+    PhysicalParams, ResidualMlpBias, Simd, TrainConfig, Trainer,
 };
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
@@ -20,6 +21,58 @@ fn data(samples: usize) -> (Robot, FreeMotionDataset, FreeMotionDataset) {
     let all = free_motion(&robot, &SyntheticBias::mico_like(), samples, 0.01, 11).unwrap();
     let (tr, va) = all.split(0.2, 100, 1).unwrap();
     (robot, tr, va)
+}
+
+/// The model with a gear ripple of order 9 on every joint of its baseline, the most a fitted
+/// baseline evaluates per tick: 2000 synthetic samples are too few for the fit to choose orders.
+fn with_ripple_on_every_joint(model: AnyBiasModel) -> AnyBiasModel {
+    let rippled = |b: &ModelBasedBias| {
+        let n = b.params().dof();
+        let params = PhysicalParams {
+            ripple_order: vec![9.0; n],
+            ripple_sin: vec![0.02; n],
+            ripple_cos: vec![0.01; n],
+            ..b.params().clone()
+        };
+        ModelBasedBias::new(b.robot(), params, b.direction(), b.residual_std().to_vec()).unwrap()
+    };
+    match &model {
+        AnyBiasModel::ModelBased(m) => rippled(m).into(),
+        AnyBiasModel::ResidualMlp(m) => ResidualMlpBias::new(
+            rippled(m.baseline()),
+            m.members().to_vec(),
+            m.input().clone(),
+            m.output().clone(),
+            m.aleatoric_std().to_vec(),
+            m.residual_std().to_vec(),
+        )
+        .unwrap()
+        .into(),
+        _ => model,
+    }
+}
+
+/// `model.predict` on the validation samples in turn, one per iteration.
+fn bench_predict(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    model: &AnyBiasModel,
+    va: &FreeMotionDataset,
+) {
+    let mut ws = model.workspace();
+    let (mut out, mut k) = ([0.0; 6], 0);
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            k = (k + 1) % va.len();
+            model.predict(
+                black_box(va.q_row(k)),
+                black_box(va.qd_row(k)),
+                &mut ws,
+                &mut out,
+            );
+            black_box(out[0])
+        })
+    });
 }
 
 fn inference(c: &mut Criterion) {
@@ -35,21 +88,14 @@ fn inference(c: &mut Criterion) {
             ControlFlow::Continue(())
         })
         .unwrap();
+        // The ripple's cost, side by side: the same baseline without it.
+        if kind == BiasKind::ModelBased {
+            bench_predict(&mut group, "model-based-without-ripple", &model, &va);
+        }
+        let model = with_ripple_on_every_joint(model);
+        bench_predict(&mut group, kind.name(), &model, &va);
         let mut ws = model.workspace();
-        let mut out = [0.0; 6];
-        let mut k = 0;
-        group.bench_function(kind.name(), |b| {
-            b.iter(|| {
-                k = (k + 1) % va.len();
-                model.predict(
-                    black_box(va.q_row(k)),
-                    black_box(va.qd_row(k)),
-                    &mut ws,
-                    &mut out,
-                );
-                black_box(out[0])
-            })
-        });
+        let (mut out, mut k) = ([0.0; 6], 0);
         // The whole ensemble with its per-input sigma (the default members and widths).
         if kind == BiasKind::ResidualMlp {
             let mut sigma = [0.0; 6];

@@ -80,9 +80,9 @@ pub use kernels::{avx2_available, Simd};
 pub use mlp::{Mlp, Normalization, NormalizedMlp};
 pub use models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    ResidualMlpBias,
+    ResidualMlpBias, MAX_RIPPLE_ORDER_IN_FILE,
 };
 pub use optim::{Optimizer, Trainer};
 pub use persist::{TensorDtype, FORMAT_NAME, FORMAT_VERSION};
 pub use robot_source::RobotSource;
-pub use train::{train, EpochReport, TrainConfig, TrainReport};
+pub use train::{train, EpochReport, TrainConfig, TrainReport, MAX_RIPPLE_ORDER};

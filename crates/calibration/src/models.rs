@@ -276,14 +276,17 @@ impl BiasModel for FullStateMlpBias {
 /// tau_bias_i = gravity_scale_i g_i(q) + offset_i
 ///            + coulomb_i dir(qd_i) + coulomb_asymmetry_i |dir(qd_i)| + viscous_i qd_i
 ///            + eccentricity_sin_i sin(q_i) + eccentricity_cos_i cos(q_i)
+///            + ripple_sin_i sin(n_i q_i) + ripple_cos_i cos(n_i q_i),  n_i = ripple_order_i
 /// ```
 ///
 /// The gravity scale absorbs a sensor gain error and wrong URDF masses; offset, Coulomb and
 /// viscous friction are the classic friction model; the asymmetry is the difference between the
 /// friction in the two directions (F+ != F-, which no odd function of qd expresses); the
 /// eccentricity terms are a once-per-turn sensor error a sin(q + phi) = a cos(phi) sin(q) +
-/// a sin(phi) cos(q), which strain-gauge joint torque sensors on a strain-wave gear show. All
-/// seven enter linearly, so they are fitted by (regularised) least squares.
+/// a sin(phi) cos(q), which strain-gauge joint torque sensors on a strain-wave gear show; the
+/// ripple is the gear meshing's error, n_i cycles per turn of the joint (an integer for an error
+/// that repeats every turn; 0 = none). Given the orders, every term enters linearly, so they are
+/// fitted by (regularised) least squares; the orders are chosen on held-out data.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhysicalParams {
     /// Scale of the URDF gravity torque (1 = the URDF's masses are right), dimensionless.
@@ -303,6 +306,15 @@ pub struct PhysicalParams {
     /// Once-per-turn sensor error, the coefficient of cos(q_i), N m.
     #[serde(default)]
     pub eccentricity_cos: Vec<f64>,
+    /// Order n of the gear ripple: cycles per turn of the joint, 0 for none.
+    #[serde(default)]
+    pub ripple_order: Vec<f64>,
+    /// Gear ripple, the coefficient of sin(n_i q_i), N m.
+    #[serde(default)]
+    pub ripple_sin: Vec<f64>,
+    /// Gear ripple, the coefficient of cos(n_i q_i), N m.
+    #[serde(default)]
+    pub ripple_cos: Vec<f64>,
 }
 
 impl PhysicalParams {
@@ -316,6 +328,9 @@ impl PhysicalParams {
             coulomb_asymmetry: vec![0.0; dof],
             eccentricity_sin: vec![0.0; dof],
             eccentricity_cos: vec![0.0; dof],
+            ripple_order: vec![0.0; dof],
+            ripple_sin: vec![0.0; dof],
+            ripple_cos: vec![0.0; dof],
         }
     }
 
@@ -351,6 +366,13 @@ impl PhysicalParams {
         dir: f64,
         qd: f64,
     ) -> f64 {
+        let ripple = if self.ripple_order[j] == 0.0 {
+            0.0
+        } else {
+            // validate() admits only integer orders up to MAX_RIPPLE_ORDER_IN_FILE.
+            let (s, c) = harmonic(self.ripple_order[j] as u32, sin_q, cos_q);
+            self.ripple_sin[j] * s + self.ripple_cos[j] * c
+        };
         self.gravity_scale[j] * g
             + self.offset[j]
             + self.coulomb[j] * dir
@@ -358,6 +380,7 @@ impl PhysicalParams {
             + self.viscous[j] * qd
             + self.eccentricity_sin[j] * sin_q
             + self.eccentricity_cos[j] * cos_q
+            + ripple
     }
 
     /// Number of joints.
@@ -374,6 +397,9 @@ impl PhysicalParams {
             ("coulomb_asymmetry", &self.coulomb_asymmetry),
             ("eccentricity_sin", &self.eccentricity_sin),
             ("eccentricity_cos", &self.eccentricity_cos),
+            ("ripple_order", &self.ripple_order),
+            ("ripple_sin", &self.ripple_sin),
+            ("ripple_cos", &self.ripple_cos),
         ] {
             if v.len() != n {
                 return Err(CalibrationError::DimensionMismatch {
@@ -391,6 +417,9 @@ impl PhysicalParams {
             ("coulomb_asymmetry", &self.coulomb_asymmetry),
             ("eccentricity_sin", &self.eccentricity_sin),
             ("eccentricity_cos", &self.eccentricity_cos),
+            ("ripple_order", &self.ripple_order),
+            ("ripple_sin", &self.ripple_sin),
+            ("ripple_cos", &self.ripple_cos),
         ] {
             if let Some(j) = v.iter().position(|x| !x.is_finite()) {
                 return Err(CalibrationError::NonFiniteData {
@@ -400,12 +429,75 @@ impl PhysicalParams {
                 });
             }
         }
+        if let Some(j) = self
+            .ripple_order
+            .iter()
+            .position(|n| !valid_ripple_order(*n))
+        {
+            return Err(CalibrationError::InvalidConfig {
+                field: "ripple_order",
+                message: format!(
+                    "joint {}: {} cycles per turn, expected a whole number from 0 (no ripple) \
+                     to {MAX_RIPPLE_ORDER_IN_FILE}",
+                    j + 1,
+                    self.ripple_order[j]
+                ),
+            });
+        }
+        // Order 0 means no ripple, so its coefficients must be 0 too (cos(0 q) would otherwise
+        // be a second offset, which the baseline's evaluation skips).
+        if let Some(j) = (0..n).find(|&j| {
+            self.ripple_order[j] == 0.0 && (self.ripple_sin[j] != 0.0 || self.ripple_cos[j] != 0.0)
+        }) {
+            return Err(CalibrationError::InvalidConfig {
+                field: "ripple_order",
+                message: format!(
+                    "joint {}: order 0 (no ripple) with ripple_sin {} and ripple_cos {}; both \
+                     must be 0",
+                    j + 1,
+                    self.ripple_sin[j],
+                    self.ripple_cos[j]
+                ),
+            });
+        }
         Ok(())
     }
 }
 
+/// The highest gear-ripple order a model may hold, cycles per turn: far above what a calibration
+/// resolves (the fit tries up to [`crate::MAX_RIPPLE_ORDER`]), and it bounds the cost of
+/// [`harmonic`] at 12 squarings.
+pub const MAX_RIPPLE_ORDER_IN_FILE: f64 = 4096.0;
+
+/// Whether `n` is a ripple order a model may hold: a whole number in
+/// 0..=[`MAX_RIPPLE_ORDER_IN_FILE`]. A sensor error that repeats every turn of the joint has
+/// whole orders, and they let [`harmonic`] evaluate the ripple from sin q and cos q.
+pub(crate) fn valid_ripple_order(n: f64) -> bool {
+    (0.0..=MAX_RIPPLE_ORDER_IN_FILE).contains(&n) && n.fract() == 0.0
+}
+
+/// (sin n q, cos n q) from (sin q, cos q): (cos q + i sin q)^n by squaring, a few multiplications
+/// instead of a second `sin_cos` per joint and tick (the tick's budget is 2 µs for the whole
+/// model). Exact to a few ulp times log2 n.
+#[inline]
+pub(crate) fn harmonic(n: u32, sin_q: f64, cos_q: f64) -> (f64, f64) {
+    let (mut s, mut c) = (0.0, 1.0);
+    let (mut bs, mut bc) = (sin_q, cos_q);
+    let mut n = n;
+    while n > 0 {
+        if n & 1 == 1 {
+            (s, c) = (s * bc + c * bs, c * bc - s * bs);
+        }
+        n >>= 1;
+        if n > 0 {
+            (bs, bc) = (2.0 * bs * bc, bc * bc - bs * bs);
+        }
+    }
+    (s, c)
+}
+
 /// The physics baseline the paper does not have: URDF gravity plus per-joint offset, Coulomb
-/// friction and its asymmetry, viscous friction and a once-per-turn sensor error
+/// friction and its asymmetry, viscous friction, a once-per-turn sensor error and the gear ripple
 /// ([`PhysicalParams`]), fitted by regularised linear least squares. Holds a [`Robot`]; its
 /// [`BiasModel::workspace`] holds the robot's kinematics [`Workspace`] and the gravity torques,
 /// so that [`BiasModel::predict`] does not allocate.
@@ -533,9 +625,9 @@ impl BiasModel for ModelBasedBias {
 /// normalisation.
 ///
 /// The baseline ([`ModelBasedBias`], fitted by least squares) carries what physics explains and
-/// extrapolates (gravity, Coulomb and viscous friction); the networks only learn the rest
-/// (eccentricity, asymmetric friction, ripple), so far from the training data the model falls
-/// back on physics rather than on an unconstrained network.
+/// extrapolates (gravity, friction, the sensor's once-per-turn error and gear ripple); the
+/// networks only learn the rest, so far from the training data the model falls back on physics
+/// rather than on an unconstrained network.
 ///
 /// [`BiasModel::predict_with_std`] reports, per joint,
 /// `sqrt(aleatoric_j^2 + var_k(net_k,j(x)))`: the irreducible noise estimated on held-out data
@@ -912,7 +1004,7 @@ pub enum BiasKind {
     /// No calibration ([`NoBias`]).
     None,
     /// URDF gravity + offset + Coulomb friction and its asymmetry + viscous friction +
-    /// once-per-turn sensor error ([`ModelBasedBias`]).
+    /// once-per-turn sensor error + gear ripple ([`ModelBasedBias`]).
     ModelBased,
     /// One MLP per joint on (q_i, dir_i), the paper's model ([`PaperMlpBias`]).
     PaperMlp,
@@ -1172,5 +1264,31 @@ impl BiasModel for AnyBiasModel {
 
     fn kind_name(&self) -> &'static str {
         self.kind().name()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_harmonic_is_sin_and_cos_of_the_multiple_angle() {
+        for n in [1u32, 2, 3, 4, 5, 8, 9, 16, 17, 255, 4096] {
+            for q in [-3.1, -1.0, -0.2, 0.0, 0.3, 1.57, 2.9, 6.0] {
+                let (s, c) = harmonic(n, f64::sin(q), f64::cos(q));
+                let (ws, wc) = (f64::from(n) * q).sin_cos();
+                // Squaring multiplies the input's rounding error by up to n.
+                let tol = 1e-15 * f64::from(n).max(4.0) * 4.0;
+                assert!(
+                    (s - ws).abs() < tol && (c - wc).abs() < tol,
+                    "n {n}, q {q}: {s} {c} vs {ws} {wc}"
+                );
+            }
+        }
+        assert_eq!(harmonic(0, 0.3, 0.9), (0.0, 1.0));
+        assert!(valid_ripple_order(0.0) && valid_ripple_order(9.0) && valid_ripple_order(4096.0));
+        for bad in [-1.0, 2.5, 4097.0, f64::NAN, f64::INFINITY] {
+            assert!(!valid_ripple_order(bad), "{bad}");
+        }
     }
 }

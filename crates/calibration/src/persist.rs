@@ -15,8 +15,8 @@ use crate::error::CalibrationError;
 use crate::limits;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
-    AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    ResidualMlpBias,
+    valid_ripple_order, AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias,
+    PhysicalParams, ResidualMlpBias,
 };
 use crate::robot_source::{bundled_mico, RobotSource};
 
@@ -150,9 +150,12 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
     (tensors, meta)
 }
 
-/// The `features` of a model-based model and the `baseline` of a residual one: the seven terms
-/// of [`PhysicalParams`].
-const BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous_asymmetry_eccentricity";
+/// The `features` of a model-based model and the `baseline` of a residual one: the terms of
+/// [`PhysicalParams`].
+const BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous_asymmetry_eccentricity_ripple";
+/// The baseline without the gear ripple, as files written before it hold it; read with no
+/// ripple.
+const EXTENDED_BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous_asymmetry_eccentricity";
 /// The classic four-term baseline, as files written before the extended terms hold it; read
 /// with the other terms zero.
 const CLASSIC_BASELINE_FEATURES: &str = "gravity_offset_coulomb_viscous";
@@ -161,7 +164,7 @@ const RESIDUAL_FEATURES: &str = "sin_cos_dir_absdir_qd";
 const RESIDUAL_RULE: &str =
     "y = baseline + mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean";
 
-/// The robot metadata and the four parameter tensors of a model-based baseline.
+/// The robot metadata and the parameter tensors of a model-based baseline.
 fn encode_baseline(
     m: &ModelBasedBias,
     prefix: &str,
@@ -190,6 +193,9 @@ fn encode_baseline(
         ("coulomb_asymmetry", &p.coulomb_asymmetry),
         ("eccentricity_sin", &p.eccentricity_sin),
         ("eccentricity_cos", &p.eccentricity_cos),
+        ("ripple_order", &p.ripple_order),
+        ("ripple_sin", &p.ripple_sin),
+        ("ripple_cos", &p.ripple_cos),
     ] {
         tensors.push(Tensor {
             name: format!("{prefix}{name}"),
@@ -722,16 +728,22 @@ enum BaselineTerms {
     Classic,
     /// The classic terms plus the Coulomb asymmetry and the eccentricity.
     Extended,
+    /// The extended terms plus the gear ripple.
+    Ripple,
 }
 
 fn baseline_terms(meta: &Meta<'_>, key: &str) -> Result<BaselineTerms, CalibrationError> {
     match meta.get(key)? {
-        BASELINE_FEATURES => Ok(BaselineTerms::Extended),
+        BASELINE_FEATURES => Ok(BaselineTerms::Ripple),
+        EXTENDED_BASELINE_FEATURES => Ok(BaselineTerms::Extended),
         CLASSIC_BASELINE_FEATURES => Ok(BaselineTerms::Classic),
         found => Err(bad_meta(
             meta.file,
             key,
-            format!("'{found}', expected '{BASELINE_FEATURES}' or '{CLASSIC_BASELINE_FEATURES}'"),
+            format!(
+                "'{found}', expected '{BASELINE_FEATURES}', '{EXTENDED_BASELINE_FEATURES}' or \
+                 '{CLASSIC_BASELINE_FEATURES}'"
+            ),
         )),
     }
 }
@@ -749,15 +761,61 @@ fn read_params(
         get("coulomb")?,
         get("viscous")?,
     );
-    Ok(match terms {
-        BaselineTerms::Classic => classic,
-        BaselineTerms::Extended => PhysicalParams {
-            coulomb_asymmetry: get("coulomb_asymmetry")?,
-            eccentricity_sin: get("eccentricity_sin")?,
-            eccentricity_cos: get("eccentricity_cos")?,
-            ..classic
-        },
-    })
+    if terms == BaselineTerms::Classic {
+        return Ok(classic);
+    }
+    let extended = PhysicalParams {
+        coulomb_asymmetry: get("coulomb_asymmetry")?,
+        eccentricity_sin: get("eccentricity_sin")?,
+        eccentricity_cos: get("eccentricity_cos")?,
+        ..classic
+    };
+    if terms == BaselineTerms::Extended {
+        return Ok(extended);
+    }
+    let params = PhysicalParams {
+        ripple_order: get("ripple_order")?,
+        ripple_sin: get("ripple_sin")?,
+        ripple_cos: get("ripple_cos")?,
+        ..extended
+    };
+    // Checked here rather than only in PhysicalParams::validate, so the error names the file
+    // and the tensor.
+    let invalid = |name: &str, index: usize, value: f64, message: &'static str| {
+        CalibrationError::InvalidTensorValue {
+            file: reader.file.to_path_buf(),
+            tensor: format!("{prefix}{name}"),
+            index,
+            value,
+            message,
+        }
+    };
+    for (j, &order) in params.ripple_order.iter().enumerate() {
+        if !valid_ripple_order(order) {
+            return Err(invalid(
+                "ripple_order",
+                j,
+                order,
+                "a ripple order is a whole number of cycles per turn, 0 (no ripple) to 4096",
+            ));
+        }
+        if order == 0.0 {
+            for (name, v) in [
+                ("ripple_sin", params.ripple_sin[j]),
+                ("ripple_cos", params.ripple_cos[j]),
+            ] {
+                if v != 0.0 {
+                    return Err(invalid(
+                        name,
+                        j,
+                        v,
+                        "must be 0 where ripple_order is 0 (no ripple)",
+                    ));
+                }
+            }
+        }
+    }
+    Ok(params)
 }
 
 /// The model-based model (or the residual model's baseline) from its parameters and the robot

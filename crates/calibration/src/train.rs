@@ -16,7 +16,7 @@ use crate::eval::{residuals, stats};
 use crate::limits;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
-    full_state_features, paper_features, residual_features, AnyBiasModel, BiasKind,
+    full_state_features, harmonic, paper_features, residual_features, AnyBiasModel, BiasKind,
     FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams, ResidualMlpBias,
 };
 use crate::optim::{Optimizer, Trainer};
@@ -1132,7 +1132,7 @@ fn validate_jobs(jobs: &[NetJob], val: &FreeMotionDataset) -> Result<Vec<f64>, C
 }
 
 /// Names of the baseline's regressors, in the order [`fit_physical`] solves for them.
-const REGRESSORS: [&str; 7] = [
+const REGRESSORS: [&str; 9] = [
     "gravity_scale",
     "offset",
     "coulomb",
@@ -1140,10 +1140,15 @@ const REGRESSORS: [&str; 7] = [
     "coulomb_asymmetry",
     "eccentricity_sin",
     "eccentricity_cos",
+    "ripple_sin",
+    "ripple_cos",
 ];
 
 /// The first regressor of the extended baseline; the ones before it are the classic model.
 const FIRST_EXTENDED: usize = 4;
+
+/// The first of the two ripple regressors, present only for a joint with a ripple order.
+const FIRST_RIPPLE: usize = 7;
 
 /// Ridge weight of the extended regressors, relative to the data, in units where every
 /// regressor has unit RMS: a combination of them that the data determine with less than
@@ -1153,9 +1158,84 @@ const FIRST_EXTENDED: usize = 4;
 /// their fitted amplitudes cancel inside the data and blow up outside it.
 const EXTENDED_RIDGE: f64 = 1e-3;
 
+/// The highest gear-ripple order tried, cycles per turn of the joint. An error that repeats
+/// every turn has integer orders; 1 is the eccentricity, already in the baseline. Orders above
+/// this have periods under 0.4 rad, which the calibration's excitation resolves poorly.
+pub const MAX_RIPPLE_ORDER: u32 = 16;
+
+/// Fraction of the training blocks (of [`GAIN_HOLDOUT_BLOCK`] samples) on which each joint's
+/// ripple order is chosen; the baseline is then fitted on every sample with the order chosen.
+const RIPPLE_HOLDOUT: f64 = 0.2;
+const RIPPLE_HOLDOUT_SEED: u64 = 0x7269_7070;
+/// Blocks a data set needs for the ripple's order to be chosen: 25, of which 5 are held out
+/// (12.5 s of 1 kHz free motion).
+const RIPPLE_MIN_BLOCKS: usize = 25;
+
+/// A ripple order is kept only if it lowers the held-out mean square of the joint's residual
+/// by at least this fraction. On the simulated Mico's free motion the wrist's ripples lower it
+/// by 5-28 %, and the best order on a joint without one by 0-1 % (`docs/CALIBRATION.md`).
+const RIPPLE_MIN_GAIN: f64 = 0.01;
+
+/// One joint at one sample, as its regressors use it: the URDF gravity torque, sin q, cos q,
+/// dir(qd), qd and the sensed torque (the target).
+type JointSample = [f64; 6];
+
+/// Joint `j`'s [`JointSample`]s over `data`, with `g` the gravity torques of every sample
+/// ([`gravity_rows`]): the trigonometry once, not once per regressor and fit.
+fn joint_samples(
+    data: &FreeMotionDataset,
+    g: &[f64],
+    j: usize,
+    direction: Direction,
+) -> Vec<JointSample> {
+    let n = data.dof();
+    (0..data.len())
+        .map(|k| {
+            let (sin_q, cos_q) = data.q_row(k)[j].sin_cos();
+            let qd = data.qd_row(k)[j];
+            [
+                g[k * n + j],
+                sin_q,
+                cos_q,
+                direction.apply(qd),
+                qd,
+                data.tau_row(k)[j],
+            ]
+        })
+        .collect()
+}
+
+/// The value of regressor `c` (of [`REGRESSORS`]) at one sample, with the joint's ripple
+/// `order`.
+fn regressor(c: usize, s: &JointSample, order: f64) -> f64 {
+    match c {
+        0 => s[0],
+        1 => 1.0,
+        2 => s[3],
+        3 => s[4],
+        4 => s[3].abs(),
+        5 => s[1],
+        6 => s[2],
+        7 => harmonic(order as u32, s[1], s[2]).0,
+        _ => harmonic(order as u32, s[1], s[2]).1,
+    }
+}
+
+/// The URDF gravity torques of every sample, row-major (sample, joint).
+fn gravity_rows(robot: &Robot, data: &FreeMotionDataset) -> Result<Vec<f64>, CalibrationError> {
+    let n = data.dof();
+    let mut g = vec![0.0; data.len() * n];
+    let mut ws = robot.workspace();
+    for k in 0..data.len() {
+        robot.gravity_torques(data.q_row(k), &mut ws, &mut g[k * n..(k + 1) * n])?;
+    }
+    Ok(g)
+}
+
 /// Regularised least-squares fit of the physical parameters, one joint at a time (see
 /// [`PhysicalParams`]): the classic terms by plain least squares, the extended ones
-/// (asymmetry, eccentricity) with a small ridge ([`EXTENDED_RIDGE`]).
+/// (asymmetry, eccentricity, ripple) with a small ridge ([`EXTENDED_RIDGE`]), each joint's
+/// ripple order chosen first on held-out blocks ([`ripple_orders`]).
 fn fit_physical(
     robot: &Robot,
     data: &FreeMotionDataset,
@@ -1163,104 +1243,280 @@ fn fit_physical(
     warnings: &mut Vec<String>,
 ) -> Result<PhysicalParams, CalibrationError> {
     let n = data.dof();
-    let len = data.len();
-    let mut g = vec![0.0; len * n];
-    let mut ws = robot.workspace();
-    for k in 0..len {
-        robot.gravity_torques(data.q_row(k), &mut ws, &mut g[k * n..(k + 1) * n])?;
-    }
+    let g = gravity_rows(robot, data)?;
+    let orders = ripple_orders(robot, data, direction, warnings)?;
     let mut params = PhysicalParams::nominal(n);
     for j in 0..n {
-        let column = |c: usize, k: usize| -> f64 {
-            let q = data.q_row(k)[j];
-            let qd = data.qd_row(k)[j];
-            match c {
-                0 => g[k * n + j],
-                1 => 1.0,
-                2 => direction.apply(qd),
-                3 => qd,
-                4 => direction.apply(qd).abs(),
-                5 => q.sin(),
-                _ => q.cos(),
-            }
-        };
-        // Scale every regressor to unit RMS so the singular values compare like with like; drop
-        // the ones that are zero on the whole data set (gravity on a vertical joint axis, no
-        // motion at all), which keep their nominal value.
-        let mut active = Vec::new();
-        let mut scale = Vec::new();
-        for c in 0..REGRESSORS.len() {
-            let rms = ((0..len).map(|k| column(c, k).powi(2)).sum::<f64>() / len as f64).sqrt();
-            if rms > 1e-9 {
-                active.push(c);
-                scale.push(rms);
-            } else if c <= FIRST_EXTENDED {
-                warnings.push(format!(
-                    "joint {}: regressor '{}' is zero on every sample, {} kept at its nominal value",
-                    j + 1,
-                    REGRESSORS[c],
-                    REGRESSORS[c]
-                ));
-            }
-        }
-        // The ridge as extra rows sqrt(ridge len) e_i below the data, one per extended column.
-        let ridged: Vec<usize> = (0..active.len())
-            .filter(|&i| active[i] >= FIRST_EXTENDED)
-            .collect();
-        let weight = (EXTENDED_RIDGE * len as f64).sqrt();
-        let a = DMatrix::from_fn(len + ridged.len(), active.len(), |k, i| {
-            if k < len {
-                column(active[i], k) / scale[i]
-            } else if ridged[k - len] == i {
-                weight
-            } else {
-                0.0
-            }
-        });
-        let b = DVector::from_fn(len + ridged.len(), |k, _| {
-            if k < len {
-                data.tau_row(k)[j]
-            } else {
-                0.0
-            }
-        });
-        let svd = a.svd(true, true);
-        let s_max = svd.singular_values.max();
-        let tol = 1e-10 * s_max.max(f64::MIN_POSITIVE);
-        let rank = svd.singular_values.iter().filter(|s| **s > tol).count();
-        if rank < active.len() {
-            warnings.push(format!(
-                "joint {}: the regressors {:?} are not independent on this data (rank {rank} of {}); the minimum-norm fit is used (move the joint in both directions and at several speeds)",
-                j + 1,
-                active.iter().map(|&c| REGRESSORS[c]).collect::<Vec<_>>(),
-                active.len()
-            ));
-        }
-        let x = svd
-            .solve(&b, tol)
-            .map_err(|message| CalibrationError::FitFailed {
-                joint: j,
-                message: message.to_string(),
-            })?;
-        for (i, &c) in active.iter().enumerate() {
-            let v = x[i] / scale[i];
-            if !v.is_finite() {
-                return Err(CalibrationError::FitFailed {
-                    joint: j,
-                    message: format!("{} came out non-finite", REGRESSORS[c]),
-                });
-            }
-            let target = match c {
-                0 => &mut params.gravity_scale,
-                1 => &mut params.offset,
-                2 => &mut params.coulomb,
-                3 => &mut params.viscous,
-                4 => &mut params.coulomb_asymmetry,
-                5 => &mut params.eccentricity_sin,
-                _ => &mut params.eccentricity_cos,
-            };
+        let samples = joint_samples(data, &g, j, direction);
+        let x = fit_joint(&samples, j, orders[j], Solver::Svd, warnings)?;
+        let targets = [
+            &mut params.gravity_scale,
+            &mut params.offset,
+            &mut params.coulomb,
+            &mut params.viscous,
+            &mut params.coulomb_asymmetry,
+            &mut params.eccentricity_sin,
+            &mut params.eccentricity_cos,
+            &mut params.ripple_sin,
+            &mut params.ripple_cos,
+        ];
+        for (target, v) in targets.into_iter().zip(x) {
             target[j] = v;
         }
     }
+    params.ripple_order = orders;
     Ok(params)
+}
+
+/// Each joint's gear-ripple order (0 for none): of the orders up to [`MAX_RIPPLE_ORDER`] whose
+/// period the data cover ([`lowest_resolved_order`]), the one whose baseline, fitted on the
+/// training blocks, leaves the smallest mean square residual on the held-out blocks, if it
+/// beats the baseline without ripple there by [`RIPPLE_MIN_GAIN`].
+fn ripple_orders(
+    robot: &Robot,
+    data: &FreeMotionDataset,
+    direction: Direction,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<f64>, CalibrationError> {
+    let n = data.dof();
+    // Fifteen orders compete on the holdout, so it must hold several stretches of motion: with
+    // one or two blocks, some order always fits their particular shape (measured: four spurious
+    // orders on 3000 samples of synthetic data without any ripple).
+    let needed = RIPPLE_MIN_BLOCKS * GAIN_HOLDOUT_BLOCK;
+    if data.len() < needed {
+        warnings.push(format!(
+            "gear ripple: {} samples are too few to choose its order on held-out blocks of {} \
+             (at least {needed} needed); the baseline has no ripple term",
+            data.len(),
+            GAIN_HOLDOUT_BLOCK,
+        ));
+        return Ok(vec![0.0; n]);
+    }
+    let (fit, confirm) = data.split(RIPPLE_HOLDOUT, GAIN_HOLDOUT_BLOCK, RIPPLE_HOLDOUT_SEED)?;
+    let (g_fit, g_confirm) = (gravity_rows(robot, &fit)?, gravity_rows(robot, &confirm)?);
+    // The candidates' rank warnings repeat the final fit's, which reports them.
+    let mut ignored = Vec::new();
+    let mut orders = vec![0.0; n];
+    for (j, order) in orders.iter_mut().enumerate() {
+        let fit_samples = joint_samples(&fit, &g_fit, j, direction);
+        let confirm_samples = joint_samples(&confirm, &g_confirm, j, direction);
+        let mut held_out = |order: f64| -> Result<f64, CalibrationError> {
+            let x = fit_joint(
+                &fit_samples,
+                j,
+                order,
+                Solver::NormalEquations,
+                &mut ignored,
+            )?;
+            Ok(mean_square_residual(&confirm_samples, order, &x))
+        };
+        let without = held_out(0.0)?;
+        let (mut best, mut best_error) = (0.0, without);
+        for candidate in lowest_resolved_order(data, j)..=MAX_RIPPLE_ORDER {
+            let error = held_out(f64::from(candidate))?;
+            if error < best_error {
+                (best, best_error) = (f64::from(candidate), error);
+            }
+        }
+        if best_error < (1.0 - RIPPLE_MIN_GAIN) * without {
+            *order = best;
+        }
+    }
+    Ok(orders)
+}
+
+/// The lowest ripple order whose period the data cover at least once at joint `j` (at least 2:
+/// order 1 is the eccentricity). Over less than a period, sin(n q) is a smooth bump that the
+/// offset, the eccentricity and the gravity torque express about as well: the holdout then
+/// picks whichever order extrapolates the local curvature, with amplitudes the gear does not
+/// have, and that bends the estimate wherever a grasp leaves the covered range.
+fn lowest_resolved_order(data: &FreeMotionDataset, j: usize) -> u32 {
+    let (lo, hi) = (0..data.len())
+        .map(|k| data.q_row(k)[j])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+            (lo.min(q), hi.max(q))
+        });
+    let range = hi - lo;
+    if range > 0.0 {
+        // A tiny range saturates at u32::MAX: then no order is tried.
+        ((std::f64::consts::TAU / range).ceil() as u32).max(2)
+    } else {
+        u32::MAX
+    }
+}
+
+/// The mean square of one joint's residual tau - baseline over `samples`, with the regressor
+/// values `x` ([`fit_joint`]).
+fn mean_square_residual(samples: &[JointSample], order: f64, x: &[f64; REGRESSORS.len()]) -> f64 {
+    let count = regressor_count(order);
+    let sum: f64 = samples
+        .iter()
+        .map(|s| {
+            let model: f64 = (0..count).map(|c| x[c] * regressor(c, s, order)).sum();
+            (s[5] - model).powi(2)
+        })
+        .sum();
+    sum / samples.len().max(1) as f64
+}
+
+/// The number of regressors of a joint: the ripple's two only with an order.
+fn regressor_count(order: f64) -> usize {
+    if order == 0.0 {
+        FIRST_RIPPLE
+    } else {
+        REGRESSORS.len()
+    }
+}
+
+/// How [`fit_joint`] solves its least-squares problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Solver {
+    /// The SVD of the scaled regressor matrix: the fit that is kept, with its rank warning.
+    Svd,
+    /// The normal equations, one pass over the samples and a 9 x 9 solve: 20-30 times faster
+    /// and accurate to about the square of the SVD's condition, enough to compare the ripple's
+    /// candidate orders (sixteen fits per joint).
+    NormalEquations,
+}
+
+/// Joint `j`'s regressor values, in the order of [`REGRESSORS`] (the nominal value for one the
+/// data leave at zero; no ripple for `order` 0), fitted to its `samples` ([`joint_samples`]).
+fn fit_joint(
+    samples: &[JointSample],
+    j: usize,
+    order: f64,
+    solver: Solver,
+    warnings: &mut Vec<String>,
+) -> Result<[f64; REGRESSORS.len()], CalibrationError> {
+    let len = samples.len();
+    let count = regressor_count(order);
+    let column = |c: usize, k: usize| -> f64 { regressor(c, &samples[k], order) };
+    // Scale every regressor to unit RMS so the singular values compare like with like; drop
+    // the ones that are zero on the whole data set (gravity on a vertical joint axis, no
+    // motion at all), which keep their nominal value.
+    let mut active = Vec::new();
+    let mut scale = Vec::new();
+    for c in 0..count {
+        let rms = ((0..len).map(|k| column(c, k).powi(2)).sum::<f64>() / len as f64).sqrt();
+        if rms > 1e-9 {
+            active.push(c);
+            scale.push(rms);
+        } else if c <= FIRST_EXTENDED {
+            warnings.push(format!(
+                "joint {}: regressor '{}' is zero on every sample, {} kept at its nominal value",
+                j + 1,
+                REGRESSORS[c],
+                REGRESSORS[c]
+            ));
+        }
+    }
+    let ridged: Vec<usize> = (0..active.len())
+        .filter(|&i| active[i] >= FIRST_EXTENDED)
+        .collect();
+    let weight = (EXTENDED_RIDGE * len as f64).sqrt();
+    let x = match solver {
+        Solver::Svd => {
+            // The ridge as extra rows sqrt(ridge len) e_i below the data, one per extended
+            // column.
+            let a = DMatrix::from_fn(len + ridged.len(), active.len(), |k, i| {
+                if k < len {
+                    column(active[i], k) / scale[i]
+                } else if ridged[k - len] == i {
+                    weight
+                } else {
+                    0.0
+                }
+            });
+            let b = DVector::from_fn(len + ridged.len(), |k, _| {
+                if k < len {
+                    samples[k][5]
+                } else {
+                    0.0
+                }
+            });
+            let svd = a.svd(true, true);
+            let s_max = svd.singular_values.max();
+            let tol = 1e-10 * s_max.max(f64::MIN_POSITIVE);
+            let rank = svd.singular_values.iter().filter(|s| **s > tol).count();
+            if rank < active.len() {
+                warnings.push(format!(
+                    "joint {}: the regressors {:?} are not independent on this data (rank {rank} of {}); the minimum-norm fit is used (move the joint in both directions and at several speeds)",
+                    j + 1,
+                    active.iter().map(|&c| REGRESSORS[c]).collect::<Vec<_>>(),
+                    active.len()
+                ));
+            }
+            svd.solve(&b, tol)
+        }
+        Solver::NormalEquations => {
+            // A^T A and A^T b in one pass over the samples, the ridge on the diagonal.
+            let m = active.len();
+            let (mut ata, mut atb) = (DMatrix::<f64>::zeros(m, m), DVector::<f64>::zeros(m));
+            let mut row = [0.0; REGRESSORS.len()];
+            for k in 0..len {
+                for (i, (&c, s)) in active.iter().zip(&scale).enumerate() {
+                    row[i] = column(c, k) / s;
+                }
+                let tau = samples[k][5];
+                for i in 0..m {
+                    atb[i] += row[i] * tau;
+                    for l in 0..=i {
+                        ata[(i, l)] += row[i] * row[l];
+                    }
+                }
+            }
+            for i in 0..m {
+                for l in 0..i {
+                    ata[(l, i)] = ata[(i, l)];
+                }
+            }
+            for &i in &ridged {
+                ata[(i, i)] += weight * weight;
+            }
+            let svd = ata.svd(true, true);
+            // Singular values of A^T A are those of A squared.
+            let tol = 1e-20 * svd.singular_values.max().max(f64::MIN_POSITIVE);
+            svd.solve(&atb, tol)
+        }
+    }
+    .map_err(|message| CalibrationError::FitFailed {
+        joint: j,
+        message: message.to_string(),
+    })?;
+    let mut values = [0.0; REGRESSORS.len()];
+    values[0] = 1.0; // the nominal gravity scale
+    for (i, &c) in active.iter().enumerate() {
+        let v = x[i] / scale[i];
+        if !v.is_finite() {
+            return Err(CalibrationError::FitFailed {
+                joint: j,
+                message: format!("{} came out non-finite", REGRESSORS[c]),
+            });
+        }
+        values[c] = v;
+    }
+    Ok(values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sweep(lo: f64, hi: f64) -> FreeMotionDataset {
+        let q: Vec<f64> = (0..101)
+            .map(|k| lo + (hi - lo) * k as f64 / 100.0)
+            .collect();
+        FreeMotionDataset::from_columns(1, q.clone(), q, vec![0.1; 101], vec![0.0; 101]).unwrap()
+    }
+
+    #[test]
+    fn only_orders_whose_period_the_data_cover_are_tried() {
+        // 0.5 rad covers a period of order 13 (0.483 rad), not of order 12 (0.524 rad).
+        assert_eq!(lowest_resolved_order(&sweep(1.0, 1.5), 0), 13);
+        // A whole turn and more: every order from 2.
+        assert_eq!(lowest_resolved_order(&sweep(-3.0, 3.5), 0), 2);
+        // A joint that never moves: none.
+        assert_eq!(lowest_resolved_order(&sweep(0.7, 0.7), 0), u32::MAX);
+        assert!(lowest_resolved_order(&sweep(0.7, 0.7 + 1e-12), 0) > MAX_RIPPLE_ORDER);
+    }
 }

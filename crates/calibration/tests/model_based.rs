@@ -14,11 +14,15 @@ fn least_squares_recovers_every_physical_term() {
     let robot = Robot::mico();
     let direction = Direction::Tanh { eps: 0.01 };
     let mut truth = SyntheticBias::mico_like();
-    truth.ripple = vec![0.0; 6];
+    truth.friction_ripple = vec![0.0; 6];
     // The simulated Mico's asymmetric friction and once-per-turn sensor error, in size.
     truth.physical.coulomb_asymmetry = vec![0.04, 0.05, 0.025, 0.01, 0.015, 0.005];
     truth.physical.eccentricity_sin = vec![0.04, -0.08, 0.12, -0.04, -0.02, 0.02];
     truth.physical.eccentricity_cos = vec![0.11, -0.2, 0.13, 0.03, 0.045, 0.02];
+    // A gear ripple of the simulated Mico's size on four joints, none on the other two.
+    truth.physical.ripple_order = vec![4.0, 0.0, 5.0, 8.0, 0.0, 9.0];
+    truth.physical.ripple_sin = vec![0.05, 0.0, -0.035, 0.018, 0.0, -0.015];
+    truth.physical.ripple_cos = vec![0.0, 0.0, 0.049, 0.008, 0.0, 0.004];
     truth.noise_std = 0.02;
     truth.friction_direction = direction;
     let data = free_motion(&robot, &truth, 20_000, 0.01, 4).unwrap();
@@ -98,6 +102,17 @@ fn least_squares_recovers_every_physical_term() {
                 "joint {j} eccentricity: {got:?}"
             );
         }
+        // The ripple's order is found on the held-out blocks, its amplitude within 3 mN m; a
+        // joint without one gets none.
+        assert_eq!(
+            got.ripple_order[j], want.ripple_order[j],
+            "joint {j}: {got:?}"
+        );
+        assert!(
+            (got.ripple_sin[j] - want.ripple_sin[j]).abs() < 3e-3
+                && (got.ripple_cos[j] - want.ripple_cos[j]).abs() < 3e-3,
+            "joint {j} ripple: {got:?}"
+        );
     }
     assert_eq!(got.gravity_scale[0], 1.0);
     assert!(
@@ -167,12 +182,13 @@ fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand()
         let f2: f64 = res.axis_rms[..3].iter().map(|a| a * a).sum();
         assert!((f2.sqrt() - res.force_rms).abs() < 1e-9 * (1.0 + res.force_rms));
     }
-    // The model-based baseline has the truth's structure apart from the ripple: its residual is
-    // close to the ripple plus noise (0.06-0.11 N m RMS; the once-per-turn terms alias a little
-    // of the training blocks' sin 2q ripple, which the held-out blocks do not share).
+    // The model-based baseline has the truth's structure apart from the friction ripple: its
+    // residual is that ripple plus noise (0.06-0.12 N m RMS), and on joint 1 0.19: in 40 s the
+    // joint sweeps each stretch of its range in one direction, the fit absorbs the ripple there
+    // as a function of q, and held-out blocks that move the other way see it twice.
     let mb = &evals[1];
     assert!(
-        mb.residual_rmse.iter().all(|r| *r < 0.16),
+        mb.residual_rmse.iter().all(|r| *r < 0.22),
         "{:?}",
         mb.residual_rmse
     );

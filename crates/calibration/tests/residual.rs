@@ -16,8 +16,8 @@ use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 const NOISE: f64 = 0.05;
 
-/// Synthetic Mico free motion (Gaussian noise of std `NOISE`, a sin 2q ripple that no baseline
-/// term expresses) plus two terms of the simulator's sensor model: the once-per-turn
+/// Synthetic Mico free motion (Gaussian noise of std `NOISE`, a friction ripple sin 2q dir(qd)
+/// that no baseline term expresses) plus two terms of the simulator's sensor model: the once-per-turn
 /// eccentricity a sin(q + phi) and the asymmetric Coulomb branch 0.5 (F+ - F-) |tanh(qd/0.01)|,
 /// which the extended baseline fits and the classic one could not.
 /// Sampled every `dt` s: a coarse `dt` covers more of the configuration space per sample.
@@ -566,7 +566,14 @@ fn a_classic_four_term_baseline_file_reads_with_the_extended_terms_zero() {
     .unwrap()
     .into();
     let (tensors, mut meta) = parts(&model.to_bytes().unwrap());
-    let extended = ["coulomb_asymmetry", "eccentricity_sin", "eccentricity_cos"];
+    let extended = [
+        "coulomb_asymmetry",
+        "eccentricity_sin",
+        "eccentricity_cos",
+        "ripple_order",
+        "ripple_sin",
+        "ripple_cos",
+    ];
     let kept: Tensors = tensors
         .into_iter()
         .filter(|t| !extended.contains(&t.0.as_str()))
@@ -585,17 +592,72 @@ fn a_classic_four_term_baseline_file_reads_with_the_extended_terms_zero() {
     }
 }
 
+#[test]
+fn a_baseline_file_written_before_the_gear_ripple_reads_without_it() {
+    let (robot, data) = sim_like(3000, 0.02, 8);
+    let (tr, va) = data.split(0.2, 100, 0).unwrap();
+    let fitted = fit(BiasKind::ModelBased, &tr, &va, &robot, &small_cfg(1));
+    let AnyBiasModel::ModelBased(mb) = &fitted else {
+        panic!("wrong kind")
+    };
+    let model_with = |ripple: bool| -> AnyBiasModel {
+        let mut p = mb.params().clone();
+        if ripple {
+            p.ripple_order = vec![4.0, 0.0, 5.0, 8.0, 0.0, 9.0];
+            p.ripple_sin = vec![0.05, 0.0, -0.035, 0.018, 0.0, -0.015];
+            p.ripple_cos = vec![0.0, 0.0, 0.049, 0.008, 0.0, 0.004];
+        }
+        tg_calibration::ModelBasedBias::new(
+            &robot,
+            p,
+            mb.direction(),
+            fitted.residual_std().to_vec(),
+        )
+        .unwrap()
+        .into()
+    };
+    let (model, want) = (model_with(true), model_with(false));
+    assert_ne!(bits(&model, &va), bits(&want, &va));
+    let (tensors, mut meta) = parts(&model.to_bytes().unwrap());
+    assert_eq!(
+        meta["features"],
+        "gravity_offset_coulomb_viscous_asymmetry_eccentricity_ripple"
+    );
+    let kept: Tensors = tensors
+        .into_iter()
+        .filter(|t| !t.0.starts_with("ripple_"))
+        .collect();
+    meta.insert(
+        "features".into(),
+        "gravity_offset_coulomb_viscous_asymmetry_eccentricity".into(),
+    );
+    let back = AnyBiasModel::from_bytes(&rebuild(&kept, &meta)).unwrap();
+    assert_eq!(bits(&back, &va), bits(&want, &va));
+    // A negative order is refused, naming the field.
+    let (mut tensors, meta) = parts(&model.to_bytes().unwrap());
+    for t in tensors.iter_mut().filter(|t| t.0 == "ripple_order") {
+        assert_eq!(t.1, Dtype::F64);
+        t.3[16..24].copy_from_slice(&(-3.0f64).to_le_bytes());
+    }
+    match AnyBiasModel::from_bytes(&rebuild(&tensors, &meta)).unwrap_err() {
+        CalibrationError::InvalidTensorValue { tensor, index, .. } => {
+            assert_eq!((tensor.as_str(), index), ("ripple_order", 2));
+        }
+        other => panic!("{other}"),
+    }
+}
+
 /// The residual's gain: data whose bias the baseline expresses exactly leave the members only
 /// noise to fit, and the gain fitted on the holdout takes that correction (nearly) out, so the
 /// residual model is no worse than its baseline on unseen data; a residual the baseline cannot
-/// express keeps (nearly) its whole gain.
+/// express keeps most of its gain.
 #[test]
 fn a_correction_the_holdout_does_not_confirm_is_shrunk_away() {
     let robot = Robot::mico();
     let cfg = TrainConfig::default();
     let exact = SyntheticBias {
         friction_direction: cfg.direction,
-        ripple: vec![0.0; 6],
+        friction_ripple: vec![0.0; 6],
         noise_std: NOISE,
         ..SyntheticBias::mico_like()
     };
@@ -622,12 +684,14 @@ fn a_correction_the_holdout_does_not_confirm_is_shrunk_away() {
     assert!(mean_gain < 0.5, "mean gain {mean_gain} on pure noise");
     assert!(fr <= fb * 1.01, "residual {fr} N against baseline {fb} N");
 
-    // The same pipeline on a residual the baseline cannot express (sin 2q ripple and more).
+    // The same pipeline on a residual the baseline cannot express (the friction ripple).
     let (robot, data) = sim_like(40_000, 0.025, 31);
     let (tr, rest) = data.split(0.4, 500, 3).unwrap();
     let (va, _) = rest.split(0.5, 500, 4).unwrap();
     let (_, report) = fit_with_report(BiasKind::ResidualMlp, &tr, &va, &robot, &cfg);
     let gain = report.residual_gain.unwrap();
     eprintln!("gain with a real residual {gain:?}");
-    assert!(gain.iter().all(|g| *g > 0.8), "{gain:?}");
+    // Most of it: joint 6's ripple (0.05 N m) is as small as the noise, so its gain is lower.
+    let mean_gain = gain.iter().sum::<f64>() / 6.0;
+    assert!(mean_gain > 0.8 && gain.iter().all(|g| *g > 0.6), "{gain:?}");
 }

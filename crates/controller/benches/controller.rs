@@ -176,12 +176,18 @@ fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B) {
 
 /// The calibration crate's residual model at its default size (the model-based baseline plus
 /// five 30-32-6 members): the whole tick with the model the demo grasps with. Inference cost
-/// does not depend on the weights, so untrained members serve.
+/// does not depend on the weights, so untrained members serve; the baseline has a gear ripple
+/// of order 9 on every joint, the most a fitted one evaluates (the demo's has four).
 fn residual_model(robot: &Robot) -> ResidualMlpBias {
     let n = robot.dof();
     let baseline = ModelBasedBias::new(
         robot,
-        PhysicalParams::nominal(n),
+        PhysicalParams {
+            ripple_order: vec![9.0; n],
+            ripple_sin: vec![0.02; n],
+            ripple_cos: vec![0.01; n],
+            ..PhysicalParams::nominal(n)
+        },
         Direction::default(),
         vec![0.05; n],
     )

@@ -26,7 +26,8 @@ use crate::pyjson::to_py;
 /// - ``"paper-mlp"``: the paper's model, one ReLU MLP per joint on (q_i, dir(qd_i)).
 /// - ``"full-state-mlp"``: one MLP on every joint's (sin q, cos q, dir(qd)).
 /// - ``"model-based"``: URDF gravity with per-joint scale, offset, Coulomb friction (with its
-///   up/down asymmetry), viscous friction and a once-per-turn sensor error, fitted by
+///   up/down asymmetry), viscous friction, a once-per-turn sensor error and the gear ripple
+///   (its order per joint chosen on held-out blocks), fitted by
 ///   regularised least squares (a physics baseline). Every trained kind learns the torque at
 ///   rest: the arm's inertial torque M(q) qdd is taken out of the data first (qdd from qd and
 ///   ``t``).

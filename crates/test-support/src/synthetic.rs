@@ -1,8 +1,8 @@
 //! Synthetic free-motion data with a known bias, for tests, benchmarks and demos.
 //!
-//! The ground truth is the model-based structure plus what it cannot express: a
-//! position-dependent ripple per joint (as from a strain-wave gear or cogging, which the paper's
-//! per-joint curves would capture) and white sensor noise.
+//! The ground truth is the model-based structure plus what it cannot express: a friction that
+//! varies around the turn of each joint (a strain-wave gear's friction ripple, which the paper's
+//! per-joint, per-direction curves would capture) and white sensor noise.
 
 use std::f64::consts::PI;
 
@@ -12,15 +12,16 @@ use tg_calibration::rng;
 use tg_calibration::{CalibrationError, Direction, FreeMotionDataset, PhysicalParams};
 
 /// The true bias of a synthetic sensor: the model-based structure ([`PhysicalParams`], with
-/// `friction_direction` for its `dir`) plus `ripple_i sin(2 q_i) + noise`.
+/// `friction_direction` for its `dir`) plus `friction_ripple_i sin(2 q_i) dir(qd_i) + noise`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SyntheticBias {
     /// The model-based terms per joint (`mico_like` sets the classic four).
     pub physical: PhysicalParams,
     /// How the true Coulomb friction switches sign (real friction: a few mrad/s wide).
     pub friction_direction: Direction,
-    /// Amplitude of the ripple sin(2 q_i), N m.
-    pub ripple: Vec<f64>,
+    /// Amplitude of the friction ripple sin(2 q_i) dir(qd_i), N m: a product of angle and
+    /// direction, which no term of the baseline (not even its gear ripple) expresses.
+    pub friction_ripple: Vec<f64>,
     /// Standard deviation of the white sensor noise, N m.
     pub noise_std: f64,
 }
@@ -28,8 +29,8 @@ pub struct SyntheticBias {
 impl SyntheticBias {
     /// A plausible bias for a 6-joint arm like the Mico: gravity mis-scaled by a few percent,
     /// offsets of a few tenths of a N m, Coulomb friction 0.2-0.6 N m (as large as the 2.5 N
-    /// contact force seen through a 0.2 m lever), some viscous friction, a 0.05-0.15 N m ripple
-    /// and 0.05 N m of noise; friction switches sign over about ±2 mrad/s.
+    /// contact force seen through a 0.2 m lever), some viscous friction, a 0.05-0.15 N m friction
+    /// ripple and 0.05 N m of noise; friction switches sign over about ±2 mrad/s.
     pub fn mico_like() -> Self {
         SyntheticBias {
             physical: PhysicalParams::classic(
@@ -39,7 +40,7 @@ impl SyntheticBias {
                 vec![0.40, 0.50, 0.35, 0.15, 0.12, 0.10],
             ),
             friction_direction: Direction::Tanh { eps: 0.002 },
-            ripple: vec![0.10, 0.15, 0.12, 0.06, 0.05, 0.05],
+            friction_ripple: vec![0.10, 0.15, 0.12, 0.06, 0.05, 0.05],
             noise_std: 0.05,
         }
     }
@@ -58,7 +59,9 @@ impl SyntheticBias {
                 + p.viscous[j] * qd[j]
                 + p.eccentricity_sin[j] * s
                 + p.eccentricity_cos[j] * c
-                + self.ripple[j] * (2.0 * q[j]).sin();
+                + p.ripple_sin[j] * (p.ripple_order[j] * q[j]).sin()
+                + p.ripple_cos[j] * (p.ripple_order[j] * q[j]).cos()
+                + self.friction_ripple[j] * (2.0 * q[j]).sin() * d;
         }
     }
 }
@@ -85,7 +88,7 @@ pub fn free_motion(
     seed: u64,
 ) -> Result<FreeMotionDataset, CalibrationError> {
     let n = robot.dof();
-    if bias.physical.dof() != n || bias.ripple.len() != n {
+    if bias.physical.dof() != n || bias.friction_ripple.len() != n {
         return Err(CalibrationError::RobotMismatch {
             message: format!(
                 "synthetic bias for {} joints, robot '{}' has {n}",

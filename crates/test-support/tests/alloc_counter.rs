@@ -46,13 +46,15 @@ fn counts_this_threads_allocations_only() {
 
 #[test]
 fn tracks_the_live_heap_and_the_largest_request() {
-    // The only test here reading process-wide figures; the other allocates a few small blocks
-    // at most, far below the megabytes checked.
+    // The only test here reading process-wide figures; the other, running alongside, allocates
+    // and frees blocks of a few kB at most, so the live heap may move by that much either way
+    // around the 8 MiB checked (exact bounds failed about one run in three on a loaded machine).
+    let slack = 1 << 20;
     let base = reset_peaks();
     let block = std::hint::black_box(vec![7u8; 8 << 20]);
-    assert!(live_bytes() >= base + (8 << 20));
+    assert!(live_bytes() + slack >= base + (8 << 20));
     assert!(largest_request() >= 8 << 20);
     drop(block);
-    assert!(peak_bytes() >= base + (8 << 20));
-    assert!(live_bytes() < base + (8 << 20));
+    assert!(peak_bytes() + slack >= base + (8 << 20));
+    assert!(live_bytes() < base + (8 << 20) - slack);
 }

@@ -17,11 +17,16 @@ The paper model (``kind="paper-mlp"``) is one such network per joint j, mapping
 
 The residual model (``kind="residual-mlp"``) is the model-based baseline
 ``gravity_scale_i g_i(q) + offset_i + coulomb_i dir(qd_i) + viscous_i qd_i
-+ coulomb_asymmetry_i |dir(qd_i)| + eccentricity_sin_i sin(q_i) + eccentricity_cos_i cos(q_i)``
++ coulomb_asymmetry_i |dir(qd_i)| + eccentricity_sin_i sin(q_i) + eccentricity_cos_i cos(q_i)
++ ripple_sin_i sin(n_i q_i) + ripple_cos_i cos(n_i q_i)`` with ``n_i = ripple_order_i``, the gear
+ripple's cycles per turn (a whole number from 0 to 4096; 0 for none, and then both its
+coefficients must be 0)
 (tensors ``baseline.gravity_scale``, ``baseline.offset``, ``baseline.coulomb``,
 ``baseline.viscous``, ``baseline.coulomb_asymmetry``, ``baseline.eccentricity_sin``,
-``baseline.eccentricity_cos``, each of n values; g from the bundled Mico URDF; with
-``baseline="classic"`` only the first four) plus the mean of K networks
+``baseline.eccentricity_cos``, ``baseline.ripple_order``, ``baseline.ripple_sin``,
+``baseline.ripple_cos``, each of n values; g from the bundled Mico URDF; with
+``baseline="extended"`` only the first seven, with ``baseline="classic"`` only the first four)
+plus the mean of K networks
 ``members.{k}.0.weight``, ``members.{k}.0.bias``, ``members.{k}.2.weight``, ... (an
 ``nn.ModuleList`` of ``nn.Sequential``) on the 5n features
 ``[sin q, cos q, dir(qd), |dir(qd)|, qd]`` (blocks of n), sharing one ``input_mean``,
@@ -50,6 +55,7 @@ FORMAT_VERSION = "1"
 
 _FEATURES = {"paper-mlp": "q_dir", "full-state-mlp": "sin_cos_dir", "residual-mlp": "sin_cos_dir_absdir_qd"}
 _BASELINES = {
+    "ripple": "gravity_offset_coulomb_viscous_asymmetry_eccentricity_ripple",
     "extended": "gravity_offset_coulomb_viscous_asymmetry_eccentricity",
     "classic": "gravity_offset_coulomb_viscous",
 }
@@ -67,7 +73,7 @@ def bias_model_metadata(
     members: int | None = None,
     aleatoric_std: Sequence[float] | None = None,
     gravity: Sequence[float] = (0.0, 0.0, -9.81),
-    baseline: str = "extended",
+    baseline: str = "ripple",
 ) -> dict[str, str]:
     """The ``__metadata__`` of a bias-model file for an MLP trained elsewhere.
 
@@ -88,8 +94,9 @@ def bias_model_metadata(
             spread; default ``residual_std``.
         gravity: ``"residual-mlp"`` only: the gravity vector of the baseline (base frame, m/s^2);
             the baseline's robot is the bundled Mico.
-        baseline: ``"residual-mlp"`` only: ``"extended"`` (the seven baseline tensors) or
-            ``"classic"`` (gravity scale, offset, Coulomb and viscous friction only).
+        baseline: ``"residual-mlp"`` only: ``"ripple"`` (the ten baseline tensors, as Rust
+            writes them), ``"extended"`` (the seven without the gear ripple) or ``"classic"``
+            (gravity scale, offset, Coulomb and viscous friction only).
 
     Raises:
         ValueError: an unknown kind or direction, or sizes that do not fit the kind.
