@@ -26,7 +26,7 @@ pub fn data_file(relative: &str) -> PathBuf {
 pub enum Kind {
     /// No calibration: raw sensor torques.
     None,
-    /// URDF gravity + offset + Coulomb (both directions) + viscous friction + once-per-turn sensor error + gear ripple, least squares.
+    /// URDF gravity + offset + Coulomb (both directions) + viscous friction + once-per-turn sensor error (+ gear ripple with `gear_ripple = true`), least squares.
     ModelBased,
     /// The paper's model: one MLP per joint on (q_i, direction_i).
     PaperMlp,

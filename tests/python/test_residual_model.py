@@ -203,3 +203,18 @@ def test_training_reports_the_residual_gain_and_can_switch_it_off() -> None:
     np.testing.assert_array_equal(whole.training_report["residual_gain"], np.ones(6))
     with pytest.raises(tg.InputError, match="residual_gain_holdout"):
         tg.BiasModel.train("residual-mlp", *args, t=data["t"], block_len=200, residual_gain_holdout=0.95)
+
+
+def test_the_gear_ripple_is_fitted_when_asked_for() -> None:
+    # A wrist ripple of 8 cycles per turn on joint 4, whose sweep covers more than its period.
+    data = free_motion(tg.Arm.mico(), n=20000, seed=6)
+    tau = data["tau"].copy()
+    tau[:, 3] += 0.05 * np.sin(8.0 * data["q"][:, 3] + 0.4)
+    args = (data["q"], data["qd"], tau)
+    plain = tg.BiasModel.train("model-based", *args, t=data["t"], block_len=200)
+    ripple = tg.BiasModel.train("model-based", *args, t=data["t"], block_len=200, gear_ripple=True)
+    assert ripple.residual_std[3] < 0.7 * plain.residual_std[3], (plain.residual_std, ripple.residual_std)
+    # Saved with its order, and read back predicting the same.
+    q, qd = data["q"][::97].copy(), data["qd"][::97].copy()
+    again = tg.BiasModel.from_bytes(ripple.to_bytes())
+    np.testing.assert_array_equal(again.predict(q, qd), ripple.predict(q, qd))

@@ -74,6 +74,14 @@ pub struct TrainConfig {
     /// trained without one ignore it). On by default: the models predict the torque at rest,
     /// and the excitation's accelerations would otherwise be a target they can only memorise.
     pub remove_inertia: bool,
+    /// Fit the gear ripple of the physics baseline (the `model-based` kind and the residual
+    /// model's baseline): each joint's order chosen on held-out blocks among those whose period
+    /// the data cover ([`MAX_RIPPLE_ORDER`]). Off by default, by measurement: on the simulated
+    /// Mico it found the wrist's ripples exactly but left the held-out error where it was and
+    /// added false contacts at untared starts in the benchmark (`docs/CALIBRATION.md`, "The gear
+    /// ripple in the baseline"). Worth trying on an arm whose calibration sweeps cover whole
+    /// periods of its gears' ripple.
+    pub gear_ripple: bool,
 }
 
 /// Default hidden widths of a residual member, chosen by measurement (`docs/perf/calibration.md`,
@@ -109,6 +117,7 @@ impl Default for TrainConfig {
             residual_batch_size: DEFAULT_RESIDUAL_BATCH,
             residual_gain_holdout: DEFAULT_GAIN_HOLDOUT,
             remove_inertia: true,
+            gear_ripple: false,
         }
     }
 }
@@ -394,7 +403,7 @@ pub fn train(
                 message: "pass the robot whose URDF gravity the baseline uses".into(),
             })?;
             let t0 = Instant::now();
-            let params = fit_physical(robot, train, cfg.direction, &mut warnings)?;
+            let params = fit_physical(robot, train, cfg, &mut warnings)?;
             train_seconds = t0.elapsed().as_secs_f64();
             ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?.into()
         }
@@ -404,7 +413,7 @@ pub fn train(
                 message: "pass the robot whose URDF gravity the baseline uses".into(),
             })?;
             let t0 = Instant::now();
-            let params = fit_physical(robot, train, cfg.direction, &mut warnings)?;
+            let params = fit_physical(robot, train, cfg, &mut warnings)?;
             train_seconds = t0.elapsed().as_secs_f64();
             let baseline = ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?;
             // The gain of the correction is fitted on blocks that a pilot ensemble did not train
@@ -1235,16 +1244,22 @@ fn gravity_rows(robot: &Robot, data: &FreeMotionDataset) -> Result<Vec<f64>, Cal
 /// Regularised least-squares fit of the physical parameters, one joint at a time (see
 /// [`PhysicalParams`]): the classic terms by plain least squares, the extended ones
 /// (asymmetry, eccentricity, ripple) with a small ridge ([`EXTENDED_RIDGE`]), each joint's
-/// ripple order chosen first on held-out blocks ([`ripple_orders`]).
+/// ripple order chosen first on held-out blocks ([`ripple_orders`]) when
+/// [`TrainConfig::gear_ripple`] asks for it.
 fn fit_physical(
     robot: &Robot,
     data: &FreeMotionDataset,
-    direction: Direction,
+    cfg: &TrainConfig,
     warnings: &mut Vec<String>,
 ) -> Result<PhysicalParams, CalibrationError> {
     let n = data.dof();
+    let direction = cfg.direction;
     let g = gravity_rows(robot, data)?;
-    let orders = ripple_orders(robot, data, direction, warnings)?;
+    let orders = if cfg.gear_ripple {
+        ripple_orders(robot, data, direction, warnings)?
+    } else {
+        vec![0.0; n]
+    };
     let mut params = PhysicalParams::nominal(n);
     for j in 0..n {
         let samples = joint_samples(data, &g, j, direction);

@@ -563,7 +563,7 @@ fn config_value() -> impl Strategy<Value = String> {
     ]
 }
 
-const CONFIG_KEYS: [&str; 13] = [
+const CONFIG_KEYS: [&str; 14] = [
     "epochs",
     "batch_size",
     "optimizer",
@@ -575,6 +575,7 @@ const CONFIG_KEYS: [&str; 13] = [
     "residual_epochs",
     "residual_batch_size",
     "residual_gain_holdout",
+    "gear_ripple",
     "direction",
     "unknown_key",
 ];

@@ -29,6 +29,7 @@ fn least_squares_recovers_every_physical_term() {
     let (tr, va) = data.split(0.2, 200, 0).unwrap();
     let cfg = TrainConfig {
         direction,
+        gear_ripple: true,
         ..TrainConfig::default()
     };
     let (model, report) = train(
@@ -127,6 +128,26 @@ fn least_squares_recovers_every_physical_term() {
     for s in model.residual_std() {
         assert!((s - 0.02).abs() < 0.003, "{:?}", model.residual_std());
     }
+    // The ripple is fitted only when asked for: the default leaves it out, and joints 1 and
+    // 3's ripples (0.05 and 0.06 N m) are then in the residual.
+    let (plain, _) = train(
+        BiasKind::ModelBased,
+        &tr,
+        &va,
+        &TrainConfig {
+            direction,
+            ..TrainConfig::default()
+        },
+        Some(&robot),
+        &mut |_| ControlFlow::Continue(()),
+    )
+    .unwrap();
+    let AnyBiasModel::ModelBased(p) = &plain else {
+        panic!("wrong kind")
+    };
+    assert_eq!(p.params().ripple_order, vec![0.0; 6]);
+    let left = plain.residual_std();
+    assert!(left[0] > 0.03 && left[2] > 0.03, "{left:?}");
 }
 
 #[test]

@@ -26,8 +26,8 @@ use crate::pyjson::to_py;
 /// - ``"paper-mlp"``: the paper's model, one ReLU MLP per joint on (q_i, dir(qd_i)).
 /// - ``"full-state-mlp"``: one MLP on every joint's (sin q, cos q, dir(qd)).
 /// - ``"model-based"``: URDF gravity with per-joint scale, offset, Coulomb friction (with its
-///   up/down asymmetry), viscous friction, a once-per-turn sensor error and the gear ripple
-///   (its order per joint chosen on held-out blocks), fitted by
+///   up/down asymmetry), viscous friction, a once-per-turn sensor error and, with
+///   `gear_ripple=True`, the gear ripple, fitted by
 ///   regularised least squares (a physics baseline). Every trained kind learns the torque at
 ///   rest: the arm's inertial torque M(q) qdd is taken out of the data first (qdd from qd and
 ///   ``t``).
@@ -250,6 +250,11 @@ impl BiasModel {
     /// blocks a pilot ensemble leaves out to fit each joint's gain of the correction in [0, 1]
     /// (the report's `residual_gain`); 0 adds the correction whole.
     ///
+    /// `gear_ripple` (default False) fits the physics baseline's gear ripple (of "model-based"
+    /// and of the residual model's baseline): each joint's order is chosen on held-out blocks
+    /// among those whose period the data cover. Off by default: on the simulated Mico it did not
+    /// lower the held-out error and added false contacts at untared starts (docs/CALIBRATION.md).
+    ///
     /// `progress(report)` is called after every epoch with a dict (`epoch`, `epochs`,
     /// `train_loss`, `val_rmse`, `val_mse`, `elapsed_s`, ...). Returning False stops training
     /// early and keeps the model of the last epoch; an exception raised by the callback (or a
@@ -263,7 +268,8 @@ impl BiasModel {
         kind, q, qd, tau, *, t = None, arm = None, epochs = 50, batch_size = 20,
         learning_rate = 1e-3, optimizer = "adam", momentum = 0.0, seed = 0,
         validation_fraction = 0.2, block_len = 1000, hidden = None, direction = "tanh",
-        direction_eps = 0.01, remove_inertia = true, residual_gain_holdout = 0.2, progress = None
+        direction_eps = 0.01, remove_inertia = true, residual_gain_holdout = 0.2,
+        gear_ripple = false, progress = None
     ))]
     fn train(
         py: Python<'_>,
@@ -286,6 +292,7 @@ impl BiasModel {
         direction_eps: f64,
         remove_inertia: bool,
         residual_gain_holdout: f64,
+        gear_ripple: bool,
         progress: Option<Py<PyAny>>,
     ) -> PyResult<Self> {
         guard(|| {
@@ -315,6 +322,7 @@ impl BiasModel {
                 direction: parse_direction(direction, direction_eps)?,
                 remove_inertia,
                 residual_gain_holdout,
+                gear_ripple,
                 ..TrainConfig::default()
             };
             if let Some(h) = hidden {

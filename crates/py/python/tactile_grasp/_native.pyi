@@ -125,6 +125,7 @@ class BiasModel:
         direction_eps: float = 0.01,
         remove_inertia: bool = True,
         residual_gain_holdout: float = 0.2,
+        gear_ripple: bool = False,
         progress: Callable[[dict[str, Any]], object] | None = None,
     ) -> BiasModel: ...
     def predict(self, q: _Vector | _Matrix, qd: _Vector | _Matrix) -> NDArray[np.float64]: ...
