@@ -2,7 +2,8 @@
 //! calibration is fitted on the inner 80 % of the demo's data (`split_far`), and scored on the
 //! outer 20 % with its fitted terms replaced, one group at a time, by the simulated sensor's
 //! true values (given the ripple's order, the sensor model is linear in the baseline's terms):
-//! which term the data did not determine.
+//! which term the data did not determine. A last row fits the optional gear ripple
+//! (`TrainConfig::gear_ripple`).
 //!
 //! `cargo run --release -p tg-app --example far_split_terms -- [collect_seconds=120]`
 //!
@@ -110,6 +111,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let f = score(&p)?;
         println!("| {name} | {f:.3} | {:.2} |", f / floor);
     }
+    // The optional gear ripple, fitted with its order chosen on held-out blocks.
+    let with_ripple = TrainConfig {
+        gear_ripple: true,
+        ..cfg.clone()
+    };
+    let runs = calibrate(
+        &[BiasKind::ModelBased],
+        &train_set,
+        &far,
+        &with_ripple,
+        &robot,
+        &mut |_| {},
+    )?;
+    let AnyBiasModel::ModelBased(rippled) = &runs[0].model else {
+        return Err("not a model-based model".into());
+    };
+    let f = score(rippled.params())?;
+    println!(
+        "| fitted with `gear_ripple` (orders {:?}) | {f:.3} | {:.2} |",
+        rippled.params().ripple_order,
+        f / floor
+    );
     println!("| oracle | {floor:.3} | 1.00 |");
     println!("\nper joint, fitted / true:");
     for j in 0..6 {
