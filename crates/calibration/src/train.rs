@@ -1176,8 +1176,8 @@ pub const MAX_RIPPLE_ORDER: u32 = 16;
 /// ripple order is chosen; the baseline is then fitted on every sample with the order chosen.
 const RIPPLE_HOLDOUT: f64 = 0.2;
 const RIPPLE_HOLDOUT_SEED: u64 = 0x7269_7070;
-/// Blocks a data set needs for the ripple's order to be chosen: 25, of which 5 are held out
-/// (12.5 s of 1 kHz free motion).
+/// Blocks a data set needs for the ripple's order to be chosen: 25 (12 500 samples), of which
+/// 5 are held out.
 const RIPPLE_MIN_BLOCKS: usize = 25;
 
 /// A ripple order is kept only if it lowers the held-out mean square of the joint's residual
@@ -1294,7 +1294,7 @@ fn ripple_orders(
     warnings: &mut Vec<String>,
 ) -> Result<Vec<f64>, CalibrationError> {
     let n = data.dof();
-    // Fifteen orders compete on the holdout, so it must hold several stretches of motion: with
+    // Up to fifteen orders compete on the holdout, so it must hold several stretches of motion: with
     // one or two blocks, some order always fits their particular shape (measured: four spurious
     // orders on 3000 samples of synthetic data without any ripple).
     let needed = RIPPLE_MIN_BLOCKS * GAIN_HOLDOUT_BLOCK;
@@ -1388,9 +1388,10 @@ fn regressor_count(order: f64) -> usize {
 enum Solver {
     /// The SVD of the scaled regressor matrix: the fit that is kept, with its rank warning.
     Svd,
-    /// The normal equations, one pass over the samples and a 9 x 9 solve: 20-30 times faster
-    /// and accurate to about the square of the SVD's condition, enough to compare the ripple's
-    /// candidate orders (sixteen fits per joint).
+    /// The normal equations, one pass over the samples and a 9 x 9 solve, accurate to about the
+    /// square of the SVD's condition: enough to compare the ripple's candidate orders, and it
+    /// made the demo's model-based training 1.7 times faster (10.6 s to 6.1 s, while the other
+    /// kinds trained alongside; hoisting the samples' trigonometry then made it 1.8 s).
     NormalEquations,
 }
 
