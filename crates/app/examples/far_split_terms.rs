@@ -52,18 +52,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let robot = Robot::mico();
     let (train_set, far) = data.split_far(0.2)?;
     let cfg = TrainConfig::default();
-    let runs = calibrate(
-        &[BiasKind::ModelBased],
-        &train_set,
-        &far,
-        &cfg,
-        &robot,
-        &mut |_| {},
-    )?;
-    let AnyBiasModel::ModelBased(fitted) = &runs[0].model else {
-        return Err("not a model-based model".into());
+    let fit = |cfg: &TrainConfig| -> Result<PhysicalParams, Box<dyn std::error::Error>> {
+        let runs = calibrate(
+            &[BiasKind::ModelBased],
+            &train_set,
+            &far,
+            cfg,
+            &robot,
+            &mut |_| {},
+        )?;
+        match &runs[0].model {
+            AnyBiasModel::ModelBased(m) => Ok(m.params().clone()),
+            _ => Err("not a model-based model".into()),
+        }
     };
-    let fitted_params = fitted.params().clone();
+    let fitted_params = fit(&cfg)?;
     let truth = true_params(&sim.bias);
     let far_at_rest = far.without_inertia(&robot)?;
     let score = |p: &PhysicalParams| -> Result<f64, Box<dyn std::error::Error>> {
@@ -116,21 +119,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         gear_ripple: true,
         ..cfg.clone()
     };
-    let runs = calibrate(
-        &[BiasKind::ModelBased],
-        &train_set,
-        &far,
-        &with_ripple,
-        &robot,
-        &mut |_| {},
-    )?;
-    let AnyBiasModel::ModelBased(rippled) = &runs[0].model else {
-        return Err("not a model-based model".into());
-    };
-    let f = score(rippled.params())?;
+    let rippled = fit(&with_ripple)?;
+    let f = score(&rippled)?;
     println!(
         "| fitted with `gear_ripple` (orders {:?}) | {f:.3} | {:.2} |",
-        rippled.params().ripple_order,
+        rippled.ripple_order,
         f / floor
     );
     println!("| oracle | {floor:.3} | 1.00 |");

@@ -366,6 +366,17 @@ impl FreeMotionDataset {
         block_len: usize,
         seed: u64,
     ) -> Result<(Self, Self), CalibrationError> {
+        let (train, val) = self.split_indices(validation_fraction, block_len, seed)?;
+        Ok((self.select(&train)?, self.select(&val)?))
+    }
+
+    /// The sample indices of [`Self::split`]'s (training, validation) sets, each in time order.
+    pub(crate) fn split_indices(
+        &self,
+        validation_fraction: f64,
+        block_len: usize,
+        seed: u64,
+    ) -> Result<(Vec<usize>, Vec<usize>), CalibrationError> {
         if !(validation_fraction > 0.0 && validation_fraction < 1.0) {
             return Err(CalibrationError::InvalidConfig {
                 field: "validation_fraction",
@@ -402,7 +413,7 @@ impl FreeMotionDataset {
                 train.push(k);
             }
         }
-        Ok((self.select(&train)?, self.select(&val)?))
+        Ok((train, val))
     }
 
     /// Splits into (training, validation) sets where validation is the `validation_fraction`

@@ -1244,7 +1244,7 @@ fn gravity_rows(robot: &Robot, data: &FreeMotionDataset) -> Result<Vec<f64>, Cal
 /// Regularised least-squares fit of the physical parameters, one joint at a time (see
 /// [`PhysicalParams`]): the classic terms by plain least squares, the extended ones
 /// (asymmetry, eccentricity, ripple) with a small ridge ([`EXTENDED_RIDGE`]), each joint's
-/// ripple order chosen first on held-out blocks ([`ripple_orders`]) when
+/// ripple order chosen first on held-out blocks ([`ripple_order`]) when
 /// [`TrainConfig::gear_ripple`] asks for it.
 fn fit_physical(
     robot: &Robot,
@@ -1255,15 +1255,19 @@ fn fit_physical(
     let n = data.dof();
     let direction = cfg.direction;
     let g = gravity_rows(robot, data)?;
-    let orders = if cfg.gear_ripple {
-        ripple_orders(robot, data, direction, warnings)?
+    let holdout = if cfg.gear_ripple {
+        ripple_holdout(data, warnings)?
     } else {
-        vec![0.0; n]
+        None
     };
     let mut params = PhysicalParams::nominal(n);
     for j in 0..n {
         let samples = joint_samples(data, &g, j, direction);
-        let x = fit_joint(&samples, j, orders[j], Solver::Svd, warnings)?;
+        let order = match &holdout {
+            Some(blocks) => ripple_order(&samples, blocks, j, lowest_resolved_order(data, j))?,
+            None => 0.0,
+        };
+        let x = fit_joint(&samples, j, order, Solver::Svd, warnings)?;
         let targets = [
             &mut params.gravity_scale,
             &mut params.offset,
@@ -1278,25 +1282,23 @@ fn fit_physical(
         for (target, v) in targets.into_iter().zip(x) {
             target[j] = v;
         }
+        params.ripple_order[j] = order;
     }
-    params.ripple_order = orders;
     Ok(params)
 }
 
-/// Each joint's gear-ripple order (0 for none): of the orders up to [`MAX_RIPPLE_ORDER`] whose
-/// period the data cover ([`lowest_resolved_order`]), the one whose baseline, fitted on the
-/// training blocks, leaves the smallest mean square residual on the held-out blocks, if it
-/// beats the baseline without ripple there by [`RIPPLE_MIN_GAIN`].
-fn ripple_orders(
-    robot: &Robot,
+/// The (training, held-out) sample indices on which the ripple's orders are chosen.
+type Holdout = (Vec<usize>, Vec<usize>);
+
+/// The [`Holdout`] of the ripple's orders, or `None` (with a warning) for a data set too short
+/// to choose them.
+fn ripple_holdout(
     data: &FreeMotionDataset,
-    direction: Direction,
     warnings: &mut Vec<String>,
-) -> Result<Vec<f64>, CalibrationError> {
-    let n = data.dof();
-    // Up to fifteen orders compete on the holdout, so it must hold several stretches of motion: with
-    // one or two blocks, some order always fits their particular shape (measured: four spurious
-    // orders on 3000 samples of synthetic data without any ripple).
+) -> Result<Option<Holdout>, CalibrationError> {
+    // Up to fifteen orders compete on the holdout, so it must hold several stretches of motion:
+    // with one or two blocks, some order always fits their particular shape (measured: four
+    // spurious orders on 3000 samples of synthetic data without any ripple).
     let needed = RIPPLE_MIN_BLOCKS * GAIN_HOLDOUT_BLOCK;
     if data.len() < needed {
         warnings.push(format!(
@@ -1305,39 +1307,50 @@ fn ripple_orders(
             data.len(),
             GAIN_HOLDOUT_BLOCK,
         ));
-        return Ok(vec![0.0; n]);
+        return Ok(None);
     }
-    let (fit, confirm) = data.split(RIPPLE_HOLDOUT, GAIN_HOLDOUT_BLOCK, RIPPLE_HOLDOUT_SEED)?;
-    let (g_fit, g_confirm) = (gravity_rows(robot, &fit)?, gravity_rows(robot, &confirm)?);
+    data.split_indices(RIPPLE_HOLDOUT, GAIN_HOLDOUT_BLOCK, RIPPLE_HOLDOUT_SEED)
+        .map(Some)
+}
+
+/// Joint `j`'s gear-ripple order (0 for none) from its `samples`: of the orders from `lowest`
+/// ([`lowest_resolved_order`]) up to [`MAX_RIPPLE_ORDER`], the one whose baseline, fitted on
+/// the training indices of `holdout`, leaves the smallest mean square residual on its held-out
+/// ones, if it beats the baseline without ripple there by [`RIPPLE_MIN_GAIN`].
+fn ripple_order(
+    samples: &[JointSample],
+    holdout: &Holdout,
+    j: usize,
+    lowest: u32,
+) -> Result<f64, CalibrationError> {
+    let pick =
+        |indices: &[usize]| -> Vec<JointSample> { indices.iter().map(|&k| samples[k]).collect() };
+    let (fit_samples, confirm_samples) = (pick(&holdout.0), pick(&holdout.1));
     // The candidates' rank warnings repeat the final fit's, which reports them.
     let mut ignored = Vec::new();
-    let mut orders = vec![0.0; n];
-    for (j, order) in orders.iter_mut().enumerate() {
-        let fit_samples = joint_samples(&fit, &g_fit, j, direction);
-        let confirm_samples = joint_samples(&confirm, &g_confirm, j, direction);
-        let mut held_out = |order: f64| -> Result<f64, CalibrationError> {
-            let x = fit_joint(
-                &fit_samples,
-                j,
-                order,
-                Solver::NormalEquations,
-                &mut ignored,
-            )?;
-            Ok(mean_square_residual(&confirm_samples, order, &x))
-        };
-        let without = held_out(0.0)?;
-        let (mut best, mut best_error) = (0.0, without);
-        for candidate in lowest_resolved_order(data, j)..=MAX_RIPPLE_ORDER {
-            let error = held_out(f64::from(candidate))?;
-            if error < best_error {
-                (best, best_error) = (f64::from(candidate), error);
-            }
-        }
-        if best_error < (1.0 - RIPPLE_MIN_GAIN) * without {
-            *order = best;
+    let mut held_out = |order: f64| -> Result<f64, CalibrationError> {
+        let x = fit_joint(
+            &fit_samples,
+            j,
+            order,
+            Solver::NormalEquations,
+            &mut ignored,
+        )?;
+        Ok(mean_square_residual(&confirm_samples, order, &x))
+    };
+    let without = held_out(0.0)?;
+    let (mut best, mut best_error) = (0.0, without);
+    for candidate in lowest..=MAX_RIPPLE_ORDER {
+        let error = held_out(f64::from(candidate))?;
+        if error < best_error {
+            (best, best_error) = (f64::from(candidate), error);
         }
     }
-    Ok(orders)
+    Ok(if best_error < (1.0 - RIPPLE_MIN_GAIN) * without {
+        best
+    } else {
+        0.0
+    })
 }
 
 /// The lowest ripple order whose period the data cover at least once at joint `j` (at least 2:
