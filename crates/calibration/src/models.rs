@@ -429,38 +429,66 @@ impl PhysicalParams {
                 });
             }
         }
-        if let Some(j) = self
-            .ripple_order
-            .iter()
-            .position(|n| !valid_ripple_order(*n))
-        {
+        if let Some(fault) = self.ripple_fault() {
             return Err(CalibrationError::InvalidConfig {
-                field: "ripple_order",
+                field: fault.field,
                 message: format!(
-                    "joint {}: {} cycles per turn, expected a whole number from 0 (no ripple) \
-                     to {MAX_RIPPLE_ORDER_IN_FILE}",
-                    j + 1,
-                    self.ripple_order[j]
-                ),
-            });
-        }
-        // Order 0 means no ripple, so its coefficients must be 0 too (cos(0 q) would otherwise
-        // be a second offset, which the baseline's evaluation skips).
-        if let Some(j) = (0..n).find(|&j| {
-            self.ripple_order[j] == 0.0 && (self.ripple_sin[j] != 0.0 || self.ripple_cos[j] != 0.0)
-        }) {
-            return Err(CalibrationError::InvalidConfig {
-                field: "ripple_order",
-                message: format!(
-                    "joint {}: order 0 (no ripple) with ripple_sin {} and ripple_cos {}; both \
-                     must be 0",
-                    j + 1,
-                    self.ripple_sin[j],
-                    self.ripple_cos[j]
+                    "joint {}: {} = {}: {}",
+                    fault.joint + 1,
+                    fault.field,
+                    fault.value,
+                    fault.message
                 ),
             });
         }
         Ok(())
+    }
+}
+
+/// A ripple entry of [`PhysicalParams`] that breaks the rules ([`PhysicalParams::ripple_fault`]).
+pub(crate) struct RippleFault {
+    /// `ripple_order`, `ripple_sin` or `ripple_cos`.
+    pub(crate) field: &'static str,
+    /// 0-based joint.
+    pub(crate) joint: usize,
+    pub(crate) value: f64,
+    /// Why it is refused.
+    pub(crate) message: &'static str,
+}
+
+impl PhysicalParams {
+    /// The first ripple entry that breaks the rules: an order that is not a whole number in
+    /// 0..=[`MAX_RIPPLE_ORDER_IN_FILE`], or a coefficient where the order is 0 (no ripple;
+    /// cos(0 q) would be a second offset, which the baseline's evaluation skips). One check
+    /// serves [`PhysicalParams`]'s validation and the file reader, which names the tensor.
+    pub(crate) fn ripple_fault(&self) -> Option<RippleFault> {
+        for (joint, &order) in self.ripple_order.iter().enumerate() {
+            if !valid_ripple_order(order) {
+                return Some(RippleFault {
+                    field: "ripple_order",
+                    joint,
+                    value: order,
+                    message:
+                        "a ripple order is a whole number of cycles per turn, 0 (no ripple) to 4096",
+                });
+            }
+            if order == 0.0 {
+                for (field, value) in [
+                    ("ripple_sin", self.ripple_sin[joint]),
+                    ("ripple_cos", self.ripple_cos[joint]),
+                ] {
+                    if value != 0.0 {
+                        return Some(RippleFault {
+                            field,
+                            joint,
+                            value,
+                            message: "must be 0 where ripple_order is 0 (no ripple)",
+                        });
+                    }
+                }
+            }
+        }
+        None
     }
 }
 

@@ -15,8 +15,8 @@ use crate::error::CalibrationError;
 use crate::limits;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
-    valid_ripple_order, AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias,
-    PhysicalParams, ResidualMlpBias,
+    AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
+    ResidualMlpBias,
 };
 use crate::robot_source::{bundled_mico, RobotSource};
 
@@ -779,41 +779,16 @@ fn read_params(
         ripple_cos: get("ripple_cos")?,
         ..extended
     };
-    // Checked here rather than only in PhysicalParams::validate, so the error names the file
+    // Checked here as well as in PhysicalParams::validate, so that the error names the file
     // and the tensor.
-    let invalid = |name: &str, index: usize, value: f64, message: &'static str| {
-        CalibrationError::InvalidTensorValue {
+    if let Some(fault) = params.ripple_fault() {
+        return Err(CalibrationError::InvalidTensorValue {
             file: reader.file.to_path_buf(),
-            tensor: format!("{prefix}{name}"),
-            index,
-            value,
-            message,
-        }
-    };
-    for (j, &order) in params.ripple_order.iter().enumerate() {
-        if !valid_ripple_order(order) {
-            return Err(invalid(
-                "ripple_order",
-                j,
-                order,
-                "a ripple order is a whole number of cycles per turn, 0 (no ripple) to 4096",
-            ));
-        }
-        if order == 0.0 {
-            for (name, v) in [
-                ("ripple_sin", params.ripple_sin[j]),
-                ("ripple_cos", params.ripple_cos[j]),
-            ] {
-                if v != 0.0 {
-                    return Err(invalid(
-                        name,
-                        j,
-                        v,
-                        "must be 0 where ripple_order is 0 (no ripple)",
-                    ));
-                }
-            }
-        }
+            tensor: format!("{prefix}{}", fault.field),
+            index: fault.joint,
+            value: fault.value,
+            message: fault.message,
+        });
     }
     Ok(params)
 }
