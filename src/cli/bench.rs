@@ -317,7 +317,9 @@ fn markdown(
          was real (detected no more than {tol:.0} ms before the true first contact) *and* the fingers \
          closed on the object (a robot-object contact within {air:.0} ms before closing). Latency = \
          detected − true first contact. False contacts marked \"(k on a fixture)\" came while a robot \
-         link struck the table or the backstop: a real force, felt on the wrong thing. Window = the settled window before closing (regulated rule) \
+         link struck the table or the backstop: a real force, felt on the wrong thing. Refused at start = \
+         the controller sensed a contact before the hand had moved `closing.contact_min_travel` and \
+         refused it (the estimate was off at rest): a failure, not a detection. Window = the settled window before closing (regulated rule) \
          or the last second before closing; values are estimated / true.\n",
         tol = 1000.0 * pipeline::FALSE_CONTACT_TOLERANCE,
         air = 1000.0 * pipeline::CLOSING_ON_AIR_WINDOW,
@@ -326,8 +328,8 @@ fn markdown(
     let _ = writeln!(
         s,
         "## Per calibration (attainable scenes, every rule, condition and rate played)\n\n\
-         | calibration | tactile success | success | false contacts | closings on air | median latency [s] | median estimate error [N] | median mass error [g] |\n\
-         |---|---|---|---|---|---|---|---|"
+         | calibration | tactile success | success | false contacts | refused at start | closings on air | median latency [s] | median estimate error [N] | median mass error [g] |\n\
+         |---|---|---|---|---|---|---|---|---|"
     );
     let mut names: Vec<&str> = Vec::new();
     for r in summary {
@@ -347,13 +349,14 @@ fn markdown(
         let trials = sum(|r| r.trials);
         let _ = writeln!(
             s,
-            "| {name} | **{}/{trials}** | {}/{trials} | {} | {} | {} | {} | {} |",
+            "| {name} | **{}/{trials}** | {}/{trials} | {} | {} | {} | {} | {} | {} |",
             sum(|r| r.tactile_successes),
             sum(|r| r.successes),
             false_contacts(
                 sum(|r| r.false_contacts),
                 sum(|r| r.false_contacts_on_fixture)
             ),
+            sum(|r| r.refused_at_start),
             sum(|r| r.closings_on_air),
             fmt(med(|r| r.median_latency_s), 3),
             fmt(med(|r| r.median_estimate_error_n), 2),
@@ -361,16 +364,17 @@ fn markdown(
         );
     }
     let _ = writeln!(s);
-    let header = "| calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | closings on air | latency [s] | settled / timed out | f_z ±5 % est / ±10 % true | window f_z [N] | window \\|f_xy\\| [N] | window \\|τ_xy\\| [N m] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+    let header = "| calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | refused at start | closings on air | latency [s] | settled / timed out | f_z ±5 % est / ±10 % true | window f_z [N] | window \\|f_xy\\| [N] | window \\|τ_xy\\| [N m] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
     for category in ["attainable", "hard"] {
         let _ = writeln!(s, "## Summary: {category} scenes\n\n{header}");
         for r in summary.iter().filter(|r| r.category == category) {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | **{}/{}** | {}/{} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | **{}/{}** | {}/{} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} |",
                 r.calibration, r.rule, r.condition, r.z_law, r.rate_hz,
                 r.tactile_successes, r.trials, r.successes, r.trials,
-                false_contacts(r.false_contacts, r.false_contacts_on_fixture), r.closings_on_air,
+                false_contacts(r.false_contacts, r.false_contacts_on_fixture), r.refused_at_start,
+                r.closings_on_air,
                 fmt(r.median_latency_s, 3),
                 r.settled, r.timed_out,
                 r.fz_estimated_within_5pct, r.fz_true_within_10pct,

@@ -15,7 +15,8 @@ use tg_calibration::{
     TrainConfig, TrainReport,
 };
 use tg_controller::{
-    ClosingRule, ControllerParams, ControllerState, TactileController, ZRotationLaw,
+    ClosingRule, ControllerParams, ControllerState, FailureReason, GraspStatus, TactileController,
+    ZRotationLaw,
 };
 use tg_kinematics::Robot;
 use tg_sim::{
@@ -503,6 +504,10 @@ pub struct GraspOutcome {
     /// [`FIXTURE_CONTACT_WINDOW`] before the detection): the estimator felt a real force, on
     /// the wrong thing, not a phantom of its calibration.
     pub false_contact_on_fixture: bool,
+    /// The controller refused a contact it sensed before the hand had moved
+    /// `closing.contact_min_travel` (failed: sensed at start): the estimate was off at rest.
+    /// Not a detection (nothing was approached or closed on), not a success either.
+    pub refused_at_start: bool,
     /// When the finger target started to grow.
     pub closing_time_s: Option<f64>,
     /// closing - detected contact.
@@ -583,6 +588,12 @@ impl GraspOutcome {
             detection_latency_s,
             false_contact,
             false_contact_on_fixture,
+            refused_at_start: matches!(
+                state.status,
+                GraspStatus::Failed {
+                    reason: FailureReason::SensedAtStart { .. }
+                }
+            ),
             closing_time_s: closing,
             closing_after_contact_s: closing.zip(detected).map(|(c, d)| c - d),
             closing_on_air,
@@ -898,6 +909,9 @@ pub struct BenchRow {
     pub false_contacts: usize,
     /// ... of which while the arm struck the table or the backstop (a real force).
     pub false_contacts_on_fixture: usize,
+    /// Episodes the controller refused at the start: it sensed a contact before the hand had
+    /// moved (the estimate off at rest). Failures, counted apart from the false contacts.
+    pub refused_at_start: usize,
     /// Fingers that started closing with nothing touching.
     pub closings_on_air: usize,
     /// Episodes that ended in a controller fault.
@@ -977,6 +991,7 @@ impl BenchRow {
             tactile_successes: count(&|e| e.outcome.tactile_success),
             false_contacts: count(&|e| e.outcome.false_contact),
             false_contacts_on_fixture: count(&|e| e.outcome.false_contact_on_fixture),
+            refused_at_start: count(&|e| e.outcome.refused_at_start),
             closings_on_air: count(&|e| e.outcome.closing_on_air),
             faults: count(&|e| e.final_status.starts_with("fault")),
             median_latency_s: o(&|g| g.detection_latency_s),

@@ -253,6 +253,8 @@ pub struct TactileController<B: BiasModel> {
     state: ControllerState,
     t_prev: Option<f64>,
     t_start: Option<f64>,
+    /// Where the hand was (base frame) on the attempt's first tick, for `contact_min_travel`.
+    start_position: Option<Vector3<f64>>,
     contact: ContactDetector,
     fingers: FingerMonitor,
     regulation: RegulationMonitor,
@@ -294,6 +296,7 @@ impl<B: BiasModel> TactileController<B> {
             mapper,
             t_prev: None,
             t_start: None,
+            start_position: None,
             contact: ContactDetector::default(),
             fingers: FingerMonitor::default(),
             regulation,
@@ -345,6 +348,7 @@ impl<B: BiasModel> TactileController<B> {
         };
         self.t_prev = None;
         self.t_start = None;
+        self.start_position = None;
         self.contact.reset();
         self.retreat_twist = Vector6::zeros();
     }
@@ -434,10 +438,30 @@ impl<B: BiasModel> TactileController<B> {
 
         self.check_force_limits(&reading);
         let w = reading.hand;
+        let start_position = *self
+            .start_position
+            .get_or_insert(hand_pose.translation.vector);
+        let refused = matches!(
+            self.state.status,
+            GraspStatus::Failed {
+                reason: FailureReason::SensedAtStart { .. }
+            }
+        );
         if self.state.t_contact.is_none()
+            && !refused
             && self.contact.update(&self.params.closing, &reading, s.t)
         {
-            self.state.t_contact = Some(s.t);
+            let travel = (hand_pose.translation.vector - start_position).norm();
+            if self.state.status == GraspStatus::Approaching
+                && travel < self.params.closing.contact_min_travel
+            {
+                let force = reading.hand_filtered.fixed_rows::<3>(0).norm();
+                self.state.status = GraspStatus::Failed {
+                    reason: FailureReason::SensedAtStart { force, travel },
+                };
+            } else {
+                self.state.t_contact = Some(s.t);
+            }
         }
 
         let twist = match self.state.status {

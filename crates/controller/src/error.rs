@@ -190,6 +190,15 @@ pub enum FailureReason {
     NoContact,
     /// No grasp within `closing.grasp_timeout` after the first contact.
     GraspTimeout,
+    /// The contact detector fired before the hand had moved `closing.contact_min_travel` from
+    /// its start: the estimate at rest is off (tare, or recalibrate), or the hand starts
+    /// touching something. Refused rather than acted on.
+    SensedAtStart {
+        /// |f| of the low-passed hand wrench when the detector fired, N.
+        force: f64,
+        /// How far the hand had moved from its start, m.
+        travel: f64,
+    },
 }
 
 impl fmt::Display for FailureReason {
@@ -205,6 +214,13 @@ impl fmt::Display for FailureReason {
             ),
             FailureReason::NoContact => write!(f, "no contact within the approach timeout"),
             FailureReason::GraspTimeout => write!(f, "no grasp within the grasp timeout"),
+            FailureReason::SensedAtStart { force, travel } => write!(
+                f,
+                "sensed at start: contact detected at |f| = {force:.3} N after {:.2} mm of \
+                 travel, before the hand could reach anything; the estimate at rest is off \
+                 (tare, or recalibrate) or the hand starts touching",
+                1000.0 * travel
+            ),
         }
     }
 }

@@ -28,6 +28,9 @@ pub const MAX_TARE_TRAVEL: f64 = 0.005;
 /// The smallest palm-to-object gap a start may have, m (twice [`MAX_TARE_TRAVEL`]). The
 /// simulation's object files are checked against the same figure (`tg_sim::MIN_START_GAP`).
 pub const MIN_START_GAP: f64 = 0.01;
+/// Upper bound of `closing.contact_min_travel`, m (half of [`MIN_START_GAP`]): the check must
+/// end before the approach can reach an object placed by the rules.
+pub const MAX_CONTACT_MIN_TRAVEL: f64 = 0.005;
 /// Upper bound of `safety.force_limit`, N: about what the 80 N m shoulder can push at the
 /// Mico's 0.7 m reach (114 N), and below the fingers' 120 N actuator.
 pub const MAX_FORCE_LIMIT: f64 = 100.0;
@@ -222,6 +225,14 @@ pub struct ClosingParams {
     /// (0: on the first tick). The arm's own motion lifts the estimate past the threshold for
     /// 10-20 ms at a time (a joint reversing, the fingers' vibration); a touch holds.
     pub contact_hold_time: f64,
+    /// A contact the detector confirms before the hand has moved this far from where the
+    /// attempt started, m, is refused: the attempt fails with
+    /// [`FailureReason::SensedAtStart`](crate::FailureReason::SensedAtStart) and the hand holds
+    /// still. Every start leaves at least [`MIN_START_GAP`] before anything can be touched, so
+    /// such a "contact" is the estimate's error at rest (a calibration that is off there, or the
+    /// sensors' drift without a tare), or a hand that starts touching: in neither case is there
+    /// anything to approach or close on. 0 disables the check (the paper has none).
+    pub contact_min_travel: f64,
     /// Regulated rule: the settled window's mean f_z must be within this of -1/alpha_vz, N.
     pub settle_force_tolerance: f64,
     /// Regulated rule: every low-passed f_z of the window within this of -1/alpha_vz, N.
@@ -576,6 +587,11 @@ impl ControllerParams {
                 "closing.contact_hold_time",
                 c.contact_hold_time,
                 In(0.0, MAX_CONTACT_HOLD_TIME, "finite, in [0, 1] s"),
+            ),
+            (
+                "closing.contact_min_travel",
+                c.contact_min_travel,
+                In(0.0, MAX_CONTACT_MIN_TRAVEL, "finite, in [0, 0.005] m"),
             ),
             (
                 "closing.settle_force_tolerance",

@@ -107,6 +107,9 @@ fn detect_with_transient(hold: f64) -> (f64, f64) {
     p.closing.rule = ClosingRule::Disabled;
     p.closing.contact_hold_time = hold;
     p.estimator.tare_time = 0.0;
+    // The burst comes 0.6 mm into the approach, where the start check would refuse it: this
+    // test is about the hold alone.
+    p.closing.contact_min_travel = 0.0;
     let floor = p.closing.contact_force;
     let robot = Robot::mico();
     let mut ctrl =

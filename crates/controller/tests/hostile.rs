@@ -29,6 +29,17 @@ const CASES: &[(&str, &str, &str)] = &[
     ("tare_time = 0.2", "tare_time = nan", "estimator.tare_time"),
     // A tare under the 1 s cap that still lets the hand travel 10 mm at 5.5 mm/s.
     ("tare_time = 0.2", "tare_time = 0.95", "estimator.tare_time"),
+    // A start check that would outlast the smallest start gap refuses real touches.
+    (
+        "contact_min_travel = 0.002",
+        "contact_min_travel = 0.01",
+        "closing.contact_min_travel",
+    ),
+    (
+        "contact_min_travel = 0.002",
+        "contact_min_travel = -0.001",
+        "closing.contact_min_travel",
+    ),
     ("v_dz = 0.0055", "v_dz = 1e308", "laws.v_dz"),
     ("v_dz = 0.0055", "v_dz = inf", "laws.v_dz"),
     ("v_dz = 0.0055", "v_dz = -0.01", "laws.v_dz"),
