@@ -92,12 +92,10 @@ fn a_wrong_calibration_is_a_false_contact_and_no_tactile_success() {
     let mut wrong = SimConfig::default().bias;
     wrong.offset[1] += 0.8;
     let model = Calibration::Oracle(OracleBias::new(Robot::mico(), wrong).unwrap());
-    let run = grasp(
-        &setup("soda_can_heavy", ClosingRule::Latched, false),
-        model,
-        None,
-    )
-    .unwrap();
+    // Without the start check (the paper's setup), the phantom is taken for a contact.
+    let mut unchecked = setup("soda_can_heavy", ClosingRule::Latched, false);
+    unchecked.params.closing.contact_min_travel = 0.0;
+    let run = grasp(&unchecked, model.clone(), None).unwrap();
     let o = &run.outcome;
     let t_true = o.true_contact_time_s.expect("the hand does reach the can");
     let t_detected = o
@@ -112,6 +110,27 @@ fn a_wrong_calibration_is_a_false_contact_and_no_tactile_success() {
     assert!(!o.false_contact_on_fixture);
     assert!(o.detection_latency_s.is_none());
     assert!(!o.tactile_success);
+    assert!(!o.refused_at_start);
+
+    // With the default check the same phantom, felt before the hand has moved, is refused: no
+    // detection, no false contact, a failure, and the hand never reaches the can.
+    let run = grasp(
+        &setup("soda_can_heavy", ClosingRule::Latched, false),
+        model,
+        None,
+    )
+    .unwrap();
+    let o = &run.outcome;
+    assert!(o.refused_at_start, "{}", run.final_status);
+    assert!(
+        run.final_status.contains("sensed at start"),
+        "{}",
+        run.final_status
+    );
+    assert!(o.detected_contact_time_s.is_none() && !o.false_contact);
+    assert!(!o.success && !o.tactile_success);
+    assert!(o.true_contact_time_s.is_none());
+    assert!(o.closing_time_s.is_none());
 
     // The right calibration, the same scene: a real contact, felt within milliseconds.
     let run = grasp(

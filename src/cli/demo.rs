@@ -282,6 +282,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
             contact_time_s: 6.0,
             f_z_setpoint_n: -1.0 / params.laws.alpha_vz,
             tau_z_expected_nm: params.laws.beta_wz * (-1.0 / params.laws.alpha_vz),
+            beta_wz_m: params.laws.beta_wz,
         }),
         files: {
             files.push("summary.json".into());

@@ -148,9 +148,15 @@ pub struct PaperValues {
     pub contact_time_s: f64,
     /// f_z -> -1/alpha_vz, N.
     pub f_z_setpoint_n: f64,
-    /// tau_z -> beta_wz f_z (the paper's sign: torque applied by the hand), N m.
+    /// tau_z -> beta_wz f_z (the paper's sign: torque applied by the hand) with the run's
+    /// beta_wz, N m.
     pub tau_z_expected_nm: f64,
+    /// The run's beta_wz, m (Table I: 0.025).
+    pub beta_wz_m: f64,
 }
+
+/// Table I's beta_wz, m: the paper's tau_z = beta_wz f_zf = -0.0625 N m.
+pub const TABLE1_BETA_WZ: f64 = 0.025;
 
 /// Everything `summary.json` holds.
 #[derive(Debug, Clone, Serialize, Default)]
@@ -292,12 +298,23 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         g.final_torque_nm
             .map_or("—".into(), |t| format!("{:.4}, {:.4} N m", t[0], t[1]))
     );
-    let tau_z_paper = paper.map_or(-0.0625, |p| p.tau_z_expected_nm);
+    let tau_z_expected = paper.map_or(TABLE1_BETA_WZ * setpoint, |p| p.tau_z_expected_nm);
+    let beta = paper.map_or(TABLE1_BETA_WZ, |p| p.beta_wz_m);
+    // The defaults turn the paper's lever arm down (docs/CONTROLLER.md): say so beside the
+    // paper's own figure rather than call the run's target the paper's.
+    let table1 = if (beta - TABLE1_BETA_WZ).abs() > 1e-12 {
+        format!(
+            "; Table I's β_ωz = {TABLE1_BETA_WZ} m gives {:.4} N m, more than a palm's friction on a round object supplies",
+            TABLE1_BETA_WZ * setpoint
+        )
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         r,
-        "| τ_z (reaction on the hand) | {} | τ_z = β_ωz f_z = {tau_z_paper:.4} N m in the paper's sign (torque applied by the hand), i.e. {:+.4} N m as a reaction |",
+        "| τ_z (reaction on the hand) | {} | τ_z = β_ωz f_z = {tau_z_expected:.4} N m with β_ωz = {beta} m, in the paper's sign (torque applied by the hand), i.e. {:+.4} N m as a reaction{table1} |",
         g.final_torque_nm.map_or("—".into(), |t| format!("{:.4} N m", t[2])),
-        -tau_z_paper
+        -tau_z_expected
     );
     let _ = writeln!(
         r,

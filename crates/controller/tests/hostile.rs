@@ -80,8 +80,8 @@ const CASES: &[(&str, &str, &str)] = &[
     ("alpha_vz = 0.4", "alpha_vz = 1e9", "laws.alpha_vz"),
     // The set force 1/alpha_vz = 100 N is past the 40 N force limit.
     ("alpha_vz = 0.4", "alpha_vz = 0.01", "laws.alpha_vz"),
-    ("alpha_wz = 1.0", "alpha_wz = 1e300", "laws.alpha_wz"),
-    ("beta_wz = 0.025", "beta_wz = 1e300", "laws.beta_wz"),
+    ("alpha_wz = 0.1", "alpha_wz = 1e300", "laws.alpha_wz"),
+    ("beta_wz = 0.01", "beta_wz = 1e300", "laws.beta_wz"),
     (
         "b_v = [1.0, 1.0, 1.0]",
         "b_v = [1.0, 1e9, 1.0]",

@@ -15,7 +15,7 @@ fn data_file(name: &str) -> PathBuf {
 }
 
 #[test]
-fn bundled_sets_load_and_the_default_is_table1() {
+fn bundled_sets_load_and_the_default_is_table1_where_it_does_not_say_otherwise() {
     for name in ControllerParams::bundled_names() {
         let p = ControllerParams::named(name).unwrap();
         p.validate().unwrap();
@@ -27,11 +27,14 @@ fn bundled_sets_load_and_the_default_is_table1() {
     }
     let d = ControllerParams::default();
     assert_eq!(d, ControllerParams::named("default").unwrap());
-    // The default is Table I plus the tare, with the alignment laws waiting for contact
-    // (docs/CONTROLLER.md): the same gains.
+    // The default is Table I plus the tare, with the alignment laws waiting for contact and
+    // the z rotation's gain and lever arm turned down (docs/CONTROLLER.md): otherwise the same
+    // gains.
     let mut laws = d.laws.clone();
     assert!(!laws.align_before_contact);
+    assert!(laws.alpha_wz < 1.0 && laws.beta_wz < 0.025);
     laws.align_before_contact = true;
+    (laws.alpha_wz, laws.beta_wz) = (1.0, 0.025);
     assert_eq!(laws, ControllerParams::named("table1").unwrap().laws);
     assert!(d.estimator.tare_time > 0.0);
     assert_eq!(d.closing.rule, ClosingRule::Latched);
@@ -79,7 +82,7 @@ fn unknown_missing_and_mistyped_fields_are_named() {
     let text = default_text();
     let s = parse_err(&text.replace("alpha_vz = 0.4", "alpha_vz = 0.4\nalpha_zv = 0.4"));
     assert!(s.contains("alpha_zv"), "{s}");
-    let s = parse_err(&text.replace("beta_wz = 0.025", ""));
+    let s = parse_err(&text.replace("beta_wz = 0.01", ""));
     assert!(s.contains("beta_wz"), "{s}");
     let s = parse_err(&text.replace("force_limit = 40.0", "force_limit = \"high\""));
     assert!(s.contains("force_limit"), "{s}");
