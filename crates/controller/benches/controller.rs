@@ -130,6 +130,9 @@ fn params() -> ControllerParams {
     let mut p = ControllerParams::default();
     p.closing.rule = ClosingRule::Disabled;
     p.estimator.tare_time = 0.0;
+    // The arm stands still in the benchmark, so the start check would refuse its contact from
+    // the first ticks: the measured path is the one in contact.
+    p.closing.contact_min_travel = 0.0;
     // The residual model's untrained members disagree widely; the evidence threshold would then
     // wait. Its sigma is still computed every tick; only the verdict is the fixed threshold's.
     p.closing.contact_sigma = 0.0;
