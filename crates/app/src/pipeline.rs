@@ -15,8 +15,7 @@ use tg_calibration::{
     TrainConfig, TrainReport,
 };
 use tg_controller::{
-    ClosingRule, ControllerParams, ControllerState, FailureReason, GraspStatus, TactileController,
-    ZRotationLaw,
+    ClosingRule, ControllerParams, ControllerState, TactileController, ZRotationLaw,
 };
 use tg_kinematics::Robot;
 use tg_sim::{
@@ -588,12 +587,7 @@ impl GraspOutcome {
             detection_latency_s,
             false_contact,
             false_contact_on_fixture,
-            refused_at_start: matches!(
-                state.status,
-                GraspStatus::Failed {
-                    reason: FailureReason::SensedAtStart { .. }
-                }
-            ),
+            refused_at_start: state.status.is_refused_at_start(),
             closing_time_s: closing,
             closing_after_contact_s: closing.zip(detected).map(|(c, d)| c - d),
             closing_on_air,

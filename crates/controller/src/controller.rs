@@ -115,6 +115,17 @@ impl GraspStatus {
         )
     }
 
+    /// Whether the attempt was refused at its start (`Failed { SensedAtStart }`): a contact
+    /// sensed before the hand had moved `closing.contact_min_travel`.
+    pub fn is_refused_at_start(&self) -> bool {
+        matches!(
+            self,
+            GraspStatus::Failed {
+                reason: FailureReason::SensedAtStart { .. }
+            }
+        )
+    }
+
     /// Whether the attempt is over: Lifted, Failed or Fault.
     pub fn is_final(&self) -> bool {
         matches!(
@@ -441,14 +452,8 @@ impl<B: BiasModel> TactileController<B> {
         let start_position = *self
             .start_position
             .get_or_insert(hand_pose.translation.vector);
-        let refused = matches!(
-            self.state.status,
-            GraspStatus::Failed {
-                reason: FailureReason::SensedAtStart { .. }
-            }
-        );
         if self.state.t_contact.is_none()
-            && !refused
+            && !self.state.status.is_refused_at_start()
             && self.contact.update(&self.params.closing, &reading, s.t)
         {
             let travel = (hand_pose.translation.vector - start_position).norm();
