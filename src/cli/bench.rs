@@ -39,8 +39,8 @@ pub struct BenchArgs {
         default_value = "none,model-based,paper-mlp,full-state-mlp,residual-mlp,oracle"
     )]
     pub calibration: Vec<Kind>,
-    /// Start conditions: `near` (the scene's start, tared), `no-tare` (the paper's setup),
-    /// `far` (9 cm farther out, tared before the arm moves).
+    /// Start conditions: `near` (the scene's start, tared), `no-tare` (the paper's setup: no
+    /// tare, no zero tracking), `far` (9 cm farther out, tared before the arm moves).
     #[arg(long, value_delimiter = ',', default_value = "near,no-tare,far", value_parser = ["near", "no-tare", "far"])]
     pub condition: Vec<String>,
     /// Closing rules to compare: `regulated` (the paper's: close once the force regulation

@@ -71,8 +71,10 @@ pub struct EstimateRun {
     pub events: Vec<ContactEvent>,
     /// The rate the estimator ran at (from the median sample interval), Hz.
     pub rate_hz: f64,
-    /// The tare subtracted from the hand wrench.
+    /// The hand wrench the tare removed, at the pose of the tare.
     pub tare: [f64; 6],
+    /// The tare per joint, N m: subtracted from the external torques of every later sample.
+    pub tare_torques: Vec<f64>,
     /// Samples the tare averaged.
     pub tare_samples: usize,
 }
@@ -172,6 +174,7 @@ pub fn estimate<B: BiasModel>(
         events: Vec::new(),
         rate_hz,
         tare: [0.0; 6],
+        tare_torques: vec![0.0; n],
         tare_samples: 0,
     };
     fn row(buf: &[f64], k: usize, n: usize) -> &[f64] {
@@ -186,6 +189,10 @@ pub fn estimate<B: BiasModel>(
             run.tare_samples += 1;
         }
         let contact = detector.update(&params.closing, &reading, s.t[k]);
+        if contact {
+            // As the controller: the zero is tracked until the first contact, then held.
+            est.hold_zero();
+        }
         if contact != in_contact {
             run.events.push(ContactEvent {
                 t: s.t[k],
@@ -205,6 +212,7 @@ pub fn estimate<B: BiasModel>(
         run.contact.push(contact);
     }
     run.tare = (*est.tare()).into();
+    run.tare_torques.copy_from_slice(est.tare_torques());
     Ok(run)
 }
 

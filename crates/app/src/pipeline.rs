@@ -762,11 +762,12 @@ pub enum Condition {
     /// The scene's own start (palm 2.5-3.5 cm from the object for most scenes) with the
     /// parameters' tare of the free-space wrench there.
     Near,
-    /// The paper's setup: the same start, no tare (`estimator.tare_time = 0`).
+    /// The paper's setup: the same start, and the estimator zeroes nothing (no tare, no zero
+    /// tracking: `estimator.tare_time = 0`, `estimator.zero_tracking_time = 0`).
     NoTare,
     /// From a pre-grasp pose [`FAR_EXTRA_GAP`] farther out, tared there before the arm moves:
-    /// the tare ages over a ~20 s approach (the arm's configuration changes, the sensors
-    /// drift).
+    /// a ~20 s approach over which the arm's configuration changes and the sensors drift (what
+    /// the parameters' zero tracking follows, when it is on).
     Far,
 }
 
@@ -790,7 +791,10 @@ impl Condition {
     pub fn apply(self, object: &mut ObjectSpec, params: &mut ControllerParams) {
         match self {
             Condition::Near => {}
-            Condition::NoTare => params.estimator.tare_time = 0.0,
+            Condition::NoTare => {
+                params.estimator.tare_time = 0.0;
+                params.estimator.zero_tracking_time = 0.0;
+            }
             Condition::Far => {
                 object.approach.gap.lo += FAR_EXTRA_GAP;
                 object.approach.gap.hi += FAR_EXTRA_GAP;

@@ -469,6 +469,11 @@ impl<B: BiasModel> TactileController<B> {
             }
         }
 
+        // The zero is tracked only in free space: from the touch on (or any other state) it holds.
+        if self.state.t_contact.is_some() || self.state.status != GraspStatus::Approaching {
+            self.estimator.hold_zero();
+        }
+
         let twist = match self.state.status {
             GraspStatus::Approaching | GraspStatus::InContact | GraspStatus::Closing => {
                 self.grasp_phase(s, t_start, &w)

@@ -16,9 +16,10 @@ pub struct WrenchReading {
     pub hand: Vector6<f64>,
     /// Hand frame, low-passed, before the threshold (what the force limits watch).
     pub hand_filtered: Vector6<f64>,
-    /// Hand frame, straight from the torques (no low-pass, no threshold).
+    /// Hand frame, straight from the tared torques (no low-pass, no threshold; untared while
+    /// the tare averages).
     pub hand_raw: Vector6<f64>,
-    /// Base frame, straight from the torques.
+    /// Base frame, straight from the tared torques.
     pub base: Vector6<f64>,
     /// Standard deviation of each component of `hand_raw` from the bias model's predictive
     /// uncertainty at this tick's (q, qd) ([`BiasModel::predict_with_std`]),
@@ -65,11 +66,19 @@ pub(crate) fn low_pass_gain(cutoff_hz: f64, dt: f64) -> f64 {
 /// The estimator on its own, for replaying logged data from a real arm: one [`update`] per tick.
 ///
 /// Pipeline: tau_bias = bias(q, qd); tau_int = tau_s - tau_bias (the paper's eq.);
-/// tau_ext = -tau_int; F_base = (J J^T + lambda^2 I)^-1 J tau_ext (eq. 9, damped near
+/// tau_ext = -tau_int - tau_tare; F_base = (J J^T + lambda^2 I)^-1 J tau_ext (eq. 9, damped near
 /// singularities); F_hand = blkdiag(R^T, R^T) F_base (eq. 10); a first-order low-pass
 /// (`estimator.low_pass_hz`, exact discretisation, so its time constant is the same at every
 /// rate); then the threshold filter: a component below its deadband reads 0, one above passes
 /// unchanged. Nothing here allocates after [`TactileEstimator::new`].
+///
+/// The tare tau_tare is the mean of tau_ext over the first `estimator.tare_time` seconds,
+/// per joint: a torque sensor's zero drifts in its own joint, so a zero taken there stays
+/// right when the arm moves on to another configuration, where a hand-frame zero would be
+/// mapped through the wrong Jacobian (the benchmark's `far` start, `docs/BENCH.md`). The
+/// readings are zero while it averages. After it, the zero is tracked in free space
+/// (`estimator.zero_tracking_time`) until the caller says the hand may touch something
+/// ([`TactileEstimator::hold_zero`]).
 ///
 /// The estimator owns the bias model's [`BiasWorkspace`] (made by the model once, in `new`, and
 /// checked against it there) as it owns the kinematics [`Workspace`]: the model itself is only
@@ -108,11 +117,19 @@ pub struct TactileEstimator<B: BiasModel> {
     tau_ext: Vec<f64>,
     tau_std: Vec<f64>,
     filtered: Option<Vector6<f64>>,
-    /// Ticks the tare averages over (0 = no tare), ticks seen, their sum, and the result.
+    /// Ticks the tare averages over (0 = no tare), ticks seen, and the sums and results of the
+    /// averages: per joint of tau_ext (what is subtracted) and of the hand wrench (reported).
     tare_ticks: usize,
     tare_seen: usize,
+    tare_tau_sum: Vec<f64>,
+    tare_tau: Vec<f64>,
     tare_sum: Vector6<f64>,
     tare: Vector6<f64>,
+    /// The tare when it completed: how far tracking has moved the zero is measured from it.
+    tare_tau_start: Vec<f64>,
+    zero_tracking: ZeroTracking,
+    /// Until [`TactileEstimator::hold_zero`]: the hand is in free space as far as the caller knows.
+    zero_tracking_armed: bool,
     last: WrenchReading,
     /// The hand pose at the last update's q, from that update's wrench solve.
     hand_pose: Isometry3<f64>,
@@ -193,8 +210,21 @@ impl<B: BiasModel> TactileEstimator<B> {
             filtered: None,
             tare_ticks: (e.tare_time * rate_hz).round() as usize,
             tare_seen: 0,
+            tare_tau_sum: vec![0.0; n],
+            tare_tau: vec![0.0; n],
             tare_sum: Vector6::zeros(),
             tare: Vector6::zeros(),
+            tare_tau_start: vec![0.0; n],
+            zero_tracking: ZeroTracking {
+                gain: if e.zero_tracking_time > 0.0 {
+                    1.0 - (-dt / e.zero_tracking_time).exp()
+                } else {
+                    0.0
+                },
+                force_limit: 0.5 * params.closing.contact_force,
+                torque_limit: 0.5 * params.closing.contact_torque,
+            },
+            zero_tracking_armed: true,
             last: WrenchReading::default(),
             hand_pose: Isometry3::identity(),
         })
@@ -240,7 +270,9 @@ impl<B: BiasModel> TactileEstimator<B> {
         check_slice("tau_std", &self.tau_std, n)?;
         for i in 0..n {
             self.tau_int[i] = tau_s[i] - self.tau_bias[i];
-            self.tau_ext[i] = -self.tau_int[i];
+            // The tare is subtracted where the sensors drift, per joint, so it stays right as
+            // the configuration changes between the tare and the touch (zero while taring).
+            self.tau_ext[i] = -self.tau_int[i] - self.tare_tau[i];
         }
         let solve = self
             .robot
@@ -279,9 +311,17 @@ impl<B: BiasModel> TactileEstimator<B> {
         let taring = |seen: usize, ticks: usize| seen < ticks;
         if taring(self.tare_seen, self.tare_ticks) {
             self.tare_sum += est.hand;
+            for (sum, tau) in self.tare_tau_sum.iter_mut().zip(&self.tau_ext) {
+                *sum += tau;
+            }
             self.tare_seen += 1;
             if !taring(self.tare_seen, self.tare_ticks) {
-                self.tare = self.tare_sum / self.tare_seen as f64;
+                let count = self.tare_seen as f64;
+                self.tare = self.tare_sum / count;
+                for (tare, sum) in self.tare_tau.iter_mut().zip(&self.tare_tau_sum) {
+                    *tare = sum / count;
+                }
+                self.tare_tau_start.copy_from_slice(&self.tare_tau);
             }
             self.last = WrenchReading {
                 hand: Vector6::zeros(),
@@ -298,13 +338,22 @@ impl<B: BiasModel> TactileEstimator<B> {
                 wrench_map: solve.wrench_map,
             });
         }
-        let tared = est.hand - self.tare;
         let filtered = match self.filtered {
-            Some(prev) => prev + (tared - prev) * self.low_pass_gain,
+            Some(prev) => prev + (est.hand - prev) * self.low_pass_gain,
             // Start from the first sample rather than from zero: no start-up transient.
-            None => tared,
+            None => est.hand,
         };
         self.filtered = Some(filtered);
+        if self.zero_tracking_armed {
+            self.zero_tracking.step(
+                &filtered,
+                &self.tau_ext,
+                &self.tare_tau_start,
+                &mut self.tare_tau,
+                solve.wrench_map,
+                &hand_pose,
+            );
+        }
         let mut hand = filtered;
         for k in 0..6 {
             if hand[k].abs() < self.deadband[k] {
@@ -331,9 +380,26 @@ impl<B: BiasModel> TactileEstimator<B> {
     pub fn reset(&mut self) {
         self.filtered = None;
         self.tare_seen = 0;
+        self.tare_tau_sum.fill(0.0);
+        self.tare_tau.fill(0.0);
+        self.tare_tau_start.fill(0.0);
+        self.zero_tracking_armed = true;
         self.tare_sum = Vector6::zeros();
         self.tare = Vector6::zeros();
         self.last = WrenchReading::default();
+    }
+
+    /// Stops the zero tracking until the next [`TactileEstimator::reset`]: from now on the hand
+    /// may touch something. The controller calls it at the confirmed contact (and whenever it
+    /// leaves the approach), the offline estimator at its first contact event; a loop of your
+    /// own that drives the estimator should do the same.
+    pub fn hold_zero(&mut self) {
+        self.zero_tracking_armed = false;
+    }
+
+    /// Whether the zero is still tracked in free space (tracking on, not yet held).
+    pub fn tracking_zero(&self) -> bool {
+        self.zero_tracking_armed && self.zero_tracking.gain > 0.0
     }
 
     /// Whether the estimator is still averaging its tare (its readings are zero meanwhile).
@@ -341,9 +407,16 @@ impl<B: BiasModel> TactileEstimator<B> {
         self.tare_seen < self.tare_ticks
     }
 
-    /// The tare subtracted from the hand wrench (zero until the tare is complete or without one).
+    /// The hand wrench the tare removed, at the pose where it was taken (zero until the tare is
+    /// complete or without one). Elsewhere the tare removes [`TactileEstimator::tare_torques`].
     pub fn tare(&self) -> &Vector6<f64> {
         &self.tare
+    }
+
+    /// The tare per joint, N m: the mean of tau_ext over the tare, subtracted from every later
+    /// tick's tau_ext (zero until the tare is complete or without one).
+    pub fn tare_torques(&self) -> &[f64] {
+        &self.tare_tau
     }
 
     /// The last reading.
@@ -416,6 +489,56 @@ impl<B: BiasModel> TactileEstimator<B> {
     /// The bias model's workspace (its buffers hold the last update's intermediate values).
     pub fn bias_workspace(&self) -> &BiasWorkspace {
         &self.bias_ws
+    }
+}
+
+/// Zero tracking (`estimator.zero_tracking_time`). While the caller has not held the zero and
+/// the low-passed reading is under half of both contact thresholds, the hand is taken to be in
+/// free space: the per-joint zero then follows this tick's tau_ext with a first-order time
+/// constant, removing the sensors' drift since the tare and the calibration's slowly varying
+/// error along the approach. Below half the threshold no contact can be pending, so a touch
+/// stops the tracking before it is confirmed. The change since the tare is capped: it may never
+/// hide more than half a contact threshold at the hand, so a contact that builds too slowly to
+/// tell from drift (a very soft object) is still felt, at most that much late.
+#[derive(Clone, Copy, Debug)]
+struct ZeroTracking {
+    /// Per-tick gain 1 - exp(-dt / T) (0 = off).
+    gain: f64,
+    /// Half the contact thresholds, N and N m: the gate and the cap.
+    force_limit: f64,
+    torque_limit: f64,
+}
+
+impl ZeroTracking {
+    fn step(
+        &self,
+        filtered: &Vector6<f64>,
+        tau_ext: &[f64],
+        tare_start: &[f64],
+        tare: &mut [f64],
+        wrench_map: &Matrix6xX<f64>,
+        hand_pose: &Isometry3<f64>,
+    ) {
+        let under = |w: &Vector6<f64>| {
+            w.fixed_rows::<3>(0).norm() < self.force_limit
+                && w.fixed_rows::<3>(3).norm() < self.torque_limit
+        };
+        if self.gain == 0.0 || !under(filtered) {
+            return;
+        }
+        // The change the step would make since the tare, mapped to the hand as tau_ext is.
+        let mut base = Vector6::zeros();
+        for (i, col) in wrench_map.column_iter().enumerate() {
+            let moved = tare[i] + self.gain * tau_ext[i] - tare_start[i];
+            base += col.fixed_rows::<6>(0) * moved;
+        }
+        let to_hand = hand_pose.rotation.to_rotation_matrix().transpose();
+        if !under(&rotate6(to_hand.matrix(), &base)) {
+            return;
+        }
+        for (zero, tau) in tare.iter_mut().zip(tau_ext) {
+            *zero += self.gain * tau;
+        }
     }
 }
 

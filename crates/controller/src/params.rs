@@ -17,6 +17,13 @@ pub const MAX_HAND_LINEAR_SPEED: f64 = 0.2;
 pub const MAX_HAND_ANGULAR_SPEED: f64 = 0.8378;
 /// Upper bound of `estimator.tare_time`, s.
 pub const MAX_TARE_TIME: f64 = 1.0;
+/// Lower bound of a non-zero `estimator.zero_tracking_time`, s: a faster zero would follow the
+/// first rise of a touch itself (the tracking stops at half the contact threshold, and a 1 s
+/// time constant follows a rise that takes 50 ms to get there by under 5 %).
+pub const MIN_ZERO_TRACKING_TIME: f64 = 1.0;
+/// Upper bound of `estimator.zero_tracking_time`, s: the sensors' drift (120 s time constant
+/// in the simulation) must still be followed.
+pub const MAX_ZERO_TRACKING_TIME: f64 = 60.0;
 /// Upper bound of `closing.contact_hold_time`, s: a touch confirmed later than this has already
 /// pressed for a second at the approach speed.
 pub const MAX_CONTACT_HOLD_TIME: f64 = 1.0;
@@ -169,11 +176,20 @@ pub struct EstimatorParams {
     pub deadband_torque: [f64; 3],
     /// Cutoff of the first-order low-pass applied before the deadband, Hz. 0 disables it.
     pub low_pass_hz: f64,
-    /// Tare, s: the estimator averages the hand wrench over this long after a reset (the hand
-    /// in free space, before any contact) and subtracts that mean from then on, removing the
-    /// calibration's static residual at the start pose. The readings are zero while it tares.
-    /// 0 disables it (the paper has no tare).
+    /// Tare, s: the estimator averages the external joint torques over this long after a reset
+    /// (the hand in free space, before any contact) and subtracts that mean, per joint, from
+    /// then on, removing the sensors' zero and the calibration's static residual at the start
+    /// pose. The readings are zero while it tares. 0 disables it (the paper has no tare).
     pub tare_time: f64,
+    /// Zero tracking, s: while the hand is in free space (approaching, no contact pending, the
+    /// reading under half the contact thresholds) the per-joint zero follows the external
+    /// torques with this time constant, removing the sensors' drift since the tare and the
+    /// calibration's slowly varying error along the approach. Capped so that it never hides
+    /// more than half a contact threshold at the hand. 0 disables it (the paper has none), and
+    /// so does a missing key (files written before it); otherwise in
+    /// [[`MIN_ZERO_TRACKING_TIME`], [`MAX_ZERO_TRACKING_TIME`]].
+    #[serde(default)]
+    pub zero_tracking_time: f64,
 }
 
 impl EstimatorParams {
@@ -729,6 +745,16 @@ impl ControllerParams {
                     requirement: requirement.text(),
                 });
             }
+        }
+        if e.zero_tracking_time != 0.0
+            && !(MIN_ZERO_TRACKING_TIME..=MAX_ZERO_TRACKING_TIME).contains(&e.zero_tracking_time)
+        {
+            return Err(ControllerError::InvalidParameter {
+                file: file.to_string(),
+                field: "estimator.zero_tracking_time".to_string(),
+                value: e.zero_tracking_time,
+                requirement: "0 (off) or finite, in [1, 60] s",
+            });
         }
         // The tare must end before the hand can reach anything: the approach moves the hand at
         // most v_dz (the speed cap bounds it too) while the estimator reads zero, and a contact

@@ -33,7 +33,7 @@ fn the_tare_removes_a_static_offset_and_reads_zero_while_it_averages() {
         assert_eq!(r.hand, Vector6::zeros(), "zero while taring");
         assert!(
             (r.hand_raw - offset).norm() < 1e-9,
-            "the raw reading is untared"
+            "the raw reading is untared while the tare averages"
         );
     }
     assert!(!est.taring());
@@ -48,6 +48,67 @@ fn the_tare_removes_a_static_offset_and_reads_zero_while_it_averages() {
     );
     est.reset();
     assert!(est.taring(), "a reset tares again");
+}
+
+#[test]
+fn the_tare_is_per_joint_so_a_sensor_zero_stays_removed_in_another_configuration() {
+    let robot = Robot::mico();
+    let mut p = ControllerParams::default();
+    p.estimator.low_pass_hz = 0.0;
+    p.estimator.tare_time = 0.1;
+    let mut est =
+        TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap();
+    let gravity = |q: &[f64; 6]| {
+        let mut g = [0.0; 6];
+        robot
+            .gravity_torques(q, &mut robot.workspace(), &mut g)
+            .unwrap();
+        g
+    };
+    // Each sensor reads its own constant zero error: drift, as a real torque sensor has it.
+    let zero = [0.06, -0.08, 0.05, 0.02, -0.02, 0.015];
+    let with_zero = |q: &[f64; 6]| {
+        let g = gravity(q);
+        std::array::from_fn::<f64, 6, _>(|i| g[i] + zero[i])
+    };
+    for _ in 0..100 {
+        est.update(&Q0, &[0.0; 6], &with_zero(&Q0)).unwrap();
+    }
+    assert!(!est.taring());
+    for (tare, z) in est.tare_torques().iter().zip(zero) {
+        assert!((tare + z).abs() < 1e-9, "tau_ext = -(tau_s - g) = -zero");
+    }
+    assert!(
+        est.tare().fixed_rows::<3>(0).norm() > 0.05,
+        "the zero reads as a hand wrench at the tare pose: {}",
+        est.tare()
+    );
+    // Another configuration: wrist turned, elbow and shoulder moved. The same sensor zeros map
+    // to a different hand wrench there, and the per-joint tare still removes them exactly.
+    let q1 = [
+        Q0[0] + 0.3,
+        Q0[1] - 0.2,
+        Q0[2] + 0.25,
+        Q0[3] + 0.8,
+        Q0[4] - 0.4,
+        Q0[5] + 1.0,
+    ];
+    let r = est.update(&q1, &[0.0; 6], &with_zero(&q1)).unwrap();
+    assert!(r.hand_filtered.norm() < 1e-9, "{}", r.hand_filtered);
+    assert!(r.hand_raw.norm() < 1e-9, "{}", r.hand_raw);
+    // What a hand-frame tare would have left there: the zero's wrench at q1 minus at Q0.
+    p.estimator.tare_time = 0.0;
+    let mut untared =
+        TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap();
+    let at_q1 = untared
+        .update(&q1, &[0.0; 6], &with_zero(&q1))
+        .unwrap()
+        .hand_raw;
+    assert!(
+        (at_q1 - est.tare()).fixed_rows::<3>(0).norm() > 0.05,
+        "the configurations differ enough to tell the two tares apart: {}",
+        at_q1 - est.tare()
+    );
 }
 
 #[test]

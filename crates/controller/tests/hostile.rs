@@ -29,6 +29,27 @@ const CASES: &[(&str, &str, &str)] = &[
     ("tare_time = 0.2", "tare_time = nan", "estimator.tare_time"),
     // A tare under the 1 s cap that still lets the hand travel 10 mm at 5.5 mm/s.
     ("tare_time = 0.2", "tare_time = 0.95", "estimator.tare_time"),
+    // A zero that would follow the rise of a touch, or one that follows nothing.
+    (
+        "zero_tracking_time = 2.0",
+        "zero_tracking_time = 0.5",
+        "estimator.zero_tracking_time",
+    ),
+    (
+        "zero_tracking_time = 2.0",
+        "zero_tracking_time = 1e9",
+        "estimator.zero_tracking_time",
+    ),
+    (
+        "zero_tracking_time = 2.0",
+        "zero_tracking_time = -1.0",
+        "estimator.zero_tracking_time",
+    ),
+    (
+        "zero_tracking_time = 2.0",
+        "zero_tracking_time = nan",
+        "estimator.zero_tracking_time",
+    ),
     // A start check that would outlast the smallest start gap refuses real touches.
     (
         "contact_min_travel = 0.002",

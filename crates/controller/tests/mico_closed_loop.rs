@@ -368,6 +368,8 @@ fn timeouts_end_the_attempt() {
 fn turn_in_free_space(align_before_contact: bool, seconds: f64) -> (f64, f64) {
     let mut p = ControllerParams::default();
     p.estimator.tare_time = 0.0;
+    // The phantom must stay: zero tracking would remove it, which is its job.
+    p.estimator.zero_tracking_time = 0.0;
     p.laws.align_before_contact = align_before_contact;
     let mut ctrl = controller(p, 1000.0);
     let mut env = MicoLoop::new(

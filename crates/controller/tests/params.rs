@@ -37,6 +37,11 @@ fn bundled_sets_load_and_the_default_is_table1_where_it_does_not_say_otherwise()
     (laws.alpha_wz, laws.beta_wz) = (1.0, 0.025);
     assert_eq!(laws, ControllerParams::named("table1").unwrap().laws);
     assert!(d.estimator.tare_time > 0.0);
+    assert!(d.estimator.zero_tracking_time > 0.0);
+    for paper in ["table1", "table1-published", "experiment"] {
+        let e = ControllerParams::named(paper).unwrap().estimator;
+        assert_eq!((e.tare_time, e.zero_tracking_time), (0.0, 0.0), "{paper}");
+    }
     assert_eq!(d.closing.rule, ClosingRule::Latched);
     assert_eq!(d.laws.z_rotation, ZRotationLaw::Corrected);
 }

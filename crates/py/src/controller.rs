@@ -592,7 +592,8 @@ impl TactileController {
         Ok(v6(py, &me.state().wrench.hand_filtered))
     }
 
-    /// The hand-frame wrench straight from this tick's torques.
+    /// The hand-frame wrench straight from this tick's torques, less the per-joint zero (the
+    /// tare, tracked in free space), before the low-pass and the threshold.
     #[getter]
     fn wrench_raw<'py>(
         slf: &Bound<'_, Self>,
@@ -602,7 +603,7 @@ impl TactileController {
         Ok(v6(py, &me.state().wrench.hand_raw))
     }
 
-    /// The wrench in the base frame, straight from this tick's torques.
+    /// The wrench in the base frame, straight from this tick's torques less the zero.
     #[getter]
     fn wrench_base<'py>(
         slf: &Bound<'_, Self>,

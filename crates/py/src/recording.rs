@@ -214,6 +214,7 @@ fn estimate_dict<'py>(
     d.set_item("events", events)?;
     d.set_item("rate_hz", run.rate_hz)?;
     d.set_item("tare", run.tare.to_vec())?;
+    d.set_item("tare_torques", vec_out(py, &run.tare_torques))?;
     d.set_item("tare_samples", run.tare_samples)?;
     d.set_item("topic", &log.topic)?;
     d.set_item("time", log.time_used.name())?;
@@ -229,8 +230,9 @@ fn estimate_dict<'py>(
 /// (start the log with the arm free). Returns `t`, `wrench_hand` (N x 6, hand frame, reaction
 /// on the hand, as the controller sees it), `wrench_filtered` (before the threshold),
 /// `sigma_hand`, `contact` (bool per sample), `events` (`[{"t", "kind"}]`: contact /
-/// released), `rate_hz`, `tare`, `topic`, `time`, `time_note`. With `out`, also writes
-/// `out/estimate.mcap` (Foxglove) and `out/estimate.csv`.
+/// released), `rate_hz`, `tare` (the hand wrench the tare removed at its pose), `tare_torques`
+/// (the tare per joint, N m, what is subtracted), `topic`, `time`, `time_note`. With `out`,
+/// also writes `out/estimate.mcap` (Foxglove) and `out/estimate.csv`.
 #[pyfunction]
 #[pyo3(signature = (data, model, topic=None, time="header", params=None, out=None))]
 pub fn estimate<'py>(
