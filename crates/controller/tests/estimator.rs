@@ -16,14 +16,18 @@ fn estimator(low_pass_hz: f64, rate: f64) -> TactileEstimator<GravityBias> {
     TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, rate).unwrap()
 }
 
-#[test]
-fn the_tare_removes_a_static_offset_and_reads_zero_while_it_averages() {
+/// The default estimator without its low-pass, tared over `tare_time` s, at 1 kHz.
+fn unfiltered(tare_time: f64) -> TactileEstimator<GravityBias> {
     let robot = Robot::mico();
     let mut p = ControllerParams::default();
     p.estimator.low_pass_hz = 0.0;
-    p.estimator.tare_time = 0.1;
-    let mut est =
-        TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap();
+    p.estimator.tare_time = tare_time;
+    TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap()
+}
+
+#[test]
+fn the_tare_removes_a_static_offset_and_reads_zero_while_it_averages() {
+    let mut est = unfiltered(0.1);
     // A calibration residual that reads as a constant 0.8 N / 0.03 N m wrench in free space.
     let offset = Vector6::new(0.8, -0.5, 0.3, 0.03, 0.0, -0.02);
     let free = torques_for_wrench(est.robot(), &Q0, &offset);
@@ -52,12 +56,8 @@ fn the_tare_removes_a_static_offset_and_reads_zero_while_it_averages() {
 
 #[test]
 fn the_tare_is_per_joint_so_a_sensor_zero_stays_removed_in_another_configuration() {
-    let robot = Robot::mico();
-    let mut p = ControllerParams::default();
-    p.estimator.low_pass_hz = 0.0;
-    p.estimator.tare_time = 0.1;
-    let mut est =
-        TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap();
+    let mut est = unfiltered(0.1);
+    let robot = est.robot().clone();
     let gravity = |q: &[f64; 6]| {
         let mut g = [0.0; 6];
         robot
@@ -97,9 +97,7 @@ fn the_tare_is_per_joint_so_a_sensor_zero_stays_removed_in_another_configuration
     assert!(r.hand_filtered.norm() < 1e-9, "{}", r.hand_filtered);
     assert!(r.hand_raw.norm() < 1e-9, "{}", r.hand_raw);
     // What a hand-frame tare would have left there: the zero's wrench at q1 minus at Q0.
-    p.estimator.tare_time = 0.0;
-    let mut untared =
-        TactileEstimator::new(robot.clone(), GravityBias::new(&robot), &p, 1000.0).unwrap();
+    let mut untared = unfiltered(0.0);
     let at_q1 = untared
         .update(&q1, &[0.0; 6], &with_zero(&q1))
         .unwrap()
