@@ -124,6 +124,9 @@ def test_estimate_a_bag(tmp_path: Path, arm: tg.Arm, free: dict[str, np.ndarray]
     assert est["contact"].dtype == np.bool_ and est["contact"].shape == (n,)
     assert est["rate_hz"] == pytest.approx(1000.0)
     assert est["tare_samples"] == 200  # default.toml: 0.2 s at 1 kHz
+    # The zero is per joint, N m: the tare, as the tracking moved it until the first contact.
+    assert est["tare_torques"].shape == (6,) and np.isfinite(est["tare_torques"]).all()
+    assert np.abs(est["tare_torques"]).max() > 0.0
     # Free motion with a calibration fitted to it: no contact and a small wrench over the first
     # half (a model-based fit to 1.5 s of data is too poor to stay under the evidence threshold
     # to the end: it reads a contact in the last samples, so only the half that the push below

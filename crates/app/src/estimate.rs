@@ -73,7 +73,8 @@ pub struct EstimateRun {
     pub rate_hz: f64,
     /// The hand wrench the tare removed, at the pose of the tare.
     pub tare: [f64; 6],
-    /// The tare per joint, N m: subtracted from the external torques of every later sample.
+    /// The zero per joint at the end of the log, N m: the tare, as the zero tracking moved it
+    /// until the first contact (what the later samples' external torques had subtracted).
     pub tare_torques: Vec<f64>,
     /// Samples the tare averaged.
     pub tare_samples: usize,

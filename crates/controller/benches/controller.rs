@@ -124,7 +124,8 @@ impl BiasModel for MlpStandIn {
 }
 
 fn params() -> ControllerParams {
-    // Closing disabled so every iteration runs the laws in contact (no grasp, no timeout).
+    // Closing disabled so every iteration runs the laws on the path it names (no grasp, no
+    // timeout).
     // No tare: a tare would average the constant contact wrench of the first ticks away and
     // leave the approach path running until its timeout.
     let mut p = ControllerParams::default();
@@ -139,10 +140,27 @@ fn params() -> ControllerParams {
     p
 }
 
-/// tau_s for a 2.5 N push along hand z with 0.2 N sideways and small torques, plus the bias
-/// model's own prediction, so that the estimated wrench is in contact whatever the bias model.
-fn contact_torques(robot: &Robot, bias: &impl BiasModel) -> Vec<f64> {
-    let w = Vector6::new(0.2, -0.15, -2.5, 0.01, -0.02, 0.06);
+/// The wrench on the standing arm's hand: a 2.5 N push along hand z with 0.2 N sideways and
+/// small torques (the path in contact, the zero held), or nothing (the approach, with the zero
+/// tracked every tick).
+#[derive(Clone, Copy)]
+enum Touch {
+    Pressed,
+    Free,
+}
+
+impl Touch {
+    fn wrench(self) -> Vector6<f64> {
+        match self {
+            Touch::Pressed => Vector6::new(0.2, -0.15, -2.5, 0.01, -0.02, 0.06),
+            Touch::Free => Vector6::zeros(),
+        }
+    }
+}
+
+/// tau_s for the wrench `w` plus the bias model's own prediction, so that the estimated wrench
+/// is `w` whatever the bias model.
+fn contact_torques(robot: &Robot, bias: &impl BiasModel, w: &Vector6<f64>) -> Vec<f64> {
     let mut ws = robot.workspace();
     let j = robot.jacobian(&Q0, Frame::Hand, &mut ws).unwrap().clone();
     let mut b = [0.0; 6];
@@ -150,10 +168,13 @@ fn contact_torques(robot: &Robot, bias: &impl BiasModel) -> Vec<f64> {
     (0..6).map(|i| b[i] - j.column(i).dot(&w)).collect()
 }
 
-fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B) {
+fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B, touch: Touch) {
     let robot = Robot::mico();
-    let tau = contact_torques(&robot, &bias);
-    let mut ctrl = TactileController::new(robot, bias, params(), 1000.0).unwrap();
+    let tau = contact_torques(&robot, &bias, &touch.wrench());
+    let mut p = params();
+    // The standing arm never reaches anything: the approach must not time out meanwhile.
+    p.closing.approach_timeout = f64::INFINITY;
+    let mut ctrl = TactileController::new(robot, bias, p, 1000.0).unwrap();
     let mut cmd = Command::new(6);
     let mut t = 0.0;
     c.bench_function(&format!("controller_tick/{name}"), |b| {
@@ -169,10 +190,14 @@ fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B) {
             black_box(ctrl.step(&s, &mut cmd).twist_hand);
         })
     });
+    let (status, tracking) = match touch {
+        Touch::Pressed => ("in_contact", false),
+        Touch::Free => ("approaching", true),
+    };
     assert_eq!(
-        ctrl.state().status.name(),
-        "in_contact",
-        "the benchmark ran the contact path: {}",
+        (ctrl.state().status.name(), ctrl.estimator().tracking_zero()),
+        (status, tracking),
+        "the benchmark ran the path it names: {}",
         ctrl.state().status
     );
 }
@@ -210,16 +235,32 @@ fn residual_model(robot: &Robot) -> ResidualMlpBias {
 }
 
 fn ticks(c: &mut Criterion) {
-    tick(c, "no-bias", NoBias::new(vec![0.05; 6]));
-    tick(c, "mlp-stand-in-18-64-64-6", MlpStandIn::new());
-    tick(c, "residual-mlp", residual_model(&Robot::mico()));
+    tick(c, "no-bias", NoBias::new(vec![0.05; 6]), Touch::Pressed);
+    tick(
+        c,
+        "mlp-stand-in-18-64-64-6",
+        MlpStandIn::new(),
+        Touch::Pressed,
+    );
+    tick(
+        c,
+        "residual-mlp",
+        residual_model(&Robot::mico()),
+        Touch::Pressed,
+    );
+    tick(
+        c,
+        "residual-mlp-approaching",
+        residual_model(&Robot::mico()),
+        Touch::Free,
+    );
 }
 
 fn parts(c: &mut Criterion) {
     let robot = Robot::mico();
     let p = params();
     let bias = NoBias::new(vec![0.05; 6]);
-    let tau = contact_torques(&robot, &bias);
+    let tau = contact_torques(&robot, &bias, &Touch::Pressed.wrench());
     let mut est = TactileEstimator::new(robot.clone(), bias, &p, 1000.0).unwrap();
     c.bench_function("parts/estimator", |b| {
         b.iter(|| {

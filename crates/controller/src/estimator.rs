@@ -413,8 +413,9 @@ impl<B: BiasModel> TactileEstimator<B> {
         &self.tare
     }
 
-    /// The tare per joint, N m: the mean of tau_ext over the tare, subtracted from every later
-    /// tick's tau_ext (zero until the tare is complete or without one).
+    /// The zero per joint, N m, subtracted from every tick's tau_ext: the tare (the mean of
+    /// tau_ext over it), as the zero tracking has moved it since (zero while taring, or with
+    /// neither).
     pub fn tare_torques(&self) -> &[f64] {
         &self.tare_tau
     }

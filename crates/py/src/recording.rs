@@ -231,8 +231,9 @@ fn estimate_dict<'py>(
 /// on the hand, as the controller sees it), `wrench_filtered` (before the threshold),
 /// `sigma_hand`, `contact` (bool per sample), `events` (`[{"t", "kind"}]`: contact /
 /// released), `rate_hz`, `tare` (the hand wrench the tare removed at its pose), `tare_torques`
-/// (the tare per joint, N m, what is subtracted), `topic`, `time`, `time_note`. With `out`,
-/// also writes `out/estimate.mcap` (Foxglove) and `out/estimate.csv`.
+/// (the zero per joint at the end, N m: the tare as the tracking moved it until the first
+/// contact), `topic`, `time`, `time_note`. With `out`, also writes `out/estimate.mcap`
+/// (Foxglove) and `out/estimate.csv`.
 #[pyfunction]
 #[pyo3(signature = (data, model, topic=None, time="header", params=None, out=None))]
 pub fn estimate<'py>(
