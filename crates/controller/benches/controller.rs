@@ -165,7 +165,7 @@ fn contact_torques(robot: &Robot, bias: &impl BiasModel, w: &Vector6<f64>) -> Ve
     let j = robot.jacobian(&Q0, Frame::Hand, &mut ws).unwrap().clone();
     let mut b = [0.0; 6];
     bias.predict(&Q0, &[0.0; 6], &mut bias.workspace(), &mut b);
-    (0..6).map(|i| b[i] - j.column(i).dot(&w)).collect()
+    (0..6).map(|i| b[i] - j.column(i).dot(w)).collect()
 }
 
 fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B, touch: Touch) {
