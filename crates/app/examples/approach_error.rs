@@ -3,7 +3,7 @@
 //!
 //! `cargo run -p tg-app --example approach_error -- MODELS_DIR [condition=no-tare] [seeds=2]
 //! [object] [max_time=40]`; env TG_REGULATED=1 plays the regulated rule (else the default's),
-//! TG_RATE=100 the 100 Hz rate.
+//! TG_RATE=100 the 100 Hz rate, TG_SET=FILE another object set (seeds: each entry's own).
 
 use tg_app::oracle::{Calibration, OracleBias};
 use tg_app::pipeline::{grasp, Condition, GraspSetup};
@@ -16,10 +16,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = std::path::PathBuf::from(args.first().ok_or("models directory")?);
     let condition: Condition = args.get(1).map_or("no-tare", String::as_str).parse()?;
     let seeds: u64 = args.get(2).map_or(Ok(2), |a| a.parse())?;
-    let set = ObjectSet::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/bench.toml"
-    ))?;
+    let set = match std::env::var_os("TG_SET") {
+        Some(path) => ObjectSet::from_file(path)?,
+        None => ObjectSet::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/objects/bench.toml"
+        ))?,
+    };
     let robot = Robot::mico();
     let mut calibrations = vec![];
     if dir.as_os_str() == "train-without-drift" {
@@ -56,12 +59,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let max_time: f64 = args.get(4).map_or(Ok(40.0), |a| a.parse())?;
     println!("| object | seed | calibration | true contact [s] | detected [s] | max |f| before contact [N] | at [s] | f at 0.3 s [N] | sigma_f at max |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    for (i, entry) in set.entries.iter().enumerate() {
+    for entry in &set.entries {
         if only.is_some_and(|o| o != entry.object.name) {
             continue;
         }
-        // The bench's seeds: 1000 (i + 1) + trial.
-        for seed in (0..seeds).map(|t| 1000 * (i as u64 + 1) + t) {
+        // The bench's seeds: the entry's first seed + trial.
+        for seed in (0..seeds).map(|t| entry.first_seed + t) {
             for cal in &calibrations {
                 let mut setup = GraspSetup::new(entry.object.clone());
                 setup.seed = seed;
