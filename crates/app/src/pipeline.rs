@@ -760,7 +760,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
 #[serde(rename_all = "kebab-case")]
 pub enum Condition {
     /// The scene's own start (palm 2.5-3.5 cm from the object for most scenes) with the
-    /// parameters' tare of the free-space wrench there.
+    /// parameters' tare of the free-space joint torques there.
     Near,
     /// The paper's setup: the same start, and the estimator zeroes nothing (no tare, no zero
     /// tracking: `estimator.tare_time = 0`, `estimator.zero_tracking_time = 0`).
