@@ -63,7 +63,11 @@ echo "== pytest tests/python"
 python -m pytest -q tests/python
 
 echo "== pytest --nbmake notebooks (small data)"
-TACTILE_GRASP_SMALL=1 python -m pytest -q --nbmake --nbmake-timeout=300 notebooks
+# The notebooks write into target/ (emptied first), not a new folder of the system's /tmp per run.
+notebook_out=target/notebook-out
+rm -rf "$notebook_out" && mkdir -p "$notebook_out"
+TACTILE_GRASP_OUT="$PWD/$notebook_out" TACTILE_GRASP_SMALL=1 \
+  python -m pytest -q --nbmake --nbmake-timeout=300 notebooks
 
 echo "== mypy.stubtest tactile_grasp._native"
 python -m mypy.stubtest tactile_grasp._native --allowlist crates/py/stubtest-allowlist.txt

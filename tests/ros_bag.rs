@@ -212,7 +212,10 @@ fn oracle() -> OracleBias {
 fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("tg_ros_bag_{}", std::process::id()));
+        // Cargo's scratch directory for tests (under target/), emptied first: 4 MB of logs
+        // per run stay out of the system's temporary directory.
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("tg_ros_bag");
+        let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let log = collect_free_motion(
             &SimConfig::default(),

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use tg_input::{open_bounded, read_bytes, read_text, BoundedLines, InputFileError};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tg-input-{}-{name}", std::process::id()));
+    // Cargo's scratch directory for tests (under target/), emptied per case on the next run.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("tg-input-{name}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir

@@ -9,7 +9,7 @@ fn mico_with(from: &str, to: &str) -> String {
 
 #[test]
 fn malformed_xml_is_reported_with_the_file() {
-    let dir = std::env::temp_dir().join(format!("tg-kin-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("tg-kin-bad-input");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("broken.urdf");
     std::fs::write(&path, "<robot name='x'><link name='a'></robot>").unwrap();

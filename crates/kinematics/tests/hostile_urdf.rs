@@ -13,7 +13,9 @@ use std::path::PathBuf;
 use tg_kinematics::{Description, KinematicsError, UrdfLimits, MICO_URDF};
 
 fn temp_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tg-kin-hostile-{}", std::process::id()));
+    // Cargo's scratch directory for tests (under target/): nothing is left in the system's
+    // temporary directory, and the files are overwritten on the next run.
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("tg-kin-hostile");
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }

@@ -161,7 +161,12 @@ pub fn record(rec: &mut Recorder, k: u64) -> Result<(), RecorderError> {
 }
 
 pub fn temp_path(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join("tg_recorder_tests");
+    // Cargo's scratch directory for tests (under target/): each file is overwritten on the
+    // next run instead of piling up in the system's temporary directory. (The examples that
+    // share this module have no such directory.)
+    let dir = option_env!("CARGO_TARGET_TMPDIR")
+        .map_or_else(std::env::temp_dir, std::path::PathBuf::from)
+        .join("tg_recorder_tests");
     std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{name}_{}.mcap", std::process::id()))
+    dir.join(format!("{name}.mcap"))
 }
