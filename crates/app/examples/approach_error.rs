@@ -2,8 +2,11 @@
 //! contact) per scene, calibration and condition: what makes a false contact.
 //!
 //! `cargo run -p tg-app --example approach_error -- MODELS_DIR [condition=no-tare] [seeds=2]
-//! [object] [max_time=40]`; env TG_REGULATED=1 plays the regulated rule (else the default's),
-//! TG_RATE=100 the 100 Hz rate, TG_SET=FILE another object set (seeds: each entry's own).
+//! [object, or all] [max_time=40]`; env TG_REGULATED=1 plays the regulated rule (else the default's),
+//! TG_RATE=100 the 100 Hz rate, TG_SET=FILE another object set (seeds: each entry's own),
+//! TG_SENSOR=exact a sensor without any error (the oracle is then exact, and what remains is the
+//! arm's own inertial torque, which no calibration from (q, q̇) sees), TG_SENSOR=no-noise or
+//! no-vibration the default sensor without that term (the oracle is built for the sensor used).
 
 use tg_app::oracle::{Calibration, OracleBias};
 use tg_app::pipeline::{grasp, Condition, GraspSetup};
@@ -51,11 +54,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )?));
         }
     }
+    let mut sensor = SimConfig::default().bias;
+    match std::env::var("TG_SENSOR").as_deref() {
+        Ok("exact") => sensor = tg_sim::SensorBias::off(),
+        Ok("no-noise") => sensor.noise_std = [0.0; 6],
+        Ok("no-vibration") => sensor.vibration = [0.0; 6],
+        Ok(other) => return Err(format!("TG_SENSOR: unknown variant '{other}'").into()),
+        Err(_) => {}
+    }
     calibrations.push(Calibration::Oracle(OracleBias::new(
         robot.clone(),
-        SimConfig::default().bias,
+        sensor.clone(),
     )?));
-    let only: Option<&str> = args.get(3).map(String::as_str);
+    let only: Option<&str> = args.get(3).map(String::as_str).filter(|o| *o != "all");
     let max_time: f64 = args.get(4).map_or(Ok(40.0), |a| a.parse())?;
     println!("| object | seed | calibration | true contact [s] | detected [s] | max |f| before contact [N] | at [s] | f at 0.3 s [N] | sigma_f at max |");
     println!("|---|---|---|---|---|---|---|---|---|");
@@ -69,6 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let mut setup = GraspSetup::new(entry.object.clone());
                 setup.seed = seed;
                 setup.max_time = max_time;
+                setup.sim.bias = sensor.clone();
                 if let Some(rate) = std::env::var("TG_RATE").ok().and_then(|r| r.parse().ok()) {
                     setup.sim.control_rate_hz = rate;
                 }
