@@ -53,12 +53,13 @@ pub fn set_address_space_limit(bytes: u64) -> std::io::Result<()> {
 pub fn in_child_under_address_limit(test_name: &str, bytes: u64, body: impl FnOnce()) {
     if std::env::var(CHILD_ENV).is_ok_and(|name| name == test_name) {
         set_address_space_limit(bytes).expect("setrlimit(RLIMIT_AS)");
-        // The limit must bite, or the test proves nothing.
+        // The limit must bite, or the test proves nothing. The probe escapes through
+        // `black_box`: an allocation nothing uses may be elided by the optimiser (it was, in
+        // release builds), and then the reservation "succeeds" under any limit.
         let mut probe: Vec<u8> = Vec::new();
-        assert!(
-            probe.try_reserve(2 * bytes as usize).is_err(),
-            "RLIMIT_AS not in force"
-        );
+        let reserved = probe.try_reserve(2 * bytes as usize);
+        std::hint::black_box(&mut probe);
+        assert!(reserved.is_err(), "RLIMIT_AS not in force");
         body();
         return;
     }
