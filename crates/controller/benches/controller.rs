@@ -160,7 +160,7 @@ impl Touch {
 
 /// tau_s for the wrench `w` plus the bias model's own prediction, so that the estimated wrench
 /// is `w` whatever the bias model.
-fn contact_torques(robot: &Robot, bias: &impl BiasModel, w: &Vector6<f64>) -> Vec<f64> {
+fn sensed_torques(robot: &Robot, bias: &impl BiasModel, w: &Vector6<f64>) -> Vec<f64> {
     let mut ws = robot.workspace();
     let j = robot.jacobian(&Q0, Frame::Hand, &mut ws).unwrap().clone();
     let mut b = [0.0; 6];
@@ -170,7 +170,7 @@ fn contact_torques(robot: &Robot, bias: &impl BiasModel, w: &Vector6<f64>) -> Ve
 
 fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B, touch: Touch) {
     let robot = Robot::mico();
-    let tau = contact_torques(&robot, &bias, &touch.wrench());
+    let tau = sensed_torques(&robot, &bias, &touch.wrench());
     let mut p = params();
     // The standing arm never reaches anything: the approach must not time out meanwhile.
     p.closing.approach_timeout = f64::INFINITY;
@@ -260,7 +260,7 @@ fn parts(c: &mut Criterion) {
     let robot = Robot::mico();
     let p = params();
     let bias = NoBias::new(vec![0.05; 6]);
-    let tau = contact_torques(&robot, &bias, &Touch::Pressed.wrench());
+    let tau = sensed_torques(&robot, &bias, &Touch::Pressed.wrench());
     let mut est = TactileEstimator::new(robot.clone(), bias, &p, 1000.0).unwrap();
     c.bench_function("parts/estimator", |b| {
         b.iter(|| {
