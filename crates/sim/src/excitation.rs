@@ -266,7 +266,10 @@ impl ExcitationPlan {
             duration,
             center: centre_q[0],
             extra_centers: centre_q[1..].to_vec(),
-            // Sweeps reach over each cluster and a little beyond.
+            // The sweeps' ceiling: over each cluster and a little beyond. Their time share
+            // usually binds first: with bench.toml's 8 centres, 120 s gives each sweep 0.5 s,
+            // less than its three dwells, so each is the 0.05 rad minimum each way
+            // (`docs/BENCH.md`, 2026-12-24 morning). The tour and the random moves bring the range.
             range: [radius.max(0.15) + 0.1; 6],
             // One sweep speed: with up to 8 centres even the shortest sweeps (0.05 rad each
             // way) at several speeds would take the whole duration; the tour brings the slow
