@@ -28,7 +28,9 @@ pub struct ExcitationPlan {
     pub range: [f64; 6],
     /// Sweep speeds, rad/s (clamped to the joint velocity limits), in the order swept. Each
     /// (joint, speed) sweep gets an equal share of the time: a sweep that would not fit is
-    /// shortened (at least 0.05 rad each way), so list the fast speeds first.
+    /// shortened (at least 0.05 rad each way), so list the fast speeds first. When the sweeps'
+    /// time cannot hold even the shortest sweeps about every centre, only the first centres are
+    /// swept (at least `center`), as many as it holds.
     pub speeds: Vec<f64>,
     /// Acceleration of the trapezoidal speed profiles, rad/s^2.
     pub acceleration: f64,
@@ -116,9 +118,11 @@ impl ExcitationPlan {
     /// a toured one of the same phase: each entered from its lift configuration, then replayed
     /// start -> contact -> lift at the controller's slow joint speeds ([`APPROACH_SPEEDS`],
     /// cycled) as far as the tour fits in 55 % of `duration` (the others at 0.3 rad/s), then random
-    /// multi-joint moves about the centres. The sweeps (at 0.2 rad/s) get 20 % of `duration`;
+    /// multi-joint moves about the centres. The sweeps (at 0.2 rad/s) get 20 % of `duration`,
+    /// about as many centres as that holds (one for `bench.toml` at 120 s, all eight at 600 s);
     /// with many scenes the tour needs minutes: for `bench.toml` use about 600 s (measured: every
     /// configuration but two off-branch ball episodes within 0.105 rad, `tests/coverage.rs`).
+    /// A 120 s recording reaches 114 of its 184 waypoints, the demo's 300 s sessions 176.
     ///
     /// ```
     /// use tg_sim::{scene_configurations, ExcitationPlan, ObjectSpec};
@@ -267,9 +271,9 @@ impl ExcitationPlan {
             center: centre_q[0],
             extra_centers: centre_q[1..].to_vec(),
             // The sweeps' ceiling: over each cluster and a little beyond. Their time share
-            // usually binds first: with bench.toml's 8 centres, 120 s gives each sweep 0.5 s,
-            // less than its three dwells, so each is the 0.05 rad minimum each way
-            // (`docs/BENCH.md`, 2026-12-24 morning). The tour and the random moves bring the range.
+            // usually binds first: with bench.toml's 8 centres, 120 s holds the shortest sweeps
+            // (0.05 rad each way) about one centre, 600 s about all eight; the tour and the
+            // random moves bring the range.
             range: [radius.max(0.15) + 0.1; 6],
             // One sweep speed: with up to 8 centres even the shortest sweeps (0.05 rad each
             // way) at several speeds would take the whole duration; the tour brings the slow
@@ -418,6 +422,10 @@ fn sweep_end(
     }
     reach
 }
+
+/// The shortest single-joint sweep, rad each way: one that its share of the time cannot hold
+/// is taken this long, or not at all ([`ExcitationPlan::speeds`]).
+const MIN_SWEEP: f64 = 0.05;
 
 /// Longest free-motion collection, s (30 min). The log holds about 200 bytes per 1 kHz sample,
 /// so this is about 360 MB; the default plan collects 240 s.
@@ -611,13 +619,28 @@ pub fn collect_free_motion_until(
     };
 
     // Single-joint sweeps about each centre, both ways, at every speed, each within its share
-    // of the time.
-    let share =
-        plan.sweep_fraction * plan.duration / (6 * plan.speeds.len() * centres.len()) as f64;
+    // of the time; about the first centres only, as many as the share holds at the shortest
+    // sweep (at least one). A sweep that does not fit still takes MIN_SWEEP each way and its
+    // dwells, so sweeping every centre regardless overran the share: with bench.toml's 8
+    // centres, the sweeps and their moves filled the demo's 120 s sessions, and the tour and
+    // the random moves never ran (`docs/BENCH.md`, 2026-12-24).
+    let budget = plan.sweep_fraction * plan.duration;
+    let shortest: f64 = plan
+        .speeds
+        .iter()
+        .flat_map(|&speed| {
+            limits.iter().map(move |l| {
+                let v = speed.min(0.95 * l.2);
+                3.0 * plan.dwell + 6.0 * v / plan.acceleration + 4.0 * MIN_SWEEP / v
+            })
+        })
+        .sum();
+    let swept_centres = ((budget / shortest).floor() as usize).clamp(1, centres.len());
+    let share = budget / (6 * plan.speeds.len() * swept_centres) as f64;
     let mut segments = Vec::new();
     let mut at = plan.center;
     let mut swept = Vec::new();
-    for center in &centres {
+    for center in centres.iter().take(swept_centres) {
         if *center != at {
             match route(&sim, at, *center, plan.speeds[0].min(0.95 * vmax_all)) {
                 Some(r) => segments.extend(r),
@@ -635,7 +658,7 @@ pub fn collect_free_motion_until(
                 let v = speed.min(0.95 * vmax);
                 // centre -> low -> high -> centre covers 4 x the amplitude.
                 let moving = (share - 3.0 * plan.dwell - 6.0 * v / plan.acceleration).max(0.0);
-                let amplitude = plan.range[i].min((v * moving / 4.0).max(0.05));
+                let amplitude = plan.range[i].min((v * moving / 4.0).max(MIN_SWEEP));
                 let low = sweep_end(&sim, plan, center, i, -1.0, lo, hi, amplitude);
                 let high = sweep_end(&sim, plan, center, i, 1.0, lo, hi, amplitude);
                 let mut a = *center;
@@ -672,12 +695,18 @@ pub fn collect_free_motion_until(
         }
         segments.clone()
     };
+    // The random moves go about every centre the sweeps reached or did not try.
+    let move_centres: Vec<[f64; 6]> = swept
+        .iter()
+        .chain(centres.iter().skip(swept_centres))
+        .copied()
+        .collect();
     let mut rng = Pcg64::seed_from_u64(plan.seed);
     let mut next_random = |from: [f64; 6], sim: &Sim| -> Segment {
         for _ in 0..200 {
             // One centre: no draw, so that a one-centre plan keeps its historical waypoints.
-            let center = if swept.len() > 1 {
-                swept[rng.random_range(0..swept.len())]
+            let center = if move_centres.len() > 1 {
+                move_centres[rng.random_range(0..move_centres.len())]
             } else {
                 plan.center
             };

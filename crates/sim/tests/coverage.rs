@@ -147,3 +147,37 @@ fn the_covering_plan_reaches_the_benchmark_configurations_and_the_default_does_n
 
 /// Coverage bound of the covering plan, rad (largest joint difference to the nearest sample).
 const BOUND: f64 = 0.15;
+
+/// A short recording of the covering plan of `bench.toml` (120 s, the demo's session length
+/// until 2026-12-24) runs its tour: the sweeps about the plan's eight centres keep to their
+/// fifth of the time. They did not: a sweep too short for its share still took its 0.05 rad and
+/// three dwells, so 48 of them filled the session, and 16 of the tour's 184 waypoints were
+/// reached (now 114; at the demo's 300 s, 176).
+#[test]
+fn the_sweeps_leave_the_demo_s_recording_to_the_tour() {
+    let set = bench();
+    let objects: Vec<_> = set.entries.iter().map(|e| e.object.clone()).collect();
+    let configs = scene_configurations(&objects, 4, 0).unwrap();
+    let plan = ExcitationPlan::covering(&configs, 120.0).unwrap();
+    assert!(
+        plan.extra_centers.len() >= 4,
+        "{} centres",
+        plan.extra_centers.len() + 1
+    );
+    let log = collect_free_motion(&SimConfig::default(), &plan).unwrap();
+    assert_eq!(log.contact_rows, 0, "the arm touched the table");
+    let reached = plan
+        .tour
+        .iter()
+        .filter(|w| (0..log.rows).any(|r| (0..6).all(|i| (log.q[6 * r + i] - w.q[i]).abs() < 0.03)))
+        .count();
+    eprintln!(
+        "tour waypoints reached within 0.03 rad: {reached} of {}",
+        plan.tour.len()
+    );
+    assert!(
+        reached * 2 > plan.tour.len(),
+        "only {reached} of {} tour waypoints reached",
+        plan.tour.len()
+    );
+}
