@@ -59,8 +59,8 @@ pub struct BenchArgs {
     /// Longest episode, s.
     #[arg(long, default_value_t = 70.0)]
     pub max_time: f64,
-    /// Simulated seconds of free-motion data when training here.
-    #[arg(long, default_value_t = 120.0)]
+    /// Simulated seconds of free-motion data per session when training here (as the demo).
+    #[arg(long, default_value_t = tg_app::pipeline::CALIBRATION_SESSION_SECONDS)]
     pub collect_seconds: f64,
     /// Training epochs when training here.
     #[arg(long, default_value_t = 50)]

@@ -49,7 +49,7 @@ pub struct DemoArgs {
     /// contact, the fast rule for objects that cannot take the force).
     #[arg(long, default_value = "regulated", value_parser = ["regulated", "latched", "params"])]
     pub rule: String,
-    /// Simulated seconds of free-motion data (default 120, or 20 with --quick).
+    /// Simulated seconds of free-motion data per session (default 300, or 20 with --quick).
     #[arg(long)]
     pub collect_seconds: Option<f64>,
     /// Training epochs (default: the paper's 50, or 5 with --quick).
@@ -78,9 +78,11 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     };
 
     // 1. Free-motion data.
-    let duration = args
-        .collect_seconds
-        .unwrap_or(if args.quick { 20.0 } else { 120.0 });
+    let duration = args.collect_seconds.unwrap_or(if args.quick {
+        20.0
+    } else {
+        pipeline::CALIBRATION_SESSION_SECONDS
+    });
     let sessions = if args.quick {
         1
     } else {

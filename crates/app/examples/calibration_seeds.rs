@@ -2,7 +2,7 @@
 //! on the demo's data, scored on the interleaved held-out blocks and on the far split, as a
 //! ratio to the oracle (the simulated sensor's exact deterministic bias), with sigma coverage.
 //!
-//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=120] [kinds] [recording_seed=0]`
+//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=300] [kinds] [recording_seed=0]`
 //!
 //! `kinds` is a comma-separated list (default: model-based, paper-mlp, full-state-mlp,
 //! residual-mlp). `recording_seed` seeds the free-motion recording (0 is the demo's); the far
@@ -30,7 +30,9 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let seeds: u64 = args.first().map_or(Ok(5), |a| a.parse())?;
-    let duration: f64 = args.get(1).map_or(Ok(120.0), |a| a.parse())?;
+    let duration: f64 = args
+        .get(1)
+        .map_or(Ok(pipeline::CALIBRATION_SESSION_SECONDS), |a| a.parse())?;
     let recording_seed: u64 = args.get(3).map_or(Ok(0), |a| a.parse())?;
     let set = ObjectSet::from_file(concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -5,7 +5,7 @@
 //! which term the data did not determine. A last row fits the optional gear ripple
 //! (`TrainConfig::gear_ripple`).
 //!
-//! `cargo run --release -p tg-app --example far_split_terms -- [collect_seconds=120]`
+//! `cargo run --release -p tg-app --example far_split_terms -- [collect_seconds=300]`
 //!
 //! Writes nothing; prints a markdown table.
 
@@ -42,7 +42,9 @@ fn true_params(bias: &SensorBias) -> PhysicalParams {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let duration: f64 = std::env::args().nth(1).map_or(Ok(120.0), |a| a.parse())?;
+    let duration: f64 = std::env::args()
+        .nth(1)
+        .map_or(Ok(pipeline::CALIBRATION_SESSION_SECONDS), |a| a.parse())?;
     let set = ObjectSet::from_file(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/objects/bench.toml"

@@ -7,7 +7,7 @@
 //! also follows the error along the approach, so this bounds what it leaves at the contact.
 //!
 //! `cargo run --release -p tg-app --example tare_residual -- MODELS_DIR` scores the models of a
-//! demo's output folder; `... -- fit [seconds=120] [random-move speed=0.2] [no-drift]` first fits
+//! demo's output folder; `... -- fit [seconds=300] [random-move speed=0.2] [no-drift]` first fits
 //! model-based on the covering excitation of `bench.toml` (the demo's four sessions), with the
 //! random moves at the given speed (rad/s), and the sensor's drift off during the collection
 //! with `no-drift`, and prints the fitted gravity scales and once-per-turn terms beside the
@@ -72,10 +72,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let configs = tg_sim::scene_configurations(&objects, 4, 7)?;
     let mut models: Vec<(String, AnyBiasModel)> = Vec::new();
     if first == "fit" {
-        let duration: f64 = args.get(1).map_or(Ok(120.0), |a| a.parse())?;
+        let duration: f64 = args
+            .get(1)
+            .map_or(Ok(pipeline::CALIBRATION_SESSION_SECONDS), |a| a.parse())?;
         let speed: f64 = args.get(2).map_or(Ok(0.2), |a| a.parse())?;
         let mut sim = sim.clone();
-        if args.get(3).is_some_and(|a| a == "no-drift") {
+        if args.iter().any(|a| a == "no-drift") {
             sim.bias.drift_std = [0.0; 6];
         }
         let mut plan = pipeline::covering_plan(&objects, duration, 0)?;

@@ -101,9 +101,19 @@ pub fn collect(
 /// ([`collect_sessions`]).
 pub const CALIBRATION_SESSIONS: usize = 4;
 
+/// How long each of the demo's and the benchmark's [`CALIBRATION_SESSIONS`] records, s: long
+/// enough for the covering plan of `bench.toml` to run most of its tour (`tests/coverage.rs`),
+/// and 2.5 drift time constants, so that a session's mean drift is smaller than at 120 s.
+pub const CALIBRATION_SESSION_SECONDS: f64 = 300.0;
+
+/// The most samples [`collect_sessions`] keeps: 120 000, what one 120 s recording at 1 kHz
+/// has. Longer recordings are thinned to it, so that training time does not grow with them.
+pub const CALIBRATION_SAMPLES: usize = 120_000;
+
 /// Free-motion data from `sessions` recordings of `plan` (seeds `plan.seed`, `plan.seed + 1`,
-/// ...), each keeping every `sessions`-th sample, so that the data set has the size of one
-/// recording. The recordings run in parallel.
+/// ...), each keeping every n-th sample (n at least `sessions`, and enough that the data set
+/// holds at most [`CALIBRATION_SAMPLES`]), session k from its k-th sample on. The recordings
+/// run in parallel.
 ///
 /// A joint torque sensor's offset drifts, and differs from one session to the next (the
 /// simulation draws each episode's drift afresh). A calibration fitted to one recording learns
@@ -135,7 +145,8 @@ pub fn collect_sessions(
                 ..plan.clone()
             };
             let (data, _) = collect(config, &session, cancel)?;
-            let kept: Vec<usize> = (k..data.len()).step_by(sessions).collect();
+            let stride = sessions.max((sessions * data.len()).div_ceil(CALIBRATION_SAMPLES));
+            let kept: Vec<usize> = (k..data.len()).step_by(stride).collect();
             Ok(data.select(&kept)?)
         })
         .collect::<Result<_, PipelineError>>()?;
