@@ -15,31 +15,7 @@ use tg_calibration::{
     evaluate, AnyBiasModel, BiasKind, ModelBasedBias, PhysicalParams, TrainConfig,
 };
 use tg_kinematics::Robot;
-use tg_sim::{ObjectSet, SensorBias, SimConfig};
-
-/// The baseline's terms as the simulated sensor has them (`tg_sim::SensorBias`, module docs):
-/// gravity scale 1 + k (the URDF's masses are the simulation's), the offset, the Coulomb
-/// friction's mean and half difference, the viscous friction, a sin(q + φ) as sin q and cos q
-/// coefficients, r sin(n q + ψ) likewise.
-fn true_params(bias: &SensorBias) -> PhysicalParams {
-    let n = 6;
-    let mut p = PhysicalParams::nominal(n);
-    for j in 0..n {
-        p.gravity_scale[j] = 1.0 + bias.gain_error[j];
-        p.offset[j] = bias.offset[j];
-        p.coulomb[j] = 0.5 * (bias.coulomb_positive[j] + bias.coulomb_negative[j]);
-        p.coulomb_asymmetry[j] = 0.5 * (bias.coulomb_positive[j] - bias.coulomb_negative[j]);
-        p.viscous[j] = bias.viscous[j];
-        let (s, c) = bias.eccentricity_phase[j].sin_cos();
-        p.eccentricity_sin[j] = bias.eccentricity[j] * c;
-        p.eccentricity_cos[j] = bias.eccentricity[j] * s;
-        let (s, c) = bias.ripple_phase[j].sin_cos();
-        p.ripple_order[j] = bias.ripple_order[j];
-        p.ripple_sin[j] = bias.ripple[j] * c;
-        p.ripple_cos[j] = bias.ripple[j] * s;
-    }
-    p
-}
+use tg_sim::{ObjectSet, SimConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let duration: f64 = std::env::args()
@@ -69,7 +45,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     };
     let fitted_params = fit(&cfg)?;
-    let truth = true_params(&sim.bias);
     let far_at_rest = far.without_inertia(&robot)?;
     let score = |p: &PhysicalParams| -> Result<f64, Box<dyn std::error::Error>> {
         let m = ModelBasedBias::new(&robot, p.clone(), cfg.direction, vec![0.0; 6])?;
@@ -77,6 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Ok(e.residual_wrench.map_or(f64::NAN, |w| w.force_rms))
     };
     let oracle = OracleBias::new(robot.clone(), sim.bias.clone())?;
+    let truth = oracle.physical_params();
     let floor = evaluate(&oracle, &far_at_rest, Some(&robot))?
         .residual_wrench
         .map_or(f64::NAN, |w| w.force_rms);

@@ -106,21 +106,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         .join(", ")
                 };
                 println!("fitted gravity scale: {}", fmt(&m.params().gravity_scale));
-                let truth: Vec<f64> = sim.bias.gain_error.iter().map(|k| 1.0 + k).collect();
-                println!("the sensor's 1 + k:   {}", fmt(&truth));
-                // a sin(q + phi) = a cos(phi) sin q + a sin(phi) cos q
-                let b = &sim.bias;
-                let (true_sin, true_cos): (Vec<f64>, Vec<f64>) = (0..6)
-                    .map(|j| {
-                        let (s, c) = b.eccentricity_phase[j].sin_cos();
-                        (b.eccentricity[j] * c, b.eccentricity[j] * s)
-                    })
-                    .unzip();
+                // The drift, which `no-drift` switches off, is not among these terms.
+                let truth = oracle.physical_params();
+                println!("the sensor's 1 + k:   {}", fmt(&truth.gravity_scale));
                 let p = m.params();
                 println!("fitted once-per-turn, sin q: {}", fmt(&p.eccentricity_sin));
-                println!("the sensor's,         sin q: {}", fmt(&true_sin));
+                println!(
+                    "the sensor's,         sin q: {}",
+                    fmt(&truth.eccentricity_sin)
+                );
                 println!("fitted once-per-turn, cos q: {}", fmt(&p.eccentricity_cos));
-                println!("the sensor's,         cos q: {}", fmt(&true_cos));
+                println!(
+                    "the sensor's,         cos q: {}",
+                    fmt(&truth.eccentricity_cos)
+                );
             }
             models.push((
                 format!("model-based, fitted here ({speed} rad/s)"),

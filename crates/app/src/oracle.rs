@@ -9,7 +9,7 @@
 //! noise, the inertial torque M(q) q̈ and the gain error on contact torques. Its residual is the
 //! limit every learned model is measured against.
 
-use tg_calibration::{AnyBiasModel, BiasModel, BiasWorkspace, WorkspaceShape};
+use tg_calibration::{AnyBiasModel, BiasModel, BiasWorkspace, PhysicalParams, WorkspaceShape};
 use tg_kinematics::Robot;
 use tg_sim::SensorBias;
 
@@ -68,6 +68,41 @@ impl OracleBias {
     /// The sensor model it knows.
     pub fn sensor(&self) -> &SensorBias {
         &self.sensor
+    }
+
+    /// The model-based baseline's terms as this sensor has them ([`PhysicalParams`]): gravity
+    /// scale 1 + k (the URDF's masses are the simulation's), the offset, the Coulomb friction's
+    /// mean and half difference, the viscous friction, a sin(q + φ) as its sin q and cos q
+    /// coefficients, r sin(n q + ψ) likewise. Given the ripple's order the sensor is linear in
+    /// these terms, so a fitted baseline can be compared with them term by term.
+    ///
+    /// ```
+    /// use tg_app::oracle::OracleBias;
+    /// use tg_kinematics::Robot;
+    /// use tg_sim::SensorBias;
+    ///
+    /// let sensor = SensorBias::default();
+    /// let truth = OracleBias::new(Robot::mico(), sensor.clone()).unwrap().physical_params();
+    /// assert_eq!(truth.gravity_scale[1], 1.0 + sensor.gain_error[1]);
+    /// ```
+    pub fn physical_params(&self) -> PhysicalParams {
+        let bias = &self.sensor;
+        let mut p = PhysicalParams::nominal(6);
+        for j in 0..6 {
+            p.gravity_scale[j] = 1.0 + bias.gain_error[j];
+            p.offset[j] = bias.offset[j];
+            p.coulomb[j] = 0.5 * (bias.coulomb_positive[j] + bias.coulomb_negative[j]);
+            p.coulomb_asymmetry[j] = 0.5 * (bias.coulomb_positive[j] - bias.coulomb_negative[j]);
+            p.viscous[j] = bias.viscous[j];
+            let (s, c) = bias.eccentricity_phase[j].sin_cos();
+            p.eccentricity_sin[j] = bias.eccentricity[j] * c;
+            p.eccentricity_cos[j] = bias.eccentricity[j] * s;
+            let (s, c) = bias.ripple_phase[j].sin_cos();
+            p.ripple_order[j] = bias.ripple_order[j];
+            p.ripple_sin[j] = bias.ripple[j] * c;
+            p.ripple_cos[j] = bias.ripple[j] * s;
+        }
+        p
     }
 }
 

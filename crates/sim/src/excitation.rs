@@ -635,7 +635,10 @@ pub fn collect_free_motion_until(
             })
         })
         .sum();
-    let swept_centres = ((budget / shortest).floor() as usize).clamp(1, centres.len());
+    // A share that holds a whole number of centres exactly (8 at 600 s) must not lose one to
+    // the last bit of the division.
+    let swept_centres =
+        ((budget / shortest * (1.0 + 1e-9)).floor() as usize).clamp(1, centres.len());
     let share = budget / (6 * plan.speeds.len() * swept_centres) as f64;
     let mut segments = Vec::new();
     let mut at = plan.center;
