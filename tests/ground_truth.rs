@@ -167,6 +167,16 @@ fn a_lifted_object_of_known_mass_is_weighed() {
 /// A graded episode built by hand: 3 s at 1 kHz, the object first touched at 2 s, contact
 /// detected at 1.2 s, and the arm on the table over `fixture` (s).
 fn grade_synthetic(fixture: std::ops::Range<f64>) -> tg_app::pipeline::GraspOutcome {
+    grade_synthetic_touch(fixture, 1.2, &|_| 0.0)
+}
+
+/// As [`grade_synthetic`], with the contact detected at `detected` s and a true contact force
+/// of `push(t)` N against the hand (along -z) from the touch on.
+fn grade_synthetic_touch(
+    fixture: std::ops::Range<f64>,
+    detected: f64,
+    push: &dyn Fn(f64) -> f64,
+) -> tg_app::pipeline::GraspOutcome {
     use tg_calibration::NoBias;
     use tg_controller::{Command, SensorSample, TactileController};
 
@@ -177,13 +187,15 @@ fn grade_synthetic(fixture: std::ops::Range<f64>) -> tg_app::pipeline::GraspOutc
         trace.wrench_estimated.push([0.0; 6]);
         trace.wrench_filtered.push([0.0; 6]);
         trace.wrench_sigma.push([0.0; 6]);
-        trace.wrench_true.push([0.0; 6]);
+        let touching = t >= 2.0;
+        let f_z = if touching { -push(t) } else { 0.0 };
+        trace.wrench_true.push([0.0, 0.0, f_z, 0.0, 0.0, 0.0]);
         trace.status.push("approaching");
         trace.finger_target.push(0.0);
         trace.finger_closure.push(0.0);
         trace.object_rise.push(0.0);
         trace.manipulability.push(0.01);
-        trace.contact_true.push(t >= 2.0);
+        trace.contact_true.push(touching);
         trace.fixture_true.push(fixture.contains(&t));
     }
     let robot = Robot::mico();
@@ -203,7 +215,7 @@ fn grade_synthetic(fixture: std::ops::Range<f64>) -> tg_app::pipeline::GraspOutc
         finger_closure: 0.0,
     };
     let mut state = ctrl.step(&sample, &mut Command::new(6)).clone();
-    state.t_contact = Some(1.2);
+    state.t_contact = Some(detected);
     let report = tg_sim::EpisodeReport {
         object: "synthetic".into(),
         category: None,
@@ -215,7 +227,13 @@ fn grade_synthetic(fixture: std::ops::Range<f64>) -> tg_app::pipeline::GraspOutc
         control_steps: 3000,
         wall_time: 0.0,
     };
-    tg_app::pipeline::GraspOutcome::grade(&report, &trace, &state, None, 40.0)
+    tg_app::pipeline::GraspOutcome::grade(
+        &report,
+        &trace,
+        &state,
+        None,
+        &ControllerParams::default(),
+    )
 }
 
 #[test]
@@ -235,4 +253,62 @@ fn a_false_contact_while_the_arm_strikes_the_table_is_told_from_a_phantom() {
     // A table contact long before the detection does not explain it.
     let earlier = grade_synthetic(0.2..0.4);
     assert!(!earlier.false_contact_on_fixture, "{earlier:?}");
+}
+
+#[test]
+fn a_detection_while_the_hand_touches_too_lightly_to_feel_is_unfelt() {
+    let threshold = ControllerParams::default().closing.contact_force;
+    // The empty can pushed across the table: its friction, 0.07 N, is all there is to feel.
+    let pushed = grade_synthetic_touch(0.0..0.0, 2.5, &|_| 0.07);
+    assert!(!pushed.false_contact, "{pushed:?}");
+    assert!(
+        pushed.unfelt_contact && !pushed.tactile_success,
+        "{pushed:?}"
+    );
+    assert!((pushed.true_force_at_detection_n.unwrap() - 0.07).abs() < 1e-12);
+    // A touch that presses with the threshold's force is felt.
+    let pressed = grade_synthetic_touch(0.0..0.0, 2.5, &|_| threshold);
+    assert!(
+        !pressed.unfelt_contact && !pressed.false_contact,
+        "{pressed:?}"
+    );
+    // An impact long before the detection does not explain it: only the window before counts.
+    let bounced = grade_synthetic_touch(0.0..0.0, 2.5, &|t| if t < 2.1 { 5.0 } else { 0.0 });
+    assert!(bounced.unfelt_contact, "{bounced:?}");
+    // A false contact is not also unfelt: it is counted once, as false.
+    let phantom = grade_synthetic(0.0..0.0);
+    assert!(
+        phantom.false_contact && !phantom.unfelt_contact,
+        "{phantom:?}"
+    );
+    assert_eq!(phantom.true_force_at_detection_n, Some(0.0));
+}
+
+#[test]
+fn the_slim_can_that_slides_under_the_push_is_felt_by_its_steady_push() {
+    // Its table friction, 0.9 N, is under the 1.5 N contact force: the hand pushes it along.
+    let base = setup("can_slim", ClosingRule::Latched, true);
+    let sustained = base.params.closing.contact_sustained_time;
+    let run = grasp(&base, oracle(), None).unwrap();
+    let o = &run.outcome;
+    let t_true = o.true_contact_time_s.expect("the hand reaches the can");
+    let t_detected = o.detected_contact_time_s.expect("the push is felt");
+    assert!(!o.false_contact && !o.unfelt_contact, "{o:?}");
+    // Felt within a few seconds of the touch, as a steady push, not by chance 30 s later.
+    assert!(
+        t_detected > t_true + sustained && t_detected < t_true + sustained + 3.0,
+        "{t_detected} vs {t_true}"
+    );
+    assert!(o.tactile_success, "{}", run.final_status);
+
+    // Without the steady push the same approach feels nothing for at least as long.
+    let mut off = base.clone();
+    off.params.closing.contact_sustained_time = 0.0;
+    off.max_time = t_detected + 1.0;
+    let run = grasp(&off, oracle(), None).unwrap();
+    assert_eq!(
+        run.outcome.detected_contact_time_s, None,
+        "{:?}",
+        run.outcome
+    );
 }

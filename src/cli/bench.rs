@@ -328,8 +328,8 @@ fn markdown(
     let _ = writeln!(
         s,
         "## Per calibration (attainable scenes, every rule, condition and rate played)\n\n\
-         | calibration | tactile success | success | false contacts | refused at start | closings on air | median latency [s] | median estimate error [N] | median mass error [g] |\n\
-         |---|---|---|---|---|---|---|---|---|"
+         | calibration | tactile success | success | false contacts | unfelt contacts | refused at start | closings on air | median latency [s] | median estimate error [N] | median mass error [g] |\n\
+         |---|---|---|---|---|---|---|---|---|---|"
     );
     let mut names: Vec<&str> = Vec::new();
     for r in summary {
@@ -349,13 +349,14 @@ fn markdown(
         let trials = sum(|r| r.trials);
         let _ = writeln!(
             s,
-            "| {name} | **{}/{trials}** | {}/{trials} | {} | {} | {} | {} | {} | {} |",
+            "| {name} | **{}/{trials}** | {}/{trials} | {} | {} | {} | {} | {} | {} | {} |",
             sum(|r| r.tactile_successes),
             sum(|r| r.successes),
             false_contacts(
                 sum(|r| r.false_contacts),
                 sum(|r| r.false_contacts_on_fixture)
             ),
+            sum(|r| r.unfelt_contacts),
             sum(|r| r.refused_at_start),
             sum(|r| r.closings_on_air),
             fmt(med(|r| r.median_latency_s), 3),
@@ -364,16 +365,17 @@ fn markdown(
         );
     }
     let _ = writeln!(s);
-    let header = "| calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | refused at start | closings on air | latency [s] | settled / timed out | f_z ±5 % est / ±10 % true | window f_z [N] | window \\|f_xy\\| [N] | window \\|τ_xy\\| [N m] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+    let header = "| calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | unfelt contacts | refused at start | closings on air | latency [s] | settled / timed out | f_z ±5 % est / ±10 % true | window f_z [N] | window \\|f_xy\\| [N] | window \\|τ_xy\\| [N m] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
     for category in ["attainable", "hard"] {
         let _ = writeln!(s, "## Summary: {category} scenes\n\n{header}");
         for r in summary.iter().filter(|r| r.category == category) {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | **{}/{}** | {}/{} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | **{}/{}** | {}/{} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} |",
                 r.calibration, r.rule, r.condition, r.z_law, r.rate_hz,
                 r.tactile_successes, r.trials, r.successes, r.trials,
-                false_contacts(r.false_contacts, r.false_contacts_on_fixture), r.refused_at_start,
+                false_contacts(r.false_contacts, r.false_contacts_on_fixture), r.unfelt_contacts,
+                r.refused_at_start,
                 r.closings_on_air,
                 fmt(r.median_latency_s, 3),
                 r.settled, r.timed_out,
@@ -388,14 +390,14 @@ fn markdown(
         }
         let _ = writeln!(s);
     }
-    let _ = writeln!(s, "## Per object\n\n| object | category | calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | closings on air | latency [s] | true contact [s] | closing after contact [s] | window f_z [N] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "## Per object\n\n| object | category | calibration | rule | condition | z law | rate [Hz] | tactile success | success | false contacts | unfelt contacts | closings on air | latency [s] | true contact [s] | closing after contact [s] | window f_z [N] | estimate error [N] | mass error [g] | faults |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {}/{} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {}/{} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.object, r.category, r.calibration, r.rule, r.condition, r.z_law, r.rate_hz,
             r.tactile_successes, r.trials, r.successes, r.trials,
-            r.false_contacts, r.closings_on_air,
+            r.false_contacts, r.unfelt_contacts, r.closings_on_air,
             fmt(r.median_latency_s, 3),
             fmt(r.median_true_contact_s, 2),
             fmt(r.median_closing_after_contact_s, 2),

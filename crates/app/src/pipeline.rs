@@ -424,6 +424,17 @@ impl GraspTrace {
         flags[i0..i1].iter().any(|f| *f)
     }
 
+    /// The largest |f| (the force part of `rows`, one of the trace's wrench columns) in the
+    /// `window` s up to and including the sample at `t`, N (0 with no sample).
+    pub fn max_force_before(&self, rows: &[[f64; 6]], t: f64, window: f64) -> f64 {
+        let i1 = (self.index_at(t) + 1).min(rows.len());
+        let i0 = self.index_at(t - window).min(i1);
+        rows[i0..i1]
+            .iter()
+            .map(|w| w[..3].iter().map(|v| v * v).sum::<f64>().sqrt())
+            .fold(0.0, f64::max)
+    }
+
     /// The mean of `rows` over the samples with `start <= t <= end`; `None` if there are none.
     pub fn mean_between(&self, rows: &[[f64; 6]], start: f64, end: f64) -> Option<[f64; 6]> {
         let i0 = self.index_at(start);
@@ -483,10 +494,19 @@ pub struct GraspRun {
 /// period of the touch is never false.
 pub const FALSE_CONTACT_TOLERANCE: f64 = 0.02;
 
-/// A false contact counts as a collision with a fixture when a robot link touched the table or
-/// the backstop during this long before the detection, s: the detection's hold time and the
-/// low-pass's lag, with margin.
-pub const FIXTURE_CONTACT_WINDOW: f64 = 0.2;
+/// What the controller's contact detection answers to, s before it: the detection's hold time
+/// and the low-pass's lag, with margin. A false contact counts as a collision with a fixture
+/// when a robot link touched the table or the backstop in this window; a detection after the
+/// touch counts as felt when the true force in this window was there to feel
+/// ([`UNFELT_FORCE_FRACTION`]).
+pub const DETECTION_WINDOW: f64 = 0.2;
+
+/// A detection after the true contact is "unfelt" when the true contact force on the hand
+/// stayed below this fraction of `closing.contact_force` throughout the [`DETECTION_WINDOW`]
+/// before it: more than half of what the estimator reported was its own error. A light object
+/// pushed across the table (0.07 N of friction for the empty can) is touched but cannot be
+/// felt; a detection there is the estimate swinging while the hand happens to touch.
+pub const UNFELT_FORCE_FRACTION: f64 = 0.5;
 
 /// The fingers closed "on air" when no robot link touched the object during this long before
 /// the finger target started to grow, s (a bounce off the object is not air).
@@ -498,8 +518,8 @@ pub const CLOSING_ON_AIR_WINDOW: f64 = 0.05;
 pub struct GraspOutcome {
     /// The simulation's verdict: lifted 5 cm and held 2 s.
     pub success: bool,
-    /// `success`, and the contact was real and the fingers closed on the object: the
-    /// headline. A success that began with a false contact is luck, not touch.
+    /// `success`, and the contact was real and felt, and the fingers closed on the object: the
+    /// headline. A success that began with a false or an unfelt contact is luck, not touch.
     pub tactile_success: bool,
     /// First robot-object contact in the simulation.
     pub true_contact_time_s: Option<f64>,
@@ -511,9 +531,17 @@ pub struct GraspOutcome {
     /// contact, or with no true contact at all.
     pub false_contact: bool,
     /// A false contact while a robot link touched the table or the backstop (within
-    /// [`FIXTURE_CONTACT_WINDOW`] before the detection): the estimator felt a real force, on
+    /// [`DETECTION_WINDOW`] before the detection): the estimator felt a real force, on
     /// the wrong thing, not a phantom of its calibration.
     pub false_contact_on_fixture: bool,
+    /// The largest true contact force on the hand, |f| in N, in the [`DETECTION_WINDOW`]
+    /// before the detected contact: what there was to feel.
+    pub true_force_at_detection_n: Option<f64>,
+    /// Detected after the touch (not a false contact), but the true force in the
+    /// [`DETECTION_WINDOW`] before stayed below [`UNFELT_FORCE_FRACTION`] of
+    /// `closing.contact_force`: the estimate's error crossed the threshold while the hand
+    /// touched too lightly to feel. Not a tactile success, whatever follows.
+    pub unfelt_contact: bool,
     /// The controller refused a contact it sensed before the hand had moved
     /// `closing.contact_min_travel` (failed: sensed at start): the estimate was off at rest.
     /// Not a detection (nothing was approached or closed on), not a success either.
@@ -553,14 +581,16 @@ pub struct GraspOutcome {
 }
 
 impl GraspOutcome {
-    /// Grades an episode: its report, its trace and the controller's last state.
+    /// Grades an episode: its report, its trace and the controller's last state, against the
+    /// parameters it ran with (the contact threshold and the force limit).
     pub fn grade(
         report: &EpisodeReport,
         trace: &GraspTrace,
         state: &ControllerState,
         mass_true_kg: Option<f64>,
-        force_limit: f64,
+        params: &ControllerParams,
     ) -> Self {
+        let force_limit = params.safety.force_limit;
         let truth = report.metrics.time_to_first_contact;
         let detected = state.t_contact;
         let false_contact = match (detected, truth) {
@@ -573,8 +603,12 @@ impl GraspOutcome {
             _ => None,
         };
         let false_contact_on_fixture = false_contact
-            && detected
-                .is_some_and(|d| trace.any_before(&trace.fixture_true, d, FIXTURE_CONTACT_WINDOW));
+            && detected.is_some_and(|d| trace.any_before(&trace.fixture_true, d, DETECTION_WINDOW));
+        let true_force_at_detection_n =
+            detected.map(|d| trace.max_force_before(&trace.wrench_true, d, DETECTION_WINDOW));
+        let unfelt_contact = !false_contact
+            && true_force_at_detection_n
+                .is_some_and(|f| f < UNFELT_FORCE_FRACTION * params.closing.contact_force);
         let closing = state.t_closing;
         let closing_on_air = closing
             .is_some_and(|tc| !trace.any_before(&trace.contact_true, tc, CLOSING_ON_AIR_WINDOW));
@@ -592,12 +626,14 @@ impl GraspOutcome {
         let success = report.metrics.success;
         GraspOutcome {
             success,
-            tactile_success: success && !false_contact && !closing_on_air,
+            tactile_success: success && !false_contact && !unfelt_contact && !closing_on_air,
             true_contact_time_s: truth,
             detected_contact_time_s: detected,
             detection_latency_s,
             false_contact,
             false_contact_on_fixture,
+            true_force_at_detection_n,
+            unfelt_contact,
             refused_at_start: state.status.is_refused_at_start(),
             closing_time_s: closing,
             closing_after_contact_s: closing.zip(detected).map(|(c, d)| c - d),
@@ -747,7 +783,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
         &policy.trace,
         policy.inner.state(),
         Some(setup.object.mass),
-        setup.params.safety.force_limit,
+        &setup.params,
     );
     let recording = match policy.recorder.take() {
         Some(mut rec) => {
@@ -912,12 +948,15 @@ pub struct BenchRow {
     pub trials: usize,
     /// Lifted and held (the simulation's verdict).
     pub successes: usize,
-    /// Successes that began with a real contact and closed on the object: the headline.
+    /// Successes that began with a real, felt contact and closed on the object: the headline.
     pub tactile_successes: usize,
     /// Contacts detected before anything touched.
     pub false_contacts: usize,
     /// ... of which while the arm struck the table or the backstop (a real force).
     pub false_contacts_on_fixture: usize,
+    /// Contacts detected after the touch with too little true force to feel
+    /// ([`GraspOutcome::unfelt_contact`]).
+    pub unfelt_contacts: usize,
     /// Episodes the controller refused at the start: it sensed a contact before the hand had
     /// moved (the estimate off at rest). Failures, counted apart from the false contacts.
     pub refused_at_start: usize,
@@ -1000,6 +1039,7 @@ impl BenchRow {
             tactile_successes: count(&|e| e.outcome.tactile_success),
             false_contacts: count(&|e| e.outcome.false_contact),
             false_contacts_on_fixture: count(&|e| e.outcome.false_contact_on_fixture),
+            unfelt_contacts: count(&|e| e.outcome.unfelt_contact),
             refused_at_start: count(&|e| e.outcome.refused_at_start),
             closings_on_air: count(&|e| e.outcome.closing_on_air),
             faults: count(&|e| e.final_status.starts_with("fault")),

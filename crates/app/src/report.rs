@@ -109,9 +109,16 @@ pub struct GraspSummary {
     pub false_contact: bool,
     /// ... while the arm struck the table or the backstop (a real force on the wrong thing).
     pub false_contact_on_fixture: bool,
+    /// Detected after the touch, but with too little true force to feel (the estimate's
+    /// error crossed the threshold): see [`GraspOutcome::unfelt_contact`].
+    ///
+    /// [`GraspOutcome::unfelt_contact`]: crate::pipeline::GraspOutcome::unfelt_contact
+    pub unfelt_contact: bool,
+    /// The largest true |f| in the window before the detection, N.
+    pub true_force_at_detection_n: Option<f64>,
     /// The fingers started closing with nothing touching.
     pub closing_on_air: bool,
-    /// Lifted and held, after a real contact and a closing on the object.
+    /// Lifted and held, after a real, felt contact and a closing on the object.
     pub tactile_success: bool,
     /// The regulated rule's settled window `[start, end]`, s.
     pub settled_window_s: Option<[f64; 2]>,
@@ -328,7 +335,15 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
             } else {
                 "—".to_string()
             },
-            |l| format!("{:.0} ms", 1e3 * l)
+            |l| if g.unfelt_contact {
+                format!(
+                    "{:.0} ms, **unfelt** (true |f| {} in the window before)",
+                    1e3 * l,
+                    opt(g.true_force_at_detection_n, 2, "N")
+                )
+            } else {
+                format!("{:.0} ms", 1e3 * l)
+            }
         )
     );
     let _ = writeln!(
@@ -434,6 +449,8 @@ pub fn grasp_summary(
         detection_latency_s: o.detection_latency_s,
         false_contact: o.false_contact,
         false_contact_on_fixture: o.false_contact_on_fixture,
+        unfelt_contact: o.unfelt_contact,
+        true_force_at_detection_n: o.true_force_at_detection_n,
         closing_on_air: o.closing_on_air,
         tactile_success: o.tactile_success,
         settled_window_s: o.settled_window_s,

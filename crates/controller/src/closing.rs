@@ -1,7 +1,7 @@
 //! Finger closing: the closing rate of each rule, and the detection of a grasp (fingers blocked
 //! by an object) or of a miss (fingers fully closed) from the measured finger closure.
 
-use tg_kinematics::nalgebra::Vector6;
+use tg_kinematics::nalgebra::{Vector3, Vector6};
 
 use crate::estimator::{low_pass_gain, WrenchReading};
 use crate::params::{ClosingParams, ClosingRule};
@@ -166,8 +166,11 @@ impl RegulationMonitor {
 /// Contact detection with a hold time: [`WrenchReading::contact`] must hold on every tick for
 /// `closing.contact_hold_time` before it counts. The arm's own motion lifts the estimate past
 /// the threshold for 10-20 ms at a time (a joint reversing under Coulomb friction); a touch
-/// holds. The controller latches the first confirmation; the offline estimator reports every
-/// confirmed contact and its release.
+/// holds. A touch too light for that test is confirmed when the hand force, smoothed with a
+/// time constant of a fifth of `closing.contact_sustained_time` (so that the 10-20 ms
+/// transients of a sliding contact do not restart the wait), stays above
+/// [`WrenchReading::steady_push_threshold`] for that long instead. The controller latches the first
+/// confirmation; the offline estimator reports every confirmed contact and its release.
 ///
 /// ```
 /// use tg_controller::{ContactDetector, ControllerParams, WrenchReading};
@@ -188,23 +191,65 @@ impl RegulationMonitor {
 pub struct ContactDetector {
     /// Since when the contact test has held on every tick.
     onset: Option<f64>,
+    /// Since when the steady-push test has held on every tick.
+    steady_onset: Option<f64>,
+    /// The hand force smoothed for the steady-push test, and the time of its last sample.
+    smoothed_force: Option<(Vector3<f64>, f64)>,
 }
+
+/// The steady-push test's smoothing time constant, as a fraction of
+/// `closing.contact_sustained_time`.
+const STEADY_PUSH_SMOOTHING: f64 = 0.2;
 
 impl ContactDetector {
     /// Feeds one reading at time `t`, s; whether the contact test has now held for
-    /// `contact_hold_time` (always the test itself when that is 0). A tick without contact
-    /// starts the wait again.
+    /// `contact_hold_time` (always the test itself when that is 0), or the steady-push test for
+    /// `contact_sustained_time`. A tick that fails a test starts its wait again.
     pub fn update(&mut self, params: &ClosingParams, reading: &WrenchReading, t: f64) -> bool {
-        if !reading.contact(params) {
-            self.onset = None;
-            return false;
-        }
-        let onset = *self.onset.get_or_insert(t);
-        t - onset + TICK_SLACK >= params.contact_hold_time
+        let firm = held(
+            &mut self.onset,
+            reading.contact(params),
+            t,
+            params.contact_hold_time,
+        );
+        let force = Vector3::from(reading.hand.fixed_rows::<3>(0));
+        let smoothed = match self.smoothed_force {
+            Some((prev, t_prev)) => {
+                let tau = STEADY_PUSH_SMOOTHING * params.contact_sustained_time;
+                let a = if tau > 0.0 {
+                    1.0 - (-(t - t_prev).max(0.0) / tau).exp()
+                } else {
+                    1.0
+                };
+                prev + (force - prev) * a
+            }
+            None => force,
+        };
+        self.smoothed_force = Some((smoothed, t));
+        let steady_test = reading
+            .steady_push_threshold(params)
+            .is_some_and(|threshold| smoothed.norm() > threshold);
+        let steady = held(
+            &mut self.steady_onset,
+            steady_test,
+            t,
+            params.contact_sustained_time,
+        );
+        firm || steady
     }
 
-    /// Forgets a pending onset.
+    /// Forgets the pending onsets and the smoothed force.
     pub fn reset(&mut self) {
-        self.onset = None;
+        *self = Self::default();
     }
+}
+
+/// Whether `test` has held on every tick for `hold` s up to `t`, given since when it has held.
+fn held(onset: &mut Option<f64>, test: bool, t: f64, hold: f64) -> bool {
+    if !test {
+        *onset = None;
+        return false;
+    }
+    let since = *onset.get_or_insert(t);
+    t - since + TICK_SLACK >= hold
 }

@@ -33,6 +33,10 @@ pub struct WrenchReading {
     pub sigma_excess_hand: Vector6<f64>,
     /// How well-posed the wrench solve was.
     pub conditioning: Conditioning,
+    /// The reading is relative to a zero taken in free space (`estimator.tare_time` or
+    /// `estimator.zero_tracking_time` non-zero): a force that stays on is then something new,
+    /// not the sensors' drift since the start. Without one, the drift is itself a steady force.
+    pub zeroed: bool,
 }
 
 impl WrenchReading {
@@ -42,15 +46,41 @@ impl WrenchReading {
     /// the calibration is less sure than usual (an ensemble extrapolating), the reading must
     /// stand further above its uncertainty. Offline estimation of a log uses the same test.
     pub fn contact(&self, closing: &ClosingParams) -> bool {
-        let c = closing;
-        let excess = &self.sigma_excess_hand;
-        let force_threshold = c.contact_force + c.contact_sigma * excess.fixed_rows::<3>(0).norm();
-        let torque_threshold =
-            c.contact_torque + c.contact_sigma * excess.fixed_rows::<3>(3).norm();
-        self.hand.fixed_rows::<3>(0).norm() > force_threshold
-            || self.hand.fixed_rows::<3>(3).norm() > torque_threshold
+        self.hand.fixed_rows::<3>(0).norm() > self.force_threshold(closing)
+            || self.hand.fixed_rows::<3>(3).norm() > self.torque_threshold(closing)
+    }
+
+    /// The force the steady-push test needs, for a touch too light for
+    /// [`contact`](Self::contact): [`FREE_SPACE_FRACTION`] of the contact test's force
+    /// threshold (its evidence term included), N; `None` where the test does not apply (the
+    /// reading is not [`zeroed`](Self::zeroed), or `closing.contact_sustained_time` is 0).
+    /// In free space the zero tracking pulls the reading below that same fraction, so a force
+    /// that stays above it is not drift: a light object that slides under the push (0.9 N of
+    /// friction for the slim can, under the 1.5 N contact force) is felt by it.
+    /// [`ContactDetector`](crate::ContactDetector) holds it against the force smoothed over a
+    /// fifth of the sustained time.
+    pub fn steady_push_threshold(&self, closing: &ClosingParams) -> Option<f64> {
+        (self.zeroed && closing.contact_sustained_time > 0.0)
+            .then(|| FREE_SPACE_FRACTION * self.force_threshold(closing))
+    }
+
+    /// |f| the contact test needs: `contact_force` raised by `contact_sigma` times the norm of
+    /// the excess sigma of the force components, N.
+    fn force_threshold(&self, c: &ClosingParams) -> f64 {
+        c.contact_force + c.contact_sigma * self.sigma_excess_hand.fixed_rows::<3>(0).norm()
+    }
+
+    /// |tau| the contact test needs, likewise, N m.
+    fn torque_threshold(&self, c: &ClosingParams) -> f64 {
+        c.contact_torque + c.contact_sigma * self.sigma_excess_hand.fixed_rows::<3>(3).norm()
     }
 }
+
+/// The fraction of the contact thresholds below which the hand counts as in free space: the
+/// zero tracking follows the reading under it and may move the zero by at most that much, and
+/// a reading held above it for `closing.contact_sustained_time` is a steady push
+/// ([`WrenchReading::steady_push_threshold`]).
+pub const FREE_SPACE_FRACTION: f64 = 0.5;
 
 /// The gain a of the exact discretisation y += a (x - y) of a first-order low-pass at
 /// `cutoff_hz` sampled every `dt` s (1: no filtering, for a cutoff of 0), so that its time
@@ -221,8 +251,8 @@ impl<B: BiasModel> TactileEstimator<B> {
                 } else {
                     0.0
                 },
-                force_limit: 0.5 * params.closing.contact_force,
-                torque_limit: 0.5 * params.closing.contact_torque,
+                force_limit: FREE_SPACE_FRACTION * params.closing.contact_force,
+                torque_limit: FREE_SPACE_FRACTION * params.closing.contact_torque,
             },
             zero_tracking_armed: true,
             last: WrenchReading::default(),
@@ -308,6 +338,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             solve.wrench_map,
         )?;
         self.hand_pose = hand_pose;
+        let zeroed = self.tare_ticks > 0 || self.zero_tracking.gain > 0.0;
         let taring = |seen: usize, ticks: usize| seen < ticks;
         if taring(self.tare_seen, self.tare_ticks) {
             self.tare_sum += est.hand;
@@ -331,6 +362,7 @@ impl<B: BiasModel> TactileEstimator<B> {
                 sigma_hand,
                 sigma_excess_hand,
                 conditioning: est.conditioning,
+                zeroed,
             };
             return Ok(Estimate {
                 reading: self.last,
@@ -368,6 +400,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             sigma_hand,
             sigma_excess_hand,
             conditioning: est.conditioning,
+            zeroed,
         };
         Ok(Estimate {
             reading: self.last,

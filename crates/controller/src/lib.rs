@@ -42,7 +42,7 @@ mod params;
 pub use closing::{closing_rate, convergence_measure, ContactDetector};
 pub use controller::{Command, ControllerState, GraspStatus, SensorSample, TactileController};
 pub use error::{ControllerError, FailureReason, FaultReason};
-pub use estimator::{TactileEstimator, WrenchReading};
+pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
 pub use mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
 pub use params::{

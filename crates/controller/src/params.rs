@@ -27,6 +27,9 @@ pub const MAX_ZERO_TRACKING_TIME: f64 = 60.0;
 /// Upper bound of `closing.contact_hold_time`, s: a touch confirmed later than this has already
 /// pressed for a second at the approach speed.
 pub const MAX_CONTACT_HOLD_TIME: f64 = 1.0;
+/// Upper bound of `closing.contact_sustained_time`, s: a sixth of the default approach
+/// timeout, so a steady push is still confirmed before the approach gives up.
+pub const MAX_CONTACT_SUSTAINED_TIME: f64 = 10.0;
 /// The farthest the hand may travel during the tare, m: `tare_time * v_dz` must not exceed it.
 /// Every start must leave at least [`MIN_START_GAP`] between the palm and the object, so the
 /// tare window always closes before the hand can touch anything (on a real arm too: place the
@@ -241,6 +244,14 @@ pub struct ClosingParams {
     /// (0: on the first tick). The arm's own motion lifts the estimate past the threshold for
     /// 10-20 ms at a time (a joint reversing, the fingers' vibration); a touch holds.
     pub contact_hold_time: f64,
+    /// A touch too light for the contact test is confirmed when the hand force, smoothed over
+    /// a fifth of this time, has stayed above [`FREE_SPACE_FRACTION`](crate::FREE_SPACE_FRACTION)
+    /// (half) of its threshold
+    /// ([`WrenchReading::steady_push_threshold`](crate::WrenchReading::steady_push_threshold))
+    /// for this long, s, on a reading zeroed in free space (a tare or zero tracking; without one
+    /// the sensors' drift is itself a steady force, and the test is off). A light object that
+    /// slides away under the push never reaches the contact force. 0 = off (the paper has none).
+    pub contact_sustained_time: f64,
     /// A contact the detector confirms before the hand has moved this far from where the
     /// attempt started, m, is refused: the attempt fails with
     /// [`FailureReason::SensedAtStart`](crate::FailureReason::SensedAtStart) and the hand holds
@@ -603,6 +614,11 @@ impl ControllerParams {
                 "closing.contact_hold_time",
                 c.contact_hold_time,
                 In(0.0, MAX_CONTACT_HOLD_TIME, "finite, in [0, 1] s"),
+            ),
+            (
+                "closing.contact_sustained_time",
+                c.contact_sustained_time,
+                In(0.0, MAX_CONTACT_SUSTAINED_TIME, "finite, in [0, 10] s"),
             ),
             (
                 "closing.contact_min_travel",

@@ -55,6 +55,9 @@ fn detect(extra: f64) -> (f64, f64, f64) {
     let mut p = ControllerParams::default();
     p.closing.rule = ClosingRule::Disabled;
     p.estimator.tare_time = 0.0;
+    // The soft surface's slow rise would be confirmed as a steady push first
+    // (`tests/steady_push.rs`): this test is about the contact test's evidence term alone.
+    p.closing.contact_sustained_time = 0.0;
     let robot = Robot::mico();
     let bias = Unsure {
         inner: GravityBias::new(&robot),
