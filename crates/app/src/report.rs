@@ -337,7 +337,7 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
             },
             |l| if g.unfelt_contact {
                 format!(
-                    "{:.0} ms, **unfelt** (true |f| {} in the window before)",
+                    "{:.0} ms, **unfelt** (a true force of {} in the window before)",
                     1e3 * l,
                     opt(g.true_force_at_detection_n, 2, "N")
                 )
