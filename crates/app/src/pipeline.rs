@@ -419,20 +419,26 @@ impl GraspTrace {
     /// Whether any of the per-sample `flags` (one of the trace's truth columns) is set in the
     /// `window` s up to and including the sample at `t`.
     pub fn any_before(&self, flags: &[bool], t: f64, window: f64) -> bool {
-        let i1 = (self.index_at(t) + 1).min(flags.len());
-        let i0 = self.index_at(t - window).min(i1);
-        flags[i0..i1].iter().any(|f| *f)
+        flags[self.window_before(t, window, flags.len())]
+            .iter()
+            .any(|f| *f)
     }
 
     /// The largest |f| (the force part of `rows`, one of the trace's wrench columns) in the
     /// `window` s up to and including the sample at `t`, N (0 with no sample).
     pub fn max_force_before(&self, rows: &[[f64; 6]], t: f64, window: f64) -> f64 {
-        let i1 = (self.index_at(t) + 1).min(rows.len());
-        let i0 = self.index_at(t - window).min(i1);
-        rows[i0..i1]
+        rows[self.window_before(t, window, rows.len())]
             .iter()
-            .map(|w| w[..3].iter().map(|v| v * v).sum::<f64>().sqrt())
+            .map(force_norm)
             .fold(0.0, f64::max)
+    }
+
+    /// The samples of the `window` s up to and including the one at `t`, within a column of
+    /// `len` samples.
+    fn window_before(&self, t: f64, window: f64, len: usize) -> std::ops::Range<usize> {
+        let i1 = (self.index_at(t) + 1).min(len);
+        let i0 = self.index_at(t - window).min(i1);
+        i0..i1
     }
 
     /// The mean of `rows` over the samples with `start <= t <= end`; `None` if there are none.
@@ -472,6 +478,11 @@ impl GraspTrace {
             .sum();
         Some((sum / n as f64).sqrt())
     }
+}
+
+/// |f| of a traced wrench `[f; tau]`, N.
+fn force_norm(w: &[f64; 6]) -> f64 {
+    w[..3].iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
 /// The outcome of [`grasp`].
@@ -649,8 +660,7 @@ impl GraspOutcome {
             force_limit_exceeded: report.metrics.peak_contact_force > force_limit,
             force_limit_unseen: trace.wrench_true.iter().zip(&trace.wrench_filtered).any(
                 |(truth, estimate)| {
-                    let norm = |w: &[f64; 6]| w[..3].iter().map(|v| v * v).sum::<f64>().sqrt();
-                    norm(truth) > force_limit && norm(estimate) <= force_limit
+                    force_norm(truth) > force_limit && force_norm(estimate) <= force_limit
                 },
             ),
         }

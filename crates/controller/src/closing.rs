@@ -3,7 +3,7 @@
 
 use tg_kinematics::nalgebra::{Vector3, Vector6};
 
-use crate::estimator::{low_pass_gain, WrenchReading};
+use crate::estimator::{low_pass_gain, time_constant_gain, WrenchReading};
 use crate::params::{ClosingParams, ClosingRule};
 
 /// Slack of the hold-time comparisons, s: ticks land on multiples of the period, up to the
@@ -212,26 +212,26 @@ impl ContactDetector {
             t,
             params.contact_hold_time,
         );
+        // Where the steady-push test does not apply (no zero, or switched off) nothing of it
+        // runs: the paper's parameter sets pay nothing on the 1 kHz tick.
+        let Some(threshold) = reading.steady_push_threshold(params) else {
+            self.steady_onset = None;
+            self.smoothed_force = None;
+            return firm;
+        };
         let force = Vector3::from(reading.hand.fixed_rows::<3>(0));
         let smoothed = match self.smoothed_force {
             Some((prev, t_prev)) => {
+                // steady_push_threshold is Some only for a sustained time > 0.
                 let tau = STEADY_PUSH_SMOOTHING * params.contact_sustained_time;
-                let a = if tau > 0.0 {
-                    1.0 - (-(t - t_prev).max(0.0) / tau).exp()
-                } else {
-                    1.0
-                };
-                prev + (force - prev) * a
+                prev + (force - prev) * time_constant_gain(tau, (t - t_prev).max(0.0))
             }
             None => force,
         };
         self.smoothed_force = Some((smoothed, t));
-        let steady_test = reading
-            .steady_push_threshold(params)
-            .is_some_and(|threshold| smoothed.norm() > threshold);
         let steady = held(
             &mut self.steady_onset,
-            steady_test,
+            smoothed.norm() > threshold,
             t,
             params.contact_sustained_time,
         );

@@ -93,6 +93,13 @@ pub(crate) fn low_pass_gain(cutoff_hz: f64, dt: f64) -> f64 {
     }
 }
 
+/// The gain 1 - exp(-dt / T) of a first-order follower y += a (x - y) of time constant
+/// `time_constant` > 0 s, over a step of `dt` s: the zero tracking's, and the steady-push
+/// test's smoothing.
+pub(crate) fn time_constant_gain(time_constant: f64, dt: f64) -> f64 {
+    1.0 - (-dt / time_constant).exp()
+}
+
 /// The estimator on its own, for replaying logged data from a real arm: one [`update`] per tick.
 ///
 /// Pipeline: tau_bias = bias(q, qd); tau_int = tau_s - tau_bias (the paper's eq.);
@@ -247,7 +254,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             tare_tau_start: vec![0.0; n],
             zero_tracking: ZeroTracking {
                 gain: if e.zero_tracking_time > 0.0 {
-                    1.0 - (-dt / e.zero_tracking_time).exp()
+                    time_constant_gain(e.zero_tracking_time, dt)
                 } else {
                     0.0
                 },
