@@ -4,7 +4,7 @@
 //! weighed.
 
 use tg_app::oracle::{Calibration, OracleBias};
-use tg_app::pipeline::{grasp, GraspSetup};
+use tg_app::{grasp::grasp, grasp::GraspSetup};
 use tg_calibration::BiasModel;
 use tg_controller::{ClosingRule, ControllerParams};
 use tg_kinematics::Robot;
@@ -102,7 +102,7 @@ fn a_wrong_calibration_is_a_false_contact_and_no_tactile_success() {
         .detected_contact_time_s
         .expect("a contact is (wrongly) felt");
     assert!(
-        t_detected < t_true - tg_app::pipeline::FALSE_CONTACT_TOLERANCE,
+        t_detected < t_true - tg_app::grade::FALSE_CONTACT_TOLERANCE,
         "{t_detected} vs {t_true}"
     );
     assert!(o.false_contact);
@@ -166,7 +166,7 @@ fn a_lifted_object_of_known_mass_is_weighed() {
 
 /// A graded episode built by hand: 3 s at 1 kHz, the object first touched at 2 s, contact
 /// detected at 1.2 s, and the arm on the table over `fixture` (s).
-fn grade_synthetic(fixture: std::ops::Range<f64>) -> tg_app::pipeline::GraspOutcome {
+fn grade_synthetic(fixture: std::ops::Range<f64>) -> tg_app::grade::GraspOutcome {
     grade_synthetic_touch(fixture, 1.2, &|_| 0.0)
 }
 
@@ -176,11 +176,11 @@ fn grade_synthetic_touch(
     fixture: std::ops::Range<f64>,
     detected: f64,
     push: &dyn Fn(f64) -> f64,
-) -> tg_app::pipeline::GraspOutcome {
+) -> tg_app::grade::GraspOutcome {
     use tg_calibration::NoBias;
     use tg_controller::{Command, SensorSample, TactileController};
 
-    let mut trace = tg_app::pipeline::GraspTrace::default();
+    let mut trace = tg_app::trace::GraspTrace::default();
     for k in 0..3000 {
         let t = k as f64 * 1e-3;
         trace.t.push(t);
@@ -227,13 +227,7 @@ fn grade_synthetic_touch(
         control_steps: 3000,
         wall_time: 0.0,
     };
-    tg_app::pipeline::GraspOutcome::grade(
-        &report,
-        &trace,
-        &state,
-        None,
-        &ControllerParams::default(),
-    )
+    tg_app::grade::GraspOutcome::grade(&report, &trace, &state, None, &ControllerParams::default())
 }
 
 #[test]

@@ -15,7 +15,7 @@ use byteorder::LittleEndian;
 use serde::Serialize;
 use tg_app::estimate::{estimate, read_joint_log};
 use tg_app::oracle::OracleBias;
-use tg_app::pipeline::{self, GraspRun, GraspSetup};
+use tg_app::{grasp::GraspRun, grasp::GraspSetup};
 use tg_calibration::{AnyBiasModel, BiasModel};
 use tg_controller::ControllerParams;
 use tg_kinematics::Robot;
@@ -225,7 +225,7 @@ fn fixture() -> &'static Fixture {
             },
         )
         .unwrap();
-        let dataset = pipeline::dataset_from_log(&log).unwrap();
+        let dataset = tg_app::collect::dataset_from_log(&log).unwrap();
         let free_csv = dir.join("free.csv");
         dataset.save_csv(&free_csv).unwrap();
         let free = FreeMotionColumns {
@@ -256,7 +256,7 @@ fn fixture() -> &'static Fixture {
             max_time: 10.0,
         };
         let recording = dir.join("grasp_run.mcap");
-        let run = pipeline::grasp(&setup, oracle(), Some(&recording)).unwrap();
+        let run = tg_app::grasp::grasp(&setup, oracle(), Some(&recording)).unwrap();
         // The joint data the controller saw, from the episode's own recording.
         let seen = FreeMotionColumns::read(&recording).unwrap();
         assert_eq!(seen.len(), run.trace.t.len());

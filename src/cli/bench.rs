@@ -9,8 +9,8 @@ use super::progress;
 use anyhow::Context;
 use clap::Args;
 use tg_app::oracle::{Calibration, OracleBias};
-use tg_app::pipeline::{self, BenchCell, BenchEpisode, BenchRow, Condition};
 use tg_app::plots;
+use tg_app::{bench::BenchCell, bench::BenchEpisode, bench::BenchRow, bench::Condition};
 use tg_calibration::{AnyBiasModel, BiasKind, TrainConfig};
 use tg_controller::{ClosingRule, ZRotationLaw};
 use tg_kinematics::Robot;
@@ -60,7 +60,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 70.0)]
     pub max_time: f64,
     /// Simulated seconds of free-motion data per session when training here (as the demo).
-    #[arg(long, default_value_t = tg_app::pipeline::CALIBRATION_SESSION_SECONDS)]
+    #[arg(long, default_value_t = tg_app::collect::CALIBRATION_SESSION_SECONDS)]
     pub collect_seconds: f64,
     /// Training epochs when training here.
     #[arg(long, default_value_t = 50)]
@@ -138,7 +138,7 @@ pub fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Res
     let total = (episodes.len() * cells.len()) as u64;
     let bar = progress::bar(total, "grasp trials", quiet);
     let done = AtomicU64::new(0);
-    let played = pipeline::bench(
+    let played = tg_app::bench::bench(
         &episodes,
         &cells,
         &SimConfig::default(),
@@ -151,7 +151,7 @@ pub fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Res
     )?;
     bar.finish_and_clear();
     let set_force = params.laws.set_force();
-    let rows = pipeline::bench_rows(&cells, &played, set_force);
+    let rows = tg_app::bench::bench_rows(&cells, &played, set_force);
     let summary = summary_rows(&cells, &played, set_force);
     let json = out.join("bench.json");
     let doc = serde_json::json!({
@@ -250,7 +250,7 @@ fn load_or_train(
                 trained.len()
             );
         }
-        let dataset = pipeline::collect_covering(
+        let dataset = tg_app::collect::collect_covering(
             &SimConfig::default(),
             set,
             args.collect_seconds,
@@ -321,8 +321,8 @@ fn markdown(
          the controller sensed a contact before the hand had moved `closing.contact_min_travel` and \
          refused it (the estimate was off at rest): a failure, not a detection. Window = the settled window before closing (regulated rule) \
          or the last second before closing; values are estimated / true.\n",
-        tol = 1000.0 * pipeline::FALSE_CONTACT_TOLERANCE,
-        air = 1000.0 * pipeline::CLOSING_ON_AIR_WINDOW,
+        tol = 1000.0 * tg_app::grade::FALSE_CONTACT_TOLERANCE,
+        air = 1000.0 * tg_app::grade::CLOSING_ON_AIR_WINDOW,
     );
     // The headline: per calibration, over every configuration played, attainable scenes.
     let _ = writeln!(
@@ -344,7 +344,7 @@ fn markdown(
             .collect();
         let sum = |f: fn(&BenchRow) -> usize| rows.iter().map(|r| f(r)).sum::<usize>();
         let med = |f: fn(&BenchRow) -> Option<f64>| {
-            pipeline::median(rows.iter().filter_map(|r| f(r)).collect())
+            tg_app::bench::median(rows.iter().filter_map(|r| f(r)).collect())
         };
         let trials = sum(|r| r.trials);
         let _ = writeln!(

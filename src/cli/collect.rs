@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::path::Path;
 
 use clap::{Args, ValueEnum};
-use tg_app::pipeline;
+use tg_app::collect;
 use tg_kinematics::Robot;
 use tg_recorder::{JointStatesSample, JointTorquesSample, JointVector, Recorder};
 use tg_sim::FreeMotionLog;
@@ -81,7 +81,7 @@ pub fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::R
     if !quiet {
         eprintln!("collecting {:.0} s of free motion...", args.duration);
     }
-    let (dataset, log) = pipeline::collect(&config, &plan, cancel)?;
+    let (dataset, log) = tg_app::collect::collect(&config, &plan, cancel)?;
     match format {
         OutFormat::Csv => dataset.save_csv(&args.out)?,
         OutFormat::Mcap => write_mcap(&args.out, &log, args.seed)?,

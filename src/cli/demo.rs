@@ -5,8 +5,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
+use tg_app::grasp::GraspSetup;
 use tg_app::oracle::OracleBias;
-use tg_app::pipeline::{self, GraspSetup};
 use tg_app::plots;
 use tg_app::report::{self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary};
 use tg_calibration::{evaluate, BiasKind, Evaluation, TrainConfig, TrainReport};
@@ -81,12 +81,12 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     let duration = args.collect_seconds.unwrap_or(if args.quick {
         20.0
     } else {
-        pipeline::CALIBRATION_SESSION_SECONDS
+        tg_app::collect::CALIBRATION_SESSION_SECONDS
     });
     let sessions = if args.quick {
         1
     } else {
-        pipeline::CALIBRATION_SESSIONS
+        tg_app::collect::CALIBRATION_SESSIONS
     };
     say(&format!(
         "[1/4] collecting {sessions} x {duration:.0} s of free-motion data in the simulation..."
@@ -104,11 +104,11 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
     } else {
         let set = ObjectSet::from_file(shared::data_file("objects/bench.toml"))?;
         let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
-        pipeline::covering_plan(&objects, duration, args.seed)?
+        tg_app::collect::covering_plan(&objects, duration, args.seed)?
     };
     let t0 = Instant::now();
     // Several sessions, so that no single recording's sensor drift is learned as an offset.
-    let dataset = pipeline::collect_sessions(&sim_config, &plan, sessions, cancel)?;
+    let dataset = tg_app::collect::collect_sessions(&sim_config, &plan, sessions, cancel)?;
     let collect_wall = t0.elapsed().as_secs_f64();
     let csv = args.out.join("free_motion.csv");
     dataset.save_csv(&csv)?;
@@ -211,7 +211,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
             format!("{:?}", runs[chosen].evaluation.residual_rmse),
         ),
     ];
-    let grasp = pipeline::grasp_with_run_info(
+    let grasp = tg_app::grasp::grasp_with_run_info(
         &setup,
         model,
         Some(&args.out.join("run.mcap")),
@@ -320,11 +320,11 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
 
 /// The learned kind (an MLP, not the physics baseline) whose held-out residual gives the
 /// smallest hand force error.
-fn best_kind(runs: &[tg_app::pipeline::CalibrationRun]) -> BiasKind {
+fn best_kind(runs: &[tg_app::calibrate::CalibrationRun]) -> BiasKind {
     runs.iter()
         .filter(|r| !matches!(r.model.kind(), BiasKind::None | BiasKind::ModelBased))
         .min_by(|a, b| {
-            let f = |r: &tg_app::pipeline::CalibrationRun| {
+            let f = |r: &tg_app::calibrate::CalibrationRun| {
                 r.evaluation
                     .residual_wrench
                     .as_ref()

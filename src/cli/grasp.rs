@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use tg_app::pipeline::{self, GraspSetup};
+use tg_app::grasp::GraspSetup;
 use tg_app::report::{self, Summary};
 use tg_calibration::{AnyBiasModel, NoBias};
 use tg_kinematics::Robot;
@@ -66,7 +66,7 @@ pub fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Re
         max_time: args.max_time,
     };
     let kind = model.kind().name().to_string();
-    let run = pipeline::grasp_with_run_info(
+    let run = tg_app::grasp::grasp_with_run_info(
         &setup,
         model,
         Some(&out.join("run.mcap")),

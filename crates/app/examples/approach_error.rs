@@ -9,7 +9,7 @@
 //! no-vibration the default sensor without that term (the oracle is built for the sensor used).
 
 use tg_app::oracle::{Calibration, OracleBias};
-use tg_app::pipeline::{grasp, Condition, GraspSetup};
+use tg_app::{bench::Condition, grasp::grasp, grasp::GraspSetup};
 use tg_calibration::{AnyBiasModel, BiasKind};
 use tg_kinematics::Robot;
 use tg_sim::{ObjectSet, SimConfig};
@@ -34,10 +34,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut sim = SimConfig::default();
         sim.bias.drift_std = [0.0; 6];
         let objects: Vec<_> = set.entries.iter().map(|e| e.object.clone()).collect();
-        let plan = tg_app::pipeline::covering_plan(&objects, 120.0, 0)?;
-        let (data, _) = tg_app::pipeline::collect(&sim, &plan, &tg_app::Cancel::new())?;
+        let plan = tg_app::collect::covering_plan(&objects, 120.0, 0)?;
+        let (data, _) = tg_app::collect::collect(&sim, &plan, &tg_app::Cancel::new())?;
         let (tr, va) = data.split(0.2, 500, 0)?;
-        let runs = tg_app::pipeline::calibrate(
+        let runs = tg_app::calibrate::calibrate(
             &[BiasKind::ModelBased],
             &tr,
             &va,

@@ -10,8 +10,8 @@
 //!
 //! Writes nothing; prints a markdown table.
 
+use tg_app::calibrate::calibrate;
 use tg_app::oracle::OracleBias;
-use tg_app::pipeline::{self, calibrate};
 use tg_calibration::{evaluate, BiasKind, Evaluation, FreeMotionDataset, TrainConfig};
 use tg_kinematics::Robot;
 use tg_sim::{ObjectSet, SimConfig};
@@ -32,15 +32,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seeds: u64 = args.first().map_or(Ok(5), |a| a.parse())?;
     let duration: f64 = args
         .get(1)
-        .map_or(Ok(pipeline::CALIBRATION_SESSION_SECONDS), |a| a.parse())?;
+        .map_or(Ok(tg_app::collect::CALIBRATION_SESSION_SECONDS), |a| {
+            a.parse()
+        })?;
     let recording_seed: u64 = args.get(3).map_or(Ok(0), |a| a.parse())?;
     let set = ObjectSet::from_file(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/objects/bench.toml"
     ))?;
     let sim = SimConfig::default();
-    let data =
-        pipeline::collect_covering(&sim, &set, duration, recording_seed, &tg_app::Cancel::new())?;
+    let data = tg_app::collect::collect_covering(
+        &sim,
+        &set,
+        duration,
+        recording_seed,
+        &tg_app::Cancel::new(),
+    )?;
     let robot = Robot::mico();
 
     let splits: [(&str, (FreeMotionDataset, FreeMotionDataset)); 2] = [

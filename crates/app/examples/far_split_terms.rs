@@ -9,8 +9,8 @@
 //!
 //! Writes nothing; prints a markdown table.
 
+use tg_app::calibrate::calibrate;
 use tg_app::oracle::OracleBias;
-use tg_app::pipeline::{self, calibrate};
 use tg_calibration::{
     evaluate, AnyBiasModel, BiasKind, ModelBasedBias, PhysicalParams, TrainConfig,
 };
@@ -20,13 +20,15 @@ use tg_sim::{ObjectSet, SimConfig};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let duration: f64 = std::env::args()
         .nth(1)
-        .map_or(Ok(pipeline::CALIBRATION_SESSION_SECONDS), |a| a.parse())?;
+        .map_or(Ok(tg_app::collect::CALIBRATION_SESSION_SECONDS), |a| {
+            a.parse()
+        })?;
     let set = ObjectSet::from_file(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/objects/bench.toml"
     ))?;
     let sim = SimConfig::default();
-    let data = pipeline::collect_covering(&sim, &set, duration, 0, &tg_app::Cancel::new())?;
+    let data = tg_app::collect::collect_covering(&sim, &set, duration, 0, &tg_app::Cancel::new())?;
     let robot = Robot::mico();
     let (train_set, far) = data.split_far(0.2)?;
     let cfg = TrainConfig::default();

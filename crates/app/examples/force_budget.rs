@@ -8,7 +8,7 @@
 //! Writes nothing; prints a markdown table.
 
 use tg_app::oracle::{Calibration, OracleBias};
-use tg_app::pipeline::{grasp, Condition, GraspSetup};
+use tg_app::{bench::Condition, grasp::grasp, grasp::GraspSetup};
 use tg_kinematics::Robot;
 use tg_sim::{ObjectSet, SensorBias, SimConfig};
 

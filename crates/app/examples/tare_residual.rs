@@ -15,8 +15,8 @@
 //!
 //! Writes nothing; prints a markdown table.
 
+use tg_app::calibrate::calibrate;
 use tg_app::oracle::OracleBias;
-use tg_app::pipeline::{self, calibrate};
 use tg_calibration::{AnyBiasModel, BiasKind, BiasModel, TrainConfig};
 use tg_kinematics::{Damping, Robot};
 use tg_sim::{GraspPhase, ObjectSet, SceneConfiguration, SimConfig};
@@ -74,18 +74,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if first == "fit" {
         let duration: f64 = args
             .get(1)
-            .map_or(Ok(pipeline::CALIBRATION_SESSION_SECONDS), |a| a.parse())?;
+            .map_or(Ok(tg_app::collect::CALIBRATION_SESSION_SECONDS), |a| {
+                a.parse()
+            })?;
         let speed: f64 = args.get(2).map_or(Ok(0.2), |a| a.parse())?;
         let mut sim = sim.clone();
         if args.iter().any(|a| a == "no-drift") {
             sim.bias.drift_std = [0.0; 6];
         }
-        let mut plan = pipeline::covering_plan(&objects, duration, 0)?;
+        let mut plan = tg_app::collect::covering_plan(&objects, duration, 0)?;
         plan.speeds = vec![speed];
-        let data = pipeline::collect_sessions(
+        let data = tg_app::collect::collect_sessions(
             &sim,
             &plan,
-            pipeline::CALIBRATION_SESSIONS,
+            tg_app::collect::CALIBRATION_SESSIONS,
             &tg_app::Cancel::new(),
         )?;
         let (train, val) = data.split(0.2, 500, 0)?;

@@ -35,7 +35,7 @@ use tg_recorder::{
     JointVector, Recorder, TimeSource, WrenchSample,
 };
 
-use crate::pipeline::PipelineError;
+use crate::error::PipelineError;
 
 /// A change of the contact test's verdict.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -6,25 +6,31 @@
 //! (`crates/py`) both call these; neither holds logic of its own beyond its interface.
 //!
 //! ```no_run
-//! use tg_app::pipeline::{GraspSetup, grasp};
+//! use tg_app::{grasp::GraspSetup, grasp::grasp};
 //! let setup = GraspSetup::new(tg_sim::ObjectSpec::from_file("data/objects/soda_can_backstop.toml").unwrap());
 //! let run = grasp(&setup, tg_calibration::AnyBiasModel::None(tg_calibration::NoBias::new(vec![0.0; 6])), None).unwrap();
 //! println!("success: {}", run.report.metrics.success);
 //! ```
 #![warn(missing_docs)]
 
+pub mod bench;
+pub mod calibrate;
 pub mod cancel;
+pub mod collect;
+pub mod error;
+pub mod grade;
+pub mod grasp;
 pub mod estimate;
 pub mod oracle;
-pub mod pipeline;
 #[cfg(feature = "plots")]
 pub mod plots;
 pub mod policy;
 pub mod recording;
 pub mod report;
+pub mod trace;
 
 pub use cancel::Cancel;
-pub use pipeline::PipelineError;
+pub use error::PipelineError;
 pub use policy::ControllerPolicy;
 
 /// The program version, recorded in every run's metadata.

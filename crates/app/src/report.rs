@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::pipeline::PipelineError;
+use crate::error::PipelineError;
 
 /// The calibration part of the summary (held-out data).
 #[derive(Debug, Clone, Serialize, Default)]
@@ -112,7 +112,7 @@ pub struct GraspSummary {
     /// Detected after the touch, but with too little true force to feel (the estimate's
     /// error crossed the threshold): see [`GraspOutcome::unfelt_contact`].
     ///
-    /// [`GraspOutcome::unfelt_contact`]: crate::pipeline::GraspOutcome::unfelt_contact
+    /// [`GraspOutcome::unfelt_contact`]: crate::grade::GraspOutcome::unfelt_contact
     pub unfelt_contact: bool,
     /// The largest true |f| in the window before the detection, N.
     pub true_force_at_detection_n: Option<f64>,
@@ -413,8 +413,8 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
 
 /// The grasp part of a summary from a run.
 pub fn grasp_summary(
-    run: &crate::pipeline::GraspRun,
-    setup: &crate::pipeline::GraspSetup,
+    run: &crate::grasp::GraspRun,
+    setup: &crate::grasp::GraspSetup,
 ) -> GraspSummary {
     let m = &run.report.metrics;
     let o = &run.outcome;
@@ -444,7 +444,7 @@ pub fn grasp_summary(
         peak_force_n: m.peak_contact_force,
         max_lift_m: m.max_lift,
         duration_s: m.duration,
-        closing_rule: crate::pipeline::rule_name(setup.params.closing.rule).to_string(),
+        closing_rule: crate::bench::rule_name(setup.params.closing.rule).to_string(),
         true_contact_time_s: o.true_contact_time_s,
         detection_latency_s: o.detection_latency_s,
         false_contact: o.false_contact,

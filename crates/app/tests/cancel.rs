@@ -5,7 +5,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use tg_app::oracle::Calibration;
-use tg_app::pipeline::{bench, collect, grasp_with_run_info, BenchCell, Condition, GraspSetup};
+use tg_app::{
+    bench::bench, bench::BenchCell, bench::Condition, collect::collect, grasp::grasp_with_run_info,
+    grasp::GraspSetup,
+};
 use tg_app::{Cancel, PipelineError};
 use tg_calibration::{AnyBiasModel, NoBias};
 use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use serde::de::DeserializeOwned;
 use tg_app::oracle::{Calibration, OracleBias};
-use tg_app::pipeline::{bench_episode, BenchCell, Condition};
+use tg_app::{bench::bench_episode, bench::BenchCell, bench::Condition};
 use tg_kinematics::Robot;
 use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
 

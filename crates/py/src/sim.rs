@@ -8,7 +8,7 @@ use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 use rayon::prelude::*;
-use tg_app::pipeline::{grasp_with_run_info, GraspRun, GraspSetup};
+use tg_app::{grasp::grasp_with_run_info, grasp::GraspRun, grasp::GraspSetup};
 use tg_kinematics::nalgebra::{Isometry3, Vector6};
 use tg_sim::{
     EpisodeGrader, EpisodeMetrics, ExcitationPlan, GroundTruth, JointCommand, ObjectSpec,
@@ -288,7 +288,7 @@ fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDic
     trace.set_item("contact_true", PyList::new(py, &tr.contact_true)?)?;
     d.set_item("trace", trace)?;
     // Graded against the simulation's truth: false contacts, closings on air, the settled
-    // window, the mass estimate (see tg_app::pipeline::GraspOutcome).
+    // window, the mass estimate (see tg_app::grade::GraspOutcome).
     d.set_item("outcome", crate::pyjson::to_py(py, &run.outcome)?)?;
     match &run.recording {
         Some(s) => {
