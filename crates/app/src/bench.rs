@@ -11,6 +11,8 @@ use crate::grade::GraspOutcome;
 use crate::grasp::{grasp_with_run_info, GraspSetup};
 use crate::oracle::Calibration;
 
+/// The conditions a grasp starts under. A real arm does not start 3 cm from the object with a
+/// fresh tare: it comes from a pre-grasp pose, its tare ages, and the paper uses none.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Condition {

@@ -10,7 +10,6 @@ use tg_kinematics::Robot;
 
 use crate::error::PipelineError;
 
-
 /// One trained and evaluated bias model.
 #[derive(Debug, Clone)]
 pub struct CalibrationRun {

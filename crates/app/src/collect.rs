@@ -3,7 +3,9 @@
 use rayon::prelude::*;
 use tg_calibration::FreeMotionDataset;
 use tg_kinematics::Robot;
-use tg_sim::{collect_free_motion_until, ExcitationPlan, FreeMotionLog, ObjectSet, ObjectSpec, SimConfig};
+use tg_sim::{
+    collect_free_motion_until, ExcitationPlan, FreeMotionLog, ObjectSet, ObjectSpec, SimConfig,
+};
 
 use crate::cancel::Cancel;
 use crate::error::PipelineError;

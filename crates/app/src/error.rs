@@ -50,4 +50,3 @@ impl From<RecordingError> for PipelineError {
         }
     }
 }
-

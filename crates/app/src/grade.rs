@@ -6,7 +6,6 @@ use tg_sim::EpisodeReport;
 
 use crate::trace::GraspTrace;
 
-
 /// A detected contact counts as false when it comes more than this before the true first
 /// contact (or with no true contact at all), s: two 100 Hz periods, so a detection in the
 /// period of the touch is never false.

@@ -19,7 +19,6 @@ use crate::policy::ControllerPolicy;
 use crate::recording::{RecordedRun, RunRecorder};
 use crate::trace::GraspTrace;
 
-
 /// How to play one grasp episode.
 #[derive(Debug, Clone)]
 pub struct GraspSetup {
@@ -58,7 +57,6 @@ impl GraspSetup {
     }
 }
 
-
 /// The outcome of [`grasp`].
 #[derive(Debug, Clone)]
 pub struct GraspRun {
@@ -73,7 +71,6 @@ pub struct GraspRun {
     /// What the controller felt and did, graded against the simulation's truth.
     pub outcome: GraspOutcome,
 }
-
 
 /// Wraps the controller policy to trace every tick and hand it to the recorder. The ground
 /// truth of the observation being acted on arrives through `truth`, set after each step.
@@ -211,6 +208,3 @@ pub fn grasp_with_run_info<B: BiasModel>(
         outcome,
     })
 }
-
-/// The conditions a grasp starts under. A real arm does not start 3 cm from the object with a
-/// fresh tare: it comes from a pre-grasp pose, its tare ages, and the paper uses none.

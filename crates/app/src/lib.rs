@@ -18,9 +18,9 @@ pub mod calibrate;
 pub mod cancel;
 pub mod collect;
 pub mod error;
+pub mod estimate;
 pub mod grade;
 pub mod grasp;
-pub mod estimate;
 pub mod oracle;
 #[cfg(feature = "plots")]
 pub mod plots;

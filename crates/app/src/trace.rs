@@ -2,7 +2,6 @@
 
 use serde::Serialize;
 
-
 /// Per-tick record of an episode, at the control rate: what the controller estimated beside
 /// what the simulation knows.
 #[derive(Debug, Clone, Default, Serialize)]
