@@ -19,7 +19,8 @@ use tg_app::{grasp::GraspRun, grasp::GraspSetup};
 use tg_calibration::{AnyBiasModel, BiasModel};
 use tg_controller::ControllerParams;
 use tg_kinematics::Robot;
-use tg_recorder::{FreeMotionColumns, RecorderError, TimeSource};
+use tg_recorder::{FreeMotionColumns, ReadOptions, RecorderError};
+use tg_ros::{RosError, TimeSource};
 use tg_sim::{collect_free_motion, ExcitationPlan, ObjectSpec, SimConfig};
 
 const TOPIC: &str = "/m1n6s200_driver/out/joint_state";
@@ -520,17 +521,17 @@ fn a_rosbag2_directory_reads_like_its_files() {
     assert!(
         matches!(
             e,
-            tg_app::PipelineError::Recorder(RecorderError::Sqlite3Bag { .. })
+            tg_app::PipelineError::Ros(RosError::Sqlite3Bag { .. })
         ),
         "{text}"
     );
     assert!(text.contains("rosbags-convert --src") && text.contains("--dst-storage mcap"));
 }
 
-fn recorder_error(e: tg_app::PipelineError) -> RecorderError {
+fn ros_error(e: tg_app::PipelineError) -> RosError {
     match e {
-        tg_app::PipelineError::Recorder(r) => r,
-        other => panic!("not a recorder error: {other}"),
+        tg_app::PipelineError::Ros(r) => r,
+        other => panic!("not a log-reading error: {other}"),
     }
 }
 
@@ -539,10 +540,10 @@ fn bad_bags_are_typed_errors_naming_the_culprit() {
     let f = fixture();
     let few = &f.grasp_samples[..20];
     // A topic of another schema.
-    let e = recorder_error(
+    let e = ros_error(
         read_joint_log(&f.free_bag, Some("/rosout"), TimeSource::Header).unwrap_err(),
     );
-    assert!(matches!(e, RecorderError::NotJointState { .. }), "{e}");
+    assert!(matches!(e, RosError::NotJointState { .. }), "{e}");
     let text = e.to_string();
     assert!(
         text.contains("/rosout") && text.contains("rcl_interfaces/msg/Log"),
@@ -563,10 +564,10 @@ fn bad_bags_are_typed_errors_naming_the_culprit() {
     // Two JointState topics and no --topic: both listed with their schema.
     let two = f.dir.join("two.mcap");
     write_bag(&two, few, Extra::SecondJointState, &no_edit);
-    let e = recorder_error(read_joint_log(&two, None, TimeSource::Header).unwrap_err());
+    let e = ros_error(read_joint_log(&two, None, TimeSource::Header).unwrap_err());
     let text = e.to_string();
     assert!(
-        matches!(e, RecorderError::SeveralJointStateTopics { .. }),
+        matches!(e, RosError::SeveralJointStateTopics { .. }),
         "{text}"
     );
     assert!(
@@ -583,16 +584,16 @@ fn bad_bags_are_typed_errors_naming_the_culprit() {
         }
         m.name.remove(i);
     });
-    let e = recorder_error(read_joint_log(&missing, None, TimeSource::Header).unwrap_err());
+    let e = ros_error(read_joint_log(&missing, None, TimeSource::Header).unwrap_err());
     assert!(
-        matches!(&e, RecorderError::MissingJoint { joint, .. } if joint == "m1n6s200_joint_3"),
+        matches!(&e, RosError::MissingJoint { joint, .. } if joint == "m1n6s200_joint_3"),
         "{e}"
     );
 
     // No efforts: the torques are required, by field name.
     let no_effort = f.dir.join("no_effort.mcap");
     write_bag(&no_effort, few, Extra::None, &|_, m| m.effort.clear());
-    let e = recorder_error(read_joint_log(&no_effort, None, TimeSource::Header).unwrap_err());
+    let e = ros_error(read_joint_log(&no_effort, None, TimeSource::Header).unwrap_err());
     assert!(e.to_string().contains("effort"), "{e}");
 
     // A message that is not CDR of its schema: the reader raises, naming topic and time.
@@ -629,8 +630,11 @@ fn bad_bags_are_typed_errors_naming_the_culprit() {
             .unwrap();
         w.finish().unwrap();
     }
-    let e = tg_recorder::read_recording(&garbage).unwrap_err();
-    assert!(matches!(e, RecorderError::CdrDecode { .. }), "{e}");
+    let e = tg_ros::read_log(&garbage, &ReadOptions::default()).unwrap_err();
+    assert!(
+        matches!(e, RosError::Recorder(RecorderError::MessageDecode { .. })),
+        "{e}"
+    );
     assert!(
         e.to_string().contains(TOPIC) && e.to_string().contains("log time 7 ns"),
         "{e}"
@@ -650,8 +654,8 @@ fn bad_bags_are_typed_errors_naming_the_culprit() {
     for name in ["old.bag", "old.csv"] {
         let bag = f.dir.join(name);
         std::fs::write(&bag, b"#ROSBAG V2.0\nE\0\0\0").unwrap();
-        let e = tg_recorder::read_recording(&bag).unwrap_err();
-        assert!(matches!(e, RecorderError::Ros1Bag { .. }), "{e}");
+        let e = tg_ros::read_log(&bag, &ReadOptions::default()).unwrap_err();
+        assert!(matches!(e, RosError::Ros1Bag { .. }), "{e}");
         let o = cli(&["train", "--data", s(&bag), "--out", "x.safetensors"]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success());

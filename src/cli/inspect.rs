@@ -19,7 +19,7 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
         decode: false,
         topics: None,
     };
-    let recording = tg_recorder::read_recording_with(&args.file, &options)?;
+    let recording = tg_ros::read_log(&args.file, &options)?;
     if args.json {
         println!(
             "{}",

@@ -90,10 +90,10 @@ pub enum Time {
 }
 
 impl Time {
-    pub fn source(self) -> tg_recorder::TimeSource {
+    pub fn source(self) -> tg_ros::TimeSource {
         match self {
-            Time::Header => tg_recorder::TimeSource::Header,
-            Time::Log => tg_recorder::TimeSource::Log,
+            Time::Header => tg_ros::TimeSource::Header,
+            Time::Log => tg_ros::TimeSource::Log,
         }
     }
 }
@@ -290,8 +290,8 @@ pub const SPLIT_BLOCK: usize = 500;
 /// is told by its content, never by its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an
 /// error with its conversion command.
 pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionDataset> {
-    match tg_recorder::ros2::detect(path)? {
-        tg_recorder::LogFormat::Other => {
+    match tg_ros::detect(path)? {
+        tg_ros::LogFormat::Other => {
             if log.topic.is_some() {
                 anyhow::bail!(
                     "--topic {} needs an MCAP file or a rosbag2 directory; {} is neither (a CSV?)",
@@ -312,7 +312,7 @@ pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionData
 }
 
 /// The Mico's joint samples from a log, with what was chosen said on stderr.
-pub fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_recorder::JointLog> {
+pub fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_ros::JointLog> {
     let joint_log =
         tg_app::estimate::read_joint_log(path, log.topic.as_deref(), log.time.source())?;
     eprintln!(

@@ -34,6 +34,9 @@ pub enum PipelineError {
     /// Recording.
     #[error(transparent)]
     Recorder(#[from] tg_recorder::RecorderError),
+    /// A log handed in: a ROS 2 bag or a recording read as one (topic, joints, bag format).
+    #[error(transparent)]
+    Ros(#[from] tg_ros::RosError),
     /// The run was cancelled ([`Cancel`]) before it ended.
     #[error("interrupted: the run was cancelled before it ended")]
     Cancelled,

@@ -17,7 +17,7 @@
 //! use tg_calibration::AnyBiasModel;
 //! use tg_controller::ControllerParams;
 //! use tg_kinematics::Robot;
-//! let log = read_joint_log("session.mcap".as_ref(), None, tg_recorder::TimeSource::Header)?;
+//! let log = read_joint_log("session.mcap".as_ref(), None, tg_ros::TimeSource::Header)?;
 //! let model = AnyBiasModel::load_with_robot("model.safetensors", &Robot::mico())?;
 //! let run = estimate(&log, model, Robot::mico(), &ControllerParams::default())?;
 //! println!("{} contacts", run.events.len());
@@ -31,9 +31,10 @@ use tg_calibration::BiasModel;
 use tg_controller::{ContactDetector, ControllerParams, TactileEstimator};
 use tg_kinematics::Robot;
 use tg_recorder::{
-    GraspEvent, GraspEventKind, JointLog, JointLogOptions, JointStatesSample, JointTorquesSample,
-    JointVector, Recorder, TimeSource, WrenchSample,
+    GraspEvent, GraspEventKind, JointStatesSample, JointTorquesSample, JointVector, Recorder,
+    WrenchSample,
 };
+use tg_ros::{JointLog, JointLogOptions, TimeSource};
 
 use crate::error::PipelineError;
 
@@ -96,7 +97,7 @@ pub fn load_params(name_or_file: &str) -> Result<ControllerParams, PipelineError
 /// The Mico's joint samples from a log (ROS 2 bag or recording), by the URDF's joint names.
 ///
 /// # Errors
-/// The recorder's typed errors (see [`tg_recorder::JointLog::from_recording`]).
+/// The log reader's typed errors (see [`tg_ros::JointLog::from_recording`]).
 pub fn read_joint_log(
     path: &Path,
     topic: Option<&str>,

@@ -17,6 +17,7 @@ use tg_calibration::CalibrationError;
 use tg_controller::ControllerError;
 use tg_kinematics::KinematicsError;
 use tg_recorder::RecorderError;
+use tg_ros::RosError;
 use tg_sim::SimError;
 
 pyo3::import_exception!(tactile_grasp.exceptions, TactileGraspError);
@@ -277,21 +278,30 @@ pub(crate) fn recorder_error(e: RecorderError) -> PyErr {
         RecorderError::LimitExceeded { .. } => FileFormatError::new_err(message),
         RecorderError::NotMcap { .. }
         | RecorderError::Decode { .. }
+        | RecorderError::MessageDecode { .. }
         | RecorderError::BadTopic { .. } => FileFormatError::new_err(message),
-        // ROS logs: a bag that must be converted first, or content that is not what it should
-        // be, is a file-format problem; a topic or joint the caller picked is an input one.
-        RecorderError::Ros1Bag { .. }
-        | RecorderError::Sqlite3Bag { .. }
-        | RecorderError::NotABag { .. }
-        | RecorderError::Undecodable { .. }
-        | RecorderError::CdrDecode { .. }
-        | RecorderError::MissingJoint { .. } => FileFormatError::new_err(message),
-        RecorderError::NotJointState { .. }
-        | RecorderError::NoJointStateTopic { .. }
-        | RecorderError::SeveralJointStateTopics { .. } => InputError::new_err(message),
         RecorderError::MissingTopic { .. }
         | RecorderError::WrongLength { .. }
         | RecorderError::Config { .. } => InputError::new_err(message),
+        _ => TactileGraspError::new_err(message),
+    }
+}
+
+/// The mapping of the ROS crate's errors: a bag that must be converted first, or content that
+/// is not what it should be, is a file-format problem; a topic or joint the caller picked is an
+/// input one.
+pub(crate) fn ros_error(e: RosError) -> PyErr {
+    let message = e.to_string();
+    match e {
+        RosError::Recorder(r) => recorder_error(r),
+        RosError::Ros1Bag { .. }
+        | RosError::Sqlite3Bag { .. }
+        | RosError::NotABag { .. }
+        | RosError::Undecodable { .. }
+        | RosError::MissingJoint { .. } => FileFormatError::new_err(message),
+        RosError::NotJointState { .. }
+        | RosError::NoJointStateTopic { .. }
+        | RosError::SeveralJointStateTopics { .. } => InputError::new_err(message),
         _ => TactileGraspError::new_err(message),
     }
 }
@@ -307,6 +317,7 @@ pub(crate) fn pipeline_error(e: PipelineError) -> PyErr {
         PipelineError::Controller(c) => controller_error(c),
         PipelineError::Sim(s) => sim_error(s),
         PipelineError::Recorder(r) => recorder_error(r),
+        PipelineError::Ros(r) => ros_error(r),
         PipelineError::Invalid(_) => InputError::new_err(message),
         _ => TactileGraspError::new_err(message),
     }

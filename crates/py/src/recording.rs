@@ -10,12 +10,13 @@ use pyo3::types::{PyDict, PyList};
 use tg_app::estimate::{self as app, EstimateRun};
 use tg_calibration::AnyBiasModel;
 use tg_kinematics::Robot;
-use tg_recorder::{JointLog, ReadOptions, RecorderError, Recording, TimeSource};
+use tg_recorder::{ReadOptions, Recording};
+use tg_ros::{JointLog, RosError, TimeSource};
 
 use crate::arrays::{matrix_out, vec_out};
 use crate::bias::BiasModel;
 use crate::controller::ControllerParams;
-use crate::errors::{calibration_error, guard, input_error, pipeline_error, recorder_error};
+use crate::errors::{calibration_error, guard, input_error, pipeline_error, ros_error};
 
 fn rows_out<'py>(py: Python<'py>, rows: &[[f64; 6]]) -> Bound<'py, numpy::PyArray2<f64>> {
     matrix_out(py, rows.len(), 6, |r, c| rows[r][c])
@@ -31,18 +32,18 @@ fn time_source(time: &str) -> PyResult<TimeSource> {
 
 /// The recording with the asked topics decoded, refusing a topic that cannot be: an empty
 /// array would look like a topic without messages.
-fn read_decoded(path: &PathBuf, topics: Option<Vec<String>>) -> Result<Recording, RecorderError> {
+fn read_decoded(path: &PathBuf, topics: Option<Vec<String>>) -> Result<Recording, RosError> {
     let options = ReadOptions {
         decode: true,
         topics: topics.clone(),
     };
-    let rec = tg_recorder::read_recording_with(path, &options)?;
-    let check = |name: &str| -> Result<(), RecorderError> {
+    let rec = tg_ros::read_log(path, &options)?;
+    let check = |name: &str| -> Result<(), RosError> {
         let d = rec.require(name)?;
-        if d.info.decodable() {
+        if d.info.decodable {
             Ok(())
         } else {
-            Err(RecorderError::Undecodable {
+            Err(RosError::Undecodable {
                 path: rec.path.clone(),
                 topic: name.to_string(),
                 schema: d.info.schema_name.clone(),
@@ -78,7 +79,7 @@ pub fn read_recording<'py>(
     guard(|| {
         let rec = py
             .detach(|| read_decoded(&path, topics))
-            .map_err(recorder_error)?;
+            .map_err(ros_error)?;
         let out = PyDict::new(py);
         for (name, topic) in &rec.topics {
             if !topic.info.decoded {
@@ -117,8 +118,8 @@ pub fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py
             topics: None,
         };
         let rec = py
-            .detach(|| tg_recorder::read_recording_with(&path, &options))
-            .map_err(recorder_error)?;
+            .detach(|| tg_ros::read_log(&path, &options))
+            .map_err(ros_error)?;
         let d = PyDict::new(py);
         d.set_item("path", rec.path.display().to_string())?;
         d.set_item("library", &rec.library)?;
@@ -129,7 +130,7 @@ pub fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py
             let info = PyDict::new(py);
             info.set_item("schema_name", &t.info.schema_name)?;
             info.set_item("message_encoding", &t.info.message_encoding)?;
-            info.set_item("decodable", t.info.decodable())?;
+            info.set_item("decodable", t.info.decodable)?;
             info.set_item("count", t.info.count)?;
             info.set_item("time_range_ns", t.info.time_range_ns)?;
             info.set_item("rate_hz", t.info.rate_hz())?;

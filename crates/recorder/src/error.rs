@@ -74,7 +74,7 @@ pub enum RecorderError {
         /// What is wrong, naming the field.
         message: String,
     },
-    /// A per-joint vector does not fit [`MAX_JOINTS`](crate::MAX_JOINTS), or its length differs
+    /// A per-joint vector does not fit [`MAX_JOINTS`](crate::messages::MAX_JOINTS), or its length differs
     /// from the recording's joint count.
     #[error("{topic}: field {field} has {actual} values, expected {expected}")]
     WrongLength {
@@ -121,104 +121,10 @@ pub enum RecorderError {
         /// The [`ReadLimits`](crate::ReadLimits) field that sets the limit.
         setting: &'static str,
     },
-    /// A ROS 1 bag (magic `#ROSBAG V2.0`): convert it to a ROS 2 bag with MCAP storage first.
-    #[error(
-        "{path} is a ROS 1 bag, which is not read directly: convert it to a ROS 2 bag with MCAP \
-         storage with `pip install rosbags` and `{}` (IN.bag = this file), then pass OUT",
-        crate::ros2::ROS1_CONVERT
-    )]
-    Ros1Bag {
-        /// The file.
-        path: PathBuf,
-    },
-    /// A rosbag2 bag with sqlite3 storage (`.db3`): convert it to MCAP storage first.
-    #[error(
-        "{path} is a rosbag2 bag with sqlite3 storage, which is not read: convert it to MCAP \
-         storage with `pip install rosbags` and `{}` (or `ros2 bag convert`), then pass OUT_DIR",
-        crate::ros2::SQLITE3_CONVERT
-    )]
-    Sqlite3Bag {
-        /// The file or directory.
-        path: PathBuf,
-    },
-    /// A directory that is not a rosbag2 bag.
-    #[error("{path} is a directory but not a rosbag2 bag: {reason}")]
-    NotABag {
-        /// The directory.
-        path: PathBuf,
-        /// What it lacks.
-        reason: String,
-    },
-    /// The topic asked for joint states has another schema.
-    #[error(
-        "recording {path}, topic {topic}: schema {schema} is not sensor_msgs/msg/JointState \
-         (or foxglove.JointStates)"
-    )]
-    NotJointState {
-        /// The file.
-        path: PathBuf,
-        /// The topic.
-        topic: String,
-        /// Its schema name.
-        schema: String,
-    },
-    /// No topic given, and the log has no joint-state topic.
-    #[error(
-        "recording {path} has no sensor_msgs/msg/JointState topic; choose one with --topic \
-         (topics: {topics})"
-    )]
-    NoJointStateTopic {
-        /// The file.
-        path: PathBuf,
-        /// Every topic with its schema.
-        topics: String,
-    },
-    /// No topic given, and the log has several JointState topics.
-    #[error(
-        "recording {path} has several sensor_msgs/msg/JointState topics; choose one with \
-         --topic: {topics}"
-    )]
-    SeveralJointStateTopics {
-        /// The file.
-        path: PathBuf,
-        /// The JointState topics with their schema.
-        topics: String,
-    },
-    /// A joint of the robot is not in a JointState message.
-    #[error(
-        "recording {path}, topic {topic}: the message at log time {log_time_ns} ns has no joint \
-         {joint} (it has: {available})"
-    )]
-    MissingJoint {
-        /// The file.
-        path: PathBuf,
-        /// The topic.
-        topic: String,
-        /// The robot joint (URDF name) not found.
-        joint: String,
-        /// The message's log time.
-        log_time_ns: u64,
-        /// The names in the message, comma separated.
-        available: String,
-    },
-    /// A topic whose messages this reader cannot decode (neither JSON nor a CDR JointState).
-    #[error(
-        "recording {path}, topic {topic}: messages of schema {schema} in encoding {encoding} \
-         cannot be decoded (JSON messages and CDR sensor_msgs/msg/JointState can)"
-    )]
-    Undecodable {
-        /// The file.
-        path: PathBuf,
-        /// The topic.
-        topic: String,
-        /// Its schema name.
-        schema: String,
-        /// Its message encoding.
-        encoding: String,
-    },
-    /// A CDR message that is not what its schema says.
+    /// A message that a [`MessageDecoder`](crate::read::MessageDecoder) found not to be what
+    /// its schema says (a CDR message of ROS 2 bags, in `tg-ros`).
     #[error("recording {path}, topic {topic}: message at log time {log_time_ns} ns: {reason}")]
-    CdrDecode {
+    MessageDecode {
         /// The file.
         path: PathBuf,
         /// The topic.

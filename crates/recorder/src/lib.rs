@@ -9,7 +9,7 @@
 //!   chunk at least every 0.5 s of wall time so that a killed run loses about that much. A full
 //!   channel makes the caller wait ([`OnFull::Wait`]): recordings are lossless, with the
 //!   queue's memory bounded; dropping is an opt-in real-time mode that the file records
-//!   ([`RECORDER_STATS`]).
+//!   ([`topics::RECORDER_STATS`]).
 //! - **Schemas**: Foxglove's well-known `foxglove.JointStates`, `foxglove.FrameTransforms` and
 //!   `foxglove.SceneUpdate`, plus the project's `tactile_grasp.Wrench`, `JointTorques`,
 //!   `ControllerState` and `GraspEvent` ([`topics`]; `docs/RECORDING.md` documents every field).
@@ -23,10 +23,8 @@
 //!   is allocated for them, and JSON decoding has depth, leaf and column limits, so a hostile
 //!   file ends in a typed error.
 //!
-//! - **ROS logs** ([`ros2`]): ROS 2 bags (an MCAP file or a rosbag2 directory) with
-//!   `sensor_msgs/msg/JointState` in CDR are read like recordings; [`JointLog`] takes a robot's
-//!   joints from them by name. ROS 1 bags and sqlite3 bags are refused with the conversion
-//!   command.
+//! Foreign logs (ROS 2 bags with their CDR messages, rosbag2 directories, the ROS 1 hint) are
+//! read by `tg-ros`, which extends this reader ([`read::Reader`]).
 //!
 //! The crate depends on neither the controller nor the simulation: a real arm's logs can be
 //! written and read the same way.
@@ -52,26 +50,25 @@
 //! # Ok::<(), RecorderError>(())
 //! ```
 #![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
-mod encode;
 mod error;
-mod messages;
-mod reader;
-pub mod ros2;
+pub mod messages;
+pub mod read;
 pub mod topics;
-mod writer;
+pub mod write;
 
 pub use error::RecorderError;
+// The payloads of the writer and the recordings of the reader are this crate's concepts; the
+// limits and names they use stay in their modules (`messages::MAX_JOINTS`,
+// `topics::RECORDER_STATS`, `read::LimitHit`).
 pub use messages::{
-    secs_to_ns, ControllerStateSample, Detail, FramePoses, GraspEvent, GraspEventKind, InlineStr,
+    secs_to_ns, ControllerStateSample, Detail, FramePoses, GraspEvent, GraspEventKind,
     JointStatesSample, JointTorquesSample, JointVector, Label, Pose, SceneEntity, Shape,
-    WrenchSample, MAX_FRAMES, MAX_JOINTS,
+    WrenchSample,
 };
-pub use reader::{
+pub use read::{
     read_recording, read_recording_limited, read_recording_with, Clock, Columns, FreeMotionColumns,
     ReadLimits, ReadOptions, Recording, TopicData, TopicInfo, Truncation,
 };
-pub use ros2::{JointLog, JointLogOptions, LogFormat, TimeSource};
-pub use writer::{
-    OnFull, Recorder, RecorderBuilder, RecorderOptions, RecordingStats, Tick, RECORDER_STATS,
-};
+pub use write::{OnFull, Recorder, RecorderBuilder, RecorderOptions, RecordingStats, Tick};

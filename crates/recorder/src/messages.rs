@@ -95,7 +95,7 @@ impl JointVector {
 /// path. Longer input is cut at the last character boundary that fits.
 ///
 /// ```
-/// use tg_recorder::InlineStr;
+/// use tg_recorder::messages::InlineStr;
 /// let s: InlineStr<8> = InlineStr::new("grasped and lifted");
 /// assert_eq!(s.as_str(), "grasped ");
 /// ```

@@ -21,6 +21,10 @@ pub const EVENTS: &str = "/events";
 
 /// Name of the metadata record holding the run's parameters, seed, model identity and versions.
 pub const RUN_INFO: &str = "run_info";
+/// Name of the metadata record that [`Recorder::finish`](crate::Recorder::finish) writes last:
+/// the drop policy and the drop and wait counts (`on_full`, `dropped`, `dropped.<topic>`,
+/// `blocked`, `channel_capacity`).
+pub const RECORDER_STATS: &str = "recorder_stats";
 
 /// Registered name of Foxglove's joint-state schema.
 pub const SCHEMA_JOINT_STATES: &str = "foxglove.JointStates";

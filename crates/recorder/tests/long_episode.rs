@@ -98,7 +98,7 @@ fn a_300_s_episode_at_1_khz_keeps_every_message_in_bounded_memory() {
     for k in (0..ticks).step_by(997) {
         assert_eq!(fz[k as usize], wrench(k, 7)[2]);
     }
-    assert_eq!(run.metadata[RECORDER_STATS]["dropped"], "0");
-    assert_eq!(run.metadata[RECORDER_STATS]["on_full"], "wait");
+    assert_eq!(run.metadata[topics::RECORDER_STATS]["dropped"], "0");
+    assert_eq!(run.metadata[topics::RECORDER_STATS]["on_full"], "wait");
     std::fs::remove_file(&path).ok();
 }

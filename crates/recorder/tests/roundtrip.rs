@@ -723,7 +723,7 @@ fn a_loaded_machine_loses_no_message() {
     let js = &run.require("/joint_states").unwrap().columns;
     let q = js.get("joints[4].velocity").unwrap();
     assert!((0..TICKS).all(|k| q[k as usize] == value(k, 4, 1)));
-    let md = &run.metadata[RECORDER_STATS];
+    let md = &run.metadata[topics::RECORDER_STATS];
     assert_eq!(md["on_full"], "wait");
     assert_eq!(md["dropped"], "0");
     assert_eq!(md["blocked"], stats.blocked.to_string());
@@ -756,7 +756,7 @@ fn the_opt_in_real_time_mode_counts_its_drops_in_the_file() {
     let stats = rec.finish().unwrap();
     assert_eq!(stats.dropped, rec_dropped_sum(&stats));
     let run = read_recording(&path).unwrap();
-    let md = &run.metadata[RECORDER_STATS];
+    let md = &run.metadata[topics::RECORDER_STATS];
     assert_eq!(md["dropped"], stats.dropped.to_string());
     assert!(md["on_full"].starts_with("drop"), "{}", md["on_full"]);
     assert!((0..50).all(|i| run.metadata[&format!("result_{i}")]["i"] == i.to_string()));

@@ -1,0 +1,509 @@
+//! Joint samples from a log by the robot's joint names ([`JointLog`]): a ROS 2 bag's
+//! `sensor_msgs/msg/JointState` topic, or the project's own `/joint_states` recording. This is
+//! the one reader of joint logs that accepts either, so it lives here, above the recorder.
+//!
+//! [`JointLog`] picks the JointState topic (given, or the only one), matches the message's joint
+//! names to the robot's (URDF) names in any order, ignores the other joints (the fingers), and
+//! gives the samples in the robot's joint order with a chosen clock ([`TimeSource`]).
+
+use std::path::Path;
+
+use tg_recorder::{topics, Columns, FreeMotionColumns, ReadOptions, Recording, TopicData};
+
+use crate::bag::read_log;
+use crate::error::RosError;
+use crate::msg::{ENCODING_CDR, SCHEMA_JOINT_STATE};
+
+/// Which clock a [`JointLog`]'s times come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TimeSource {
+    /// The message's `header.stamp` (when the driver read the sensors). The default; when every
+    /// stamp is zero (a driver that does not stamp) the log time is used and
+    /// [`JointLog::time_note`] says so.
+    #[default]
+    Header,
+    /// The MCAP log time (when the recorder received the message).
+    Log,
+}
+
+impl TimeSource {
+    /// `"header"` or `"log"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeSource::Header => "header",
+            TimeSource::Log => "log",
+        }
+    }
+
+    /// Parses `"header"` or `"log"`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "header" => Some(TimeSource::Header),
+            "log" => Some(TimeSource::Log),
+            _ => None,
+        }
+    }
+}
+
+/// What [`JointLog::read`] takes from a log.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct JointLogOptions {
+    /// The topic; `None`: the only JointState topic of the log.
+    pub topic: Option<String>,
+    /// The clock of the samples.
+    pub time: TimeSource,
+    /// The robot's joint names (URDF), in chain order: the samples come in this order, other
+    /// joints of the messages (the fingers) are ignored. Empty: the message's own names and
+    /// order.
+    pub joints: Vec<String>,
+}
+
+/// Joint samples from a log: a ROS 2 bag's JointState topic or the project's own
+/// `/joint_states`, in the robot's joint order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointLog {
+    /// The samples; `t` in seconds since [`start_ns`](Self::start_ns).
+    pub samples: FreeMotionColumns,
+    /// The absolute time of the first sample, ns (the log's epoch: UNIX time for ROS bags).
+    pub start_ns: u64,
+    /// The topic read.
+    pub topic: String,
+    /// Its schema name.
+    pub schema_name: String,
+    /// The clock the times come from (after any fallback).
+    pub time_used: TimeSource,
+    /// Why the clock differs from the one asked for, if it does.
+    pub time_note: Option<String>,
+}
+
+/// Joint-state schemas a [`JointLog`] reads.
+fn is_joint_state_schema(schema: &str) -> bool {
+    schema == SCHEMA_JOINT_STATE || schema == topics::SCHEMA_JOINT_STATES
+}
+
+fn topic_list(rec: &Recording, filter: impl Fn(&TopicData) -> bool) -> String {
+    let v: Vec<String> = rec
+        .topics
+        .values()
+        .filter(|d| filter(d))
+        .map(|d| format!("{} ({})", d.info.topic, schema_or_none(&d.info.schema_name)))
+        .collect();
+    if v.is_empty() {
+        "none".into()
+    } else {
+        v.join(", ")
+    }
+}
+
+fn schema_or_none(s: &str) -> &str {
+    if s.is_empty() {
+        "no schema"
+    } else {
+        s
+    }
+}
+
+impl JointLog {
+    /// Reads the joint samples of a log: a ROS 2 bag (MCAP file or rosbag2 directory) or a
+    /// recording of this project. Only the chosen topic is decoded.
+    ///
+    /// # Errors
+    /// As [`read_log`] and [`from_recording`](Self::from_recording).
+    pub fn read(path: impl AsRef<Path>, options: &JointLogOptions) -> Result<Self, RosError> {
+        let path = path.as_ref();
+        // A first pass without decoding finds the topic, so that only it is decoded.
+        let topic = match &options.topic {
+            Some(t) => t.clone(),
+            None => {
+                let index = read_log(
+                    path,
+                    &ReadOptions {
+                        decode: false,
+                        topics: None,
+                    },
+                )?;
+                Self::choose_topic(&index, None)?.to_string()
+            }
+        };
+        let mut wanted = vec![topic.clone()];
+        if topic == topics::JOINT_STATES {
+            wanted.push(topics::JOINT_TORQUES.to_string());
+        }
+        let rec = read_log(
+            path,
+            &ReadOptions {
+                decode: true,
+                topics: Some(wanted),
+            },
+        )?;
+        Self::from_recording(
+            &rec,
+            &JointLogOptions {
+                topic: Some(topic),
+                ..options.clone()
+            },
+        )
+    }
+
+    /// The topic to read: `requested`, which must be a joint-state topic, or else the only
+    /// ROS 2 JointState topic, or else the project's `/joint_states`.
+    fn choose_topic<'r>(rec: &'r Recording, requested: Option<&str>) -> Result<&'r str, RosError> {
+        if let Some(t) = requested {
+            let d = rec.require(t)?;
+            if !is_joint_state_schema(&d.info.schema_name) {
+                return Err(RosError::NotJointState {
+                    path: rec.path.clone(),
+                    topic: t.to_string(),
+                    schema: schema_or_none(&d.info.schema_name).to_string(),
+                });
+            }
+            return Ok(&d.info.topic);
+        }
+        let ros: Vec<&TopicData> = rec
+            .topics
+            .values()
+            .filter(|d| d.info.schema_name == SCHEMA_JOINT_STATE)
+            .collect();
+        if let [only] = ros[..] {
+            return Ok(&only.info.topic);
+        }
+        if ros.is_empty() {
+            return match rec.topic(topics::JOINT_STATES) {
+                Some(d) if d.info.schema_name == topics::SCHEMA_JOINT_STATES => Ok(&d.info.topic),
+                _ => Err(RosError::NoJointStateTopic {
+                    path: rec.path.clone(),
+                    topics: topic_list(rec, |_| true),
+                }),
+            };
+        }
+        Err(RosError::SeveralJointStateTopics {
+            path: rec.path.clone(),
+            topics: topic_list(rec, |d| d.info.schema_name == SCHEMA_JOINT_STATE),
+        })
+    }
+
+    /// The joint samples of a recording read with the chosen topic decoded.
+    ///
+    /// # Errors
+    /// [`RosError::NotJointState`] for a topic of another schema;
+    /// [`RosError::NoJointStateTopic`] / [`RosError::SeveralJointStateTopics`] without a topic
+    /// when there is none or more than one, listing the candidates with their schemas;
+    /// [`RosError::MissingJoint`] for a robot joint a message lacks; [`RosError::Undecodable`]
+    /// for a topic of another encoding; the recorder's `BadTopic` naming the field for
+    /// undecoded messages, an array whose length differs from `name`'s, or no effort.
+    pub fn from_recording(rec: &Recording, options: &JointLogOptions) -> Result<Self, RosError> {
+        let topic = Self::choose_topic(rec, options.topic.as_deref())?.to_string();
+        let d = rec.require(&topic)?;
+        if d.info.schema_name == topics::SCHEMA_JOINT_STATES {
+            return Self::from_own_recording(rec, d, options);
+        }
+        if !d.info.decoded {
+            return Err(if d.info.message_encoding != ENCODING_CDR {
+                RosError::Undecodable {
+                    path: rec.path.clone(),
+                    topic: topic.clone(),
+                    schema: d.info.schema_name.clone(),
+                    encoding: d.info.message_encoding.clone(),
+                }
+            } else {
+                bad_topic(
+                    rec,
+                    &topic,
+                    "messages were not decoded (read with decoding on for this topic)".into(),
+                )
+            });
+        }
+        let c = &d.columns;
+        let msgs = JointStateColumns::of(c);
+        let (time_used, time_note) = msgs.clock(options.time, &topic);
+        // The joints to take, by name: the robot's, or the first message's own.
+        let wanted: Vec<String> = if options.joints.is_empty() {
+            (0..msgs.names.len())
+                .map(|i| msgs.names[i].first().cloned().unwrap_or_default())
+                .collect()
+        } else {
+            options.joints.clone()
+        };
+        let dof = wanted.len();
+        let mut out = FreeMotionColumns {
+            joint_names: wanted.clone(),
+            t: Vec::with_capacity(c.len()),
+            q: Vec::with_capacity(c.len() * dof),
+            qd: Vec::with_capacity(c.len() * dof),
+            tau: Vec::with_capacity(c.len() * dof),
+            skipped: 0,
+        };
+        let mut start_ns = None;
+        let mut slots = vec![0usize; dof];
+        for row in 0..c.len() {
+            let log_ns = c.t_ns()[row];
+            msgs.find_joints(row, &wanted, &mut slots)
+                .map_err(|joint| msgs.missing_joint(rec, &topic, row, joint))?;
+            msgs.check_fields(row, &wanted, &slots)
+                .map_err(|m| bad_topic(rec, &topic, m))?;
+            let t_ns = match time_used {
+                TimeSource::Header => msgs.stamp_ns(row).ok_or_else(|| {
+                    bad_topic(
+                        rec,
+                        &topic,
+                        format!(
+                            "message at log time {log_ns} ns has a negative or missing \
+                             header.stamp"
+                        ),
+                    )
+                })?,
+                TimeSource::Log => log_ns,
+            };
+            let value = |f: usize, j: usize| msgs.fields[f][slots[j]][row];
+            if !(0..dof).all(|j| (0..3).all(|f| value(f, j).is_finite())) {
+                out.skipped += 1;
+                continue;
+            }
+            let t0 = *start_ns.get_or_insert(t_ns);
+            // In integers first: UNIX ns as f64 would be 256 ns coarse.
+            out.t.push((t_ns as i128 - t0 as i128) as f64 * 1e-9);
+            for (f, buf) in [&mut out.q, &mut out.qd, &mut out.tau]
+                .into_iter()
+                .enumerate()
+            {
+                buf.extend((0..dof).map(|j| value(f, j)));
+            }
+        }
+        if out.is_empty() && !c.is_empty() {
+            return Err(bad_topic(
+                rec,
+                &topic,
+                format!(
+                    "none of its {} messages has finite position, velocity and effort for every \
+                     joint of {}",
+                    c.len(),
+                    wanted.join(", ")
+                ),
+            ));
+        }
+        Ok(JointLog {
+            samples: out,
+            start_ns: start_ns.unwrap_or(0),
+            topic,
+            schema_name: d.info.schema_name.clone(),
+            time_used,
+            time_note,
+        })
+    }
+
+    /// The project's own `/joint_states` (+ `/joint_torques`): log time is the stamp.
+    fn from_own_recording(
+        rec: &Recording,
+        d: &TopicData,
+        options: &JointLogOptions,
+    ) -> Result<Self, RosError> {
+        let mut c = FreeMotionColumns::from_recording(rec)?;
+        if !options.joints.is_empty() && options.joints != c.joint_names {
+            c = pick_joints(rec, d, c, &options.joints)?;
+        }
+        let start_ns = c.t.first().map_or(0, |t| tg_recorder::secs_to_ns(*t));
+        let t0 = c.t.first().copied().unwrap_or(0.0);
+        for t in &mut c.t {
+            *t -= t0;
+        }
+        Ok(JointLog {
+            samples: c,
+            start_ns,
+            topic: d.info.topic.clone(),
+            schema_name: d.info.schema_name.clone(),
+            time_used: TimeSource::Log,
+            time_note: (options.time == TimeSource::Header).then(|| {
+                "a tactile-grasp recording has no header stamps: its log time is the sample time"
+                    .into()
+            }),
+        })
+    }
+}
+
+/// The samples of `c` with only `joints`, in that order.
+fn pick_joints(
+    rec: &Recording,
+    d: &TopicData,
+    c: FreeMotionColumns,
+    joints: &[String],
+) -> Result<FreeMotionColumns, RosError> {
+    let dof = c.dof();
+    let mut slots = Vec::with_capacity(joints.len());
+    for joint in joints {
+        slots.push(
+            c.joint_names
+                .iter()
+                .position(|n| n == joint)
+                .ok_or_else(|| RosError::MissingJoint {
+                    path: rec.path.clone(),
+                    topic: d.info.topic.clone(),
+                    joint: joint.clone(),
+                    log_time_ns: c.t.first().map_or(0, |t| tg_recorder::secs_to_ns(*t)),
+                    available: c.joint_names.join(", "),
+                })?,
+        );
+    }
+    let pick = |buf: &[f64]| -> Vec<f64> {
+        buf.chunks(dof)
+            .flat_map(|row| slots.iter().map(move |&s| row[s]))
+            .collect()
+    };
+    Ok(FreeMotionColumns {
+        joint_names: joints.to_vec(),
+        q: pick(&c.q),
+        qd: pick(&c.qd),
+        tau: pick(&c.tau),
+        t: c.t,
+        skipped: c.skipped,
+    })
+}
+
+/// The recorder's `BadTopic`: a field of the topic is missing or inconsistent.
+fn bad_topic(rec: &Recording, topic: &str, message: String) -> RosError {
+    tg_recorder::RecorderError::BadTopic {
+        path: rec.path.clone(),
+        topic: topic.to_string(),
+        message,
+    }
+    .into()
+}
+
+/// The fields of ROS 2 JointState messages as decoded columns: `name[k]`,
+/// `position|velocity|effort[k]` and the header stamp.
+struct JointStateColumns<'c> {
+    columns: &'c Columns,
+    names: Vec<&'c [String]>,
+    /// position, velocity, effort.
+    fields: [Vec<&'c [f64]>; 3],
+    sec: Option<&'c [f64]>,
+    nsec: Option<&'c [f64]>,
+}
+
+/// The array fields a JointState needs, in the order of [`JointStateColumns::fields`].
+const FIELDS: [&str; 3] = ["position", "velocity", "effort"];
+
+impl<'c> JointStateColumns<'c> {
+    fn of(columns: &'c Columns) -> Self {
+        JointStateColumns {
+            columns,
+            names: text_columns(columns, "name"),
+            fields: FIELDS.map(|f| numeric_columns(columns, f)),
+            sec: columns.get("header.stamp.sec"),
+            nsec: columns.get("header.stamp.nanosec"),
+        }
+    }
+
+    /// The header stamp of a message, ns; `None` when negative or missing.
+    fn stamp_ns(&self, row: usize) -> Option<u64> {
+        let (s, n) = (self.sec?[row], self.nsec?[row]);
+        (s.is_finite() && n.is_finite() && s >= 0.0).then(|| s as u64 * 1_000_000_000 + n as u64)
+    }
+
+    /// The clock to use for `asked`: the log time when every header stamp is zero.
+    fn clock(&self, asked: TimeSource, topic: &str) -> (TimeSource, Option<String>) {
+        match asked {
+            TimeSource::Log => (TimeSource::Log, None),
+            TimeSource::Header => {
+                let c = self.columns;
+                if (0..c.len()).all(|r| self.stamp_ns(r).is_none_or(|t| t == 0)) && !c.is_empty() {
+                    (
+                        TimeSource::Log,
+                        Some(format!(
+                            "every header.stamp of {topic} is zero: used the log time instead"
+                        )),
+                    )
+                } else {
+                    (TimeSource::Header, None)
+                }
+            }
+        }
+    }
+
+    /// Where each wanted joint is in message `row` (`slots[j]`), or the first joint it lacks.
+    fn find_joints<'w>(
+        &self,
+        row: usize,
+        wanted: &'w [String],
+        slots: &mut [usize],
+    ) -> Result<(), &'w str> {
+        let n = self.present(row);
+        for (j, joint) in wanted.iter().enumerate() {
+            slots[j] = (0..n)
+                .find(|&k| self.names[k][row] == *joint)
+                .ok_or(joint.as_str())?;
+        }
+        Ok(())
+    }
+
+    /// The number of names message `row` has.
+    fn present(&self, row: usize) -> usize {
+        self.names
+            .iter()
+            .take_while(|col| !col[row].is_empty())
+            .count()
+    }
+
+    fn missing_joint(&self, rec: &Recording, topic: &str, row: usize, joint: &str) -> RosError {
+        RosError::MissingJoint {
+            path: rec.path.clone(),
+            topic: topic.to_string(),
+            joint: joint.to_string(),
+            log_time_ns: self.columns.t_ns()[row],
+            available: (0..self.present(row))
+                .map(|k| self.names[k][row].as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        }
+    }
+
+    /// That message `row` has every field for every wanted joint, else the message naming the
+    /// first missing one.
+    fn check_fields(&self, row: usize, wanted: &[String], slots: &[usize]) -> Result<(), String> {
+        let log_ns = self.columns.t_ns()[row];
+        for (f, cols) in FIELDS.iter().zip(&self.fields) {
+            if let Some(j) = (0..wanted.len()).find(|&j| slots[j] >= cols.len()) {
+                return Err(format!(
+                    "message at log time {log_ns} ns has no {f}[{}] for joint {} ({f} is \
+                     required{})",
+                    slots[j],
+                    wanted[j],
+                    if *f == "effort" {
+                        ": the measured joint torques"
+                    } else {
+                        ""
+                    }
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn text_columns<'c>(c: &'c Columns, field: &str) -> Vec<&'c [String]> {
+    let mut v = Vec::new();
+    while let Some(col) = c.text(&format!("{field}[{}]", v.len())) {
+        v.push(col);
+    }
+    v
+}
+
+fn numeric_columns<'c>(c: &'c Columns, field: &str) -> Vec<&'c [f64]> {
+    let mut v = Vec::new();
+    while let Some(col) = c.get(&format!("{field}[{}]", v.len())) {
+        v.push(col);
+    }
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_sources_by_name() {
+        for t in [TimeSource::Header, TimeSource::Log] {
+            assert_eq!(TimeSource::from_name(t.name()), Some(t));
+        }
+        assert_eq!(TimeSource::from_name("wall"), None);
+    }
+}

@@ -1,0 +1,279 @@
+//! ROS 2 message definitions in CDR: `builtin_interfaces/msg/Time`, `std_msgs/msg/Header` and
+//! `sensor_msgs/msg/JointState`, as a Kinova arm's driver publishes them (`kinova-ros`: joint
+//! torques in `effort`), with the decoder that turns them into a recording's columns
+//! ([`JointStateDecoder`]).
+//!
+//! The messages are decoded with `cdr-encoding` (RustDDS's serde CDR). A live ROS 2 node reads
+//! and writes the same types.
+
+use std::fmt::Write as _;
+
+use byteorder::{BigEndian, LittleEndian};
+use serde::{Deserialize, Serialize};
+use tg_recorder::read::{DecodeError, Leaf, LeafSink, MessageDecoder};
+
+/// The ROS 2 schema name of joint states.
+pub const SCHEMA_JOINT_STATE: &str = "sensor_msgs/msg/JointState";
+/// The MCAP message encoding of ROS 2 messages.
+pub const ENCODING_CDR: &str = "cdr";
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Time {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// The stamp in ns since its epoch, `None` before it (a negative time).
+    pub fn to_ns(self) -> Option<u64> {
+        let ns = i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec);
+        u64::try_from(ns).ok()
+    }
+
+    /// A stamp from ns; saturates past 2038 (ROS 2's `int32` seconds).
+    pub fn from_ns(ns: u64) -> Self {
+        Time {
+            sec: i32::try_from(ns / 1_000_000_000).unwrap_or(i32::MAX),
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Header {
+    /// When the data was taken.
+    pub stamp: Time,
+    /// The frame the data is in (empty for joint states).
+    pub frame_id: String,
+}
+
+/// `sensor_msgs/msg/JointState`: per named joint, position (rad), velocity (rad/s) and effort
+/// (N m for revolute joints; the Kinova driver puts the measured joint torques there). Each array
+/// is either empty or as long as `name`.
+///
+/// ```
+/// use tg_ros::msg::{JointState, Header};
+/// let msg = JointState {
+///     header: Header::default(),
+///     name: vec!["j1".into()],
+///     position: vec![0.5],
+///     velocity: vec![0.0],
+///     effort: vec![-1.25],
+/// };
+/// let cdr = msg.to_cdr();
+/// assert_eq!(&cdr[..4], &[0, 1, 0, 0]); // CDR little endian
+/// assert_eq!(JointState::from_cdr(&cdr).unwrap(), msg);
+/// ```
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct JointState {
+    /// Stamp and frame.
+    pub header: Header,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions.
+    pub position: Vec<f64>,
+    /// Velocities.
+    pub velocity: Vec<f64>,
+    /// Efforts.
+    pub effort: Vec<f64>,
+}
+
+impl JointState {
+    /// Decodes a CDR message as ROS 2 writes it: a 4-byte encapsulation header (representation
+    /// `0x0000` CDR big endian or `0x0001` little endian, then two option bytes), then the
+    /// plain-CDR body, aligned from its own start.
+    ///
+    /// # Errors
+    /// A message shorter than its header, another representation (XCDR2, parameter lists), or
+    /// a body that is not a JointState; the text says which.
+    pub fn from_cdr(data: &[u8]) -> Result<Self, String> {
+        if data.len() < 4 {
+            return Err(format!(
+                "{} bytes, fewer than the 4-byte CDR encapsulation header",
+                data.len()
+            ));
+        }
+        let body = &data[4..];
+        let decoded = match (data[0], data[1]) {
+            (0, 0) => cdr_encoding::from_bytes::<JointState, BigEndian>(body),
+            (0, 1) => cdr_encoding::from_bytes::<JointState, LittleEndian>(body),
+            (a, b) => {
+                return Err(format!(
+                    "CDR representation {a:#04x}{b:02x} is not plain CDR (0x0000 or 0x0001)"
+                ))
+            }
+        };
+        decoded
+            .map(|(msg, _)| msg)
+            .map_err(|e| format!("not a sensor_msgs/msg/JointState in CDR: {e}"))
+    }
+
+    /// Encodes as ROS 2 does: CDR little endian with its encapsulation header.
+    pub fn to_cdr(&self) -> Vec<u8> {
+        let mut out = vec![0, 1, 0, 0];
+        // Serialising owned strings and f64 vectors into a Vec cannot fail.
+        out.extend(
+            cdr_encoding::to_vec::<JointState, LittleEndian>(self)
+                .expect("a JointState always serialises"),
+        );
+        out
+    }
+
+    /// Hands every field to `sink` as a column path and a value, in the layout of a
+    /// recording's columns: `header.stamp.sec`, `header.stamp.nanosec`, `header.frame_id`,
+    /// `name[i]`, `position[i]`, `velocity[i]`, `effort[i]`.
+    ///
+    /// # Errors
+    /// The sink's refusal (a column limit of the read), unchanged.
+    pub fn leaves(&self, sink: &mut LeafSink<'_>) -> Result<(), tg_recorder::read::LimitHit> {
+        sink(
+            "header.stamp.sec",
+            Leaf::Number(f64::from(self.header.stamp.sec)),
+        )?;
+        sink(
+            "header.stamp.nanosec",
+            Leaf::Number(f64::from(self.header.stamp.nanosec)),
+        )?;
+        sink("header.frame_id", Leaf::Text(&self.header.frame_id))?;
+        let mut path = String::with_capacity(16);
+        for (i, n) in self.name.iter().enumerate() {
+            path.clear();
+            let _ = write!(path, "name[{i}]");
+            sink(&path, Leaf::Text(n))?;
+        }
+        for (field, values) in [
+            ("position", &self.position),
+            ("velocity", &self.velocity),
+            ("effort", &self.effort),
+        ] {
+            for (i, v) in values.iter().enumerate() {
+                path.clear();
+                let _ = write!(path, "{field}[{i}]");
+                sink(&path, Leaf::Number(*v))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The reader's decoder of CDR `sensor_msgs/msg/JointState` channels: each message into the
+/// columns of [`JointState::leaves`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct JointStateDecoder;
+
+impl MessageDecoder for JointStateDecoder {
+    fn accepts(&self, message_encoding: &str, schema_name: &str) -> bool {
+        message_encoding == ENCODING_CDR && schema_name == SCHEMA_JOINT_STATE
+    }
+
+    fn decode(&self, data: &[u8], sink: &mut LeafSink<'_>) -> Result<(), DecodeError> {
+        let msg = JointState::from_cdr(data).map_err(DecodeError::Invalid)?;
+        Ok(msg.leaves(sink)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg() -> JointState {
+        JointState {
+            header: Header {
+                stamp: Time {
+                    sec: 1_765_324_800,
+                    nanosec: 5,
+                },
+                frame_id: "base".into(),
+            },
+            name: vec!["a".into(), "bb".into()],
+            position: vec![1.5, -2.0],
+            velocity: vec![],
+            effort: vec![0.25, 1e-300],
+        }
+    }
+
+    #[test]
+    fn cdr_round_trips_in_both_byte_orders() {
+        let m = msg();
+        let le = m.to_cdr();
+        assert_eq!(JointState::from_cdr(&le).unwrap(), m);
+        let mut be = vec![0, 0, 0, 0];
+        be.extend(cdr_encoding::to_vec::<JointState, BigEndian>(&m).unwrap());
+        assert_ne!(be[4..], le[4..]);
+        assert_eq!(JointState::from_cdr(&be).unwrap(), m);
+        // The body is aligned from its own start: sec (4), nanosec (4), then the frame id.
+        assert_eq!(&le[4..8], &1_765_324_800i32.to_le_bytes());
+    }
+
+    #[test]
+    fn bad_cdr_is_an_error_not_a_panic() {
+        let le = msg().to_cdr();
+        assert!(JointState::from_cdr(&le[..3])
+            .unwrap_err()
+            .contains("4-byte"));
+        let mut xcdr2 = le.clone();
+        xcdr2[1] = 0x07;
+        assert!(JointState::from_cdr(&xcdr2)
+            .unwrap_err()
+            .contains("not plain CDR"));
+        for cut in [5, 12, 20, le.len() - 1] {
+            assert!(JointState::from_cdr(&le[..cut]).is_err(), "cut at {cut}");
+        }
+        // A sequence length far beyond the message.
+        let mut huge = le.clone();
+        let at: usize = 4 + 8 + 4 + 5; // after the stamp and "base\0"
+        let at = at.next_multiple_of(4);
+        huge[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(JointState::from_cdr(&huge).is_err());
+    }
+
+    #[test]
+    fn stamps_in_ns() {
+        let t = Time::from_ns(1_765_324_800_000_000_123);
+        assert_eq!(t.to_ns(), Some(1_765_324_800_000_000_123));
+        assert_eq!(
+            Time {
+                sec: -1,
+                nanosec: 0
+            }
+            .to_ns(),
+            None
+        );
+    }
+
+    #[test]
+    fn leaves_name_every_field_in_column_layout() {
+        let mut seen = Vec::new();
+        msg()
+            .leaves(&mut |p, leaf| {
+                seen.push(match leaf {
+                    Leaf::Number(v) => format!("{p}={v:?}"),
+                    Leaf::Text(s) => format!("{p}={s}"),
+                });
+                Ok(())
+            })
+            .unwrap();
+        assert_eq!(
+            seen,
+            [
+                "header.stamp.sec=1765324800.0",
+                "header.stamp.nanosec=5.0",
+                "header.frame_id=base",
+                "name[0]=a",
+                "name[1]=bb",
+                "position[0]=1.5",
+                "position[1]=-2.0",
+                "effort[0]=0.25",
+                "effort[1]=1e-300",
+            ]
+        );
+        let decoder = JointStateDecoder;
+        assert!(decoder.accepts("cdr", SCHEMA_JOINT_STATE));
+        assert!(!decoder.accepts("json", SCHEMA_JOINT_STATE));
+        assert!(!decoder.accepts("cdr", "std_msgs/msg/String"));
+    }
+}
