@@ -519,10 +519,7 @@ fn a_rosbag2_directory_reads_like_its_files() {
     let e = read_joint_log(&db, None, TimeSource::Header).unwrap_err();
     let text = e.to_string();
     assert!(
-        matches!(
-            e,
-            tg_app::PipelineError::Ros(RosError::Sqlite3Bag { .. })
-        ),
+        matches!(e, tg_app::PipelineError::Ros(RosError::Sqlite3Bag { .. })),
         "{text}"
     );
     assert!(text.contains("rosbags-convert --src") && text.contains("--dst-storage mcap"));
@@ -540,9 +537,8 @@ fn bad_bags_are_typed_errors_naming_the_culprit() {
     let f = fixture();
     let few = &f.grasp_samples[..20];
     // A topic of another schema.
-    let e = ros_error(
-        read_joint_log(&f.free_bag, Some("/rosout"), TimeSource::Header).unwrap_err(),
-    );
+    let e =
+        ros_error(read_joint_log(&f.free_bag, Some("/rosout"), TimeSource::Header).unwrap_err());
     assert!(matches!(e, RosError::NotJointState { .. }), "{e}");
     let text = e.to_string();
     assert!(

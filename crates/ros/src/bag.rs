@@ -1,5 +1,5 @@
-//! ROS 2 bags read as recordings: one `.mcap` file, or a rosbag2 directory of `metadata.yaml`
-//! + split `*.mcap` files, with their CDR `sensor_msgs/msg/JointState` topics decoded
+//! ROS 2 bags read as recordings: one `.mcap` file, or a rosbag2 directory of a
+//! `metadata.yaml` and split `*.mcap` files, with their CDR `sensor_msgs/msg/JointState` topics decoded
 //! ([`read_log`]); and the bags that are not read, refused by their content with the command
 //! that converts them: ROS 1 bags ([`ROS1_CONVERT`]) and rosbag2 sqlite3 storage
 //! ([`SQLITE3_CONVERT`]).

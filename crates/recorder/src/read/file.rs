@@ -268,7 +268,7 @@ impl<'d> FileWalk<'_, 'd> {
                 .options
                 .topics
                 .as_ref()
-                .is_none_or(|t| t.iter().any(|w| *w == c.topic));
+                .is_none_or(|t| t.contains(&c.topic));
         let decoder_used = decoder.filter(|_| wanted);
         seen.channels.insert(c.id, (c.topic.clone(), decoder_used));
         self.rec
