@@ -67,11 +67,17 @@ fn cdr(k: u64) -> Vec<u8> {
     message(k).to_cdr()
 }
 
+/// A scratch directory holding `bag.mcap` of messages `0..n`.
+fn bag_of(name: &str, n: u64) -> (PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let bag = dir.join("bag.mcap");
+    write_bag(&bag, 0..n, cdr);
+    (dir, bag)
+}
+
 #[test]
 fn a_bag_decodes_its_joint_states_into_columns() {
-    let dir = scratch("columns");
-    let bag = dir.join("bag.mcap");
-    write_bag(&bag, 0..5, cdr);
+    let (dir, bag) = bag_of("columns", 5);
     let rec = tg_ros::read_log(&bag, &ReadOptions::default()).unwrap();
     let js = rec.require(TOPIC).unwrap();
     assert!(js.info.decodable && js.info.decoded);
@@ -94,9 +100,7 @@ fn a_bag_decodes_its_joint_states_into_columns() {
 
 #[test]
 fn a_joint_log_takes_the_robots_joints_by_name() {
-    let dir = scratch("joint_log");
-    let bag = dir.join("bag.mcap");
-    write_bag(&bag, 0..4, cdr);
+    let (dir, bag) = bag_of("joint_log", 4);
     let options = JointLogOptions {
         topic: None,
         time: TimeSource::Header,
@@ -110,37 +114,28 @@ fn a_joint_log_takes_the_robots_joints_by_name() {
     assert_eq!(&log.samples.q[2..4], &[0.1, 0.2]); // row 1: j1, j2
     assert_eq!(&log.samples.tau[2..4], &[2.0, -3.0]);
 
-    let e = JointLog::read(
-        &bag,
-        &JointLogOptions {
-            joints: vec!["j1".into(), "j7".into()],
-            ..options.clone()
-        },
-    )
-    .unwrap_err();
+    let refused = |o: JointLogOptions| JointLog::read(&bag, &o).unwrap_err();
+    let e = refused(JointLogOptions {
+        joints: vec!["j1".into(), "j7".into()],
+        ..options.clone()
+    });
     assert!(
         matches!(&e, RosError::MissingJoint { joint, .. } if joint == "j7"),
         "{e}"
     );
     assert!(e.to_string().contains("(it has: j2, j1, finger_1)"), "{e}");
-    let e = JointLog::read(
-        &bag,
-        &JointLogOptions {
-            topic: Some("/chatter".into()),
-            ..options
-        },
-    )
-    .unwrap_err();
+    let e = refused(JointLogOptions {
+        topic: Some("/chatter".into()),
+        ..options
+    });
     assert!(matches!(e, RosError::NotJointState { .. }), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn a_rosbag2_directory_reads_as_one_recording() {
-    let dir = scratch("split");
-    let whole = dir.join("whole.mcap");
-    write_bag(&whole, 0..12, cdr);
-    let split = dir.join("bag");
+    let (dir, whole) = bag_of("split", 12);
+    let split = dir.join("bag_dir");
     std::fs::create_dir_all(&split).unwrap();
     // Written out of order, and `_10` must follow `_2`, not `_1`.
     write_bag(&split.join("bag_10.mcap"), 8..12, cdr);
