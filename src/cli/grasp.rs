@@ -54,7 +54,7 @@ pub fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Re
         .out
         .clone()
         .unwrap_or_else(|| default_out(&args.object, args.seed));
-    shared::claim_out_dir(&out, "grasp")?;
+    tg_app::output::claim_out_dir(&out, "grasp")?;
     let setup = GraspSetup {
         object,
         seed: args.seed,
@@ -78,7 +78,7 @@ pub fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Re
         )],
         cancel,
     )?;
-    shared::grasp_profiles(
+    tg_app::plots::grasp_profiles(
         &out.join("grasp_profiles.svg"),
         &run,
         &params,

@@ -1,16 +1,16 @@
-//! What several subcommands share: argument types, file locations, the training loop with a
-//! progress bar, and the figures of a run.
+//! What several subcommands share: argument types, file locations, the training progress bars
+//! and the loading of free-motion data.
 
 use std::path::{Path, PathBuf};
+
+use std::sync::Mutex;
 
 use super::progress;
 use anyhow::Context;
 use clap::ValueEnum;
-use tg_app::plots::{self, Panel, Series};
-use tg_app::{calibrate::calibrate, calibrate::CalibrationRun, grasp::GraspRun, trace::GraspTrace};
-use tg_calibration::{BiasKind, FreeMotionDataset, TrainConfig};
+use tg_app::calibrate::TrainProgress;
+use tg_calibration::{BiasKind, FreeMotionDataset};
 use tg_controller::ControllerParams;
-use tg_kinematics::Robot;
 
 /// The bundled data directory (`data/` of this repository), so that the defaults work from any
 /// working directory.
@@ -49,6 +49,14 @@ impl Kind {
             Kind::FullStateMlp => Some(BiasKind::FullStateMlp),
             Kind::ResidualMlp => Some(BiasKind::ResidualMlp),
             Kind::Oracle => None,
+        }
+    }
+
+    /// The benchmark's calibration of this mode.
+    pub fn choice(self) -> tg_app::bench::CalibrationChoice {
+        match self.bias_kind() {
+            Some(kind) => tg_app::bench::CalibrationChoice::Trained(kind),
+            None => tg_app::bench::CalibrationChoice::Oracle,
         }
     }
 }
@@ -116,174 +124,62 @@ pub fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create the output directory {}", dir.display()))
 }
 
-/// The file that marks a folder as one command's outputs, so that another command never mixes
-/// its files into it.
-pub const RUN_MARKER: &str = ".tactile-grasp-run";
+/// One progress bar per bias kind while [`tg_app::calibrate::calibrate_parallel`] trains, fed
+/// from the training threads.
+pub struct TrainBars {
+    bars: indicatif::MultiProgress,
+    quiet: bool,
+    by_kind: Mutex<Vec<(BiasKind, indicatif::ProgressBar)>>,
+}
 
-/// Creates (or reuses) `dir` as the output folder of `command`.
-///
-/// A folder is reused only if it is empty or if the same command wrote it (its [`RUN_MARKER`]
-/// names `command`): re-running a command refreshes its own outputs, but a `grasp` never lands
-/// among a `demo`'s files, nor in a folder that tactile-grasp did not make.
-pub fn claim_out_dir(dir: &Path, command: &str) -> anyhow::Result<()> {
-    let marker = dir.join(RUN_MARKER);
-    if dir.exists() {
-        anyhow::ensure!(
-            dir.is_dir(),
-            "the output path {} exists and is not a directory",
-            dir.display()
-        );
-        match std::fs::read_to_string(&marker) {
-            Ok(text) => {
-                let owner = text.trim();
-                anyhow::ensure!(
-                    owner == command,
-                    "{} holds the outputs of a `{owner}` run: `{command}` would mix its files into \
-                     them; give another --out",
-                    dir.display()
-                );
+impl TrainBars {
+    /// No bars yet: each appears when its kind starts.
+    pub fn new(quiet: bool) -> Self {
+        TrainBars {
+            bars: indicatif::MultiProgress::new(),
+            quiet,
+            by_kind: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Shows one training event.
+    pub fn update(&self, event: TrainProgress<'_>) {
+        // A poisoned lock only means another bar's update panicked: the bars are cosmetic.
+        let Ok(mut by_kind) = self.by_kind.lock() else {
+            return;
+        };
+        let find = |by_kind: &[(BiasKind, indicatif::ProgressBar)], kind| {
+            by_kind
+                .iter()
+                .find(|(k, _)| *k == kind)
+                .map(|(_, b)| b.clone())
+        };
+        match event {
+            TrainProgress::Start { kind, epochs } => {
+                let message = format!("training {}", kind.name());
+                let bar = self
+                    .bars
+                    .add(progress::bar(epochs as u64, &message, self.quiet));
+                by_kind.push((kind, bar));
             }
-            Err(_) => {
-                let mut entries = std::fs::read_dir(dir).with_context(|| {
-                    format!("cannot list the output directory {}", dir.display())
-                })?;
-                anyhow::ensure!(
-                    entries.next().is_none(),
-                    "the output directory {} is not empty and was not written by tactile-grasp; \
-                     give an empty or new --out",
-                    dir.display()
-                );
+            TrainProgress::Epoch { kind, report } => {
+                if let Some(bar) = find(&by_kind, kind) {
+                    bar.set_position(report.epoch as u64);
+                    bar.set_message(format!(
+                        "training {} (val MSE {:.2e})",
+                        kind.name(),
+                        report.val_mse
+                    ));
+                }
+            }
+            TrainProgress::Done { kind } => {
+                if let Some(bar) = find(&by_kind, kind) {
+                    bar.finish_and_clear();
+                }
             }
         }
     }
-    ensure_dir(dir)?;
-    std::fs::write(&marker, format!("{command}\n"))
-        .with_context(|| format!("cannot write {}", marker.display()))
 }
-
-/// Trains `kinds` with one progress bar per kind, the kinds in parallel (one thread each:
-/// every trainer is single-threaded, and the machine this targets has two cores).
-pub fn train_with_progress(
-    kinds: &[BiasKind],
-    train_set: &FreeMotionDataset,
-    val_set: &FreeMotionDataset,
-    cfg: &TrainConfig,
-    quiet: bool,
-) -> anyhow::Result<Vec<CalibrationRun>> {
-    let robot = Robot::mico();
-    let bars = indicatif::MultiProgress::new();
-    let results: Vec<anyhow::Result<Vec<CalibrationRun>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = kinds
-            .iter()
-            .map(|&kind| {
-                let bar = bars.add(progress::bar(
-                    cfg.epochs as u64,
-                    &format!("training {}", kind.name()),
-                    quiet,
-                ));
-                let robot = &robot;
-                scope.spawn(move || {
-                    let run = calibrate(&[kind], train_set, val_set, cfg, robot, &mut |e| {
-                        bar.set_position(e.epoch as u64);
-                        bar.set_message(format!(
-                            "training {} (val MSE {:.2e})",
-                            kind.name(),
-                            e.val_mse
-                        ));
-                    });
-                    bar.finish_and_clear();
-                    Ok(run?)
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a training thread panicked")))
-            })
-            .collect()
-    });
-    let mut runs = Vec::new();
-    for r in results {
-        runs.append(&mut r?);
-    }
-    Ok(runs)
-}
-
-/// The paper's Figs. 9-10: estimated (and true, dashed) hand forces and torques with the
-/// set-point -1/alpha_vz and the expected tau_z marked.
-pub fn grasp_profiles(
-    path: &Path,
-    run: &GraspRun,
-    params: &ControllerParams,
-    title: &str,
-) -> anyhow::Result<()> {
-    let tr: &GraspTrace = &run.trace;
-    let series = |k: usize, label: &str, truth: bool| Series {
-        label: label.to_string(),
-        points: tr
-            .t
-            .iter()
-            .zip(if truth {
-                &tr.wrench_true
-            } else {
-                &tr.wrench_estimated
-            })
-            .map(|(t, w)| (*t, w[k]))
-            .collect(),
-        dashed: truth,
-    };
-    let mut markers = Vec::new();
-    if let Some(t) = run.outcome.detected_contact_time_s {
-        markers.push((t, "contact".to_string()));
-    }
-    if let Some([start, _]) = run.outcome.settled_window_s {
-        markers.push((start, "settled".to_string()));
-    }
-    if let Some(t) = run.outcome.closing_time_s {
-        markers.push((t, "closing".to_string()));
-    }
-    let fz = -1.0 / params.laws.alpha_vz;
-    let tau_z = params.laws.beta_wz * fz;
-    let force = Panel {
-        title: "hand-frame force (estimated; true dashed)".into(),
-        y_label: "force [N]".into(),
-        series: vec![
-            series(0, "f_x", false),
-            series(1, "f_y", false),
-            series(2, "f_z", false),
-            series(0, "f_x true", true),
-            series(1, "f_y true", true),
-            series(2, "f_z true", true),
-        ],
-        references: vec![(fz, format!("-1/alpha_vz = {fz:.2} N"))],
-        markers: markers.clone(),
-    };
-    let torque = Panel {
-        title: "hand-frame torque (estimated; true dashed)".into(),
-        y_label: "torque [N m]".into(),
-        series: vec![
-            series(3, "tau_x", false),
-            series(4, "tau_y", false),
-            series(5, "tau_z", false),
-            series(3, "tau_x true", true),
-            series(4, "tau_y true", true),
-            series(5, "tau_z true", true),
-        ],
-        references: vec![(
-            -tau_z,
-            format!("tau_z = -beta_wz f_z = {:+.4} N m (reaction)", -tau_z),
-        )],
-        markers,
-    };
-    plots::profiles(path, &[force, torque], title)?;
-    Ok(())
-}
-
-/// Validation blocks of contiguous samples (0.5 s at 1 kHz): neighbouring samples are nearly
-/// equal, so a per-sample split would leak the training data into the validation score.
-pub const SPLIT_BLOCK: usize = 500;
 
 /// Loads free-motion data from a CSV (`t,q1..q6,qd1..qd6,tau1..tau6`), a recording of this
 /// project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of JointState messages, which

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use tg_app::calibrate::{calibrate_parallel, SPLIT_BLOCK};
 use tg_calibration::{BiasKind, TrainConfig};
 
 use super::shared::{self, Kind};
@@ -59,8 +60,16 @@ pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
         cfg.epochs = e;
         cfg.validate()?;
     }
-    let (train_set, val_set) = dataset.split(args.validation, shared::SPLIT_BLOCK, args.seed)?;
-    let runs = shared::train_with_progress(&[kind], &train_set, &val_set, &cfg, quiet)?;
+    let (train_set, val_set) = dataset.split(args.validation, SPLIT_BLOCK, args.seed)?;
+    let bars = shared::TrainBars::new(quiet);
+    let runs = calibrate_parallel(
+        &[kind],
+        &train_set,
+        &val_set,
+        &cfg,
+        &tg_kinematics::Robot::mico(),
+        &|event| bars.update(event),
+    )?;
     let run = &runs[0];
     run.model.save(&args.out)?;
     let e = &run.evaluation;

@@ -1,9 +1,27 @@
-//! The benchmark: every calibration, closing rule, start condition, z-rotation law and rate over an object set.
+//! The benchmark: every calibration, closing rule, start condition, z-rotation law and rate over
+//! an object set. This module plays the episodes ([`bench`], [`bench_episode`]) and finds the
+//! starts that cannot be reached ([`check_starts`]); [`BenchTables`] aggregates them into the
+//! rows and the markdown of `bench.md`, and [`run_bench`] is the whole `bench` command
+//! (models, episodes, tables, files), which the command line and Python both call.
+
+mod tables;
+mod workflow;
+
+pub use tables::{
+    bench_rows, markdown, success_matrix, summary_rows, tactile_matrix, BenchRow, BenchTables,
+    CannotStart, SuccessMatrix,
+};
+pub use workflow::{
+    bench_cells, run_bench, set_episodes, BenchConfig, BenchProgress, BenchResults,
+    CalibrationChoice,
+};
+
+use std::collections::HashMap;
 
 use rayon::prelude::*;
 use serde::Serialize;
 use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
-use tg_sim::{ObjectSpec, SimConfig};
+use tg_sim::{ObjectSpec, Sim, SimConfig, SimError};
 
 use crate::cancel::Cancel;
 use crate::error::PipelineError;
@@ -120,7 +138,8 @@ pub fn z_law_name(law: ZRotationLaw) -> &'static str {
     }
 }
 
-/// One benchmark episode: which cell, which scene and seed, and its graded outcome.
+/// One benchmark episode: which cell, which scene and seed, and its graded outcome, or why it
+/// could not start.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchEpisode {
     /// Index of the cell in the `cells` argument.
@@ -131,147 +150,128 @@ pub struct BenchEpisode {
     pub category: String,
     /// Episode seed.
     pub seed: u64,
-    /// The controller's final status.
+    /// The controller's final status; [`CANNOT_START`] for an episode that could not start.
     pub final_status: String,
-    /// The graded outcome.
-    pub outcome: GraspOutcome,
+    /// The graded outcome; `None` (and left out of `bench.json`) when the episode could not
+    /// start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outcome: Option<GraspOutcome>,
+    /// Why the episode could not start (no arm configuration reaches the drawn start pose, or
+    /// the start puts the arm inside something); left out of `bench.json` when it started.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cannot_start: Option<String>,
 }
 
-/// The aggregate of a group of benchmark episodes.
-#[derive(Debug, Clone, Serialize)]
-pub struct BenchRow {
-    /// Object scene ("all" for a summary over scenes).
-    pub object: String,
-    /// "attainable", "hard" or "all".
-    pub category: String,
-    /// Calibration kind.
-    pub calibration: String,
-    /// z-rotation law.
-    pub z_law: String,
-    /// Control rate, Hz.
-    pub rate_hz: u32,
-    /// Closing rule.
-    pub rule: String,
-    /// Start condition.
-    pub condition: String,
-    /// Episodes played.
-    pub trials: usize,
-    /// Lifted and held (the simulation's verdict).
-    pub successes: usize,
-    /// Successes that began with a real, felt contact and closed on the object: the headline.
-    pub tactile_successes: usize,
-    /// Contacts detected before anything touched.
-    pub false_contacts: usize,
-    /// ... of which while the arm struck the table or the backstop (a real force).
-    pub false_contacts_on_fixture: usize,
-    /// Contacts detected after the touch with too little true force to feel
-    /// ([`GraspOutcome::unfelt_contact`]).
-    pub unfelt_contacts: usize,
-    /// Episodes the controller refused at the start: it sensed a contact before the hand had
-    /// moved (the estimate off at rest). Failures, counted apart from the false contacts.
-    pub refused_at_start: usize,
-    /// Fingers that started closing with nothing touching.
-    pub closings_on_air: usize,
-    /// Episodes that ended in a controller fault.
-    pub faults: usize,
-    /// Median detection latency over the real detections, s.
-    pub median_latency_s: Option<f64>,
-    /// Median true first-contact time, s.
-    pub median_true_contact_s: Option<f64>,
-    /// Median closing time after the detected contact, s.
-    pub median_closing_after_contact_s: Option<f64>,
-    /// Episodes whose regulated rule found a settled window.
-    pub settled: usize,
-    /// Episodes whose regulated rule closed on its timeout.
-    pub timed_out: usize,
-    /// Episodes whose window f_z (estimated) is within 5 % of the set force.
-    pub fz_estimated_within_5pct: usize,
-    /// Episodes whose window f_z (true) is within 10 % of the set force.
-    pub fz_true_within_10pct: usize,
-    /// Median window f_z, estimated and true, N.
-    pub median_window_fz: Option<[f64; 2]>,
-    /// Median window |f_x, f_y|, estimated and true, N.
-    pub median_window_lateral: Option<[f64; 2]>,
-    /// Median window |tau_x, tau_y|, estimated and true, N m.
-    pub median_window_tilt: Option<[f64; 2]>,
-    /// Median RMS |f_est - f_true| after the true contact, N.
-    #[serde(rename = "median_estimate_error_N")]
-    pub median_estimate_error_n: Option<f64>,
-    /// Median |mass estimate - true mass| over the lifted episodes, g.
-    pub median_mass_error_g: Option<f64>,
-}
+/// The [`BenchEpisode::final_status`] of an episode that could not start.
+pub const CANNOT_START: &str = "cannot start";
 
-/// The median of `v` (`None` when empty).
-pub fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
+impl BenchEpisode {
+    /// The graded outcome of an episode that was played.
+    pub fn played(&self) -> Option<&GraspOutcome> {
+        self.outcome.as_ref()
     }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
-}
 
-impl BenchRow {
-    /// Aggregates `episodes` (all of one cell) under the given object and category labels.
-    pub fn aggregate(
-        cell: &BenchCell,
-        object: &str,
-        category: &str,
-        episodes: &[&BenchEpisode],
-        set_force: f64,
-    ) -> Self {
-        let o = |f: &dyn Fn(&GraspOutcome) -> Option<f64>| {
-            median(episodes.iter().filter_map(|e| f(&e.outcome)).collect())
-        };
-        let count = |f: &dyn Fn(&BenchEpisode) -> bool| episodes.iter().filter(|e| f(e)).count();
-        let pair = |f: &dyn Fn(&[f64; 6]) -> f64| -> Option<[f64; 2]> {
-            let est = o(&|g| g.window_estimated.as_ref().map(f))?;
-            let tru = o(&|g| g.window_true.as_ref().map(f))?;
-            Some([est, tru])
-        };
-        let within = |w: &Option<[f64; 6]>, tol: f64| {
-            w.is_some_and(|w| (w[2] - set_force).abs() <= tol * set_force.abs())
-        };
-        BenchRow {
-            object: object.to_string(),
-            category: category.to_string(),
-            calibration: cell.calibration.name().to_string(),
-            z_law: z_law_name(cell.z_law).to_string(),
-            rate_hz: cell.rate_hz,
-            rule: rule_name(cell.rule).to_string(),
-            condition: cell.condition.name().to_string(),
-            trials: episodes.len(),
-            successes: count(&|e| e.outcome.success),
-            tactile_successes: count(&|e| e.outcome.tactile_success),
-            false_contacts: count(&|e| e.outcome.false_contact),
-            false_contacts_on_fixture: count(&|e| e.outcome.false_contact_on_fixture),
-            unfelt_contacts: count(&|e| e.outcome.unfelt_contact),
-            refused_at_start: count(&|e| e.outcome.refused_at_start),
-            closings_on_air: count(&|e| e.outcome.closing_on_air),
-            faults: count(&|e| e.final_status.starts_with("fault")),
-            median_latency_s: o(&|g| g.detection_latency_s),
-            median_true_contact_s: o(&|g| g.true_contact_time_s),
-            median_closing_after_contact_s: o(&|g| g.closing_after_contact_s),
-            settled: count(&|e| e.outcome.settled_window_s.is_some()),
-            timed_out: count(&|e| e.outcome.regulation_timed_out),
-            fz_estimated_within_5pct: count(&|e| within(&e.outcome.window_estimated, 0.05)),
-            fz_true_within_10pct: count(&|e| within(&e.outcome.window_true, 0.10)),
-            median_window_fz: pair(&|w| w[2]),
-            median_window_lateral: pair(&|w| w[0].hypot(w[1])),
-            median_window_tilt: pair(&|w| w[3].hypot(w[4])),
-            median_estimate_error_n: o(&|g| g.force_estimate_rms_n),
-            median_mass_error_g: o(&|g| if g.success { g.mass_error_g() } else { None }),
+    fn unstarted(c: usize, object: &ObjectSpec, seed: u64, reason: String) -> Self {
+        BenchEpisode {
+            cell: c,
+            object: object.name.clone(),
+            category: category_name(object),
+            seed,
+            final_status: CANNOT_START.to_string(),
+            outcome: None,
+            cannot_start: Some(reason),
         }
     }
+}
+
+fn category_name(object: &ObjectSpec) -> String {
+    format!("{:?}", object.category).to_lowercase()
+}
+
+/// A start that cannot be reached, found by [`check_starts`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UnreachableStart {
+    /// Index of the episode in the `episodes` argument.
+    #[serde(skip)]
+    pub episode: usize,
+    /// Object scene.
+    pub object: String,
+    /// The start condition.
+    pub condition: Condition,
+    /// Episode seed.
+    pub seed: u64,
+    /// Why: the simulation's message (inverse kinematics, reach, a start in contact).
+    pub reason: String,
+}
+
+/// Whether a simulation error says that the episode cannot start from its drawn pose (rather
+/// than that something failed while it ran).
+fn start_failure(e: &PipelineError) -> Option<String> {
+    match e {
+        PipelineError::Sim(
+            s @ (SimError::Unreachable { .. } | SimError::StartInContact { .. }),
+        ) => Some(s.to_string()),
+        _ => None,
+    }
+}
+
+/// Finds, before anything is played, every (episode, condition) whose start the simulation
+/// cannot set up: the arm placed as [`bench_episode`] would place it (the same scene under the
+/// condition, the same seed), without a physics step. In episode order, then the order of
+/// `conditions`. A start depends on the scene, the condition and the seed only, not on the
+/// calibration, rule, law or rate, so one check serves every cell of a condition.
+///
+/// # Errors
+/// Any other simulation error (a bad simulation setting).
+pub fn check_starts(
+    episodes: &[(&ObjectSpec, u64)],
+    conditions: &[Condition],
+    base_sim: &SimConfig,
+) -> Result<Vec<UnreachableStart>, PipelineError> {
+    let mut distinct: Vec<Condition> = Vec::new();
+    for &c in conditions {
+        if !distinct.contains(&c) {
+            distinct.push(c);
+        }
+    }
+    let jobs: Vec<(usize, Condition)> = (0..episodes.len())
+        .flat_map(|e| distinct.iter().map(move |&c| (e, c)))
+        .collect();
+    let found: Vec<Option<UnreachableStart>> = jobs
+        .par_iter()
+        .map(|&(e, condition)| {
+            let (object, seed) = episodes[e];
+            let mut object = object.clone();
+            condition.apply(&mut object, &mut ControllerParams::default());
+            let name = object.name.clone();
+            let started = Sim::with_object(base_sim.clone(), object)
+                .and_then(|mut sim| sim.reset(seed).map(|_| ()))
+                .map_err(PipelineError::Sim);
+            match started {
+                Ok(()) => Ok(None),
+                Err(err) => match start_failure(&err) {
+                    Some(reason) => Ok(Some(UnreachableStart {
+                        episode: e,
+                        object: name,
+                        condition,
+                        seed,
+                        reason,
+                    })),
+                    None => Err(err),
+                },
+            }
+        })
+        .collect::<Result<_, PipelineError>>()?;
+    Ok(found.into_iter().flatten().collect())
 }
 
 /// Plays every episode of `episodes` for every cell, in parallel on all cores. `on_done` is
 /// called after each episode (progress bars). Returns every episode's graded outcome, in
 /// (cell, episode) order.
+///
+/// The starts are checked first ([`check_starts`]): an episode whose start cannot be reached
+/// is not played but returned as [`CANNOT_START`], with the reason, and the rest of the
+/// benchmark runs.
 ///
 /// # Errors
 /// The first simulation or controller error; [`PipelineError::Cancelled`] once `cancel` is
@@ -286,6 +286,35 @@ pub fn bench(
     on_done: &(dyn Fn() + Sync),
     cancel: &Cancel,
 ) -> Result<Vec<BenchEpisode>, PipelineError> {
+    let conditions: Vec<Condition> = cells.iter().map(|c| c.condition).collect();
+    let unreachable = check_starts(episodes, &conditions, base_sim)?;
+    play(
+        episodes,
+        cells,
+        &unreachable,
+        base_sim,
+        base_params,
+        max_time,
+        on_done,
+        cancel,
+    )
+}
+
+/// [`bench`] after its start check: the episodes of `unreachable` are returned unplayed.
+fn play(
+    episodes: &[(&ObjectSpec, u64)],
+    cells: &[BenchCell],
+    unreachable: &[UnreachableStart],
+    base_sim: &SimConfig,
+    base_params: &ControllerParams,
+    max_time: f64,
+    on_done: &(dyn Fn() + Sync),
+    cancel: &Cancel,
+) -> Result<Vec<BenchEpisode>, PipelineError> {
+    let unstartable: HashMap<(usize, Condition), &str> = unreachable
+        .iter()
+        .map(|u| ((u.episode, u.condition), u.reason.as_str()))
+        .collect();
     let jobs: Vec<(usize, usize)> = (0..cells.len())
         .flat_map(|c| (0..episodes.len()).map(move |e| (c, e)))
         .collect();
@@ -296,16 +325,19 @@ pub fn bench(
                 return Err(PipelineError::Cancelled);
             }
             let (object, seed) = episodes[e];
-            let played = bench_episode(
-                &cells[c],
-                c,
-                object,
-                seed,
-                base_sim,
-                base_params,
-                max_time,
-                cancel,
-            );
+            let played = match unstartable.get(&(e, cells[c].condition)) {
+                Some(reason) => Ok(BenchEpisode::unstarted(c, object, seed, reason.to_string())),
+                None => bench_episode(
+                    &cells[c],
+                    c,
+                    object,
+                    seed,
+                    base_sim,
+                    base_params,
+                    max_time,
+                    cancel,
+                ),
+            };
             on_done();
             played
         })
@@ -318,6 +350,8 @@ pub fn bench(
 
 /// One episode of [`bench`]: `cell` (its index `c` is recorded) on `object` with `seed`. The
 /// Python package's sweeps call this per episode, so their results equal the command line's.
+/// An episode whose start cannot be set up (unreachable, or the arm inside something) is
+/// returned as [`CANNOT_START`] with the reason, not as an error.
 ///
 /// # Errors
 /// A simulation or controller error; [`PipelineError::Cancelled`] if `cancel` was cancelled
@@ -347,39 +381,25 @@ pub fn bench_episode(
         params,
         max_time,
     };
-    let run = grasp_with_run_info(&setup, cell.calibration.clone(), None, &[], cancel)?;
+    let run = match grasp_with_run_info(&setup, cell.calibration.clone(), None, &[], cancel) {
+        Ok(run) => run,
+        Err(e) => {
+            return match start_failure(&e) {
+                Some(reason) => Ok(BenchEpisode::unstarted(c, &setup.object, seed, reason)),
+                None => Err(e),
+            }
+        }
+    };
     if cancel.is_cancelled() {
         return Err(PipelineError::Cancelled);
     }
     Ok(BenchEpisode {
         cell: c,
         object: setup.object.name.clone(),
-        category: format!("{:?}", setup.object.category).to_lowercase(),
+        category: category_name(&setup.object),
         seed,
         final_status: run.final_status,
-        outcome: run.outcome,
+        outcome: Some(run.outcome),
+        cannot_start: None,
     })
-}
-
-/// Aggregates benchmark episodes per (cell, object), in cell order and then object order.
-pub fn bench_rows(cells: &[BenchCell], episodes: &[BenchEpisode], set_force: f64) -> Vec<BenchRow> {
-    let mut rows = Vec::new();
-    for (c, cell) in cells.iter().enumerate() {
-        let mut objects: Vec<(&str, &str)> = Vec::new();
-        for e in episodes.iter().filter(|e| e.cell == c) {
-            if !objects.iter().any(|(o, _)| *o == e.object) {
-                objects.push((&e.object, &e.category));
-            }
-        }
-        for (object, category) in objects {
-            let group: Vec<&BenchEpisode> = episodes
-                .iter()
-                .filter(|e| e.cell == c && e.object == object)
-                .collect();
-            rows.push(BenchRow::aggregate(
-                cell, object, category, &group, set_force,
-            ));
-        }
-    }
-    rows
 }

@@ -10,6 +10,36 @@ use tg_kinematics::Robot;
 
 use crate::error::PipelineError;
 
+/// Validation blocks of contiguous samples (0.5 s at 1 kHz) for
+/// [`FreeMotionDataset::split`]: neighbouring samples are nearly equal, so a per-sample split
+/// would leak the training data into the validation score.
+pub const SPLIT_BLOCK: usize = 500;
+
+/// What [`calibrate_parallel`] reports while it trains, for progress bars.
+#[derive(Debug, Clone, Copy)]
+pub enum TrainProgress<'a> {
+    /// Training of `kind` starts, for `epochs` epochs (none for [`BiasKind::None`], which is
+    /// not trained).
+    Start {
+        /// The kind.
+        kind: BiasKind,
+        /// Its number of epochs.
+        epochs: usize,
+    },
+    /// `kind` finished an epoch.
+    Epoch {
+        /// The kind being trained.
+        kind: BiasKind,
+        /// The epoch's figures.
+        report: &'a EpochReport,
+    },
+    /// `kind` is trained and evaluated (or failed).
+    Done {
+        /// The kind.
+        kind: BiasKind,
+    },
+}
+
 /// One trained and evaluated bias model.
 #[derive(Debug, Clone)]
 pub struct CalibrationRun {
@@ -78,4 +108,54 @@ pub fn calibrate(
             })
         })
         .collect()
+}
+
+/// [`calibrate`] with the kinds trained in parallel, one thread each (every trainer is
+/// single-threaded, and the machine this targets has two cores). The runs come back in the
+/// order of `kinds`, each equal to what [`calibrate`] gives for that kind alone. `progress` is
+/// called from the training threads.
+///
+/// # Errors
+/// The first kind's error, in the order of `kinds`. A panic in a trainer is a bug and is
+/// resumed on the calling thread.
+pub fn calibrate_parallel(
+    kinds: &[BiasKind],
+    train_set: &FreeMotionDataset,
+    val_set: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    robot: &Robot,
+    progress: &(dyn Fn(TrainProgress<'_>) + Sync),
+) -> Result<Vec<CalibrationRun>, PipelineError> {
+    let results: Vec<Result<Vec<CalibrationRun>, PipelineError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = kinds
+            .iter()
+            .map(|&kind| {
+                scope.spawn(move || {
+                    let epochs = if kind == BiasKind::None {
+                        0
+                    } else {
+                        cfg.epochs
+                    };
+                    progress(TrainProgress::Start { kind, epochs });
+                    let run = calibrate(&[kind], train_set, val_set, cfg, robot, &mut |report| {
+                        progress(TrainProgress::Epoch { kind, report })
+                    });
+                    progress(TrainProgress::Done { kind });
+                    run
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    });
+    let mut runs = Vec::with_capacity(kinds.len());
+    for r in results {
+        runs.append(&mut r?);
+    }
+    Ok(runs)
 }

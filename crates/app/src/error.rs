@@ -37,6 +37,10 @@ pub enum PipelineError {
     /// The run was cancelled ([`Cancel`]) before it ended.
     #[error("interrupted: the run was cancelled before it ended")]
     Cancelled,
+    /// A figure could not be drawn (feature `plots`).
+    #[cfg(feature = "plots")]
+    #[error(transparent)]
+    Plot(#[from] crate::plots::PlotError),
     /// An argument combination that cannot work.
     #[error("{0}")]
     Invalid(String),

@@ -17,16 +17,19 @@ pub mod bench;
 pub mod calibrate;
 pub mod cancel;
 pub mod collect;
+pub mod demo;
 pub mod error;
 pub mod estimate;
 pub mod grade;
 pub mod grasp;
 pub mod oracle;
+pub mod output;
 #[cfg(feature = "plots")]
 pub mod plots;
 pub mod policy;
 pub mod recording;
 pub mod report;
+pub mod stats;
 pub mod trace;
 
 pub use cancel::Cancel;

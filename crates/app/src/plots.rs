@@ -477,3 +477,85 @@ pub fn success_rates(
         .map_err(|e| err(e.to_string()))?;
     root.present().map_err(|e| err(e.to_string()))
 }
+
+/// The paper's Figs. 9-10 for a grasp: estimated (and true, dashed) hand forces and torques,
+/// with the set-point -1/alpha_vz and the expected tau_z marked, and the detected contact, the
+/// settled window and the closing as markers.
+///
+/// # Errors
+/// The file cannot be written.
+pub fn grasp_profiles(
+    path: &Path,
+    run: &crate::grasp::GraspRun,
+    params: &tg_controller::ControllerParams,
+    title: &str,
+) -> Result<(), PlotError> {
+    let tr = &run.trace;
+    let series = |k: usize, label: &str, truth: bool| Series {
+        label: label.to_string(),
+        points: tr
+            .t
+            .iter()
+            .zip(if truth {
+                &tr.wrench_true
+            } else {
+                &tr.wrench_estimated
+            })
+            .map(|(t, w)| (*t, w[k]))
+            .collect(),
+        dashed: truth,
+    };
+    let mut markers = Vec::new();
+    if let Some(t) = run.outcome.detected_contact_time_s {
+        markers.push((t, "contact".to_string()));
+    }
+    if let Some([start, _]) = run.outcome.settled_window_s {
+        markers.push((start, "settled".to_string()));
+    }
+    if let Some(t) = run.outcome.closing_time_s {
+        markers.push((t, "closing".to_string()));
+    }
+    let fz = -1.0 / params.laws.alpha_vz;
+    let tau_z = params.laws.beta_wz * fz;
+    let panel = |title: &str, y_label: &str, first: usize, names: [&str; 3]| Panel {
+        title: title.into(),
+        y_label: y_label.into(),
+        series: (0..2)
+            .flat_map(|truth| {
+                (0..3).map(move |k| {
+                    let label = if truth == 1 {
+                        format!("{} true", names[k])
+                    } else {
+                        names[k].to_string()
+                    };
+                    (first + k, label, truth == 1)
+                })
+            })
+            .map(|(k, label, truth)| series(k, &label, truth))
+            .collect(),
+        references: Vec::new(),
+        markers: markers.clone(),
+    };
+    let force = Panel {
+        references: vec![(fz, format!("-1/alpha_vz = {fz:.2} N"))],
+        ..panel(
+            "hand-frame force (estimated; true dashed)",
+            "force [N]",
+            0,
+            ["f_x", "f_y", "f_z"],
+        )
+    };
+    let torque = Panel {
+        references: vec![(
+            -tau_z,
+            format!("tau_z = -beta_wz f_z = {:+.4} N m (reaction)", -tau_z),
+        )],
+        ..panel(
+            "hand-frame torque (estimated; true dashed)",
+            "torque [N m]",
+            3,
+            ["tau_x", "tau_y", "tau_z"],
+        )
+    };
+    profiles(path, &[force, torque], title)
+}

@@ -19,7 +19,11 @@ use crate::pyjson::to_py;
 use crate::sim::{bundled_objects, SceneSource, BUNDLED_OBJECT_FILES};
 
 /// A setting's name as its serde name (`"latched"`, `"published"`), naming the argument.
-fn named<T: DeserializeOwned>(argument: &str, value: &str, choices: &str) -> PyResult<T> {
+pub(crate) fn named<T: DeserializeOwned>(
+    argument: &str,
+    value: &str,
+    choices: &str,
+) -> PyResult<T> {
     serde_json::from_value(serde_json::Value::String(value.to_owned())).map_err(|_| {
         input_error(format!(
             "argument '{argument}' must be one of {choices}, got '{value}'"
@@ -28,7 +32,9 @@ fn named<T: DeserializeOwned>(argument: &str, value: &str, choices: &str) -> PyR
 }
 
 /// Plays one benchmark episode and returns it as the command line's `bench.json` has it
-/// (`cell`, `object`, `category`, `seed`, `final_status`, `outcome`).
+/// (`cell`, `object`, `category`, `seed`, `final_status`, `outcome`); an episode whose start
+/// cannot be reached has `final_status` "cannot start" and `cannot_start` (the reason) in
+/// place of `outcome`.
 ///
 /// `calibration` is a `BiasModel` or "oracle"; `scene` is the state of a scene as
 /// `_bench_set` returns it. The GIL is released while the episode plays.
@@ -135,7 +141,7 @@ pub fn _bench_set<'py>(
 /// The bundled `bench` set, read from the embedded files (an installed wheel has no `data/`):
 /// they are written to a temporary directory once, so the set file is checked by the same
 /// reader as the command line's.
-fn bundled_set() -> PyResult<(ObjectSet, Vec<PathBuf>)> {
+pub(crate) fn bundled_set() -> PyResult<(ObjectSet, Vec<PathBuf>)> {
     let dir = std::env::temp_dir().join(format!("tactile-grasp-set-{}", std::process::id()));
     let write = |p: &Path, text: &str| {
         std::fs::write(p, text)

@@ -19,6 +19,7 @@ mod interrupt;
 mod pyjson;
 mod recording;
 mod sim;
+mod workflows;
 
 pub use arm::Arm;
 pub use bias::BiasModel;
@@ -42,6 +43,8 @@ pub mod native {
     use super::bench::{_bench_episode, _bench_set};
     #[pymodule_export]
     use super::recording::{estimate, read_joint_states, read_recording, recording_info};
+    #[pymodule_export]
+    use super::workflows::{run_bench, run_demo};
     #[pymodule_export]
     use super::{_debug_panic, Arm, BiasModel, ControllerParams, Sim, SimBatch, TactileController};
 

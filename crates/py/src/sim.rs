@@ -91,7 +91,7 @@ impl SceneSource {
 }
 
 /// Resolves the `object` argument: a bundled scene's name, or a path to an object TOML file.
-fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<(ObjectSpec, SceneSource)> {
+pub(crate) fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<(ObjectSpec, SceneSource)> {
     if let Ok(name) = obj.extract::<String>() {
         if let Some((stem, spec)) = bundled_objects().iter().find(|(stem, _)| *stem == name) {
             return Ok((spec.clone(), SceneSource::Bundled((*stem).to_owned())));

@@ -12,6 +12,8 @@ rows first, all about the hand-frame origin.
 - :func:`read_recording`, :func:`recording_info`: MCAP recordings of grasp episodes and ROS 2 bags.
 - :func:`read_joint_states`, :func:`estimate`: a real arm's ROS 2 bag of JointState: its joint
   samples, and the hand wrench and contact events estimated offline (docs/REAL_ARM.md).
+- :func:`run_demo`, :func:`run_bench`: the command line's ``demo`` and ``bench``: the same
+  files (without the SVG figures: the wheel has no plotting code), summary and tables.
 
 The Gymnasium environment lives in :mod:`tactile_grasp.env` and is registered when that module
 is imported (importing this package does not import gymnasium).
@@ -36,6 +38,8 @@ from tactile_grasp._native import (  # noqa: E402
     read_joint_states,
     read_recording,
     recording_info,
+    run_bench,
+    run_demo,
 )
 from tactile_grasp.exceptions import (  # noqa: E402
     ConcurrentUseError,
@@ -76,4 +80,6 @@ __all__ = [
     "read_joint_states",
     "read_recording",
     "recording_info",
+    "run_bench",
+    "run_demo",
 ]

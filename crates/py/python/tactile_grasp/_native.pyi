@@ -22,6 +22,8 @@ __all__ = [
     "read_joint_states",
     "read_recording",
     "recording_info",
+    "run_bench",
+    "run_demo",
 ]
 __version__: str
 
@@ -345,4 +347,35 @@ def estimate(
     time: Literal["header", "log"] = "header",
     params: ControllerParams | str | None = None,
     out: _Path | None = None,
+) -> dict[str, Any]: ...
+
+# The command line's `demo` and `bench` (tg_app's workflows); no figures (the wheel draws none).
+def run_demo(
+    out: _Path,
+    *,
+    quick: bool = False,
+    seed: int = 0,
+    rate_hz: int = 1000,
+    calibration: _BiasKind | None = None,
+    object: str | PathLike[str] | None = None,
+    params: ControllerParams | str | PathLike[str] | None = None,
+    rule: Literal["regulated", "latched", "params"] = "regulated",
+    collect_seconds: float | None = None,
+    epochs: int | None = None,
+) -> dict[str, Any]: ...
+def run_bench(
+    out: _Path | None = None,
+    *,
+    objects: _Path | None = None,
+    trials: int | None = None,
+    calibrations: Sequence[str] | None = None,
+    models: _Path | None = None,
+    rules: Sequence[str] | None = None,
+    conditions: Sequence[str] | None = None,
+    z_laws: Sequence[str] | None = None,
+    rates: Sequence[int] | None = None,
+    params: ControllerParams | str | PathLike[str] | None = None,
+    max_time: float = 70.0,
+    collect_seconds: float | None = None,
+    epochs: int | None = None,
 ) -> dict[str, Any]: ...
