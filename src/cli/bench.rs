@@ -15,17 +15,17 @@ use tg_sim::ObjectSet;
 use super::shared::{self, Kind, Rate};
 
 #[derive(Debug, Args)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Object set file (TOML listing object files and trial counts).
     #[arg(long)]
-    pub objects: Option<PathBuf>,
+    pub(crate) objects: Option<PathBuf>,
     /// Trials per object (overrides the counts in the set file).
     #[arg(long)]
-    pub trials: Option<usize>,
+    pub(crate) trials: Option<usize>,
     /// Directory holding `model_<kind>.safetensors` (e.g. a demo's output); without it, the
     /// bench collects data and trains every kind first.
     #[arg(long)]
-    pub models: Option<PathBuf>,
+    pub(crate) models: Option<PathBuf>,
     /// Calibration modes to compare (`oracle`: the simulated sensor's exact deterministic bias,
     /// the physical floor).
     #[arg(
@@ -34,40 +34,40 @@ pub struct BenchArgs {
         value_delimiter = ',',
         default_value = "none,model-based,paper-mlp,full-state-mlp,residual-mlp,oracle"
     )]
-    pub calibration: Vec<Kind>,
+    pub(crate) calibration: Vec<Kind>,
     /// Start conditions: `near` (the scene's start, tared), `no-tare` (the paper's setup: no
     /// tare, no zero tracking), `far` (9 cm farther out, tared before the arm moves).
     #[arg(long, value_delimiter = ',', default_value = "near,no-tare,far", value_parser = ["near", "no-tare", "far"])]
-    pub condition: Vec<String>,
+    pub(crate) condition: Vec<String>,
     /// Closing rules to compare: `regulated` (the paper's: close once the force regulation
     /// has settled) and `latched` (close on the first contact).
     #[arg(long, value_delimiter = ',', default_value = "regulated,latched", value_parser = ["regulated", "latched"])]
-    pub rule: Vec<String>,
+    pub(crate) rule: Vec<String>,
     /// z-rotation laws to compare.
     #[arg(long, value_delimiter = ',', default_value = "corrected", value_parser = ["corrected", "published"])]
-    pub z_law: Vec<String>,
+    pub(crate) z_law: Vec<String>,
     /// Control rates to compare.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "1000,100")]
-    pub rate: Vec<Rate>,
+    pub(crate) rate: Vec<Rate>,
     /// Controller parameter set name or TOML file.
     #[arg(long, default_value = "default")]
-    pub params: String,
+    pub(crate) params: String,
     /// Longest episode, s.
     #[arg(long, default_value_t = 70.0)]
-    pub max_time: f64,
+    pub(crate) max_time: f64,
     /// Simulated seconds of free-motion data per session when training here (as the demo).
     #[arg(long, default_value_t = tg_app::collect::CALIBRATION_SESSION_SECONDS)]
-    pub collect_seconds: f64,
+    pub(crate) collect_seconds: f64,
     /// Training epochs when training here.
     #[arg(long, default_value_t = 50)]
-    pub epochs: usize,
+    pub(crate) epochs: usize,
     /// Output directory (bench.md, bench.json, tactile_success.svg, success_rates.svg); git
     /// ignores the default.
     #[arg(long, default_value = "tactile-grasp-bench")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
-pub fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
+pub(crate) fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let set_path = args
         .objects
         .clone()

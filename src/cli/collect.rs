@@ -15,7 +15,7 @@ use super::shared::{self, Rate};
 
 /// Which excitation to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Excitation {
+pub(crate) enum Excitation {
     /// Sweeps about the grasp pose, then random multi-joint moves (`ExcitationPlan::default`).
     Default,
     /// Single-joint sweeps about the grasp pose only: the paper's per-joint assumption.
@@ -26,29 +26,29 @@ pub enum Excitation {
 }
 
 #[derive(Debug, Args)]
-pub struct CollectArgs {
+pub(crate) struct CollectArgs {
     /// Output: `.csv` (`t,q1..q6,qd1..qd6,tau1..tau6`, SI units) or `.mcap` (a recording with
     /// `/joint_states` and `/joint_torques`, which `train --data` reads and Foxglove opens).
     #[arg(long)]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Simulated seconds of excitation.
     #[arg(long, default_value_t = 90.0)]
-    pub duration: f64,
+    pub(crate) duration: f64,
     /// Seed of the excitation waypoints and the sensor noise.
     #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Sample rate (the control rate).
     #[arg(long, value_enum, default_value = "1000")]
-    pub rate: Rate,
+    pub(crate) rate: Rate,
     /// The excitation.
     #[arg(long, value_enum, default_value = "default")]
-    pub excitation: Excitation,
+    pub(crate) excitation: Excitation,
     /// Object set whose scenes `--excitation covering` covers.
     #[arg(long)]
-    pub objects: Option<PathBuf>,
+    pub(crate) objects: Option<PathBuf>,
 }
 
-pub fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
+pub(crate) fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let config = SimConfig {
         control_rate_hz: args.rate.hz(),
         ..Default::default()

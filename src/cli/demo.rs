@@ -13,44 +13,44 @@ use tg_sim::{ObjectSet, ObjectSpec};
 use super::shared::{self, Kind, Rate};
 
 #[derive(Debug, Args)]
-pub struct DemoArgs {
+pub(crate) struct DemoArgs {
     /// Output directory.
     #[arg(long, default_value = "tactile-grasp-out")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// A shortened run (short data collection, few epochs): for tests and a first look.
     #[arg(long)]
-    pub quick: bool,
+    pub(crate) quick: bool,
     /// Seed of the data collection, the training and the grasp.
     #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Control rate of the grasp.
     #[arg(long, value_enum, default_value = "1000")]
-    pub rate: Rate,
+    pub(crate) rate: Rate,
     /// The calibration the grasp uses (all kinds are trained and reported); default: the
     /// learned kind with the smallest held-out hand-force error.
     #[arg(long, value_enum)]
-    pub calibration: Option<Kind>,
+    pub(crate) calibration: Option<Kind>,
     /// Object scene file (default: the paper's 0.35 kg can against a low stop rail, which takes the
     /// paper's 2.5 N push; see docs/DEMO.md).
     #[arg(long)]
-    pub object: Option<PathBuf>,
+    pub(crate) object: Option<PathBuf>,
     /// Controller parameter set name or TOML file.
     #[arg(long, default_value = "default")]
-    pub params: String,
+    pub(crate) params: String,
     /// Closing rule of the grasp: `regulated` (the paper's experiment: approach, overshoot,
     /// force regulation, then closing once it has settled) or `latched` (close on the first
     /// contact, the fast rule for objects that cannot take the force).
     #[arg(long, default_value = "regulated", value_parser = ["regulated", "latched", "params"])]
-    pub rule: String,
+    pub(crate) rule: String,
     /// Simulated seconds of free-motion data per session (default 300, or 20 with --quick).
     #[arg(long)]
-    pub collect_seconds: Option<f64>,
+    pub(crate) collect_seconds: Option<f64>,
     /// Training epochs (default: the paper's 50, or 5 with --quick).
     #[arg(long)]
-    pub epochs: Option<usize>,
+    pub(crate) epochs: Option<usize>,
 }
 
-pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
+pub(crate) fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let object_path = args
         .object
         .clone()

@@ -10,26 +10,26 @@ use tg_kinematics::Robot;
 use super::shared;
 
 #[derive(Debug, Args)]
-pub struct EstimateArgs {
+pub(crate) struct EstimateArgs {
     /// The log: a ROS 2 bag (MCAP file or rosbag2 directory) of sensor_msgs/msg/JointState, or
     /// a recording of this project.
     #[arg(long)]
-    pub data: PathBuf,
+    pub(crate) data: PathBuf,
     /// The bias model (safetensors, from `tactile-grasp train`).
     #[arg(long)]
-    pub model: PathBuf,
+    pub(crate) model: PathBuf,
     #[command(flatten)]
-    pub log: shared::LogArgs,
+    pub(crate) log: shared::LogArgs,
     /// Controller parameter set name (default, table1, table1-published, experiment) or TOML
     /// file: the estimator's low-pass, threshold and tare, and the contact test's thresholds.
     #[arg(long, default_value = "default")]
-    pub params: String,
+    pub(crate) params: String,
     /// Output directory (estimate.mcap, estimate.csv).
     #[arg(long, default_value = "tactile-grasp-estimate")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
-pub fn run(args: EstimateArgs, quiet: bool) -> anyhow::Result<()> {
+pub(crate) fn run(args: EstimateArgs, quiet: bool) -> anyhow::Result<()> {
     let params = shared::load_params(&args.params)?;
     let robot = Robot::mico();
     let model = AnyBiasModel::load_with_robot(&args.model, &robot)?;

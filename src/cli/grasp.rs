@@ -12,36 +12,36 @@ use tg_sim::{ObjectSpec, SimConfig};
 use super::shared::{self, Rate};
 
 #[derive(Debug, Args)]
-pub struct GraspArgs {
+pub(crate) struct GraspArgs {
     /// Object scene file (TOML, see docs/SIMULATION.md).
     #[arg(long)]
-    pub object: PathBuf,
+    pub(crate) object: PathBuf,
     /// A trained bias model (safetensors). Without it, `--calibration none` is required.
     #[arg(long, conflicts_with = "calibration")]
-    pub model: Option<PathBuf>,
+    pub(crate) model: Option<PathBuf>,
     /// Run without a model: `none` uses the raw sensor torques.
     #[arg(long, value_parser = ["none"])]
-    pub calibration: Option<String>,
+    pub(crate) calibration: Option<String>,
     /// Controller parameter set name (default, table1, table1-published, experiment) or TOML file.
     #[arg(long, default_value = "default")]
-    pub params: String,
+    pub(crate) params: String,
     /// Seed of the start pose and the sensor noise.
     #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Control rate.
     #[arg(long, value_enum, default_value = "1000")]
-    pub rate: Rate,
+    pub(crate) rate: Rate,
     /// Longest episode, s.
     #[arg(long, default_value_t = 60.0)]
-    pub max_time: f64,
+    pub(crate) max_time: f64,
     /// Output directory (run.mcap, grasp_profiles.svg, summary.json, report.md). Default: a
     /// folder per object and seed, `tactile-grasp-out/grasp-<object>-seed<seed>`, beside (never
     /// among) a demo's outputs. A folder of another command's outputs is refused.
     #[arg(long)]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
 }
 
-pub fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
+pub(crate) fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let wall = std::time::Instant::now();
     let object = ObjectSpec::from_file(&args.object)?;
     let params = shared::load_params(&args.params)?;

@@ -5,15 +5,15 @@ use std::path::PathBuf;
 use clap::Args;
 
 #[derive(Debug, Args)]
-pub struct InspectArgs {
+pub(crate) struct InspectArgs {
     /// The MCAP file (also one cut short by a crash) or rosbag2 directory.
-    pub file: PathBuf,
+    pub(crate) file: PathBuf,
     /// Print the summary as JSON (for scripts) instead of text.
     #[arg(long)]
-    pub json: bool,
+    pub(crate) json: bool,
 }
 
-pub fn run(args: InspectArgs) -> anyhow::Result<()> {
+pub(crate) fn run(args: InspectArgs) -> anyhow::Result<()> {
     // Only counts, times and schemas: inspecting a long run decodes nothing.
     let options = tg_recorder::ReadOptions {
         decode: false,

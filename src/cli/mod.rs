@@ -16,17 +16,17 @@ use clap::{Parser, Subcommand};
 /// on a simulated Kinova Mico.
 #[derive(Debug, Parser)]
 #[command(name = "tactile-grasp", version, about, long_about = None)]
-pub struct Args {
+pub(crate) struct Args {
     /// No progress bars (they are off anyway when stderr is not a terminal).
     #[arg(long, global = true)]
-    pub quiet: bool,
+    pub(crate) quiet: bool,
     #[command(subcommand)]
-    pub command: Command,
+    pub(crate) command: Command,
 }
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// The whole paper: collect free-motion data, train the deep calibration, report its fit,
     /// grasp the soda can with the tactile controller; figures, recording and report in --out.
     Demo(demo::DemoArgs),
@@ -48,7 +48,7 @@ pub enum Command {
 
 /// Runs a parsed command line. `cancel` (Ctrl-C) ends a running grasp episode or benchmark at its
 /// next control period, its recording finished.
-pub fn run(args: Args, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
+pub(crate) fn run(args: Args, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     match args.command {
         Command::Demo(a) => demo::run(a, args.quiet, cancel),
         Command::Collect(a) => collect::run(a, args.quiet, cancel),

@@ -6,7 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 /// A progress bar over `len` units with a message, hidden when stderr is not a terminal or when
 /// `quiet` is set.
-pub fn bar(len: u64, message: &str, quiet: bool) -> ProgressBar {
+pub(crate) fn bar(len: u64, message: &str, quiet: bool) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }

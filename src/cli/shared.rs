@@ -14,16 +14,16 @@ use tg_controller::ControllerParams;
 
 /// The bundled data directory (`data/` of this repository), so that the defaults work from any
 /// working directory.
-pub const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
+pub(crate) const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
 
 /// A bundled file under `data/`.
-pub fn data_file(relative: &str) -> PathBuf {
+pub(crate) fn data_file(relative: &str) -> PathBuf {
     Path::new(DATA_DIR).join(relative)
 }
 
 /// Calibration modes on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Kind {
+pub(crate) enum Kind {
     /// No calibration: raw sensor torques.
     None,
     /// URDF gravity + offset + Coulomb (both directions) + viscous friction + once-per-turn sensor error (+ gear ripple with `gear_ripple = true`), least squares.
@@ -41,7 +41,7 @@ pub enum Kind {
 
 impl Kind {
     /// The calibration crate's kind; `None` for the oracle, which is not a trained model.
-    pub fn bias_kind(self) -> Option<BiasKind> {
+    pub(crate) fn bias_kind(self) -> Option<BiasKind> {
         match self {
             Kind::None => Some(BiasKind::None),
             Kind::ModelBased => Some(BiasKind::ModelBased),
@@ -53,7 +53,7 @@ impl Kind {
     }
 
     /// The benchmark's calibration of this mode.
-    pub fn choice(self) -> tg_app::bench::CalibrationChoice {
+    pub(crate) fn choice(self) -> tg_app::bench::CalibrationChoice {
         match self.bias_kind() {
             Some(kind) => tg_app::bench::CalibrationChoice::Trained(kind),
             None => tg_app::bench::CalibrationChoice::Oracle,
@@ -63,7 +63,7 @@ impl Kind {
 
 /// Control rates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Rate {
+pub(crate) enum Rate {
     /// 1 kHz, the paper's rate.
     #[value(name = "1000")]
     Khz1,
@@ -73,7 +73,7 @@ pub enum Rate {
 }
 
 impl Rate {
-    pub fn hz(self) -> u32 {
+    pub(crate) fn hz(self) -> u32 {
         match self {
             Rate::Khz1 => 1000,
             Rate::Hz100 => 100,
@@ -82,14 +82,14 @@ impl Rate {
 }
 
 /// A bundled parameter set name or a TOML file.
-pub fn load_params(name_or_file: &str) -> anyhow::Result<ControllerParams> {
+pub(crate) fn load_params(name_or_file: &str) -> anyhow::Result<ControllerParams> {
     tg_app::estimate::load_params(name_or_file)
         .with_context(|| format!("loading controller parameters {name_or_file}"))
 }
 
 /// Which timestamps of a ROS log to use (`--time`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, ValueEnum)]
-pub enum Time {
+pub(crate) enum Time {
     /// The messages' header stamps (the log time when every stamp is zero, which is said).
     #[default]
     Header,
@@ -98,7 +98,7 @@ pub enum Time {
 }
 
 impl Time {
-    pub fn source(self) -> tg_recorder::TimeSource {
+    pub(crate) fn source(self) -> tg_recorder::TimeSource {
         match self {
             Time::Header => tg_recorder::TimeSource::Header,
             Time::Log => tg_recorder::TimeSource::Log,
@@ -108,25 +108,25 @@ impl Time {
 
 /// Where joint data comes from in a log: `--topic` and `--time`.
 #[derive(Clone, Debug, Default, clap::Args)]
-pub struct LogArgs {
+pub(crate) struct LogArgs {
     /// The JointState topic of a ROS 2 bag (e.g. /m1n6s200_driver/out/joint_state); default:
     /// the bag's only sensor_msgs/msg/JointState topic.
     #[arg(long)]
-    pub topic: Option<String>,
+    pub(crate) topic: Option<String>,
     /// Timestamps of a ROS log: the messages' header stamps or the bag's log time.
     #[arg(long, value_enum, default_value = "header")]
-    pub time: Time,
+    pub(crate) time: Time,
 }
 
 /// Creates the output directory.
-pub fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
+pub(crate) fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the output directory {}", dir.display()))
 }
 
 /// One progress bar per bias kind while [`tg_app::calibrate::calibrate_parallel`] trains, fed
 /// from the training threads.
-pub struct TrainBars {
+pub(crate) struct TrainBars {
     bars: indicatif::MultiProgress,
     quiet: bool,
     by_kind: Mutex<Vec<(BiasKind, indicatif::ProgressBar)>>,
@@ -134,7 +134,7 @@ pub struct TrainBars {
 
 impl TrainBars {
     /// No bars yet: each appears when its kind starts.
-    pub fn new(quiet: bool) -> Self {
+    pub(crate) fn new(quiet: bool) -> Self {
         TrainBars {
             bars: indicatif::MultiProgress::new(),
             quiet,
@@ -143,7 +143,7 @@ impl TrainBars {
     }
 
     /// Shows one training event.
-    pub fn update(&self, event: TrainProgress<'_>) {
+    pub(crate) fn update(&self, event: TrainProgress<'_>) {
         // A poisoned lock only means another bar's update panicked: the bars are cosmetic.
         let Ok(mut by_kind) = self.by_kind.lock() else {
             return;
@@ -185,7 +185,7 @@ impl TrainBars {
 /// project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of JointState messages, which
 /// is told by its content, never by its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an
 /// error with its conversion command.
-pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionDataset> {
+pub(crate) fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionDataset> {
     match tg_recorder::ros2::detect(path)? {
         tg_recorder::LogFormat::Other => {
             if log.topic.is_some() {
@@ -208,7 +208,7 @@ pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionData
 }
 
 /// The Mico's joint samples from a log, with what was chosen said on stderr.
-pub fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_recorder::JointLog> {
+pub(crate) fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_recorder::JointLog> {
     let joint_log =
         tg_app::estimate::read_joint_log(path, log.topic.as_deref(), log.time.source())?;
     eprintln!(
@@ -234,7 +234,7 @@ pub fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_recorder::Joint
 }
 
 /// Per-joint statistics of a data set, on stderr.
-pub fn print_summary(s: &tg_calibration::DatasetSummary) {
+pub(crate) fn print_summary(s: &tg_calibration::DatasetSummary) {
     eprintln!("{} samples over {:.1} s", s.samples, s.duration);
     eprintln!("joint   q range [rad]      |qd| max [rad/s]  tau mean ± std [N m]  standstill");
     for j in 0..s.dof {

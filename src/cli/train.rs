@@ -9,35 +9,35 @@ use tg_calibration::{BiasKind, TrainConfig};
 use super::shared::{self, Kind};
 
 #[derive(Debug, Args)]
-pub struct TrainArgs {
+pub(crate) struct TrainArgs {
     /// Free-motion data: a CSV with header `t,q1..q6,qd1..qd6,tau1..tau6` (SI units), a
     /// recording with `/joint_states`, or a ROS 2 bag (MCAP file or rosbag2 directory) of
     /// sensor_msgs/msg/JointState with the joint torques in `effort` (docs/REAL_ARM.md).
     #[arg(long)]
-    pub data: PathBuf,
+    pub(crate) data: PathBuf,
     #[command(flatten)]
-    pub log: shared::LogArgs,
+    pub(crate) log: shared::LogArgs,
     /// Model kind.
     #[arg(long, value_enum, default_value = "paper-mlp")]
-    pub kind: Kind,
+    pub(crate) kind: Kind,
     /// Output model (safetensors, PyTorch `nn.Sequential` layout; see crates/calibration/FORMAT.md).
     #[arg(long)]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Training configuration (TOML, fields of `TrainConfig`); defaults: the paper's 50 epochs, batch 20, Adam.
     #[arg(long)]
-    pub config: Option<PathBuf>,
+    pub(crate) config: Option<PathBuf>,
     /// Epochs (overrides the configuration).
     #[arg(long)]
-    pub epochs: Option<usize>,
+    pub(crate) epochs: Option<usize>,
     /// Seed of the split, the initialisation and the shuffle.
     #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Held-out fraction for validation.
     #[arg(long, default_value_t = 0.2)]
-    pub validation: f64,
+    pub(crate) validation: f64,
 }
 
-pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
+pub(crate) fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
     let Some(kind) = args.kind.bias_kind() else {
         anyhow::bail!(
             "--kind oracle is the simulation's exact sensor model, not something to train"

@@ -41,7 +41,7 @@ pub(crate) fn named<T: DeserializeOwned>(
 #[pyfunction]
 #[pyo3(signature = (cell, calibration, rule, condition, z_law, rate_hz, scene, seed, params, max_time))]
 #[allow(clippy::too_many_arguments)]
-pub fn _bench_episode<'py>(
+pub(crate) fn _bench_episode<'py>(
     py: Python<'py>,
     cell: usize,
     calibration: &Bound<'py, PyAny>,
@@ -112,7 +112,7 @@ pub fn _bench_episode<'py>(
 /// one travels by name, any other as its TOML text, so workers need no files.
 #[pyfunction]
 #[pyo3(signature = (path = None, trials = None))]
-pub fn _bench_set<'py>(
+pub(crate) fn _bench_set<'py>(
     py: Python<'py>,
     path: Option<PathBuf>,
     trials: Option<usize>,

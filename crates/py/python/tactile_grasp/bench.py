@@ -4,8 +4,11 @@
 configuration (calibration x closing rule x start condition x z-rotation law x control rate, in
 that nesting order, as the command line builds its cells) on every (object, seed) episode of an
 object set. Each episode is one task: the native ``_bench_episode`` plays it with the same Rust
-function as the command line (``tactile_grasp::pipeline::bench_episode``), so the results are
-the ``"episodes"`` of its ``bench.json``, equal float for float. By default the tasks run inline;
+function as the command line (``tg_app::bench::bench_episode``), so the results are
+the ``"episodes"`` of its ``bench.json``, equal float for float (an episode whose start cannot be
+reached has ``final_status`` ``"cannot start"`` and the reason under ``cannot_start`` in place of
+``outcome``). :func:`tactile_grasp.run_bench` is the whole command instead: the episodes played in
+parallel in Rust, with the tables of ``bench.json`` and ``bench.md``. By default the tasks run inline;
 any executor distributes them (a ``ProcessPoolExecutor``, or Ray as below), because a task is
 plain picklable data (the bias model travels as its safetensors bytes, a scene by name or as its
 TOML text).
