@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The repository's soda can out along the base x axis, approached from outside: its own start
-/// is reachable, 9 cm farther out is not (as in `crates/app/tests/unreachable_start.rs`).
-const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.55\ny = -0.2\nheading = 3.14159\n";
+/// The repository's soda can 0.5 m straight in front of the base: its own start is reachable,
+/// 9 cm farther out is not (as in `crates/app/tests/unreachable_start.rs`).
+const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.5\ny = 0.0\n";
 
 fn edge_set(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();

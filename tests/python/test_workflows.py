@@ -14,9 +14,9 @@ from tactile_grasp import bench
 
 REPO_OBJECTS = Path(__file__).parents[2] / "data" / "objects"
 
-# The soda can out along the base x axis, approached from outside: its own start is reachable,
-# 9 cm farther out (the `far` condition) is not (crates/app/tests/unreachable_start.rs).
-EDGE_PLACEMENT = "\n[placement]\nx = 0.55\ny = -0.2\nheading = 3.14159\n"
+# The soda can 0.5 m straight in front of the base: its own start is reachable, 9 cm farther out
+# (the `far` condition) is not (crates/app/tests/unreachable_start.rs).
+EDGE_PLACEMENT = "\n[placement]\nx = 0.5\ny = 0.0\n"
 
 # One latched episode per scene at 100 Hz, 2 s long: seconds, not minutes.
 SETTINGS: dict[str, Any] = {

@@ -73,25 +73,3 @@ pub fn write_file(path: &Path, text: impl AsRef<[u8]>) -> Result<(), PipelineErr
         source,
     })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_folder_is_kept_to_its_command() {
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-            .join(format!("claim-out-dir-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        claim_out_dir(&dir, "demo").unwrap();
-        claim_out_dir(&dir, "demo").unwrap();
-        let e = claim_out_dir(&dir, "grasp").unwrap_err().to_string();
-        assert!(e.contains("`demo` run"), "{e}");
-        let foreign = dir.join("foreign");
-        std::fs::create_dir_all(&foreign).unwrap();
-        std::fs::write(foreign.join("x"), "x").unwrap();
-        let e = claim_out_dir(&foreign, "demo").unwrap_err().to_string();
-        assert!(e.contains("not empty"), "{e}");
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-}

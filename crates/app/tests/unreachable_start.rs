@@ -11,9 +11,10 @@ use tg_calibration::{AnyBiasModel, NoBias};
 use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
 use tg_sim::{ObjectSet, SimConfig};
 
-/// The repository's soda can, placed out along the base x axis and approached from outside
-/// (heading π): from the scene's own start the arm reaches it, 9 cm farther out it cannot.
-const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.55\ny = -0.2\nheading = 3.14159\n";
+/// The repository's soda can 0.5 m straight in front of the base: the arm reaches the scene's
+/// own start, and inverse kinematics does not converge 9 cm farther out (found by a search over
+/// placements; the default one, 45 degrees to the right, reaches both).
+const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.5\ny = 0.0\n";
 
 /// A set of two scenes (the plain can, the can at the edge of reach), one episode each,
 /// written under cargo's temporary folder.
