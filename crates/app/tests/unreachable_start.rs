@@ -17,9 +17,9 @@ use tg_sim::{ObjectSet, SimConfig};
 const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.5\ny = 0.0\n";
 
 /// A set of two scenes (the plain can, the can at the edge of reach), one episode each,
-/// written under cargo's temporary folder.
-fn set_file() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("unreachable-start");
+/// written under cargo's temporary folder, in a folder of its own per test (they run at once).
+fn set_file(test: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(test);
     std::fs::create_dir_all(&dir).unwrap();
     let can = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -51,7 +51,7 @@ fn cell(condition: Condition) -> BenchCell {
 
 #[test]
 fn an_unreachable_far_start_is_reported_and_the_rest_runs() {
-    let set = ObjectSet::from_file(set_file()).unwrap();
+    let set = ObjectSet::from_file(set_file("unreachable-start-reported")).unwrap();
     let episodes = set.episodes();
     let found = check_starts(
         &episodes,
@@ -139,7 +139,7 @@ fn an_unreachable_far_start_is_reported_and_the_rest_runs() {
 
 #[test]
 fn the_tables_keep_their_columns_when_every_start_is_reached() {
-    let set = ObjectSet::from_file(set_file()).unwrap();
+    let set = ObjectSet::from_file(set_file("unreachable-start-columns")).unwrap();
     let episodes: Vec<_> = set.episodes().into_iter().take(1).collect();
     let cells = [cell(Condition::Near)];
     let played = bench(
