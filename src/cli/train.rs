@@ -3,40 +3,41 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use tg_app::calibrate::{calibrate_parallel, SPLIT_BLOCK};
 use tg_calibration::{BiasKind, TrainConfig};
 
 use super::shared::{self, Kind};
 
 #[derive(Debug, Args)]
-pub struct TrainArgs {
+pub(crate) struct TrainArgs {
     /// Free-motion data: a CSV with header `t,q1..q6,qd1..qd6,tau1..tau6` (SI units), a
     /// recording with `/joint_states`, or a ROS 2 bag (MCAP file or rosbag2 directory) of
     /// sensor_msgs/msg/JointState with the joint torques in `effort` (docs/REAL_ARM.md).
     #[arg(long)]
-    pub data: PathBuf,
+    pub(crate) data: PathBuf,
     #[command(flatten)]
-    pub log: shared::LogArgs,
+    pub(crate) log: shared::LogArgs,
     /// Model kind.
     #[arg(long, value_enum, default_value = "paper-mlp")]
-    pub kind: Kind,
+    pub(crate) kind: Kind,
     /// Output model (safetensors, PyTorch `nn.Sequential` layout; see crates/calibration/FORMAT.md).
     #[arg(long)]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Training configuration (TOML, fields of `TrainConfig`); defaults: the paper's 50 epochs, batch 20, Adam.
     #[arg(long)]
-    pub config: Option<PathBuf>,
+    pub(crate) config: Option<PathBuf>,
     /// Epochs (overrides the configuration).
     #[arg(long)]
-    pub epochs: Option<usize>,
+    pub(crate) epochs: Option<usize>,
     /// Seed of the split, the initialisation and the shuffle.
     #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Held-out fraction for validation.
     #[arg(long, default_value_t = 0.2)]
-    pub validation: f64,
+    pub(crate) validation: f64,
 }
 
-pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
+pub(crate) fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
     let Some(kind) = args.kind.bias_kind() else {
         anyhow::bail!(
             "--kind oracle is the simulation's exact sensor model, not something to train"
@@ -59,8 +60,16 @@ pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
         cfg.epochs = e;
         cfg.validate()?;
     }
-    let (train_set, val_set) = dataset.split(args.validation, shared::SPLIT_BLOCK, args.seed)?;
-    let runs = shared::train_with_progress(&[kind], &train_set, &val_set, &cfg, quiet)?;
+    let (train_set, val_set) = dataset.split(args.validation, SPLIT_BLOCK, args.seed)?;
+    let bars = shared::TrainBars::new(quiet);
+    let runs = calibrate_parallel(
+        &[kind],
+        &train_set,
+        &val_set,
+        &cfg,
+        &tg_kinematics::Robot::mico(),
+        &|event| bars.update(event),
+    )?;
     let run = &runs[0];
     run.model.save(&args.out)?;
     let e = &run.evaluation;
