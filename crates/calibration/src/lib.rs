@@ -54,7 +54,7 @@
 //! let mut tau_bias = [0.0; 6];
 //! again.predict(val_set.q_row(0), val_set.qd_row(0), &mut ws, &mut tau_bias);
 //! ```
-#![warn(missing_docs)]
+#![warn(missing_docs, unreachable_pub)]
 
 mod bias;
 mod dataset;
@@ -80,9 +80,14 @@ pub use kernels::{avx2_available, Simd};
 pub use mlp::{Mlp, Normalization, NormalizedMlp};
 pub use models::{
     AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    ResidualMlpBias, MAX_RIPPLE_ORDER_IN_FILE,
+    ResidualMlpBias,
 };
 pub use optim::{Optimizer, Trainer};
-pub use persist::{TensorDtype, FORMAT_NAME, FORMAT_VERSION};
+pub use persist::TensorDtype;
 pub use robot_source::RobotSource;
-pub use train::{train, EpochReport, TrainConfig, TrainReport, MAX_RIPPLE_ORDER};
+pub use train::{train, EpochReport, TrainConfig, TrainReport};
+
+/// The model file's identity in its metadata (`FORMAT.md`).
+pub mod format {
+    pub use crate::persist::{FORMAT_NAME, FORMAT_VERSION};
+}

@@ -12,6 +12,9 @@
 
 use crate::error::CalibrationError;
 
+pub use crate::models::MAX_RIPPLE_ORDER_IN_FILE;
+pub use crate::train::MAX_RIPPLE_ORDER;
+
 /// Most joints of a robot, a data set or a model (the Mico has 6; a 7-dof arm with a gripper
 /// stays far below).
 pub const MAX_DOF: usize = 64;
