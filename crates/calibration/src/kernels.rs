@@ -506,6 +506,50 @@ fn infer_body(
     }
 }
 
+/// Lanes of a padded output row ([`output_layers`]): two AVX2 registers, an arm of up to 8
+/// joints.
+pub(crate) const OUT_LANES: usize = 8;
+
+#[inline(always)]
+fn output_layers_body(
+    rows: &[[f64; OUT_LANES]],
+    hidden: &[f64],
+    h1: usize,
+    n: usize,
+    outputs: &mut [f64],
+) {
+    for ((block, h), out) in rows
+        .chunks_exact(h1 + 1)
+        .zip(hidden.chunks_exact(h1))
+        .zip(outputs.chunks_exact_mut(n))
+    {
+        let (w, bias) = block.split_at(h1);
+        let mut acc = bias[0];
+        for (hi, row) in h.iter().zip(w) {
+            let a = relu(*hi);
+            for (o, wv) in acc.iter_mut().zip(row) {
+                *o += a * wv;
+            }
+        }
+        out.copy_from_slice(&acc[..n]);
+    }
+}
+
+multiversion! {
+    /// K one-layer networks on their own inputs: `outputs[k]` (`n` values) = bias_k +
+    /// relu(`hidden[k]`) W_k^T, for `hidden` `[K, h1]` and `rows` holding, per network, its
+    /// `h1` rows of W^T and then its bias, each padded with zeros to [`OUT_LANES`]. Each output
+    /// is the bias plus the products added in order of the hidden unit, rounded at every step
+    /// (no fused multiply-add), so the result is that of the plain loop at any vector width.
+    pub(crate) fn output_layers(
+        rows: &[[f64; OUT_LANES]],
+        hidden: &[f64],
+        h1: usize,
+        n: usize,
+        outputs: &mut [f64],
+    ) => output_layers_body;
+}
+
 multiversion! {
     /// Inference of `rows` samples: `x` is `[rows, n_in]`, `y` is `[rows, n_out]`, `bufs`
     /// holds two buffers of `rows * max hidden width`, `pack` `PANEL_ROWS * max width` values.

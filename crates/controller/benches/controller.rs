@@ -177,8 +177,10 @@ fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B, touch: Touch) {
     let mut ctrl = TactileController::new(robot, bias, p, 1000.0).unwrap();
     let mut cmd = Command::new(6);
     let mut t = 0.0;
+    let mut ticks = 0u64;
     c.bench_function(&format!("controller_tick/{name}"), |b| {
         b.iter(|| {
+            ticks += 1;
             t += 1e-3;
             let s = SensorSample {
                 t,
@@ -190,6 +192,10 @@ fn tick<B: BiasModel>(c: &mut Criterion, name: &str, bias: B, touch: Touch) {
             black_box(ctrl.step(&s, &mut cmd).twist_hand);
         })
     });
+    // A benchmark that a filter left out never ticked: nothing to check.
+    if ticks == 0 {
+        return;
+    }
     let (status, tracking) = match touch {
         Touch::Pressed => ("in_contact", false),
         Touch::Free => ("approaching", true),

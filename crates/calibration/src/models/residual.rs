@@ -7,6 +7,7 @@ use super::{check_residual_std, residual_features, ModelBasedBias};
 use crate::bias::{refuse, BiasModel, BiasWorkspace, WorkspaceShape};
 use crate::direction::Direction;
 use crate::error::CalibrationError;
+use crate::kernels::{self, Simd, OUT_LANES};
 use crate::mlp::{Mlp, Normalization};
 
 /// The physics baseline plus a deep ensemble trained on what it leaves:
@@ -56,6 +57,12 @@ pub struct ResidualMlpBias {
     /// The members without their first layer (`[h1, ..., n]`), run on the fused pre-activations
     /// after ReLU; `None` for a member without hidden layers, whose output is `first`'s block.
     tails: Vec<Option<Mlp>>,
+    /// The tails again when every one is a single output layer of at most [`OUT_LANES`]
+    /// outputs (the default architecture): member k's W^T rows from `k (h1 + 1)`, its bias
+    /// row after them, each padded with zeros to [`OUT_LANES`], so that a member's outputs
+    /// accumulate in fixed-width registers. The same products and sums per output, in the same
+    /// order, as the generic loop; only the unused lanes are extra.
+    padded_outputs: Option<Vec<[f64; OUT_LANES]>>,
     /// The workspace: the baseline's gravity torques (`n`) and kinematics workspace, the
     /// features of the current input (`5 n`, not normalised: `first` does that), the fused
     /// first layer's output (`K h1`), every member's normalised output (`[K, n]`), then the
@@ -166,10 +173,12 @@ impl ResidualMlpBias {
                 .with_kinematics(),
             |shape, m| shape.with_network(m.sizes()),
         );
+        let padded_outputs = padded_outputs(&tails, h1, n);
         Ok(ResidualMlpBias {
             joint_names: baseline.joint_names.clone(),
             first: fused,
             tails,
+            padded_outputs,
             shape,
             baseline,
             members,
@@ -265,6 +274,11 @@ impl ResidualMlpBias {
             }
         }
         self.first.forward_unchecked(features, 1, hidden, scratch);
+        if let Some(rows) = &self.padded_outputs {
+            // As the generic loop below, in AVX2 registers where the CPU has them.
+            kernels::output_layers(Simd::Auto, rows, hidden, h1, n, outputs);
+            return outputs;
+        }
         for ((tail, h), out) in self
             .tails
             .iter()
@@ -296,6 +310,25 @@ impl ResidualMlpBias {
         }
         outputs
     }
+}
+
+/// The rows of `padded_outputs` (see [`ResidualMlpBias`]) when every tail is one output layer of
+/// `h1` inputs and `n` <= [`OUT_LANES`] outputs; `None` otherwise (the generic loop runs).
+fn padded_outputs(tails: &[Option<Mlp>], h1: usize, n: usize) -> Option<Vec<[f64; OUT_LANES]>> {
+    if n > OUT_LANES {
+        return None;
+    }
+    let mut rows = Vec::with_capacity(tails.len() * (h1 + 1));
+    for tail in tails {
+        let t = tail.as_ref().filter(|t| t.n_layers() == 1)?;
+        // W^T as [h1, n] row-major, then the bias [n].
+        for row in t.params().chunks_exact(n) {
+            let mut padded = [0.0; OUT_LANES];
+            padded[..n].copy_from_slice(row);
+            rows.push(padded);
+        }
+    }
+    Some(rows)
 }
 
 /// Mean of the members' outputs for joint `j` (normalised units); `outputs` is `[K, n]`.
@@ -385,5 +418,52 @@ impl BiasModel for ResidualMlpBias {
 
     fn kind_name(&self) -> &'static str {
         "residual-mlp"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::PhysicalParams;
+    use tg_kinematics::Robot;
+
+    /// The padded output layers (in AVX2 where the CPU has it) give the bits of the generic
+    /// loop, at inputs that make the ReLUs both pass and cut.
+    #[test]
+    fn the_padded_output_layers_are_the_generic_loop_bit_for_bit() {
+        let robot = Robot::mico();
+        let baseline = ModelBasedBias::new(
+            &robot,
+            PhysicalParams::nominal(6),
+            Direction::default(),
+            vec![0.05; 6],
+        )
+        .unwrap();
+        let members = (0..5).map(|k| Mlp::new(&[30, 32, 6], k).unwrap()).collect();
+        let fast = ResidualMlpBias::new(
+            baseline,
+            members,
+            Normalization::identity(30),
+            Normalization::identity(6),
+            vec![0.05; 6],
+            vec![0.05; 6],
+        )
+        .unwrap();
+        assert!(fast.padded_outputs.is_some());
+        let generic = ResidualMlpBias {
+            padded_outputs: None,
+            ..fast.clone()
+        };
+        let (mut ws_fast, mut ws_generic) = (fast.workspace(), generic.workspace());
+        for k in 0..50 {
+            let s = k as f64 * 0.37;
+            let q: Vec<f64> = (0..6).map(|j| 3.0 + (s + j as f64).sin()).collect();
+            let qd: Vec<f64> = (0..6).map(|j| 0.5 * (1.3 * s + j as f64).cos()).collect();
+            let (mut b1, mut s1, mut b2, mut s2) = ([0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]);
+            fast.predict_with_std(&q, &qd, &mut ws_fast, &mut b1, &mut s1);
+            generic.predict_with_std(&q, &qd, &mut ws_generic, &mut b2, &mut s2);
+            assert_eq!(b1.map(f64::to_bits), b2.map(f64::to_bits), "sample {k}");
+            assert_eq!(s1.map(f64::to_bits), s2.map(f64::to_bits), "sample {k}");
+        }
     }
 }
