@@ -84,6 +84,20 @@ def main() -> None:
             return ctrl.step(q, zeros, tau, t=next(clock))
 
         add(f"TactileController.step, bias '{kind}' (incl. next(clock))", step)
+        out = np.zeros(6)
+
+        def step_into(ctrl: tg.TactileController = ctrl, clock=clock, out=out) -> object:  # noqa: ANN001
+            return ctrl.step_into(q, zeros, tau, out, t=next(clock))
+
+        add(f"TactileController.step_into, bias '{kind}' (incl. next(clock))", step_into)
+        # The same call without the package's error-mapping wrapper (tactile_grasp/_boundary.py):
+        # what the wrapper's Python frame costs.
+        native = tg.TactileController.step.__wrapped__
+
+        def step_native(ctrl: tg.TactileController = ctrl, clock=clock, native=native) -> object:  # noqa: ANN001
+            return native(ctrl, q, zeros, tau, t=next(clock))
+
+        add(f"  the same step without the error wrapper, bias '{kind}'", step_native)
     add("  next(clock) alone (subtract)", lambda it=iter(range(10**9)): next(it))
     add("BiasModel.predict(q, qd), paper-mlp", lambda: models["paper-mlp"].predict(q, zeros))
 
