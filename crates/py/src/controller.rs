@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use tg_calibration::AnyBiasModel;
@@ -391,6 +391,29 @@ impl TactileController {
         3 * self.cmd.joint_velocity.len() + 2
     }
 
+    /// The arguments of `step` / `step_into` checked, then one tick.
+    fn step_args(
+        &mut self,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        tau_s: &Bound<'_, PyAny>,
+        t: Option<f64>,
+        finger_closure: f64,
+    ) -> PyResult<()> {
+        let n = self.cmd.joint_velocity.len();
+        let (mut qv, mut qdv, mut tv) = (JointBuf::new(n), JointBuf::new(n), JointBuf::new(n));
+        read_into("q", q, &mut qv)?;
+        read_into("qd", qd, &mut qdv)?;
+        read_into("tau_s", tau_s, &mut tv)?;
+        let finger_closure = finite_scalar("finger_closure", finger_closure)?;
+        let t = match t {
+            Some(t) => finite_scalar("t", t)?,
+            None => self.next_t,
+        };
+        self.tick(t, &qv, &qdv, &tv, finger_closure);
+        Ok(())
+    }
+
     /// One tick on checked inputs, logged for pickling.
     fn tick(&mut self, t: f64, q: &[f64], qd: &[f64], tau_s: &[f64], finger_closure: f64) {
         let sample = SensorSample {
@@ -470,18 +493,50 @@ impl TactileController {
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
         let mut me = exclusive(slf)?;
         guard(|| {
-            let n = me.cmd.joint_velocity.len();
-            let (mut qv, mut qdv, mut tv) = (JointBuf::new(n), JointBuf::new(n), JointBuf::new(n));
-            read_into("q", q, &mut qv)?;
-            read_into("qd", qd, &mut qdv)?;
-            read_into("tau_s", tau_s, &mut tv)?;
-            let finger_closure = finite_scalar("finger_closure", finger_closure)?;
-            let t = match t {
-                Some(t) => finite_scalar("t", t)?,
-                None => me.next_t,
-            };
-            me.tick(t, &qv, &qdv, &tv, finger_closure);
+            me.step_args(q, qd, tau_s, t, finger_closure)?;
             Ok((vec_out(py, &me.cmd.joint_velocity), me.cmd.finger))
+        })
+    }
+
+    /// `step` writing the joint velocity command into `out` (a writeable, C-contiguous float64
+    /// array of `dof` values, typically made once and reused) instead of a new array; returns
+    /// the finger target. The same tick and checks as `step`, without the per-call allocation
+    /// of the result, for loops that call it at 1 kHz. `out` is left untouched when an
+    /// argument is refused.
+    #[pyo3(signature = (q, qd, tau_s, out, *, t = None, finger_closure = 0.0))]
+    fn step_into<'py>(
+        slf: &Bound<'py, Self>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau_s: &Bound<'py, PyAny>,
+        out: &Bound<'py, PyAny>,
+        t: Option<f64>,
+        finger_closure: f64,
+    ) -> PyResult<f64> {
+        let mut me = exclusive(slf)?;
+        guard(|| {
+            let n = me.cmd.joint_velocity.len();
+            let arr = out.cast::<PyArray1<f64>>().map_err(|_| {
+                input_error(format!(
+                    "argument 'out' must be a float64 numpy array of {n} values"
+                ))
+            })?;
+            if !arr.is_c_contiguous() || arr.len() != n {
+                return Err(input_error(format!(
+                    "argument 'out' must be a C-contiguous float64 array of {n} values, got {} values",
+                    arr.len()
+                )));
+            }
+            // Before the tick, so that a refused `out` leaves the controller untouched.
+            let mut writeable = arr.try_readwrite().map_err(|_| {
+                input_error("argument 'out' must be writeable (and not borrowed elsewhere)")
+            })?;
+            me.step_args(q, qd, tau_s, t, finger_closure)?;
+            writeable
+                .as_slice_mut()
+                .map_err(|_| input_error("argument 'out' must be C-contiguous"))?
+                .copy_from_slice(&me.cmd.joint_velocity);
+            Ok(me.cmd.finger)
         })
     }
 

@@ -197,6 +197,16 @@ class TactileController:
     def step(
         self, q: _Vector, qd: _Vector, tau_s: _Vector, *, t: float | None = None, finger_closure: float = 0.0
     ) -> tuple[NDArray[np.float64], float]: ...
+    def step_into(
+        self,
+        q: _Vector,
+        qd: _Vector,
+        tau_s: _Vector,
+        out: NDArray[np.float64],
+        *,
+        t: float | None = None,
+        finger_closure: float = 0.0,
+    ) -> float: ...
     def reset(self) -> None: ...
     @property
     def t(self) -> float: ...
