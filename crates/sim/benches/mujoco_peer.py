@@ -3,7 +3,7 @@ primitives, servo gains, table and can), stepped at 1 kHz, steps per second of w
 time. Run it in the same session as the criterion bench and compare (docs/perf/sim.md):
 
     python3 -m venv /tmp/mjvenv && /tmp/mjvenv/bin/pip install mujoco
-    cargo run --release -p tg-sim --example realtime -- --episodes 1 --batch 0 --scene /tmp/scene.json
+    cargo run --release -p tg-sim --example diag_realtime -- --episodes 1 --batch 0 --scene /tmp/scene.json
     /tmp/mjvenv/bin/python crates/sim/benches/mujoco_peer.py /tmp/scene.json
 
 The MJCF is generated here from data/mico/m1n6s200.sim.urdf (nothing is committed but this

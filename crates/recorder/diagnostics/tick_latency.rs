@@ -3,7 +3,7 @@
 //! see at chunk closes.
 //!
 //! ```text
-//! cargo run --release -p tg-recorder --example tick_latency -- [seconds, default 10]
+//! cargo run --release -p tg-recorder --example diag_tick_latency -- [seconds, default 10]
 //! ```
 
 #[path = "../tests/common/mod.rs"]

@@ -4,7 +4,7 @@
 //! x ~ U(-1, 1)^12, y = sin(x W) with W ~ N(0, 1) 12 x 6, plus 20,000 held-out samples from
 //! the same distribution for a validation MSE. (The random numbers cannot match torch's.)
 //!
-//! `cargo run --release -p tg-calibration --example peer_task -- [epochs=50] [hidden=128]`
+//! `cargo run --release -p tg-calibration --example diag_peer_task -- [epochs=50] [hidden=128]`
 
 use std::time::Instant;
 

@@ -3,7 +3,7 @@
 //! all cores. Prints wall-clock and CPU-time figures.
 //!
 //! ```text
-//! cargo run --release -p tg-sim --example realtime [-- --episodes 3 --batch 22 --scene scene.json]
+//! cargo run --release -p tg-sim --example diag_realtime [-- --episodes 3 --batch 22 --scene scene.json]
 //! (also --iters N, --pgs N, --prediction METRES to try other solver settings)
 //! ```
 //!

@@ -2,7 +2,7 @@
 //! on the demo's data, scored on the interleaved held-out blocks and on the far split, as a
 //! ratio to the oracle (the simulated sensor's exact deterministic bias), with sigma coverage.
 //!
-//! `cargo run --release -p tg-app --example calibration_seeds -- [seeds=5] [collect_seconds=300] [kinds] [recording_seed=0]`
+//! `cargo run --release -p tg-app --example diag_calibration_seeds -- [seeds=5] [collect_seconds=300] [kinds] [recording_seed=0]`
 //!
 //! `kinds` is a comma-separated list (default: model-based, paper-mlp, full-state-mlp,
 //! residual-mlp). `recording_seed` seeds the free-motion recording (0 is the demo's); the far

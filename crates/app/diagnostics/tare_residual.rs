@@ -6,7 +6,7 @@
 //! what remains of it at the contact and at the lift after a tare at the start. The zero tracking
 //! also follows the error along the approach, so this bounds what it leaves at the contact.
 //!
-//! `cargo run --release -p tg-app --example tare_residual -- MODELS_DIR` scores the models of a
+//! `cargo run --release -p tg-app --example diag_tare_residual -- MODELS_DIR` scores the models of a
 //! demo's output folder; `... -- fit [seconds=300] [random-move speed=0.2] [no-drift]` first fits
 //! model-based on the covering excitation of `bench.toml` (the demo's four sessions), with the
 //! random moves at the given speed (rad/s), and the sensor's drift off during the collection

@@ -3,7 +3,7 @@
 //! switch one error source off at a time (the oracle is built for each variant, so it stays the
 //! exact deterministic bias): the settled window's estimated and true f_z.
 //!
-//! `cargo run -p tg-app --example force_budget -- [conditions=near,no-tare,far] [seeds=2] [rate=1000]`
+//! `cargo run -p tg-app --example diag_force_budget -- [conditions=near,no-tare,far] [seeds=2] [rate=1000]`
 //!
 //! Writes nothing; prints a markdown table.
 

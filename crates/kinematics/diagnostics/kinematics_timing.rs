@@ -1,5 +1,5 @@
 //! Load-robust per-call timings: the minimum over many short chunks of calls, for each kernel
-//! and for the `k` crate side by side (`cargo run --release -p tg-kinematics --example kinematics_timing`).
+//! and for the `k` crate side by side (`cargo run --release -p tg-kinematics --example diag_kinematics_timing`).
 //! On a shared machine the minimum is the figure least disturbed by other jobs.
 
 use std::hint::black_box;

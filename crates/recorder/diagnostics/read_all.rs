@@ -3,9 +3,9 @@
 //! reader's time and memory:
 //!
 //! ```text
-//! cargo run -p tg-recorder --example synthetic_run -- long.mcap 300
-//! cargo build -p tg-recorder --example read_all
-//! /usr/bin/time -v target/debug/examples/read_all long.mcap [--no-decode | --free-motion]
+//! cargo run -p tg-recorder --example diag_synthetic_run -- long.mcap 300
+//! cargo build -p tg-recorder --example diag_read_all
+//! /usr/bin/time -v target/debug/examples/diag_read_all long.mcap [--no-decode | --free-motion]
 //! ```
 //!
 //! `--free-motion` reads what `tactile-grasp train` needs, with `FreeMotionColumns::read`.

@@ -4,7 +4,7 @@
 //! file, as a crash would.
 //!
 //! ```text
-//! cargo run -p tg-recorder --example synthetic_run -- out.mcap [seconds=5] [--abort-at S]
+//! cargo run -p tg-recorder --example diag_synthetic_run -- out.mcap [seconds=5] [--abort-at S]
 //! ```
 
 #[path = "../tests/common/mod.rs"]

@@ -2,7 +2,7 @@
 //! 72,000 samples of 6 joints, single-tick inference of the whole ensemble with its sigma, and
 //! the held-out error, for a few hidden widths / epochs / batches.
 //!
-//! `cargo run -p tg-calibration --example residual_timing -- [hidden=24,24] [epochs=20] [batch=50]`
+//! `cargo run -p tg-calibration --example diag_residual_timing -- [hidden=24,24] [epochs=20] [batch=50]`
 //! (the dev profile builds this crate at opt-level 3, as the tests run).
 
 use std::ops::ControlFlow;

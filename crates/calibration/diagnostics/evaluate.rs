@@ -3,7 +3,7 @@
 //! default), so that a model trained on one excitation is scored on the same samples as a model
 //! trained on the other.
 //!
-//! `cargo run --release -p tg-calibration --example evaluate -- MODEL.safetensors DATA.csv [fraction=0.2] [block=500] [seed=0]`
+//! `cargo run --release -p tg-calibration --example diag_evaluate -- MODEL.safetensors DATA.csv [fraction=0.2] [block=500] [seed=0]`
 //! (fraction 0 scores every sample).
 
 use tg_calibration::{evaluate, AnyBiasModel, FreeMotionDataset};

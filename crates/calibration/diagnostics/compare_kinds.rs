@@ -2,7 +2,7 @@
 //! known bias (`tg_test_support::synthetic`) and evaluates them on held-out motion: joint RMSE
 //! before and after calibration and the residual as a wrench error at the hand.
 //!
-//! `cargo run --release -p tg-calibration --example compare_kinds -- [samples=100000] [epochs=50]`
+//! `cargo run --release -p tg-calibration --example diag_compare_kinds -- [samples=100000] [epochs=50]`
 
 use std::ops::ControlFlow;
 

@@ -1,7 +1,7 @@
 //! Diagnostic: the estimated hand force during the free approach (before the true first
 //! contact) per scene, calibration and condition: what makes a false contact.
 //!
-//! `cargo run -p tg-app --example approach_error -- MODELS_DIR [condition=no-tare] [seeds=2]
+//! `cargo run -p tg-app --example diag_approach_error -- MODELS_DIR [condition=no-tare] [seeds=2]
 //! [object, or all] [max_time=40]`; env TG_REGULATED=1 plays the regulated rule (else the default's),
 //! TG_RATE=100 the 100 Hz rate, TG_SET=FILE another object set (seeds: each entry's own),
 //! TG_SENSOR=exact a sensor without any error (the oracle is then exact, and what remains is the

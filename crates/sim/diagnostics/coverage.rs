@@ -3,7 +3,7 @@
 //! exact start draws of every benchmark episode (held out: the covering plan is built from the
 //! range corners plus other random draws).
 //!
-//! `cargo run --release -p tg-sim --example coverage -- [duration=600] [set=data/objects/bench.toml]`
+//! `cargo run --release -p tg-sim --example diag_coverage -- [duration=600] [set=data/objects/bench.toml]`
 
 use tg_sim::{
     collect_free_motion, coverage_distances, sample_configurations, scene_configurations,

@@ -1,7 +1,7 @@
 //! Prints what a recording holds (topics, schemas, counts, rates, metadata, truncation).
 //!
 //! ```text
-//! cargo run -p tg-recorder --example inspect -- run.mcap
+//! cargo run -p tg-recorder --example diag_inspect -- run.mcap
 //! ```
 
 use std::process::ExitCode;

@@ -2,7 +2,7 @@
 //! repeated calls (as in `shared/reference/performance-peers.md`), next to which the criterion
 //! medians of `benches/calibration.rs` can be read.
 //!
-//! `cargo run --release -p tg-calibration --example timing`
+//! `cargo run --release -p tg-calibration --example diag_timing`
 
 use std::hint::black_box;
 use std::ops::ControlFlow;

@@ -5,7 +5,7 @@
 //! which term the data did not determine. A last row fits the optional gear ripple
 //! (`TrainConfig::gear_ripple`).
 //!
-//! `cargo run --release -p tg-app --example far_split_terms -- [collect_seconds=300]`
+//! `cargo run --release -p tg-app --example diag_far_split_terms -- [collect_seconds=300]`
 //!
 //! Writes nothing; prints a markdown table.
 
