@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Python package's tests, run the way a user installs it: a FRESH virtual environment under
 # target/py-venv, the test extras installed by uv, then `pip install .` from the repository root
-# (maturin builds crates/py), then pytest on tests/python, the notebooks through nbmake, and mypy.stubtest on the native
+# (maturin builds crates/py), then pytest on tests/python, the notebooks through nbmake, the examples of examples/python, and mypy.stubtest on the native
 # module's hand-written stub. Exits non-zero on any failure.
 #
 #   scripts/test-python.sh            # everything
@@ -68,6 +68,16 @@ notebook_out=target/notebook-out
 rm -rf "$notebook_out" && mkdir -p "$notebook_out"
 TACTILE_GRASP_OUT="$PWD/$notebook_out" TACTILE_GRASP_SMALL=1 \
   python -m pytest -q --nbmake --nbmake-timeout=300 notebooks
+
+echo "== the Python examples (examples/python, small data)"
+example_out=target/examples-out
+rm -rf "$example_out" && mkdir -p "$example_out"
+for example in examples/python/[a-z]*.py; do
+  echo "-- python $example"
+  start=$(date +%s)
+  TACTILE_GRASP_OUT="$PWD/$example_out" python "$example"
+  echo "   ran in $(( $(date +%s) - start )) s"
+done
 
 echo "== mypy.stubtest tactile_grasp._native"
 python -m mypy.stubtest tactile_grasp._native --allowlist crates/py/stubtest-allowlist.txt
