@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The Python package's tests, run the way a user installs it: a FRESH virtual environment under
 # target/py-venv, the test extras installed by uv, then `pip install .` from the repository root
-# (maturin builds crates/py), then pytest on tests/python, the notebooks through nbmake, the examples of examples/python, and mypy.stubtest on the native
-# module's hand-written stub. Exits non-zero on any failure.
+# (maturin builds crates/py), then pytest on tests/python, the notebooks through nbmake, the
+# examples of examples/python, and mypy.stubtest on the native module's hand-written stub. Exits
+# non-zero on any failure.
 #
 #   scripts/test-python.sh            # everything
 #   PYTHON=python3.12 scripts/test-python.sh
