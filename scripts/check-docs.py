@@ -13,8 +13,9 @@ Rules (each is a plain text scan, no Markdown parser):
    drive paths (`C:\\`) are refused anywhere in the text, code blocks included: a command that
    writes there only works on the machine it ran on. Commands write to relative folders such as
    `tactile-grasp-out/...` instead.
-2. Files outside the repository. `shared/...`, `NOTES` (a file, or "NOTES item N") are refused: a
-   reader of the repository does not have them. A fact from the paper names the paper's section.
+2. Files outside the repository. `shared/...`, `../reference/`, `NOTES` (a file, or "NOTES item N")
+   and `FACTS §N` (the reference notes on the Mico) are refused: a reader of the repository does not
+   have them. A fact from the paper names the paper's section.
 3. Relative links. `[text](target)` whose target is not a URL or an anchor must name an existing
    file or folder, resolved from the Markdown file's own folder (an `#anchor` suffix is dropped).
 4. Backticked repository paths. A backticked token without spaces that starts with a top-level
@@ -46,7 +47,7 @@ import sys
 from pathlib import Path
 
 MACHINE_PATH = re.compile(r"(?<![\w.~-])(/tmp/|/home/|/root/|/work/|/Users/|/var/folders/|[A-Z]:\\)")
-OUTSIDE = re.compile(r"(?<![\w/.-])(shared/[\w./-]+|NOTES(?:\.md)?(?: items?)?)")
+OUTSIDE = re.compile(r"(?<![\w/.-])(shared/[\w./-]+|NOTES(?:\.md)?(?: items?)?|FACTS(?:\.md)? §|\.\./reference/)")
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 BACKTICK = re.compile(r"`([^`\n]+)`")
 RUST_PATH = re.compile(r"\b((?:tg_[a-z0-9_]+|tactile_grasp)(?:::[A-Za-z0-9_]*)+)")
