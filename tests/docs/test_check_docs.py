@@ -17,7 +17,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 CHECK = ROOT / "scripts" / "check-docs.py"
 # What a scratch copy leaves out: build output, history, and generated folders.
-SKIP = shutil.ignore_patterns("target", ".git", "tactile-grasp-out", "__pycache__", "*.so")
+SKIP = shutil.ignore_patterns(
+    "target", ".git", ".venv", "tactile-grasp-out", "tactile-grasp-bench", "__pycache__", "*.so"
+)
 
 
 def run_check(root: Path) -> subprocess.CompletedProcess[str]:
