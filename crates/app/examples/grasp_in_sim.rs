@@ -15,6 +15,7 @@ use tg_app::collect::collect;
 use tg_app::grasp::{grasp, GraspSetup};
 use tg_app::Cancel;
 use tg_calibration::{train, BiasKind, TrainConfig};
+use tg_controller::{ClosingRule, ControllerParams};
 use tg_kinematics::Robot;
 use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 
@@ -69,11 +70,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
 
     // 2. Grasp: the scene, a seed (the start pose and the sensor noise), the default
-    //    controller parameters (docs/CONTROLLER.md), at most 40 s of simulated time.
+    //    controller parameters (docs/CONTROLLER.md) with the paper's closing rule (regulate the
+    //    force until it settles, then close; the default `latched` closes at first contact),
+    //    at most 40 s of simulated time.
+    let mut params = ControllerParams::default();
+    params.closing.rule = ClosingRule::Regulated;
     let setup = GraspSetup {
         seed: 3,
         max_time: 40.0,
-        ..GraspSetup::new(ObjectSpec::from_toml_str(CAN_AGAINST_A_RAIL, "the example's can")?)
+        params,
+        ..GraspSetup::new(ObjectSpec::from_toml_str(
+            CAN_AGAINST_A_RAIL,
+            "the example's can",
+        )?)
     };
     let run = grasp(&setup, model, None)?; // Some(path) also records it as MCAP for Foxglove
 
@@ -86,10 +95,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("false contact:            {}", o.false_contact);
     println!("fingers closed at:        {}", s(o.closing_time_s));
     if let (Some(est), Some(truth)) = (o.window_estimated, o.window_true) {
-        println!("f_z before closing:       {:.2} N estimated, {:.2} N true", est[2], truth[2]);
+        println!(
+            "f_z before closing:       {:.2} N estimated, {:.2} N true",
+            est[2], truth[2]
+        );
     }
     if let Some(m) = o.mass_estimate_kg {
-        println!("weighed in the hand:      {m:.3} kg (true {:.3} kg)", setup.object.mass);
+        println!(
+            "weighed in the hand:      {m:.3} kg (true {:.3} kg)",
+            setup.object.mass
+        );
     }
     println!("lifted and held:          {}", o.success);
     println!("tactile success:          {}", o.tactile_success);

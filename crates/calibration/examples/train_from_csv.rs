@@ -29,7 +29,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 1. Read the CSV. Every value is checked (finite, in a physical range); an error names
     //    the file, the row and the column.
     let data = FreeMotionDataset::load_csv(&csv)?;
-    println!("read {} samples of {} joints from {}", data.len(), data.dof(), csv.display());
+    println!(
+        "read {} samples of {} joints from {}",
+        data.len(),
+        data.dof(),
+        csv.display()
+    );
 
     // 2. Hold out a fifth of the data, in blocks of 500 samples so that neighbouring samples
     //    do not land on both sides.
@@ -51,7 +56,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         //    inertial torque is not a sensor bias.
         let scored = val_set.without_inertia(&robot)?;
         let eval = evaluate(model.as_dyn(), &scored, Some(&robot))?;
-        let hand = |w: &Option<tg_calibration::WrenchError>| w.as_ref().map_or(f64::NAN, |w| w.force_rms);
+        let hand =
+            |w: &Option<tg_calibration::WrenchError>| w.as_ref().map_or(f64::NAN, |w| w.force_rms);
         println!(
             "{:>12}: trained in {:.2} s; hand force error (RMS, held out) raw {:.2} N -> {:.3} N",
             kind.name(),
@@ -101,7 +107,9 @@ fn write_synthetic_csv(robot: &Robot, path: &std::path::Path) -> std::io::Result
         }
         for j in 0..6 {
             // a cheap deterministic noise source, ±0.01 N m
-            noise = noise.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            noise = noise
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let n = ((noise >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02;
             let friction = 0.15 * (qd[j] / 0.01).tanh();
             write!(out, ",{}", 1.02 * gravity[j] + offset[j] + friction + n)?;
