@@ -17,9 +17,12 @@ data = tg.Sim.collect_free_motion(20.0, seed=0)
 model = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"])
 
 # 2. Grasp: a bundled scene (tg.Sim.object_names() lists them), a seed for the start pose and
-#    the sensor noise, the default controller parameters; the whole episode runs in Rust.
+#    the sensor noise; the whole episode runs in Rust.
+#    The paper's closing rule: regulate the force until it settles, then close (the default
+#    `latched` closes at the first contact).
+params = tg.ControllerParams.named("default").replace({"closing.rule": "regulated"})
 sim = tg.Sim("soda_can_backstop", seed=3)
-ctrl = tg.TactileController(model, "default", rate_hz=sim.control_rate_hz)
+ctrl = tg.TactileController(model, params, rate_hz=sim.control_rate_hz)
 run = sim.run_grasp(ctrl, max_time=40.0)  # record="grasp.mcap" also writes it for Foxglove
 
 # 3. The outcome: the simulation's verdict and what the controller felt.
