@@ -27,14 +27,22 @@ run = sim.run_grasp(ctrl, max_time=40.0)  # record="grasp.mcap" also writes it f
 
 # 3. The outcome: the simulation's verdict and what the controller felt.
 o = run["outcome"]
+
+
+def s(t: float | None) -> str:
+    return "never" if t is None else f"{t:.2f} s"
+
+
 print("controller's last status:", run["final_status"])
-print("true first contact:      ", o["true_contact_time_s"])
-print("contact detected:        ", o["detected_contact_time_s"])
+print("true first contact:      ", s(o["true_contact_time_s"]))
+print("contact detected:        ", s(o["detected_contact_time_s"]))
 print("false contact:           ", o["false_contact"])
+print("fingers closed at:       ", s(o["closing_time_s"]))
 if o["window_estimated"] is not None:
     print(f"f_z before closing:       {o['window_estimated'][2]:.2f} N estimated, "
           f"{o['window_true'][2]:.2f} N true")
-print("weighed in the hand:     ", o["mass_estimate_kg"], "kg")
+if o["mass_estimate_kg"] is not None:
+    print(f"weighed in the hand:      {o['mass_estimate_kg']:.3f} kg (true {o['mass_true_kg']:.3f} kg)")
 print("lifted and held:         ", o["success"])
 print("tactile success:         ", o["tactile_success"])
 # Every tick is in run["trace"]: t, wrench_estimated, wrench_true, status, ... (NumPy arrays).

@@ -24,9 +24,10 @@ header = ",".join(["t"] + [f"{p}{j}" for p in ("q", "qd", "tau") for j in range(
 np.savetxt(csv, np.column_stack([data["t"], data["q"], data["qd"], data["tau"]]),
            delimiter=",", header=header, comments="")
 
-# 2. Read it back: columns 1-6 are q, 7-12 qd, 13-18 tau.
+# 2. Read it back: columns 1-6 are q, 7-12 qd, 13-18 tau (the bindings take C-contiguous arrays,
+#    so each column block is copied out of the table).
 rows = np.loadtxt(csv, delimiter=",", skiprows=1)
-t, q, qd, tau = rows[:, 0], rows[:, 1:7], rows[:, 7:13], rows[:, 13:19]
+t, q, qd, tau = (np.ascontiguousarray(rows[:, c]) for c in (0, slice(1, 7), slice(7, 13), slice(13, 19)))
 print(f"read {len(t)} samples from {csv}")
 
 # 3. Train. `model-based` fits the physics (URDF gravity, offsets, friction) in under a second;
