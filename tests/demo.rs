@@ -61,7 +61,7 @@ fn shortened_demo_writes_summary_figures_and_a_readable_recording() {
         .args(["grasp", "--quiet", "--calibration", "none", "--object"])
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/data/objects/soda_can.toml"
+            "/crates/sim/data/objects/soda_can.toml"
         ))
         .arg("--out")
         .arg(&out)
@@ -175,7 +175,7 @@ fn bad_arguments_and_files_fail_cleanly() {
         .args(["grasp", "--object"])
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/data/objects/soda_can.toml"
+            "/crates/sim/data/objects/soda_can.toml"
         ))
         .arg("--model")
         .arg(&model)
@@ -236,7 +236,7 @@ fn ctrl_c_finishes_the_recording() {
         .args(["grasp", "--quiet", "--max-time", "600", "--object"])
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/data/objects/soda_can_heavy.toml"
+            "/crates/sim/data/objects/soda_can_heavy.toml"
         ))
         .arg("--model")
         .arg(&model)

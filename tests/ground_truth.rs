@@ -13,11 +13,7 @@ use tg_sim::{
 };
 
 fn object(name: &str) -> ObjectSpec {
-    ObjectSpec::from_file(format!(
-        "{}/data/objects/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap()
+    ObjectSpec::bundled(name).unwrap()
 }
 
 #[test]

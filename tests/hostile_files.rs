@@ -56,7 +56,7 @@ fn fails(mut cmd: Command, needles: &[&str]) -> String {
 
 /// A bundled object file.
 fn can() -> String {
-    format!("{}/data/objects/soda_can.toml", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/crates/sim/data/objects/soda_can.toml", env!("CARGO_MANIFEST_DIR"))
 }
 
 /// A valid free-motion CSV of a 6-joint arm with `rows` samples.
@@ -131,7 +131,7 @@ fn files_over_their_bound_are_refused_naming_the_bound() {
     std::fs::write(&big, text).unwrap();
     let big_name = big.to_str().unwrap();
     for args in [
-        ["--object", big_name, "--params", "data/params/default.toml"],
+        ["--object", big_name, "--params", "default"],
         ["--object", &can(), "--params", big_name],
     ] {
         let mut c = bin();

@@ -240,11 +240,7 @@ fn fixture() -> &'static Fixture {
         let free_samples = samples_of(&free, |k| tg_recorder::secs_to_ns(free.t[k]));
         write_bag(&free_bag, &free_samples, Extra::Rosout, &no_edit);
 
-        let object = ObjectSpec::from_file(format!(
-            "{}/data/objects/soda_can.toml",
-            env!("CARGO_MANIFEST_DIR")
-        ))
-        .unwrap();
+        let object = ObjectSpec::bundled("soda_can").unwrap();
         let setup = GraspSetup {
             object,
             seed: 1,

@@ -20,7 +20,8 @@ use super::shared::{self, Kind, Rate};
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Object set file (TOML listing object files and trial counts).
+    /// Object set: a bundled set's name (`bench`, the default, or `bench_small`) or a set file
+    /// (TOML listing object files and trial counts).
     #[arg(long)]
     pub objects: Option<PathBuf>,
     /// Trials per object (overrides the counts in the set file).
@@ -75,11 +76,7 @@ pub fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Res
     let wall = std::time::Instant::now();
     let out = args.out.clone();
     shared::claim_out_dir(&out, "bench")?;
-    let set_path = args
-        .objects
-        .clone()
-        .unwrap_or_else(|| shared::data_file("objects/bench.toml"));
-    let set = ObjectSet::from_file(&set_path)?;
+    let set = shared::object_set(args.objects.as_deref())?;
     let params = shared::load_params(&args.params)?;
     let calibrations = load_or_train(&args, &set, quiet, cancel)?;
     let laws: Vec<ZRotationLaw> = args

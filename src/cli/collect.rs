@@ -9,7 +9,7 @@ use tg_app::collect;
 use tg_kinematics::Robot;
 use tg_recorder::{JointStatesSample, JointTorquesSample, JointVector, Recorder};
 use tg_sim::FreeMotionLog;
-use tg_sim::{scene_configurations, ExcitationPlan, ObjectSet, SimConfig};
+use tg_sim::{scene_configurations, ExcitationPlan, SimConfig};
 
 use super::shared::{self, Rate};
 
@@ -43,7 +43,8 @@ pub struct CollectArgs {
     /// The excitation.
     #[arg(long, value_enum, default_value = "default")]
     pub excitation: Excitation,
-    /// Object set whose scenes `--excitation covering` covers.
+    /// Object set whose scenes `--excitation covering` covers: a bundled set's name (default
+    /// `bench`) or a set file.
     #[arg(long)]
     pub objects: Option<PathBuf>,
 }
@@ -60,11 +61,7 @@ pub fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::R
         },
         Excitation::Sweeps => ExcitationPlan::single_joint_sweeps(args.duration),
         Excitation::Covering => {
-            let path = args
-                .objects
-                .clone()
-                .unwrap_or_else(|| shared::data_file("objects/bench.toml"));
-            let set = ObjectSet::from_file(&path)?;
+            let set = shared::object_set(args.objects.as_deref())?;
             let objects: Vec<_> = set.entries.iter().map(|e| e.object.clone()).collect();
             ExcitationPlan::covering(
                 &scene_configurations(&objects, 4, args.seed)?,

@@ -12,12 +12,12 @@ use tg_app::report::{self, CalibrationSummary, ModelSummary, PaperValues, SimSum
 use tg_calibration::{evaluate, BiasKind, Evaluation, TrainConfig, TrainReport};
 use tg_controller::ClosingRule;
 use tg_kinematics::Robot;
-use tg_sim::{ExcitationPlan, ObjectSet, ObjectSpec, SimConfig};
+use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 
 use super::shared::{self, Kind, Rate};
 
 /// The demo scene: see `docs/DEMO.md` for why this one.
-pub const DEMO_OBJECT: &str = "objects/soda_can_backstop.toml";
+pub const DEMO_OBJECT: &str = "soda_can_backstop";
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
@@ -37,7 +37,7 @@ pub struct DemoArgs {
     /// learned kind with the smallest held-out hand-force error.
     #[arg(long, value_enum)]
     pub calibration: Option<Kind>,
-    /// Object scene file (default: the paper's 0.35 kg can against a low stop rail, which takes the
+    /// Object scene: a bundled scene's name or a TOML file (default: the paper's 0.35 kg can against a low stop rail, which takes the
     /// paper's 2.5 N push; see docs/DEMO.md).
     #[arg(long)]
     pub object: Option<PathBuf>,
@@ -60,11 +60,7 @@ pub struct DemoArgs {
 pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let wall = Instant::now();
     shared::claim_out_dir(&args.out, "demo")?;
-    let object_path = args
-        .object
-        .clone()
-        .unwrap_or_else(|| shared::data_file(DEMO_OBJECT));
-    let object = ObjectSpec::from_file(&object_path)?;
+    let object = ObjectSpec::from_name_or_file(args.object.as_deref().unwrap_or(DEMO_OBJECT.as_ref()))?;
     let mut params = shared::load_params(&args.params)?;
     match args.rule.as_str() {
         "regulated" => params.closing.rule = ClosingRule::Regulated,
@@ -102,7 +98,7 @@ pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Resu
             ..Default::default()
         }
     } else {
-        let set = ObjectSet::from_file(shared::data_file("objects/bench.toml"))?;
+        let set = shared::object_set(None)?;
         let objects: Vec<ObjectSpec> = set.entries.iter().map(|e| e.object.clone()).collect();
         tg_app::collect::covering_plan(&objects, duration, args.seed)?
     };

@@ -13,7 +13,8 @@ use super::shared::{self, Rate};
 
 #[derive(Debug, Args)]
 pub struct GraspArgs {
-    /// Object scene file (TOML, see docs/SIMULATION.md).
+    /// Object scene: a bundled scene's name (e.g. `soda_can_backstop`) or a TOML file (see
+    /// docs/SIMULATION.md).
     #[arg(long)]
     pub object: PathBuf,
     /// A trained bias model (safetensors). Without it, `--calibration none` is required.
@@ -43,7 +44,7 @@ pub struct GraspArgs {
 
 pub fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let wall = std::time::Instant::now();
-    let object = ObjectSpec::from_file(&args.object)?;
+    let object = ObjectSpec::from_name_or_file(&args.object)?;
     let params = shared::load_params(&args.params)?;
     let model = match (&args.model, args.calibration.as_deref()) {
         (Some(path), _) => AnyBiasModel::load_with_robot(path, &Robot::mico())?,

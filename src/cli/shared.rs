@@ -11,14 +11,19 @@ use tg_app::{calibrate::calibrate, calibrate::CalibrationRun, grasp::GraspRun, t
 use tg_calibration::{BiasKind, FreeMotionDataset, TrainConfig};
 use tg_controller::ControllerParams;
 use tg_kinematics::Robot;
+use tg_sim::ObjectSet;
 
-/// The bundled data directory (`data/` of this repository), so that the defaults work from any
-/// working directory.
-pub const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
+/// The bundled object set that `bench`, the demo's covering excitation and `collect
+/// --excitation covering` use by default.
+pub const DEFAULT_OBJECT_SET: &str = "bench";
 
-/// A bundled file under `data/`.
-pub fn data_file(relative: &str) -> PathBuf {
-    Path::new(DATA_DIR).join(relative)
+/// An object set argument: a bundled set's name or a set file; [`DEFAULT_OBJECT_SET`] when
+/// absent. The bundled files are compiled in, so an installed binary finds them from any
+/// directory, with or without the checkout it was built from.
+pub fn object_set(arg: Option<&Path>) -> anyhow::Result<ObjectSet> {
+    Ok(ObjectSet::from_name_or_file(
+        arg.unwrap_or(Path::new(DEFAULT_OBJECT_SET)),
+    )?)
 }
 
 /// Calibration modes on the command line.

@@ -60,7 +60,7 @@ def test_the_bundled_set_and_set_files(tmp_path: Path) -> None:
     names = [scene[0] for scene, _ in eps]
     assert "soda_can" in names and len(names) == len(set(names))
     assert all(scene[1] is None for scene, _ in eps)  # bundled scenes travel by name
-    repo_objects = Path(__file__).parents[2] / "data" / "objects"
+    repo_objects = Path(__file__).parents[2] / "crates" / "sim" / "data" / "objects"
     (tmp_path / "odd.toml").write_text(
         (repo_objects / "soda_can.toml").read_text().replace('name = "soda_can"', 'name = "odd_can"')
     )

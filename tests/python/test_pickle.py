@@ -51,7 +51,7 @@ def test_sim_round_trip_mid_episode_continues_bit_identically(scene: str | None)
 
 
 def test_sim_copy_of_a_file_scene_needs_no_file(tmp_path: Path) -> None:
-    text = (Path(__file__).parents[2] / "data" / "objects" / "soda_can.toml").read_text()
+    text = (Path(__file__).parents[2] / "crates" / "sim" / "data" / "objects" / "soda_can.toml").read_text()
     path = tmp_path / "can.toml"
     path.write_text(text)
     sim = tg.Sim(str(path), seed=2, control_rate_hz=100)

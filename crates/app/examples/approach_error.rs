@@ -21,10 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seeds: u64 = args.get(2).map_or(Ok(2), |a| a.parse())?;
     let set = match std::env::var_os("TG_SET") {
         Some(path) => ObjectSet::from_file(path)?,
-        None => ObjectSet::from_file(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../data/objects/bench.toml"
-        ))?,
+        None => ObjectSet::bundled("bench")?,
     };
     let robot = Robot::mico();
     let mut calibrations = vec![];

@@ -36,10 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             a.parse()
         })?;
     let recording_seed: u64 = args.get(3).map_or(Ok(0), |a| a.parse())?;
-    let set = ObjectSet::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/bench.toml"
-    ))?;
+    let set = ObjectSet::bundled("bench")?;
     let sim = SimConfig::default();
     let data = tg_app::collect::collect_covering(
         &sim,

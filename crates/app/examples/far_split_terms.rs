@@ -23,10 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map_or(Ok(tg_app::collect::CALIBRATION_SESSION_SECONDS), |a| {
             a.parse()
         })?;
-    let set = ObjectSet::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/bench.toml"
-    ))?;
+    let set = ObjectSet::bundled("bench")?;
     let sim = SimConfig::default();
     let data = tg_app::collect::collect_covering(&sim, &set, duration, 0, &tg_app::Cancel::new())?;
     let robot = Robot::mico();

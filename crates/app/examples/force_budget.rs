@@ -60,10 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect::<Result<_, _>>()?;
     let seeds: u64 = args.get(1).map_or(Ok(2), |a| a.parse())?;
     let rate: u32 = args.get(2).map_or(Ok(1000), |a| a.parse())?;
-    let set = ObjectSet::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/bench.toml"
-    ))?;
+    let set = ObjectSet::bundled("bench")?;
     let robot = Robot::mico();
     println!("| sensor | condition | settled | est f_z median [N] | true f_z median [N] | true within ±10 % | median true - est [N] |");
     println!("|---|---|---|---|---|---|---|");

@@ -60,10 +60,7 @@ fn since_start(
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let first = args.first().ok_or("MODELS_DIR or fit")?;
-    let set = ObjectSet::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/bench.toml"
-    ))?;
+    let set = ObjectSet::bundled("bench")?;
     let objects: Vec<_> = set.entries.iter().map(|e| e.object.clone()).collect();
     let robot = Robot::mico();
     let sim = SimConfig::default();

@@ -7,7 +7,7 @@
 //!
 //! ```no_run
 //! use tg_app::{grasp::GraspSetup, grasp::grasp};
-//! let setup = GraspSetup::new(tg_sim::ObjectSpec::from_file("data/objects/soda_can_backstop.toml").unwrap());
+//! let setup = GraspSetup::new(tg_sim::ObjectSpec::bundled("soda_can_backstop").unwrap());
 //! let run = grasp(&setup, tg_calibration::AnyBiasModel::None(tg_calibration::NoBias::new(vec![0.0; 6])), None).unwrap();
 //! println!("success: {}", run.report.metrics.success);
 //! ```

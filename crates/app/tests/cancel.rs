@@ -15,10 +15,7 @@ use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
 use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 
 fn setup() -> GraspSetup {
-    let object = ObjectSpec::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/soda_can.toml"
-    ))
+    let object = ObjectSpec::bundled("soda_can")
     .unwrap();
     GraspSetup {
         max_time: 3.0,

@@ -388,15 +388,15 @@ pub struct ControllerParams {
 
 /// The bundled parameter sets, `(name, file text)`.
 const BUNDLED: &[(&str, &str)] = &[
-    ("default", include_str!("../../../data/params/default.toml")),
-    ("table1", include_str!("../../../data/params/table1.toml")),
+    ("default", include_str!("../data/params/default.toml")),
+    ("table1", include_str!("../data/params/table1.toml")),
     (
         "table1-published",
-        include_str!("../../../data/params/table1-published.toml"),
+        include_str!("../data/params/table1-published.toml"),
     ),
     (
         "experiment",
-        include_str!("../../../data/params/experiment.toml"),
+        include_str!("../data/params/experiment.toml"),
     ),
 ];
 

@@ -13,7 +13,7 @@ use proptest::prelude::*;
 use tg_controller::{ControllerError, ControllerParams, MAX_TARE_TRAVEL, MIN_START_GAP};
 
 fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/params")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/params")
 }
 
 fn default_text() -> String {

@@ -10,7 +10,7 @@ use tg_kinematics::Robot;
 
 fn data_file(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/params")
+        .join("data/params")
         .join(name)
 }
 

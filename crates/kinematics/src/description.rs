@@ -284,14 +284,14 @@ impl std::fmt::Display for UrdfWarning {
     }
 }
 
-/// The bundled Kinova Mico m1n6s200 URDF (`data/mico/m1n6s200.urdf`), standard URDF 1.0 that
+/// The bundled Kinova Mico m1n6s200 URDF (`crates/kinematics/data/mico/m1n6s200.urdf`), standard URDF 1.0 that
 /// urdfdom, Pinocchio, yourdfpy and urdf_parser_py load: collision capsules are written as a
 /// cylinder and two spheres.
-pub const MICO_URDF: &str = include_str!("../../../data/mico/m1n6s200.urdf");
-/// The simulation's variant of [`MICO_URDF`] (`data/mico/m1n6s200.sim.urdf`): the same links,
+pub const MICO_URDF: &str = include_str!("../data/mico/m1n6s200.urdf");
+/// The simulation's variant of [`MICO_URDF`] (`crates/kinematics/data/mico/m1n6s200.sim.urdf`): the same links,
 /// joints and inertials, with urdf-rs `<capsule>` collision shapes (one rapier capsule each,
 /// where the standard file needs three shapes).
-pub const MICO_SIM_URDF: &str = include_str!("../../../data/mico/m1n6s200.sim.urdf");
+pub const MICO_SIM_URDF: &str = include_str!("../data/mico/m1n6s200.sim.urdf");
 /// Base link of the bundled Mico.
 pub const MICO_BASE_LINK: &str = "m1n6s200_link_base";
 /// Hand (tool) link of the bundled Mico: z along the fingers, toward the object.

@@ -1,5 +1,5 @@
 //! The standard Mico URDF and the simulation's capsule variant describe the same robot
-//! (data/mico/README.md): same joints and inertials, each capsule written as a cylinder and two
+//! (crates/kinematics/data/mico/README.md): same joints and inertials, each capsule written as a cylinder and two
 //! end spheres in the standard file, and no capsule there.
 
 use tg_kinematics::nalgebra::{Translation3, Vector3};

@@ -14,9 +14,9 @@ use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
 
 use crate::bias::BiasModel;
 use crate::controller::ControllerParams;
-use crate::errors::{guard, input_error, io_error, pipeline_error, sim_error};
+use crate::errors::{guard, input_error, pipeline_error, sim_error};
 use crate::pyjson::to_py;
-use crate::sim::{bundled_objects, SceneSource, BUNDLED_OBJECT_FILES};
+use crate::sim::{bundled_objects, SceneSource};
 
 /// A setting's name as its serde name (`"latched"`, `"published"`), naming the argument.
 fn named<T: DeserializeOwned>(argument: &str, value: &str, choices: &str) -> PyResult<T> {
@@ -114,11 +114,16 @@ pub fn _bench_set<'py>(
     guard(|| {
         let (set, files) = match &path {
             Some(p) => (ObjectSet::from_file(p).map_err(sim_error)?, entry_files(p)?),
-            None => bundled_set()?,
+            None => (ObjectSet::bundled("bench").map_err(sim_error)?, Vec::new()),
         };
+        let scenes = set
+            .entries
+            .iter()
+            .enumerate()
+            .map(|(i, entry)| scene_of(&entry.object, files.get(i).map(PathBuf::as_path)))
+            .collect::<PyResult<Vec<_>>>()?;
         let mut episodes = Vec::new();
-        for (entry, file) in set.entries.iter().zip(&files) {
-            let scene = scene_of(&entry.object, file)?;
+        for (entry, scene) in set.entries.iter().zip(&scenes) {
             let count = trials.unwrap_or(entry.count) as u64;
             for k in 0..count {
                 let seed = entry.first_seed.checked_add(k).ok_or_else(|| {
@@ -130,28 +135,6 @@ pub fn _bench_set<'py>(
         }
         (set.name, episodes).into_pyobject(py)
     })
-}
-
-/// The bundled `bench` set, read from the embedded files (an installed wheel has no `data/`):
-/// they are written to a temporary directory once, so the set file is checked by the same
-/// reader as the command line's.
-fn bundled_set() -> PyResult<(ObjectSet, Vec<PathBuf>)> {
-    let dir = std::env::temp_dir().join(format!("tactile-grasp-set-{}", std::process::id()));
-    let write = |p: &Path, text: &str| {
-        std::fs::write(p, text)
-            .map_err(|e| io_error(p, &e, format!("cannot write {}: {e}", p.display())))
-    };
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| io_error(&dir, &e, format!("cannot create {}: {e}", dir.display())))?;
-    for (stem, text) in BUNDLED_OBJECT_FILES {
-        write(&dir.join(format!("{stem}.toml")), text)?;
-    }
-    let set_path = dir.join("bench.toml");
-    let result = ObjectSet::from_file(&set_path)
-        .map_err(sim_error)
-        .and_then(|set| Ok((set, entry_files(&set_path)?)));
-    let _ = std::fs::remove_dir_all(&dir);
-    result
 }
 
 /// The object file of each `[[entry]]` of a set file already read by `ObjectSet::from_file`.
@@ -173,17 +156,28 @@ fn entry_files(set_path: &Path) -> PyResult<Vec<PathBuf>> {
         .unwrap_or_default())
 }
 
-/// A set entry's scene: by name when it equals a bundled scene, else its file's text.
-fn scene_of(object: &ObjectSpec, file: &Path) -> PyResult<SceneSource> {
-    // Parsed under the entry's file name, as the set reader did (a spec remembers its source).
-    let source = file.display().to_string();
-    let same_as_bundled = |(stem, text): &&(&str, &str)| {
-        bundled_objects().iter().any(|(s, _)| s == stem)
-            && ObjectSpec::from_toml_str(text, &source).is_ok_and(|spec| spec == *object)
+/// A set entry's scene: by name when it equals a bundled scene (whatever file it was read
+/// from), else its file's text; a bundled set's entries are bundled scenes.
+fn scene_of(object: &ObjectSpec, file: Option<&Path>) -> PyResult<SceneSource> {
+    let same = |spec: &ObjectSpec| {
+        ObjectSpec {
+            source: object.source.clone(),
+            ..spec.clone()
+        } == *object
     };
-    if let Some((stem, _)) = BUNDLED_OBJECT_FILES.iter().find(same_as_bundled) {
-        return Ok(SceneSource::Bundled((*stem).to_owned()));
+    if let Some((name, _)) = bundled_objects().iter().find(|(_, spec)| same(spec)) {
+        return Ok(SceneSource::Bundled((*name).to_owned()));
     }
+    let Some(file) = file else {
+        return Err(input_error(format!(
+            "scene '{}' is neither bundled nor read from a file",
+            object.name
+        )));
+    };
+    // Parsed under the entry's file name, as the set reader did (a spec remembers its source).
     let text = tg_sim::read_scene_file(file).map_err(sim_error)?;
-    Ok(SceneSource::Toml { text, source })
+    Ok(SceneSource::Toml {
+        text,
+        source: file.display().to_string(),
+    })
 }

@@ -255,9 +255,9 @@ pub(crate) fn sim_error(e: SimError) -> PyErr {
         | SimError::MissingField { .. }
         | SimError::InvalidField { .. }
         | SimError::UnknownField { .. } => FileFormatError::new_err(message),
-        SimError::InvalidConfig { .. } | SimError::NonFiniteCommand { .. } => {
-            InputError::new_err(message)
-        }
+        SimError::InvalidConfig { .. }
+        | SimError::NonFiniteCommand { .. }
+        | SimError::UnknownBundled { .. } => InputError::new_err(message),
         SimError::Unreachable { .. } => SimulationError::new_err(message),
         _ => SimulationError::new_err(message),
     }

@@ -20,20 +20,12 @@ use crate::arrays::{finite_scalar, matrix_out, read_into, read_matrix, read_vec,
 use crate::controller::TactileController;
 use crate::errors::{exclusive, guard, input_error, pipeline_error, shared, sim_error, Checked};
 
-include!(concat!(env!("OUT_DIR"), "/objects.rs"));
-
-/// The bundled object scenes that parse (the directory also holds set files such as
-/// `bench.toml`), by file stem.
+/// The bundled object scenes (`tg_sim`'s), by name.
 pub(crate) fn bundled_objects() -> &'static [(&'static str, ObjectSpec)] {
     static OBJECTS: OnceLock<Vec<(&'static str, ObjectSpec)>> = OnceLock::new();
     OBJECTS.get_or_init(|| {
-        BUNDLED_OBJECT_FILES
-            .iter()
-            .filter_map(|(stem, text)| {
-                ObjectSpec::from_toml_str(text, &format!("data/objects/{stem}.toml"))
-                    .ok()
-                    .map(|spec| (*stem, spec))
-            })
+        ObjectSpec::bundled_names()
+            .filter_map(|name| ObjectSpec::bundled(name).ok().map(|spec| (name, spec)))
             .collect()
     })
 }

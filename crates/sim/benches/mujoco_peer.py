@@ -6,7 +6,7 @@ time. Run it in the same session as the criterion bench and compare (docs/perf/s
     cargo run --release -p tg-sim --example realtime -- --episodes 1 --batch 0 --scene /tmp/scene.json
     /tmp/mjvenv/bin/python crates/sim/benches/mujoco_peer.py /tmp/scene.json
 
-The MJCF is generated here from data/mico/m1n6s200.sim.urdf (nothing is committed but this
+The MJCF is generated here from crates/kinematics/data/mico/m1n6s200.sim.urdf (nothing is committed but this
 script). Settings: timestep 1 ms, implicitfast integrator, Newton solver (MuJoCo's defaults
 otherwise), position actuators with the sim's default gains and the URDF effort limits.
 """
@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-URDF = os.path.join(HERE, "..", "..", "..", "data", "mico", "m1n6s200.sim.urdf")
+URDF = os.path.join(HERE, "..", "..", "kinematics", "data", "mico", "m1n6s200.sim.urdf")
 ARM_KP = [3000, 3000, 2000, 500, 500, 500]
 ARM_KD = [80, 80, 36, 2, 5, 1]
 

@@ -9,10 +9,7 @@ use tg_sim::{JointCommand, ObjectSpec, Policy, Scene, Sim, SimConfig, GRASP_WORK
 use tg_test_support::scripted::ScriptedGrasp;
 
 fn can() -> ObjectSpec {
-    ObjectSpec::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/soda_can.toml"
-    ))
+    ObjectSpec::bundled("soda_can")
     .unwrap()
 }
 

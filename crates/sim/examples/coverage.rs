@@ -3,7 +3,7 @@
 //! exact start draws of every benchmark episode (held out: the covering plan is built from the
 //! range corners plus other random draws).
 //!
-//! `cargo run --release -p tg-sim --example coverage -- [duration=600] [set=data/objects/bench.toml]`
+//! `cargo run --release -p tg-sim --example coverage -- [duration=600] [set=bench]`
 
 use tg_sim::{
     collect_free_motion, coverage_distances, sample_configurations, scene_configurations,
@@ -13,13 +13,7 @@ use tg_sim::{
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let duration: f64 = args.first().map_or(Ok(600.0), |a| a.parse())?;
-    let set_path = args.get(1).cloned().unwrap_or_else(|| {
-        format!(
-            "{}/../../data/objects/bench.toml",
-            env!("CARGO_MANIFEST_DIR")
-        )
-    });
-    let set = ObjectSet::from_file(&set_path)?;
+    let set = ObjectSet::from_name_or_file(args.get(1).map_or("bench", String::as_str))?;
     let objects: Vec<_> = set.entries.iter().map(|e| e.object.clone()).collect();
     let t = std::time::Instant::now();
     let configs = scene_configurations(&objects, 4, 0)?;

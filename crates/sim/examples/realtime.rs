@@ -37,7 +37,7 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 fn data(path: &str) -> String {
-    format!("{}/../../data/objects/{path}", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/data/objects/{path}", env!("CARGO_MANIFEST_DIR"))
 }
 
 /// One full-length scripted grasp episode (no early stop); returns (wall RTF, CPU RTF, success).

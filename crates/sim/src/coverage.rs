@@ -47,8 +47,7 @@ pub struct SceneConfiguration {
 /// corner), then `random` draws with `sample_start(seed + i)`.
 ///
 /// ```
-/// let can = tg_sim::ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"),
-///     "/../../data/objects/soda_can.toml")).unwrap();
+/// let can = tg_sim::ObjectSpec::bundled("soda_can").unwrap();
 /// // gap, lateral, vertical and approach_yaw vary: 1 nominal + 2^4 corners + 3 draws.
 /// assert_eq!(tg_sim::scene_samples(&can, 3, 0).len(), 20);
 /// ```
@@ -87,8 +86,7 @@ pub fn scene_samples(spec: &ObjectSpec, random: usize, seed: u64) -> Vec<StartSa
 ///
 /// ```
 /// use tg_sim::{scene_configurations, GraspPhase, ObjectSpec};
-/// let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"),
-///     "/../../data/objects/soda_can.toml")).unwrap();
+/// let can = ObjectSpec::bundled("soda_can").unwrap();
 /// let configs = scene_configurations(&[can], 0, 0).unwrap();
 /// assert_eq!(configs.len(), 3 * 17);
 /// assert_eq!(configs[1].phase, GraspPhase::Contact);

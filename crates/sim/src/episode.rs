@@ -123,7 +123,7 @@ pub fn run_episode_with(
 /// impl Policy for Still {
 ///     fn act(&mut self, _o: &Observation, c: &mut JointCommand) { *c = JointCommand::default(); }
 /// }
-/// let set = ObjectSet::from_file("data/objects/bench.toml").unwrap();
+/// let set = ObjectSet::bundled("bench").unwrap();
 /// let reports = run_batch(&SimConfig::default(), &set.episodes(), |_, _| Still, 40.0);
 /// ```
 pub fn run_batch<P, F>(

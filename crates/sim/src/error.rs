@@ -47,6 +47,17 @@ pub enum SimError {
         /// The keys allowed in that table.
         allowed: String,
     },
+    /// [`ObjectSpec::bundled`](crate::ObjectSpec::bundled) or
+    /// [`ObjectSet::bundled`](crate::ObjectSet::bundled) with a name that is not bundled.
+    #[error("unknown bundled {what} '{name}' (bundled: {available}; or give the path of a TOML file)")]
+    UnknownBundled {
+        /// `object` or `object set`.
+        what: &'static str,
+        /// The name asked for.
+        name: String,
+        /// The bundled names, comma separated.
+        available: String,
+    },
     /// A simulation setting out of its range.
     #[error("invalid simulation setting `{setting}`: {message}")]
     InvalidConfig {

@@ -126,8 +126,7 @@ impl ExcitationPlan {
     ///
     /// ```
     /// use tg_sim::{scene_configurations, ExcitationPlan, ObjectSpec};
-    /// let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"),
-    ///     "/../../data/objects/soda_can.toml")).unwrap();
+    /// let can = ObjectSpec::bundled("soda_can").unwrap();
     /// let configs = scene_configurations(&[can], 0, 0).unwrap();
     /// let plan = ExcitationPlan::covering(&configs, 240.0).unwrap();
     /// assert!(plan.tour.iter().all(|w| configs.iter().any(|c| c.q == w.q)));

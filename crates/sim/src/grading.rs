@@ -8,7 +8,7 @@
 //!
 //! ```
 //! use tg_sim::{EpisodeGrader, JointCommand, ObjectSpec, Sim, SimConfig};
-//! let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/objects/soda_can.toml")).unwrap();
+//! let can = ObjectSpec::bundled("soda_can").unwrap();
 //! let mut sim = Sim::with_object(SimConfig::default(), can).unwrap();
 //! sim.reset(3).unwrap();
 //! let mut grader = EpisodeGrader::begin(sim.step_truth());

@@ -12,7 +12,7 @@
 //! transmitted torque, the part due to contacts, and the measured torque = true + a seeded bias
 //! model ([`SensorBias`]). The true contact wrench on the hand scores every estimate in newtons.
 //!
-//! A scene is an object file from `data/objects/` ([`ObjectSpec`]) and a seed; sets of scenes
+//! A scene is an object file, bundled (`crates/sim/data/objects/`, [`ObjectSpec::bundled`]) or the user's ([`ObjectSpec`]), and a seed; sets of scenes
 //! for benchmarks are [`ObjectSet`]s. [`collect_free_motion`] produces the calibration data;
 //! [`run_episode`] and [`run_batch`] play episodes with a [`Policy`], graded by an
 //! [`EpisodeGrader`] that observes the ground truth of every physics step ([`StepTruth`],
@@ -21,7 +21,7 @@
 //!
 //! ```
 //! use tg_sim::{JointCommand, ObjectSpec, Sim, SimConfig};
-//! let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/objects/soda_can.toml")).unwrap();
+//! let can = ObjectSpec::bundled("soda_can").unwrap();
 //! let mut sim = Sim::with_object(SimConfig::default(), can).unwrap();
 //! sim.reset(3).unwrap();
 //! let cmd = JointCommand { joint_velocity: [0.0; 6], finger: 0.0 };
@@ -33,6 +33,7 @@
 #![warn(missing_docs)]
 
 mod bias;
+mod bundled;
 mod coverage;
 mod episode;
 mod error;

@@ -1,4 +1,4 @@
-//! Objects and object sets from TOML files (`data/objects/`), validated field by field.
+//! Objects and object sets from TOML files (bundled: `crates/sim/data/objects/`), validated field by field.
 //!
 //! A scene is reproducible from (object file, seed): the file fixes the object (shape, size,
 //! mass, friction), the fixtures (table friction, an optional backstop wall) and the
@@ -29,7 +29,7 @@
 //! assert!(a.gap >= 0.025 && a.gap <= 0.035);
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -519,10 +519,10 @@ pub struct SetEntry {
     pub first_seed: u64,
 }
 
-/// A set of object scenes with episode counts (`data/objects/bench.toml`), for benchmarks.
+/// A set of object scenes with episode counts (the bundled `bench`), for benchmarks.
 ///
 /// ```no_run
-/// let set = tg_sim::ObjectSet::from_file("data/objects/bench.toml").unwrap();
+/// let set = tg_sim::ObjectSet::from_file("crates/sim/data/objects/bench.toml").unwrap();
 /// for (object, seed) in set.episodes() {
 ///     println!("{} seed {seed}", object.name);
 /// }
@@ -545,10 +545,23 @@ impl ObjectSet {
     /// set file itself (missing `object`, zero `count`, duplicate names).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, SimError> {
         let path = path.as_ref();
-        let source = path.display().to_string();
         let text = read_scene_file(path)?;
-        let table = parse(&text, &source)?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::parse_with(&text, &path.display().to_string(), |object| {
+            ObjectSpec::from_file(dir.join(object))
+        })
+    }
+
+    /// Parses set TOML named `source` in errors; `load` turns each entry's `object` value
+    /// (a file name relative to the set) into its scene: from disk for a set file, from the
+    /// bundled files for a bundled set.
+    pub(crate) fn parse_with(
+        text: &str,
+        source: &str,
+        mut load: impl FnMut(&str) -> Result<ObjectSpec, SimError>,
+    ) -> Result<Self, SimError> {
+        let source = source.to_string();
+        let table = parse(text, &source)?;
         let mut root = Fields::new(&table, "", &source);
         let name = root.string("name")?;
         let description = root.opt_string("description")?.unwrap_or_default();
@@ -564,7 +577,7 @@ impl ObjectSet {
             ));
         }
         for mut e in list {
-            let file: PathBuf = dir.join(e.string("object")?);
+            let file = e.string("object")?;
             let count = e.integer("count")?;
             if !(1..=MAX_SET_COUNT as i64).contains(&count) {
                 return Err(e.invalid("count", format!("{count} must be in 1..={MAX_SET_COUNT}")));
@@ -574,7 +587,7 @@ impl ObjectSet {
                 return Err(e.invalid("seed", format!("{first_seed} must be >= 0")));
             }
             e.finish()?;
-            let object = ObjectSpec::from_file(&file)?;
+            let object = load(&file)?;
             if entries.iter().any(|x| x.object.name == object.name) {
                 return Err(SimError::InvalidField {
                     file: source.clone(),

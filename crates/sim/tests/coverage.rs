@@ -1,5 +1,5 @@
 //! Calibration data that cover what the grasps use: every joint configuration a benchmark grasp
-//! visits (start, contact, lift of the exact episode draws of `data/objects/bench.toml`) must
+//! visits (start, contact, lift of the exact episode draws of the bundled `bench` set) must
 //! have a collected free-motion sample near it. The covering plan is built from other samples
 //! (range corners and other random draws), so the benchmark's own draws are held out.
 //!
@@ -14,11 +14,7 @@ use tg_sim::{
 };
 
 fn bench() -> ObjectSet {
-    ObjectSet::from_file(format!(
-        "{}/../../data/objects/bench.toml",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap()
+    ObjectSet::bundled("bench").unwrap()
 }
 
 fn episode_configurations(set: &ObjectSet) -> Vec<SceneConfiguration> {

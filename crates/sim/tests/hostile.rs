@@ -19,7 +19,7 @@ use tg_sim::{
 
 fn data(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/objects")
+        .join("data/objects")
         .join(path)
 }
 

@@ -9,7 +9,7 @@ use tg_sim::{
 };
 
 fn data(path: &str) -> String {
-    format!("{}/../../data/objects/{path}", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/data/objects/{path}", env!("CARGO_MANIFEST_DIR"))
 }
 
 const GOOD: &str = r#"
@@ -281,4 +281,79 @@ fn every_bench_scene_starts_clean() {
             );
         }
     }
+}
+
+/// The bundled scenes and sets are exactly the files of `crates/sim/data/objects/`, and equal
+/// what the files give (only the `source` label differs), so a name and a path select the same
+/// scene.
+#[test]
+fn bundled_scenes_and_sets_are_the_directory_s_files() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/objects");
+    let mut stems: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    stems.sort();
+    let mut bundled: Vec<String> = ObjectSpec::bundled_names()
+        .chain(ObjectSet::bundled_names())
+        .map(str::to_owned)
+        .collect();
+    bundled.sort();
+    assert_eq!(bundled, stems, "every file is bundled, once");
+
+    let same_scene = |a: &ObjectSpec, b: &ObjectSpec| ObjectSpec {
+        source: b.source.clone(),
+        ..a.clone()
+    } == *b;
+    for name in ObjectSpec::bundled_names() {
+        let spec = ObjectSpec::bundled(name).unwrap();
+        assert_eq!(spec.source, format!("bundled '{name}'"));
+        let file = ObjectSpec::from_file(data(&format!("{name}.toml"))).unwrap();
+        assert!(same_scene(&spec, &file), "{name}");
+        assert_eq!(ObjectSpec::from_name_or_file(name).unwrap(), spec);
+    }
+    for name in ObjectSet::bundled_names() {
+        let set = ObjectSet::bundled(name).unwrap();
+        let file = ObjectSet::from_file(data(&format!("{name}.toml"))).unwrap();
+        assert_eq!((&set.name, set.entries.len()), (&file.name, file.entries.len()));
+        for (a, b) in set.entries.iter().zip(&file.entries) {
+            assert!(same_scene(&a.object, &b.object), "{name}: {}", a.object.name);
+            assert_eq!((a.count, a.first_seed), (b.count, b.first_seed));
+            // The set's scenes are the bundled scenes themselves.
+            assert_eq!(a.object, ObjectSpec::bundled(&a.object.name).unwrap());
+        }
+        assert_eq!(ObjectSet::from_name_or_file(name).unwrap(), set);
+    }
+
+    // A path is a path, even with a bundled scene's stem; a bare unknown name lists the names.
+    let path = data("soda_can.toml");
+    assert_eq!(
+        ObjectSpec::from_name_or_file(&path).unwrap().source,
+        path,
+        "read from the file"
+    );
+    for err in [
+        ObjectSpec::bundled("sodacan").unwrap_err(),
+        ObjectSpec::from_name_or_file("sodacan").unwrap_err(),
+        ObjectSpec::bundled("bench").unwrap_err(),
+    ] {
+        let m = err.to_string();
+        assert!(
+            matches!(err, SimError::UnknownBundled { what: "object", .. })
+                && m.contains("soda_can_backstop"),
+            "{m}"
+        );
+    }
+    let err = ObjectSet::from_name_or_file("benchmark").unwrap_err();
+    assert!(
+        matches!(&err, SimError::UnknownBundled { what: "object set", name, .. } if name == "benchmark")
+            && err.to_string().contains("bench_small"),
+        "{err}"
+    );
+    assert!(matches!(
+        ObjectSpec::from_name_or_file("missing.toml"),
+        Err(SimError::InputFile(_))
+    ));
 }

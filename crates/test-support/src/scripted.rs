@@ -11,7 +11,7 @@ use tg_sim::{JointCommand, Observation, Policy};
 /// ```
 /// use tg_sim::{run_episode, ObjectSpec, Sim, SimConfig};
 /// use tg_test_support::scripted::ScriptedGrasp;
-/// let can = ObjectSpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/objects/soda_can_heavy.toml")).unwrap();
+/// let can = ObjectSpec::bundled("soda_can_heavy").unwrap();
 /// let mut sim = Sim::with_object(SimConfig::default(), can).unwrap();
 /// sim.reset(2).unwrap();
 /// let mut policy = ScriptedGrasp::new(sim.start().sample.gap);

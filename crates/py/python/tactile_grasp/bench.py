@@ -44,7 +44,7 @@ def episodes(objects: str | os.PathLike[str] | Sequence[str] | None = None,
              trials: int | None = None) -> list[tuple[Scene, int]]:
     """The (scene, seed) episodes of an object set.
 
-    ``objects`` is an object set file (``data/objects/bench.toml`` layout), None for the bundled
+    ``objects`` is an object set file (``crates/sim/data/objects/bench.toml`` layout), None for the bundled
     ``bench`` set (the command line's default), or a list of bundled scene names (``trials``
     episodes each, seeds 0, 1, ...). ``trials`` overrides the set's counts, as ``--trials``."""
     if objects is None or (isinstance(objects, (str, os.PathLike)) and not _is_name(objects)):

@@ -6,11 +6,7 @@ use tg_kinematics::{Damping, Frame, Robot, Workspace};
 use tg_sim::{JointCommand, ObjectSpec, Observation, Policy};
 
 pub fn object(name: &str) -> ObjectSpec {
-    let path = format!(
-        "{}/../../data/objects/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    ObjectSpec::from_file(path).unwrap()
+    ObjectSpec::bundled(name).unwrap()
 }
 
 /// The estimator of the conventions: F_hand = wrench_from_torques(q, tau_model - tau_s), in the
