@@ -227,8 +227,8 @@ fn ctrl_c_finishes_the_recording() {
     let params = dir.join("params.toml");
     let mut p = tg_controller::ControllerParams::default();
     p.closing.rule = tg_controller::ClosingRule::Disabled;
-    p.safety.force_limit = tg_controller::MAX_FORCE_LIMIT;
-    p.safety.torque_limit = tg_controller::MAX_TORQUE_LIMIT;
+    p.safety.force_limit = tg_controller::limits::MAX_FORCE_LIMIT;
+    p.safety.torque_limit = tg_controller::limits::MAX_TORQUE_LIMIT;
     let text = p.to_toml_string();
     std::fs::write(&params, text).unwrap();
     let out_dir = dir.join("run");

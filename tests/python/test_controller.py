@@ -49,6 +49,43 @@ def test_replace_validates_and_reprs_as_a_diff() -> None:
         p.replace({"closing.rule": "sometimes"})
 
 
+def test_parameters_by_name_and_attribute() -> None:
+    p = tg.ControllerParams()
+    assert p["laws.v_dz"] == 0.0055 and p.laws.v_dz == 0.0055
+    assert p["closing.rule"] == "latched" and p.closing.rule == "latched"
+    assert p["laws.b_v"] == [1.0, 1.0, 1.0] and p.laws.align_before_contact is False
+    table = tg.ControllerParams.parameters()
+    assert ("closing.contact_force", "N", "finite and > 0 N") in table
+    # The table is every parameter, and to_dict's keys are the table's.
+    assert sorted(k for k, _, _ in table) == sorted(f"{s}.{f}" for s, d in p.to_dict().items() for f in d)
+    assert all(p[key] == p.to_dict()[key.split(".")[0]][key.split(".")[1]] for key, _, _ in table)
+    with pytest.raises(tg.InputError, match=r"unknown parameter 'laws.v_zz' \('laws' has: v_dz"):
+        p["laws.v_zz"]
+    with pytest.raises(AttributeError, match="laws.v_zz"):
+        p.laws.v_zz
+    assert not hasattr(p, "lawz") and getattr(p.laws, "v_zz", None) is None
+    with pytest.raises(AttributeError, match=r"immutable: use p.replace\(\{'laws.v_dz': \.\.\.\}\)"):
+        p.laws.v_dz = 0.01
+    assert "v_dz" in dir(p.laws) and repr(p.laws).startswith("ParamsSection('laws', v_dz=0.0055")
+    # The same messages as a file's: the field, the value and the range, from the one table.
+    with pytest.raises(tg.InputError, match=r"closing.contact_force = -1 in .*: must be finite and > 0 N"):
+        p.replace({"closing.contact_force": -1.0})
+    with pytest.raises(tg.InputError, match=r"laws.b_v\[1\] = -1 .*: must be finite, in \[0, 100\] 1/s"):
+        p.replace({"laws.b_v": [1.0, -1.0, 1.0]})
+    with pytest.raises(tg.InputError, match="parameter 'laws.align_before_contact' must be a bool, got 1"):
+        p.replace({"laws.align_before_contact": 1})
+    with pytest.raises(tg.InputError, match="must be one of 'latched', 'convergence', 'regulated', 'disabled'"):
+        p.replace({"closing.rule": "sometimes"})
+    # Bounds that name another parameter are checked once every change is made: any order works.
+    fast = {"laws.v_dz": 0.1, "estimator.tare_time": 0.0, "safety.max_linear_speed": 0.2}
+    assert p.replace(fast)["laws.v_dz"] == 0.1
+    with pytest.raises(tg.InputError, match=r"laws.v_dz = 0.1 .*safety.max_linear_speed"):
+        p.replace({"laws.v_dz": 0.1, "estimator.tare_time": 0.0})
+    # The controller's parameters read the same way.
+    ctrl = tg.TactileController(tg.BiasModel.none(), p.replace({"closing.contact_force": 2.0}))
+    assert ctrl.params["closing.contact_force"] == 2.0 and ctrl.params.closing.contact_force == 2.0
+
+
 def test_params_files_and_pickle(tmp_path: Path) -> None:
     p = tg.ControllerParams().replace({"laws.alpha_vz": 0.5})
     path = tmp_path / "mine.toml"

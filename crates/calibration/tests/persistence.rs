@@ -10,7 +10,7 @@ use tg_calibration::{
     train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset, TensorDtype,
     TrainConfig,
 };
-use tg_kinematics::{Robot, MICO_URDF};
+use tg_kinematics::{Robot, mico};
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 fn data() -> (Robot, FreeMotionDataset, FreeMotionDataset) {
@@ -363,7 +363,7 @@ fn model_based_files_rebuild_their_robot() {
     let with_urdf: AnyBiasModel = m
         .clone()
         .with_source(tg_calibration::RobotSource::Urdf {
-            urdf: MICO_URDF.into(),
+            urdf: mico::URDF.into(),
             base_link: m.robot().base_link().into(),
             tip_link: m.robot().tip_link().into(),
         })

@@ -35,8 +35,28 @@ pub enum ControllerError {
         field: String,
         /// The value given.
         value: f64,
-        /// What the value must satisfy.
-        requirement: &'static str,
+        /// What the value must satisfy: generated from the parameter's range and unit
+        /// ([`Param::requirement`](crate::Param::requirement)), or a cross-field rule.
+        requirement: String,
+    },
+    /// A dotted parameter name that is not one of
+    /// [`ControllerParams::parameters`](crate::ControllerParams::parameters).
+    #[error("unknown parameter '{key}' ({known})")]
+    UnknownParameter {
+        /// The name given.
+        key: String,
+        /// What there is: the section's fields, or the sections.
+        known: String,
+    },
+    /// A value of the wrong kind for a parameter, or a choice that is not one of its names.
+    #[error("parameter '{key}' must be {expected}, got {got}")]
+    ParameterType {
+        /// The dotted name.
+        key: String,
+        /// What it takes, e.g. `a number` or `one of 'latched', ...`.
+        expected: String,
+        /// What was given.
+        got: String,
     },
     /// [`ControllerParams::named`](crate::ControllerParams::named) with a name that is not bundled.
     #[error("unknown parameter set '{name}' (bundled: {available})")]

@@ -46,9 +46,6 @@ pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
 pub use mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
 pub use params::{
-    ClosingParams, ClosingRule, ControllerParams, DampingParams, EstimatorParams, LawParams,
-    LiftParams, SafetyParams, ZRotationLaw, MAX_BETA_WZ, MAX_CONTACT_HOLD_TIME, MAX_DAMPING_RATIO,
-    MAX_FORCE_LIMIT, MAX_GAIN, MAX_HAND_ANGULAR_SPEED, MAX_HAND_LINEAR_SPEED, MAX_LIFT_HEIGHT,
-    MAX_LOW_PASS_HZ, MAX_RETREAT_TIME, MAX_TARE_TIME, MAX_TARE_TRAVEL, MAX_TORQUE_LIMIT,
-    MIN_START_GAP,
+    limits, Bound, ClosingParams, ClosingRule, ControllerParams, DampingParams, EstimatorParams,
+    LawParams, LiftParams, Param, ParamKind, ParamValue, Range, SafetyParams, ZRotationLaw,
 };

@@ -1,5 +1,10 @@
 //! Controller parameters: the paper's gains (Table I), the estimator, finger closing, lift and
-//! safety, loaded from TOML files (`data/params/*.toml`).
+//! safety, loaded from TOML files (the bundled sets are `crates/controller/data/params/*.toml`).
+//!
+//! The structs below are the parameters' shape (and, through serde, the TOML layout); each
+//! parameter's unit and allowed range is written once, in the table of `params/table.rs`, which the
+//! checks, their messages and access by dotted name all read.
+#![warn(unreachable_pub)]
 
 use std::path::Path;
 
@@ -8,58 +13,11 @@ use tg_kinematics::{nalgebra, Damping};
 
 use crate::error::ControllerError;
 
-/// Upper bound of `safety.max_linear_speed`, m/s: the Mico's commonly quoted maximum Cartesian
-/// speed (20 cm/s; `FACTS.md` section 6, not verified against a Kinova document). Every other
-/// hand speed (`laws.v_dz`, `lift.speed`, `safety.retreat_speed`) is bounded by the cap itself.
-pub const MAX_HAND_LINEAR_SPEED: f64 = 0.2;
-/// Upper bound of `safety.max_angular_speed`, rad/s: the wrist joints' URDF velocity limit
-/// (48 deg/s); one wrist joint alone turns the hand this fast.
-pub const MAX_HAND_ANGULAR_SPEED: f64 = 0.8378;
-/// Upper bound of `estimator.tare_time`, s.
-pub const MAX_TARE_TIME: f64 = 1.0;
-/// Lower bound of a non-zero `estimator.zero_tracking_time`, s: a faster zero would follow the
-/// first rise of a touch itself (the tracking stops at half the contact threshold, and a 1 s
-/// time constant follows a rise that takes 50 ms to get there by under 5 %).
-pub const MIN_ZERO_TRACKING_TIME: f64 = 1.0;
-/// Upper bound of `estimator.zero_tracking_time`, s: the sensors' drift (120 s time constant
-/// in the simulation) must still be followed.
-pub const MAX_ZERO_TRACKING_TIME: f64 = 60.0;
-/// Upper bound of `closing.contact_hold_time`, s: a touch confirmed later than this has already
-/// pressed for a second at the approach speed.
-pub const MAX_CONTACT_HOLD_TIME: f64 = 1.0;
-/// Upper bound of `closing.contact_sustained_time`, s: a sixth of the default approach
-/// timeout, so a steady push is still confirmed before the approach gives up.
-pub const MAX_CONTACT_SUSTAINED_TIME: f64 = 10.0;
-/// The farthest the hand may travel during the tare, m: `tare_time * v_dz` must not exceed it.
-/// Every start must leave at least [`MIN_START_GAP`] between the palm and the object, so the
-/// tare window always closes before the hand can touch anything (on a real arm too: place the
-/// hand at least that far from the object).
-pub const MAX_TARE_TRAVEL: f64 = 0.005;
-/// The smallest palm-to-object gap a start may have, m (twice [`MAX_TARE_TRAVEL`]). The
-/// simulation's object files are checked against the same figure (`tg_sim::MIN_START_GAP`).
-pub const MIN_START_GAP: f64 = 0.01;
-/// Upper bound of `closing.contact_min_travel`, m (half of [`MIN_START_GAP`]): the check must
-/// end before the approach can reach an object placed by the rules.
-pub const MAX_CONTACT_MIN_TRAVEL: f64 = 0.005;
-/// Upper bound of `safety.force_limit`, N: about what the 80 N m shoulder can push at the
-/// Mico's 0.7 m reach (114 N), and below the fingers' 120 N actuator.
-pub const MAX_FORCE_LIMIT: f64 = 100.0;
-/// Upper bound of `safety.torque_limit`, N m: the wrist joints' effort limit.
-pub const MAX_TORQUE_LIMIT: f64 = 20.0;
-/// Upper bound of the feedback gains `alpha_*` (per N or per N m). At the force limit a gain of
-/// 10 asks for 1000 m/s^2; the speed caps bound the result anyway, larger gains only chatter.
-pub const MAX_GAIN: f64 = 10.0;
-/// Upper bound of |beta_wz|, m: a lever arm larger than the hand is not a torque-per-force.
-pub const MAX_BETA_WZ: f64 = 0.5;
-/// Upper bound of the damping-to-inertia ratios `b_v`, `b_w`, 1/s: at the real Mico's 100 Hz
-/// command rate b dt stays at or below 1, where the discretised velocity dynamics are well damped.
-pub const MAX_DAMPING_RATIO: f64 = 100.0;
-/// Upper bound of `estimator.low_pass_hz`: the Nyquist frequency of 1 kHz sampling.
-pub const MAX_LOW_PASS_HZ: f64 = 500.0;
-/// Upper bound of `safety.retreat_time`, s (at most 5 cm of retreat at 1 cm/s).
-pub const MAX_RETREAT_TIME: f64 = 5.0;
-/// Upper bound of `lift.height`, m.
-pub const MAX_LIFT_HEIGHT: f64 = 0.5;
+pub mod limits;
+mod table;
+
+use limits::MAX_TARE_TRAVEL;
+pub use table::{Bound, Param, ParamKind, ParamValue, Range};
 
 /// A 3-vector field: exactly three numbers. serde's `[f64; 3]` takes the first three of a
 /// longer TOML array and drops the rest silently.
@@ -84,6 +42,24 @@ pub enum ZRotationLaw {
     Published,
 }
 
+impl ZRotationLaw {
+    /// The laws, in declaration order (so `ALL[law as usize] == law`).
+    const ALL: [Self; 2] = [Self::Corrected, Self::Published];
+    /// Their names, as in TOML and Python, in the same order.
+    pub const NAMES: [&'static str; 2] = ["corrected", "published"];
+
+    /// The law's name, e.g. `corrected`.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The law of this name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        let i = Self::NAMES.iter().position(|n| *n == name)?;
+        Some(Self::ALL[i])
+    }
+}
+
 /// How the finger target closure is driven once the hand is in contact.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -106,6 +82,29 @@ pub enum ClosingRule {
     Regulated,
     /// Never close: only the approach laws run (log replays, tuning, the Sec. III-B tests).
     Disabled,
+}
+
+impl ClosingRule {
+    /// The rules, in declaration order (so `ALL[rule as usize] == rule`).
+    const ALL: [Self; 4] = [
+        Self::Latched,
+        Self::Convergence,
+        Self::Regulated,
+        Self::Disabled,
+    ];
+    /// Their names, as in TOML and Python, in the same order.
+    pub const NAMES: [&'static str; 4] = ["latched", "convergence", "regulated", "disabled"];
+
+    /// The rule's name, e.g. `latched`.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The rule of this name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        let i = Self::NAMES.iter().position(|n| *n == name)?;
+        Some(Self::ALL[i])
+    }
 }
 
 /// The feedback laws of the paper (Sec. III-A, Table I), all in the hand frame.
@@ -190,7 +189,7 @@ pub struct EstimatorParams {
     /// calibration's slowly varying error along the approach. Capped so that it never hides
     /// more than half a contact threshold at the hand. 0 disables it (the paper has none), and
     /// so does a missing key (files written before it); otherwise in
-    /// [[`MIN_ZERO_TRACKING_TIME`], [`MAX_ZERO_TRACKING_TIME`]].
+    /// [[`MIN_ZERO_TRACKING_TIME`](limits::MIN_ZERO_TRACKING_TIME), [`MAX_ZERO_TRACKING_TIME`](limits::MAX_ZERO_TRACKING_TIME)].
     #[serde(default)]
     pub zero_tracking_time: f64,
 }
@@ -255,7 +254,7 @@ pub struct ClosingParams {
     /// A contact the detector confirms before the hand has moved this far from where the
     /// attempt started, m, is refused: the attempt fails with
     /// [`FailureReason::SensedAtStart`](crate::FailureReason::SensedAtStart) and the hand holds
-    /// still. Every start leaves at least [`MIN_START_GAP`] before anything can be touched, so
+    /// still. Every start leaves at least [`MIN_START_GAP`](limits::MIN_START_GAP) before anything can be touched, so
     /// such a "contact" is the estimate's error at rest (a calibration that is off there, or the
     /// sensors' drift without a tare), or a hand that starts touching: in neither case is there
     /// anything to approach or close on. 0 disables the check (the paper has none).
@@ -460,394 +459,119 @@ impl ControllerParams {
         toml::to_string(self).expect("plain numbers, booleans and enums always serialise")
     }
 
-    /// Checks every value's range.
+    /// Checks every value's range (the table of [`ControllerParams::parameters`]) and the
+    /// rules that tie several fields together.
     ///
     /// # Errors
-    /// [`ControllerError::InvalidParameter`] naming the first bad field.
+    /// [`ControllerError::InvalidParameter`] naming the first bad field, its value and what it
+    /// must be.
     pub fn validate(&self) -> Result<(), ControllerError> {
-        self.validate_in("in-memory parameters")
+        self.validate_in(table::IN_MEMORY)
+    }
+
+    /// Every parameter, in the order of the TOML files: its dotted key, unit and range.
+    ///
+    /// ```
+    /// use tg_controller::ControllerParams;
+    /// let force = ControllerParams::parameters()
+    ///     .iter()
+    ///     .find(|p| p.key() == "closing.contact_force")
+    ///     .unwrap();
+    /// assert_eq!((force.unit(), force.requirement().as_str()), ("N", "finite and > 0 N"));
+    /// ```
+    pub fn parameters() -> &'static [Param] {
+        table::PARAMS
+    }
+
+    /// The parameter with this dotted key, e.g. `laws.v_dz`.
+    ///
+    /// # Errors
+    /// [`ControllerError::UnknownParameter`], listing the section's fields.
+    pub fn parameter(key: &str) -> Result<&'static Param, ControllerError> {
+        table::lookup(key)
+    }
+
+    /// A parameter's value by dotted key.
+    ///
+    /// ```
+    /// use tg_controller::{ControllerParams, ParamValue};
+    /// let p = ControllerParams::named("table1").unwrap();
+    /// assert_eq!(p.get("laws.alpha_vz").unwrap(), ParamValue::Number(0.4));
+    /// assert_eq!(p.get("closing.rule").unwrap(), ParamValue::Choice("latched".into()));
+    /// ```
+    ///
+    /// # Errors
+    /// [`ControllerError::UnknownParameter`].
+    pub fn get(&self, key: &str) -> Result<ParamValue, ControllerError> {
+        Ok(table::lookup(key)?.get(self))
+    }
+
+    /// Sets a parameter by dotted key, checked against its own range ([`Param::set`]); call
+    /// [`ControllerParams::validate`] once every change is made, for the bounds that name
+    /// another parameter and the cross-field rules.
+    ///
+    /// ```
+    /// use tg_controller::{ControllerParams, ParamValue};
+    /// let mut p = ControllerParams::default();
+    /// p.set("laws.v_dz", ParamValue::Number(0.01)).unwrap();
+    /// assert_eq!(p.laws.v_dz, 0.01);
+    /// let err = p.set("closing.contact_force", ParamValue::Number(-1.0)).unwrap_err();
+    /// assert!(err.to_string().contains("closing.contact_force = -1"), "{err}");
+    /// ```
+    ///
+    /// # Errors
+    /// [`ControllerError::UnknownParameter`], [`ControllerError::InvalidParameter`],
+    /// [`ControllerError::ParameterType`]; `self` is unchanged on error.
+    pub fn set(&mut self, key: &str, value: ParamValue) -> Result<(), ControllerError> {
+        table::lookup(key)?.set(self, value)
     }
 
     fn validate_in(&self, file: &str) -> Result<(), ControllerError> {
-        use Requirement::*;
-        let l = &self.laws;
-        let e = &self.estimator;
-        let d = &self.damping;
-        let c = &self.closing;
-        let s = &self.safety;
-        // The speed caps first: other fields are bounded by them.
-        let checks: &[(&str, f64, Requirement)] = &[
+        table::check_ranges(self, file)?;
+        let (l, e, c, s) = (&self.laws, &self.estimator, &self.closing, &self.safety);
+        // The rules that tie fields together, as (broken, the field named, its value, the rule).
+        let rules = [
+            // The tare must end before the hand can reach anything: the approach moves the hand
+            // at most v_dz (the speed cap bounds it too) while the estimator reads zero, and a
+            // contact made then would be averaged into the offset and subtracted from every
+            // later reading.
             (
-                "safety.max_linear_speed",
-                s.max_linear_speed,
-                PositiveAtMost(MAX_HAND_LINEAR_SPEED, "finite, in (0, 0.2] m/s"),
-            ),
-            (
-                "safety.max_angular_speed",
-                s.max_angular_speed,
-                PositiveAtMost(MAX_HAND_ANGULAR_SPEED, "finite, in (0, 0.8378] rad/s"),
-            ),
-            (
-                "laws.v_dz",
-                l.v_dz,
-                In(
-                    0.0,
-                    s.max_linear_speed,
-                    "finite, in [0, safety.max_linear_speed] m/s",
-                ),
-            ),
-            (
-                "laws.alpha_vx",
-                l.alpha_vx,
-                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
-            ),
-            (
-                "laws.alpha_vy",
-                l.alpha_vy,
-                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
-            ),
-            (
-                "laws.alpha_vz",
-                l.alpha_vz,
-                PositiveAtMost(MAX_GAIN, "finite, in (0, 10] 1/N"),
-            ),
-            (
-                "laws.alpha_wx",
-                l.alpha_wx,
-                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
-            ),
-            (
-                "laws.alpha_wy",
-                l.alpha_wy,
-                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
-            ),
-            (
-                "laws.alpha_wz",
-                l.alpha_wz,
-                In(0.0, MAX_GAIN, "finite, in [0, 10]"),
-            ),
-            (
-                "laws.beta_wz",
-                l.beta_wz,
-                In(-MAX_BETA_WZ, MAX_BETA_WZ, "finite, in [-0.5, 0.5] m"),
-            ),
-            (
-                "laws.b_v[0]",
-                l.b_v[0],
-                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
-            ),
-            (
-                "laws.b_v[1]",
-                l.b_v[1],
-                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
-            ),
-            (
-                "laws.b_v[2]",
-                l.b_v[2],
-                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
-            ),
-            (
-                "laws.b_w[0]",
-                l.b_w[0],
-                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
-            ),
-            (
-                "laws.b_w[1]",
-                l.b_w[1],
-                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
-            ),
-            (
-                "laws.b_w[2]",
-                l.b_w[2],
-                In(0.0, MAX_DAMPING_RATIO, "finite, in [0, 100] 1/s"),
-            ),
-            (
-                "estimator.deadband_force[0]",
-                e.deadband_force[0],
-                NonNegative,
-            ),
-            (
-                "estimator.deadband_force[1]",
-                e.deadband_force[1],
-                NonNegative,
-            ),
-            (
-                "estimator.deadband_force[2]",
-                e.deadband_force[2],
-                NonNegative,
-            ),
-            (
-                "estimator.deadband_torque[0]",
-                e.deadband_torque[0],
-                NonNegative,
-            ),
-            (
-                "estimator.deadband_torque[1]",
-                e.deadband_torque[1],
-                NonNegative,
-            ),
-            (
-                "estimator.deadband_torque[2]",
-                e.deadband_torque[2],
-                NonNegative,
-            ),
-            (
-                "estimator.low_pass_hz",
-                e.low_pass_hz,
-                In(0.0, MAX_LOW_PASS_HZ, "finite, in [0, 500] Hz"),
-            ),
-            (
+                e.tare_time * l.v_dz.min(s.max_linear_speed) > MAX_TARE_TRAVEL,
                 "estimator.tare_time",
                 e.tare_time,
-                In(0.0, MAX_TARE_TIME, "finite, in [0, 1] s"),
+                "short enough that the hand travels at most MAX_TARE_TRAVEL = 5 mm during the \
+                 tare (tare_time * laws.v_dz <= 0.005 m)",
             ),
+            // The regulated contact force must be one the safety limit lets the hand reach.
             (
-                "damping.manipulability_threshold",
-                d.manipulability_threshold,
-                NonNegative,
+                1.0 / l.alpha_vz >= s.force_limit,
+                "laws.alpha_vz",
+                l.alpha_vz,
+                "large enough that the set force 1/alpha_vz is below safety.force_limit",
             ),
-            ("damping.max_damping", d.max_damping, NonNegative),
-            ("closing.contact_force", c.contact_force, Positive),
-            ("closing.contact_torque", c.contact_torque, Positive),
-            ("closing.contact_sigma", c.contact_sigma, NonNegative),
+            // A grasp must be distinguishable from closing on nothing.
             (
-                "closing.contact_hold_time",
-                c.contact_hold_time,
-                In(0.0, MAX_CONTACT_HOLD_TIME, "finite, in [0, 1] s"),
-            ),
-            (
-                "closing.contact_sustained_time",
-                c.contact_sustained_time,
-                In(0.0, MAX_CONTACT_SUSTAINED_TIME, "finite, in [0, 10] s"),
-            ),
-            (
-                "closing.contact_min_travel",
-                c.contact_min_travel,
-                In(0.0, MAX_CONTACT_MIN_TRAVEL, "finite, in [0, 0.005] m"),
-            ),
-            (
-                "closing.settle_force_tolerance",
-                c.settle_force_tolerance,
-                Positive,
-            ),
-            ("closing.settle_force_band", c.settle_force_band, Positive),
-            (
-                "closing.settle_lateral_band",
-                c.settle_lateral_band,
-                Positive,
-            ),
-            ("closing.settle_tilt_band", c.settle_tilt_band, Positive),
-            ("closing.settle_twist_band", c.settle_twist_band, Positive),
-            ("closing.settle_hold_time", c.settle_hold_time, Positive),
-            (
-                "closing.settle_low_pass_hz",
-                c.settle_low_pass_hz,
-                In(0.0, MAX_LOW_PASS_HZ, "finite, in [0, 500] Hz"),
-            ),
-            (
-                "closing.regulation_timeout",
-                c.regulation_timeout,
-                PositiveOrInfinite,
-            ),
-            (
-                "closing.speed",
-                c.speed,
-                PositiveAtMost(10.0, "finite, in (0, 10] per second"),
-            ),
-            ("closing.max_closure", c.max_closure, Fraction),
-            (
-                "closing.convergence_force_scale",
-                c.convergence_force_scale,
-                Positive,
-            ),
-            (
-                "closing.convergence_lateral_scale",
-                c.convergence_lateral_scale,
-                Positive,
-            ),
-            (
-                "closing.convergence_torque_scale",
-                c.convergence_torque_scale,
-                Positive,
-            ),
-            ("closing.stall_time", c.stall_time, Positive),
-            ("closing.stall_progress", c.stall_progress, Positive),
-            ("closing.stall_margin", c.stall_margin, Positive),
-            (
+                c.min_grasp_closure >= c.full_closure,
                 "closing.min_grasp_closure",
                 c.min_grasp_closure,
-                NonNegative,
+                "below closing.full_closure",
             ),
-            ("closing.full_closure", c.full_closure, Positive),
-            ("closing.settle_time", c.settle_time, NonNegative),
+            // The regulated rule must get to close before the attempt gives up.
             (
-                "closing.approach_timeout",
-                c.approach_timeout,
-                PositiveOrInfinite,
-            ),
-            ("closing.grasp_timeout", c.grasp_timeout, PositiveOrInfinite),
-            (
-                "lift.speed",
-                self.lift.speed,
-                In(
-                    0.0,
-                    s.max_linear_speed,
-                    "finite, in [0, safety.max_linear_speed] m/s",
-                ),
-            ),
-            (
-                "lift.height",
-                self.lift.height,
-                In(0.0, MAX_LIFT_HEIGHT, "finite, in [0, 0.5] m"),
-            ),
-            ("lift.weigh_delay", self.lift.weigh_delay, NonNegative),
-            (
-                "safety.force_limit",
-                s.force_limit,
-                PositiveAtMost(MAX_FORCE_LIMIT, "finite, in (0, 100] N"),
-            ),
-            (
-                "safety.torque_limit",
-                s.torque_limit,
-                PositiveAtMost(MAX_TORQUE_LIMIT, "finite, in (0, 20] N m"),
-            ),
-            (
-                "safety.retreat_speed",
-                s.retreat_speed,
-                In(
-                    0.0,
-                    s.max_linear_speed,
-                    "finite, in [0, safety.max_linear_speed] m/s",
-                ),
-            ),
-            (
-                "safety.retreat_angular_speed",
-                s.retreat_angular_speed,
-                In(
-                    0.0,
-                    s.max_angular_speed,
-                    "finite, in [0, safety.max_angular_speed] rad/s",
-                ),
-            ),
-            (
-                "safety.retreat_time",
-                s.retreat_time,
-                In(0.0, MAX_RETREAT_TIME, "finite, in [0, 5] s"),
-            ),
-            ("safety.input_timeout", s.input_timeout, PositiveOrInfinite),
-            (
-                "safety.slow_manipulability",
-                s.slow_manipulability,
-                NonNegative,
-            ),
-            ("safety.min_singular_scale", s.min_singular_scale, Fraction),
-            (
-                "safety.joint_limit_margin",
-                s.joint_limit_margin,
-                NonNegative,
-            ),
-            (
-                "safety.joint_limit_horizon",
-                s.joint_limit_horizon,
-                Positive,
+                c.rule == ClosingRule::Regulated && c.regulation_timeout > c.grasp_timeout,
+                "closing.regulation_timeout",
+                c.regulation_timeout,
+                "at most closing.grasp_timeout",
             ),
         ];
-        for &(field, value, requirement) in checks {
-            if !requirement.holds(value) {
-                return Err(ControllerError::InvalidParameter {
-                    file: file.to_string(),
-                    field: field.to_string(),
-                    value,
-                    requirement: requirement.text(),
-                });
-            }
-        }
-        if e.zero_tracking_time != 0.0
-            && !(MIN_ZERO_TRACKING_TIME..=MAX_ZERO_TRACKING_TIME).contains(&e.zero_tracking_time)
-        {
-            return Err(ControllerError::InvalidParameter {
+        match rules.into_iter().find(|rule| rule.0) {
+            Some((_, field, value, rule)) => Err(ControllerError::InvalidParameter {
                 file: file.to_string(),
-                field: "estimator.zero_tracking_time".to_string(),
-                value: e.zero_tracking_time,
-                requirement: "0 (off) or finite, in [1, 60] s",
-            });
-        }
-        // The tare must end before the hand can reach anything: the approach moves the hand at
-        // most v_dz (the speed cap bounds it too) while the estimator reads zero, and a contact
-        // made then would be averaged into the offset and subtracted from every later reading.
-        let tare_travel = e.tare_time * l.v_dz.min(s.max_linear_speed);
-        if tare_travel > MAX_TARE_TRAVEL {
-            return Err(ControllerError::InvalidParameter {
-                file: file.to_string(),
-                field: "estimator.tare_time".to_string(),
-                value: e.tare_time,
-                requirement: "short enough that the hand travels at most MAX_TARE_TRAVEL = 5 mm \
-                              during the tare (tare_time * laws.v_dz <= 0.005 m)",
-            });
-        }
-        // The regulated contact force must be one the safety limit lets the hand reach.
-        if 1.0 / l.alpha_vz >= s.force_limit {
-            return Err(ControllerError::InvalidParameter {
-                file: file.to_string(),
-                field: "laws.alpha_vz".to_string(),
-                value: l.alpha_vz,
-                requirement: "large enough that the set force 1/alpha_vz is below \
-                              safety.force_limit",
-            });
-        }
-        // Cross-field rules: a grasp must be distinguishable from closing on nothing.
-        if c.min_grasp_closure >= c.full_closure {
-            return Err(ControllerError::InvalidParameter {
-                file: file.to_string(),
-                field: "closing.min_grasp_closure".to_string(),
-                value: c.min_grasp_closure,
-                requirement: "below closing.full_closure",
-            });
-        }
-        // The regulated rule must get to close before the attempt gives up.
-        if c.rule == ClosingRule::Regulated && c.regulation_timeout > c.grasp_timeout {
-            return Err(ControllerError::InvalidParameter {
-                file: file.to_string(),
-                field: "closing.regulation_timeout".to_string(),
-                value: c.regulation_timeout,
-                requirement: "at most closing.grasp_timeout",
-            });
-        }
-        Ok(())
-    }
-}
-
-#[derive(Clone, Copy, Debug)]
-enum Requirement {
-    NonNegative,
-    Positive,
-    PositiveOrInfinite,
-    Fraction,
-    /// Finite and in `[lo, hi]`; the text says so in the field's units.
-    In(f64, f64, &'static str),
-    /// Finite and in `(0, hi]`.
-    PositiveAtMost(f64, &'static str),
-}
-
-impl Requirement {
-    fn holds(self, v: f64) -> bool {
-        match self {
-            Requirement::In(lo, hi, _) => v.is_finite() && v >= lo && v <= hi,
-            Requirement::PositiveAtMost(hi, _) => v.is_finite() && v > 0.0 && v <= hi,
-            Requirement::NonNegative => v.is_finite() && v >= 0.0,
-            Requirement::Positive => v.is_finite() && v > 0.0,
-            Requirement::PositiveOrInfinite => v > 0.0,
-            Requirement::Fraction => v.is_finite() && (0.0..=1.0).contains(&v),
-        }
-    }
-
-    fn text(self) -> &'static str {
-        match self {
-            Requirement::In(_, _, text) | Requirement::PositiveAtMost(_, text) => text,
-            Requirement::NonNegative => "finite and >= 0",
-            Requirement::Positive => "finite and > 0",
-            Requirement::PositiveOrInfinite => "> 0 (inf allowed)",
-            Requirement::Fraction => "in [0, 1]",
+                field: field.to_string(),
+                value,
+                requirement: rule.to_string(),
+            }),
+            None => Ok(()),
         }
     }
 }

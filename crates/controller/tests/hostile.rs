@@ -10,7 +10,8 @@
 use std::path::PathBuf;
 
 use proptest::prelude::*;
-use tg_controller::{ControllerError, ControllerParams, MAX_TARE_TRAVEL, MIN_START_GAP};
+use tg_controller::limits::{MAX_TARE_TRAVEL, MIN_START_GAP};
+use tg_controller::{ControllerError, ControllerParams};
 
 fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/params")

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use tg_calibration::NoBias;
 use tg_controller::{
-    ClosingRule, ControllerError, ControllerParams, TactileController, ZRotationLaw,
+    Bound, ClosingRule, ControllerError, ControllerParams, ParamValue, TactileController,
+    ZRotationLaw,
 };
 use tg_kinematics::Robot;
 
@@ -194,4 +195,182 @@ fn constructor_rejects_bad_rates_and_bias_models() {
     bad.safety.torque_limit = -1.0;
     let err = TactileController::new(robot, NoBias::new(vec![0.0; 6]), bad, 1000.0).unwrap_err();
     assert!(err.to_string().contains("safety.torque_limit"), "{err}");
+}
+
+/// The flattened TOML keys of `p`: `section.field`.
+fn toml_keys(p: &ControllerParams) -> Vec<String> {
+    let value: toml::Table = toml::from_str(&p.to_toml_string()).unwrap();
+    let mut keys = Vec::new();
+    for (section, fields) in &value {
+        for field in fields.as_table().unwrap().keys() {
+            keys.push(format!("{section}.{field}"));
+        }
+    }
+    keys.sort();
+    keys
+}
+
+#[test]
+fn the_table_names_every_field_once_and_reads_what_the_structs_hold() {
+    let p = ControllerParams::default();
+    let mut keys: Vec<String> = ControllerParams::parameters()
+        .iter()
+        .map(|q| q.key().to_string())
+        .collect();
+    keys.sort();
+    let n = keys.len();
+    keys.dedup();
+    assert_eq!(keys.len(), n, "a key appears twice");
+    assert_eq!(keys, toml_keys(&p), "the table and the TOML layout differ");
+
+    // Every value read by name is the field's, and written back by name changes nothing.
+    for q in ControllerParams::parameters() {
+        let v = p.get(q.key()).unwrap();
+        let toml_value = &toml::from_str::<toml::Table>(&p.to_toml_string()).unwrap()
+            [q.section()][q.field()];
+        match (&v, toml_value) {
+            (ParamValue::Number(x), toml::Value::Float(y)) => assert_eq!(x, y, "{}", q.key()),
+            (ParamValue::Triple(x), toml::Value::Array(y)) => {
+                let y: Vec<f64> = y.iter().map(|e| e.as_float().unwrap()).collect();
+                assert_eq!(x.as_slice(), y, "{}", q.key());
+            }
+            (ParamValue::Flag(x), toml::Value::Boolean(y)) => assert_eq!(x, y, "{}", q.key()),
+            (ParamValue::Choice(x), toml::Value::String(y)) => assert_eq!(x, y, "{}", q.key()),
+            other => panic!("{}: {other:?}", q.key()),
+        }
+        let mut copy = p.clone();
+        copy.set(q.key(), v).unwrap();
+        assert_eq!(copy, p, "{}", q.key());
+        // A range that names another parameter names one that exists.
+        if let Some(r) = q.range() {
+            for b in [r.lo, r.hi] {
+                if let Bound::Param(other) = b {
+                    assert!(ControllerParams::parameter(other).is_ok(), "{other}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn choice_names_are_the_toml_names() {
+    for (i, name) in ClosingRule::NAMES.iter().enumerate() {
+        let rule = ClosingRule::from_name(name).unwrap();
+        assert_eq!((rule.name(), rule as usize), (*name, i));
+        let text = default_text().replace("rule = \"latched\"", &format!("rule = \"{name}\""));
+        let p = ControllerParams::from_toml_str(&text, "x");
+        // The regulated rule may trip a cross-field rule; it must still parse as that rule.
+        if let Ok(p) = p {
+            assert_eq!(p.closing.rule, rule);
+        }
+        assert_eq!(toml::Value::try_from(rule).unwrap().as_str(), Some(*name));
+    }
+    for (i, name) in ZRotationLaw::NAMES.iter().enumerate() {
+        let law = ZRotationLaw::from_name(name).unwrap();
+        assert_eq!((law.name(), law as usize), (*name, i));
+        assert_eq!(toml::Value::try_from(law).unwrap().as_str(), Some(*name));
+    }
+    assert_eq!(ClosingRule::from_name("sometimes"), None);
+}
+
+#[test]
+fn messages_state_the_field_the_value_and_the_range_from_the_table() {
+    let text = default_text();
+    for (from, to, message) in [
+        (
+            "contact_force = 1.5",
+            "contact_force = -1.0",
+            "invalid parameter closing.contact_force = -1 in custom.toml: must be finite and > 0 N",
+        ),
+        (
+            "alpha_vz = 0.4",
+            "alpha_vz = 11.0",
+            "invalid parameter laws.alpha_vz = 11 in custom.toml: must be finite, in (0, 10] 1/N",
+        ),
+        (
+            "v_dz = 0.0055",
+            "v_dz = 0.06",
+            "invalid parameter laws.v_dz = 0.06 in custom.toml: must be finite, in [0, safety.max_linear_speed] m/s",
+        ),
+        (
+            "b_w = [1.0, 1.0, 1.0]",
+            "b_w = [1.0, 1.0, 101.0]",
+            "invalid parameter laws.b_w[2] = 101 in custom.toml: must be finite, in [0, 100] 1/s",
+        ),
+        (
+            "zero_tracking_time = 2.0",
+            "zero_tracking_time = 0.5",
+            "invalid parameter estimator.zero_tracking_time = 0.5 in custom.toml: must be 0 (off) or finite, in [1, 60] s",
+        ),
+        (
+            "input_timeout = 0.05",
+            "input_timeout = -inf",
+            "invalid parameter safety.input_timeout = -inf in custom.toml: must be > 0 s (inf allowed)",
+        ),
+        (
+            "beta_wz = 0.01",
+            "beta_wz = -0.6",
+            "invalid parameter laws.beta_wz = -0.6 in custom.toml: must be finite, in [-0.5, 0.5] m",
+        ),
+    ] {
+        assert!(text.contains(from), "{from}");
+        assert_eq!(parse_err(&text.replace(from, to)), message);
+    }
+    // Zero is "off" for the zero tracking, and allowed.
+    let p = ControllerParams::from_toml_str(
+        &text.replace("zero_tracking_time = 2.0", "zero_tracking_time = 0.0"),
+        "x",
+    )
+    .unwrap();
+    assert_eq!(p.estimator.zero_tracking_time, 0.0);
+    // A bad cap is reported as itself, not as the speeds it bounds.
+    let s = parse_err(&text.replace("max_linear_speed = 0.05", "max_linear_speed = nan"));
+    assert!(s.contains("safety.max_linear_speed = NaN"), "{s}");
+}
+
+#[test]
+fn access_by_name_is_typed_and_checked() {
+    let mut p = ControllerParams::default();
+    p.set("closing.rule", ParamValue::Choice("convergence".into()))
+        .unwrap();
+    assert_eq!(p.closing.rule, ClosingRule::Convergence);
+    p.set("laws.b_v", ParamValue::Triple([2.0, 3.0, 4.0])).unwrap();
+    assert_eq!(p.laws.b_v, [2.0, 3.0, 4.0]);
+    p.set("laws.align_before_contact", ParamValue::Flag(true))
+        .unwrap();
+    assert!(p.laws.align_before_contact);
+    let before = p.clone();
+
+    let err = p.set("laws.v_zz", ParamValue::Number(1.0)).unwrap_err();
+    assert!(
+        matches!(&err, ControllerError::UnknownParameter { key, .. } if key == "laws.v_zz"),
+        "{err}"
+    );
+    assert!(err.to_string().starts_with("unknown parameter 'laws.v_zz' ('laws' has: v_dz, alpha_vx"), "{err}");
+    let err = p.get("law.v_dz").unwrap_err().to_string();
+    assert!(err.contains("the sections are: laws, estimator, damping, closing, lift, safety"), "{err}");
+    let err = p.get("laws").unwrap_err().to_string();
+    assert!(err.contains("'laws' is a section"), "{err}");
+
+    let err = p.set("laws.v_dz", ParamValue::Flag(true)).unwrap_err();
+    assert_eq!(err.to_string(), "parameter 'laws.v_dz' must be a number, got true");
+    let err = p.set("closing.rule", ParamValue::Choice("sometimes".into())).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "parameter 'closing.rule' must be one of 'latched', 'convergence', 'regulated', 'disabled', got 'sometimes'"
+    );
+    let err = p.set("laws.b_v", ParamValue::Triple([1.0, -1.0, 1.0])).unwrap_err();
+    assert!(
+        matches!(&err, ControllerError::InvalidParameter { field, value, .. } if field == "laws.b_v[1]" && *value == -1.0),
+        "{err}"
+    );
+    // A bound naming another parameter waits for validate: the changes may come in any order.
+    p.set("laws.v_dz", ParamValue::Number(0.1)).unwrap();
+    assert!(p.validate().unwrap_err().to_string().contains("laws.v_dz"));
+    p.set("safety.max_linear_speed", ParamValue::Number(0.2)).unwrap();
+    p.set("estimator.tare_time", ParamValue::Number(0.0)).unwrap();
+    p.validate().unwrap();
+    let mut q = before.clone();
+    assert!(q.set("safety.force_limit", ParamValue::Number(101.0)).is_err());
+    assert_eq!(q, before, "unchanged on error");
 }

@@ -420,8 +420,8 @@ fn joint_velocity_limits_scale_the_whole_twist() {
     let robot = Robot::mico();
     let mut p = ControllerParams::named("table1").unwrap();
     // The largest caps the parameters accept, and a twist under them: the joints bind.
-    p.safety.max_linear_speed = tg_controller::MAX_HAND_LINEAR_SPEED;
-    p.safety.max_angular_speed = tg_controller::MAX_HAND_ANGULAR_SPEED;
+    p.safety.max_linear_speed = tg_controller::limits::MAX_HAND_LINEAR_SPEED;
+    p.safety.max_angular_speed = tg_controller::limits::MAX_HAND_ANGULAR_SPEED;
     let mut mapper = JointVelocityMapper::new(robot.clone(), &p, 1000.0).unwrap();
     let v = Vector6::new(0.12, -0.08, 0.1, 0.3, 0.0, -0.75);
     let mut qd = [0.0; 6];

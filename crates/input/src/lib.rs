@@ -28,6 +28,8 @@
 //! std::fs::remove_dir_all(&dir)?;
 //! # Ok(()) }
 //! ```
+#![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
 use std::fs::{File, Metadata};
 use std::io::{self, BufRead, Read};

@@ -6,7 +6,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector6;
 use std::hint::black_box;
-use tg_kinematics::{Damping, Frame, Robot, MICO_URDF};
+use tg_kinematics::{Damping, Frame, Robot, mico};
 use tg_test_support::kinematics::{configurations, urdf_without_collisions};
 
 fn bench(c: &mut Criterion) {
@@ -33,7 +33,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     // The peer: k 0.32 loads the same URDF (collision shapes removed: k's urdf-rs 0.9 has no capsule).
-    let urdf_for_k = urdf_without_collisions(MICO_URDF);
+    let urdf_for_k = urdf_without_collisions(mico::URDF);
     let dir = std::env::temp_dir().join("tg-kinematics-bench");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("mico.urdf");

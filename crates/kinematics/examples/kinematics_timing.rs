@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use nalgebra::Vector6;
-use tg_kinematics::{Damping, Frame, Robot, MICO_URDF};
+use tg_kinematics::{Damping, Frame, Robot, mico};
 
 fn min_ns_per_call(mut f: impl FnMut(usize)) -> f64 {
     let chunk = 2000;
@@ -124,7 +124,7 @@ fn main() {
     ));
     // The peer, k 0.32, on the same URDF (collisions stripped: its urdf-rs 0.9 has no capsule).
     let mut urdf = String::new();
-    let mut rest = MICO_URDF;
+    let mut rest = mico::URDF;
     while let Some(s) = rest.find("<collision>") {
         urdf.push_str(&rest[..s]);
         rest = &rest[s + rest[s..].find("</collision>").unwrap() + "</collision>".len()..];

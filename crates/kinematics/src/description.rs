@@ -59,6 +59,13 @@ pub struct Inertial {
 }
 
 impl Inertial {
+    /// Tolerance on the principal moments of an inertia tensor, kg m^2: a moment down to
+    /// `-(RELATIVE_TOLERANCE * largest + ABSOLUTE_TOLERANCE)` counts as round-off, and so does
+    /// a triangle-inequality excess up to `RELATIVE_TOLERANCE * largest + ABSOLUTE_TOLERANCE`.
+    pub const RELATIVE_TOLERANCE: f64 = 1e-9;
+    /// The absolute part of the inertia tolerance, kg m^2 (a 1 g sphere of 1 mm radius has 4e-10).
+    pub const ABSOLUTE_TOLERANCE: f64 = 1e-12;
+
     /// A massless inertial (frames such as the tool frame).
     pub fn zero() -> Self {
         Inertial {
@@ -186,14 +193,6 @@ pub struct Description {
     warnings: Vec<UrdfWarning>,
 }
 
-/// Tolerance on the principal moments of an inertia tensor, kg m^2: a moment down to
-/// `-(INERTIA_RELATIVE_TOLERANCE * largest + INERTIA_ABSOLUTE_TOLERANCE)` counts as round-off, and
-/// so does a triangle-inequality excess up to `INERTIA_RELATIVE_TOLERANCE * largest +
-/// INERTIA_ABSOLUTE_TOLERANCE`.
-pub const INERTIA_RELATIVE_TOLERANCE: f64 = 1e-9;
-/// The absolute part of the inertia tolerance, kg m^2 (a 1 g sphere of 1 mm radius has 4e-10).
-pub const INERTIA_ABSOLUTE_TOLERANCE: f64 = 1e-12;
-
 /// Something in a URDF that urdfdom and Pinocchio accept but that is physically doubtful. The
 /// value is kept as written (so the dynamics agree with Pinocchio) and reported here; see
 /// [`Description::warnings`].
@@ -284,19 +283,6 @@ impl std::fmt::Display for UrdfWarning {
     }
 }
 
-/// The bundled Kinova Mico m1n6s200 URDF (`crates/kinematics/data/mico/m1n6s200.urdf`), standard URDF 1.0 that
-/// urdfdom, Pinocchio, yourdfpy and urdf_parser_py load: collision capsules are written as a
-/// cylinder and two spheres.
-pub const MICO_URDF: &str = include_str!("../data/mico/m1n6s200.urdf");
-/// The simulation's variant of [`MICO_URDF`] (`crates/kinematics/data/mico/m1n6s200.sim.urdf`): the same links,
-/// joints and inertials, with urdf-rs `<capsule>` collision shapes (one rapier capsule each,
-/// where the standard file needs three shapes).
-pub const MICO_SIM_URDF: &str = include_str!("../data/mico/m1n6s200.sim.urdf");
-/// Base link of the bundled Mico.
-pub const MICO_BASE_LINK: &str = "m1n6s200_link_base";
-/// Hand (tool) link of the bundled Mico: z along the fingers, toward the object.
-pub const MICO_HAND_LINK: &str = "m1n6s200_end_effector";
-
 /// Converts a URDF pose (xyz, fixed-axis roll-pitch-yaw) into an isometry.
 pub fn urdf_pose(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
     Isometry3::from_parts(
@@ -308,12 +294,12 @@ pub fn urdf_pose(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
 impl Description {
     /// The bundled Mico m1n6s200.
     pub fn mico() -> Self {
-        Self::from_urdf_str(MICO_URDF).expect("the bundled Mico URDF is valid")
+        Self::from_urdf_str(mico::URDF).expect("the bundled Mico URDF is valid")
     }
 
-    /// The bundled Mico with the simulation's capsule collision shapes ([`MICO_SIM_URDF`]).
+    /// The bundled Mico with the simulation's capsule collision shapes ([`mico::SIM_URDF`]).
     pub fn mico_sim() -> Self {
-        Self::from_urdf_str(MICO_SIM_URDF).expect("the bundled simulation Mico URDF is valid")
+        Self::from_urdf_str(mico::SIM_URDF).expect("the bundled simulation Mico URDF is valid")
     }
 
     /// Parses and validates a URDF file within the default [`UrdfLimits`].
@@ -604,7 +590,7 @@ fn parse_inertial(
     Ok(Some(local.transformed(&origin)))
 }
 
-/// The one warning an inertial deserves, if any (see [`INERTIA_RELATIVE_TOLERANCE`]).
+/// The one warning an inertial deserves, if any (see [`Inertial::RELATIVE_TOLERANCE`]).
 fn inertia_warning(link: &str, mass: f64, tensor: &Matrix3<f64>) -> Option<UrdfWarning> {
     let link = link.to_string();
     let has_tensor = tensor.iter().any(|v| *v != 0.0);
@@ -619,7 +605,7 @@ fn inertia_warning(link: &str, mass: f64, tensor: &Matrix3<f64>) -> Option<UrdfW
     moments.sort_by(f64::total_cmp);
     let [a, b, c] = moments;
     let largest = a.abs().max(c.abs());
-    let tol = INERTIA_RELATIVE_TOLERANCE * largest + INERTIA_ABSOLUTE_TOLERANCE;
+    let tol = Inertial::RELATIVE_TOLERANCE * largest + Inertial::ABSOLUTE_TOLERANCE;
     if a < -tol {
         Some(UrdfWarning::InertiaNotPositive { link, moments })
     } else if a < 0.0 {

@@ -31,12 +31,14 @@
 //! assert!(estimate.hand.iter().all(|v| v.is_finite()));
 //! ```
 #![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
 mod algorithms;
 mod description;
 mod error;
 mod ik;
 mod limits;
+pub mod mico;
 mod robot;
 
 pub use algorithms::{
@@ -44,8 +46,7 @@ pub use algorithms::{
 };
 pub use description::{
     urdf_pose, Collision, Description, Inertial, JointDescription, JointKind, JointLimits,
-    LinkDescription, Shape, UrdfWarning, INERTIA_ABSOLUTE_TOLERANCE, INERTIA_RELATIVE_TOLERANCE,
-    MICO_BASE_LINK, MICO_HAND_LINK, MICO_SIM_URDF, MICO_URDF,
+    LinkDescription, Shape, UrdfWarning,
 };
 pub use error::KinematicsError;
 pub use ik::{IkOptions, IkReport};

@@ -323,7 +323,7 @@ impl Robot {
     /// `m1n6s200_end_effector`.
     pub fn mico() -> Self {
         Description::mico()
-            .chain(crate::MICO_BASE_LINK, crate::MICO_HAND_LINK)
+            .chain(crate::mico::BASE_LINK, crate::mico::HAND_LINK)
             .expect("the bundled Mico URDF forms a chain")
     }
 

@@ -1,10 +1,10 @@
 //! Every kind of bad input gets a typed error that names the culprit, never a panic.
 
-use tg_kinematics::{Damping, Description, Frame, KinematicsError, Robot, UrdfWarning, MICO_URDF};
+use tg_kinematics::{Damping, Description, Frame, KinematicsError, Robot, UrdfWarning, mico};
 
 fn mico_with(from: &str, to: &str) -> String {
-    assert!(MICO_URDF.contains(from), "fixture text not found: {from}");
-    MICO_URDF.replacen(from, to, 1)
+    assert!(mico::URDF.contains(from), "fixture text not found: {from}");
+    mico::URDF.replacen(from, to, 1)
 }
 
 #[test]

@@ -10,7 +10,7 @@
 
 use std::path::PathBuf;
 
-use tg_kinematics::{Description, KinematicsError, UrdfLimits, MICO_URDF};
+use tg_kinematics::{Description, KinematicsError, UrdfLimits, mico};
 
 fn temp_dir() -> PathBuf {
     // Cargo's scratch directory for tests (under target/): nothing is left in the system's
@@ -128,14 +128,14 @@ fn run_corpus() -> Vec<String> {
         }
     }
     // Nesting hidden in a comment or CDATA is text, not elements.
-    let commented = format!("{}<!-- {} -->", MICO_URDF.trim_end(), "<x>".repeat(30_000));
+    let commented = format!("{}<!-- {} -->", mico::URDF.trim_end(), "<x>".repeat(30_000));
     check(
         "nesting in a comment",
         Description::from_urdf_str(&commented),
         &|r: &Result<_, _>| r.as_ref().map(|_| ()).map_err(|e| format!("{e}")),
     );
     // A huge attribute, within and over a lowered size limit.
-    let huge = MICO_URDF.replacen(
+    let huge = mico::URDF.replacen(
         "name=\"m1n6s200\"",
         &format!("name=\"{}\"", "m".repeat(8 << 20)),
         1,
@@ -270,7 +270,7 @@ fn run_corpus() -> Vec<String> {
         });
     }
     let big = dir.join("big.urdf");
-    std::fs::write(&big, MICO_URDF).unwrap();
+    std::fs::write(&big, mico::URDF).unwrap();
     let tiny = UrdfLimits {
         max_bytes: 1000,
         ..UrdfLimits::default()
@@ -442,7 +442,7 @@ fn mutate(text: &mut String, rng: &mut Rng) {
 
 /// Whatever loads must also survive the algorithms: chain extraction and dynamics.
 fn exercise(d: &Description) {
-    if let Ok(r) = d.chain(tg_kinematics::MICO_BASE_LINK, tg_kinematics::MICO_HAND_LINK) {
+    if let Ok(r) = d.chain(tg_kinematics::mico::BASE_LINK, tg_kinematics::mico::HAND_LINK) {
         let mut ws = r.workspace();
         let n = r.dof();
         let mut out = vec![0.0; n];
@@ -463,7 +463,7 @@ fn cases() -> u64 {
 fn mutated_mico_urdfs_load_or_fail_with_a_typed_error() {
     for case in 0..cases() {
         let mut rng = Rng(case);
-        let mut text = MICO_URDF.to_string();
+        let mut text = mico::URDF.to_string();
         for _ in 0..1 + rng.below(8) {
             mutate(&mut text, &mut rng);
         }

@@ -3,7 +3,7 @@
 //! base-frame Jacobian (linear rows first, as ours) at 64 configurations across the joint
 //! limits. The benchmark compares their speed; this test keeps the comparison honest.
 
-use tg_kinematics::{Frame, Robot, MICO_URDF};
+use tg_kinematics::{Frame, Robot, mico};
 use tg_test_support::kinematics::{configurations, urdf_without_collisions};
 
 const TOL: f64 = 1e-9;
@@ -15,7 +15,7 @@ fn hand_pose_and_jacobian_agree_with_k() {
     let dir = std::env::temp_dir().join(format!("tg-k-agreement-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("mico.urdf");
-    std::fs::write(&path, urdf_without_collisions(MICO_URDF)).unwrap();
+    std::fs::write(&path, urdf_without_collisions(mico::URDF)).unwrap();
     let chain = k::Chain::<f64>::from_urdf_file(&path).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     let end = chain

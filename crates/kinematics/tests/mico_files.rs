@@ -3,11 +3,11 @@
 //! end spheres in the standard file, and no capsule there.
 
 use tg_kinematics::nalgebra::{Translation3, Vector3};
-use tg_kinematics::{Description, Robot, Shape, MICO_BASE_LINK, MICO_HAND_LINK, MICO_URDF};
+use tg_kinematics::{Description, Robot, Shape, mico};
 
 #[test]
 fn the_standard_file_has_no_capsule_and_loads_without_warnings() {
-    assert!(!MICO_URDF.contains("<capsule"));
+    assert!(!mico::URDF.contains("<capsule"));
     let d = Description::mico();
     assert!(d.warnings().is_empty(), "{:?}", d.warnings());
     for link in &d.links {
@@ -68,7 +68,7 @@ fn the_two_files_describe_the_same_robot() {
 fn the_chain_is_bit_identical_from_either_file() {
     let a = Robot::mico();
     let b = Description::mico_sim()
-        .chain(MICO_BASE_LINK, MICO_HAND_LINK)
+        .chain(mico::BASE_LINK, mico::HAND_LINK)
         .unwrap();
     let (mut wa, mut wb) = (a.workspace(), b.workspace());
     let q = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];

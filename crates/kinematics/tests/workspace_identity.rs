@@ -1,10 +1,7 @@
 //! A workspace belongs to one model, and every result comes from the call that returned it.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix6xX, Vector3, Vector6};
-use tg_kinematics::{
-    Damping, Description, Frame, IkOptions, KinematicsError, Robot, MICO_BASE_LINK, MICO_HAND_LINK,
-    MICO_URDF,
-};
+use tg_kinematics::{Damping, Description, Frame, IkOptions, KinematicsError, Robot, mico};
 
 const QA: [f64; 6] = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
 const QB: [f64; 6] = [0.3, 2.5, 1.5, -1.0, 0.8, 0.3];
@@ -173,8 +170,8 @@ fn a_workspace_of_the_same_robot_under_other_gravity_is_refused() {
 fn a_chain_cut_between_other_links_is_another_model() {
     // The same URDF cut one link short of the hand: same six joints, another tip.
     let d = Description::mico();
-    let hand = d.chain(MICO_BASE_LINK, MICO_HAND_LINK).unwrap();
-    let wrist = d.chain(MICO_BASE_LINK, "m1n6s200_link_6").unwrap();
+    let hand = d.chain(mico::BASE_LINK, mico::HAND_LINK).unwrap();
+    let wrist = d.chain(mico::BASE_LINK, "m1n6s200_link_6").unwrap();
     assert_eq!(wrist.dof(), 6);
     every_algorithm_refuses(&hand, &wrist);
 }
@@ -187,7 +184,7 @@ fn equal_models_accept_each_others_workspaces() {
     let same = [
         mico.clone(),
         Robot::mico(),
-        Robot::from_urdf_str(MICO_URDF, MICO_BASE_LINK, MICO_HAND_LINK).unwrap(),
+        Robot::from_urdf_str(mico::URDF, mico::BASE_LINK, mico::HAND_LINK).unwrap(),
         mico.with_gravity(mico.gravity()),
     ];
     let mut fresh = mico.workspace();
@@ -210,9 +207,9 @@ fn the_fingerprint_is_deterministic_and_sees_every_number() {
     // Equal models built separately agree (nothing per-build or per-process in it).
     assert_eq!(mico.fingerprint(), Robot::mico().fingerprint());
     // The last link's mass changed by 1e-8 kg is another model.
-    let heavier = MICO_URDF.replacen("<mass value=\"0.78\"/>", "<mass value=\"0.78000001\"/>", 1);
-    assert_ne!(heavier, MICO_URDF);
-    let heavier = Robot::from_urdf_str(&heavier, MICO_BASE_LINK, MICO_HAND_LINK).unwrap();
+    let heavier = mico::URDF.replacen("<mass value=\"0.78\"/>", "<mass value=\"0.78000001\"/>", 1);
+    assert_ne!(heavier, mico::URDF);
+    let heavier = Robot::from_urdf_str(&heavier, mico::BASE_LINK, mico::HAND_LINK).unwrap();
     assert_ne!(heavier.fingerprint(), mico.fingerprint());
     // Gravity changed by one ulp is another model too.
     let g = mico.gravity();

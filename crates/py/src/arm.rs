@@ -114,7 +114,7 @@ impl Arm {
                 tip_link,
                 ..
             } => (base_link.as_str(), tip_link.as_str()),
-            ArmSource::Mico => (tg_kinematics::MICO_BASE_LINK, tg_kinematics::MICO_HAND_LINK),
+            ArmSource::Mico => (tg_kinematics::mico::BASE_LINK, tg_kinematics::mico::HAND_LINK),
         };
         let robot = description
             .chain(base_link, tip_link)

@@ -4,9 +4,12 @@ use std::path::PathBuf;
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString, PyTuple};
 use tg_calibration::AnyBiasModel;
-use tg_controller::{Command, ControllerParams as RsParams, ControllerState, SensorSample};
+use tg_controller::{
+    Command, ControllerParams as RsParams, ControllerState, Param, ParamKind, ParamValue,
+    SensorSample,
+};
 use tg_kinematics::nalgebra::Vector6;
 
 use crate::arm::Arm;
@@ -31,146 +34,70 @@ pub struct ControllerParams {
     pub(crate) params: RsParams,
 }
 
-fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<(String, toml::Value)>) {
-    match v {
-        toml::Value::Table(t) => {
-            for (k, item) in t {
-                let key = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                flatten(&key, item, out);
-            }
-        }
-        other => out.push((prefix.to_owned(), other.clone())),
-    }
-}
-
-fn to_toml_value(params: &RsParams) -> toml::Value {
-    toml::Value::try_from(params).expect("the parameters always serialise to TOML")
-}
-
-/// A Python value as the TOML value of the same type as `like` (numbers may be ints).
-fn py_to_toml(key: &str, value: &Bound<'_, PyAny>, like: &toml::Value) -> PyResult<toml::Value> {
+/// A Python value as the parameter's value: a number (not a bool), a sequence of 3 numbers,
+/// a bool or a choice's name, by the parameter's kind. The range is checked by `Param::set`.
+fn py_to_value(param: &Param, value: &Bound<'_, PyAny>) -> PyResult<ParamValue> {
     let wrong = |what: &str| {
         input_error(format!(
-            "parameter '{key}' must be {what}, got {}",
+            "parameter '{}' must be {what}, got {}",
+            param.key(),
             value
                 .repr()
                 .map(|r| r.to_string())
                 .unwrap_or_else(|_| "?".into())
         ))
     };
-    Ok(match like {
-        toml::Value::Float(_) => {
-            if value.is_instance_of::<PyBool>() {
-                return Err(wrong("a number"));
-            }
-            let x: f64 = value.extract().map_err(|_| wrong("a number"))?;
-            toml::Value::Float(x)
+    let number = |v: &Bound<'_, PyAny>| -> PyResult<f64> {
+        if v.is_instance_of::<PyBool>() {
+            return Err(wrong("a number"));
         }
-        toml::Value::Integer(_) => {
-            toml::Value::Integer(value.extract().map_err(|_| wrong("an integer"))?)
+        v.extract().map_err(|_| wrong("a number"))
+    };
+    Ok(match param.kind() {
+        ParamKind::Number => ParamValue::Number(number(value)?),
+        ParamKind::Triple => {
+            let seq: Vec<Bound<'_, PyAny>> = value
+                .try_iter()
+                .map_err(|_| wrong("a sequence of 3 values"))?
+                .collect::<PyResult<_>>()?;
+            let [a, b, c] = seq.as_slice() else {
+                return Err(wrong("a sequence of 3 values"));
+            };
+            ParamValue::Triple([number(a)?, number(b)?, number(c)?])
         }
-        toml::Value::Boolean(_) => {
+        ParamKind::Flag => {
             if !value.is_instance_of::<PyBool>() {
                 return Err(wrong("a bool"));
             }
-            toml::Value::Boolean(value.extract()?)
+            ParamValue::Flag(value.extract()?)
         }
-        toml::Value::String(_) => {
-            toml::Value::String(value.extract().map_err(|_| wrong("a string"))?)
-        }
-        toml::Value::Array(items) => {
-            let seq: Vec<Bound<'_, PyAny>> = value
-                .try_iter()
-                .map_err(|_| wrong(&format!("a sequence of {} values", items.len())))?
-                .collect::<PyResult<_>>()?;
-            if seq.len() != items.len() {
-                return Err(wrong(&format!("a sequence of {} values", items.len())));
-            }
-            let elem = items.first().cloned().unwrap_or(toml::Value::Float(0.0));
-            toml::Value::Array(
-                seq.iter()
-                    .map(|v| py_to_toml(key, v, &elem))
-                    .collect::<PyResult<_>>()?,
-            )
-        }
-        _ => return Err(wrong("a plain value")),
+        ParamKind::Choice(_) => ParamValue::Choice(value.extract().map_err(|_| wrong("a string"))?),
     })
 }
 
-fn set_dotted(root: &mut toml::Value, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-    let mut node = root;
-    let parts: Vec<&str> = key.split('.').collect();
-    for (i, part) in parts.iter().enumerate() {
-        let table = node.as_table_mut().ok_or_else(|| {
-            input_error(format!(
-                "unknown parameter '{key}': '{}' is a value, not a section",
-                parts[..i].join(".")
-            ))
-        })?;
-        let available = table.keys().cloned().collect::<Vec<_>>().join(", ");
-        let child = table.get_mut(*part).ok_or_else(|| {
-            let section = if i == 0 {
-                "the parameters have".to_owned()
-            } else {
-                format!("'{}' has", parts[..i].join("."))
-            };
-            input_error(format!(
-                "unknown parameter '{key}' ({section}: {available})"
-            ))
-        })?;
-        if i + 1 == parts.len() {
-            if child.is_table() {
-                return Err(input_error(format!(
-                    "parameter '{key}' is a section; set its fields ('{key}.<field>')"
-                )));
-            }
-            *child = py_to_toml(key, value, child)?;
-            return Ok(());
-        }
-        node = child;
-    }
-    Err(input_error("empty parameter name"))
-}
-
-fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+fn value_to_py<'py>(py: Python<'py>, v: &ParamValue) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
-        toml::Value::Float(x) => PyFloat::new(py, *x).into_any(),
-        toml::Value::Integer(i) => PyInt::new(py, *i).into_any(),
-        toml::Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
-        toml::Value::String(s) => PyString::new(py, s).into_any(),
-        toml::Value::Array(items) => {
-            let list = PyList::empty(py);
-            for item in items {
-                list.append(toml_to_py(py, item)?)?;
-            }
-            list.into_any()
-        }
-        toml::Value::Table(t) => {
-            let d = PyDict::new(py);
-            for (k, item) in t {
-                d.set_item(k, toml_to_py(py, item)?)?;
-            }
-            d.into_any()
-        }
-        toml::Value::Datetime(d) => PyString::new(py, &d.to_string()).into_any(),
+        ParamValue::Number(x) => PyFloat::new(py, *x).into_any(),
+        ParamValue::Triple(x) => PyList::new(py, x)?.into_any(),
+        ParamValue::Flag(b) => PyBool::new(py, *b).to_owned().into_any(),
+        ParamValue::Choice(s) => PyString::new(py, s).into_any(),
     })
 }
 
-fn repr_value(v: &toml::Value) -> String {
+/// As Python writes the value, for `__repr__`.
+fn repr_value(v: &ParamValue) -> String {
     match v {
-        toml::Value::Float(x) => format!("{x:?}"),
-        toml::Value::Boolean(b) => if *b { "True" } else { "False" }.to_owned(),
-        toml::Value::String(s) => format!("'{s}'"),
-        toml::Value::Array(items) => format!(
-            "[{}]",
-            items.iter().map(repr_value).collect::<Vec<_>>().join(", ")
-        ),
-        other => other.to_string(),
+        ParamValue::Number(x) => format!("{x:?}"),
+        ParamValue::Triple([a, b, c]) => format!("[{a:?}, {b:?}, {c:?}]"),
+        ParamValue::Flag(b) => if *b { "True" } else { "False" }.to_owned(),
+        ParamValue::Choice(s) => format!("'{s}'"),
     }
+}
+
+/// The error for `p.laws.x` with no such field: an `AttributeError`, so `hasattr` and
+/// `getattr(.., default)` work, with the table's message.
+fn no_attribute(e: tg_controller::ControllerError) -> PyErr {
+    pyo3::exceptions::PyAttributeError::new_err(e.to_string())
 }
 
 impl ControllerParams {
@@ -256,27 +183,75 @@ impl ControllerParams {
     }
 
     /// The parameters as nested dicts, e.g. `p.to_dict()["laws"]["alpha_vz"]`.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        toml_to_py(py, &to_toml_value(&self.params))
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for param in RsParams::parameters() {
+            let section = match d.get_item(param.section())? {
+                Some(section) => section.cast_into::<PyDict>()?,
+                None => {
+                    let section = PyDict::new(py);
+                    d.set_item(param.section(), &section)?;
+                    section
+                }
+            };
+            section.set_item(param.field(), value_to_py(py, &param.get(&self.params))?)?;
+        }
+        Ok(d)
+    }
+
+    /// One value by dotted name: `p["laws.v_dz"]` (also `p.laws.v_dz`).
+    ///
+    /// Raises:
+    ///     InputError: an unknown name.
+    fn __getitem__<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+        guard(|| {
+            let param = RsParams::parameter(key).map_err(controller_error)?;
+            value_to_py(py, &param.get(&self.params))
+        })
+    }
+
+    /// A section's values as attributes: `p.laws.v_dz`, `p.closing.rule`.
+    fn __getattr__(slf: &Bound<'_, Self>, name: &str) -> PyResult<ParamsSection> {
+        match RsParams::parameters().iter().find(|p| p.section() == name) {
+            Some(param) => Ok(ParamsSection {
+                params: slf.clone().unbind(),
+                section: param.section(),
+            }),
+            None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+                "'ControllerParams' object has no attribute '{name}'"
+            ))),
+        }
+    }
+
+    /// Every parameter: `(dotted name, unit, requirement)`, in the order of the TOML files,
+    /// e.g. `("closing.contact_force", "N", "finite and > 0 N")`.
+    #[staticmethod]
+    fn parameters() -> Vec<(&'static str, &'static str, String)> {
+        RsParams::parameters()
+            .iter()
+            .map(|p| (p.key(), p.unit(), p.requirement()))
+            .collect()
     }
 
     /// A copy with some values changed, by dotted name: `p.replace({"laws.v_dz": 0.01})`.
-    /// The result is validated.
+    /// Each value is checked against its range as it is set, and the result as a whole (the
+    /// bounds that name another parameter, the cross-field rules) once all are set, so the
+    /// changes may come in any order. The parameters are set in place, not through TOML.
     ///
     /// Raises:
     ///     InputError: an unknown name, a value of the wrong type or out of its range.
     fn replace(&self, changes: &Bound<'_, PyDict>) -> PyResult<Self> {
         guard(|| {
-            let mut v = to_toml_value(&self.params);
+            let mut params = self.params.clone();
             for (k, value) in changes.iter() {
                 let key: String = k.extract().map_err(|_| {
                     input_error("parameter names must be strings such as 'laws.v_dz'")
                 })?;
-                set_dotted(&mut v, &key, &value)?;
+                let param = RsParams::parameter(&key).map_err(controller_error)?;
+                param
+                    .set(&mut params, py_to_value(param, &value)?)
+                    .map_err(controller_error)?;
             }
-            let params: RsParams = v
-                .try_into()
-                .map_err(|e: toml::de::Error| input_error(format!("invalid parameters: {e}")))?;
             params.validate().map_err(controller_error)?;
             Ok(ControllerParams { params })
         })
@@ -288,22 +263,20 @@ impl ControllerParams {
             .is_ok_and(|o| o.get().params == self.params)
     }
 
-    /// `ControllerParams.named(<closest bundled set>)` plus a `replace` of what differs.
+    /// `ControllerParams.named(<closest bundled set>)` plus a `replace` of what differs, by
+    /// dotted name in alphabetical order.
     fn __repr__(&self) -> String {
-        let mut mine = Vec::new();
-        flatten("", &to_toml_value(&self.params), &mut mine);
         let mut best: Option<(&str, Vec<String>)> = None;
         for name in RsParams::bundled_names() {
             let Ok(bundled) = RsParams::named(name) else {
                 continue;
             };
-            let mut theirs = Vec::new();
-            flatten("", &to_toml_value(&bundled), &mut theirs);
-            let diff: Vec<String> = mine
+            let mut diff: Vec<String> = RsParams::parameters()
                 .iter()
-                .filter(|(k, v)| theirs.iter().find(|(k2, _)| k2 == k).map(|(_, v2)| v2) != Some(v))
-                .map(|(k, v)| format!("'{k}': {}", repr_value(v)))
+                .filter(|p| p.get(&self.params) != p.get(&bundled))
+                .map(|p| format!("'{}': {}", p.key(), repr_value(&p.get(&self.params))))
                 .collect();
+            diff.sort();
             if best.as_ref().is_none_or(|(_, d)| diff.len() < d.len()) {
                 best = Some((name, diff));
             }
@@ -326,6 +299,54 @@ impl ControllerParams {
         let ctor = slf.get_type().getattr("from_toml_string")?;
         let args = PyTuple::new(py, [slf.get().params.to_toml_string()])?;
         PyTuple::new(py, [ctor, args.into_any()])
+    }
+}
+
+/// One section of a `ControllerParams` (`p.laws`, `p.closing`, ...), read as attributes:
+/// `p.laws.v_dz`. A view of its parameters, which are immutable: change them with
+/// `p.replace({"laws.v_dz": 0.01})`.
+#[pyclass(module = "tactile_grasp", frozen)]
+pub struct ParamsSection {
+    params: Py<ControllerParams>,
+    section: &'static str,
+}
+
+#[pymethods]
+impl ParamsSection {
+    fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let key = format!("{}.{name}", self.section);
+        let param = RsParams::parameter(&key).map_err(no_attribute)?;
+        value_to_py(py, &param.get(&self.params.get().params))
+    }
+
+    fn __setattr__(&self, name: &str, _value: &Bound<'_, PyAny>) -> PyResult<()> {
+        Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+            "ControllerParams are immutable: use p.replace({{'{}.{name}': ...}})",
+            self.section
+        )))
+    }
+
+    fn __dir__(&self) -> Vec<&'static str> {
+        self.fields().collect()
+    }
+
+    fn __repr__(&self) -> String {
+        let params = &self.params.get().params;
+        let fields: Vec<String> = RsParams::parameters()
+            .iter()
+            .filter(|p| p.section() == self.section)
+            .map(|p| format!("{}={}", p.field(), repr_value(&p.get(params))))
+            .collect();
+        format!("ParamsSection('{}', {})", self.section, fields.join(", "))
+    }
+}
+
+impl ParamsSection {
+    fn fields(&self) -> impl Iterator<Item = &'static str> + '_ {
+        RsParams::parameters()
+            .iter()
+            .filter(|p| p.section() == self.section)
+            .map(|p| p.field())
     }
 }
 

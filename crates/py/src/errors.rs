@@ -235,6 +235,8 @@ pub(crate) fn controller_error(e: ControllerError) -> PyErr {
         ControllerError::Kinematics(k) => kinematics_error(k),
         ControllerError::ParamsSyntax { .. } => FileFormatError::new_err(message),
         ControllerError::InvalidParameter { .. }
+        | ControllerError::UnknownParameter { .. }
+        | ControllerError::ParameterType { .. }
         | ControllerError::UnknownParameterSet { .. }
         | ControllerError::InvalidRate { .. }
         | ControllerError::Input { .. } => InputError::new_err(message),

@@ -22,7 +22,7 @@ mod sim;
 
 pub use arm::Arm;
 pub use bias::BiasModel;
-pub use controller::{ControllerParams, TactileController};
+pub use controller::{ControllerParams, ParamsSection, TactileController};
 pub use sim::{Sim, SimBatch};
 
 use pyo3::prelude::*;
@@ -43,7 +43,10 @@ pub mod native {
     #[pymodule_export]
     use super::recording::{estimate, read_joint_states, read_recording, recording_info};
     #[pymodule_export]
-    use super::{_debug_panic, Arm, BiasModel, ControllerParams, Sim, SimBatch, TactileController};
+    use super::{
+        _debug_panic, Arm, BiasModel, ControllerParams, ParamsSection, Sim, SimBatch,
+        TactileController,
+    };
 
     use pyo3::prelude::*;
 

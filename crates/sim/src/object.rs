@@ -233,7 +233,7 @@ pub const FRICTION: Limit = limit(0.0, 2.0, "");
 /// Height of the hand axis above the table for a horizontal approach, m.
 pub const HAND_HEIGHT: Limit = limit(0.01, 0.5, "m");
 /// Palm-to-object start gap, m: at least [`MIN_START_GAP`] (the controller's tare ends within
-/// 5 mm of travel, `tg_controller::MAX_TARE_TRAVEL`), at most 20 cm (36 s at 5.5 mm/s).
+/// 5 mm of travel, `tg_controller::limits::MAX_TARE_TRAVEL`), at most 20 cm (36 s at 5.5 mm/s).
 pub const GAP: Limit = limit(MIN_START_GAP, 0.2, "m");
 /// Lateral and vertical start offsets, m: within the open fingers' half span.
 pub const OFFSET: Limit = limit(-0.06, 0.06, "m");
@@ -245,7 +245,7 @@ pub const APPROACH_YAW: Limit = limit(-0.5, 0.5, "rad");
 pub const PLACEMENT: Limit = limit(-0.7, 0.7, "m");
 /// Gap between the object and its backstop, m.
 pub const BACKSTOP_GAP: Limit = limit(0.0, 0.1, "m");
-/// The smallest palm-to-object start gap, m; equal to `tg_controller::MIN_START_GAP`.
+/// The smallest palm-to-object start gap, m; equal to `tg_controller::limits::MIN_START_GAP`.
 pub const MIN_START_GAP: f64 = 0.01;
 /// Largest horizontal distance of an object from the base axis, m (the Mico's reach).
 pub const MAX_PLACEMENT_REACH: f64 = 0.7;
