@@ -306,6 +306,7 @@ impl ControllerParams {
 /// `p.laws.v_dz`. A view of its parameters, which are immutable: change them with
 /// `p.replace({"laws.v_dz": 0.01})`.
 #[pyclass(module = "tactile_grasp", frozen)]
+#[derive(Debug)]
 pub struct ParamsSection {
     params: Py<ControllerParams>,
     section: &'static str,
