@@ -56,7 +56,10 @@ fn fails(mut cmd: Command, needles: &[&str]) -> String {
 
 /// A bundled object file.
 fn can() -> String {
-    format!("{}/crates/sim/data/objects/soda_can.toml", env!("CARGO_MANIFEST_DIR"))
+    format!(
+        "{}/crates/sim/data/objects/soda_can.toml",
+        env!("CARGO_MANIFEST_DIR")
+    )
 }
 
 /// A valid free-motion CSV of a 6-joint arm with `rows` samples.

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::path::Path;
 
 use clap::{Args, ValueEnum};
-use tg_app::collect;
 use tg_kinematics::Robot;
 use tg_recorder::{JointStatesSample, JointTorquesSample, JointVector, Recorder};
 use tg_sim::FreeMotionLog;

@@ -60,7 +60,8 @@ pub struct DemoArgs {
 pub fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let wall = Instant::now();
     shared::claim_out_dir(&args.out, "demo")?;
-    let object = ObjectSpec::from_name_or_file(args.object.as_deref().unwrap_or(DEMO_OBJECT.as_ref()))?;
+    let object =
+        ObjectSpec::from_name_or_file(args.object.as_deref().unwrap_or(DEMO_OBJECT.as_ref()))?;
     let mut params = shared::load_params(&args.params)?;
     match args.rule.as_str() {
         "regulated" => params.closing.rule = ClosingRule::Regulated,

@@ -1,7 +1,7 @@
 //! What several subcommands share: argument types, file locations, the training loop with a
 //! progress bar, and the figures of a run.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::progress;
 use anyhow::Context;

@@ -15,8 +15,7 @@ use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
 use tg_sim::{ExcitationPlan, ObjectSpec, SimConfig};
 
 fn setup() -> GraspSetup {
-    let object = ObjectSpec::bundled("soda_can")
-    .unwrap();
+    let object = ObjectSpec::bundled("soda_can").unwrap();
     GraspSetup {
         max_time: 3.0,
         ..GraspSetup::new(object)

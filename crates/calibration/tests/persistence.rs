@@ -10,7 +10,7 @@ use tg_calibration::{
     train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset, TensorDtype,
     TrainConfig,
 };
-use tg_kinematics::{Robot, mico};
+use tg_kinematics::{mico, Robot};
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
 
 fn data() -> (Robot, FreeMotionDataset, FreeMotionDataset) {

@@ -393,10 +393,7 @@ const BUNDLED: &[(&str, &str)] = &[
         "table1-published",
         include_str!("../data/params/table1-published.toml"),
     ),
-    (
-        "experiment",
-        include_str!("../data/params/experiment.toml"),
-    ),
+    ("experiment", include_str!("../data/params/experiment.toml")),
 ];
 
 impl Default for ControllerParams {

@@ -226,8 +226,8 @@ fn the_table_names_every_field_once_and_reads_what_the_structs_hold() {
     // Every value read by name is the field's, and written back by name changes nothing.
     for q in ControllerParams::parameters() {
         let v = p.get(q.key()).unwrap();
-        let toml_value = &toml::from_str::<toml::Table>(&p.to_toml_string()).unwrap()
-            [q.section()][q.field()];
+        let toml_value =
+            &toml::from_str::<toml::Table>(&p.to_toml_string()).unwrap()[q.section()][q.field()];
         match (&v, toml_value) {
             (ParamValue::Number(x), toml::Value::Float(y)) => assert_eq!(x, y, "{}", q.key()),
             (ParamValue::Triple(x), toml::Value::Array(y)) => {
@@ -334,7 +334,8 @@ fn access_by_name_is_typed_and_checked() {
     p.set("closing.rule", ParamValue::Choice("convergence".into()))
         .unwrap();
     assert_eq!(p.closing.rule, ClosingRule::Convergence);
-    p.set("laws.b_v", ParamValue::Triple([2.0, 3.0, 4.0])).unwrap();
+    p.set("laws.b_v", ParamValue::Triple([2.0, 3.0, 4.0]))
+        .unwrap();
     assert_eq!(p.laws.b_v, [2.0, 3.0, 4.0]);
     p.set("laws.align_before_contact", ParamValue::Flag(true))
         .unwrap();
@@ -346,20 +347,34 @@ fn access_by_name_is_typed_and_checked() {
         matches!(&err, ControllerError::UnknownParameter { key, .. } if key == "laws.v_zz"),
         "{err}"
     );
-    assert!(err.to_string().starts_with("unknown parameter 'laws.v_zz' ('laws' has: v_dz, alpha_vx"), "{err}");
+    assert!(
+        err.to_string()
+            .starts_with("unknown parameter 'laws.v_zz' ('laws' has: v_dz, alpha_vx"),
+        "{err}"
+    );
     let err = p.get("law.v_dz").unwrap_err().to_string();
-    assert!(err.contains("the sections are: laws, estimator, damping, closing, lift, safety"), "{err}");
+    assert!(
+        err.contains("the sections are: laws, estimator, damping, closing, lift, safety"),
+        "{err}"
+    );
     let err = p.get("laws").unwrap_err().to_string();
     assert!(err.contains("'laws' is a section"), "{err}");
 
     let err = p.set("laws.v_dz", ParamValue::Flag(true)).unwrap_err();
-    assert_eq!(err.to_string(), "parameter 'laws.v_dz' must be a number, got true");
-    let err = p.set("closing.rule", ParamValue::Choice("sometimes".into())).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "parameter 'laws.v_dz' must be a number, got true"
+    );
+    let err = p
+        .set("closing.rule", ParamValue::Choice("sometimes".into()))
+        .unwrap_err();
     assert_eq!(
         err.to_string(),
         "parameter 'closing.rule' must be one of 'latched', 'convergence', 'regulated', 'disabled', got 'sometimes'"
     );
-    let err = p.set("laws.b_v", ParamValue::Triple([1.0, -1.0, 1.0])).unwrap_err();
+    let err = p
+        .set("laws.b_v", ParamValue::Triple([1.0, -1.0, 1.0]))
+        .unwrap_err();
     assert!(
         matches!(&err, ControllerError::InvalidParameter { field, value, .. } if field == "laws.b_v[1]" && *value == -1.0),
         "{err}"
@@ -367,10 +382,14 @@ fn access_by_name_is_typed_and_checked() {
     // A bound naming another parameter waits for validate: the changes may come in any order.
     p.set("laws.v_dz", ParamValue::Number(0.1)).unwrap();
     assert!(p.validate().unwrap_err().to_string().contains("laws.v_dz"));
-    p.set("safety.max_linear_speed", ParamValue::Number(0.2)).unwrap();
-    p.set("estimator.tare_time", ParamValue::Number(0.0)).unwrap();
+    p.set("safety.max_linear_speed", ParamValue::Number(0.2))
+        .unwrap();
+    p.set("estimator.tare_time", ParamValue::Number(0.0))
+        .unwrap();
     p.validate().unwrap();
     let mut q = before.clone();
-    assert!(q.set("safety.force_limit", ParamValue::Number(101.0)).is_err());
+    assert!(q
+        .set("safety.force_limit", ParamValue::Number(101.0))
+        .is_err());
     assert_eq!(q, before, "unchanged on error");
 }

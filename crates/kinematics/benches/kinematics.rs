@@ -6,7 +6,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector6;
 use std::hint::black_box;
-use tg_kinematics::{Damping, Frame, Robot, mico};
+use tg_kinematics::{mico, Damping, Frame, Robot};
 use tg_test_support::kinematics::{configurations, urdf_without_collisions};
 
 fn bench(c: &mut Criterion) {

@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use nalgebra::Vector6;
-use tg_kinematics::{Damping, Frame, Robot, mico};
+use tg_kinematics::{mico, Damping, Frame, Robot};
 
 fn min_ns_per_call(mut f: impl FnMut(usize)) -> f64 {
     let chunk = 2000;

@@ -294,12 +294,13 @@ pub fn urdf_pose(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
 impl Description {
     /// The bundled Mico m1n6s200.
     pub fn mico() -> Self {
-        Self::from_urdf_str(mico::URDF).expect("the bundled Mico URDF is valid")
+        Self::from_urdf_str(crate::mico::URDF).expect("the bundled Mico URDF is valid")
     }
 
-    /// The bundled Mico with the simulation's capsule collision shapes ([`mico::SIM_URDF`]).
+    /// The bundled Mico with the simulation's capsule collision shapes ([`crate::mico::SIM_URDF`]).
     pub fn mico_sim() -> Self {
-        Self::from_urdf_str(mico::SIM_URDF).expect("the bundled simulation Mico URDF is valid")
+        Self::from_urdf_str(crate::mico::SIM_URDF)
+            .expect("the bundled simulation Mico URDF is valid")
     }
 
     /// Parses and validates a URDF file within the default [`UrdfLimits`].

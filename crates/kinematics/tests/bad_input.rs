@@ -1,6 +1,6 @@
 //! Every kind of bad input gets a typed error that names the culprit, never a panic.
 
-use tg_kinematics::{Damping, Description, Frame, KinematicsError, Robot, UrdfWarning, mico};
+use tg_kinematics::{mico, Damping, Description, Frame, KinematicsError, Robot, UrdfWarning};
 
 fn mico_with(from: &str, to: &str) -> String {
     assert!(mico::URDF.contains(from), "fixture text not found: {from}");

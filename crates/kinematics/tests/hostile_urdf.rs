@@ -10,7 +10,7 @@
 
 use std::path::PathBuf;
 
-use tg_kinematics::{Description, KinematicsError, UrdfLimits, mico};
+use tg_kinematics::{mico, Description, KinematicsError, UrdfLimits};
 
 fn temp_dir() -> PathBuf {
     // Cargo's scratch directory for tests (under target/): nothing is left in the system's
@@ -442,7 +442,10 @@ fn mutate(text: &mut String, rng: &mut Rng) {
 
 /// Whatever loads must also survive the algorithms: chain extraction and dynamics.
 fn exercise(d: &Description) {
-    if let Ok(r) = d.chain(tg_kinematics::mico::BASE_LINK, tg_kinematics::mico::HAND_LINK) {
+    if let Ok(r) = d.chain(
+        tg_kinematics::mico::BASE_LINK,
+        tg_kinematics::mico::HAND_LINK,
+    ) {
         let mut ws = r.workspace();
         let n = r.dof();
         let mut out = vec![0.0; n];

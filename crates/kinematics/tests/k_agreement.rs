@@ -3,7 +3,7 @@
 //! base-frame Jacobian (linear rows first, as ours) at 64 configurations across the joint
 //! limits. The benchmark compares their speed; this test keeps the comparison honest.
 
-use tg_kinematics::{Frame, Robot, mico};
+use tg_kinematics::{mico, Frame, Robot};
 use tg_test_support::kinematics::{configurations, urdf_without_collisions};
 
 const TOL: f64 = 1e-9;

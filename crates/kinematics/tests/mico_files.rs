@@ -3,7 +3,7 @@
 //! end spheres in the standard file, and no capsule there.
 
 use tg_kinematics::nalgebra::{Translation3, Vector3};
-use tg_kinematics::{Description, Robot, Shape, mico};
+use tg_kinematics::{mico, Description, Robot, Shape};
 
 #[test]
 fn the_standard_file_has_no_capsule_and_loads_without_warnings() {

@@ -1,7 +1,7 @@
 //! A workspace belongs to one model, and every result comes from the call that returned it.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix6xX, Vector3, Vector6};
-use tg_kinematics::{Damping, Description, Frame, IkOptions, KinematicsError, Robot, mico};
+use tg_kinematics::{mico, Damping, Description, Frame, IkOptions, KinematicsError, Robot};
 
 const QA: [f64; 6] = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
 const QB: [f64; 6] = [0.3, 2.5, 1.5, -1.0, 0.8, 0.3];

@@ -114,7 +114,10 @@ impl Arm {
                 tip_link,
                 ..
             } => (base_link.as_str(), tip_link.as_str()),
-            ArmSource::Mico => (tg_kinematics::mico::BASE_LINK, tg_kinematics::mico::HAND_LINK),
+            ArmSource::Mico => (
+                tg_kinematics::mico::BASE_LINK,
+                tg_kinematics::mico::HAND_LINK,
+            ),
         };
         let robot = description
             .chain(base_link, tip_link)

@@ -9,8 +9,7 @@ use tg_sim::{JointCommand, ObjectSpec, Policy, Scene, Sim, SimConfig, GRASP_WORK
 use tg_test_support::scripted::ScriptedGrasp;
 
 fn can() -> ObjectSpec {
-    ObjectSpec::bundled("soda_can")
-    .unwrap()
+    ObjectSpec::bundled("soda_can").unwrap()
 }
 
 fn bench(c: &mut Criterion) {

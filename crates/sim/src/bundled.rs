@@ -54,7 +54,10 @@ const OBJECTS: &[(&str, &str)] = &[
 /// `(name, text)` of every bundled object set.
 const SETS: &[(&str, &str)] = &[
     ("bench", include_str!("../data/objects/bench.toml")),
-    ("bench_small", include_str!("../data/objects/bench_small.toml")),
+    (
+        "bench_small",
+        include_str!("../data/objects/bench_small.toml"),
+    ),
 ];
 
 /// The label a bundled file is parsed under, which errors and [`ObjectSpec::source`] show.
@@ -62,7 +65,11 @@ fn label(name: &str) -> String {
     format!("bundled '{name}'")
 }
 
-fn unknown(what: &'static str, name: &str, table: &[(&str, &str)]) -> SimError {
+fn unknown(
+    what: &'static str,
+    name: &str,
+    table: &'static [(&'static str, &'static str)],
+) -> SimError {
     SimError::UnknownBundled {
         what,
         name: name.to_string(),
@@ -97,8 +104,8 @@ impl ObjectSpec {
     /// # Errors
     /// [`SimError::UnknownBundled`] listing the bundled names.
     pub fn bundled(name: &str) -> Result<Self, SimError> {
-        let text = text(OBJECTS, name).ok_or_else(|| unknown("object", name, OBJECTS))?;
-        Self::from_toml_str(text, &label(name))
+        let toml = text(OBJECTS, name).ok_or_else(|| unknown("object", name, OBJECTS))?;
+        Self::from_toml_str(toml, &label(name))
     }
 
     /// A bundled scene's name (no separator, no extension) or an object file's path.
@@ -126,8 +133,8 @@ impl ObjectSet {
     /// # Errors
     /// [`SimError::UnknownBundled`] for the set's name; the set reader's field errors.
     pub fn bundled(name: &str) -> Result<Self, SimError> {
-        let text = text(SETS, name).ok_or_else(|| unknown("object set", name, SETS))?;
-        Self::parse_with(text, &label(name), |file| {
+        let toml = text(SETS, name).ok_or_else(|| unknown("object set", name, SETS))?;
+        Self::parse_with(toml, &label(name), |file| {
             // Entries name files relative to the set: `soda_can.toml` is the scene `soda_can`.
             let stem = file.strip_suffix(".toml").unwrap_or(file);
             match text(OBJECTS, stem) {

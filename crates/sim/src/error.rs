@@ -49,7 +49,9 @@ pub enum SimError {
     },
     /// [`ObjectSpec::bundled`](crate::ObjectSpec::bundled) or
     /// [`ObjectSet::bundled`](crate::ObjectSet::bundled) with a name that is not bundled.
-    #[error("unknown bundled {what} '{name}' (bundled: {available}; or give the path of a TOML file)")]
+    #[error(
+        "unknown bundled {what} '{name}' (bundled: {available}; or give the path of a TOML file)"
+    )]
     UnknownBundled {
         /// `object` or `object set`.
         what: &'static str,

@@ -303,10 +303,12 @@ fn bundled_scenes_and_sets_are_the_directory_s_files() {
     bundled.sort();
     assert_eq!(bundled, stems, "every file is bundled, once");
 
-    let same_scene = |a: &ObjectSpec, b: &ObjectSpec| ObjectSpec {
-        source: b.source.clone(),
-        ..a.clone()
-    } == *b;
+    let same_scene = |a: &ObjectSpec, b: &ObjectSpec| {
+        ObjectSpec {
+            source: b.source.clone(),
+            ..a.clone()
+        } == *b
+    };
     for name in ObjectSpec::bundled_names() {
         let spec = ObjectSpec::bundled(name).unwrap();
         assert_eq!(spec.source, format!("bundled '{name}'"));
@@ -317,9 +319,16 @@ fn bundled_scenes_and_sets_are_the_directory_s_files() {
     for name in ObjectSet::bundled_names() {
         let set = ObjectSet::bundled(name).unwrap();
         let file = ObjectSet::from_file(data(&format!("{name}.toml"))).unwrap();
-        assert_eq!((&set.name, set.entries.len()), (&file.name, file.entries.len()));
+        assert_eq!(
+            (&set.name, set.entries.len()),
+            (&file.name, file.entries.len())
+        );
         for (a, b) in set.entries.iter().zip(&file.entries) {
-            assert!(same_scene(&a.object, &b.object), "{name}: {}", a.object.name);
+            assert!(
+                same_scene(&a.object, &b.object),
+                "{name}: {}",
+                a.object.name
+            );
             assert_eq!((a.count, a.first_seed), (b.count, b.first_seed));
             // The set's scenes are the bundled scenes themselves.
             assert_eq!(a.object, ObjectSpec::bundled(&a.object.name).unwrap());

@@ -124,7 +124,11 @@ impl Range {
         };
         let text = match (self.lo, self.hi) {
             (lo, Bound::None) => {
-                let op = if matches!(lo, Bound::Open(_)) { ">" } else { ">=" };
+                let op = if matches!(lo, Bound::Open(_)) {
+                    ">"
+                } else {
+                    ">="
+                };
                 if self.infinite {
                     format!("{op} {}{unit} (inf allowed)", end(lo))
                 } else {
@@ -132,8 +136,16 @@ impl Range {
                 }
             }
             (lo, hi) => {
-                let open = if matches!(lo, Bound::Open(_)) { '(' } else { '[' };
-                let close = if matches!(hi, Bound::Open(_)) { ')' } else { ']' };
+                let open = if matches!(lo, Bound::Open(_)) {
+                    '('
+                } else {
+                    '['
+                };
+                let close = if matches!(hi, Bound::Open(_)) {
+                    ')'
+                } else {
+                    ']'
+                };
                 format!("finite, in {open}{}, {}{close}{unit}", end(lo), end(hi))
             }
         };
@@ -420,7 +432,10 @@ pub(super) fn lookup(key: &str) -> Result<&'static Param, ControllerError> {
             sections.dedup();
             format!("the sections are: {}", sections.join(", "))
         } else if key == section {
-            format!("'{section}' is a section; its fields: {}", fields.join(", "))
+            format!(
+                "'{section}' is a section; its fields: {}",
+                fields.join(", ")
+            )
         } else {
             format!("'{section}' has: {}", fields.join(", "))
         };
@@ -523,11 +538,7 @@ pub(super) static PARAMS: &[Param] = &[
     number!(laws.alpha_wx, "(rad/s^2)/(N m)", GAIN),
     number!(laws.alpha_wy, "(rad/s^2)/(N m)", GAIN),
     number!(laws.alpha_wz, "(rad/s^2)/(N m)", GAIN),
-    number!(
-        laws.beta_wz,
-        "m",
-        Range::closed(-MAX_BETA_WZ, MAX_BETA_WZ)
-    ),
+    number!(laws.beta_wz, "m", Range::closed(-MAX_BETA_WZ, MAX_BETA_WZ)),
     triple!(laws.b_v, "1/s", DAMPING_RATIO),
     triple!(laws.b_w, "1/s", DAMPING_RATIO),
     choice!(laws.z_rotation, ZRotationLaw),
@@ -535,11 +546,7 @@ pub(super) static PARAMS: &[Param] = &[
     triple!(estimator.deadband_force, "N", NON_NEGATIVE),
     triple!(estimator.deadband_torque, "N m", NON_NEGATIVE),
     number!(estimator.low_pass_hz, "Hz", LOW_PASS),
-    number!(
-        estimator.tare_time,
-        "s",
-        Range::closed(0.0, MAX_TARE_TIME)
-    ),
+    number!(estimator.tare_time, "s", Range::closed(0.0, MAX_TARE_TIME)),
     number!(
         estimator.zero_tracking_time,
         "s",
