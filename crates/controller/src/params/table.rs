@@ -332,7 +332,8 @@ impl Param {
             (Access::Flag { get_mut, .. }, ParamValue::Flag(v)) => *get_mut(p) = v,
             (Access::Choice { set, names, .. }, ParamValue::Choice(name)) => {
                 if !set(p, &name) {
-                    return Err(self.wrong_type(&format!("one of {}", one_of(names)), &name));
+                    let got = ParamValue::Choice(name).to_string();
+                    return Err(self.wrong_type(&format!("one of {}", one_of(names)), &got));
                 }
             }
             (_, other) => return Err(self.wrong_type(&self.expected(), &other.to_string())),
