@@ -61,7 +61,7 @@ fn shortened_demo_writes_summary_figures_and_a_readable_recording() {
         .args(["grasp", "--quiet", "--calibration", "none", "--object"])
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/data/objects/soda_can.toml"
+            "/crates/sim/data/objects/soda_can.toml"
         ))
         .arg("--out")
         .arg(&out)
@@ -175,7 +175,7 @@ fn bad_arguments_and_files_fail_cleanly() {
         .args(["grasp", "--object"])
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/data/objects/soda_can.toml"
+            "/crates/sim/data/objects/soda_can.toml"
         ))
         .arg("--model")
         .arg(&model)
@@ -227,8 +227,8 @@ fn ctrl_c_finishes_the_recording() {
     let params = dir.join("params.toml");
     let mut p = tg_controller::ControllerParams::default();
     p.closing.rule = tg_controller::ClosingRule::Disabled;
-    p.safety.force_limit = tg_controller::MAX_FORCE_LIMIT;
-    p.safety.torque_limit = tg_controller::MAX_TORQUE_LIMIT;
+    p.safety.force_limit = tg_controller::limits::MAX_FORCE_LIMIT;
+    p.safety.torque_limit = tg_controller::limits::MAX_TORQUE_LIMIT;
     let text = p.to_toml_string();
     std::fs::write(&params, text).unwrap();
     let out_dir = dir.join("run");
@@ -236,7 +236,7 @@ fn ctrl_c_finishes_the_recording() {
         .args(["grasp", "--quiet", "--max-time", "600", "--object"])
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/data/objects/soda_can_heavy.toml"
+            "/crates/sim/data/objects/soda_can_heavy.toml"
         ))
         .arg("--model")
         .arg(&model)

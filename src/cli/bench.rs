@@ -10,13 +10,13 @@ use super::progress;
 use clap::Args;
 use tg_app::bench::{run_bench, BenchConfig, BenchProgress};
 use tg_controller::{ClosingRule, ZRotationLaw};
-use tg_sim::ObjectSet;
 
 use super::shared::{self, Kind, Rate};
 
 #[derive(Debug, Args)]
 pub(crate) struct BenchArgs {
-    /// Object set file (TOML listing object files and trial counts).
+    /// Object set: a bundled set's name (`bench`, the default, or `bench_small`) or a set file
+    /// (TOML listing object files and trial counts).
     #[arg(long)]
     pub(crate) objects: Option<PathBuf>,
     /// Trials per object (overrides the counts in the set file).
@@ -68,13 +68,9 @@ pub(crate) struct BenchArgs {
 }
 
 pub(crate) fn run(args: BenchArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
-    let set_path = args
-        .objects
-        .clone()
-        .unwrap_or_else(|| shared::data_file("objects/bench.toml"));
     let config = BenchConfig {
         out: Some(args.out.clone()),
-        set: ObjectSet::from_file(&set_path)?,
+        set: shared::object_set(args.objects.as_deref())?,
         trials: args.trials,
         calibrations: args.calibration.iter().map(|k| k.choice()).collect(),
         models: args.models.clone(),

@@ -8,7 +8,7 @@ use clap::Args;
 use tg_app::demo::{run_demo, DemoConfig, DemoProgress, DEMO_OBJECT};
 use tg_app::stats::mean;
 use tg_controller::ClosingRule;
-use tg_sim::{ObjectSet, ObjectSpec};
+use tg_sim::ObjectSpec;
 
 use super::shared::{self, Kind, Rate};
 
@@ -29,8 +29,8 @@ pub(crate) struct DemoArgs {
     /// The calibration the grasp uses (all kinds are trained and reported); default: the
     /// learned kind with the smallest held-out hand-force error.
     #[arg(long, value_enum)]
-    pub(crate) calibration: Option<Kind>,
-    /// Object scene file (default: the paper's 0.35 kg can against a low stop rail, which takes the
+    pub calibration: Option<Kind>,
+    /// Object scene: a bundled scene's name or a TOML file (default: the paper's 0.35 kg can against a low stop rail, which takes the
     /// paper's 2.5 N push; see docs/DEMO.md).
     #[arg(long)]
     pub(crate) object: Option<PathBuf>,
@@ -51,10 +51,7 @@ pub(crate) struct DemoArgs {
 }
 
 pub(crate) fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
-    let object_path = args
-        .object
-        .clone()
-        .unwrap_or_else(|| shared::data_file(DEMO_OBJECT));
+    let object_path = args.object.clone().unwrap_or_else(|| DEMO_OBJECT.into());
     let calibration = match args.calibration {
         Some(kind) => Some(kind.bias_kind().context(
             "--calibration oracle is for `bench`; the demo grasps with a trained model",
@@ -66,12 +63,12 @@ pub(crate) fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyho
     let coverage = if args.quick {
         Vec::new()
     } else {
-        let set = ObjectSet::from_file(shared::data_file("objects/bench.toml"))?;
+        let set = shared::object_set(None)?;
         set.entries.into_iter().map(|e| e.object).collect()
     };
     let config = DemoConfig {
         out: args.out.clone(),
-        object: ObjectSpec::from_file(&object_path)?,
+        object: ObjectSpec::from_name_or_file(&object_path)?,
         coverage,
         params: shared::load_params(&args.params)?,
         rule: match args.rule.as_str() {

@@ -1,7 +1,7 @@
 //! What several subcommands share: argument types, file locations, the training progress bars
 //! and the loading of free-motion data.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use std::sync::Mutex;
 
@@ -11,14 +11,19 @@ use clap::ValueEnum;
 use tg_app::calibrate::TrainProgress;
 use tg_calibration::{BiasKind, FreeMotionDataset};
 use tg_controller::ControllerParams;
+use tg_sim::ObjectSet;
 
-/// The bundled data directory (`data/` of this repository), so that the defaults work from any
-/// working directory.
-pub(crate) const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
+/// The bundled object set that `bench`, the demo's covering excitation and `collect
+/// --excitation covering` use by default.
+pub(crate) const DEFAULT_OBJECT_SET: &str = "bench";
 
-/// A bundled file under `data/`.
-pub(crate) fn data_file(relative: &str) -> PathBuf {
-    Path::new(DATA_DIR).join(relative)
+/// An object set argument: a bundled set's name or a set file; [`DEFAULT_OBJECT_SET`] when
+/// absent. The bundled files are compiled in, so an installed binary finds them from any
+/// directory, with or without the checkout it was built from.
+pub(crate) fn object_set(arg: Option<&Path>) -> anyhow::Result<ObjectSet> {
+    Ok(ObjectSet::from_name_or_file(
+        arg.unwrap_or(Path::new(DEFAULT_OBJECT_SET)),
+    )?)
 }
 
 /// Calibration modes on the command line.

@@ -19,9 +19,9 @@ use crate::oracle::OracleBias;
 use crate::output::claim_out_dir;
 use crate::report::{self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary};
 
-/// The demo's scene, relative to the bundled object folder: the paper's 0.35 kg can against a
+/// The demo's bundled scene: the paper's 0.35 kg can against a
 /// low stop rail, which takes the paper's 2.5 N push (`docs/DEMO.md` says why this one).
-pub const DEMO_OBJECT: &str = "objects/soda_can_backstop.toml";
+pub const DEMO_OBJECT: &str = "soda_can_backstop";
 
 /// Every kind the demo trains, in the report's order.
 pub const DEMO_KINDS: [BiasKind; 5] = [

@@ -10,10 +10,11 @@
 use std::path::PathBuf;
 
 use proptest::prelude::*;
-use tg_controller::{ControllerError, ControllerParams, MAX_TARE_TRAVEL, MIN_START_GAP};
+use tg_controller::limits::{MAX_TARE_TRAVEL, MIN_START_GAP};
+use tg_controller::{ControllerError, ControllerParams};
 
 fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/params")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/params")
 }
 
 fn default_text() -> String {

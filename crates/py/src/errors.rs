@@ -236,6 +236,8 @@ pub(crate) fn controller_error(e: ControllerError) -> PyErr {
         ControllerError::Kinematics(k) => kinematics_error(k),
         ControllerError::ParamsSyntax { .. } => FileFormatError::new_err(message),
         ControllerError::InvalidParameter { .. }
+        | ControllerError::UnknownParameter { .. }
+        | ControllerError::ParameterType { .. }
         | ControllerError::UnknownParameterSet { .. }
         | ControllerError::InvalidRate { .. }
         | ControllerError::Input { .. } => InputError::new_err(message),
@@ -256,9 +258,9 @@ pub(crate) fn sim_error(e: SimError) -> PyErr {
         | SimError::MissingField { .. }
         | SimError::InvalidField { .. }
         | SimError::UnknownField { .. } => FileFormatError::new_err(message),
-        SimError::InvalidConfig { .. } | SimError::NonFiniteCommand { .. } => {
-            InputError::new_err(message)
-        }
+        SimError::InvalidConfig { .. }
+        | SimError::NonFiniteCommand { .. }
+        | SimError::UnknownBundled { .. } => InputError::new_err(message),
         SimError::Unreachable { .. } => SimulationError::new_err(message),
         _ => SimulationError::new_err(message),
     }

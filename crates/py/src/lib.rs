@@ -23,7 +23,7 @@ mod workflows;
 
 pub use arm::Arm;
 pub use bias::BiasModel;
-pub use controller::{ControllerParams, TactileController};
+pub use controller::{ControllerParams, ParamsSection, TactileController};
 pub use sim::{Sim, SimBatch};
 
 use pyo3::prelude::*;
@@ -46,7 +46,10 @@ pub mod native {
     #[pymodule_export]
     use super::workflows::{run_bench, run_demo};
     #[pymodule_export]
-    use super::{_debug_panic, Arm, BiasModel, ControllerParams, Sim, SimBatch, TactileController};
+    use super::{
+        _debug_panic, Arm, BiasModel, ControllerParams, ParamsSection, Sim, SimBatch,
+        TactileController,
+    };
 
     use pyo3::prelude::*;
 

@@ -13,7 +13,7 @@ use tg_calibration::BiasKind;
 use tg_controller::ClosingRule;
 use tg_sim::ObjectSet;
 
-use crate::bench::{bundled_set, named};
+use crate::bench::named;
 use crate::controller::ControllerParams;
 use crate::errors::{guard, input_error, pipeline_error, sim_error};
 use crate::pyjson::to_py;
@@ -77,8 +77,8 @@ pub(crate) fn run_demo<'py>(
         let coverage = if quick {
             Vec::new()
         } else {
-            bundled_set()?
-                .0
+            ObjectSet::bundled("bench")
+                .map_err(sim_error)?
                 .entries
                 .into_iter()
                 .map(|e| e.object)
@@ -145,7 +145,7 @@ pub(crate) fn run_bench<'py>(
     guard(|| {
         let set = match &objects {
             Some(p) => ObjectSet::from_file(p).map_err(sim_error)?,
-            None => bundled_set()?.0,
+            None => ObjectSet::bundled("bench").map_err(sim_error)?,
         };
         let mut config = BenchConfig::new(set);
         config.out = out;
