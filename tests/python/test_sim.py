@@ -176,6 +176,35 @@ def test_run_grasp_and_recording(bias: tg.BiasModel, tmp_path: Path) -> None:
         tg.read_recording(tmp_path / "junk.mcap")
 
 
+def test_run_grasp_on_tick_sees_the_ticks_the_trace_records(bias: tg.BiasModel) -> None:
+    sim = tg.Sim("soda_can_backstop", seed=1, control_rate_hz=100)
+    ctrl = tg.TactileController(bias, "default", rate_hz=100.0)
+    ticks: list[dict[str, object]] = []
+    run = sim.run_grasp(ctrl, max_time=2.0, on_tick=ticks.append)
+    trace = run["trace"]
+    assert len(ticks) == run["control_steps"] == len(trace["t"]) > 100
+    first = ticks[0]
+    assert {"t", "q", "qd", "tau_s", "joint_velocity", "finger", "status", "wrench_hand"} <= set(first)
+    assert first["q"].shape == (6,) and first["contact_wrench_hand"].shape == (6,)
+    np.testing.assert_array_equal([t["t"] for t in ticks], trace["t"])
+    np.testing.assert_array_equal(np.array([t["wrench_hand"] for t in ticks]), trace["wrench_estimated"])
+    np.testing.assert_array_equal(np.array([t["contact_wrench_hand"] for t in ticks]), trace["wrench_true"])
+    assert [t["status"] for t in ticks] == list(trace["status"])
+    # The same episode without the callback: the callback observes, it changes nothing.
+    plain = sim.run_grasp(ctrl, max_time=2.0)
+    np.testing.assert_array_equal(plain["trace"]["wrench_estimated"], trace["wrench_estimated"])
+
+    # A truthy return ends the episode after that tick; an exception ends it and is raised.
+    stopped = sim.run_grasp(ctrl, max_time=2.0, on_tick=lambda tick: tick["t"] >= 0.495)
+    assert stopped["control_steps"] == 51
+
+    def fail(tick: dict[str, object]) -> None:
+        raise ValueError("from the callback")
+
+    with pytest.raises(ValueError, match="from the callback"):
+        sim.run_grasp(ctrl, max_time=2.0, on_tick=fail)
+
+
 def test_run_grasp_releases_the_gil(bias: tg.BiasModel) -> None:
     sim = tg.Sim("soda_can_backstop", seed=2, control_rate_hz=100)
     ctrl = tg.TactileController(bias, rate_hz=100.0)

@@ -28,8 +28,12 @@ use std::io::Write as _;
 use std::path::Path;
 
 use tg_calibration::BiasModel;
-use tg_controller::{ContactDetector, ControllerParams, TactileEstimator};
+use tg_controller::{
+    Command, ContactDetector, ControllerError, ControllerParams, SensorSample, TactileEstimator,
+    WrenchReading,
+};
 use tg_kinematics::Robot;
+use tg_plant::{ControlLoop, Flow, Policy, Replay, Stop, Tick};
 use tg_recorder::{
     GraspEvent, GraspEventKind, JointLog, JointLogOptions, JointStatesSample, JointTorquesSample,
     JointVector, Recorder, TimeSource, WrenchSample,
@@ -161,7 +165,15 @@ pub fn estimate<B: BiasModel>(
             s.len()
         ))
     })?;
-    let mut est = TactileEstimator::new(robot, model, params, rate_hz)?;
+    let mut policy = EstimatorPolicy {
+        est: TactileEstimator::new(robot, model, params, rate_hz)?,
+        detector: ContactDetector::default(),
+        params,
+        reading: WrenchReading::default(),
+        taring: false,
+        contact: false,
+        error: None,
+    };
     let rows = s.len();
     let mut run = EstimateRun {
         t: s.t.clone(),
@@ -178,43 +190,88 @@ pub fn estimate<B: BiasModel>(
         tare_torques: vec![0.0; n],
         tare_samples: 0,
     };
-    fn row(buf: &[f64], k: usize, n: usize) -> &[f64] {
-        &buf[k * n..(k + 1) * n]
-    }
+    // The log is the plant (its samples out, the commands going nowhere), the estimator the
+    // policy, and the run's columns its observer.
+    let mut replay = Replay::new(&s.t, &s.q, &s.qd, &s.tau, n, 1.0 / rate_hz)
+        .map_err(|e| PipelineError::Invalid(format!("topic {}: {e}", log.topic)))?;
+    let mut control = ControlLoop::for_plant(&replay);
     let mut in_contact = false;
-    let mut detector = ContactDetector::default();
-    for k in 0..rows {
-        let taring = est.taring();
-        let reading = est.update(row(&s.q, k, n), row(&s.qd, k, n), row(&s.tau, k, n))?;
-        if taring {
+    let mut rows_out = |tick: &Tick<'_, EstimatorPolicy<'_, B>, ()>| {
+        let p = tick.state;
+        if p.taring {
             run.tare_samples += 1;
         }
-        let contact = detector.update(&params.closing, &reading, s.t[k]);
-        if contact {
-            // As the controller: the zero is tracked until the first contact, then held.
-            est.hold_zero();
-        }
-        if contact != in_contact {
+        if p.contact != in_contact {
             run.events.push(ContactEvent {
-                t: s.t[k],
-                kind: if contact {
+                t: tick.sample.t,
+                kind: if p.contact {
                     GraspEventKind::Contact
                 } else {
                     GraspEventKind::Released
                 },
             });
-            in_contact = contact;
+            in_contact = p.contact;
         }
-        run.wrench_hand.push(reading.hand.into());
-        run.wrench_filtered.push(reading.hand_filtered.into());
-        run.sigma_hand.push(reading.sigma_hand.into());
-        run.tau_bias.extend_from_slice(est.tau_bias());
-        run.tau_int.extend_from_slice(est.tau_int());
-        run.contact.push(contact);
+        run.wrench_hand.push(p.reading.hand.into());
+        run.wrench_filtered.push(p.reading.hand_filtered.into());
+        run.sigma_hand.push(p.reading.sigma_hand.into());
+        run.tau_bias.extend_from_slice(p.est.tau_bias());
+        run.tau_int.extend_from_slice(p.est.tau_int());
+        run.contact.push(p.contact);
+        Flow::Continue
+    };
+    // A replay cannot refuse a command: the error type is `Infallible`.
+    let Ok(_) = control.run(&mut replay, &mut policy, &mut [&mut rows_out], &Stop::never());
+    if let Some(e) = policy.error {
+        return Err(e.into());
     }
-    run.tare = (*est.tare()).into();
-    run.tare_torques.copy_from_slice(est.tare_torques());
+    run.tare = (*policy.est.tare()).into();
+    run.tare_torques.copy_from_slice(policy.est.tare_torques());
     Ok(run)
+}
+
+/// The controller's estimator and contact test as the loop's policy over a log: it commands
+/// nothing, and its state (itself) is the reading of the last sample, whether it was taring
+/// then, and the contact test's verdict. An estimator error ends the run (the policy is done)
+/// and is kept for the caller.
+struct EstimatorPolicy<'p, B: BiasModel> {
+    est: TactileEstimator<B>,
+    detector: ContactDetector,
+    params: &'p ControllerParams,
+    reading: WrenchReading,
+    taring: bool,
+    contact: bool,
+    error: Option<ControllerError>,
+}
+
+impl<B: BiasModel> Policy for EstimatorPolicy<'_, B> {
+    type State = Self;
+
+    fn act(&mut self, sample: &SensorSample<'_>, _command: &mut Command) {
+        self.taring = self.est.taring();
+        match self.est.update(sample.q, sample.qd, sample.tau_s) {
+            Ok(reading) => self.reading = reading,
+            Err(e) => {
+                self.error = Some(e);
+                return;
+            }
+        }
+        self.contact = self
+            .detector
+            .update(&self.params.closing, &self.reading, sample.t);
+        if self.contact {
+            // As the controller: the zero is tracked until the first contact, then held.
+            self.est.hold_zero();
+        }
+    }
+
+    fn state(&self) -> &Self {
+        self
+    }
+
+    fn done(&self) -> bool {
+        self.error.is_some()
+    }
 }
 
 impl EstimateRun {

@@ -1,23 +1,18 @@
 //! One grasp episode with the tactile controller in the simulation, traced, graded and optionally recorded.
 
-use std::cell::Cell;
 use std::path::Path;
-use std::rc::Rc;
 
 use tg_calibration::BiasModel;
-use tg_controller::{ControllerParams, TactileController};
+use tg_controller::{ControllerParams, ControllerState, TactileController};
 use tg_kinematics::Robot;
-use tg_sim::{
-    run_episode_with, EpisodeReport, GroundTruth, JointCommand, ObjectSpec, Observation, Policy,
-    Sim, SimConfig,
-};
+use tg_plant::{Observer, ObserverList, Stop};
+use tg_sim::{run_episode_with, EpisodeReport, ObjectSpec, Sim, SimConfig, SimTruth};
 
 use crate::cancel::Cancel;
 use crate::error::PipelineError;
 use crate::grade::GraspOutcome;
-use crate::policy::ControllerPolicy;
-use crate::recording::{RecordedRun, RunRecorder};
-use crate::trace::GraspTrace;
+use crate::recording::{RecordedRun, Recording, RunRecorder};
+use crate::trace::{GraspTrace, GraspTracer};
 
 /// How to play one grasp episode.
 #[derive(Debug, Clone)]
@@ -72,61 +67,6 @@ pub struct GraspRun {
     pub outcome: GraspOutcome,
 }
 
-/// Wraps the controller policy to trace every tick and hand it to the recorder. The ground
-/// truth of the observation being acted on arrives through `truth`, set after each step.
-struct TracingPolicy<B: BiasModel> {
-    inner: ControllerPolicy<B>,
-    truth: Rc<Cell<GroundTruth>>,
-    object_start_z: f64,
-    trace: GraspTrace,
-    recorder: Option<RunRecorder>,
-    record_error: Option<PipelineError>,
-    cancel: Cancel,
-}
-
-impl<B: BiasModel> Policy for TracingPolicy<B> {
-    fn act(&mut self, obs: &Observation, cmd: &mut JointCommand) {
-        self.inner.act(obs, cmd);
-        let truth = self.truth.get();
-        let state = self.inner.state();
-        let t = &mut self.trace;
-        t.t.push(obs.t);
-        t.wrench_estimated.push(to_array(&state.wrench.hand));
-        t.wrench_filtered
-            .push(to_array(&state.wrench.hand_filtered));
-        t.wrench_sigma.push(to_array(&state.wrench.sigma_hand));
-        t.wrench_true.push(to_array(&truth.contact_wrench_hand));
-        t.status.push(state.status.name());
-        t.finger_target.push(state.finger_target);
-        t.finger_closure
-            .push(0.5 * (obs.finger_closure[0] + obs.finger_closure[1]));
-        t.object_rise.push(
-            truth
-                .object_pose
-                .map_or(0.0, |p| p.translation.vector.z - self.object_start_z),
-        );
-        t.manipulability
-            .push(state.wrench.conditioning.manipulability);
-        t.contact_true.push(truth.contacts.robot_object);
-        t.fixture_true.push(truth.contacts.robot_fixture);
-        if let Some(rec) = self.recorder.as_mut() {
-            if let Err(e) = rec.record(obs, &truth, state, self.inner.command()) {
-                // Keep the episode running; the error is reported at the end.
-                self.record_error.get_or_insert(e.into());
-                self.recorder = None;
-            }
-        }
-    }
-
-    fn done(&self) -> bool {
-        self.inner.done() || self.cancel.is_cancelled()
-    }
-}
-
-fn to_array(v: &nalgebra::Vector6<f64>) -> [f64; 6] {
-    [v[0], v[1], v[2], v[3], v[4], v[5]]
-}
-
 /// Plays one grasp episode with the tactile controller and `model` as its calibration, and
 /// records it to `record` (MCAP) if given.
 ///
@@ -153,47 +93,62 @@ pub fn grasp_with_run_info<B: BiasModel>(
     run_info: &[(String, String)],
     cancel: &Cancel,
 ) -> Result<GraspRun, PipelineError> {
+    grasp_observed(setup, model, record, run_info, cancel, &mut [])
+}
+
+/// [`grasp_with_run_info`] with more `observers` of every tick (a Python callback, a live
+/// plot), which see each tick after the grader, the trace and the recording. An observer's
+/// [`tg_plant::Flow::Stop`] ends the episode there.
+///
+/// # Errors
+/// As [`grasp`].
+pub fn grasp_observed<B: BiasModel>(
+    setup: &GraspSetup,
+    model: B,
+    record: Option<&Path>,
+    run_info: &[(String, String)],
+    cancel: &Cancel,
+    observers: &mut [&mut dyn Observer<ControllerState, SimTruth>],
+) -> Result<GraspRun, PipelineError> {
     let mut sim = Sim::with_object(setup.sim.clone(), setup.object.clone())?;
     sim.reset(setup.seed)?;
-    let controller = TactileController::new(
+    let mut controller = TactileController::new(
         Robot::mico(),
         model,
         setup.params.clone(),
         setup.sim.control_rate_hz as f64,
     )?;
-    let recorder = match record {
-        Some(path) => Some(RunRecorder::create(path, &setup.recorded_run(), run_info)?),
+    let mut recording = match record {
+        Some(path) => Some(Recording::new(RunRecorder::create(
+            path,
+            &setup.recorded_run(),
+            run_info,
+        )?)),
         None => None,
     };
-    let truth = Rc::new(Cell::new(*sim.ground_truth()));
     let object_start_z = sim
         .start()
         .object_pose
         .map_or(0.0, |p| p.translation.vector.z);
-    let mut policy = TracingPolicy {
-        inner: ControllerPolicy::new(controller),
-        truth: truth.clone(),
-        object_start_z,
-        trace: GraspTrace::default(),
-        recorder,
-        record_error: None,
-        cancel: cancel.clone(),
-    };
-    let report = run_episode_with(&mut sim, &mut policy, setup.max_time, |sim| {
-        truth.set(*sim.ground_truth())
-    })?;
-    if let Some(e) = policy.record_error.take() {
-        return Err(e);
-    }
-    let final_status = policy.inner.state().status.to_string();
+    let mut tracer = GraspTracer::new(object_start_z);
+    let cancelled = || cancel.is_cancelled();
+    let report = run_episode_with(
+        &mut sim,
+        &mut controller,
+        &mut [&mut tracer, &mut recording, &mut ObserverList(observers)],
+        &Stop::at(setup.max_time).or_when(&cancelled),
+    )?;
+    let recorder = recording.map(Recording::finish).transpose()?;
+    let trace = tracer.into_trace();
+    let final_status = controller.state().status.to_string();
     let outcome = GraspOutcome::grade(
         &report,
-        &policy.trace,
-        policy.inner.state(),
+        &trace,
+        controller.state(),
         Some(setup.object.mass),
         &setup.params,
     );
-    let recording = match policy.recorder.take() {
+    let recording = match recorder {
         Some(mut rec) => {
             rec.event_final(&report, &final_status)?;
             Some(rec.finish()?)
@@ -202,7 +157,7 @@ pub fn grasp_with_run_info<B: BiasModel>(
     };
     Ok(GraspRun {
         report,
-        trace: policy.trace,
+        trace,
         final_status,
         recording,
         outcome,

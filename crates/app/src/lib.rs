@@ -1,5 +1,6 @@
-//! `tg-app`, the application library: the pieces that turn the crates into runs: the
-//! controller as a policy of the simulation (or of any arm that speaks [`tg_sim::Policy`]), the
+//! `tg-app`, the application library: the pieces that turn the crates into runs on the one
+//! control loop ([`tg_plant::ControlLoop`]: the controller is its policy, the simulation or a
+//! replayed log its plant, the trace, the recording and the grader its observers), the
 //! run pipeline (collect → train → evaluate → grasp), the benchmark and its grading against the
 //! simulation's truth, offline estimation from logs, recordings, reports and, with the feature
 //! `plots`, figures. The command line (the root package `tactile-grasp`) and the Python module
@@ -11,7 +12,7 @@
 //! let run = grasp(&setup, tg_calibration::AnyBiasModel::None(tg_calibration::NoBias::new(vec![0.0; 6])), None).unwrap();
 //! println!("success: {}", run.report.metrics.success);
 //! ```
-#![warn(missing_docs)]
+#![warn(missing_docs, unreachable_pub)]
 
 pub mod bench;
 pub mod calibrate;
@@ -24,14 +25,12 @@ pub mod grasp;
 pub mod oracle;
 #[cfg(feature = "plots")]
 pub mod plots;
-pub mod policy;
 pub mod recording;
 pub mod report;
 pub mod trace;
 
 pub use cancel::Cancel;
 pub use error::PipelineError;
-pub use policy::ControllerPolicy;
 
 /// The program version, recorded in every run's metadata.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

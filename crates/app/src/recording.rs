@@ -12,7 +12,8 @@ use tg_recorder::{
     JointTorquesSample, JointVector, Pose, Recorder, RecorderError, RecordingStats, SceneEntity,
     Shape, Tick, WrenchSample,
 };
-use tg_sim::{EpisodeReport, GroundTruth, ObjectSpec, Observation, SimConfig};
+use tg_plant::{Flow, Observer, SensorSample, Tick};
+use tg_sim::{EpisodeReport, GroundTruth, ObjectSpec, SimConfig, SimTruth};
 
 /// Name of the simulated object's frame on `/tf`.
 pub const OBJECT_FRAME: &str = "object";
@@ -134,22 +135,23 @@ impl RunRecorder {
         })
     }
 
-    /// Records one control tick.
+    /// Records one control tick: the sample the controller acted on, the truth at it, the
+    /// controller's state after it and its command.
     ///
     /// # Errors
     /// The recorder's logger stopped.
     pub fn record(
         &mut self,
-        obs: &Observation,
+        sample: &SensorSample<'_>,
         truth: &GroundTruth,
         state: &ControllerState,
         command: &Command,
     ) -> Result<(), RecordingError> {
-        let t_ns = secs_to_ns(obs.t);
-        let joint_states = JointStatesSample::new(t_ns, &obs.q, &obs.qd, &obs.tau_measured)?;
+        let t_ns = secs_to_ns(sample.t);
+        let joint_states = JointStatesSample::new(t_ns, sample.q, sample.qd, sample.tau_s)?;
         let torques = JointTorquesSample {
             t_ns,
-            measured: JointVector::from_slice("measured", &obs.tau_measured)?,
+            measured: JointVector::from_slice("measured", sample.tau_s)?,
             bias: JointVector::from_slice("bias", &state.tau_bias)?,
             interaction: JointVector::from_slice("interaction", &state.tau_int)?,
             true_transmitted: JointVector::from_slice("true_transmitted", &truth.tau_true)?,
@@ -185,7 +187,7 @@ impl RunRecorder {
         };
         // Link frames from the measured joint angles; the hand and the object from the truth.
         let mut frames = FramePoses::new(t_ns);
-        for frame in self.robot.joint_frames(&obs.q, &mut self.ws)?.iter() {
+        for frame in self.robot.joint_frames(sample.q, &mut self.ws)?.iter() {
             frames.push(pose(&frame))?;
         }
         frames.push(pose(&truth.hand_pose))?;
@@ -256,6 +258,43 @@ impl RunRecorder {
     /// Writing the summary failed.
     pub fn finish(self) -> Result<RecordingStats, RecordingError> {
         Ok(self.recorder.finish()?)
+    }
+}
+
+/// A [`RunRecorder`] as an observer of the control loop: every tick with its truth recorded.
+/// A failed write ends the recording, not the run; the error is kept for [`Recording::finish`].
+#[derive(Debug)]
+pub struct Recording {
+    /// The recorder until a tick fails, then that tick's error.
+    recorder: Result<RunRecorder, RecordingError>,
+}
+
+impl Recording {
+    /// Records into `recorder`.
+    pub fn new(recorder: RunRecorder) -> Self {
+        Recording {
+            recorder: Ok(recorder),
+        }
+    }
+
+    /// The recorder, for the final event and [`RunRecorder::finish`].
+    ///
+    /// # Errors
+    /// The first error of a tick's recording.
+    pub fn finish(self) -> Result<RunRecorder, RecordingError> {
+        self.recorder
+    }
+}
+
+impl Observer<ControllerState, SimTruth> for Recording {
+    fn observe(&mut self, tick: &Tick<'_, ControllerState, SimTruth>) -> Flow {
+        if let (Ok(rec), Some(truth)) = (self.recorder.as_mut(), tick.truth) {
+            if let Err(e) = rec.record(&tick.sample, &truth.at_sample, tick.state, tick.command) {
+                // Keep the episode running; the error is reported at the end.
+                self.recorder = Err(e);
+            }
+        }
+        Flow::Continue
     }
 }
 

@@ -1,6 +1,9 @@
 //! The per-tick trace of a grasp episode: what the controller estimated beside what the simulation knows.
 
 use serde::Serialize;
+use tg_controller::ControllerState;
+use tg_plant::{Flow, Observer, Tick};
+use tg_sim::SimTruth;
 
 /// Per-tick record of an episode, at the control rate: what the controller estimated beside
 /// what the simulation knows.
@@ -148,6 +151,64 @@ impl GraspTrace {
             })
             .sum();
         Some((sum / n as f64).sqrt())
+    }
+}
+
+/// Builds a [`GraspTrace`] as an observer of the control loop: one row per tick, the
+/// controller's state beside the simulation's truth at the sample it acted on. A tick without
+/// truth (a plant that knows none) adds no row.
+#[derive(Debug, Clone, Default)]
+pub struct GraspTracer {
+    trace: GraspTrace,
+    object_start_z: f64,
+}
+
+impl GraspTracer {
+    /// A tracer whose object rise is measured from `object_start_z`, m (the start pose's
+    /// height; 0 without object).
+    pub fn new(object_start_z: f64) -> Self {
+        GraspTracer {
+            trace: GraspTrace::default(),
+            object_start_z,
+        }
+    }
+
+    /// The trace so far.
+    pub fn trace(&self) -> &GraspTrace {
+        &self.trace
+    }
+
+    /// The trace.
+    pub fn into_trace(self) -> GraspTrace {
+        self.trace
+    }
+}
+
+impl Observer<ControllerState, SimTruth> for GraspTracer {
+    fn observe(&mut self, tick: &Tick<'_, ControllerState, SimTruth>) -> Flow {
+        let Some(truth) = tick.truth.map(|t| &t.at_sample) else {
+            return Flow::Continue;
+        };
+        let state = tick.state;
+        let t = &mut self.trace;
+        t.t.push(tick.sample.t);
+        t.wrench_estimated.push(state.wrench.hand.into());
+        t.wrench_filtered.push(state.wrench.hand_filtered.into());
+        t.wrench_sigma.push(state.wrench.sigma_hand.into());
+        t.wrench_true.push(truth.contact_wrench_hand.into());
+        t.status.push(state.status.name());
+        t.finger_target.push(state.finger_target);
+        t.finger_closure.push(tick.sample.finger_closure);
+        t.object_rise.push(
+            truth
+                .object_pose
+                .map_or(0.0, |p| p.translation.vector.z - self.object_start_z),
+        );
+        t.manipulability
+            .push(state.wrench.conditioning.manipulability);
+        t.contact_true.push(truth.contacts.robot_object);
+        t.fixture_true.push(truth.contacts.robot_fixture);
+        Flow::Continue
     }
 }
 

@@ -6,6 +6,7 @@ use std::fmt;
 use tg_calibration::BiasModel;
 use tg_kinematics::nalgebra::{Isometry3, Matrix6xX, Vector3, Vector6};
 use tg_kinematics::{Robot, STANDARD_GRAVITY};
+use tg_plant::{Command, SensorSample};
 
 use crate::closing::{
     closing_rate, convergence_measure, ContactDetector, FingerEvent, FingerMonitor,
@@ -16,40 +17,6 @@ use crate::estimator::{TactileEstimator, WrenchReading};
 use crate::laws::TactileLaws;
 use crate::mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
 use crate::params::{ClosingRule, ControllerParams};
-
-/// One tick's sensor data, borrowed from the caller (a simulation observation or a log record).
-#[derive(Clone, Copy, Debug)]
-pub struct SensorSample<'a> {
-    /// Time, s. Must increase from sample to sample, by at most `safety.input_timeout`.
-    pub t: f64,
-    /// Joint angles, rad.
-    pub q: &'a [f64],
-    /// Joint velocities, rad/s.
-    pub qd: &'a [f64],
-    /// Measured joint torques, N m (output-side sensors: at rest tau_s = g(q)).
-    pub tau_s: &'a [f64],
-    /// Measured finger closure, fraction of the full range (0 open, 1 = 6800 Kinova units).
-    pub finger_closure: f64,
-}
-
-/// The command the controller writes each tick. Allocate once with [`Command::new`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct Command {
-    /// Joint velocities, rad/s, within the URDF velocity limits.
-    pub joint_velocity: Vec<f64>,
-    /// Finger target closure in [0, 1] (both fingers).
-    pub finger: f64,
-}
-
-impl Command {
-    /// A zero command for `dof` joints, fingers open.
-    pub fn new(dof: usize) -> Self {
-        Command {
-            joint_velocity: vec![0.0; dof],
-            finger: 0.0,
-        }
-    }
-}
 
 /// Where the grasp stands, derived from the tactile state and the measured finger closure.
 ///

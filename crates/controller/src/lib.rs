@@ -38,13 +38,16 @@ mod estimator;
 mod laws;
 mod mapping;
 mod params;
+mod policy;
 
 pub use closing::{closing_rate, convergence_measure, ContactDetector};
-pub use controller::{Command, ControllerState, GraspStatus, SensorSample, TactileController};
+pub use controller::{ControllerState, GraspStatus, TactileController};
 pub use error::{ControllerError, FailureReason, FaultReason};
 pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
 pub use mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
+// The loop's sample and command, defined with the loop so that any plant speaks them.
+pub use tg_plant::{Command, SensorSample};
 pub use params::{
     ClosingParams, ClosingRule, ControllerParams, DampingParams, EstimatorParams, LawParams,
     LiftParams, SafetyParams, ZRotationLaw, MAX_BETA_WZ, MAX_CONTACT_HOLD_TIME, MAX_DAMPING_RATIO,

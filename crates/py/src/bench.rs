@@ -16,7 +16,7 @@ use crate::bias::BiasModel;
 use crate::controller::ControllerParams;
 use crate::errors::{guard, input_error, io_error, pipeline_error, sim_error};
 use crate::pyjson::to_py;
-use crate::sim::{bundled_objects, SceneSource, BUNDLED_OBJECT_FILES};
+use crate::scene::{bundled_objects, SceneSource, BUNDLED_OBJECT_FILES};
 
 /// A setting's name as its serde name (`"latched"`, `"published"`), naming the argument.
 fn named<T: DeserializeOwned>(argument: &str, value: &str, choices: &str) -> PyResult<T> {

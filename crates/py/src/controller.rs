@@ -528,7 +528,7 @@ impl TactileController {
         guard(|| {
             let mut ctrl = Self::build(&bias, params.params.clone(), Some(&*arm), rate_hz)?;
             let n = ctrl.cmd.joint_velocity.len();
-            let log = crate::sim::f64_rows("samples", samples, ctrl.stride())?;
+            let log = crate::pickle::f64_rows("samples", samples, ctrl.stride())?;
             for row in log.chunks_exact(ctrl.stride()) {
                 let (q, rest) = row[2..].split_at(n);
                 let (qd, tau_s) = rest.split_at(n);

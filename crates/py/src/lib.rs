@@ -11,19 +11,26 @@
 
 mod arm;
 mod arrays;
+mod batch;
 mod bench;
 mod bias;
+mod callback;
 mod controller;
+mod dicts;
+mod driven;
 mod errors;
 mod interrupt;
+mod pickle;
 mod pyjson;
 mod recording;
+mod scene;
 mod sim;
 
 pub use arm::Arm;
 pub use bias::BiasModel;
 pub use controller::{ControllerParams, TactileController};
-pub use sim::{Sim, SimBatch};
+pub use batch::SimBatch;
+pub use sim::Sim;
 
 use pyo3::prelude::*;
 

@@ -2,309 +2,21 @@
 //! and reading MCAP recordings (tg-recorder).
 
 use std::path::PathBuf;
-use std::sync::OnceLock;
 
-use numpy::PyArray2;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
-use rayon::prelude::*;
-use tg_app::{grasp::grasp_with_run_info, grasp::GraspRun, grasp::GraspSetup};
-use tg_kinematics::nalgebra::{Isometry3, Vector6};
-use tg_sim::{
-    EpisodeGrader, EpisodeMetrics, ExcitationPlan, GroundTruth, JointCommand, ObjectSpec,
-    Observation, Scene, SimConfig, GRASP_WORKSPACE_CENTER,
-};
+use pyo3::types::{PyDict, PyTuple};
+use tg_app::grasp::{grasp_observed, GraspSetup};
+use tg_sim::{ExcitationPlan, ObjectSpec, Scene, SimConfig, GRASP_WORKSPACE_CENTER};
 
 use crate::arm::ArmSource;
-use crate::arrays::{finite_scalar, matrix_out, read_into, read_matrix, read_vec, vec_out};
+use crate::arrays::{finite_scalar, matrix_out, read_into, read_vec, vec_out};
 use crate::controller::TactileController;
+use crate::callback::TickCallback;
+use crate::dicts::{grasp_dict, metrics_dict, observation_dict, truth_dict};
+use crate::driven::Driven;
 use crate::errors::{exclusive, guard, input_error, pipeline_error, shared, sim_error, Checked};
-
-include!(concat!(env!("OUT_DIR"), "/objects.rs"));
-
-/// The bundled object scenes that parse (the directory also holds set files such as
-/// `bench.toml`), by file stem.
-pub(crate) fn bundled_objects() -> &'static [(&'static str, ObjectSpec)] {
-    static OBJECTS: OnceLock<Vec<(&'static str, ObjectSpec)>> = OnceLock::new();
-    OBJECTS.get_or_init(|| {
-        BUNDLED_OBJECT_FILES
-            .iter()
-            .filter_map(|(stem, text)| {
-                ObjectSpec::from_toml_str(text, &format!("data/objects/{stem}.toml"))
-                    .ok()
-                    .map(|spec| (*stem, spec))
-            })
-            .collect()
-    })
-}
-
-/// Where a scene came from: what pickling rebuilds it from (a file need not exist any more).
-#[derive(Clone, Debug)]
-pub(crate) enum SceneSource {
-    /// A bundled scene, by name.
-    Bundled(String),
-    /// An object TOML file's text and the name it was read under (for errors).
-    Toml { text: String, source: String },
-}
-
-impl SceneSource {
-    pub(crate) fn parse(&self) -> PyResult<ObjectSpec> {
-        match self {
-            SceneSource::Bundled(name) => bundled_objects()
-                .iter()
-                .find(|(stem, _)| *stem == name)
-                .map(|(_, spec)| spec.clone())
-                .ok_or_else(|| input_error(format!("unknown bundled object '{name}'"))),
-            SceneSource::Toml { text, source } => {
-                ObjectSpec::from_toml_str(text, source).map_err(sim_error)
-            }
-        }
-    }
-
-    /// The pickled form: `(name, None, None)` or `(None, text, source)`.
-    pub(crate) fn state(&self) -> (Option<&str>, Option<&str>, Option<&str>) {
-        match self {
-            SceneSource::Bundled(name) => (Some(name), None, None),
-            SceneSource::Toml { text, source } => (None, Some(text), Some(source)),
-        }
-    }
-
-    pub(crate) fn from_state(
-        name: Option<String>,
-        text: Option<String>,
-        source: Option<String>,
-    ) -> PyResult<Option<Self>> {
-        Ok(match (name, text) {
-            (Some(name), None) => Some(SceneSource::Bundled(name)),
-            (None, Some(text)) => Some(SceneSource::Toml {
-                text,
-                source: source.unwrap_or_else(|| "<pickle>".into()),
-            }),
-            (None, None) => None,
-            (Some(_), Some(_)) => {
-                return Err(input_error(
-                    "a pickled scene has a bundled name or a TOML text, not both",
-                ))
-            }
-        })
-    }
-}
-
-/// Resolves the `object` argument: a bundled scene's name, or a path to an object TOML file.
-fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<(ObjectSpec, SceneSource)> {
-    if let Ok(name) = obj.extract::<String>() {
-        if let Some((stem, spec)) = bundled_objects().iter().find(|(stem, _)| *stem == name) {
-            return Ok((spec.clone(), SceneSource::Bundled((*stem).to_owned())));
-        }
-        if !(name.ends_with(".toml") || name.contains(std::path::MAIN_SEPARATOR)) {
-            let names: Vec<&str> = bundled_objects().iter().map(|(s, _)| *s).collect();
-            return Err(input_error(format!(
-                "unknown object '{name}' (bundled: {}; or give the path of an object TOML file)",
-                names.join(", ")
-            )));
-        }
-    }
-    let path: PathBuf = obj.extract().map_err(|_| {
-        crate::errors::InputTypeError::new_err(
-            "argument 'object' must be a bundled object's name, a file path or None",
-        )
-    })?;
-    let source = path.display().to_string();
-    let text = tg_sim::read_scene_file(&path).map_err(sim_error)?;
-    let spec = ObjectSpec::from_toml_str(&text, &source).map_err(sim_error)?;
-    Ok((spec, SceneSource::Toml { text, source }))
-}
-
-/// The optional `object` argument of `Sim` and `SimBatch`.
-fn resolve_scene(object: Option<&Bound<'_, PyAny>>) -> PyResult<Option<(ObjectSpec, SceneSource)>> {
-    object
-        .filter(|o| !o.is_none())
-        .map(resolve_object)
-        .transpose()
-}
-
-/// One joint-velocity command and the finger target, as logged for replay.
-type LoggedCommand = [f64; 7];
-
-fn log_entry(cmd: &JointCommand) -> LoggedCommand {
-    let mut e = [0.0; 7];
-    e[..6].copy_from_slice(&cmd.joint_velocity);
-    e[6] = cmd.finger;
-    e
-}
-
-fn log_command(e: &LoggedCommand) -> JointCommand {
-    let mut cmd = JointCommand {
-        finger: e[6],
-        ..JointCommand::default()
-    };
-    cmd.joint_velocity.copy_from_slice(&e[..6]);
-    cmd
-}
-
-/// Little-endian float64 bytes (the pickled command log).
-fn f64_bytes<'py>(py: Python<'py>, values: impl Iterator<Item = f64>) -> Bound<'py, PyBytes> {
-    let bytes: Vec<u8> = values.flat_map(f64::to_le_bytes).collect();
-    PyBytes::new(py, &bytes)
-}
-
-/// The inverse of [`f64_bytes`], in rows of `stride` values.
-pub(crate) fn f64_rows(argument: &str, bytes: &[u8], stride: usize) -> PyResult<Vec<f64>> {
-    if !bytes.len().is_multiple_of(8 * stride) {
-        return Err(input_error(format!(
-            "argument '{argument}' has {} bytes, not a whole number of {stride}-value rows",
-            bytes.len()
-        )));
-    }
-    Ok(bytes
-        .chunks_exact(8)
-        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-        .collect())
-}
-
-/// Replays `log` on a simulation right after its reset, grading it as it goes.
-fn replay(
-    sim: &mut tg_sim::Sim,
-    grader: &mut EpisodeGrader,
-    log: &[LoggedCommand],
-) -> Result<(), tg_sim::SimError> {
-    for e in log {
-        sim.step_observed(&log_command(e), |t| grader.observe(t))?;
-    }
-    Ok(())
-}
-
-fn commands_from_bytes(argument: &str, bytes: &[u8]) -> PyResult<Vec<LoggedCommand>> {
-    let v = f64_rows(argument, bytes, 7)?;
-    Ok(v.chunks_exact(7)
-        .map(|c| c.try_into().expect("7 values"))
-        .collect())
-}
-
-fn config_for(control_rate_hz: u32) -> PyResult<SimConfig> {
-    let config = SimConfig {
-        control_rate_hz,
-        ..SimConfig::default()
-    };
-    config.substeps().map_err(sim_error)?;
-    Ok(config)
-}
-
-fn pose_out<'py>(py: Python<'py>, pose: &Isometry3<f64>) -> Bound<'py, PyArray2<f64>> {
-    let m = pose.to_homogeneous();
-    matrix_out(py, 4, 4, |r, c| m[(r, c)])
-}
-
-fn observation_dict<'py>(py: Python<'py>, obs: &Observation) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("t", obs.t)?;
-    d.set_item("q", vec_out(py, &obs.q))?;
-    d.set_item("qd", vec_out(py, &obs.qd))?;
-    d.set_item("tau_s", vec_out(py, &obs.tau_measured))?;
-    d.set_item("finger_closure", vec_out(py, &obs.finger_closure))?;
-    Ok(d)
-}
-
-fn truth_dict<'py>(py: Python<'py>, t: &GroundTruth) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("tau_true", vec_out(py, &t.tau_true))?;
-    d.set_item("tau_ext", vec_out(py, &t.tau_ext))?;
-    d.set_item("sensor_bias", vec_out(py, &t.sensor_bias))?;
-    d.set_item(
-        "contact_wrench_hand",
-        vec_out(py, t.contact_wrench_hand.as_slice()),
-    )?;
-    d.set_item(
-        "contact_wrench_base",
-        vec_out(py, t.contact_wrench_base.as_slice()),
-    )?;
-    d.set_item(
-        "object_contact_force",
-        vec_out(py, t.object_contact_force.as_slice()),
-    )?;
-    d.set_item("finger_force", vec_out(py, &t.finger_force))?;
-    d.set_item("finger_torque", vec_out(py, &t.finger_torque))?;
-    d.set_item("hand_pose", pose_out(py, &t.hand_pose))?;
-    match &t.object_pose {
-        Some(p) => d.set_item("object_pose", pose_out(py, p))?,
-        None => d.set_item("object_pose", py.None())?,
-    }
-    d.set_item("penetration", t.penetration)?;
-    let c = PyDict::new(py);
-    c.set_item("finger_object", t.contacts.finger_object.to_vec())?;
-    c.set_item("palm_object", t.contacts.palm_object)?;
-    c.set_item("robot_object", t.contacts.robot_object)?;
-    c.set_item("object_table", t.contacts.object_table)?;
-    c.set_item("robot_fixture", t.contacts.robot_fixture)?;
-    d.set_item("contacts", c)?;
-    Ok(d)
-}
-
-fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("success", m.success)?;
-    d.set_item("duration", m.duration)?;
-    d.set_item("time_to_first_contact", m.time_to_first_contact)?;
-    d.set_item("time_to_grasp", m.time_to_grasp)?;
-    d.set_item("time_to_liftoff", m.time_to_liftoff)?;
-    d.set_item("time_of_success", m.time_of_success)?;
-    d.set_item("max_lift", m.max_lift)?;
-    d.set_item("peak_contact_force", m.peak_contact_force)?;
-    d.set_item("max_penetration", m.max_penetration)?;
-    d.set_item("object_displacement", m.object_displacement)?;
-    d.set_item("max_object_displacement", m.max_object_displacement)?;
-    d.set_item("max_object_tilt", m.max_object_tilt)?;
-    d.set_item("hold_slip", m.hold_slip)?;
-    Ok(d)
-}
-
-fn rows_out<'py>(py: Python<'py>, rows: &[[f64; 6]]) -> Bound<'py, PyArray2<f64>> {
-    matrix_out(py, rows.len(), 6, |r, c| rows[r][c])
-}
-
-fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let r = &run.report;
-    d.set_item("success", r.metrics.success)?;
-    d.set_item("metrics", metrics_dict(py, &r.metrics)?)?;
-    d.set_item("final_status", &run.final_status)?;
-    d.set_item("object", &r.object)?;
-    d.set_item("seed", r.seed)?;
-    d.set_item("control_steps", r.control_steps)?;
-    d.set_item("wall_time", r.wall_time)?;
-    d.set_item("real_time_factor", r.real_time_factor())?;
-    let tr = &run.trace;
-    let trace = PyDict::new(py);
-    trace.set_item("t", vec_out(py, &tr.t))?;
-    trace.set_item("wrench_estimated", rows_out(py, &tr.wrench_estimated))?;
-    trace.set_item("wrench_sigma", rows_out(py, &tr.wrench_sigma))?;
-    trace.set_item("wrench_true", rows_out(py, &tr.wrench_true))?;
-    trace.set_item("status", PyList::new(py, &tr.status)?)?;
-    trace.set_item("finger_target", vec_out(py, &tr.finger_target))?;
-    trace.set_item("finger_closure", vec_out(py, &tr.finger_closure))?;
-    trace.set_item("object_rise", vec_out(py, &tr.object_rise))?;
-    trace.set_item("manipulability", vec_out(py, &tr.manipulability))?;
-    trace.set_item("wrench_filtered", rows_out(py, &tr.wrench_filtered))?;
-    trace.set_item("contact_true", PyList::new(py, &tr.contact_true)?)?;
-    d.set_item("trace", trace)?;
-    // Graded against the simulation's truth: false contacts, closings on air, the settled
-    // window, the mass estimate (see tg_app::grade::GraspOutcome).
-    d.set_item("outcome", crate::pyjson::to_py(py, &run.outcome)?)?;
-    match &run.recording {
-        Some(s) => {
-            let rec = PyDict::new(py);
-            rec.set_item("path", s.path.display().to_string())?;
-            rec.set_item("messages", s.messages)?;
-            rec.set_item("bytes", s.bytes)?;
-            rec.set_item("chunks", s.chunks)?;
-            rec.set_item("dropped", s.dropped)?;
-            rec.set_item("topic_counts", s.topic_counts.clone())?;
-            d.set_item("recording", rec)?;
-        }
-        None => d.set_item("recording", py.None())?,
-    }
-    Ok(d)
-}
+use crate::pickle::{commands_from_bytes, f64_bytes};
+use crate::scene::{bundled_objects, config_for, resolve_scene, SceneSource};
 
 /// The simulated Kinova Mico (rapier3d) with a table and one object scene, stepped one control
 /// period at a time with joint-velocity and finger commands, like the real arm.
@@ -330,17 +42,14 @@ fn grasp_dict<'py>(py: Python<'py>, run: &GraspRun) -> PyResult<Bound<'py, PyDic
 ///     0.01
 #[pyclass(module = "tactile_grasp")]
 pub struct Sim {
-    sim: tg_sim::Sim,
-    /// Grades the episode since the last reset from every physics step's truth (`metrics`).
-    grader: EpisodeGrader,
+    /// The simulation, its grader (`metrics`) and its command log since the last reset.
+    env: Driven,
     object: Option<ObjectSpec>,
     /// What pickling rebuilds the scene from.
     scene: Option<SceneSource>,
     config: SimConfig,
     /// The free-space start pose.
     start: [f64; 6],
-    /// Every command since the last reset: pickling replays them (the run is deterministic).
-    log: Vec<LoggedCommand>,
 }
 
 impl std::fmt::Debug for Sim {
@@ -367,13 +76,11 @@ impl Sim {
             sim.reset(seed).map_err(sim_error)?;
         }
         Ok(Sim {
-            grader: EpisodeGrader::begin(sim.step_truth()),
-            sim,
+            env: Driven::new(sim),
             object,
             scene,
             config,
             start,
-            log: Vec::new(),
         })
     }
 
@@ -384,18 +91,17 @@ impl Sim {
         };
         format!(
             "Sim(object={object}, seed={}, control_rate_hz={})",
-            self.sim.seed(),
+            self.env.sim.seed(),
             self.config.control_rate_hz
         )
     }
 }
 
-/// Reads a command into a `JointCommand`, checking it.
-fn command(joint_velocity: &Bound<'_, PyAny>, finger: f64) -> PyResult<JointCommand> {
-    let mut cmd = JointCommand::default();
-    read_into("joint_velocity", joint_velocity, &mut cmd.joint_velocity)?;
-    cmd.finger = finite_scalar("finger", finger)?;
-    Ok(cmd)
+/// Reads a command, checking it: the joint velocities and the finger target.
+fn command(joint_velocity: &Bound<'_, PyAny>, finger: f64) -> PyResult<([f64; 6], f64)> {
+    let mut v = [0.0; 6];
+    read_into("joint_velocity", joint_velocity, &mut v)?;
+    Ok((v, finite_scalar("finger", finger)?))
 }
 
 #[pymethods]
@@ -443,9 +149,9 @@ impl Sim {
             text,
             source,
             me.start.to_vec(),
-            me.sim.seed(),
+            me.env.sim.seed(),
             me.config.control_rate_hz,
-            f64_bytes(py, me.log.iter().flatten().copied()),
+            f64_bytes(py, me.env.log.iter().flatten().copied()),
         )
             .into_pyobject(py)?;
         let ctor = slf.get_type().getattr("_from_state")?;
@@ -473,9 +179,7 @@ impl Sim {
             };
             let log = commands_from_bytes("commands", commands)?;
             let mut sim = Sim::build(scene, start, config_for(control_rate_hz)?, seed)?;
-            py.detach(|| replay(&mut sim.sim, &mut sim.grader, &log))
-                .map_err(sim_error)?;
-            sim.log = log;
+            py.detach(|| sim.env.replay(&log)).map_err(sim_error)?;
             Ok(sim)
         })
     }
@@ -496,11 +200,9 @@ impl Sim {
     ) -> PyResult<Bound<'py, PyDict>> {
         let mut me = exclusive(slf)?;
         guard(|| {
-            let seed = seed.unwrap_or(me.sim.seed());
-            let obs = *me.sim.reset(seed).map_err(sim_error)?;
-            me.grader = EpisodeGrader::begin(me.sim.step_truth());
-            me.log.clear();
-            observation_dict(py, &obs)
+            let seed = seed.unwrap_or(me.env.sim.seed());
+            me.env.reset(seed).map_err(sim_error)?;
+            observation_dict(py, me.env.sim.observation())
         })
     }
 
@@ -516,15 +218,9 @@ impl Sim {
     ) -> PyResult<Bound<'py, PyDict>> {
         let mut me = exclusive(slf)?;
         guard(|| {
-            let cmd = command(joint_velocity, finger)?;
-            let me = &mut *me;
-            let grader = &mut me.grader;
-            let obs = *me
-                .sim
-                .step_observed(&cmd, |t| grader.observe(t))
-                .map_err(sim_error)?;
-            me.log.push(log_entry(&cmd));
-            observation_dict(py, &obs)
+            let (joint_velocity, finger) = command(joint_velocity, finger)?;
+            me.env.step(&joint_velocity, finger).map_err(sim_error)?;
+            observation_dict(py, me.env.sim.observation())
         })
     }
 
@@ -532,7 +228,7 @@ impl Sim {
     #[getter]
     fn observation<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let me = shared(slf)?;
-        observation_dict(py, me.sim.observation())
+        observation_dict(py, me.env.sim.observation())
     }
 
     /// What the simulation knows and a real arm does not, at the last observation:
@@ -542,7 +238,7 @@ impl Sim {
     #[getter]
     fn ground_truth<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let me = shared(slf)?;
-        truth_dict(py, me.sim.ground_truth())
+        truth_dict(py, me.env.sim.ground_truth())
     }
 
     /// The episode metrics so far (success, times to contact / grasp / lift-off, peak force,
@@ -550,21 +246,21 @@ impl Sim {
     #[getter]
     fn metrics<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let me = shared(slf)?;
-        metrics_dict(py, &me.grader.metrics())
+        metrics_dict(py, &me.env.grader.metrics())
     }
 
     /// Simulated time since the reset, s.
     #[getter]
     fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
         let me = shared(slf)?;
-        Ok(me.sim.time())
+        Ok(me.env.sim.time())
     }
 
     /// The seed of the current episode.
     #[getter]
     fn seed(slf: &Bound<'_, Self>) -> PyResult<u64> {
         let me = shared(slf)?;
-        Ok(me.sim.seed())
+        Ok(me.env.sim.seed())
     }
 
     /// The control rate, Hz.
@@ -591,7 +287,15 @@ impl Sim {
     /// `real_time_factor`, `trace` (per-tick arrays: `t`, `wrench_estimated`, `wrench_sigma`,
     /// `wrench_true` (N x 6, hand frame), `status`, `finger_target`, `finger_closure`,
     /// `object_rise`, `manipulability`) and `recording` (statistics, or None).
-    #[pyo3(signature = (controller, *, seed = None, max_time = 60.0, record = None))]
+    ///
+    /// `on_tick`, if given, is called with every tick's record as it runs (the same tick the
+    /// trace and the recording see): a dict with `t`, the sample the controller acted on (`q`,
+    /// `qd`, `tau_s`, `finger_closure`), its command (`joint_velocity`, `finger`), its `status`
+    /// and estimate (`wrench_hand`, `wrench_sigma`), and the truth at the sample
+    /// (`contact_wrench_hand`, `contact`). A truthy return ends the episode after that tick; an
+    /// exception ends it and is raised here.
+    #[pyo3(signature = (controller, *, seed = None, max_time = 60.0, record = None, on_tick = None))]
+    #[allow(clippy::too_many_arguments)]
     fn run_grasp<'py>(
         slf: &Bound<'py, Self>,
         py: Python<'py>,
@@ -599,6 +303,7 @@ impl Sim {
         seed: Option<u64>,
         max_time: f64,
         record: Option<PathBuf>,
+        on_tick: Option<Py<PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         // Held (shared) for the whole episode: reads of this Sim from other threads go on,
         // calls that change it raise ConcurrentUseError meanwhile.
@@ -625,7 +330,7 @@ impl Sim {
             let max_time = finite_scalar("max_time", max_time)?;
             let setup = GraspSetup {
                 object: object.clone(),
-                seed: seed.unwrap_or(me.sim.seed()),
+                seed: seed.unwrap_or(me.env.sim.seed()),
                 sim: me.config.clone(),
                 params: controller.ctrl.params().clone(),
                 max_time,
@@ -635,10 +340,22 @@ impl Sim {
             // Ctrl-C ends the episode at its next control period (the recording finished) and
             // raises KeyboardInterrupt here.
             let (cancel, raised) = crate::interrupt::signal_cancel();
-            let run =
-                py.detach(|| grasp_with_run_info(&setup, model, record.as_deref(), &[], &cancel));
+            let mut callback = on_tick.as_ref().map(TickCallback::new);
+            let run = py.detach(|| {
+                grasp_observed(
+                    &setup,
+                    model,
+                    record.as_deref(),
+                    &[],
+                    &cancel,
+                    &mut [&mut callback],
+                )
+            });
             if let Some(e) = crate::interrupt::take_raised(&raised) {
                 return Err(e);
+            }
+            if let Some(callback) = callback {
+                callback.finish()?;
             }
             grasp_dict(py, &run.map_err(pipeline_error)?)
         })
@@ -705,350 +422,5 @@ impl Sim {
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
         let me = shared(slf)?;
         Ok(me.repr())
-    }
-}
-
-/// N independent simulations of one object scene stepped together in one call, in parallel on
-/// all cores with the GIL released: the per-call cost of the Python boundary is paid once for N
-/// environments (reinforcement learning). Environment i starts with seed `seed + i`.
-///
-/// `step(joint_velocity (N, 6), finger (N,))` returns stacked observations: `t` (N,), `q`, `qd`,
-/// `tau_s` (N, 6), `finger_closure` (N, 2), and the true `contact_wrench_hand` (N, 6).
-///
-/// A batch cannot be shared by threads: any call while another thread's `step` or `reset`
-/// runs (the GIL released) raises `ConcurrentUseError`; each thread should make its own.
-#[pyclass(module = "tactile_grasp")]
-pub struct SimBatch {
-    sims: Vec<tg_sim::Sim>,
-    /// Per environment, the grader of its episode since its last reset (`metrics`).
-    graders: Vec<EpisodeGrader>,
-    /// Per environment, the commands since its last reset (pickling replays them).
-    logs: Vec<Vec<LoggedCommand>>,
-    object: Option<ObjectSpec>,
-    scene: Option<SceneSource>,
-    config: SimConfig,
-    first_seed: u64,
-}
-
-/// The most environments one `SimBatch` holds (each is a full simulation, about 1 MB).
-pub const MAX_ENVS: usize = 4096;
-
-impl SimBatch {
-    /// `seeds.len()` environments of one scene, environment i reset with `seeds[i]`.
-    fn build(
-        py: Python<'_>,
-        scene: Option<(ObjectSpec, SceneSource)>,
-        config: SimConfig,
-        seeds: &[u64],
-        first_seed: u64,
-    ) -> PyResult<Self> {
-        let (object, scene) = scene.unzip();
-        let world = match &object {
-            Some(spec) => Scene::Object(Box::new(spec.clone())),
-            None => Scene::FreeSpace {
-                start: GRASP_WORKSPACE_CENTER,
-            },
-        };
-        let sims = py
-            .detach(|| {
-                seeds
-                    .par_iter()
-                    .map(|&seed| {
-                        let mut sim = tg_sim::Sim::new(config.clone(), world.clone())?;
-                        sim.reset(seed)?;
-                        Ok(sim)
-                    })
-                    .collect::<Result<Vec<_>, tg_sim::SimError>>()
-            })
-            .map_err(sim_error)?;
-        Ok(SimBatch {
-            logs: vec![Vec::new(); sims.len()],
-            graders: sims
-                .iter()
-                .map(|s| EpisodeGrader::begin(s.step_truth()))
-                .collect(),
-            sims,
-            object,
-            scene,
-            config,
-            first_seed,
-        })
-    }
-}
-
-impl std::fmt::Debug for SimBatch {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "SimBatch(num_envs={})", self.sims.len())
-    }
-}
-
-fn batch_dict<'py>(py: Python<'py>, sims: &[tg_sim::Sim]) -> PyResult<Bound<'py, PyDict>> {
-    let n = sims.len();
-    let obs = |i: usize| sims[i].observation();
-    let d = PyDict::new(py);
-    let t: Vec<f64> = (0..n).map(|i| obs(i).t).collect();
-    d.set_item("t", vec_out(py, &t))?;
-    d.set_item("q", matrix_out(py, n, 6, |r, c| obs(r).q[c]))?;
-    d.set_item("qd", matrix_out(py, n, 6, |r, c| obs(r).qd[c]))?;
-    d.set_item("tau_s", matrix_out(py, n, 6, |r, c| obs(r).tau_measured[c]))?;
-    d.set_item(
-        "finger_closure",
-        matrix_out(py, n, 2, |r, c| obs(r).finger_closure[c]),
-    )?;
-    let w = |i: usize| -> Vector6<f64> { sims[i].ground_truth().contact_wrench_hand };
-    d.set_item("contact_wrench_hand", matrix_out(py, n, 6, |r, c| w(r)[c]))?;
-    Ok(d)
-}
-
-#[pymethods]
-impl SimBatch {
-    #[new]
-    #[pyo3(
-        signature = (num_envs, object = None, seed = Checked(0), control_rate_hz = Checked(1000)),
-        text_signature = "(num_envs, object=None, seed=0, control_rate_hz=1000)"
-    )]
-    fn py_new(
-        py: Python<'_>,
-        num_envs: Checked<usize>,
-        object: Option<&Bound<'_, PyAny>>,
-        seed: Checked<u64>,
-        control_rate_hz: Checked<u32>,
-    ) -> PyResult<Self> {
-        let (Checked(num_envs), Checked(seed)) = (num_envs, seed);
-        guard(|| {
-            if !(1..=MAX_ENVS).contains(&num_envs) {
-                return Err(input_error(format!(
-                    "argument 'num_envs' must be in 1..={MAX_ENVS}, got {num_envs}"
-                )));
-            }
-            let Some(last) = seed.checked_add(num_envs as u64 - 1) else {
-                return Err(input_error(format!(
-                    "argument 'seed' is {seed}: the seeds seed..seed + num_envs - 1 overflow 2**64"
-                )));
-            };
-            let scene = resolve_scene(object)?;
-            let config = config_for(control_rate_hz.0)?;
-            let seeds: Vec<u64> = (seed..=last).collect();
-            SimBatch::build(py, scene, config, &seeds, seed)
-        })
-    }
-
-    /// Pickle support: the scene, each environment's seed and its commands since its last
-    /// reset, which unpickling replays (bit-identical continuation; see `Sim.__reduce__`).
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
-        let py = slf.py();
-        let me = shared(slf)?;
-        let (name, text, source) = me
-            .scene
-            .as_ref()
-            .map(SceneSource::state)
-            .unwrap_or_default();
-        let seeds: Vec<u64> = me.sims.iter().map(tg_sim::Sim::seed).collect();
-        let logs: Vec<Bound<'py, PyBytes>> = me
-            .logs
-            .iter()
-            .map(|l| f64_bytes(py, l.iter().flatten().copied()))
-            .collect();
-        let args = (
-            name,
-            text,
-            source,
-            me.config.control_rate_hz,
-            me.first_seed,
-            seeds,
-            logs,
-        )
-            .into_pyobject(py)?;
-        let ctor = slf.get_type().getattr("_from_state")?;
-        PyTuple::new(py, [ctor, args.into_any()])
-    }
-
-    /// The inverse of `__reduce__` (not for direct use).
-    #[staticmethod]
-    #[allow(clippy::too_many_arguments)]
-    fn _from_state(
-        py: Python<'_>,
-        object_name: Option<String>,
-        object_toml: Option<String>,
-        object_source: Option<String>,
-        control_rate_hz: u32,
-        first_seed: u64,
-        seeds: Vec<u64>,
-        commands: Vec<Vec<u8>>,
-    ) -> PyResult<Self> {
-        guard(|| {
-            if seeds.is_empty() || seeds.len() > MAX_ENVS || commands.len() != seeds.len() {
-                return Err(input_error(format!(
-                    "a pickled SimBatch needs 1..={MAX_ENVS} seeds and one command log each, got {} and {}",
-                    seeds.len(),
-                    commands.len()
-                )));
-            }
-            let scene = match SceneSource::from_state(object_name, object_toml, object_source)? {
-                Some(s) => Some((s.parse()?, s)),
-                None => None,
-            };
-            let logs = commands
-                .iter()
-                .map(|c| commands_from_bytes("commands", c))
-                .collect::<PyResult<Vec<_>>>()?;
-            let mut batch =
-                SimBatch::build(py, scene, config_for(control_rate_hz)?, &seeds, first_seed)?;
-            let (sims, graders) = (&mut batch.sims, &mut batch.graders);
-            py.detach(|| {
-                sims.par_iter_mut()
-                    .zip(graders)
-                    .zip(&logs)
-                    .try_for_each(|((sim, grader), log)| replay(sim, grader, log))
-            })
-            .map_err(sim_error)?;
-            batch.logs = logs;
-            Ok(batch)
-        })
-    }
-
-    /// Number of environments.
-    #[getter]
-    fn num_envs(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let me = shared(slf)?;
-        Ok(me.sims.len())
-    }
-
-    /// Resets environment `index` (default: all) with `seed` (default: its current seed) and
-    /// returns the stacked observations of all environments.
-    #[pyo3(signature = (index = None, seed = None))]
-    fn reset<'py>(
-        slf: &Bound<'py, Self>,
-        py: Python<'py>,
-        index: Option<usize>,
-        seed: Option<u64>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let mut me = exclusive(slf)?;
-        let me = &mut *me;
-        guard(|| {
-            let n = me.sims.len();
-            match index {
-                Some(i) if i >= n => {
-                    return Err(input_error(format!(
-                        "argument 'index' is {i}, there are {n} environments"
-                    )))
-                }
-                Some(i) => {
-                    let s = seed.unwrap_or(me.sims[i].seed());
-                    me.sims[i].reset(s).map_err(sim_error)?;
-                    me.graders[i] = EpisodeGrader::begin(me.sims[i].step_truth());
-                    me.logs[i].clear();
-                }
-                None => {
-                    let (sims, graders, logs) = (&mut me.sims, &mut me.graders, &mut me.logs);
-                    py.detach(|| {
-                        sims.par_iter_mut().zip(graders).zip(logs).try_for_each(
-                            |((sim, grader), log)| {
-                                let s = seed.unwrap_or(sim.seed());
-                                log.clear();
-                                sim.reset(s)?;
-                                *grader = EpisodeGrader::begin(sim.step_truth());
-                                Ok::<(), tg_sim::SimError>(())
-                            },
-                        )
-                    })
-                    .map_err(sim_error)?;
-                }
-            }
-            batch_dict(py, &me.sims)
-        })
-    }
-
-    /// Advances every environment one control period: `joint_velocity` is (N, 6) rad/s,
-    /// `finger` (N,) target closures (default: all 0). Returns the stacked observations.
-    #[pyo3(signature = (joint_velocity, finger = None))]
-    fn step<'py>(
-        slf: &Bound<'py, Self>,
-        py: Python<'py>,
-        joint_velocity: &Bound<'py, PyAny>,
-        finger: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let mut me = exclusive(slf)?;
-        let me = &mut *me;
-        guard(|| {
-            let n = me.sims.len();
-            let (rows, v) = read_matrix("joint_velocity", joint_velocity, 6)?;
-            if rows != n {
-                return Err(input_error(format!(
-                    "argument 'joint_velocity' has {rows} rows, there are {n} environments"
-                )));
-            }
-            let f = match finger {
-                Some(f) => {
-                    let f = read_vec("finger", f)?;
-                    if f.len() != n {
-                        return Err(input_error(format!(
-                            "argument 'finger' has length {}, there are {n} environments",
-                            f.len()
-                        )));
-                    }
-                    f
-                }
-                None => vec![0.0; n],
-            };
-            let (sims, graders, logs) = (&mut me.sims, &mut me.graders, &mut me.logs);
-            py.detach(|| {
-                sims.par_iter_mut()
-                    .zip(graders)
-                    .zip(logs)
-                    .enumerate()
-                    .try_for_each(|(i, ((sim, grader), log))| {
-                        let mut cmd = JointCommand {
-                            finger: f[i],
-                            ..JointCommand::default()
-                        };
-                        cmd.joint_velocity.copy_from_slice(&v[6 * i..6 * i + 6]);
-                        sim.step_observed(&cmd, |t| grader.observe(t))?;
-                        log.push(log_entry(&cmd));
-                        Ok::<(), tg_sim::SimError>(())
-                    })
-            })
-            .map_err(sim_error)?;
-            batch_dict(py, &me.sims)
-        })
-    }
-
-    /// The episode metrics of every environment.
-    fn metrics<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        let me = shared(slf)?;
-        me.graders
-            .iter()
-            .map(|g| metrics_dict(py, &g.metrics()))
-            .collect()
-    }
-
-    /// The ground truth of environment `index` (see `Sim.ground_truth`).
-    fn ground_truth<'py>(
-        slf: &Bound<'_, Self>,
-        py: Python<'py>,
-        index: usize,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let me = shared(slf)?;
-        match me.sims.get(index) {
-            Some(s) => truth_dict(py, s.ground_truth()),
-            None => Err(input_error(format!(
-                "argument 'index' is {index}, there are {} environments",
-                me.sims.len()
-            ))),
-        }
-    }
-
-    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let me = shared(slf)?;
-        let object = match &me.object {
-            Some(o) => crate::arm::py_quote(&o.name),
-            None => "None".into(),
-        };
-        Ok(format!(
-            "SimBatch({}, object={object}, seed={}, control_rate_hz={})",
-            me.sims.len(),
-            me.first_seed,
-            me.config.control_rate_hz
-        ))
     }
 }

@@ -5,7 +5,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
-use tg_sim::{JointCommand, ObjectSpec, Policy, Scene, Sim, SimConfig, GRASP_WORKSPACE_CENTER};
+use tg_plant::{Command, Plant, Policy};
+use tg_sim::{JointCommand, ObjectSpec, Scene, Sim, SimConfig, GRASP_WORKSPACE_CENTER};
 use tg_test_support::scripted::ScriptedGrasp;
 
 fn can() -> ObjectSpec {
@@ -34,9 +35,11 @@ fn bench(c: &mut Criterion) {
     let mut held = Sim::with_object(SimConfig::default(), can()).unwrap();
     held.reset(1).unwrap();
     let mut policy = ScriptedGrasp::new(held.start().sample.gap);
+    let mut command = Command::new(6);
     let mut cmd = JointCommand::default();
     while held.time() < policy.lift_end() + 0.5 {
-        policy.act(held.observation(), &mut cmd);
+        policy.act(&held.sample(), &mut command);
+        cmd = JointCommand::from_command(&command).unwrap();
         held.step(&cmd).unwrap();
     }
     assert!(held.ground_truth().contacts.finger_object == [true, true]);

@@ -12,8 +12,9 @@
 
 use std::time::Instant;
 
+use tg_plant::ControlLoop;
 use tg_sim::{
-    run_batch, EpisodeGrader, JointCommand, ObjectSet, ObjectSpec, Policy, Scene, Sim, SimConfig,
+    run_batch, EpisodeGrader, JointCommand, ObjectSet, ObjectSpec, Scene, Sim, SimConfig,
     GRASP_WORKSPACE_CENTER,
 };
 use tg_test_support::scripted::ScriptedGrasp;
@@ -45,12 +46,14 @@ fn episode(config: &SimConfig, object: &ObjectSpec, seed: u64, length: f64) -> (
     let mut sim = Sim::with_object(config.clone(), object.clone()).unwrap();
     sim.reset(seed).unwrap();
     let mut policy = ScriptedGrasp::new(sim.start().sample.gap);
-    let mut cmd = JointCommand::default();
     let mut grader = EpisodeGrader::begin(sim.step_truth());
+    let mut control = ControlLoop::for_plant(&sim);
     let (wall, cpu) = (Instant::now(), thread_cpu());
+    // Full length: the grader's stop at success is not heeded.
     while sim.time() < length - 1e-9 {
-        policy.act(sim.observation(), &mut cmd);
-        sim.step_observed(&cmd, |t| grader.observe(t)).unwrap();
+        control
+            .tick(&mut sim, &mut policy, &mut [&mut grader])
+            .unwrap();
     }
     let (wall, cpu) = (wall.elapsed().as_secs_f64(), thread_cpu() - cpu);
     (

@@ -1,23 +1,29 @@
-//! Episodes: the [`Policy`] interface and the single and batch runners. An episode owns its
-//! [`EpisodeGrader`] and feeds it the ground truth of every physics step.
+//! Episodes: the single and batch runners, each the control loop ([`tg_plant::ControlLoop`])
+//! over the simulation with an [`EpisodeGrader`] among its observers, fed the ground truth of
+//! every physics step.
 
 use std::time::Instant;
 
 use rayon::prelude::*;
+use tg_plant::{ControlLoop, Flow, Observer, ObserverList, Policy, Stop, Tick};
 
 use crate::error::SimError;
 use crate::grading::{EpisodeGrader, EpisodeMetrics};
 use crate::object::{Category, ObjectSpec};
-use crate::sim::{JointCommand, Observation, Sim, SimConfig};
+use crate::sim::{Sim, SimConfig, SimTruth};
 
-/// A controller driving the simulation through commands only (as it would drive a real arm).
-pub trait Policy {
-    /// Writes the command for the next control period from the last observation.
-    fn act(&mut self, obs: &Observation, cmd: &mut JointCommand);
-
-    /// True when the policy wants to end the episode early.
-    fn done(&self) -> bool {
-        false
+/// The grader as an observer of the loop: every physics step of each tick's period, in order;
+/// the run stops once the verdict is success (it cannot change any more).
+impl<S: ?Sized> Observer<S, SimTruth> for EpisodeGrader {
+    fn observe(&mut self, tick: &Tick<'_, S, SimTruth>) -> Flow {
+        for step in tick.truth.map_or(&[][..], SimTruth::steps) {
+            EpisodeGrader::observe(self, step);
+        }
+        if self.succeeded() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
     }
 }
 
@@ -52,12 +58,15 @@ impl EpisodeReport {
 /// physics step.
 ///
 /// ```
-/// use tg_sim::{run_episode, JointCommand, Observation, Policy, Scene, Sim, SimConfig};
+/// use tg_plant::{Command, Policy, SensorSample};
+/// use tg_sim::{run_episode, Scene, Sim, SimConfig};
 /// struct Still;
 /// impl Policy for Still {
-///     fn act(&mut self, _obs: &Observation, cmd: &mut JointCommand) {
-///         *cmd = JointCommand::default();
+///     type State = ();
+///     fn act(&mut self, _sample: &SensorSample<'_>, cmd: &mut Command) {
+///         cmd.joint_velocity.fill(0.0);
 ///     }
+///     fn state(&self) -> &() { &() }
 /// }
 /// let start = [1.415, 2.2, 4.3, 0.86, 1.8, 2.1];
 /// let mut sim = Sim::new(SimConfig::default(), Scene::FreeSpace { start }).unwrap();
@@ -66,51 +75,145 @@ impl EpisodeReport {
 /// ```
 ///
 /// # Errors
-/// A non-finite command from the policy.
-pub fn run_episode(
+/// A command the simulation refuses (non-finite, of another length).
+pub fn run_episode<P: Policy + ?Sized>(
     sim: &mut Sim,
-    policy: &mut dyn Policy,
+    policy: &mut P,
     max_time: f64,
 ) -> Result<EpisodeReport, SimError> {
-    run_episode_with(sim, policy, max_time, |_| {})
+    run_episode_with(sim, policy, &mut [], &Stop::at(max_time))
 }
 
-/// [`run_episode`] with a callback after every control period (recording, plotting).
+/// [`run_episode`] with more `observers` of every tick (a trace, a recording), which see each
+/// tick after the grader, and a [`Stop`] that may also cancel the run.
 ///
 /// # Errors
 /// As [`run_episode`].
-pub fn run_episode_with(
+pub fn run_episode_with<P: Policy + ?Sized>(
     sim: &mut Sim,
-    policy: &mut dyn Policy,
-    max_time: f64,
-    mut on_step: impl FnMut(&Sim),
+    policy: &mut P,
+    observers: &mut [&mut dyn Observer<P::State, SimTruth>],
+    stop: &Stop<'_>,
 ) -> Result<EpisodeReport, SimError> {
     let wall = Instant::now();
-    let mut cmd = JointCommand::default();
-    let mut steps = 0;
-    let period = 1.0 / sim.config().control_rate_hz as f64;
     let mut grader = EpisodeGrader::begin(sim.step_truth());
-    while sim.time() + 0.5 * period < max_time && !policy.done() {
-        policy.act(sim.observation(), &mut cmd);
-        sim.step_observed(&cmd, |truth| grader.observe(truth))?;
-        steps += 1;
-        on_step(sim);
-        if grader.succeeded() {
-            break;
+    let mut control = ControlLoop::for_plant(sim);
+    control.run(
+        sim,
+        policy,
+        &mut [&mut grader, &mut ObserverList(observers)],
+        stop,
+    )?;
+    Ok(EpisodeReport::new(
+        sim,
+        grader.metrics(),
+        control.ticks(),
+        wall.elapsed().as_secs_f64(),
+    ))
+}
+
+impl EpisodeReport {
+    /// Simulated seconds per wall-clock second.
+    pub fn real_time_factor(&self) -> f64 {
+        self.metrics.duration / self.wall_time.max(1e-12)
+    }
+}
+
+/// Plays one episode from the simulation's current state (call [`Sim::reset`] first): asks
+/// the policy for a command every control period, until `max_time` of simulated time, success
+/// (the metrics cannot change their verdict any more) or [`Policy::done`]. The metrics come
+/// from an [`EpisodeGrader`] begun at the current state ([`Sim::step_truth`]) and fed every
+/// physics step.
+///
+/// ```
+/// use tg_plant::{Command, Policy, SensorSample};
+/// use tg_sim::{run_episode, Scene, Sim, SimConfig};
+/// struct Still;
+/// impl Policy for Still {
+///     type State = ();
+///     fn act(&mut self, _sample: &SensorSample<'_>, cmd: &mut Command) {
+///         cmd.joint_velocity.fill(0.0);
+///     }
+///     fn state(&self) -> &() { &() }
+/// }
+/// let start = [1.415, 2.2, 4.3, 0.86, 1.8, 2.1];
+/// let mut sim = Sim::new(SimConfig::default(), Scene::FreeSpace { start }).unwrap();
+/// let report = run_episode(&mut sim, &mut Still, 0.05).unwrap();
+/// assert_eq!(report.control_steps, 50);
+/// ```
+///
+/// # Errors
+/// A command the simulation refuses (non-finite, of another length).
+pub fn run_episode<P: Policy + ?Sized>(
+    sim: &mut Sim,
+    policy: &mut P,
+    max_time: f64,
+) -> Result<EpisodeReport, SimError> {
+    run_episode_with(sim, policy, &mut [], &Stop::at(max_time))
+}
+
+/// [`run_episode`] with more `observers` of every tick (a trace, a recording), which see each
+/// tick after the grader, and a [`Stop`] that may also cancel the run.
+///
+/// # Errors
+/// As [`run_episode`].
+pub fn run_episode_with<P: Policy + ?Sized>(
+    sim: &mut Sim,
+    policy: &mut P,
+    observers: &mut [&mut dyn Observer<P::State, SimTruth>],
+    stop: &Stop<'_>,
+) -> Result<EpisodeReport, SimError> {
+    let wall = Instant::now();
+    let mut grader = GradedObservers {
+        grader: EpisodeGrader::begin(sim.step_truth()),
+        others: observers,
+    };
+    let mut control = ControlLoop::for_plant(sim);
+    control.run(sim, policy, &mut [&mut grader], stop)?;
+    Ok(EpisodeReport::new(
+        sim,
+        grader.grader.metrics(),
+        control.ticks(),
+        wall.elapsed().as_secs_f64(),
+    ))
+}
+
+/// The grader first, then the caller's observers: one observer, so that the caller's list
+/// need not be copied into a longer one.
+struct GradedObservers<'o, 'a, S: ?Sized> {
+    grader: EpisodeGrader,
+    others: &'o mut [&'a mut dyn Observer<S, SimTruth>],
+}
+
+impl<S: ?Sized> Observer<S, SimTruth> for GradedObservers<'_, '_, S> {
+    fn observe(&mut self, tick: &Tick<'_, S, SimTruth>) -> Flow {
+        let mut flow = Observer::observe(&mut self.grader, tick);
+        for o in self.others.iter_mut() {
+            if o.observe(tick) == Flow::Stop {
+                flow = Flow::Stop;
+            }
+        }
+        flow
+    }
+}
+
+impl EpisodeReport {
+    /// The report of the episode `sim` has played: `control_steps` periods graded as
+    /// `metrics`, in `wall_time` s.
+    pub fn new(sim: &Sim, metrics: EpisodeMetrics, control_steps: u64, wall_time: f64) -> Self {
+        let (object, category) = match sim.scene() {
+            crate::Scene::Object(spec) => (spec.name.clone(), Some(spec.category)),
+            crate::Scene::FreeSpace { .. } => ("free_space".to_string(), None),
+        };
+        EpisodeReport {
+            object,
+            category,
+            seed: sim.seed(),
+            metrics,
+            control_steps,
+            wall_time,
         }
     }
-    let (object, category) = match sim.scene() {
-        crate::Scene::Object(spec) => (spec.name.clone(), Some(spec.category)),
-        crate::Scene::FreeSpace { .. } => ("free_space".to_string(), None),
-    };
-    Ok(EpisodeReport {
-        object,
-        category,
-        seed: sim.seed(),
-        metrics: grader.metrics(),
-        control_steps: steps,
-        wall_time: wall.elapsed().as_secs_f64(),
-    })
 }
 
 /// Plays every (object, seed) episode in parallel on all cores (rayon), each in its own
@@ -118,10 +221,13 @@ pub fn run_episode_with(
 /// independent of the thread count and the scheduling.
 ///
 /// ```no_run
-/// use tg_sim::{run_batch, JointCommand, ObjectSet, Observation, Policy, SimConfig};
+/// use tg_plant::{Command, Policy, SensorSample};
+/// use tg_sim::{run_batch, ObjectSet, SimConfig};
 /// struct Still;
 /// impl Policy for Still {
-///     fn act(&mut self, _o: &Observation, c: &mut JointCommand) { *c = JointCommand::default(); }
+///     type State = ();
+///     fn act(&mut self, _s: &SensorSample<'_>, c: &mut Command) { c.joint_velocity.fill(0.0); }
+///     fn state(&self) -> &() { &() }
 /// }
 /// let set = ObjectSet::from_file("data/objects/bench.toml").unwrap();
 /// let reports = run_batch(&SimConfig::default(), &set.episodes(), |_, _| Still, 40.0);

@@ -84,6 +84,12 @@ pub enum SimError {
         /// The field (`joint_velocity[i]` or `finger`).
         field: String,
     },
+    /// A command whose joint velocities are not one per arm joint.
+    #[error("command has {len} joint velocities, the Mico arm has 6 joints")]
+    CommandLength {
+        /// The command's length.
+        len: usize,
+    },
     /// The robot model could not be built.
     #[error("robot model: {0}")]
     Kinematics(#[from] tg_kinematics::KinematicsError),

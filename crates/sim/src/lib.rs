@@ -14,9 +14,11 @@
 //!
 //! A scene is an object file from `data/objects/` ([`ObjectSpec`]) and a seed; sets of scenes
 //! for benchmarks are [`ObjectSet`]s. [`collect_free_motion`] produces the calibration data;
-//! [`run_episode`] and [`run_batch`] play episodes with a [`Policy`], graded by an
-//! [`EpisodeGrader`] that observes the ground truth of every physics step ([`StepTruth`],
-//! [`Sim::step_observed`]) from outside the simulation. The model, the defaults and the
+//! [`Sim`] is a [`tg_plant::Plant`] (its truth per period is a [`SimTruth`]), so the one control
+//! loop drives it; [`run_episode`] and [`run_batch`] play episodes on that loop with any
+//! [`tg_plant::Policy`], graded by an [`EpisodeGrader`] among the loop's observers that sees
+//! the ground truth of every physics step ([`StepTruth`], [`Sim::step_observed`]) from outside
+//! the simulation. The model, the defaults and the
 //! deviations from a real Mico are documented in `docs/SIMULATION.md`.
 //!
 //! ```
@@ -30,7 +32,7 @@
 //! assert_eq!(obs.t, 0.001);
 //! assert!(truth.contact_wrench_hand.norm() < 1e-9); // the palm starts ~30 mm from the can
 //! ```
-#![warn(missing_docs)]
+#![warn(missing_docs, unreachable_pub)]
 
 mod bias;
 mod coverage;
@@ -48,7 +50,7 @@ pub use coverage::{
     coverage_distances, joint_distance, sample_configurations, scene_configurations, scene_samples,
     GraspPhase, SceneConfiguration, SCENE_LIFT,
 };
-pub use episode::{run_batch, run_episode, run_episode_with, EpisodeReport, Policy};
+pub use episode::{run_batch, run_episode, run_episode_with, EpisodeReport};
 pub use error::SimError;
 pub use excitation::{
     collect_free_motion, collect_free_motion_until, ExcitationPlan, FreeMotionLog, Waypoint,
@@ -67,6 +69,6 @@ pub use object::{
 };
 pub use scene::{object_parts, StartState, MIN_CLEARANCE, START_PENETRATION_TOLERANCE, TABLE_TOP};
 pub use sim::{
-    ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, StepTruth,
-    PHYSICS_DT,
+    ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, SimTruth,
+    StepTruth, PHYSICS_DT,
 };

@@ -5,7 +5,7 @@
 mod common;
 
 use common::object;
-use tg_sim::{EpisodeGrader, JointCommand, Policy, Sim, SimConfig};
+use tg_sim::{EpisodeGrader, JointCommand,  Sim, SimConfig};
 use tg_test_support::alloc::{allocations_on_this_thread, counter_is_installed, CountingAllocator};
 use tg_test_support::scripted::ScriptedGrasp;
 
@@ -31,10 +31,10 @@ fn grading_an_episode_adds_no_allocation_to_the_step() {
         graded.reset(2).unwrap();
         let mut policy = ScriptedGrasp::new(graded.start().sample.gap);
         let mut grader = EpisodeGrader::begin(graded.step_truth());
-        let mut cmd = JointCommand::default();
+        let mut command = tg_plant::Command::new(6);
         let (mut in_observer, mut observed) = (0, 0);
         while graded.time() < 7.0 {
-            policy.act(graded.observation(), &mut cmd);
+            let cmd = common::act(&mut policy, &graded, &mut command);
             let before = count();
             plain.step(&cmd).unwrap();
             let without = count() - before;

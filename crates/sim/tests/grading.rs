@@ -6,7 +6,7 @@ mod common;
 use common::object;
 use tg_kinematics::nalgebra::Isometry3;
 use tg_sim::{
-    run_episode, ContactFlags, EpisodeGrader, JointCommand, Policy, Sim, SimConfig, StepTruth,
+    run_episode, ContactFlags, EpisodeGrader, JointCommand,  Sim, SimConfig, StepTruth,
     GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP, PHYSICS_DT,
 };
 use tg_test_support::scripted::ScriptedGrasp;
@@ -45,11 +45,11 @@ fn a_grader_fed_from_step_observed_reports_what_run_episode_reports() {
         let mut policy = quick_grasp(&sim);
         let mut grader = EpisodeGrader::begin(sim.step_truth());
         let substeps = (1000 / rate) as u64;
-        let (mut cmd, mut steps, mut observed) = (JointCommand::default(), 0, 0u64);
+        let (mut command, mut steps, mut observed) = (tg_plant::Command::new(6), 0, 0u64);
         let period = 1.0 / rate as f64;
         let mut last_time = 0.0;
         while sim.time() + 0.5 * period < max_time {
-            policy.act(sim.observation(), &mut cmd);
+            let cmd = common::act(&mut policy, &sim, &mut command);
             sim.step_observed(&cmd, |truth| {
                 assert!(
                     (truth.time - last_time - PHYSICS_DT).abs() < 1e-9,

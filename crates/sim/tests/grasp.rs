@@ -7,7 +7,7 @@ use common::{object, phase, TwistPolicy};
 use tg_kinematics::nalgebra::Vector3;
 use tg_kinematics::Frame;
 use tg_sim::{
-    EpisodeGrader, JointCommand, Policy, SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT,
+    EpisodeGrader, JointCommand,  SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT,
 };
 
 #[test]
@@ -34,10 +34,10 @@ fn a_held_can_does_not_fall() {
     let mut hold_sum = Vector3::zeros();
     let mut hold_n = 0.0;
     // A manual loop rather than run_episode, which stops at success: hold for the full time.
-    let mut cmd = JointCommand::default();
+    let mut command = tg_plant::Command::new(6);
     let mut grader = EpisodeGrader::begin(sim.step_truth());
     while sim.time() < approach + 12.0 {
-        policy.act(sim.observation(), &mut cmd);
+        let cmd = common::act(&mut policy, &sim, &mut command);
         sim.step_observed(&cmd, |t| grader.observe(t)).unwrap();
         let truth = sim.ground_truth();
         let v = truth.object_velocity.unwrap();

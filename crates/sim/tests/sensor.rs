@@ -5,7 +5,7 @@ mod common;
 
 use common::{estimate, object, phase, TwistPolicy};
 use tg_kinematics::{Frame, Robot};
-use tg_sim::{EpisodeGrader, JointCommand, Policy, Scene, SensorBias, Sim, SimConfig};
+use tg_sim::{EpisodeGrader, JointCommand,  Scene, SensorBias, Sim, SimConfig};
 
 fn no_bias() -> SimConfig {
     SimConfig {
@@ -111,14 +111,14 @@ fn pressing_a_supported_can_the_estimate_matches_the_contact_wrench() {
         phase((gap + push) / 0.01, Frame::Hand, [0.0, 0.0, 0.01], 0.0),
         phase(5.0, Frame::Hand, [0.0, 0.0, 0.0], 0.0),
     ]);
-    let mut cmd = JointCommand::default();
+    let mut command = tg_plant::Command::new(6);
     let total = (gap + push) / 0.01 + 1.5;
     let mut sum_est = tg_kinematics::nalgebra::Vector6::zeros();
     let mut sum_true = tg_kinematics::nalgebra::Vector6::zeros();
     let mut n = 0.0;
     let mut grader = EpisodeGrader::begin(sim.step_truth());
     while sim.time() < total {
-        policy.act(sim.observation(), &mut cmd);
+        let cmd = common::act(&mut policy, &sim, &mut command);
         sim.step_observed(&cmd, |t| grader.observe(t)).unwrap();
         if sim.time() > total - 0.5 {
             let obs = *sim.observation();

@@ -3,7 +3,7 @@
 use nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot, Workspace};
 
-use tg_sim::{JointCommand, Observation, Policy};
+use tg_plant::{Command, Policy, SensorSample};
 
 /// An open-loop grasp that knows the start gap (an oracle: no sensing): approach along hand
 /// +z, stop short of the object, close the fingers, lift straight up, hold.
@@ -65,7 +65,9 @@ impl ScriptedGrasp {
 }
 
 impl Policy for ScriptedGrasp {
-    fn act(&mut self, obs: &Observation, cmd: &mut JointCommand) {
+    type State = ();
+
+    fn act(&mut self, obs: &SensorSample<'_>, cmd: &mut Command) {
         let t_approach = self.approach_end();
         let t_close = t_approach + self.close_time;
         let (v, frame, finger) = if obs.t < t_approach {
@@ -79,7 +81,7 @@ impl Policy for ScriptedGrasp {
         };
         let twist = Vector6::new(0.0, 0.0, v, 0.0, 0.0, 0.0);
         let ok = self.robot.joint_velocities_from_twist(
-            &obs.q,
+            obs.q,
             &twist,
             frame,
             &Damping::default(),
@@ -87,8 +89,12 @@ impl Policy for ScriptedGrasp {
             &mut cmd.joint_velocity,
         );
         if ok.is_err() {
-            cmd.joint_velocity = [0.0; 6];
+            cmd.joint_velocity.fill(0.0);
         }
         cmd.finger = finger;
+    }
+
+    fn state(&self) -> &() {
+        &()
     }
 }

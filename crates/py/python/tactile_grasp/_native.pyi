@@ -284,6 +284,7 @@ class Sim:
         seed: int | None = None,
         max_time: float = 60.0,
         record: _Path | None = None,
+        on_tick: Callable[[dict[str, Any]], object] | None = None,
     ) -> dict[str, Any]: ...
     @staticmethod
     def collect_free_motion(

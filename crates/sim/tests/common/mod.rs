@@ -3,7 +3,8 @@
 
 use tg_kinematics::nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot, Workspace};
-use tg_sim::{JointCommand, ObjectSpec, Observation, Policy};
+use tg_plant::{Command, Plant, Policy, SensorSample};
+use tg_sim::{JointCommand, ObjectSpec, Sim};
 
 pub fn object(name: &str) -> ObjectSpec {
     let path = format!(
@@ -67,8 +68,21 @@ impl TwistPolicy {
     }
 }
 
+/// One manual tick's command: `policy` acts on the simulation's sample, and its command is
+/// returned as the simulation takes it (for loops that step the simulation themselves).
+pub fn act<P: Policy>(policy: &mut P, sim: &Sim, command: &mut Command) -> JointCommand {
+    policy.act(&sim.sample(), command);
+    JointCommand::from_command(command).unwrap()
+}
+
 impl Policy for TwistPolicy {
-    fn act(&mut self, obs: &Observation, cmd: &mut JointCommand) {
+    type State = ();
+
+    fn state(&self) -> &() {
+        &()
+    }
+
+    fn act(&mut self, obs: &SensorSample<'_>, cmd: &mut Command) {
         let mut t0 = 0.0;
         let mut current = None;
         for p in &self.phases {
@@ -86,7 +100,7 @@ impl Policy for TwistPolicy {
         });
         self.robot
             .joint_velocities_from_twist(
-                &obs.q,
+                obs.q,
                 &p.twist,
                 p.frame,
                 &Damping::default(),
