@@ -221,7 +221,12 @@ pub fn estimate<B: BiasModel>(
         Flow::Continue
     };
     // A replay cannot refuse a command: the error type is `Infallible`.
-    let Ok(_) = control.run(&mut replay, &mut policy, &mut [&mut rows_out], &Stop::never());
+    let Ok(_) = control.run(
+        &mut replay,
+        &mut policy,
+        &mut [&mut rows_out],
+        &Stop::never(),
+    );
     if let Some(e) = policy.error {
         return Err(e.into());
     }

@@ -7,12 +7,12 @@ use nalgebra::{Isometry3, UnitQuaternion};
 use tg_controller::{Command, ControllerParams, ControllerState};
 use tg_kinematics::Shape as KinShape;
 use tg_kinematics::{KinematicsError, Robot, Workspace};
+use tg_plant::{Flow, Observer, SensorSample, Tick};
 use tg_recorder::{
     secs_to_ns, ControllerStateSample, FramePoses, GraspEvent, GraspEventKind, JointStatesSample,
     JointTorquesSample, JointVector, Pose, Recorder, RecorderError, RecordingStats, SceneEntity,
     Shape, Tick, WrenchSample,
 };
-use tg_plant::{Flow, Observer, SensorSample, Tick};
 use tg_sim::{EpisodeReport, GroundTruth, ObjectSpec, SimConfig, SimTruth};
 
 /// Name of the simulated object's frame on `/tf`.

@@ -47,7 +47,6 @@ pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
 pub use mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
 // The loop's sample and command, defined with the loop so that any plant speaks them.
-pub use tg_plant::{Command, SensorSample};
 pub use params::{
     ClosingParams, ClosingRule, ControllerParams, DampingParams, EstimatorParams, LawParams,
     LiftParams, SafetyParams, ZRotationLaw, MAX_BETA_WZ, MAX_CONTACT_HOLD_TIME, MAX_DAMPING_RATIO,
@@ -55,3 +54,4 @@ pub use params::{
     MAX_LOW_PASS_HZ, MAX_RETREAT_TIME, MAX_TARE_TIME, MAX_TARE_TRAVEL, MAX_TORQUE_LIMIT,
     MIN_START_GAP,
 };
+pub use tg_plant::{Command, SensorSample};

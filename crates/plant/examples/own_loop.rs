@@ -50,12 +50,18 @@ impl ToyArm {
 
     /// The sensed torques: a 2000 N/m wall pushing the hand back, tau_s = -J^T F.
     fn sense(&mut self) {
-        let hand = self.robot.forward(&self.q, &mut self.ws).expect("a valid pose");
+        let hand = self
+            .robot
+            .forward(&self.q, &mut self.ws)
+            .expect("a valid pose");
         let depth = hand.translation.vector.dot(&self.normal.into()) - self.wall;
         let push = -2000.0 * depth.max(0.0);
         let n = self.normal;
         let wrench = Vector6::new(push * n[0], push * n[1], push * n[2], 0.0, 0.0, 0.0);
-        let j = self.robot.jacobian(&self.q, Frame::Base, &mut self.ws).expect("6 joints");
+        let j = self
+            .robot
+            .jacobian(&self.q, Frame::Base, &mut self.ws)
+            .expect("6 joints");
         for i in 0..6 {
             self.tau_s[i] = -j.column(i).dot(&wrench);
         }
@@ -76,7 +82,13 @@ impl Plant for ToyArm {
         self.t
     }
     fn sample(&self) -> SensorSample<'_> {
-        SensorSample { t: self.t, q: &self.q, qd: &self.qd, tau_s: &self.tau_s, finger_closure: self.fingers }
+        SensorSample {
+            t: self.t,
+            q: &self.q,
+            qd: &self.qd,
+            tau_s: &self.tau_s,
+            finger_closure: self.fingers,
+        }
     }
     fn apply(&mut self, command: &Command) -> Result<(), Infallible> {
         let dt = self.period();
@@ -84,7 +96,8 @@ impl Plant for ToyArm {
             self.qd[i] = command.joint_velocity[i];
             self.q[i] += command.joint_velocity[i] * dt;
         }
-        self.fingers = (self.fingers + (command.finger - self.fingers).clamp(-0.006, 0.006)).min(0.55);
+        self.fingers =
+            (self.fingers + (command.finger - self.fingers).clamp(-0.006, 0.006)).min(0.55);
         self.t += dt;
         self.sense();
         Ok(())
@@ -94,19 +107,32 @@ impl Plant for ToyArm {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut arm = ToyArm::new([4.8, 3.3, 1.3, 4.2, 1.4, 1.3]);
     let params = ControllerParams::named("table1")?;
-    let mut controller = TactileController::new(Robot::mico(), NoBias::new(vec![0.02; 6]), params, RATE_HZ)?;
+    let mut controller =
+        TactileController::new(Robot::mico(), NoBias::new(vec![0.02; 6]), params, RATE_HZ)?;
     let mut last = "";
     let mut print_status = |tick: &Tick<'_, ControllerState, ()>| {
         let status = tick.state.status.name();
         if status != last {
-            println!("t = {:5.2} s  {status:<12} hand force z {:+.2} N", tick.sample.t, tick.state.wrench.hand[2]);
+            println!(
+                "t = {:5.2} s  {status:<12} hand force z {:+.2} N",
+                tick.sample.t, tick.state.wrench.hand[2]
+            );
             last = status;
         }
         // Stop once the fingers hold the object.
-        if status == "grasped" { Flow::Stop } else { Flow::Continue }
+        if status == "grasped" {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
     };
     let mut control = ControlLoop::for_plant(&arm);
-    let ended = control.run(&mut arm, &mut controller, &mut [&mut print_status], &Stop::at(30.0))?;
+    let ended = control.run(
+        &mut arm,
+        &mut controller,
+        &mut [&mut print_status],
+        &Stop::at(30.0),
+    )?;
     println!("{ended:?} after {} ticks", control.ticks());
     Ok(())
 }

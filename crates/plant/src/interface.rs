@@ -144,8 +144,13 @@ impl<S: ?Sized, T, O: Observer<S, T>> Observer<S, T> for Option<O> {
 /// A list of observers as one: each gets the tick in order, and the list stops the run if any
 /// of them does (all of them still see the tick). For a runner that adds its own observers to
 /// a caller's list without copying it.
-#[derive(Debug)]
 pub struct ObserverList<'a, 'b, S: ?Sized, T>(pub &'a mut [&'b mut dyn Observer<S, T>]);
+
+impl<S: ?Sized, T> std::fmt::Debug for ObserverList<'_, '_, S, T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "ObserverList({} observers)", self.0.len())
+    }
+}
 
 impl<S: ?Sized, T> Observer<S, T> for ObserverList<'_, '_, S, T> {
     fn observe(&mut self, tick: &Tick<'_, S, T>) -> Flow {

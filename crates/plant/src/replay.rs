@@ -109,7 +109,7 @@ impl<'a> Replay<'a> {
     }
 }
 
-impl Plant for Replay<'_> {
+impl<'a> Plant for Replay<'a> {
     type Truth = ();
     type Error = Infallible;
 

@@ -75,7 +75,10 @@ fn tick_dict<'py>(
     let state = tick.state;
     d.set_item("status", state.status.name())?;
     d.set_item("wrench_hand", vec_out(py, state.wrench.hand.as_slice()))?;
-    d.set_item("wrench_sigma", vec_out(py, state.wrench.sigma_hand.as_slice()))?;
+    d.set_item(
+        "wrench_sigma",
+        vec_out(py, state.wrench.sigma_hand.as_slice()),
+    )?;
     if let Some(truth) = tick.truth {
         let t = &truth.at_sample;
         d.set_item(

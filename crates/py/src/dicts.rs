@@ -15,7 +15,10 @@ fn pose_out<'py>(py: Python<'py>, pose: &Isometry3<f64>) -> Bound<'py, PyArray2<
     matrix_out(py, 4, 4, |r, c| m[(r, c)])
 }
 
-pub(crate) fn observation_dict<'py>(py: Python<'py>, obs: &Observation) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn observation_dict<'py>(
+    py: Python<'py>,
+    obs: &Observation,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("t", obs.t)?;
     d.set_item("q", vec_out(py, &obs.q))?;
@@ -60,7 +63,10 @@ pub(crate) fn truth_dict<'py>(py: Python<'py>, t: &GroundTruth) -> PyResult<Boun
     Ok(d)
 }
 
-pub(crate) fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn metrics_dict<'py>(
+    py: Python<'py>,
+    m: &EpisodeMetrics,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("success", m.success)?;
     d.set_item("duration", m.duration)?;

@@ -27,9 +27,9 @@ mod scene;
 mod sim;
 
 pub use arm::Arm;
+pub use batch::SimBatch;
 pub use bias::BiasModel;
 pub use controller::{ControllerParams, TactileController};
-pub use batch::SimBatch;
 pub use sim::Sim;
 
 use pyo3::prelude::*;

@@ -8,7 +8,6 @@ use tg_sim::{ObjectSpec, SimConfig};
 
 use crate::errors::{input_error, sim_error};
 
-
 include!(concat!(env!("OUT_DIR"), "/objects.rs"));
 
 /// The bundled object scenes that parse (the directory also holds set files such as
@@ -105,7 +104,9 @@ fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<(ObjectSpec, SceneSource)>
 }
 
 /// The optional `object` argument of `Sim` and `SimBatch`.
-pub(crate) fn resolve_scene(object: Option<&Bound<'_, PyAny>>) -> PyResult<Option<(ObjectSpec, SceneSource)>> {
+pub(crate) fn resolve_scene(
+    object: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<(ObjectSpec, SceneSource)>> {
     object
         .filter(|o| !o.is_none())
         .map(resolve_object)

@@ -10,8 +10,8 @@ use tg_sim::{ExcitationPlan, ObjectSpec, Scene, SimConfig, GRASP_WORKSPACE_CENTE
 
 use crate::arm::ArmSource;
 use crate::arrays::{finite_scalar, matrix_out, read_into, read_vec, vec_out};
-use crate::controller::TactileController;
 use crate::callback::TickCallback;
+use crate::controller::TactileController;
 use crate::dicts::{grasp_dict, metrics_dict, observation_dict, truth_dict};
 use crate::driven::Driven;
 use crate::errors::{exclusive, guard, input_error, pipeline_error, shared, sim_error, Checked};

@@ -5,7 +5,7 @@
 mod common;
 
 use common::object;
-use tg_sim::{EpisodeGrader, JointCommand,  Sim, SimConfig};
+use tg_sim::{EpisodeGrader, Sim, SimConfig};
 use tg_test_support::alloc::{allocations_on_this_thread, counter_is_installed, CountingAllocator};
 use tg_test_support::scripted::ScriptedGrasp;
 

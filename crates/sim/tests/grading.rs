@@ -6,8 +6,8 @@ mod common;
 use common::object;
 use tg_kinematics::nalgebra::Isometry3;
 use tg_sim::{
-    run_episode, ContactFlags, EpisodeGrader, JointCommand,  Sim, SimConfig, StepTruth,
-    GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP, PHYSICS_DT,
+    run_episode, ContactFlags, EpisodeGrader, Sim, SimConfig, StepTruth, GRIP_FORCE, GRIP_TIME,
+    HOLD_TIME, LIFT_HEIGHT, MAX_SLIP, PHYSICS_DT,
 };
 use tg_test_support::scripted::ScriptedGrasp;
 

@@ -6,9 +6,7 @@ mod common;
 use common::{object, phase, TwistPolicy};
 use tg_kinematics::nalgebra::Vector3;
 use tg_kinematics::Frame;
-use tg_sim::{
-    EpisodeGrader, JointCommand,  SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT,
-};
+use tg_sim::{EpisodeGrader, SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT};
 
 #[test]
 fn a_held_can_does_not_fall() {

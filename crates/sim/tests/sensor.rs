@@ -5,7 +5,7 @@ mod common;
 
 use common::{estimate, object, phase, TwistPolicy};
 use tg_kinematics::{Frame, Robot};
-use tg_sim::{EpisodeGrader, JointCommand,  Scene, SensorBias, Sim, SimConfig};
+use tg_sim::{EpisodeGrader, JointCommand, Scene, SensorBias, Sim, SimConfig};
 
 fn no_bias() -> SimConfig {
     SimConfig {

@@ -5,7 +5,7 @@
 //! simulation's business.
 
 use nalgebra::{Isometry3, Vector3};
-use rapier3d::prelude::{MultibodyJointHandle, PhysicsWorld};
+use rapier3d::prelude::{MultibodyJointHandle, PhysicsWorld, RigidBodyHandle};
 use tg_kinematics::{Description, Robot, Workspace};
 
 use crate::bias::BiasState;
@@ -22,9 +22,9 @@ mod world;
 
 pub use config::{Scene, SimConfig, PHYSICS_DT};
 pub use plant::SimTruth;
+use sensing::SensorScratch;
 use signals::StepState;
 pub use signals::{ContactFlags, GroundTruth, JointCommand, Observation, StepTruth};
-use sensing::SensorScratch;
 use world::World;
 
 #[cfg(test)]
@@ -421,4 +421,3 @@ fn check_finite(field: &'static str, values: &[f64; 6]) -> Result<(), SimError> 
         })
     }
 }
-

@@ -76,7 +76,9 @@ impl Plant for Sim {
         let mut steps = std::mem::take(&mut self.tick_truth.steps);
         steps.clear();
         let at_sample = self.truth;
-        let stepped = self.step_observed(&cmd, |truth| steps.push(*truth)).map(|_| ());
+        let stepped = self
+            .step_observed(&cmd, |truth| steps.push(*truth))
+            .map(|_| ());
         self.tick_truth.steps = steps;
         if stepped.is_ok() {
             self.tick_truth.at_sample = at_sample;

@@ -3,11 +3,11 @@
 //! bias model, and each physics step's ground truth.
 
 use nalgebra::{Isometry3, Matrix3, Vector3, Vector6};
-use rapier3d::prelude::{FrictionModel, NEW_CONTACT_BIT};
+use rapier3d::prelude::NEW_CONTACT_BIT;
 use rapier3d::utils::OrthonormalBasis;
 
-use super::signals::{StepState, StepTruth};
-use super::Sim;
+use super::signals::{ContactFlags, GroundTruth, StepTruth};
+use super::{Sim, PHYSICS_DT};
 use crate::model::{from_pose, from_vec3, Role, FINGER_FULL_CLOSURE};
 use crate::scene::{TAG_BACKSTOP, TAG_OBJECT, TAG_TABLE};
 
