@@ -4,7 +4,7 @@ use serde::Serialize;
 use tg_controller::{ControllerParams, ControllerState};
 use tg_sim::EpisodeReport;
 
-use crate::trace::GraspTrace;
+use crate::trace::{force_norm, GraspTrace};
 
 /// A detected contact counts as false when it comes more than this before the true first
 /// contact (or with no true contact at all), s: two 100 Hz periods, so a detection in the

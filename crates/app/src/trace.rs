@@ -213,6 +213,6 @@ impl Observer<ControllerState, SimTruth> for GraspTracer {
 }
 
 /// |f| of a traced wrench `[f; tau]`, N.
-fn force_norm(w: &[f64; 6]) -> f64 {
+pub(crate) fn force_norm(w: &[f64; 6]) -> f64 {
     w[..3].iter().map(|v| v * v).sum::<f64>().sqrt()
 }
