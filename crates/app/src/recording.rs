@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, UnitQuaternion};
 use tg_controller::{Command, ControllerParams, ControllerState};
 use tg_kinematics::Shape as KinShape;
 use tg_kinematics::{KinematicsError, Robot, Workspace};
-use tg_plant::{Flow, Observer, SensorSample, Tick};
+use tg_plant::{Flow, Observer, SensorSample, Tick as LoopTick};
 use tg_recorder::{
     secs_to_ns, ControllerStateSample, FramePoses, GraspEvent, GraspEventKind, JointStatesSample,
     JointTorquesSample, JointVector, Pose, Recorder, RecorderError, RecordingStats, SceneEntity,
@@ -287,7 +287,7 @@ impl Recording {
 }
 
 impl Observer<ControllerState, SimTruth> for Recording {
-    fn observe(&mut self, tick: &Tick<'_, ControllerState, SimTruth>) -> Flow {
+    fn observe(&mut self, tick: &LoopTick<'_, ControllerState, SimTruth>) -> Flow {
         if let (Ok(rec), Some(truth)) = (self.recorder.as_mut(), tick.truth) {
             if let Err(e) = rec.record(&tick.sample, &truth.at_sample, tick.state, tick.command) {
                 // Keep the episode running; the error is reported at the end.

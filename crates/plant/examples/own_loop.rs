@@ -8,7 +8,7 @@ use std::convert::Infallible;
 
 use tg_calibration::NoBias;
 use tg_controller::{ControllerParams, ControllerState, TactileController};
-use tg_kinematics::nalgebra::Vector6;
+use tg_kinematics::nalgebra::{Vector3, Vector6};
 use tg_kinematics::{Frame, Robot, Workspace};
 use tg_plant::{Command, ControlLoop, Flow, Plant, SensorSample, Stop, Tick};
 
@@ -26,7 +26,7 @@ struct ToyArm {
     fingers: f64,
     /// Where the wall is: the hand's start position along its start z, plus 1 cm.
     wall: f64,
-    normal: [f64; 3],
+    normal: Vector3<f64>,
 }
 
 impl ToyArm {
@@ -34,10 +34,10 @@ impl ToyArm {
         let robot = Robot::mico();
         let mut ws = robot.workspace();
         let hand = robot.forward(&q0, &mut ws).expect("a valid pose");
-        let z = hand.rotation * tg_kinematics::nalgebra::Vector3::z();
+        let z = hand.rotation * Vector3::z();
         ToyArm {
             wall: hand.translation.vector.dot(&z) + 0.01,
-            normal: [z.x, z.y, z.z],
+            normal: z,
             robot,
             ws,
             t: 0.0,
@@ -54,10 +54,10 @@ impl ToyArm {
             .robot
             .forward(&self.q, &mut self.ws)
             .expect("a valid pose");
-        let depth = hand.translation.vector.dot(&self.normal.into()) - self.wall;
+        let depth = hand.translation.vector.dot(&self.normal) - self.wall;
         let push = -2000.0 * depth.max(0.0);
-        let n = self.normal;
-        let wrench = Vector6::new(push * n[0], push * n[1], push * n[2], 0.0, 0.0, 0.0);
+        let f = self.normal * push;
+        let wrench = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
         let j = self
             .robot
             .jacobian(&self.q, Frame::Base, &mut self.ws)

@@ -1,6 +1,7 @@
 //! Which scene a `Sim` or `SimBatch` simulates: the bundled object scenes, an object file, and
 //! what pickling rebuilds a scene from; the simulation settings a control rate gives.
 
+use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use pyo3::prelude::*;
