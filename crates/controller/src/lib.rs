@@ -38,14 +38,17 @@ mod estimator;
 mod laws;
 mod mapping;
 mod params;
+mod policy;
 
 pub use closing::{closing_rate, convergence_measure, ContactDetector};
-pub use controller::{Command, ControllerState, GraspStatus, SensorSample, TactileController};
+pub use controller::{ControllerState, GraspStatus, TactileController};
 pub use error::{ControllerError, FailureReason, FaultReason};
 pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
 pub use mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
+// The loop's sample and command, defined with the loop so that any plant speaks them.
 pub use params::{
     limits, Bound, ClosingParams, ClosingRule, ControllerParams, DampingParams, EstimatorParams,
     LawParams, LiftParams, Param, ParamKind, ParamValue, Range, SafetyParams, ZRotationLaw,
 };
+pub use tg_plant::{Command, SensorSample};

@@ -16,7 +16,7 @@ use crate::bias::BiasModel;
 use crate::controller::ControllerParams;
 use crate::errors::{guard, input_error, pipeline_error, sim_error};
 use crate::pyjson::to_py;
-use crate::sim::{bundled_objects, SceneSource};
+use crate::scene::{bundled_objects, SceneSource};
 
 /// A setting's name as its serde name (`"latched"`, `"published"`), naming the argument.
 pub(crate) fn named<T: DeserializeOwned>(

@@ -11,20 +11,27 @@
 
 mod arm;
 mod arrays;
+mod batch;
 mod bench;
 mod bias;
+mod callback;
 mod controller;
+mod dicts;
+mod driven;
 mod errors;
 mod interrupt;
+mod pickle;
 mod pyjson;
 mod recording;
+mod scene;
 mod sim;
 mod workflows;
 
 pub use arm::Arm;
+pub use batch::SimBatch;
 pub use bias::BiasModel;
 pub use controller::{ControllerParams, ParamsSection, TactileController};
-pub use sim::{Sim, SimBatch};
+pub use sim::Sim;
 
 use pyo3::prelude::*;
 

@@ -17,7 +17,7 @@ use crate::bench::named;
 use crate::controller::ControllerParams;
 use crate::errors::{guard, input_error, pipeline_error, sim_error};
 use crate::pyjson::to_py;
-use crate::sim::{bundled_objects, resolve_object};
+use crate::scene::{bundled_objects, resolve_object};
 
 /// The demo's scene among the bundled ones.
 const DEMO_SCENE: &str = "soda_can_backstop";
