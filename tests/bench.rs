@@ -13,7 +13,7 @@ fn edge_set(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let can = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/data/objects/soda_can.toml"
+        "/crates/sim/data/objects/soda_can.toml"
     ))
     .unwrap();
     let edge = can.replace("name = \"soda_can\"", "name = \"can_at_the_edge\"") + EDGE_PLACEMENT;
