@@ -134,6 +134,15 @@ pub enum RecorderError {
         /// What the decoder said.
         reason: String,
     },
+    /// The caller's stop predicate ([`Reader::stop`](crate::read::Reader::stop): Ctrl-C, a
+    /// cancellation token) asked the read to end before the file was read.
+    #[error("reading recording {path} was cancelled after {bytes_read} bytes")]
+    Cancelled {
+        /// The file being read.
+        path: PathBuf,
+        /// Bytes of it read before the stop.
+        bytes_read: u64,
+    },
     /// The logger thread stopped (after a write error or a panic); `finish` reports why.
     #[error("the logger thread of recording {path} has stopped; call finish() for the cause")]
     LoggerStopped {

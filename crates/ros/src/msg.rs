@@ -10,7 +10,8 @@ use std::fmt::Write as _;
 
 use byteorder::{BigEndian, LittleEndian};
 use serde::{Deserialize, Serialize};
-use tg_recorder::read::{DecodeError, Leaf, LeafSink, MessageDecoder};
+use tg_recorder::read::{DecodeError, Leaf, LeafSink, LimitHit, MessageDecoder};
+use tg_recorder::ReadLimits;
 
 /// The ROS 2 schema name of joint states.
 pub const SCHEMA_JOINT_STATE: &str = "sensor_msgs/msg/JointState";
@@ -161,7 +162,7 @@ impl JointState {
 }
 
 /// The reader's decoder of CDR `sensor_msgs/msg/JointState` channels: each message into the
-/// columns of [`JointState::leaves`].
+/// columns of [`JointState::leaves`], walked in place ([`walk_joint_state`]).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct JointStateDecoder;
 
@@ -170,9 +171,132 @@ impl MessageDecoder for JointStateDecoder {
         message_encoding == ENCODING_CDR && schema_name == SCHEMA_JOINT_STATE
     }
 
-    fn decode(&self, data: &[u8], sink: &mut LeafSink<'_>) -> Result<(), DecodeError> {
-        let msg = JointState::from_cdr(data).map_err(DecodeError::Invalid)?;
-        Ok(msg.leaves(sink)?)
+    fn decode(
+        &self,
+        data: &[u8],
+        limits: &ReadLimits,
+        sink: &mut LeafSink<'_>,
+    ) -> Result<(), DecodeError> {
+        walk_joint_state(data, limits, sink)
+    }
+}
+
+/// Decodes a CDR `sensor_msgs/msg/JointState` (as [`JointState::from_cdr`] reads it) straight
+/// into `sink`, in the layout of [`JointState::leaves`], without building the message: strings
+/// are handed over borrowed from `data` (the sink bounds their length before copying them), and
+/// a sequence's count is checked against [`ReadLimits::max_sequence_len`] before its first
+/// element is read, so nothing is allocated for a length the message merely claims.
+///
+/// # Errors
+/// [`DecodeError::Invalid`] for a message that is not a plain-CDR JointState (the text says
+/// where it breaks); [`DecodeError::Limit`] for a sequence over the limit or the sink's refusal.
+pub fn walk_joint_state(
+    data: &[u8],
+    limits: &ReadLimits,
+    sink: &mut LeafSink<'_>,
+) -> Result<(), DecodeError> {
+    if data.len() < 4 {
+        return Err(DecodeError::Invalid(format!(
+            "{} bytes, fewer than the 4-byte CDR encapsulation header",
+            data.len()
+        )));
+    }
+    let little = match (data[0], data[1]) {
+        (0, 0) => false,
+        (0, 1) => true,
+        (a, b) => {
+            return Err(DecodeError::Invalid(format!(
+                "CDR representation {a:#04x}{b:02x} is not plain CDR (0x0000 or 0x0001)"
+            )))
+        }
+    };
+    let mut c = Cdr {
+        body: &data[4..],
+        at: 0,
+        little,
+    };
+    sink("header.stamp.sec", Leaf::Number(f64::from(c.u32()? as i32)))?;
+    sink("header.stamp.nanosec", Leaf::Number(f64::from(c.u32()?)))?;
+    sink("header.frame_id", Leaf::Text(c.string()?))?;
+    let mut path = String::with_capacity(16);
+    let count = c.count(limits)?;
+    for i in 0..count {
+        path.clear();
+        let _ = write!(path, "name[{i}]");
+        sink(&path, Leaf::Text(c.string()?))?;
+    }
+    for field in ["position", "velocity", "effort"] {
+        let count = c.count(limits)?;
+        for i in 0..count {
+            path.clear();
+            let _ = write!(path, "{field}[{i}]");
+            sink(&path, Leaf::Number(c.f64()?))?;
+        }
+    }
+    Ok(())
+}
+
+/// A plain-CDR body being read: primitives aligned to their size from the body's start, as
+/// `cdr-encoding` (and ROS 2) align them.
+struct Cdr<'a> {
+    body: &'a [u8],
+    at: usize,
+    little: bool,
+}
+
+impl<'a> Cdr<'a> {
+    fn take(&mut self, align: usize, n: usize) -> Result<&'a [u8], DecodeError> {
+        let start = self.at.next_multiple_of(align);
+        let end = start
+            .checked_add(n)
+            .filter(|&e| e <= self.body.len())
+            .ok_or_else(|| {
+                DecodeError::Invalid(format!(
+                    "not a sensor_msgs/msg/JointState in CDR: {n} bytes wanted at byte {start} \
+                     of a {}-byte body",
+                    self.body.len()
+                ))
+            })?;
+        self.at = end;
+        Ok(&self.body[start..end])
+    }
+
+    fn u32(&mut self) -> Result<u32, DecodeError> {
+        let b: [u8; 4] = self.take(4, 4)?.try_into().expect("4 bytes");
+        Ok(if self.little {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
+    }
+
+    fn f64(&mut self) -> Result<f64, DecodeError> {
+        let b: [u8; 8] = self.take(8, 8)?.try_into().expect("8 bytes");
+        Ok(if self.little {
+            f64::from_le_bytes(b)
+        } else {
+            f64::from_be_bytes(b)
+        })
+    }
+
+    /// A sequence's element count, within the limit.
+    fn count(&mut self, limits: &ReadLimits) -> Result<u32, DecodeError> {
+        let n = self.u32()?;
+        LimitHit::sequence(u64::from(n), limits)?;
+        Ok(n)
+    }
+
+    /// A string: its length (with the terminating NUL, which is dropped), then its bytes,
+    /// which must be UTF-8.
+    fn string(&mut self) -> Result<&'a str, DecodeError> {
+        let len = self.u32()? as usize;
+        let bytes = self.take(1, len)?;
+        let text = bytes.split_last().map_or(bytes, |(_nul, text)| text);
+        std::str::from_utf8(text).map_err(|e| {
+            DecodeError::Invalid(format!(
+                "not a sensor_msgs/msg/JointState in CDR: a string is not UTF-8: {e}"
+            ))
+        })
     }
 }
 

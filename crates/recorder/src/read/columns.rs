@@ -16,6 +16,28 @@ pub struct LimitHit {
     pub(crate) setting: &'static str,
 }
 
+impl LimitHit {
+    /// A sequence of `count` elements over [`ReadLimits::max_sequence_len`], if it is: what a
+    /// [`MessageDecoder`](super::MessageDecoder) checks on a sequence's count before it reads
+    /// an element.
+    pub fn sequence(count: u64, limits: &ReadLimits) -> Result<(), LimitHit> {
+        if count > limits.max_sequence_len as u64 {
+            return Err(LimitHit {
+                what: "elements of a sequence",
+                actual: count,
+                limit: limits.max_sequence_len as u64,
+                setting: "max_sequence_len",
+            });
+        }
+        Ok(())
+    }
+
+    /// The [`ReadLimits`] field that was hit, e.g. `"max_string_bytes"`.
+    pub fn setting(&self) -> &'static str {
+        self.setting
+    }
+}
+
 /// One value of a message on its way into [`Columns`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Leaf<'a> {
@@ -137,35 +159,69 @@ impl Columns {
 
     #[cfg(test)]
     fn push(&mut self, t_ns: u64, json: &[u8]) -> Result<(), PushError> {
-        self.push_limited(t_ns, json, &ReadLimits::default(), u64::MAX)
+        self.push_limited(t_ns, json, &ReadLimits::default(), RowCaps::NONE)
+            .map(|_| ())
     }
 
-    /// Appends one message as a row. `max_cells` bounds [`cells`](Self::cells) after the
-    /// push; it is checked before a new column is allocated (a new column costs a value per
-    /// earlier row).
+    /// Appends one message as a row, within `caps`; returns its decoded bytes.
     pub(crate) fn push_limited(
         &mut self,
         t_ns: u64,
         json: &[u8],
         limits: &ReadLimits,
-        max_cells: u64,
-    ) -> Result<(), PushError> {
-        self.push_with(t_ns, limits, max_cells, |sink| {
-            flatten_json(json, limits, sink)
-        })
+        caps: RowCaps,
+    ) -> Result<u64, PushError> {
+        self.push_with(t_ns, limits, caps, |sink| flatten_json(json, limits, sink))
     }
 
     /// Appends one row whose leaves `fill` hands to its sink (a JSON walk, a decoded CDR
-    /// message), with the column limits of [`push_limited`](Self::push_limited).
+    /// message), and returns its decoded bytes (8 per number, a string's length). The sink
+    /// refuses, before copying anything, a new column over the column limits or `caps.cells`
+    /// (a new column costs a value per earlier row), a string over
+    /// [`ReadLimits::max_string_bytes`], and a leaf that brings the row's decoded bytes over
+    /// [`ReadLimits::max_message_decoded_bytes`] or `caps.bytes`.
     pub(crate) fn push_with<E>(
         &mut self,
         t_ns: u64,
         limits: &ReadLimits,
-        max_cells: u64,
+        caps: RowCaps,
         fill: impl FnOnce(&mut LeafSink<'_>) -> Result<(), E>,
-    ) -> Result<(), E> {
+    ) -> Result<u64, E> {
+        let max_cells = caps.cells;
+        let mut decoded = 0u64;
         let row = self.t_ns.len();
         let result = fill(&mut |p, leaf| {
+            let size = match leaf {
+                Leaf::Number(_) => 8,
+                Leaf::Text(s) => {
+                    if s.len() > limits.max_string_bytes {
+                        return Err(LimitHit {
+                            what: "length of a string (bytes)",
+                            actual: s.len() as u64,
+                            limit: limits.max_string_bytes as u64,
+                            setting: "max_string_bytes",
+                        });
+                    }
+                    s.len() as u64
+                }
+            };
+            decoded += size;
+            if decoded > limits.max_message_decoded_bytes {
+                return Err(LimitHit {
+                    what: "decoded bytes of the message",
+                    actual: decoded,
+                    limit: limits.max_message_decoded_bytes,
+                    setting: "max_message_decoded_bytes",
+                });
+            }
+            if decoded > caps.bytes {
+                return Err(LimitHit {
+                    what: "decoded bytes (all messages, all topics)",
+                    actual: caps.bytes_used + decoded,
+                    limit: caps.bytes_used + caps.bytes,
+                    setting: caps.bytes_setting,
+                });
+            }
             let slot = match self.index.get(p) {
                 Some(s) => *s,
                 None => {
@@ -244,8 +300,30 @@ impl Columns {
             }
         }
         self.t_ns.push(t_ns);
-        result
+        result.map(|()| decoded)
     }
+}
+
+/// What is left of a read's budgets for one row: decoded values (rows x columns) of the topic
+/// after the push, and decoded bytes of the row, with how much of the latter the read used
+/// already and the [`ReadLimits`] field that set it (for the error).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RowCaps {
+    pub(crate) cells: u64,
+    pub(crate) bytes: u64,
+    pub(crate) bytes_used: u64,
+    pub(crate) bytes_setting: &'static str,
+}
+
+impl RowCaps {
+    /// No caps beyond the per-message limits.
+    #[cfg(test)]
+    const NONE: RowCaps = RowCaps {
+        cells: u64::MAX,
+        bytes: u64::MAX,
+        bytes_used: 0,
+        bytes_setting: "max_decoded_bytes",
+    };
 }
 
 #[cfg(test)]

@@ -2,13 +2,17 @@
 //! another encoding that a crate beyond this one provides (the CDR of ROS 2 bags in `tg-ros`).
 
 use super::columns::{LeafSink, LimitHit};
+use super::options::ReadLimits;
 
 /// A message encoding the reader decodes besides JSON, handed to
 /// [`Reader::decoders`](super::Reader::decoders).
 ///
 /// The decoder hands every leaf of a message to the sink with its column path, in the layout
 /// of [`Columns`](super::Columns) (`header.stamp.sec`, `position[2]`); the reader bounds the
-/// columns as it does for JSON.
+/// columns, the strings and the decoded bytes as it does for JSON. The decoder itself must
+/// allocate nothing for what the message claims: it refuses a sequence whose count is over
+/// [`ReadLimits::max_sequence_len`] before reading it ([`LimitHit::sequence`]), and hands
+/// strings to the sink borrowed from `data`.
 pub trait MessageDecoder: std::fmt::Debug {
     /// Whether this decoder reads the messages of a channel with this message encoding and
     /// schema name.
@@ -21,7 +25,12 @@ pub trait MessageDecoder: std::fmt::Debug {
     /// reports it as [`RecorderError::MessageDecode`](crate::RecorderError::MessageDecode),
     /// naming the file, topic and log time); [`DecodeError::Limit`] with the sink's refusal,
     /// unchanged.
-    fn decode(&self, data: &[u8], sink: &mut LeafSink<'_>) -> Result<(), DecodeError>;
+    fn decode(
+        &self,
+        data: &[u8],
+        limits: &ReadLimits,
+        sink: &mut LeafSink<'_>,
+    ) -> Result<(), DecodeError>;
 }
 
 /// Why a [`MessageDecoder`] stopped.

@@ -4,7 +4,7 @@
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom};
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use mcap::records::{Channel, MessageHeader, Record};
@@ -13,15 +13,19 @@ use mcap::McapError;
 
 use crate::error::RecorderError;
 
-use super::columns::{Columns, PushError};
+use super::columns::{Columns, PushError, RowCaps};
 use super::decode::{DecodeError, Decoder, MessageDecoder};
-use super::options::{CellBudget, ReadLimits, ReadOptions};
+use super::options::{Budget, ReadLimits, ReadOptions};
 use super::recording::{Recording, TopicData, TopicInfo, Truncation};
 use super::scan::{scan_records, Scan, ScanError};
 
 /// Size of the pieces the file is read in: the reader's buffer grows with the data that is
 /// actually there, never with a length the file merely claims.
 const READ_PIECE: usize = 256 * 1024;
+
+/// Events of the `mcap` reader (records and read requests) between two polls of the stop
+/// predicate: a poll may take a lock (Python's signal check), a record is a few hundred ns.
+const POLL_EVERY: u32 = 1024;
 
 /// How many first bytes a [`Reader::read_parts`](super::Reader::read_parts) check sees.
 const HEAD_LEN: usize = 16;
@@ -92,7 +96,12 @@ pub(crate) struct FileWalk<'w, 'd> {
     pub(crate) options: &'w ReadOptions,
     pub(crate) limits: &'w ReadLimits,
     pub(crate) decoders: &'w [&'d dyn MessageDecoder],
-    pub(crate) budget: &'w mut CellBudget,
+    pub(crate) budget: &'w mut Budget,
+    /// The decoded-bytes budget of the whole read.
+    pub(crate) bytes_budget: &'w mut Budget,
+    /// Asked before every [`POLL_EVERY`] events: `true` ends the read with
+    /// [`RecorderError::Cancelled`].
+    pub(crate) stop: &'w dyn Fn() -> bool,
 }
 
 /// What the walk has seen of one file.
@@ -112,11 +121,13 @@ impl<'d> FileWalk<'_, 'd> {
             len,
             ..
         } = opened;
-        let scan =
-            scan_records(&mut file, len, self.limits).map_err(|e| self.scan_error(&path, e))?;
+        let scan = scan_records(&mut file, len, self.limits, self.stop)
+            .map_err(|e| self.scan_error(&path, e))?;
         file.seek(SeekFrom::Start(0))
             .map_err(|e| io(&path, "read", e))?;
-        let mut file = file.take(scan.end);
+        // Buffered: the reader asks for a record header (9 bytes) at a time, and a run of
+        // small records would otherwise cost a system call each.
+        let mut file = BufReader::with_capacity(READ_PIECE, file.take(scan.end));
         let mut reader = LinearReader::new_with_options(
             LinearReaderOptions::default()
                 .with_validate_chunk_crcs(true)
@@ -132,7 +143,15 @@ impl<'d> FileWalk<'_, 'd> {
             data_end: false,
         };
         let mut bytes_read = 0u64;
+        let mut until_poll = POLL_EVERY;
         let stop = loop {
+            until_poll -= 1;
+            if until_poll == 0 {
+                until_poll = POLL_EVERY;
+                if (self.stop)() {
+                    return Err(RecorderError::Cancelled { path, bytes_read });
+                }
+            }
             let event = match reader.next_event() {
                 None => break None,
                 Some(Ok(e)) => e,
@@ -174,6 +193,10 @@ impl<'d> FileWalk<'_, 'd> {
     fn scan_error(&self, path: &Path, e: ScanError) -> RecorderError {
         match e {
             ScanError::Io(e) => io(path, "read", e),
+            ScanError::Cancelled { offset } => RecorderError::Cancelled {
+                path: path.to_path_buf(),
+                bytes_read: offset,
+            },
             ScanError::TooLarge {
                 offset,
                 opcode,
@@ -316,7 +339,14 @@ impl<'d> FileWalk<'_, 'd> {
         };
         let (max_cells, cells_setting) = (self.budget.max, self.budget.setting);
         let before = d.columns.cells();
-        let cap = max_cells.saturating_sub(self.budget.used - before);
+        let caps = RowCaps {
+            cells: max_cells.saturating_sub(self.budget.used - before),
+            bytes: self.bytes_budget.max.saturating_sub(self.bytes_budget.used),
+            bytes_used: self.bytes_budget.used,
+            bytes_setting: self.bytes_budget.setting,
+        };
+        // The message's place in its topic (from 0, over every file of the log).
+        let index = d.info.count - 1;
         let undecodable = |reason| RecorderError::MessageDecode {
             path: path.to_path_buf(),
             topic: topic.to_string(),
@@ -324,21 +354,21 @@ impl<'d> FileWalk<'_, 'd> {
             reason,
         };
         let pushed = match decoder {
-            Decoder::Json => d.columns.push_limited(t, data, self.limits, cap),
+            Decoder::Json => d.columns.push_limited(t, data, self.limits, caps),
             Decoder::Other(dec) => {
-                match d
-                    .columns
-                    .push_with(t, self.limits, cap, |sink| dec.decode(data, sink))
-                {
-                    Ok(()) => Ok(()),
+                match d.columns.push_with(t, self.limits, caps, |sink| {
+                    dec.decode(data, self.limits, sink)
+                }) {
+                    Ok(bytes) => Ok(bytes),
                     Err(DecodeError::Limit(hit)) => Err(PushError::Limit(hit)),
                     Err(DecodeError::Invalid(reason)) => return Err(undecodable(reason)),
                 }
             }
         };
-        let in_message = |what: &str| format!("topic {topic}, message at log time {t} ns: {what}");
+        let in_message =
+            |what: &str| format!("topic {topic}, message {index} at log time {t} ns: {what}");
         match pushed {
-            Ok(()) => {}
+            Ok(bytes) => self.bytes_budget.used += bytes,
             Err(PushError::Json(source)) => {
                 return Err(RecorderError::Decode {
                     path: path.to_path_buf(),

@@ -23,6 +23,7 @@ struct Budget {
     max_depth: usize,
     leaves: usize,
     max_leaves: usize,
+    max_sequence: usize,
     hit: Option<LimitHit>,
 }
 
@@ -103,6 +104,18 @@ impl<'de, F: FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>> Visitor<'de>
         budget.enter()?;
         let len = path.len();
         for i in 0.. {
+            if i >= budget.max_sequence {
+                // One more element is there, or the array ends here: only its end is allowed.
+                if seq.next_element::<IgnoredAny>()?.is_none() {
+                    break;
+                }
+                return Err(budget.refuse(LimitHit {
+                    what: "elements of a sequence",
+                    actual: i as u64 + 1,
+                    limit: budget.max_sequence as u64,
+                    setting: "max_sequence_len",
+                }));
+            }
             let _ = write!(path, "[{i}]");
             let more = seq.next_element_seed(Flatten {
                 path: &mut *path,
@@ -188,6 +201,7 @@ pub(crate) fn flatten_json(
         max_depth: limits.max_json_depth,
         leaves: 0,
         max_leaves: limits.max_json_leaves,
+        max_sequence: limits.max_sequence_len,
         hit: None,
     };
     let result = Flatten {

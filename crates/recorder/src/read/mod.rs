@@ -32,7 +32,7 @@ pub use free_motion::FreeMotionColumns;
 pub use options::{ReadLimits, ReadOptions};
 pub use recording::{Clock, Recording, TopicData, TopicInfo, Truncation};
 
-use options::CellBudget;
+use options::Budget;
 
 /// Reads a recording, decoding every JSON topic into [`Columns`].
 ///
@@ -92,11 +92,22 @@ pub fn read_recording_limited(
 /// ([`decoders`](Self::decoders)), and logs made of several MCAP files checked by their first
 /// bytes ([`read_parts`](Self::read_parts)). [`read_recording_limited`] is
 /// `Reader::new(options, limits).read(path)`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub struct Reader<'a> {
     options: &'a ReadOptions,
     limits: &'a ReadLimits,
     decoders: &'a [&'a dyn MessageDecoder],
+    stop: &'a dyn Fn() -> bool,
+}
+
+impl std::fmt::Debug for Reader<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reader")
+            .field("options", self.options)
+            .field("limits", self.limits)
+            .field("decoders", &self.decoders)
+            .finish_non_exhaustive()
+    }
 }
 
 impl<'a> Reader<'a> {
@@ -106,7 +117,31 @@ impl<'a> Reader<'a> {
             options,
             limits,
             decoders: &[],
+            stop: &|| false,
         }
+    }
+
+    /// Ends the read with [`RecorderError::Cancelled`] once `stop` returns `true` (Ctrl-C, a
+    /// cancellation token). It is asked while the file is read, every few thousand records
+    /// (well under a millisecond of reading apart), so it must be cheap or rate-limit itself.
+    ///
+    /// ```
+    /// use tg_recorder::{read::Reader, ReadLimits, ReadOptions, RecorderError};
+    /// let path = std::env::temp_dir().join(format!("tg_stop_{}.mcap", std::process::id()));
+    /// let mut rec = tg_recorder::Recorder::builder(["j1"]).create(&path)?;
+    /// for k in 0..5000u64 {
+    ///     let s = tg_recorder::JointStatesSample::new(k * 1_000_000, &[0.0], &[0.0], &[0.0])?;
+    ///     rec.record_joint_states(&s)?;
+    /// }
+    /// rec.finish()?;
+    /// let (options, limits) = (ReadOptions::default(), ReadLimits::default());
+    /// let err = Reader::new(&options, &limits).stop(&|| true).read(&path).unwrap_err();
+    /// assert!(matches!(err, RecorderError::Cancelled { .. }));
+    /// # std::fs::remove_file(&path).ok();
+    /// # Ok::<(), RecorderError>(())
+    /// ```
+    pub fn stop(self, stop: &'a dyn Fn() -> bool) -> Self {
+        Reader { stop, ..self }
     }
 
     /// Decodes also the channels that one of `decoders` accepts (the first that does).
@@ -123,8 +158,9 @@ impl<'a> Reader<'a> {
     }
 
     /// Reads the MCAP files of one log (a rosbag2 directory's splits, in order) into one
-    /// recording named `path`: topics of the same name merge, and the decoded-values budget
-    /// is that of the files' total size. Each file is opened as [`read`](Self::read) opens
+    /// recording named `path`: topics of the same name merge, and the size limit
+    /// ([`ReadLimits::max_file_bytes`]) and the decoded-values and decoded-bytes budgets are
+    /// those of the files' total size. Each file is opened as [`read`](Self::read) opens
     /// one (a regular file within the size limit); then `check_head` sees its first bytes (up
     /// to 16) before anything parses them, and may refuse the file with its own error. A file
     /// cut short ends the read there: the later files would leave a hole in the time line.
@@ -149,8 +185,27 @@ impl<'a> Reader<'a> {
             .filter_map(|f| std::fs::metadata(f).ok())
             .map(|m| m.len())
             .sum();
-        let mut budget = CellBudget::new(self.limits, total);
+        // One file is checked as it is opened, naming it.
+        if files.len() > 1 && total > self.limits.max_file_bytes {
+            return Err(RecorderError::LimitExceeded {
+                path: path.to_path_buf(),
+                what: format!("total size of its {} files (bytes)", files.len()),
+                actual: total,
+                limit: self.limits.max_file_bytes,
+                setting: "max_file_bytes",
+            }
+            .into());
+        }
+        let mut budget = Budget::cells(self.limits, total);
+        let mut bytes_budget = Budget::decoded_bytes(self.limits, total);
         for part in files {
+            if (self.stop)() {
+                return Err(RecorderError::Cancelled {
+                    path: part.clone(),
+                    bytes_read: 0,
+                }
+                .into());
+            }
             let opened = file::Opened::open(part, self.limits)?;
             check_head(part, opened.head())?;
             let mut walk = file::FileWalk {
@@ -159,6 +214,8 @@ impl<'a> Reader<'a> {
                 limits: self.limits,
                 decoders: self.decoders,
                 budget: &mut budget,
+                bytes_budget: &mut bytes_budget,
+                stop: self.stop,
             };
             let truncated = walk.read(opened)?;
             if truncated.is_some() {

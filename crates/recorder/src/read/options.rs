@@ -60,6 +60,26 @@ pub struct ReadLimits {
     /// decode into more values per byte, so raise this for a file it refuses.
     /// The smaller of this and [`max_cells`](Self::max_cells) applies.
     pub max_cells_per_file_byte: u64,
+    /// Longest decoded string, in bytes (default 64 KiB): a JSON string or a CDR string (a
+    /// ROS `frame_id` or joint name). Checked on the message's own bytes, before the string is
+    /// copied into a column: a well-compressed chunk can hold a string of tens of MB.
+    pub max_string_bytes: usize,
+    /// Most elements of one decoded sequence (default 100 000): a JSON array or a CDR
+    /// sequence, checked on its count before any element is read.
+    pub max_sequence_len: usize,
+    /// Most decoded bytes of one message (default 16 MiB): 8 per number plus the bytes of
+    /// every string, as they go into columns.
+    pub max_message_decoded_bytes: u64,
+    /// Most decoded bytes of a whole read, all topics and files (default 8 GiB, as
+    /// [`max_cells`](Self::max_cells) of `f64`), counted as for
+    /// [`max_message_decoded_bytes`](Self::max_message_decoded_bytes).
+    pub max_decoded_bytes: u64,
+    /// Most decoded bytes per byte of the files (default 256, and never below 256 MiB in all):
+    /// a small compressed file of long repeated strings would otherwise decode into far more
+    /// memory than it takes on disk. The smaller of this and
+    /// [`max_decoded_bytes`](Self::max_decoded_bytes) applies. Numbers meet
+    /// [`max_cells_per_file_byte`](Self::max_cells_per_file_byte) first (16 values, 128 bytes).
+    pub max_decoded_bytes_per_file_byte: u64,
 }
 
 impl Default for ReadLimits {
@@ -73,33 +93,65 @@ impl Default for ReadLimits {
             max_column_name_bytes: 1024,
             max_cells: 1 << 30,
             max_cells_per_file_byte: 16,
+            max_string_bytes: 64 << 10,
+            max_sequence_len: 100_000,
+            max_message_decoded_bytes: 16 << 20,
+            max_decoded_bytes: 8 << 30,
+            max_decoded_bytes_per_file_byte: 256,
         }
     }
 }
 
-/// The decoded-values budget of a read: [`ReadLimits::max_cells`], or the per-byte limit of the
-/// files' total size, whichever is smaller.
-pub(crate) struct CellBudget {
+/// A budget of a read: an absolute limit, or a per-byte limit of the files' total size,
+/// whichever is smaller, with the [`ReadLimits`] field that set it.
+pub(crate) struct Budget {
     pub(crate) used: u64,
     pub(crate) max: u64,
     pub(crate) setting: &'static str,
 }
 
-impl CellBudget {
-    pub(crate) fn new(limits: &ReadLimits, total_bytes: u64) -> Self {
-        let by_size = limits
-            .max_cells_per_file_byte
-            .saturating_mul(total_bytes)
-            .max(1 << 20);
-        let (max, setting) = if limits.max_cells <= by_size {
-            (limits.max_cells, "max_cells")
+impl Budget {
+    fn new(
+        total_bytes: u64,
+        (absolute, absolute_setting): (u64, &'static str),
+        (per_byte, per_byte_setting): (u64, &'static str),
+        floor: u64,
+    ) -> Self {
+        let by_size = per_byte.saturating_mul(total_bytes).max(floor);
+        let (max, setting) = if absolute <= by_size {
+            (absolute, absolute_setting)
         } else {
-            (by_size, "max_cells_per_file_byte")
+            (by_size, per_byte_setting)
         };
-        CellBudget {
+        Budget {
             used: 0,
             max,
             setting,
         }
+    }
+
+    /// The decoded-values budget: [`ReadLimits::max_cells`] or
+    /// [`ReadLimits::max_cells_per_file_byte`].
+    pub(crate) fn cells(limits: &ReadLimits, total_bytes: u64) -> Self {
+        Self::new(
+            total_bytes,
+            (limits.max_cells, "max_cells"),
+            (limits.max_cells_per_file_byte, "max_cells_per_file_byte"),
+            1 << 20,
+        )
+    }
+
+    /// The decoded-bytes budget: [`ReadLimits::max_decoded_bytes`] or
+    /// [`ReadLimits::max_decoded_bytes_per_file_byte`].
+    pub(crate) fn decoded_bytes(limits: &ReadLimits, total_bytes: u64) -> Self {
+        Self::new(
+            total_bytes,
+            (limits.max_decoded_bytes, "max_decoded_bytes"),
+            (
+                limits.max_decoded_bytes_per_file_byte,
+                "max_decoded_bytes_per_file_byte",
+            ),
+            256 << 20,
+        )
     }
 }

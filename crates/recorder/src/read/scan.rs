@@ -8,6 +8,11 @@ use super::options::ReadLimits;
 
 const OP_CHUNK: u8 = 0x06;
 const OP_FOOTER: u8 = 0x02;
+/// The opcode MCAP reserves as invalid: a record of it is zeros (a preallocated or zero-filled
+/// file) or damage, never data.
+const OP_INVALID: u8 = 0x00;
+/// Records walked between two polls of the stop predicate.
+const POLL_EVERY: u32 = 4096;
 
 /// The readable prefix of a file by its top-level record headers.
 #[derive(Debug)]
@@ -23,28 +28,59 @@ pub(crate) struct Scan {
 #[derive(Debug)]
 pub(crate) enum ScanError {
     Io(std::io::Error),
-    TooLarge { offset: u64, opcode: u8, len: u64 },
+    TooLarge {
+        offset: u64,
+        opcode: u8,
+        len: u64,
+    },
+    /// The stop predicate asked to end at this byte.
+    Cancelled {
+        offset: u64,
+    },
 }
 
 /// Walks the top-level records: opcode u8 + length u64 LE, from byte 8 (after the magic) to
 /// the footer. Not a parser: it only checks each length against the bytes left in the file
 /// and, for records the `mcap` reader loads whole (all but chunks), against
-/// [`ReadLimits::max_record_bytes`]. Checking the magic and the contents is the reader's job.
+/// [`ReadLimits::max_record_bytes`]. A record of the invalid opcode 0x00 ends the readable
+/// prefix at once, so that a file of zeros after its header is not walked 9 bytes at a time.
+/// Checking the magic and the contents is the reader's job. `stop` is asked every
+/// [`POLL_EVERY`] records.
 pub(crate) fn scan_records(
     file: &mut File,
     file_len: u64,
     limits: &ReadLimits,
+    stop: &dyn Fn() -> bool,
 ) -> Result<Scan, ScanError> {
     const MAGIC_LEN: u64 = 8;
     const HEADER_LEN: u64 = 9;
     let mut r = BufReader::with_capacity(64 * 1024, &*file);
     let mut pos = MAGIC_LEN;
     r.seek(SeekFrom::Start(pos)).map_err(ScanError::Io)?;
+    let mut until_poll = POLL_EVERY;
     while pos + HEADER_LEN <= file_len {
+        until_poll -= 1;
+        if until_poll == 0 {
+            until_poll = POLL_EVERY;
+            if stop() {
+                return Err(ScanError::Cancelled { offset: pos });
+            }
+        }
         let mut h = [0u8; HEADER_LEN as usize];
         r.read_exact(&mut h).map_err(ScanError::Io)?;
         let opcode = h[0];
         let len = u64::from_le_bytes(h[1..].try_into().expect("8 bytes"));
+        if opcode == OP_INVALID {
+            return Ok(Scan {
+                end: pos,
+                stop: Some(format!(
+                    "record at byte {pos} has opcode 0x00, which MCAP reserves as invalid: the \
+                     rest of the file ({} bytes) is zeros or damage (a writer killed before it \
+                     wrote there, or a damaged copy)",
+                    file_len - pos
+                )),
+            });
+        }
         let left = file_len - pos - HEADER_LEN;
         if len > left {
             let what = if opcode == OP_CHUNK {
