@@ -29,11 +29,11 @@ pub struct EstimateArgs {
     pub out: PathBuf,
 }
 
-pub fn run(args: EstimateArgs, quiet: bool) -> anyhow::Result<()> {
+pub fn run(args: EstimateArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let params = shared::load_params(&args.params)?;
     let robot = Robot::mico();
     let model = AnyBiasModel::load_with_robot(&args.model, &robot)?;
-    let log = shared::read_log(&args.data, &args.log)?;
+    let log = shared::read_log(&args.data, &args.log, cancel)?;
     let run = estimate::estimate(&log, model, robot.clone(), &params)?;
     shared::ensure_dir(&args.out)?;
     let mcap = args.out.join("estimate.mcap");

@@ -13,13 +13,13 @@ pub struct InspectArgs {
     pub json: bool,
 }
 
-pub fn run(args: InspectArgs) -> anyhow::Result<()> {
+pub fn run(args: InspectArgs, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     // Only counts, times and schemas: inspecting a long run decodes nothing.
     let options = tg_recorder::ReadOptions {
         decode: false,
         topics: None,
     };
-    let recording = tg_ros::read_log(&args.file, &options)?;
+    let recording = tg_ros::read_log_cancellable(&args.file, &options, &|| cancel.is_cancelled())?;
     if args.json {
         println!(
             "{}",

@@ -52,11 +52,11 @@ pub fn run(args: Args, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     match args.command {
         Command::Demo(a) => demo::run(a, args.quiet, cancel),
         Command::Collect(a) => collect::run(a, args.quiet, cancel),
-        Command::Train(a) => train::run(a, args.quiet),
+        Command::Train(a) => train::run(a, args.quiet, cancel),
         Command::Grasp(a) => grasp::run(a, args.quiet, cancel),
         Command::Bench(a) => bench::run(a, args.quiet, cancel),
-        Command::Inspect(a) => inspect::run(a),
-        Command::Estimate(a) => estimate::run(a, args.quiet),
+        Command::Inspect(a) => inspect::run(a, cancel),
+        Command::Estimate(a) => estimate::run(a, args.quiet, cancel),
     }
 }
 

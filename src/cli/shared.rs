@@ -289,7 +289,11 @@ pub const SPLIT_BLOCK: usize = 500;
 /// project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of JointState messages, which
 /// is told by its content, never by its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an
 /// error with its conversion command.
-pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionDataset> {
+pub fn load_dataset(
+    path: &Path,
+    log: &LogArgs,
+    cancel: &tg_app::Cancel,
+) -> anyhow::Result<FreeMotionDataset> {
     match tg_ros::detect(path)? {
         tg_ros::LogFormat::Other => {
             if log.topic.is_some() {
@@ -302,7 +306,7 @@ pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionData
             Ok(FreeMotionDataset::load_csv(path)?)
         }
         _ => {
-            let joint_log = read_log(path, log)?;
+            let joint_log = read_log(path, log, cancel)?;
             let c = joint_log.samples;
             let dof = c.dof();
             Ok(FreeMotionDataset::from_columns(dof, c.t, c.q, c.qd, c.tau)?
@@ -312,9 +316,17 @@ pub fn load_dataset(path: &Path, log: &LogArgs) -> anyhow::Result<FreeMotionData
 }
 
 /// The Mico's joint samples from a log, with what was chosen said on stderr.
-pub fn read_log(path: &Path, log: &LogArgs) -> anyhow::Result<tg_ros::JointLog> {
-    let joint_log =
-        tg_app::estimate::read_joint_log(path, log.topic.as_deref(), log.time.source())?;
+pub fn read_log(
+    path: &Path,
+    log: &LogArgs,
+    cancel: &tg_app::Cancel,
+) -> anyhow::Result<tg_ros::JointLog> {
+    let joint_log = tg_app::estimate::read_joint_log_cancellable(
+        path,
+        log.topic.as_deref(),
+        log.time.source(),
+        cancel,
+    )?;
     eprintln!(
         "{}: topic {} ({}), {} samples, {} time{}",
         path.display(),

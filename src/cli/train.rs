@@ -36,7 +36,7 @@ pub struct TrainArgs {
     pub validation: f64,
 }
 
-pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
+pub fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let Some(kind) = args.kind.bias_kind() else {
         anyhow::bail!(
             "--kind oracle is the simulation's exact sensor model, not something to train"
@@ -53,7 +53,7 @@ pub fn run(args: TrainArgs, quiet: bool) -> anyhow::Result<()> {
         Some(path) => TrainConfig::from_toml_file(path)?,
         None => TrainConfig::default(),
     };
-    let dataset = shared::load_dataset(&args.data, &args.log)?;
+    let dataset = shared::load_dataset(&args.data, &args.log, cancel)?;
     cfg.seed = args.seed;
     if let Some(e) = args.epochs {
         cfg.epochs = e;

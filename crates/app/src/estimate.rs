@@ -103,18 +103,33 @@ pub fn read_joint_log(
     topic: Option<&str>,
     time: TimeSource,
 ) -> Result<JointLog, PipelineError> {
+    read_joint_log_cancellable(path, topic, time, &crate::Cancel::new())
+}
+
+/// [`read_joint_log`] with `cancel` (Ctrl-C) polled while the log is read.
+///
+/// # Errors
+/// As [`read_joint_log`], and
+/// [`RecorderError::Cancelled`](tg_recorder::RecorderError::Cancelled) once `cancel` is.
+pub fn read_joint_log_cancellable(
+    path: &Path,
+    topic: Option<&str>,
+    time: TimeSource,
+    cancel: &crate::Cancel,
+) -> Result<JointLog, PipelineError> {
     let joints = Robot::mico()
         .joints()
         .iter()
         .map(|j| j.name.clone())
         .collect();
-    Ok(JointLog::read(
+    Ok(JointLog::read_cancellable(
         path,
         &JointLogOptions {
             topic: topic.map(str::to_string),
             time,
             joints,
         },
+        &|| cancel.is_cancelled(),
     )?)
 }
 

@@ -17,6 +17,25 @@ use crate::arrays::{matrix_out, vec_out};
 use crate::bias::BiasModel;
 use crate::controller::ControllerParams;
 use crate::errors::{calibration_error, guard, input_error, pipeline_error, ros_error};
+use crate::interrupt::{signal_cancel, take_raised};
+
+/// Runs a log read with the GIL released and Ctrl-C polled inside it: the read ends at the
+/// interrupt, which is raised (`KeyboardInterrupt`) in place of the read's own error.
+fn read_interruptible<T, E: Send>(
+    py: Python<'_>,
+    read: impl FnOnce(&tg_app::Cancel) -> Result<T, E> + Send,
+    error: impl FnOnce(E) -> PyErr,
+) -> PyResult<T>
+where
+    T: Send,
+{
+    let (cancel, raised) = signal_cancel();
+    let result = py.detach(|| read(&cancel));
+    if let Some(e) = take_raised(&raised) {
+        return Err(e);
+    }
+    result.map_err(error)
+}
 
 fn rows_out<'py>(py: Python<'py>, rows: &[[f64; 6]]) -> Bound<'py, numpy::PyArray2<f64>> {
     matrix_out(py, rows.len(), 6, |r, c| rows[r][c])
@@ -32,12 +51,16 @@ fn time_source(time: &str) -> PyResult<TimeSource> {
 
 /// The recording with the asked topics decoded, refusing a topic that cannot be: an empty
 /// array would look like a topic without messages.
-fn read_decoded(path: &PathBuf, topics: Option<Vec<String>>) -> Result<Recording, RosError> {
+fn read_decoded(
+    path: &PathBuf,
+    topics: Option<Vec<String>>,
+    cancel: &tg_app::Cancel,
+) -> Result<Recording, RosError> {
     let options = ReadOptions {
         decode: true,
         topics: topics.clone(),
     };
-    let rec = tg_ros::read_log(path, &options)?;
+    let rec = tg_ros::read_log_cancellable(path, &options, &|| cancel.is_cancelled())?;
     let check = |name: &str| -> Result<(), RosError> {
         let d = rec.require(name)?;
         if d.info.decodable {
@@ -77,9 +100,7 @@ pub fn read_recording<'py>(
     topics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
-        let rec = py
-            .detach(|| read_decoded(&path, topics))
-            .map_err(ros_error)?;
+        let rec = read_interruptible(py, |c| read_decoded(&path, topics, c), ros_error)?;
         let out = PyDict::new(py);
         for (name, topic) in &rec.topics {
             if !topic.info.decoded {
@@ -117,9 +138,11 @@ pub fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py
             decode: false,
             topics: None,
         };
-        let rec = py
-            .detach(|| tg_ros::read_log(&path, &options))
-            .map_err(ros_error)?;
+        let rec = read_interruptible(
+            py,
+            |c| tg_ros::read_log_cancellable(&path, &options, &|| c.is_cancelled()),
+            ros_error,
+        )?;
         let d = PyDict::new(py);
         d.set_item("path", rec.path.display().to_string())?;
         d.set_item("library", &rec.library)?;
@@ -186,9 +209,11 @@ pub fn read_joint_states<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let time = time_source(time)?;
-        let log = py
-            .detach(|| app::read_joint_log(&path, topic.as_deref(), time))
-            .map_err(pipeline_error)?;
+        let log = read_interruptible(
+            py,
+            |c| app::read_joint_log_cancellable(&path, topic.as_deref(), time, c),
+            pipeline_error,
+        )?;
         joint_log_dict(py, &log)
     })
 }
@@ -272,9 +297,10 @@ pub fn estimate<'py>(
                 }
             }
         };
-        let (log, run) = py
-            .detach(|| -> Result<_, tg_app::PipelineError> {
-                let log = app::read_joint_log(&data, topic.as_deref(), time)?;
+        let (log, run) = read_interruptible(
+            py,
+            |cancel| -> Result<_, tg_app::PipelineError> {
+                let log = app::read_joint_log_cancellable(&data, topic.as_deref(), time, cancel)?;
                 let run = app::estimate(&log, model, robot.clone(), &params)?;
                 if let Some(dir) = &out {
                     std::fs::create_dir_all(dir).map_err(|source| tg_app::PipelineError::Io {
@@ -291,8 +317,9 @@ pub fn estimate<'py>(
                     run.write_csv(&dir.join("estimate.csv"))?;
                 }
                 Ok((log, run))
-            })
-            .map_err(pipeline_error)?;
+            },
+            pipeline_error,
+        )?;
         estimate_dict(py, &log, &run)
     })
 }

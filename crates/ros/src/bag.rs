@@ -43,8 +43,24 @@ const DECODERS: &[&dyn MessageDecoder] = &[&JointStateDecoder];
 /// otherwise the recorder's errors ([`RosError::Recorder`]), as
 /// [`tg_recorder::read_recording_with`].
 pub fn read_log(path: impl AsRef<Path>, options: &ReadOptions) -> Result<Recording, RosError> {
+    read_log_cancellable(path, options, &|| false)
+}
+
+/// [`read_log`] that ends with [`RecorderError::Cancelled`] once `stop` returns `true` (Ctrl-C,
+/// a cancellation token's `is_cancelled`), asked every few thousand records while the files are
+/// read ([`Reader::stop`]).
+///
+/// # Errors
+/// As [`read_log`], and [`RecorderError::Cancelled`].
+pub fn read_log_cancellable(
+    path: impl AsRef<Path>,
+    options: &ReadOptions,
+    stop: &dyn Fn() -> bool,
+) -> Result<Recording, RosError> {
     let path = path.as_ref();
-    reader(options, &ReadLimits::default()).read_parts(path, &parts(path)?, check_head)
+    reader(options, &ReadLimits::default())
+        .stop(stop)
+        .read_parts(path, &parts(path)?, check_head)
 }
 
 /// The MCAP files of a log: the file itself, or the split files of a rosbag2 directory in

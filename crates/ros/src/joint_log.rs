@@ -10,7 +10,7 @@ use std::path::Path;
 
 use tg_recorder::{topics, Columns, FreeMotionColumns, ReadOptions, Recording, TopicData};
 
-use crate::bag::read_log;
+use crate::bag::read_log_cancellable;
 use crate::error::RosError;
 use crate::msg::{ENCODING_CDR, SCHEMA_JOINT_STATE};
 
@@ -108,19 +108,34 @@ impl JointLog {
     /// recording of this project. Only the chosen topic is decoded.
     ///
     /// # Errors
-    /// As [`read_log`] and [`from_recording`](Self::from_recording).
+    /// As [`read_log`](crate::read_log) and [`from_recording`](Self::from_recording).
     pub fn read(path: impl AsRef<Path>, options: &JointLogOptions) -> Result<Self, RosError> {
+        Self::read_cancellable(path, options, &|| false)
+    }
+
+    /// [`read`](Self::read) that ends with
+    /// [`RecorderError::Cancelled`](tg_recorder::RecorderError::Cancelled) once `stop` returns
+    /// `true` (Ctrl-C, a cancellation token), asked while the log is read.
+    ///
+    /// # Errors
+    /// As [`read`](Self::read), and the cancellation.
+    pub fn read_cancellable(
+        path: impl AsRef<Path>,
+        options: &JointLogOptions,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Self, RosError> {
         let path = path.as_ref();
         // A first pass without decoding finds the topic, so that only it is decoded.
         let topic = match &options.topic {
             Some(t) => t.clone(),
             None => {
-                let index = read_log(
+                let index = read_log_cancellable(
                     path,
                     &ReadOptions {
                         decode: false,
                         topics: None,
                     },
+                    stop,
                 )?;
                 Self::choose_topic(&index, None)?.to_string()
             }
@@ -129,12 +144,13 @@ impl JointLog {
         if topic == topics::JOINT_STATES {
             wanted.push(topics::JOINT_TORQUES.to_string());
         }
-        let rec = read_log(
+        let rec = read_log_cancellable(
             path,
             &ReadOptions {
                 decode: true,
                 topics: Some(wanted),
             },
+            stop,
         )?;
         Self::from_recording(
             &rec,

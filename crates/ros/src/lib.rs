@@ -65,6 +65,6 @@ mod error;
 pub mod joint_log;
 pub mod msg;
 
-pub use bag::{detect, read_log, LogFormat};
+pub use bag::{detect, read_log, read_log_cancellable, LogFormat};
 pub use error::RosError;
 pub use joint_log::{JointLog, JointLogOptions, TimeSource};
