@@ -355,6 +355,68 @@ mod tests {
         assert!(JointState::from_cdr(&huge).is_err());
     }
 
+    /// The leaves of `data` by the in-place walk, or its error text.
+    fn walked(data: &[u8]) -> Result<Vec<String>, String> {
+        let mut seen = Vec::new();
+        walk_joint_state(data, &ReadLimits::default(), &mut |p, leaf| {
+            seen.push(match leaf {
+                Leaf::Number(v) => format!("{p}={v:?}"),
+                Leaf::Text(s) => format!("{p}={s}"),
+            });
+            Ok(())
+        })
+        .map(|()| seen)
+        .map_err(|e| format!("{e:?}"))
+    }
+
+    #[test]
+    fn the_walk_reads_what_from_cdr_reads() {
+        let mut odd = msg();
+        odd.header.frame_id = "abcde".into(); // misaligns what follows
+        odd.name = vec!["x".into(), "yz".into(), String::new()];
+        odd.velocity = vec![f64::MAX, -0.0, 3.0];
+        let empty = JointState::default();
+        for m in [msg(), odd, empty] {
+            let le = m.to_cdr();
+            let mut be = vec![0, 0, 0, 0];
+            be.extend(cdr_encoding::to_vec::<JointState, BigEndian>(&m).unwrap());
+            for data in [le, be] {
+                let mut want = Vec::new();
+                JointState::from_cdr(&data)
+                    .unwrap()
+                    .leaves(&mut |p, leaf| {
+                        want.push(match leaf {
+                            Leaf::Number(v) => format!("{p}={v:?}"),
+                            Leaf::Text(s) => format!("{p}={s}"),
+                        });
+                        Ok(())
+                    })
+                    .unwrap();
+                assert_eq!(walked(&data).unwrap(), want);
+                // Every cut that from_cdr refuses, the walk refuses too.
+                for cut in 0..data.len() {
+                    if JointState::from_cdr(&data[..cut]).is_err() {
+                        assert!(walked(&data[..cut]).is_err(), "cut at {cut}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_walk_refuses_a_sequence_count_over_the_limit() {
+        let mut data = JointState::default().to_cdr();
+        // stamp (8), frame id "" (4 + 1, padded to 12), then the name count.
+        data.truncate(4 + 8 + 4 + 1);
+        data.resize(4 + 16, 0);
+        data.extend(100_001u32.to_le_bytes());
+        let got = walk_joint_state(&data, &ReadLimits::default(), &mut |_, _| Ok(()));
+        match got {
+            Err(DecodeError::Limit(hit)) => assert_eq!(hit.setting(), "max_sequence_len"),
+            other => panic!("expected a limit, got {other:?}"),
+        }
+    }
+
     #[test]
     fn stamps_in_ns() {
         let t = Time::from_ns(1_765_324_800_000_000_123);
