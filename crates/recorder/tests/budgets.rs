@@ -134,6 +134,17 @@ fn decoded_bytes_of_a_whole_read_are_bounded() {
 
 /// The MCAP magic and a header record, then `len` bytes in all (zeros: a sparse file).
 fn zeros_file(path: &Path, len: u64) {
+    std::fs::write(path, magic_and_header()).unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .unwrap()
+        .set_len(len)
+        .unwrap();
+}
+
+/// The MCAP magic and a header record of library "test".
+fn magic_and_header() -> Vec<u8> {
     let mut v = b"\x89MCAP0\r\n".to_vec();
     // Profile "" and library "test", each a u32 length and its bytes.
     let mut body = 0u32.to_le_bytes().to_vec();
@@ -142,13 +153,7 @@ fn zeros_file(path: &Path, len: u64) {
     v.push(0x01);
     v.extend((body.len() as u64).to_le_bytes());
     v.extend(body);
-    std::fs::write(path, &v).unwrap();
-    std::fs::OpenOptions::new()
-        .write(true)
-        .open(path)
-        .unwrap()
-        .set_len(len)
-        .unwrap();
+    v
 }
 
 #[test]
@@ -173,9 +178,7 @@ fn zeros_after_the_header_are_recognised_at_once() {
 /// The header, then `n` empty records of an application opcode (0x80): valid MCAP that a
 /// reader must skip one by one.
 fn tiny_records_file(path: &Path, n: usize) {
-    zeros_file(path, 0);
-    let mut v = std::fs::read(path).unwrap();
-    v.truncate(8 + 9 + 12);
+    let mut v = magic_and_header();
     let mut r = vec![0x80u8];
     r.extend(0u64.to_le_bytes());
     v.extend(r.repeat(n));
