@@ -10,7 +10,8 @@ use std::fmt::Write as _;
 
 use byteorder::{BigEndian, LittleEndian};
 use serde::{Deserialize, Serialize};
-use tg_recorder::read::{DecodeError, Leaf, LeafSink, MessageDecoder};
+use tg_recorder::read::{DecodeError, Leaf, LeafSink, LimitHit, MessageDecoder};
+use tg_recorder::ReadLimits;
 
 /// The ROS 2 schema name of joint states.
 pub const SCHEMA_JOINT_STATE: &str = "sensor_msgs/msg/JointState";
@@ -161,7 +162,7 @@ impl JointState {
 }
 
 /// The reader's decoder of CDR `sensor_msgs/msg/JointState` channels: each message into the
-/// columns of [`JointState::leaves`].
+/// columns of [`JointState::leaves`], walked in place ([`walk_joint_state`]).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct JointStateDecoder;
 
@@ -170,9 +171,132 @@ impl MessageDecoder for JointStateDecoder {
         message_encoding == ENCODING_CDR && schema_name == SCHEMA_JOINT_STATE
     }
 
-    fn decode(&self, data: &[u8], sink: &mut LeafSink<'_>) -> Result<(), DecodeError> {
-        let msg = JointState::from_cdr(data).map_err(DecodeError::Invalid)?;
-        Ok(msg.leaves(sink)?)
+    fn decode(
+        &self,
+        data: &[u8],
+        limits: &ReadLimits,
+        sink: &mut LeafSink<'_>,
+    ) -> Result<(), DecodeError> {
+        walk_joint_state(data, limits, sink)
+    }
+}
+
+/// Decodes a CDR `sensor_msgs/msg/JointState` (as [`JointState::from_cdr`] reads it) straight
+/// into `sink`, in the layout of [`JointState::leaves`], without building the message: strings
+/// are handed over borrowed from `data` (the sink bounds their length before copying them), and
+/// a sequence's count is checked against [`ReadLimits::max_sequence_len`] before its first
+/// element is read, so nothing is allocated for a length the message merely claims.
+///
+/// # Errors
+/// [`DecodeError::Invalid`] for a message that is not a plain-CDR JointState (the text says
+/// where it breaks); [`DecodeError::Limit`] for a sequence over the limit or the sink's refusal.
+pub fn walk_joint_state(
+    data: &[u8],
+    limits: &ReadLimits,
+    sink: &mut LeafSink<'_>,
+) -> Result<(), DecodeError> {
+    if data.len() < 4 {
+        return Err(DecodeError::Invalid(format!(
+            "{} bytes, fewer than the 4-byte CDR encapsulation header",
+            data.len()
+        )));
+    }
+    let little = match (data[0], data[1]) {
+        (0, 0) => false,
+        (0, 1) => true,
+        (a, b) => {
+            return Err(DecodeError::Invalid(format!(
+                "CDR representation {a:#04x}{b:02x} is not plain CDR (0x0000 or 0x0001)"
+            )))
+        }
+    };
+    let mut c = Cdr {
+        body: &data[4..],
+        at: 0,
+        little,
+    };
+    sink("header.stamp.sec", Leaf::Number(f64::from(c.u32()? as i32)))?;
+    sink("header.stamp.nanosec", Leaf::Number(f64::from(c.u32()?)))?;
+    sink("header.frame_id", Leaf::Text(c.string()?))?;
+    let mut path = String::with_capacity(16);
+    let count = c.count(limits)?;
+    for i in 0..count {
+        path.clear();
+        let _ = write!(path, "name[{i}]");
+        sink(&path, Leaf::Text(c.string()?))?;
+    }
+    for field in ["position", "velocity", "effort"] {
+        let count = c.count(limits)?;
+        for i in 0..count {
+            path.clear();
+            let _ = write!(path, "{field}[{i}]");
+            sink(&path, Leaf::Number(c.f64()?))?;
+        }
+    }
+    Ok(())
+}
+
+/// A plain-CDR body being read: primitives aligned to their size from the body's start, as
+/// `cdr-encoding` (and ROS 2) align them.
+struct Cdr<'a> {
+    body: &'a [u8],
+    at: usize,
+    little: bool,
+}
+
+impl<'a> Cdr<'a> {
+    fn take(&mut self, align: usize, n: usize) -> Result<&'a [u8], DecodeError> {
+        let start = self.at.next_multiple_of(align);
+        let end = start
+            .checked_add(n)
+            .filter(|&e| e <= self.body.len())
+            .ok_or_else(|| {
+                DecodeError::Invalid(format!(
+                    "not a sensor_msgs/msg/JointState in CDR: {n} bytes wanted at byte {start} \
+                     of a {}-byte body",
+                    self.body.len()
+                ))
+            })?;
+        self.at = end;
+        Ok(&self.body[start..end])
+    }
+
+    fn u32(&mut self) -> Result<u32, DecodeError> {
+        let b: [u8; 4] = self.take(4, 4)?.try_into().expect("4 bytes");
+        Ok(if self.little {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
+    }
+
+    fn f64(&mut self) -> Result<f64, DecodeError> {
+        let b: [u8; 8] = self.take(8, 8)?.try_into().expect("8 bytes");
+        Ok(if self.little {
+            f64::from_le_bytes(b)
+        } else {
+            f64::from_be_bytes(b)
+        })
+    }
+
+    /// A sequence's element count, within the limit.
+    fn count(&mut self, limits: &ReadLimits) -> Result<u32, DecodeError> {
+        let n = self.u32()?;
+        LimitHit::sequence(u64::from(n), limits)?;
+        Ok(n)
+    }
+
+    /// A string: its length (with the terminating NUL, which is dropped), then its bytes,
+    /// which must be UTF-8.
+    fn string(&mut self) -> Result<&'a str, DecodeError> {
+        let len = self.u32()? as usize;
+        let bytes = self.take(1, len)?;
+        let text = bytes.split_last().map_or(bytes, |(_nul, text)| text);
+        std::str::from_utf8(text).map_err(|e| {
+            DecodeError::Invalid(format!(
+                "not a sensor_msgs/msg/JointState in CDR: a string is not UTF-8: {e}"
+            ))
+        })
     }
 }
 
@@ -229,6 +353,68 @@ mod tests {
         let at = at.next_multiple_of(4);
         huge[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
         assert!(JointState::from_cdr(&huge).is_err());
+    }
+
+    /// The leaves of `data` by the in-place walk, or its error text.
+    fn walked(data: &[u8]) -> Result<Vec<String>, String> {
+        let mut seen = Vec::new();
+        walk_joint_state(data, &ReadLimits::default(), &mut |p, leaf| {
+            seen.push(match leaf {
+                Leaf::Number(v) => format!("{p}={v:?}"),
+                Leaf::Text(s) => format!("{p}={s}"),
+            });
+            Ok(())
+        })
+        .map(|()| seen)
+        .map_err(|e| format!("{e:?}"))
+    }
+
+    #[test]
+    fn the_walk_reads_what_from_cdr_reads() {
+        let mut odd = msg();
+        odd.header.frame_id = "abcde".into(); // misaligns what follows
+        odd.name = vec!["x".into(), "yz".into(), String::new()];
+        odd.velocity = vec![f64::MAX, -0.0, 3.0];
+        let empty = JointState::default();
+        for m in [msg(), odd, empty] {
+            let le = m.to_cdr();
+            let mut be = vec![0, 0, 0, 0];
+            be.extend(cdr_encoding::to_vec::<JointState, BigEndian>(&m).unwrap());
+            for data in [le, be] {
+                let mut want = Vec::new();
+                JointState::from_cdr(&data)
+                    .unwrap()
+                    .leaves(&mut |p, leaf| {
+                        want.push(match leaf {
+                            Leaf::Number(v) => format!("{p}={v:?}"),
+                            Leaf::Text(s) => format!("{p}={s}"),
+                        });
+                        Ok(())
+                    })
+                    .unwrap();
+                assert_eq!(walked(&data).unwrap(), want);
+                // Every cut that from_cdr refuses, the walk refuses too.
+                for cut in 0..data.len() {
+                    if JointState::from_cdr(&data[..cut]).is_err() {
+                        assert!(walked(&data[..cut]).is_err(), "cut at {cut}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_walk_refuses_a_sequence_count_over_the_limit() {
+        let mut data = JointState::default().to_cdr();
+        // stamp (8), frame id "" (4 + 1, padded to 12), then the name count.
+        data.truncate(4 + 8 + 4 + 1);
+        data.resize(4 + 16, 0);
+        data.extend(100_001u32.to_le_bytes());
+        let got = walk_joint_state(&data, &ReadLimits::default(), &mut |_, _| Ok(()));
+        match got {
+            Err(DecodeError::Limit(hit)) => assert_eq!(hit.setting(), "max_sequence_len"),
+            other => panic!("expected a limit, got {other:?}"),
+        }
     }
 
     #[test]
