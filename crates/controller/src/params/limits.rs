@@ -1,9 +1,10 @@
 //! The bounds of the parameters' ranges that are not plain signs: named, with why each is
 //! what it is. The parameter table (`params/table.rs`) is their one user in the checks.
 
-/// Upper bound of `safety.max_linear_speed`, m/s: the Mico's commonly quoted maximum Cartesian
-/// speed (20 cm/s; `FACTS.md` section 6, not verified against a Kinova document). Every other
-/// hand speed (`laws.v_dz`, `lift.speed`, `safety.retreat_speed`) is bounded by the cap itself.
+/// Upper bound of `safety.max_linear_speed`, m/s: the maximum Cartesian speed of Kinova's
+/// specification of the Mico arm as commonly quoted (20 cm/s; not checked against a Kinova
+/// document here; the URDF gives joint limits only). Every other hand speed (`laws.v_dz`,
+/// `lift.speed`, `safety.retreat_speed`) is bounded by the cap itself.
 pub const MAX_HAND_LINEAR_SPEED: f64 = 0.2;
 /// Upper bound of `safety.max_angular_speed`, rad/s: the wrist joints' URDF velocity limit
 /// (48 deg/s); one wrist joint alone turns the hand this fast.
