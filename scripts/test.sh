@@ -18,7 +18,7 @@ cargo test --workspace --locked
 # under the system's temporary directory). The diagnostics (crates/*/diagnostics, `diag_*`)
 # are measurements for the docs: built by CI with every target, not run here.
 echo "== Rust: the teaching examples"
-for example in tg-calibration:train_from_csv tg-app:grasp_in_sim tg-app:estimate_from_log; do
+for example in tg-calibration:train_from_csv tg-app:grasp_in_sim tg-app:estimate_from_log tg-plant:own_loop; do
   echo "-- cargo run -p ${example%%:*} --example ${example#*:}"
   start=$(date +%s)
   cargo run --locked --quiet -p "${example%%:*}" --example "${example#*:}"
