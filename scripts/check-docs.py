@@ -5,7 +5,8 @@ Run from anywhere: `python3 scripts/check-docs.py [ROOT]` (ROOT defaults to the 
 holds this script). Exits 1 and prints `file:line: problem` for every finding, 0 when clean.
 Standard library only, so CI runs it before anything is built.
 
-Files checked: README.md, CHANGELOG.md, docs/*.md, and every README.md / FORMAT.md under crates/.
+Files checked: README.md, CHANGELOG.md, docs/*.md, docs/perf/*.md, and every README.md /
+FORMAT.md under crates/.
 
 Rules (each is a plain text scan, no Markdown parser):
 
@@ -65,6 +66,7 @@ ITEM_KINDS = r"(?:fn|struct|enum|trait|type|const|static|mod|union|macro_rules!)
 def checked_files(root: Path) -> list[Path]:
     files = [root / "README.md", root / "CHANGELOG.md"]
     files += sorted((root / "docs").glob("*.md"))
+    files += sorted((root / "docs" / "perf").glob("*.md"))
     for name in ("README.md", "FORMAT.md"):
         files += sorted((root / "crates").glob(f"*/{name}"))
         files += sorted((root / "crates").glob(f"*/*/{name}"))
