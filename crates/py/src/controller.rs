@@ -15,7 +15,10 @@ use tg_kinematics::nalgebra::Vector6;
 use crate::arm::Arm;
 use crate::arrays::{finite_scalar, read_into, vec_out, JointBuf};
 use crate::bias::BiasModel;
-use crate::errors::{controller_error, exclusive, guard, input_error, shared, Checked};
+use crate::errors::{
+    controller_error, exclusive, extract_arg, guard, input_error, into_tree, shared, Checked,
+    Signature,
+};
 
 /// The controller's parameter set: the paper's Table I gains, the estimator filter, damping,
 /// finger closing, lift and safety limits (SI units; docs/CONTROLLER.md explains each).
@@ -473,6 +476,34 @@ fn v6<'py>(py: Python<'py>, v: &Vector6<f64>) -> Bound<'py, PyArray1<f64>> {
     vec_out(py, v.as_slice())
 }
 
+/// The parameters of `TactileController.step`, bound by the binding itself (see [`Signature`]).
+const STEP: Signature<3, 2> = Signature {
+    name: "TactileController.step()",
+    required: ["q", "qd", "tau_s"],
+    optional: ["t", "finger_closure"],
+    positional: 3,
+};
+
+/// The parameters of `TactileController.step_into`.
+const STEP_INTO: Signature<4, 2> = Signature {
+    name: "TactileController.step_into()",
+    required: ["q", "qd", "tau_s", "out"],
+    optional: ["t", "finger_closure"],
+    positional: 4,
+};
+
+/// The keyword arguments of `step` and `step_into` converted: `t` (None: the default time) and
+/// `finger_closure` (default 0.0). Their finiteness is checked with the arrays, in `step_args`.
+fn tick_options(
+    t: Option<&Bound<'_, PyAny>>,
+    finger_closure: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(Option<f64>, f64)> {
+    Ok((
+        extract_arg::<Option<f64>>("t", t, None)?,
+        extract_arg("finger_closure", finger_closure, 0.0)?,
+    ))
+}
+
 #[pymethods]
 impl TactileController {
     #[new]
@@ -503,21 +534,26 @@ impl TactileController {
     ///
     /// Returns (joint_velocity, finger): the joint velocity command (rad/s, within the URDF
     /// limits) and the finger target closure in [0, 1].
-    #[pyo3(signature = (q, qd, tau_s, *, t = None, finger_closure = 0.0))]
+    // The call is bound here ([`STEP`]), not by pyo3, so that a wrong call raises the package's
+    // errors without the Python wrapper's frame (`_boundary.SELF_CHECKED`).
+    #[pyo3(
+        signature = (*args, **kwargs),
+        text_signature = "($self, q, qd, tau_s, *, t=None, finger_closure=0.0)"
+    )]
     fn step<'py>(
         slf: &Bound<'py, Self>,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-        tau_s: &Bound<'py, PyAny>,
-        t: Option<f64>,
-        finger_closure: f64,
+        args: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+        let py = slf.py();
+        let ([q, qd, tau_s], [t, finger_closure]) = STEP.bind(args, kwargs)?;
+        let (t, finger_closure) = tick_options(t.as_ref(), finger_closure.as_ref())?;
         let mut me = exclusive(slf)?;
         guard(|| {
-            me.step_args(q, qd, tau_s, t, finger_closure)?;
+            me.step_args(&q, &qd, &tau_s, t, finger_closure)?;
             Ok((vec_out(py, &me.cmd.joint_velocity), me.cmd.finger))
         })
+        .map_err(|e| into_tree(py, e))
     }
 
     /// `step` writing the joint velocity command into `out` (a writeable, C-contiguous float64
@@ -525,16 +561,19 @@ impl TactileController {
     /// the finger target. The same tick and checks as `step`, without the per-call allocation
     /// of the result, for loops that call it at 1 kHz. `out` is left untouched when an
     /// argument is refused.
-    #[pyo3(signature = (q, qd, tau_s, out, *, t = None, finger_closure = 0.0))]
+    // Bound here as `step` is ([`STEP_INTO`]).
+    #[pyo3(
+        signature = (*args, **kwargs),
+        text_signature = "($self, q, qd, tau_s, out, *, t=None, finger_closure=0.0)"
+    )]
     fn step_into<'py>(
         slf: &Bound<'py, Self>,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-        tau_s: &Bound<'py, PyAny>,
-        out: &Bound<'py, PyAny>,
-        t: Option<f64>,
-        finger_closure: f64,
+        args: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<f64> {
+        let py = slf.py();
+        let ([q, qd, tau_s, out], [t, finger_closure]) = STEP_INTO.bind(args, kwargs)?;
+        let (t, finger_closure) = tick_options(t.as_ref(), finger_closure.as_ref())?;
         let mut me = exclusive(slf)?;
         guard(|| {
             let n = me.cmd.joint_velocity.len();
@@ -553,13 +592,14 @@ impl TactileController {
             let mut writeable = arr.try_readwrite().map_err(|_| {
                 input_error("argument 'out' must be writeable (and not borrowed elsewhere)")
             })?;
-            me.step_args(q, qd, tau_s, t, finger_closure)?;
+            me.step_args(&q, &qd, &tau_s, t, finger_closure)?;
             writeable
                 .as_slice_mut()
                 .map_err(|_| input_error("argument 'out' must be C-contiguous"))?
                 .copy_from_slice(&me.cmd.joint_velocity);
             Ok(me.cmd.finger)
         })
+        .map_err(|e| into_tree(py, e))
     }
 
     /// Back to the start of an attempt: status "approaching", fingers open, filters and

@@ -11,6 +11,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString, PyTuple};
 use pyo3::PyClass;
 use tg_app::PipelineError;
 use tg_calibration::CalibrationError;
@@ -67,7 +68,8 @@ fn panic_message(payload: &(dyn Any + Send)) -> &str {
 /// A constructor argument converted by pyo3 with pyo3's errors mapped into the package's tree:
 /// `TypeError` -> `InputTypeError`, `OverflowError` -> `InputOverflowError`, other `ValueError`s
 /// -> `InputError`. The methods and functions get the same mapping from the Python package's
-/// one wrapper (`tactile_grasp/_boundary.py`), which a native type's `__new__` cannot have.
+/// one wrapper (`tactile_grasp/_boundary.py`), which a native type's `__new__` cannot have
+/// (and the few methods that bind their own call, [`Signature`], skip).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Checked<T>(pub T);
 
@@ -84,15 +86,20 @@ impl<'a, 'py, T: FromPyObject<'a, 'py>> FromPyObject<'a, 'py> for Checked<T> {
 
 /// pyo3's conversion errors as the package's exceptions (see [`Checked`]).
 pub(crate) fn into_tree(py: Python<'_>, e: PyErr) -> PyErr {
+    retag(py, e, |message| message)
+}
+
+/// [`into_tree`] with the message rewritten by `message` (which gets pyo3's).
+fn retag(py: Python<'_>, e: PyErr, message: impl FnOnce(String) -> String) -> PyErr {
     use pyo3::exceptions::{PyOverflowError, PyRuntimeError, PyTypeError, PyValueError};
     if e.is_instance_of::<TactileGraspError>(py) {
         e
     } else if e.is_instance_of::<PyOverflowError>(py) {
-        InputOverflowError::new_err(e.value(py).to_string())
+        InputOverflowError::new_err(message(e.value(py).to_string()))
     } else if e.is_instance_of::<PyTypeError>(py) {
-        InputTypeError::new_err(e.value(py).to_string())
+        InputTypeError::new_err(message(e.value(py).to_string()))
     } else if e.is_instance_of::<PyValueError>(py) {
-        InputError::new_err(e.value(py).to_string())
+        InputError::new_err(message(e.value(py).to_string()))
     } else if e.is_instance_of::<PyRuntimeError>(py) && e.value(py).to_string().contains("borrowed")
     {
         // pyo3's PyBorrowError: the object is in a call (GIL released) on another thread. A
@@ -100,10 +107,160 @@ pub(crate) fn into_tree(py: Python<'_>, e: PyErr) -> PyErr {
         // which raise ConcurrentUseError themselves, and the others are frozen.
         ConcurrentUseError::new_err(format!(
             "{}: the object is in use by another thread; each thread should make its own",
-            e.value(py)
+            message(e.value(py).to_string())
         ))
     } else {
         e
+    }
+}
+
+/// The parameters of a method that takes its call as `(*args, **kwargs)` and binds it here, so
+/// that a wrong call (an argument missing or one too many, an unknown or repeated keyword)
+/// raises the package's `InputTypeError` from the binding itself, with pyo3's own messages.
+/// Such a method needs no Python wrapper: `tactile_grasp/_boundary.py` lists it in
+/// `SELF_CHECKED` and leaves it as it is. For the calls whose cost matters at 1 kHz
+/// (`TactileController.step`), where the wrapper's Python frame was a third of the call.
+///
+/// `R` parameters are required, then `O` have a default; the first `positional` of them may
+/// also come by position, the rest by keyword only. The method declares the Python signature
+/// with `text_signature`, for `inspect.signature` and the stub check.
+#[derive(Debug)]
+pub(crate) struct Signature<const R: usize, const O: usize> {
+    /// `Class.method()`, as pyo3 and CPython name a function in their messages.
+    pub(crate) name: &'static str,
+    pub(crate) required: [&'static str; R],
+    pub(crate) optional: [&'static str; O],
+    pub(crate) positional: usize,
+}
+
+/// The arguments of one call as [`Signature::bind`] matched them: the required ones, and each
+/// optional one if it was given.
+pub(crate) type BoundArgs<'py, const R: usize, const O: usize> =
+    ([Bound<'py, PyAny>; R], [Option<Bound<'py, PyAny>>; O]);
+
+impl<const R: usize, const O: usize> Signature<R, O> {
+    /// Matches a call's positional and keyword arguments to the parameters, as pyo3 would,
+    /// raising `InputTypeError` where pyo3 raises `TypeError`. Allocates nothing unless the
+    /// call is refused.
+    pub(crate) fn bind<'py>(
+        &self,
+        args: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<BoundArgs<'py, R, O>> {
+        let given = args.len();
+        if given > self.positional {
+            return Err(self.too_many_positional(given));
+        }
+        let mut required: [Option<Bound<'py, PyAny>>; R] = std::array::from_fn(|_| None);
+        let mut optional: [Option<Bound<'py, PyAny>>; O] = std::array::from_fn(|_| None);
+        for (i, arg) in args.iter().enumerate() {
+            *self.slot(i, &mut required, &mut optional) = Some(arg);
+        }
+        for (key, value) in kwargs.into_iter().flat_map(|d| d.iter()) {
+            // CPython passes keywords as str only; a subclass's content is what it matches.
+            let key = key.cast_into::<PyString>()?;
+            let key = key.to_str()?;
+            let Some(i) = self.index(key) else {
+                return Err(InputTypeError::new_err(format!(
+                    "{} got an unexpected keyword argument '{key}'",
+                    self.name
+                )));
+            };
+            let slot = self.slot(i, &mut required, &mut optional);
+            if slot.is_some() {
+                return Err(InputTypeError::new_err(format!(
+                    "{} got multiple values for argument '{key}'",
+                    self.name
+                )));
+            }
+            *slot = Some(value);
+        }
+        if required.iter().any(Option::is_none) {
+            return Err(self.missing(&required));
+        }
+        let py = args.py();
+        // Every slot is filled (checked just above): `None` is never used.
+        let required = required.map(|a| a.unwrap_or_else(|| py.None().into_bound(py)));
+        Ok((required, optional))
+    }
+
+    /// The position of parameter `name` in the signature.
+    fn index(&self, name: &str) -> Option<usize> {
+        self.required
+            .iter()
+            .chain(&self.optional)
+            .position(|p| *p == name)
+    }
+
+    /// The slot of the `i`-th parameter.
+    fn slot<'s, 'py>(
+        &self,
+        i: usize,
+        required: &'s mut [Option<Bound<'py, PyAny>>; R],
+        optional: &'s mut [Option<Bound<'py, PyAny>>; O],
+    ) -> &'s mut Option<Bound<'py, PyAny>> {
+        match i.checked_sub(R) {
+            None => &mut required[i],
+            Some(j) => &mut optional[j],
+        }
+    }
+
+    #[cold]
+    fn too_many_positional(&self, given: usize) -> PyErr {
+        let was = if given == 1 { "was" } else { "were" };
+        let takes = if self.positional == R {
+            format!("{R}")
+        } else {
+            format!("from {R} to {}", self.positional)
+        };
+        InputTypeError::new_err(format!(
+            "{} takes {takes} positional arguments but {given} {was} given",
+            self.name
+        ))
+    }
+
+    #[cold]
+    fn missing(&self, required: &[Option<Bound<'_, PyAny>>; R]) -> PyErr {
+        let names: Vec<String> = self
+            .required
+            .iter()
+            .zip(required)
+            .filter(|(_, a)| a.is_none())
+            .map(|(name, _)| format!("'{name}'"))
+            .collect();
+        // CPython's list: 'a', 'a' and 'b', 'a', 'b', and 'c'.
+        let list = match names.as_slice() {
+            [] => String::new(),
+            [one] => one.clone(),
+            [first, second] => format!("{first} and {second}"),
+            [init @ .., last] => format!("{}, and {last}", init.join(", ")),
+        };
+        let (count, plural) = (names.len(), if names.len() == 1 { "" } else { "s" });
+        InputTypeError::new_err(format!(
+            "{} missing {count} required positional argument{plural}: {list}",
+            self.name
+        ))
+    }
+}
+
+/// An argument bound by [`Signature::bind`] converted by pyo3 (`default` when it was not
+/// given), a refusal mapped as [`Checked`] does and named as the Python wrapper names it:
+/// `argument 't': must be real number, not str`.
+pub(crate) fn extract_arg<'py, T>(
+    name: &str,
+    arg: Option<&Bound<'py, PyAny>>,
+    default: T,
+) -> PyResult<T>
+where
+    T: pyo3::conversion::FromPyObjectOwned<'py>,
+{
+    match arg {
+        None => Ok(default),
+        Some(obj) => obj.extract::<T>().map_err(|e| {
+            retag(obj.py(), e.into(), |message| {
+                format!("argument '{name}': {message}")
+            })
+        }),
     }
 }
 
