@@ -6,6 +6,7 @@ one in target/py-venv):
 
     target/py-venv/bin/python scripts/bench_python.py            # markdown table on stdout
     target/py-venv/bin/python scripts/bench_python.py --quick    # fewer repeats
+    target/py-venv/bin/python scripts/bench_python.py --tick     # only the controller's step rows
 
 Each per-call figure is the median over `repeats` timing runs of the mean time per call in a run
 of `number` calls (timeit, garbage collector off). Python references measured in the same run
@@ -25,6 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 import tactile_grasp as tg
+from tactile_grasp import _boundary
 
 HOME = np.array([4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233])
 
@@ -43,6 +45,7 @@ def fmt_time(s: float) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (noisier)")
+    ap.add_argument("--tick", action="store_true", help="only the references and the controller's step rows")
     args = ap.parse_args()
     repeats = 7 if args.quick else 25
     n_fast = 20_000 if args.quick else 50_000
@@ -63,17 +66,23 @@ def main() -> None:
 
     add("Python: empty function call (reference)", noop)
     add("numpy: q + 1.0 (reference)", lambda: q + 1.0)
-    add("Arm.forward(q) -> 4x4", lambda: arm.forward(q))
-    add("Arm.jacobian(q) -> 6x6", lambda: arm.jacobian(q))
-    add("Arm.jacobian(q, frame='hand')", lambda: arm.jacobian(q, frame="hand"))
-    add("Arm.gravity_torques(q)", lambda: arm.gravity_torques(q))
-    add("Arm.wrench_from_torques(q, tau)", lambda: arm.wrench_from_torques(q, tau))
+    if not args.tick:
+        add("Arm.forward(q) -> 4x4", lambda: arm.forward(q))
+        add("Arm.jacobian(q) -> 6x6", lambda: arm.jacobian(q))
+        add("Arm.jacobian(q, frame='hand')", lambda: arm.jacobian(q, frame="hand"))
+        add("Arm.gravity_torques(q)", lambda: arm.gravity_torques(q))
+        add("Arm.wrench_from_torques(q, tau)", lambda: arm.wrench_from_torques(q, tau))
 
     data = tg.Sim.collect_free_motion(20.0, seed=0)
     models = {
         "none": tg.BiasModel.none(residual_std=np.full(6, 0.05)),
         "model-based": tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"]),
         "paper-mlp": tg.BiasModel.train("paper-mlp", data["q"], data["qd"], data["tau"], epochs=1, block_len=500),
+        # The demo's residual model has the same size (baseline plus five members); one epoch is
+        # enough for a timing, which does not depend on the weights.
+        "residual-mlp": tg.BiasModel.train(
+            "residual-mlp", data["q"], data["qd"], data["tau"], epochs=1, block_len=500
+        ),
     }
     for kind, model in models.items():
         ctrl = tg.TactileController(model, "default", rate_hz=1000.0)
@@ -90,16 +99,18 @@ def main() -> None:
             return ctrl.step_into(q, zeros, tau, out, t=next(clock))
 
         add(f"TactileController.step_into, bias '{kind}' (incl. next(clock))", step_into)
-        # The same call without the package's error-mapping wrapper (tactile_grasp/_boundary.py):
-        # what the wrapper's Python frame costs.
-        native = tg.TactileController.step.__wrapped__
+        # The same call through the package's error-mapping wrapper (tactile_grasp/_boundary.py),
+        # which `step` had before it bound its own call (_boundary.SELF_CHECKED): what the
+        # wrapper's Python frame costs.
+        wrapped = _boundary._wrap(tg.TactileController.step)
 
-        def step_native(ctrl: tg.TactileController = ctrl, clock=clock, native=native) -> object:  # noqa: ANN001
-            return native(ctrl, q, zeros, tau, t=next(clock))
+        def step_wrapped(ctrl: tg.TactileController = ctrl, clock=clock, wrapped=wrapped) -> object:  # noqa: ANN001
+            return wrapped(ctrl, q, zeros, tau, t=next(clock))
 
-        add(f"  the same step without the error wrapper, bias '{kind}'", step_native)
+        add(f"  the same step through the Python error wrapper (as before), bias '{kind}'", step_wrapped)
     add("  next(clock) alone (subtract)", lambda it=iter(range(10**9)): next(it))
-    add("BiasModel.predict(q, qd), paper-mlp", lambda: models["paper-mlp"].predict(q, zeros))
+    if not args.tick:
+        add("BiasModel.predict(q, qd), paper-mlp", lambda: models["paper-mlp"].predict(q, zeros))
 
     print(f"## Python per-call cost ({platform.python_implementation()} {platform.python_version()}, "
           f"numpy {np.__version__}, tactile_grasp {tg.__version__}, {platform.machine()})\n")
@@ -108,6 +119,9 @@ def main() -> None:
     for name, med, lo in rows:
         print(f"| {name} | {fmt_time(med)} | {fmt_time(lo)} |")
 
+    if args.tick:
+        print(f"\n(`{' '.join(sys.argv)}`)")
+        return
     # Environment steps per second.
     env_rows: list[tuple[str, float]] = []
     steps = 200 if args.quick else 1000

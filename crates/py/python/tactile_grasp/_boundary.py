@@ -17,7 +17,9 @@ frame under the wrapper's and propagates unchanged.
 
 Constructors (``Sim(...)``) cannot be wrapped this way (a Python ``__new__`` on a native type
 would call itself); the bindings convert their arguments with the same mapping in Rust
-(``crates/py/src/errors.rs``, ``Checked``).
+(``crates/py/src/errors.rs``, ``Checked``). The methods of :data:`SELF_CHECKED` bind and convert
+their whole call in Rust too (``Signature`` there) and are left unwrapped: they are the ones
+called at the control rate, where the wrapper's frame was about a third of the call.
 """
 
 from __future__ import annotations
@@ -35,6 +37,14 @@ from tactile_grasp.exceptions import (
     InputTypeError,
     TactileGraspError,
 )
+
+#: The methods whose binding raises the package's exceptions for any wrong call itself (an
+#: argument missing, extra, of the wrong type or out of range: ``crates/py/src/errors.rs``,
+#: ``Signature`` and ``extract_arg``), by class name; :func:`install` leaves them unwrapped.
+#: ``TactileController.step`` measured 2.10 us wrapped and 1.31 us without (docs/PERFORMANCE.md).
+SELF_CHECKED: dict[str, frozenset[str]] = {
+    "TactileController": frozenset({"step", "step_into"}),
+}
 
 _NOTE = re.compile(r"while processing '([^']*)'")
 _CONVERTED = (TypeError, OverflowError, ValueError, RuntimeError)
@@ -103,7 +113,10 @@ def install(module: types.ModuleType) -> None:
 
 
 def _install_class(cls: type, module_name: str) -> None:
+    self_checked = SELF_CHECKED.get(cls.__name__, frozenset())
     for name, attr in list(vars(cls).items()):
+        if name in self_checked:
+            continue
         if isinstance(attr, staticmethod):
             setattr(cls, name, staticmethod(_named(_wrap(attr.__func__), cls, name, module_name)))
         elif isinstance(attr, types.ClassMethodDescriptorType):
