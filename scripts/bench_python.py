@@ -8,6 +8,12 @@ one in target/py-venv):
     target/py-venv/bin/python scripts/bench_python.py --quick    # fewer repeats
     target/py-venv/bin/python scripts/bench_python.py --tick     # only the controller's step rows
 
+Instructions per `step` (repeatable, unlike times on a loaded machine): `--loop N [--wrapped]`
+only makes N model-free steps; run it under valgrind for two N and divide the difference:
+
+    valgrind --tool=callgrind --callgrind-out-file=/dev/null target/py-venv/bin/python \
+        scripts/bench_python.py --loop 1000      # and --loop 6000: (Ir(6000) - Ir(1000)) / 5000
+
 Each per-call figure is the median over `repeats` timing runs of the mean time per call in a run
 of `number` calls (timeit, garbage collector off). Python references measured in the same run
 (an empty function call, numpy's `q + 1.0`) put the figures in scale. This is a benchmark, not
@@ -42,11 +48,26 @@ def fmt_time(s: float) -> str:
     return f"{s * 1e9:,.0f} ns" if s < 1e-5 else f"{s * 1e6:,.1f} us"
 
 
+def loop(n: int, wrapped: bool) -> None:
+    """`n` model-free steps of an arm standing still, times advancing (no fault)."""
+    q, zeros = HOME.copy(), np.zeros(6)
+    tau = tg.Arm.mico().gravity_torques(q)
+    ctrl = tg.TactileController(tg.BiasModel.none(residual_std=np.full(6, 0.05)), "default", rate_hz=1000.0)
+    step = _boundary._wrap(tg.TactileController.step) if wrapped else tg.TactileController.step
+    for i in range(n):
+        step(ctrl, q, zeros, tau, t=i * 1e-3)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (noisier)")
     ap.add_argument("--tick", action="store_true", help="only the references and the controller's step rows")
+    ap.add_argument("--loop", type=int, metavar="N", help="only N model-free steps (for valgrind)")
+    ap.add_argument("--wrapped", action="store_true", help="with --loop: through the Python error wrapper")
     args = ap.parse_args()
+    if args.loop is not None:
+        loop(args.loop, args.wrapped)
+        return
     repeats = 7 if args.quick else 25
     n_fast = 20_000 if args.quick else 50_000
 
@@ -63,6 +84,21 @@ def main() -> None:
     def add(name: str, fn: Callable[[], object], number: int = n_fast) -> None:
         med, lo = per_call(fn, number, repeats)
         rows.append((name, med, lo))
+
+    # The controller's rows are timed side by side: each round times every one of them once, so
+    # that a change of the machine's load during the run reaches them all alike. Each timing run
+    # starts from `reset()`: a controller keeps every sample since its reset (for pickling), and
+    # one never reset would time the growth of that log over millions of ticks instead of the
+    # tick (a run is `n_fast` ticks, 50 s of an attempt at 1 kHz).
+    side_by_side: list[tuple[str, Callable[[], object], Callable[[], object]]] = []
+
+    def add_side_by_side() -> None:
+        per: dict[str, list[float]] = {name: [] for name, _, _ in side_by_side}
+        for _ in range(repeats):
+            for name, fn, reset in side_by_side:
+                reset()
+                per[name].append(timeit.timeit(fn, number=n_fast) / n_fast)
+        rows.extend((name, statistics.median(v), min(v)) for name, v in per.items())
 
     add("Python: empty function call (reference)", noop)
     add("numpy: q + 1.0 (reference)", lambda: q + 1.0)
@@ -92,13 +128,15 @@ def main() -> None:
         def step(ctrl: tg.TactileController = ctrl, clock=clock) -> object:  # noqa: ANN001
             return ctrl.step(q, zeros, tau, t=next(clock))
 
-        add(f"TactileController.step, bias '{kind}' (incl. next(clock))", step)
+        side_by_side.append((f"TactileController.step, bias '{kind}' (incl. next(clock))", step, ctrl.reset))
         out = np.zeros(6)
 
         def step_into(ctrl: tg.TactileController = ctrl, clock=clock, out=out) -> object:  # noqa: ANN001
             return ctrl.step_into(q, zeros, tau, out, t=next(clock))
 
-        add(f"TactileController.step_into, bias '{kind}' (incl. next(clock))", step_into)
+        side_by_side.append(
+            (f"TactileController.step_into, bias '{kind}' (incl. next(clock))", step_into, ctrl.reset)
+        )
         # The same call through the package's error-mapping wrapper (tactile_grasp/_boundary.py),
         # which `step` had before it bound its own call (_boundary.SELF_CHECKED): what the
         # wrapper's Python frame costs.
@@ -107,8 +145,15 @@ def main() -> None:
         def step_wrapped(ctrl: tg.TactileController = ctrl, clock=clock, wrapped=wrapped) -> object:  # noqa: ANN001
             return wrapped(ctrl, q, zeros, tau, t=next(clock))
 
-        add(f"  the same step through the Python error wrapper (as before), bias '{kind}'", step_wrapped)
-    add("  next(clock) alone (subtract)", lambda it=iter(range(10**9)): next(it))
+        side_by_side.append(
+            (
+                f"  the same step through the Python error wrapper (as before), bias '{kind}'",
+                step_wrapped,
+                ctrl.reset,
+            )
+        )
+    side_by_side.append(("  next(clock) alone (subtract)", lambda it=iter(range(10**9)): next(it), noop))
+    add_side_by_side()
     if not args.tick:
         add("BiasModel.predict(q, qd), paper-mlp", lambda: models["paper-mlp"].predict(q, zeros))
 
