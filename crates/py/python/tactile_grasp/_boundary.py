@@ -19,7 +19,7 @@ Constructors (``Sim(...)``) cannot be wrapped this way (a Python ``__new__`` on 
 would call itself); the bindings convert their arguments with the same mapping in Rust
 (``crates/py/src/errors.rs``, ``Checked``). The methods of :data:`SELF_CHECKED` bind and convert
 their whole call in Rust too (``Signature`` there) and are left unwrapped: they are the ones
-called at the control rate, where the wrapper's frame was about a third of the call.
+called at the control rate, where the wrapper's frame is a sixth of the call or more.
 """
 
 from __future__ import annotations
@@ -41,7 +41,8 @@ from tactile_grasp.exceptions import (
 #: The methods whose binding raises the package's exceptions for any wrong call itself (an
 #: argument missing, extra, of the wrong type or out of range: ``crates/py/src/errors.rs``,
 #: ``Signature`` and ``extract_arg``), by class name; :func:`install` leaves them unwrapped.
-#: ``TactileController.step`` measured 2.10 us wrapped and 1.31 us without (docs/PERFORMANCE.md).
+#: The wrapper's frame was about 2.7 k of the 15.8 k instructions of ``TactileController.step``
+#: (docs/PERFORMANCE.md, "The control tick").
 SELF_CHECKED: dict[str, frozenset[str]] = {
     "TactileController": frozenset({"step", "step_into"}),
 }
