@@ -1,5 +1,6 @@
 //! `tactile-grasp`: the command line. `main` only parses, dispatches and turns the outcome into
 //! an exit code (0 success, 1 error, 2 bad arguments); the work is in `cli/` and the library.
+#![warn(unreachable_pub)]
 
 mod cli;
 

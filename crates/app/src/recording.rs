@@ -86,7 +86,7 @@ impl RunRecorder {
                 frame_id: base.clone(),
                 frame_locked: false,
                 shapes: vec![Shape::cube(
-                    Pose::from_translation([0.3, 0.0, tg_sim::TABLE_TOP - 0.01]),
+                    Pose::from_translation([0.3, 0.0, tg_sim::scene::TABLE_TOP - 0.01]),
                     [1.2, 1.2, 0.02],
                     [0.55, 0.45, 0.35, 1.0],
                 )],

@@ -614,7 +614,8 @@ impl FreeMotionDataset {
     /// [`CalibrationError::Io`] or [`CalibrationError::Csv`] naming the file, line and column.
     pub fn load_csv(path: impl AsRef<Path>) -> Result<Self, CalibrationError> {
         let path = path.as_ref();
-        let (file, _) = tg_input::open_bounded(path, tg_input::MAX_CSV_BYTES, "CSV dataset")?;
+        let (file, _) =
+            tg_input::open_bounded(path, tg_input::limits::MAX_CSV_BYTES, "CSV dataset")?;
         Self::read_csv(file, path)
     }
 
@@ -635,9 +636,11 @@ impl FreeMotionDataset {
             column,
             message,
         };
-        let mut lines =
-            tg_input::BoundedLines::new(BufReader::new(input), tg_input::MAX_CSV_LINE_BYTES)
-                .enumerate();
+        let mut lines = tg_input::BoundedLines::new(
+            BufReader::new(input),
+            tg_input::limits::MAX_CSV_LINE_BYTES,
+        )
+        .enumerate();
         // Bad bytes and overlong lines are the data's fault, at that line; the rest is I/O.
         let read_err = |line: usize, source: std::io::Error| {
             if source.kind() == std::io::ErrorKind::InvalidData {

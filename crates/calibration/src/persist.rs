@@ -327,7 +327,7 @@ impl AnyBiasModel {
 fn read(path: &Path) -> Result<Vec<u8>, CalibrationError> {
     Ok(tg_input::read_bytes(
         path,
-        tg_input::MAX_MODEL_BYTES,
+        tg_input::limits::MAX_MODEL_BYTES,
         "bias-model file",
     )?)
 }

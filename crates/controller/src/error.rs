@@ -14,7 +14,7 @@ use tg_kinematics::KinematicsError;
 #[non_exhaustive]
 pub enum ControllerError {
     /// A parameter file could not be read: missing, not a regular file, over
-    /// [`tg_input::MAX_CONFIG_BYTES`], or not UTF-8.
+    /// [`tg_input::limits::MAX_CONFIG_BYTES`], or not UTF-8.
     #[error(transparent)]
     InputFile(#[from] tg_input::InputFileError),
     /// A parameter file is not valid TOML, has an unknown or missing field, or a value of the

@@ -29,7 +29,7 @@
 //! }
 //! # Ok::<(), tg_controller::ControllerError>(())
 //! ```
-#![warn(missing_docs)]
+#![warn(missing_docs, unreachable_pub)]
 
 mod closing;
 mod controller;

@@ -4,7 +4,6 @@
 //! The structs below are the parameters' shape (and, through serde, the TOML layout); each
 //! parameter's unit and allowed range is written once, in the table of `params/table.rs`, which the
 //! checks, their messages and access by dotted name all read.
-#![warn(unreachable_pub)]
 
 use std::path::Path;
 
@@ -433,7 +432,7 @@ impl ControllerParams {
     /// field, naming it), [`ControllerError::InvalidParameter`].
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self, ControllerError> {
         let path = path.as_ref();
-        let text = tg_input::read_text(path, tg_input::MAX_CONFIG_BYTES, "parameter file")?;
+        let text = tg_input::read_text(path, tg_input::limits::MAX_CONFIG_BYTES, "parameter file")?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 

@@ -15,7 +15,8 @@
 //! Python module and the libraries refuse the same files.
 //!
 //! ```
-//! use tg_input::{read_text, InputFileError, MAX_CONFIG_BYTES};
+//! use tg_input::limits::MAX_CONFIG_BYTES;
+//! use tg_input::{read_text, InputFileError};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let dir = std::env::temp_dir().join(format!("tg-input-doc-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir)?;
@@ -35,22 +36,25 @@ use std::fs::{File, Metadata};
 use std::io::{self, BufRead, Read};
 use std::path::{Path, PathBuf};
 
-/// Bound on a TOML file: object scenes, object sets, controller parameters, training
-/// configurations. The largest bundled one is under 4 KiB.
-pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+/// The size bounds, one per kind of file users hand in.
+pub mod limits {
+    /// Bound on a TOML file: object scenes, object sets, controller parameters, training
+    /// configurations. The largest bundled one is under 4 KiB.
+    pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
-/// Bound on a bias-model file (safetensors). The largest model the trainer accepts (64 joints,
-/// 4096-wide hidden layers, see `tg_calibration::limits`) is far below it; an ensemble of such
-/// models is not.
-pub const MAX_MODEL_BYTES: u64 = 1 << 30;
+    /// Bound on a bias-model file (safetensors). The largest model the trainer accepts (64 joints,
+    /// 4096-wide hidden layers, see `tg_calibration::limits`) is far below it; an ensemble of such
+    /// models is not.
+    pub const MAX_MODEL_BYTES: u64 = 1 << 30;
 
-/// Bound on a CSV dataset: about 10 million rows of a 6-joint arm (nearly 3 hours at 1 kHz,
-/// 1.5 GB once parsed).
-pub const MAX_CSV_BYTES: u64 = 2 << 30;
+    /// Bound on a CSV dataset: about 10 million rows of a 6-joint arm (nearly 3 hours at 1 kHz,
+    /// 1.5 GB once parsed).
+    pub const MAX_CSV_BYTES: u64 = 2 << 30;
 
-/// Bound on one line of a CSV dataset. A row of the widest accepted arm (64 joints, 193
-/// columns) of 17-significant-digit numbers is under 5 KiB.
-pub const MAX_CSV_LINE_BYTES: usize = 64 << 10;
+    /// Bound on one line of a CSV dataset. A row of the widest accepted arm (64 joints, 193
+    /// columns) of 17-significant-digit numbers is under 5 KiB.
+    pub const MAX_CSV_LINE_BYTES: usize = 64 << 10;
+}
 
 /// Why a file could not be read.
 #[derive(Debug, thiserror::Error)]

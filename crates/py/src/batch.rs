@@ -3,7 +3,8 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
 use rayon::prelude::*;
-use tg_sim::{ObjectSpec, Scene, SimConfig, GRASP_WORKSPACE_CENTER};
+use tg_sim::excitation::GRASP_WORKSPACE_CENTER;
+use tg_sim::{ObjectSpec, Scene, SimConfig};
 
 use crate::arrays::{matrix_out, read_matrix, read_vec, vec_out};
 use crate::dicts::{metrics_dict, truth_dict};
@@ -33,7 +34,7 @@ pub struct SimBatch {
 }
 
 /// The most environments one `SimBatch` holds (each is a full simulation, about 1 MB).
-pub const MAX_ENVS: usize = 4096;
+pub(crate) const MAX_ENVS: usize = 4096;
 
 impl SimBatch {
     /// `seeds.len()` environments of one scene, environment i reset with `seeds[i]`.

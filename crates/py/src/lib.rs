@@ -7,7 +7,7 @@
 //!
 //! Arrays cross the boundary as float64 numpy arrays, validated in [`arrays`] with messages
 //! that name the argument.
-#![warn(missing_docs)]
+#![warn(missing_docs, unreachable_pub)]
 
 mod arm;
 mod arrays;

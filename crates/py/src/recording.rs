@@ -71,7 +71,7 @@ fn read_decoded(path: &PathBuf, topics: Option<Vec<String>>) -> Result<Recording
 /// happened.
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
-pub fn read_recording<'py>(
+pub(crate) fn read_recording<'py>(
     py: Python<'py>,
     path: PathBuf,
     topics: Option<Vec<String>>,
@@ -111,7 +111,7 @@ pub fn read_recording<'py>(
 /// stamps as ROS bags have, or `"relative"`), `library`, and `truncated` (None, or a dict with
 /// the `reason` a damaged or cut-short file stopped being read).
 #[pyfunction]
-pub fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn recording_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let options = ReadOptions {
             decode: false,
@@ -178,7 +178,7 @@ fn joint_log_dict<'py>(py: Python<'py>, log: &JointLog) -> PyResult<Bound<'py, P
 /// to `BiasModel.train`.
 #[pyfunction]
 #[pyo3(signature = (path, topic=None, time="header"))]
-pub fn read_joint_states<'py>(
+pub(crate) fn read_joint_states<'py>(
     py: Python<'py>,
     path: PathBuf,
     topic: Option<String>,
@@ -237,7 +237,7 @@ fn estimate_dict<'py>(
 /// (Foxglove) and `out/estimate.csv`.
 #[pyfunction]
 #[pyo3(signature = (data, model, topic=None, time="header", params=None, out=None))]
-pub fn estimate<'py>(
+pub(crate) fn estimate<'py>(
     py: Python<'py>,
     data: PathBuf,
     model: &Bound<'py, PyAny>,

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use tg_app::grasp::{grasp_observed, GraspSetup};
-use tg_sim::{ExcitationPlan, ObjectSpec, Scene, SimConfig, GRASP_WORKSPACE_CENTER};
+use tg_sim::excitation::GRASP_WORKSPACE_CENTER;
+use tg_sim::{ExcitationPlan, ObjectSpec, Scene, SimConfig};
 
 use crate::arm::ArmSource;
 use crate::arrays::{finite_scalar, matrix_out, read_into, read_vec, vec_out};

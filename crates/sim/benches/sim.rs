@@ -6,7 +6,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use tg_plant::{Command, Plant, Policy};
-use tg_sim::{JointCommand, ObjectSpec, Scene, Sim, SimConfig, GRASP_WORKSPACE_CENTER};
+use tg_sim::excitation::GRASP_WORKSPACE_CENTER;
+use tg_sim::{JointCommand, ObjectSpec, Scene, Sim, SimConfig};
 use tg_test_support::scripted::ScriptedGrasp;
 
 fn can() -> ObjectSpec {

@@ -13,9 +13,9 @@
 use std::time::Instant;
 
 use tg_plant::ControlLoop;
+use tg_sim::excitation::GRASP_WORKSPACE_CENTER;
 use tg_sim::{
     run_batch, EpisodeGrader, JointCommand, ObjectSet, ObjectSpec, Scene, Sim, SimConfig,
-    GRASP_WORKSPACE_CENTER,
 };
 use tg_test_support::scripted::ScriptedGrasp;
 

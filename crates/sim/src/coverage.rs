@@ -11,7 +11,7 @@ use crate::object::{ObjectSpec, Range, StartSample};
 use crate::scene::{solve_start, wrap_continuous, TABLE_TOP};
 
 /// How far the hand is raised above the contact pose for the lift configuration, m: the
-/// controller's lift (a little above [`crate::LIFT_HEIGHT`], the success threshold).
+/// controller's lift (a little above [`crate::grading::criteria::LIFT_HEIGHT`], the success threshold).
 pub const SCENE_LIFT: f64 = 0.06;
 
 /// The moment of a grasp a [`SceneConfiguration`] stands for.

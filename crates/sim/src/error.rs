@@ -8,7 +8,7 @@
 #[non_exhaustive]
 pub enum SimError {
     /// An object or object-set file could not be read: missing, not a regular file, over
-    /// [`tg_input::MAX_CONFIG_BYTES`], or not UTF-8.
+    /// [`tg_input::limits::MAX_CONFIG_BYTES`], or not UTF-8.
     #[error(transparent)]
     InputFile(#[from] tg_input::InputFileError),
     /// A file is not valid TOML.

@@ -26,17 +26,21 @@
 use nalgebra::{Point3, Vector3};
 
 use crate::sim::StepTruth;
+use criteria::{GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP};
 
-/// Height the object must rise for a lift to count, m.
-pub const LIFT_HEIGHT: f64 = 0.05;
-/// How long a lifted object must be held, s.
-pub const HOLD_TIME: f64 = 2.0;
-/// Largest slip of the object relative to the hand during the hold, m.
-pub const MAX_SLIP: f64 = 0.01;
-/// Normal force above which a finger counts as gripping, N.
-pub const GRIP_FORCE: f64 = 0.5;
-/// How long both fingers must grip for the grasp to count as formed, s.
-pub const GRIP_TIME: f64 = 0.1;
+/// The success criteria: the thresholds an [`EpisodeGrader`] applies to the ground truth.
+pub mod criteria {
+    /// Height the object must rise for a lift to count, m.
+    pub const LIFT_HEIGHT: f64 = 0.05;
+    /// How long a lifted object must be held, s.
+    pub const HOLD_TIME: f64 = 2.0;
+    /// Largest slip of the object relative to the hand during the hold, m.
+    pub const MAX_SLIP: f64 = 0.01;
+    /// Normal force above which a finger counts as gripping, N.
+    pub const GRIP_FORCE: f64 = 0.5;
+    /// How long both fingers must grip for the grasp to count as formed, s.
+    pub const GRIP_TIME: f64 = 0.1;
+}
 
 /// What happened in an episode. Times are seconds since the reset.
 ///

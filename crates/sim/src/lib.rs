@@ -36,39 +36,33 @@
 
 mod bias;
 mod bundled;
-mod coverage;
+pub mod coverage;
 mod episode;
 mod error;
-mod excitation;
-mod grading;
+pub mod excitation;
+pub mod grading;
 mod model;
-mod object;
-mod scene;
+pub mod object;
+pub mod scene;
 mod sim;
 
 pub use bias::SensorBias;
 pub use coverage::{
     coverage_distances, joint_distance, sample_configurations, scene_configurations, scene_samples,
-    GraspPhase, SceneConfiguration, SCENE_LIFT,
+    GraspPhase, SceneConfiguration,
 };
 pub use episode::{run_batch, run_episode, run_episode_with, EpisodeReport};
 pub use error::SimError;
 pub use excitation::{
     collect_free_motion, collect_free_motion_until, ExcitationPlan, FreeMotionLog, Waypoint,
-    APPROACH_SPEEDS, GRASP_WORKSPACE_CENTER, MAX_COLLECT_DURATION,
 };
-pub use grading::{
-    EpisodeGrader, EpisodeMetrics, GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP,
-};
-pub use model::{DriveConfig, FINGER_FULL_CLOSURE, FINGER_LEVER_ARM, FINGER_UNITS_FULL};
+pub use grading::{EpisodeGrader, EpisodeMetrics};
+pub use model::{finger, DriveConfig};
 pub use object::{
     read_scene_file, Approach, ApproachDirection, Backstop, Category, Friction, Limit, ObjectSet,
-    ObjectShape, ObjectSpec, Placement, Range, SetEntry, StartSample, APPROACH_YAW, BACKSTOP_GAP,
-    BOX_EDGE, DEFAULT_BACKSTOP_HEIGHT, DEFAULT_PLACEMENT, FRICTION, GAP, HAND_HEIGHT, HEIGHT, MASS,
-    MAX_PLACEMENT_REACH, MAX_SET_COUNT, MAX_SET_ENTRIES, MIN_START_GAP, OFFSET, PLACEMENT, RADIUS,
-    YAW,
+    ObjectShape, ObjectSpec, Placement, Range, SetEntry, StartSample,
 };
-pub use scene::{object_parts, StartState, MIN_CLEARANCE, START_PENETRATION_TOLERANCE, TABLE_TOP};
+pub use scene::{object_parts, StartState};
 pub use sim::{
     ContactFlags, GroundTruth, JointCommand, Observation, Scene, Sim, SimConfig, SimTruth,
     StepTruth, PHYSICS_DT,

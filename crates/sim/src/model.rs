@@ -381,8 +381,8 @@ pub struct DriveConfig {
     /// instead of sagging by g/Kp. The actuator torque is then
     /// Kp (q_ref - q) + g(q_ref) + Kd (qd_ref - qd), within the effort limit.
     pub gravity_compensation: bool,
-    /// Grip-force limit, N, at [`FINGER_LEVER_ARM`] from the knuckle: the proximal motor's
-    /// torque limit is `grip_force_limit * FINGER_LEVER_ARM`.
+    /// Grip-force limit, N, at [`finger::LEVER_ARM`] from the knuckle: the proximal motor's
+    /// torque limit is `grip_force_limit * finger::LEVER_ARM`.
     pub grip_force_limit: f64,
     /// Position gain of the finger joints, N m/rad.
     pub finger_stiffness: f64,
@@ -397,15 +397,19 @@ pub struct DriveConfig {
     pub tip_torque_ratio: f64,
 }
 
-/// Lever arm of the nominal grip force: from the knuckle to the middle of the distal phalanx
-/// at half closure, m.
-pub const FINGER_LEVER_ARM: f64 = 0.05;
+/// The simulated gripper's finger geometry: the lever arm of the grip-force limit and the
+/// closure scale shared with the Kinova driver's finger units.
+pub mod finger {
+    /// Lever arm of the nominal grip force: from the knuckle to the middle of the distal phalanx
+    /// at half closure, m.
+    pub const LEVER_ARM: f64 = 0.05;
 
-/// Proximal joint angle at closure 1 (6800 Kinova units = 80 degrees), rad.
-pub const FINGER_FULL_CLOSURE: f64 = 80.0 * std::f64::consts::PI / 180.0;
+    /// Proximal joint angle at closure 1 (6800 Kinova units = 80 degrees), rad.
+    pub const FULL_CLOSURE: f64 = 80.0 * std::f64::consts::PI / 180.0;
 
-/// Kinova finger units at closure 1.
-pub const FINGER_UNITS_FULL: f64 = 6800.0;
+    /// Kinova finger units at closure 1.
+    pub const UNITS_FULL: f64 = 6800.0;
+}
 
 impl Default for DriveConfig {
     fn default() -> Self {
@@ -460,7 +464,7 @@ impl DriveConfig {
 
     /// Proximal finger motor torque limit, N m.
     pub fn finger_torque_limit(&self) -> f64 {
-        self.grip_force_limit * FINGER_LEVER_ARM
+        self.grip_force_limit * finger::LEVER_ARM
     }
 }
 

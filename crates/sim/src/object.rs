@@ -36,6 +36,10 @@ use rand_pcg::Pcg64;
 use toml::{Table, Value};
 
 use crate::error::SimError;
+use limits::{
+    APPROACH_YAW, BACKSTOP_GAP, BOX_EDGE, FRICTION, GAP, HAND_HEIGHT, HEIGHT, MASS,
+    MAX_PLACEMENT_REACH, MAX_SET_COUNT, MAX_SET_ENTRIES, OFFSET, PLACEMENT, RADIUS, YAW,
+};
 
 /// The shape of an object. Cylinders, boxes and bottles stand upright on the table (axis =
 /// world z); sizes in metres.
@@ -200,9 +204,6 @@ pub struct Backstop {
     pub height: f64,
 }
 
-/// The wall height when an object file gives none, m.
-pub const DEFAULT_BACKSTOP_HEIGHT: f64 = 0.2;
-
 /// A documented range of an object-file field: `lo <= value <= hi` (`docs/RELIABILITY.md`,
 /// "Sizes and ranges", gives the reasons).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -215,44 +216,50 @@ pub struct Limit {
     pub unit: &'static str,
 }
 
-const fn limit(lo: f64, hi: f64, unit: &'static str) -> Limit {
-    Limit { lo, hi, unit }
-}
+/// The documented ranges of the object and set files' fields, and the other bounds the files are
+/// checked against (`docs/RELIABILITY.md`, "Sizes and ranges", gives the reasons).
+pub mod limits {
+    use super::Limit;
 
-/// Radii (and neck radii) of round objects, m: from 5 mm (a pen) to 60 mm, half the open
-/// fingers' 122 mm span.
-pub const RADIUS: Limit = limit(0.005, 0.06, "m");
-/// Heights of cylinders and bottles, m.
-pub const HEIGHT: Limit = limit(0.01, 0.5, "m");
-/// Box edges, m.
-pub const BOX_EDGE: Limit = limit(0.01, 0.5, "m");
-/// Object mass, kg (the Mico lifts about 2 kg; heavier objects stand for immovable ones).
-pub const MASS: Limit = limit(1e-3, 10.0, "kg");
-/// Coulomb coefficients.
-pub const FRICTION: Limit = limit(0.0, 2.0, "");
-/// Height of the hand axis above the table for a horizontal approach, m.
-pub const HAND_HEIGHT: Limit = limit(0.01, 0.5, "m");
-/// Palm-to-object start gap, m: at least [`MIN_START_GAP`] (the controller's tare ends within
-/// 5 mm of travel, `tg_controller::limits::MAX_TARE_TRAVEL`), at most 20 cm (36 s at 5.5 mm/s).
-pub const GAP: Limit = limit(MIN_START_GAP, 0.2, "m");
-/// Lateral and vertical start offsets, m: within the open fingers' half span.
-pub const OFFSET: Limit = limit(-0.06, 0.06, "m");
-/// Object yaw and placement heading, rad.
-pub const YAW: Limit = limit(-std::f64::consts::PI, std::f64::consts::PI, "rad");
-/// Approach misalignment, rad (about 29 degrees; the files use up to 0.3).
-pub const APPROACH_YAW: Limit = limit(-0.5, 0.5, "rad");
-/// Placement coordinates, m.
-pub const PLACEMENT: Limit = limit(-0.7, 0.7, "m");
-/// Gap between the object and its backstop, m.
-pub const BACKSTOP_GAP: Limit = limit(0.0, 0.1, "m");
-/// The smallest palm-to-object start gap, m; equal to `tg_controller::limits::MIN_START_GAP`.
-pub const MIN_START_GAP: f64 = 0.01;
-/// Largest horizontal distance of an object from the base axis, m (the Mico's reach).
-pub const MAX_PLACEMENT_REACH: f64 = 0.7;
-/// Most episodes of one set entry.
-pub const MAX_SET_COUNT: usize = 10_000;
-/// Most entries of a set file.
-pub const MAX_SET_ENTRIES: usize = 1_000;
+    const fn limit(lo: f64, hi: f64, unit: &'static str) -> Limit {
+        Limit { lo, hi, unit }
+    }
+
+    /// Radii (and neck radii) of round objects, m: from 5 mm (a pen) to 60 mm, half the open
+    /// fingers' 122 mm span.
+    pub const RADIUS: Limit = limit(0.005, 0.06, "m");
+    /// Heights of cylinders and bottles, m.
+    pub const HEIGHT: Limit = limit(0.01, 0.5, "m");
+    /// Box edges, m.
+    pub const BOX_EDGE: Limit = limit(0.01, 0.5, "m");
+    /// Object mass, kg (the Mico lifts about 2 kg; heavier objects stand for immovable ones).
+    pub const MASS: Limit = limit(1e-3, 10.0, "kg");
+    /// Coulomb coefficients.
+    pub const FRICTION: Limit = limit(0.0, 2.0, "");
+    /// Height of the hand axis above the table for a horizontal approach, m.
+    pub const HAND_HEIGHT: Limit = limit(0.01, 0.5, "m");
+    /// Palm-to-object start gap, m: at least [`MIN_START_GAP`] (the controller's tare ends within
+    /// 5 mm of travel, `tg_controller::limits::MAX_TARE_TRAVEL`), at most 20 cm (36 s at 5.5 mm/s).
+    pub const GAP: Limit = limit(MIN_START_GAP, 0.2, "m");
+    /// Lateral and vertical start offsets, m: within the open fingers' half span.
+    pub const OFFSET: Limit = limit(-0.06, 0.06, "m");
+    /// Object yaw and placement heading, rad.
+    pub const YAW: Limit = limit(-std::f64::consts::PI, std::f64::consts::PI, "rad");
+    /// Approach misalignment, rad (about 29 degrees; the files use up to 0.3).
+    pub const APPROACH_YAW: Limit = limit(-0.5, 0.5, "rad");
+    /// Placement coordinates, m.
+    pub const PLACEMENT: Limit = limit(-0.7, 0.7, "m");
+    /// Gap between the object and its backstop, m.
+    pub const BACKSTOP_GAP: Limit = limit(0.0, 0.1, "m");
+    /// The smallest palm-to-object start gap, m; equal to `tg_controller::limits::MIN_START_GAP`.
+    pub const MIN_START_GAP: f64 = 0.01;
+    /// Largest horizontal distance of an object from the base axis, m (the Mico's reach).
+    pub const MAX_PLACEMENT_REACH: f64 = 0.7;
+    /// Most episodes of one set entry.
+    pub const MAX_SET_COUNT: usize = 10_000;
+    /// Most entries of a set file.
+    pub const MAX_SET_ENTRIES: usize = 1_000;
+}
 
 /// One object scene, as loaded and validated from a TOML file.
 #[derive(Clone, Debug, PartialEq)]
@@ -294,15 +301,23 @@ pub struct StartSample {
     pub approach_yaw: f64,
 }
 
-/// Default placement of objects: 0.45 m from the base axis, 45 degrees to its right, approached
-/// along base +x. Straight in front (radial approach) the Mico cannot hold the hand horizontal
-/// at table height within 0.35-0.45 m (joint 2 and 3 limits); this placement has a
-/// well-conditioned start with the wrist clear of the table (see `docs/SIMULATION.md`).
-pub const DEFAULT_PLACEMENT: Placement = Placement {
-    x: 0.32,
-    y: -0.32,
-    heading: 0.0,
-};
+/// The values an object file may leave out.
+pub mod defaults {
+    use super::Placement;
+
+    /// The wall height when an object file gives none, m.
+    pub const BACKSTOP_HEIGHT: f64 = 0.2;
+
+    /// Default placement of objects: 0.45 m from the base axis, 45 degrees to its right, approached
+    /// along base +x. Straight in front (radial approach) the Mico cannot hold the hand horizontal
+    /// at table height within 0.35-0.45 m (joint 2 and 3 limits); this placement has a
+    /// well-conditioned start with the wrist clear of the table (see `docs/SIMULATION.md`).
+    pub const PLACEMENT: Placement = Placement {
+        x: 0.32,
+        y: -0.32,
+        heading: 0.0,
+    };
+}
 
 impl ObjectSpec {
     /// Loads and validates an object file.
@@ -429,13 +444,13 @@ impl ObjectSpec {
                 let p = Placement {
                     x: pl
                         .opt_within("x", PLACEMENT)?
-                        .unwrap_or(DEFAULT_PLACEMENT.x),
+                        .unwrap_or(defaults::PLACEMENT.x),
                     y: pl
                         .opt_within("y", PLACEMENT)?
-                        .unwrap_or(DEFAULT_PLACEMENT.y),
+                        .unwrap_or(defaults::PLACEMENT.y),
                     heading: pl
                         .opt_within("heading", YAW)?
-                        .unwrap_or(DEFAULT_PLACEMENT.heading),
+                        .unwrap_or(defaults::PLACEMENT.heading),
                 };
                 let reach = p.x.hypot(p.y);
                 if reach > MAX_PLACEMENT_REACH {
@@ -450,13 +465,13 @@ impl ObjectSpec {
                 pl.finish()?;
                 p
             }
-            None => DEFAULT_PLACEMENT,
+            None => defaults::PLACEMENT,
         };
         let backstop = match root.opt_table("backstop")? {
             Some(mut bs) => {
                 let gap = bs.within("gap", BACKSTOP_GAP)?;
                 let height = match bs.opt_non_negative("height")? {
-                    None => DEFAULT_BACKSTOP_HEIGHT,
+                    None => defaults::BACKSTOP_HEIGHT,
                     Some(h) if h > 0.0 && h <= 1.0 => h,
                     Some(h) => return Err(bs.invalid("height", format!("{h} m must be in (0, 1]"))),
                 };
@@ -618,11 +633,11 @@ impl ObjectSet {
     }
 }
 
-/// Reads an object or object-set file within [`tg_input::MAX_CONFIG_BYTES`].
+/// Reads an object or object-set file within [`tg_input::limits::MAX_CONFIG_BYTES`].
 pub fn read_scene_file(path: &Path) -> Result<String, SimError> {
     Ok(tg_input::read_text(
         path,
-        tg_input::MAX_CONFIG_BYTES,
+        tg_input::limits::MAX_CONFIG_BYTES,
         "object file",
     )?)
 }

@@ -8,9 +8,10 @@
 //! preferred seeds to another one; not confirmed), which no clear path of the plan reaches (9
 //! moves skipped): they are counted, named and kept out of the bound.
 
+use tg_sim::excitation::APPROACH_SPEEDS;
 use tg_sim::{
     collect_free_motion, coverage_distances, sample_configurations, scene_configurations,
-    ExcitationPlan, GraspPhase, ObjectSet, SceneConfiguration, SimConfig, APPROACH_SPEEDS,
+    ExcitationPlan, GraspPhase, ObjectSet, SceneConfiguration, SimConfig,
 };
 
 fn bench() -> ObjectSet {
@@ -56,7 +57,7 @@ fn scene_configurations_follow_the_approach_and_the_lift() {
             start.scene
         );
         let up = c.translation.vector - b.translation.vector;
-        assert!((up.z - tg_sim::SCENE_LIFT).abs() < 1e-5 && up.xy().norm() < 1e-5);
+        assert!((up.z - tg_sim::coverage::SCENE_LIFT).abs() < 1e-5 && up.xy().norm() < 1e-5);
         assert!(b.rotation.angle_to(&a.rotation) < 1e-5);
     }
 }

@@ -5,10 +5,8 @@ mod common;
 
 use common::object;
 use tg_kinematics::nalgebra::Isometry3;
-use tg_sim::{
-    run_episode, ContactFlags, EpisodeGrader, Sim, SimConfig, StepTruth, GRIP_FORCE, GRIP_TIME,
-    HOLD_TIME, LIFT_HEIGHT, MAX_SLIP, PHYSICS_DT,
-};
+use tg_sim::grading::criteria::{GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP};
+use tg_sim::{run_episode, ContactFlags, EpisodeGrader, Sim, SimConfig, StepTruth, PHYSICS_DT};
 use tg_test_support::scripted::ScriptedGrasp;
 
 /// A quicker scripted grasp than the default one (approach, close, lift 6 cm, hold).

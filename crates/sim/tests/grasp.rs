@@ -6,7 +6,8 @@ mod common;
 use common::{object, phase, TwistPolicy};
 use tg_kinematics::nalgebra::Vector3;
 use tg_kinematics::Frame;
-use tg_sim::{EpisodeGrader, SensorBias, Sim, SimConfig, HOLD_TIME, LIFT_HEIGHT};
+use tg_sim::grading::criteria::{HOLD_TIME, LIFT_HEIGHT};
+use tg_sim::{EpisodeGrader, SensorBias, Sim, SimConfig};
 
 #[test]
 fn a_held_can_does_not_fall() {

@@ -12,9 +12,10 @@
 use std::path::PathBuf;
 
 use proptest::prelude::*;
+use tg_sim::object::limits::MAX_SET_COUNT;
 use tg_sim::{
     collect_free_motion, ExcitationPlan, JointCommand, ObjectSet, ObjectSpec, Sim, SimConfig,
-    SimError, MAX_SET_COUNT,
+    SimError,
 };
 
 fn data(path: &str) -> PathBuf {
@@ -304,7 +305,7 @@ proptest! {
         match ObjectSpec::from_toml_str(&lines.join("\n"), "fuzz.toml") {
             Ok(spec) => {
                 let s = spec.sample_start(seed);
-                prop_assert!(s.gap >= tg_sim::MIN_START_GAP && s.gap.is_finite());
+                prop_assert!(s.gap >= tg_sim::object::limits::MIN_START_GAP && s.gap.is_finite());
                 prop_assert!(s.approach_yaw.abs() <= 0.5);
             }
             Err(e) => prop_assert!(e.to_string().contains("fuzz.toml"), "{}", e),

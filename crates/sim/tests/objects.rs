@@ -237,7 +237,7 @@ fn every_bench_scene_starts_clean() {
             sim.reset(seed).unwrap();
             let start = sim.start().clone();
             assert!(
-                start.clearance >= tg_sim::MIN_CLEARANCE,
+                start.clearance >= tg_sim::scene::MIN_CLEARANCE,
                 "{} seed {seed}",
                 entry.object.name
             );

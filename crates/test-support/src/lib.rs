@@ -11,6 +11,7 @@
 //!   in a child process whose address space is capped, so that an allocation of a size taken on
 //!   trust (a claimed terabyte, a read of `/dev/zero`) aborts the child instead of passing after
 //!   filling memory.
+#![warn(unreachable_pub)]
 
 pub mod alloc;
 pub mod kinematics;

@@ -150,7 +150,11 @@ impl TrainConfig {
     /// [`CalibrationError::Io`], and as [`TrainConfig::from_toml_str`].
     pub fn from_toml_file(path: impl AsRef<std::path::Path>) -> Result<Self, CalibrationError> {
         let path = path.as_ref();
-        let text = tg_input::read_text(path, tg_input::MAX_CONFIG_BYTES, "training configuration")?;
+        let text = tg_input::read_text(
+            path,
+            tg_input::limits::MAX_CONFIG_BYTES,
+            "training configuration",
+        )?;
         Self::from_toml_str(&text, path)
     }
 

@@ -32,7 +32,7 @@ pub const MAX_CONTACT_SUSTAINED_TIME: f64 = 10.0;
 /// hand at least that far from the object).
 pub const MAX_TARE_TRAVEL: f64 = 0.005;
 /// The smallest palm-to-object gap a start may have, m (twice [`MAX_TARE_TRAVEL`]). The
-/// simulation's object files are checked against the same figure (`tg_sim::MIN_START_GAP`).
+/// simulation's object files are checked against the same figure (`tg_sim::object::limits::MIN_START_GAP`).
 pub const MIN_START_GAP: f64 = 0.01;
 /// Upper bound of `closing.contact_min_travel`, m (half of [`MIN_START_GAP`]): the check must
 /// end before the approach can reach an object placed by the rules.

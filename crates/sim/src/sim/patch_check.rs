@@ -14,7 +14,7 @@ fn relative_difference(patched: &DMatrix<f32>, upstream: &DMatrix<f32>) -> f32 {
 
 #[test]
 fn patched_multibody_assembly_matches_upstream() {
-    let start = crate::GRASP_WORKSPACE_CENTER;
+    let start = crate::excitation::GRASP_WORKSPACE_CENTER;
     let mut sim = Sim::new(SimConfig::default(), Scene::FreeSpace { start }).unwrap();
     sim.reset(0).unwrap();
     let cmd = JointCommand {

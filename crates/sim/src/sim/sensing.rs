@@ -8,7 +8,7 @@ use rapier3d::utils::OrthonormalBasis;
 
 use super::signals::{ContactFlags, GroundTruth, StepTruth};
 use super::{Sim, PHYSICS_DT};
-use crate::model::{from_pose, from_vec3, Role, FINGER_FULL_CLOSURE};
+use crate::model::{finger, from_pose, from_vec3, Role};
 use crate::scene::{TAG_BACKSTOP, TAG_OBJECT, TAG_TABLE};
 
 /// Scratch of the sensor, sized once.
@@ -228,7 +228,7 @@ impl Sim {
         }
         for f in 0..2 {
             if let Some(link) = mb.link(ids[self.layout.fingers[f][0]]) {
-                self.obs.finger_closure[f] = link.joint.coords()[3] as f64 / FINGER_FULL_CLOSURE;
+                self.obs.finger_closure[f] = link.joint.coords()[3] as f64 / finger::FULL_CLOSURE;
             }
         }
         self.obs.t = self.t;

@@ -6,7 +6,7 @@ use rapier3d::prelude::{JointAxis, MultibodyJointHandle, PhysicsWorld, RigidBody
 use super::config::integration_parameters;
 use super::signals::JointCommand;
 use super::{Scene, Sim, PHYSICS_DT};
-use crate::model::{from_vec3, insert_robot, RobotHandles, Role, FINGER_FULL_CLOSURE};
+use crate::model::{finger, from_vec3, insert_robot, RobotHandles, Role};
 use crate::scene::{insert_object, insert_table};
 
 /// The rapier world of one episode, rebuilt by every reset so that episodes never share
@@ -71,8 +71,8 @@ impl Sim {
             .joint
             .as_ref()
             .map(|j| j.upper)
-            .unwrap_or(FINGER_FULL_CLOSURE);
-        let finger_target = (cmd.finger * FINGER_FULL_CLOSURE).clamp(0.0, finger_upper);
+            .unwrap_or(finger::FULL_CLOSURE);
+        let finger_target = (cmd.finger * finger::FULL_CLOSURE).clamp(0.0, finger_upper);
         let max_move = drive.finger_speed * dt;
         let finger_next =
             self.finger_ref + (finger_target - self.finger_ref).clamp(-max_move, max_move);
