@@ -2,38 +2,16 @@
 //! is said before the play and reported as "cannot start" in the tables, and the rest of the
 //! benchmark runs and is written (tables and figures).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
-/// The repository's soda can 0.5 m straight in front of the base: its own start is reachable,
-/// 9 cm farther out is not (as in `crates/app/tests/unreachable_start.rs`).
-const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.5\ny = 0.0\n";
-
-fn edge_set(dir: &Path) -> PathBuf {
-    std::fs::create_dir_all(dir).unwrap();
-    let can = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/data/objects/soda_can.toml"
-    ))
-    .unwrap();
-    let edge = can.replace("name = \"soda_can\"", "name = \"can_at_the_edge\"") + EDGE_PLACEMENT;
-    std::fs::write(dir.join("can.toml"), &can).unwrap();
-    std::fs::write(dir.join("edge.toml"), edge).unwrap();
-    let set = dir.join("set.toml");
-    std::fs::write(
-        &set,
-        "name = \"edge\"\n[[entry]]\nobject = \"can.toml\"\ncount = 1\nseed = 0\n\
-         [[entry]]\nobject = \"edge.toml\"\ncount = 1\nseed = 0\n",
-    )
-    .unwrap();
-    set
-}
+use tg_test_support::scenes::edge_of_reach_set;
 
 #[test]
 fn an_unreachable_far_start_does_not_abort_the_benchmark() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bench-unreachable");
     let _ = std::fs::remove_dir_all(&dir);
-    let set = edge_set(&dir.join("scenes"));
+    let set = edge_of_reach_set(&dir.join("scenes"));
     // An empty model folder: the kind "none" needs no file, so nothing is collected or trained.
     let models = dir.join("models");
     std::fs::create_dir_all(&models).unwrap();

@@ -10,33 +10,12 @@ use tg_app::Cancel;
 use tg_calibration::{AnyBiasModel, NoBias};
 use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
 use tg_sim::{ObjectSet, SimConfig};
+use tg_test_support::scenes::edge_of_reach_set;
 
-/// The repository's soda can 0.5 m straight in front of the base: the arm reaches the scene's
-/// own start, and inverse kinematics does not converge 9 cm farther out (found by a search over
-/// placements; the default one, 45 degrees to the right, reaches both).
-const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.5\ny = 0.0\n";
-
-/// A set of two scenes (the plain can, the can at the edge of reach), one episode each,
-/// written under cargo's temporary folder, in a folder of its own per test (they run at once).
+/// The plain can and the can at the edge of reach ([`edge_of_reach_set`]), written under cargo's
+/// temporary folder, in a folder of its own per test (they run at once).
 fn set_file(test: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(test);
-    std::fs::create_dir_all(&dir).unwrap();
-    let can = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/objects/soda_can.toml"
-    ))
-    .unwrap();
-    let edge = can.replace("name = \"soda_can\"", "name = \"can_at_the_edge\"") + EDGE_PLACEMENT;
-    std::fs::write(dir.join("can.toml"), &can).unwrap();
-    std::fs::write(dir.join("edge.toml"), edge).unwrap();
-    let set = dir.join("set.toml");
-    std::fs::write(
-        &set,
-        "name = \"edge\"\n[[entry]]\nobject = \"can.toml\"\ncount = 1\nseed = 0\n\
-         [[entry]]\nobject = \"edge.toml\"\ncount = 1\nseed = 0\n",
-    )
-    .unwrap();
-    set
+    edge_of_reach_set(&PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(test))
 }
 
 fn cell(condition: Condition) -> BenchCell {

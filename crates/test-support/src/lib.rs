@@ -6,6 +6,7 @@
 //! - [`kinematics`]: configurations inside a robot's limits, a URDF without collisions for `k`.
 //! - [`scripted::ScriptedGrasp`]: the open-loop grasp baseline (an oracle policy that knows the
 //!   gap) of the simulation's tests, benchmarks and examples.
+//! - [`scenes::edge_of_reach_set`]: a set with a scene whose `far` start cannot be reached.
 //! - [`synthetic`]: free-motion data with a known bias, for the calibration's tests and benches.
 //! - [`in_child_under_address_limit`]: the hostile-input suites run their corpus a second time
 //!   in a child process whose address space is capped, so that an allocation of a size taken on
@@ -15,6 +16,7 @@
 
 pub mod alloc;
 pub mod kinematics;
+pub mod scenes;
 pub mod scripted;
 pub mod synthetic;
 
