@@ -397,43 +397,52 @@ fn headline(s: &mut String, summary: &[BenchRow], shown: bool) {
     let _ = writeln!(s);
 }
 
+/// The columns that name a cell of the matrix, in every table of cells.
+const CELL_COLUMNS: [&str; 5] = ["calibration", "rule", "condition", "z law", "rate [Hz]"];
+
+/// A row's values of [`CELL_COLUMNS`].
+fn cell_key(r: &BenchRow) -> [String; 5] {
+    [
+        r.calibration.clone(),
+        r.rule.clone(),
+        r.condition.clone(),
+        r.z_law.clone(),
+        r.rate_hz.to_string(),
+    ]
+}
+
 /// Per cell over the attainable scenes, then over the hard ones.
 fn summaries(s: &mut String, summary: &[BenchRow], shown: bool) {
     let head = header(
         &[
-            "calibration",
-            "rule",
-            "condition",
-            "z law",
-            "rate [Hz]",
-            "tactile success",
-            "success",
-            "false contacts",
-            "unfelt contacts",
-            "refused at start",
-            "closings on air",
-            "latency [s]",
-            "settled / timed out",
-            "f_z ±5 % est / ±10 % true",
-            "window f_z [N]",
-            "window \\|f_xy\\| [N]",
-            "window \\|τ_xy\\| [N m]",
-            "estimate error [N]",
-            "mass error [g]",
-            "faults",
-        ],
+            &CELL_COLUMNS[..],
+            &[
+                "tactile success",
+                "success",
+                "false contacts",
+                "unfelt contacts",
+                "refused at start",
+                "closings on air",
+                "latency [s]",
+                "settled / timed out",
+                "f_z ±5 % est / ±10 % true",
+                "window f_z [N]",
+                "window \\|f_xy\\| [N]",
+                "window \\|τ_xy\\| [N m]",
+                "estimate error [N]",
+                "mass error [g]",
+                "faults",
+            ],
+        ]
+        .concat(),
         "success",
         shown,
     );
     for category in ["attainable", "hard"] {
         let _ = writeln!(s, "## Summary: {category} scenes\n\n{head}");
         for r in summary.iter().filter(|r| r.category == category) {
-            let cells = vec![
-                r.calibration.clone(),
-                r.rule.clone(),
-                r.condition.clone(),
-                r.z_law.clone(),
-                r.rate_hz.to_string(),
+            let mut cells = cell_key(r).to_vec();
+            cells.extend([
                 format!("**{}/{}**", r.tactile_successes, r.trials),
                 format!("{}/{}", r.successes, r.trials),
                 false_contacts(r.false_contacts, r.false_contacts_on_fixture),
@@ -452,7 +461,7 @@ fn summaries(s: &mut String, summary: &[BenchRow], shown: bool) {
                 fmt(r.median_estimate_error_n, 2),
                 fmt(r.median_mass_error_g, 0),
                 r.faults.to_string(),
-            ];
+            ]);
             let _ = writeln!(s, "{}", with_cannot_start(cells, 7, r.cannot_start, shown));
         }
         let _ = writeln!(s);
@@ -466,39 +475,32 @@ fn per_object(s: &mut String, rows: &[BenchRow], shown: bool) {
         "## Per object\n\n{}",
         header(
             &[
-                "object",
-                "category",
-                "calibration",
-                "rule",
-                "condition",
-                "z law",
-                "rate [Hz]",
-                "tactile success",
-                "success",
-                "false contacts",
-                "unfelt contacts",
-                "closings on air",
-                "latency [s]",
-                "true contact [s]",
-                "closing after contact [s]",
-                "window f_z [N]",
-                "estimate error [N]",
-                "mass error [g]",
-                "faults",
-            ],
+                &["object", "category"][..],
+                &CELL_COLUMNS,
+                &[
+                    "tactile success",
+                    "success",
+                    "false contacts",
+                    "unfelt contacts",
+                    "closings on air",
+                    "latency [s]",
+                    "true contact [s]",
+                    "closing after contact [s]",
+                    "window f_z [N]",
+                    "estimate error [N]",
+                    "mass error [g]",
+                    "faults",
+                ],
+            ]
+            .concat(),
             "success",
             shown
         )
     );
     for r in rows {
-        let cells = vec![
-            r.object.clone(),
-            r.category.clone(),
-            r.calibration.clone(),
-            r.rule.clone(),
-            r.condition.clone(),
-            r.z_law.clone(),
-            r.rate_hz.to_string(),
+        let mut cells = vec![r.object.clone(), r.category.clone()];
+        cells.extend(cell_key(r));
+        cells.extend([
             format!("{}/{}", r.tactile_successes, r.trials),
             format!("{}/{}", r.successes, r.trials),
             r.false_contacts.to_string(),
@@ -511,7 +513,7 @@ fn per_object(s: &mut String, rows: &[BenchRow], shown: bool) {
             fmt(r.median_estimate_error_n, 2),
             fmt(r.median_mass_error_g, 0),
             r.faults.to_string(),
-        ];
+        ]);
         let _ = writeln!(s, "{}", with_cannot_start(cells, 9, r.cannot_start, shown));
     }
 }
