@@ -28,7 +28,7 @@ use nalgebra::{Point3, Vector3};
 use crate::sim::StepTruth;
 use criteria::{GRIP_FORCE, GRIP_TIME, HOLD_TIME, LIFT_HEIGHT, MAX_SLIP};
 
-/// The success criteria: the thresholds an [`EpisodeGrader`] applies to the ground truth.
+/// The success criteria: the thresholds an [`crate::EpisodeGrader`] applies to the ground truth.
 pub mod criteria {
     /// Height the object must rise for a lift to count, m.
     pub const LIFT_HEIGHT: f64 = 0.05;
