@@ -343,17 +343,15 @@ fn headline(s: &mut String, summary: &[BenchRow], shown: bool) {
         "## Per calibration (attainable scenes, every rule, condition and rate played)\n\n{}",
         header(
             &[
-                "calibration",
-                "tactile success",
-                "success",
-                "false contacts",
-                "unfelt contacts",
-                "refused at start",
-                "closings on air",
-                "median latency [s]",
-                "median estimate error [N]",
-                "median mass error [g]",
-            ],
+                &["calibration"][..],
+                &OUTCOME_COLUMNS,
+                &[
+                    "median latency [s]",
+                    "median estimate error [N]",
+                    "median mass error [g]",
+                ],
+            ]
+            .concat(),
             "success",
             shown
         )
@@ -400,6 +398,16 @@ fn headline(s: &mut String, summary: &[BenchRow], shown: bool) {
 /// The columns that name a cell of the matrix, in every table of cells.
 const CELL_COLUMNS: [&str; 5] = ["calibration", "rule", "condition", "z law", "rate [Hz]"];
 
+/// The outcome counts that the headline and the per-cell summaries show, in this order.
+const OUTCOME_COLUMNS: [&str; 6] = [
+    "tactile success",
+    "success",
+    "false contacts",
+    "unfelt contacts",
+    "refused at start",
+    "closings on air",
+];
+
 /// A row's values of [`CELL_COLUMNS`].
 fn cell_key(r: &BenchRow) -> [String; 5] {
     [
@@ -416,13 +424,8 @@ fn summaries(s: &mut String, summary: &[BenchRow], shown: bool) {
     let head = header(
         &[
             &CELL_COLUMNS[..],
+            &OUTCOME_COLUMNS,
             &[
-                "tactile success",
-                "success",
-                "false contacts",
-                "unfelt contacts",
-                "refused at start",
-                "closings on air",
                 "latency [s]",
                 "settled / timed out",
                 "f_z ±5 % est / ±10 % true",
