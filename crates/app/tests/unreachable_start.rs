@@ -4,18 +4,35 @@
 
 use std::path::PathBuf;
 
-use tg_app::bench::{bench, check_starts, BenchCell, BenchTables, Condition, CANNOT_START};
+use tg_app::bench::{
+    bench, check_starts, BenchCell, BenchEpisode, BenchTables, Condition, CANNOT_START,
+};
 use tg_app::oracle::Calibration;
 use tg_app::Cancel;
 use tg_calibration::{AnyBiasModel, NoBias};
 use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
-use tg_sim::{ObjectSet, SimConfig};
+use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
 use tg_test_support::scenes::edge_of_reach_set;
 
 /// The plain can and the can at the edge of reach ([`edge_of_reach_set`]), written under cargo's
 /// temporary folder, in a folder of its own per test (they run at once).
 fn set_file(test: &str) -> PathBuf {
     edge_of_reach_set(&PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(test))
+}
+
+/// The benchmark of `cells` over `episodes` with the default simulation and parameters, 2 s
+/// an episode.
+fn play(episodes: &[(&ObjectSpec, u64)], cells: &[BenchCell]) -> Vec<BenchEpisode> {
+    bench(
+        episodes,
+        cells,
+        &SimConfig::default(),
+        &ControllerParams::default(),
+        2.0,
+        &|| {},
+        &Cancel::new(),
+    )
+    .unwrap()
 }
 
 fn cell(condition: Condition) -> BenchCell {
@@ -54,16 +71,7 @@ fn an_unreachable_far_start_is_reported_and_the_rest_runs() {
     );
 
     let cells = [cell(Condition::Near), cell(Condition::Far)];
-    let played = bench(
-        &episodes,
-        &cells,
-        &SimConfig::default(),
-        &ControllerParams::default(),
-        2.0,
-        &|| {},
-        &Cancel::new(),
-    )
-    .unwrap();
+    let played = play(&episodes, &cells);
     // Every (cell, episode) is there, in order; only the edge scene's far start is unplayed.
     let shape: Vec<(usize, &str, bool)> = played
         .iter()
@@ -121,16 +129,7 @@ fn the_tables_keep_their_columns_when_every_start_is_reached() {
     let set = ObjectSet::from_file(set_file("unreachable-start-columns")).unwrap();
     let episodes: Vec<_> = set.episodes().into_iter().take(1).collect();
     let cells = [cell(Condition::Near)];
-    let played = bench(
-        &episodes,
-        &cells,
-        &SimConfig::default(),
-        &ControllerParams::default(),
-        2.0,
-        &|| {},
-        &Cancel::new(),
-    )
-    .unwrap();
+    let played = play(&episodes, &cells);
     let tables = BenchTables::new(&cells, &played, -2.5);
     assert!(tables.cannot_start.is_empty());
     let md = tg_app::bench::markdown(&tables, "edge", 1, 1.0);
