@@ -4,39 +4,35 @@
 
 use std::path::PathBuf;
 
-use tg_app::bench::{bench, check_starts, BenchCell, BenchTables, Condition, CANNOT_START};
+use tg_app::bench::{
+    bench, check_starts, BenchCell, BenchEpisode, BenchTables, Condition, CANNOT_START,
+};
 use tg_app::oracle::Calibration;
 use tg_app::Cancel;
 use tg_calibration::{AnyBiasModel, NoBias};
 use tg_controller::{ClosingRule, ControllerParams, ZRotationLaw};
-use tg_sim::{ObjectSet, SimConfig};
+use tg_sim::{ObjectSet, ObjectSpec, SimConfig};
+use tg_test_support::scenes::edge_of_reach_set;
 
-/// The repository's soda can 0.5 m straight in front of the base: the arm reaches the scene's
-/// own start, and inverse kinematics does not converge 9 cm farther out (found by a search over
-/// placements; the default one, 45 degrees to the right, reaches both).
-const EDGE_PLACEMENT: &str = "\n[placement]\nx = 0.5\ny = 0.0\n";
-
-/// A set of two scenes (the plain can, the can at the edge of reach), one episode each,
-/// written under cargo's temporary folder, in a folder of its own per test (they run at once).
+/// The plain can and the can at the edge of reach ([`edge_of_reach_set`]), written under cargo's
+/// temporary folder, in a folder of its own per test (they run at once).
 fn set_file(test: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(test);
-    std::fs::create_dir_all(&dir).unwrap();
-    let can = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../sim/data/objects/soda_can.toml"
-    ))
-    .unwrap();
-    let edge = can.replace("name = \"soda_can\"", "name = \"can_at_the_edge\"") + EDGE_PLACEMENT;
-    std::fs::write(dir.join("can.toml"), &can).unwrap();
-    std::fs::write(dir.join("edge.toml"), edge).unwrap();
-    let set = dir.join("set.toml");
-    std::fs::write(
-        &set,
-        "name = \"edge\"\n[[entry]]\nobject = \"can.toml\"\ncount = 1\nseed = 0\n\
-         [[entry]]\nobject = \"edge.toml\"\ncount = 1\nseed = 0\n",
+    edge_of_reach_set(&PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(test))
+}
+
+/// The benchmark of `cells` over `episodes` with the default simulation and parameters, 2 s
+/// an episode.
+fn play(episodes: &[(&ObjectSpec, u64)], cells: &[BenchCell]) -> Vec<BenchEpisode> {
+    bench(
+        episodes,
+        cells,
+        &SimConfig::default(),
+        &ControllerParams::default(),
+        2.0,
+        &|| {},
+        &Cancel::new(),
     )
-    .unwrap();
-    set
+    .unwrap()
 }
 
 fn cell(condition: Condition) -> BenchCell {
@@ -75,16 +71,7 @@ fn an_unreachable_far_start_is_reported_and_the_rest_runs() {
     );
 
     let cells = [cell(Condition::Near), cell(Condition::Far)];
-    let played = bench(
-        &episodes,
-        &cells,
-        &SimConfig::default(),
-        &ControllerParams::default(),
-        2.0,
-        &|| {},
-        &Cancel::new(),
-    )
-    .unwrap();
+    let played = play(&episodes, &cells);
     // Every (cell, episode) is there, in order; only the edge scene's far start is unplayed.
     let shape: Vec<(usize, &str, bool)> = played
         .iter()
@@ -142,16 +129,7 @@ fn the_tables_keep_their_columns_when_every_start_is_reached() {
     let set = ObjectSet::from_file(set_file("unreachable-start-columns")).unwrap();
     let episodes: Vec<_> = set.episodes().into_iter().take(1).collect();
     let cells = [cell(Condition::Near)];
-    let played = bench(
-        &episodes,
-        &cells,
-        &SimConfig::default(),
-        &ControllerParams::default(),
-        2.0,
-        &|| {},
-        &Cancel::new(),
-    )
-    .unwrap();
+    let played = play(&episodes, &cells);
     let tables = BenchTables::new(&cells, &played, -2.5);
     assert!(tables.cannot_start.is_empty());
     let md = tg_app::bench::markdown(&tables, "edge", 1, 1.0);
