@@ -8,7 +8,8 @@ import pytest
 
 import tactile_grasp as tg
 
-# The SRDF "home" pose of the Mico (shared/reference/mico/FACTS.md section 3).
+# The SRDF "Home" pose of the Mico (kinova-ros, kinova_moveit m1n6s200_moveit_config/config/
+# m1n6s200.srdf, pull request 418).
 HOME = np.array([4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233])
 
 

@@ -13,8 +13,9 @@ from conftest import random_q
 
 import tactile_grasp as tg
 
-# Hand position in the base frame for reference joint angles, from
-# shared/reference/mico/FACTS.md section 3 (the same table the kinematics crate tests against).
+# Hand position in the base frame for reference joint angles, by the URDF of Kinova's kinova-ros
+# (kinova_description, noetic-devel 924781d3): the same table the kinematics crate tests against
+# (crates/kinematics/tests/reference_poses.rs).
 REFERENCE_POSES = [
     (np.zeros(6), [0.0, 0.06706, 0.39688]),
     (np.radians([270.0, 180.0, 180.0, 0.0, 0.0, 180.0]), [-0.06706, 0.0, 0.97688]),

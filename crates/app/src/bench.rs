@@ -1,5 +1,5 @@
 //! The benchmark: every calibration, closing rule, start condition, z-rotation law and rate over
-//! an object set. This module plays the episodes ([`bench`], [`bench_episode`]) and finds the
+//! an object set. This module plays the episodes ([`bench()`], [`bench_episode`]) and finds the
 //! starts that cannot be reached ([`check_starts`]); [`BenchTables`] aggregates them into the
 //! rows and the markdown of `bench.md`, and [`run_bench`] is the whole `bench` command
 //! (models, episodes, tables, files), which the command line and Python both call.
@@ -348,7 +348,7 @@ fn play(
     results.into_iter().collect()
 }
 
-/// One episode of [`bench`]: `cell` (its index `c` is recorded) on `object` with `seed`. The
+/// One episode of [`bench()`]: `cell` (its index `c` is recorded) on `object` with `seed`. The
 /// Python package's sweeps call this per episode, so their results equal the command line's.
 /// An episode whose start cannot be set up (unreachable, or the arm inside something) is
 /// returned as [`CANNOT_START`] with the reason, not as an error.

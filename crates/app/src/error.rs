@@ -37,7 +37,7 @@ pub enum PipelineError {
     /// A log handed in: a ROS 2 bag or a recording read as one (topic, joints, bag format).
     #[error(transparent)]
     Ros(#[from] tg_ros::RosError),
-    /// The run was cancelled ([`Cancel`]) before it ended.
+    /// The run was cancelled ([`Cancel`](crate::Cancel)) before it ended.
     #[error("interrupted: the run was cancelled before it ended")]
     Cancelled,
     /// A figure could not be drawn (feature `plots`).

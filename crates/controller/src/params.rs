@@ -36,8 +36,9 @@ pub enum ZRotationLaw {
     #[default]
     Corrected,
     /// u_wz = alpha_wz (beta_wz f_z - tau_z), as printed in the paper. With the sensed wrench the
-    /// reaction on the hand this is positive feedback against any passive torsional resistance
-    /// (NOTES item 10). Kept to show the difference.
+    /// reaction on the hand this is positive feedback against any passive torsional resistance:
+    /// friction opposing the rotation raises the command, while the paper's own analysis
+    /// (Sec. III-B) takes tau_z with the sign the hand applies. Kept to show the difference.
     Published,
 }
 

@@ -46,7 +46,8 @@ fn regulated_closing_waits_for_the_settled_force_on_a_stiff_spring() {
         let p = regulated();
         let set = p.laws.set_force();
         let c = p.closing.clone();
-        // K_z = 5000 N/m: damping ratio ~0.15 (NOTES item 13), the force overshoots and rings.
+        // K_z = 5000 N/m: the closed loop of paper Sec. III-B has damping ratio b_z / (2 w_n)
+        // ~0.15 (w_n^2 = b_z v_dz alpha_vz K_z), the force overshoots and rings.
         let ticks = run(p, SpringContact::full(0.03, 5000.0), rate, 70.0);
         let last = &ticks.last().unwrap().0;
         assert_eq!(

@@ -1,5 +1,8 @@
-//! Forward kinematics of the bundled Mico against the reference poses of
-//! `../shared/reference/mico/FACTS.md` section 3 (URDF `end_effector` in `root`).
+//! Forward kinematics of the bundled Mico against reference poses of Kinova's own description:
+//! `m1n6s200_end_effector` in `root` by the URDF of kinova-ros (`kinova_description`,
+//! `m1n6s200.xacro`, branch noetic-devel at 924781d3), at the zero pose, Kinova's DH document's
+//! vertical READY, the maintenance guide's and the README's candles, the MoveIt m1n6s200 SRDF
+//! "Home" and the Gazebo start pose.
 
 use tg_kinematics::Robot;
 

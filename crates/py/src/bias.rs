@@ -47,6 +47,8 @@ use crate::pyjson::to_py;
 /// Example:
 ///     >>> model = tg.BiasModel.train("paper-mlp", q, qd, tau, epochs=20)  # doctest: +SKIP
 ///     >>> model.predict(q[0], qd[0])                                    # doctest: +SKIP
+// The `>>>` lines are Python and this text is the class's docstring (pyo3): `q[0]` is no link.
+#[allow(rustdoc::broken_intra_doc_links)]
 #[pyclass(module = "tactile_grasp", frozen, from_py_object)]
 #[derive(Debug)]
 pub struct BiasModel {

@@ -31,6 +31,9 @@ use crate::errors::{
 ///     >>> p = tg.ControllerParams.named("default").replace({"laws.v_dz": 0.01})
 ///     >>> p.to_dict()["laws"]["v_dz"]
 ///     0.01
+// The `>>>` lines are Python and this text is the class's docstring (pyo3): `["v_dz"]` is no
+// link.
+#[allow(rustdoc::broken_intra_doc_links)]
 #[pyclass(module = "tactile_grasp", frozen, from_py_object)]
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerParams {

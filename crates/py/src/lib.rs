@@ -2,10 +2,10 @@
 //!
 //! The public package is `crates/py/python/tactile_grasp/`, which re-exports these classes
 //! (pydantic-core and polars work the same way). Every binding body runs inside
-//! [`errors::guard`], so a Rust panic surfaces as `tactile_grasp.PanicError`, and every Rust
-//! error type is mapped to the package's exceptions by one function in [`errors`].
+//! `errors::guard`, so a Rust panic surfaces as `tactile_grasp.PanicError`, and every Rust
+//! error type is mapped to the package's exceptions by one function in `errors`.
 //!
-//! Arrays cross the boundary as float64 numpy arrays, validated in [`arrays`] with messages
+//! Arrays cross the boundary as float64 numpy arrays, validated in `arrays` with messages
 //! that name the argument.
 #![warn(missing_docs, unreachable_pub)]
 

@@ -22,30 +22,13 @@ use tg_recorder::*;
 
 const BATCH: u64 = 500;
 
-fn tick_ref(d: &common::TickData) -> Tick<'_> {
-    Tick {
-        joint_states: &d.js,
-        joint_torques: Some(&d.jt),
-        wrench_estimated: Some(&d.west),
-        wrench_true: Some(&d.wtrue),
-        controller: Some(&d.ctl),
-        frames: Some(&d.tf),
-    }
-}
-
 fn bench_record_tick(c: &mut Criterion) {
     // 10 s of distinct payloads, reused cyclically with increasing time stamps.
     let data: Vec<common::TickData> = (0..10_000).map(common::tick).collect();
     let mut group = c.benchmark_group("record_tick");
     for (name, threaded) in [("logger_thread", true), ("inline", false)] {
         let path = common::temp_path(&format!("bench_{name}"));
-        let mut rec = common::builder()
-            .options(RecorderOptions {
-                threaded,
-                ..Default::default()
-            })
-            .create(&path)
-            .unwrap();
+        let mut rec = common::builder_threaded(threaded).create(&path).unwrap();
         let mut k = 0u64;
         group.bench_function(name, |b| {
             b.iter_custom(|iters| {
@@ -58,7 +41,7 @@ fn bench_record_tick(c: &mut Criterion) {
                     let n = BATCH.min(iters - done);
                     let start = Instant::now();
                     for _ in 0..n {
-                        let mut d = tick_ref(&data[(k % 10_000) as usize]);
+                        let mut d = data[(k % 10_000) as usize].as_tick();
                         // Time must advance for the /tf decimation; patch a copy of the stamps.
                         let mut js = *d.joint_states;
                         js.t_ns = k * common::DT_NS;

@@ -15,11 +15,7 @@ use tg_recorder::*;
 
 fn run(seconds: u64, threaded: bool) -> (Vec<f64>, RecordingStats) {
     let path = common::temp_path(&format!("latency_{threaded}"));
-    let mut rec = common::builder()
-        .options(RecorderOptions {
-            threaded,
-            ..Default::default()
-        })
+    let mut rec = common::builder_threaded(threaded)
         .create(&path)
         .expect("create the recording");
     let ticks = seconds * 1000;
@@ -32,15 +28,7 @@ fn run(seconds: u64, threaded: bool) -> (Vec<f64>, RecordingStats) {
             std::thread::sleep(wait);
         }
         let t0 = Instant::now();
-        rec.record_tick(&Tick {
-            joint_states: &d.js,
-            joint_torques: Some(&d.jt),
-            wrench_estimated: Some(&d.west),
-            wrench_true: Some(&d.wtrue),
-            controller: Some(&d.ctl),
-            frames: Some(&d.tf),
-        })
-        .expect("record");
+        rec.record_tick(&d.as_tick()).expect("record");
         cost_us.push(t0.elapsed().as_secs_f64() * 1e6);
     }
     let stats = rec.finish().expect("finish");

@@ -6,7 +6,8 @@
 //!
 //! The hostile files are written into cargo's `CARGO_TARGET_TMPDIR`; the large ones are sparse.
 
-use std::collections::BTreeMap;
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -22,19 +23,7 @@ fn tmp(name: &str) -> PathBuf {
 /// A complete zstd-compressed file whose JSON channel `/x` carries these messages.
 fn json_file(path: &Path, messages: &[Vec<u8>]) {
     let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
-    let mut w = mcap::WriteOptions::new().create(file).unwrap();
-    let s = w.add_schema("x.X", "jsonschema", b"{}").unwrap();
-    let c = w.add_channel(s, "/x", "json", &BTreeMap::new()).unwrap();
-    for (i, data) in messages.iter().enumerate() {
-        let h = mcap::records::MessageHeader {
-            channel_id: c,
-            sequence: i as u32,
-            log_time: i as u64,
-            publish_time: i as u64,
-        };
-        w.write_to_known_channel(&h, data).unwrap();
-    }
-    w.finish().unwrap();
+    common::write_json_mcap(file, messages);
 }
 
 fn read_with(path: &Path, limits: &ReadLimits) -> Result<Recording, RecorderError> {

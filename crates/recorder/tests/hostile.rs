@@ -11,7 +11,6 @@
 
 mod common;
 
-use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -111,21 +110,7 @@ fn ending() -> Vec<u8> {
 /// A complete file whose JSON channel `/x` carries these messages (written by the mcap crate).
 fn json_file(messages: &[Vec<u8>]) -> Vec<u8> {
     let mut buf = std::io::Cursor::new(Vec::new());
-    {
-        let mut w = mcap::WriteOptions::new().create(&mut buf).unwrap();
-        let s = w.add_schema("x.X", "jsonschema", b"{}").unwrap();
-        let c = w.add_channel(s, "/x", "json", &BTreeMap::new()).unwrap();
-        for (i, data) in messages.iter().enumerate() {
-            let h = mcap::records::MessageHeader {
-                channel_id: c,
-                sequence: i as u32,
-                log_time: i as u64,
-                publish_time: i as u64,
-            };
-            w.write_to_known_channel(&h, data).unwrap();
-        }
-        w.finish().unwrap();
-    }
+    common::write_json_mcap(&mut buf, messages);
     buf.into_inner()
 }
 

@@ -36,15 +36,7 @@ fn record_calls_do_not_allocate() {
         .collect();
     let n = allocations(|| {
         for (d, e) in ticks.iter().zip(&events) {
-            rec.record_tick(&Tick {
-                joint_states: &d.js,
-                joint_torques: Some(&d.jt),
-                wrench_estimated: Some(&d.west),
-                wrench_true: Some(&d.wtrue),
-                controller: Some(&d.ctl),
-                frames: Some(&d.tf),
-            })
-            .unwrap();
+            rec.record_tick(&d.as_tick()).unwrap();
             rec.record_event(e).unwrap();
             // Stay below the channel capacity so that no call has to block.
             while rec.queued() > 3000 {

@@ -4,14 +4,15 @@
 //! typed error naming the file. The full pipeline on bags (training, estimation, the command
 //! line) is the workspace's `tests/ros_bag.rs`.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use common::TOPIC;
 use tg_recorder::{ReadOptions, RecorderError};
-use tg_ros::msg::{Header, JointState, Time, SCHEMA_JOINT_STATE};
+use tg_ros::msg::{Header, JointState, Time};
 use tg_ros::{JointLog, JointLogOptions, LogFormat, RosError, TimeSource};
-
-const TOPIC: &str = "/m1n6s200_driver/out/joint_state";
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tg-ros-bag-{}-{name}", std::process::id()));
@@ -37,13 +38,7 @@ fn message(k: u64) -> JointState {
 
 /// A bag of messages `ks` on `TOPIC` (CDR), plus a `/chatter` string topic it cannot decode.
 fn write_bag(path: &Path, ks: std::ops::Range<u64>, payload: impl Fn(u64) -> Vec<u8>) {
-    let file = std::fs::File::create(path).unwrap();
-    let mut w = mcap::WriteOptions::new()
-        .profile("ros2")
-        .create(std::io::BufWriter::new(file))
-        .unwrap();
-    let js = w.add_schema(SCHEMA_JOINT_STATE, "ros2msg", b"").unwrap();
-    let ch = w.add_channel(js, TOPIC, "cdr", &BTreeMap::new()).unwrap();
+    let (mut w, ch) = common::bag_writer(path);
     let st = w.add_schema("std_msgs/msg/String", "ros2msg", b"").unwrap();
     let chatter = w
         .add_channel(st, "/chatter", "cdr", &BTreeMap::new())

@@ -6,14 +6,14 @@
 //!
 //! The bags are written into cargo's `CARGO_TARGET_TMPDIR`; the large splits are sparse.
 
-use std::collections::BTreeMap;
+mod common;
+
 use std::path::{Path, PathBuf};
 
+use common::TOPIC;
 use tg_recorder::{ReadOptions, RecorderError};
-use tg_ros::msg::{Header, JointState, Time, SCHEMA_JOINT_STATE};
+use tg_ros::msg::{Header, JointState, Time};
 use tg_ros::{JointLog, JointLogOptions, RosError};
-
-const TOPIC: &str = "/m1n6s200_driver/out/joint_state";
 
 fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
@@ -25,13 +25,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// A bag (zstd, as rosbag2 writes it) of these CDR payloads on `TOPIC`.
 fn write_bag(path: &Path, payloads: &[Vec<u8>]) {
-    let file = std::fs::File::create(path).unwrap();
-    let mut w = mcap::WriteOptions::new()
-        .profile("ros2")
-        .create(std::io::BufWriter::new(file))
-        .unwrap();
-    let js = w.add_schema(SCHEMA_JOINT_STATE, "ros2msg", b"").unwrap();
-    let ch = w.add_channel(js, TOPIC, "cdr", &BTreeMap::new()).unwrap();
+    let (mut w, ch) = common::bag_writer(path);
     for (k, p) in payloads.iter().enumerate() {
         let t = 1_765_324_800_000_000_000 + k as u64 * 1_000_000;
         let header = mcap::records::MessageHeader {

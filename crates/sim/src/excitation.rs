@@ -456,7 +456,7 @@ pub fn collect_free_motion(
 const STOP_CHECK_TICKS: usize = 100;
 
 /// [`collect_free_motion`] that ends early when `stop` returns true (asked every
-/// [`STOP_CHECK_TICKS`] control ticks, so a Ctrl-C handler or a Python signal check can end a
+/// `STOP_CHECK_TICKS` control ticks, so a Ctrl-C handler or a Python signal check can end a
 /// long collection within milliseconds). With a `stop` that never fires the log is bit for bit
 /// that of `collect_free_motion`.
 ///

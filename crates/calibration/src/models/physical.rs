@@ -234,7 +234,7 @@ impl PhysicalParams {
 
 /// The highest gear-ripple order a model may hold, cycles per turn: far above what a calibration
 /// resolves (the fit tries up to [`crate::limits::MAX_RIPPLE_ORDER`]), and it bounds the cost of
-/// [`harmonic`] at 12 squarings.
+/// `harmonic` at 12 squarings.
 pub const MAX_RIPPLE_ORDER_IN_FILE: f64 = 4096.0;
 
 /// Whether `n` is a ripple order a model may hold: a whole number in
@@ -267,8 +267,9 @@ pub(crate) fn harmonic(n: u32, sin_q: f64, cos_q: f64) -> (f64, f64) {
 /// The physics baseline the paper does not have: URDF gravity plus per-joint offset, Coulomb
 /// friction and its asymmetry, viscous friction, a once-per-turn sensor error and the gear ripple
 /// ([`PhysicalParams`]), fitted by regularised linear least squares. Holds a [`Robot`]; its
-/// [`BiasModel::workspace`] holds the robot's kinematics [`Workspace`] and the gravity torques,
-/// so that [`BiasModel::predict`] does not allocate.
+/// [`BiasModel::workspace`] holds the robot's kinematics
+/// [`Workspace`](tg_kinematics::Workspace) and the gravity torques, so that
+/// [`BiasModel::predict`] does not allocate.
 #[derive(Clone, Debug)]
 pub struct ModelBasedBias {
     pub(super) robot: Robot,

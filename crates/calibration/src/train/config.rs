@@ -59,6 +59,8 @@ pub struct TrainConfig {
     /// targets first ([`FreeMotionDataset::without_inertia`]; needs the robot, so the kinds
     /// trained without one ignore it). On by default: the models predict the torque at rest,
     /// and the excitation's accelerations would otherwise be a target they can only memorise.
+    ///
+    /// [`FreeMotionDataset::without_inertia`]: crate::FreeMotionDataset::without_inertia
     pub remove_inertia: bool,
     /// Fit the gear ripple of the physics baseline (the `model-based` kind and the residual
     /// model's baseline): each joint's order chosen on held-out blocks among those whose period

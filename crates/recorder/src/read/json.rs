@@ -31,14 +31,12 @@ impl<F: FnMut(&str, Leaf<'_>) -> Result<(), LimitHit>> Flatten<'_, '_, '_, F> {
     fn leaf<E: serde::de::Error>(self, leaf: Leaf<'_>) -> Result<(), E> {
         let b = self.budget;
         b.leaves += 1;
-        if b.leaves > b.max_leaves {
-            return Err(b.refuse(LimitHit {
-                what: "leaves of a JSON message",
-                actual: b.leaves as u64,
-                limit: b.max_leaves as u64,
-                setting: "max_json_leaves",
-            }));
-        }
+        b.bound(
+            b.leaves,
+            b.max_leaves,
+            "leaves of a JSON message",
+            "max_json_leaves",
+        )?;
         (self.sink)(self.path, leaf).map_err(|hit| b.refuse(hit))
     }
 }
@@ -50,17 +48,33 @@ impl Budget {
         e
     }
 
-    fn enter<E: serde::de::Error>(&mut self) -> Result<(), E> {
-        self.depth += 1;
-        if self.depth > self.max_depth {
+    /// Refuses `actual` (of `what`) over `limit`, the [`ReadLimits`] field `setting`.
+    fn bound<E: serde::de::Error>(
+        &mut self,
+        actual: usize,
+        limit: usize,
+        what: &'static str,
+        setting: &'static str,
+    ) -> Result<(), E> {
+        if actual > limit {
             return Err(self.refuse(LimitHit {
-                what: "nesting depth of a JSON message",
-                actual: self.depth as u64,
-                limit: self.max_depth as u64,
-                setting: "max_json_depth",
+                what,
+                actual: actual as u64,
+                limit: limit as u64,
+                setting,
             }));
         }
         Ok(())
+    }
+
+    fn enter<E: serde::de::Error>(&mut self) -> Result<(), E> {
+        self.depth += 1;
+        self.bound(
+            self.depth,
+            self.max_depth,
+            "nesting depth of a JSON message",
+            "max_json_depth",
+        )
     }
 }
 

@@ -23,6 +23,7 @@ pub const LINKS: [&str; 7] = [
 ];
 pub const DT_NS: u64 = 1_000_000;
 
+/// The fixture's recorder: six joints, the link frames, a table and a can.
 pub fn builder() -> RecorderBuilder {
     let mut b = Recorder::builder(JOINTS)
         .run_info("program_version", "test")
@@ -56,6 +57,14 @@ pub fn builder() -> RecorderBuilder {
         })
 }
 
+/// [`builder`] with the logger thread on or off (`false`: inline writing).
+pub fn builder_threaded(threaded: bool) -> RecorderBuilder {
+    builder().options(RecorderOptions {
+        threaded,
+        ..Default::default()
+    })
+}
+
 /// Value of channel `c` of joint `j` at tick `k`: distinct, smooth, exactly reproducible.
 pub fn value(k: u64, j: usize, c: usize) -> f64 {
     ((k as f64) * 1e-3 * (1.0 + c as f64) + j as f64 * 0.7).sin() * (1.0 + c as f64)
@@ -77,6 +86,20 @@ pub struct TickData {
     pub wtrue: WrenchSample,
     pub ctl: ControllerStateSample,
     pub tf: FramePoses,
+}
+
+impl TickData {
+    /// The tick with every topic, as the control loop hands it over.
+    pub fn as_tick(&self) -> Tick<'_> {
+        Tick {
+            joint_states: &self.js,
+            joint_torques: Some(&self.jt),
+            wrench_estimated: Some(&self.west),
+            wrench_true: Some(&self.wtrue),
+            controller: Some(&self.ctl),
+            frames: Some(&self.tf),
+        }
+    }
 }
 
 pub fn tick(k: u64) -> TickData {
@@ -136,15 +159,7 @@ pub fn tick(k: u64) -> TickData {
 
 /// Records tick `k` with every topic; events at ticks 500 (contact) and 900 (closing).
 pub fn record(rec: &mut Recorder, k: u64) -> Result<(), RecorderError> {
-    let d = tick(k);
-    rec.record_tick(&Tick {
-        joint_states: &d.js,
-        joint_torques: Some(&d.jt),
-        wrench_estimated: Some(&d.west),
-        wrench_true: Some(&d.wtrue),
-        controller: Some(&d.ctl),
-        frames: Some(&d.tf),
-    })?;
+    rec.record_tick(&tick(k).as_tick())?;
     let kind = match k {
         500 => Some(GraspEventKind::Contact),
         900 => Some(GraspEventKind::Closing),
@@ -169,4 +184,24 @@ pub fn temp_path(name: &str) -> std::path::PathBuf {
         .join("tg_recorder_tests");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(format!("{name}.mcap"))
+}
+
+/// Writes a complete MCAP file (the mcap crate's default write options) whose JSON channel
+/// `/x` carries these messages, message `i` at log time `i`.
+pub fn write_json_mcap<W: std::io::Write + std::io::Seek>(out: W, messages: &[Vec<u8>]) {
+    let mut w = mcap::WriteOptions::new().create(out).unwrap();
+    let s = w.add_schema("x.X", "jsonschema", b"{}").unwrap();
+    let c = w
+        .add_channel(s, "/x", "json", &std::collections::BTreeMap::new())
+        .unwrap();
+    for (i, data) in messages.iter().enumerate() {
+        let h = mcap::records::MessageHeader {
+            channel_id: c,
+            sequence: i as u32,
+            log_time: i as u64,
+            publish_time: i as u64,
+        };
+        w.write_to_known_channel(&h, data).unwrap();
+    }
+    w.finish().unwrap();
 }

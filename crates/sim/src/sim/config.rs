@@ -20,7 +20,7 @@ pub const PHYSICS_DT: f64 = 1e-3;
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimConfig {
     /// Control (and sensor sampling) rate: 1000 (the paper) or 100 (the real Mico API). Physics
-    /// always runs at 1 kHz; one [`Sim::step`] advances one control period.
+    /// always runs at 1 kHz; one [`Sim::step`](crate::Sim::step) advances one control period.
     pub control_rate_hz: u32,
     /// Rapier solver iterations per physics step: each is a substep that rebuilds the
     /// multibody's mass matrix, the dominant cost (see `docs/perf/sim.md`).

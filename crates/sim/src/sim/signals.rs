@@ -130,8 +130,9 @@ impl Default for GroundTruth {
 }
 
 /// The ground truth of one physics step (1 ms, not averaged over the control period), handed
-/// to the observer of [`Sim::step_observed`] after every physics step, for whoever watches the
-/// episode from outside (grading, logging). SI units; poses in the base frame.
+/// to the observer of [`Sim::step_observed`](crate::Sim::step_observed) after every physics
+/// step, for whoever watches the episode from outside (grading, logging). SI units; poses in
+/// the base frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepTruth {
     /// Simulation time at the end of the physics step, s since the reset.
