@@ -74,16 +74,7 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
     run.model.save(&args.out)?;
     let e = &run.evaluation;
     println!("{} model written to {}", kind.name(), args.out.display());
-    println!("held-out RMS per joint [N m]:");
-    for (j, (raw, cal)) in e.raw_rmse.iter().zip(&e.residual_rmse).enumerate() {
-        println!("  joint {}: raw {raw:.4} -> calibrated {cal:.4}", j + 1);
-    }
-    if let Some(w) = &e.residual_wrench {
-        println!(
-            "as a hand wrench error: force {:.3} N, torque {:.4} N m (RMS)",
-            w.force_rms, w.torque_rms
-        );
-    }
+    print!("{}", e.rms_summary());
     if let Some(t) = &run.train {
         println!(
             "{} samples, {} epochs in {:.1} s ({:.0} samples/s)",

@@ -37,17 +37,9 @@ fn variants() -> Vec<(&'static str, SensorBias)> {
     ]
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    }
+/// The median the tables use, NaN (printed "NaN") when no trial settled.
+fn median(v: Vec<f64>) -> f64 {
+    tg_app::stats::median(v).unwrap_or(f64::NAN)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -103,9 +95,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "| {name} | {} | {settled}/{trials} | {:.3} | {:.3} | {within}/{trials} | {:+.3} |",
                 condition.name(),
-                median(&mut est),
-                median(&mut truth),
-                median(&mut gap),
+                median(est),
+                median(truth),
+                median(gap),
             );
         }
     }

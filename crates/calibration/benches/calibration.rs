@@ -5,16 +5,16 @@
 //! Results and the comparison with the PyTorch figures are in `docs/perf/calibration.md`.
 
 use std::hint::black_box;
-use std::ops::ControlFlow;
 
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
 use tg_calibration::{
-    train, AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, ModelBasedBias, Optimizer,
+    AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, ModelBasedBias, Optimizer,
     PhysicalParams, ResidualMlpBias, Simd, TrainConfig, Trainer,
 };
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::{step_batch, train_to_end};
 
 fn data(samples: usize) -> (Robot, FreeMotionDataset, FreeMotionDataset) {
     let robot = Robot::mico();
@@ -84,10 +84,8 @@ fn inference(c: &mut Criterion) {
     };
     let mut group = c.benchmark_group("inference-6-joint-tick");
     for kind in BiasKind::ALL {
-        let (model, _): (AnyBiasModel, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
+        let (model, _): (AnyBiasModel, _) =
+            train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap();
         // The ripple's cost, side by side: the same baseline without it.
         if kind == BiasKind::ModelBased {
             bench_predict(&mut group, "model-based-without-ripple", &model, &va);
@@ -120,13 +118,7 @@ fn inference(c: &mut Criterion) {
 /// One optimiser step at batch 20 for a network of the given widths.
 fn step_bench(c: &mut Criterion, group: &str, name: &str, sizes: &[usize], simd: Simd) {
     let mut mlp = Mlp::new(sizes, 1).unwrap();
-    let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
-    let x: Vec<f64> = (0..20 * ni)
-        .map(|k| ((k * 7919) % 1000) as f64 / 500.0 - 1.0)
-        .collect();
-    let y: Vec<f64> = (0..20 * no)
-        .map(|k| ((k * 104_729) % 1000) as f64 / 500.0 - 1.0)
-        .collect();
+    let (x, y) = step_batch(sizes, 20);
     let mut trainer = Trainer::new(&mlp, Optimizer::default(), 20, 1)
         .unwrap()
         .with_simd(simd);
@@ -199,12 +191,7 @@ fn training_epochs(c: &mut Criterion) {
         };
         g.throughput(Throughput::Elements(tr.len() as u64));
         g.bench_function(format!("{}-{}-samples", kind.name(), tr.len()), |b| {
-            b.iter(|| {
-                train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-                    ControlFlow::Continue(())
-                })
-                .unwrap()
-            })
+            b.iter(|| train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap())
         });
     }
     g.finish();

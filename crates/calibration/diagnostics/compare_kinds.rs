@@ -4,11 +4,10 @@
 //!
 //! `cargo run --release -p tg-calibration --example diag_compare_kinds -- [samples=100000] [epochs=50]`
 
-use std::ops::ControlFlow;
-
-use tg_calibration::{evaluate, train, BiasKind, TrainConfig};
+use tg_calibration::{evaluate, BiasKind, TrainConfig};
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::train_to_end;
 
 fn main() {
     let args: Vec<usize> = std::env::args()
@@ -43,10 +42,7 @@ fn main() {
     );
     let mut excluded = 0;
     for kind in BiasKind::ALL {
-        let (model, report) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
+        let (model, report) = train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap();
         let e = evaluate(&model, &va, Some(&robot)).unwrap();
         let w = e.residual_wrench.unwrap();
         excluded = w.near_singular_samples;

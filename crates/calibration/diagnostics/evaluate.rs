@@ -31,15 +31,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         model.kind().name(),
         e.samples
     );
-    println!("held-out RMS per joint [N m]:");
-    for (j, (raw, cal)) in e.raw_rmse.iter().zip(&e.residual_rmse).enumerate() {
-        println!("  joint {}: raw {raw:.4} -> calibrated {cal:.4}", j + 1);
-    }
-    if let Some(w) = &e.residual_wrench {
-        println!(
-            "as a hand wrench error: force {:.3} N, torque {:.4} N m (RMS)",
-            w.force_rms, w.torque_rms
-        );
-    }
+    print!("{}", e.rms_summary());
     Ok(())
 }

@@ -5,12 +5,12 @@
 //! `cargo run -p tg-calibration --example diag_residual_timing -- [hidden=24,24] [epochs=20] [batch=50]`
 //! (the dev profile builds this crate at opt-level 3, as the tests run).
 
-use std::ops::ControlFlow;
 use std::time::Instant;
 
-use tg_calibration::{evaluate, train, BiasKind, BiasModel, TrainConfig};
+use tg_calibration::{evaluate, BiasKind, BiasModel, TrainConfig};
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::{min_time, train_to_end};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -28,50 +28,25 @@ fn main() {
     let data = free_motion(&robot, &SyntheticBias::mico_like(), 72_000, 0.01, 2026).unwrap();
     let (tr, va) = data.split(0.2, 1000, 7).unwrap();
     let t0 = Instant::now();
-    let (model, report) = train(
-        BiasKind::ResidualMlp,
-        &tr,
-        &va,
-        &cfg,
-        Some(&robot),
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap();
+    let (model, report) =
+        train_to_end(BiasKind::ResidualMlp, &tr, &va, &cfg, Some(&robot)).unwrap();
     let wall = t0.elapsed().as_secs_f64();
-    let (base, _) = train(
-        BiasKind::ModelBased,
-        &tr,
-        &va,
-        &cfg,
-        Some(&robot),
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap();
+    let (base, _) = train_to_end(BiasKind::ModelBased, &tr, &va, &cfg, Some(&robot)).unwrap();
     let eval = evaluate(&model, &va, Some(&robot)).unwrap();
     let eval_base = evaluate(&base, &va, Some(&robot)).unwrap();
     let (mut ws, mut ws_base) = (model.workspace(), base.workspace());
     // Inference: minimum over chunks of 1000 ticks, robust to the shared machine's load.
     let (mut b, mut s) = ([0.0; 6], [0.0; 6]);
-    let mut best = f64::INFINITY;
-    for _ in 0..200 {
-        let t = Instant::now();
-        for k in 0..1000 {
-            let k = k % va.len();
-            model.predict_with_std(va.q_row(k), va.qd_row(k), &mut ws, &mut b, &mut s);
-            std::hint::black_box(&b);
-        }
-        best = best.min(t.elapsed().as_secs_f64() / 1000.0);
-    }
-    let mut best_base = f64::INFINITY;
-    for _ in 0..200 {
-        let t = Instant::now();
-        for k in 0..1000 {
-            let k = k % va.len();
-            base.predict(va.q_row(k), va.qd_row(k), &mut ws_base, &mut b);
-            std::hint::black_box(&b);
-        }
-        best_base = best_base.min(t.elapsed().as_secs_f64() / 1000.0);
-    }
+    let best = min_time(1000, |k| {
+        let k = k % va.len();
+        model.predict_with_std(va.q_row(k), va.qd_row(k), &mut ws, &mut b, &mut s);
+        std::hint::black_box(&b);
+    });
+    let best_base = min_time(1000, |k| {
+        let k = k % va.len();
+        base.predict(va.q_row(k), va.qd_row(k), &mut ws_base, &mut b);
+        std::hint::black_box(&b);
+    });
     println!("model-based predict alone: {:.3} us", best_base * 1e6);
     println!(
         "hidden {:?} epochs {} batch {}: train {:.2} s (wall {:.2} s), predict_with_std {:.3} us",

@@ -5,28 +5,11 @@
 //! `cargo run --release -p tg-calibration --example diag_timing`
 
 use std::hint::black_box;
-use std::ops::ControlFlow;
-use std::time::Instant;
 
-use tg_calibration::{
-    avx2_available, train, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer,
-};
+use tg_calibration::{avx2_available, BiasKind, BiasModel, Mlp, Optimizer, TrainConfig, Trainer};
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
-
-/// Minimum over 200 short chunks (about a millisecond, shorter than a scheduler time slice) of
-/// the mean time of one call, in seconds.
-fn min_time(reps: usize, mut f: impl FnMut()) -> f64 {
-    (0..200)
-        .map(|_| {
-            let t = Instant::now();
-            for _ in 0..reps {
-                f();
-            }
-            t.elapsed().as_secs_f64() / reps as f64
-        })
-        .fold(f64::INFINITY, f64::min)
-}
+use tg_test_support::training::{min_time, step_batch, train_to_end};
 
 fn main() {
     println!("AVX2 kernels: {}", avx2_available());
@@ -39,14 +22,11 @@ fn main() {
     };
     println!("\nper-tick inference of the 6-joint bias (q, qd -> tau_bias):");
     for kind in BiasKind::ALL {
-        let (model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
+        let (model, _) = train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap();
         let mut ws = model.workspace();
         let mut out = [0.0; 6];
         let mut k = 0;
-        let t = min_time(500, || {
+        let t = min_time(500, |_| {
             k = (k + 1) % va.len();
             model.predict(
                 black_box(va.q_row(k)),
@@ -65,18 +45,12 @@ fn main() {
         vec![12, 128, 128, 6],
     ] {
         let mut mlp = Mlp::new(&sizes, 1).unwrap();
-        let (ni, no) = (sizes[0], sizes[sizes.len() - 1]);
-        let x: Vec<f64> = (0..20 * ni)
-            .map(|k| ((k * 7919) % 1000) as f64 / 500.0 - 1.0)
-            .collect();
-        let y: Vec<f64> = (0..20 * no)
-            .map(|k| ((k * 104_729) % 1000) as f64 / 500.0 - 1.0)
-            .collect();
+        let (x, y) = step_batch(&sizes, 20);
         let mut trainer = Trainer::new(&mlp, Optimizer::default(), 20, 1).unwrap();
-        let step = min_time(4, || {
+        let step = min_time(4, |_| {
             black_box(trainer.step(&mut mlp, &x, &y).unwrap());
         });
-        let grad = min_time(4, || {
+        let grad = min_time(4, |_| {
             black_box(trainer.loss_and_gradient(&mlp, &x, &y).unwrap().0);
         });
         println!(

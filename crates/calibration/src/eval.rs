@@ -68,6 +68,36 @@ pub struct Evaluation {
     pub force_coverage_2sigma: Option<[f64; 3]>,
 }
 
+impl Evaluation {
+    /// The per-joint raw and calibrated RMS, then the calibrated residual as a hand wrench
+    /// error (when a robot was given), one newline-terminated line each: the summary that
+    /// `tactile-grasp train` and the evaluation diagnostic print, written once so that they
+    /// read alike.
+    ///
+    /// ```
+    /// use tg_calibration::{evaluate, FreeMotionDataset, NoBias};
+    /// let data = FreeMotionDataset::from_columns(1, vec![0.0, 1.0], vec![0.0, 0.1], vec![0.2, 0.2], vec![0.3, -0.3]).unwrap();
+    /// let eval = evaluate(&NoBias::new(vec![0.0]), &data, None).unwrap();
+    /// assert_eq!(
+    ///     eval.rms_summary(),
+    ///     "held-out RMS per joint [N m]:\n  joint 1: raw 0.3000 -> calibrated 0.3000\n"
+    /// );
+    /// ```
+    pub fn rms_summary(&self) -> String {
+        let mut out = String::from("held-out RMS per joint [N m]:\n");
+        for (j, (raw, cal)) in self.raw_rmse.iter().zip(&self.residual_rmse).enumerate() {
+            out += &format!("  joint {}: raw {raw:.4} -> calibrated {cal:.4}\n", j + 1);
+        }
+        if let Some(w) = &self.residual_wrench {
+            out += &format!(
+                "as a hand wrench error: force {:.3} N, torque {:.4} N m (RMS)\n",
+                w.force_rms, w.torque_rms
+            );
+        }
+        out
+    }
+}
+
 /// Per-joint mean, std and RMS of tau_s - tau_bias (`predict = false`: of tau_s alone).
 pub(crate) struct ResidualStats {
     pub(crate) mean: Vec<f64>,

@@ -10,18 +10,19 @@
 //! - on Linux the corpus runs again in a child process under `setrlimit(RLIMIT_AS)` = 1 GiB,
 //!   where an allocation of a claimed size aborts the child.
 
-use std::collections::HashMap;
-use std::ops::ControlFlow;
+mod common;
+
 use std::sync::OnceLock;
 
+use common::parts;
 use proptest::prelude::*;
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use tg_calibration::{
-    limits, train, AnyBiasModel, BiasKind, CalibrationError, FreeMotionDataset, Mlp, NoBias,
-    Optimizer, TrainConfig, Trainer,
+    limits, AnyBiasModel, BiasKind, CalibrationError, FreeMotionDataset, Mlp, NoBias, Optimizer,
+    TrainConfig, Trainer,
 };
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::train_to_end;
 
 fn sets() -> &'static (FreeMotionDataset, FreeMotionDataset) {
     static SETS: OnceLock<(FreeMotionDataset, FreeMotionDataset)> = OnceLock::new();
@@ -34,10 +35,7 @@ fn sets() -> &'static (FreeMotionDataset, FreeMotionDataset) {
 fn run(kind: BiasKind, cfg: &TrainConfig) -> Result<AnyBiasModel, CalibrationError> {
     let (tr, va) = sets();
     let robot = Robot::mico();
-    train(kind, tr, va, cfg, Some(&robot), &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .map(|(m, _)| m)
+    train_to_end(kind, tr, va, cfg, Some(&robot)).map(|(m, _)| m)
 }
 
 /// Small valid model files of the kinds with tensors.
@@ -75,40 +73,10 @@ fn bytes_of(kind: BiasKind) -> Vec<u8> {
         .clone()
 }
 
-/// A model file's tensors and metadata, to edit and write back.
-struct Parts {
-    tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)>,
-    meta: HashMap<String, String>,
-}
-
-fn parts(bytes: &[u8]) -> Parts {
-    let (_, header) = SafeTensors::read_metadata(bytes).unwrap();
-    let st = SafeTensors::deserialize(bytes).unwrap();
-    let mut tensors: Vec<_> = st
-        .tensors()
-        .into_iter()
-        .map(|(n, v)| (n, v.dtype(), v.shape().to_vec(), v.data().to_vec()))
-        .collect();
-    tensors.sort_by(|a, b| a.0.cmp(&b.0));
-    Parts {
-        tensors,
-        meta: header.metadata().clone().unwrap_or_default(),
-    }
-}
-
-fn write(p: &Parts) -> Vec<u8> {
-    let views: Vec<(String, TensorView<'_>)> = p
-        .tensors
-        .iter()
-        .map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).unwrap()))
-        .collect();
-    safetensors::serialize(views, Some(p.meta.clone())).unwrap()
-}
-
 fn with_meta(kind: BiasKind, key: &str, value: &str) -> Vec<u8> {
     let mut p = parts(&bytes_of(kind));
     p.meta.insert(key.into(), value.into());
-    write(&p)
+    p.bytes()
 }
 
 fn config_err(text: &str) -> Result<TrainConfig, CalibrationError> {
@@ -479,7 +447,7 @@ fn corpus() -> Vec<Case> {
                 let mut p = parts(&bytes_of(BiasKind::PaperMlp));
                 p.meta.insert("kind".into(), "none".into());
                 expect(
-                    AnyBiasModel::from_bytes(&write(&p)),
+                    AnyBiasModel::from_bytes(&p.bytes()),
                     |e| matches!(e, CalibrationError::UnexpectedTensor { kind, .. } if kind == "none"),
                 )
             }),

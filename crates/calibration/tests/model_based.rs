@@ -1,13 +1,10 @@
 //! The model-based baseline recovers known parameters from synthetic Mico data, and the
 //! evaluation reports joint-space and hand-wrench errors consistently.
 
-use std::ops::ControlFlow;
-
-use tg_calibration::{
-    evaluate, train, AnyBiasModel, BiasKind, BiasModel, Direction, NoBias, TrainConfig,
-};
+use tg_calibration::{evaluate, AnyBiasModel, BiasKind, BiasModel, Direction, NoBias, TrainConfig};
 use tg_kinematics::{Damping, Robot};
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::train_to_end;
 
 #[test]
 fn least_squares_recovers_every_physical_term() {
@@ -32,15 +29,7 @@ fn least_squares_recovers_every_physical_term() {
         gear_ripple: true,
         ..TrainConfig::default()
     };
-    let (model, report) = train(
-        BiasKind::ModelBased,
-        &tr,
-        &va,
-        &cfg,
-        Some(&robot),
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap();
+    let (model, report) = train_to_end(BiasKind::ModelBased, &tr, &va, &cfg, Some(&robot)).unwrap();
     let AnyBiasModel::ModelBased(m) = &model else {
         panic!("wrong kind")
     };
@@ -130,7 +119,7 @@ fn least_squares_recovers_every_physical_term() {
     }
     // The ripple is fitted only when asked for: the default leaves it out, and joints 1 and
     // 3's ripples (0.05 and 0.06 N m) are then in the residual.
-    let (plain, _) = train(
+    let (plain, _) = train_to_end(
         BiasKind::ModelBased,
         &tr,
         &va,
@@ -139,7 +128,6 @@ fn least_squares_recovers_every_physical_term() {
             ..TrainConfig::default()
         },
         Some(&robot),
-        &mut |_| ControlFlow::Continue(()),
     )
     .unwrap();
     let AnyBiasModel::ModelBased(p) = &plain else {
@@ -163,10 +151,7 @@ fn evaluation_reports_raw_and_calibrated_errors_in_joint_space_and_at_the_hand()
     let va = va.without_inertia(&robot).unwrap();
     let mut evals = vec![];
     for kind in BiasKind::ALL {
-        let (model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
+        let (model, _) = train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap();
         let e = evaluate(&model, &va, Some(&robot)).unwrap();
         assert_eq!(e.kind, kind.name());
         assert_eq!(e.samples, va.len());

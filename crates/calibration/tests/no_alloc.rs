@@ -3,11 +3,11 @@
 //! `Trainer::epoch` allocate nothing, checked with the shared counting allocator. Only the test
 //! thread's allocations are counted, so the harness's threads do not interfere.
 
-use std::ops::ControlFlow;
-use tg_calibration::{train, BiasKind, BiasModel, Mlp, NoBias, Optimizer, TrainConfig, Trainer};
+use tg_calibration::{BiasKind, BiasModel, Mlp, NoBias, Optimizer, TrainConfig, Trainer};
 use tg_kinematics::Robot;
 use tg_test_support::alloc::{count_allocations, counter_is_installed, CountingAllocator};
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::train_to_end;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -33,10 +33,7 @@ fn predict_does_not_allocate_for_any_kind() {
         ..TrainConfig::default()
     };
     for kind in BiasKind::ALL {
-        let (model, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
+        let (model, _) = train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap();
         // The workspace is made once, before the loop; the model is only read.
         let mut ws = model.workspace();
         let mut out = [0.0; 6];

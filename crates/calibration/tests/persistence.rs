@@ -1,17 +1,20 @@
 //! Model files: exact round trips for every kind, PyTorch-style f32 files, and every kind of
 //! bad file rejected with a typed error naming the file and the tensor.
 
+mod common;
+
 use std::collections::HashMap;
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use common::{parts, Parts};
+use safetensors::tensor::Dtype;
 use tg_calibration::{
-    train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset, TensorDtype,
+    AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset, TensorDtype,
     TrainConfig,
 };
 use tg_kinematics::{mico, Robot};
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::train_to_end;
 
 fn data() -> (Robot, FreeMotionDataset, FreeMotionDataset) {
     let robot = Robot::mico();
@@ -26,10 +29,7 @@ fn trained(kind: BiasKind) -> (AnyBiasModel, FreeMotionDataset) {
         epochs: 2,
         ..TrainConfig::default()
     };
-    let (m, _) = train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap();
+    let (m, _) = train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap();
     (m, va)
 }
 
@@ -42,42 +42,6 @@ fn predictions(model: &AnyBiasModel, data: &FreeMotionDataset) -> Vec<u64> {
         bits.extend(out.iter().map(|v| v.to_bits()));
     }
     bits
-}
-
-/// A file's tensors (name, dtype, shape, bytes) and metadata, to edit and write back.
-struct Parts {
-    tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)>,
-    meta: HashMap<String, String>,
-}
-
-fn parts(bytes: &[u8]) -> Parts {
-    let (_, header) = SafeTensors::read_metadata(bytes).unwrap();
-    let st = SafeTensors::deserialize(bytes).unwrap();
-    let mut tensors: Vec<_> = st
-        .tensors()
-        .into_iter()
-        .map(|(n, v)| (n, v.dtype(), v.shape().to_vec(), v.data().to_vec()))
-        .collect();
-    tensors.sort_by(|a, b| a.0.cmp(&b.0));
-    Parts {
-        tensors,
-        meta: header.metadata().clone().unwrap(),
-    }
-}
-
-impl Parts {
-    fn bytes(&self) -> Vec<u8> {
-        let views: Vec<_> = self
-            .tensors
-            .iter()
-            .map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).unwrap()))
-            .collect();
-        safetensors::serialize(views, Some(self.meta.clone())).unwrap()
-    }
-
-    fn tensor(&mut self, name: &str) -> &mut (String, Dtype, Vec<usize>, Vec<u8>) {
-        self.tensors.iter_mut().find(|t| t.0 == name).unwrap()
-    }
 }
 
 fn load_err(bytes: &[u8]) -> CalibrationError {

@@ -3,16 +3,16 @@
 //! training is bit-reproducible, bad settings are typed errors, and its files round-trip
 //! exactly and reject metadata that disagrees with the tensors.
 
-use std::collections::HashMap;
-use std::ops::ControlFlow;
+mod common;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use common::{parts, rebuild, Parts, Tensor};
+use safetensors::tensor::Dtype;
 use tg_calibration::{
-    evaluate, train, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset,
-    TrainConfig,
+    evaluate, AnyBiasModel, BiasKind, BiasModel, CalibrationError, FreeMotionDataset, TrainConfig,
 };
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::train_to_end;
 
 const NOISE: f64 = 0.05;
 
@@ -67,10 +67,7 @@ fn fit_with_report(
     robot: &Robot,
     cfg: &TrainConfig,
 ) -> (AnyBiasModel, tg_calibration::TrainReport) {
-    train(kind, tr, va, cfg, Some(robot), &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap()
+    train_to_end(kind, tr, va, cfg, Some(robot)).unwrap()
 }
 
 /// Per joint, the RMS error above the noise floor: sqrt(max(0, rmse^2 - noise^2)).
@@ -301,29 +298,13 @@ fn bad_residual_settings_are_typed_errors_naming_the_field() {
         ),
     ];
     for (field, cfg) in cases {
-        let err = train(
-            BiasKind::ResidualMlp,
-            &tr,
-            &va,
-            &cfg,
-            Some(&robot),
-            &mut |_| ControlFlow::Continue(()),
-        )
-        .unwrap_err();
+        let err = train_to_end(BiasKind::ResidualMlp, &tr, &va, &cfg, Some(&robot)).unwrap_err();
         match err {
             CalibrationError::InvalidConfig { field: f, .. } => assert_eq!(f, field),
             other => panic!("{field}: {other}"),
         }
     }
-    let err = train(
-        BiasKind::ResidualMlp,
-        &tr,
-        &va,
-        &small_cfg(0),
-        None,
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap_err();
+    let err = train_to_end(BiasKind::ResidualMlp, &tr, &va, &small_cfg(0), None).unwrap_err();
     assert!(
         matches!(
             err,
@@ -363,27 +344,6 @@ fn bits(model: &AnyBiasModel, data: &FreeMotionDataset) -> Vec<u64> {
     out
 }
 
-type Tensors = Vec<(String, Dtype, Vec<usize>, Vec<u8>)>;
-
-fn parts(bytes: &[u8]) -> (Tensors, HashMap<String, String>) {
-    let (_, header) = SafeTensors::read_metadata(bytes).unwrap();
-    let st = SafeTensors::deserialize(bytes).unwrap();
-    let tensors = st
-        .tensors()
-        .into_iter()
-        .map(|(n, v)| (n, v.dtype(), v.shape().to_vec(), v.data().to_vec()))
-        .collect();
-    (tensors, header.metadata().clone().unwrap())
-}
-
-fn rebuild(tensors: &Tensors, meta: &HashMap<String, String>) -> Vec<u8> {
-    let views: Vec<_> = tensors
-        .iter()
-        .map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).unwrap()))
-        .collect();
-    safetensors::serialize(views, Some(meta.clone())).unwrap()
-}
-
 #[test]
 fn files_round_trip_exactly_and_disagreeing_metadata_names_the_tensor() {
     let (robot, data) = sim_like(2000, 0.01, 36);
@@ -395,7 +355,7 @@ fn files_round_trip_exactly_and_disagreeing_metadata_names_the_tensor() {
     assert_eq!(back.residual_std(), model.residual_std());
     assert_eq!(bits(&back, &va), bits(&model, &va));
 
-    let (tensors, meta) = parts(&bytes);
+    let Parts { tensors, meta } = parts(&bytes);
     let names: Vec<&str> = tensors.iter().map(|t| t.0.as_str()).collect();
     for name in [
         "members.0.0.weight",
@@ -442,7 +402,7 @@ fn files_round_trip_exactly_and_disagreeing_metadata_names_the_tensor() {
         other => panic!("{other}"),
     }
     // A baseline tensor missing.
-    let fewer: Tensors = tensors
+    let fewer: Vec<Tensor> = tensors
         .iter()
         .filter(|t| t.0 != "baseline.coulomb")
         .cloned()
@@ -565,7 +525,7 @@ fn a_classic_four_term_baseline_file_reads_with_the_extended_terms_zero() {
     )
     .unwrap()
     .into();
-    let (tensors, mut meta) = parts(&model.to_bytes().unwrap());
+    let Parts { tensors, mut meta } = parts(&model.to_bytes().unwrap());
     let extended = [
         "coulomb_asymmetry",
         "eccentricity_sin",
@@ -574,7 +534,7 @@ fn a_classic_four_term_baseline_file_reads_with_the_extended_terms_zero() {
         "ripple_sin",
         "ripple_cos",
     ];
-    let kept: Tensors = tensors
+    let kept: Vec<Tensor> = tensors
         .into_iter()
         .filter(|t| !extended.contains(&t.0.as_str()))
         .collect();
@@ -618,12 +578,12 @@ fn a_baseline_file_written_before_the_gear_ripple_reads_without_it() {
     };
     let (model, want) = (model_with(true), model_with(false));
     assert_ne!(bits(&model, &va), bits(&want, &va));
-    let (tensors, mut meta) = parts(&model.to_bytes().unwrap());
+    let Parts { tensors, mut meta } = parts(&model.to_bytes().unwrap());
     assert_eq!(
         meta["features"],
         "gravity_offset_coulomb_viscous_asymmetry_eccentricity_ripple"
     );
-    let kept: Tensors = tensors
+    let kept: Vec<Tensor> = tensors
         .into_iter()
         .filter(|t| !t.0.starts_with("ripple_"))
         .collect();
@@ -634,7 +594,7 @@ fn a_baseline_file_written_before_the_gear_ripple_reads_without_it() {
     let back = AnyBiasModel::from_bytes(&rebuild(&kept, &meta)).unwrap();
     assert_eq!(bits(&back, &va), bits(&want, &va));
     // A negative order is refused, naming the field.
-    let (mut tensors, meta) = parts(&model.to_bytes().unwrap());
+    let Parts { mut tensors, meta } = parts(&model.to_bytes().unwrap());
     for t in tensors.iter_mut().filter(|t| t.0 == "ripple_order") {
         assert_eq!(t.1, Dtype::F64);
         t.3[16..24].copy_from_slice(&(-3.0f64).to_le_bytes());

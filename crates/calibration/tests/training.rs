@@ -7,6 +7,7 @@ use tg_calibration::{
     train, BiasKind, BiasModel, CalibrationError, Direction, FreeMotionDataset, Optimizer,
     TrainConfig,
 };
+use tg_test_support::training::train_to_end;
 
 /// The paper's Figs. 3-8 in miniature: a joint swept back and forth whose bias is a sinusoid
 /// in q with a different offset and phase for each direction of motion.
@@ -37,15 +38,8 @@ fn sweep(samples: usize, dt: f64) -> FreeMotionDataset {
 fn paper_model_learns_a_direction_dependent_sinusoid() {
     let data = sweep(5000, 0.05);
     let (tr, va) = data.split(0.2, 25, 1).unwrap();
-    let (model, report) = train(
-        BiasKind::PaperMlp,
-        &tr,
-        &va,
-        &TrainConfig::default(),
-        None,
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap();
+    let (model, report) =
+        train_to_end(BiasKind::PaperMlp, &tr, &va, &TrainConfig::default(), None).unwrap();
     assert_eq!(report.epochs_run, 50);
     assert!(report.history[49].train_loss < 0.02 * report.history[0].train_loss);
     // Both branches on a dense grid, away from standstill (where the direction is undefined).
@@ -82,15 +76,7 @@ fn same_seed_gives_bit_identical_weights_and_another_seed_does_not() {
         ..TrainConfig::default()
     };
     let weights = |kind: BiasKind, cfg: &TrainConfig| -> Vec<u64> {
-        let (model, _) = train(
-            kind,
-            &tr,
-            &va,
-            cfg,
-            None,
-            &mut |_| ControlFlow::Continue(()),
-        )
-        .unwrap();
+        let (model, _) = train_to_end(kind, &tr, &va, cfg, None).unwrap();
         match model {
             tg_calibration::AnyBiasModel::PaperMlp(m) => m
                 .nets()
@@ -156,10 +142,7 @@ fn sgd_also_trains() {
         optimizer: Optimizer::sgd(0.05, 0.9),
         ..TrainConfig::default()
     };
-    let (_, report) = train(BiasKind::FullStateMlp, &tr, &va, &cfg, None, &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap();
+    let (_, report) = train_to_end(BiasKind::FullStateMlp, &tr, &va, &cfg, None).unwrap();
     let first = report.history[0].val_rmse[0];
     let last = report.history.last().unwrap().val_rmse[0];
     assert!(last < 0.5 * first, "SGD: validation RMSE {first} -> {last}");
@@ -174,10 +157,7 @@ fn divergence_is_an_error_not_a_nan_model() {
         optimizer: Optimizer::sgd(1e6, 0.0),
         ..TrainConfig::default()
     };
-    let err = train(BiasKind::FullStateMlp, &tr, &va, &cfg, None, &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap_err();
+    let err = train_to_end(BiasKind::FullStateMlp, &tr, &va, &cfg, None).unwrap_err();
     // A learning rate of 1e6 is refused before training (tests/hostile.rs has a run that
     // diverges within the accepted range and ends in Diverged).
     assert!(
@@ -196,11 +176,7 @@ fn divergence_is_an_error_not_a_nan_model() {
 fn bad_settings_and_inputs_are_typed_errors() {
     let data = sweep(200, 0.1);
     let (tr, va) = data.split(0.25, 10, 2).unwrap();
-    let go = |cfg: &TrainConfig| {
-        train(BiasKind::PaperMlp, &tr, &va, cfg, None, &mut |_| {
-            ControlFlow::Continue(())
-        })
-    };
+    let go = |cfg: &TrainConfig| train_to_end(BiasKind::PaperMlp, &tr, &va, cfg, None);
     let field = |e: CalibrationError| match e {
         CalibrationError::InvalidConfig { field, .. } => field,
         other => panic!("unexpected {other}"),
@@ -257,10 +233,7 @@ fn bad_settings_and_inputs_are_typed_errors() {
         "direction.eps"
     );
     // The model-based kind needs a robot; sets must agree on the joints.
-    let err = train(BiasKind::ModelBased, &tr, &va, &d, None, &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap_err();
+    let err = train_to_end(BiasKind::ModelBased, &tr, &va, &d, None).unwrap_err();
     assert!(
         matches!(err, CalibrationError::RobotRequired { .. }),
         "{err}"
@@ -268,24 +241,13 @@ fn bad_settings_and_inputs_are_typed_errors() {
     let two =
         FreeMotionDataset::from_columns(2, vec![0.0], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2])
             .unwrap();
-    let err = train(BiasKind::PaperMlp, &tr, &two, &d, None, &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap_err();
+    let err = train_to_end(BiasKind::PaperMlp, &tr, &two, &d, None).unwrap_err();
     assert!(
         matches!(err, CalibrationError::RobotMismatch { .. }),
         "{err}"
     );
     let robot = tg_kinematics::Robot::mico();
-    let err = train(
-        BiasKind::ModelBased,
-        &tr,
-        &va,
-        &d,
-        Some(&robot),
-        &mut |_| ControlFlow::Continue(()),
-    )
-    .unwrap_err();
+    let err = train_to_end(BiasKind::ModelBased, &tr, &va, &d, Some(&robot)).unwrap_err();
     assert!(
         matches!(err, CalibrationError::RobotMismatch { .. }),
         "{err}"

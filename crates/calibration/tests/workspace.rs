@@ -3,15 +3,14 @@
 //! by a model of another shape is refused, by name on the checked path and with NaN (never a
 //! panic) on the unchecked one.
 
-use std::ops::ControlFlow;
-
 use tg_calibration::{
-    train, AnyBiasModel, BiasKind, BiasModel, BiasWorkspace, CalibrationError, Direction,
+    AnyBiasModel, BiasKind, BiasModel, BiasWorkspace, CalibrationError, Direction,
     FreeMotionDataset, FullStateMlpBias, Mlp, ModelBasedBias, NoBias, Normalization, NormalizedMlp,
     PaperMlpBias, PhysicalParams, ResidualMlpBias, TrainConfig, WorkspaceShape,
 };
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
+use tg_test_support::training::train_to_end;
 
 fn trained_models() -> (Vec<AnyBiasModel>, FreeMotionDataset) {
     let robot = Robot::mico();
@@ -24,13 +23,7 @@ fn trained_models() -> (Vec<AnyBiasModel>, FreeMotionDataset) {
     };
     let models = BiasKind::ALL
         .into_iter()
-        .map(|kind| {
-            train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
-                ControlFlow::Continue(())
-            })
-            .unwrap()
-            .0
-        })
+        .map(|kind| train_to_end(kind, &tr, &va, &cfg, Some(&robot)).unwrap().0)
         .collect();
     (models, va)
 }

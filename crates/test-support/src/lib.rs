@@ -8,6 +8,8 @@
 //!   gap) of the simulation's tests, benchmarks and examples.
 //! - [`scenes::edge_of_reach_set`]: a set with a scene whose `far` start cannot be reached.
 //! - [`synthetic`]: free-motion data with a known bias, for the calibration's tests and benches.
+//! - [`training`]: for the same, a training run never cancelled, an optimiser step's fixed batch
+//!   and the load-robust minimum time of a call.
 //! - [`in_child_under_address_limit`]: the hostile-input suites run their corpus a second time
 //!   in a child process whose address space is capped, so that an allocation of a size taken on
 //!   trust (a claimed terabyte, a read of `/dev/zero`) aborts the child instead of passing after
@@ -19,6 +21,7 @@ pub mod kinematics;
 pub mod scenes;
 pub mod scripted;
 pub mod synthetic;
+pub mod training;
 
 /// The cap the hostile-input suites run under: far above what any case legitimately needs.
 pub const HOSTILE_ADDRESS_SPACE_BYTES: u64 = 1 << 30;

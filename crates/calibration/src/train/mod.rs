@@ -148,27 +148,43 @@ pub fn train(
         }
         _ => (train, val),
     };
-    let started = Instant::now();
-    let mut warnings = Vec::new();
+    let mut run = Run {
+        train,
+        val,
+        cfg,
+        started: Instant::now(),
+        warnings: Vec::new(),
+        progress,
+    };
     let fitted = match kind {
         BiasKind::None => Fitted::least_squares(NoBias::new(vec![0.0; n]).into(), 0.0),
         BiasKind::ModelBased => {
             let robot = baseline_robot(robot, "model-based")?;
             let t0 = Instant::now();
-            let params = fit_physical(robot, train, cfg, &mut warnings)?;
+            let params = fit_physical(robot, train, cfg, &mut run.warnings)?;
             let seconds = t0.elapsed().as_secs_f64();
             let model = ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?;
             Fitted::least_squares(model.into(), seconds)
         }
         BiasKind::ResidualMlp => {
             let robot = baseline_robot(robot, "residual-mlp")?;
-            fit_residual(robot, train, val, cfg, started, &mut warnings, progress)?
+            fit_residual(robot, &mut run)?
         }
-        BiasKind::PaperMlp | BiasKind::FullStateMlp => {
-            fit_networks(kind, train, val, cfg, started, &mut warnings, progress)?
-        }
+        BiasKind::PaperMlp | BiasKind::FullStateMlp => fit_networks(kind, &mut run)?,
     };
-    finish(kind, fitted, train, val, robot, started, warnings, progress)
+    finish(kind, fitted, robot, run)
+}
+
+/// What every kind's fit and the common end of [`train`] share: the sets (quasi-static when
+/// the inertia is removed) and the settings they read, the clock of the whole call, and where
+/// they report (the warnings, the caller's progress callback).
+struct Run<'a, 'p> {
+    train: &'a FreeMotionDataset,
+    val: &'a FreeMotionDataset,
+    cfg: &'a TrainConfig,
+    started: Instant,
+    warnings: Vec<String>,
+    progress: &'p mut dyn FnMut(&EpochReport) -> ControlFlow<()>,
 }
 
 /// The sets agree with each other and with the robot on the joints, and neither is empty.
@@ -243,36 +259,47 @@ impl Fitted {
             residual_gain: None,
         }
     }
+
+    /// A model trained in epochs, with what `log` counted over them.
+    fn trained(
+        model: AnyBiasModel,
+        cancelled: bool,
+        log: EpochLog,
+        residual_gain: Option<Vec<f64>>,
+    ) -> Self {
+        Fitted {
+            model,
+            cancelled,
+            steps: log.steps,
+            train_seconds: log.train_seconds,
+            history: log.history,
+            trained_rows: Some(log.rows),
+            residual_gain,
+        }
+    }
 }
 
 /// The residual kind: the baseline by least squares, then the ensemble on what it leaves.
-fn fit_residual(
-    robot: &Robot,
-    train: &FreeMotionDataset,
-    val: &FreeMotionDataset,
-    cfg: &TrainConfig,
-    started: Instant,
-    warnings: &mut Vec<String>,
-    progress: &mut dyn FnMut(&EpochReport) -> ControlFlow<()>,
-) -> Result<Fitted, CalibrationError> {
+fn fit_residual(robot: &Robot, run: &mut Run<'_, '_>) -> Result<Fitted, CalibrationError> {
+    let (train, val, cfg) = (run.train, run.val, run.cfg);
     let kind = BiasKind::ResidualMlp;
     let n = train.dof();
     let t0 = Instant::now();
-    let params = fit_physical(robot, train, cfg, warnings)?;
+    let params = fit_physical(robot, train, cfg, &mut run.warnings)?;
     let train_seconds = t0.elapsed().as_secs_f64();
     let baseline = ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?;
     // The gain of the correction is fitted on blocks that a pilot ensemble did not train
     // on; the ensemble kept is then trained on every sample, with the pilot's gain (the
     // pilot saw less data, so its gain errs on the side of the baseline).
-    let holdout = gain_holdout(train, cfg, warnings)?;
+    let holdout = gain_holdout(train, cfg, &mut run.warnings)?;
     let phases = if holdout.is_some() { 2 } else { 1 };
-    let mut log = EpochLog::new(started, phases * cfg.residual_epochs, train_seconds);
+    let mut log = EpochLog::new(run.started, phases * cfg.residual_epochs, train_seconds);
     let mut gain = vec![1.0; n];
     let mut cancelled = false;
     let mut ens = None;
     if let Some((fit, confirm)) = &holdout {
         let mut pilot = ResidualJob::new(baseline.clone(), fit, val, cfg)?;
-        cancelled = log.run(&mut pilot, kind, cfg.residual_epochs, val, progress)?;
+        cancelled = log.run(&mut pilot, kind, cfg.residual_epochs, val, run.progress)?;
         gain = pilot.fit_gain(confirm)?;
         if cancelled {
             ens = Some(pilot);
@@ -282,45 +309,31 @@ fn fit_residual(
         Some(pilot) => pilot,
         None => {
             let mut full = ResidualJob::new(baseline, train, val, cfg)?;
-            cancelled = log.run(&mut full, kind, cfg.residual_epochs, val, progress)?;
+            cancelled = log.run(&mut full, kind, cfg.residual_epochs, val, run.progress)?;
             full
         }
     };
     ens.apply_gain(&gain)?;
-    Ok(Fitted {
-        model: ens.into_model()?.into(),
-        cancelled,
-        steps: log.steps,
-        train_seconds: log.train_seconds,
-        history: log.history,
-        trained_rows: Some(log.rows),
-        residual_gain: Some(gain),
-    })
+    let model = ens.into_model()?.into();
+    Ok(Fitted::trained(model, cancelled, log, Some(gain)))
 }
 
 /// The paper's per-joint networks or the full-state network.
-fn fit_networks(
-    kind: BiasKind,
-    train: &FreeMotionDataset,
-    val: &FreeMotionDataset,
-    cfg: &TrainConfig,
-    started: Instant,
-    warnings: &mut Vec<String>,
-    progress: &mut dyn FnMut(&EpochReport) -> ControlFlow<()>,
-) -> Result<Fitted, CalibrationError> {
+fn fit_networks(kind: BiasKind, run: &mut Run<'_, '_>) -> Result<Fitted, CalibrationError> {
+    let (train, val, cfg) = (run.train, run.val, run.cfg);
     let n = train.dof();
     let jobs = if kind == BiasKind::PaperMlp {
-        paper_jobs(train, val, cfg, warnings)?
+        paper_jobs(train, val, cfg, &mut run.warnings)?
     } else {
-        vec![full_state_job(train, val, cfg, warnings)?]
+        vec![full_state_job(train, val, cfg, &mut run.warnings)?]
     };
     let mut nets = NetJobs {
         jobs,
         val,
         rows: train.len(),
     };
-    let mut log = EpochLog::new(started, cfg.epochs, 0.0);
-    let cancelled = log.run(&mut nets, kind, cfg.epochs, val, progress)?;
+    let mut log = EpochLog::new(run.started, cfg.epochs, 0.0);
+    let cancelled = log.run(&mut nets, kind, cfg.epochs, val, run.progress)?;
     let mut jobs = nets.jobs;
     let direction = cfg.direction;
     let model = if kind == BiasKind::PaperMlp {
@@ -330,15 +343,7 @@ fn fit_networks(
         let net = jobs.pop().expect("one job").into_net();
         FullStateMlpBias::new(net, direction, vec![0.0; n])?.into()
     };
-    Ok(Fitted {
-        model,
-        cancelled,
-        steps: log.steps,
-        train_seconds: log.train_seconds,
-        history: log.history,
-        trained_rows: Some(log.rows),
-        residual_gain: None,
-    })
+    Ok(Fitted::trained(model, cancelled, log, None))
 }
 
 /// The common end of [`train`]: the residual std from the model's own predict() (the path the
@@ -346,13 +351,17 @@ fn fit_networks(
 fn finish(
     kind: BiasKind,
     fitted: Fitted,
-    train: &FreeMotionDataset,
-    val: &FreeMotionDataset,
     robot: Option<&Robot>,
-    started: Instant,
-    warnings: Vec<String>,
-    progress: &mut dyn FnMut(&EpochReport) -> ControlFlow<()>,
+    run: Run<'_, '_>,
 ) -> Result<(AnyBiasModel, TrainReport), CalibrationError> {
+    let Run {
+        train,
+        val,
+        started,
+        warnings,
+        progress,
+        ..
+    } = run;
     let n = train.dof();
     let Fitted {
         mut model,
