@@ -10,8 +10,8 @@ use crate::arrays::{matrix_out, read_matrix, read_vec, vec_out};
 use crate::dicts::{metrics_dict, truth_dict};
 use crate::driven::Driven;
 use crate::errors::{exclusive, guard, input_error, shared, sim_error, Checked};
-use crate::pickle::{commands_from_bytes, f64_bytes};
-use crate::scene::{config_for, resolve_scene, SceneSource};
+use crate::pickle::{commands_from_bytes, f64_bytes, reduce_to_from_state};
+use crate::scene::{config_for, pickled_scene, resolve_scene, unpickled_scene, SceneSource};
 
 /// N independent simulations of one object scene stepped together in one call, in parallel on
 /// all cores with the GIL released: the per-call cost of the Python boundary is paid once for N
@@ -136,11 +136,7 @@ impl SimBatch {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let me = shared(slf)?;
-        let (name, text, source) = me
-            .scene
-            .as_ref()
-            .map(SceneSource::state)
-            .unwrap_or_default();
+        let (name, text, source) = pickled_scene(me.scene.as_ref());
         let seeds: Vec<u64> = me.envs.iter().map(|e| e.sim.seed()).collect();
         let logs: Vec<Bound<'py, PyBytes>> = me
             .envs
@@ -155,10 +151,8 @@ impl SimBatch {
             me.first_seed,
             seeds,
             logs,
-        )
-            .into_pyobject(py)?;
-        let ctor = slf.get_type().getattr("_from_state")?;
-        PyTuple::new(py, [ctor, args.into_any()])
+        );
+        reduce_to_from_state(slf, args)
     }
 
     /// The inverse of `__reduce__` (not for direct use).
@@ -182,10 +176,7 @@ impl SimBatch {
                     commands.len()
                 )));
             }
-            let scene = match SceneSource::from_state(object_name, object_toml, object_source)? {
-                Some(s) => Some((s.parse()?, s)),
-                None => None,
-            };
+            let scene = unpickled_scene(object_name, object_toml, object_source)?;
             let logs = commands
                 .iter()
                 .map(|c| commands_from_bytes("commands", c))

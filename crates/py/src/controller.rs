@@ -19,6 +19,7 @@ use crate::errors::{
     controller_error, exclusive, extract_arg, guard, input_error, into_tree, shared, Checked,
     Signature,
 };
+use crate::pickle::reduce_to_from_state;
 
 /// The controller's parameter set: the paper's Table I gains, the estimator filter, damping,
 /// finger closing, lift and safety limits (SI units; docs/CONTROLLER.md explains each).
@@ -627,10 +628,8 @@ impl TactileController {
             me.arm.clone(),
             me.ctrl.rate_hz(),
             pyo3::types::PyBytes::new(py, &bytes),
-        )
-            .into_pyobject(py)?;
-        let ctor = slf.get_type().getattr("_from_state")?;
-        PyTuple::new(py, [ctor, args.into_any()])
+        );
+        reduce_to_from_state(slf, args)
     }
 
     /// The inverse of `__reduce__` (not for direct use).

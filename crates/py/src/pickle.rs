@@ -1,10 +1,28 @@
 //! What a pickled simulation carries: the commands since its reset, as little-endian float64
-//! bytes (unpickling replays them: the simulation is deterministic).
+//! bytes (unpickling replays them: the simulation is deterministic); and the `__reduce__` form
+//! every pickled class shares.
 
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
+use pyo3::types::{PyBytes, PyTuple};
+use pyo3::BoundObject;
 
 use crate::errors::input_error;
+
+/// What a class's `__reduce__` returns: its `_from_state` and `args`, so that unpickling calls
+/// `_from_state(*args)` (of the object's own class, a subclass included).
+pub(crate) fn reduce_to_from_state<'py, T, A>(
+    slf: &Bound<'py, T>,
+    args: A,
+) -> PyResult<Bound<'py, PyTuple>>
+where
+    A: IntoPyObject<'py, Target = PyTuple>,
+    A::Error: Into<PyErr>,
+{
+    let py = slf.py();
+    let args = args.into_pyobject(py).map_err(Into::into)?.into_bound();
+    let ctor = slf.as_any().get_type().getattr("_from_state")?;
+    PyTuple::new(py, [ctor, args.into_any()])
+}
 
 /// One joint-velocity command and the finger target, as logged for replay.
 pub(crate) type LoggedCommand = [f64; 7];

@@ -71,6 +71,25 @@ impl SceneSource {
     }
 }
 
+/// The pickled form of an optional scene: `(None, None, None)` for free space.
+pub(crate) fn pickled_scene(
+    scene: Option<&SceneSource>,
+) -> (Option<&str>, Option<&str>, Option<&str>) {
+    scene.map(SceneSource::state).unwrap_or_default()
+}
+
+/// The inverse of [`pickled_scene`]: the scene rebuilt and parsed again, `None` for free space.
+pub(crate) fn unpickled_scene(
+    name: Option<String>,
+    text: Option<String>,
+    source: Option<String>,
+) -> PyResult<Option<(ObjectSpec, SceneSource)>> {
+    match SceneSource::from_state(name, text, source)? {
+        Some(s) => Ok(Some((s.parse()?, s))),
+        None => Ok(None),
+    }
+}
+
 /// Resolves the `object` argument: a bundled scene's name, or a path to an object TOML file.
 pub(crate) fn resolve_object(obj: &Bound<'_, PyAny>) -> PyResult<(ObjectSpec, SceneSource)> {
     if let Ok(name) = obj.extract::<String>() {

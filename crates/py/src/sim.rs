@@ -16,8 +16,10 @@ use crate::controller::TactileController;
 use crate::dicts::{grasp_dict, metrics_dict, observation_dict, truth_dict};
 use crate::driven::Driven;
 use crate::errors::{exclusive, guard, input_error, pipeline_error, shared, sim_error, Checked};
-use crate::pickle::{commands_from_bytes, f64_bytes};
-use crate::scene::{bundled_objects, config_for, resolve_scene, SceneSource};
+use crate::pickle::{commands_from_bytes, f64_bytes, reduce_to_from_state};
+use crate::scene::{
+    bundled_objects, config_for, pickled_scene, resolve_scene, unpickled_scene, SceneSource,
+};
 
 /// The simulated Kinova Mico (rapier3d) with a table and one object scene, stepped one control
 /// period at a time with joint-velocity and finger commands, like the real arm.
@@ -140,11 +142,7 @@ impl Sim {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let me = shared(slf)?;
-        let (name, text, source) = me
-            .scene
-            .as_ref()
-            .map(SceneSource::state)
-            .unwrap_or_default();
+        let (name, text, source) = pickled_scene(me.scene.as_ref());
         let args = (
             name,
             text,
@@ -153,10 +151,8 @@ impl Sim {
             me.env.sim.seed(),
             me.config.control_rate_hz,
             f64_bytes(py, me.env.log.iter().flatten().copied()),
-        )
-            .into_pyobject(py)?;
-        let ctor = slf.get_type().getattr("_from_state")?;
-        PyTuple::new(py, [ctor, args.into_any()])
+        );
+        reduce_to_from_state(slf, args)
     }
 
     /// The inverse of `__reduce__` (not for direct use).
@@ -173,11 +169,7 @@ impl Sim {
         commands: &[u8],
     ) -> PyResult<Self> {
         guard(|| {
-            let scene = SceneSource::from_state(object_name, object_toml, object_source)?;
-            let scene = match scene {
-                Some(s) => Some((s.parse()?, s)),
-                None => None,
-            };
+            let scene = unpickled_scene(object_name, object_toml, object_source)?;
             let log = commands_from_bytes("commands", commands)?;
             let mut sim = Sim::build(scene, start, config_for(control_rate_hz)?, seed)?;
             py.detach(|| sim.env.replay(&log)).map_err(sim_error)?;

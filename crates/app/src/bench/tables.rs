@@ -419,6 +419,18 @@ fn cell_key(r: &BenchRow) -> [String; 5] {
     ]
 }
 
+/// The columns that end the per-cell summaries and the per-object table, in this order.
+const ERROR_COLUMNS: [&str; 3] = ["estimate error [N]", "mass error [g]", "faults"];
+
+/// A row's values of [`ERROR_COLUMNS`].
+fn error_cells(r: &BenchRow) -> [String; 3] {
+    [
+        fmt(r.median_estimate_error_n, 2),
+        fmt(r.median_mass_error_g, 0),
+        r.faults.to_string(),
+    ]
+}
+
 /// Per cell over the attainable scenes, then over the hard ones.
 fn summaries(s: &mut String, summary: &[BenchRow], shown: bool) {
     let head = header(
@@ -432,10 +444,8 @@ fn summaries(s: &mut String, summary: &[BenchRow], shown: bool) {
                 "window f_z [N]",
                 "window \\|f_xy\\| [N]",
                 "window \\|τ_xy\\| [N m]",
-                "estimate error [N]",
-                "mass error [g]",
-                "faults",
             ],
+            &ERROR_COLUMNS,
         ]
         .concat(),
         "success",
@@ -461,10 +471,8 @@ fn summaries(s: &mut String, summary: &[BenchRow], shown: bool) {
                 pair(r.median_window_fz, 2),
                 pair(r.median_window_lateral, 2),
                 pair(r.median_window_tilt, 3),
-                fmt(r.median_estimate_error_n, 2),
-                fmt(r.median_mass_error_g, 0),
-                r.faults.to_string(),
             ]);
+            cells.extend(error_cells(r));
             let _ = writeln!(s, "{}", with_cannot_start(cells, 7, r.cannot_start, shown));
         }
         let _ = writeln!(s);
@@ -490,10 +498,8 @@ fn per_object(s: &mut String, rows: &[BenchRow], shown: bool) {
                     "true contact [s]",
                     "closing after contact [s]",
                     "window f_z [N]",
-                    "estimate error [N]",
-                    "mass error [g]",
-                    "faults",
                 ],
+                &ERROR_COLUMNS,
             ]
             .concat(),
             "success",
@@ -513,10 +519,8 @@ fn per_object(s: &mut String, rows: &[BenchRow], shown: bool) {
             fmt(r.median_true_contact_s, 2),
             fmt(r.median_closing_after_contact_s, 2),
             pair(r.median_window_fz, 2),
-            fmt(r.median_estimate_error_n, 2),
-            fmt(r.median_mass_error_g, 0),
-            r.faults.to_string(),
         ]);
+        cells.extend(error_cells(r));
         let _ = writeln!(s, "{}", with_cannot_start(cells, 9, r.cannot_start, shown));
     }
 }

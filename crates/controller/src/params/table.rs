@@ -521,6 +521,16 @@ macro_rules! choice {
     };
 }
 
+/// The table below: each section named once, as in the TOML files, and under it its fields, each
+/// written `number!(field, ...)` (or `triple!`, `flag!`, `choice!`) and given to that macro as
+/// `section.field`. Rustfmt leaves a braced macro's body as written, so each parameter keeps
+/// one line rather than the five it took when its range did not fit a call's width.
+macro_rules! table {
+    ($($section:ident { $($kind:ident!($field:ident $($rest:tt)*),)* })*) => {
+        &[$($($kind!($section.$field $($rest)*),)*)*]
+    };
+}
+
 const GAIN: Range = Range::closed(0.0, MAX_GAIN);
 const DAMPING_RATIO: Range = Range::closed(0.0, MAX_DAMPING_RATIO);
 const LOW_PASS: Range = Range::closed(0.0, MAX_LOW_PASS_HZ);
@@ -531,112 +541,82 @@ const FRACTION: Range = Range::closed(0.0, 1.0);
 const HAND_SPEED: Range = Range::up_to_param(0.0, "safety.max_linear_speed");
 
 /// Every parameter, in the order of the structs (and of the TOML files).
-pub(super) static PARAMS: &[Param] = &[
-    number!(laws.v_dz, "m/s", HAND_SPEED),
-    number!(laws.alpha_vx, "(m/s^2)/N", GAIN),
-    number!(laws.alpha_vy, "(m/s^2)/N", GAIN),
-    number!(laws.alpha_vz, "1/N", Range::open_closed(0.0, MAX_GAIN)),
-    number!(laws.alpha_wx, "(rad/s^2)/(N m)", GAIN),
-    number!(laws.alpha_wy, "(rad/s^2)/(N m)", GAIN),
-    number!(laws.alpha_wz, "(rad/s^2)/(N m)", GAIN),
-    number!(laws.beta_wz, "m", Range::closed(-MAX_BETA_WZ, MAX_BETA_WZ)),
-    triple!(laws.b_v, "1/s", DAMPING_RATIO),
-    triple!(laws.b_w, "1/s", DAMPING_RATIO),
-    choice!(laws.z_rotation, ZRotationLaw),
-    flag!(laws.align_before_contact),
-    triple!(estimator.deadband_force, "N", NON_NEGATIVE),
-    triple!(estimator.deadband_torque, "N m", NON_NEGATIVE),
-    number!(estimator.low_pass_hz, "Hz", LOW_PASS),
-    number!(estimator.tare_time, "s", Range::closed(0.0, MAX_TARE_TIME)),
-    number!(
-        estimator.zero_tracking_time,
-        "s",
-        Range::closed(MIN_ZERO_TRACKING_TIME, MAX_ZERO_TRACKING_TIME).or_off()
-    ),
-    number!(damping.manipulability_threshold, "m^3", NON_NEGATIVE),
-    number!(damping.max_damping, "", NON_NEGATIVE),
-    choice!(closing.rule, ClosingRule),
-    number!(closing.contact_force, "N", POSITIVE),
-    number!(closing.contact_torque, "N m", POSITIVE),
-    number!(closing.contact_sigma, "", NON_NEGATIVE),
-    number!(
-        closing.contact_hold_time,
-        "s",
-        Range::closed(0.0, MAX_CONTACT_HOLD_TIME)
-    ),
-    number!(
-        closing.contact_sustained_time,
-        "s",
-        Range::closed(0.0, MAX_CONTACT_SUSTAINED_TIME)
-    ),
-    number!(
-        closing.contact_min_travel,
-        "m",
-        Range::closed(0.0, MAX_CONTACT_MIN_TRAVEL)
-    ),
-    number!(closing.settle_force_tolerance, "N", POSITIVE),
-    number!(closing.settle_force_band, "N", POSITIVE),
-    number!(closing.settle_lateral_band, "N", POSITIVE),
-    number!(closing.settle_tilt_band, "N m", POSITIVE),
-    number!(closing.settle_twist_band, "N m", POSITIVE),
-    number!(closing.settle_hold_time, "s", POSITIVE),
-    number!(closing.settle_low_pass_hz, "Hz", LOW_PASS),
-    number!(closing.regulation_timeout, "s", TIMEOUT),
-    number!(
-        closing.speed,
-        "1/s",
-        Range::open_closed(0.0, MAX_CLOSING_SPEED)
-    ),
-    number!(closing.max_closure, "", FRACTION),
-    number!(closing.convergence_force_scale, "N", POSITIVE),
-    number!(closing.convergence_lateral_scale, "N", POSITIVE),
-    number!(closing.convergence_torque_scale, "N m", POSITIVE),
-    flag!(closing.approach_while_closing),
-    number!(closing.stall_time, "s", POSITIVE),
-    number!(closing.stall_progress, "", POSITIVE),
-    number!(closing.stall_margin, "", POSITIVE),
-    number!(closing.min_grasp_closure, "", NON_NEGATIVE),
-    number!(closing.full_closure, "", POSITIVE),
-    number!(closing.settle_time, "s", NON_NEGATIVE),
-    number!(closing.approach_timeout, "s", TIMEOUT),
-    number!(closing.grasp_timeout, "s", TIMEOUT),
-    number!(lift.speed, "m/s", HAND_SPEED),
-    number!(lift.height, "m", Range::closed(0.0, MAX_LIFT_HEIGHT)),
-    number!(lift.weigh_delay, "s", NON_NEGATIVE),
-    number!(
-        safety.force_limit,
-        "N",
-        Range::open_closed(0.0, MAX_FORCE_LIMIT)
-    ),
-    number!(
-        safety.torque_limit,
-        "N m",
-        Range::open_closed(0.0, MAX_TORQUE_LIMIT)
-    ),
-    number!(safety.retreat_speed, "m/s", HAND_SPEED),
-    number!(
-        safety.retreat_angular_speed,
-        "rad/s",
-        Range::up_to_param(0.0, "safety.max_angular_speed")
-    ),
-    number!(
-        safety.retreat_time,
-        "s",
-        Range::closed(0.0, MAX_RETREAT_TIME)
-    ),
-    number!(
-        safety.max_linear_speed,
-        "m/s",
-        Range::open_closed(0.0, MAX_HAND_LINEAR_SPEED)
-    ),
-    number!(
-        safety.max_angular_speed,
-        "rad/s",
-        Range::open_closed(0.0, MAX_HAND_ANGULAR_SPEED)
-    ),
-    number!(safety.input_timeout, "s", TIMEOUT),
-    number!(safety.slow_manipulability, "m^3", NON_NEGATIVE),
-    number!(safety.min_singular_scale, "", FRACTION),
-    number!(safety.joint_limit_margin, "rad", NON_NEGATIVE),
-    number!(safety.joint_limit_horizon, "s", POSITIVE),
-];
+pub(super) static PARAMS: &[Param] = table! {
+    laws {
+        number!(v_dz, "m/s", HAND_SPEED),
+        number!(alpha_vx, "(m/s^2)/N", GAIN),
+        number!(alpha_vy, "(m/s^2)/N", GAIN),
+        number!(alpha_vz, "1/N", Range::open_closed(0.0, MAX_GAIN)),
+        number!(alpha_wx, "(rad/s^2)/(N m)", GAIN),
+        number!(alpha_wy, "(rad/s^2)/(N m)", GAIN),
+        number!(alpha_wz, "(rad/s^2)/(N m)", GAIN),
+        number!(beta_wz, "m", Range::closed(-MAX_BETA_WZ, MAX_BETA_WZ)),
+        triple!(b_v, "1/s", DAMPING_RATIO),
+        triple!(b_w, "1/s", DAMPING_RATIO),
+        choice!(z_rotation, ZRotationLaw),
+        flag!(align_before_contact),
+    }
+    estimator {
+        triple!(deadband_force, "N", NON_NEGATIVE),
+        triple!(deadband_torque, "N m", NON_NEGATIVE),
+        number!(low_pass_hz, "Hz", LOW_PASS),
+        number!(tare_time, "s", Range::closed(0.0, MAX_TARE_TIME)),
+        number!(zero_tracking_time, "s",
+            Range::closed(MIN_ZERO_TRACKING_TIME, MAX_ZERO_TRACKING_TIME).or_off()),
+    }
+    damping {
+        number!(manipulability_threshold, "m^3", NON_NEGATIVE),
+        number!(max_damping, "", NON_NEGATIVE),
+    }
+    closing {
+        choice!(rule, ClosingRule),
+        number!(contact_force, "N", POSITIVE),
+        number!(contact_torque, "N m", POSITIVE),
+        number!(contact_sigma, "", NON_NEGATIVE),
+        number!(contact_hold_time, "s", Range::closed(0.0, MAX_CONTACT_HOLD_TIME)),
+        number!(contact_sustained_time, "s", Range::closed(0.0, MAX_CONTACT_SUSTAINED_TIME)),
+        number!(contact_min_travel, "m", Range::closed(0.0, MAX_CONTACT_MIN_TRAVEL)),
+        number!(settle_force_tolerance, "N", POSITIVE),
+        number!(settle_force_band, "N", POSITIVE),
+        number!(settle_lateral_band, "N", POSITIVE),
+        number!(settle_tilt_band, "N m", POSITIVE),
+        number!(settle_twist_band, "N m", POSITIVE),
+        number!(settle_hold_time, "s", POSITIVE),
+        number!(settle_low_pass_hz, "Hz", LOW_PASS),
+        number!(regulation_timeout, "s", TIMEOUT),
+        number!(speed, "1/s", Range::open_closed(0.0, MAX_CLOSING_SPEED)),
+        number!(max_closure, "", FRACTION),
+        number!(convergence_force_scale, "N", POSITIVE),
+        number!(convergence_lateral_scale, "N", POSITIVE),
+        number!(convergence_torque_scale, "N m", POSITIVE),
+        flag!(approach_while_closing),
+        number!(stall_time, "s", POSITIVE),
+        number!(stall_progress, "", POSITIVE),
+        number!(stall_margin, "", POSITIVE),
+        number!(min_grasp_closure, "", NON_NEGATIVE),
+        number!(full_closure, "", POSITIVE),
+        number!(settle_time, "s", NON_NEGATIVE),
+        number!(approach_timeout, "s", TIMEOUT),
+        number!(grasp_timeout, "s", TIMEOUT),
+    }
+    lift {
+        number!(speed, "m/s", HAND_SPEED),
+        number!(height, "m", Range::closed(0.0, MAX_LIFT_HEIGHT)),
+        number!(weigh_delay, "s", NON_NEGATIVE),
+    }
+    safety {
+        number!(force_limit, "N", Range::open_closed(0.0, MAX_FORCE_LIMIT)),
+        number!(torque_limit, "N m", Range::open_closed(0.0, MAX_TORQUE_LIMIT)),
+        number!(retreat_speed, "m/s", HAND_SPEED),
+        number!(retreat_angular_speed, "rad/s",
+            Range::up_to_param(0.0, "safety.max_angular_speed")),
+        number!(retreat_time, "s", Range::closed(0.0, MAX_RETREAT_TIME)),
+        number!(max_linear_speed, "m/s", Range::open_closed(0.0, MAX_HAND_LINEAR_SPEED)),
+        number!(max_angular_speed, "rad/s", Range::open_closed(0.0, MAX_HAND_ANGULAR_SPEED)),
+        number!(input_timeout, "s", TIMEOUT),
+        number!(slow_manipulability, "m^3", NON_NEGATIVE),
+        number!(min_singular_scale, "", FRACTION),
+        number!(joint_limit_margin, "rad", NON_NEGATIVE),
+        number!(joint_limit_horizon, "s", POSITIVE),
+    }
+};
