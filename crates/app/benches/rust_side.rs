@@ -63,34 +63,17 @@ fn bench(c: &mut Criterion) {
         epochs: 1,
         ..TrainConfig::default()
     };
+    let trained = |kind| {
+        train(kind, &tr, &val, &cfg, Some(&robot), &mut |_| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap()
+        .0
+    };
     let models: Vec<(&str, AnyBiasModel)> = vec![
         ("none", NoBias::new(vec![0.05; 6]).into()),
-        (
-            "model-based",
-            train(
-                BiasKind::ModelBased,
-                &tr,
-                &val,
-                &cfg,
-                Some(&robot),
-                &mut |_| std::ops::ControlFlow::Continue(()),
-            )
-            .unwrap()
-            .0,
-        ),
-        (
-            "paper-mlp",
-            train(
-                BiasKind::PaperMlp,
-                &tr,
-                &val,
-                &cfg,
-                Some(&robot),
-                &mut |_| std::ops::ControlFlow::Continue(()),
-            )
-            .unwrap()
-            .0,
-        ),
+        ("model-based", trained(BiasKind::ModelBased)),
+        ("paper-mlp", trained(BiasKind::PaperMlp)),
     ];
     let mut g = [0.0; 6];
     robot.gravity_torques(&HOME, &mut ws, &mut g).unwrap();

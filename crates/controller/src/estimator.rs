@@ -199,22 +199,18 @@ impl<B: BiasModel> TactileEstimator<B> {
         check_rate(rate_hz)?;
         let n = robot.dof();
         let kind = bias.kind_name();
+        let mismatch = |what, actual| ControllerError::BiasModelDimension {
+            kind,
+            what,
+            expected: n,
+            actual,
+        };
         if bias.dof() != n {
-            return Err(ControllerError::BiasModelDimension {
-                kind,
-                what: "dof",
-                expected: n,
-                actual: bias.dof(),
-            });
+            return Err(mismatch("dof", bias.dof()));
         }
         let std = bias.residual_std();
         if std.len() != n {
-            return Err(ControllerError::BiasModelDimension {
-                kind,
-                what: "residual_std",
-                expected: n,
-                actual: std.len(),
-            });
+            return Err(mismatch("residual_std", std.len()));
         }
         if let Some(i) = std.iter().position(|s| !(s.is_finite() && *s >= 0.0)) {
             return Err(ControllerError::InvalidResidualStd {
@@ -346,6 +342,18 @@ impl<B: BiasModel> TactileEstimator<B> {
         )?;
         self.hand_pose = hand_pose;
         let zeroed = self.tare_ticks > 0 || self.zero_tracking.gain > 0.0;
+        // This tick's reading, given the hand wrench the contact test sees and its filtered one
+        // (both zero while taring).
+        let reading = |hand: Vector6<f64>, hand_filtered: Vector6<f64>| WrenchReading {
+            hand,
+            hand_filtered,
+            hand_raw: est.hand,
+            base: est.base,
+            sigma_hand,
+            sigma_excess_hand,
+            conditioning: est.conditioning,
+            zeroed,
+        };
         let taring = |seen: usize, ticks: usize| seen < ticks;
         if taring(self.tare_seen, self.tare_ticks) {
             self.tare_sum += est.hand;
@@ -361,16 +369,7 @@ impl<B: BiasModel> TactileEstimator<B> {
                 }
                 self.tare_tau_start.copy_from_slice(&self.tare_tau);
             }
-            self.last = WrenchReading {
-                hand: Vector6::zeros(),
-                hand_filtered: Vector6::zeros(),
-                hand_raw: est.hand,
-                base: est.base,
-                sigma_hand,
-                sigma_excess_hand,
-                conditioning: est.conditioning,
-                zeroed,
-            };
+            self.last = reading(Vector6::zeros(), Vector6::zeros());
             return Ok(Estimate {
                 reading: self.last,
                 hand_pose,
@@ -399,16 +398,7 @@ impl<B: BiasModel> TactileEstimator<B> {
                 hand[k] = 0.0;
             }
         }
-        self.last = WrenchReading {
-            hand,
-            hand_filtered: filtered,
-            hand_raw: est.hand,
-            base: est.base,
-            sigma_hand,
-            sigma_excess_hand,
-            conditioning: est.conditioning,
-            zeroed,
-        };
+        self.last = reading(hand, filtered);
         Ok(Estimate {
             reading: self.last,
             hand_pose,

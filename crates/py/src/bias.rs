@@ -157,6 +157,19 @@ fn robot_for(arm: Option<&Arm>, dof: usize) -> Option<Robot> {
     }
 }
 
+/// Refuses a matrix argument with another number of rows than `q`'s (`q_rows`): `others` are
+/// the arguments' names and numbers of rows.
+fn rows_as_q(q_rows: usize, others: &[(&str, usize)]) -> PyResult<()> {
+    for &(name, rows) in others {
+        if rows != q_rows {
+            return Err(input_error(format!(
+                "argument '{name}' has {rows} rows, 'q' has {q_rows}"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// A free-motion data set from (N, dof) arrays q, qd, tau and optional times t (N,).
 pub(crate) fn dataset_from_arrays(
     q: &Bound<'_, PyAny>,
@@ -168,13 +181,7 @@ pub(crate) fn dataset_from_arrays(
     let (n, q) = read_matrix("q", q, dof)?;
     let (n_qd, qd) = read_matrix("qd", qd, dof)?;
     let (n_tau, tau) = read_matrix("tau", tau, dof)?;
-    for (name, rows) in [("qd", n_qd), ("tau", n_tau)] {
-        if rows != n {
-            return Err(input_error(format!(
-                "argument '{name}' has {rows} rows, 'q' has {n}"
-            )));
-        }
-    }
+    rows_as_q(n, &[("qd", n_qd), ("tau", n_tau)])?;
     let t = match t {
         Some(t) => {
             let t = read_vec("t", t)?;
@@ -394,11 +401,7 @@ impl BiasModel {
             }
             let (rows, qv) = read_matrix("q", q, n)?;
             let (rows_qd, qdv) = read_matrix("qd", qd, n)?;
-            if rows_qd != rows {
-                return Err(input_error(format!(
-                    "argument 'qd' has {rows_qd} rows, 'q' has {rows}"
-                )));
-            }
+            rows_as_q(rows, &[("qd", rows_qd)])?;
             let out = PyArray2::<f64>::zeros(py, [rows, n], false);
             // SAFETY: a new array nobody else sees yet, C-contiguous.
             let data = unsafe { out.as_slice_mut() }?;
@@ -439,11 +442,7 @@ impl BiasModel {
             }
             let (rows, qv) = read_matrix("q", q, n)?;
             let (rows_qd, qdv) = read_matrix("qd", qd, n)?;
-            if rows_qd != rows {
-                return Err(input_error(format!(
-                    "argument 'qd' has {rows_qd} rows, 'q' has {rows}"
-                )));
-            }
+            rows_as_q(rows, &[("qd", rows_qd)])?;
             let out = PyArray2::<f64>::zeros(py, [rows, n], false);
             let std = PyArray2::<f64>::zeros(py, [rows, n], false);
             // SAFETY: new arrays nobody else sees yet, C-contiguous.
