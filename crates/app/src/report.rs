@@ -1,5 +1,6 @@
 //! `summary.json` and `report.md` of a demo or grasp run: the run's numbers beside the paper's.
 
+use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::Serialize;
@@ -213,10 +214,23 @@ fn opt(v: Option<f64>, digits: usize, unit: &str) -> String {
 /// # Errors
 /// The file cannot be written.
 pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
-    use std::fmt::Write as _;
     let mut r = String::new();
+    report_header(&mut r, s);
+    report_calibration(&mut r, &s.calibration);
+    report_grasp_beside_paper(&mut r, &s.grasp, s.paper.as_ref());
+    report_grasp_events(&mut r, &s.grasp);
+    report_final_values(&mut r, &s.grasp);
+    report_simulation_and_files(&mut r, s);
+    std::fs::write(path, r).map_err(|source| PipelineError::Io {
+        action: "write",
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The title, the run line and the scene.
+fn report_header(r: &mut String, s: &Summary) {
     let g = &s.grasp;
-    let c = &s.calibration;
     let _ = writeln!(r, "# tactile-grasp run report\n");
     let _ = writeln!(
         r,
@@ -224,6 +238,10 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         s.version, g.object, g.seed, g.rate_hz, s.wall_seconds
     );
     let _ = writeln!(r, "**Scene.** {}\n", g.scene_note);
+}
+
+/// The calibration section: per-joint RMS, the hand force error and every model trained.
+fn report_calibration(r: &mut String, c: &CalibrationSummary) {
     let _ = writeln!(r, "## Calibration (held-out free-motion data)\n");
     let _ = writeln!(
         r,
@@ -274,8 +292,11 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         );
         let _ = writeln!(r);
     }
+}
+
+/// The grasp table's rows that the paper reports: contact time and the final wrench.
+fn report_grasp_beside_paper(r: &mut String, g: &GraspSummary, paper: Option<&PaperValues>) {
     let _ = writeln!(r, "## Grasp, beside the paper\n");
-    let paper = s.paper.as_ref();
     let _ = writeln!(r, "| quantity | this run | paper |\n|---|---|---|");
     let _ = writeln!(
         r,
@@ -323,6 +344,11 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         g.final_torque_nm.map_or("—".into(), |t| format!("{:.4} N m", t[2])),
         -tau_z_expected
     );
+}
+
+/// The grasp table's rows of what happened in this run: the true contact, the closing, the
+/// grasp, the weighing and the lift.
+fn report_grasp_events(r: &mut String, g: &GraspSummary) {
     let _ = writeln!(
         r,
         "| true first contact (simulation) / detection latency | {} / {} | |",
@@ -379,6 +405,10 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         "| lifted and held 2 s | {} | yes |",
         if g.success { "yes" } else { "no" }
     );
+}
+
+/// What the final values are, their window, and the true values in it.
+fn report_final_values(r: &mut String, g: &GraspSummary) {
     let _ = writeln!(
         r,
         "\nThe final values are means over the window just before the fingers closed, of the \
@@ -397,6 +427,10 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
         f3(g.final_force_true_n, 3),
         f3(g.final_torque_true_nm, 4)
     );
+}
+
+/// The simulation's speed and the files written.
+fn report_simulation_and_files(r: &mut String, s: &Summary) {
     let _ = writeln!(r, "## Simulation\n\nReal-time factor of the grasp episode: {:.1}×. Free-motion collection: {:.0} s simulated in {:.1} s.\n", s.sim.real_time_factor, s.sim.collect_sim_seconds, s.sim.collect_wall_seconds);
     if !s.files.is_empty() {
         let _ = writeln!(r, "## Files\n");
@@ -404,11 +438,6 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
             let _ = writeln!(r, "- `{f}`");
         }
     }
-    std::fs::write(path, r).map_err(|source| PipelineError::Io {
-        action: "write",
-        path: path.to_path_buf(),
-        source,
-    })
 }
 
 /// The grasp part of a summary from a run.

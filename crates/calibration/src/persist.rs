@@ -552,68 +552,12 @@ fn decode(
         file,
         map: header.metadata().clone().unwrap_or_default(),
     };
-    let format = meta.get("format")?;
-    if format != FORMAT_NAME {
-        return Err(bad_meta(
-            file,
-            "format",
-            format!("'{format}' is not a {FORMAT_NAME} model file"),
-        ));
-    }
-    let version = meta.get("format_version")?;
-    if version != FORMAT_VERSION {
-        return Err(CalibrationError::UnsupportedVersion {
-            file: file.to_path_buf(),
-            found: version.into(),
-            supported: FORMAT_VERSION,
-        });
-    }
-    let kind_text = meta.get("kind")?;
-    let kind: BiasKind = kind_text
-        .parse()
-        .map_err(|_| bad_meta(file, "kind", format!("unknown kind '{kind_text}'")))?;
-    let dof: usize = meta
-        .get("dof")?
-        .parse()
-        .map_err(|e| bad_meta(file, "dof", format!("{e}")))?;
-    if !(1..=limits::MAX_DOF).contains(&dof) {
-        return Err(bad_meta(
-            file,
-            "dof",
-            format!("{dof} is not in 1..={}", limits::MAX_DOF),
-        ));
-    }
-    let residual_std: Vec<f64> = meta.json("residual_std")?;
-    if residual_std.len() != dof || residual_std.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
-        return Err(bad_meta(
-            file,
-            "residual_std",
-            format!("{residual_std:?}: needs {dof} finite values >= 0"),
-        ));
-    }
-    let joint_names: Option<Vec<String>> = meta.json_opt("joint_names")?;
-    if joint_names.as_ref().is_some_and(|n| n.len() != dof) {
-        return Err(bad_meta(file, "joint_names", format!("needs {dof} names")));
-    }
-    let direction = || -> Result<Direction, CalibrationError> {
-        let d: Direction = meta.json("direction")?;
-        d.validate()
-            .map_err(|e| bad_meta(file, "direction", e.to_string()))?;
-        Ok(d)
-    };
-    let layers = || -> Result<Vec<usize>, CalibrationError> {
-        meta.expect("activation", "relu")?;
-        let sizes: Vec<usize> = meta.json("layers")?;
-        if sizes.len() < 2 || sizes.contains(&0) {
-            return Err(bad_meta(
-                file,
-                "layers",
-                format!("{sizes:?} is not an architecture"),
-            ));
-        }
-        crate::mlp::parameter_count(&sizes).map_err(|e| bad_meta(file, "layers", e.to_string()))?;
-        Ok(sizes)
-    };
+    let Header {
+        kind,
+        dof,
+        residual_std,
+        joint_names,
+    } = meta.header()?;
     let mut reader = Reader {
         file,
         st,
@@ -626,35 +570,9 @@ fn decode(
             reader.finish(kind.name(), "[]")?;
             NoBias::new(residual_std).into()
         }
-        BiasKind::PaperMlp => {
-            meta.expect("features", "q_dir")?;
-            let sizes = layers()?;
-            if sizes[0] != 2 || sizes[sizes.len() - 1] != 1 {
-                return Err(bad_meta(
-                    file,
-                    "layers",
-                    format!("{sizes:?}: the paper model maps 2 inputs to 1 output"),
-                ));
-            }
-            let nets = (0..dof)
-                .map(|j| reader.mlp(&format!("joint{j}."), &sizes))
-                .collect::<Result<Vec<_>, _>>()?;
-            reader.finish(kind.name(), &json(&sizes))?;
-            PaperMlpBias::new(nets, direction()?, residual_std)?.into()
-        }
+        BiasKind::PaperMlp => decode_paper_mlp(&meta, &mut reader, dof, residual_std)?.into(),
         BiasKind::FullStateMlp => {
-            meta.expect("features", "sin_cos_dir")?;
-            let sizes = layers()?;
-            if sizes[0] != 3 * dof || sizes[sizes.len() - 1] != dof {
-                return Err(bad_meta(
-                    file,
-                    "layers",
-                    format!("{sizes:?}: a full-state model of {dof} joints maps {} inputs to {dof} outputs", 3 * dof),
-                ));
-            }
-            let net = reader.mlp("", &sizes)?;
-            reader.finish(kind.name(), &json(&sizes))?;
-            FullStateMlpBias::new(net, direction()?, residual_std)?.into()
+            decode_full_state_mlp(&meta, &mut reader, dof, residual_std)?.into()
         }
         BiasKind::ModelBased => {
             let terms = baseline_terms(&meta, "features")?;
@@ -666,59 +584,234 @@ fn decode(
                 robot,
                 dof,
                 &joint_names,
-                direction()?,
+                meta.direction()?,
                 residual_std,
             )?
             .into()
         }
         BiasKind::ResidualMlp => {
-            meta.expect("features", RESIDUAL_FEATURES)?;
-            let terms = baseline_terms(&meta, "baseline")?;
-            let sizes = layers()?;
-            if sizes[0] != 5 * dof || sizes[sizes.len() - 1] != dof {
-                return Err(bad_meta(
-                    file,
-                    "layers",
-                    format!("{sizes:?}: a residual model of {dof} joints maps {} inputs to {dof} outputs", 5 * dof),
-                ));
-            }
-            let k: usize = meta
-                .get("members")?
-                .parse()
-                .map_err(|e| bad_meta(file, "members", format!("{e}")))?;
-            if !(1..=limits::MAX_MEMBERS).contains(&k) {
-                return Err(bad_meta(
-                    file,
-                    "members",
-                    format!("{k} is not in 1..={}", limits::MAX_MEMBERS),
-                ));
-            }
-            // Optional: a file written without it charges the whole residual std to noise.
-            let aleatoric: Vec<f64> = meta
-                .json_opt("aleatoric_std")?
-                .unwrap_or_else(|| residual_std.clone());
-            if aleatoric.len() != dof || aleatoric.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
-                return Err(bad_meta(
-                    file,
-                    "aleatoric_std",
-                    format!("{aleatoric:?}: needs {dof} finite values >= 0"),
-                ));
-            }
-            let params = read_params(&mut reader, "baseline.", dof, terms)?;
-            let members = (0..k)
-                .map(|m| reader.layers(&format!("members.{m}."), &sizes))
-                .collect::<Result<Vec<_>, _>>()?;
-            let (input, output) = reader.normalization("", &sizes)?;
-            reader.finish(kind.name(), &format!("{k} x {}", json(&sizes)))?;
-            let d = direction()?;
-            let base = baseline(&meta, params, robot, dof, &joint_names, d, vec![0.0; dof])?;
-            ResidualMlpBias::new(base, members, input, output, aleatoric, residual_std)?.into()
+            let base = ResidualBase {
+                robot,
+                dof,
+                joint_names: &joint_names,
+            };
+            decode_residual_mlp(&meta, &mut reader, base, residual_std)?.into()
         }
     };
     if kind != BiasKind::None {
         model.set_joint_names(joint_names)?;
     }
     Ok(model)
+}
+
+/// What every model file's metadata holds, checked.
+struct Header {
+    kind: BiasKind,
+    dof: usize,
+    residual_std: Vec<f64>,
+    joint_names: Option<Vec<String>>,
+}
+
+impl Meta<'_> {
+    /// The format, its version, the kind, the joint count, the residual std and the optional
+    /// joint names, in the order their errors take precedence.
+    fn header(&self) -> Result<Header, CalibrationError> {
+        let file = self.file;
+        let format = self.get("format")?;
+        if format != FORMAT_NAME {
+            return Err(bad_meta(
+                file,
+                "format",
+                format!("'{format}' is not a {FORMAT_NAME} model file"),
+            ));
+        }
+        let version = self.get("format_version")?;
+        if version != FORMAT_VERSION {
+            return Err(CalibrationError::UnsupportedVersion {
+                file: file.to_path_buf(),
+                found: version.into(),
+                supported: FORMAT_VERSION,
+            });
+        }
+        let kind_text = self.get("kind")?;
+        let kind: BiasKind = kind_text
+            .parse()
+            .map_err(|_| bad_meta(file, "kind", format!("unknown kind '{kind_text}'")))?;
+        let dof: usize = self
+            .get("dof")?
+            .parse()
+            .map_err(|e| bad_meta(file, "dof", format!("{e}")))?;
+        if !(1..=limits::MAX_DOF).contains(&dof) {
+            return Err(bad_meta(
+                file,
+                "dof",
+                format!("{dof} is not in 1..={}", limits::MAX_DOF),
+            ));
+        }
+        let residual_std: Vec<f64> = self.json("residual_std")?;
+        if residual_std.len() != dof || residual_std.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(bad_meta(
+                file,
+                "residual_std",
+                format!("{residual_std:?}: needs {dof} finite values >= 0"),
+            ));
+        }
+        let joint_names: Option<Vec<String>> = self.json_opt("joint_names")?;
+        if joint_names.as_ref().is_some_and(|n| n.len() != dof) {
+            return Err(bad_meta(file, "joint_names", format!("needs {dof} names")));
+        }
+        Ok(Header {
+            kind,
+            dof,
+            residual_std,
+            joint_names,
+        })
+    }
+
+    /// The validated movement-direction model.
+    fn direction(&self) -> Result<Direction, CalibrationError> {
+        let d: Direction = self.json("direction")?;
+        d.validate()
+            .map_err(|e| bad_meta(self.file, "direction", e.to_string()))?;
+        Ok(d)
+    }
+
+    /// The layer sizes of a ReLU network, checked to be an architecture.
+    fn layers(&self) -> Result<Vec<usize>, CalibrationError> {
+        let file = self.file;
+        self.expect("activation", "relu")?;
+        let sizes: Vec<usize> = self.json("layers")?;
+        if sizes.len() < 2 || sizes.contains(&0) {
+            return Err(bad_meta(
+                file,
+                "layers",
+                format!("{sizes:?} is not an architecture"),
+            ));
+        }
+        crate::mlp::parameter_count(&sizes).map_err(|e| bad_meta(file, "layers", e.to_string()))?;
+        Ok(sizes)
+    }
+}
+
+/// The paper's model: one 2-input, 1-output network per joint.
+fn decode_paper_mlp(
+    meta: &Meta<'_>,
+    reader: &mut Reader<'_>,
+    dof: usize,
+    residual_std: Vec<f64>,
+) -> Result<PaperMlpBias, CalibrationError> {
+    let file = meta.file;
+    meta.expect("features", "q_dir")?;
+    let sizes = meta.layers()?;
+    if sizes[0] != 2 || sizes[sizes.len() - 1] != 1 {
+        return Err(bad_meta(
+            file,
+            "layers",
+            format!("{sizes:?}: the paper model maps 2 inputs to 1 output"),
+        ));
+    }
+    let nets = (0..dof)
+        .map(|j| reader.mlp(&format!("joint{j}."), &sizes))
+        .collect::<Result<Vec<_>, _>>()?;
+    reader.finish(BiasKind::PaperMlp.name(), &json(&sizes))?;
+    PaperMlpBias::new(nets, meta.direction()?, residual_std)
+}
+
+/// One network from the whole state (sin, cos and direction of every joint) to every joint.
+fn decode_full_state_mlp(
+    meta: &Meta<'_>,
+    reader: &mut Reader<'_>,
+    dof: usize,
+    residual_std: Vec<f64>,
+) -> Result<FullStateMlpBias, CalibrationError> {
+    let file = meta.file;
+    meta.expect("features", "sin_cos_dir")?;
+    let sizes = meta.layers()?;
+    if sizes[0] != 3 * dof || sizes[sizes.len() - 1] != dof {
+        return Err(bad_meta(
+            file,
+            "layers",
+            format!(
+                "{sizes:?}: a full-state model of {dof} joints maps {} inputs to {dof} outputs",
+                3 * dof
+            ),
+        ));
+    }
+    let net = reader.mlp("", &sizes)?;
+    reader.finish(BiasKind::FullStateMlp.name(), &json(&sizes))?;
+    FullStateMlpBias::new(net, meta.direction()?, residual_std)
+}
+
+/// What the baseline of a residual model is built on besides the file.
+struct ResidualBase<'a> {
+    robot: Option<&'a Robot>,
+    dof: usize,
+    joint_names: &'a Option<Vec<String>>,
+}
+
+/// A physical baseline plus an ensemble of networks on its residual.
+fn decode_residual_mlp(
+    meta: &Meta<'_>,
+    reader: &mut Reader<'_>,
+    base: ResidualBase<'_>,
+    residual_std: Vec<f64>,
+) -> Result<ResidualMlpBias, CalibrationError> {
+    let (file, dof) = (meta.file, base.dof);
+    meta.expect("features", RESIDUAL_FEATURES)?;
+    let terms = baseline_terms(meta, "baseline")?;
+    let sizes = meta.layers()?;
+    if sizes[0] != 5 * dof || sizes[sizes.len() - 1] != dof {
+        return Err(bad_meta(
+            file,
+            "layers",
+            format!(
+                "{sizes:?}: a residual model of {dof} joints maps {} inputs to {dof} outputs",
+                5 * dof
+            ),
+        ));
+    }
+    let k: usize = meta
+        .get("members")?
+        .parse()
+        .map_err(|e| bad_meta(file, "members", format!("{e}")))?;
+    if !(1..=limits::MAX_MEMBERS).contains(&k) {
+        return Err(bad_meta(
+            file,
+            "members",
+            format!("{k} is not in 1..={}", limits::MAX_MEMBERS),
+        ));
+    }
+    // Optional: a file written without it charges the whole residual std to noise.
+    let aleatoric: Vec<f64> = meta
+        .json_opt("aleatoric_std")?
+        .unwrap_or_else(|| residual_std.clone());
+    if aleatoric.len() != dof || aleatoric.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+        return Err(bad_meta(
+            file,
+            "aleatoric_std",
+            format!("{aleatoric:?}: needs {dof} finite values >= 0"),
+        ));
+    }
+    let params = read_params(reader, "baseline.", dof, terms)?;
+    let members = (0..k)
+        .map(|m| reader.layers(&format!("members.{m}."), &sizes))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (input, output) = reader.normalization("", &sizes)?;
+    reader.finish(
+        BiasKind::ResidualMlp.name(),
+        &format!("{k} x {}", json(&sizes)),
+    )?;
+    let d = meta.direction()?;
+    let baseline = baseline(
+        meta,
+        params,
+        base.robot,
+        dof,
+        base.joint_names,
+        d,
+        vec![0.0; dof],
+    )?;
+    ResidualMlpBias::new(baseline, members, input, output, aleatoric, residual_std)
 }
 
 /// Which baseline a file holds, from its metadata `key`.

@@ -136,8 +136,6 @@ impl ExcitationPlan {
     /// # Errors
     /// [`SimError::InvalidConfig`] for no configurations or a non-positive duration.
     pub fn covering(configs: &[SceneConfiguration], duration: f64) -> Result<Self, SimError> {
-        let bad =
-            |setting: &'static str, message: String| SimError::InvalidConfig { setting, message };
         if configs.is_empty() {
             return Err(bad("excitation.covering", "no configurations".into()));
         }
@@ -148,119 +146,18 @@ impl ExcitationPlan {
             ));
         }
         let points: Vec<[f64; 6]> = configs.iter().map(|c| c.q).collect();
-        // Enough centres that each cluster fits in the sweep half-range (0.3 rad), at most 8
-        // so that each centre's sweeps keep a useful share of the time.
-        let mut k = 1;
-        let mut centres = medoids(&points, k);
-        while k < 8 && cluster_radius(&points, &centres) > 0.3 {
-            k += 1;
-            centres = medoids(&points, k);
-        }
-        let radius = cluster_radius(&points, &centres);
-
-        // The grasps: start -> contact -> lift of one sample each.
-        let mut grasps: Vec<Vec<usize>> = Vec::new();
-        for (i, c) in configs.iter().enumerate() {
-            let same = grasps.last().is_some_and(|g: &Vec<usize>| {
-                let first = &configs[g[0]];
-                first.scene == c.scene && first.sample_index == c.sample_index
-            });
-            if same && c.phase != GraspPhase::Start {
-                if let Some(g) = grasps.last_mut() {
-                    g.push(i);
-                }
-            } else {
-                grasps.push(vec![i]);
-            }
-        }
-        let highest = |g: &Vec<usize>| {
-            g.iter()
-                .copied()
-                .max_by(|&a, &b| configs[a].clearance.total_cmp(&configs[b].clearance))
-                .unwrap_or(g[0])
-        };
+        let (centres, radius) = covering_medoids(&points);
+        let grasps = group_grasps(configs);
         let grasp_of = |i: usize| grasps.iter().position(|g| g.contains(&i)).unwrap_or(0);
         // Centres at the highest configuration of the medoid's grasp (its lift): sweeps and
         // moves about it keep farther from the table than about a start at table height.
         let centre_q: Vec<[f64; 6]> = centres
             .iter()
-            .map(|&c| points[highest(&grasps[grasp_of(c)])])
+            .map(|&c| points[highest(configs, &grasps[grasp_of(c)])])
             .collect();
-
-        // The tour visits enough grasps that every configuration is within TOUR_RADIUS of a
-        // visited one of the same phase (farthest first), in nearest-neighbour order; each is
-        // entered from above (its lift configuration) and replayed start -> contact -> lift.
-        const TOUR_RADIUS: f64 = 0.05;
-        let phase_distance = |g: usize, h: usize| {
-            grasps[g]
-                .iter()
-                .zip(&grasps[h])
-                .map(|(&a, &b)| joint_distance(&points[a], &points[b]))
-                .fold(0.0, f64::max)
-        };
-        let mut chosen: Vec<usize> = vec![0];
-        let mut gap: Vec<f64> = (0..grasps.len()).map(|g| phase_distance(0, g)).collect();
-        while let Some((far, d)) = gap
-            .iter()
-            .copied()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-        {
-            if d <= TOUR_RADIUS {
-                break;
-            }
-            chosen.push(far);
-            for (g, x) in gap.iter_mut().enumerate() {
-                *x = x.min(phase_distance(far, g));
-            }
-        }
-        let transfer = 0.3;
-        let dwell = ExcitationPlan::default().dwell;
-        let mut at = centre_q[0];
-        let mut tour = Vec::new();
-        // Indices into `tour` of the approach and lift moves, which may go slow.
-        let mut replays = Vec::new();
-        while !chosen.is_empty() {
-            let (pos, _) = chosen
-                .iter()
-                .enumerate()
-                .map(|(p, &g)| (p, joint_distance(&at, &points[highest(&grasps[g])])))
-                .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
-            let g = chosen.swap_remove(pos);
-            for (n, &i) in std::iter::once(&highest(&grasps[g]))
-                .chain(&grasps[g])
-                .enumerate()
-            {
-                if n >= 2 {
-                    replays.push(tour.len());
-                }
-                tour.push(Waypoint {
-                    q: points[i],
-                    speed: transfer,
-                });
-            }
-            at = points[grasps[g][grasps[g].len() - 1]];
-        }
-        // The whole tour at transfer speed, then as many replays slowed down as fit in the
-        // 55 % of the duration left to the tour (20 % sweeps, 25 % random moves).
-        let step = |from: &[f64; 6], w: &Waypoint| joint_distance(from, &w.q) / w.speed + dwell;
-        let mut from = centre_q[0];
-        let mut used = 0.0;
-        let mut lengths = Vec::with_capacity(tour.len());
-        for w in &tour {
-            used += step(&from, w);
-            lengths.push(joint_distance(&from, &w.q));
-            from = w.q;
-        }
-        let budget = 0.55 * duration;
-        for (n, &i) in replays.iter().enumerate() {
-            let v = APPROACH_SPEEDS[n % APPROACH_SPEEDS.len()];
-            let extra = lengths[i] / v - lengths[i] / transfer;
-            if used + extra <= budget {
-                tour[i].speed = v;
-                used += extra;
-            }
-        }
+        let chosen = tour_grasps(&points, &grasps);
+        let (mut tour, replays) = tour_of(configs, &points, &grasps, chosen, centre_q[0]);
+        slow_replays(&mut tour, &replays, centre_q[0], duration);
         let min_clearance = configs
             .iter()
             .map(|c| c.clearance)
@@ -284,6 +181,148 @@ impl ExcitationPlan {
             min_clearance: (min_clearance - 0.001).clamp(MIN_CLEARANCE, 0.015),
             ..Default::default()
         })
+    }
+}
+
+/// The medoids of `points` (indices) and their cluster radius: enough centres that each
+/// cluster fits in the sweep half-range (0.3 rad), at most 8 so that each centre's sweeps keep
+/// a useful share of the time.
+fn covering_medoids(points: &[[f64; 6]]) -> (Vec<usize>, f64) {
+    let mut k = 1;
+    let mut centres = medoids(points, k);
+    while k < 8 && cluster_radius(points, &centres) > 0.3 {
+        k += 1;
+        centres = medoids(points, k);
+    }
+    let radius = cluster_radius(points, &centres);
+    (centres, radius)
+}
+
+/// The grasps: start -> contact -> lift of one sample each, as indices into `configs`.
+fn group_grasps(configs: &[SceneConfiguration]) -> Vec<Vec<usize>> {
+    let mut grasps: Vec<Vec<usize>> = Vec::new();
+    for (i, c) in configs.iter().enumerate() {
+        let same = grasps.last().is_some_and(|g: &Vec<usize>| {
+            let first = &configs[g[0]];
+            first.scene == c.scene && first.sample_index == c.sample_index
+        });
+        if same && c.phase != GraspPhase::Start {
+            if let Some(g) = grasps.last_mut() {
+                g.push(i);
+            }
+        } else {
+            grasps.push(vec![i]);
+        }
+    }
+    grasps
+}
+
+/// The configuration of grasp `g` farthest from the table (its lift).
+fn highest(configs: &[SceneConfiguration], g: &[usize]) -> usize {
+    g.iter()
+        .copied()
+        .max_by(|&a, &b| configs[a].clearance.total_cmp(&configs[b].clearance))
+        .unwrap_or(g[0])
+}
+
+/// The grasps the tour visits: enough that every configuration is within TOUR_RADIUS of a
+/// visited one of the same phase, chosen farthest first.
+fn tour_grasps(points: &[[f64; 6]], grasps: &[Vec<usize>]) -> Vec<usize> {
+    const TOUR_RADIUS: f64 = 0.05;
+    let phase_distance = |g: usize, h: usize| {
+        grasps[g]
+            .iter()
+            .zip(&grasps[h])
+            .map(|(&a, &b)| joint_distance(&points[a], &points[b]))
+            .fold(0.0, f64::max)
+    };
+    let mut chosen: Vec<usize> = vec![0];
+    let mut gap: Vec<f64> = (0..grasps.len()).map(|g| phase_distance(0, g)).collect();
+    while let Some((far, d)) = gap
+        .iter()
+        .copied()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    {
+        if d <= TOUR_RADIUS {
+            break;
+        }
+        chosen.push(far);
+        for (g, x) in gap.iter_mut().enumerate() {
+            *x = x.min(phase_distance(far, g));
+        }
+    }
+    chosen
+}
+
+/// Joint speed of the tour's moves but the slowed replays, rad/s.
+const TOUR_TRANSFER_SPEED: f64 = 0.3;
+
+/// The tour through the `chosen` grasps from `start`, in nearest-neighbour order, all at
+/// transfer speed: each grasp entered from above (its lift configuration) and replayed
+/// start -> contact -> lift. Also the indices into the tour of the approach and lift moves,
+/// which may go slow.
+fn tour_of(
+    configs: &[SceneConfiguration],
+    points: &[[f64; 6]],
+    grasps: &[Vec<usize>],
+    mut chosen: Vec<usize>,
+    start: [f64; 6],
+) -> (Vec<Waypoint>, Vec<usize>) {
+    let mut at = start;
+    let mut tour = Vec::new();
+    let mut replays = Vec::new();
+    while !chosen.is_empty() {
+        let (pos, _) = chosen
+            .iter()
+            .enumerate()
+            .map(|(p, &g)| {
+                (
+                    p,
+                    joint_distance(&at, &points[highest(configs, &grasps[g])]),
+                )
+            })
+            .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
+        let g = chosen.swap_remove(pos);
+        for (n, &i) in std::iter::once(&highest(configs, &grasps[g]))
+            .chain(&grasps[g])
+            .enumerate()
+        {
+            if n >= 2 {
+                replays.push(tour.len());
+            }
+            tour.push(Waypoint {
+                q: points[i],
+                speed: TOUR_TRANSFER_SPEED,
+            });
+        }
+        at = points[grasps[g][grasps[g].len() - 1]];
+    }
+    (tour, replays)
+}
+
+/// Slows down as many `replays` of the tour from `start` as fit in the 55 % of `duration` left
+/// to the tour (20 % sweeps, 25 % random moves), the whole tour at transfer speed counted first.
+fn slow_replays(tour: &mut [Waypoint], replays: &[usize], start: [f64; 6], duration: f64) {
+    let transfer = TOUR_TRANSFER_SPEED;
+    let dwell = ExcitationPlan::default().dwell;
+    let step = |from: &[f64; 6], w: &Waypoint| joint_distance(from, &w.q) / w.speed + dwell;
+    let mut from = start;
+    let mut used = 0.0;
+    let mut lengths = Vec::with_capacity(tour.len());
+    for w in tour.iter() {
+        used += step(&from, w);
+        lengths.push(joint_distance(&from, &w.q));
+        from = w.q;
+    }
+    let budget = 0.55 * duration;
+    for (n, &i) in replays.iter().enumerate() {
+        let v = APPROACH_SPEEDS[n % APPROACH_SPEEDS.len()];
+        let extra = lengths[i] / v - lengths[i] / transfer;
+        if used + extra <= budget {
+            tour[i].speed = v;
+            used += extra;
+        }
     }
 }
 
@@ -475,7 +514,20 @@ pub fn collect_free_motion_until(
     plan: &ExcitationPlan,
     stop: &dyn Fn() -> bool,
 ) -> Result<FreeMotionLog, SimError> {
-    let bad = |setting: &'static str, message: String| SimError::InvalidConfig { setting, message };
+    validate_plan(plan)?;
+    let mut sim = Sim::new(config.clone(), Scene::FreeSpace { start: plan.center })?;
+    sim.reset(plan.seed)?;
+    let script = Script::new(&sim, plan)?.build();
+    record(config, plan, &mut sim, script, stop)
+}
+
+/// The [`SimError::InvalidConfig`] of an excitation setting.
+fn bad(setting: &'static str, message: String) -> SimError {
+    SimError::InvalidConfig { setting, message }
+}
+
+/// The checks of a plan that need no simulation, in the order their errors take precedence.
+fn validate_plan(plan: &ExcitationPlan) -> Result<(), SimError> {
     if !(plan.duration > 0.0 && plan.duration <= MAX_COLLECT_DURATION) {
         return Err(bad(
             "excitation.duration",
@@ -549,37 +601,107 @@ pub fn collect_free_motion_until(
             "waypoints must be finite with speeds > 0".into(),
         ));
     }
-    let mut sim = Sim::new(config.clone(), Scene::FreeSpace { start: plan.center })?;
-    sim.reset(plan.seed)?;
-    let min_clearance = plan.min_clearance.max(MIN_CLEARANCE);
-    if sim.clearance(&plan.center) < min_clearance {
-        return Err(bad(
-            "excitation.center",
-            format!(
-                "the centre pose is {:.1} mm from the table",
-                sim.clearance(&plan.center) * 1e3
-            ),
-        ));
+    Ok(())
+}
+
+/// The scripted part of a collection, planned before the first tick, and what the random
+/// moves after it need.
+struct Planned<'a> {
+    /// The sweeps, the tour and (single-joint plans) the way back to the centre.
+    segments: Vec<Segment>,
+    /// What repeats once `segments` ran out: a copy of them, or empty for random moves.
+    cycle: Vec<Segment>,
+    /// The random moves after the script.
+    random: RandomMoves<'a>,
+    /// Centres and tour moves with no clear path.
+    skipped: usize,
+}
+
+/// Plans the scripted moves of a collection on the reset simulation: the sweeps about each
+/// centre, the tour and the way back, each leg checked clear of the table.
+struct Script<'s, 'p> {
+    sim: &'s Sim,
+    plan: &'p ExcitationPlan,
+    min_clearance: f64,
+    /// Lower limit, upper limit and velocity limit of each joint.
+    limits: Vec<(f64, f64, f64)>,
+    /// The lowest joint velocity limit.
+    vmax_all: f64,
+    /// The plan's centre and its extra centres that are clear of the table.
+    centres: Vec<[f64; 6]>,
+    segments: Vec<Segment>,
+    /// Where the script has brought the arm so far.
+    at: [f64; 6],
+    skipped: usize,
+}
+
+impl<'s, 'p> Script<'s, 'p> {
+    /// Checks the centre's clearance and gathers the limits and the clear centres.
+    fn new(sim: &'s Sim, plan: &'p ExcitationPlan) -> Result<Self, SimError> {
+        let min_clearance = plan.min_clearance.max(MIN_CLEARANCE);
+        if sim.clearance(&plan.center) < min_clearance {
+            return Err(bad(
+                "excitation.center",
+                format!(
+                    "the centre pose is {:.1} mm from the table",
+                    sim.clearance(&plan.center) * 1e3
+                ),
+            ));
+        }
+        let limits: Vec<(f64, f64, f64)> = sim
+            .robot()
+            .joints()
+            .iter()
+            .map(|j| (j.limits.lower, j.limits.upper, j.limits.velocity))
+            .collect();
+        let vmax_all = limits.iter().fold(f64::INFINITY, |m, l| m.min(l.2));
+        let mut skipped = 0;
+        let centres: Vec<[f64; 6]> = std::iter::once(plan.center)
+            .chain(
+                plan.extra_centers
+                    .iter()
+                    .copied()
+                    .filter(|c| sim.clearance(c) >= min_clearance),
+            )
+            .collect();
+        skipped += plan.extra_centers.len() + 1 - centres.len();
+        Ok(Script {
+            sim,
+            plan,
+            min_clearance,
+            limits,
+            vmax_all,
+            centres,
+            segments: Vec::new(),
+            at: plan.center,
+            skipped,
+        })
     }
-    let limits: Vec<(f64, f64, f64)> = sim
-        .robot()
-        .joints()
-        .iter()
-        .map(|j| (j.limits.lower, j.limits.upper, j.limits.velocity))
-        .collect();
-    let vmax_all = limits.iter().fold(f64::INFINITY, |m, l| m.min(l.2));
-    let mut skipped = 0;
-    let centres: Vec<[f64; 6]> = std::iter::once(plan.center)
-        .chain(
-            plan.extra_centers
-                .iter()
-                .copied()
-                .filter(|c| sim.clearance(c) >= min_clearance),
-        )
-        .collect();
-    skipped += plan.extra_centers.len() + 1 - centres.len();
-    // A clear way from `a` to `b`: straight, else through a centre with both legs clear.
-    let route = |sim: &Sim, a: [f64; 6], b: [f64; 6], speed: f64| -> Option<Vec<Segment>> {
+
+    /// The sweeps, then the tour, then the way back; the random moves about the centres.
+    fn build(mut self) -> Planned<'p> {
+        let move_centres = self.sweeps();
+        self.tour();
+        let cycle = self.cycle();
+        let random = RandomMoves {
+            rng: Pcg64::seed_from_u64(self.plan.seed),
+            centres: move_centres,
+            limits: self.limits,
+            plan: self.plan,
+            vmax_all: self.vmax_all,
+            min_clearance: self.min_clearance,
+        };
+        Planned {
+            segments: self.segments,
+            cycle,
+            random,
+            skipped: self.skipped,
+        }
+    }
+
+    /// A clear way from `a` to `b`: straight, else through a centre with both legs clear.
+    fn route(&self, a: [f64; 6], b: [f64; 6], speed: f64) -> Option<Vec<Segment>> {
+        let (sim, min_clearance) = (self.sim, self.min_clearance);
         if path_clear(sim, &a, &b, min_clearance) {
             return Some(vec![Segment {
                 from: a,
@@ -594,7 +716,7 @@ pub fn collect_free_motion_until(
         roll_first[5] = b[5];
         let mut roll_last = b;
         roll_last[5] = a[5];
-        centres
+        self.centres
             .iter()
             .copied()
             .chain([roll_first, roll_last])
@@ -615,96 +737,135 @@ pub fn collect_free_motion_until(
                     },
                 ]
             })
-    };
+    }
 
-    // Single-joint sweeps about each centre, both ways, at every speed, each within its share
-    // of the time; about the first centres only, as many as the share holds at the shortest
-    // sweep (at least one). A sweep that does not fit still takes MIN_SWEEP each way and its
-    // dwells, so sweeping every centre regardless overran the share: with bench.toml's 8
-    // centres, the sweeps and their moves filled the demo's 120 s sessions, and the tour and
-    // the random moves never ran (`docs/BENCH.md`, 2026-12-24).
-    let budget = plan.sweep_fraction * plan.duration;
-    let shortest: f64 = plan
-        .speeds
-        .iter()
-        .flat_map(|&speed| {
-            limits.iter().map(move |l| {
-                let v = speed.min(0.95 * l.2);
-                3.0 * plan.dwell + 6.0 * v / plan.acceleration + 4.0 * MIN_SWEEP / v
+    /// Single-joint sweeps about each centre, both ways, at every speed, each within its share
+    /// of the time; about the first centres only, as many as the share holds at the shortest
+    /// sweep (at least one). Returns the centres the random moves go about: every centre the
+    /// sweeps reached or did not try.
+    fn sweeps(&mut self) -> Vec<[f64; 6]> {
+        let plan = self.plan;
+        // A sweep that does not fit still takes MIN_SWEEP each way and its dwells, so
+        // sweeping every centre regardless overran the share: with bench.toml's 8 centres,
+        // the sweeps and their moves filled the demo's 120 s sessions, and the tour and the
+        // random moves never ran (`docs/BENCH.md`, 2026-12-24).
+        let budget = plan.sweep_fraction * plan.duration;
+        let shortest: f64 = plan
+            .speeds
+            .iter()
+            .flat_map(|&speed| {
+                self.limits.iter().map(move |l| {
+                    let v = speed.min(0.95 * l.2);
+                    3.0 * plan.dwell + 6.0 * v / plan.acceleration + 4.0 * MIN_SWEEP / v
+                })
             })
-        })
-        .sum();
-    // A share that holds a whole number of centres exactly (8 at 600 s) must not lose one to
-    // the last bit of the division.
-    let swept_centres =
-        ((budget / shortest * (1.0 + 1e-9)).floor() as usize).clamp(1, centres.len());
-    let share = budget / (6 * plan.speeds.len() * swept_centres) as f64;
-    let mut segments = Vec::new();
-    let mut at = plan.center;
-    let mut swept = Vec::new();
-    for center in centres.iter().take(swept_centres) {
-        if *center != at {
-            match route(&sim, at, *center, plan.speeds[0].min(0.95 * vmax_all)) {
-                Some(r) => segments.extend(r),
-                None => {
-                    skipped += 1;
-                    continue;
+            .sum();
+        // A share that holds a whole number of centres exactly (8 at 600 s) must not lose one
+        // to the last bit of the division.
+        let swept_centres =
+            ((budget / shortest * (1.0 + 1e-9)).floor() as usize).clamp(1, self.centres.len());
+        let share = budget / (6 * plan.speeds.len() * swept_centres) as f64;
+        let mut swept = Vec::new();
+        for n in 0..swept_centres {
+            let center = self.centres[n];
+            if center != self.at {
+                match self.route(self.at, center, plan.speeds[0].min(0.95 * self.vmax_all)) {
+                    Some(r) => self.segments.extend(r),
+                    None => {
+                        self.skipped += 1;
+                        continue;
+                    }
                 }
+                self.at = center;
             }
-            at = *center;
+            swept.push(center);
+            self.sweep_about(&center, share);
         }
-        swept.push(*center);
+        swept
+            .iter()
+            .chain(self.centres.iter().skip(swept_centres))
+            .copied()
+            .collect()
+    }
+
+    /// Every joint swept centre -> low -> high -> centre at every speed, within `share` s each.
+    fn sweep_about(&mut self, center: &[f64; 6], share: f64) {
+        let plan = self.plan;
         for &speed in &plan.speeds {
             for i in 0..6 {
-                let (lo, hi, vmax) = limits[i];
+                let (lo, hi, vmax) = self.limits[i];
                 let v = speed.min(0.95 * vmax);
                 // centre -> low -> high -> centre covers 4 x the amplitude.
                 let moving = (share - 3.0 * plan.dwell - 6.0 * v / plan.acceleration).max(0.0);
                 let amplitude = plan.range[i].min((v * moving / 4.0).max(MIN_SWEEP));
-                let low = sweep_end(&sim, plan, center, i, -1.0, lo, hi, amplitude);
-                let high = sweep_end(&sim, plan, center, i, 1.0, lo, hi, amplitude);
+                let low = sweep_end(self.sim, plan, center, i, -1.0, lo, hi, amplitude);
+                let high = sweep_end(self.sim, plan, center, i, 1.0, lo, hi, amplitude);
                 let mut a = *center;
                 a[i] = low;
                 let mut b = *center;
                 b[i] = high;
                 for (from, to) in [(*center, a), (a, b), (b, *center)] {
-                    segments.push(Segment { from, to, speed: v });
+                    self.segments.push(Segment { from, to, speed: v });
                 }
             }
         }
     }
-    for w in &plan.tour {
-        if sim.clearance(&w.q) < min_clearance {
-            skipped += 1;
-            continue;
-        }
-        match route(&sim, at, w.q, w.speed.min(0.95 * vmax_all)) {
-            Some(r) => {
-                segments.extend(r);
-                at = w.q;
+
+    /// The plan's tour, skipping waypoints too close to the table or with no clear way.
+    fn tour(&mut self) {
+        for w in &self.plan.tour {
+            if self.sim.clearance(&w.q) < self.min_clearance {
+                self.skipped += 1;
+                continue;
             }
-            None => skipped += 1,
+            match self.route(self.at, w.q, w.speed.min(0.95 * self.vmax_all)) {
+                Some(r) => {
+                    self.segments.extend(r);
+                    self.at = w.q;
+                }
+                None => self.skipped += 1,
+            }
         }
     }
-    // Single-joint only: the script repeats, so it must end where it starts.
-    let cycle = if plan.multi_joint {
-        Vec::new()
-    } else {
-        if at != plan.center {
-            if let Some(r) = route(&sim, at, plan.center, plan.speeds[0].min(0.95 * vmax_all)) {
-                segments.extend(r);
+
+    /// What repeats after the script: single-joint only, since the script repeats, so it must
+    /// end where it starts (the way back is added here).
+    fn cycle(&mut self) -> Vec<Segment> {
+        if self.plan.multi_joint {
+            Vec::new()
+        } else {
+            if self.at != self.plan.center {
+                if let Some(r) = self.route(
+                    self.at,
+                    self.plan.center,
+                    self.plan.speeds[0].min(0.95 * self.vmax_all),
+                ) {
+                    self.segments.extend(r);
+                }
             }
+            self.segments.clone()
         }
-        segments.clone()
-    };
-    // The random moves go about every centre the sweeps reached or did not try.
-    let move_centres: Vec<[f64; 6]> = swept
-        .iter()
-        .chain(centres.iter().skip(swept_centres))
-        .copied()
-        .collect();
-    let mut rng = Pcg64::seed_from_u64(plan.seed);
-    let mut next_random = |from: [f64; 6], sim: &Sim| -> Segment {
+    }
+}
+
+/// The random multi-joint moves after the script, about the centres the sweeps left.
+struct RandomMoves<'a> {
+    rng: Pcg64,
+    /// The centres the moves go about.
+    centres: Vec<[f64; 6]>,
+    limits: Vec<(f64, f64, f64)>,
+    plan: &'a ExcitationPlan,
+    vmax_all: f64,
+    min_clearance: f64,
+}
+
+impl RandomMoves<'_> {
+    /// The next move from `from`: a clear one within the range of a centre, else back to the
+    /// plan's centre.
+    fn next(&mut self, from: [f64; 6], sim: &Sim) -> Segment {
+        let plan = self.plan;
+        let rng = &mut self.rng;
+        let move_centres = &self.centres;
         for _ in 0..200 {
             // One centre: no draw, so that a one-centre plan keeps its historical waypoints.
             let center = if move_centres.len() > 1 {
@@ -714,22 +875,38 @@ pub fn collect_free_motion_until(
             };
             let mut to = center;
             for i in 0..6 {
-                let (lo, hi, _) = limits[i];
+                let (lo, hi, _) = self.limits[i];
                 to[i] = (center[i] + plan.range[i] * rng.random_range(-1.0..=1.0)).clamp(lo, hi);
             }
-            if path_clear(sim, &from, &to, min_clearance) {
+            if path_clear(sim, &from, &to, self.min_clearance) {
                 let speed =
-                    plan.speeds[rng.random_range(0..plan.speeds.len())].min(0.95 * vmax_all);
+                    plan.speeds[rng.random_range(0..plan.speeds.len())].min(0.95 * self.vmax_all);
                 return Segment { from, to, speed };
             }
         }
         Segment {
             from,
             to: plan.center,
-            speed: plan.speeds[0].min(0.95 * vmax_all),
+            speed: plan.speeds[0].min(0.95 * self.vmax_all),
         }
-    };
+    }
+}
 
+/// Runs the planned moves, then the cycle or random moves, for the plan's duration and logs
+/// every control tick.
+fn record(
+    config: &SimConfig,
+    plan: &ExcitationPlan,
+    sim: &mut Sim,
+    planned: Planned<'_>,
+    stop: &dyn Fn() -> bool,
+) -> Result<FreeMotionLog, SimError> {
+    let Planned {
+        segments,
+        cycle,
+        mut random,
+        skipped,
+    } = planned;
     let rate = config.control_rate_hz;
     let period = 1.0 / rate as f64;
     let rows = (plan.duration / period).round() as usize;
@@ -767,7 +944,7 @@ pub fn collect_free_motion_until(
                     scripted = cycle.clone().into_iter();
                     scripted.next().unwrap_or(segment)
                 }
-                None => next_random(segment.to, &sim),
+                None => random.next(segment.to, sim),
             };
             t0 = sim.time();
             t = period;

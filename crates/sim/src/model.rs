@@ -5,11 +5,13 @@
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::math::{Mat3, Pose, Rot3, Vec3};
 use rapier3d::prelude::{
-    CoefficientCombineRule, ColliderBuilder, GenericJointBuilder, Group, InteractionGroups,
-    InteractionTestMode, JointAxesMask, JointAxis, MassProperties, MotorModel,
+    CoefficientCombineRule, ColliderBuilder, GenericJoint, GenericJointBuilder, Group,
+    InteractionGroups, InteractionTestMode, JointAxesMask, JointAxis, MassProperties, MotorModel,
     MultibodyJointHandle, RigidBodyBuilder, RigidBodyHandle,
 };
-use tg_kinematics::{Description, Inertial, JointKind, Robot, Shape};
+use tg_kinematics::{
+    Description, Inertial, JointDescription, JointKind, LinkDescription, Robot, Shape,
+};
 
 use crate::error::SimError;
 
@@ -123,17 +125,21 @@ pub(crate) struct RobotLayout {
     pub(crate) palm_offset: f64,
 }
 
+/// The [`SimError::InvalidConfig`] of a robot description the simulation cannot use.
+fn bad_robot(message: String) -> SimError {
+    SimError::InvalidConfig {
+        setting: "robot",
+        message,
+    }
+}
+
 impl RobotLayout {
     /// Splits the URDF tree into rigid bodies (fixed joints merged) and names the roles.
     pub(crate) fn new(desc: &Description, robot: &Robot) -> Result<Self, SimError> {
-        let bad = |message: String| SimError::InvalidConfig {
-            setting: "robot",
-            message,
-        };
         let base = desc.link_index(robot.base_link())?;
         let arm_names: Vec<&str> = robot.joints().iter().map(|j| j.name.as_str()).collect();
         if arm_names.len() != 6 {
-            return Err(bad(format!(
+            return Err(bad_robot(format!(
                 "expected a 6-joint arm, got {}",
                 arm_names.len()
             )));
@@ -157,6 +163,21 @@ impl RobotLayout {
             hand_offset: Isometry3::identity(),
             palm_offset: 0.0,
         };
+        layout.add_tree(desc, robot, base, &arm_names)?;
+        layout.check()?;
+        layout.palm_offset = layout.palm()?;
+        Ok(layout)
+    }
+
+    /// Adds the links below `base`, depth first: each fixed joint merges its child into the
+    /// parent's body, each moving joint starts a new body.
+    fn add_tree(
+        &mut self,
+        desc: &Description,
+        robot: &Robot,
+        base: usize,
+        arm_names: &[&str],
+    ) -> Result<(), SimError> {
         let mut finger_count = 0;
         let mut tip_count = 0;
         // (link, body it belongs to, link frame in that body frame)
@@ -167,7 +188,7 @@ impl RobotLayout {
                 let origin = in_body * j.origin;
                 match j.kind {
                     JointKind::Fixed => {
-                        let b = &mut layout.bodies[body];
+                        let b = &mut self.bodies[body];
                         if let Some(i) = child.inertial {
                             b.inertial = b.inertial.combined(&i.transformed(&origin));
                         }
@@ -178,8 +199,8 @@ impl RobotLayout {
                                 .map(|c| (origin * c.origin, c.shape.clone())),
                         );
                         if child.name == robot.tip_link() {
-                            layout.hand_body = body;
-                            layout.hand_offset = origin;
+                            self.hand_body = body;
+                            self.hand_offset = origin;
                         }
                         stack.push((j.child, body, origin));
                     }
@@ -193,43 +214,19 @@ impl RobotLayout {
                             finger_count += 1;
                             Role::Finger(finger_count - 1)
                         } else {
-                            return Err(bad(format!(
+                            return Err(bad_robot(format!(
                                 "joint '{}' is neither an arm joint nor a finger joint",
                                 j.name
                             )));
                         };
                         if finger_count > 2 || tip_count > 2 {
-                            return Err(bad("the gripper must have two fingers".into()));
+                            return Err(bad_robot("the gripper must have two fingers".into()));
                         }
-                        let index = layout.bodies.len();
-                        match role {
-                            Role::Arm(i) => layout.arm[i] = index,
-                            Role::Finger(f) => layout.fingers[f][0] = index,
-                            Role::Tip(f) => layout.fingers[f][1] = index,
-                            Role::Base => {}
-                        }
-                        layout.bodies.push(BodySpec {
-                            name: child.name.clone(),
-                            role,
-                            parent: Some(body),
-                            joint: Some(BodyJoint {
-                                origin,
-                                axis: j.axis,
-                                lower: j.limits.lower,
-                                upper: j.limits.upper,
-                                effort: j.limits.effort,
-                            }),
-                            inertial: child.inertial.unwrap_or_else(Inertial::zero),
-                            shapes: child
-                                .collisions
-                                .iter()
-                                .map(|c| (c.origin, c.shape.clone()))
-                                .collect(),
-                        });
+                        let index = self.add_moving_body(j, child, role, body, origin);
                         stack.push((j.child, index, Isometry3::identity()));
                     }
                     JointKind::Prismatic => {
-                        return Err(bad(format!(
+                        return Err(bad_robot(format!(
                             "prismatic joint '{}' is not supported",
                             j.name
                         )))
@@ -237,27 +234,75 @@ impl RobotLayout {
                 }
             }
         }
-        // The depth-first order above puts parents before children, which the sensor's
-        // backward sweep relies on.
-        if layout.arm.contains(&usize::MAX) || layout.hand_body == usize::MAX {
-            return Err(bad(
-                "arm joints or the hand frame not found in the tree".into()
+        Ok(())
+    }
+
+    /// Adds the body of link `child`, moved by joint `j` from body `parent` (`origin`: the
+    /// joint frame in the parent body frame), under its role; returns its index.
+    fn add_moving_body(
+        &mut self,
+        j: &JointDescription,
+        child: &LinkDescription,
+        role: Role,
+        parent: usize,
+        origin: Isometry3<f64>,
+    ) -> usize {
+        let index = self.bodies.len();
+        match role {
+            Role::Arm(i) => self.arm[i] = index,
+            Role::Finger(f) => self.fingers[f][0] = index,
+            Role::Tip(f) => self.fingers[f][1] = index,
+            Role::Base => {}
+        }
+        self.bodies.push(BodySpec {
+            name: child.name.clone(),
+            role,
+            parent: Some(parent),
+            joint: Some(BodyJoint {
+                origin,
+                axis: j.axis,
+                lower: j.limits.lower,
+                upper: j.limits.upper,
+                effort: j.limits.effort,
+            }),
+            inertial: child.inertial.unwrap_or_else(Inertial::zero),
+            shapes: child
+                .collisions
+                .iter()
+                .map(|c| (c.origin, c.shape.clone()))
+                .collect(),
+        });
+        index
+    }
+
+    /// Every role found and every moving body with a mass.
+    fn check(&self) -> Result<(), SimError> {
+        // The depth-first order of `add_tree` puts parents before children, which the
+        // sensor's backward sweep relies on.
+        if self.arm.contains(&usize::MAX) || self.hand_body == usize::MAX {
+            return Err(bad_robot(
+                "arm joints or the hand frame not found in the tree".into(),
             ));
         }
-        if layout.fingers.iter().flatten().any(|b| *b == usize::MAX) {
-            return Err(bad(
+        if self.fingers.iter().flatten().any(|b| *b == usize::MAX) {
+            return Err(bad_robot(
                 "expected two fingers with a proximal and a distal joint each".into(),
             ));
         }
-        for b in &layout.bodies[1..] {
+        for b in &self.bodies[1..] {
             if b.inertial.mass.is_nan() || b.inertial.mass <= 0.0 {
-                return Err(bad(format!("link '{}' has no mass", b.name)));
+                return Err(bad_robot(format!("link '{}' has no mass", b.name)));
             }
         }
-        // The palm face: the collision box of the hand body closest to the fingertips.
-        let to_hand = layout.hand_offset.inverse();
+        Ok(())
+    }
+
+    /// The palm face along hand z: the collision box of the hand body closest to the
+    /// fingertips.
+    fn palm(&self) -> Result<f64, SimError> {
+        let to_hand = self.hand_offset.inverse();
         let mut palm = f64::NEG_INFINITY;
-        for (pose, shape) in &layout.bodies[layout.hand_body].shapes {
+        for (pose, shape) in &self.bodies[self.hand_body].shapes {
             if let Shape::Box { size } = shape {
                 for c in 0..8 {
                     let s = |k: usize| if c & (1 << k) == 0 { -0.5 } else { 0.5 };
@@ -267,12 +312,11 @@ impl RobotLayout {
             }
         }
         if !palm.is_finite() {
-            return Err(bad(
-                "the hand link has no box collision shape (the palm)".into()
+            return Err(bad_robot(
+                "the hand link has no box collision shape (the palm)".into(),
             ));
         }
-        layout.palm_offset = palm;
-        Ok(layout)
+        Ok(palm)
     }
 
     /// World poses of every body for arm angles `q` and finger angles (proximal, distal) per
@@ -527,49 +571,11 @@ pub(crate) fn insert_robot(
     }
     let mut joints = vec![None; n];
     for (i, b) in layout.bodies.iter().enumerate().skip(1) {
-        let j = b.joint.as_ref().expect("non-root bodies have joints");
+        let joint = motor_joint(b, drive, q0);
         let parent = b.parent.expect("non-root bodies have parents");
-        let a = x_to(&j.axis);
-        let start = match b.role {
-            Role::Arm(k) => q0[k],
-            _ => 0.0,
-        };
-        let frame1 = j.origin
-            * Isometry3::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_scaled_axis(j.axis * start) * a,
-            );
-        let frame2 = Isometry3::from_parts(Translation3::identity(), a);
-        let (kp, kd, max_torque) = match b.role {
-            Role::Arm(k) => (drive.arm_stiffness[k], drive.arm_damping[k], j.effort),
-            Role::Finger(_) => (
-                drive.finger_stiffness,
-                drive.finger_damping,
-                drive.finger_torque_limit().min(j.effort),
-            ),
-            Role::Tip(_) => (
-                drive.finger_stiffness,
-                drive.finger_damping,
-                (drive.finger_torque_limit() * drive.tip_torque_ratio).min(j.effort),
-            ),
-            Role::Base => (0.0, 0.0, 0.0),
-        };
-        let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-            .local_frame1(to_pose(&frame1))
-            .local_frame2(to_pose(&frame2))
-            .contacts_enabled(false)
-            .motor_model(JointAxis::AngX, MotorModel::ForceBased)
-            .set_motor(JointAxis::AngX, 0.0, 0.0, kp as f32, kd as f32)
-            .motor_max_force(JointAxis::AngX, max_torque as f32);
-        if j.lower.is_finite() && j.upper.is_finite() {
-            builder = builder.limits(
-                JointAxis::AngX,
-                [(j.lower - start) as f32, (j.upper - start) as f32],
-            );
-        }
         joints[i] = world
             .multibody_joints
-            .insert(bodies[parent], bodies[i], builder.build(), true);
+            .insert(bodies[parent], bodies[i], joint, true);
     }
     let mut link_ids = vec![0; n];
     let first = joints[1].expect("the arm has joints");
@@ -595,4 +601,49 @@ pub(crate) fn insert_robot(
         joints,
         link_ids,
     }
+}
+
+/// The revolute joint of body `b` to its parent, its coordinate zero at `q0` (fingers: at 0),
+/// with the drive's PD motor and the URDF limits.
+fn motor_joint(b: &BodySpec, drive: &DriveConfig, q0: &[f64; 6]) -> GenericJoint {
+    let j = b.joint.as_ref().expect("non-root bodies have joints");
+    let a = x_to(&j.axis);
+    let start = match b.role {
+        Role::Arm(k) => q0[k],
+        _ => 0.0,
+    };
+    let frame1 = j.origin
+        * Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_scaled_axis(j.axis * start) * a,
+        );
+    let frame2 = Isometry3::from_parts(Translation3::identity(), a);
+    let (kp, kd, max_torque) = match b.role {
+        Role::Arm(k) => (drive.arm_stiffness[k], drive.arm_damping[k], j.effort),
+        Role::Finger(_) => (
+            drive.finger_stiffness,
+            drive.finger_damping,
+            drive.finger_torque_limit().min(j.effort),
+        ),
+        Role::Tip(_) => (
+            drive.finger_stiffness,
+            drive.finger_damping,
+            (drive.finger_torque_limit() * drive.tip_torque_ratio).min(j.effort),
+        ),
+        Role::Base => (0.0, 0.0, 0.0),
+    };
+    let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+        .local_frame1(to_pose(&frame1))
+        .local_frame2(to_pose(&frame2))
+        .contacts_enabled(false)
+        .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+        .set_motor(JointAxis::AngX, 0.0, 0.0, kp as f32, kd as f32)
+        .motor_max_force(JointAxis::AngX, max_torque as f32);
+    if j.lower.is_finite() && j.upper.is_finite() {
+        builder = builder.limits(
+            JointAxis::AngX,
+            [(j.lower - start) as f32, (j.upper - start) as f32],
+        );
+    }
+    builder.build()
 }

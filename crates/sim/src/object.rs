@@ -98,8 +98,11 @@ impl ObjectShape {
     }
 }
 
-/// What the paper's 2.5 N contact-force regulation can achieve on this object (NOTES items
-/// 11-12): the benchmark reports both classes separately.
+/// What the paper's 2.5 N contact-force regulation can achieve on this object: the set-point
+/// f_z = -1/α_vz = -2.5 N of its Sec. IV-B (experimental results) is reached only against an
+/// object that can take that push (a heavy or supported one, or one pressed onto the table
+/// from above), where a free light object slides, tips or is pushed away. The benchmark
+/// reports both classes separately.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Category {
     /// The environment can take 2.5 N: a heavy or supported object, or pressed onto the table.
@@ -350,137 +353,11 @@ impl ObjectSpec {
                 ))
             }
         };
-
-        let mut obj = root.table("object")?;
-        let shape_name = obj.string("shape")?;
-        let shape = match shape_name.as_str() {
-            "cylinder" => ObjectShape::Cylinder {
-                radius: obj.within("radius", RADIUS)?,
-                height: obj.within("height", HEIGHT)?,
-            },
-            "box" => ObjectShape::Box {
-                size: obj.positive3("size")?,
-            },
-            "sphere" => ObjectShape::Sphere {
-                radius: obj.within("radius", RADIUS)?,
-            },
-            "bottle" => {
-                let radius = obj.within("radius", RADIUS)?;
-                let height = obj.within("height", HEIGHT)?;
-                let neck_radius = obj.within("neck_radius", RADIUS)?;
-                let neck_height = obj.within("neck_height", HEIGHT)?;
-                if neck_radius >= radius {
-                    return Err(obj.invalid(
-                        "neck_radius",
-                        format!("{neck_radius} must be smaller than radius {radius}"),
-                    ));
-                }
-                if neck_height >= height {
-                    return Err(obj.invalid(
-                        "neck_height",
-                        format!("{neck_height} must be smaller than height {height}"),
-                    ));
-                }
-                ObjectShape::Bottle {
-                    radius,
-                    height,
-                    neck_radius,
-                    neck_height,
-                }
-            }
-            other => {
-                return Err(obj.invalid(
-                    "shape",
-                    format!("unknown shape '{other}' (expected cylinder, box, sphere or bottle)"),
-                ))
-            }
-        };
-        let mass = obj.within("mass", MASS)?;
-        obj.finish()?;
-
-        let mut fr = root.table("friction")?;
-        let table_mu = fr.within("table", FRICTION)?;
-        let hand_mu = fr.within("hand", FRICTION)?;
-        let friction = Friction {
-            table: table_mu,
-            fingers: hand_mu,
-            palm: fr.opt_within("palm", FRICTION)?.unwrap_or(hand_mu),
-            backstop: fr.opt_within("backstop", FRICTION)?.unwrap_or(table_mu),
-        };
-        fr.finish()?;
-
-        let mut ap = root.table("approach")?;
-        let direction = match ap.string("direction")?.as_str() {
-            "horizontal" => ApproachDirection::Horizontal,
-            "above" => ApproachDirection::Above,
-            other => {
-                return Err(ap.invalid(
-                    "direction",
-                    format!("unknown direction '{other}' (expected 'horizontal' or 'above')"),
-                ))
-            }
-        };
-        let height = ap.opt_within("height", HAND_HEIGHT)?;
-        let gap = ap.range("gap")?;
-        ap.range_within("gap", gap, GAP)?;
-        let mut offset = |key: &'static str, limit: Limit| -> Result<Range, SimError> {
-            let r = ap.opt_range(key)?.unwrap_or(Range::fixed(0.0));
-            ap.range_within(key, r, limit)?;
-            Ok(r)
-        };
-        let approach = Approach {
-            direction,
-            height,
-            gap,
-            lateral: offset("lateral", OFFSET)?,
-            vertical: offset("vertical", OFFSET)?,
-            yaw: offset("yaw", YAW)?,
-            approach_yaw: offset("approach_yaw", APPROACH_YAW)?,
-        };
-        ap.finish()?;
-
-        let placement = match root.opt_table("placement")? {
-            Some(mut pl) => {
-                let p = Placement {
-                    x: pl
-                        .opt_within("x", PLACEMENT)?
-                        .unwrap_or(defaults::PLACEMENT.x),
-                    y: pl
-                        .opt_within("y", PLACEMENT)?
-                        .unwrap_or(defaults::PLACEMENT.y),
-                    heading: pl
-                        .opt_within("heading", YAW)?
-                        .unwrap_or(defaults::PLACEMENT.heading),
-                };
-                let reach = p.x.hypot(p.y);
-                if reach > MAX_PLACEMENT_REACH {
-                    return Err(pl.invalid(
-                        "x",
-                        format!(
-                            "the object at ({}, {}) is {reach:.3} m from the base axis, beyond the Mico's {MAX_PLACEMENT_REACH} m reach",
-                            p.x, p.y
-                        ),
-                    ));
-                }
-                pl.finish()?;
-                p
-            }
-            None => defaults::PLACEMENT,
-        };
-        let backstop = match root.opt_table("backstop")? {
-            Some(mut bs) => {
-                let gap = bs.within("gap", BACKSTOP_GAP)?;
-                let height = match bs.opt_non_negative("height")? {
-                    None => defaults::BACKSTOP_HEIGHT,
-                    Some(h) if h > 0.0 && h <= 1.0 => h,
-                    Some(h) => return Err(bs.invalid("height", format!("{h} m must be in (0, 1]"))),
-                };
-                let b = Backstop { gap, height };
-                bs.finish()?;
-                Some(b)
-            }
-            None => None,
-        };
+        let (shape, mass) = parse_object(&mut root)?;
+        let friction = parse_friction(&mut root)?;
+        let approach = parse_approach(&mut root)?;
+        let placement = parse_placement(&mut root)?;
+        let backstop = parse_backstop(&mut root)?;
         root.finish()?;
         Ok(ObjectSpec {
             name,
@@ -521,6 +398,162 @@ impl ObjectSpec {
             approach_yaw: mid(&a.approach_yaw),
         }
     }
+}
+
+/// The `[object]` table: the shape and the mass.
+fn parse_object(root: &mut Fields<'_>) -> Result<(ObjectShape, f64), SimError> {
+    let mut obj = root.table("object")?;
+    let shape_name = obj.string("shape")?;
+    let shape = match shape_name.as_str() {
+        "cylinder" => ObjectShape::Cylinder {
+            radius: obj.within("radius", RADIUS)?,
+            height: obj.within("height", HEIGHT)?,
+        },
+        "box" => ObjectShape::Box {
+            size: obj.positive3("size")?,
+        },
+        "sphere" => ObjectShape::Sphere {
+            radius: obj.within("radius", RADIUS)?,
+        },
+        "bottle" => parse_bottle(&mut obj)?,
+        other => {
+            return Err(obj.invalid(
+                "shape",
+                format!("unknown shape '{other}' (expected cylinder, box, sphere or bottle)"),
+            ))
+        }
+    };
+    let mass = obj.within("mass", MASS)?;
+    obj.finish()?;
+    Ok((shape, mass))
+}
+
+/// A bottle's sizes from the `[object]` table, its neck narrower and lower than its body.
+fn parse_bottle(obj: &mut Fields<'_>) -> Result<ObjectShape, SimError> {
+    let radius = obj.within("radius", RADIUS)?;
+    let height = obj.within("height", HEIGHT)?;
+    let neck_radius = obj.within("neck_radius", RADIUS)?;
+    let neck_height = obj.within("neck_height", HEIGHT)?;
+    if neck_radius >= radius {
+        return Err(obj.invalid(
+            "neck_radius",
+            format!("{neck_radius} must be smaller than radius {radius}"),
+        ));
+    }
+    if neck_height >= height {
+        return Err(obj.invalid(
+            "neck_height",
+            format!("{neck_height} must be smaller than height {height}"),
+        ));
+    }
+    Ok(ObjectShape::Bottle {
+        radius,
+        height,
+        neck_radius,
+        neck_height,
+    })
+}
+
+/// The `[friction]` table: the palm defaults to the fingers' value, the backstop to the table's.
+fn parse_friction(root: &mut Fields<'_>) -> Result<Friction, SimError> {
+    let mut fr = root.table("friction")?;
+    let table_mu = fr.within("table", FRICTION)?;
+    let hand_mu = fr.within("hand", FRICTION)?;
+    let friction = Friction {
+        table: table_mu,
+        fingers: hand_mu,
+        palm: fr.opt_within("palm", FRICTION)?.unwrap_or(hand_mu),
+        backstop: fr.opt_within("backstop", FRICTION)?.unwrap_or(table_mu),
+    };
+    fr.finish()?;
+    Ok(friction)
+}
+
+/// The `[approach]` table; the offsets it leaves out are fixed at 0.
+fn parse_approach(root: &mut Fields<'_>) -> Result<Approach, SimError> {
+    let mut ap = root.table("approach")?;
+    let direction = match ap.string("direction")?.as_str() {
+        "horizontal" => ApproachDirection::Horizontal,
+        "above" => ApproachDirection::Above,
+        other => {
+            return Err(ap.invalid(
+                "direction",
+                format!("unknown direction '{other}' (expected 'horizontal' or 'above')"),
+            ))
+        }
+    };
+    let height = ap.opt_within("height", HAND_HEIGHT)?;
+    let gap = ap.range("gap")?;
+    ap.range_within("gap", gap, GAP)?;
+    let mut offset = |key: &'static str, limit: Limit| -> Result<Range, SimError> {
+        let r = ap.opt_range(key)?.unwrap_or(Range::fixed(0.0));
+        ap.range_within(key, r, limit)?;
+        Ok(r)
+    };
+    let approach = Approach {
+        direction,
+        height,
+        gap,
+        lateral: offset("lateral", OFFSET)?,
+        vertical: offset("vertical", OFFSET)?,
+        yaw: offset("yaw", YAW)?,
+        approach_yaw: offset("approach_yaw", APPROACH_YAW)?,
+    };
+    ap.finish()?;
+    Ok(approach)
+}
+
+/// The optional `[placement]` table, within the Mico's reach ([`defaults::PLACEMENT`] without
+/// it, and for each value it leaves out).
+fn parse_placement(root: &mut Fields<'_>) -> Result<Placement, SimError> {
+    let placement = match root.opt_table("placement")? {
+        Some(mut pl) => {
+            let p = Placement {
+                x: pl
+                    .opt_within("x", PLACEMENT)?
+                    .unwrap_or(defaults::PLACEMENT.x),
+                y: pl
+                    .opt_within("y", PLACEMENT)?
+                    .unwrap_or(defaults::PLACEMENT.y),
+                heading: pl
+                    .opt_within("heading", YAW)?
+                    .unwrap_or(defaults::PLACEMENT.heading),
+            };
+            let reach = p.x.hypot(p.y);
+            if reach > MAX_PLACEMENT_REACH {
+                return Err(pl.invalid(
+                    "x",
+                    format!(
+                        "the object at ({}, {}) is {reach:.3} m from the base axis, beyond the Mico's {MAX_PLACEMENT_REACH} m reach",
+                        p.x, p.y
+                    ),
+                ));
+            }
+            pl.finish()?;
+            p
+        }
+        None => defaults::PLACEMENT,
+    };
+    Ok(placement)
+}
+
+/// The optional `[backstop]` table.
+fn parse_backstop(root: &mut Fields<'_>) -> Result<Option<Backstop>, SimError> {
+    let backstop = match root.opt_table("backstop")? {
+        Some(mut bs) => {
+            let gap = bs.within("gap", BACKSTOP_GAP)?;
+            let height = match bs.opt_non_negative("height")? {
+                None => defaults::BACKSTOP_HEIGHT,
+                Some(h) if h > 0.0 && h <= 1.0 => h,
+                Some(h) => return Err(bs.invalid("height", format!("{h} m must be in (0, 1]"))),
+            };
+            let b = Backstop { gap, height };
+            bs.finish()?;
+            Some(b)
+        }
+        None => None,
+    };
+    Ok(backstop)
 }
 
 /// One line of an object set: an object scene and how many episodes to run on it.
