@@ -18,10 +18,16 @@ cargo test --workspace --locked
 # under the system's temporary directory). The diagnostics (crates/*/diagnostics, `diag_*`)
 # are measurements for the docs: built by CI with every target, not run here.
 echo "== Rust: the teaching examples"
+# `cargo test --workspace` has just built every example with the workspace's features (the build
+# below finds nothing to do), so the binaries run as they are. Users run them with
+# `cargo run -p CRATE --example NAME`; here that resolved each crate's features on its own and
+# rebuilt shared dependencies four times, 5 minutes of the test command.
+cargo build --workspace --examples --locked --quiet
+examples="${CARGO_TARGET_DIR:-target}/debug/examples"
 for example in tg-calibration:train_from_csv tg-app:grasp_in_sim tg-app:estimate_from_log tg-plant:own_loop; do
-  echo "-- cargo run -p ${example%%:*} --example ${example#*:}"
+  echo "-- ${example#*:} (cargo run -p ${example%%:*} --example ${example#*:})"
   start=$(date +%s)
-  cargo run --locked --quiet -p "${example%%:*}" --example "${example#*:}"
+  "$examples/${example#*:}"
   echo "   ran in $(( $(date +%s) - start )) s"
 done
 

@@ -12,7 +12,7 @@ import pytest
 import tactile_grasp as tg
 from tactile_grasp import bench
 
-REPO_OBJECTS = Path(__file__).parents[2] / "data" / "objects"
+REPO_OBJECTS = Path(__file__).parents[2] / "crates" / "sim" / "data" / "objects"
 
 # The soda can 0.5 m straight in front of the base: its own start is reachable, 9 cm farther out
 # (the `far` condition) is not (crates/app/tests/unreachable_start.rs).
