@@ -1,5 +1,6 @@
 # Hand-written stub of the native module; scripts/test-python.sh checks it against the built
 # extension with `python -m mypy.stubtest tactile_grasp._native`.
+import builtins
 from collections.abc import Callable, Mapping, Sequence
 from os import PathLike
 from typing import Any, Literal, final
@@ -311,7 +312,8 @@ class Sim:
         seed: int | None = None,
         max_time: float = 60.0,
         record: _Path | None = None,
-        on_tick: Callable[[dict[str, Any]], object] | None = None,
+        # `builtins.object`: inside this class `object` is the property above.
+        on_tick: Callable[[dict[str, Any]], builtins.object] | None = None,
     ) -> dict[str, Any]: ...
     @staticmethod
     def collect_free_motion(
