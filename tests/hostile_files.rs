@@ -2,10 +2,16 @@
 //! device that never ends (`/dev/zero`), a FIFO (opening it blocks until a writer comes), a
 //! directory, a file over its size bound, a CSV line without end. Each must end promptly in a
 //! non-zero exit whose message names the file, never in a panic, a hang or an allocation of the
-//! device's length (each command runs under a 2 GiB address-space limit).
+//! device's length (each command runs under a 2 GiB address-space limit). Output paths are held
+//! to the same: a FIFO, a device or an input named as an output is refused before the work.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The longest a refused command may run: one that opened a FIFO would wait for ever.
+const TIMEOUT: Duration = Duration::from_secs(30);
 
 /// The address space each command may use: a loader that read `/dev/zero` or an endless line
 /// would hit it and abort instead of passing after filling memory.
@@ -37,13 +43,36 @@ fn fifo(dir: &Path, name: &str) -> PathBuf {
     path
 }
 
-/// Runs the command and returns its stderr, asserting a clean failure.
+/// Runs the command and returns its stderr, asserting a clean failure within [`TIMEOUT`].
 fn fails(mut cmd: Command, needles: &[&str]) -> String {
-    let out = cmd.output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "{cmd:?} succeeded");
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut pipe = child.stderr.take().unwrap();
+    // Read aside: a child blocked on a full pipe would never exit.
+    let reader = std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        pipe.read_to_end(&mut bytes).unwrap();
+        bytes
+    });
+    let start = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed() > TIMEOUT {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            panic!("{cmd:?} still ran after {TIMEOUT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let stderr = String::from_utf8_lossy(&reader.join().unwrap()).into_owned();
+    assert!(!status.success(), "{cmd:?} succeeded");
     assert_eq!(
-        out.status.code(),
+        status.code(),
         Some(1),
         "{cmd:?}: not a clean error exit\n{stderr}"
     );
@@ -161,5 +190,60 @@ fn a_csv_line_without_end_is_refused_at_its_line() {
     c.args(["train", "--data", data.to_str().unwrap(), "--out"])
         .arg(dir.join("model.safetensors"));
     fails(c, &["data.csv:1202", "longer than 65536 bytes"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn outputs_refuse_fifos_inputs_and_other_commands_folders() {
+    let dir = scratch("outputs");
+    let data = dir.join("data.csv");
+    csv(&data, 1200);
+    let d = data.to_str().unwrap();
+    // A model for estimate: model-based is a least-squares fit, quick on 1200 rows.
+    let model = dir.join("model.safetensors");
+    let trained = bin()
+        .args(["train", "--kind", "model-based", "--data", d, "--out"])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(
+        trained.status.success(),
+        "{}",
+        String::from_utf8_lossy(&trained.stderr)
+    );
+    let m = model.to_str().unwrap();
+    // A FIFO as the output of each command: refused before the work, not blocked after it.
+    for (name, args) in [
+        ("pipe.csv", &["collect", "--duration", "1"][..]),
+        (
+            "pipe.safetensors",
+            &["train", "--kind", "model-based", "--data", d],
+        ),
+        ("pipe", &["estimate", "--data", d, "--model", m]),
+    ] {
+        let pipe = fifo(&dir, name);
+        let mut c = bin();
+        c.args(args).arg("--out").arg(&pipe);
+        fails(c, &[pipe.to_str().unwrap(), "a FIFO"]);
+    }
+    // The training data as the model's output, by name or by a hard link: refused, untouched.
+    let before = std::fs::read(&data).unwrap();
+    let link = dir.join("link.csv");
+    std::fs::hard_link(&data, &link).unwrap();
+    for out in [d, link.to_str().unwrap()] {
+        let mut c = bin();
+        c.args(["train", "--kind", "model-based", "--data", d, "--out", out]);
+        fails(c, &[out, "the training data given with --data"]);
+    }
+    assert_eq!(std::fs::read(&data).unwrap(), before, "the data changed");
+    // estimate claims its folder as grasp does: a demo's outputs are not mixed with its files.
+    let demo = dir.join("demo");
+    std::fs::create_dir_all(&demo).unwrap();
+    std::fs::write(demo.join(tg_app::output::RUN_MARKER), "demo\n").unwrap();
+    let mut c = bin();
+    c.args(["estimate", "--data", d, "--model", m, "--out"])
+        .arg(&demo);
+    fails(c, &[demo.to_str().unwrap(), "`demo` run"]);
+    assert!(!demo.join("estimate.csv").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -74,6 +74,11 @@ pub(crate) fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> an
     };
     // Checked before the minutes of simulation, not after.
     let format = OutFormat::of(&args.out)?;
+    let objects = args
+        .objects
+        .as_deref()
+        .map(|o| (o, "the object set given with --objects"));
+    tg_app::output::check_out_file(&args.out, "the samples", objects.as_slice())?;
     if !quiet {
         eprintln!("collecting {:.0} s of free motion...", args.duration);
     }

@@ -24,7 +24,8 @@ pub(crate) struct EstimateArgs {
     /// file: the estimator's low-pass, threshold and tare, and the contact test's thresholds.
     #[arg(long, default_value = "default")]
     pub(crate) params: String,
-    /// Output directory (estimate.mcap, estimate.csv).
+    /// Output directory (estimate.mcap, estimate.csv), claimed as `grasp` claims its own: a
+    /// folder of another command's outputs or a foreign non-empty one is refused.
     #[arg(long, default_value = "tactile-grasp-estimate")]
     pub(crate) out: PathBuf,
 }
@@ -33,11 +34,19 @@ pub(crate) fn run(args: EstimateArgs, quiet: bool, cancel: &tg_app::Cancel) -> a
     let params = shared::load_params(&args.params)?;
     let robot = Robot::mico();
     let model = AnyBiasModel::load_with_robot(&args.model, &robot)?;
-    let log = shared::read_log(&args.data, &args.log, cancel)?;
-    let run = estimate::estimate(&log, model, robot.clone(), &params)?;
-    shared::ensure_dir(&args.out)?;
+    // Claimed before the log is read, as `grasp` does: a demo's folder or a foreign one is
+    // refused before the work, and the files in it must not block or overwrite an input.
+    tg_app::output::claim_out_dir(&args.out, "estimate")?;
     let mcap = args.out.join("estimate.mcap");
     let csv = args.out.join("estimate.csv");
+    let inputs = [
+        (args.data.as_path(), "the log given with --data"),
+        (args.model.as_path(), "the model given with --model"),
+    ];
+    tg_app::output::check_out_file(&mcap, "the estimate", &inputs)?;
+    tg_app::output::check_out_file(&csv, "the estimate", &inputs)?;
+    let log = shared::read_log(&args.data, &args.log, cancel)?;
+    let run = estimate::estimate(&log, model, robot.clone(), &params)?;
     run.write_mcap(
         &mcap,
         &log,

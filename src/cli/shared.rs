@@ -123,12 +123,6 @@ pub(crate) struct LogArgs {
     pub(crate) time: Time,
 }
 
-/// Creates the output directory.
-pub(crate) fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create the output directory {}", dir.display()))
-}
-
 /// One progress bar per bias kind while [`tg_app::calibrate::calibrate_parallel`] trains, fed
 /// from the training threads.
 pub(crate) struct TrainBars {

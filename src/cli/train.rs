@@ -48,7 +48,14 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
             "--kind none has nothing to train; choose model-based, paper-mlp or full-state-mlp"
         );
     }
-    // The configuration first: a mistake in it should not wait for a large log to load.
+    // The output first: a FIFO there would block only after the training, and the data file
+    // named again as --out would be lost.
+    let mut inputs = vec![(args.data.as_path(), "the training data given with --data")];
+    if let Some(config) = &args.config {
+        inputs.push((config, "the training configuration given with --config"));
+    }
+    tg_app::output::check_out_file(&args.out, "the model", &inputs)?;
+    // The configuration next: a mistake in it should not wait for a large log to load.
     let mut cfg = match &args.config {
         // The errors name the file and the field.
         Some(path) => TrainConfig::from_toml_file(path)?,

@@ -508,6 +508,9 @@ impl BiasModel {
     fn save(&self, path: PathBuf, dtype: &str) -> PyResult<()> {
         guard(|| {
             let dtype = parse_dtype(dtype)?;
+            // As the command line's --out: no FIFO, device or directory (InputError).
+            tg_app::output::check_out_file(&path, "the model", &[])
+                .map_err(crate::errors::pipeline_error)?;
             self.model.save_as(&path, dtype).map_err(calibration_error)
         })
     }

@@ -184,6 +184,9 @@ impl ControllerParams {
 
     /// Writes the parameters to a TOML file.
     fn save(&self, path: PathBuf) -> PyResult<()> {
+        // As the command line's --out: no FIFO, device or directory (InputError).
+        tg_app::output::check_out_file(&path, "the parameters", &[])
+            .map_err(crate::errors::pipeline_error)?;
         std::fs::write(&path, self.params.to_toml_string()).map_err(|e| {
             crate::errors::io_error(&path, &e, format!("cannot write {}: {e}", path.display()))
         })
