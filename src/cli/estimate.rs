@@ -63,8 +63,9 @@ pub(crate) fn run(args: EstimateArgs, quiet: bool, cancel: &tg_app::Cancel) -> a
     run.write_csv(&csv)?;
     if !quiet {
         eprintln!(
-            "estimator at {:.1} Hz (the median sample interval); tare over the first {} samples ({:.2} s)",
+            "estimator at {:.1} Hz (the median sample interval of the {} time); tare over the first {} samples ({:.2} s)",
             run.rate_hz,
+            log.time_used.name(),
             run.tare_samples,
             run.tare_samples as f64 / run.rate_hz
         );
@@ -75,8 +76,9 @@ pub(crate) fn run(args: EstimateArgs, quiet: bool, cancel: &tg_app::Cancel) -> a
         .filter(|e| e.kind == tg_recorder::GraspEventKind::Contact)
         .count();
     println!(
-        "{} samples, {} contact(s){}; wrote {} and {}",
+        "{} samples at {:.1} Hz, {} contact(s){}; wrote {} and {}",
         run.t.len(),
+        run.rate_hz,
         contacts,
         run.events
             .first()

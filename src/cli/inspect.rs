@@ -19,7 +19,10 @@ pub(crate) fn run(args: InspectArgs, cancel: &tg_app::Cancel) -> anyhow::Result<
         decode: false,
         topics: None,
     };
-    let recording = tg_ros::read_log_cancellable(&args.file, &options, &|| cancel.is_cancelled())?;
+    let (recording, warnings) =
+        tg_ros::read_log_with_warnings(&args.file, &options, &|| cancel.is_cancelled())?;
+    // The truncation is in the summary too; the split files not read are said only here.
+    super::shared::print_log_warnings(&warnings);
     if args.json {
         println!(
             "{}",

@@ -223,12 +223,14 @@ pub(crate) fn read_log(
         cancel,
     )?;
     eprintln!(
-        "{}: topic {} ({}), {} samples, {} time{}",
+        "{}: topic {} ({}), {} samples, {} time{}{}",
         path.display(),
         joint_log.topic,
         joint_log.schema_name,
         joint_log.samples.len(),
         joint_log.time_used.name(),
+        tg_ros::joint_log::median_rate_hz(&joint_log.samples.t)
+            .map_or(String::new(), |r| format!(" at {r:.1} Hz")),
         if joint_log.samples.skipped > 0 {
             format!(
                 ", {} samples with a non-finite value left out",
@@ -241,7 +243,16 @@ pub(crate) fn read_log(
     if let Some(note) = &joint_log.time_note {
         eprintln!("note: {note}");
     }
+    print_log_warnings(&joint_log.warnings);
     Ok(joint_log)
+}
+
+/// What a log read used less of than it was given (a truncated file, unlisted split files),
+/// on stderr.
+pub(crate) fn print_log_warnings(warnings: &[tg_ros::LogWarning]) {
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
 }
 
 /// Per-joint statistics of a data set, on stderr.

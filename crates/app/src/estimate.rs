@@ -5,7 +5,7 @@
 //! The log is a ROS 2 bag of `sensor_msgs/msg/JointState` (a real Kinova arm's driver) or a
 //! recording of this project ([`read_joint_log`]). The estimator is
 //! [`tg_controller::TactileEstimator`] with the controller's parameters, run at the log's rate
-//! (the median sample interval): bias model, interaction torque, damped wrench solve, hand
+//! (the median sample interval, which must be plausible for an arm: 10 Hz to 10 kHz): bias model, interaction torque, damped wrench solve, hand
 //! frame, low-pass, threshold. Its tare averages the first `estimator.tare_time` seconds of the
 //! log, so the log should start with the arm free of contact (the hand reads zero meanwhile).
 //! The contact test is the controller's own ([`tg_controller::ContactDetector`]: its evidence
@@ -74,7 +74,8 @@ pub struct EstimateRun {
     pub contact: Vec<bool>,
     /// Where the contact test changes.
     pub events: Vec<ContactEvent>,
-    /// The rate the estimator ran at (from the median sample interval), Hz.
+    /// The rate the estimator ran at (from the median sample interval), Hz: within
+    /// [`tg_ros::joint_log::PLAUSIBLE_RATE_HZ`].
     pub rate_hz: f64,
     /// The hand wrench the tare removed, at the pose of the tare.
     pub tare: [f64; 6],
@@ -137,27 +138,21 @@ pub fn read_joint_log_cancellable(
     )?)
 }
 
-/// The median interval of increasing sample times, as a rate.
-fn log_rate_hz(t: &[f64]) -> Option<f64> {
-    let mut dt: Vec<f64> = t
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0.0)
-        .collect();
-    if dt.is_empty() {
-        return None;
-    }
-    let mid = dt.len() / 2;
-    let (_, m, _) = dt.select_nth_unstable_by(mid, f64::total_cmp);
-    Some(1.0 / *m)
-}
-
 /// Replays `log` through the controller's estimator with `model` and `params`.
 ///
+/// Before anything runs, the log is checked as `train` checks its data: times strictly
+/// increasing at a rate within [`tg_ros::joint_log::PLAUSIBLE_RATE_HZ`] (the rate is the median
+/// interval, [`EstimateRun::rate_hz`]), and values a real arm's sensors can give
+/// ([`tg_calibration::plausibility::check_joint_samples`]: no effort constant on a joint, the
+/// ranges of [`tg_calibration::limits`]).
+///
 /// # Errors
-/// [`PipelineError::Invalid`] for a log of fewer than two samples or whose joints are not the
-/// robot's; the estimator's errors (a model that does not fit the robot, a non-finite
-/// prediction).
+/// [`PipelineError::Invalid`] for a log whose joints are not the robot's;
+/// [`tg_ros::RosError::Stamps`] for fewer than two samples, times that do not increase or an
+/// implausible rate, naming the topic and the `--time` option;
+/// [`tg_calibration::CalibrationError::Implausible`] for implausible values, naming the joint
+/// and what fixes it; the estimator's errors (a model that does not fit the robot, a
+/// non-finite prediction).
 pub fn estimate<B: BiasModel>(
     log: &JointLog,
     model: B,
@@ -174,13 +169,15 @@ pub fn estimate<B: BiasModel>(
             robot.name()
         )));
     }
-    let rate_hz = log_rate_hz(&s.t).ok_or_else(|| {
-        PipelineError::Invalid(format!(
-            "topic {} has {} samples with increasing times; estimation needs at least two",
-            log.topic,
-            s.len()
-        ))
-    })?;
+    let rate_hz = log.checked_rate_hz()?;
+    tg_calibration::plausibility::check_joint_samples(
+        &format!("topic {} of {}", log.topic, log.path.display()),
+        &s.joint_names,
+        &s.q,
+        &s.qd,
+        &s.tau,
+    )
+    .map_err(tg_calibration::CalibrationError::from)?;
     let mut policy = EstimatorPolicy {
         est: TactileEstimator::new(robot, model, params, rate_hz)?,
         detector: ContactDetector::default(),
@@ -409,12 +406,81 @@ impl EstimateRun {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use tg_recorder::FreeMotionColumns;
+
+    fn log(t: Vec<f64>, tau: impl Fn(usize, usize) -> f64) -> JointLog {
+        let n = t.len();
+        JointLog {
+            path: "session.mcap".into(),
+            samples: FreeMotionColumns {
+                joint_names: Robot::mico()
+                    .joints()
+                    .iter()
+                    .map(|j| j.name.clone())
+                    .collect(),
+                q: (0..n * 6).map(|k| 0.01 * k as f64).collect(),
+                qd: vec![0.0; n * 6],
+                tau: (0..n * 6).map(|k| tau(k / 6, k % 6)).collect(),
+                t,
+                skipped: 0,
+            },
+            start_ns: 0,
+            topic: "/js".into(),
+            schema_name: tg_ros::msg::SCHEMA_JOINT_STATE.into(),
+            time_used: TimeSource::Header,
+            time_note: None,
+            warnings: Vec::new(),
+        }
+    }
+
+    fn run(log: &JointLog) -> Result<EstimateRun, PipelineError> {
+        estimate(
+            log,
+            tg_calibration::NoBias::new(vec![0.0; 6]),
+            Robot::mico(),
+            &ControllerParams::default(),
+        )
+    }
 
     #[test]
-    fn the_rate_is_the_median_interval() {
-        let t = [0.0, 0.01, 0.02, 0.05, 0.06, 0.07];
-        assert!((log_rate_hz(&t).unwrap() - 100.0).abs() < 1e-9);
-        assert_eq!(log_rate_hz(&[1.0]), None);
-        assert_eq!(log_rate_hz(&[1.0, 1.0]), None);
+    fn a_log_that_cannot_be_measured_is_refused_before_estimating() {
+        let t100 = |n: usize| (0..n).map(|k| k as f64 * 0.01).collect::<Vec<_>>();
+        let varied = |k: usize, j: usize| 0.1 * ((k + j) % 7) as f64;
+        let ok = run(&log(t100(50), varied)).unwrap();
+        assert!((ok.rate_hz - 100.0).abs() < 1e-6);
+        // Equal times: not "increasing times" (the old message said it had them).
+        let e = run(&log(vec![0.0; 30], varied)).unwrap_err().to_string();
+        assert!(
+            e.contains("not strictly increasing") && e.contains("29 of the 29"),
+            "{e}"
+        );
+        // One sample.
+        let e = run(&log(vec![0.0], varied)).unwrap_err().to_string();
+        assert!(e.contains("1 sample(s)"), "{e}");
+        // 1 MHz (us read as ns) and 1 Hz (ms written as s).
+        for scale in [1e-6, 1.0] {
+            let t = (0..50).map(|k| k as f64 * scale).collect();
+            let e = run(&log(t, varied)).unwrap_err().to_string();
+            assert!(
+                e.contains("sampling rate") && e.contains("--time log"),
+                "{e}"
+            );
+        }
+        // All-zero efforts, 1e6 N m.
+        let e = run(&log(t100(50), |_, _| 0.0)).unwrap_err().to_string();
+        assert!(
+            e.contains("topic /js of session.mcap") && e.contains("kinova-ros"),
+            "{e}"
+        );
+        let e = run(&log(
+            t100(50),
+            |k, j| if k == 7 { 1e6 } else { varied(k, j) },
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("tau of joint") && e.contains("at sample 7"),
+            "{e}"
+        );
     }
 }

@@ -83,6 +83,11 @@ pub enum CalibrationError {
         /// The largest magnitude accepted.
         limit: f64,
     },
+    /// Joint samples that cannot be a real arm's measurements: an effort that never changes
+    /// (an unfilled driver field), a value past its physical range
+    /// ([`crate::plausibility`]).
+    #[error(transparent)]
+    Implausible(#[from] crate::plausibility::PlausibilityError),
     /// A data set with too few samples for the operation.
     #[error("{what}: needs at least {needed} samples, has {actual}")]
     NotEnoughData {
@@ -256,6 +261,7 @@ impl CalibrationError {
             | CalibrationError::WorkspaceMismatch { .. }
             | CalibrationError::NonFiniteData { .. }
             | CalibrationError::OutOfRange { .. }
+            | CalibrationError::Implausible(_)
             | CalibrationError::NotEnoughData { .. } => "data",
             CalibrationError::InvalidConfig { .. }
             | CalibrationError::ConfigSyntax { .. }

@@ -67,6 +67,7 @@ mod mlp;
 mod models;
 mod optim;
 mod persist;
+pub mod plausibility;
 pub mod rng;
 mod robot_source;
 mod train;

@@ -33,13 +33,34 @@ pyo3::import_exception!(tactile_grasp.exceptions, SimulationError);
 pyo3::import_exception!(tactile_grasp.exceptions, PanicError);
 pyo3::import_exception!(tactile_grasp.exceptions, ConcurrentUseError);
 pyo3::import_exception!(tactile_grasp.exceptions, UrdfWarning);
+pyo3::import_exception!(tactile_grasp.exceptions, LogWarning);
+pyo3::import_exception!(tactile_grasp.exceptions, TruncatedInputWarning);
 
-/// `warnings.warn(message, UrdfWarning)`: a URDF that loads but is physically doubtful. Returns
-/// the error when a filter turned the warning into one.
-pub(crate) fn urdf_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+/// `warnings.warn(message, category)`. Returns the error when a filter turned the warning into
+/// one.
+fn warn(py: Python<'_>, category: &Bound<'_, pyo3::types::PyType>, message: &str) -> PyResult<()> {
     let message = std::ffi::CString::new(message.replace('\0', " "))
         .map_err(|e| TactileGraspError::new_err(e.to_string()))?;
-    PyErr::warn(py, &py.get_type::<UrdfWarning>(), &message, 1)
+    PyErr::warn(py, category, &message, 1)
+}
+
+/// `warnings.warn(message, UrdfWarning)`: a URDF that loads but is physically doubtful.
+pub(crate) fn urdf_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    warn(py, &py.get_type::<UrdfWarning>(), message)
+}
+
+/// Each [`tg_ros::LogWarning`] of a read as `warnings.warn`: a truncation as
+/// `TruncatedInputWarning`, the others as `LogWarning`.
+pub(crate) fn log_warnings(py: Python<'_>, warnings: &[tg_ros::LogWarning]) -> PyResult<()> {
+    for w in warnings {
+        let category = if w.is_truncation() {
+            py.get_type::<TruncatedInputWarning>()
+        } else {
+            py.get_type::<LogWarning>()
+        };
+        warn(py, &category, &w.to_string())?;
+    }
+    Ok(())
 }
 
 /// Runs a binding body and turns a Rust panic into `PanicError`, so that pyo3's
@@ -364,6 +385,7 @@ pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
         | CalibrationError::NotEnoughData { .. }
         | CalibrationError::InvalidConfig { .. }
         | CalibrationError::OutOfRange { .. }
+        | CalibrationError::Implausible(_)
         // A model fitted to an external robot loads only with `arm=`: a missing argument.
         | CalibrationError::RobotRequired { .. } => InputError::new_err(message),
         CalibrationError::RobotMismatch { .. }
@@ -457,7 +479,16 @@ pub(crate) fn ros_error(e: RosError) -> PyErr {
         | RosError::Sqlite3Bag { .. }
         | RosError::NotABag { .. }
         | RosError::Undecodable { .. }
+        | RosError::Metadata { .. }
+        | RosError::NothingReadable { .. }
+        | RosError::DuplicateJoint { .. }
+        | RosError::Stamps { .. }
         | RosError::MissingJoint { .. } => FileFormatError::new_err(message),
+        RosError::Input(f) => input_file_error(&f),
+        // ENOENT: a listed split that is not there.
+        RosError::MissingSplit { dir, file } => {
+            MissingFileError::new_err((2, message, dir.join(file).display().to_string()))
+        }
         RosError::NotJointState { .. }
         | RosError::NoJointStateTopic { .. }
         | RosError::SeveralJointStateTopics { .. } => InputError::new_err(message),

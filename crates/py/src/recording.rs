@@ -16,7 +16,9 @@ use tg_ros::{JointLog, RosError, TimeSource};
 use crate::arrays::{matrix_out, vec_out};
 use crate::bias::BiasModel;
 use crate::controller::ControllerParams;
-use crate::errors::{calibration_error, guard, input_error, pipeline_error, ros_error};
+use crate::errors::{
+    calibration_error, guard, input_error, log_warnings, pipeline_error, ros_error,
+};
 use crate::interrupt::{signal_cancel, take_raised};
 
 /// Runs a log read with the GIL released and Ctrl-C polled inside it: the read ends at the
@@ -49,18 +51,21 @@ fn time_source(time: &str) -> PyResult<TimeSource> {
     })
 }
 
-/// The recording with the asked topics decoded, refusing a topic that cannot be: an empty
-/// array would look like a topic without messages.
+/// The recording with the asked topics decoded, refusing a topic that cannot be (an empty
+/// array would look like a topic without messages) and a truncated file with no message (an
+/// empty dict would look like a recording without topics), with what the read left out.
 fn read_decoded(
     path: &PathBuf,
     topics: Option<Vec<String>>,
     cancel: &tg_app::Cancel,
-) -> Result<Recording, RosError> {
+) -> Result<(Recording, Vec<tg_ros::LogWarning>), RosError> {
     let options = ReadOptions {
         decode: true,
         topics: topics.clone(),
     };
-    let rec = tg_ros::read_log_cancellable(path, &options, &|| cancel.is_cancelled())?;
+    let (rec, warnings) =
+        tg_ros::read_log_with_warnings(path, &options, &|| cancel.is_cancelled())?;
+    tg_ros::bag::require_messages(&rec)?;
     let check = |name: &str| -> Result<(), RosError> {
         let d = rec.require(name)?;
         if d.info.decodable {
@@ -78,7 +83,7 @@ fn read_decoded(
         Some(t) => t.iter().try_for_each(|n| check(n))?,
         None => rec.topics.keys().try_for_each(|n| check(n))?,
     }
-    Ok(rec)
+    Ok((rec, warnings))
 }
 
 /// Reads an MCAP recording (from `Sim.run_grasp(..., record=...)` or the command line) or a
@@ -90,8 +95,10 @@ fn read_decoded(
 /// `topics` restricts the read to those topics. A topic that cannot be decoded (neither JSON
 /// nor a CDR JointState) raises `FileFormatError` naming it and its schema; pass `topics` to
 /// read the others. A ROS 1 bag or a sqlite3 bag raises with the conversion command. A file cut
-/// short by a crash is read up to the damaged chunk; `recording_info` says whether that
-/// happened.
+/// short by a crash is read up to the damaged chunk, with a `TruncatedInputWarning` naming it
+/// and how much was read (`recording_info` says it too); one with no complete message raises
+/// `FileFormatError`. Files of a rosbag2 directory its `metadata.yaml` does not list are
+/// ignored with a `LogWarning`.
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
 pub(crate) fn read_recording<'py>(
@@ -100,7 +107,9 @@ pub(crate) fn read_recording<'py>(
     topics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
-        let rec = read_interruptible(py, |c| read_decoded(&path, topics, c), ros_error)?;
+        let (rec, warnings) =
+            read_interruptible(py, |c| read_decoded(&path, topics, c), ros_error)?;
+        log_warnings(py, &warnings)?;
         let out = PyDict::new(py);
         for (name, topic) in &rec.topics {
             if !topic.info.decoded {
@@ -198,7 +207,10 @@ fn joint_log_dict<'py>(py: Python<'py>, log: &JointLog) -> PyResult<Bound<'py, P
 /// `topic`, `time` (`"header"` or `"log"`, what was used) and `time_note` (why, when it is not
 /// what was asked: zero header stamps). `topic` defaults to the bag's only JointState topic;
 /// `time="header"` uses the message stamps, `"log"` the bag's receive time. Feed `q, qd, tau`
-/// to `BiasModel.train`.
+/// to `BiasModel.train`. The stamps are checked: strictly increasing, at 10 Hz to 10 kHz, and
+/// header stamps in the log time's unit; a joint named twice in a message is refused
+/// (`FileFormatError` naming the topic, the message and the `time=` that fixes it). A truncated
+/// file warns (`TruncatedInputWarning`).
 #[pyfunction]
 #[pyo3(signature = (path, topic=None, time="header"))]
 pub(crate) fn read_joint_states<'py>(
@@ -214,6 +226,7 @@ pub(crate) fn read_joint_states<'py>(
             |c| app::read_joint_log_cancellable(&path, topic.as_deref(), time, c),
             pipeline_error,
         )?;
+        log_warnings(py, &log.warnings)?;
         joint_log_dict(py, &log)
     })
 }
@@ -256,9 +269,12 @@ fn estimate_dict<'py>(
 /// (start the log with the arm free). Returns `t`, `wrench_hand` (N x 6, hand frame, reaction
 /// on the hand, as the controller sees it), `wrench_filtered` (before the threshold),
 /// `sigma_hand`, `contact` (bool per sample), `events` (`[{"t", "kind"}]`: contact /
-/// released), `rate_hz`, `tare` (the hand wrench the tare removed at its pose), `tare_torques`
+/// released), `rate_hz` (the median sample interval, which must be 10 Hz to 10 kHz), `tare` (the hand wrench the tare removed at its pose), `tare_torques`
 /// (the zero per joint at the end, N m: the tare as the tracking moved it until the first
-/// contact), `topic`, `time`, `time_note`. With `out`, also writes `out/estimate.mcap`
+/// contact), `topic`, `time`, `time_note`. A log whose efforts never change on a joint (all
+/// zero: a driver that does not fill `effort`) or whose values are out of a real arm's range
+/// raises `InputError` naming the joint and the driver topic that fixes it. With `out`, also
+/// writes `out/estimate.mcap`
 /// (Foxglove) and `out/estimate.csv`.
 #[pyfunction]
 #[pyo3(signature = (data, model, topic=None, time="header", params=None, out=None))]
@@ -320,6 +336,7 @@ pub(crate) fn estimate<'py>(
             },
             pipeline_error,
         )?;
+        log_warnings(py, &log.warnings)?;
         estimate_dict(py, &log, &run)
     })
 }

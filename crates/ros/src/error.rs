@@ -35,6 +35,76 @@ pub enum RosError {
         /// The file or directory.
         path: PathBuf,
     },
+    /// A small input file (a rosbag2 `metadata.yaml`) that cannot be read: not a regular
+    /// file, over its size bound, not UTF-8.
+    #[error(transparent)]
+    Input(#[from] tg_input::InputFileError),
+    /// A rosbag2 `metadata.yaml` that does not say which files the bag has.
+    #[error(
+        "{path} is not usable rosbag2 metadata: {message}; `ros2 bag reindex` on the bag \
+         directory rewrites it from the files"
+    )]
+    Metadata {
+        /// The `metadata.yaml`.
+        path: PathBuf,
+        /// What is wrong, with the line.
+        message: String,
+    },
+    /// A file the rosbag2 metadata lists (`relative_file_paths`) does not exist.
+    #[error(
+        "rosbag2 bag {dir}: its metadata.yaml lists {file}, which does not exist (a split \
+         that was moved or deleted; `ros2 bag reindex` rewrites the metadata from the files \
+         that are there)"
+    )]
+    MissingSplit {
+        /// The bag directory.
+        dir: PathBuf,
+        /// The name as listed.
+        file: String,
+    },
+    /// A truncated file in which not one message could be read.
+    #[error(
+        "{path} is truncated after {bytes_read} bytes ({reason}) and holds no complete \
+         message: there is nothing to read"
+    )]
+    NothingReadable {
+        /// The file.
+        path: PathBuf,
+        /// Bytes read before the damage.
+        bytes_read: u64,
+        /// The MCAP reader's reason.
+        reason: String,
+    },
+    /// Two entries of one JointState message carry the same joint name: which one holds the
+    /// joint's values is unknowable.
+    #[error(
+        "recording {path}, topic {topic}: message {index} (log time {log_time_ns} ns) names \
+         joint {joint} twice"
+    )]
+    DuplicateJoint {
+        /// The file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// The message's index in the topic (0-based).
+        index: usize,
+        /// Its log time.
+        log_time_ns: u64,
+        /// The repeated name.
+        joint: String,
+    },
+    /// The time stamps of a joint-state topic cannot be the sample times: not strictly
+    /// increasing, partly zero, negative, in another unit than the log time, or at a rate no
+    /// arm driver publishes at. The message says which and the option that fixes it.
+    #[error("recording {path}, topic {topic}: {message}")]
+    Stamps {
+        /// The file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// What is wrong, with the message index, the values and the fix (`--time`).
+        message: String,
+    },
     /// A directory that is not a rosbag2 bag.
     #[error("{path} is a directory but not a rosbag2 bag: {reason}")]
     NotABag {

@@ -4,7 +4,7 @@
 //!   from and encoded to CDR as ROS 2 does, as a Kinova arm's driver publishes them
 //!   (`kinova-ros`: `/<robot>_driver/out/joint_state`, joint torques in `effort`).
 //! - **Bags** ([`bag`]): ROS 2 bags in MCAP (one `.mcap` file, or a rosbag2 directory of
-//!   `metadata.yaml` + split `*.mcap`) read like the project's recordings, with the
+//!   `metadata.yaml` + the split `*.mcap` files it lists, in its order) read like the project's recordings, with the
 //!   JointState topics decoded into columns ([`read_log`]: it extends `tg-recorder`'s reader
 //!   with the CDR decoder and the split files). What cannot be read is refused by its content
 //!   with the command that converts it: a ROS 1 `.bag` ([`RosError::Ros1Bag`],
@@ -63,8 +63,11 @@
 pub mod bag;
 mod error;
 pub mod joint_log;
+pub mod metadata;
 pub mod msg;
 
-pub use bag::{detect, read_log, read_log_cancellable, LogFormat};
+pub use bag::{
+    detect, read_log, read_log_cancellable, read_log_with_warnings, LogFormat, LogWarning,
+};
 pub use error::RosError;
 pub use joint_log::{JointLog, JointLogOptions, TimeSource};

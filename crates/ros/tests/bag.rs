@@ -132,11 +132,16 @@ fn a_rosbag2_directory_reads_as_one_recording() {
     let (dir, whole) = bag_of("split", 12);
     let split = dir.join("bag_dir");
     std::fs::create_dir_all(&split).unwrap();
-    // Written out of order, and `_10` must follow `_2`, not `_1`.
+    // Written out of order; the metadata's order is the split order.
     write_bag(&split.join("bag_10.mcap"), 8..12, cdr);
     write_bag(&split.join("bag_1.mcap"), 4..8, cdr);
     write_bag(&split.join("bag_0.mcap"), 0..4, cdr);
-    std::fs::write(split.join("metadata.yaml"), "storage_identifier: mcap\n").unwrap();
+    std::fs::write(
+        split.join("metadata.yaml"),
+        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths:\n  \
+         - bag_0.mcap\n  - bag_1.mcap\n  - bag_10.mcap\n",
+    )
+    .unwrap();
     assert!(matches!(
         tg_ros::detect(&split).unwrap(),
         LogFormat::Rosbag2 { files } if files.len() == 3

@@ -128,7 +128,7 @@ fn split_files_share_the_size_limit() {
     let dir = scratch("split");
     std::fs::write(
         dir.join("metadata.yaml"),
-        "rosbag2_bagfile_information: {}\n",
+        "rosbag2_bagfile_information:\n  relative_file_paths: [split_0.mcap, split_1.mcap]\n",
     )
     .unwrap();
     for i in 0..2 {

@@ -139,6 +139,7 @@ pub fn train(
 ) -> Result<(AnyBiasModel, TrainReport), CalibrationError> {
     cfg.validate()?;
     check_sets(train, val, robot)?;
+    crate::plausibility::check_dataset("the training set", train)?;
     let n = train.dof();
     let quasi_static;
     let (train, val) = match robot {

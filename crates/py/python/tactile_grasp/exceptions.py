@@ -34,6 +34,8 @@ __all__ = [
     "ConcurrentUseError",
     "PanicError",
     "UrdfWarning",
+    "LogWarning",
+    "TruncatedInputWarning",
 ]
 
 
@@ -100,3 +102,17 @@ class UrdfWarning(UserWarning):
     doubtful: a point mass, an inertia without mass, a negative principal moment (round-off or
     worse), or moments that violate the triangle inequality. The values are kept as written;
     the message names the link."""
+
+
+class LogWarning(UserWarning):
+    """A log (a ROS 2 bag, a rosbag2 directory, a recording) was read, but not all of what was
+    handed in was used: files in a rosbag2 directory that its ``metadata.yaml`` does not list
+    are ignored. The message names the files."""
+
+
+class TruncatedInputWarning(LogWarning):
+    """A file of a log ends early (a recorder that was killed) or is damaged: what comes
+    before that point is used, the rest is not. The message names the file, how many of its
+    bytes were read, whether messages were lost, and the later split files of a rosbag2
+    directory that were not read. A truncated file with no complete message at all raises
+    ``FileFormatError`` instead: there is nothing to use."""

@@ -183,6 +183,7 @@ impl<'d> FileWalk<'_, 'd> {
             });
         }
         Ok(stop.map(|reason| Truncation {
+            file: path,
             reason,
             bytes_read,
             after_data_end: seen.data_end,

@@ -27,6 +27,9 @@ pub struct Recording {
 /// Where and why reading stopped early.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Truncation {
+    /// The file cut short: for a log of several files (a rosbag2 directory's splits), the one
+    /// where reading stopped.
+    pub file: PathBuf,
     /// What the MCAP reader said, e.g. "MCAP file ended in the middle of a record".
     pub reason: String,
     /// Bytes of the file consumed before the stop.
