@@ -4,6 +4,7 @@ mcap-ros2-support writer (an encoder independent of tactile_grasp's)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -155,3 +156,102 @@ def test_estimate_a_bag(tmp_path: Path, arm: tg.Arm, free: dict[str, np.ndarray]
     hold = tg.ControllerParams().to_dict()["closing"]["contact_hold_time"]
     assert hold > 0.0
     assert pushed["events"][0]["t"] == pytest.approx(free["t"][n // 2] + hold, abs=0.01)
+
+
+# Plausibility of real logs (issue 34, item 4).
+
+
+def write_stamped(
+    path: Path,
+    n: int,
+    *,
+    stamp_ns: Callable[[int], tuple[int, int]] | None = None,
+    log_ns: Callable[[int], int] | None = None,
+    effort: Callable[[int], list[float]] | None = None,
+    names: Callable[[int], list[str]] | None = None,
+) -> None:
+    """`n` joint states of the Mico's six joints at 1 kHz (log time), with the header stamps
+    `(sec, nanosec)`, efforts and names of message k given."""
+    with open(path, "wb") as f:
+        w = mcap_ros2_writer.Writer(f)
+        js = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_DEF)
+        for k in range(n):
+            t = EPOCH_NS + k * 1_000_000
+            sec, nsec = stamp_ns(k) if stamp_ns else (t // 10**9, t % 10**9)
+            eff = effort(k) if effort else [0.5 + 0.01 * ((k + j) % 5) for j in range(6)]
+            msg = {
+                "header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": ""},
+                "name": names(k) if names else ARM,
+                "position": [0.1 * j + 1e-4 * k for j in range(6)],
+                "velocity": [0.1] * 6,
+                "effort": eff,
+            }
+            w.write_message(TOPIC, js, msg, log_time=log_ns(k) if log_ns else t, sequence=k)
+        w.finish()
+
+
+def test_implausible_logs_raise_naming_the_topic_and_the_fix(tmp_path: Path, free: dict[str, np.ndarray]) -> None:
+    bag = tmp_path / "b.mcap"
+    # Microseconds read as nanoseconds: the old reader ran the estimator at 1 MHz.
+    write_stamped(bag, 300, stamp_ns=lambda k: (1_765_324_800, k * 1000))
+    with pytest.raises(tg.FileFormatError, match=f"{TOPIC}.*sampling rate.*time=\"log\""):
+        tg.read_joint_states(bag)
+    assert tg.read_joint_states(bag, time="log")["t"][-1] == pytest.approx(0.299)
+    # Partly zero stamps, a joint named twice.
+    write_stamped(bag, 300, stamp_ns=lambda k: (0, 0) if k % 2 else (1_765_324_800, k * 1_000_000))
+    with pytest.raises(tg.FileFormatError, match="150 of its 300 header stamps are zero"):
+        tg.read_joint_states(bag)
+    write_stamped(bag, 30, names=lambda k: ARM[:5] + [ARM[0]] if k == 7 else ARM)
+    with pytest.raises(tg.FileFormatError, match=f"{TOPIC}: message 7 .* names joint {ARM[0]} twice"):
+        tg.read_joint_states(bag)
+    # All-zero efforts (kinova-ros's old placeholder): refused before estimating and training.
+    write_stamped(bag, 300, effort=lambda k: [0.0] * 6)
+    model = tg.BiasModel.train("model-based", free["q"], free["qd"], free["tau"], remove_inertia=False)
+    with pytest.raises(tg.InputError, match="effort of joint m1n6s200_joint_1 is 0 N m.*kinova-ros.*tau_J"):
+        tg.estimate(bag, model)
+    zeros = np.zeros_like(free["tau"])
+    with pytest.raises(tg.InputError, match="the training set: the effort of joint 1 is 0 N m"):
+        tg.BiasModel.train("model-based", free["q"], free["qd"], zeros, remove_inertia=False)
+    # 1e6 N m, which `train` refuses, is refused by `estimate` too.
+    write_stamped(bag, 300, effort=lambda k: [1e6 if k == 9 else 0.5 + 0.01 * k] * 6)
+    with pytest.raises(tg.InputError, match="tau of joint m1n6s200_joint_1 at sample 9 is 1000000 N m"):
+        tg.estimate(bag, model)
+
+
+def test_truncated_logs_warn_and_empty_ones_raise(tmp_path: Path, free: dict[str, np.ndarray]) -> None:
+    bag = tmp_path / "cut.mcap"
+    big = free_motion(tg.Arm.mico(), n=20_000, inertia=False)
+    write_bag(bag, big)
+    size = bag.stat().st_size
+    with open(bag, "r+b") as f:
+        f.truncate(size // 2)
+    with pytest.warns(tg.TruncatedInputWarning, match=rf"cut.mcap is truncated: read \d+ of its {size // 2} bytes"):
+        d = tg.read_joint_states(bag)
+    assert 0 < len(d["t"]) < 20_000
+    with pytest.warns(tg.TruncatedInputWarning):
+        tg.read_recording(bag)
+    assert issubclass(tg.TruncatedInputWarning, tg.LogWarning) and issubclass(tg.LogWarning, UserWarning)
+    # Nothing readable: an error, not an empty dict.
+    with open(bag, "r+b") as f:
+        f.truncate(60)
+    with pytest.raises(tg.FileFormatError, match="holds no complete message"):
+        tg.read_recording(bag)
+    assert tg.recording_info(bag)["truncated"] is not None  # still described
+
+
+def test_a_rosbag2_directory_is_read_as_its_metadata_lists_it(tmp_path: Path, free: dict[str, np.ndarray]) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    write_bag(run / "z_0.mcap", free)
+    write_bag(run / "a_stray.mcap", free)
+    (run / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths:\n    - z_0.mcap\n"
+    )
+    with pytest.warns(tg.LogWarning, match="a_stray.mcap"):
+        d = tg.read_joint_states(run)
+    assert len(d["t"]) == len(free["t"])
+    (run / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  relative_file_paths: [z_0.mcap, z_1.mcap]\n"
+    )
+    with pytest.raises(tg.MissingFileError, match="lists z_1.mcap, which does not exist"):
+        tg.read_joint_states(run)
