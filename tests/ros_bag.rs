@@ -680,3 +680,147 @@ fn collect_writes_a_recording_for_mcap_and_refuses_other_names() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("neither .csv nor .mcap"));
 }
+
+/// A change to message `k` before it is encoded.
+type Edit = dyn Fn(usize, &mut RosJointState);
+
+/// The command line refuses implausible logs with a non-zero exit and the fix on stderr, and
+/// prints the estimator's rate (issue 34, item 4).
+#[test]
+fn the_cli_refuses_implausible_logs_and_prints_the_rate() {
+    let f = fixture();
+    let model = f.dir.join("plausible_model.safetensors");
+    let o = cli(&[
+        "train",
+        "--kind",
+        "model-based",
+        "--data",
+        s(&f.free_csv),
+        "--out",
+        s(&model),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The grasp bag as it is: the rate in the summary (100 Hz, the real Mico's).
+    let out = f.dir.join("plausible_ok");
+    let o = cli(&[
+        "estimate",
+        "--data",
+        s(&f.grasp_bag),
+        "--model",
+        s(&model),
+        "--out",
+        s(&out),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && stdout.contains("samples at 100.0 Hz"),
+        "{stdout}"
+    );
+    let cases: [(&str, &Edit, &str); 3] = [
+        // Header stamps in microseconds: the old estimator ran at 1 MHz.
+        (
+            "us.mcap",
+            &|k, m| {
+                m.header.stamp = RosTime {
+                    sec: 1_765_324_800,
+                    nanosec: (k * 10_000) as u32,
+                };
+            },
+            "sampling rate of 100000.000000 Hz",
+        ),
+        // kinova-ros's placeholder.
+        (
+            "zero_effort.mcap",
+            &|_, m| m.effort.iter_mut().for_each(|e| *e = 0.0),
+            "the effort of joint m1n6s200_joint_1 is 0 N m",
+        ),
+        // A joint named twice.
+        (
+            "twice.mcap",
+            &|k, m| {
+                if k == 3 {
+                    let arm = m.name.iter().position(|n| n == "m1n6s200_joint_2").unwrap();
+                    let finger = m.name.iter().position(|n| n.contains("finger")).unwrap();
+                    m.name[finger] = m.name[arm].clone();
+                }
+            },
+            "message 3 (log time",
+        ),
+    ];
+    for (name, edit, says) in cases {
+        let bag = f.dir.join(name);
+        write_bag(&bag, &f.grasp_samples, Extra::None, edit);
+        let out = f.dir.join(format!("plausible_{name}"));
+        let o = cli(&[
+            "estimate",
+            "--data",
+            s(&bag),
+            "--model",
+            s(&model),
+            "--out",
+            s(&out),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{name}");
+        assert!(err.contains(says) && err.contains(TOPIC), "{name}: {err}");
+        assert!(!out.join("estimate.csv").exists(), "{name}");
+        // `train` refuses the same log before it fits anything.
+        let m = f.dir.join(format!("{name}.safetensors"));
+        let o = cli(&[
+            "train",
+            "--kind",
+            "model-based",
+            "--data",
+            s(&bag),
+            "--out",
+            s(&m),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && !m.exists(), "{name}: {err}");
+        assert!(
+            err.contains(says.split(" of joint").next().unwrap()),
+            "{name}: {err}"
+        );
+    }
+    // A truncated bag: used, with a warning naming it and the bytes read. Four times the free
+    // motion, so that the bag has several chunks and the cut keeps some.
+    let cut = f.dir.join("cut.mcap");
+    let span = f.free.t.len() as u64 * 1_000_000;
+    let long: Vec<Sample> = (0..4u64)
+        .flat_map(|rep| {
+            samples_of(&f.free, |k| tg_recorder::secs_to_ns(f.free.t[k]))
+                .into_iter()
+                .map(move |mut s| {
+                    s.stamp_ns += rep * span;
+                    s.log_ns += rep * span;
+                    s
+                })
+        })
+        .collect();
+    write_bag(&cut, &long, Extra::None, &no_edit);
+    let len = std::fs::metadata(&cut).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&cut)
+        .unwrap()
+        .set_len(len / 2)
+        .unwrap();
+    let m = f.dir.join("cut.safetensors");
+    let o = cli(&[
+        "train",
+        "--kind",
+        "model-based",
+        "--data",
+        s(&cut),
+        "--topic",
+        TOPIC,
+        "--out",
+        s(&m),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("warning: {} is truncated: read ", cut.display()))
+            && err.contains(&format!("of its {} bytes", len / 2)),
+        "{err}"
+    );
+}

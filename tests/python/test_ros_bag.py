@@ -210,7 +210,7 @@ def test_implausible_logs_raise_naming_the_topic_and_the_fix(tmp_path: Path, fre
     with pytest.raises(tg.InputError, match="effort of joint m1n6s200_joint_1 is 0 N m.*kinova-ros.*tau_J"):
         tg.estimate(bag, model)
     zeros = np.zeros_like(free["tau"])
-    with pytest.raises(tg.InputError, match="the training set: the effort of joint 1 is 0 N m"):
+    with pytest.raises(tg.InputError, match="the training set: the effort of joint m1n6s200_joint_1 is 0 N m"):
         tg.BiasModel.train("model-based", free["q"], free["qd"], zeros, remove_inertia=False)
     # 1e6 N m, which `train` refuses, is refused by `estimate` too.
     write_stamped(bag, 300, effort=lambda k: [1e6 if k == 9 else 0.5 + 0.01 * k] * 6)
@@ -233,7 +233,7 @@ def test_truncated_logs_warn_and_empty_ones_raise(tmp_path: Path, free: dict[str
     assert issubclass(tg.TruncatedInputWarning, tg.LogWarning) and issubclass(tg.LogWarning, UserWarning)
     # Nothing readable: an error, not an empty dict.
     with open(bag, "r+b") as f:
-        f.truncate(60)
+        f.truncate(80)  # the header record (8 + 9 + 53 bytes) and 10 bytes of the next
     with pytest.raises(tg.FileFormatError, match="holds no complete message"):
         tg.read_recording(bag)
     assert tg.recording_info(bag)["truncated"] is not None  # still described

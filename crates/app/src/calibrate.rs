@@ -66,6 +66,10 @@ pub fn calibrate(
     robot: &Robot,
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<Vec<CalibrationRun>, PipelineError> {
+    // The measured torques as logged: once the inertia is out, an unfilled (zero) effort no
+    // longer reads as constant, so `train`'s own check would not see it.
+    tg_calibration::plausibility::check_dataset("the training set", train_set)
+        .map_err(tg_calibration::CalibrationError::from)?;
     // The inertia comes out once here, for training and scoring alike, rather than once more
     // inside every `train` call.
     let quasi_static;
