@@ -163,6 +163,9 @@ impl TrainBars {
             }
             TrainProgress::Epoch { kind, report } => {
                 if let Some(bar) = find(&by_kind, kind) {
+                    // The report knows the whole count (a residual run with its pilot
+                    // ensemble trains twice the epochs it started with; a fit in one pass, 1).
+                    bar.set_length(report.epochs as u64);
                     bar.set_position(report.epoch as u64);
                     bar.set_message(format!(
                         "training {} (val MSE {:.2e})",

@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use clap::Args;
-use tg_app::calibrate::{calibrate_parallel, SPLIT_BLOCK};
+use tg_app::calibrate::{calibrate_parallel_until, SPLIT_BLOCK};
 use tg_calibration::{BiasKind, TrainConfig};
 
 use super::shared::{self, Kind};
@@ -26,7 +27,9 @@ pub(crate) struct TrainArgs {
     /// Training configuration (TOML, fields of `TrainConfig`); defaults: the paper's 50 epochs, batch 20, Adam.
     #[arg(long)]
     pub(crate) config: Option<PathBuf>,
-    /// Epochs (overrides the configuration).
+    /// Epochs of the kind trained (overrides the configuration): `epochs` of paper-mlp and
+    /// full-state-mlp, `residual_epochs` of residual-mlp; an error for model-based, which is
+    /// fitted in one pass.
     #[arg(long)]
     pub(crate) epochs: Option<usize>,
     /// Seed of the split, the initialisation and the shuffle.
@@ -61,32 +64,94 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
         Some(path) => TrainConfig::from_toml_file(path)?,
         None => TrainConfig::default(),
     };
-    let dataset = shared::load_dataset(&args.data, &args.log, cancel)?;
-    cfg.seed = args.seed;
     if let Some(e) = args.epochs {
-        cfg.epochs = e;
-        cfg.validate()?;
+        set_epochs(&mut cfg, kind, e)?;
     }
+    cfg.seed = args.seed;
+    let dataset = shared::load_dataset(&args.data, &args.log, cancel)?;
+    // Before the split: the split's blocks assume time order too, and the file is named here.
+    dataset
+        .check_time_order("data set")
+        .with_context(|| format!("training data {}", args.data.display()))?;
     let (train_set, val_set) = dataset.split(args.validation, SPLIT_BLOCK, args.seed)?;
+    if !quiet {
+        // Also where the bars are hidden (a pipe, a log): what runs, and what Ctrl-C does.
+        eprintln!(
+            "training {} on {} samples (validating on {}); Ctrl-C stops it and writes no model",
+            kind.name(),
+            train_set.len(),
+            val_set.len()
+        );
+    }
     let bars = shared::TrainBars::new(quiet);
-    let runs = calibrate_parallel(
+    let runs = calibrate_parallel_until(
         &[kind],
         &train_set,
         &val_set,
         &cfg,
         &tg_kinematics::Robot::mico(),
+        cancel,
         &|event| bars.update(event),
-    )?;
+    )
+    .with_context(|| format!("training on {}", args.data.display()))?;
     let run = &runs[0];
+    let report = run.train.as_ref();
+    // A model stopped between epochs is complete but not the one asked for: nothing is
+    // written, so that a file at --out is always a finished training.
+    if cancel.is_cancelled() || report.is_some_and(|t| t.cancelled) {
+        let done = report.map_or(0, |t| t.epochs_run);
+        let planned = report
+            .and_then(|t| t.history.last())
+            .map_or(cfg.epochs_of(kind), |e| e.epochs);
+        anyhow::bail!(
+            "interrupted after epoch {done} of {planned}: no model written to {}",
+            args.out.display()
+        );
+    }
+    for w in report.iter().flat_map(|t| &t.warnings) {
+        eprintln!("warning: {w}");
+    }
     run.model.save(&args.out)?;
     let e = &run.evaluation;
     println!("{} model written to {}", kind.name(), args.out.display());
     print!("{}", e.rms_summary());
-    if let Some(t) = &run.train {
+    if e.residual_wrench.is_none() {
         println!(
-            "{} samples, {} epochs in {:.1} s ({:.0} samples/s)",
+            "as a hand wrench error: not available (all {} validation samples are near a singular configuration)",
+            e.samples
+        );
+    }
+    if let Some(t) = report {
+        // The residual kind may train a pilot ensemble (for the gain of its correction) before
+        // the one kept: its epochs then count twice.
+        let pilot = if kind == BiasKind::ResidualMlp && t.epochs_run > cfg.residual_epochs {
+            format!(
+                " ({} of a pilot ensemble for the residual gain, then {})",
+                t.epochs_run - cfg.residual_epochs,
+                cfg.residual_epochs
+            )
+        } else {
+            String::new()
+        };
+        println!(
+            "{} samples, {} epochs{pilot} in {:.1} s ({:.0} samples/s)",
             t.train_samples, t.epochs_run, t.train_seconds, t.samples_per_second
         );
     }
+    Ok(())
+}
+
+/// `--epochs` sets the epochs of the kind being trained, and is refused where there are none:
+/// a flag that does not apply must not be ignored.
+fn set_epochs(cfg: &mut TrainConfig, kind: BiasKind, epochs: usize) -> anyhow::Result<()> {
+    match kind {
+        BiasKind::PaperMlp | BiasKind::FullStateMlp => cfg.epochs = epochs,
+        BiasKind::ResidualMlp => cfg.residual_epochs = epochs,
+        BiasKind::ModelBased | BiasKind::None => anyhow::bail!(
+            "--epochs does not apply to --kind {}: it is a least-squares fit in one pass, without epochs",
+            kind.name()
+        ),
+    }
+    cfg.validate().context("--epochs")?;
     Ok(())
 }

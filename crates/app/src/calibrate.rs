@@ -9,6 +9,7 @@ use tg_calibration::{
 use tg_kinematics::Robot;
 
 use crate::error::PipelineError;
+use crate::Cancel;
 
 /// Validation blocks of contiguous samples (0.5 s at 1 kHz) for
 /// [`FreeMotionDataset::split`]: neighbouring samples are nearly equal, so a per-sample split
@@ -66,6 +67,30 @@ pub fn calibrate(
     robot: &Robot,
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<Vec<CalibrationRun>, PipelineError> {
+    calibrate_until(
+        kinds,
+        train_set,
+        val_set,
+        cfg,
+        robot,
+        &Cancel::new(),
+        progress,
+    )
+}
+
+/// [`calibrate`] that stops training at the end of the epoch during which `cancel` was
+/// cancelled: the run then comes back with [`TrainReport::cancelled`] set (the model is the
+/// one after the last completed epoch); a kind that starts after the request stops after its
+/// first epoch.
+fn calibrate_until(
+    kinds: &[BiasKind],
+    train_set: &FreeMotionDataset,
+    val_set: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    robot: &Robot,
+    cancel: &Cancel,
+    progress: &mut dyn FnMut(&EpochReport),
+) -> Result<Vec<CalibrationRun>, PipelineError> {
     // The inertia comes out once here, for training and scoring alike, rather than once more
     // inside every `train` call.
     let quasi_static;
@@ -96,7 +121,11 @@ pub fn calibrate(
             } else {
                 let (m, r) = train(kind, fit_set, scored, cfg, Some(robot), &mut |e| {
                     progress(e);
-                    ControlFlow::Continue(())
+                    if cancel.is_cancelled() {
+                        ControlFlow::Break(())
+                    } else {
+                        ControlFlow::Continue(())
+                    }
                 })?;
                 (m, Some(r))
             };
@@ -126,20 +155,50 @@ pub fn calibrate_parallel(
     robot: &Robot,
     progress: &(dyn Fn(TrainProgress<'_>) + Sync),
 ) -> Result<Vec<CalibrationRun>, PipelineError> {
+    calibrate_parallel_until(
+        kinds,
+        train_set,
+        val_set,
+        cfg,
+        robot,
+        &Cancel::new(),
+        progress,
+    )
+}
+
+/// [`calibrate_parallel`] that every kind's training checks against `cancel` after each epoch:
+/// `tactile-grasp train` passes its Ctrl-C token, so that an interrupt stops the training
+/// within an epoch. A kind that was stopped has [`TrainReport::cancelled`] set.
+///
+/// # Errors
+/// As [`calibrate_parallel`].
+pub fn calibrate_parallel_until(
+    kinds: &[BiasKind],
+    train_set: &FreeMotionDataset,
+    val_set: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    robot: &Robot,
+    cancel: &Cancel,
+    progress: &(dyn Fn(TrainProgress<'_>) + Sync),
+) -> Result<Vec<CalibrationRun>, PipelineError> {
     let results: Vec<Result<Vec<CalibrationRun>, PipelineError>> = std::thread::scope(|scope| {
         let handles: Vec<_> = kinds
             .iter()
             .map(|&kind| {
                 scope.spawn(move || {
-                    let epochs = if kind == BiasKind::None {
-                        0
-                    } else {
-                        cfg.epochs
-                    };
+                    // The epochs the kind runs (the residual kind's own; its pilot ensemble's
+                    // reports then carry the whole count, which the bars follow).
+                    let epochs = cfg.epochs_of(kind);
                     progress(TrainProgress::Start { kind, epochs });
-                    let run = calibrate(&[kind], train_set, val_set, cfg, robot, &mut |report| {
-                        progress(TrainProgress::Epoch { kind, report })
-                    });
+                    let run = calibrate_until(
+                        &[kind],
+                        train_set,
+                        val_set,
+                        cfg,
+                        robot,
+                        cancel,
+                        &mut |report| progress(TrainProgress::Epoch { kind, report }),
+                    );
                     progress(TrainProgress::Done { kind });
                     run
                 })

@@ -348,6 +348,37 @@ impl FreeMotionDataset {
         Ok(out)
     }
 
+    /// Checks that the time stamps strictly increase; `set` names the data in the error.
+    ///
+    /// Training needs the samples in time order twice: q̈ for the inertial torque
+    /// ([`Self::without_inertia`]) is a difference over neighbouring stamps, and
+    /// [`Self::split`] holds out contiguous blocks so that neighbouring samples do not leak
+    /// across the split. Shuffled rows would silently give q̈ = 0 and a validation set made of
+    /// the training set's neighbours; a repeated stamp is a repeated row of the log. Both are
+    /// refused rather than worked around.
+    ///
+    /// ```
+    /// use tg_calibration::FreeMotionDataset;
+    /// let data = FreeMotionDataset::from_columns(1, vec![0.0, 0.002, 0.001], vec![0.0; 3], vec![0.0; 3], vec![0.0; 3]).unwrap();
+    /// let err = data.check_time_order("data set").unwrap_err();
+    /// assert!(err.to_string().contains("sample 2 (t = 0.001 s after 0.002 s)"));
+    /// ```
+    ///
+    /// # Errors
+    /// [`CalibrationError::TimeNotIncreasing`] naming the first sample whose stamp is not
+    /// above the one before it.
+    pub fn check_time_order(&self, set: &'static str) -> Result<(), CalibrationError> {
+        match self.t.windows(2).position(|w| w[1] <= w[0]) {
+            Some(k) => Err(CalibrationError::TimeNotIncreasing {
+                set,
+                sample: k + 1,
+                t: self.t[k + 1],
+                previous: self.t[k],
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// Splits into (training, validation) sets with a seeded shuffle: `validation_fraction`
     /// of the samples (rounded, at least one of each) go to validation.
     ///

@@ -243,6 +243,41 @@ pub enum CalibrationError {
         /// Why it is rejected.
         message: &'static str,
     },
+    /// Training data from which nothing can be learned: no joint moves, or fewer distinct
+    /// samples than a joint's model has parameters. A fit would "succeed" with a model that
+    /// only repeats the data, so it is refused instead.
+    #[error("the {set} cannot train a model: {message}")]
+    Untrainable {
+        /// "training set" or "validation set".
+        set: &'static str,
+        /// What is degenerate and how to record data that trains.
+        message: String,
+    },
+    /// Time stamps that do not increase: the training derives q̈ from them (the inertial
+    /// torque) and draws its validation blocks in time order, so unordered rows would silently
+    /// drop the inertia and leak the validation set into training.
+    #[error("the {set}'s time stamps do not increase at sample {sample} (t = {t} s after {previous} s); sort the rows by t and drop repeated rows")]
+    TimeNotIncreasing {
+        /// "training set", "validation set" or "data set".
+        set: &'static str,
+        /// 0-based sample index of the first stamp not above its predecessor.
+        sample: usize,
+        /// Its stamp, s.
+        t: f64,
+        /// The stamp before it, s.
+        previous: f64,
+    },
+    /// A figure of a training or evaluation report came out NaN or infinite: it is refused
+    /// rather than printed or returned as a result.
+    #[error("{what} is {value}: {cause}")]
+    NonFiniteResult {
+        /// The figure ("validation RMSE of joint 3", ...).
+        what: String,
+        /// The value found.
+        value: f64,
+        /// Why it is not finite.
+        cause: String,
+    },
 }
 
 impl CalibrationError {
@@ -256,14 +291,18 @@ impl CalibrationError {
             | CalibrationError::WorkspaceMismatch { .. }
             | CalibrationError::NonFiniteData { .. }
             | CalibrationError::OutOfRange { .. }
-            | CalibrationError::NotEnoughData { .. } => "data",
+            | CalibrationError::NotEnoughData { .. }
+            | CalibrationError::Untrainable { .. }
+            | CalibrationError::TimeNotIncreasing { .. } => "data",
             CalibrationError::InvalidConfig { .. }
             | CalibrationError::ConfigSyntax { .. }
             | CalibrationError::InvalidConfigFile { .. } => "config",
             CalibrationError::RobotRequired { .. } | CalibrationError::RobotMismatch { .. } => {
                 "robot"
             }
-            CalibrationError::FitFailed { .. } | CalibrationError::Diverged { .. } => "fit",
+            CalibrationError::FitFailed { .. }
+            | CalibrationError::Diverged { .. }
+            | CalibrationError::NonFiniteResult { .. } => "fit",
             CalibrationError::Kinematics(_) => "kinematics",
             CalibrationError::Safetensors { .. }
             | CalibrationError::BadMetadata { .. }

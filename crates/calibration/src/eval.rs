@@ -15,7 +15,8 @@ use crate::error::CalibrationError;
 /// singular configurations too) and a few of them would dominate the figure.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WrenchError {
-    /// RMS of the force norm |f|, N (NaN when no sample was well conditioned).
+    /// RMS of the force norm |f|, N. (With no well-conditioned sample there is no
+    /// `WrenchError`: [`Evaluation::residual_wrench`] is `None`.)
     pub force_rms: f64,
     /// RMS of the torque norm |tau|, N m.
     pub torque_rms: f64,
@@ -46,9 +47,11 @@ pub struct Evaluation {
     pub residual_mean: Vec<f64>,
     /// Per-joint standard deviation of the calibrated residual, N m.
     pub residual_std: Vec<f64>,
-    /// The raw torques as a hand wrench error (when a robot was given).
+    /// The raw torques as a hand wrench error (when a robot was given and at least one sample
+    /// is well conditioned: an RMS over no sample would be NaN).
     pub raw_wrench: Option<WrenchError>,
-    /// The calibrated residual as a hand wrench error (when a robot was given).
+    /// The calibrated residual as a hand wrench error (as `raw_wrench`, `None` without a robot
+    /// or without a well-conditioned sample).
     pub residual_wrench: Option<WrenchError>,
     /// Per joint, the fraction of samples whose residual |tau_s - tau_bias| is at most the
     /// predicted standard deviation of [`BiasModel::predict_with_std`] (0.683 for a calibrated
@@ -218,11 +221,13 @@ fn force_coverage(
     Ok(([c1[0], c1[1], c1[2]], [c2[0], c2[1], c2[2]]))
 }
 
+/// The hand wrench error of `torques` over the well-conditioned samples of `data`; `None` when
+/// there is none (every sample near a singular configuration), rather than an RMS of 0 / 0.
 fn wrench_error(
     robot: &Robot,
     data: &FreeMotionDataset,
     torques: &[f64],
-) -> Result<WrenchError, CalibrationError> {
+) -> Result<Option<WrenchError>, CalibrationError> {
     let n = data.dof();
     let mut ws = robot.workspace();
     let damping = Damping::default();
@@ -248,14 +253,17 @@ fn wrench_error(
         t_sq += h[3] * h[3] + h[4] * h[4] + h[5] * h[5];
     }
     let used = data.len() - near;
+    if used == 0 {
+        return Ok(None);
+    }
     let len = used as f64;
-    Ok(WrenchError {
+    Ok(Some(WrenchError {
         force_rms: (f_sq / len).sqrt(),
         torque_rms: (t_sq / len).sqrt(),
         axis_rms: axis_sq.map(|s| (s / len).sqrt()),
         samples: used,
         near_singular_samples: near,
-    })
+    }))
 }
 
 /// Evaluates `model` on held-out free-motion `data`: per-joint RMS of the raw and calibrated
@@ -310,14 +318,18 @@ pub fn evaluate(
     let res = stats(&residual, n);
     let (coverage_1sigma, coverage_2sigma) = coverage(&residual, &sigma, n);
     let (raw_wrench, residual_wrench, force_cov) = match robot {
-        Some(r) => (
-            Some(wrench_error(r, data, data.tau())?),
-            Some(wrench_error(r, data, &residual)?),
-            Some(force_coverage(r, data, &residual, &sigma)?),
-        ),
+        Some(r) => {
+            let residual_wrench = wrench_error(r, data, &residual)?;
+            // Coverage over no well-conditioned sample would read 0 %: none instead.
+            let cov = match residual_wrench {
+                Some(_) => Some(force_coverage(r, data, &residual, &sigma)?),
+                None => None,
+            };
+            (wrench_error(r, data, data.tau())?, residual_wrench, cov)
+        }
         None => (None, None, None),
     };
-    Ok(Evaluation {
+    let evaluation = Evaluation {
         kind: model.kind_name().to_string(),
         samples: data.len(),
         raw_rmse: raw.rms,
@@ -330,5 +342,49 @@ pub fn evaluate(
         coverage_2sigma,
         force_coverage_1sigma: force_cov.map(|c| c.0),
         force_coverage_2sigma: force_cov.map(|c| c.1),
-    })
+    };
+    evaluation.check_finite()?;
+    Ok(evaluation)
+}
+
+impl Evaluation {
+    /// [`CalibrationError::NonFiniteResult`] for the first figure that is NaN or infinite:
+    /// [`evaluate`] returns no such evaluation, so no summary prints one.
+    fn check_finite(&self) -> Result<(), CalibrationError> {
+        let joints = [
+            ("raw RMS", &self.raw_rmse),
+            ("calibrated RMS", &self.residual_rmse),
+            ("residual mean", &self.residual_mean),
+            ("residual std", &self.residual_std),
+            ("1-sigma coverage", &self.coverage_1sigma),
+            ("2-sigma coverage", &self.coverage_2sigma),
+        ];
+        for (what, values) in joints {
+            if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+                return Err(CalibrationError::NonFiniteResult {
+                    what: format!("the evaluation's {what} of joint {}", j + 1),
+                    value: values[j],
+                    cause: format!("the {} model predicts a non-finite torque", self.kind),
+                });
+            }
+        }
+        for (what, w) in [
+            ("raw", &self.raw_wrench),
+            ("calibrated", &self.residual_wrench),
+        ] {
+            let Some(w) = w else { continue };
+            if let Some(v) = [w.force_rms, w.torque_rms]
+                .into_iter()
+                .chain(w.axis_rms)
+                .find(|v| !v.is_finite())
+            {
+                return Err(CalibrationError::NonFiniteResult {
+                    what: format!("the evaluation's {what} hand wrench error"),
+                    value: v,
+                    cause: "the hand wrench of a well-conditioned sample is not finite".into(),
+                });
+            }
+        }
+        Ok(())
+    }
 }

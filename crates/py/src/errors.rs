@@ -364,11 +364,14 @@ pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
         | CalibrationError::NotEnoughData { .. }
         | CalibrationError::InvalidConfig { .. }
         | CalibrationError::OutOfRange { .. }
+        | CalibrationError::Untrainable { .. }
+        | CalibrationError::TimeNotIncreasing { .. }
         // A model fitted to an external robot loads only with `arm=`: a missing argument.
         | CalibrationError::RobotRequired { .. } => InputError::new_err(message),
         CalibrationError::RobotMismatch { .. }
         | CalibrationError::FitFailed { .. }
-        | CalibrationError::Diverged { .. } => ModelError::new_err(message),
+        | CalibrationError::Diverged { .. }
+        | CalibrationError::NonFiniteResult { .. } => ModelError::new_err(message),
         CalibrationError::ConfigSyntax { .. } | CalibrationError::InvalidConfigFile { .. } => {
             FileFormatError::new_err(message)
         }

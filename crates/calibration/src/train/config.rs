@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::direction::Direction;
 use crate::error::CalibrationError;
 use crate::limits;
+use crate::models::BiasKind;
 use crate::optim::Optimizer;
 
 /// Training settings. `Default` is the paper's setup (Sec. IV-A): 50 epochs, batch size 20,
@@ -158,6 +159,116 @@ impl TrainConfig {
             "training configuration",
         )?;
         Self::from_toml_str(&text, path)
+    }
+
+    /// The epochs that training `kind` runs per ensemble or network: [`Self::residual_epochs`]
+    /// for the residual kind, [`Self::epochs`] for the networks, none (0) for the kinds fitted
+    /// in one pass. (A residual run with a gain holdout trains a pilot ensemble first, so its
+    /// reports count twice this.)
+    pub fn epochs_of(&self, kind: BiasKind) -> usize {
+        match kind {
+            BiasKind::PaperMlp | BiasKind::FullStateMlp => self.epochs,
+            BiasKind::ResidualMlp => self.residual_epochs,
+            BiasKind::None | BiasKind::ModelBased => 0,
+        }
+    }
+
+    /// The settings that differ from [`TrainConfig::default`] but that training `kind` does not
+    /// read, one message each: a setting that is ignored must say so, not pass silently
+    /// ([`crate::train`] puts these into the report's warnings).
+    ///
+    /// ```
+    /// use tg_calibration::{BiasKind, TrainConfig};
+    /// let cfg = TrainConfig { epochs: 1, ..TrainConfig::default() };
+    /// assert!(cfg.unused_settings(BiasKind::PaperMlp).is_empty());
+    /// let unused = cfg.unused_settings(BiasKind::ResidualMlp);
+    /// assert!(unused[0].contains("'epochs'") && unused[0].contains("residual_epochs"));
+    /// ```
+    pub fn unused_settings(&self, kind: BiasKind) -> Vec<String> {
+        use BiasKind::{FullStateMlp, ModelBased, PaperMlp, ResidualMlp};
+        let d = TrainConfig::default();
+        let networks: &[BiasKind] = &[PaperMlp, FullStateMlp];
+        let trained: &[BiasKind] = &[PaperMlp, FullStateMlp, ResidualMlp];
+        let residual: &[BiasKind] = &[ResidualMlp];
+        let baseline: &[BiasKind] = &[ModelBased, ResidualMlp];
+        let fields: [(&str, bool, &[BiasKind], &str); 11] = [
+            (
+                "epochs",
+                self.epochs != d.epochs,
+                networks,
+                "residual_epochs",
+            ),
+            (
+                "batch_size",
+                self.batch_size != d.batch_size,
+                networks,
+                "residual_batch_size",
+            ),
+            ("optimizer", self.optimizer != d.optimizer, trained, ""),
+            (
+                "paper_hidden",
+                self.paper_hidden != d.paper_hidden,
+                &[PaperMlp],
+                "",
+            ),
+            (
+                "full_state_hidden",
+                self.full_state_hidden != d.full_state_hidden,
+                &[FullStateMlp],
+                "",
+            ),
+            (
+                "residual_hidden",
+                self.residual_hidden != d.residual_hidden,
+                residual,
+                "",
+            ),
+            (
+                "residual_members",
+                self.residual_members != d.residual_members,
+                residual,
+                "",
+            ),
+            (
+                "residual_epochs",
+                self.residual_epochs != d.residual_epochs,
+                residual,
+                "",
+            ),
+            (
+                "residual_batch_size",
+                self.residual_batch_size != d.residual_batch_size,
+                residual,
+                "",
+            ),
+            (
+                "residual_gain_holdout",
+                self.residual_gain_holdout != d.residual_gain_holdout,
+                residual,
+                "",
+            ),
+            (
+                "gear_ripple",
+                self.gear_ripple != d.gear_ripple,
+                baseline,
+                "",
+            ),
+        ];
+        fields
+            .into_iter()
+            .filter(|(_, set, kinds, _)| *set && !kinds.contains(&kind))
+            .map(|(field, _, _, instead)| {
+                let hint = if kind == ResidualMlp && !instead.is_empty() {
+                    format!(" (the residual ensemble uses '{instead}')")
+                } else {
+                    String::new()
+                };
+                format!(
+                    "setting '{field}' does not apply to the {} kind and is ignored{hint}",
+                    kind.name()
+                )
+            })
+            .collect()
     }
 
     /// Checks every field against its range in [`crate::limits`].

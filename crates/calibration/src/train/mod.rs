@@ -4,6 +4,7 @@
 //! least-squares fit).
 
 mod config;
+mod degenerate;
 mod epochs;
 mod physical;
 mod residual;
@@ -21,6 +22,7 @@ use crate::eval::{residuals, stats};
 use crate::models::{AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias};
 
 pub use config::TrainConfig;
+use degenerate::{check_report_finite, check_trainable};
 use epochs::{full_state_job, paper_jobs, EpochLog, NetJob, NetJobs};
 use physical::fit_physical;
 pub use physical::MAX_RIPPLE_ORDER;
@@ -82,7 +84,10 @@ pub struct TrainReport {
     pub residual_gain: Option<Vec<f64>>,
     /// One report per epoch.
     pub history: Vec<EpochReport>,
-    /// Things the user should know (unidentifiable parameters, constant features).
+    /// Things the user should know: joints that do not move, regressors the data do not
+    /// separate, settings that do not apply to the kind, a validation set that repeats the
+    /// training set. The command line prints each as `warning: ...`, Python raises each as a
+    /// `TrainingWarning`.
     pub warnings: Vec<String>,
 }
 
@@ -102,6 +107,12 @@ pub struct TrainReport {
 /// `progress` is called after every epoch (once for the kinds without epochs); returning
 /// `ControlFlow::Break(())` stops training and returns the model as it is, with
 /// [`TrainReport::cancelled`] set. Joint names come from `train` (or the robot).
+///
+/// Degenerate data are refused before any fit: stamps that do not increase, no joint moving,
+/// fewer distinct samples than a joint's baseline has parameters. A joint that does not move,
+/// a setting of `cfg` that the kind does not use, and a validation set that repeats the
+/// training rows are warned about in [`TrainReport::warnings`]. No figure of the report is
+/// NaN or infinite: such a result is an error.
 ///
 /// ```
 /// use std::ops::ControlFlow;
@@ -126,7 +137,10 @@ pub struct TrainReport {
 ///
 /// # Errors
 /// [`CalibrationError::InvalidConfig`] for a bad `cfg`; [`CalibrationError::NotEnoughData`]
-/// for an empty training or validation set; [`CalibrationError::RobotMismatch`] when the sets or
+/// for an empty training or validation set; [`CalibrationError::Untrainable`] and
+/// [`CalibrationError::TimeNotIncreasing`] for degenerate data;
+/// [`CalibrationError::NonFiniteResult`] for a figure that came out NaN or infinite;
+/// [`CalibrationError::RobotMismatch`] when the sets or
 /// the robot disagree on the joints; [`CalibrationError::RobotRequired`] for the model-based
 /// kind without a robot; [`CalibrationError::FitFailed`] when a least-squares solve fails.
 pub fn train(
@@ -139,6 +153,8 @@ pub fn train(
 ) -> Result<(AnyBiasModel, TrainReport), CalibrationError> {
     cfg.validate()?;
     check_sets(train, val, robot)?;
+    let mut warnings = cfg.unused_settings(kind);
+    check_trainable(train, val, &mut warnings)?;
     let n = train.dof();
     let quasi_static;
     let (train, val) = match robot {
@@ -153,7 +169,7 @@ pub fn train(
         val,
         cfg,
         started: Instant::now(),
-        warnings: Vec::new(),
+        warnings,
         progress,
     };
     let fitted = match kind {
@@ -389,7 +405,7 @@ fn finish(
             kind,
             epoch: 1,
             epochs: 1,
-            train_loss: f64::NAN,
+            train_loss: normalized_training_mse(&model, train),
             val_mse: res.rms.iter().map(|r| r * r).sum::<f64>() / n as f64,
             val_rmse: res.rms.clone(),
             optimizer_steps: 0,
@@ -411,10 +427,11 @@ fn finish(
         optimizer_steps: steps,
         train_seconds,
         total_seconds: started.elapsed().as_secs_f64(),
+        // A fit too fast for the clock has no throughput to report (0, never infinity).
         samples_per_second: if train_seconds > 0.0 {
             rows / train_seconds
         } else {
-            f64::INFINITY
+            0.0
         },
         val_rmse: res.rms,
         residual_std,
@@ -422,5 +439,20 @@ fn finish(
         history,
         warnings,
     };
+    check_report_finite(&report)?;
     Ok((model, report))
+}
+
+/// The training loss of a kind fitted in one pass, in the networks' units: per joint the mean
+/// square of the training residual over the variance of the joint's torque (1 = as bad as
+/// predicting the mean), averaged over joints. A joint whose torque is constant has its
+/// variance floored at 1e-12 N^2 m^2, so that the figure stays finite.
+fn normalized_training_mse(model: &AnyBiasModel, train: &FreeMotionDataset) -> f64 {
+    let n = train.dof();
+    let fit = stats(&residuals(model, train), n);
+    let raw = stats(train.tau(), n);
+    (0..n)
+        .map(|j| fit.rms[j].powi(2) / raw.std[j].powi(2).max(1e-12))
+        .sum::<f64>()
+        / n as f64
 }

@@ -302,7 +302,9 @@ fn fit_joint(
         if rms > 1e-9 {
             active.push(c);
             scale.push(rms);
-        } else if c <= FIRST_EXTENDED {
+        } else if c <= FIRST_EXTENDED && c != 0 {
+            // (A gravity torque that is zero everywhere is the arm's geometry, a joint with a
+            // vertical axis, not a fault of the data: nothing to warn about.)
             warnings.push(format!(
                 "joint {}: regressor '{}' is zero on every sample, {} kept at its nominal value",
                 j + 1,
