@@ -668,3 +668,182 @@ proptest! {
         }
     }
 }
+
+/// How one joint of a degenerate data set moves: its angle at sample k of `len`.
+#[derive(Clone, Copy, Debug)]
+enum JointMotion {
+    /// The same angle throughout.
+    Constant(f64),
+    /// Zero angle, velocity and torque.
+    Zero,
+    /// A sine sweep, the velocity its derivative.
+    Sweep(f64),
+    /// A copy of joint 1's angle and velocity: a rank-deficient combination.
+    CopyOfFirst,
+    /// A ramp at constant speed in one direction.
+    Ramp(f64),
+}
+
+/// How the stamps of a degenerate data set run.
+#[derive(Clone, Copy, Debug)]
+enum Stamps {
+    Increasing,
+    /// Each stamp twice (a log written twice, row by row).
+    Repeated,
+    /// Decreasing from the first.
+    Decreasing,
+    /// Two neighbours swapped at the given fraction of the log.
+    Swapped(f64),
+}
+
+fn joint_motion() -> impl Strategy<Value = JointMotion> {
+    prop_oneof![
+        (-3.0f64..3.0).prop_map(JointMotion::Constant),
+        Just(JointMotion::Zero),
+        (0.01f64..2.0).prop_map(JointMotion::Sweep),
+        Just(JointMotion::CopyOfFirst),
+        (-0.5f64..0.5).prop_map(JointMotion::Ramp),
+    ]
+}
+
+fn stamps() -> impl Strategy<Value = Stamps> {
+    prop_oneof![
+        4 => Just(Stamps::Increasing),
+        1 => Just(Stamps::Repeated),
+        1 => Just(Stamps::Decreasing),
+        1 => (0.0f64..1.0).prop_map(Stamps::Swapped),
+    ]
+}
+
+/// A six-joint data set of `len` samples (each repeated `repeat` times) from the joints'
+/// motions, torques `tau_mode` (0 zero, 1 constant, 2 a function of q) and `stamps`.
+fn degenerate_set(
+    motions: &[JointMotion],
+    len: usize,
+    repeat: usize,
+    tau_mode: u8,
+    stamps: Stamps,
+) -> FreeMotionDataset {
+    let n = motions.len();
+    let rows = len * repeat;
+    let (mut q, mut qd, mut tau) = (Vec::new(), Vec::new(), Vec::new());
+    for r in 0..rows {
+        let k = (r / repeat) as f64;
+        let mut first = (0.0, 0.0);
+        for (j, m) in motions.iter().enumerate() {
+            let (a, v) = match *m {
+                JointMotion::Constant(c) => (c, 0.0),
+                JointMotion::Zero => (0.0, 0.0),
+                JointMotion::Sweep(w) => ((w * k * 0.01).sin(), w * (w * k * 0.01).cos()),
+                JointMotion::CopyOfFirst => first,
+                JointMotion::Ramp(s) => (s * k * 0.01, s),
+            };
+            if j == 0 {
+                first = (a, v);
+            }
+            q.push(a);
+            qd.push(v);
+            tau.push(match (tau_mode, m) {
+                (_, JointMotion::Zero) | (0, _) => 0.0,
+                (1, _) => 0.4,
+                _ => 0.3 * a.sin() + 0.1 * v.signum(),
+            });
+        }
+    }
+    let mut t: Vec<f64> = (0..rows).map(|r| r as f64 * 1e-3).collect();
+    match stamps {
+        Stamps::Increasing => {}
+        Stamps::Repeated => {
+            t = (0..rows)
+                .map(|r| (r / repeat.max(2)) as f64 * 1e-3)
+                .collect()
+        }
+        Stamps::Decreasing => t.reverse(),
+        Stamps::Swapped(f) if rows >= 2 => {
+            let k = ((rows - 2) as f64 * f) as usize;
+            t.swap(k, k + 1);
+        }
+        Stamps::Swapped(_) => {}
+    }
+    FreeMotionDataset::from_columns(n, t, q, qd, tau).unwrap()
+}
+
+const DEGENERATE_KINDS: [BiasKind; 4] = [
+    BiasKind::ModelBased,
+    BiasKind::PaperMlp,
+    BiasKind::FullStateMlp,
+    BiasKind::ResidualMlp,
+];
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    /// Degenerate data sets (constant columns, all zeros, duplicated rows, a joint copying
+    /// another, tiny counts, stamps that repeat, decrease or swap): training ends in a typed
+    /// error, or in a model whose report is finite and names every joint that does not move.
+    #[test]
+    fn degenerate_datasets(
+        motions in prop::collection::vec(joint_motion(), 6),
+        len in 2usize..120,
+        repeat in 1usize..4,
+        tau_mode in 0u8..3,
+        stamps in stamps(),
+        kind in 0usize..4,
+    ) {
+        let kind = DEGENERATE_KINDS[kind];
+        let data = degenerate_set(&motions, len, repeat, tau_mode, stamps);
+        let Ok((tr, va)) = data.split(0.25, 10, 0) else {
+            // Fewer than two blocks: the split's own typed error, nothing to train.
+            return Ok(());
+        };
+        let cfg = TrainConfig {
+            epochs: 2,
+            paper_hidden: vec![4],
+            full_state_hidden: vec![4],
+            residual_hidden: vec![4],
+            residual_members: 2,
+            residual_epochs: 1,
+            ..TrainConfig::default()
+        };
+        match train_to_end(kind, &tr, &va, &cfg, Some(&Robot::mico())) {
+            Err(e) => {
+                prop_assert!(
+                    ["data", "fit"].contains(&e.category()),
+                    "{kind:?}: unexpected {e:?}"
+                );
+                prop_assert!(!e.to_string().is_empty());
+                // Unordered stamps are always refused, never trained around.
+                let ordered = tr.check_time_order("t").is_ok() && va.check_time_order("v").is_ok();
+                prop_assert!(ordered || matches!(e, CalibrationError::TimeNotIncreasing { .. }), "{e}");
+            }
+            Ok((model, report)) => {
+                prop_assert!(tr.check_time_order("t").is_ok() && va.check_time_order("v").is_ok());
+                let mut figures = vec![report.train_seconds, report.total_seconds, report.samples_per_second];
+                figures.extend(&report.val_rmse);
+                figures.extend(&report.residual_std);
+                for e in &report.history {
+                    figures.extend([e.train_loss, e.val_mse]);
+                    figures.extend(&e.val_rmse);
+                }
+                prop_assert!(figures.iter().all(|v| v.is_finite()), "{kind:?}: {report:?}");
+                use tg_calibration::BiasModel;
+                prop_assert!(model.residual_std().iter().all(|s| s.is_finite()));
+                let e = tg_calibration::evaluate(model.as_dyn(), &va, Some(&Robot::mico()));
+                if let Ok(e) = e {
+                    prop_assert!(!e.rms_summary().contains("NaN"));
+                }
+                // Every joint that does not move in the training set is named.
+                for (j, m) in motions.iter().enumerate() {
+                    let still = matches!(m, JointMotion::Constant(_) | JointMotion::Zero)
+                        || (matches!(m, JointMotion::CopyOfFirst)
+                            && matches!(motions[0], JointMotion::Constant(_) | JointMotion::Zero));
+                    if still {
+                        let label = format!("joint {} ", j + 1);
+                        let named = report.warnings.iter().any(|w| w.starts_with(&label) && w.contains("does not move"));
+                        prop_assert!(named, "{kind:?}: joint {} unnamed in {:?}", j + 1, report.warnings);
+                    }
+                }
+            }
+        }
+    }
+}

@@ -104,9 +104,12 @@ fn least_squares_recovers_every_physical_term() {
             "joint {j} ripple: {got:?}"
         );
     }
+    // Joint 1's axis is vertical: no gravity torque, the scale stays nominal. That is the
+    // arm's geometry, not a fault of the data, so it is not a warning (the command line prints
+    // every warning, and one on every Mico training would teach users to ignore them).
     assert_eq!(got.gravity_scale[0], 1.0);
     assert!(
-        report
+        !report
             .warnings
             .iter()
             .any(|w| w.contains("joint 1") && w.contains("gravity_scale")),
