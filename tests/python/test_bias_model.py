@@ -26,7 +26,10 @@ def data() -> dict[str, np.ndarray]:
 @pytest.fixture(scope="module")
 def models(data: dict[str, np.ndarray]) -> dict[str, tg.BiasModel]:
     return {
-        kind: tg.BiasModel.train(kind, data["q"], data["qd"], data["tau"], t=data["t"], epochs=4, block_len=200)
+        # epochs only where it applies: elsewhere it is a TrainingWarning.
+        kind: tg.BiasModel.train(
+            kind, data["q"], data["qd"], data["tau"], t=data["t"], block_len=200, **({"epochs": 4} if "mlp" in kind else {})
+        )
         for kind in KINDS
     }
 
@@ -129,9 +132,12 @@ def test_save_load_bytes_and_pickle_round_trip(
         tg.BiasModel.from_bytes(model.to_bytes()),
         pickle.loads(pickle.dumps(model)),
     ):
-        assert again.kind == kind and again.training_report is None
+        assert again.kind == kind
         np.testing.assert_array_equal(again.predict(q, qd), expected)
         np.testing.assert_array_equal(again.residual_std, model.residual_std)
+    # A file holds no training report; a pickle keeps it (issue 34: it was lost).
+    assert tg.BiasModel.from_bytes(model.to_bytes()).training_report is None
+    assert pickle.loads(pickle.dumps(model)).training_report == model.training_report
     # float32 files (what PyTorch writes) round to float32 weights.
     model.save(path, dtype="float32")
     np.testing.assert_allclose(tg.BiasModel.load(path).predict(q, qd), expected, rtol=1e-4, atol=1e-4)
@@ -306,3 +312,50 @@ def test_none_model() -> None:
     assert tg.BiasModel.none(3).dof == 3
     with pytest.raises(tg.InputError, match="argument 'residual_std' is negative at index 0"):
         tg.BiasModel.none(2, residual_std=[-1.0, 0.0])
+
+
+def _constant(n: int, q: float, qd: float, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.full((n, 6), q), np.full((n, 6), qd), np.full((n, 6), tau)
+
+
+@pytest.mark.parametrize("kind", ["model-based", "paper-mlp", "full-state-mlp", "residual-mlp"])
+def test_data_that_cannot_train_is_refused(kind: str, data: dict[str, np.ndarray]) -> None:
+    # Constant data and all zeros (issue 34: a "perfect" 0.000 N model and "force NaN N").
+    for args in (_constant(2000, 0.1, 0.0, 0.5), _constant(2000, 0.0, 0.0, 0.0)):
+        with pytest.raises(tg.InputError, match="no joint moves"):
+            tg.BiasModel.train(kind, *args, epochs=1, block_len=200)
+    # Three distinct samples repeated: fewer than a joint's baseline has parameters.
+    idx = np.arange(2000) % 3
+    q, qd, tau = (np.ascontiguousarray(data[k][idx]) for k in ("q", "qd", "tau"))
+    with pytest.raises(tg.InputError, match="3 distinct"):
+        tg.BiasModel.train(kind, q, qd, tau, epochs=1, block_len=200)
+    # Unordered time stamps (issue 34: the inertia term was dropped without a word).
+    t = data["t"].copy()
+    t[[100, 101]] = t[[101, 100]]
+    with pytest.raises(tg.InputError, match="do not increase at sample 101"):
+        tg.BiasModel.train(kind, data["q"], data["qd"], data["tau"], t=t, epochs=1, block_len=200)
+
+
+def test_partly_determined_data_trains_with_a_training_warning(data: dict[str, np.ndarray]) -> None:
+    assert issubclass(tg.TrainingWarning, UserWarning) and tg.TrainingWarning is tg.exceptions.TrainingWarning
+    q, qd = data["q"].copy(), data["qd"].copy()
+    q[:, 2], qd[:, 2] = 1.0, 0.0
+    with pytest.warns(tg.TrainingWarning, match=r"^joint 3 .*does not move"):
+        model = tg.BiasModel.train("paper-mlp", q, qd, data["tau"], t=data["t"], epochs=1, block_len=200)
+    report = model.training_report
+    assert report is not None
+    assert any(w.startswith("joint 3 ") and "does not move" in w for w in report["warnings"])
+    # A setting the kind does not use is said to be ignored, not silently dropped.
+    with pytest.warns(tg.TrainingWarning, match="'epochs' does not apply to the model-based kind"):
+        tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"], epochs=3, block_len=200)
+
+
+def test_a_least_squares_report_has_no_nan(models: dict[str, tg.BiasModel]) -> None:
+    # The history entry of a kind without epochs had train_loss NaN.
+    report = models["model-based"].training_report
+    assert report is not None
+    figures = [report["train_seconds"], report["total_seconds"], report["samples_per_second"]]
+    figures += report["val_rmse"] + report["residual_std"]
+    for e in report["history"]:
+        figures += [e["train_loss"], e["val_mse"], *e["val_rmse"]]
+    assert all(np.isfinite(figures)), report

@@ -239,3 +239,87 @@ def test_arm_constructor_converts_its_arguments() -> None:
         tg.Arm(5)  # type: ignore[arg-type]
     with pytest.raises(tg.InputError):
         tg.Arm("<robot/>")  # only some of urdf, base_link, tip_link
+
+# --- Degenerate training data (issue 34, item 5) -------------------------------------------
+
+_MOTIONS = ["constant", "zero", "sweep", "copy-of-first", "ramp"]
+_STAMPS = ["increasing", "increasing", "increasing", "repeated", "decreasing", "swapped"]
+
+
+@st.composite
+def degenerate_datasets(draw: st.DrawFn) -> dict[str, Any]:
+    """Six-joint free motion whose joints are constant, zero, swept, a copy of joint 1 (a
+    rank-deficient pair) or a one-way ramp; rows possibly repeated; a few to 120 samples; the
+    torque zero, constant or a function of q; stamps increasing, repeated, decreasing or with
+    two neighbours swapped."""
+    motions = draw(st.lists(st.sampled_from(_MOTIONS), min_size=6, max_size=6))
+    n = draw(st.integers(2, 120))
+    repeat = draw(st.integers(1, 3))
+    k = np.repeat(np.arange(n, dtype=float), repeat)
+    q = np.zeros((len(k), 6))
+    qd = np.zeros((len(k), 6))
+    for j, m in enumerate(motions):
+        if m == "constant":
+            q[:, j] = draw(st.floats(-3.0, 3.0))
+        elif m == "sweep":
+            w = draw(st.floats(0.01, 2.0))
+            q[:, j], qd[:, j] = np.sin(w * k * 0.01), w * np.cos(w * k * 0.01)
+        elif m == "copy-of-first":
+            q[:, j], qd[:, j] = q[:, 0], qd[:, 0]
+        elif m == "ramp":
+            s = draw(st.floats(-0.5, 0.5))
+            q[:, j], qd[:, j] = s * k * 0.01, s
+    tau_mode = draw(st.sampled_from(["zero", "constant", "function"]))
+    tau = {"zero": 0.0 * q, "constant": 0.0 * q + 0.4, "function": 0.3 * np.sin(q) + 0.1 * np.sign(qd)}[tau_mode]
+    tau[:, [m == "zero" for m in motions]] = 0.0
+    t = np.arange(len(k)) * 1e-3
+    stamps = draw(st.sampled_from(_STAMPS))
+    if stamps == "repeated":
+        t = np.floor(np.arange(len(k)) / max(repeat, 2)) * 1e-3
+    elif stamps == "decreasing":
+        t = t[::-1].copy()
+    elif stamps == "swapped":
+        i = draw(st.integers(0, len(k) - 2))
+        t[[i, i + 1]] = t[[i + 1, i]]
+    still = [
+        j
+        for j, m in enumerate(motions)
+        if m in ("constant", "zero") or (m == "copy-of-first" and motions[0] in ("constant", "zero"))
+    ]
+    kind = draw(st.sampled_from(["model-based", "paper-mlp", "full-state-mlp", "residual-mlp"]))
+    return {"kind": kind, "q": q, "qd": qd, "tau": tau, "t": t, "still": still}
+
+
+@SETTINGS
+@given(degenerate_datasets())
+def test_degenerate_training_data(case: dict[str, Any]) -> None:
+    """Training ends in an error of the package's tree or in a model whose report is finite,
+    warns with TrainingWarning for what its report warns about, and names every joint that does
+    not move."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            model = tg.BiasModel.train(
+                case["kind"], case["q"], case["qd"], case["tau"], t=case["t"], epochs=1, block_len=10, hidden=[4]
+            )
+        except tg.TactileGraspError as e:
+            assert str(e)
+            if np.any(np.diff(case["t"]) <= 0):
+                # Unordered stamps are refused unless the split already refused the data.
+                assert "do not increase" in str(e) or "split" in str(e), str(e)
+            return
+    assert np.all(np.diff(case["t"]) > 0), "unordered stamps trained"
+    report = model.training_report
+    assert report is not None
+    figures = [report["train_seconds"], report["total_seconds"], report["samples_per_second"]]
+    figures += report["val_rmse"] + report["residual_std"]
+    for e in report["history"]:
+        figures += [e["train_loss"], e["val_mse"], *e["val_rmse"]]
+    assert all(np.isfinite(figures)), report
+    assert np.all(np.isfinite(model.residual_std))
+    training = [str(w.message) for w in caught if issubclass(w.category, tg.TrainingWarning)]
+    assert training == report["warnings"]
+    for j in case["still"]:
+        assert any(w.startswith(f"joint {j + 1} ") and "does not move" in w for w in training), (j, training)

@@ -132,6 +132,23 @@ def test_controller_with_a_trained_model_and_params_round_trips() -> None:
     np.testing.assert_array_equal(clone.wrench_filtered, ctrl.wrench_filtered)
 
 
+def test_a_trained_model_keeps_its_training_report() -> None:
+    # Issue 34: pickling went through the model file's bytes alone and lost the report.
+    data = tg.Sim.collect_free_motion(4.0, seed=2)
+    model = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"])
+    report = model.training_report
+    assert report is not None and report["kind"] == "model-based"
+    for clone in (pickle.loads(pickle.dumps(model)), copy.deepcopy(model), copy.copy(model)):
+        assert clone.training_report == report
+        np.testing.assert_array_equal(clone.predict(data["q"][:20], data["qd"][:20]), model.predict(data["q"][:20], data["qd"][:20]))
+    # A model without one (loaded from a file) stays without.
+    loaded = tg.BiasModel.from_bytes(model.to_bytes())
+    assert pickle.loads(pickle.dumps(loaded)).training_report is None
+    # A corrupt pickled report is an error of the package's tree, not a foreign exception.
+    with pytest.raises(tg.InputError, match="pickled training report"):
+        tg.BiasModel._from_pickle(model.to_bytes(), "{not json")
+
+
 def test_sim_batch_round_trip() -> None:
     batch = tg.SimBatch(3, "soda_can", seed=4, control_rate_hz=100)
     rng = np.random.default_rng(1)

@@ -15,7 +15,7 @@ use tg_kinematics::Robot;
 
 use crate::arm::Arm;
 use crate::arrays::{read_into, read_matrix, read_vec, vec_out, JointBuf};
-use crate::errors::{calibration_error, guard, input_error};
+use crate::errors::{calibration_error, guard, input_error, training_warning, TactileGraspError};
 use crate::pyjson::to_py;
 
 /// A model of the joint torque sensors' motion bias tau_bias(q, qd) (the paper's deep
@@ -269,9 +269,22 @@ impl BiasModel {
     /// early and keeps the model of the last epoch; an exception raised by the callback (or a
     /// KeyboardInterrupt) stops training and propagates.
     ///
+    /// Data from which nothing can be learned are refused: no joint moving, fewer than 7
+    /// distinct (q, qd) samples, `t` that does not increase (the inertia's qdd and the
+    /// validation blocks need time order). What is only partly determined trains, with one
+    /// `TrainingWarning` per fact (a joint that does not move, regressors the data do not
+    /// separate, a validation set that repeats the training samples, a setting the kind does
+    /// not use, such as `epochs` or `batch_size` for "residual-mlp" or "model-based"); the
+    /// report's `warnings` keeps them. No figure of the report is NaN.
+    ///
     /// Raises:
-    ///     InputError: bad arrays or settings, too little data for the split.
-    ///     ModelError: training diverged, or the arm does not fit the data.
+    ///     InputError: bad arrays or settings, too little data for the split, data that
+    ///         cannot train (no motion, too few distinct samples, unordered `t`).
+    ///     ModelError: training diverged or gave a non-finite figure, or the arm does not fit
+    ///         the data.
+    ///
+    /// Warns:
+    ///     TrainingWarning: for each entry of the report's `warnings`.
     #[staticmethod]
     #[pyo3(signature = (
         kind, q, qd, tau, *, t = None, arm = None, epochs = 50, batch_size = 20,
@@ -378,6 +391,11 @@ impl BiasModel {
                 return Err(e);
             }
             let (model, report) = result.map_err(calibration_error)?;
+            // What the data leave undetermined, loudly: one TrainingWarning per warning of
+            // the report (which keeps them in `training_report['warnings']` too).
+            for w in &report.warnings {
+                training_warning(py, w)?;
+            }
             Ok(BiasModel::with_report(model, Some(report)))
         })
     }
@@ -625,12 +643,35 @@ impl BiasModel {
         )
     }
 
-    /// Pickle support: through the model file's bytes (float64, exact).
+    /// Pickle support: through the model file's bytes (float64, exact) and the training
+    /// report as JSON (None for a loaded model), so that `training_report` survives.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let bytes = slf.get().model.to_bytes().map_err(calibration_error)?;
-        let ctor = slf.get_type().getattr("from_bytes")?;
-        let args = PyTuple::new(py, [PyBytes::new(py, &bytes)])?;
+        let report = match &slf.get().report {
+            Some(r) => Some(serde_json::to_string(r).map_err(|e| {
+                TactileGraspError::new_err(format!("training report not serialisable: {e}"))
+            })?),
+            None => None,
+        };
+        let ctor = slf.get_type().getattr("_from_pickle")?;
+        let args = (PyBytes::new(py, &bytes), report).into_pyobject(py)?;
         PyTuple::new(py, [ctor, args.into_any()])
+    }
+
+    /// The inverse of `__reduce__`: the model from its file bytes, with its training report.
+    #[staticmethod]
+    #[pyo3(signature = (data, report = None))]
+    fn _from_pickle(data: &[u8], report: Option<&str>) -> PyResult<Self> {
+        guard(|| {
+            let model = AnyBiasModel::from_bytes(data).map_err(calibration_error)?;
+            let report = match report {
+                Some(text) => Some(serde_json::from_str(text).map_err(|e| {
+                    input_error(format!("pickled training report is not valid: {e}"))
+                })?),
+                None => None,
+            };
+            Ok(BiasModel::with_report(model, report))
+        })
     }
 }

@@ -33,13 +33,27 @@ pyo3::import_exception!(tactile_grasp.exceptions, SimulationError);
 pyo3::import_exception!(tactile_grasp.exceptions, PanicError);
 pyo3::import_exception!(tactile_grasp.exceptions, ConcurrentUseError);
 pyo3::import_exception!(tactile_grasp.exceptions, UrdfWarning);
+pyo3::import_exception!(tactile_grasp.exceptions, TrainingWarning);
 
 /// `warnings.warn(message, UrdfWarning)`: a URDF that loads but is physically doubtful. Returns
 /// the error when a filter turned the warning into one.
 pub(crate) fn urdf_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    warn_as::<UrdfWarning>(py, message, 1)
+}
+
+/// `warnings.warn(message, TrainingWarning)`: training data that determine only part of the
+/// model, or a setting the kind ignores. Returns the error when a filter turned the warning
+/// into one.
+pub(crate) fn training_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    // Level 2: past the package's boundary wrapper (`_boundary.py`), at the caller's line.
+    warn_as::<TrainingWarning>(py, message, 2)
+}
+
+/// `warnings.warn(message, W, stacklevel)`.
+fn warn_as<W: pyo3::PyTypeInfo>(py: Python<'_>, message: &str, stacklevel: i32) -> PyResult<()> {
     let message = std::ffi::CString::new(message.replace('\0', " "))
         .map_err(|e| TactileGraspError::new_err(e.to_string()))?;
-    PyErr::warn(py, &py.get_type::<UrdfWarning>(), &message, 1)
+    PyErr::warn(py, &py.get_type::<W>(), &message, stacklevel)
 }
 
 /// Runs a binding body and turns a Rust panic into `PanicError`, so that pyo3's

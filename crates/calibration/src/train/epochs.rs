@@ -271,7 +271,11 @@ pub(super) fn paper_jobs(
     (0..n)
         .map(|j| {
             let x = features(train, j);
-            if x.chunks_exact(2).all(|r| r[1] >= 0.0) || x.chunks_exact(2).all(|r| r[1] <= 0.0) {
+            // (A joint that does not move at all has its own warning, from `check_trainable`.)
+            let still = x.chunks_exact(2).all(|r| r[1] == 0.0);
+            if !still
+                && (x.chunks_exact(2).all(|r| r[1] >= 0.0) || x.chunks_exact(2).all(|r| r[1] <= 0.0))
+            {
                 warnings.push(format!(
                     "joint {}: the training data moves in one direction only; the other direction's branch is extrapolated",
                     j + 1

@@ -54,6 +54,7 @@ from tactile_grasp.exceptions import (  # noqa: E402
     SimulationError,
     TactileGraspError,
     UrdfWarning,
+    TrainingWarning,
 )
 
 __all__ = [
@@ -75,6 +76,7 @@ __all__ = [
     "TactileController",
     "TactileGraspError",
     "UrdfWarning",
+    "TrainingWarning",
     "__version__",
     "estimate",
     "read_joint_states",

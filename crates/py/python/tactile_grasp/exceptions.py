@@ -34,6 +34,7 @@ __all__ = [
     "ConcurrentUseError",
     "PanicError",
     "UrdfWarning",
+    "TrainingWarning",
 ]
 
 
@@ -100,3 +101,14 @@ class UrdfWarning(UserWarning):
     doubtful: a point mass, an inertia without mass, a negative principal moment (round-off or
     worse), or moments that violate the triangle inequality. The values are kept as written;
     the message names the link."""
+
+
+class TrainingWarning(UserWarning):
+    """``BiasModel.train`` trained a model, but the data determine only part of it or a setting
+    was ignored: a joint that does not move (its friction and direction terms are
+    extrapolated), regressors the data do not separate, a validation set that repeats the
+    training samples (its score is not held-out), or a setting such as ``epochs`` that the kind
+    does not use. The message names the joint or the setting; the same text is in
+    ``training_report['warnings']``. Data from which nothing can be learned (no joint moving,
+    fewer than 7 distinct samples, time stamps that do not increase) raise ``InputError``
+    instead."""
