@@ -175,7 +175,7 @@ impl TrainConfig {
 
     /// The settings that differ from [`TrainConfig::default`] but that training `kind` does not
     /// read, one message each: a setting that is ignored must say so, not pass silently
-    /// ([`crate::train`] puts these into the report's warnings).
+    /// ([`crate::train()`] puts these into the report's warnings).
     ///
     /// ```
     /// use tg_calibration::{BiasKind, TrainConfig};
