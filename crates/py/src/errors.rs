@@ -35,32 +35,40 @@ pyo3::import_exception!(tactile_grasp.exceptions, ConcurrentUseError);
 pyo3::import_exception!(tactile_grasp.exceptions, UrdfWarning);
 pyo3::import_exception!(tactile_grasp.exceptions, LogWarning);
 pyo3::import_exception!(tactile_grasp.exceptions, TruncatedInputWarning);
+pyo3::import_exception!(tactile_grasp.exceptions, TrainingWarning);
 
-/// `warnings.warn(message, category)`. Returns the error when a filter turned the warning into
-/// one.
-fn warn(py: Python<'_>, category: &Bound<'_, pyo3::types::PyType>, message: &str) -> PyResult<()> {
-    let message = std::ffi::CString::new(message.replace('\0', " "))
-        .map_err(|e| TactileGraspError::new_err(e.to_string()))?;
-    PyErr::warn(py, category, &message, 1)
+/// `warnings.warn(message, UrdfWarning)`: a URDF that loads but is physically doubtful. Returns
+/// the error when a filter turned the warning into one.
+pub(crate) fn urdf_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    warn_as::<UrdfWarning>(py, message, 1)
 }
 
-/// `warnings.warn(message, UrdfWarning)`: a URDF that loads but is physically doubtful.
-pub(crate) fn urdf_warning(py: Python<'_>, message: &str) -> PyResult<()> {
-    warn(py, &py.get_type::<UrdfWarning>(), message)
+/// `warnings.warn(message, TrainingWarning)`: training data that determine only part of the
+/// model, or a setting the kind ignores. Returns the error when a filter turned the warning
+/// into one.
+pub(crate) fn training_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    // Level 2: past the package's boundary wrapper (`_boundary.py`), at the caller's line.
+    warn_as::<TrainingWarning>(py, message, 2)
 }
 
 /// Each [`tg_ros::LogWarning`] of a read as `warnings.warn`: a truncation as
 /// `TruncatedInputWarning`, the others as `LogWarning`.
 pub(crate) fn log_warnings(py: Python<'_>, warnings: &[tg_ros::LogWarning]) -> PyResult<()> {
     for w in warnings {
-        let category = if w.is_truncation() {
-            py.get_type::<TruncatedInputWarning>()
+        if w.is_truncation() {
+            warn_as::<TruncatedInputWarning>(py, &w.to_string(), 1)?;
         } else {
-            py.get_type::<LogWarning>()
-        };
-        warn(py, &category, &w.to_string())?;
+            warn_as::<LogWarning>(py, &w.to_string(), 1)?;
+        }
     }
     Ok(())
+}
+
+/// `warnings.warn(message, W, stacklevel)`.
+fn warn_as<W: pyo3::PyTypeInfo>(py: Python<'_>, message: &str, stacklevel: i32) -> PyResult<()> {
+    let message = std::ffi::CString::new(message.replace('\0', " "))
+        .map_err(|e| TactileGraspError::new_err(e.to_string()))?;
+    PyErr::warn(py, &py.get_type::<W>(), &message, stacklevel)
 }
 
 /// Runs a binding body and turns a Rust panic into `PanicError`, so that pyo3's
@@ -386,11 +394,14 @@ pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
         | CalibrationError::InvalidConfig { .. }
         | CalibrationError::OutOfRange { .. }
         | CalibrationError::Implausible(_)
+        | CalibrationError::Untrainable { .. }
+        | CalibrationError::TimeNotIncreasing { .. }
         // A model fitted to an external robot loads only with `arm=`: a missing argument.
         | CalibrationError::RobotRequired { .. } => InputError::new_err(message),
         CalibrationError::RobotMismatch { .. }
         | CalibrationError::FitFailed { .. }
-        | CalibrationError::Diverged { .. } => ModelError::new_err(message),
+        | CalibrationError::Diverged { .. }
+        | CalibrationError::NonFiniteResult { .. } => ModelError::new_err(message),
         CalibrationError::ConfigSyntax { .. } | CalibrationError::InvalidConfigFile { .. } => {
             FileFormatError::new_err(message)
         }

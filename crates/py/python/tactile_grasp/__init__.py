@@ -56,6 +56,7 @@ from tactile_grasp.exceptions import (  # noqa: E402
     TactileGraspError,
     TruncatedInputWarning,
     UrdfWarning,
+    TrainingWarning,
 )
 
 __all__ = [
@@ -79,6 +80,7 @@ __all__ = [
     "TactileGraspError",
     "TruncatedInputWarning",
     "UrdfWarning",
+    "TrainingWarning",
     "__version__",
     "estimate",
     "read_joint_states",

@@ -36,6 +36,7 @@ __all__ = [
     "UrdfWarning",
     "LogWarning",
     "TruncatedInputWarning",
+    "TrainingWarning",
 ]
 
 
@@ -116,3 +117,14 @@ class TruncatedInputWarning(LogWarning):
     bytes were read, whether messages were lost, and the later split files of a rosbag2
     directory that were not read. A truncated file with no complete message at all raises
     ``FileFormatError`` instead: there is nothing to use."""
+
+
+class TrainingWarning(UserWarning):
+    """``BiasModel.train`` trained a model, but the data determine only part of it or a setting
+    was ignored: a joint that does not move (its friction and direction terms are
+    extrapolated), regressors the data do not separate, a validation set that repeats the
+    training samples (its score is not held-out), or a setting such as ``epochs`` that the kind
+    does not use. The message names the joint or the setting; the same text is in
+    ``training_report['warnings']``. Data from which nothing can be learned (no joint moving,
+    fewer than 7 distinct samples, time stamps that do not increase) raise ``InputError``
+    instead."""
