@@ -2,12 +2,7 @@
 
 use std::path::PathBuf;
 
-use std::path::Path;
-
 use clap::{Args, ValueEnum};
-use tg_kinematics::Robot;
-use tg_recorder::{JointStatesSample, JointTorquesSample, JointVector, Recorder};
-use tg_sim::FreeMotionLog;
 use tg_sim::{scene_configurations, ExcitationPlan, SimConfig};
 
 use super::shared::{self, Rate};
@@ -73,89 +68,47 @@ pub(crate) fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> an
         ..plan
     };
     // Checked before the minutes of simulation, not after.
-    let format = OutFormat::of(&args.out)?;
+    let format = tg_app::collect::CollectFormat::of(&args.out)?;
     let objects = args
         .objects
         .as_deref()
         .map(|o| (o, "the object set given with --objects"));
     tg_app::output::check_out_file(&args.out, "the samples", objects.as_slice())?;
     if !quiet {
-        eprintln!("collecting {:.0} s of free motion...", args.duration);
+        eprintln!(
+            "collecting {:.0} s of free motion into {}...",
+            args.duration,
+            args.out.display()
+        );
     }
-    let (dataset, log) = tg_app::collect::collect(&config, &plan, cancel)?;
-    match format {
-        OutFormat::Csv => dataset.save_csv(&args.out)?,
-        OutFormat::Mcap => write_mcap(&args.out, &log, args.seed)?,
-    }
-    let s = dataset.summary();
+    let run_info = [
+        ("program", "tactile-grasp collect".to_string()),
+        ("program_version", tg_app::VERSION.to_string()),
+        ("seed", args.seed.to_string()),
+    ];
+    let done =
+        tg_app::collect::collect_to_file(&config, &plan, cancel, &args.out, format, &run_info)?;
+    let Some(log) = done.log.as_ref() else {
+        // main.rs turns the cancelled run into exit code 130.
+        eprintln!(
+            "interrupted after {} samples ({:.3} s of motion, of {:.0} s planned); the samples so \
+             far are in {}",
+            done.samples,
+            done.seconds,
+            done.planned_s,
+            done.path.display()
+        );
+        return Ok(());
+    };
     println!(
         "wrote {} samples ({} rows touched the table) to {}",
-        dataset.len(),
+        done.samples,
         log.contact_rows,
         args.out.display()
     );
     if !quiet {
-        super::shared::print_summary(&s);
+        let dataset = tg_app::collect::dataset_from_log(log)?;
+        super::shared::print_summary(&dataset.summary());
     }
-    Ok(())
-}
-
-/// What `--out` names, by its extension.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum OutFormat {
-    Csv,
-    Mcap,
-}
-
-impl OutFormat {
-    fn of(path: &Path) -> anyhow::Result<Self> {
-        match path.extension().and_then(|e| e.to_str()) {
-            Some("csv") => Ok(OutFormat::Csv),
-            Some("mcap") => Ok(OutFormat::Mcap),
-            other => anyhow::bail!(
-                "--out {}: the extension {} is neither .csv nor .mcap; name the file for the format wanted",
-                path.display(),
-                other.map_or("(none)".to_string(), |e| format!(".{e}"))
-            ),
-        }
-    }
-}
-
-/// The free-motion log as a recording: q, qd, tau_s on `/joint_states`, the measured and the
-/// true transmitted torques on `/joint_torques` (no calibration ran: bias and interaction are
-/// unknown, and nothing is touched on purpose, so no external torque is claimed either).
-fn write_mcap(path: &Path, log: &FreeMotionLog, seed: u64) -> anyhow::Result<()> {
-    let robot = Robot::mico();
-    let names: Vec<&str> = robot.joints().iter().map(|j| j.name.as_str()).collect();
-    let mut rec = Recorder::builder(names.iter().copied())
-        .hand_frame(robot.tip_link())
-        .run_info("program", "tactile-grasp collect")
-        .run_info("program_version", tg_app::VERSION)
-        .run_info("seed", seed.to_string())
-        .run_info("control_rate_hz", log.rate_hz.to_string())
-        .create(path)?;
-    let n = names.len();
-    for k in 0..log.rows {
-        let t_ns = tg_recorder::secs_to_ns(log.t[k]);
-        let tau = FreeMotionLog::row(&log.tau_measured, k);
-        rec.record_joint_states(&JointStatesSample::new(
-            t_ns,
-            FreeMotionLog::row(&log.q, k),
-            FreeMotionLog::row(&log.qd, k),
-            tau,
-        )?)?;
-        rec.record_joint_torques(&JointTorquesSample {
-            t_ns,
-            measured: JointVector::from_slice("measured", tau)?,
-            bias: JointVector::unknown(n),
-            interaction: JointVector::unknown(n),
-            true_transmitted: JointVector::from_slice(
-                "true_transmitted",
-                FreeMotionLog::row(&log.tau_true, k),
-            )?,
-            true_external: JointVector::unknown(n),
-        })?;
-    }
-    rec.finish()?;
     Ok(())
 }

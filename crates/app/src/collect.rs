@@ -1,10 +1,18 @@
 //! Collecting free-motion data for calibration in the simulation.
 
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
 use rayon::prelude::*;
 use tg_calibration::FreeMotionDataset;
 use tg_kinematics::Robot;
+use tg_recorder::{JointStatesSample, JointTorquesSample, JointVector, Recorder, RecorderOptions};
 use tg_sim::{
-    collect_free_motion_until, ExcitationPlan, FreeMotionLog, ObjectSet, ObjectSpec, SimConfig,
+    collect_free_motion_streamed, collect_free_motion_until, ExcitationPlan, FreeMotionLog,
+    ObjectSet, ObjectSpec, SimConfig,
 };
 
 use crate::cancel::Cancel;
@@ -156,4 +164,270 @@ pub fn dataset_from_log(log: &FreeMotionLog) -> Result<FreeMotionDataset, Pipeli
         log.tau_measured.clone(),
     )?
     .with_joint_names(names)?)
+}
+
+/// The file format of a collection written as it runs ([`collect_to_file`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CollectFormat {
+    /// `t,q1..q6,qd1..qd6,tau1..tau6` (measured torques), SI units: what
+    /// [`FreeMotionDataset::save_csv`] writes, byte for byte.
+    Csv,
+    /// A recording with `/joint_states` (q, qd, measured torque) and `/joint_torques` (measured
+    /// and true transmitted torques), which `train --data` reads and Foxglove opens.
+    Mcap,
+}
+
+impl CollectFormat {
+    /// The format `path` names by its extension (`.csv` or `.mcap`).
+    ///
+    /// # Errors
+    /// [`PipelineError::Invalid`] for any other extension, naming it.
+    pub fn of(path: &Path) -> Result<Self, PipelineError> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("csv") => Ok(Self::Csv),
+            Some("mcap") => Ok(Self::Mcap),
+            other => Err(PipelineError::Invalid(format!(
+                "--out {}: the extension {} is neither .csv nor .mcap; name the file for the \
+                 format wanted",
+                path.display(),
+                other.map_or("(none)".to_string(), |e| format!(".{e}"))
+            ))),
+        }
+    }
+}
+
+/// How often, in simulated time, a collection written by [`collect_to_file`] reaches the file:
+/// the most a `kill -9` can lose (100 samples at 1 kHz). The collection hands its rows over at
+/// this interval, and both writers pass them to the operating system right away (the CSV is
+/// flushed, the MCAP chunk is closed), so what a killed process wrote stays on disk.
+pub const COLLECT_FLUSH_S: f64 = 0.1;
+
+/// The metadata record that an interrupted [`collect_to_file`] adds to its MCAP file: `signal`
+/// (`SIGINT`: Ctrl-C, or the cancellation token that Python's Ctrl-C sets), `samples`,
+/// `at_sim_time_s` (the last sample's time) and `of_s` (the planned duration). A complete
+/// collection has no such record.
+pub const INTERRUPTED_METADATA: &str = "interrupted";
+
+/// What [`collect_to_file`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Collected {
+    /// The file.
+    pub path: PathBuf,
+    /// Samples in it.
+    pub samples: usize,
+    /// Time of the last sample, s (the motion it holds).
+    pub seconds: f64,
+    /// Whether the cancellation token stopped the collection before its planned duration (the
+    /// file is complete up to the stop, and an MCAP file says so in [`INTERRUPTED_METADATA`]).
+    pub interrupted: bool,
+    /// Planned duration, s.
+    pub planned_s: f64,
+    /// The whole log (the truth included) of a collection that completed; `None` when
+    /// interrupted.
+    pub log: Option<FreeMotionLog>,
+}
+
+/// Runs the excitation like [`collect`] and writes each sample to `path` while it runs, so that
+/// an interruption keeps what was done: a stop through `cancel` (Ctrl-C) leaves a complete,
+/// readable file up to the stop (an MCAP file adds the [`INTERRUPTED_METADATA`] record and its
+/// index); a `kill -9` leaves everything but at most the last [`COLLECT_FLUSH_S`] s of samples
+/// (a CSV whose last line may be cut, which the CSV reader drops with a warning; an MCAP file
+/// without its index, which the reader reads up to the last whole chunk).
+///
+/// One session, one writer, in time order: the command line's collection is a single
+/// recording (the demo's parallel sessions stay in memory, [`collect_sessions`]), so there is
+/// no interleaving to order. `run_info` goes into an MCAP file's `run_info` record.
+///
+/// # Errors
+/// Simulation errors (the partial file is removed: it would pass for data), and I/O or
+/// recorder errors naming the file. A stop is not an error: see [`Collected::interrupted`].
+pub fn collect_to_file(
+    config: &SimConfig,
+    plan: &ExcitationPlan,
+    cancel: &Cancel,
+    path: &Path,
+    format: CollectFormat,
+    run_info: &[(&str, String)],
+) -> Result<Collected, PipelineError> {
+    let mut writer = SampleWriter::create(path, format, config.control_rate_hz, run_info)?;
+    let result = collect_free_motion_streamed(
+        config,
+        plan,
+        &|| cancel.is_cancelled(),
+        &mut |log: &FreeMotionLog, rows: Range<usize>| writer.write_rows(log, rows),
+    );
+    let (samples, seconds) = (writer.samples, writer.last_t);
+    let done = |log, interrupted| Collected {
+        path: path.to_path_buf(),
+        samples,
+        seconds,
+        interrupted,
+        planned_s: plan.duration,
+        log,
+    };
+    match result {
+        Ok(log) => {
+            writer.finish(None)?;
+            Ok(done(Some(log), false))
+        }
+        Err(PipelineError::Sim(tg_sim::SimError::Cancelled { of_s, .. })) => {
+            let mut info = BTreeMap::new();
+            info.insert("signal".to_string(), "SIGINT".to_string());
+            info.insert("samples".to_string(), samples.to_string());
+            info.insert("at_sim_time_s".to_string(), format!("{seconds:.6}"));
+            info.insert("of_s".to_string(), of_s.to_string());
+            writer.finish(Some(info))?;
+            Ok(done(None, true))
+        }
+        Err(e) => {
+            drop(writer);
+            let _ = std::fs::remove_file(path);
+            Err(e)
+        }
+    }
+}
+
+/// The open file of [`collect_to_file`].
+enum Sink {
+    Csv(std::io::BufWriter<std::fs::File>),
+    Mcap(Box<Recorder>),
+}
+
+/// Writes the rows of a collection as they come, in either format.
+struct SampleWriter {
+    path: PathBuf,
+    sink: Sink,
+    samples: usize,
+    last_t: f64,
+    /// A row's CSV text, reused.
+    line: String,
+}
+
+impl SampleWriter {
+    fn create(
+        path: &Path,
+        format: CollectFormat,
+        rate_hz: u32,
+        run_info: &[(&str, String)],
+    ) -> Result<Self, PipelineError> {
+        let sink = match format {
+            CollectFormat::Csv => {
+                let file = std::fs::File::create(path).map_err(|source| PipelineError::Io {
+                    action: "create",
+                    path: path.to_path_buf(),
+                    source,
+                })?;
+                let mut w = std::io::BufWriter::new(file);
+                writeln!(w, "{}", FreeMotionDataset::csv_header(6)).map_err(|source| {
+                    PipelineError::Io {
+                        action: "write",
+                        path: path.to_path_buf(),
+                        source,
+                    }
+                })?;
+                Sink::Csv(w)
+            }
+            CollectFormat::Mcap => {
+                let robot = Robot::mico();
+                let names: Vec<String> = robot.joints().iter().map(|j| j.name.clone()).collect();
+                // Written inline, a chunk closed every COLLECT_FLUSH_S of simulated time: no
+                // queue of samples that a kill would lose, whatever the simulation's speed.
+                let options = RecorderOptions {
+                    threaded: false,
+                    flush_interval_sim_ns: tg_recorder::secs_to_ns(COLLECT_FLUSH_S),
+                    ..Default::default()
+                };
+                let mut builder = Recorder::builder(names)
+                    .hand_frame(robot.tip_link())
+                    .options(options)
+                    .run_info("control_rate_hz", rate_hz.to_string());
+                for (k, v) in run_info {
+                    builder = builder.run_info(*k, v.clone());
+                }
+                Sink::Mcap(Box::new(builder.create(path)?))
+            }
+        };
+        Ok(Self {
+            path: path.to_path_buf(),
+            sink,
+            samples: 0,
+            last_t: 0.0,
+            line: String::new(),
+        })
+    }
+
+    /// Writes `rows` of `log` and hands them to the operating system.
+    fn write_rows(&mut self, log: &FreeMotionLog, rows: Range<usize>) -> Result<(), PipelineError> {
+        let n = rows.len();
+        match &mut self.sink {
+            Sink::Csv(w) => {
+                let io = |source| PipelineError::Io {
+                    action: "write",
+                    path: self.path.clone(),
+                    source,
+                };
+                for k in rows.clone() {
+                    // The format of FreeMotionDataset::write_csv (tests/collect_stream.rs
+                    // checks the bytes are the same).
+                    self.line.clear();
+                    let _ = write!(self.line, "{}", log.t[k]);
+                    for m in [&log.q, &log.qd, &log.tau_measured] {
+                        for v in FreeMotionLog::row(m, k) {
+                            let _ = write!(self.line, ",{v}");
+                        }
+                    }
+                    writeln!(w, "{}", self.line).map_err(io)?;
+                }
+                w.flush().map_err(io)?;
+            }
+            Sink::Mcap(rec) => {
+                let n_joints = 6;
+                for k in rows.clone() {
+                    let t_ns = tg_recorder::secs_to_ns(log.t[k]);
+                    let tau = FreeMotionLog::row(&log.tau_measured, k);
+                    rec.record_joint_states(&JointStatesSample::new(
+                        t_ns,
+                        FreeMotionLog::row(&log.q, k),
+                        FreeMotionLog::row(&log.qd, k),
+                        tau,
+                    )?)?;
+                    rec.record_joint_torques(&JointTorquesSample {
+                        t_ns,
+                        measured: JointVector::from_slice("measured", tau)?,
+                        bias: JointVector::unknown(n_joints),
+                        interaction: JointVector::unknown(n_joints),
+                        true_transmitted: JointVector::from_slice(
+                            "true_transmitted",
+                            FreeMotionLog::row(&log.tau_true, k),
+                        )?,
+                        true_external: JointVector::unknown(n_joints),
+                    })?;
+                }
+            }
+        }
+        self.samples += n;
+        if let Some(k) = rows.last() {
+            self.last_t = log.t[k];
+        }
+        Ok(())
+    }
+
+    /// Finishes the file: a last flush (CSV) or the summary and index (MCAP), after the
+    /// `interrupted` record when given.
+    fn finish(self, interrupted: Option<BTreeMap<String, String>>) -> Result<(), PipelineError> {
+        match self.sink {
+            Sink::Csv(mut w) => w.flush().map_err(|source| PipelineError::Io {
+                action: "write",
+                path: self.path.clone(),
+                source,
+            }),
+            Sink::Mcap(mut rec) => {
+                if let Some(info) = interrupted {
+                    rec.add_metadata(INTERRUPTED_METADATA, info)?;
+                }
+                rec.finish()?;
+                Ok(())
+            }
+        }
+    }
 }

@@ -514,11 +514,47 @@ pub fn collect_free_motion_until(
     plan: &ExcitationPlan,
     stop: &dyn Fn() -> bool,
 ) -> Result<FreeMotionLog, SimError> {
+    collect_free_motion_streamed(config, plan, stop, &mut |_, _| Ok(()))
+}
+
+/// Where [`collect_free_motion_streamed`] hands the rows: the log so far and the range of its
+/// rows that are new.
+pub type RowSink<'a, E> = dyn FnMut(&FreeMotionLog, std::ops::Range<usize>) -> Result<(), E> + 'a;
+
+/// [`collect_free_motion_until`] that also hands the rows to `sink` as they are made: every
+/// `STOP_CHECK_TICKS` control ticks (0.1 s of simulated time at 1 kHz) `sink(log, rows)` gets
+/// the log so far and the range of its rows that are new, and once more with the last rows
+/// before the collection ends, whether it completed or `stop` fired. A caller that writes them
+/// out (the command line's `collect`) keeps, on a kill, everything but the last batch, and on a
+/// stop, everything. An error from `sink` ends the collection with that error.
+///
+/// ```
+/// use tg_sim::{collect_free_motion_streamed, ExcitationPlan, SimConfig, SimError};
+/// let plan = ExcitationPlan { duration: 0.25, ..Default::default() };
+/// let mut seen = 0;
+/// let log = collect_free_motion_streamed(&SimConfig::default(), &plan, &|| false, &mut |log, rows| {
+///     assert_eq!(rows.start, seen);
+///     seen = rows.end;
+///     assert_eq!(log.t.len(), rows.end);
+///     Ok::<(), SimError>(())
+/// })?;
+/// assert_eq!(seen, log.rows);
+/// # Ok::<(), SimError>(())
+/// ```
+///
+/// # Errors
+/// As [`collect_free_motion_until`] (converted into `E`), and `sink`'s own errors.
+pub fn collect_free_motion_streamed<E: From<SimError>>(
+    config: &SimConfig,
+    plan: &ExcitationPlan,
+    stop: &dyn Fn() -> bool,
+    sink: &mut RowSink<'_, E>,
+) -> Result<FreeMotionLog, E> {
     validate_plan(plan)?;
     let mut sim = Sim::new(config.clone(), Scene::FreeSpace { start: plan.center })?;
     sim.reset(plan.seed)?;
     let script = Script::new(&sim, plan)?.build();
-    record(config, plan, &mut sim, script, stop)
+    record(config, plan, &mut sim, script, stop, sink)
 }
 
 /// The [`SimError::InvalidConfig`] of an excitation setting.
@@ -893,14 +929,15 @@ impl RandomMoves<'_> {
 }
 
 /// Runs the planned moves, then the cycle or random moves, for the plan's duration and logs
-/// every control tick.
-fn record(
+/// every control tick, handing each batch of rows to `sink`.
+fn record<E: From<SimError>>(
     config: &SimConfig,
     plan: &ExcitationPlan,
     sim: &mut Sim,
     planned: Planned<'_>,
     stop: &dyn Fn() -> bool,
-) -> Result<FreeMotionLog, SimError> {
+    sink: &mut RowSink<'_, E>,
+) -> Result<FreeMotionLog, E> {
     let Planned {
         segments,
         cycle,
@@ -929,12 +966,20 @@ fn record(
     });
     let mut t0 = 0.0;
     let mut cmd = JointCommand::default();
+    let mut handed = 0;
     for row in 0..rows {
-        if row % STOP_CHECK_TICKS == 0 && stop() {
-            return Err(SimError::Cancelled {
-                after_s: sim.time(),
-                of_s: plan.duration,
-            });
+        if row % STOP_CHECK_TICKS == 0 {
+            if row > handed {
+                sink(&log, handed..row)?;
+                handed = row;
+            }
+            if stop() {
+                return Err(SimError::Cancelled {
+                    after_s: sim.time(),
+                    of_s: plan.duration,
+                }
+                .into());
+            }
         }
         let mut t = sim.time() + period - t0;
         if t > segment.profile(t, plan.acceleration).2 + plan.dwell {
@@ -969,6 +1014,9 @@ fn record(
         if truth.contacts.robot_fixture {
             log.contact_rows += 1;
         }
+    }
+    if rows > handed {
+        sink(&log, handed..rows)?;
     }
     Ok(log)
 }

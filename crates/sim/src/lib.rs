@@ -54,7 +54,8 @@ pub use coverage::{
 pub use episode::{run_batch, run_episode, run_episode_with, EpisodeReport};
 pub use error::SimError;
 pub use excitation::{
-    collect_free_motion, collect_free_motion_until, ExcitationPlan, FreeMotionLog, Waypoint,
+    collect_free_motion, collect_free_motion_streamed, collect_free_motion_until, ExcitationPlan,
+    FreeMotionLog, RowSink, Waypoint,
 };
 pub use grading::{EpisodeGrader, EpisodeMetrics};
 pub use model::{finger, DriveConfig};
