@@ -198,7 +198,12 @@ pub(crate) fn load_dataset(
                     path.display()
                 );
             }
-            Ok(FreeMotionDataset::load_csv(path)?)
+            // A last line cut by a killed writer is dropped, and said so here.
+            let (data, warnings) = FreeMotionDataset::load_csv_with_warnings(path)?;
+            for w in &warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(data)
         }
         _ => {
             let joint_log = read_log(path, log, cancel)?;

@@ -613,10 +613,22 @@ impl FreeMotionDataset {
     /// # Errors
     /// [`CalibrationError::Io`] or [`CalibrationError::Csv`] naming the file, line and column.
     pub fn load_csv(path: impl AsRef<Path>) -> Result<Self, CalibrationError> {
+        Self::load_csv_with_warnings(path).map(|(data, _)| data)
+    }
+
+    /// [`FreeMotionDataset::load_csv`] that also returns what was accepted with a warning (see
+    /// [`FreeMotionDataset::read_csv_with_warnings`]), for the caller to show: the command line
+    /// prints each on stderr.
+    ///
+    /// # Errors
+    /// As [`FreeMotionDataset::load_csv`].
+    pub fn load_csv_with_warnings(
+        path: impl AsRef<Path>,
+    ) -> Result<(Self, Vec<CsvWarning>), CalibrationError> {
         let path = path.as_ref();
         let (file, _) =
             tg_input::open_bounded(path, tg_input::limits::MAX_CSV_BYTES, "CSV dataset")?;
-        Self::read_csv(file, path)
+        Self::read_csv_with_warnings(file, path)
     }
 
     /// Reads CSV text with the header `t,q1..qn,qd1..qn,tau1..taun` in any column order; `n`
@@ -628,8 +640,48 @@ impl FreeMotionDataset {
     /// missing, duplicate or unknown header column, more than [`crate::limits::MAX_DOF`]
     /// joints, a row with the wrong number of fields, a number that does not parse, is not
     /// finite or is outside its physical range ([`crate::limits::MAX_ABS_Q`] and the others). [`CalibrationError::Io`] for read errors.
+    ///
+    /// A last line cut short by a killed writer (no line break after it, and too few fields or
+    /// a field that is not a number) is dropped; [`FreeMotionDataset::read_csv_with_warnings`]
+    /// says so.
     pub fn read_csv(input: impl Read, source: impl AsRef<Path>) -> Result<Self, CalibrationError> {
+        Self::read_csv_with_warnings(input, source).map(|(data, _)| data)
+    }
+
+    /// [`FreeMotionDataset::read_csv`], with what it accepted but a reader should hear about.
+    ///
+    /// A writer killed mid-line (`collect` under `kill -9`, a logger that lost power) leaves a
+    /// last line without its line break, cut in a number or before its last fields. Refusing the
+    /// whole file for it would lose every complete sample before it, so that line alone is
+    /// dropped, with a [`CsvWarning`] naming the file and the line. The same fault on any other
+    /// line, or on a last line that does end with a line break, is still an error: it is not a
+    /// cut, it is bad data. A complete last line without a line break is kept as it is (many
+    /// tools write no final line break).
+    ///
+    /// ```
+    /// use tg_calibration::FreeMotionDataset;
+    /// let text = "t,q1,qd1,tau1\n0.0,0.1,0.0,0.5\n0.001,0.1,0.0,0.5\n0.002,0.1";
+    /// let (data, warnings) = FreeMotionDataset::read_csv_with_warnings(text.as_bytes(), "cut.csv")?;
+    /// assert_eq!(data.len(), 2);
+    /// assert_eq!(warnings[0].line, 4);
+    /// assert!(warnings[0].to_string().starts_with("cut.csv:4: "));
+    /// // With its line break, the same line is bad data.
+    /// assert!(FreeMotionDataset::read_csv(format!("{text}\n").as_bytes(), "bad.csv").is_err());
+    /// # Ok::<(), tg_calibration::CalibrationError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`FreeMotionDataset::read_csv`].
+    pub fn read_csv_with_warnings(
+        input: impl Read,
+        source: impl AsRef<Path>,
+    ) -> Result<(Self, Vec<CsvWarning>), CalibrationError> {
         let path: PathBuf = source.as_ref().to_path_buf();
+        let last_byte = std::rc::Rc::new(std::cell::Cell::new(None));
+        let input = LastByte {
+            inner: input,
+            last: std::rc::Rc::clone(&last_byte),
+        };
         let csv_err = |line: usize, column: String, message: String| CalibrationError::Csv {
             path: path.clone(),
             line,
@@ -721,14 +773,8 @@ impl FreeMotionDataset {
             };
             return Err(csv_err(header_line, name, "missing column".into()));
         }
-        let (mut t, mut q, mut qd, mut tau) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut row = vec![0.0; 1 + 3 * dof];
-        for (i, line) in lines {
-            let line_no = i + 1;
-            let line = line.map_err(|source| read_err(line_no, source))?;
-            if line.trim().is_empty() {
-                continue;
-            }
+        // A field that does not parse, or a row with too few fields: what a cut leaves.
+        let parse_row = |line: &str, line_no: usize, row: &mut [f64]| {
             let mut count = 0;
             for (k, field) in line.split(',').enumerate() {
                 count += 1;
@@ -736,25 +782,31 @@ impl FreeMotionDataset {
                     continue;
                 };
                 let v: f64 = field.trim().parse().map_err(|_| {
-                    csv_err(
-                        line_no,
-                        names[k].clone(),
-                        format!("'{}' is not a number", field.trim()),
+                    let message = format!("'{}' is not a number", field.trim());
+                    (
+                        Box::new(csv_err(line_no, names[k].clone(), message.clone())),
+                        Some(message),
                     )
                 })?;
                 if !v.is_finite() {
-                    return Err(csv_err(
-                        line_no,
-                        names[k].clone(),
-                        format!("'{}' is not finite", field.trim()),
+                    return Err((
+                        Box::new(csv_err(
+                            line_no,
+                            names[k].clone(),
+                            format!("'{}' is not finite", field.trim()),
+                        )),
+                        None,
                     ));
                 }
                 let limit = limits::data_limit(field_of_slot(slot));
                 if v.abs() > limit {
-                    return Err(csv_err(
-                        line_no,
-                        names[k].clone(),
-                        format!("{v} is outside the physical range |value| <= {limit}"),
+                    return Err((
+                        Box::new(csv_err(
+                            line_no,
+                            names[k].clone(),
+                            format!("{v} is outside the physical range |value| <= {limit}"),
+                        )),
+                        None,
                     ));
                 }
                 row[slot] = v;
@@ -764,18 +816,81 @@ impl FreeMotionDataset {
                     .get(count)
                     .cloned()
                     .unwrap_or_else(|| format!("{}", count));
-                return Err(csv_err(
-                    line_no,
-                    column,
-                    format!("row has {count} fields, the header has {}", names.len()),
-                ));
+                let message = format!("row has {count} fields, the header has {}", names.len());
+                let cut = (count < names.len()).then(|| message.clone());
+                return Err((Box::new(csv_err(line_no, column, message)), cut));
+            }
+            Ok(())
+        };
+        let (mut t, mut q, mut qd, mut tau) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut row = vec![0.0; 1 + 3 * dof];
+        let mut warnings = Vec::new();
+        let mut lines = lines.peekable();
+        while let Some((i, line)) = lines.next() {
+            let line_no = i + 1;
+            let line = line.map_err(|source| read_err(line_no, source))?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            if let Err((err, cut)) = parse_row(&line, line_no, &mut row) {
+                // The last line, and the stream did not end with its line break.
+                match cut {
+                    Some(why) if lines.peek().is_none() && last_byte.get() != Some(b'\n') => {
+                        warnings.push(CsvWarning {
+                            path: path.clone(),
+                            line: line_no,
+                            message: format!(
+                                "the last line is cut short ({why}, no line break after it), as \
+                                 a writer killed mid-line leaves it: dropped, the {} complete \
+                                 rows before it are used",
+                                t.len()
+                            ),
+                        });
+                        break;
+                    }
+                    _ => return Err(*err),
+                }
             }
             t.push(row[0]);
             q.extend_from_slice(&row[1..1 + dof]);
             qd.extend_from_slice(&row[1 + dof..1 + 2 * dof]);
             tau.extend_from_slice(&row[1 + 2 * dof..]);
         }
-        Self::from_columns(dof, t, q, qd, tau)
+        Ok((Self::from_columns(dof, t, q, qd, tau)?, warnings))
+    }
+}
+
+/// Something a CSV reader accepted but a reader of the data should hear about
+/// ([`FreeMotionDataset::read_csv_with_warnings`]); shown as `FILE:LINE: message`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CsvWarning {
+    /// The file (or the name given to the reader).
+    pub path: PathBuf,
+    /// 1-based line number.
+    pub line: usize,
+    /// What was accepted, and how.
+    pub message: String,
+}
+
+impl std::fmt::Display for CsvWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}: {}", self.path.display(), self.line, self.message)
+    }
+}
+
+/// A reader that remembers the last byte it returned: whether a stream ended with a line break.
+struct LastByte<R> {
+    inner: R,
+    last: std::rc::Rc<std::cell::Cell<Option<u8>>>,
+}
+
+impl<R: Read> Read for LastByte<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        if n > 0 {
+            self.last.set(Some(buf[n - 1]));
+        }
+        Ok(n)
     }
 }
 

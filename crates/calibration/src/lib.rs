@@ -72,7 +72,7 @@ mod robot_source;
 mod train;
 
 pub use bias::{BiasModel, BiasWorkspace, NoBias, WorkspaceShape};
-pub use dataset::{ChannelStats, DatasetSummary, FreeMotionDataset};
+pub use dataset::{ChannelStats, CsvWarning, DatasetSummary, FreeMotionDataset};
 pub use direction::Direction;
 pub use error::CalibrationError;
 pub use eval::{evaluate, Evaluation, WrenchError};
