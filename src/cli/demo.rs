@@ -94,6 +94,17 @@ pub(crate) fn run(args: DemoArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyho
         cancel,
     )?;
     let g = &summary.grasp;
+    if let Some(i) = &summary.interrupted {
+        // main.rs turns the cancelled run into exit code 130.
+        eprintln!(
+            "interrupted (Ctrl-C) at t = {:.3} s, during {}: the partial results (report.md, \
+             summary.json, run.mcap) are in {}",
+            i.at_sim_time_s,
+            i.phase,
+            args.out.display()
+        );
+        return Ok(());
+    }
     let setpoint = summary
         .paper
         .as_ref()

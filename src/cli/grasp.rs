@@ -104,10 +104,21 @@ pub(crate) fn run(args: GraspArgs, _quiet: bool, cancel: &tg_app::Cancel) -> any
             "report.md".into(),
         ],
         wall_seconds: wall.elapsed().as_secs_f64(),
+        interrupted: report::Interruption::of_grasp(&run, wall.elapsed().as_secs_f64()),
     };
     report::write_summary(&out.join("summary.json"), &summary)?;
     report::write_report(&out.join("report.md"), &summary)?;
     let g = &summary.grasp;
+    if let Some(i) = &summary.interrupted {
+        // main.rs turns the cancelled run into exit code 130.
+        eprintln!(
+            "interrupted (Ctrl-C) at t = {:.3} s, during {}: the partial results are in {}",
+            i.at_sim_time_s,
+            i.phase,
+            out.display()
+        );
+        return Ok(());
+    }
     println!(
         "{}: success {}, contact {}, grasp {}, controller '{}', real-time factor {:.1}; wrote {}",
         g.object,

@@ -17,7 +17,9 @@ use crate::error::PipelineError;
 use crate::grasp::{grasp_with_run_info, GraspRun, GraspSetup};
 use crate::oracle::OracleBias;
 use crate::output::claim_out_dir;
-use crate::report::{self, CalibrationSummary, ModelSummary, PaperValues, SimSummary, Summary};
+use crate::report::{
+    self, CalibrationSummary, Interruption, ModelSummary, PaperValues, SimSummary, Summary,
+};
 
 /// The demo's bundled scene: the paper's 0.35 kg can against a
 /// low stop rail, which takes the paper's 2.5 N push (`docs/DEMO.md` says why this one).
@@ -124,8 +126,10 @@ pub enum DemoProgress<'a> {
 /// feature `plots`, `calibration_fits.svg` and `grasp_profiles.svg` (the summary's `files`
 /// lists what was written). Returns the summary.
 ///
-/// A cancelled `cancel` stops the collection (an error: nothing to report), or ends the grasp
-/// at its next control period, whose recording, summary and report are then still written.
+/// A cancelled `cancel` stops the collection (an error: nothing to report), skips the grasp if
+/// it came during the training (an error; the data set and the models stay), or ends the grasp
+/// at its next control period, whose recording, summary and report are then still written and
+/// say so (the summary's `interrupted`, the report's first lines).
 ///
 /// # Errors
 /// The output folder cannot be claimed; simulation, training, recording or file errors;
@@ -202,7 +206,11 @@ pub fn run_demo(
     stage("[3/4] plotting the calibration fits...".to_string());
     plot_fits(config, &runs, chosen, &scored_val, &mut files)?;
 
-    // 4. The grasp, recorded.
+    // 4. The grasp, recorded. A stop asked for during the training (which runs to its end)
+    // plays no grasp: a summary of an episode stopped at t = 0 would only look like one.
+    if cancel.is_cancelled() {
+        return Err(PipelineError::Cancelled);
+    }
     stage(format!(
         "[4/4] grasping '{}' at {} Hz with the {} calibration...",
         config.object.name,
@@ -256,6 +264,12 @@ pub fn run_demo(
         paper: Some(paper_values(&params)),
         files,
         wall_seconds: wall.elapsed().as_secs_f64(),
+        interrupted: Interruption::of_grasp(&grasp, wall.elapsed().as_secs_f64()).map(|i| {
+            Interruption {
+                phase: format!("stage 4/4, the {}", i.phase),
+                ..i
+            }
+        }),
     };
     report::write_summary(&out.join("summary.json"), &summary)?;
     report::write_report(&out.join("report.md"), &summary)?;

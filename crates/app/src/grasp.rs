@@ -65,6 +65,10 @@ pub struct GraspRun {
     pub recording: Option<tg_recorder::RecordingStats>,
     /// What the controller felt and did, graded against the simulation's truth.
     pub outcome: GraspOutcome,
+    /// Simulated time, s, at which the cancellation token (Ctrl-C) ended the episode; `None`
+    /// when it ended by itself (success, failure or `max_time`). An interrupted episode's
+    /// verdict is not the controller's: it was stopped before it could finish.
+    pub interrupted_at_s: Option<f64>,
 }
 
 /// Plays one grasp episode with the tactile controller and `model` as its calibration, and
@@ -131,7 +135,13 @@ pub fn grasp_observed<B: BiasModel>(
         .object_pose
         .map_or(0.0, |p| p.translation.vector.z);
     let mut tracer = GraspTracer::new(object_start_z);
-    let cancelled = || cancel.is_cancelled();
+    // Whether the token, not the episode's own end, stopped it.
+    let stopped_by_cancel = std::cell::Cell::new(false);
+    let cancelled = || {
+        let c = cancel.is_cancelled();
+        stopped_by_cancel.set(c);
+        c
+    };
     let report = run_episode_with(
         &mut sim,
         &mut controller,
@@ -155,11 +165,13 @@ pub fn grasp_observed<B: BiasModel>(
         }
         None => None,
     };
+    let interrupted_at_s = stopped_by_cancel.get().then_some(report.metrics.duration);
     Ok(GraspRun {
         report,
         trace,
         final_status,
         recording,
         outcome,
+        interrupted_at_s,
     })
 }

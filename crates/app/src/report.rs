@@ -166,6 +166,36 @@ pub struct PaperValues {
 /// Table I's beta_wz, m: the paper's tau_z = beta_wz f_zf = -0.0625 N m.
 pub const TABLE1_BETA_WZ: f64 = 0.025;
 
+/// How a run was interrupted: `summary.json`'s `interrupted` (`null` on a run that completed).
+/// An interrupted grasp's verdict (`success: false`, the controller's last status) is where the
+/// stop found it, not a failure of the controller: readers and graders check this first.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Interruption {
+    /// `SIGINT`: Ctrl-C on the command line, or the cancellation token Python's Ctrl-C sets
+    /// (the only ways a run is cancelled).
+    pub signal: String,
+    /// Wall time from the start of the command to the stop, s.
+    pub at_wall_s: f64,
+    /// Simulated time of the grasp episode at the stop, s.
+    pub at_sim_time_s: f64,
+    /// What was running: the stage and the controller's status then, e.g. `grasp (controller
+    /// approaching)`.
+    pub phase: String,
+}
+
+impl Interruption {
+    /// The interruption of `run`, if the cancellation token ended it, `at_wall_s` after the
+    /// command started.
+    pub fn of_grasp(run: &crate::grasp::GraspRun, at_wall_s: f64) -> Option<Self> {
+        run.interrupted_at_s.map(|t| Interruption {
+            signal: "SIGINT".to_string(),
+            at_wall_s,
+            at_sim_time_s: t,
+            phase: format!("grasp (controller {})", run.final_status),
+        })
+    }
+}
+
 /// Everything `summary.json` holds.
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct Summary {
@@ -183,6 +213,8 @@ pub struct Summary {
     pub files: Vec<String>,
     /// Wall time of the whole command, s.
     pub wall_seconds: f64,
+    /// Set when Ctrl-C stopped the run: its results are partial ([`Interruption`]).
+    pub interrupted: Option<Interruption>,
 }
 
 /// Writes `summary.json`.
@@ -218,8 +250,8 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
     report_header(&mut r, s);
     report_calibration(&mut r, &s.calibration);
     report_grasp_beside_paper(&mut r, &s.grasp, s.paper.as_ref());
-    report_grasp_events(&mut r, &s.grasp);
-    report_final_values(&mut r, &s.grasp);
+    report_grasp_events(&mut r, &s.grasp, s.interrupted.is_some());
+    report_final_values(&mut r, &s.grasp, s.interrupted.is_some());
     report_simulation_and_files(&mut r, s);
     std::fs::write(path, r).map_err(|source| PipelineError::Io {
         action: "write",
@@ -232,6 +264,15 @@ pub fn write_report(path: &Path, s: &Summary) -> Result<(), PipelineError> {
 fn report_header(r: &mut String, s: &Summary) {
     let g = &s.grasp;
     let _ = writeln!(r, "# tactile-grasp run report\n");
+    if let Some(i) = &s.interrupted {
+        let _ = writeln!(
+            r,
+            "**Interrupted (Ctrl-C) at t = {:.3} s, during {}: the results below are partial.** \
+             The run was stopped {:.1} s after it started; the verdict and the controller's last \
+             status are where the stop found them, not a failure of the controller.\n",
+            i.at_sim_time_s, i.phase, i.at_wall_s
+        );
+    }
     let _ = writeln!(
         r,
         "Version {} · object `{}` · seed {} · control rate {} Hz · wall time {:.1} s\n",
@@ -348,7 +389,7 @@ fn report_grasp_beside_paper(r: &mut String, g: &GraspSummary, paper: Option<&Pa
 
 /// The grasp table's rows of what happened in this run: the true contact, the closing, the
 /// grasp, the weighing and the lift.
-fn report_grasp_events(r: &mut String, g: &GraspSummary) {
+fn report_grasp_events(r: &mut String, g: &GraspSummary, interrupted: bool) {
     let _ = writeln!(
         r,
         "| true first contact (simulation) / detection latency | {} / {} | |",
@@ -403,12 +444,16 @@ fn report_grasp_events(r: &mut String, g: &GraspSummary) {
     let _ = writeln!(
         r,
         "| lifted and held 2 s | {} | yes |",
-        if g.success { "yes" } else { "no" }
+        match (g.success, interrupted) {
+            (true, _) => "yes",
+            (false, true) => "not judged: interrupted",
+            (false, false) => "no",
+        }
     );
 }
 
 /// What the final values are, their window, and the true values in it.
-fn report_final_values(r: &mut String, g: &GraspSummary) {
+fn report_final_values(r: &mut String, g: &GraspSummary, interrupted: bool) {
     let _ = writeln!(
         r,
         "\nThe final values are means over the window just before the fingers closed, of the \
@@ -418,9 +463,10 @@ fn report_final_values(r: &mut String, g: &GraspSummary) {
          them, not errors the laws failed to remove.",
         g.deadband[0], g.deadband[3]
     );
-    let _ = writeln!(r, "\nWindow for the final values: {}. Estimated vs true force after contact: RMS error {}. Peak contact force {:.2} N; object lifted {:.1} mm; controller ended `{}`.\n",
+    let _ = writeln!(r, "\nWindow for the final values: {}. Estimated vs true force after contact: RMS error {}. Peak contact force {:.2} N; object lifted {:.1} mm; controller {} `{}`.\n",
         g.regulation_window_s.map_or("—".into(), |w| format!("{:.2}–{:.2} s", w[0], w[1])),
-        opt(g.estimate_error_rms_n, 3, "N"), g.peak_force_n, g.max_lift_m * 1e3, g.final_status);
+        opt(g.estimate_error_rms_n, 3, "N"), g.peak_force_n, g.max_lift_m * 1e3,
+        if interrupted { "interrupted while" } else { "ended" }, g.final_status);
     let _ = writeln!(
         r,
         "Final true values in the window: force {}, torque {}.\n",
