@@ -82,7 +82,11 @@ impl Run {
     fn signal(&self, signal: libc::c_int) {
         let pid = self.child.id() as libc::pid_t;
         // SAFETY: kill(2) on our own child's pid, which has not been reaped yet.
-        assert_eq!(unsafe { libc::kill(pid, signal) }, 0, "kill({pid}, {signal})");
+        assert_eq!(
+            unsafe { libc::kill(pid, signal) },
+            0,
+            "kill({pid}, {signal})"
+        );
     }
 
     /// Waits for the exit (bounded), and returns it with all of stderr.
@@ -118,7 +122,13 @@ fn file_len(path: &Path) -> u64 {
 /// Starts a collection far longer than the test, and waits until `bytes` of samples are on
 /// disk: the signal lands in the simulation phase.
 fn collect_until(out: &Path, bytes: u64) -> Run {
-    let mut run = Run::spawn(&["collect", "--duration", "1800", "--out", out.to_str().unwrap()]);
+    let mut run = Run::spawn(&[
+        "collect",
+        "--duration",
+        "1800",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     run.wait_until("samples in the file", |_| file_len(out) >= bytes);
     run
 }
@@ -257,8 +267,7 @@ fn kill_9_during_collect_leaves_an_mcap_that_reads_up_to_the_last_chunk_and_trai
 /// Ctrl-C during its grasp.
 fn check_interrupted_outputs(dir: &Path, phase_prefix: &str) {
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     let i = &summary["interrupted"];
     assert_eq!(i["signal"], "SIGINT", "{summary}");
     let t = i["at_sim_time_s"].as_f64().unwrap();
@@ -271,8 +280,9 @@ fn check_interrupted_outputs(dir: &Path, phase_prefix: &str) {
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     let opening: String = report.lines().take(3).collect::<Vec<_>>().join("\n");
     assert!(
-        opening.contains(&format!("Interrupted (Ctrl-C) at t = {t:.3} s, during {phase}"))
-            && opening.contains("the results below are partial"),
+        opening.contains(&format!(
+            "Interrupted (Ctrl-C) at t = {t:.3} s, during {phase}"
+        )) && opening.contains("the results below are partial"),
         "{opening}"
     );
     assert!(report.contains("not judged: interrupted"), "{report}");
@@ -324,8 +334,7 @@ fn a_complete_grasp_says_interrupted_null() {
         .unwrap();
     assert!(status.success());
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["interrupted"].is_null(), "{summary}");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(!report.contains("Interrupted"), "{report}");
