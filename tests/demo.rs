@@ -267,10 +267,10 @@ fn ctrl_c_finishes_the_recording() {
 }
 
 /// Ctrl-C during a long collection stops it within a fraction of a second of simulated time:
-/// nothing half-written is left, the message says it was interrupted, and the exit status is
-/// the interrupt's.
+/// the samples so far are kept in a whole file (`tests/interrupted.rs` checks it in detail), the
+/// message says it was interrupted, and the exit status is the interrupt's.
 #[test]
-fn ctrl_c_stops_a_collection_and_writes_nothing() {
+fn ctrl_c_stops_a_collection_quickly_and_keeps_the_samples() {
     let dir = std::env::temp_dir().join(format!("tg-sigint-collect-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -301,6 +301,7 @@ fn ctrl_c_stops_a_collection_and_writes_nothing() {
         "interrupted runs exit with 130"
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
-    assert!(!csv.exists(), "a cancelled collection writes nothing");
+    let kept = tg_calibration::FreeMotionDataset::load_csv(&csv).unwrap();
+    assert!(!kept.is_empty(), "a cancelled collection keeps its samples");
     let _ = std::fs::remove_dir_all(&dir);
 }
