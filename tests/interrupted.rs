@@ -335,6 +335,7 @@ fn a_complete_grasp_says_interrupted_null() {
     assert!(status.success());
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary.as_object().unwrap().contains_key("interrupted"));
     assert!(summary["interrupted"].is_null(), "{summary}");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(!report.contains("Interrupted"), "{report}");

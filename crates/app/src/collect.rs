@@ -196,11 +196,13 @@ impl CollectFormat {
     }
 }
 
-/// How often, in simulated time, a collection written by [`collect_to_file`] reaches the file:
-/// the most a `kill -9` can lose (100 samples at 1 kHz). The collection hands its rows over at
-/// this interval, and both writers pass them to the operating system right away (the CSV is
-/// flushed, the MCAP chunk is closed), so what a killed process wrote stays on disk.
-pub const COLLECT_FLUSH_S: f64 = 0.1;
+/// How many samples a collection written by [`collect_to_file`] holds back at most: the most a
+/// `kill -9` can lose (0.1 s of motion at 1 kHz, 1 s at 100 Hz). The collection hands its rows
+/// over in batches of this many control ticks (`tg_sim::collect_free_motion_streamed`), and
+/// both writers pass each batch to the operating system at once (the CSV is flushed; the MCAP
+/// chunk is closed every 0.1 s of simulated time, and the recorder writes inline, with no queue),
+/// so what a killed process wrote stays on disk.
+pub const COLLECT_FLUSH_SAMPLES: usize = 100;
 
 /// The metadata record that an interrupted [`collect_to_file`] adds to its MCAP file: `signal`
 /// (`SIGINT`: Ctrl-C, or the cancellation token that Python's Ctrl-C sets), `samples`,
@@ -230,7 +232,7 @@ pub struct Collected {
 /// Runs the excitation like [`collect`] and writes each sample to `path` while it runs, so that
 /// an interruption keeps what was done: a stop through `cancel` (Ctrl-C) leaves a complete,
 /// readable file up to the stop (an MCAP file adds the [`INTERRUPTED_METADATA`] record and its
-/// index); a `kill -9` leaves everything but at most the last [`COLLECT_FLUSH_S`] s of samples
+/// index); a `kill -9` leaves everything but at most the last [`COLLECT_FLUSH_SAMPLES`] samples
 /// (a CSV whose last line may be cut, which the CSV reader drops with a warning; an MCAP file
 /// without its index, which the reader reads up to the last whole chunk).
 ///
@@ -330,11 +332,11 @@ impl SampleWriter {
             CollectFormat::Mcap => {
                 let robot = Robot::mico();
                 let names: Vec<String> = robot.joints().iter().map(|j| j.name.clone()).collect();
-                // Written inline, a chunk closed every COLLECT_FLUSH_S of simulated time: no
-                // queue of samples that a kill would lose, whatever the simulation's speed.
+                // Written inline, a chunk closed every 0.1 s of simulated time: no queue of
+                // samples that a kill would lose, whatever the simulation's speed.
                 let options = RecorderOptions {
                     threaded: false,
-                    flush_interval_sim_ns: tg_recorder::secs_to_ns(COLLECT_FLUSH_S),
+                    flush_interval_sim_ns: 100_000_000,
                     ..Default::default()
                 };
                 let mut builder = Recorder::builder(names)

@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use tg_app::collect::{
-    collect_to_file, dataset_from_log, CollectFormat, COLLECT_FLUSH_S, INTERRUPTED_METADATA,
+    collect_to_file, dataset_from_log, CollectFormat, COLLECT_FLUSH_SAMPLES, INTERRUPTED_METADATA,
 };
 use tg_app::Cancel;
 use tg_calibration::FreeMotionDataset;
@@ -77,8 +77,8 @@ fn a_stop_keeps_a_complete_csv_up_to_it() {
     assert!(warnings.is_empty());
     assert_eq!(data.len(), 400);
     assert!((data.t()[399] - 0.4).abs() < 1e-9);
-    // The flush interval the docs quote: one batch is 100 samples at 1 kHz.
-    assert_eq!(COLLECT_FLUSH_S, 0.1);
+    // The batch the docs quote as the most a kill loses: 4 batches before the 5th check.
+    assert_eq!(done.samples, 4 * COLLECT_FLUSH_SAMPLES);
     let _ = std::fs::remove_file(&path);
 }
 
