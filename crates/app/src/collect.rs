@@ -200,8 +200,8 @@ impl CollectFormat {
 /// `kill -9` can lose (0.1 s of motion at 1 kHz, 1 s at 100 Hz). The collection hands its rows
 /// over in batches of this many control ticks (`tg_sim::collect_free_motion_streamed`), and
 /// both writers pass each batch to the operating system at once (the CSV is flushed; the MCAP
-/// chunk is closed every 0.1 s of simulated time, and the recorder writes inline, with no queue),
-/// so what a killed process wrote stays on disk.
+/// recorder writes inline, with no queue, and closes its chunk at the end of each batch), so
+/// what a killed process wrote stays on disk.
 pub const COLLECT_FLUSH_SAMPLES: usize = 100;
 
 /// The metadata record that an interrupted [`collect_to_file`] adds to its MCAP file: `signal`
@@ -332,8 +332,9 @@ impl SampleWriter {
             CollectFormat::Mcap => {
                 let robot = Robot::mico();
                 let names: Vec<String> = robot.joints().iter().map(|j| j.name.clone()).collect();
-                // Written inline, a chunk closed every 0.1 s of simulated time: no queue of
-                // samples that a kill would lose, whatever the simulation's speed.
+                // Written inline, a chunk closed at the end of each batch (and at least every
+                // 0.1 s of simulated time): no queue of samples that a kill would lose, whatever
+                // the simulation's speed.
                 let options = RecorderOptions {
                     threaded: false,
                     flush_interval_sim_ns: 100_000_000,
@@ -405,6 +406,8 @@ impl SampleWriter {
                         true_external: JointVector::unknown(n_joints),
                     })?;
                 }
+                // The batch's chunk goes to the file now, not with the next batch.
+                rec.flush()?;
             }
         }
         self.samples += n;
