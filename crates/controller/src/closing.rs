@@ -82,6 +82,14 @@ impl FingerMonitor {
     pub(crate) fn reset(&mut self) {
         self.mark = None;
     }
+
+    /// Writes or reads the state, for [`crate::TactileController::snapshot`].
+    pub(crate) fn visit_state(&mut self, io: &mut crate::snapshot::StateIo<'_>) {
+        io.option(&mut self.mark, |io, (a, b)| {
+            io.word(a);
+            io.word(b);
+        });
+    }
 }
 
 /// The regulated rule's watch over the tactile state after contact: a window of readings that
@@ -160,6 +168,19 @@ impl RegulationMonitor {
     pub(crate) fn reset(&mut self) {
         self.window = None;
         self.smoothed = None;
+    }
+
+    /// Writes or reads the state (not the gain), for [`crate::TactileController::snapshot`].
+    pub(crate) fn visit_state(&mut self, io: &mut crate::snapshot::StateIo<'_>) {
+        io.option(&mut self.window, |io, (start, sum, count)| {
+            io.word(start);
+            io.word(sum);
+            io.count(count);
+        });
+        io.option(&mut self.smoothed, |io, (w, z)| {
+            io.vec6(w);
+            io.word(z);
+        });
     }
 }
 
@@ -241,6 +262,16 @@ impl ContactDetector {
     /// Forgets the pending onsets and the smoothed force.
     pub fn reset(&mut self) {
         *self = Self::default();
+    }
+
+    /// Writes or reads the state, for [`crate::TactileController::snapshot`].
+    pub(crate) fn visit_state(&mut self, io: &mut crate::snapshot::StateIo<'_>) {
+        io.opt_f64(&mut self.onset);
+        io.opt_f64(&mut self.steady_onset);
+        io.option(&mut self.smoothed_force, |io, (f, t)| {
+            io.vec3(f);
+            io.word(t);
+        });
     }
 }
 

@@ -18,6 +18,12 @@ use crate::laws::TactileLaws;
 use crate::mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
 use crate::params::{ClosingRule, ControllerParams};
 
+/// The measured finger closure a sample may have: 0 open .. 1 = 6800 Kinova units; the
+/// simulated fingers reach 1.08 at their joint limit and may read slightly below 0 at rest. A
+/// value outside (raw counts, percent, degrees) is in other units: the controller faults rather
+/// than decide a grasp on it.
+pub const FINGER_CLOSURE_RANGE: (f64, f64) = (-0.1, 1.5);
+
 /// Where the grasp stands, derived from the tactile state and the measured finger closure.
 ///
 /// A successful attempt runs Approaching -> (InContact) -> Closing -> Grasped -> Lifting -> Lifted.
@@ -331,6 +337,76 @@ impl<B: BiasModel> TactileController<B> {
         self.retreat_twist = Vector6::zeros();
     }
 
+    /// Everything that changes from tick to tick, as bytes: the estimator's filters and tare,
+    /// the laws' velocity, the contact, finger and regulation monitors, the phase machine and
+    /// its timers, and the last state. With the same configuration (robot, bias model,
+    /// parameters, rate), [`TactileController::restore`] continues bit-identically from it.
+    /// Its size depends on the number of joints only (2,272 bytes for 6), not on how long the
+    /// controller ran: what a pickled controller carries.
+    ///
+    /// Takes `&mut self` because one routine per part both writes and reads the state (so the
+    /// two directions cannot disagree); writing changes nothing.
+    pub fn snapshot(&mut self) -> Vec<u8> {
+        let dof = self.estimator.robot().dof();
+        crate::snapshot::write(dof, |io| self.visit_state(io))
+    }
+
+    /// Continues from a [`TactileController::snapshot`] of a controller with the same
+    /// configuration.
+    ///
+    /// # Errors
+    /// [`ControllerError::Snapshot`]: bytes that are not a snapshot, of another version or
+    /// number of joints, cut short or too long, or with a value out of its domain (a flag that
+    /// is not 0 or 1, an unknown status). The controller is then reset: never half restored.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), ControllerError> {
+        let dof = self.estimator.robot().dof();
+        let restored = crate::snapshot::read(bytes, dof, |io| self.visit_state(io));
+        if restored.is_err() {
+            self.reset();
+        }
+        restored
+    }
+
+    fn visit_state(&mut self, io: &mut crate::snapshot::StateIo<'_>) {
+        self.estimator.visit_state(io);
+        self.laws.visit_state(io);
+        let st = &mut self.state;
+        io.word(&mut st.t);
+        io.status(&mut st.status);
+        io.reading_of(&mut st.wrench);
+        io.words(&mut st.tau_bias);
+        io.words(&mut st.tau_int);
+        io.vec6(&mut st.velocity_hand);
+        io.vec6(&mut st.twist_hand);
+        io.mapping(&mut st.mapping);
+        io.word(&mut st.finger_target);
+        io.word(&mut st.convergence);
+        io.word(&mut st.closing_rate);
+        io.opt_f64(&mut st.t_contact);
+        io.opt_f64(&mut st.t_grasped);
+        io.opt_f64(&mut st.t_closing);
+        io.option(&mut st.settled_window, |io, (a, b)| {
+            io.word(a);
+            io.word(b);
+        });
+        io.flag(&mut st.regulation_timed_out);
+        io.word(&mut st.lift_height);
+        io.opt_f64(&mut st.mass_estimate);
+        io.opt_f64(&mut self.t_prev);
+        io.opt_f64(&mut self.t_start);
+        io.option(&mut self.start_position, |io, p| io.vec3(p));
+        self.contact.visit_state(io);
+        self.fingers.visit_state(io);
+        self.regulation.visit_state(io);
+        io.vec6(&mut self.retreat_twist);
+        io.word(&mut self.retreat_until);
+        io.word(&mut self.lift_start_z);
+        io.opt_f64(&mut self.t_lifted);
+        io.word(&mut self.weigh.0);
+        io.count(&mut self.weigh.1);
+        io.matrix(&mut self.wrench_map);
+    }
+
     /// The state after the last tick.
     pub fn state(&self) -> &ControllerState {
         &self.state
@@ -389,6 +465,15 @@ impl<B: BiasModel> TactileController<B> {
             return Err(FaultReason::NonFinite {
                 argument: "finger_closure",
                 index: 0,
+            });
+        }
+        let (min, max) = FINGER_CLOSURE_RANGE;
+        if !(min..=max).contains(&s.finger_closure) {
+            return Err(FaultReason::OutOfRange {
+                argument: "finger_closure",
+                value: s.finger_closure,
+                min,
+                max,
             });
         }
         if let Some(previous) = self.t_prev {

@@ -116,6 +116,13 @@ pub enum ControllerError {
     /// An error of the kinematics crate.
     #[error(transparent)]
     Kinematics(#[from] KinematicsError),
+    /// A state snapshot ([`TactileController::restore`](crate::TactileController::restore))
+    /// that is not one of this build's format, version or controller.
+    #[error("cannot restore the controller's state: {reason}")]
+    Snapshot {
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// Why the controller is in [`GraspStatus::Fault`](crate::GraspStatus::Fault): the input could not
@@ -160,6 +167,18 @@ pub enum FaultReason {
     /// The estimate or the command could not be computed as finite numbers (a guard: it should
     /// not happen once the inputs passed their checks).
     NumericalFailure,
+    /// A finite input outside the range it can physically have (`finger_closure`), most likely
+    /// a value in other units.
+    OutOfRange {
+        /// The argument.
+        argument: &'static str,
+        /// The value given.
+        value: f64,
+        /// The smallest value accepted.
+        min: f64,
+        /// The largest value accepted.
+        max: f64,
+    },
 }
 
 impl fmt::Display for FaultReason {
@@ -186,6 +205,12 @@ impl fmt::Display for FaultReason {
                 )
             }
             FaultReason::NumericalFailure => write!(f, "the estimate or the command is not finite"),
+            FaultReason::OutOfRange {
+                argument,
+                value,
+                min,
+                max,
+            } => write!(f, "'{argument}' is {value}, outside [{min}, {max}]"),
         }
     }
 }

@@ -406,6 +406,25 @@ impl<B: BiasModel> TactileEstimator<B> {
         })
     }
 
+    /// Writes or reads what changes from tick to tick (not the configuration), for
+    /// [`crate::TactileController::snapshot`].
+    pub(crate) fn visit_state(&mut self, io: &mut crate::snapshot::StateIo<'_>) {
+        io.words(&mut self.tau_bias);
+        io.words(&mut self.tau_int);
+        io.words(&mut self.tau_ext);
+        io.words(&mut self.tau_std);
+        io.option(&mut self.filtered, |io, v| io.vec6(v));
+        io.count_usize(&mut self.tare_seen);
+        io.words(&mut self.tare_tau_sum);
+        io.words(&mut self.tare_tau);
+        io.vec6(&mut self.tare_sum);
+        io.vec6(&mut self.tare);
+        io.words(&mut self.tare_tau_start);
+        io.flag(&mut self.zero_tracking_armed);
+        io.reading_of(&mut self.last);
+        io.isometry(&mut self.hand_pose);
+    }
+
     /// Forgets the low-pass state and the tare (the next samples start both afresh).
     pub fn reset(&mut self) {
         self.filtered = None;

@@ -115,6 +115,11 @@ impl TactileLaws {
         self.velocity = Vector6::zeros();
     }
 
+    /// Writes or reads the velocity state, for [`crate::TactileController::snapshot`].
+    pub(crate) fn visit_state(&mut self, io: &mut crate::snapshot::StateIo<'_>) {
+        io.vec6(&mut self.velocity);
+    }
+
     /// The parameters.
     pub fn params(&self) -> &LawParams {
         &self.params

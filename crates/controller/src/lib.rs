@@ -39,9 +39,10 @@ mod laws;
 mod mapping;
 mod params;
 mod policy;
+mod snapshot;
 
 pub use closing::{closing_rate, convergence_measure, ContactDetector};
-pub use controller::{ControllerState, GraspStatus, TactileController};
+pub use controller::{ControllerState, GraspStatus, TactileController, FINGER_CLOSURE_RANGE};
 pub use error::{ControllerError, FailureReason, FaultReason};
 pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
@@ -51,4 +52,5 @@ pub use params::{
     limits, Bound, ClosingParams, ClosingRule, ControllerParams, DampingParams, EstimatorParams,
     LawParams, LiftParams, Param, ParamKind, ParamValue, Range, SafetyParams, ZRotationLaw,
 };
+pub use snapshot::{MAGIC as SNAPSHOT_MAGIC, VERSION as SNAPSHOT_VERSION};
 pub use tg_plant::{Command, SensorSample};
