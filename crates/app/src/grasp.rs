@@ -110,6 +110,14 @@ pub fn grasp_observed<B: BiasModel>(
     cancel: &Cancel,
     observers: &mut [&mut dyn Observer<ControllerState, SimTruth>],
 ) -> Result<GraspRun, PipelineError> {
+    // A negative, zero or NaN time limit would end the episode before its first tick (or never)
+    // and grade nothing.
+    if !(setup.max_time.is_finite() && setup.max_time > 0.0) {
+        return Err(PipelineError::Invalid(format!(
+            "max_time must be finite and > 0 s, got {} s",
+            setup.max_time
+        )));
+    }
     let mut sim = Sim::with_object(setup.sim.clone(), setup.object.clone())?;
     sim.reset(setup.seed)?;
     let mut controller = TactileController::new(

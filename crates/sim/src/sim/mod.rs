@@ -183,6 +183,7 @@ impl Sim {
         self.start = match &self.scene {
             Scene::FreeSpace { start } => {
                 check_finite("start", start)?;
+                check_start_in_limits(&self.robot, start)?;
                 let clearance = self.layout.lowest_point(start);
                 StartState {
                     sample: zero_sample(),
@@ -411,6 +412,32 @@ fn zero_sample() -> StartSample {
     }
 }
 
+/// The widest start a continuous joint may be given, rad: every angle has a representative
+/// within one turn each way, and far beyond it the simulation loses the angle's precision.
+const CONTINUOUS_START_LIMIT: f64 = 2.0 * std::f64::consts::PI;
+
+/// A free-space start inside each joint's limits (a continuous joint within one turn each way):
+/// outside them the joint-limit constraint fires at the first step and the torque sensors read
+/// the constraint's impulse (-1703 N m for a start 1 rad past a limit), or NaN for 1e308.
+fn check_start_in_limits(robot: &Robot, start: &[f64; 6]) -> Result<(), SimError> {
+    for (j, q) in robot.joints().iter().zip(start) {
+        let (lower, upper) = (
+            j.limits.lower.max(-CONTINUOUS_START_LIMIT),
+            j.limits.upper.min(CONTINUOUS_START_LIMIT),
+        );
+        if !(lower..=upper).contains(q) {
+            return Err(SimError::InvalidConfig {
+                setting: "start",
+                message: format!(
+                    "joint '{}' starts at {q} rad, outside its range [{lower}, {upper}] rad",
+                    j.name
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 fn check_finite(field: &'static str, values: &[f64; 6]) -> Result<(), SimError> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
@@ -419,5 +446,34 @@ fn check_finite(field: &'static str, values: &[f64; 6]) -> Result<(), SimError> 
             setting: field,
             message: format!("{values:?} holds a non-finite value"),
         })
+    }
+}
+
+#[cfg(test)]
+mod start_tests {
+    use super::*;
+
+    /// A free-space start outside a joint's range (1e308 gave NaN torques, a start past a limit
+    /// -1703 N m) is refused by the constructor, naming the joint and its range.
+    #[test]
+    fn a_free_space_start_outside_the_joint_ranges_is_refused() {
+        let good = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
+        assert!(Sim::new(SimConfig::default(), Scene::FreeSpace { start: good }).is_ok());
+        for (joint, value) in [(0, 1e308), (1, 0.0), (2, 7.0), (5, -7.0)] {
+            let mut start = good;
+            start[joint] = value;
+            let Err(e) = Sim::new(SimConfig::default(), Scene::FreeSpace { start }) else {
+                panic!(
+                    "a start of {value} rad for joint {} was accepted",
+                    joint + 1
+                )
+            };
+            let text = e.to_string();
+            assert!(
+                text.contains(&format!("joint_{}' starts at {value} rad", joint + 1))
+                    && text.contains("outside its range"),
+                "{text}"
+            );
+        }
     }
 }
