@@ -195,6 +195,10 @@ def test_bad_step_input_raises_and_leaves_the_controller_untouched(home: np.ndar
         ((np.zeros(12)[::2], np.zeros(6), np.zeros(6)), {}, "argument 'q' is not a C-contiguous array"),
         ((home, np.zeros(6), np.zeros(6)), {"t": float("nan")}, "argument 't' must be finite"),
         ((home, np.zeros(6), np.zeros(6)), {"finger_closure": float("inf")}, "argument 'finger_closure' must be finite"),
+        # A closure in other units (percent, raw Kinova counts): refused with the range.
+        ((home, np.zeros(6), np.zeros(6)), {"finger_closure": 2.0}, "argument 'finger_closure' must be in [-0.1, 1.5]"),
+        ((home, np.zeros(6), np.zeros(6)), {"finger_closure": 6800.0}, "got 6800"),
+        ((home, np.zeros(6), np.zeros(6)), {"finger_closure": -1.0}, "argument 'finger_closure' must be in [-0.1, 1.5]"),
     ]
     for args, kwargs, message in cases:
         with pytest.raises(tg.InputError) as info:

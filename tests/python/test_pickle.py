@@ -185,3 +185,49 @@ def test_async_vector_env() -> None:
             envs.close()
         runs.append(np.array(trace))
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_controller_pickle_size_does_not_grow_with_the_steps_run(arm: tg.Arm, home: np.ndarray) -> None:
+    # The controller pickles its state, not the samples since the reset (which cost 160 bytes
+    # a tick: 96 MB after 600,000 ticks), and the copy still continues bit-identically.
+    ctrl = tg.TactileController(tg.BiasModel.none(residual_std=np.full(6, 0.05)), "default", rate_hz=1000.0)
+    g = arm.gravity_torques(home)
+    sizes = []
+    for k in range(5000):
+        ctrl.step(home, np.zeros(6), g)
+        if k in (0, 99, 4999):
+            sizes.append(len(pickle.dumps(ctrl)))
+    assert sizes[0] == sizes[1] == sizes[2], sizes
+    assert sizes[0] < 8000
+    clone = pickle.loads(pickle.dumps(ctrl))
+    for _ in range(50):
+        a, b = clone.step(home, np.zeros(6), g), ctrl.step(home, np.zeros(6), g)
+        np.testing.assert_array_equal(a[0], b[0])
+    assert repr(clone.state_dict) == repr(ctrl.state_dict)
+
+
+def test_controller_pickle_continues_the_default_time() -> None:
+    ctrl = tg.TactileController(tg.BiasModel.none(residual_std=np.full(6, 0.05)), "default", rate_hz=100.0)
+    q = np.array([4.8, 2.9, 1.0, 4.2, 1.4, 1.3])
+    for _ in range(3):
+        ctrl.step(q, np.zeros(6), np.zeros(6))
+    clone = pickle.loads(pickle.dumps(ctrl))
+    clone.step(q, np.zeros(6), np.zeros(6))
+    ctrl.step(q, np.zeros(6), np.zeros(6))
+    assert clone.t == ctrl.t == pytest.approx(0.03)
+    assert clone.status == ctrl.status != "fault"
+
+
+def test_controller_state_of_another_version_or_an_old_pickle_is_refused() -> None:
+    ctrl = tg.TactileController(tg.BiasModel.none(residual_std=np.full(6, 0.05)), "default", rate_hz=100.0)
+    ctor, args = ctrl.__reduce__()
+    state = args[4]
+    assert isinstance(state, bytes) and state[:8] == b"tgctrlst"
+    future = state[:8] + (99).to_bytes(4, "little") + state[12:]
+    with pytest.raises(tg.InputError, match="snapshot version 99, this build reads version 1"):
+        ctor(*args[:4], future, *args[5:])
+    # What an older version pickled: the samples since the reset (8-byte floats).
+    with pytest.raises(tg.InputError, match="not a controller snapshot"):
+        ctor(*args[:4], np.zeros(20).tobytes())
+    with pytest.raises(tg.InputError, match="ends early"):
+        ctor(*args[:4], state[:-8], *args[5:])

@@ -229,3 +229,31 @@ def test_run_grasp_argument_checks(bias: tg.BiasModel) -> None:
         tg.Sim(None).run_grasp(tg.TactileController(bias))
     with pytest.raises(tg.InputError, match="the controller runs at 1000 Hz, the simulation at 100 Hz"):
         tg.Sim("soda_can", control_rate_hz=100).run_grasp(tg.TactileController(bias))
+
+
+@pytest.mark.parametrize(
+    ("joint", "value"),
+    [(0, 1e308), (1, -1e308), (1, 0.0), (2, 7.0), (5, -7.0)],
+)
+def test_a_free_space_start_outside_the_joint_ranges_is_refused(joint: int, value: float) -> None:
+    # 1e308 gave NaN torques and a start past a limit -1703 N m on the first step.
+    start = np.array([4.8, 2.9, 1.0, 4.2, 1.4, 1.3])
+    start[joint] = value
+    arm = tg.Arm.mico()
+    with pytest.raises(tg.InputError, match=r"`start`: joint '.*' starts at .* rad, outside its range \[") as info:
+        tg.Sim(None, start=start)
+    assert arm.joint_names[joint] in str(info.value)
+
+
+def test_a_free_space_start_inside_the_ranges_gives_finite_small_torques() -> None:
+    sim = tg.Sim(None, start=np.array([4.8, 2.9, 1.0, 4.2, 1.4, 1.3]))
+    obs = sim.step(np.zeros(6))
+    assert np.all(np.isfinite(obs["tau_s"])) and np.max(np.abs(obs["tau_s"])) < 50.0
+
+
+@pytest.mark.parametrize("max_time", [-1.0, 0.0])
+def test_run_grasp_refuses_a_time_limit_that_is_not_positive(max_time: float) -> None:
+    sim = tg.Sim("soda_can", control_rate_hz=100)
+    ctrl = tg.TactileController(tg.BiasModel.none(), "default", rate_hz=100.0)
+    with pytest.raises(tg.InputError, match=r"max_time must be finite and > 0 s, got"):
+        sim.run_grasp(ctrl, max_time=max_time)

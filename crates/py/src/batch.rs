@@ -141,8 +141,8 @@ impl SimBatch {
         let logs: Vec<Bound<'py, PyBytes>> = me
             .envs
             .iter()
-            .map(|e| f64_bytes(py, e.log.iter().flatten().copied()))
-            .collect();
+            .map(|e| Ok(f64_bytes(py, e.replay_log()?.iter().flatten().copied())))
+            .collect::<PyResult<_>>()?;
         let args = (
             name,
             text,

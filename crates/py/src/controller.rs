@@ -8,7 +8,7 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString, PyTuple};
 use tg_calibration::AnyBiasModel;
 use tg_controller::{
     Command, ControllerParams as RsParams, ControllerState, Param, ParamKind, ParamValue,
-    SensorSample,
+    SensorSample, FINGER_CLOSURE_RANGE,
 };
 use tg_kinematics::nalgebra::Vector6;
 
@@ -389,9 +389,6 @@ pub struct TactileController {
     cmd: Command,
     next_t: f64,
     arm: Arm,
-    /// Every sample stepped since the last reset, `[t, finger_closure, q, qd, tau_s]` rows:
-    /// pickling replays them (the controller is deterministic).
-    log: Vec<f64>,
 }
 
 impl TactileController {
@@ -414,13 +411,7 @@ impl TactileController {
             ctrl,
             next_t: 0.0,
             arm,
-            log: Vec::new(),
         })
-    }
-
-    /// Values per logged sample.
-    fn stride(&self) -> usize {
-        3 * self.cmd.joint_velocity.len() + 2
     }
 
     /// The arguments of `step` / `step_into` checked, then one tick.
@@ -437,7 +428,7 @@ impl TactileController {
         read_into("q", q, &mut qv)?;
         read_into("qd", qd, &mut qdv)?;
         read_into("tau_s", tau_s, &mut tv)?;
-        let finger_closure = finite_scalar("finger_closure", finger_closure)?;
+        let finger_closure = finger_closure_in_range(finger_closure)?;
         let t = match t {
             Some(t) => finite_scalar("t", t)?,
             None => self.next_t,
@@ -446,7 +437,7 @@ impl TactileController {
         Ok(())
     }
 
-    /// One tick on checked inputs, logged for pickling.
+    /// One tick on checked inputs.
     fn tick(&mut self, t: f64, q: &[f64], qd: &[f64], tau_s: &[f64], finger_closure: f64) {
         let sample = SensorSample {
             t,
@@ -457,10 +448,6 @@ impl TactileController {
         };
         self.ctrl.step(&sample, &mut self.cmd);
         self.next_t = t + 1.0 / self.ctrl.rate_hz();
-        self.log.extend([t, finger_closure]);
-        self.log.extend_from_slice(q);
-        self.log.extend_from_slice(qd);
-        self.log.extend_from_slice(tau_s);
     }
 
     fn state(&self) -> &ControllerState {
@@ -469,6 +456,22 @@ impl TactileController {
 
     pub(crate) fn arm_source(&self) -> &crate::arm::ArmSource {
         &self.arm.source
+    }
+}
+
+/// `finger_closure` checked as the controller checks it ([`FINGER_CLOSURE_RANGE`]), so that a
+/// value in other units raises `InputError` and leaves the controller untouched instead of
+/// faulting it.
+fn finger_closure_in_range(value: f64) -> PyResult<f64> {
+    let value = finite_scalar("finger_closure", value)?;
+    let (min, max) = FINGER_CLOSURE_RANGE;
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(input_error(format!(
+            "argument 'finger_closure' must be in [{min}, {max}] (0 open .. 1 = 6800 Kinova \
+             units), got {value}"
+        )))
     }
 }
 
@@ -615,17 +618,19 @@ impl TactileController {
         let mut me = exclusive(slf)?;
         me.ctrl.reset();
         me.next_t = 0.0;
-        me.log.clear();
         Ok(())
     }
 
-    /// Pickle support: the bias model, the parameters, the arm, the rate and the samples since
-    /// the last reset, which unpickling replays: the copy continues bit-identically. Costs
-    /// (3 dof + 2) x 8 bytes and one tick per step since the reset.
+    /// Pickle support: the bias model, the parameters, the arm, the rate and the controller's
+    /// state (its filters, tare, monitors, phase and timers: `tg_controller`'s versioned
+    /// snapshot, 2,272 bytes for 6 joints), from which the copy continues bit-identically. The
+    /// size does not grow with the steps run; a snapshot of another version is refused.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
-        let me = shared(slf)?;
-        let bytes: Vec<u8> = me.log.iter().flat_map(|v| v.to_le_bytes()).collect();
+        // Exclusive: the snapshot is written by the routine that also restores it (it changes
+        // nothing).
+        let mut me = exclusive(slf)?;
+        let bytes = me.ctrl.snapshot();
         let args = (
             BiasModel::new(me.ctrl.estimator().bias().clone()),
             ControllerParams {
@@ -634,28 +639,43 @@ impl TactileController {
             me.arm.clone(),
             me.ctrl.rate_hz(),
             pyo3::types::PyBytes::new(py, &bytes),
+            me.next_t,
+            me.cmd.joint_velocity.clone(),
+            me.cmd.finger,
         );
         reduce_to_from_state(slf, args)
     }
 
-    /// The inverse of `__reduce__` (not for direct use).
+    /// The inverse of `__reduce__` (not for direct use). A pickle of an older version (which
+    /// carried the samples since the reset) is refused by the state's header, with InputError.
     #[staticmethod]
+    #[pyo3(signature = (bias, params, arm, rate_hz, state, next_t = 0.0, joint_velocity = None, finger = 0.0))]
+    #[allow(clippy::too_many_arguments)]
     fn _from_state(
         bias: PyRef<'_, BiasModel>,
         params: PyRef<'_, ControllerParams>,
         arm: PyRef<'_, Arm>,
         rate_hz: f64,
-        samples: &[u8],
+        state: &[u8],
+        next_t: f64,
+        joint_velocity: Option<Vec<f64>>,
+        finger: f64,
     ) -> PyResult<Self> {
         guard(|| {
             let mut ctrl = Self::build(&bias, params.params.clone(), Some(&*arm), rate_hz)?;
-            let n = ctrl.cmd.joint_velocity.len();
-            let log = crate::pickle::f64_rows("samples", samples, ctrl.stride())?;
-            for row in log.chunks_exact(ctrl.stride()) {
-                let (q, rest) = row[2..].split_at(n);
-                let (qd, tau_s) = rest.split_at(n);
-                ctrl.tick(row[0], q, qd, tau_s, row[1]);
+            ctrl.ctrl.restore(state).map_err(controller_error)?;
+            ctrl.next_t = finite_scalar("next_t", next_t)?;
+            if let Some(v) = joint_velocity {
+                if v.len() != ctrl.cmd.joint_velocity.len() {
+                    return Err(input_error(format!(
+                        "argument 'joint_velocity' has {} values, the controller {}",
+                        v.len(),
+                        ctrl.cmd.joint_velocity.len()
+                    )));
+                }
+                ctrl.cmd.joint_velocity.copy_from_slice(&v);
             }
+            ctrl.cmd.finger = finger;
             Ok(ctrl)
         })
     }

@@ -7,14 +7,25 @@ use tg_sim::{EpisodeGrader, SimError};
 
 use crate::pickle::{log_entry, LoggedCommand};
 
+/// The most commands an environment keeps for pickling since its reset: 2 minutes at 1 kHz
+/// (20 at 100 Hz, twice `run_grasp`'s default episode), 56 bytes each, so 6.7 MB at most, and
+/// an unpickling that replays at most about 4 s of simulation. A simulation's state (rapier's
+/// world, the sensor noise) is rebuilt by replaying the commands from the reset, not stored;
+/// an episode stepped longer than this drops its log (memory stays bounded however long it
+/// runs) and can no longer be pickled until the next reset.
+pub(crate) const MAX_REPLAY_COMMANDS: usize = 120_000;
+
 /// One environment: the simulation, its grader since the last reset, the loop that ticks it,
-/// and every command since the reset (pickling replays them).
+/// and the commands since the reset (pickling replays them), up to [`MAX_REPLAY_COMMANDS`].
 #[derive(Debug)]
 pub(crate) struct Driven {
     pub(crate) sim: tg_sim::Sim,
     /// Grades the episode since the last reset from every physics step's truth.
     pub(crate) grader: EpisodeGrader,
-    pub(crate) log: Vec<LoggedCommand>,
+    log: Vec<LoggedCommand>,
+    /// Control periods stepped since the reset (the log holds them all while at most
+    /// [`MAX_REPLAY_COMMANDS`]).
+    steps: u64,
     control: ControlLoop,
     caller: ExternalCommand,
 }
@@ -27,7 +38,25 @@ impl Driven {
             caller: ExternalCommand::new(6),
             sim,
             log: Vec::new(),
+            steps: 0,
         }
+    }
+
+    /// The commands since the reset, for pickling.
+    ///
+    /// # Errors
+    /// `SimulationError` when the episode ran past [`MAX_REPLAY_COMMANDS`] (the log was dropped).
+    pub(crate) fn replay_log(&self) -> pyo3::PyResult<&[LoggedCommand]> {
+        if self.steps > MAX_REPLAY_COMMANDS as u64 {
+            return Err(crate::errors::SimulationError::new_err(format!(
+                "cannot pickle this simulation: it stepped {} control periods since its reset, \
+                 and pickling replays the commands since the reset, kept for at most \
+                 {MAX_REPLAY_COMMANDS} (2 min at 1 kHz, 6.7 MB); pickle it earlier, or after \
+                 reset()",
+                self.steps
+            )));
+        }
+        Ok(&self.log)
     }
 
     /// A new episode with `seed`; on error the environment is as the simulation's reset left
@@ -36,6 +65,7 @@ impl Driven {
         self.sim.reset(seed)?;
         self.grader = EpisodeGrader::begin(self.sim.step_truth());
         self.log.clear();
+        self.steps = 0;
         Ok(())
     }
 
@@ -47,7 +77,13 @@ impl Driven {
         command.finger = finger;
         self.control
             .tick(&mut self.sim, &mut self.caller, &mut [&mut self.grader])?;
-        self.log.push(log_entry(joint_velocity, finger));
+        self.steps += 1;
+        if self.log.len() < MAX_REPLAY_COMMANDS {
+            self.log.push(log_entry(joint_velocity, finger));
+        } else if !self.log.is_empty() {
+            // Past the bound: the memory is given back, pickling refuses until the reset.
+            self.log = Vec::new();
+        }
         Ok(())
     }
 

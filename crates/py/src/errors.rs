@@ -397,7 +397,8 @@ pub(crate) fn controller_error(e: ControllerError) -> PyErr {
         | ControllerError::ParameterType { .. }
         | ControllerError::UnknownParameterSet { .. }
         | ControllerError::InvalidRate { .. }
-        | ControllerError::Input { .. } => InputError::new_err(message),
+        | ControllerError::Input { .. }
+        | ControllerError::Snapshot { .. } => InputError::new_err(message),
         ControllerError::BiasModelDimension { .. }
         | ControllerError::InvalidResidualStd { .. }
         | ControllerError::BiasWorkspace { .. } => ModelError::new_err(message),

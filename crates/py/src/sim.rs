@@ -138,7 +138,10 @@ impl Sim {
 
     /// Pickle support: the scene, the seed and the commands since the last reset, which
     /// unpickling replays (the simulation is deterministic, so the copy continues
-    /// bit-identically). Costs 56 bytes and one simulation step per step since the reset.
+    /// bit-identically). Costs 56 bytes and one simulation step per step since the reset; the
+    /// commands are kept for at most 120,000 steps (2 min at 1 kHz, 6.7 MB), after which
+    /// pickling raises SimulationError until the next `reset()`: a Sim stepped for hours holds
+    /// bounded memory.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let me = shared(slf)?;
@@ -150,7 +153,7 @@ impl Sim {
             me.start.to_vec(),
             me.env.sim.seed(),
             me.config.control_rate_hz,
-            f64_bytes(py, me.env.log.iter().flatten().copied()),
+            f64_bytes(py, me.env.replay_log()?.iter().flatten().copied()),
         );
         reduce_to_from_state(slf, args)
     }
@@ -320,6 +323,7 @@ impl Sim {
                     controller.ctrl.rate_hz()
                 )));
             }
+            // Finite here; > 0 checked by `grasp_observed` itself (InputError).
             let max_time = finite_scalar("max_time", max_time)?;
             let setup = GraspSetup {
                 object: object.clone(),
