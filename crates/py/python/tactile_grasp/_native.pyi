@@ -273,7 +273,14 @@ class TactileController:
     def __reduce__(self) -> tuple[Any, ...]: ...
     @staticmethod
     def _from_state(
-        bias: BiasModel, params: ControllerParams, arm: Arm, rate_hz: float, samples: bytes
+        bias: BiasModel,
+        params: ControllerParams,
+        arm: Arm,
+        rate_hz: float,
+        state: bytes,
+        next_t: float = 0.0,
+        joint_velocity: Sequence[float] | None = None,
+        finger: float = 0.0,
     ) -> TactileController: ...
 
 # Not shareable: step/reset during another thread's run_grasp raise ConcurrentUseError.
