@@ -675,7 +675,7 @@ impl TactileController {
                 }
                 ctrl.cmd.joint_velocity.copy_from_slice(&v);
             }
-            ctrl.cmd.finger = finger;
+            ctrl.cmd.finger = finite_scalar("finger", finger)?;
             Ok(ctrl)
         })
     }
