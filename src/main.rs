@@ -22,7 +22,7 @@ fn main() -> ExitCode {
         if handler.is_cancelled() {
             std::process::exit(130);
         }
-        eprintln!("tactile-grasp: interrupted, finishing the recording (Ctrl-C again to kill)");
+        eprintln!("tactile-grasp: interrupted, finishing what was written (Ctrl-C again to kill)");
         handler.cancel();
     });
     let args = cli::Args::parse();

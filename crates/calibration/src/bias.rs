@@ -302,7 +302,9 @@ pub trait BiasModel: Send + Sync + fmt::Debug {
     ///
     /// # Errors
     /// [`CalibrationError::DimensionMismatch`] or [`CalibrationError::NonFiniteData`] naming
-    /// the argument, [`CalibrationError::WorkspaceMismatch`] naming what differs.
+    /// the argument, [`CalibrationError::WorkspaceMismatch`] naming what differs,
+    /// [`CalibrationError::NonFiniteResult`] naming the joint when the prediction is not
+    /// finite (a damaged model).
     fn predict_checked(
         &self,
         q: &[f64],
@@ -316,7 +318,7 @@ pub trait BiasModel: Send + Sync + fmt::Debug {
         check_len("tau_bias", tau_bias, n)?;
         self.check_workspace(ws)?;
         self.predict(q, qd, ws, tau_bias);
-        Ok(())
+        check_prediction("predicted bias", tau_bias)
     }
 
     /// [`BiasModel::predict_with_std`] with the checks of [`BiasModel::predict_checked`] (and
@@ -339,7 +341,26 @@ pub trait BiasModel: Send + Sync + fmt::Debug {
         check_len("tau_std", tau_std, n)?;
         self.check_workspace(ws)?;
         self.predict_with_std(q, qd, ws, tau_bias, tau_std);
-        Ok(())
+        check_prediction("predicted bias", tau_bias)?;
+        check_prediction("predicted bias std", tau_std)
+    }
+}
+
+/// A finite input must give a finite prediction on the checked path. A model file whose
+/// weights pass the loader's checks (finite, positive scales) can still overflow: a byte
+/// edited in an exponent makes one weight 1e300, and a deep ReLU network multiplies it on.
+/// The control loop treats such a value as a fault; the checked callers (Python, tools) get
+/// this error instead of a NaN in their arrays. Allocates only when it fails.
+fn check_prediction(what: &str, values: &[f64]) -> Result<(), CalibrationError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(joint) => Err(CalibrationError::NonFiniteResult {
+            what: format!("the {what} of joint {}", joint + 1),
+            value: values[joint],
+            cause: "the model's arithmetic overflows at this input: its weights are damaged or \
+                    not those of a trained model"
+                .into(),
+        }),
     }
 }
 

@@ -642,8 +642,16 @@ proptest! {
             use tg_calibration::BiasModel;
             let n = m.dof();
             let mut out = vec![0.0; n];
-            m.predict_checked(&vec![0.5; n], &vec![0.1; n], &mut m.workspace(), &mut out).unwrap();
-            prop_assert!(out.iter().all(|v| v.is_finite()));
+            // A damaged weight may overflow (a byte edited in an exponent): the checked path then
+            // says so, naming the joint, instead of handing back a NaN.
+            match m.predict_checked(&vec![0.5; n], &vec![0.1; n], &mut m.workspace(), &mut out) {
+                Ok(()) => prop_assert!(out.iter().all(|v| v.is_finite())),
+                Err(e) => prop_assert!(
+                    matches!(e, tg_calibration::CalibrationError::NonFiniteResult { .. })
+                        && e.to_string().contains("of joint"),
+                    "{e}"
+                ),
+            }
         }
     }
 
@@ -812,9 +820,17 @@ proptest! {
                     "{kind:?}: unexpected {e:?}"
                 );
                 prop_assert!(!e.to_string().is_empty());
-                // Unordered stamps are always refused, never trained around.
+                // Unordered stamps are always refused, never trained around (an effort no sensor
+                // gives may be the refusal found first).
                 let ordered = tr.check_time_order("t").is_ok() && va.check_time_order("v").is_ok();
-                prop_assert!(ordered || matches!(e, CalibrationError::TimeNotIncreasing { .. }), "{e}");
+                prop_assert!(
+                    ordered
+                        || matches!(
+                            e,
+                            CalibrationError::TimeNotIncreasing { .. } | CalibrationError::Implausible(_)
+                        ),
+                    "{e}"
+                );
             }
             Ok((model, report)) => {
                 prop_assert!(tr.check_time_order("t").is_ok() && va.check_time_order("v").is_ok());
@@ -845,5 +861,44 @@ proptest! {
                 }
             }
         }
+    }
+}
+
+/// Every f64 of a network's file set to 1e300: finite and positive, so the loader takes it,
+/// but the first layers overflow. The checked prediction says so, naming a joint, rather than
+/// handing Python or a tool a NaN (the property `mutated_model_files` found one such edit).
+#[test]
+fn a_model_that_overflows_is_an_error_on_the_checked_path() {
+    use tg_calibration::BiasModel;
+    for kind in [
+        BiasKind::PaperMlp,
+        BiasKind::FullStateMlp,
+        BiasKind::ResidualMlp,
+    ] {
+        let mut bytes = bytes_of(kind);
+        let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + header_len]).unwrap();
+        let start = 8 + header_len;
+        for (name, t) in header.as_object().unwrap() {
+            // The residual model's physical baseline has whole numbers and zeros the loader
+            // checks as such; its networks are what overflows.
+            if name == "__metadata__" || t["dtype"] != "F64" || name.starts_with("baseline") {
+                continue;
+            }
+            let (a, b) = (
+                t["data_offsets"][0].as_u64().unwrap() as usize,
+                t["data_offsets"][1].as_u64().unwrap() as usize,
+            );
+            for v in bytes[start + a..start + b].chunks_exact_mut(8) {
+                v.copy_from_slice(&1e300f64.to_le_bytes());
+            }
+        }
+        let m = AnyBiasModel::from_bytes(&bytes).expect("finite, positive values load");
+        let n = m.dof();
+        let mut out = vec![0.0; n];
+        let e = m
+            .predict_checked(&vec![0.5; n], &vec![0.1; n], &mut m.workspace(), &mut out)
+            .expect_err(&format!("{kind:?}: an overflowing model must not predict"));
+        assert!(e.to_string().contains("of joint"), "{kind:?}: {e}");
     }
 }
