@@ -39,6 +39,13 @@ fn csv(path: &Path, rows: usize, row: impl Fn(usize) -> Row) {
     std::fs::write(path, text).unwrap();
 }
 
+/// A torque sensor's reading never repeats exactly, even at rest: a deterministic 1 mN m of
+/// "noise" per sample and joint, so that these fixtures are refused (or warned about) for their
+/// motion and not as an unfilled effort field, which `tg_calibration::plausibility` refuses first.
+fn sensor_noise(k: usize, j: usize) -> f64 {
+    1e-3 * ((k * 7919 + j * 104_729) % 1000) as f64 / 1000.0
+}
+
 /// Free motion of every joint about the Mico's home pose, 1 kHz; joint `still` (if any) held.
 fn motion(k: usize, still: Option<usize>) -> Row {
     let t = k as f64 * 1e-3;
@@ -51,7 +58,7 @@ fn motion(k: usize, still: Option<usize>) -> Row {
         if still == Some(j) {
             (q[j], qd[j]) = (home[j], 0.0);
         }
-        tau[j] = 0.3 * q[j].sin() + 0.1 * qd[j].signum();
+        tau[j] = 0.3 * q[j].sin() + 0.1 * qd[j].signum() + sensor_noise(k, j);
     }
     (t, q, qd, tau)
 }
@@ -84,13 +91,17 @@ fn data_that_cannot_train_is_refused_with_a_message() {
     let cases: [Case; 3] = [
         (
             "constant.csv",
-            Box::new(|k| (k as f64 * 1e-3, [0.1; 6], [0.0; 6], [0.5; 6])),
+            Box::new(|k| {
+                let tau = std::array::from_fn(|j| 0.5 + sensor_noise(k, j));
+                (k as f64 * 1e-3, [0.1; 6], [0.0; 6], tau)
+            }),
             "no joint moves",
         ),
         (
+            // Every column zero: the efforts are refused first, as an unfilled driver field.
             "zeros.csv",
             Box::new(|k| (k as f64 * 1e-3, [0.0; 6], [0.0; 6], [0.0; 6])),
-            "no joint moves",
+            "which no torque sensor reads",
         ),
         (
             // Two neighbouring rows swapped: the stamps go back once.

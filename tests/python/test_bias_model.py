@@ -315,7 +315,10 @@ def test_none_model() -> None:
 
 
 def _constant(n: int, q: float, qd: float, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return np.full((n, 6), q), np.full((n, 6), qd), np.full((n, 6), tau)
+    """A still arm whose sensors read: the torques carry 1 mN m of deterministic noise, so the
+    data are refused for their missing motion, not as an unfilled effort field."""
+    noise = 1e-3 * ((np.arange(n * 6).reshape(n, 6) * 7919) % 1000) / 1000.0
+    return np.full((n, 6), q), np.full((n, 6), qd), tau + noise
 
 
 @pytest.mark.parametrize("kind", ["model-based", "paper-mlp", "full-state-mlp", "residual-mlp"])
@@ -324,6 +327,10 @@ def test_data_that_cannot_train_is_refused(kind: str, data: dict[str, np.ndarray
     for args in (_constant(2000, 0.1, 0.0, 0.5), _constant(2000, 0.0, 0.0, 0.0)):
         with pytest.raises(tg.InputError, match="no joint moves"):
             tg.BiasModel.train(kind, *args, epochs=1, block_len=200)
+    # Every column zero: the efforts are refused first, as an unfilled driver field.
+    zeros = np.zeros((2000, 6))
+    with pytest.raises(tg.InputError, match="which no torque sensor reads"):
+        tg.BiasModel.train(kind, zeros, zeros, zeros, epochs=1, block_len=200)
     # Three distinct samples repeated: fewer than a joint's baseline has parameters.
     idx = np.arange(2000) % 3
     q, qd, tau = (np.ascontiguousarray(data[k][idx]) for k in ("q", "qd", "tau"))

@@ -307,8 +307,11 @@ def test_degenerate_training_data(case: dict[str, Any]) -> None:
         except tg.TactileGraspError as e:
             assert str(e)
             if np.any(np.diff(case["t"]) <= 0):
-                # Unordered stamps are refused unless the split already refused the data.
-                assert "do not increase" in str(e) or "split" in str(e), str(e)
+                # Unordered stamps are refused, unless the split or an effort no sensor reads
+                # (checked first) already refused the data.
+                assert any(
+                    s in str(e) for s in ("do not increase", "split", "which no torque sensor reads")
+                ), str(e)
             return
     assert np.all(np.diff(case["t"]) > 0), "unordered stamps trained"
     report = model.training_report

@@ -32,17 +32,16 @@ fn small() -> TrainConfig {
     }
 }
 
-/// `len` six-joint samples 1 ms apart whose every row is `row` (q, qd, tau of each joint).
+/// `len` six-joint samples 1 ms apart at one pose and speed (`q`, `qd` of each joint), the
+/// torques `tau` plus a sensor's reading noise (1 mN m, deterministic): a still arm whose
+/// sensors work. Without the noise the data would be refused as an unfilled effort field
+/// first (`tg_calibration::plausibility`), not for the missing motion these tests are about.
 fn constant(len: usize, q: f64, qd: f64, tau: f64) -> FreeMotionDataset {
     let t = (0..len).map(|k| k as f64 * 1e-3).collect();
-    FreeMotionDataset::from_columns(
-        6,
-        t,
-        vec![q; len * 6],
-        vec![qd; len * 6],
-        vec![tau; len * 6],
-    )
-    .unwrap()
+    let tau = (0..len * 6)
+        .map(|i| tau + 1e-3 * ((i * 7919) % 1000) as f64 / 1000.0)
+        .collect();
+    FreeMotionDataset::from_columns(6, t, vec![q; len * 6], vec![qd; len * 6], tau).unwrap()
 }
 
 fn moving(len: usize, seed: u64) -> FreeMotionDataset {
@@ -75,8 +74,8 @@ fn assert_finite(report: &TrainReport) {
 
 #[test]
 fn data_without_motion_is_refused_by_every_kind() {
-    // Constant pose and torque (the "perfect 0.000 N model"), and all zeros (its
-    // "force NaN N").
+    // A constant pose (the "perfect 0.000 N model"), and the pose of all zeros (its
+    // "force NaN N"), with sensors that read.
     for data in [constant(400, 0.1, 0.0, 0.5), constant(400, 0.0, 0.0, 0.0)] {
         for kind in KINDS {
             let err = train_all(kind, &data).unwrap_err();
@@ -93,6 +92,25 @@ fn data_without_motion_is_refused_by_every_kind() {
             assert!(err.to_string().contains("no joint moves"), "{err}");
             assert_eq!(err.category(), "data");
         }
+    }
+}
+
+#[test]
+fn all_zero_data_is_refused_as_an_unfilled_effort() {
+    let t = (0..400).map(|k| k as f64 * 1e-3).collect();
+    let zeros = vec![0.0; 400 * 6];
+    let data = FreeMotionDataset::from_columns(6, t, zeros.clone(), zeros.clone(), zeros).unwrap();
+    for kind in KINDS {
+        let err = train_all(kind, &data).unwrap_err();
+        assert!(
+            matches!(err, CalibrationError::Implausible(_)),
+            "{kind:?}: {err}"
+        );
+        assert!(
+            err.to_string().contains("which no torque sensor reads"),
+            "{err}"
+        );
+        assert_eq!(err.category(), "data");
     }
 }
 
