@@ -33,8 +33,9 @@ print(f"read {len(t)} samples from {csv}")
 # 3. Train. `model-based` fits the physics (URDF gravity, offsets, friction) in under a second;
 #    the paper's per-joint MLP trains small networks (5 epochs here; the demo trains 50). A fifth
 #    of the data, in blocks, is held out for the training report.
-for kind in ("model-based", "paper-mlp"):
-    model = tg.BiasModel.train(kind, q, qd, tau, t=t, epochs=5)
+#    `epochs` applies to the networks only: the least-squares fit would warn that it ignores it.
+for kind, settings in (("model-based", {}), ("paper-mlp", {"epochs": 5})):
+    model = tg.BiasModel.train(kind, q, qd, tau, t=t, **settings)
     # 4. Score it: per joint, and as the force error at the hand, which the contact test sees.
     ev = model.evaluate(q, qd, tau, t=t)
     raw, left = ev["raw_wrench"]["force_rms"], ev["residual_wrench"]["force_rms"]

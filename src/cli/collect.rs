@@ -86,9 +86,9 @@ pub(crate) fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> an
         ("program_version", tg_app::VERSION.to_string()),
         ("seed", args.seed.to_string()),
     ];
-    let done =
+    let mut done =
         tg_app::collect::collect_to_file(&config, &plan, cancel, &args.out, format, &run_info)?;
-    let Some(log) = done.log.as_ref() else {
+    let Some(log) = done.log.take() else {
         // main.rs turns the cancelled run into exit code 130.
         eprintln!(
             "interrupted after {} samples ({:.3} s of motion, of {:.0} s planned); the samples so \
@@ -107,7 +107,8 @@ pub(crate) fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> an
         args.out.display()
     );
     if !quiet {
-        let dataset = tg_app::collect::dataset_from_log(log)?;
+        // The log's columns move into the data set: one copy of the samples at the peak.
+        let dataset = tg_app::collect::dataset_from_log_owned(log)?;
         super::shared::print_summary(&dataset.summary());
     }
     Ok(())

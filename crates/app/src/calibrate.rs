@@ -92,9 +92,11 @@ fn calibrate_until(
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<Vec<CalibrationRun>, PipelineError> {
     // The measured torques as logged: once the inertia is out, an unfilled (zero) effort no
-    // longer reads as constant, so `train`'s own check would not see it.
-    tg_calibration::plausibility::check_dataset("the training set", train_set)
-        .map_err(tg_calibration::CalibrationError::from)?;
+    // longer reads as constant, so `train`'s own check would not see it; its warnings (one
+    // joint constant) go into each report below for the same reason.
+    let effort_warnings =
+        tg_calibration::plausibility::check_dataset("the training set", train_set)
+            .map_err(tg_calibration::CalibrationError::from)?;
     // The inertia comes out once here, for training and scoring alike, rather than once more
     // inside every `train` call.
     let quasi_static;
@@ -123,7 +125,7 @@ fn calibrate_until(
                 let model = AnyBiasModel::None(tg_calibration::NoBias::new(raw.raw_rmse.clone()));
                 (model, None)
             } else {
-                let (m, r) = train(kind, fit_set, scored, cfg, Some(robot), &mut |e| {
+                let (m, mut r) = train(kind, fit_set, scored, cfg, Some(robot), &mut |e| {
                     progress(e);
                     if cancel.is_cancelled() {
                         ControlFlow::Break(())
@@ -131,6 +133,11 @@ fn calibrate_until(
                         ControlFlow::Continue(())
                     }
                 })?;
+                for w in &effort_warnings {
+                    if !r.warnings.contains(w) {
+                        r.warnings.push(w.clone());
+                    }
+                }
                 (m, Some(r))
             };
             let evaluation = evaluate(model.as_dyn(), scored, Some(robot))?;

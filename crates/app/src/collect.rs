@@ -151,19 +151,36 @@ pub fn collect_covering(
 /// # Errors
 /// An inconsistent log.
 pub fn dataset_from_log(log: &FreeMotionLog) -> Result<FreeMotionDataset, PipelineError> {
+    mico_dataset(
+        log.t.clone(),
+        log.q.clone(),
+        log.qd.clone(),
+        log.tau_measured.clone(),
+    )
+}
+
+/// [`dataset_from_log`] that takes the log's columns instead of copying them: a long
+/// collection then holds one copy of its samples, not two (an 1800 s collection's log is
+/// 360 MB, its data set 274 MB more).
+///
+/// # Errors
+/// An inconsistent log.
+pub fn dataset_from_log_owned(log: FreeMotionLog) -> Result<FreeMotionDataset, PipelineError> {
+    mico_dataset(log.t, log.q, log.qd, log.tau_measured)
+}
+
+fn mico_dataset(
+    t: Vec<f64>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tau: Vec<f64>,
+) -> Result<FreeMotionDataset, PipelineError> {
     let names = Robot::mico()
         .joints()
         .iter()
         .map(|j| j.name.clone())
         .collect();
-    Ok(FreeMotionDataset::from_columns(
-        6,
-        log.t.clone(),
-        log.q.clone(),
-        log.qd.clone(),
-        log.tau_measured.clone(),
-    )?
-    .with_joint_names(names)?)
+    Ok(FreeMotionDataset::from_columns(6, t, q, qd, tau)?.with_joint_names(names)?)
 }
 
 /// The file format of a collection written as it runs ([`collect_to_file`]).

@@ -80,7 +80,8 @@ pub enum PlausibilityError {
 /// and within [`MAX_ABS_Q`] rad, [`MAX_ABS_QD`] rad/s, [`MAX_ABS_TAU`] N m, and each joint's
 /// effort not one value in all of two or more samples. `data` names the samples in the errors.
 /// With no joint names (or lengths that do not divide), nothing is checked: the callers'
-/// shape checks say that.
+/// shape checks say that. This is the check of a log to estimate over: a joint whose sensor
+/// reads one value would put its whole torque into the wrench.
 ///
 /// # Errors
 /// [`PlausibilityError::OutOfRange`] for the first value out of range (a NaN counts), then
@@ -92,9 +93,68 @@ pub fn check_joint_samples(
     qd: &[f64],
     tau: &[f64],
 ) -> Result<(), PlausibilityError> {
+    match constant_efforts(data, names, q, qd, tau)?
+        .into_iter()
+        .next()
+    {
+        Some(constant) => Err(constant),
+        None => Ok(()),
+    }
+}
+
+/// The check `train` makes before it fits anything, on a data set (its joints named by name
+/// when it has them, as `1..=dof` otherwise): the ranges of [`check_joint_samples`], and no
+/// effort that is one value on **every** joint (kinova-ros's zero placeholder, a stream that
+/// carries no sensor). A joint whose effort alone never changes is returned as a warning
+/// instead: exact model torques (a simulation without sensor noise, `g(q)` of a vertical
+/// first joint, which is 0 everywhere) are legitimate training data, and a dead sensor on one
+/// joint still leaves the others to learn. `train` puts the warnings in its report.
+///
+/// # Errors
+/// [`PlausibilityError::OutOfRange`] for the first value out of range,
+/// [`PlausibilityError::ConstantEffort`] (naming the first joint) when every joint's effort
+/// is constant.
+pub fn check_dataset(
+    data: &str,
+    set: &crate::FreeMotionDataset,
+) -> Result<Vec<String>, PlausibilityError> {
+    let names: Vec<String> = match set.joint_names() {
+        Some(n) => n.to_vec(),
+        None => (1..=set.dof()).map(|j| j.to_string()).collect(),
+    };
+    let mut constant = constant_efforts(data, &names, set.q(), set.qd(), set.tau())?;
+    if !constant.is_empty() && constant.len() == names.len() {
+        return Err(constant.swap_remove(0));
+    }
+    Ok(constant
+        .iter()
+        .map(|c| match c {
+            PlausibilityError::ConstantEffort {
+                joint,
+                value,
+                samples,
+                ..
+            } => format!(
+                "joint {joint}: its effort is {value} N m in every one of its {samples} samples: \
+                 exact model torques, or a sensor that reads nothing (then {EFFORT_HINT}); the \
+                 model learns that constant for it"
+            ),
+            other => other.to_string(),
+        })
+        .collect())
+}
+
+/// The range check, then every joint whose effort is one value in all of two or more samples.
+fn constant_efforts(
+    data: &str,
+    names: &[String],
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+) -> Result<Vec<PlausibilityError>, PlausibilityError> {
     let dof = names.len();
     if dof == 0 || tau.len() % dof != 0 || q.len() != tau.len() || qd.len() != tau.len() {
-        return Ok(());
+        return Ok(Vec::new());
     }
     for (field, unit, limit, buf) in [
         ("q", "rad", MAX_ABS_Q, q),
@@ -116,33 +176,19 @@ pub fn check_joint_samples(
     }
     let samples = tau.len() / dof;
     if samples < 2 {
-        return Ok(());
+        return Ok(Vec::new());
     }
-    for (j, joint) in names.iter().enumerate() {
-        let first = tau[j];
-        if tau.iter().skip(j).step_by(dof).all(|v| *v == first) {
-            return Err(PlausibilityError::ConstantEffort {
-                data: data.to_string(),
-                joint: joint.clone(),
-                value: first,
-                samples,
-            });
-        }
-    }
-    Ok(())
-}
-
-/// [`check_joint_samples`] on a data set, naming its joints by name when it has them and as
-/// `1..=dof` otherwise: the check `train` makes before it fits anything.
-///
-/// # Errors
-/// As [`check_joint_samples`].
-pub fn check_dataset(data: &str, set: &crate::FreeMotionDataset) -> Result<(), PlausibilityError> {
-    let names: Vec<String> = match set.joint_names() {
-        Some(n) => n.to_vec(),
-        None => (1..=set.dof()).map(|j| j.to_string()).collect(),
-    };
-    check_joint_samples(data, &names, set.q(), set.qd(), set.tau())
+    Ok(names
+        .iter()
+        .enumerate()
+        .filter(|&(j, _)| tau.iter().skip(j).step_by(dof).all(|v| *v == tau[j]))
+        .map(|(j, joint)| PlausibilityError::ConstantEffort {
+            data: data.to_string(),
+            joint: joint.clone(),
+            value: tau[j],
+            samples,
+        })
+        .collect())
 }
 
 #[cfg(test)]
@@ -167,6 +213,28 @@ mod tests {
             );
             assert!(e.to_string().contains("tau_J"), "{e}");
         }
+        // A data set is refused only when every joint is constant; one joint is a warning.
+        let t = vec![0.0, 1e-3];
+        let one = crate::FreeMotionDataset::from_columns(
+            2,
+            t.clone(),
+            q.to_vec(),
+            qd.to_vec(),
+            vec![0.0, 2.0, 0.0, 2.1],
+        )
+        .unwrap();
+        let w = check_dataset("d", &one).unwrap();
+        assert!(
+            w.len() == 1 && w[0].starts_with("joint 1: its effort is 0 N m"),
+            "{w:?}"
+        );
+        let all =
+            crate::FreeMotionDataset::from_columns(2, t, q.to_vec(), qd.to_vec(), vec![0.0; 4])
+                .unwrap();
+        assert!(matches!(
+            check_dataset("d", &all),
+            Err(PlausibilityError::ConstantEffort { .. })
+        ));
         // One sample cannot be judged constant.
         assert!(check_joint_samples("d", &n, &[0.0; 2], &[0.0; 2], &[0.0; 2]).is_ok());
         // 1e6 N m, q = 1e308, NaN: out of range, naming the field, joint and sample.

@@ -153,8 +153,9 @@ pub fn train(
 ) -> Result<(AnyBiasModel, TrainReport), CalibrationError> {
     cfg.validate()?;
     check_sets(train, val, robot)?;
-    crate::plausibility::check_dataset("the training set", train)?;
+    let constant_efforts = crate::plausibility::check_dataset("the training set", train)?;
     let mut warnings = cfg.unused_settings(kind);
+    warnings.extend(constant_efforts);
     check_trainable(train, val, &mut warnings)?;
     let n = train.dof();
     let quasi_static;
