@@ -53,3 +53,22 @@ def free_motion(arm: tg.Arm, n: int = 4000, seed: int = 0, inertia: bool = True)
     if inertia:
         tau = tau + np.array([arm.inverse_dynamics(a, b, c) - arm.inverse_dynamics(a, b, 0 * c) for a, b, c in zip(q, qd, qdd)])
     return {"t": t, "q": q, "qd": qd, "tau": tau}
+
+
+# The bags the reader tests write: kinova-ros's joint-state topic and the ROS 2 message
+# definition of sensor_msgs/msg/JointState, as mcap_ros2's writer takes it.
+TOPIC = "/m1n6s200_driver/out/joint_state"
+JOINT_STATE_DEF = """std_msgs/Header header
+string[] name
+float64[] position
+float64[] velocity
+float64[] effort
+================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+"""

@@ -20,24 +20,10 @@ from hypothesis import strategies as st
 from mcap_ros2.writer import Writer
 
 import tactile_grasp as tg
+from conftest import JOINT_STATE_DEF, TOPIC
 
-TOPIC = "/m1n6s200_driver/out/joint_state"
 ARM = [f"m1n6s200_joint_{i}" for i in range(1, 7)]
 BASE_NS = 1_700_000_000 * 10**9
-JOINT_STATE_DEF = """std_msgs/Header header
-string[] name
-float64[] position
-float64[] velocity
-float64[] effort
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
 
 
 @st.composite

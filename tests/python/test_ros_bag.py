@@ -12,26 +12,11 @@ import pytest
 
 import tactile_grasp as tg
 
-from conftest import free_motion
+from conftest import JOINT_STATE_DEF, TOPIC, free_motion
 
 mcap_ros2_writer = pytest.importorskip("mcap_ros2.writer")
 
-TOPIC = "/m1n6s200_driver/out/joint_state"
 EPOCH_NS = 1_765_324_800_000_000_000  # 2025-12-10 UTC
-JOINT_STATE_DEF = """std_msgs/Header header
-string[] name
-float64[] position
-float64[] velocity
-float64[] effort
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
 ARM = [f"m1n6s200_joint_{i}" for i in range(1, 7)]
 FINGERS = ["m1n6s200_joint_finger_1", "m1n6s200_joint_finger_2"]
 
