@@ -37,6 +37,7 @@ __all__ = [
     "LogWarning",
     "TruncatedInputWarning",
     "TrainingWarning",
+    "RosUnavailableError",
 ]
 
 
@@ -128,3 +129,9 @@ class TrainingWarning(UserWarning):
     ``training_report['warnings']``. Data from which nothing can be learned (no joint moving,
     fewer than 7 distinct samples, time stamps that do not increase) raise ``InputError``
     instead."""
+
+
+class RosUnavailableError(TactileGraspError, ImportError):
+    """ROS 1 (rospy, actionlib, the message packages) cannot be imported: the live node and
+    the simulated driver of :mod:`tactile_grasp.ros1` need it. The message says how to install
+    it (``scripts/install-ros1.sh``). Also an ``ImportError``."""
