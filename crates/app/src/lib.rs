@@ -23,6 +23,7 @@ pub mod error;
 pub mod estimate;
 pub mod grade;
 pub mod grasp;
+pub mod live;
 pub mod oracle;
 pub mod output;
 #[cfg(feature = "plots")]

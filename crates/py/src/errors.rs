@@ -23,6 +23,7 @@ use tg_sim::SimError;
 
 pyo3::import_exception!(tactile_grasp.exceptions, TactileGraspError);
 pyo3::import_exception!(tactile_grasp.exceptions, InputError);
+pyo3::import_exception!(tactile_grasp.exceptions, LiveInputError);
 pyo3::import_exception!(tactile_grasp.exceptions, InputTypeError);
 pyo3::import_exception!(tactile_grasp.exceptions, InputOverflowError);
 pyo3::import_exception!(tactile_grasp.exceptions, ModelError);

@@ -20,6 +20,7 @@ mod dicts;
 mod driven;
 mod errors;
 mod interrupt;
+mod live;
 mod pickle;
 mod pyjson;
 mod recording;
@@ -31,6 +32,7 @@ pub use arm::Arm;
 pub use batch::SimBatch;
 pub use bias::BiasModel;
 pub use controller::{ControllerParams, ParamsSection, TactileController};
+pub use live::LiveLoop;
 pub use sim::Sim;
 
 use pyo3::prelude::*;
@@ -54,7 +56,7 @@ pub mod native {
     use super::workflows::{run_bench, run_demo};
     #[pymodule_export]
     use super::{
-        _debug_panic, Arm, BiasModel, ControllerParams, ParamsSection, Sim, SimBatch,
+        _debug_panic, Arm, BiasModel, ControllerParams, LiveLoop, ParamsSection, Sim, SimBatch,
         TactileController,
     };
 

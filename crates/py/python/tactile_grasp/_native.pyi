@@ -286,6 +286,50 @@ class TactileController:
         finger: float = 0.0,
     ) -> TactileController: ...
 
+# The native live loop behind the ROS node: a call while another thread's call uses it (or its
+# controller, during a tick) raises ConcurrentUseError.
+@final
+class LiveLoop:
+    def __new__(
+        cls,
+        controller: TactileController,
+        *,
+        joint_names: Sequence[str] | None = None,
+        finger_joints: Sequence[str] = (),
+        finger_angle_closed: float = ...,
+        watchdog_periods: float = 2.0,
+        effort_check_time: float = 0.5,
+        effort_hint: str = "",
+        record: str | PathLike[str] | None = None,
+        run_info: Mapping[str, str] | None = None,
+    ) -> LiveLoop: ...
+    @property
+    def period(self) -> float: ...
+    @property
+    def controller(self) -> TactileController: ...
+    def offer_joint_state(
+        self,
+        stamp: float,
+        names: Sequence[str],
+        position: _Vector,
+        velocity: _Vector,
+        effort: _Vector,
+        arrival: float,
+    ) -> Literal["duplicate", "out_of_order", "stale"] | None: ...
+    def offer_driver_wrench(self, stamp: float, wrench_base: _Vector) -> None: ...
+    def tick(self, now: float) -> tuple[NDArray[np.float64], float]: ...
+    def stop(self, reason: str) -> None: ...
+    def mark_sent(self, sent: float) -> None: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def fault(self) -> str | None: ...
+    @property
+    def done(self) -> bool: ...
+    def take_events(self) -> list[tuple[float, str, str]]: ...
+    def summary(self) -> dict[str, Any]: ...
+    def finish(self) -> dict[str, Any]: ...
+
 # Not shareable: step/reset during another thread's run_grasp raise ConcurrentUseError.
 @final
 class Sim:

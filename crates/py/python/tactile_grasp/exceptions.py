@@ -24,6 +24,7 @@ from __future__ import annotations
 __all__ = [
     "TactileGraspError",
     "InputError",
+    "LiveInputError",
     "InputTypeError",
     "InputOverflowError",
     "ModelError",
@@ -49,6 +50,13 @@ class InputError(TactileGraspError, ValueError):
     """An argument is invalid: wrong dtype, length or shape, a non-contiguous array, a
     non-finite value, an unknown name (link, frame, parameter set, object), or a value out of
     its documented range. The message names the argument."""
+
+
+class LiveInputError(InputError):
+    """A joint-state message offered to :class:`tactile_grasp.LiveLoop` that cannot be a
+    measurement of the arm: a NaN or infinite value, a value outside a real arm's range (a
+    unit error), a missing joint, lengths that disagree. The message names the joint and the
+    field. The loop latches a fault when it raises this: zero joint velocity from then on."""
 
 
 class InputTypeError(InputError, TypeError):
