@@ -97,6 +97,72 @@ pub struct GraspOutcome {
     pub force_limit_unseen: bool,
 }
 
+/// The controller's side of an attempt, what the grade's rules take from it: its own verdict
+/// in its own time (s since its first sample). [`ControllerVerdict::of`] reads it from the
+/// controller's last state; a live session writes it into its summary (`verdict`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct ControllerVerdict {
+    /// The contact detection (`ControllerState::t_contact`), s.
+    pub contact_time_s: Option<f64>,
+    /// When the finger target started to grow, s.
+    pub closing_time_s: Option<f64>,
+    /// The regulated rule's settled window `[start, end]`, s.
+    pub settled_window_s: Option<[f64; 2]>,
+    /// The regulated rule closed on its timeout.
+    pub regulation_timed_out: bool,
+    /// The controller's estimate of the held object's mass, kg.
+    pub mass_estimate_kg: Option<f64>,
+    /// The attempt was refused at its start (a contact sensed before the hand moved).
+    pub refused_at_start: bool,
+}
+
+impl ControllerVerdict {
+    /// The verdict in a controller's last state.
+    pub fn of(state: &ControllerState) -> Self {
+        ControllerVerdict {
+            contact_time_s: state.t_contact,
+            closing_time_s: state.t_closing,
+            settled_window_s: state.settled_window.map(|(a, b)| [a, b]),
+            regulation_timed_out: state.regulation_timed_out,
+            mass_estimate_kg: state.mass_estimate,
+            refused_at_start: state.status.is_refused_at_start(),
+        }
+    }
+}
+
+/// The simulation's side of an attempt, in the controller's time: its verdict, when a robot
+/// link first touched the object, the peak true contact force, the object's mass.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TruthVerdict {
+    /// Lifted 5 cm and held 2 s.
+    pub success: bool,
+    /// First robot-object contact, s.
+    pub first_contact_s: Option<f64>,
+    /// Largest true contact force on the hand at any physics step, N.
+    pub peak_contact_force_n: f64,
+    /// The object's mass, kg.
+    pub mass_true_kg: Option<f64>,
+}
+
+/// What the rules compare against: the parameters the controller ran with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GradeLimits {
+    /// `closing.contact_force`, N: what a felt contact must reach.
+    pub contact_force: f64,
+    /// `safety.force_limit`, N.
+    pub force_limit: f64,
+}
+
+impl GradeLimits {
+    /// The limits of `params`.
+    pub fn of(params: &ControllerParams) -> Self {
+        GradeLimits {
+            contact_force: params.closing.contact_force,
+            force_limit: params.safety.force_limit,
+        }
+    }
+}
+
 impl GraspOutcome {
     /// Grades an episode: its report, its trace and the controller's last state, against the
     /// parameters it ran with (the contact threshold and the force limit).
@@ -107,9 +173,33 @@ impl GraspOutcome {
         mass_true_kg: Option<f64>,
         params: &ControllerParams,
     ) -> Self {
-        let force_limit = params.safety.force_limit;
-        let truth = report.metrics.time_to_first_contact;
-        let detected = state.t_contact;
+        let truth = TruthVerdict {
+            success: report.metrics.success,
+            first_contact_s: report.metrics.time_to_first_contact,
+            peak_contact_force_n: report.metrics.peak_contact_force,
+            mass_true_kg,
+        };
+        GraspOutcome::rules(
+            &ControllerVerdict::of(state),
+            &truth,
+            trace,
+            GradeLimits::of(params),
+        )
+    }
+
+    /// The rules, on plain inputs: the controller's verdict and the truth's, the per-tick
+    /// trace (the estimate beside the truth, one time axis for all three), the limits. The
+    /// in-process bench ([`GraspOutcome::grade`]) and a run through ROS
+    /// ([`crate::live_grade::grade_live`]) both come here.
+    pub fn rules(
+        controller: &ControllerVerdict,
+        truth_verdict: &TruthVerdict,
+        trace: &GraspTrace,
+        limits: GradeLimits,
+    ) -> Self {
+        let force_limit = limits.force_limit;
+        let truth = truth_verdict.first_contact_s;
+        let detected = controller.contact_time_s;
         let false_contact = match (detected, truth) {
             (Some(d), Some(t)) => d < t - FALSE_CONTACT_TOLERANCE,
             (Some(_), None) => true,
@@ -125,12 +215,12 @@ impl GraspOutcome {
             detected.map(|d| trace.max_force_before(&trace.wrench_true, d, DETECTION_WINDOW));
         let unfelt_contact = !false_contact
             && true_force_at_detection_n
-                .is_some_and(|f| f < UNFELT_FORCE_FRACTION * params.closing.contact_force);
-        let closing = state.t_closing;
+                .is_some_and(|f| f < UNFELT_FORCE_FRACTION * limits.contact_force);
+        let closing = controller.closing_time_s;
         let closing_on_air = closing
             .is_some_and(|tc| !trace.any_before(&trace.contact_true, tc, CLOSING_ON_AIR_WINDOW));
-        let window = match state.settled_window {
-            Some((a, b)) => Some((a, b)),
+        let window = match controller.settled_window_s {
+            Some([a, b]) => Some((a, b)),
             None => trace.regulation_window(1.0).map(|(a, b, _, _)| (a, b)),
         };
         let (window_estimated, window_true) = match window {
@@ -140,7 +230,7 @@ impl GraspOutcome {
             ),
             None => (None, None),
         };
-        let success = report.metrics.success;
+        let success = truth_verdict.success;
         GraspOutcome {
             success,
             tactile_success: success && !false_contact && !unfelt_contact && !closing_on_air,
@@ -151,19 +241,19 @@ impl GraspOutcome {
             false_contact_on_fixture,
             true_force_at_detection_n,
             unfelt_contact,
-            refused_at_start: state.status.is_refused_at_start(),
+            refused_at_start: controller.refused_at_start,
             closing_time_s: closing,
             closing_after_contact_s: closing.zip(detected).map(|(c, d)| c - d),
             closing_on_air,
-            settled_window_s: state.settled_window.map(|(a, b)| [a, b]),
-            regulation_timed_out: state.regulation_timed_out,
+            settled_window_s: controller.settled_window_s,
+            regulation_timed_out: controller.regulation_timed_out,
             window_s: window.map(|(a, b)| [a, b]),
             window_estimated,
             window_true,
             force_estimate_rms_n: trace.force_estimate_rms_since(truth),
-            mass_estimate_kg: state.mass_estimate,
-            mass_true_kg,
-            force_limit_exceeded: report.metrics.peak_contact_force > force_limit,
+            mass_estimate_kg: controller.mass_estimate_kg,
+            mass_true_kg: truth_verdict.mass_true_kg,
+            force_limit_exceeded: truth_verdict.peak_contact_force_n > force_limit,
             force_limit_unseen: trace.wrench_true.iter().zip(&trace.wrench_filtered).any(
                 |(truth, estimate)| {
                     force_norm(truth) > force_limit && force_norm(estimate) <= force_limit

@@ -24,6 +24,7 @@ pub mod estimate;
 pub mod grade;
 pub mod grasp;
 pub mod live;
+pub mod live_grade;
 pub mod oracle;
 pub mod output;
 #[cfg(feature = "plots")]

@@ -409,6 +409,7 @@ impl LiveSession {
             clock: Clock {
                 t0_stamp: self.arm.t0_stamp(),
             },
+            verdict: crate::grade::ControllerVerdict::of(state),
             recording: self
                 .recording_stats
                 .as_ref()
@@ -607,6 +608,8 @@ pub struct LiveSummary {
     pub stopped: Option<String>,
     /// The clock.
     pub clock: Clock,
+    /// The controller's verdict, in the loop's time: what `grade_live` grades.
+    pub verdict: crate::grade::ControllerVerdict,
     /// The recording's file, once finished.
     pub recording: Option<String>,
 }

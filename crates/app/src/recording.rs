@@ -9,9 +9,9 @@ use tg_kinematics::Shape as KinShape;
 use tg_kinematics::{KinematicsError, Robot, Workspace};
 use tg_plant::{Flow, Observer, SensorSample, Tick as LoopTick};
 use tg_recorder::{
-    secs_to_ns, ControllerStateSample, FramePoses, GraspEvent, GraspEventKind, JointStatesSample,
-    JointTorquesSample, JointVector, Pose, Recorder, RecorderError, RecordingStats, SceneEntity,
-    Shape, Tick, WrenchSample,
+    secs_to_ns, BaseWrenchSample, ControllerStateSample, FramePoses, GraspEvent, GraspEventKind,
+    JointStatesSample, JointTorquesSample, JointVector, LoopTimingSample, Pose, Recorder,
+    RecorderError, RecordingStats, SceneEntity, Shape, Tick, WrenchSample,
 };
 use tg_sim::{EpisodeReport, GroundTruth, ObjectSpec, SimConfig, SimTruth};
 
@@ -149,8 +149,9 @@ impl RunRecorder {
     fn arm_builder(robot: &Robot) -> tg_recorder::RecorderBuilder {
         let names: Vec<String> = robot.joints().iter().map(|j| j.name.clone()).collect();
         let base = robot.base_link().to_string();
-        let mut builder =
-            Recorder::builder(names.iter().map(String::as_str)).hand_frame(robot.tip_link());
+        let mut builder = Recorder::builder(names.iter().map(String::as_str))
+            .hand_frame(robot.tip_link())
+            .base_frame(robot.base_link());
         for j in robot.joints() {
             builder = builder.frame(base.as_str(), j.child_link.as_str());
         }
@@ -249,6 +250,14 @@ impl RunRecorder {
         if self.with_object {
             let object = truth.and_then(|t| t.object_pose.as_ref());
             frames.push(object.map_or(Pose::IDENTITY, pose))?;
+        }
+        if !self.with_object {
+            // Live recordings carry what the grade reads of the estimate (`grade_live`).
+            self.recorder.record_wrench_filtered(&WrenchSample {
+                t_ns,
+                wrench_hand: state.wrench.hand_filtered.into(),
+                sigma_hand: None,
+            })?;
         }
         self.recorder.record_tick(&Tick {
             joint_states: &joint_states,
@@ -452,12 +461,27 @@ impl LiveRecording {
 
     /// Records the driver's tool wrench (base frame) at the loop's time `t`, s.
     pub fn driver_wrench(&mut self, t: f64, wrench_base: [f64; 6]) {
-        let _ = (t, wrench_base);
+        self.with(|rec| {
+            Ok(rec.recorder.record_wrench_driver(&BaseWrenchSample {
+                t_ns: secs_to_ns(t),
+                wrench_base,
+            })?)
+        });
     }
 
-    /// Records a tick's timing.
+    /// Records a tick's timing at the loop's time `t`, s, with the loop's `phase` after it.
     pub fn timing(&mut self, t: f64, timing: &tg_live::TickTiming, phase: tg_live::Phase) {
-        let _ = (t, timing, phase);
+        self.with(|rec| {
+            Ok(rec.recorder.record_loop_timing(&LoopTimingSample {
+                t_ns: secs_to_ns(t),
+                period: timing.period,
+                jitter: timing.jitter,
+                latency: timing.latency,
+                sample_age: timing.sample_age,
+                action: timing.plan.as_str().into(),
+                phase: phase.as_str().into(),
+            })?)
+        });
     }
 
     /// Writes the summary's figures as the `results` metadata and finishes the file.

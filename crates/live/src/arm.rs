@@ -159,16 +159,28 @@ impl Phase {
 }
 
 /// What a tick may do, from [`LiveArm::begin_tick`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TickPlan {
     /// Send zero joint velocity (finger target held): waiting, checking, fault or stopped.
     /// [`LiveArm::command`] already holds it.
+    #[default]
     Zero,
     /// A fresh sample: run the policy on it (the loop's tick, which applies its command).
     Act,
     /// No sample since the last tick, within the watchdog's deadline: send the last command
     /// again (it was computed from a sample younger than the deadline).
     Hold,
+}
+
+impl TickPlan {
+    /// `zero`, `act` or `hold`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TickPlan::Zero => "zero",
+            TickPlan::Act => "act",
+            TickPlan::Hold => "hold",
+        }
+    }
 }
 
 /// Where each joint the arm reads is in the message whose names were matched last.
@@ -235,6 +247,8 @@ pub struct TickTiming {
     pub latency: Option<f64>,
     /// From the newest sample's stamp to the tick.
     pub sample_age: Option<f64>,
+    /// What the tick did.
+    pub plan: TickPlan,
 }
 
 impl LiveArm {
@@ -521,8 +535,7 @@ impl LiveArm {
                 });
             }
         }
-        self.last_timing = timing;
-        match self.phase() {
+        let plan = match self.phase() {
             Phase::Running if self.fresh => {
                 self.last_tick_acted = true;
                 TickPlan::Act
@@ -532,7 +545,10 @@ impl LiveArm {
                 self.command.joint_velocity.fill(0.0);
                 TickPlan::Zero
             }
-        }
+        };
+        timing.plan = plan;
+        self.last_timing = timing;
+        plan
     }
 
     /// The last tick's command left at `sent` (the stamps' clock, s): the latency from the

@@ -3,7 +3,8 @@
 //!
 //! - **Writing** ([`Recorder`]): the control thread hands `Copy` payloads
 //!   ([`JointStatesSample`], [`JointTorquesSample`], [`WrenchSample`],
-//!   [`ControllerStateSample`], [`FramePoses`], [`GraspEvent`]) to a logger thread over a
+//!   [`ControllerStateSample`], [`FramePoses`], [`GraspEvent`], and a live arm's
+//!   [`BaseWrenchSample`] and [`LoopTimingSample`]) to a logger thread over a
 //!   bounded channel; nothing on the tick path allocates, and no compression runs there. The
 //!   logger thread writes JSON messages with `jsonschema` schemas into zstd chunks, closing a
 //!   chunk at least every 0.5 s of wall time so that a killed run loses about that much. A full
@@ -12,7 +13,7 @@
 //!   ([`topics::RECORDER_STATS`]).
 //! - **Schemas**: Foxglove's well-known `foxglove.JointStates`, `foxglove.FrameTransforms` and
 //!   `foxglove.SceneUpdate`, plus the project's `tactile_grasp.Wrench`, `JointTorques`,
-//!   `ControllerState` and `GraspEvent` ([`topics`]; `docs/RECORDING.md` documents every field).
+//!   `ControllerState`, `GraspEvent` and `LoopTiming` ([`topics`]; `docs/RECORDING.md` documents every field).
 //!   Timestamps are simulation time in ns. A metadata record `run_info` holds the run's
 //!   parameters, seed, calibration model identity and program version.
 //! - **Reading** ([`read_recording`]): every topic as columns (time + one column per field),
@@ -63,9 +64,9 @@ pub use error::RecorderError;
 // limits and names they use stay in their modules (`messages::MAX_JOINTS`,
 // `topics::RECORDER_STATS`, `read::LimitHit`).
 pub use messages::{
-    secs_to_ns, ControllerStateSample, Detail, FramePoses, GraspEvent, GraspEventKind,
-    JointStatesSample, JointTorquesSample, JointVector, Label, Pose, SceneEntity, Shape,
-    WrenchSample,
+    secs_to_ns, BaseWrenchSample, ControllerStateSample, Detail, FramePoses, GraspEvent,
+    GraspEventKind, JointStatesSample, JointTorquesSample, JointVector, Label, LoopTimingSample,
+    Pose, SceneEntity, Shape, WrenchSample,
 };
 pub use read::{
     read_recording, read_recording_limited, read_recording_with, Clock, Columns, FreeMotionColumns,

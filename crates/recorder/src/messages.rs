@@ -217,6 +217,35 @@ pub struct WrenchSample {
     pub sigma_hand: Option<[f64; 6]>,
 }
 
+/// A wrench `[f; tau]` (N, N m) in the base frame, as a live arm's driver estimates it
+/// (`/wrench/driver`): the driver's own convention and model, recorded beside the estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseWrenchSample {
+    /// Time (ns), on the recording's time base.
+    pub t_ns: u64,
+    /// `[f_x, f_y, f_z, tau_x, tau_y, tau_z]` in the base frame.
+    pub wrench_base: [f64; 6],
+}
+
+/// One tick of a live loop (`/loop/timing`), s; `None` where the tick has no such figure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopTimingSample {
+    /// Time of the tick (ns), on the recording's time base.
+    pub t_ns: u64,
+    /// Since the previous tick.
+    pub period: Option<f64>,
+    /// |period - nominal period|.
+    pub jitter: Option<f64>,
+    /// From the stamp of the sample the tick acted on to its command leaving.
+    pub latency: Option<f64>,
+    /// From the newest sample's stamp to the tick.
+    pub sample_age: Option<f64>,
+    /// What the tick did: `act`, `hold` or `zero`.
+    pub action: Label,
+    /// The loop's phase after the tick: `waiting`, `checking`, `running`, `fault`, `stopped`.
+    pub phase: Label,
+}
+
 /// The controller's state and commands of one tick (`/controller`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerStateSample {

@@ -10,6 +10,14 @@ pub const JOINT_TORQUES: &str = "/joint_torques";
 pub const WRENCH_ESTIMATED: &str = "/wrench/estimated";
 /// `tactile_grasp.Wrench`: the true hand-frame contact wrench (simulation only).
 pub const WRENCH_TRUE: &str = "/wrench/true";
+/// `tactile_grasp.Wrench`: the estimated hand-frame wrench before the threshold filter
+/// (low-passed only: what the regulation and the force limit watch), in live recordings.
+pub const WRENCH_FILTERED: &str = "/wrench/filtered";
+/// `tactile_grasp.Wrench`: a live arm driver's own estimate of the tool wrench, in the
+/// driver's base frame (kinova-ros `out/tool_wrench`).
+pub const WRENCH_DRIVER: &str = "/wrench/driver";
+/// `tactile_grasp.LoopTiming`: a live loop's timing, one message per tick.
+pub const LOOP_TIMING: &str = "/loop/timing";
 /// `tactile_grasp.ControllerState`: the controller's state and commands.
 pub const CONTROLLER: &str = "/controller";
 /// `foxglove.FrameTransforms`: link and object poses.
@@ -40,6 +48,8 @@ pub const SCHEMA_JOINT_TORQUES: &str = "tactile_grasp.JointTorques";
 pub const SCHEMA_CONTROLLER_STATE: &str = "tactile_grasp.ControllerState";
 /// The project's grasp-event schema.
 pub const SCHEMA_GRASP_EVENT: &str = "tactile_grasp.GraspEvent";
+/// The project's loop-timing schema.
+pub const SCHEMA_LOOP_TIMING: &str = "tactile_grasp.LoopTiming";
 
 /// A schema shipped in `crates/recorder/schemas/`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,7 +61,7 @@ pub struct SchemaFile {
 }
 
 /// Every schema the recorder writes.
-pub const SCHEMAS: [SchemaFile; 7] = [
+pub const SCHEMAS: [SchemaFile; 8] = [
     SchemaFile {
         name: SCHEMA_JOINT_STATES,
         json: include_str!("../schemas/JointStates.json"),
@@ -80,10 +90,14 @@ pub const SCHEMAS: [SchemaFile; 7] = [
         name: SCHEMA_GRASP_EVENT,
         json: include_str!("../schemas/GraspEvent.json"),
     },
+    SchemaFile {
+        name: SCHEMA_LOOP_TIMING,
+        json: include_str!("../schemas/LoopTiming.json"),
+    },
 ];
 
 /// Every topic the recorder writes, with its schema name.
-pub const TOPICS: [(&str, &str); 8] = [
+pub const TOPICS: [(&str, &str); 11] = [
     (JOINT_STATES, SCHEMA_JOINT_STATES),
     (JOINT_TORQUES, SCHEMA_JOINT_TORQUES),
     (WRENCH_ESTIMATED, SCHEMA_WRENCH),
@@ -92,6 +106,9 @@ pub const TOPICS: [(&str, &str); 8] = [
     (TF, SCHEMA_FRAME_TRANSFORMS),
     (SCENE, SCHEMA_SCENE_UPDATE),
     (EVENTS, SCHEMA_GRASP_EVENT),
+    (WRENCH_FILTERED, SCHEMA_WRENCH),
+    (WRENCH_DRIVER, SCHEMA_WRENCH),
+    (LOOP_TIMING, SCHEMA_LOOP_TIMING),
 ];
 
 /// The shipped schema of a registered name.

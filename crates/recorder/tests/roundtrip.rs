@@ -166,6 +166,44 @@ fn every_topic_reads_back_exactly() {
         "the true wrench carries no sigma"
     );
 
+    // The live topics: the driver's wrench in the base frame, the loop's timing with the
+    // figures a tick lacks left out (read as NaN).
+    let wd = &run.require(topics::WRENCH_DRIVER).unwrap().columns;
+    let lt = &run.require(topics::LOOP_TIMING).unwrap().columns;
+    let wf = &run.require(topics::WRENCH_FILTERED).unwrap().columns;
+    assert_eq!(wf.t_ns(), wd.t_ns());
+    assert_eq!(wd.len() as u64, TICKS / 10);
+    assert_eq!(lt.len() as u64, TICKS / 10);
+    for (r, &t) in wd.t_ns().iter().enumerate() {
+        let (wrench, timing) = live(t / DT_NS);
+        for (i, axis) in [
+            "force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z",
+        ]
+        .iter()
+        .enumerate()
+        {
+            assert_close(wd.get(axis).unwrap()[r], wrench.wrench_base[i], axis);
+            assert_close(wf.get(axis).unwrap()[r], 0.5 * wrench.wrench_base[i], axis);
+        }
+        assert_eq!(wd.text("frame_id").unwrap()[r], BASE);
+        assert_eq!(wf.text("frame_id").unwrap()[r], "m1n6s200_end_effector");
+        assert_eq!(lt.t_ns()[r], t);
+        for (field, v) in [
+            ("period", timing.period),
+            ("jitter", timing.jitter),
+            ("latency", timing.latency),
+            ("sample_age", timing.sample_age),
+        ] {
+            let read = lt.get(field).unwrap()[r];
+            match v {
+                Some(v) => assert_close(read, v, field),
+                None => assert!(read.is_nan(), "{field} at {t} ns: {read}"),
+            }
+        }
+        assert_eq!(lt.text("action").unwrap()[r], timing.action.as_str());
+        assert_eq!(lt.text("phase").unwrap()[r], "running");
+    }
+
     let tf = &run.require("/tf").unwrap().columns;
     for (r, &t) in tf.t_ns().iter().enumerate() {
         let k = t / DT_NS;

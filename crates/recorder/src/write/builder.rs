@@ -23,6 +23,7 @@ impl Recorder {
         RecorderBuilder {
             joint_names: joint_names.into_iter().map(Into::into).collect(),
             hand_frame: "m1n6s200_end_effector".into(),
+            base_frame: "m1n6s200_link_base".into(),
             frames: Vec::new(),
             scene: Vec::new(),
             run_info: BTreeMap::new(),
@@ -37,6 +38,7 @@ impl Recorder {
 pub struct RecorderBuilder {
     joint_names: Vec<String>,
     hand_frame: String,
+    base_frame: String,
     frames: Vec<(String, String)>,
     scene: Vec<SceneEntity>,
     run_info: BTreeMap<String, String>,
@@ -48,6 +50,13 @@ impl RecorderBuilder {
     /// `m1n6s200_end_effector`, the Mico's tool frame).
     pub fn hand_frame(mut self, name: impl Into<String>) -> Self {
         self.hand_frame = name.into();
+        self
+    }
+
+    /// The base frame that `/wrench/driver` is expressed in (default `m1n6s200_link_base`,
+    /// the Mico's base).
+    pub fn base_frame(mut self, name: impl Into<String>) -> Self {
+        self.base_frame = name.into();
         self
     }
 
@@ -109,6 +118,7 @@ impl RecorderBuilder {
             file,
             self.joint_names.clone(),
             self.hand_frame,
+            self.base_frame,
             self.frames.clone(),
             self.scene,
             run_info,

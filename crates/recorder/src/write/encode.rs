@@ -7,8 +7,8 @@ use serde::ser::{SerializeMap, SerializeSeq};
 use serde::{Serialize, Serializer};
 
 use crate::messages::{
-    ControllerStateSample, FramePoses, GraspEvent, JointStatesSample, JointTorquesSample, Pose,
-    SceneEntity, Shape, WrenchSample,
+    ControllerStateSample, FramePoses, GraspEvent, JointStatesSample, JointTorquesSample,
+    LoopTimingSample, Pose, SceneEntity, Shape, WrenchSample,
 };
 
 /// `{sec, nsec}` of a nanosecond timestamp.
@@ -272,6 +272,35 @@ pub(crate) fn event(out: &mut Vec<u8>, m: &GraspEvent) -> serde_json::Result<()>
             timestamp: Time::from_ns(m.t_ns),
             kind: m.kind.as_str(),
             detail: m.detail.as_str(),
+        },
+    )
+}
+
+pub(crate) fn loop_timing(out: &mut Vec<u8>, m: &LoopTimingSample) -> serde_json::Result<()> {
+    #[derive(Serialize)]
+    struct Msg<'a> {
+        timestamp: Time,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        period: Option<f64>,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        jitter: Option<f64>,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        latency: Option<f64>,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        sample_age: Option<f64>,
+        action: &'a str,
+        phase: &'a str,
+    }
+    serde_json::to_writer(
+        out,
+        &Msg {
+            timestamp: Time::from_ns(m.t_ns),
+            period: m.period.and_then(finite),
+            jitter: m.jitter.and_then(finite),
+            latency: m.latency.and_then(finite),
+            sample_age: m.sample_age.and_then(finite),
+            action: m.action.as_str(),
+            phase: m.phase.as_str(),
         },
     )
 }

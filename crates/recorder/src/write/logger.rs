@@ -12,7 +12,7 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
 
 use crate::error::RecorderError;
-use crate::messages::SceneEntity;
+use crate::messages::{SceneEntity, WrenchSample};
 use crate::topics::{self, SCHEMAS};
 
 use super::encode;
@@ -31,6 +31,9 @@ pub(super) enum Topic {
     Tf,
     Scene,
     Events,
+    WrenchFiltered,
+    WrenchDriver,
+    LoopTiming,
 }
 pub(super) const N_TOPICS: usize = topics::TOPICS.len();
 
@@ -43,6 +46,7 @@ pub(super) struct Logger {
     sequence: [u32; N_TOPICS],
     joint_names: Vec<String>,
     hand_frame: String,
+    base_frame: String,
     frames: Vec<(String, String)>,
     scene: Vec<SceneEntity>,
     scene_period_ns: u64,
@@ -71,6 +75,7 @@ impl Logger {
         file: File,
         joint_names: Vec<String>,
         hand_frame: String,
+        base_frame: String,
         frames: Vec<(String, String)>,
         scene: Vec<SceneEntity>,
         run_info: BTreeMap<String, String>,
@@ -99,7 +104,7 @@ impl Logger {
         }
         let mut channels = [0u16; N_TOPICS];
         for (i, (topic, schema)) in topics::TOPICS.iter().enumerate() {
-            let md = channel_metadata(topic, &joint_names, &hand_frame);
+            let md = channel_metadata(topic, &joint_names, &hand_frame, &base_frame);
             channels[i] = writer
                 .add_channel(schema_ids[schema], topic, "json", &md)
                 .map_err(wr)?;
@@ -121,6 +126,7 @@ impl Logger {
             sequence: [0; N_TOPICS],
             joint_names,
             hand_frame,
+            base_frame,
             frames,
             scene,
             scene_period_ns: options.scene_period_ns.max(1),
@@ -155,10 +161,14 @@ impl Logger {
         let t_ns = match &p {
             Payload::JointStates(m) => m.t_ns,
             Payload::Torques(m) => m.t_ns,
-            Payload::WrenchEstimated(m) | Payload::WrenchTrue(m) => m.t_ns,
+            Payload::WrenchEstimated(m) | Payload::WrenchTrue(m) | Payload::WrenchFiltered(m) => {
+                m.t_ns
+            }
             Payload::Controller(m) => m.t_ns,
             Payload::Frames(m) => m.t_ns,
             Payload::Event(m) => m.t_ns,
+            Payload::WrenchDriver(m) => m.t_ns,
+            Payload::LoopTiming(m) => m.t_ns,
             Payload::Metadata(m) => {
                 return self.writer.write_metadata(m).map_err(|e| self.err(None, e));
             }
@@ -198,6 +208,20 @@ impl Logger {
                 encode::frame_transforms(&mut self.buf, m, &self.frames).map(|_| Topic::Tf)
             }
             Payload::Event(m) => encode::event(&mut self.buf, m).map(|_| Topic::Events),
+            Payload::WrenchFiltered(m) => {
+                encode::wrench(&mut self.buf, m, &self.hand_frame).map(|_| Topic::WrenchFiltered)
+            }
+            Payload::WrenchDriver(m) => {
+                let w = WrenchSample {
+                    t_ns: m.t_ns,
+                    wrench_hand: m.wrench_base,
+                    sigma_hand: None,
+                };
+                encode::wrench(&mut self.buf, &w, &self.base_frame).map(|_| Topic::WrenchDriver)
+            }
+            Payload::LoopTiming(m) => {
+                encode::loop_timing(&mut self.buf, m).map(|_| Topic::LoopTiming)
+            }
             Payload::Metadata(_) | Payload::Flush => unreachable!("handled above"),
         }
         .map_err(|e| self.json_bug(e))?;
@@ -284,7 +308,12 @@ impl Logger {
 }
 
 /// Channel metadata: units and frames, so a reader needs no documentation to plot the data.
-fn channel_metadata(topic: &str, joints: &[String], hand_frame: &str) -> BTreeMap<String, String> {
+fn channel_metadata(
+    topic: &str,
+    joints: &[String],
+    hand_frame: &str,
+    base_frame: &str,
+) -> BTreeMap<String, String> {
     let mut md = BTreeMap::new();
     let mut put = |k: &str, v: &str| {
         md.insert(k.to_string(), v.to_string());
@@ -300,13 +329,25 @@ fn channel_metadata(topic: &str, joints: &[String], hand_frame: &str) -> BTreeMa
             put("units", "N m");
             put("joint_names", &joints.join(","));
         }
-        topics::WRENCH_ESTIMATED | topics::WRENCH_TRUE => {
+        topics::WRENCH_ESTIMATED | topics::WRENCH_TRUE | topics::WRENCH_FILTERED => {
             put("units", "force N, torque N m");
             put("frame_id", hand_frame);
             put(
                 "convention",
                 "reaction of the environment on the hand, about the hand origin",
             );
+        }
+        topics::WRENCH_DRIVER => {
+            put("units", "force N, torque N m");
+            put("frame_id", base_frame);
+            put(
+                "convention",
+                "the arm driver's own estimate (kinova-ros out/tool_wrench), in its base frame, \
+                 as the driver publishes it",
+            );
+        }
+        topics::LOOP_TIMING => {
+            put("units", "s");
         }
         topics::CONTROLLER => {
             put(

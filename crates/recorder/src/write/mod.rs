@@ -15,8 +15,8 @@ use mcap::records::Metadata;
 
 use crate::error::RecorderError;
 use crate::messages::{
-    check_same_len, ControllerStateSample, FramePoses, GraspEvent, JointStatesSample,
-    JointTorquesSample, WrenchSample,
+    check_same_len, BaseWrenchSample, ControllerStateSample, FramePoses, GraspEvent,
+    JointStatesSample, JointTorquesSample, LoopTimingSample, WrenchSample,
 };
 use crate::topics::{self, RECORDER_STATS};
 
@@ -105,6 +105,9 @@ enum Payload {
     Controller(ControllerStateSample),
     Frames(FramePoses),
     Event(GraspEvent),
+    WrenchFiltered(WrenchSample),
+    WrenchDriver(BaseWrenchSample),
+    LoopTiming(LoopTimingSample),
     Metadata(Box<Metadata>),
     Flush,
 }
@@ -120,6 +123,9 @@ impl Payload {
             Payload::Controller(_) => Topic::Controller,
             Payload::Frames(_) => Topic::Tf,
             Payload::Event(_) => Topic::Events,
+            Payload::WrenchFiltered(_) => Topic::WrenchFiltered,
+            Payload::WrenchDriver(_) => Topic::WrenchDriver,
+            Payload::LoopTiming(_) => Topic::LoopTiming,
             Payload::Metadata(_) | Payload::Flush => return None,
         };
         Some(t as usize)
@@ -249,6 +255,30 @@ impl Recorder {
         let mut m = *m;
         m.sigma_hand = None;
         self.send(Payload::WrenchTrue(m), topics::WRENCH_TRUE)
+    }
+
+    /// Records the estimated hand wrench before the threshold filter (`/wrench/filtered`).
+    ///
+    /// # Errors
+    /// [`RecorderError::LoggerStopped`] after a write failure.
+    pub fn record_wrench_filtered(&mut self, m: &WrenchSample) -> Result<(), RecorderError> {
+        self.send(Payload::WrenchFiltered(*m), topics::WRENCH_FILTERED)
+    }
+
+    /// Records a live arm driver's own tool wrench, base frame (`/wrench/driver`).
+    ///
+    /// # Errors
+    /// [`RecorderError::LoggerStopped`] after a write failure.
+    pub fn record_wrench_driver(&mut self, m: &BaseWrenchSample) -> Result<(), RecorderError> {
+        self.send(Payload::WrenchDriver(*m), topics::WRENCH_DRIVER)
+    }
+
+    /// Records a live loop's tick timing (`/loop/timing`).
+    ///
+    /// # Errors
+    /// [`RecorderError::LoggerStopped`] after a write failure.
+    pub fn record_loop_timing(&mut self, m: &LoopTimingSample) -> Result<(), RecorderError> {
+        self.send(Payload::LoopTiming(*m), topics::LOOP_TIMING)
     }
 
     /// Records `/controller`.

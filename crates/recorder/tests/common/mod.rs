@@ -157,9 +157,43 @@ pub fn tick(k: u64) -> TickData {
     }
 }
 
-/// Records tick `k` with every topic; events at ticks 500 (contact) and 900 (closing).
+/// The live topics of tick `k` (every 10th tick: a 100 Hz loop beside the 1 kHz fixture):
+/// the driver's base-frame wrench, and the loop's timing (a latency every 20th tick).
+pub fn live(k: u64) -> (BaseWrenchSample, LoopTimingSample) {
+    let t_ns = k * DT_NS;
+    (
+        BaseWrenchSample {
+            t_ns,
+            wrench_base: std::array::from_fn(|j| value(k, j, 20)),
+        },
+        LoopTimingSample {
+            t_ns,
+            period: (k > 0).then_some(0.01 + 1e-4 * value(k, 0, 21)),
+            jitter: (k > 0).then_some(1e-4 * value(k, 0, 21).abs()),
+            latency: k
+                .is_multiple_of(20)
+                .then_some(0.002 + 1e-4 * value(k, 1, 21).abs()),
+            sample_age: Some(0.001),
+            action: Label::new(if k.is_multiple_of(20) { "act" } else { "hold" }),
+            phase: Label::new("running"),
+        },
+    )
+}
+
+/// Records tick `k` with every topic; events at ticks 500 (contact) and 900 (closing); the
+/// live topics every 10th tick ([`live`]).
 pub fn record(rec: &mut Recorder, k: u64) -> Result<(), RecorderError> {
     rec.record_tick(&tick(k).as_tick())?;
+    if k.is_multiple_of(10) {
+        let (wrench, timing) = live(k);
+        rec.record_wrench_filtered(&WrenchSample {
+            t_ns: wrench.t_ns,
+            wrench_hand: wrench.wrench_base.map(|v| 0.5 * v),
+            sigma_hand: None,
+        })?;
+        rec.record_wrench_driver(&wrench)?;
+        rec.record_loop_timing(&timing)?;
+    }
     let kind = match k {
         500 => Some(GraspEventKind::Contact),
         900 => Some(GraspEventKind::Closing),
