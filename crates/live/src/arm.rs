@@ -483,7 +483,9 @@ impl LiveArm {
         {
             *varied |= tau != first;
         }
-        if t < self.config.effort_check_time {
+        // 1 µs of slack: a stamp of 1.7e9 s (ROS time) carries 0.24 µs of float rounding, so
+        // the sample 50 ms after the first may read 49.99995 ms.
+        if t + 1e-6 < self.config.effort_check_time {
             return;
         }
         self.checked = true;
@@ -731,5 +733,350 @@ impl Plant for LiveArm {
         }
         self.command.finger = command.finger.clamp(0.0, 1.0);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const NAMES: [&str; 2] = ["j1", "j2"];
+    const P: f64 = 0.01;
+
+    fn config() -> LiveConfig {
+        let mut c = LiveConfig::new(
+            NAMES.iter().map(|s| s.to_string()).collect(),
+            P,
+            vec![1.0, 0.5],
+        );
+        c.effort_check_time = 0.0;
+        c
+    }
+
+    fn arm() -> LiveArm {
+        LiveArm::new(config()).unwrap()
+    }
+
+    /// Offers a well-formed message of `NAMES` at `stamp`, arriving 1 ms later.
+    fn offer(arm: &mut LiveArm, stamp: f64, q: [f64; 2]) -> Result<(), Ignored> {
+        arm.offer(
+            stamp,
+            stamp + 0.001,
+            &NAMES,
+            &q,
+            &[0.0; 2],
+            &[1.0 + stamp, 2.0 - stamp],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn duplicate_out_of_order_and_stale_stamps_are_ignored_and_counted() {
+        let mut a = arm();
+        assert_eq!(offer(&mut a, 10.0, [0.1, 0.2]), Ok(()));
+        assert_eq!(offer(&mut a, 10.0, [0.3, 0.3]), Err(Ignored::Duplicate));
+        assert_eq!(offer(&mut a, 9.99, [0.4, 0.4]), Err(Ignored::OutOfOrder));
+        // Arrived 25 ms after its stamp: beyond the 20 ms deadline.
+        let stale = a.offer(10.01, 10.035, &NAMES, &[0.5; 2], &[0.0; 2], &[1.0; 2]);
+        assert_eq!(stale.unwrap(), Err(Ignored::Stale));
+        // None of them replaced the newest sample.
+        assert_eq!(a.sample().q, &[0.1, 0.2]);
+        assert_eq!(a.newest_stamp(), Some(10.0));
+        assert_eq!(
+            a.counts(),
+            InputCounts {
+                accepted: 1,
+                duplicate: 1,
+                out_of_order: 1,
+                stale: 1
+            }
+        );
+        // Just inside the deadline is fresh.
+        let fresh = a.offer(10.02, 10.04, &NAMES, &[0.6; 2], &[0.0; 2], &[1.0; 2]);
+        assert_eq!(fresh.unwrap(), Ok(()));
+        assert_eq!((a.sample().t, a.sample().q[0]), (10.02 - 10.0, 0.6));
+        assert!(a.fault().is_none());
+        assert_eq!(Ignored::OutOfOrder.as_str(), "out_of_order");
+    }
+
+    #[test]
+    fn bad_values_are_typed_errors_naming_joint_and_field_and_latch_a_fault() {
+        type Case = ([f64; 2], [f64; 2], [f64; 2], &'static str, &'static str);
+        let cases: [Case; 5] = [
+            ([0.0, f64::NAN], [0.0; 2], [1.0; 2], "position", "j2"),
+            ([0.0; 2], [0.0; 2], [f64::INFINITY, 1.0], "effort", "j1"),
+            ([0.0; 2], [11.0, 0.0], [1.0; 2], "velocity", "j1"),
+            ([0.0, 1.0e4], [0.0; 2], [1.0; 2], "position", "j2"),
+            ([0.0; 2], [0.0; 2], [1.0, 600.0], "effort", "j2"),
+        ];
+        for (q, qd, tau, field, joint) in cases {
+            let mut a = arm();
+            offer(&mut a, 1.0, [0.1, 0.2]).unwrap();
+            assert_eq!(a.begin_tick(1.002), TickPlan::Act);
+            a.apply(&Command {
+                joint_velocity: vec![0.3, 0.1],
+                finger: 0.4,
+            })
+            .unwrap();
+            let e = a.offer(1.01, 1.011, &NAMES, &q, &qd, &tau).unwrap_err();
+            assert_eq!((e.field(), e.joint()), (field, Some(joint)), "{e}");
+            assert!(e.to_string().contains(&format!("joint {joint}")), "{e}");
+            // Latched: zero joint velocity at once, the finger target held, no motion again.
+            assert_eq!(a.phase(), Phase::Fault);
+            assert_eq!(a.command().joint_velocity, vec![0.0, 0.0]);
+            assert_eq!(a.command().finger, 0.4);
+            assert!(
+                matches!(a.fault(), Some(LiveFault::Input(x)) if x.to_string() == e.to_string())
+            );
+            offer(&mut a, 1.02, [0.1, 0.2]).unwrap();
+            assert_eq!(a.begin_tick(1.022), TickPlan::Zero);
+        }
+        let mut a = arm();
+        let e = a
+            .offer(f64::NAN, 1.0, &NAMES, &[0.0; 2], &[0.0; 2], &[1.0; 2])
+            .unwrap_err();
+        assert_eq!(e.field(), "stamp");
+    }
+
+    #[test]
+    fn missing_joints_lengths_and_duplicate_names_are_refused() {
+        let mut a = arm();
+        let e = a
+            .offer(1.0, 1.0, &["j1", "x"], &[0.0; 2], &[0.0; 2], &[1.0; 2])
+            .unwrap_err();
+        assert!(
+            matches!(&e, LiveInputError::MissingJoint { joint, .. } if joint == "j2"),
+            "{e}"
+        );
+        assert_eq!(e.field(), "name");
+        let mut a = arm();
+        let e = a
+            .offer(1.0, 1.0, &NAMES, &[0.0; 2], &[0.0; 2], &[])
+            .unwrap_err();
+        assert!(
+            matches!(&e, LiveInputError::Length { field: "effort", got: 0, names: 2, joint } if joint == "j1"),
+            "{e}"
+        );
+        let mut a = arm();
+        let e = a
+            .offer(
+                1.0,
+                1.0,
+                &["j1", "j2", "j1"],
+                &[0.0; 3],
+                &[0.0; 3],
+                &[1.0; 3],
+            )
+            .unwrap_err();
+        assert!(matches!(&e, LiveInputError::DuplicateName { joint } if joint == "j1"));
+        let many: Vec<String> = (0..=MAX_NAMES).map(|i| format!("n{i}")).collect();
+        let many: Vec<&str> = many.iter().map(String::as_str).collect();
+        let v = vec![0.0; many.len()];
+        let e = LiveArm::new(config())
+            .unwrap()
+            .offer(1.0, 1.0, &many, &v, &v, &v)
+            .unwrap_err();
+        assert!(matches!(e, LiveInputError::TooManyNames { .. }));
+    }
+
+    #[test]
+    fn names_in_another_order_and_extra_joints_are_matched_by_name() {
+        let mut c = config();
+        c.finger_joints = vec!["f1".into(), "f2".into()];
+        let mut a = LiveArm::new(c).unwrap();
+        let closed = 80f64.to_radians();
+        let names = ["f2", "tip", "j2", "f1", "j1"];
+        let q = [0.5 * closed, 9.0, 0.2, 0.25 * closed, 0.1];
+        let tau = [0.0, 0.0, 2.0, 0.0, 1.0];
+        a.offer(1.0, 1.0, &names, &q, &[0.0; 5], &tau)
+            .unwrap()
+            .unwrap();
+        assert_eq!(a.sample().q, &[0.1, 0.2]);
+        assert_eq!(a.sample().tau_s, &[1.0, 2.0]);
+        assert!((a.sample().finger_closure - 0.375).abs() < 1e-12);
+        // Another order later is matched again.
+        a.offer(
+            1.01,
+            1.01,
+            &["j1", "j2", "f1", "f2"],
+            &[0.3, 0.4, 0.0, 0.0],
+            &[0.0; 4],
+            &[1.0; 4],
+        )
+        .unwrap()
+        .unwrap();
+        assert_eq!((a.sample().q[1], a.sample().finger_closure), (0.4, 0.0));
+        // A finger's position is checked too.
+        let e = a
+            .offer(
+                1.02,
+                1.02,
+                &["j1", "j2", "f1", "f2"],
+                &[0.0, 0.0, f64::NAN, 0.0],
+                &[0.0; 4],
+                &[1.0; 4],
+            )
+            .unwrap_err();
+        assert_eq!((e.field(), e.joint()), ("position", Some("f1")));
+    }
+
+    #[test]
+    fn the_watchdog_zeroes_the_command_at_the_first_tick_past_its_deadline() {
+        let mut a = arm();
+        offer(&mut a, 5.0, [0.1, 0.2]).unwrap();
+        assert_eq!(a.begin_tick(5.002), TickPlan::Act);
+        a.apply(&Command {
+            joint_velocity: vec![0.2, 0.1],
+            finger: 0.0,
+        })
+        .unwrap();
+        // The sample arrived at 5.001; the deadline is 20 ms: the ticks at 5.012 and 5.021 hold
+        // the command, the one at 5.0211 is past it.
+        assert_eq!(a.begin_tick(5.012), TickPlan::Hold);
+        assert_eq!(a.command().joint_velocity, vec![0.2, 0.1]);
+        assert_eq!(a.begin_tick(5.021), TickPlan::Hold);
+        assert_eq!(a.begin_tick(5.0211), TickPlan::Zero);
+        assert_eq!(a.command().joint_velocity, vec![0.0, 0.0]);
+        match a.fault() {
+            Some(LiveFault::Watchdog { age, deadline, .. }) => {
+                assert!((age - 0.0201).abs() < 1e-9 && (deadline - 0.02).abs() < 1e-12);
+            }
+            other => panic!("{other:?}"),
+        }
+        // Latched: a fresh sample does not bring motion back.
+        offer(&mut a, 5.03, [0.1, 0.2]).unwrap();
+        assert_eq!(a.begin_tick(5.031), TickPlan::Zero);
+        // Before a first sample there is nothing to watch: waiting, zero, no fault.
+        let mut b = arm();
+        for k in 0..10 {
+            assert_eq!(b.begin_tick(k as f64), TickPlan::Zero);
+        }
+        assert_eq!((b.phase(), b.fault()), (Phase::Waiting, None));
+    }
+
+    #[test]
+    fn a_constant_effort_is_refused_before_any_motion() {
+        let mut c = config();
+        c.effort_check_time = 0.05;
+        c.effort_hint = "set torque_parameters/publish_torque_with_gravity_compensation".into();
+        let mut a = LiveArm::new(c.clone()).unwrap();
+        for k in 0..=5 {
+            let s = 1.0 + k as f64 * P;
+            // j2's effort never changes.
+            a.offer(s, s, &NAMES, &[0.0; 2], &[0.0; 2], &[k as f64 * 0.01, 3.5])
+                .unwrap()
+                .unwrap();
+            let plan = a.begin_tick(s + 0.001);
+            if k < 5 {
+                assert_eq!((plan, a.phase()), (TickPlan::Zero, Phase::Checking));
+            } else {
+                assert_eq!((plan, a.phase()), (TickPlan::Zero, Phase::Fault));
+            }
+        }
+        let message = a.fault().unwrap().to_string();
+        assert!(
+            message.starts_with("effort of joint j2 constant at 3.5 N m over 0.05 s: ")
+                && message.ends_with(&c.effort_hint),
+            "{message}"
+        );
+        // Efforts that vary pass the check and the loop runs.
+        let mut a = LiveArm::new(c).unwrap();
+        for k in 0..=5 {
+            let s = 1.0 + k as f64 * P;
+            let tau = [k as f64 * 0.01, 3.5 + k as f64 * 1e-3];
+            a.offer(s, s, &NAMES, &[0.0; 2], &[0.0; 2], &tau)
+                .unwrap()
+                .unwrap();
+        }
+        assert_eq!(a.begin_tick(1.051), TickPlan::Act);
+        assert!(a.fault().is_none());
+    }
+
+    #[test]
+    fn stop_is_latched_and_keeps_its_first_reason() {
+        let mut a = arm();
+        offer(&mut a, 1.0, [0.0; 2]).unwrap();
+        assert_eq!(a.begin_tick(1.001), TickPlan::Act);
+        a.apply(&Command {
+            joint_velocity: vec![0.5, 0.2],
+            finger: 0.1,
+        })
+        .unwrap();
+        a.stop("SIGINT");
+        assert_eq!(a.command().joint_velocity, vec![0.0, 0.0]);
+        a.stop("stop topic");
+        offer(&mut a, 1.01, [0.0; 2]).unwrap();
+        assert_eq!(a.begin_tick(1.011), TickPlan::Zero);
+        // No watchdog fault over a stopped loop either.
+        assert_eq!(a.begin_tick(2.0), TickPlan::Zero);
+        assert_eq!(
+            (a.phase(), a.stopped(), a.fault()),
+            (Phase::Stopped, Some("SIGINT"), None)
+        );
+    }
+
+    #[test]
+    fn commands_are_scaled_into_the_velocity_limits_and_never_non_finite() {
+        let mut a = arm();
+        offer(&mut a, 1.0, [0.0; 2]).unwrap();
+        a.begin_tick(1.001);
+        // j2 asks for twice its 0.5 rad/s: both joints are halved, the direction kept.
+        a.apply(&Command {
+            joint_velocity: vec![0.4, -1.0],
+            finger: 1.7,
+        })
+        .unwrap();
+        assert_eq!(a.command().joint_velocity, vec![0.2, -0.5]);
+        assert_eq!(a.command().finger, 1.0);
+        let e = a
+            .apply(&Command {
+                joint_velocity: vec![0.1, f64::NAN],
+                finger: 0.0,
+            })
+            .unwrap_err();
+        assert!(
+            matches!(e, LiveFault::Command { field: "joint_velocity", joint: 1, value } if value.is_nan()),
+            "{e}"
+        );
+        assert_eq!(a.command().joint_velocity, vec![0.0, 0.0]);
+        assert_eq!(a.phase(), Phase::Fault);
+    }
+
+    #[test]
+    fn the_latency_is_measured_only_for_commands_computed_by_their_tick() {
+        let mut a = arm();
+        offer(&mut a, 1.0, [0.0; 2]).unwrap();
+        a.begin_tick(1.004);
+        a.apply(&Command::new(2)).unwrap();
+        a.mark_sent(1.005);
+        assert_eq!(
+            a.last_timing().latency.map(|l| (l * 1e6).round()),
+            Some(5000.0)
+        );
+        // A held command is not the effect of a new sample.
+        a.begin_tick(1.014);
+        a.mark_sent(1.015);
+        assert_eq!(a.last_timing().latency, None);
+        assert_eq!(a.timing().latency.count(), 1);
+        assert_eq!(a.timing().period.count(), 1);
+        assert_eq!(a.ticks(), 2);
+        assert!((a.last_timing().sample_age.unwrap() - 0.014).abs() < 1e-12);
+        assert!((a.last_timing().jitter.unwrap()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn configurations_out_of_range_are_refused() {
+        let mut c = config();
+        c.period = 0.0;
+        assert!(LiveArm::new(c).unwrap_err().contains("period"));
+        let mut c = config();
+        c.velocity_limits.pop();
+        assert!(LiveArm::new(c).is_err());
+        let mut c = config();
+        c.finger_joints = vec!["j1".into()];
+        assert!(LiveArm::new(c).unwrap_err().contains("named twice"));
+        let mut c = config();
+        c.effort_check_time = f64::NAN;
+        assert!(LiveArm::new(c).is_err());
     }
 }

@@ -32,7 +32,7 @@
 //! let names = ["j1".to_string(), "j2".to_string()];
 //! let mut config = LiveConfig::new(names.to_vec(), 0.01, vec![1.0, 1.0]);
 //! config.effort_check_time = 0.0;
-//! let mut arm = LiveArm::new(config)?;
+//! let mut arm = LiveArm::new(config).expect("a valid configuration");
 //! assert_eq!(arm.begin_tick(0.0), TickPlan::Zero); // waiting for a first sample
 //! let accepted = arm.offer(100.0, 100.001, &["j1", "j2"], &[0.1, 0.2], &[0.0; 2], &[1.0, 2.0])?;
 //! assert!(accepted.is_ok());

@@ -25,7 +25,8 @@ pub struct Quantiles {
 /// A histogram of non-negative durations with log-spaced bins from 1 µs to 100 s (values
 /// beyond go to the last bin; the maximum is kept exactly). A quantile is the mean of the
 /// values in its bin: within one bin's width (6 %) of the exact quantile whatever the run's
-/// length, and exact when the bin's values are equal (a steady 10 ms period reads 10 ms).
+/// length, and the value itself (to rounding) when the bin's values are equal (a steady 10 ms
+/// period reads 10 ms).
 #[derive(Clone, PartialEq)]
 pub struct Histogram {
     bins: [u64; BINS],
@@ -64,8 +65,8 @@ impl Histogram {
         let bin = if v < FLOOR {
             0
         } else {
-            // Saturating float-to-int cast: infinity lands in the last bin.
-            (1 + ((v / FLOOR).log10() * PER_DECADE) as usize).min(BINS - 1)
+            // Clamped before the cast: infinity lands in the last bin.
+            (1.0 + (v / FLOOR).log10() * PER_DECADE).min((BINS - 1) as f64) as usize
         };
         self.bins[bin] += 1;
         self.sums[bin] += v.min(f64::MAX);
@@ -119,4 +120,54 @@ pub struct LoopTiming {
     pub latency: Histogram,
     /// From the stamp of the newest sample to the tick, at each tick that has one.
     pub sample_age: Histogram,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_steady_value_reads_exactly_and_the_maximum_is_exact() {
+        let mut h = Histogram::default();
+        assert_eq!(h.quantiles().p50, None);
+        for _ in 0..1000 {
+            h.add(0.01);
+        }
+        h.add(0.0173);
+        let q = h.quantiles();
+        assert_eq!((q.count, q.max), (1001, Some(0.0173)));
+        for p in [q.p50, q.p99] {
+            assert!((p.unwrap() - 0.01).abs() < 1e-15, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn quantiles_of_a_spread_are_within_a_bin() {
+        let mut h = Histogram::default();
+        // 1 .. 10 000 µs uniformly: p50 = 5 ms, p99 = 9.9 ms.
+        for k in 1..=10_000 {
+            h.add(k as f64 * 1e-6);
+        }
+        let (p50, p99) = (h.quantile(0.5).unwrap(), h.quantile(0.99).unwrap());
+        assert!((p50 / 5e-3 - 1.0).abs() < 0.06, "{p50}");
+        assert!((p99 / 9.9e-3 - 1.0).abs() < 0.06, "{p99}");
+        // Negative values (a clock step) count as 0, NaN is ignored, infinity is the max.
+        h.add(-1.0);
+        h.add(f64::NAN);
+        assert_eq!(h.count(), 10_001);
+        h.add(f64::INFINITY);
+        assert_eq!(h.quantiles().max, Some(f64::INFINITY));
+        assert_eq!(h.quantile(0.0), Some(0.0));
+    }
+
+    #[test]
+    fn memory_does_not_grow_with_the_values() {
+        let size = std::mem::size_of::<LoopTiming>();
+        assert!(size < 64 * 1024, "{size} bytes");
+        let mut h = Histogram::default();
+        for k in 0..1_000_000 {
+            h.add((k % 977) as f64 * 1e-5);
+        }
+        assert_eq!(h.count(), 1_000_000);
+    }
 }
