@@ -51,6 +51,8 @@ pub mod native {
     #[pymodule_export]
     use super::bench::{_bench_episode, _bench_set};
     #[pymodule_export]
+    use super::live::grade_live;
+    #[pymodule_export]
     use super::recording::{estimate, read_joint_states, read_recording, recording_info};
     #[pymodule_export]
     use super::workflows::{run_bench, run_demo};

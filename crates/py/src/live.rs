@@ -347,3 +347,45 @@ impl LiveLoop {
         ))
     }
 }
+
+/// A Python value (dicts, lists, numbers, strings) as JSON, through `json.dumps`: `what`
+/// names it in the error (a NaN, or an object JSON cannot hold).
+fn to_json(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+    let py = obj.py();
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("allow_nan", false)?;
+    let text: String = py
+        .import("json")?
+        .call_method("dumps", (obj,), Some(&kwargs))
+        .map_err(|e| {
+            crate::errors::input_error(format!(
+                "argument '{what}' is not JSON data: {}",
+                e.value(py)
+            ))
+        })?
+        .extract()?;
+    serde_json::from_str(&text)
+        .map_err(|e| crate::errors::input_error(format!("argument '{what}': {e}")))
+}
+
+/// Grades a grasp that ran through ROS with the bench's rules (tactile success, false,
+/// unfelt contact, closing on air, the settled window's estimated and true force): `truth`
+/// is the simulated driver's truth.json (parsed), `summary` the live node's summary.json
+/// (parsed: its `clock` and `verdict`), `recording` the node's run.mcap. The clocks are
+/// aligned through the joint states' stamps; times in the result are the node's (s since its
+/// first joint state). Returns the outcome as a dict (the keys of the bench's grade).
+#[pyfunction]
+pub(crate) fn grade_live<'py>(
+    truth: &Bound<'py, PyAny>,
+    summary: &Bound<'py, PyAny>,
+    recording: PathBuf,
+) -> PyResult<Bound<'py, PyDict>> {
+    let py = truth.py();
+    let (truth, summary) = (to_json("truth", truth)?, to_json("summary", summary)?);
+    let outcome = py.detach(|| {
+        guard(|| {
+            tg_app::live_grade::grade_live(&truth, &summary, &recording).map_err(pipeline_error)
+        })
+    })?;
+    Ok(crate::pyjson::to_py(py, &outcome)?.cast_into::<PyDict>()?)
+}

@@ -12,6 +12,7 @@ __all__ = [
     "Arm",
     "BiasModel",
     "ControllerParams",
+    "LiveLoop",
     "ParamsSection",
     "Sim",
     "SimBatch",
@@ -21,6 +22,7 @@ __all__ = [
     "_bench_set",
     "_debug_panic",
     "estimate",
+    "grade_live",
     "read_joint_states",
     "read_recording",
     "recording_info",
@@ -460,4 +462,8 @@ def run_bench(
     max_time: float = 70.0,
     collect_seconds: float | None = None,
     epochs: int | None = None,
+) -> dict[str, Any]: ...
+
+def grade_live(
+    truth: Mapping[str, Any], summary: Mapping[str, Any], recording: str | PathLike[str]
 ) -> dict[str, Any]: ...
