@@ -58,10 +58,43 @@ def loop(n: int, wrapped: bool) -> None:
         step(ctrl, q, zeros, tau, t=i * 1e-3)
 
 
+def print_rows(rows: list[tuple[str, float, float]]) -> None:
+    print(f"## Python per-call cost ({platform.python_implementation()} {platform.python_version()}, "
+          f"numpy {np.__version__}, tactile_grasp {tg.__version__}, {platform.machine()})\n")
+    print("| call | median | min |")
+    print("|---|---|---|")
+    for name, med, lo in rows:
+        print(f"| {name} | {fmt_time(med)} | {fmt_time(lo)} |")
+
+
+def add_live(add: Callable[..., None], tau: np.ndarray) -> None:
+    """The live node's per-period calls on a `LiveLoop` (bias none, the arm still, no effort
+    check): a joint state of the 6 arm joints and 2 fingers offered as rospy hands it over
+    (tuples), the tick, the sent mark; and the three in one period."""
+    names = tuple(tg.Arm.mico().joint_names) + ("finger_1", "finger_2")
+    position = tuple(HOME) + (0.0, 0.0)
+    velocity = (0.0,) * 8
+    effort = tuple(tau) + (0.0, 0.0)
+    ctrl = tg.TactileController(tg.BiasModel.none(residual_std=np.full(6, 0.05)), "default", rate_hz=100.0)
+    live = tg.LiveLoop(ctrl, finger_joints=["finger_1", "finger_2"], effort_check_time=0.0)
+    clock = iter(np.arange(100_000_000) * 1e-2)
+
+    def period() -> object:
+        stamp = next(clock)
+        live.offer_joint_state(stamp, names, position, velocity, effort, stamp)
+        command = live.tick(stamp)
+        live.mark_sent(stamp)
+        return command
+
+    add("LiveLoop: offer_joint_state + tick + mark_sent, 6 joints + 2 fingers (incl. next(clock))", period)
+    assert live.fault is None, live.fault
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (noisier)")
     ap.add_argument("--tick", action="store_true", help="only the references and the controller's step rows")
+    ap.add_argument("--live", action="store_true", help="only the references and LiveLoop's rows")
     ap.add_argument("--loop", type=int, metavar="N", help="only N model-free steps (for valgrind)")
     ap.add_argument("--wrapped", action="store_true", help="with --loop: through the Python error wrapper")
     args = ap.parse_args()
@@ -102,6 +135,11 @@ def main() -> None:
 
     add("Python: empty function call (reference)", noop)
     add("numpy: q + 1.0 (reference)", lambda: q + 1.0)
+    if args.live:
+        add_live(add, tau)
+        print_rows(rows)
+        print(f"\n(`{' '.join(sys.argv)}`)")
+        return
     if not args.tick:
         add("Arm.forward(q) -> 4x4", lambda: arm.forward(q))
         add("Arm.jacobian(q) -> 6x6", lambda: arm.jacobian(q))
@@ -157,12 +195,7 @@ def main() -> None:
     if not args.tick:
         add("BiasModel.predict(q, qd), paper-mlp", lambda: models["paper-mlp"].predict(q, zeros))
 
-    print(f"## Python per-call cost ({platform.python_implementation()} {platform.python_version()}, "
-          f"numpy {np.__version__}, tactile_grasp {tg.__version__}, {platform.machine()})\n")
-    print("| call | median | min |")
-    print("|---|---|---|")
-    for name, med, lo in rows:
-        print(f"| {name} | {fmt_time(med)} | {fmt_time(lo)} |")
+    print_rows(rows)
 
     if args.tick:
         print(f"\n(`{' '.join(sys.argv)}`)")
