@@ -22,8 +22,8 @@ use crate::errors::{exclusive, guard, pipeline_error, shared, Checked, LiveInput
 /// its own timer once per period, sends the command and calls `mark_sent`. Times are seconds
 /// on the node's clock (ROS time): the stamps, `arrival`, `now` and `sent` must share it. The
 /// controller is the same object as `controller` (its wrench and status can be read between
-/// ticks); a tick borrows it, so a call on it from another thread during a tick raises
-/// `ConcurrentUseError`.
+/// ticks). Calls from several threads (a subscriber's, a timer's) are serialised by the GIL:
+/// every call holds it throughout, and a tick borrows the controller only while it runs.
 ///
 /// Example:
 ///     >>> loop = tg.LiveLoop(ctrl, finger_joints=["m1n6s200_joint_finger_1"])  # doctest: +SKIP

@@ -288,8 +288,8 @@ class TactileController:
         finger: float = 0.0,
     ) -> TactileController: ...
 
-# The native live loop behind the ROS node: a call while another thread's call uses it (or its
-# controller, during a tick) raises ConcurrentUseError.
+# The native live loop behind the ROS node: its calls hold the GIL throughout, so a subscriber's
+# thread and a timer's can share it; a tick borrows the controller only while it runs.
 @final
 class LiveLoop:
     def __new__(
