@@ -173,6 +173,12 @@ def test_a_nan_position_raises_and_latches_a_fault_with_a_zero_command(model: tg
     with pytest.raises(tg.LiveInputError, match="effort has 6 values for 8 names"):
         third.offer_joint_state(RESET, names, q, qd, tau[:6], arrival=RESET)
     assert third.fault is not None
+    fourth, sim, arm = start(model)
+    with pytest.raises(tg.LiveInputError, match="name must be a sequence of str"):
+        fourth.offer_joint_state(RESET, list(range(8)), q, qd, tau, arrival=RESET)
+    with pytest.raises(tg.LiveInputError, match="effort must be a sequence of numbers"):
+        start(model)[0].offer_joint_state(RESET, names, q, qd, ["x"] * 8, arrival=RESET)
+    assert fourth.fault is not None and fourth.status == "fault"
 
 
 def test_the_watchdog_zeroes_the_first_tick_past_its_deadline(model: tg.BiasModel) -> None:

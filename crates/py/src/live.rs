@@ -177,9 +177,19 @@ impl LiveLoop {
         // allocation per message.
         let mut held: [Option<Bound<'_, PyString>>; MAX_NAMES] = std::array::from_fn(|_| None);
         let mut count = 0usize;
-        let not_names = || LiveInputError::new_err("joint state: name must be a sequence of str");
-        for item in names.try_iter().map_err(|_| not_names())? {
-            let item = item?.cast_into::<PyString>().map_err(|_| not_names())?;
+        const NOT_NAMES: &str = "joint state: name must be a sequence of str";
+        let items = match names.try_iter() {
+            Ok(items) => items,
+            Err(_) => {
+                inner(&mut me.session).refuse_message(NOT_NAMES.to_string());
+                return Err(LiveInputError::new_err(NOT_NAMES));
+            }
+        };
+        for item in items {
+            let Ok(item) = item.and_then(|i| Ok(i.cast_into::<PyString>()?)) else {
+                inner(&mut me.session).refuse_message(NOT_NAMES.to_string());
+                return Err(LiveInputError::new_err(NOT_NAMES));
+            };
             if count == MAX_NAMES {
                 let e = RsLiveInputError::TooManyNames {
                     names: names.len().unwrap_or(count + 1),
@@ -193,8 +203,13 @@ impl LiveLoop {
         }
         let mut strs: [&str; MAX_NAMES] = [""; MAX_NAMES];
         for (s, h) in strs.iter_mut().zip(&held[..count]) {
-            if let Some(h) = h {
-                *s = h.to_str()?;
+            // A str that is not valid UTF-8 (a lone surrogate) names no joint of the arm.
+            match h.as_ref().map(|h| h.to_str()) {
+                Some(Ok(name)) => *s = name,
+                _ => {
+                    inner(&mut me.session).refuse_message(NOT_NAMES.to_string());
+                    return Err(LiveInputError::new_err(NOT_NAMES));
+                }
             }
         }
         for (field, obj, buf) in [
