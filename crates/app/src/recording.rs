@@ -1,5 +1,7 @@
 //! One grasp episode into an MCAP recording: joint states and torques, the estimated and the
-//! true hand wrench, the controller's state, link frames, the scene, and grasp events.
+//! true hand wrench, the controller's state, link frames, the scene, and grasp events; a live
+//! session's recording ([`LiveRecording`]) with the same recorder, without truth or scene, plus
+//! the filtered estimate, the driver's own wrench and the loop's timing.
 
 use std::path::Path;
 
