@@ -5,14 +5,16 @@ at run time from their ``.msg`` and ``.action`` text.
 and by the MD5 sum of their definition (comments and whitespace stripped), so classes generated
 with ``genpy.dynamic`` from the same field lists as Kinova's files
 (``kinova_msgs/msg/JointVelocity.msg``, ``JointAngles.msg``, ``FingerPosition.msg``,
-``action/SetFingersPosition.action`` in ``Kinovarobotics/kinova-ros``) talk to a real
-``kinova_driver``. The action's seven messages are expanded as ``genmsg`` expands any
-``.action`` file.
+``action/SetFingersPosition.action``, ``srv/Start.srv``, ``Stop.srv``, ``HomeArm.srv`` in
+``Kinovarobotics/kinova-ros``) talk to a real ``kinova_driver``. The action's seven messages are
+expanded as ``genmsg`` expands any ``.action`` file; a service is its request and response
+messages plus the service's MD5 sum, which ``genmsg`` computes from the two definitions.
 
 Use :func:`messages` (it imports ROS 1 on first call)::
 
     msgs = messages()
     velocity = msgs.JointVelocity(joint1=10.0)     # deg/s
+    rospy.ServiceProxy("/m1n6s200_driver/in/stop", msgs.Stop)()
 """
 
 from __future__ import annotations
@@ -79,6 +81,13 @@ _DEFINITIONS = {
 
 _SEPARATOR = "=" * 80
 
+# The services' request and response fields (kinova_msgs/srv/*.srv: no request fields).
+_SERVICES = {
+    "kinova_msgs/Start": ("", "string start_result\n"),
+    "kinova_msgs/Stop": ("", "string stop_result\n"),
+    "kinova_msgs/HomeArm": ("", "string homearm_result\n"),
+}
+
 
 def _concatenated(core: str) -> str:
     """The message text genpy.dynamic takes: the core type's, then every other's."""
@@ -100,6 +109,35 @@ class KinovaMessages:
     SetFingersPositionGoal: Any
     SetFingersPositionResult: Any
     SetFingersPositionFeedback: Any
+    Start: Any
+    Stop: Any
+    HomeArm: Any
+
+
+def _service(name: str, request: str, response: str) -> Any:
+    """A service class as rospy takes it (``_type``, ``_md5sum``, ``_request_class``,
+    ``_response_class``), like genpy's generated ``srv`` modules."""
+    import genmsg
+    import genmsg.gentools
+    import genmsg.msg_loader
+    import genpy.dynamic
+
+    classes = {}
+    for part, text in (("Request", request), ("Response", response)):
+        classes.update(genpy.dynamic.generate_dynamic(f"{name}{part}", text))
+    context = genmsg.MsgContext.create_default()
+    spec = genmsg.msg_loader.load_srv_from_string(context, f"{request}---\n{response}", name)
+    genmsg.msg_loader.load_depends(context, spec, {})
+    return type(
+        name.split("/")[1],
+        (),
+        {
+            "_type": name,
+            "_md5sum": genmsg.gentools.compute_md5(context, spec),
+            "_request_class": classes[f"{name}Request"],
+            "_response_class": classes[f"{name}Response"],
+        },
+    )
 
 
 _cache: KinovaMessages | None = None
@@ -127,5 +165,6 @@ def messages() -> KinovaMessages:
             SetFingersPositionGoal=generated[f"{_ACTION}Goal"],
             SetFingersPositionResult=generated[f"{_ACTION}Result"],
             SetFingersPositionFeedback=generated[f"{_ACTION}Feedback"],
+            **{name.split("/")[1]: _service(name, *fields) for name, fields in _SERVICES.items()},
         )
     return _cache
