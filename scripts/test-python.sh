@@ -60,8 +60,19 @@ echo "   built and installed in $(( $(date +%s) - start )) s"
 # Import from the installed package only: run from a directory that has no tactile_grasp/.
 python -c "import tactile_grasp, sys; print('   tactile_grasp', tactile_grasp.__version__, 'from', tactile_grasp.__file__)"
 
+# The ROS 1 tests (tests/python/test_ros1_*.py) run a real rosmaster, the simulated driver and
+# the live node: Debian's ROS 1 packages, installed here by the project's own script on a fresh
+# machine (as root; idempotent, a second of checking when they are there). Without root and
+# without ROS they skip, naming the script; under CI=true they fail instead.
+echo "== ROS 1 (bash scripts/install-ros1.sh)"
+if [ "$(id -u)" = 0 ]; then
+  bash scripts/install-ros1.sh
+elif ! bash scripts/install-ros1.sh; then
+  echo "   not root and ROS 1 missing: the ROS 1 tests will skip (under CI=true they fail)"
+fi
+
 echo "== pytest tests/python"
-python -m pytest -q tests/python
+python -m pytest -q -rs tests/python
 
 echo "== pytest --nbmake notebooks (small data)"
 # The notebooks write into target/ (emptied first), not a new folder of the system's /tmp per run.

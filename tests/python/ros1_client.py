@@ -80,7 +80,7 @@ def main(plan_path: str, out_path: str) -> int:
     plan = json.loads(Path(plan_path).read_text())
     names = DriverNames(plan.get("robot_name", "m1n6s200"))
     msgs = messages()
-    rospy.init_node("tg_test_client", disable_signals=True)
+    rospy.init_node(f"tg_test_client_{names.robot_name}", disable_signals=True)
     rec = Recorder()
     rospy.Subscriber(names.joint_state, JointState, rec.on_joint_state, queue_size=1000, tcp_nodelay=True)
     rospy.Subscriber(names.joint_torques, msgs.JointAngles, rec.on_torques, queue_size=1000)

@@ -1,7 +1,10 @@
 """The simulated kinova-ros driver through a real ROS 1 master: a ``rosmaster`` on 127.0.0.1 and
 a free port for this module, the driver (``python -m tactile_grasp.ros1 sim-driver``) and a rospy
 client (``ros1_client.py``) as separate processes. Under CI=true these tests run or fail; elsewhere,
-without ROS 1, they skip naming scripts/install-ros1.sh."""
+without ROS 1, they skip naming scripts/install-ros1.sh.
+
+The scenarios run once per module, three at a time, each with its own robot name (so its own
+driver node and topics) under the one master; each test asserts on one scenario's recording."""
 
 from __future__ import annotations
 
@@ -9,7 +12,8 @@ import json
 import math
 import signal
 import socket
-import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,12 +31,111 @@ from tactile_grasp.ros1.kinova import (
 
 CLIENT = Path(__file__).with_name("ros1_client.py")
 OBJECT = "soda_can"
-NAMES = DriverNames("m1n6s200")
-# Bounds of every wait: the driver's start-up, a client's whole plan beyond its own durations.
+# Bounds of every wait: the driver's start-up and exit, a client's plan beyond its own durations.
 STARTUP_TIMEOUT = 30.0
+EXIT_TIMEOUT = 15.0
 PLAN_MARGIN = 30.0
-# action_msgs/GoalStatus.
+# actionlib_msgs/GoalStatus.
 SUCCEEDED, ABORTED, PREEMPTED = 3, 4, 2
+GRAVITY_PARAMETER = "torque_parameters/publish_torque_with_gravity_compensation"
+CLOSED = FINGER_UNITS_CLOSED
+REACH = 1500.0
+
+
+@dataclass
+class Scenario:
+    """A driver (its extra arguments) and the client's plan (None: no client, the driver is
+    left to end by itself)."""
+
+    args: list[str]
+    steps: list[dict] | None
+    robot_name: str = ""
+    # Filled by run(): the client's recording, the driver's truth, exit code and output.
+    rec: dict = field(default_factory=dict)
+    truth: dict | None = None
+    code: int | None = None
+    output: str = ""
+    truth_path: Path | None = None
+
+
+def scenarios() -> dict[str, Scenario]:
+    stream = lambda deg_s, rate, seconds, joint=6: {  # noqa: E731
+        "op": "stream", "joint": joint, "deg_s": deg_s, "rate": rate, "seconds": seconds,
+    }
+    listen = lambda seconds: {"op": "listen", "seconds": seconds}  # noqa: E731
+    fingers = lambda units, timeout: {"op": "fingers", "goal": [units, units, 0.0], "timeout": timeout}  # noqa: E731
+    return {
+        # The default robot name; SIGTERM at the end (the truth test).
+        "idle": Scenario([], [listen(2.0)], robot_name="m1n6s200"),
+        "velocity": Scenario(
+            # Back at 200 Hz: 2 s worth of -10 deg/s, the hand 10 deg short of the start (25 deg
+            # either way, a finger touches the table).
+            [], [listen(0.2), stream(10.0, 100, 1.0), listen(0.5), stream(-10.0, 200, 1.0), listen(1.6)]
+        ),
+        "velocity_deg": Scenario(["--no-convert-joint-velocities"], [listen(0.2), stream(10.0, 100, 1.0), listen(0.5)]),
+        "fingers": Scenario(
+            [],
+            [
+                fingers(REACH, 10.0),
+                listen(0.2),
+                # Fully closed: the can stands between the fingers at the start pose, so they
+                # stop on it and the server reports the stall (aborted, the grip kept).
+                fingers(CLOSED, 15.0),
+                listen(0.2),
+                {"op": "fingers_preempt", "first": [REACH, REACH, 0.0], "second": [0.0, 0.0, 0.0], "after": 0.15,
+                 "timeout": 10.0},
+            ],
+        ),
+        "stop": Scenario(
+            [],
+            [
+                stream("nan", 100, 0.3),
+                {"op": "service", "name": "stop"},
+                stream(10.0, 100, 0.5),
+                fingers(REACH, 5.0),
+                {"op": "service", "name": "start"},
+                stream(10.0, 100, 0.5),
+                listen(0.2),
+                stream(-20.0, 100, 0.5),
+                {"op": "service", "name": "home_arm"},
+                listen(0.1),
+            ],
+        ),
+        "placeholder": Scenario(["--effort", "placeholder"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}]),
+        "gravity": Scenario(["--effort", "gravity-compensated"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}]),
+        "raw_param": Scenario([], [{"op": "param", "name": GRAVITY_PARAMETER}]),
+        "faults": Scenario(["--drop", "0.1", "--delay-ms", "50", "--delay-fraction", "0.1"], [listen(3.0)]),
+        "die": Scenario(["--die-at", "0.3"], None),
+        "max_time": Scenario(["--max-time", "0.5"], None),
+    }
+
+
+def run(master: harness.RosMaster, root: Path, key: str, s: Scenario) -> Scenario:
+    """Starts the driver, runs the client's plan, ends the driver (SIGTERM) and reads its truth."""
+    s.robot_name = s.robot_name or f"sim_{key}"
+    tmp = root / key
+    tmp.mkdir()
+    ready, s.truth_path = tmp / "ready", tmp / "truth.json"
+    args = ["sim-driver", "--object", OBJECT, "--robot-name", s.robot_name]
+    args += ["--ready-file", str(ready), "--truth", str(s.truth_path), *s.args]
+    with master.spawn(args, name=f"driver-{key}") as driver:
+        try:
+            driver.wait_for_file(ready, STARTUP_TIMEOUT)
+            if s.steps is not None:
+                plan, out = tmp / "plan.json", tmp / "client.json"
+                plan.write_text(json.dumps({"robot_name": s.robot_name, "steps": s.steps}))
+                busy = sum(step.get("seconds", 0.0) + step.get("timeout", 0.0) for step in s.steps)
+                with master.spawn([str(CLIENT), str(plan), str(out)], name=f"client-{key}", module=None) as client:
+                    code = client.wait(busy + PLAN_MARGIN)
+                    assert code == 0, client.output()
+                s.rec = json.loads(out.read_text())
+                driver.signal(signal.SIGTERM)
+            s.code = driver.wait(EXIT_TIMEOUT)
+        finally:
+            s.output = driver.output()
+    if s.truth_path.exists():
+        s.truth = json.loads(s.truth_path.read_text())
+    return s
 
 
 @pytest.fixture(scope="module")
@@ -43,55 +146,36 @@ def master(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def runs(master, tmp_path_factory) -> dict[str, Scenario | BaseException]:
+    root = tmp_path_factory.mktemp("scenarios")
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        futures = {key: pool.submit(run, master, root, key, s) for key, s in scenarios().items()}
+        done = {}
+        for key, f in futures.items():
+            try:
+                done[key] = f.result()
+            except Exception as e:  # noqa: BLE001 - reported by the test that needs it
+                done[key] = e
+    return done
+
+
+def scenario(runs, key: str) -> Scenario:
+    s = runs[key]
+    if isinstance(s, BaseException):
+        raise AssertionError(f"scenario {key} failed to run: {s}") from s
+    return s
+
+
+def ended_by_sigterm(s: Scenario) -> dict:
+    assert s.code == 0, s.output
+    assert s.truth is not None, s.output
+    return s.truth
+
+
+@pytest.fixture(scope="module")
 def sim_start() -> dict:
-    """The simulation's first sample: what the driver starts from."""
+    """The simulation's first sample: what every driver starts from."""
     return tg.Sim(OBJECT, 0, control_rate_hz=100).reset()
-
-
-class Driver:
-    """A driver process and its ready file."""
-
-    def __init__(self, master: harness.RosMaster, tmp: Path, *args: str) -> None:
-        self.ready = tmp / "driver.ready"
-        self.truth = tmp / "truth.json"
-        self.child = master.spawn(
-            ["sim-driver", "--object", OBJECT, "--ready-file", str(self.ready), "--truth", str(self.truth), *args],
-            name=f"driver-{tmp.name}",
-        )
-        self.child.wait_for_file(self.ready, STARTUP_TIMEOUT)
-
-    def terminate(self) -> dict:
-        """SIGTERM; the truth it wrote."""
-        self.child.signal(signal.SIGTERM)
-        code = self.child.wait(10.0)
-        assert code == 0, self.child.output()
-        return json.loads(self.truth.read_text())
-
-
-@pytest.fixture
-def driver(master, tmp_path):
-    """A factory of drivers (one at a time: they share the node name), killed after the test."""
-    started = []
-
-    def start(*args: str) -> Driver:
-        d = Driver(master, tmp_path, *args)
-        started.append(d)
-        return d
-
-    yield start
-    for d in started:
-        d.child.kill()
-
-
-def run_plan(master: harness.RosMaster, tmp: Path, steps: list[dict]) -> dict:
-    """Runs the client with ``steps``; its recording."""
-    plan, out = tmp / "plan.json", tmp / "client.json"
-    plan.write_text(json.dumps({"robot_name": NAMES.robot_name, "steps": steps}))
-    busy = sum(s.get("seconds", 0.0) + s.get("timeout", 0.0) for s in steps)
-    with master.spawn([str(CLIENT), str(plan), str(out)], name=f"client-{tmp.name}", module=None) as client:
-        code = client.wait(busy + PLAN_MARGIN)
-        assert code == 0, client.output()
-    return json.loads(out.read_text())
 
 
 def states(rec: dict, start: float | None = None, end: float | None = None) -> dict[str, np.ndarray]:
@@ -100,10 +184,14 @@ def states(rec: dict, start: float | None = None, end: float | None = None) -> d
     return {
         "recv": np.array([r[0] for r in rows]),
         "stamp": np.array([r[1] for r in rows]),
-        "position": np.array([r[2] for r in rows]),
-        "velocity": np.array([r[3] for r in rows]),
-        "effort": np.array([r[4] for r in rows]),
+        "position": np.array([r[2] for r in rows]).reshape(len(rows), -1),
+        "velocity": np.array([r[3] for r in rows]).reshape(len(rows), -1),
+        "effort": np.array([r[4] for r in rows]).reshape(len(rows), -1),
     }
+
+
+def at_rows(value, n: int) -> np.ndarray:
+    return np.tile(np.asarray(value, dtype=float), (n, 1))
 
 
 def assert_mostly_at(v: np.ndarray, expected: float) -> None:
@@ -115,7 +203,7 @@ def assert_mostly_at(v: np.ndarray, expected: float) -> None:
     assert np.mean(np.abs(v - expected) < 0.05 * abs(expected)) >= 0.9, v
 
 
-def test_master_listens_on_loopback_only(master):
+def test_master_listens_on_loopback_only(master, runs):
     assert master.uri == f"http://127.0.0.1:{master.port}"
     assert master.env["ROS_IP"] == "127.0.0.1" and "ROS_HOSTNAME" not in master.env
     assert master.port != 11311
@@ -132,15 +220,16 @@ def test_master_listens_on_loopback_only(master):
             assert s.connect_ex((address, master.port)) != 0, f"the master answers on {address}"
 
 
-def test_joint_state_names_order_units(master, driver, tmp_path, sim_start):
-    d = driver()
-    rec = run_plan(master, tmp_path, [{"op": "listen", "seconds": 1.0}])
-    assert rec["names"] == NAMES.joint_state_names
+def test_joint_state_names_order_units(runs, sim_start):
+    s = scenario(runs, "idle")
+    rec = s.rec
+    assert rec["names"] == DriverNames().joint_state_names
     js = states(rec)
-    assert len(js["stamp"]) >= 50
+    n = len(js["stamp"])
+    assert n >= 100
     arm = tg.Arm.mico()
     # Positions: rad, the simulation's (the arm holds its start without commands).
-    np.testing.assert_allclose(js["position"][:, :6], np.tile(sim_start["q"], (len(js["stamp"]), 1)), atol=1e-3)
+    np.testing.assert_allclose(js["position"][:, :6], at_rows(sim_start["q"], n), atol=1e-3)
     assert np.all(js["position"][:, :6] >= arm.lower_limits - 1e-6)
     assert np.all(js["position"][:, :6] <= arm.upper_limits + 1e-6)
     # Fingers as units * 80/6800 deg (open: ~0), the tips 0 as the real driver.
@@ -149,7 +238,7 @@ def test_joint_state_names_order_units(master, driver, tmp_path, sim_start):
     # Velocities rad/s (at rest), none for fingers.
     assert np.all(np.abs(js["velocity"][:, :6]) < 1e-2)
     assert np.all(js["velocity"][:, 6:] == 0.0)
-    # Efforts: the sensed torques (N m): the simulation's at the start, its gravity load on
+    # Efforts (raw): the sensed torques, N m: the simulation's at the start, its gravity load on
     # joint 2 of several N m; none for fingers.
     np.testing.assert_allclose(js["effort"][:, :6].mean(axis=0), sim_start["tau_s"], atol=0.3)
     assert js["effort"][:, 1].mean() > 5.0
@@ -162,234 +251,176 @@ def test_joint_state_names_order_units(master, driver, tmp_path, sim_start):
     force = np.linalg.norm(np.array([w[2][:3] for w in rec["tool_wrench"]]), axis=1)
     # Nothing touches: the truth is 0, the driver's model-based estimate is off by its bias.
     assert 0.2 < force.mean() < 6.0
-    d.terminate()
+    assert not any(s.truth["trace"]["contact_true"])
 
 
-def test_joint_states_at_100_hz(master, driver, tmp_path):
-    d = driver()
-    rec = run_plan(master, tmp_path, [{"op": "listen", "seconds": 2.0}])
-    js = states(rec)
+def test_joint_states_at_100_hz(runs):
+    js = states(scenario(runs, "idle").rec)
     for clock in ("stamp", "recv"):
         t = js[clock]
         rate = (len(t) - 1) / (t[-1] - t[0])
         assert 90.0 <= rate <= 110.0, f"{clock}: {rate:.1f} Hz"
     assert np.all(np.diff(js["stamp"]) > 0)
     assert abs(np.median(np.diff(js["stamp"])) - COMMAND_PERIOD) < 0.1 * COMMAND_PERIOD
-    d.terminate()
 
 
-@pytest.mark.parametrize("convert", [True, False], ids=["rad_s", "deg_s"])
-def test_velocity_streamed_at_100_hz_moves_at_the_commanded_speed(master, driver, tmp_path, convert):
-    d = driver(*([] if convert else ["--no-convert-joint-velocities"]))
-    rec = run_plan(
-        master,
-        tmp_path,
-        [
-            {"op": "listen", "seconds": 0.2},
-            {"op": "stream", "joint": 6, "deg_s": 10.0, "rate": 100, "seconds": 1.0},
-            {"op": "listen", "seconds": 0.5},
-        ],
-    )
+@pytest.mark.parametrize("key", ["velocity", "velocity_deg"], ids=["rad_s", "deg_s"])
+def test_velocity_streamed_at_100_hz_moves_at_the_commanded_speed(runs, key):
+    s = scenario(runs, key)
+    rec = s.rec
     stream = rec["steps"][1]
     first, last = stream["sent"][0], stream["sent"][-1]
     moving = states(rec, first + 0.2, last)
-    expected = rad(10.0) if convert else 10.0
+    expected = rad(10.0) if key == "velocity" else 10.0
     assert_mostly_at(moving["velocity"][:, 5], expected)
     assert np.all(np.abs(moving["velocity"][:, :5]) < 0.05 * expected)
     # Position in rad whatever the velocity unit: 10 deg/s for 1 s.
-    before, after = states(rec, end=first), states(rec, start=last + 0.3)
+    before, after = states(rec, end=first), states(rec, last + 0.3, rec["steps"][2]["end"])
     turned = after["position"][0, 5] - before["position"][-1, 5]
     assert turned == pytest.approx(rad(10.0) * 1.0, rel=0.1)
     # The stream ended: the FIFO ran dry and the arm stopped.
+    assert len(after["stamp"]) > 10
     assert np.all(np.abs(after["velocity"][:, 5]) < 0.02 * expected)
-    truth = d.terminate()
-    assert truth["driver"]["commands_accepted"] == len(stream["sent"])
+    truth = ended_by_sigterm(s)
+    sent = sum(len(step.get("sent", [])) for step in rec["steps"])
+    assert truth["driver"]["commands_accepted"] == sent
+    assert sum(truth["trace"]["command_received"]) == sent
 
 
-def test_commands_at_200_hz_fill_the_buffer_and_the_arm_moves_on(master, driver, tmp_path):
+def test_commands_at_200_hz_fill_the_buffer_and_the_arm_moves_on(runs):
     """The README's warning: faster than 100 Hz fills the 2000-deep buffer, and the arm keeps
     moving after the publisher stops (each command is one 10 ms DSP period, never faster)."""
-    d = driver()
-    rec = run_plan(
-        master,
-        tmp_path,
-        [
-            {"op": "listen", "seconds": 0.2},
-            {"op": "stream", "joint": 6, "deg_s": 10.0, "rate": 200, "seconds": 1.0},
-            {"op": "listen", "seconds": 1.6},
-        ],
-    )
-    sent = rec["steps"][1]["sent"]
-    last = sent[-1]
-    # 200 commands, ~100 executed while they came: ~1 s of motion after the publisher stopped.
-    still = states(rec, last + 0.1, last + 0.7)
-    np.testing.assert_allclose(still["velocity"][:, 5], rad(10.0), rtol=0.05)
-    assert len(still["stamp"]) > 40
-    done = states(rec, start=last + 1.4)
+    s = scenario(runs, "velocity")
+    rec = s.rec
+    sent = rec["steps"][3]["sent"]
+    first, last = sent[0], sent[-1]
+    trace = ended_by_sigterm(s)["trace"]
+    stamps, received = np.array(trace["stamp"]), np.array(trace["command_received"])
+    # The commands still queued when the publisher stopped: all those it sent faster than the
+    # DSP took them (about half of 200 when the client kept its 200 Hz).
+    queued = int(np.sum(received[stamps > last]))
+    assert queued == len(sent) - int(np.sum(received[(stamps >= first) & (stamps <= last)]))
+    assert queued >= 0.3 * len(sent)
+    moving_until = last + queued * COMMAND_PERIOD
+    still = states(rec, last + 0.05, moving_until - 0.05)
+    assert_mostly_at(still["velocity"][:, 5], rad(-10.0))
+    done = states(rec, moving_until + 0.1, rec["steps"][4]["end"])
+    assert len(done["stamp"]) > 10
     assert np.all(np.abs(done["velocity"][:, 5]) < 0.01)
-    before = states(rec, end=sent[0])
+    before = states(rec, rec["steps"][2]["start"], first)
     turned = done["position"][0, 5] - before["position"][-1, 5]
     # Every command ran for one period at the commanded speed: 2 s worth, not faster.
-    assert turned == pytest.approx(rad(10.0) * len(sent) * COMMAND_PERIOD, rel=0.1)
-    truth = d.terminate()
-    assert truth["driver"]["commands_accepted"] == len(sent)
-    assert sum(truth["trace"]["command_received"]) == len(sent)
+    assert turned == pytest.approx(rad(-10.0) * len(sent) * COMMAND_PERIOD, rel=0.1)
+    assert not any(trace["fixture_true"]) and not any(trace["contact_true"])
 
 
-def test_finger_action_closes_the_fingers_and_returns_a_result(master, driver, tmp_path):
-    d = driver()
-    units = 1500.0
-    rec = run_plan(
-        master,
-        tmp_path,
-        [
-            {"op": "fingers", "goal": [units, units, 0.0], "timeout": 10.0},
-            {"op": "listen", "seconds": 0.2},
-            # Fully closed: the can stands between the fingers at the start pose, so they stop
-            # on it and the server reports the stall (aborted, the grip kept).
-            {"op": "fingers", "goal": [FINGER_UNITS_CLOSED, FINGER_UNITS_CLOSED, 0.0], "timeout": 15.0},
-            {"op": "listen", "seconds": 0.2},
-        ],
-    )
+def test_finger_action_closes_the_fingers_and_returns_a_result(runs):
+    s = scenario(runs, "fingers")
+    rec = s.rec
     reach, stall = rec["steps"][0], rec["steps"][2]
     assert reach["finished"] and reach["state"] == SUCCEEDED
-    np.testing.assert_allclose(reach["result"][:2], units, atol=64.0)
-    js = states(rec, start=reach["end"], end=stall["start"])
-    np.testing.assert_allclose(js["position"][:, 6:8], angle_from_closure(units / FINGER_UNITS_CLOSED), atol=0.02)
+    np.testing.assert_allclose(reach["result"][:2], REACH, atol=64.0)
+    js = states(rec, reach["end"], stall["start"])
+    np.testing.assert_allclose(js["position"][:, 6:8], angle_from_closure(REACH / CLOSED), atol=0.02)
     assert stall["finished"] and stall["state"] == ABORTED
-    assert units + 100 < min(stall["result"][:2]) < FINGER_UNITS_CLOSED - 1000
-    held = states(rec, start=stall["end"])
-    held_angle = np.array(stall["result"][:2]) * math.radians(80.0) / FINGER_UNITS_CLOSED
-    np.testing.assert_allclose(held["position"][:, 6:8], np.tile(held_angle, (len(held["stamp"]), 1)), atol=0.02)
-    truth = d.terminate()
-    assert any(truth["trace"]["contact_true"])
+    assert REACH + 100 < min(stall["result"][:2]) < CLOSED - 1000
+    held = states(rec, stall["end"], rec["steps"][3]["end"])
+    held_angle = np.array(stall["result"][:2]) * math.radians(80.0) / CLOSED
+    np.testing.assert_allclose(held["position"][:, 6:8], at_rows(held_angle, len(held["stamp"])), atol=0.02)
+    assert any(ended_by_sigterm(s)["trace"]["contact_true"])
 
 
-def test_a_new_finger_goal_preempts_the_current_one(master, driver, tmp_path):
-    d = driver()
-    rec = run_plan(
-        master,
-        tmp_path,
-        [{"op": "fingers_preempt", "first": [1500.0, 1500.0, 0.0], "second": [0.0, 0.0, 0.0], "after": 0.15, "timeout": 10.0}],
-    )
-    step = rec["steps"][0]
+def test_a_new_finger_goal_preempts_the_current_one(runs):
+    step = scenario(runs, "fingers").rec["steps"][4]
     assert (step["first"], step["second"]) == (PREEMPTED, SUCCEEDED)
-    d.terminate()
 
 
-def test_stop_ignores_velocity_commands_until_start(master, driver, tmp_path):
-    d = driver()
-    rec = run_plan(
-        master,
-        tmp_path,
-        [
-            {"op": "service", "name": "stop"},
-            {"op": "stream", "joint": 6, "deg_s": 10.0, "rate": 100, "seconds": 0.5},
-            {"op": "fingers", "goal": [1500.0, 1500.0, 0.0], "timeout": 5.0},
-            {"op": "service", "name": "start"},
-            {"op": "stream", "joint": 6, "deg_s": 10.0, "rate": 100, "seconds": 0.5},
-            {"op": "listen", "seconds": 0.2},
-        ],
-    )
-    stop, stopped, fingers, start, started, _ = rec["steps"]
+def test_stop_ignores_velocity_commands_until_start(runs):
+    s = scenario(runs, "stop")
+    rec = s.rec
+    _, stop, stopped, fingers, start, started, _, _, _, _ = rec["steps"]
     assert stop["response"] == {"stop_result": "Arm stopped"}
     assert start["response"] == {"start_result": "Arm started"}
     assert fingers["state"] == ABORTED
     q_stopped = states(rec, stop["end"], start["start"])["position"][:, 5]
-    assert np.ptp(q_stopped) < 1e-3
-    q_started = states(rec, start=started["start"])["position"][:, 5]
+    assert len(q_stopped) > 50 and np.ptp(q_stopped) < 1e-3
+    q_started = states(rec, started["start"], rec["steps"][6]["end"])["position"][:, 5]
     assert q_started[-1] - q_started[0] == pytest.approx(rad(10.0) * 0.5, rel=0.15)
-    truth = d.terminate()
-    assert truth["driver"]["commands_ignored_stopped"] == len(stopped["sent"])
+    assert ended_by_sigterm(s)["driver"]["commands_ignored_stopped"] == len(stopped["sent"])
 
 
-def test_home_arm_returns_to_the_start(master, driver, tmp_path, sim_start):
-    d = driver()
-    rec = run_plan(
-        master,
-        tmp_path,
-        [
-            {"op": "stream", "joint": 6, "deg_s": -20.0, "rate": 100, "seconds": 0.5},
-            {"op": "service", "name": "home_arm"},
-            {"op": "listen", "seconds": 0.1},
-        ],
-    )
-    stream, home, _ = rec["steps"]
+def test_home_arm_returns_to_the_start(runs, sim_start):
+    rec = scenario(runs, "stop").rec
+    home = rec["steps"][8]
     assert home["response"] == {"homearm_result": "KINOVA ARM HAS BEEN RETURNED HOME"}
+    # +10 deg/s for 0.5 s, then -20 deg/s for 0.5 s: 5 deg short of the start.
     away = states(rec, end=home["start"])["position"][-1, 5]
-    assert away < sim_start["q"][5] - 0.15
+    assert away == pytest.approx(sim_start["q"][5] - rad(5.0), abs=rad(1.5))
     back = states(rec, start=home["end"])["position"]
-    np.testing.assert_allclose(back[:, :6], np.tile(sim_start["q"], (len(back), 1)), atol=2e-3)
-    d.terminate()
+    assert len(back) > 3
+    np.testing.assert_allclose(back[:, :6], at_rows(sim_start["q"], len(back)), atol=2e-3)
 
 
-def test_non_finite_commands_are_ignored(master, driver, tmp_path):
-    d = driver()
-    rec = run_plan(
-        master,
-        tmp_path,
-        [{"op": "stream", "joint": 6, "deg_s": "nan", "rate": 100, "seconds": 0.3}, {"op": "listen", "seconds": 0.1}],
-    )
-    js = states(rec)
+def test_non_finite_commands_are_ignored(runs):
+    s = scenario(runs, "stop")
+    nan = s.rec["steps"][0]
+    js = states(s.rec, end=nan["end"] + 0.05)
     assert np.all(np.isfinite(js["position"])) and np.ptp(js["position"][:, 5]) < 1e-3
-    truth = d.terminate()
-    assert truth["driver"]["commands_ignored_non_finite"] == len(rec["steps"][0]["sent"])
-    assert truth["driver"]["commands_accepted"] == 0
+    assert ended_by_sigterm(s)["driver"]["commands_ignored_non_finite"] == len(nan["sent"])
 
 
-@pytest.mark.parametrize("mode", ["raw", "placeholder", "gravity-compensated"])
-def test_effort_modes(master, driver, tmp_path, sim_start, mode):
-    d = driver("--effort", mode)
-    rec = run_plan(
-        master,
-        tmp_path,
-        [{"op": "listen", "seconds": 0.5}, {"op": "param", "name": "torque_parameters/publish_torque_with_gravity_compensation"}],
-    )
-    js = states(rec)
-    torques = np.array([r[1:7] for r in rec["joint_torques"]])
+@pytest.mark.parametrize("key", ["idle", "placeholder", "gravity"])
+def test_effort_modes(runs, sim_start, key):
+    s = scenario(runs, key)
+    js = states(s.rec)
+    torques = np.array([r[1:7] for r in s.rec["joint_torques"]])
     gravity = tg.Arm.mico().gravity_torques(sim_start["q"])
-    assert rec["steps"][1]["value"] is (mode == "gravity-compensated")
-    if mode == "placeholder":
+    if key == "placeholder":
         # Old releases: effort unfilled; the torques are still on out/joint_torques.
         assert np.all(js["effort"] == 0.0)
         np.testing.assert_allclose(torques.mean(axis=0), sim_start["tau_s"], atol=0.3)
-    elif mode == "gravity-compensated":
+    elif key == "gravity":
+        # The URDF's gravity out: what is left is the sensors' bias, well under the raw load.
         np.testing.assert_allclose(js["effort"][:, :6].mean(axis=0), sim_start["tau_s"] - gravity, atol=0.3)
         np.testing.assert_allclose(torques.mean(axis=0), sim_start["tau_s"] - gravity, atol=0.3)
+        assert abs(js["effort"][:, 1].mean()) < 2.0
     else:
         np.testing.assert_allclose(js["effort"][:, :6].mean(axis=0), sim_start["tau_s"], atol=0.3)
-    d.terminate()
 
 
-def test_dropped_and_delayed_joint_states(master, driver, tmp_path):
-    d = driver("--drop", "0.1", "--delay-ms", "50", "--delay-fraction", "0.1")
-    rec = run_plan(master, tmp_path, [{"op": "listen", "seconds": 3.0}])
-    truth = d.terminate()
-    stamps = states(rec)["stamp"]
-    published = [s for s in truth["trace"]["stamp"] if stamps[0] <= s <= stamps[-1]]
+@pytest.mark.parametrize("key", ["raw_param", "placeholder", "gravity"])
+def test_gravity_compensation_parameter(runs, key):
+    value = scenario(runs, key).rec["steps"][-1]["value"]
+    assert value is (key == "gravity")
+
+
+def test_dropped_and_delayed_joint_states(runs):
+    s = scenario(runs, "faults")
+    truth = ended_by_sigterm(s)
+    stamps = states(s.rec)["stamp"]
+    published = [t for t in truth["trace"]["stamp"] if stamps[0] <= t <= stamps[-1]]
     missing = 1.0 - len(stamps) / len(published)
-    # Dropped: ~10 % of the periods' samples never arrive (delayed ones arrive late).
+    # Dropped: ~10 % of the periods' samples never arrive (the delayed ones arrive late).
     assert 0.04 < missing < 0.17, missing
     # Delayed by 50 ms = 5 periods: they arrive after newer ones, with their own stamp.
-    late = int(np.sum(np.diff(stamps) < 0))
-    assert late >= 5
+    assert int(np.sum(np.diff(stamps) < 0)) >= 5
     assert set(np.round(stamps, 6)) <= set(np.round(truth["trace"]["stamp"], 6))
 
 
-def test_truth_json_written_on_sigterm(master, driver, tmp_path):
-    d = driver()
-    time.sleep(0.5)
-    truth = d.terminate()
-    assert not list(tmp_path.glob(".truth.json.*"))
+def test_truth_json_written_on_sigterm(runs):
+    s = scenario(runs, "idle")
+    truth = ended_by_sigterm(s)
+    assert not list(s.truth_path.parent.glob(".truth.json.*"))
     assert set(truth) >= {"object", "seed", "mass_true_kg", "control_rate_hz", "stamp_at_reset", "metrics", "trace"}
     assert (truth["object"], truth["seed"], truth["control_rate_hz"]) == (OBJECT, 0, 100)
     assert truth["mass_true_kg"] == pytest.approx(0.35)
+    assert truth["driver"]["exit"] == "SIGTERM"
     assert set(truth["metrics"]) >= {"success", "duration", "time_to_first_contact", "max_lift"}
     trace = truth["trace"]
     keys = {"t", "stamp", "wrench_true_hand", "contact_true", "fixture_true", "object_rise", "command_received"}
     assert set(trace) == keys
     n = len(trace["t"])
-    assert n >= 40 and all(len(trace[k]) == n for k in keys)
+    assert n >= 200 and all(len(trace[k]) == n for k in keys)
     np.testing.assert_allclose(np.diff(trace["t"]), COMMAND_PERIOD, atol=1e-9)
     assert np.all(np.diff(trace["stamp"]) > 0)
     assert all(len(w) == 6 for w in trace["wrench_true_hand"])
@@ -397,18 +428,19 @@ def test_truth_json_written_on_sigterm(master, driver, tmp_path):
     lag = np.array(trace["stamp"]) - truth["stamp_at_reset"] - np.array(trace["t"])
     assert abs(lag[0]) < 1e-6 and np.all(np.abs(lag) < 0.05)
     assert truth["metrics"]["duration"] == pytest.approx(trace["t"][-1])
+    # The client's samples are the trace's periods.
+    assert set(np.round(states(s.rec)["stamp"], 6)) <= set(np.round(trace["stamp"], 6))
 
 
-def test_die_at_exits_abruptly_without_truth(master, driver, tmp_path):
-    d = driver("--die-at", "0.3")
-    code = d.child.wait(10.0)
-    assert code == 17, d.child.output()
-    assert "dying at" in d.child.output()
-    assert not d.truth.exists()
+def test_die_at_exits_abruptly_without_truth(runs):
+    s = scenario(runs, "die")
+    assert s.code == 17, s.output
+    assert "dying at t = 0.30 s" in s.output
+    assert s.truth is None
 
 
-def test_max_time_ends_the_run_with_the_truth(master, driver, tmp_path):
-    d = driver("--max-time", "0.5")
-    assert d.child.wait(10.0) == 0, d.child.output()
-    truth = json.loads(d.truth.read_text())
-    assert truth["trace"]["t"][-1] == pytest.approx(0.5)
+def test_max_time_ends_the_run_with_the_truth(runs):
+    s = scenario(runs, "max_time")
+    assert s.code == 0, s.output
+    assert s.truth["trace"]["t"][-1] == pytest.approx(0.5)
+    assert s.truth["driver"]["exit"] == "--max-time 0.5 s"

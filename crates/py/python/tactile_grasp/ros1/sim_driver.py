@@ -79,6 +79,7 @@ from typing import Any
 
 import numpy as np
 
+from tactile_grasp.exceptions import TactileGraspError
 from tactile_grasp.ros1.kinova import (
     COMMAND_BUFFER,
     COMMAND_PERIOD,
@@ -259,6 +260,14 @@ def _true_mass(object_spec: str, seed: int) -> float | None:
     return sim.run_grasp(controller, max_time=0.02)["outcome"].get("mass_true_kg")
 
 
+def _percentiles(seconds: list[float]) -> dict[str, float] | None:
+    """p50, p99 and max of durations in s, in ms (None when empty)."""
+    if not seconds:
+        return None
+    ms = np.asarray(seconds) * 1e3
+    return {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())}
+
+
 def write_json_atomically(path: Path, data: Any) -> None:
     """Writes ``data`` as JSON to a temporary file beside ``path``, then renames it over."""
     path = Path(path)
@@ -305,6 +314,10 @@ class SimDriver:
         self.ignored_non_finite = 0
         self.ignored_stopped = 0
         self.overruns = 0
+        # Per period (with --truth only, like the trace): how late the DSP woke, and how long
+        # its work (step, publication, truth) took, s.
+        self._late: list[float] = []
+        self._work: list[float] = []
         self._delayed: list[tuple[float, int, Any]] = []
         self._delayed_order = itertools.count()
         self._delayed_ready = threading.Condition()
@@ -413,6 +426,34 @@ class SimDriver:
         cap = HOME_SPEED_FRACTION * self.arm.velocity_limits
         return np.clip(HOME_GAIN * error, -cap, cap), bool(np.all(np.abs(error) < HOME_TOLERANCE))
 
+    def _period(self) -> dict[str, Any]:
+        """One DSP period: the command (the FIFO's oldest, zero when it is empty, or the homing
+        motion), one simulation step, the publication and the truth; the observation."""
+        if self._homing.is_set():
+            q = np.asarray(self.sim.observation["q"], dtype=float)
+            command, home = self._home_command(q)
+            received = False
+            if home:
+                self._homing.clear()
+                self._homed.set()
+                command = np.zeros_like(command)
+        else:
+            popped = self.fifo.pop()
+            received = popped is not None
+            command = popped if popped is not None else np.zeros(self.arm.dof)
+        with self._lock:
+            finger = self._finger_target
+        obs = self.sim.step(command, finger)
+        units = [c * FINGER_UNITS_CLOSED for c in obs["finger_closure"]]
+        with self._lock:
+            # finger3 is 0 on the 2-finger hand (what the real getFingerPositions reports).
+            self._finger_units = np.array((units + [0.0, 0.0, 0.0])[:3])
+        stamp = self._publish(obs)
+        if self.stamp_at_reset is None:
+            self.stamp_at_reset = stamp - float(obs["t"])
+        self._record(obs, stamp, received)
+        return obs
+
     def _efforts(self, q: np.ndarray, tau_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(``effort`` of joint_state, ``out/joint_torques``), N m."""
         mode = self.options.effort
@@ -513,6 +554,8 @@ class SimDriver:
                 "commands_ignored_non_finite": self.ignored_non_finite,
                 "commands_ignored_stopped": self.ignored_stopped,
                 "overruns": self.overruns,
+                "wake_late_ms": _percentiles(self._late),
+                "work_ms": _percentiles(self._work),
                 "exit": self._exit_reason,
             },
         }
@@ -538,6 +581,8 @@ class SimDriver:
         rospy.init_node(self.names.driver.lstrip("/"), anonymous=False, disable_signals=True)
         rospy.set_param(self.names.parameter(GRAVITY_PARAMETER), self.options.effort == "gravity-compensated")
         rospy.set_param(self.names.parameter("convert_joint_velocities"), self.options.convert_joint_velocities)
+        # What a launch file sets for a 100 Hz joint state (the real default is 0.1 s).
+        rospy.set_param(self.names.parameter("status_interval_seconds"), COMMAND_PERIOD)
         self.joint_state_pub = rospy.Publisher(self.names.joint_state, JointState, queue_size=10)
         self.torque_pub = rospy.Publisher(self.names.joint_torques, self.msgs.JointAngles, queue_size=10)
         self.wrench_pub = rospy.Publisher(self.names.tool_wrench, WrenchStamped, queue_size=10)
@@ -569,42 +614,34 @@ class SimDriver:
         if o.delay_ms > 0.0:
             threading.Thread(target=self._delay_loop, name="delayed-joint-states", daemon=True).start()
         period = COMMAND_PERIOD
-        zero = np.zeros(self.arm.dof)
         deadline = time.monotonic()
         ready = False
+        code = 0
         rospy.loginfo(f"sim-driver: {o.object} seed {o.seed} as {self.names.driver}, effort {o.effort}")
         while not self._exit.is_set() and not rospy.is_shutdown():
             deadline += period
             delay = deadline - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            elif delay < -period:
+            woke = time.monotonic()
+            late = woke - deadline
+            try:
+                obs = self._period()
+            except TactileGraspError as e:
+                # The simulation refused a step (it never should): the truth so far is written.
+                rospy.logerr(f"sim-driver: the simulation failed: {e}")
+                self.request_exit(f"simulation error: {e}")
+                code = 1
+                break
+            if self.trace is not None:
+                self._late.append(late)
+                self._work.append(time.monotonic() - woke)
+            if late > period:
                 # Absolute deadlines: the periods this process missed are lost, as a real DSP's
                 # would be; never a burst of catch-up steps.
-                missed = int(-delay // period)
+                missed = int(late // period)
                 self.overruns += missed
                 deadline += missed * period
-            q = self.sim.observation["q"]
-            if self._homing.is_set():
-                command, home = self._home_command(np.asarray(q, dtype=float))
-                received = False
-                if home:
-                    self._homing.clear()
-                    self._homed.set()
-                    command = zero
-            else:
-                popped = self.fifo.pop()
-                received = popped is not None
-                command = popped if popped is not None else zero
-            with self._lock:
-                finger = self._finger_target
-            obs = self.sim.step(command, finger)
-            with self._lock:
-                self._finger_units = np.array([*(c * FINGER_UNITS_CLOSED for c in obs["finger_closure"]), 0.0])[:3]
-            stamp = self._publish(obs)
-            if self.stamp_at_reset is None:
-                self.stamp_at_reset = stamp - float(obs["t"])
-            self._record(obs, stamp, received)
             if not ready:
                 ready = True
                 if o.ready_file is not None:
@@ -623,7 +660,7 @@ class SimDriver:
             write_json_atomically(o.truth, self.truth())
         rospy.loginfo(f"sim-driver: exit ({self._exit_reason or 'ROS shutdown'}), {self.overruns} overruns")
         rospy.signal_shutdown(self._exit_reason or "exit")
-        return 0
+        return code
 
 
 def main(argv: Sequence[str] | None = None) -> int:
