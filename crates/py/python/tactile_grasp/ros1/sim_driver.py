@@ -16,7 +16,8 @@ kinova_arm.cpp``, ``kinova_comm.cpp``, ``kinova_fingers_action.cpp`` and the REA
   continue to move a bit even after it stops receiving velocity topics", and "the motion will
   stop once the publish on the topic is finished". So a period with an empty FIFO commands zero
   velocity (the arm stops), and a full FIFO refuses the newest command (the API's FIFO executes
-  what it accepted, in order; what it cannot take is lost). Non-finite commands are ignored.
+  what it accepted, in order; what it cannot take is lost). Non-finite commands are ignored;
+  the simulation clamps a command to the URDF's velocity limits, as the arm limits its speed.
 - **``out/joint_state``** (``sensor_msgs/JointState``, stamp ``rospy.Time.now()`` at
   publication): arm joints, fingers, finger tips. Positions in rad, the fingers' as
   ``units * 80/6800`` deg, the tips 0 (the real driver publishes 0: the tips are only in the
@@ -46,7 +47,8 @@ kinova_arm.cpp``, ``kinova_comm.cpp``, ``kinova_fingers_action.cpp`` and the REA
   the command FIFO, as the real server's ``stopAPI(); startAPI()`` does.
 - **Services** ``in/start``, ``in/stop`` (stop erases the FIFO and ignores velocity commands
   and finger goals until start), ``in/home_arm`` (drives the arm back to the simulation's
-  start pose at half its velocity limits and answers when it is there; refused while stopped),
+  start pose at half its velocity limits and answers when it is there; refused while stopped;
+  velocity commands that arrive meanwhile are ignored),
   with ``kinova_msgs``' ``Start``, ``Stop``, ``HomeArm`` types.
 
 For tests: ``--drop F`` drops that fraction of the joint-state publications, ``--delay-ms D``
@@ -141,6 +143,20 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _ros_name(text: str) -> str:
+    # A ROS graph name's base: a letter, then letters, digits and underscores.
+    if not (text[:1].isascii() and text[:1].isalpha() and all(c.isascii() and (c.isalnum() or c == "_") for c in text)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS name (a letter, then letters, digits, _)")
+    return text
+
+
+def _seed(text: str) -> int:
+    value = int(text)
+    if not 0 <= value < 2**64:
+        raise argparse.ArgumentTypeError(f"{text} is not a seed in [0, 2^64)")
+    return value
+
+
 def _positive(text: str) -> float:
     value = _non_negative(text)
     if value == 0.0:
@@ -156,8 +172,8 @@ def build_parser(prog: str = "python -m tactile_grasp.ros1 sim-driver") -> argpa
         "finger action and services, at 100 Hz of wall time.",
     )
     p.add_argument("--object", required=True, help="a bundled object name (e.g. soda_can) or an object TOML file")
-    p.add_argument("--seed", type=int, default=0, help="the simulation's seed (default 0)")
-    p.add_argument("--robot-name", default="m1n6s200", help="the driver's robot name (default m1n6s200)")
+    p.add_argument("--seed", type=_seed, default=0, help="the simulation's seed (default 0)")
+    p.add_argument("--robot-name", type=_ros_name, default="m1n6s200", help="the driver's robot name (default m1n6s200)")
     p.add_argument("--effort", choices=EFFORT_MODES, default="raw", help="what out/joint_state's effort holds")
     p.add_argument(
         "--no-convert-joint-velocities",
@@ -171,7 +187,7 @@ def build_parser(prog: str = "python -m tactile_grasp.ros1 sim-driver") -> argpa
     p.add_argument("--drop", type=_fraction, default=0.0, help="fraction of joint states not published")
     p.add_argument("--delay-ms", type=_non_negative, default=0.0, help="publish some joint states this late, ms")
     p.add_argument("--delay-fraction", type=_fraction, default=0.1, help="fraction delayed by --delay-ms (0.1)")
-    p.add_argument("--fault-seed", type=int, help="seed of --drop and --delay (default: --seed)")
+    p.add_argument("--fault-seed", type=_seed, help="seed of --drop and --delay (default: --seed)")
     p.add_argument("--die-at", type=_non_negative, help="exit abruptly (no cleanup) at this simulation time, s")
     return p
 
@@ -290,12 +306,12 @@ class SimDriver:
 
         self.options = options
         self.names = DriverNames(options.robot_name)
-        self.rospy = import_rospy()
+        # The object first: a wrong name or file is the likelier mistake, and needs no ROS.
         self.sim = tg.Sim(options.object, options.seed, control_rate_hz=100)
+        self.rospy = import_rospy()
         self.arm = tg.Arm.mico()
         self.fifo = CommandFifo()
-        start = self.sim.reset()
-        self.q_home = np.array(start["q"], dtype=float)
+        self.q_home = np.array(self.sim.observation["q"], dtype=float)
         pose = self.sim.ground_truth["object_pose"]
         self.object_start_z = None if pose is None else float(pose[2][3])
         self.mass_true_kg = _true_mass(options.object, options.seed) if options.truth else None
@@ -330,14 +346,17 @@ class SimDriver:
             self.ignored_non_finite += 1
             self.rospy.logwarn_throttle(1.0, f"{self.names.joint_velocity}: non-finite command ignored ({degrees} deg/s)")
             return
+        # Under the lock: a stop between the check and the push would let one command through.
         with self._lock:
-            stopped = self._stopped
+            stopped = self._stopped or self._homing.is_set()
+            if stopped:
+                self.ignored_stopped += 1
+            else:
+                queued = self.fifo.push(degrees * (math.pi / 180.0))
         if stopped:
             # kinova_comm's setJointVelocities while isStopped(): nothing reaches the arm.
-            self.ignored_stopped += 1
-            self.rospy.loginfo_throttle(1.0, "The velocities could not be set because the arm is stopped")
-            return
-        if not self.fifo.push(degrees * (math.pi / 180.0)):
+            self.rospy.loginfo_throttle(1.0, "The velocities could not be set because the arm is stopped or homing")
+        elif not queued:
             self.rospy.logwarn_throttle(
                 1.0, f"{self.names.joint_velocity}: command FIFO full ({COMMAND_BUFFER}), command refused"
             )
@@ -345,13 +364,18 @@ class SimDriver:
     def _stop_api(self) -> None:
         with self._lock:
             self._stopped = True
-        self.fifo.clear()
+            self.fifo.clear()
+            homing = self._homing.is_set()
+            self._homing.clear()
+        if homing:
+            self._homed.set()
 
     def _start_api(self) -> None:
         with self._lock:
             self._stopped = False
 
     def _on_stop(self, _request: Any) -> Any:
+        # stopAPI(): the FIFO erased, commands and finger goals ignored until start.
         self._stop_api()
         return self.msgs.Stop._response_class(stop_result="Arm stopped")
 
@@ -362,15 +386,18 @@ class SimDriver:
     def _on_home(self, _request: Any) -> Any:
         response = self.msgs.HomeArm._response_class
         with self._lock:
-            stopped = self._stopped
-        if stopped:
-            return response(homearm_result="Arm is stopped, cannot home")
-        self.fifo.clear()
-        self._homed.clear()
-        self._homing.set()
-        if not self._homed.wait(HOME_TIMEOUT) and not self._exit.is_set():
+            if self._stopped:
+                return response(homearm_result="Arm is stopped, cannot home")
+            self.fifo.clear()
+            self._homed.clear()
+            self._homing.set()
+        if not self._homed.wait(HOME_TIMEOUT):
             self._homing.clear()
             return response(homearm_result=f"homing did not finish within {HOME_TIMEOUT} s")
+        with self._lock:
+            stopped = self._stopped
+        if stopped or self._exit.is_set():
+            return response(homearm_result="homing interrupted (stop or exit)")
         return response(homearm_result="KINOVA ARM HAS BEEN RETURNED HOME")
 
     def _fingers_msg(self, units: np.ndarray) -> Any:
@@ -667,7 +694,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m tactile_grasp.ros1 sim-driver ...``: runs the driver until SIGINT, SIGTERM or
     ``--max-time``; the exit code."""
     options = parse_args(argv)
-    driver = SimDriver(options)
+    try:
+        driver = SimDriver(options)
+    except TactileGraspError as e:
+        # A wrong object, ROS missing: the reason, not a traceback.
+        print(f"sim-driver: error: {e}", file=sys.stderr)
+        return 2
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: driver.request_exit(signal.Signals(signum).name))
     return driver.run()
