@@ -8,10 +8,14 @@ driver node and topics) under the one master; each test asserts on one scenario'
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import signal
 import socket
+import struct
+import urllib.parse
+import xmlrpc.client
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -203,21 +207,48 @@ def assert_mostly_at(v: np.ndarray, expected: float) -> None:
     assert np.mean(np.abs(v - expected) < 0.05 * abs(expected)) >= 0.9, v
 
 
-def test_master_listens_on_loopback_only(master, runs):
+def interface_addresses() -> list[str]:
+    """The IPv4 address of every network interface (Linux's SIOCGIFADDR), loopback included."""
+    found = []
+    for _, name in socket.if_nameindex():
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                packed = fcntl.ioctl(s.fileno(), 0x8915, struct.pack("256s", name[:15].encode()))
+            except OSError:  # no IPv4 address on that interface
+                continue
+        found.append(socket.inet_ntoa(packed[20:24]))
+    return found
+
+
+def test_the_master_and_the_driver_listen_on_loopback_only(master, tmp_path):
     assert master.uri == f"http://127.0.0.1:{master.port}"
     assert master.env["ROS_IP"] == "127.0.0.1" and "ROS_HOSTNAME" not in master.env
     assert master.port != 11311
     assert harness.listening_addresses(master.port) == ["127.0.0.1"]
-    # The machine's other addresses (if it has any) do not reach it.
-    others = {
-        info[4][0]
-        for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)
-        if not info[4][0].startswith("127.")
-    }
-    for address in others:
-        with socket.socket() as s:
-            s.settimeout(1.0)
-            assert s.connect_ex((address, master.port)) != 0, f"the master answers on {address}"
+    ready = tmp_path / "ready"
+    names = DriverNames("sim_loopback")
+    args = ["sim-driver", "--object", OBJECT, "--robot-name", names.robot_name, "--ready-file", str(ready)]
+    with master.spawn(args, name="driver-loopback") as driver:
+        driver.wait_for_file(ready, STARTUP_TIMEOUT)
+        ros_master = xmlrpc.client.ServerProxy(master.uri)
+        code, _, node_uri = ros_master.lookupNode("/tg_test", names.driver)
+        assert code == 1, node_uri
+        node = urllib.parse.urlsplit(node_uri)
+        assert node.hostname == "127.0.0.1"
+        assert harness.listening_addresses(node.port) == ["127.0.0.1"]
+        # The driver's TCPROS server (what a subscriber of out/joint_state connects to).
+        code, _, (_, host, port) = xmlrpc.client.ServerProxy(node_uri).requestTopic(
+            "/tg_test", names.joint_state, [["TCPROS"]]
+        )
+        assert code == 1 and host == "127.0.0.1"
+        assert harness.listening_addresses(port) == ["127.0.0.1"]
+        # The machine's other addresses do not reach them (a socket on 0.0.0.0 would answer).
+        for address in interface_addresses():
+            for p in (master.port, node.port, port):
+                with socket.socket() as s:
+                    s.settimeout(1.0)
+                    refused = s.connect_ex((address, p)) != 0
+                assert refused == (not address.startswith("127.")), f"{address}:{p}"
 
 
 def test_joint_state_names_order_units(runs, sim_start):
