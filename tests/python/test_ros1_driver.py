@@ -54,6 +54,8 @@ class Scenario:
     args: list[str]
     steps: list[dict] | None
     robot_name: str = ""
+    # How the driver is ended after the plan: as `kill`, or as Ctrl-C.
+    end_signal: int = signal.SIGTERM
     # Filled by run(): the client's recording, the driver's truth, exit code and output.
     rec: dict = field(default_factory=dict)
     truth: dict | None = None
@@ -105,7 +107,9 @@ def scenarios() -> dict[str, Scenario]:
                 listen(0.1),
             ],
         ),
-        "placeholder": Scenario(["--effort", "placeholder"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}]),
+        "placeholder": Scenario(
+            ["--effort", "placeholder"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}], end_signal=signal.SIGINT
+        ),
         "gravity": Scenario(["--effort", "gravity-compensated"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}]),
         "raw_param": Scenario([], [{"op": "param", "name": GRAVITY_PARAMETER}]),
         "faults": Scenario(["--drop", "0.1", "--delay-ms", "50", "--delay-fraction", "0.1"], [listen(3.0)]),
@@ -133,7 +137,7 @@ def run(master: harness.RosMaster, root: Path, key: str, s: Scenario) -> Scenari
                     code = client.wait(busy + PLAN_MARGIN)
                     assert code == 0, client.output()
                 s.rec = json.loads(out.read_text())
-                driver.signal(signal.SIGTERM)
+                driver.signal(s.end_signal)
             s.code = driver.wait(EXIT_TIMEOUT)
         finally:
             s.output = driver.output()
@@ -170,7 +174,7 @@ def scenario(runs, key: str) -> Scenario:
     return s
 
 
-def ended_by_sigterm(s: Scenario) -> dict:
+def ended_by_signal(s: Scenario) -> dict:
     assert s.code == 0, s.output
     assert s.truth is not None, s.output
     return s.truth
@@ -312,7 +316,7 @@ def test_velocity_streamed_at_100_hz_moves_at_the_commanded_speed(runs, key):
     # The stream ended: the FIFO ran dry and the arm stopped.
     assert len(after["stamp"]) > 10
     assert np.all(np.abs(after["velocity"][:, 5]) < 0.02 * expected)
-    truth = ended_by_sigterm(s)
+    truth = ended_by_signal(s)
     sent = sum(len(step.get("sent", [])) for step in rec["steps"])
     assert truth["driver"]["commands_accepted"] == sent
     assert sum(truth["trace"]["command_received"]) == sent
@@ -325,7 +329,7 @@ def test_commands_at_200_hz_fill_the_buffer_and_the_arm_moves_on(runs):
     rec = s.rec
     sent = rec["steps"][3]["sent"]
     first, last = sent[0], sent[-1]
-    trace = ended_by_sigterm(s)["trace"]
+    trace = ended_by_signal(s)["trace"]
     stamps, received = np.array(trace["stamp"]), np.array(trace["command_received"])
     # The commands still queued when the publisher stopped: all those it sent faster than the
     # DSP took them (about half of 200 when the client kept its 200 Hz).
@@ -358,7 +362,7 @@ def test_finger_action_closes_the_fingers_and_returns_a_result(runs):
     held = states(rec, stall["end"], rec["steps"][3]["end"])
     held_angle = np.array(stall["result"][:2]) * math.radians(80.0) / CLOSED
     np.testing.assert_allclose(held["position"][:, 6:8], at_rows(held_angle, len(held["stamp"])), atol=0.02)
-    assert any(ended_by_sigterm(s)["trace"]["contact_true"])
+    assert any(ended_by_signal(s)["trace"]["contact_true"])
 
 
 def test_a_new_finger_goal_preempts_the_current_one(runs):
@@ -377,7 +381,7 @@ def test_stop_ignores_velocity_commands_until_start(runs):
     assert len(q_stopped) > 50 and np.ptp(q_stopped) < 1e-3
     q_started = states(rec, started["start"], rec["steps"][6]["end"])["position"][:, 5]
     assert q_started[-1] - q_started[0] == pytest.approx(rad(10.0) * 0.5, rel=0.15)
-    assert ended_by_sigterm(s)["driver"]["commands_ignored_stopped"] == len(stopped["sent"])
+    assert ended_by_signal(s)["driver"]["commands_ignored_stopped"] == len(stopped["sent"])
 
 
 def test_home_arm_returns_to_the_start(runs, sim_start):
@@ -397,7 +401,7 @@ def test_non_finite_commands_are_ignored(runs):
     nan = s.rec["steps"][0]
     js = states(s.rec, end=nan["end"] + 0.05)
     assert np.all(np.isfinite(js["position"])) and np.ptp(js["position"][:, 5]) < 1e-3
-    assert ended_by_sigterm(s)["driver"]["commands_ignored_non_finite"] == len(nan["sent"])
+    assert ended_by_signal(s)["driver"]["commands_ignored_non_finite"] == len(nan["sent"])
 
 
 @pytest.mark.parametrize("key", ["idle", "placeholder", "gravity"])
@@ -427,7 +431,7 @@ def test_gravity_compensation_parameter(runs, key):
 
 def test_dropped_and_delayed_joint_states(runs):
     s = scenario(runs, "faults")
-    truth = ended_by_sigterm(s)
+    truth = ended_by_signal(s)
     stamps = states(s.rec)["stamp"]
     published = [t for t in truth["trace"]["stamp"] if stamps[0] <= t <= stamps[-1]]
     missing = 1.0 - len(stamps) / len(published)
@@ -440,7 +444,7 @@ def test_dropped_and_delayed_joint_states(runs):
 
 def test_truth_json_written_on_sigterm(runs):
     s = scenario(runs, "idle")
-    truth = ended_by_sigterm(s)
+    truth = ended_by_signal(s)
     assert not list(s.truth_path.parent.glob(".truth.json.*"))
     assert set(truth) >= {"object", "seed", "mass_true_kg", "control_rate_hz", "stamp_at_reset", "metrics", "trace"}
     assert (truth["object"], truth["seed"], truth["control_rate_hz"]) == (OBJECT, 0, 100)
@@ -461,6 +465,12 @@ def test_truth_json_written_on_sigterm(runs):
     assert truth["metrics"]["duration"] == pytest.approx(trace["t"][-1])
     # The client's samples are the trace's periods.
     assert set(np.round(states(s.rec)["stamp"], 6)) <= set(np.round(trace["stamp"], 6))
+
+
+def test_truth_json_written_on_sigint(runs):
+    truth = ended_by_signal(scenario(runs, "placeholder"))
+    assert truth["driver"]["exit"] == "SIGINT"
+    assert len(truth["trace"]["t"]) >= 50
 
 
 def test_die_at_exits_abruptly_without_truth(runs):
