@@ -16,7 +16,8 @@ kinova_arm.cpp``, ``kinova_comm.cpp``, ``kinova_fingers_action.cpp`` and the REA
   continue to move a bit even after it stops receiving velocity topics", and "the motion will
   stop once the publish on the topic is finished". So a period with an empty FIFO commands zero
   velocity (the arm stops), and a full FIFO refuses the newest command (the API's FIFO executes
-  what it accepted, in order; what it cannot take is lost). Non-finite commands are ignored.
+  what it accepted, in order; what it cannot take is lost). Non-finite commands are ignored;
+  the simulation clamps a command to the URDF's velocity limits, as the arm limits its speed.
 - **``out/joint_state``** (``sensor_msgs/JointState``, stamp ``rospy.Time.now()`` at
   publication): arm joints, fingers, finger tips. Positions in rad, the fingers' as
   ``units * 80/6800`` deg, the tips 0 (the real driver publishes 0: the tips are only in the
@@ -46,7 +47,8 @@ kinova_arm.cpp``, ``kinova_comm.cpp``, ``kinova_fingers_action.cpp`` and the REA
   the command FIFO, as the real server's ``stopAPI(); startAPI()`` does.
 - **Services** ``in/start``, ``in/stop`` (stop erases the FIFO and ignores velocity commands
   and finger goals until start), ``in/home_arm`` (drives the arm back to the simulation's
-  start pose at half its velocity limits and answers when it is there; refused while stopped),
+  start pose at half its velocity limits and answers when it is there; refused while stopped;
+  velocity commands that arrive meanwhile are ignored),
   with ``kinova_msgs``' ``Start``, ``Stop``, ``HomeArm`` types.
 
 For tests: ``--drop F`` drops that fraction of the joint-state publications, ``--delay-ms D``
@@ -79,6 +81,7 @@ from typing import Any
 
 import numpy as np
 
+from tactile_grasp.exceptions import TactileGraspError
 from tactile_grasp.ros1.kinova import (
     COMMAND_BUFFER,
     COMMAND_PERIOD,
@@ -140,6 +143,20 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _ros_name(text: str) -> str:
+    # A ROS graph name's base: a letter, then letters, digits and underscores.
+    if not (text[:1].isascii() and text[:1].isalpha() and all(c.isascii() and (c.isalnum() or c == "_") for c in text)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS name (a letter, then letters, digits, _)")
+    return text
+
+
+def _seed(text: str) -> int:
+    value = int(text)
+    if not 0 <= value < 2**64:
+        raise argparse.ArgumentTypeError(f"{text} is not a seed in [0, 2^64)")
+    return value
+
+
 def _positive(text: str) -> float:
     value = _non_negative(text)
     if value == 0.0:
@@ -155,8 +172,8 @@ def build_parser(prog: str = "python -m tactile_grasp.ros1 sim-driver") -> argpa
         "finger action and services, at 100 Hz of wall time.",
     )
     p.add_argument("--object", required=True, help="a bundled object name (e.g. soda_can) or an object TOML file")
-    p.add_argument("--seed", type=int, default=0, help="the simulation's seed (default 0)")
-    p.add_argument("--robot-name", default="m1n6s200", help="the driver's robot name (default m1n6s200)")
+    p.add_argument("--seed", type=_seed, default=0, help="the simulation's seed (default 0)")
+    p.add_argument("--robot-name", type=_ros_name, default="m1n6s200", help="the driver's robot name (default m1n6s200)")
     p.add_argument("--effort", choices=EFFORT_MODES, default="raw", help="what out/joint_state's effort holds")
     p.add_argument(
         "--no-convert-joint-velocities",
@@ -170,7 +187,7 @@ def build_parser(prog: str = "python -m tactile_grasp.ros1 sim-driver") -> argpa
     p.add_argument("--drop", type=_fraction, default=0.0, help="fraction of joint states not published")
     p.add_argument("--delay-ms", type=_non_negative, default=0.0, help="publish some joint states this late, ms")
     p.add_argument("--delay-fraction", type=_fraction, default=0.1, help="fraction delayed by --delay-ms (0.1)")
-    p.add_argument("--fault-seed", type=int, help="seed of --drop and --delay (default: --seed)")
+    p.add_argument("--fault-seed", type=_seed, help="seed of --drop and --delay (default: --seed)")
     p.add_argument("--die-at", type=_non_negative, help="exit abruptly (no cleanup) at this simulation time, s")
     return p
 
@@ -259,6 +276,14 @@ def _true_mass(object_spec: str, seed: int) -> float | None:
     return sim.run_grasp(controller, max_time=0.02)["outcome"].get("mass_true_kg")
 
 
+def _percentiles(seconds: list[float]) -> dict[str, float] | None:
+    """p50, p99 and max of durations in s, in ms (None when empty)."""
+    if not seconds:
+        return None
+    ms = np.asarray(seconds) * 1e3
+    return {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())}
+
+
 def write_json_atomically(path: Path, data: Any) -> None:
     """Writes ``data`` as JSON to a temporary file beside ``path``, then renames it over."""
     path = Path(path)
@@ -281,12 +306,12 @@ class SimDriver:
 
         self.options = options
         self.names = DriverNames(options.robot_name)
-        self.rospy = import_rospy()
+        # The object first: a wrong name or file is the likelier mistake, and needs no ROS.
         self.sim = tg.Sim(options.object, options.seed, control_rate_hz=100)
+        self.rospy = import_rospy()
         self.arm = tg.Arm.mico()
         self.fifo = CommandFifo()
-        start = self.sim.reset()
-        self.q_home = np.array(start["q"], dtype=float)
+        self.q_home = np.array(self.sim.observation["q"], dtype=float)
         pose = self.sim.ground_truth["object_pose"]
         self.object_start_z = None if pose is None else float(pose[2][3])
         self.mass_true_kg = _true_mass(options.object, options.seed) if options.truth else None
@@ -305,6 +330,10 @@ class SimDriver:
         self.ignored_non_finite = 0
         self.ignored_stopped = 0
         self.overruns = 0
+        # Per period (with --truth only, like the trace): how late the DSP woke, and how long
+        # its work (step, publication, truth) took, s.
+        self._late: list[float] = []
+        self._work: list[float] = []
         self._delayed: list[tuple[float, int, Any]] = []
         self._delayed_order = itertools.count()
         self._delayed_ready = threading.Condition()
@@ -317,14 +346,17 @@ class SimDriver:
             self.ignored_non_finite += 1
             self.rospy.logwarn_throttle(1.0, f"{self.names.joint_velocity}: non-finite command ignored ({degrees} deg/s)")
             return
+        # Under the lock: a stop between the check and the push would let one command through.
         with self._lock:
-            stopped = self._stopped
+            stopped = self._stopped or self._homing.is_set()
+            if stopped:
+                self.ignored_stopped += 1
+            else:
+                queued = self.fifo.push(degrees * (math.pi / 180.0))
         if stopped:
             # kinova_comm's setJointVelocities while isStopped(): nothing reaches the arm.
-            self.ignored_stopped += 1
-            self.rospy.loginfo_throttle(1.0, "The velocities could not be set because the arm is stopped")
-            return
-        if not self.fifo.push(degrees * (math.pi / 180.0)):
+            self.rospy.loginfo_throttle(1.0, "The velocities could not be set because the arm is stopped or homing")
+        elif not queued:
             self.rospy.logwarn_throttle(
                 1.0, f"{self.names.joint_velocity}: command FIFO full ({COMMAND_BUFFER}), command refused"
             )
@@ -332,13 +364,18 @@ class SimDriver:
     def _stop_api(self) -> None:
         with self._lock:
             self._stopped = True
-        self.fifo.clear()
+            self.fifo.clear()
+            homing = self._homing.is_set()
+            self._homing.clear()
+        if homing:
+            self._homed.set()
 
     def _start_api(self) -> None:
         with self._lock:
             self._stopped = False
 
     def _on_stop(self, _request: Any) -> Any:
+        # stopAPI(): the FIFO erased, commands and finger goals ignored until start.
         self._stop_api()
         return self.msgs.Stop._response_class(stop_result="Arm stopped")
 
@@ -349,15 +386,18 @@ class SimDriver:
     def _on_home(self, _request: Any) -> Any:
         response = self.msgs.HomeArm._response_class
         with self._lock:
-            stopped = self._stopped
-        if stopped:
-            return response(homearm_result="Arm is stopped, cannot home")
-        self.fifo.clear()
-        self._homed.clear()
-        self._homing.set()
-        if not self._homed.wait(HOME_TIMEOUT) and not self._exit.is_set():
+            if self._stopped:
+                return response(homearm_result="Arm is stopped, cannot home")
+            self.fifo.clear()
+            self._homed.clear()
+            self._homing.set()
+        if not self._homed.wait(HOME_TIMEOUT):
             self._homing.clear()
             return response(homearm_result=f"homing did not finish within {HOME_TIMEOUT} s")
+        with self._lock:
+            stopped = self._stopped
+        if stopped or self._exit.is_set():
+            return response(homearm_result="homing interrupted (stop or exit)")
         return response(homearm_result="KINOVA ARM HAS BEEN RETURNED HOME")
 
     def _fingers_msg(self, units: np.ndarray) -> Any:
@@ -412,6 +452,34 @@ class SimDriver:
         error[continuous] = (error[continuous] + math.pi) % (2 * math.pi) - math.pi
         cap = HOME_SPEED_FRACTION * self.arm.velocity_limits
         return np.clip(HOME_GAIN * error, -cap, cap), bool(np.all(np.abs(error) < HOME_TOLERANCE))
+
+    def _period(self) -> dict[str, Any]:
+        """One DSP period: the command (the FIFO's oldest, zero when it is empty, or the homing
+        motion), one simulation step, the publication and the truth; the observation."""
+        if self._homing.is_set():
+            q = np.asarray(self.sim.observation["q"], dtype=float)
+            command, home = self._home_command(q)
+            received = False
+            if home:
+                self._homing.clear()
+                self._homed.set()
+                command = np.zeros_like(command)
+        else:
+            popped = self.fifo.pop()
+            received = popped is not None
+            command = popped if popped is not None else np.zeros(self.arm.dof)
+        with self._lock:
+            finger = self._finger_target
+        obs = self.sim.step(command, finger)
+        units = [c * FINGER_UNITS_CLOSED for c in obs["finger_closure"]]
+        with self._lock:
+            # finger3 is 0 on the 2-finger hand (what the real getFingerPositions reports).
+            self._finger_units = np.array((units + [0.0, 0.0, 0.0])[:3])
+        stamp = self._publish(obs)
+        if self.stamp_at_reset is None:
+            self.stamp_at_reset = stamp - float(obs["t"])
+        self._record(obs, stamp, received)
+        return obs
 
     def _efforts(self, q: np.ndarray, tau_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(``effort`` of joint_state, ``out/joint_torques``), N m."""
@@ -513,6 +581,8 @@ class SimDriver:
                 "commands_ignored_non_finite": self.ignored_non_finite,
                 "commands_ignored_stopped": self.ignored_stopped,
                 "overruns": self.overruns,
+                "wake_late_ms": _percentiles(self._late),
+                "work_ms": _percentiles(self._work),
                 "exit": self._exit_reason,
             },
         }
@@ -538,6 +608,8 @@ class SimDriver:
         rospy.init_node(self.names.driver.lstrip("/"), anonymous=False, disable_signals=True)
         rospy.set_param(self.names.parameter(GRAVITY_PARAMETER), self.options.effort == "gravity-compensated")
         rospy.set_param(self.names.parameter("convert_joint_velocities"), self.options.convert_joint_velocities)
+        # What a launch file sets for a 100 Hz joint state (the real default is 0.1 s).
+        rospy.set_param(self.names.parameter("status_interval_seconds"), COMMAND_PERIOD)
         self.joint_state_pub = rospy.Publisher(self.names.joint_state, JointState, queue_size=10)
         self.torque_pub = rospy.Publisher(self.names.joint_torques, self.msgs.JointAngles, queue_size=10)
         self.wrench_pub = rospy.Publisher(self.names.tool_wrench, WrenchStamped, queue_size=10)
@@ -569,42 +641,34 @@ class SimDriver:
         if o.delay_ms > 0.0:
             threading.Thread(target=self._delay_loop, name="delayed-joint-states", daemon=True).start()
         period = COMMAND_PERIOD
-        zero = np.zeros(self.arm.dof)
         deadline = time.monotonic()
         ready = False
+        code = 0
         rospy.loginfo(f"sim-driver: {o.object} seed {o.seed} as {self.names.driver}, effort {o.effort}")
         while not self._exit.is_set() and not rospy.is_shutdown():
             deadline += period
             delay = deadline - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            elif delay < -period:
+            woke = time.monotonic()
+            late = woke - deadline
+            try:
+                obs = self._period()
+            except TactileGraspError as e:
+                # The simulation refused a step (it never should): the truth so far is written.
+                rospy.logerr(f"sim-driver: the simulation failed: {e}")
+                self.request_exit(f"simulation error: {e}")
+                code = 1
+                break
+            if self.trace is not None:
+                self._late.append(late)
+                self._work.append(time.monotonic() - woke)
+            if late > period:
                 # Absolute deadlines: the periods this process missed are lost, as a real DSP's
                 # would be; never a burst of catch-up steps.
-                missed = int(-delay // period)
+                missed = int(late // period)
                 self.overruns += missed
                 deadline += missed * period
-            q = self.sim.observation["q"]
-            if self._homing.is_set():
-                command, home = self._home_command(np.asarray(q, dtype=float))
-                received = False
-                if home:
-                    self._homing.clear()
-                    self._homed.set()
-                    command = zero
-            else:
-                popped = self.fifo.pop()
-                received = popped is not None
-                command = popped if popped is not None else zero
-            with self._lock:
-                finger = self._finger_target
-            obs = self.sim.step(command, finger)
-            with self._lock:
-                self._finger_units = np.array([*(c * FINGER_UNITS_CLOSED for c in obs["finger_closure"]), 0.0])[:3]
-            stamp = self._publish(obs)
-            if self.stamp_at_reset is None:
-                self.stamp_at_reset = stamp - float(obs["t"])
-            self._record(obs, stamp, received)
             if not ready:
                 ready = True
                 if o.ready_file is not None:
@@ -623,14 +687,19 @@ class SimDriver:
             write_json_atomically(o.truth, self.truth())
         rospy.loginfo(f"sim-driver: exit ({self._exit_reason or 'ROS shutdown'}), {self.overruns} overruns")
         rospy.signal_shutdown(self._exit_reason or "exit")
-        return 0
+        return code
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m tactile_grasp.ros1 sim-driver ...``: runs the driver until SIGINT, SIGTERM or
     ``--max-time``; the exit code."""
     options = parse_args(argv)
-    driver = SimDriver(options)
+    try:
+        driver = SimDriver(options)
+    except TactileGraspError as e:
+        # A wrong object, ROS missing: the reason, not a traceback.
+        print(f"sim-driver: error: {e}", file=sys.stderr)
+        return 2
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: driver.request_exit(signal.Signals(signum).name))
     return driver.run()
