@@ -17,6 +17,10 @@ and writes `OUT/scenes.json` (every episode, both ways). Several episodes run at
 
     python scripts/ros1_scenes.py --seeds 3 --out tactile-grasp-out/ros1-scenes
 
+`--load N` runs N busy Python processes meanwhile (the
+loaded-machine timing of docs/PERFORMANCE.md); the loop's timing (tick period, its jitter, the
+latency from a joint state's stamp to its command) is printed over every episode through ROS.
+
 Without `--model` it trains the physics baseline (`model-based`) on 20 s of simulated free
 motion (seed 0) and saves it in OUT. `--params` and `--rule` are the node's (the bundled parameters
 and the demo's `regulated` rule by default). Exit code 0 when every scene is within one tactile success of the in-process run and
@@ -29,6 +33,7 @@ import argparse
 import concurrent.futures
 import json
 import signal
+import subprocess
 import sys
 import re
 import time
@@ -103,6 +108,7 @@ def through_ros(scene: str, seed: int, model: Path, params: Path, folder: Path) 
         "final_status": summary["grasp"].get("final_status"),
         "fault": summary["fault"],
         "loop": summary["loop"],
+        "skipped_late": summary["node"]["skipped_late"],
         "outcome": outcome,
     }
 
@@ -132,6 +138,40 @@ def table(episodes: list[dict[str, Any]], scenes: list[str]) -> tuple[str, bool]
     return "\n".join(lines), ok
 
 
+def timing(episodes: list[dict[str, Any]]) -> str:
+    """The loop's timing over the episodes through ROS: the median of their p50s, the largest of
+    their p99s and maxima, ms."""
+    lines = ["| over the episodes through ROS | p50 (median) | p99 (largest) | max |", "|---|---|---|---|"]
+    for key, label in (("period_ms", "tick period"), ("jitter_ms", "period jitter"), ("latency_ms", "latency stamp to command")):
+        stats = [e["ros"]["loop"][key] for e in episodes if e["ros"]["loop"][key]["p50"] is not None]
+        if not stats:
+            continue
+        p50 = sorted(s["p50"] for s in stats)[len(stats) // 2]
+        lines.append(
+            f"| {label} | {p50:.2f} ms | {max(s['p99'] for s in stats):.2f} ms | {max(s['max'] for s in stats):.2f} ms |"
+        )
+    skipped = sum(e["ros"]["skipped_late"] for e in episodes)
+    ticks = sum(e["ros"]["loop"]["ticks"] for e in episodes)
+    lines.append(f"\n{ticks} ticks, {skipped} skipped late")
+    return "\n".join(lines)
+
+
+def run_through_ros(episodes: list[dict[str, Any]], model: Path, params: Path, out: Path, jobs: int) -> None:
+    """Each episode's ROS half (``episode["ros"]``), ``jobs`` at once."""
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = [
+            pool.submit(through_ros, e["scene"], e["seed"], model, params, out / f"{e['scene']}-{e['seed']}")
+            for e in episodes
+        ]
+        for episode, future in zip(episodes, futures):
+            episode["ros"] = future.result()
+            print(
+                f"{episode['scene']} seed {episode['seed']}: ROS {episode['ros']['final_status']} "
+                f"(exit {episode['ros']['exit_code']}), in-process {episode['in_process']['final_status']}",
+                file=sys.stderr,
+            )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=3, help="benchmark seeds per scene (default 3)")
@@ -141,6 +181,7 @@ def main() -> int:
     parser.add_argument("--rule", default="regulated", choices=live.RULES, help="the closing rule (the node's --rule)")
     parser.add_argument("--jobs", type=int, default=2, help="episodes through ROS at once (default 2)")
     parser.add_argument("--scenes", nargs="*", help="only these scenes (default: every attainable one)")
+    parser.add_argument("--load", type=int, default=0, help="busy Python processes meanwhile (default 0)")
     args = parser.parse_args()
 
     available, reason = ros1_available()
@@ -167,24 +208,17 @@ def main() -> int:
     params.save(params_path)
 
     scenes = args.scenes or attainable_scenes()
-    pairs = [(name, seed) for (name, _, _), seed in bench.episodes(None, trials=args.seeds) if name is not None and name in scenes]
+    pairs = [(n, seed) for (n, _, _), seed in bench.episodes(None, trials=args.seeds) if n is not None and n in scenes]
     episodes: list[dict[str, Any]] = [
         {"scene": name, "seed": seed, "in_process": in_process(name, seed, model, params)} for name, seed in pairs
     ]
-    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = [
-            pool.submit(
-                through_ros, e["scene"], e["seed"], model_path, params_path, args.out / f"{e['scene']}-{e['seed']}"
-            )
-            for e in episodes
-        ]
-        for episode, future in zip(episodes, futures):
-            episode["ros"] = future.result()
-            print(
-                f"{episode['scene']} seed {episode['seed']}: ROS {episode['ros']['final_status']} "
-                f"(exit {episode['ros']['exit_code']}), in-process {episode['in_process']['final_status']}",
-                file=sys.stderr,
-            )
+    load = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.load)]
+    try:
+        run_through_ros(episodes, model_path, params_path, args.out, args.jobs)
+    finally:
+        for process in load:
+            process.kill()
+            process.wait()
 
     text, ok = table(episodes, scenes)
     elapsed = time.monotonic() - start
@@ -193,13 +227,16 @@ def main() -> int:
         "rule": args.rule,
         "model": str(model_path),
         "jobs": args.jobs,
+        "load": args.load,
         "elapsed_s": elapsed,
         "pass": ok,
         "episodes": episodes,
     }
     (args.out / "scenes.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
     print(text)
-    print(f"\n{len(episodes)} episodes, {args.jobs} at once, {elapsed:.0f} s", file=sys.stderr)
+    print()
+    print(timing(episodes))
+    print(f"\n{len(episodes)} episodes, {args.jobs} at once, {args.load} busy processes, {elapsed:.0f} s", file=sys.stderr)
     return 0 if ok else 1
 
 

@@ -75,6 +75,11 @@ ZERO_TAIL = 5
 FINGER_GOAL_INTERVAL = 0.1
 #: ...and only when the target moved by more than this many actuator units (of 6800).
 FINGER_GOAL_STEP = 50.0
+#: The timer's phase: its first deadline falls this long after a joint state's arrival, so each
+#: tick acts on a sample about this old rather than one of a random age up to a period. Set
+#: once: the driver's clock and the node's both tick at 10 ms, and a slow drift of the phase
+#: changes the latency only, never the rate.
+TICK_PHASE = 0.002
 #: Joint states timed before the first motion, to check the driver's rate.
 RATE_CHECK_SAMPLES = 20
 #: The median joint-state interval may exceed the period by this factor (drops and jitter).
@@ -256,6 +261,7 @@ class LiveNode:
         self._live = False
         self._torques: tuple[float, list[float]] | None = None
         self._newest_stamp: float | None = None
+        self._last_arrival: float | None = None
         self._arm_index = {n: i for i, n in enumerate(self.names.arm_joints)}
         self.counts = {
             "ticks": 0,
@@ -386,6 +392,7 @@ class LiveNode:
         arrival = self.rospy.get_time()
         stamp = msg.header.stamp.to_sec()
         with self.lock:
+            self._last_arrival = arrival
             if not self._live:
                 if len(self._rate_samples) < RATE_CHECK_SAMPLES:
                     self._rate_samples.append(stamp)
@@ -510,6 +517,9 @@ class LiveNode:
         period = self.loop.period
         start = time.monotonic()
         deadline = start
+        if self._last_arrival is not None:
+            since = self.rospy.get_time() - self._last_arrival
+            deadline = start + (TICK_PHASE - since) % period
         last_status: str | None = None
         finger = _FingerGoals(self)
         while True:
