@@ -241,8 +241,9 @@ class LiveNode:
     """The node's ROS side around one :class:`tactile_grasp.LiveLoop`: the subscriptions, the
     timer thread, the publications and the end of the run.
 
-    Every call into the loop holds :attr:`lock`: the subscribers' threads offer samples, the
-    timer thread ticks.
+    Every call into the loop and its controller holds :attr:`lock` (the subscribers' threads
+    offer samples, the timer thread ticks; the native objects refuse a second thread's call
+    rather than wait), and what never changes is read once, here.
     """
 
     def __init__(self, settings: Settings, loop: Any, rospy: Any, signals: _Signals) -> None:
@@ -251,6 +252,11 @@ class LiveNode:
         self.rospy = rospy
         self.signals = signals
         self.names = kinova.DriverNames(settings.robot_name)
+        self.period = loop.period
+        self.controller = loop.controller
+        self.dof = self.controller.dof
+        self.hand_frame = self.controller.arm.tip_link
+        self.base_frame = self.controller.arm.base_link
         self.lock = threading.Lock()
         self.ended = threading.Event()
         self._stop_request: str | None = None
@@ -259,6 +265,7 @@ class LiveNode:
         self._rate_samples: list[float] = []
         self._rate_ready = threading.Event()
         self._live = False
+        self._closed = False
         self._torques: tuple[float, list[float]] | None = None
         self._newest_stamp: float | None = None
         self._last_arrival: float | None = None
@@ -280,6 +287,8 @@ class LiveNode:
         self.end_detail: str | None = None
         self.signum: int | None = None
         self.error: str | None = None
+        #: The loop's latched fault, once :meth:`close` has run.
+        self.fault: str | None = None
 
     # -- set-up -------------------------------------------------------------------------------
 
@@ -296,11 +305,11 @@ class LiveNode:
                 "is true): the estimator needs the raw joint torques; set it to false"
             )
         interval = rospy.get_param(names.parameter(_INTERVAL_PARAMETER), None)
-        if isinstance(interval, (int, float)) and interval > self.loop.period * (1 + 1e-9):
+        if isinstance(interval, (int, float)) and interval > self.period * (1 + 1e-9):
             raise Refused(
                 f"the driver publishes joint states every {interval:g} s "
                 f"({names.parameter(_INTERVAL_PARAMETER)}; kinova-ros's default is 0.1 s): the loop "
-                f"needs one every {self.loop.period:g} s; set it to {self.loop.period:g}"
+                f"needs one every {self.period:g} s; set it to {self.period:g}"
             )
         # convert_joint_velocities (true by default) converts the API's deg/s to rad/s, and
         # also scales tool_wrench's torque rows by pi/180 as if they were degrees
@@ -378,11 +387,11 @@ class LiveNode:
             self._live = True
         intervals = sorted(b - a for a, b in zip(stamps, stamps[1:]))
         median = intervals[len(intervals) // 2] if intervals else math.inf
-        if median > self.loop.period * RATE_TOLERANCE:
+        if median > self.period * RATE_TOLERANCE:
             raise Refused(
                 f"joint states arrive every {median * 1e3:.0f} ms on {self.names.joint_state}: the loop "
-                f"needs one every {self.loop.period * 1e3:.0f} ms; set the driver's "
-                f"{self.names.parameter(_INTERVAL_PARAMETER)} to {self.loop.period:g} "
+                f"needs one every {self.period * 1e3:.0f} ms; set the driver's "
+                f"{self.names.parameter(_INTERVAL_PARAMETER)} to {self.period:g} "
                 "(kinova-ros's default is 0.1 s)"
             )
 
@@ -392,6 +401,8 @@ class LiveNode:
         arrival = self.rospy.get_time()
         stamp = msg.header.stamp.to_sec()
         with self.lock:
+            if self._closed:
+                return
             self._last_arrival = arrival
             if not self._live:
                 if len(self._rate_samples) < RATE_CHECK_SAMPLES:
@@ -422,7 +433,7 @@ class LiveNode:
     def _effort_from_torques(self, joint_names: Sequence[str], arrival: float) -> list[float] | None:
         """The newest ``out/joint_torques`` as the efforts of a joint state's names; None when
         none arrived within two periods (the watchdog then sees no fresh sample)."""
-        if self._torques is None or arrival - self._torques[0] > 2.0 * self.loop.period:
+        if self._torques is None or arrival - self._torques[0] > 2.0 * self.period:
             return None
         torques = self._torques[1]
         return [torques[self._arm_index[n]] if n in self._arm_index else 0.0 for n in joint_names]
@@ -437,7 +448,7 @@ class LiveNode:
         f, t = msg.wrench.force, msg.wrench.torque
         k = self._tool_torque_scale
         with self.lock:
-            if self._live:
+            if self._live and not self._closed:
                 self.loop.offer_driver_wrench(msg.header.stamp.to_sec(), [f.x, f.y, f.z, k * t.x, k * t.y, k * t.z])
 
     def _on_stop_service(self, _request: Any) -> Any:
@@ -483,13 +494,21 @@ class LiveNode:
             with self.lock:
                 self.loop.stop(f"{end}: {detail}")
 
+    def close(self) -> dict[str, Any]:
+        """Finish the recording and return the loop's summary; later joint states are dropped."""
+        with self.lock:
+            self._closed = True
+            summary: dict[str, Any] = self.loop.finish()
+        self.fault = summary["fault"]
+        return summary
+
     def exit_code(self) -> int:
-        """The process's exit code for how the run ended (see the module doc)."""
+        """The process's exit code for how the run ended (see the module doc), after :meth:`close`."""
         if self.end == "signal":
             return EXIT_SIGINT if self.signum == signal.SIGINT else EXIT_SIGTERM
         if self.end == "refused":
             return EXIT_REFUSED
-        if self.end == "fault" or self.loop.fault is not None or self.error is not None:
+        if self.end == "fault" or self.fault is not None or self.error is not None:
             return EXIT_FAULT
         if self.end == "stop":
             return EXIT_STOPPED
@@ -514,7 +533,7 @@ class LiveNode:
             self.ended.set()
 
     def _tick_until_done(self) -> None:
-        period = self.loop.period
+        period = self.period
         start = time.monotonic()
         deadline = start
         if self._last_arrival is not None:
@@ -580,23 +599,22 @@ class LiveNode:
 
     def _stream_zeros(self, deadline: float) -> None:
         """The last tick's zero at once, then :data:`ZERO_TAIL` more, one per period."""
-        zeros = [0.0] * self.loop.controller.dof
+        zeros = [0.0] * self.dof
         self._send(zeros)
         for _ in range(ZERO_TAIL):
-            deadline += self.loop.period
+            deadline += self.period
             _sleep_until(deadline)
             self._send(zeros, acted=False)
 
     def _publish_wrenches(self) -> None:
-        ctrl = self.loop.controller
+        ctrl = self.controller
         with self.lock:
             hand, base, sigma = ctrl.wrench_filtered, ctrl.wrench_base, ctrl.wrench_sigma
         stamp = self.rospy.Time.from_sec(self._newest_stamp) if self._newest_stamp else self.rospy.Time.now()
-        arm = ctrl.arm
         for pub, w, frame in (
-            (self.wrench_pub, hand, arm.tip_link),
-            (self.wrench_base_pub, base, arm.base_link),
-            (self.sigma_pub, sigma, arm.tip_link),
+            (self.wrench_pub, hand, self.hand_frame),
+            (self.wrench_base_pub, base, self.base_frame),
+            (self.sigma_pub, sigma, self.hand_frame),
         ):
             msg = self._wrench_msg()
             msg.header.stamp = stamp
@@ -723,7 +741,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             node.run()
         finally:
-            summary = loop.finish()
+            summary = node.close()
             code = node.exit_code()
             summary["node"] = {
                 "settings": asdict(settings),
@@ -736,8 +754,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 **node.counts,
             }
             write_summary(out, _finite(summary))
-            if loop.fault is not None:
-                print(f"tactile_grasp_live: fault: {loop.fault}", file=sys.stderr)
+            if node.fault is not None:
+                print(f"tactile_grasp_live: fault: {node.fault}", file=sys.stderr)
         return code
     finally:
         rospy.signal_shutdown("tactile_grasp_live: done")
