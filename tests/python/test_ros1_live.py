@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 import tactile_grasp as tg
@@ -250,6 +251,10 @@ def test_the_demos_can_is_grasped_through_ros(grasp: Episode, setup: Setup) -> N
 
 def test_the_velocity_is_streamed_at_100_hz_never_faster(grasp: Episode) -> None:
     assert_rate(grasp)
+    # The node's own tick times (its recording): never two within 5 ms.
+    timing = tg.read_recording(grasp.out / "run.mcap", topics=["/loop/timing"])["/loop/timing"]
+    periods = timing["period"][~np.isnan(timing["period"])]
+    assert len(periods) > 100 and periods.min() > 0.005, periods.min()
     loop = grasp.summary()["loop"]
     assert loop["rate_hz"] == 100.0
     assert abs(loop["period_ms"]["p50"] - 10.0) < 1.0

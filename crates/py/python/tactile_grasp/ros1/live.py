@@ -518,8 +518,14 @@ class LiveNode:
 
     def run_ticks(self) -> None:
         """Tick at the loop's rate until the end and the zero tail are sent (the timer thread)."""
+        start = time.monotonic()
+        first = start
+        if self._last_arrival is not None:
+            since = self.rospy.get_time() - self._last_arrival
+            first = start + (TICK_PHASE - since) % self.period
+        schedule = _Schedule(self.period, first)
         try:
-            self._tick_until_done()
+            self._tick_until_done(schedule, start)
         except BaseException as e:  # noqa: BLE001 - the arm must get its zeros whatever broke
             self.error = f"{type(e).__name__}: {e}"
             self.rospy.logerr(f"the tick failed, stopping the arm: {self.error}")
@@ -528,26 +534,16 @@ class LiveNode:
                 with self.lock:
                     self.loop.stop(f"node error: {self.error}")
             finally:
-                self._stream_zeros(time.monotonic())
+                self._stream_zeros(_Schedule(self.period, time.monotonic()))
         finally:
+            self.counts["skipped_late"] = schedule.skipped
             self.ended.set()
 
-    def _tick_until_done(self) -> None:
-        period = self.period
-        start = time.monotonic()
-        deadline = start
-        if self._last_arrival is not None:
-            since = self.rospy.get_time() - self._last_arrival
-            deadline = start + (TICK_PHASE - since) % period
+    def _tick_until_done(self, schedule: _Schedule, start: float) -> None:
         last_status: str | None = None
         finger = _FingerGoals(self)
         while True:
-            _sleep_until(deadline)
-            woke = time.monotonic()
-            if woke - deadline > LATE_TICK * period:
-                self.counts["skipped_late"] += 1
-                deadline += period * (math.floor((woke - deadline) / period) + 1)
-                continue
+            woke = schedule.wait()
             self._apply_requests(woke - start)
             with self.lock:
                 velocity, target = self.loop.tick(self.rospy.get_time())
@@ -559,7 +555,7 @@ class LiveNode:
             if done:
                 if self.end is None:
                     self._end("fault" if status == "fault" else "final", fault or status)
-                self._stream_zeros(deadline)
+                self._stream_zeros(schedule)
                 self._publish_events(events)
                 self._publish_status(status)
                 return
@@ -570,7 +566,6 @@ class LiveNode:
             if status != last_status:
                 self._publish_status(status)
                 last_status = status
-            deadline += period
 
     def _apply_requests(self, elapsed: float) -> None:
         """A signal, a stop request or --max-time stop the loop before this tick."""
@@ -597,13 +592,12 @@ class LiveNode:
             if self.first_nonzero_at is None:
                 self.first_nonzero_at = sent
 
-    def _stream_zeros(self, deadline: float) -> None:
-        """The last tick's zero at once, then :data:`ZERO_TAIL` more, one per period."""
+    def _stream_zeros(self, schedule: _Schedule) -> None:
+        """The last tick's zero at once, then :data:`ZERO_TAIL` more on the tick's schedule."""
         zeros = [0.0] * self.dof
         self._send(zeros)
         for _ in range(ZERO_TAIL):
-            deadline += self.period
-            _sleep_until(deadline)
+            schedule.wait()
             self._send(zeros, acted=False)
 
     def _publish_wrenches(self) -> None:
@@ -662,6 +656,30 @@ class _FingerGoals:
         self.node.fingers.send_goal(goal)
         self.sent_units, self.sent_at = units, now
         self.node.counts["finger_goals"] += 1
+
+
+class _Schedule:
+    """Absolute ``time.monotonic()`` deadlines one period apart. A deadline woken more than
+    :data:`LATE_TICK` periods late is skipped with any others already passed (counted in
+    :attr:`skipped`), never made up: two sends are never closer than (1 - LATE_TICK) periods."""
+
+    def __init__(self, period: float, first: float) -> None:
+        self.period = period
+        self.deadline = first
+        self.skipped = 0
+
+    def wait(self) -> float:
+        """Sleep until the next deadline that can be kept; the time it woke."""
+        while True:
+            _sleep_until(self.deadline)
+            woke = time.monotonic()
+            late = woke - self.deadline
+            if late <= LATE_TICK * self.period:
+                self.deadline += self.period
+                return woke
+            missed = math.floor(late / self.period) + 1
+            self.skipped += missed
+            self.deadline += missed * self.period
 
 
 def _sleep_until(deadline: float) -> None:
