@@ -355,6 +355,15 @@ def test_a_slow_status_interval_is_refused(master: RosMaster, setup: Setup, tmp_
     assert episode.summary()["node"]["commands"] == 0
 
 
+def test_joint_states_timed_too_slow_are_refused(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
+    # 80 % dropped: a median interval of 30 ms or more, whatever the parameter says.
+    episode = run(master, setup, tmp_path, "sparse", timeout=30.0, driver_args=["--drop", "0.8"])
+    assert episode.code == live.EXIT_REFUSED, episode.output()
+    detail = episode.summary()["node"]["end_detail"]
+    assert "joint states arrive every" in detail and "/sparse_driver/status_interval_seconds" in detail
+    assert episode.summary()["node"]["commands"] == 0
+
+
 def test_gravity_compensated_torques_are_refused(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
     episode = run(master, setup, tmp_path, "gravity", timeout=30.0, driver_args=["--effort", "gravity-compensated"])
     assert episode.code == live.EXIT_REFUSED, episode.output()

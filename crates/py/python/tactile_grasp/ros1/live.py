@@ -38,7 +38,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from types import FrameType
@@ -220,7 +220,6 @@ class _Signals:
 
     def __init__(self) -> None:
         self.received: int | None = None
-        self.event = threading.Event()
         self._previous: dict[int, Any] = {}
 
     def install(self) -> None:
@@ -234,7 +233,6 @@ class _Signals:
     def _handle(self, signum: int, _frame: FrameType | None) -> None:
         if self.received is None:
             self.received = signum
-        self.event.set()
 
 
 class LiveNode:
