@@ -14,6 +14,9 @@ its ``~stop``) as separate processes on 127.0.0.1 (tactile_grasp.ros1.harness).
 - SIGTERM and SIGINT mid-run, the ``~stop`` topic and service: zero velocity at once, the
   recording finished and readable, the summary written.
 
+Every episode starts the driver and the node with the commands of docs/REAL_ARM.md ("Run it
+live"), plus the test's options.
+
 Under ``CI=true`` these tests run or fail; elsewhere, without ROS 1, they skip saying what to
 install (``scripts/install-ros1.sh``). Every wait is bounded; the harness kills every process.
 """
@@ -21,6 +24,8 @@ install (``scripts/install-ros1.sh``). Every wait is bounded; the harness kills 
 from __future__ import annotations
 
 import json
+import re
+import shlex
 import signal
 import statistics
 import time
@@ -42,6 +47,7 @@ OBJECT = "soda_can_backstop"
 SEED = 0
 PERIOD = 0.01
 PROBE = Path(__file__).with_name("ros1_probe.py")
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "REAL_ARM.md"
 #: Bounds of one episode: start-up (three Python processes on a loaded 2-core machine), a grasp.
 STARTUP_TIMEOUT = 30.0
 GRASP_TIMEOUT = 60.0
@@ -111,6 +117,17 @@ class Episode:
         return "\n".join(c.output() for c in (self.driver, self.node, self.probe) if c is not None)
 
 
+def documented(marker: str, **placeholders: Any) -> list[str]:
+    """The command of docs/REAL_ARM.md after ``<!-- marker -->`` with its ``{object}``,
+    ``{model}``, ``{out}`` filled in: the arguments after ``python -m tactile_grasp.ros1``. The
+    tests run what the page tells a user to run."""
+    found = re.search(rf"<!-- {marker} -->\n```\w*\n(.+)\n```", DOCS.read_text())
+    assert found, f"no command after <!-- {marker} --> in {DOCS}"
+    argv = shlex.split(found.group(1))
+    assert argv[:3] == ["python", "-m", "tactile_grasp.ros1"], argv
+    return [arg.format(**placeholders) for arg in argv[3:]]
+
+
 def start(
     master: RosMaster,
     setup: Setup,
@@ -129,9 +146,7 @@ def start(
     folder.mkdir()
     driver = master.spawn(
         [
-            "sim-driver",
-            "--object",
-            OBJECT,
+            *documented("ros1-sim-driver", object=OBJECT),
             "--seed",
             str(SEED),
             "--robot-name",
@@ -157,13 +172,9 @@ def start(
     probe.wait_for(lambda: any(r["topic"] == "ready" for r in episode.probe_records()), "probe ready", STARTUP_TIMEOUT)
     episode.node = master.spawn(
         [
-            "live",
-            "--model",
-            str(setup.model),
+            *documented("ros1-live-node", model=setup.model, out=episode.out),
             "--robot-name",
             name,
-            "--out",
-            str(episode.out),
             f"__name:={node_name[1:]}",
             *node_args,
         ],
