@@ -49,6 +49,13 @@ OBJECTS = Path(__file__).resolve().parents[1] / "crates" / "sim" / "data" / "obj
 #: Wall-clock bound of one episode through ROS (the bench's 70 s grasp bound, plus start-up).
 EPISODE_TIMEOUT = 100.0
 MAX_TIME = 70.0
+#: How long the driver runs on after the node's exit: the arm holds the can at zero velocity
+#: with the fingers closed, as a real arm does, and the truth's success (the can 5 cm up for
+#: 2 s) sees the end of a hold that began during the lift. In-process the episode ends at the
+#: controller's final state, the step in which the simulation's hold test also passes; through
+#: ROS the can was 5 cm up only 1.2-1.5 s before the node's final state in three of five scenes
+#: (measured 2026-12-25), and stopping the driver with the node graded those lifts as drops.
+HOLD_AFTER_EXIT = 2.5
 
 
 def attainable_scenes() -> list[str]:
@@ -98,6 +105,7 @@ def through_ros(scene: str, seed: int, model: Path, params: Path, folder: Path) 
             name="node",
         )
         code = node.wait(EPISODE_TIMEOUT)
+        time.sleep(HOLD_AFTER_EXIT)
         driver.signal(signal.SIGTERM)
         driver.wait(20.0)
         truth = json.loads((folder / "truth.json").read_text())

@@ -51,6 +51,10 @@ DOCS = Path(__file__).resolve().parents[2] / "docs" / "REAL_ARM.md"
 #: Bounds of one episode: start-up (three Python processes on a loaded 2-core machine), a grasp.
 STARTUP_TIMEOUT = 30.0
 GRASP_TIMEOUT = 60.0
+#: How long the driver runs on after the node's exit in a graded episode: the arm holds the can
+#: at zero velocity with the fingers closed, as a real arm does, and the truth's success (the
+#: can 5 cm up for 2 s) sees the end of a hold that began during the lift (as scripts/ros1_scenes.py).
+HOLD_AFTER_EXIT = 2.5
 
 
 @pytest.fixture(scope="module")
@@ -183,20 +187,30 @@ def start(
     return episode
 
 
-def finish(episode: Episode, timeout: float) -> Episode:
-    """Wait for the node's exit, then end the driver (it writes truth.json) and the probe."""
+def finish(episode: Episode, timeout: float, hold: float = 0.0) -> Episode:
+    """Wait for the node's exit, let the driver run ``hold`` s more, then end it (it writes
+    truth.json) and the probe."""
     assert episode.node is not None
     episode.code = episode.node.wait(timeout)
+    time.sleep(hold)
     for child in (episode.driver, episode.probe):
         child.signal(signal.SIGTERM)
         child.wait(10.0)
     return episode
 
 
-def run(master: RosMaster, setup: Setup, tmp_path: Path, name: str, timeout: float = GRASP_TIMEOUT, **kwargs: Any) -> Episode:
+def run(
+    master: RosMaster,
+    setup: Setup,
+    tmp_path: Path,
+    name: str,
+    timeout: float = GRASP_TIMEOUT,
+    hold: float = 0.0,
+    **kwargs: Any,
+) -> Episode:
     episode = start(master, setup, tmp_path, name, **kwargs)
     try:
-        return finish(episode, timeout)
+        return finish(episode, timeout, hold)
     finally:
         for child in (episode.node, episode.probe, episode.driver):
             if child is not None:
@@ -240,7 +254,7 @@ def assert_rate(episode: Episode, at_least: int = 100) -> None:
 
 @pytest.fixture(scope="module")
 def grasp(master: RosMaster, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> Episode:
-    return run(master, setup, tmp_path_factory.mktemp("grasp"), "grasp")
+    return run(master, setup, tmp_path_factory.mktemp("grasp"), "grasp", hold=HOLD_AFTER_EXIT)
 
 
 def test_the_demos_can_is_grasped_through_ros(grasp: Episode, setup: Setup) -> None:
@@ -312,7 +326,8 @@ def test_a_killed_driver_gets_a_zero_within_20_ms_of_the_watchdog(master: RosMas
 def test_dropped_or_delayed_joint_states_grasp_or_stop_safely(
     master: RosMaster, setup: Setup, tmp_path: Path, fault: list[str]
 ) -> None:
-    episode = run(master, setup, tmp_path, fault[0].strip("-").replace("-", "_"), driver_args=fault)
+    name = fault[0].strip("-").replace("-", "_")
+    episode = run(master, setup, tmp_path, name, hold=HOLD_AFTER_EXIT, driver_args=fault)
     summary = episode.summary()
     assert episode.code in (live.EXIT_FINAL, live.EXIT_FAULT), episode.output()
     if episode.code == live.EXIT_FAULT:
