@@ -14,9 +14,9 @@
 - ``~stop``: a topic (``std_msgs/Empty``) and a service (``std_srvs/Trigger``) that stop the arm.
 
 The timer ticks on absolute ``time.monotonic()`` deadlines, one command per period: a tick that
-wakes more than :data:`LATE_TICK` periods past its deadline is skipped, never caught up with a
-burst (the driver queues every command it gets and plays one per 10 ms, so a burst would leave
-the arm moving on old commands). Each tick computes the command from the newest joint state and
+would start more than :data:`LATE_TICK` periods past its deadline is skipped, never caught up
+with a burst (the driver queues every command it gets and plays one per 10 ms, so a burst would
+leave the arm moving on old commands). Each tick computes the command from the newest joint state and
 publishes it at once; ``tick`` and the stamps use ROS time (``rospy.get_time()``), the clock of
 the driver's stamps.
 
@@ -65,8 +65,8 @@ EXIT_SIGTERM = 143
 
 #: The one command rate kinova-ros accepts, Hz.
 RATE_HZ = 1.0 / kinova.COMMAND_PERIOD
-#: A tick that wakes later than this fraction of a period past its deadline is skipped: sent, it
-#: would reach the driver close behind the one before (a burst) and queue behind it.
+#: A tick that would start later than this fraction of a period past its deadline is skipped:
+#: sent, its command would reach the driver close behind the one before (a burst) and queue.
 LATE_TICK = 0.4
 #: Zero commands streamed after the end, at the loop's rate: 50 ms of them, so that whatever the
 #: driver still had queued is followed by zeros.
@@ -532,7 +532,7 @@ class LiveNode:
                 with self.lock:
                     self.loop.stop(f"node error: {self.error}")
             finally:
-                self._stream_zeros(_Schedule(self.period, time.monotonic()))
+                self._stream_zeros(_Schedule(self.period, time.monotonic() + self.period))
         finally:
             self.counts["skipped_late"] = schedule.skipped
             self.ended.set()
@@ -541,9 +541,13 @@ class LiveNode:
         last_status: str | None = None
         finger = _FingerGoals(self)
         while True:
-            woke = schedule.wait()
-            self._apply_requests(woke - start)
+            schedule.wait()
+            self._apply_requests(time.monotonic() - start)
             with self.lock:
+                # Checked once the lock is held: waiting for it (a subscriber's offer) is part
+                # of being late.
+                if not schedule.keep():
+                    continue
                 velocity, target = self.loop.tick(self.rospy.get_time())
                 done = self.loop.done
                 status = self.loop.status
@@ -594,9 +598,12 @@ class LiveNode:
         """The last tick's zero at once, then :data:`ZERO_TAIL` more on the tick's schedule."""
         zeros = [0.0] * self.dof
         self._send(zeros)
-        for _ in range(ZERO_TAIL):
+        sent = 0
+        while sent < ZERO_TAIL:
             schedule.wait()
-            self._send(zeros, acted=False)
+            if schedule.keep():
+                self._send(zeros, acted=False)
+                sent += 1
 
     def _publish_wrenches(self) -> None:
         ctrl = self.controller
@@ -657,27 +664,31 @@ class _FingerGoals:
 
 
 class _Schedule:
-    """Absolute ``time.monotonic()`` deadlines one period apart. A deadline woken more than
-    :data:`LATE_TICK` periods late is skipped with any others already passed (counted in
-    :attr:`skipped`), never made up: two sends are never closer than (1 - LATE_TICK) periods."""
+    """Absolute ``time.monotonic()`` deadlines one period apart. A deadline that is more than
+    :data:`LATE_TICK` periods behind when its tick would start is skipped with any others
+    already passed (counted in :attr:`skipped`), never made up: two ticks never start closer
+    than (1 - LATE_TICK) periods."""
 
     def __init__(self, period: float, first: float) -> None:
         self.period = period
         self.deadline = first
         self.skipped = 0
 
-    def wait(self) -> float:
-        """Sleep until the next deadline that can be kept; the time it woke."""
-        while True:
-            _sleep_until(self.deadline)
-            woke = time.monotonic()
-            late = woke - self.deadline
-            if late <= LATE_TICK * self.period:
-                self.deadline += self.period
-                return woke
-            missed = math.floor(late / self.period) + 1
-            self.skipped += missed
-            self.deadline += missed * self.period
+    def wait(self) -> None:
+        """Sleep until the current deadline."""
+        _sleep_until(self.deadline)
+
+    def keep(self) -> bool:
+        """Whether the current deadline can still be kept, now (the next one is then set up);
+        if not, it is skipped and the next is the first still ahead."""
+        late = time.monotonic() - self.deadline
+        if late <= LATE_TICK * self.period:
+            self.deadline += self.period
+            return True
+        missed = math.floor(late / self.period) + 1
+        self.skipped += missed
+        self.deadline += missed * self.period
+        return False
 
 
 def _sleep_until(deadline: float) -> None:
