@@ -34,6 +34,7 @@ import argparse
 import json
 import math
 import os
+import re
 import signal
 import sys
 import threading
@@ -162,8 +163,8 @@ def check_settings(settings: Settings) -> None:
     """Refuse settings the arm cannot run with.
 
     Raises:
-        Refused: the rate is not kinova-ros's 100 Hz, ``--max-time`` is not positive, or the
-            output folder holds files of something else.
+        Refused: the rate is not kinova-ros's 100 Hz, the robot name is not a ROS name,
+            ``--max-time`` is not positive, or the output folder holds files of something else.
     """
     if settings.rate_hz != RATE_HZ:
         raise Refused(
@@ -171,6 +172,11 @@ def check_settings(settings: Settings) -> None:
             "(its README: the DSP inside the robot loops each 10 ms; faster commands fill the "
             f"{kinova.COMMAND_BUFFER}-deep buffer and the arm keeps moving after the publisher stops, "
             "slower ones and the arm does not reach the requested speed)"
+        )
+    if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", settings.robot_name):
+        raise Refused(
+            f"--robot-name {settings.robot_name!r}: a ROS name (a letter, then letters, digits, _), "
+            "as kinova-ros's robot_name"
         )
     if settings.max_time is not None and not (math.isfinite(settings.max_time) and settings.max_time > 0):
         raise Refused(f"--max-time {settings.max_time}: must be a positive number of seconds")
@@ -727,10 +733,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         check_settings(settings)
-        rospy = import_rospy()
         model = tg.BiasModel.load(settings.model)
         params = resolve_params(settings.params, settings.rule)
         controller = tg.TactileController(model, params, rate_hz=settings.rate_hz)
+        rospy = import_rospy()
     except (Refused, tg.TactileGraspError) as e:
         print(f"tactile_grasp_live: refused: {e}", file=sys.stderr)
         return EXIT_REFUSED
