@@ -31,9 +31,10 @@ import tempfile
 import time
 import weakref
 import xmlrpc.client
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
+from typing import Any, TypeVar
 
 from tactile_grasp.exceptions import RosUnavailableError
 
@@ -42,6 +43,8 @@ LOOPBACK = "127.0.0.1"
 
 #: What a machine without ROS 1 needs to run the ROS tests.
 INSTALL_HINT = "ROS 1 is not installed: run `sudo bash scripts/install-ros1.sh` (Debian's rospy, rosmaster, actionlib)"
+
+_T = TypeVar("_T")
 
 # Children still running; killed at exit if a test forgot (or a fixture was interrupted).
 _live_children: weakref.WeakSet[Child] = weakref.WeakSet()
@@ -160,7 +163,7 @@ class Child:
             parts.append(f"--- {self.name} {label} ---\n{text}")
         return "\n".join(parts)
 
-    def wait_for(self, predicate, what: str, timeout: float, poll: float = 0.02):
+    def wait_for(self, predicate: Callable[[], _T], what: str, timeout: float, poll: float = 0.02) -> _T:
         """Polls ``predicate()`` until it returns a truthy value (returned), the child exits, or
         ``timeout`` s pass.
 
@@ -294,23 +297,26 @@ class RosMaster:
             try:
                 self._wait_ready()
                 return self
-            except RuntimeError as e:
+            except (RuntimeError, TimeoutError) as e:
+                # Exited (the port was taken meanwhile) or silent: another port.
                 last_error = str(e)
                 self._process.kill()
         raise RuntimeError(f"rosmaster did not start: {last_error}")
 
     def _wait_ready(self) -> None:
-        assert self._process is not None
+        process = self._process
+        assert process is not None
         proxy = xmlrpc.client.ServerProxy(self.uri)
 
         def answers() -> bool:
             try:
-                code, _, pid = proxy.getPid("/tg_harness")
+                reply: Any = proxy.getPid("/tg_harness")
             except OSError:
                 return False
-            return code == 1 and pid == self._process.pid
+            code, _, pid = reply
+            return code == 1 and pid == process.pid
 
-        self._process.wait_for(answers, "an answer to getPid", self.startup_timeout, poll=0.05)
+        process.wait_for(answers, "an answer to getPid", self.startup_timeout, poll=0.05)
 
     @property
     def pid(self) -> int:
@@ -318,10 +324,20 @@ class RosMaster:
         assert self._process is not None, "not started"
         return self._process.pid
 
-    def spawn(self, args: Sequence[str], *, name: str, env: Mapping[str, str] | None = None, **kwargs) -> Child:
-        """:func:`spawn` with this master's environment (plus ``env``), logs under ``root``;
-        the child is killed when the master stops at the latest."""
-        child = spawn(args, env={**self.env, **(env or {})}, log_dir=self.root / "logs", name=name, **kwargs)
+    def spawn(
+        self,
+        args: Sequence[str],
+        *,
+        name: str,
+        env: Mapping[str, str] | None = None,
+        module: str | None = "tactile_grasp.ros1",
+        cwd: str | os.PathLike[str] | None = None,
+    ) -> Child:
+        """:func:`spawn` with this master's environment (plus ``env``), logs under
+        ``root/logs``; the child is killed when the master stops at the latest."""
+        child = spawn(
+            args, env={**self.env, **(env or {})}, log_dir=self.root / "logs", name=name, module=module, cwd=cwd
+        )
         self._children.append(child)
         return child
 
