@@ -64,3 +64,20 @@ def test_the_dispatcher_runs_a_commands_main(monkeypatch):
         dispatcher.main(["no-such-command"])
     assert e.value.code == 2
     assert dispatcher.main([]) == 2
+
+
+def test_the_truth_trace_is_bounded(monkeypatch):
+    import tactile_grasp as tg
+
+    monkeypatch.setattr(sim_driver, "TRACE_LIMIT", 3)
+    # The recording part alone (no ROS): a driver's state without its node.
+    d = object.__new__(sim_driver.SimDriver)
+    d.sim = tg.Sim("soda_can", 0, control_rate_hz=100)
+    d.trace, d.untraced = sim_driver.TruthTrace(), 0
+    d.object_start_z = float(d.sim.ground_truth["object_pose"][2][3])
+    for i in range(5):
+        d._record(d.sim.step(np.zeros(6), 0.0), stamp=100.0 + 0.01 * i, received=i % 2 == 0)
+    trace = d.trace.to_dict()
+    assert trace["stamp"] == [100.0, 100.01, 100.02] and trace["command_received"] == [True, False, True]
+    assert all(len(v) == 3 for v in trace.values())
+    assert d.untraced == 2

@@ -56,8 +56,10 @@ publishes ``--delay-fraction`` of them (10 % by default) D ms late, with their o
 (both seeded by ``--fault-seed``); ``--die-at S`` ends the process abruptly at simulation time
 S (``os._exit``, no cleanup), as a killed driver. ``--truth PATH`` writes the simulation's
 truth (``truth.json``: the object, seed, true mass, the ROS time of the simulation's t = 0,
-``Sim.metrics`` and a per-period trace) at exit, atomically. ``--ready-file PATH`` is written
-once everything is advertised and the first sample published (and ``sim-driver ready`` logged).
+``Sim.metrics``, a per-period trace of at most :data:`TRACE_LIMIT` periods, and the driver's
+own counters under ``driver``: commands accepted, refused by the full FIFO, ignored, overruns,
+the DSP's wake-up lateness and work per period) at exit, atomically. ``--ready-file PATH`` is written once everything is advertised and the first sample
+published (and ``sim-driver ready`` logged).
 """
 
 from __future__ import annotations
@@ -108,6 +110,9 @@ HOME_GAIN = 2.0
 HOME_TOLERANCE = 1e-3
 #: Longest wait of the home_arm service, s.
 HOME_TIMEOUT = 60.0
+#: Periods the truth trace keeps (one hour at 100 Hz, about 60 MB of JSON): memory stays
+#: bounded in a long run; later periods are counted, not traced.
+TRACE_LIMIT = 360_000
 
 
 @dataclass(frozen=True)
@@ -330,6 +335,7 @@ class SimDriver:
         self.ignored_non_finite = 0
         self.ignored_stopped = 0
         self.overruns = 0
+        self.untraced = 0
         # Per period (with --truth only, like the trace): how late the DSP woke, and how long
         # its work (step, publication, truth) took, s.
         self._late: list[float] = []
@@ -554,6 +560,9 @@ class SimDriver:
         trace = self.trace
         if trace is None:
             return
+        if len(trace.t) >= TRACE_LIMIT:
+            self.untraced += 1
+            return
         truth = self.sim.ground_truth
         trace.t.append(float(obs["t"]))
         trace.stamp.append(stamp)
@@ -581,6 +590,7 @@ class SimDriver:
                 "commands_ignored_non_finite": self.ignored_non_finite,
                 "commands_ignored_stopped": self.ignored_stopped,
                 "overruns": self.overruns,
+                "periods_not_traced": self.untraced,
                 "wake_late_ms": _percentiles(self._late),
                 "work_ms": _percentiles(self._work),
                 "exit": self._exit_reason,
@@ -660,7 +670,7 @@ class SimDriver:
                 self.request_exit(f"simulation error: {e}")
                 code = 1
                 break
-            if self.trace is not None:
+            if self.trace is not None and len(self._late) < TRACE_LIMIT:
                 self._late.append(late)
                 self._work.append(time.monotonic() - woke)
             if late > period:
