@@ -20,11 +20,11 @@ def no_rosmaster(monkeypatch):
     monkeypatch.setattr(harness.shutil, "which", lambda name: None if name == "rosmaster" else real(name))
 
 
-def test_require_ros1_skips_loudly_outside_ci(no_rosmaster, monkeypatch, capsys):
+def test_require_ros1_skips_loudly_outside_ci(no_rosmaster, monkeypatch):
     monkeypatch.delenv("CI", raising=False)
-    with pytest.raises(pytest.skip.Exception, match="scripts/install-ros1.sh"):
-        harness.require_ros1()
-    assert "ROS 1 tests SKIPPED" in capsys.readouterr().err
+    with pytest.warns(RuntimeWarning, match="ROS 1 tests SKIPPED.*scripts/install-ros1.sh"):
+        with pytest.raises(pytest.skip.Exception, match="scripts/install-ros1.sh"):
+            harness.require_ros1()
 
 
 def test_require_ros1_fails_under_ci(no_rosmaster, monkeypatch):

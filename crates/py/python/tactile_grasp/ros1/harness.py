@@ -29,6 +29,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 import weakref
 import xmlrpc.client
 from collections.abc import Callable, Mapping, Sequence
@@ -78,8 +79,9 @@ def require_ros1() -> None:
         return
     if os.environ.get("CI", "").lower() == "true":
         pytest.fail(f"CI=true and the ROS 1 tests cannot run: {reason}", pytrace=False)
-    # Loud: the reason goes to the terminal summary (pytest -rs shows it; -q prints the count).
-    print(f"\n*** ROS 1 tests SKIPPED: {reason}", file=sys.stderr)
+    # Loud: a skip alone is one "s" in pytest's progress line (its reason only with -rs); a
+    # warning is printed in the warnings summary of every run.
+    warnings.warn(f"ROS 1 tests SKIPPED: {reason}", RuntimeWarning, stacklevel=2)
     pytest.skip(f"ROS 1 tests skipped: {reason}")
 
 
