@@ -101,7 +101,9 @@ def main(plan_path: str, out_path: str) -> int:
             time.sleep(step["seconds"])
         elif op == "stream":
             value = float(step["deg_s"])
-            command = msgs.JointVelocity(**{f"joint{i}": (value if i == step["joint"] else 0.0) for i in range(1, 8)})
+            command = msgs.JointVelocity(
+                **{f"joint{i}": (value if i == step["joint"] else 0.0) for i in range(1, 8)}
+            )
             period = 1.0 / step["rate"]
             count = round(step["seconds"] * step["rate"])
             sent = []
@@ -127,7 +129,11 @@ def main(plan_path: str, out_path: str) -> int:
             r["finished"] = client.wait_for_result(rospy.Duration(step["timeout"]))
             r["state"] = client.get_state()
             result = client.get_result()
-            r["result"] = None if result is None else [result.fingers.finger1, result.fingers.finger2, result.fingers.finger3]
+            r["result"] = (
+                None
+                if result is None
+                else [result.fingers.finger1, result.fingers.finger2, result.fingers.finger3]
+            )
         elif op == "fingers_preempt":
             client = actionlib.ActionClient(names.fingers_action, msgs.SetFingersPositionAction)
             if not client.wait_for_server(rospy.Duration(CONNECT_TIMEOUT)):
@@ -135,9 +141,17 @@ def main(plan_path: str, out_path: str) -> int:
             first = client.send_goal(goal_of(msgs, step["first"]))
             time.sleep(step["after"])
             second = client.send_goal(goal_of(msgs, step["second"]))
-            terminal = (GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.PREEMPTED, GoalStatus.REJECTED, GoalStatus.RECALLED)
+            terminal = (
+                GoalStatus.SUCCEEDED,
+                GoalStatus.ABORTED,
+                GoalStatus.PREEMPTED,
+                GoalStatus.REJECTED,
+                GoalStatus.RECALLED,
+            )
             deadline = time.monotonic() + step["timeout"]
-            while time.monotonic() < deadline and not all(g.get_goal_status() in terminal for g in (first, second)):
+            while time.monotonic() < deadline and not all(
+                g.get_goal_status() in terminal for g in (first, second)
+            ):
                 time.sleep(0.02)
             r["first"] = first.get_goal_status()
             r["second"] = second.get_goal_status()

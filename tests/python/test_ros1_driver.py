@@ -66,7 +66,11 @@ class Scenario:
 
 def scenarios() -> dict[str, Scenario]:
     stream = lambda deg_s, rate, seconds, joint=6: {  # noqa: E731
-        "op": "stream", "joint": joint, "deg_s": deg_s, "rate": rate, "seconds": seconds,
+        "op": "stream",
+        "joint": joint,
+        "deg_s": deg_s,
+        "rate": rate,
+        "seconds": seconds,
     }
     listen = lambda seconds: {"op": "listen", "seconds": seconds}  # noqa: E731
     fingers = lambda units, timeout: {"op": "fingers", "goal": [units, units, 0.0], "timeout": timeout}  # noqa: E731
@@ -76,9 +80,12 @@ def scenarios() -> dict[str, Scenario]:
         "velocity": Scenario(
             # Back at 200 Hz: 2 s worth of -10 deg/s, the hand 10 deg short of the start (25 deg
             # either way, a finger touches the table).
-            [], [listen(0.2), stream(10.0, 100, 1.0), listen(0.5), stream(-10.0, 200, 1.0), listen(1.6)]
+            [],
+            [listen(0.2), stream(10.0, 100, 1.0), listen(0.5), stream(-10.0, 200, 1.0), listen(1.6)],
         ),
-        "velocity_deg": Scenario(["--no-convert-joint-velocities"], [listen(0.2), stream(10.0, 100, 1.0), listen(0.5)]),
+        "velocity_deg": Scenario(
+            ["--no-convert-joint-velocities"], [listen(0.2), stream(10.0, 100, 1.0), listen(0.5)]
+        ),
         "fingers": Scenario(
             [],
             [
@@ -88,8 +95,13 @@ def scenarios() -> dict[str, Scenario]:
                 # stop on it and the server reports the stall (aborted, the grip kept).
                 fingers(CLOSED, 15.0),
                 listen(0.2),
-                {"op": "fingers_preempt", "first": [REACH, REACH, 0.0], "second": [0.0, 0.0, 0.0], "after": 0.15,
-                 "timeout": 10.0},
+                {
+                    "op": "fingers_preempt",
+                    "first": [REACH, REACH, 0.0],
+                    "second": [0.0, 0.0, 0.0],
+                    "after": 0.15,
+                    "timeout": 10.0,
+                },
             ],
         ),
         "stop": Scenario(
@@ -108,9 +120,13 @@ def scenarios() -> dict[str, Scenario]:
             ],
         ),
         "placeholder": Scenario(
-            ["--effort", "placeholder"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}], end_signal=signal.SIGINT
+            ["--effort", "placeholder"],
+            [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}],
+            end_signal=signal.SIGINT,
         ),
-        "gravity": Scenario(["--effort", "gravity-compensated"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}]),
+        "gravity": Scenario(
+            ["--effort", "gravity-compensated"], [listen(0.5), {"op": "param", "name": GRAVITY_PARAMETER}]
+        ),
         "raw_param": Scenario([], [{"op": "param", "name": GRAVITY_PARAMETER}]),
         "faults": Scenario(["--drop", "0.1", "--delay-ms", "50", "--delay-fraction", "0.1"], [listen(3.0)]),
         "die": Scenario(["--die-at", "0.3"], None),
@@ -446,7 +462,15 @@ def test_truth_json_written_on_sigterm(runs):
     s = scenario(runs, "idle")
     truth = ended_by_signal(s)
     assert not list(s.truth_path.parent.glob(".truth.json.*"))
-    assert set(truth) >= {"object", "seed", "mass_true_kg", "control_rate_hz", "stamp_at_reset", "metrics", "trace"}
+    assert set(truth) >= {
+        "object",
+        "seed",
+        "mass_true_kg",
+        "control_rate_hz",
+        "stamp_at_reset",
+        "metrics",
+        "trace",
+    }
     assert (truth["object"], truth["seed"], truth["control_rate_hz"]) == (OBJECT, 0, 100)
     assert truth["mass_true_kg"] == pytest.approx(0.35)
     assert truth["driver"]["exit"] == "SIGTERM"

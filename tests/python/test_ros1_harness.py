@@ -65,7 +65,9 @@ def test_a_child_dies_with_its_own_children(tmp_path):
         "p = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); "
         f"open({str(pid_file)!r}, 'w').write(str(p.pid)); time.sleep(60)"
     )
-    with harness.spawn(["-c", script], env=dict(os.environ), log_dir=tmp_path, name="parent", module=None) as child:
+    with harness.spawn(
+        ["-c", script], env=dict(os.environ), log_dir=tmp_path, name="parent", module=None
+    ) as child:
         child.wait_for(lambda: pid_file.exists() and pid_file.read_text(), "the grandchild's pid", 10.0)
         grandchild = int(pid_file.read_text())
         assert _alive(child.pid) and _alive(grandchild)

@@ -15,7 +15,10 @@ from collections.abc import Sequence
 
 #: command -> (module under tactile_grasp.ros1, one-line help).
 COMMANDS = {
-    "sim-driver": ("sim_driver", "the simulated kinova-ros driver (tactile_grasp.Sim behind kinova_driver's interface)"),
+    "sim-driver": (
+        "sim_driver",
+        "the simulated kinova-ros driver (tactile_grasp.Sim behind kinova_driver's interface)",
+    ),
     "live": ("live", "the live node: the tactile grasp against a kinova-ros driver"),
 }
 
@@ -27,7 +30,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m tactile_grasp.ros1",
         description="The tactile grasp live on ROS 1 (kinova-ros). COMMAND --help for its options.",
     )
-    parser.add_argument("command", choices=sorted(COMMANDS), help=" | ".join(f"{k}: {v[1]}" for k, v in COMMANDS.items()))
+    parser.add_argument(
+        "command", choices=sorted(COMMANDS), help=" | ".join(f"{k}: {v[1]}" for k, v in COMMANDS.items())
+    )
     parser.add_argument("args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
     if not argv or argv[0] in ("-h", "--help"):
         parser.print_help()

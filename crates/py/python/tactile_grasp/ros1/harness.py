@@ -43,7 +43,9 @@ from tactile_grasp.exceptions import RosUnavailableError
 LOOPBACK = "127.0.0.1"
 
 #: What a machine without ROS 1 needs to run the ROS tests.
-INSTALL_HINT = "ROS 1 is not installed: run `sudo bash scripts/install-ros1.sh` (Debian's rospy, rosmaster, actionlib)"
+INSTALL_HINT = (
+    "ROS 1 is not installed: run `sudo bash scripts/install-ros1.sh` (Debian's rospy, rosmaster, actionlib)"
+)
 
 _T = TypeVar("_T")
 

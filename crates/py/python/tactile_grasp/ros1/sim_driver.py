@@ -58,8 +58,9 @@ S (``os._exit``, no cleanup), as a killed driver. ``--truth PATH`` writes the si
 truth (``truth.json``: the object, seed, true mass, the ROS time of the simulation's t = 0,
 ``Sim.metrics``, a per-period trace of at most :data:`TRACE_LIMIT` periods, and the driver's
 own counters under ``driver``: commands accepted, refused by the full FIFO, ignored, overruns,
-the DSP's wake-up lateness and work per period) at exit, atomically. ``--ready-file PATH`` is written once everything is advertised and the first sample
-published (and ``sim-driver ready`` logged).
+the DSP's wake-up lateness and work per period) at exit, atomically. ``--ready-file PATH``
+is written once everything is advertised and the first sample published (and
+``sim-driver ready`` logged).
 """
 
 from __future__ import annotations
@@ -150,7 +151,9 @@ def _non_negative(text: str) -> float:
 
 def _ros_name(text: str) -> str:
     # A ROS graph name's base: a letter, then letters, digits and underscores.
-    if not (text[:1].isascii() and text[:1].isalpha() and all(c.isascii() and (c.isalnum() or c == "_") for c in text)):
+    if not (
+        text[:1].isascii() and text[:1].isalpha() and all(c.isascii() and (c.isalnum() or c == "_") for c in text)
+    ):
         raise argparse.ArgumentTypeError(f"{text!r} is not a ROS name (a letter, then letters, digits, _)")
     return text
 
@@ -178,13 +181,15 @@ def build_parser(prog: str = "python -m tactile_grasp.ros1 sim-driver") -> argpa
     )
     p.add_argument("--object", required=True, help="a bundled object name (e.g. soda_can) or an object TOML file")
     p.add_argument("--seed", type=_seed, default=0, help="the simulation's seed (default 0)")
-    p.add_argument("--robot-name", type=_ros_name, default="m1n6s200", help="the driver's robot name (default m1n6s200)")
+    p.add_argument(
+        "--robot-name", type=_ros_name, default="m1n6s200", help="the driver's robot name (default m1n6s200)"
+    )
     p.add_argument("--effort", choices=EFFORT_MODES, default="raw", help="what out/joint_state's effort holds")
     p.add_argument(
         "--no-convert-joint-velocities",
         dest="convert_joint_velocities",
         action="store_false",
-        help="publish velocities in deg/s (and tool_wrench torques unconverted), like convert_joint_velocities:=false",
+        help="velocities in deg/s, tool_wrench torques unconverted (convert_joint_velocities:=false)",
     )
     p.add_argument("--truth", type=Path, help="write the simulation's truth.json here at exit")
     p.add_argument("--ready-file", type=Path, help="write this file once the driver is up")
@@ -350,7 +355,9 @@ class SimDriver:
         degrees = np.array([msg.joint1, msg.joint2, msg.joint3, msg.joint4, msg.joint5, msg.joint6], dtype=float)
         if not np.all(np.isfinite(degrees)):
             self.ignored_non_finite += 1
-            self.rospy.logwarn_throttle(1.0, f"{self.names.joint_velocity}: non-finite command ignored ({degrees} deg/s)")
+            self.rospy.logwarn_throttle(
+                1.0, f"{self.names.joint_velocity}: non-finite command ignored ({degrees} deg/s)"
+            )
             return
         # Under the lock: a stop between the check and the push would let one command through.
         with self._lock:
@@ -361,7 +368,9 @@ class SimDriver:
                 queued = self.fifo.push(degrees * (math.pi / 180.0))
         if stopped:
             # kinova_comm's setJointVelocities while isStopped(): nothing reaches the arm.
-            self.rospy.loginfo_throttle(1.0, "The velocities could not be set because the arm is stopped or homing")
+            self.rospy.loginfo_throttle(
+                1.0, "The velocities could not be set because the arm is stopped or homing"
+            )
         elif not queued:
             self.rospy.logwarn_throttle(
                 1.0, f"{self.names.joint_velocity}: command FIFO full ({COMMAND_BUFFER}), command refused"
