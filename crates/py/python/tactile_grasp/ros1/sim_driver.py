@@ -431,6 +431,12 @@ class SimDriver:
         if not np.all(np.isfinite(wanted)):
             server.set_aborted(result(fingers=self._fingers_msg(current)), f"non-finite finger goal {wanted}")
             return
+        if wanted[2] != 0.0:
+            # As the real server: the 2-finger hand's finger3 reads 0, so such a goal only ends
+            # with the stall rule.
+            self.rospy.logwarn("finger3 of the goal is not 0 on a 2-finger hand: the goal cannot be reached")
+        # The hand goes no further than its range; the goal is judged as given (a goal past
+        # it ends with the stall rule, as on the real hand).
         target = np.clip(wanted, 0.0, FINGER_UNITS_CLOSED)
         with self._lock:
             self._finger_target = closure_from_units(float(np.mean(target[:2])))
@@ -448,7 +454,7 @@ class SimDriver:
                 return
             now = time.monotonic()
             server.publish_feedback(self.msgs.SetFingersPositionFeedback(fingers=self._fingers_msg(current)))
-            if np.all(np.abs(target - current) <= FINGER_TOLERANCE):
+            if np.all(np.abs(wanted - current) <= FINGER_TOLERANCE):
                 server.set_succeeded(result(fingers=self._fingers_msg(current)))
                 return
             if not np.all(np.abs(last_moving - current) <= FINGER_STALL_THRESHOLD):
