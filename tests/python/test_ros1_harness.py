@@ -20,11 +20,11 @@ def no_rosmaster(monkeypatch):
     monkeypatch.setattr(harness.shutil, "which", lambda name: None if name == "rosmaster" else real(name))
 
 
-def test_require_ros1_skips_loudly_outside_ci(no_rosmaster, monkeypatch, capsys):
+def test_require_ros1_skips_loudly_outside_ci(no_rosmaster, monkeypatch):
     monkeypatch.delenv("CI", raising=False)
-    with pytest.raises(pytest.skip.Exception, match="scripts/install-ros1.sh"):
-        harness.require_ros1()
-    assert "ROS 1 tests SKIPPED" in capsys.readouterr().err
+    with pytest.warns(RuntimeWarning, match="ROS 1 tests SKIPPED.*scripts/install-ros1.sh"):
+        with pytest.raises(pytest.skip.Exception, match="scripts/install-ros1.sh"):
+            harness.require_ros1()
 
 
 def test_require_ros1_fails_under_ci(no_rosmaster, monkeypatch):
@@ -65,7 +65,9 @@ def test_a_child_dies_with_its_own_children(tmp_path):
         "p = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); "
         f"open({str(pid_file)!r}, 'w').write(str(p.pid)); time.sleep(60)"
     )
-    with harness.spawn(["-c", script], env=dict(os.environ), log_dir=tmp_path, name="parent", module=None) as child:
+    with harness.spawn(
+        ["-c", script], env=dict(os.environ), log_dir=tmp_path, name="parent", module=None
+    ) as child:
         child.wait_for(lambda: pid_file.exists() and pid_file.read_text(), "the grandchild's pid", 10.0)
         grandchild = int(pid_file.read_text())
         assert _alive(child.pid) and _alive(grandchild)

@@ -56,8 +56,11 @@ publishes ``--delay-fraction`` of them (10 % by default) D ms late, with their o
 (both seeded by ``--fault-seed``); ``--die-at S`` ends the process abruptly at simulation time
 S (``os._exit``, no cleanup), as a killed driver. ``--truth PATH`` writes the simulation's
 truth (``truth.json``: the object, seed, true mass, the ROS time of the simulation's t = 0,
-``Sim.metrics`` and a per-period trace) at exit, atomically. ``--ready-file PATH`` is written
-once everything is advertised and the first sample published (and ``sim-driver ready`` logged).
+``Sim.metrics``, a per-period trace of at most :data:`TRACE_LIMIT` periods, and the driver's
+own counters under ``driver``: commands accepted, refused by the full FIFO, ignored, overruns,
+the DSP's wake-up lateness and work per period) at exit, atomically. ``--ready-file PATH``
+is written once everything is advertised and the first sample published (and
+``sim-driver ready`` logged).
 """
 
 from __future__ import annotations
@@ -108,6 +111,9 @@ HOME_GAIN = 2.0
 HOME_TOLERANCE = 1e-3
 #: Longest wait of the home_arm service, s.
 HOME_TIMEOUT = 60.0
+#: Periods the truth trace keeps (one hour at 100 Hz, about 60 MB of JSON): memory stays
+#: bounded in a long run; later periods are counted, not traced.
+TRACE_LIMIT = 360_000
 
 
 @dataclass(frozen=True)
@@ -145,7 +151,9 @@ def _non_negative(text: str) -> float:
 
 def _ros_name(text: str) -> str:
     # A ROS graph name's base: a letter, then letters, digits and underscores.
-    if not (text[:1].isascii() and text[:1].isalpha() and all(c.isascii() and (c.isalnum() or c == "_") for c in text)):
+    if not (
+        text[:1].isascii() and text[:1].isalpha() and all(c.isascii() and (c.isalnum() or c == "_") for c in text)
+    ):
         raise argparse.ArgumentTypeError(f"{text!r} is not a ROS name (a letter, then letters, digits, _)")
     return text
 
@@ -173,13 +181,15 @@ def build_parser(prog: str = "python -m tactile_grasp.ros1 sim-driver") -> argpa
     )
     p.add_argument("--object", required=True, help="a bundled object name (e.g. soda_can) or an object TOML file")
     p.add_argument("--seed", type=_seed, default=0, help="the simulation's seed (default 0)")
-    p.add_argument("--robot-name", type=_ros_name, default="m1n6s200", help="the driver's robot name (default m1n6s200)")
+    p.add_argument(
+        "--robot-name", type=_ros_name, default="m1n6s200", help="the driver's robot name (default m1n6s200)"
+    )
     p.add_argument("--effort", choices=EFFORT_MODES, default="raw", help="what out/joint_state's effort holds")
     p.add_argument(
         "--no-convert-joint-velocities",
         dest="convert_joint_velocities",
         action="store_false",
-        help="publish velocities in deg/s (and tool_wrench torques unconverted), like convert_joint_velocities:=false",
+        help="velocities in deg/s, tool_wrench torques unconverted (convert_joint_velocities:=false)",
     )
     p.add_argument("--truth", type=Path, help="write the simulation's truth.json here at exit")
     p.add_argument("--ready-file", type=Path, help="write this file once the driver is up")
@@ -330,6 +340,7 @@ class SimDriver:
         self.ignored_non_finite = 0
         self.ignored_stopped = 0
         self.overruns = 0
+        self.untraced = 0
         # Per period (with --truth only, like the trace): how late the DSP woke, and how long
         # its work (step, publication, truth) took, s.
         self._late: list[float] = []
@@ -344,7 +355,9 @@ class SimDriver:
         degrees = np.array([msg.joint1, msg.joint2, msg.joint3, msg.joint4, msg.joint5, msg.joint6], dtype=float)
         if not np.all(np.isfinite(degrees)):
             self.ignored_non_finite += 1
-            self.rospy.logwarn_throttle(1.0, f"{self.names.joint_velocity}: non-finite command ignored ({degrees} deg/s)")
+            self.rospy.logwarn_throttle(
+                1.0, f"{self.names.joint_velocity}: non-finite command ignored ({degrees} deg/s)"
+            )
             return
         # Under the lock: a stop between the check and the push would let one command through.
         with self._lock:
@@ -355,7 +368,9 @@ class SimDriver:
                 queued = self.fifo.push(degrees * (math.pi / 180.0))
         if stopped:
             # kinova_comm's setJointVelocities while isStopped(): nothing reaches the arm.
-            self.rospy.loginfo_throttle(1.0, "The velocities could not be set because the arm is stopped or homing")
+            self.rospy.loginfo_throttle(
+                1.0, "The velocities could not be set because the arm is stopped or homing"
+            )
         elif not queued:
             self.rospy.logwarn_throttle(
                 1.0, f"{self.names.joint_velocity}: command FIFO full ({COMMAND_BUFFER}), command refused"
@@ -416,6 +431,12 @@ class SimDriver:
         if not np.all(np.isfinite(wanted)):
             server.set_aborted(result(fingers=self._fingers_msg(current)), f"non-finite finger goal {wanted}")
             return
+        if wanted[2] != 0.0:
+            # As the real server: the 2-finger hand's finger3 reads 0, so such a goal only ends
+            # with the stall rule.
+            self.rospy.logwarn("finger3 of the goal is not 0 on a 2-finger hand: the goal cannot be reached")
+        # The hand goes no further than its range; the goal is judged as given (a goal past
+        # it ends with the stall rule, as on the real hand).
         target = np.clip(wanted, 0.0, FINGER_UNITS_CLOSED)
         with self._lock:
             self._finger_target = closure_from_units(float(np.mean(target[:2])))
@@ -433,7 +454,7 @@ class SimDriver:
                 return
             now = time.monotonic()
             server.publish_feedback(self.msgs.SetFingersPositionFeedback(fingers=self._fingers_msg(current)))
-            if np.all(np.abs(target - current) <= FINGER_TOLERANCE):
+            if np.all(np.abs(wanted - current) <= FINGER_TOLERANCE):
                 server.set_succeeded(result(fingers=self._fingers_msg(current)))
                 return
             if not np.all(np.abs(last_moving - current) <= FINGER_STALL_THRESHOLD):
@@ -554,6 +575,9 @@ class SimDriver:
         trace = self.trace
         if trace is None:
             return
+        if len(trace.t) >= TRACE_LIMIT:
+            self.untraced += 1
+            return
         truth = self.sim.ground_truth
         trace.t.append(float(obs["t"]))
         trace.stamp.append(stamp)
@@ -581,6 +605,7 @@ class SimDriver:
                 "commands_ignored_non_finite": self.ignored_non_finite,
                 "commands_ignored_stopped": self.ignored_stopped,
                 "overruns": self.overruns,
+                "periods_not_traced": self.untraced,
                 "wake_late_ms": _percentiles(self._late),
                 "work_ms": _percentiles(self._work),
                 "exit": self._exit_reason,
@@ -660,7 +685,7 @@ class SimDriver:
                 self.request_exit(f"simulation error: {e}")
                 code = 1
                 break
-            if self.trace is not None:
+            if self.trace is not None and len(self._late) < TRACE_LIMIT:
                 self._late.append(late)
                 self._work.append(time.monotonic() - woke)
             if late > period:
