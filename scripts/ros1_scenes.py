@@ -17,14 +17,15 @@ and writes `OUT/scenes.json` (every episode, both ways). Several episodes run at
 
     python scripts/ros1_scenes.py --seeds 3 --out tactile-grasp-out/ros1-scenes
 
-`--load N` runs N busy Python processes meanwhile (the
-loaded-machine timing of docs/PERFORMANCE.md); the loop's timing (tick period, its jitter, the
-latency from a joint state's stamp to its command) is printed over every episode through ROS.
+`--load N` runs N busy Python processes meanwhile (the loaded-machine timing of
+docs/PERFORMANCE.md); the loop's timing (tick period, its jitter, the latency from a joint
+state's stamp to its command) is printed over every episode through ROS.
 
 Without `--model` it trains the physics baseline (`model-based`) on 20 s of simulated free
-motion (seed 0) and saves it in OUT. `--params` and `--rule` are the node's (the bundled parameters
-and the demo's `regulated` rule by default). Exit code 0 when every scene is within one tactile success of the in-process run and
-no episode through ROS has a false contact, 1 otherwise, 2 when ROS 1 is missing.
+motion (seed 0) and saves it in OUT. `--params` and `--rule` are the node's (the bundled
+parameters and the demo's `regulated` rule by default). Exit code 0 when every scene is within
+one tactile success of the in-process run and no episode through ROS has a false contact, 1
+otherwise, 2 when ROS 1 is missing.
 """
 
 from __future__ import annotations
@@ -130,7 +131,8 @@ def in_process(scene: str, seed: int, model: tg.BiasModel, params: tg.Controller
 def table(episodes: list[dict[str, Any]], scenes: list[str]) -> tuple[str, bool]:
     """The per-scene table (Markdown) and whether every scene passes."""
     lines = [
-        "| scene | episodes | tactile success, ROS / in-process | false contacts, ROS / in-process | faults through ROS |",
+        "| scene | episodes | tactile success, ROS / in-process | false contacts, ROS / in-process "
+        "| faults through ROS |",
         "|---|---|---|---|---|",
     ]
     ok = True
@@ -150,14 +152,18 @@ def timing(episodes: list[dict[str, Any]]) -> str:
     """The loop's timing over the episodes through ROS: the median of their p50s, the largest of
     their p99s and maxima, ms."""
     lines = ["| over the episodes through ROS | p50 (median) | p99 (largest) | max |", "|---|---|---|---|"]
-    for key, label in (("period_ms", "tick period"), ("jitter_ms", "period jitter"), ("latency_ms", "latency stamp to command")):
+    rows = (
+        ("period_ms", "tick period"),
+        ("jitter_ms", "period jitter"),
+        ("latency_ms", "latency stamp to command"),
+    )
+    for key, label in rows:
         stats = [e["ros"]["loop"][key] for e in episodes if e["ros"]["loop"][key]["p50"] is not None]
         if not stats:
             continue
         p50 = sorted(s["p50"] for s in stats)[len(stats) // 2]
-        lines.append(
-            f"| {label} | {p50:.2f} ms | {max(s['p99'] for s in stats):.2f} ms | {max(s['max'] for s in stats):.2f} ms |"
-        )
+        p99, top = max(s["p99"] for s in stats), max(s["max"] for s in stats)
+        lines.append(f"| {label} | {p50:.2f} ms | {p99:.2f} ms | {top:.2f} ms |")
     skipped = sum(e["ros"]["skipped_late"] for e in episodes)
     ticks = sum(e["ros"]["loop"]["ticks"] for e in episodes)
     lines.append(f"\n{ticks} ticks, {skipped} skipped late")
@@ -186,7 +192,7 @@ def main() -> int:
     parser.add_argument("--out", type=Path, required=True, help="output folder (new or empty)")
     parser.add_argument("--model", type=Path, help="a trained bias model (default: trained here)")
     parser.add_argument("--params", default="default", help="controller parameters: a bundled name or a TOML file")
-    parser.add_argument("--rule", default="regulated", choices=live.RULES, help="the closing rule (the node's --rule)")
+    parser.add_argument("--rule", default="regulated", choices=live.RULES, help="the closing rule (as the node's)")
     parser.add_argument("--jobs", type=int, default=2, help="episodes through ROS at once (default 2)")
     parser.add_argument("--scenes", nargs="*", help="only these scenes (default: every attainable one)")
     parser.add_argument("--load", type=int, default=0, help="busy Python processes meanwhile (default 0)")
@@ -216,7 +222,8 @@ def main() -> int:
     params.save(params_path)
 
     scenes = args.scenes or attainable_scenes()
-    pairs = [(n, seed) for (n, _, _), seed in bench.episodes(None, trials=args.seeds) if n is not None and n in scenes]
+    every = bench.episodes(None, trials=args.seeds)
+    pairs = [(name, seed) for (name, _, _), seed in every if name is not None and name in scenes]
     episodes: list[dict[str, Any]] = [
         {"scene": name, "seed": seed, "in_process": in_process(name, seed, model, params)} for name, seed in pairs
     ]
@@ -244,7 +251,10 @@ def main() -> int:
     print(text)
     print()
     print(timing(episodes))
-    print(f"\n{len(episodes)} episodes, {args.jobs} at once, {args.load} busy processes, {elapsed:.0f} s", file=sys.stderr)
+    print(
+        f"\n{len(episodes)} episodes, {args.jobs} at once, {args.load} busy processes, {elapsed:.0f} s",
+        file=sys.stderr,
+    )
     return 0 if ok else 1
 
 

@@ -173,7 +173,10 @@ def start(
     driver.wait_for_file(folder / "driver.ready", timeout=STARTUP_TIMEOUT)
     for key, value in (parameters or {}).items():
         xmlrpc.client.ServerProxy(master.uri).setParam("/test_ros1_live", key, value)
-    probe.wait_for(lambda: any(r["topic"] == "ready" for r in episode.probe_records()), "probe ready", STARTUP_TIMEOUT)
+    def probe_ready() -> bool:
+        return any(r["topic"] == "ready" for r in episode.probe_records())
+
+    probe.wait_for(probe_ready, "probe ready", STARTUP_TIMEOUT)
     episode.node = master.spawn(
         [
             *documented("ros1-live-node", model=setup.model, out=episode.out),
@@ -300,7 +303,9 @@ def test_the_run_is_recorded_with_the_drivers_wrench(grasp: Episode) -> None:
 # -- the driver vanishing, bad joint states -------------------------------------------------------
 
 
-def test_a_killed_driver_gets_a_zero_within_20_ms_of_the_watchdog(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
+def test_a_killed_driver_gets_a_zero_within_20_ms_of_the_watchdog(
+    master: RosMaster, setup: Setup, tmp_path: Path
+) -> None:
     episode = run(master, setup, tmp_path, "die", driver_args=["--die-at", "3.0"], probe_args=["--joint-states"])
     assert episode.code == live.EXIT_FAULT, episode.output()
     records = episode.probe_records()
@@ -347,7 +352,9 @@ def test_dropped_or_delayed_joint_states_grasp_or_stop_safely(
 # -- refusals before the arm moves ----------------------------------------------------------------
 
 
-def test_placeholder_efforts_are_refused_before_any_motion(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
+def test_placeholder_efforts_are_refused_before_any_motion(
+    master: RosMaster, setup: Setup, tmp_path: Path
+) -> None:
     episode = run(master, setup, tmp_path, "placeholder", timeout=30.0, driver_args=["--effort", "placeholder"])
     assert episode.code == live.EXIT_FAULT, episode.output()
     stderr = episode.node.stderr_path.read_text() if episode.node else ""
@@ -374,7 +381,8 @@ def test_placeholder_efforts_with_the_torques_topic_move(master: RosMaster, setu
 
 def test_a_slow_status_interval_is_refused(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
     # kinova-ros's default: joint states every 0.1 s (the launch file's feedback_publish_rate).
-    episode = run(master, setup, tmp_path, "slow", timeout=30.0, parameters={"/slow_driver/status_interval_seconds": 0.1})
+    parameters = {"/slow_driver/status_interval_seconds": 0.1}
+    episode = run(master, setup, tmp_path, "slow", timeout=30.0, parameters=parameters)
     assert episode.code == live.EXIT_REFUSED, episode.output()
     detail = episode.summary()["node"]["end_detail"]
     assert "/slow_driver/status_interval_seconds" in detail and "0.1 s" in detail
@@ -391,7 +399,8 @@ def test_joint_states_timed_too_slow_are_refused(master: RosMaster, setup: Setup
 
 
 def test_gravity_compensated_torques_are_refused(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
-    episode = run(master, setup, tmp_path, "gravity", timeout=30.0, driver_args=["--effort", "gravity-compensated"])
+    gravity = ["--effort", "gravity-compensated"]
+    episode = run(master, setup, tmp_path, "gravity", timeout=30.0, driver_args=gravity)
     assert episode.code == live.EXIT_REFUSED, episode.output()
     summary = episode.summary()
     assert "torque_parameters/publish_torque_with_gravity_compensation" in summary["node"]["end_detail"]
@@ -418,7 +427,8 @@ def test_a_signal_mid_run_zeroes_the_velocity_and_finishes_the_recording(
         for child in (episode.node, episode.probe, episode.driver):
             if child is not None:
                 child.kill()
-    assert episode.code == {signal.SIGTERM: live.EXIT_SIGTERM, signal.SIGINT: live.EXIT_SIGINT}[sig], episode.output()
+    expected = {signal.SIGTERM: live.EXIT_SIGTERM, signal.SIGINT: live.EXIT_SIGINT}[sig]
+    assert episode.code == expected, episode.output()
     # The zero follows within a few periods of the signal.
     assert zero_after(episode, sent) - sent < 0.05
     summary = episode.summary()
@@ -431,7 +441,8 @@ def test_a_signal_mid_run_zeroes_the_velocity_and_finishes_the_recording(
 
 @pytest.mark.parametrize("by", ["topic", "service"])
 def test_the_stop_topic_and_service_stop_the_arm(master: RosMaster, setup: Setup, tmp_path: Path, by: str) -> None:
-    episode = run(master, setup, tmp_path, f"stop_{by}", timeout=30.0, probe_args=["--stop-after", "1.0", "--stop-by", by])
+    stop_args = ["--stop-after", "1.0", "--stop-by", by]
+    episode = run(master, setup, tmp_path, f"stop_{by}", timeout=30.0, probe_args=stop_args)
     assert episode.code == live.EXIT_STOPPED, episode.output()
     stop = next(r for r in episode.probe_records() if r["topic"] == "stop")
     assert zero_after(episode, stop["t"]) - stop["t"] < 0.05

@@ -47,7 +47,9 @@ def test_a_missing_model_is_refused_naming_it(tmp_path: Path, capsys: pytest.Cap
     assert str(missing) in capsys.readouterr().err
 
 
-def test_an_output_folder_of_something_else_is_refused(model: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_an_output_folder_of_something_else_is_refused(
+    model: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "report.md").write_text("a demo's\n")
     assert live.main(["--model", str(model), "--out", str(tmp_path)]) == live.EXIT_REFUSED
     assert "report.md" in capsys.readouterr().err
@@ -93,7 +95,7 @@ def test_a_late_tick_is_skipped_and_never_sent_close_behind(monkeypatch: pytest.
     monkeypatch.setattr(live.time, "monotonic", clock.monotonic)
     monkeypatch.setattr(live.time, "sleep", clock.sleep)
     schedule = live._Schedule(0.01, clock.now + 0.01)
-    starts = []
+    starts: list[float] = []
     while len(starts) < 10:
         schedule.wait()
         if schedule.keep():

@@ -385,7 +385,8 @@ class LiveNode:
         """
         deadline = time.monotonic() + DRIVER_TIMEOUT
         while not self._rate_ready.wait(0.05):
-            self._check_waiting(deadline, f"fewer than {RATE_CHECK_SAMPLES} joint states on {self.names.joint_state}")
+            missing = f"fewer than {RATE_CHECK_SAMPLES} joint states on {self.names.joint_state}"
+            self._check_waiting(deadline, missing)
         with self.lock:
             stamps = sorted(set(self._rate_samples))
             self._live = True
@@ -451,9 +452,10 @@ class LiveNode:
     def _on_tool_wrench(self, msg: Any) -> None:
         f, t = msg.wrench.force, msg.wrench.torque
         k = self._tool_torque_scale
+        wrench = [f.x, f.y, f.z, k * t.x, k * t.y, k * t.z]
         with self.lock:
             if self._live and not self._closed:
-                self.loop.offer_driver_wrench(msg.header.stamp.to_sec(), [f.x, f.y, f.z, k * t.x, k * t.y, k * t.z])
+                self.loop.offer_driver_wrench(msg.header.stamp.to_sec(), wrench)
 
     def _on_stop_service(self, _request: Any) -> Any:
         import std_srvs.srv as std_srvs
