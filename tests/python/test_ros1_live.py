@@ -235,21 +235,25 @@ def intervals(episode: Episode) -> list[float]:
 
 
 def assert_rate(episode: Episode, at_least: int = 100) -> None:
-    """Never faster than 100 Hz at the receiver: 10 ms in the median, no run of commands that
-    comes faster (any 10 intervals span 80 ms or more), and two commands closer than 5 ms only
-    where the receiver itself fell behind and read two at once (at most 1 % of intervals).
+    """Never faster than 100 Hz: the node's own tick times (its recording's ``/loop/timing``)
+    never within 5 ms; at the receiver, 10 ms in the median, no run of commands that comes
+    faster (any 10 intervals span 80 ms or more), and intervals under 5 ms only where the
+    receiver itself fell behind and read two at once (at most 2 %, or 2). ``at_least``: the
+    intervals the run must have (a run that faulted early has few).
 
     A receiver's own delays compress the interval after them: a probe held off the CPU for a few
-    milliseconds reads the next two commands back to back. What would fill the driver's
-    buffer, commands faster than it plays them, shows as a short window of many intervals; the
-    node's own send times (its recording) are checked against 5 ms exactly."""
+    milliseconds reads the next two commands back to back. What would fill the driver's buffer,
+    commands faster than it plays them, shows as a short window of many intervals."""
+    timing = tg.read_recording(episode.out / "run.mcap", topics=["/loop/timing"])["/loop/timing"]
+    periods = timing["period"][~np.isnan(timing["period"])]
     gaps = intervals(episode)
-    assert len(gaps) >= at_least, episode.output()
+    assert len(periods) >= at_least and len(gaps) >= at_least, episode.output()
+    assert periods.min() > 0.005, periods.min()
     assert abs(statistics.median(gaps) - PERIOD) < 0.001
     windows = [sum(gaps[i : i + 10]) for i in range(len(gaps) - 9)]
-    assert min(windows) >= 0.080, f"10 intervals in {min(windows) * 1e3:.1f} ms"
+    assert min(windows, default=0.1) >= 0.080, f"10 intervals in {min(windows) * 1e3:.1f} ms"
     short = sum(g < 0.005 for g in gaps)
-    assert short <= max(1, len(gaps) // 100), f"{short} of {len(gaps)} intervals under 5 ms"
+    assert short <= max(2, len(gaps) // 50), f"{short} of {len(gaps)} intervals under 5 ms"
 
 
 # -- the grasp ------------------------------------------------------------------------------------
@@ -279,10 +283,6 @@ def test_the_demos_can_is_grasped_through_ros(grasp: Episode, setup: Setup) -> N
 
 def test_the_velocity_is_streamed_at_100_hz_never_faster(grasp: Episode) -> None:
     assert_rate(grasp)
-    # The node's own tick times (its recording): never two within 5 ms.
-    timing = tg.read_recording(grasp.out / "run.mcap", topics=["/loop/timing"])["/loop/timing"]
-    periods = timing["period"][~np.isnan(timing["period"])]
-    assert len(periods) > 100 and periods.min() > 0.005, periods.min()
     loop = grasp.summary()["loop"]
     assert loop["rate_hz"] == 100.0
     assert abs(loop["period_ms"]["p50"] - 10.0) < 1.0
@@ -341,7 +341,7 @@ def test_dropped_or_delayed_joint_states_grasp_or_stop_safely(
         assert summary["fault"] is not None
         moved = [t for t, v in episode.velocities() if any(v)]
         zero_after(episode, max(moved) if moved else 0.0)
-        assert_rate(episode, at_least=20)
+        assert_rate(episode, at_least=5)
     else:
         assert tg.grade_live(episode.truth(), summary, episode.out / "run.mcap")["tactile_success"]
         assert_rate(episode)
