@@ -10,7 +10,9 @@ its ``~stop``) as separate processes on 127.0.0.1 (tactile_grasp.ros1.harness).
 - 10 % of the joint states dropped (a safe stop or a grasp) or delayed (a grasp), at the rate;
 - placeholder efforts refused before any motion, naming the topic and the parameter; the
   torques of ``out/joint_torques`` used instead with ``--effort joint_torques``;
-  gravity-compensated torques refused by the driver's parameter;
+  gravity-compensated torques refused by the driver's parameter, a slow status interval by the
+  parameter and by the joint states' timing; velocities in deg/s (``convert_joint_velocities``
+  false) converted;
 - SIGTERM and SIGINT mid-run, the ``~stop`` topic and service: zero velocity at once, the
   recording finished and readable, the summary written.
 
@@ -377,6 +379,29 @@ def test_placeholder_efforts_with_the_torques_topic_move(master: RosMaster, setu
     summary = episode.summary()
     assert summary["fault"] is None and summary["node"]["nonzero_commands"] > 0
     assert summary["node"]["joint_states_without_torques"] < 10
+
+
+def test_velocities_in_degrees_are_converted(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
+    # convert_joint_velocities false: the driver publishes deg/s, the node converts them.
+    episode = run(
+        master,
+        setup,
+        tmp_path,
+        "degrees",
+        driver_args=["--no-convert-joint-velocities"],
+        node_args=["--max-time", "3.0"],
+    )
+    assert episode.code == live.EXIT_STOPPED, episode.output()
+    states = tg.read_recording(episode.out / "run.mcap", topics=["/joint_states"])["/joint_states"]
+    t = states["t"]
+    ratios = []
+    for j in range(6):
+        q, qd = states[f"joints[{j}].position"], states[f"joints[{j}].velocity"]
+        moving = np.abs(qd[1:]) > 1e-3
+        if moving.sum() > 20:
+            ratios.append(np.median(qd[1:][moving] / (np.diff(q)[moving] / np.diff(t)[moving])))
+    # The recorded velocities are rad/s: the rate of the recorded angles, not 57 times it.
+    assert ratios and all(0.7 < r < 1.4 for r in ratios), ratios
 
 
 def test_a_slow_status_interval_is_refused(master: RosMaster, setup: Setup, tmp_path: Path) -> None:
