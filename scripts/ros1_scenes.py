@@ -118,6 +118,9 @@ def through_ros(scene: str, seed: int, model: Path, params: Path, folder: Path) 
         "fault": summary["fault"],
         "loop": summary["loop"],
         "skipped_late": summary["node"]["skipped_late"],
+        # Periods the simulated driver missed (its work or wake-up took over 10 ms): 20 ms
+        # without a joint state, the watchdog's fault.
+        "driver_overruns": truth.get("driver", {}).get("overruns"),
         "outcome": outcome,
     }
 
@@ -132,8 +135,8 @@ def table(episodes: list[dict[str, Any]], scenes: list[str]) -> tuple[str, bool]
     """The per-scene table (Markdown) and whether every scene passes."""
     lines = [
         "| scene | episodes | tactile success, ROS / in-process | false contacts, ROS / in-process "
-        "| faults through ROS |",
-        "|---|---|---|---|---|",
+        "| faults through ROS | driver overruns |",
+        "|---|---|---|---|---|---|",
     ]
     ok = True
     for scene in scenes:
@@ -143,8 +146,10 @@ def table(episodes: list[dict[str, Any]], scenes: list[str]) -> tuple[str, bool]
         false_ros = sum(bool(e["ros"]["outcome"]["false_contact"]) for e in mine)
         false_sim = sum(bool(e["in_process"]["outcome"]["false_contact"]) for e in mine)
         faults = sum(e["ros"]["fault"] is not None for e in mine)
+        overruns = sum(e["ros"]["driver_overruns"] or 0 for e in mine)
         ok &= abs(ros - sim) <= 1 and false_ros == 0
-        lines.append(f"| {scene} | {len(mine)} | {ros} / {sim} | {false_ros} / {false_sim} | {faults} |")
+        counts = f"{ros} / {sim} | {false_ros} / {false_sim} | {faults} | {overruns}"
+        lines.append(f"| {scene} | {len(mine)} | {counts} |")
     return "\n".join(lines), ok
 
 
