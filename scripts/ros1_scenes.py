@@ -111,7 +111,15 @@ def through_ros(scene: str, seed: int, model: Path, params: Path, folder: Path) 
         driver.wait(20.0)
         truth = json.loads((folder / "truth.json").read_text())
         summary = json.loads((folder / "out" / "summary.json").read_text())
-    outcome = tg.grade_live(truth, summary, folder / "out" / "run.mcap")
+    try:
+        outcome = tg.grade_live(truth, summary, folder / "out" / "run.mcap")
+        ungraded = None
+    except tg.InputError as e:
+        # A run that faulted before the controller's first tick has no estimate to grade: no
+        # tactile success, and no contact it could have felt falsely.
+        if summary["fault"] is None:
+            raise
+        outcome, ungraded = {"tactile_success": False, "false_contact": False}, str(e)
     return {
         "exit_code": code,
         "final_status": summary["grasp"].get("final_status"),
@@ -122,6 +130,7 @@ def through_ros(scene: str, seed: int, model: Path, params: Path, folder: Path) 
         # without a joint state, the watchdog's fault.
         "driver_overruns": truth.get("driver", {}).get("overruns"),
         "outcome": outcome,
+        "ungraded": ungraded,
     }
 
 
