@@ -111,14 +111,26 @@ def through_ros(scene: str, seed: int, model: Path, params: Path, folder: Path) 
         driver.wait(20.0)
         truth = json.loads((folder / "truth.json").read_text())
         summary = json.loads((folder / "out" / "summary.json").read_text())
-    outcome = tg.grade_live(truth, summary, folder / "out" / "run.mcap")
+    try:
+        outcome = tg.grade_live(truth, summary, folder / "out" / "run.mcap")
+        ungraded = None
+    except tg.InputError as e:
+        # A run that faulted before the controller's first tick has no estimate to grade: no
+        # tactile success, and no contact it could have felt falsely.
+        if summary["fault"] is None:
+            raise
+        outcome, ungraded = {"tactile_success": False, "false_contact": False}, str(e)
     return {
         "exit_code": code,
         "final_status": summary["grasp"].get("final_status"),
         "fault": summary["fault"],
         "loop": summary["loop"],
         "skipped_late": summary["node"]["skipped_late"],
+        # Periods the simulated driver missed (its work or wake-up took over 10 ms): 20 ms
+        # without a joint state, the watchdog's fault.
+        "driver_overruns": truth.get("driver", {}).get("overruns"),
         "outcome": outcome,
+        "ungraded": ungraded,
     }
 
 
@@ -132,8 +144,8 @@ def table(episodes: list[dict[str, Any]], scenes: list[str]) -> tuple[str, bool]
     """The per-scene table (Markdown) and whether every scene passes."""
     lines = [
         "| scene | episodes | tactile success, ROS / in-process | false contacts, ROS / in-process "
-        "| faults through ROS |",
-        "|---|---|---|---|---|",
+        "| faults through ROS | driver overruns |",
+        "|---|---|---|---|---|---|",
     ]
     ok = True
     for scene in scenes:
@@ -143,8 +155,10 @@ def table(episodes: list[dict[str, Any]], scenes: list[str]) -> tuple[str, bool]
         false_ros = sum(bool(e["ros"]["outcome"]["false_contact"]) for e in mine)
         false_sim = sum(bool(e["in_process"]["outcome"]["false_contact"]) for e in mine)
         faults = sum(e["ros"]["fault"] is not None for e in mine)
+        overruns = sum(e["ros"]["driver_overruns"] or 0 for e in mine)
         ok &= abs(ros - sim) <= 1 and false_ros == 0
-        lines.append(f"| {scene} | {len(mine)} | {ros} / {sim} | {false_ros} / {false_sim} | {faults} |")
+        counts = f"{ros} / {sim} | {false_ros} / {false_sim} | {faults} | {overruns}"
+        lines.append(f"| {scene} | {len(mine)} | {counts} |")
     return "\n".join(lines), ok
 
 
