@@ -338,12 +338,14 @@ def test_dropped_or_delayed_joint_states_grasp_or_stop_safely(
     summary = episode.summary()
     assert episode.code in (live.EXIT_FINAL, live.EXIT_FAULT), episode.output()
     if episode.code == live.EXIT_FAULT:
-        # Two drops in a row, or a delay on top of the machine's, are more than two periods of
-        # silence: the watchdog's fault, then zeros only.
+        # One dropped joint state is already two periods without a fresh one, and the machine's
+        # own jitter on top passes the watchdog's deadline: the fault, then zeros only. It can
+        # come at any tick after the first sample's two periods, so the rate is checked over
+        # however many ticks there were.
         assert summary["fault"] is not None
         moved = [t for t, v in episode.velocities() if any(v)]
         zero_after(episode, max(moved) if moved else 0.0)
-        assert_rate(episode, at_least=5)
+        assert_rate(episode, at_least=1)
     else:
         assert tg.grade_live(episode.truth(), summary, episode.out / "run.mcap")["tactile_success"]
         assert_rate(episode)
