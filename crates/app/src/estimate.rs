@@ -29,8 +29,8 @@ use std::path::Path;
 
 use tg_calibration::BiasModel;
 use tg_controller::{
-    Command, ContactDetector, ControllerError, ControllerParams, SensorSample, TactileEstimator,
-    WrenchReading,
+    ClosingParams, Command, ContactDetector, ControllerError, ControllerParams, SensorSample,
+    TactileEstimator, WrenchReading,
 };
 use tg_kinematics::Robot;
 use tg_plant::{ControlLoop, Flow, Policy, Replay, Stop, Tick};
@@ -178,15 +178,7 @@ pub fn estimate<B: BiasModel>(
         &s.tau,
     )
     .map_err(tg_calibration::CalibrationError::from)?;
-    let mut policy = EstimatorPolicy {
-        est: TactileEstimator::new(robot, model, params, rate_hz)?,
-        detector: ContactDetector::default(),
-        params,
-        reading: WrenchReading::default(),
-        taring: false,
-        contact: false,
-        error: None,
-    };
+    let mut policy = EstimatorPolicy::new(robot, model, params, rate_hz)?;
     let rows = s.len();
     let mut run = EstimateRun {
         t: s.t.clone(),
@@ -209,7 +201,7 @@ pub fn estimate<B: BiasModel>(
         .map_err(|e| PipelineError::Invalid(format!("topic {}: {e}", log.topic)))?;
     let mut control = ControlLoop::for_plant(&replay);
     let mut in_contact = false;
-    let mut rows_out = |tick: &Tick<'_, EstimatorPolicy<'_, B>, ()>| {
+    let mut rows_out = |tick: &Tick<'_, EstimatorPolicy<B>, ()>| {
         let p = tick.state;
         if p.taring {
             run.tare_samples += 1;
@@ -248,21 +240,40 @@ pub fn estimate<B: BiasModel>(
     Ok(run)
 }
 
-/// The controller's estimator and contact test as the loop's policy over a log: it commands
-/// nothing, and its state (itself) is the reading of the last sample, whether it was taring
-/// then, and the contact test's verdict. An estimator error ends the run (the policy is done)
-/// and is kept for the caller.
-struct EstimatorPolicy<'p, B: BiasModel> {
+/// The controller's estimator and contact test as the loop's policy over a log (offline) or over
+/// the newest joint state ([`LiveEstimator`]): it commands nothing, and its state (itself) is
+/// the reading of the last sample, whether it was taring then, and the contact test's verdict.
+/// An estimator error ends an offline run (the policy is done) and is kept for the caller.
+struct EstimatorPolicy<B: BiasModel> {
     est: TactileEstimator<B>,
     detector: ContactDetector,
-    params: &'p ControllerParams,
+    closing: ClosingParams,
     reading: WrenchReading,
     taring: bool,
     contact: bool,
     error: Option<ControllerError>,
 }
 
-impl<B: BiasModel> Policy for EstimatorPolicy<'_, B> {
+impl<B: BiasModel> EstimatorPolicy<B> {
+    fn new(
+        robot: Robot,
+        model: B,
+        params: &ControllerParams,
+        rate_hz: f64,
+    ) -> Result<Self, ControllerError> {
+        Ok(EstimatorPolicy {
+            est: TactileEstimator::new(robot, model, params, rate_hz)?,
+            detector: ContactDetector::default(),
+            closing: params.closing.clone(),
+            reading: WrenchReading::default(),
+            taring: false,
+            contact: false,
+            error: None,
+        })
+    }
+}
+
+impl<B: BiasModel> Policy for EstimatorPolicy<B> {
     type State = Self;
 
     fn act(&mut self, sample: &SensorSample<'_>, _command: &mut Command) {
@@ -274,9 +285,7 @@ impl<B: BiasModel> Policy for EstimatorPolicy<'_, B> {
                 return;
             }
         }
-        self.contact = self
-            .detector
-            .update(&self.params.closing, &self.reading, sample.t);
+        self.contact = self.detector.update(&self.closing, &self.reading, sample.t);
         if self.contact {
             // As the controller: the zero is tracked until the first contact, then held.
             self.est.hold_zero();
@@ -289,6 +298,169 @@ impl<B: BiasModel> Policy for EstimatorPolicy<'_, B> {
 
     fn done(&self) -> bool {
         self.error.is_some()
+    }
+}
+
+/// One joint state's estimate, as [`LiveEstimator::update`] returns it: the columns of one row
+/// of [`EstimateRun`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveReading {
+    /// Time since the first sample, s.
+    pub t: f64,
+    /// Hand wrench as the controller sees it (tared, low-passed, thresholded), N and N m.
+    pub wrench_hand: [f64; 6],
+    /// The same before the threshold.
+    pub wrench_filtered: [f64; 6],
+    /// Base frame, straight from the tared torques (no low-pass), N and N m.
+    pub wrench_base: [f64; 6],
+    /// Standard deviation of each hand component from the bias model's uncertainty.
+    pub sigma_hand: [f64; 6],
+    /// The contact test's verdict on this sample.
+    pub contact: bool,
+    /// Where the verdict changed on this sample: [`GraspEventKind::Contact`] or
+    /// [`GraspEventKind::Released`].
+    pub event: Option<GraspEventKind>,
+    /// The tare was averaging on this sample (the hand reads zero).
+    pub taring: bool,
+}
+
+/// [`estimate`] one joint state at a time, for a live node: the same policy (bias model,
+/// estimator, contact test) ticked by the same [`ControlLoop`] on a one-sample [`Replay`] of each
+/// new sample, so that on the same samples it gives the same rows as the offline run, bit for
+/// bit (`tests/live_estimate.rs`). The rate is the caller's: the nominal rate of the joint
+/// states (offline, the log's median interval).
+///
+/// After construction an update allocates nothing but the per-joint torques it returns through
+/// [`LiveEstimator::tau_int`] and [`LiveEstimator::tau_bias`] (borrowed, not copied).
+pub struct LiveEstimator<B: BiasModel> {
+    policy: EstimatorPolicy<B>,
+    control: ControlLoop,
+    dof: usize,
+    period: f64,
+    first_ns: Option<i128>,
+    last_ns: Option<i128>,
+    samples: u64,
+}
+
+impl<B: BiasModel> std::fmt::Debug for LiveEstimator<B> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveEstimator")
+            .field("dof", &self.dof)
+            .field("rate_hz", &(1.0 / self.period))
+            .field("samples", &self.samples)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<B: BiasModel> LiveEstimator<B> {
+    /// An estimator for `robot` with `model` and `params`, for joint states at `rate_hz`.
+    ///
+    /// # Errors
+    /// As [`tg_controller::TactileEstimator::new`]: invalid parameters or rate, a model that
+    /// does not fit the robot.
+    pub fn new(
+        robot: Robot,
+        model: B,
+        params: &ControllerParams,
+        rate_hz: f64,
+    ) -> Result<Self, PipelineError> {
+        let dof = robot.dof();
+        Ok(LiveEstimator {
+            policy: EstimatorPolicy::new(robot, model, params, rate_hz)?,
+            control: ControlLoop::new(dof),
+            dof,
+            period: 1.0 / rate_hz,
+            first_ns: None,
+            last_ns: None,
+            samples: 0,
+        })
+    }
+
+    /// Estimates one joint state stamped `stamp_ns` (ns of any clock, the same for every
+    /// sample), with `q` (rad), `qd` (rad/s) and `tau_s` (N m) in the robot's joint order.
+    /// Time is counted from the first accepted sample, in whole nanoseconds as
+    /// [`tg_ros::JointLog`] counts it.
+    ///
+    /// # Errors
+    /// [`PipelineError::Invalid`] naming `stamp` for a stamp not after the previous accepted
+    /// one (the estimator's state is untouched); the estimator's input error (a slice of the
+    /// wrong length or holding a non-finite value, named) with the state untouched too.
+    pub fn update(
+        &mut self,
+        stamp_ns: i128,
+        q: &[f64],
+        qd: &[f64],
+        tau_s: &[f64],
+    ) -> Result<LiveReading, PipelineError> {
+        if let Some(last) = self.last_ns {
+            if stamp_ns <= last {
+                return Err(PipelineError::Invalid(format!(
+                    "stamp {stamp_ns} ns: not after the previous joint state's {last} ns"
+                )));
+            }
+        }
+        let first = self.first_ns.unwrap_or(stamp_ns);
+        // As tg_ros::JointLog counts a log's time, so that both give the same t.
+        let t = (stamp_ns - first) as f64 * 1e-9;
+        let was_contact = self.policy.contact;
+        // Refused before the tick, so that a bad sample leaves the filter and the contact test
+        // as they were (the policy would record the error and stop an offline run).
+        let dof = self.dof;
+        for (field, values) in [("q", q), ("qd", qd), ("tau_s", tau_s)] {
+            if values.len() != dof {
+                return Err(PipelineError::Invalid(format!(
+                    "{field}: {} values for {dof} joints",
+                    values.len()
+                )));
+            }
+        }
+        let times = [t];
+        let mut one = Replay::new(&times, q, qd, tau_s, dof, self.period)
+            .map_err(|e| PipelineError::Invalid(e.to_string()))?;
+        let Ok(_) = self.control.tick(&mut one, &mut self.policy, &mut []);
+        if let Some(e) = self.policy.error.take() {
+            return Err(e.into());
+        }
+        self.first_ns = Some(first);
+        self.last_ns = Some(stamp_ns);
+        self.samples += 1;
+        let p = &self.policy;
+        let event = (p.contact != was_contact).then_some(if p.contact {
+            GraspEventKind::Contact
+        } else {
+            GraspEventKind::Released
+        });
+        Ok(LiveReading {
+            t,
+            wrench_hand: p.reading.hand.into(),
+            wrench_filtered: p.reading.hand_filtered.into(),
+            wrench_base: p.reading.base.into(),
+            sigma_hand: p.reading.sigma_hand.into(),
+            contact: p.contact,
+            event,
+            taring: p.taring,
+        })
+    }
+
+    /// Bias torques of the last accepted sample, N m (robot joint order).
+    pub fn tau_bias(&self) -> &[f64] {
+        self.policy.est.tau_bias()
+    }
+
+    /// Interaction (external) torques of the last accepted sample, N m (robot joint order), as
+    /// [`EstimateRun::tau_int`] has them.
+    pub fn tau_int(&self) -> &[f64] {
+        self.policy.est.tau_int()
+    }
+
+    /// Samples accepted so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The nominal period of the joint states, s.
+    pub fn period(&self) -> f64 {
+        self.period
     }
 }
 

@@ -21,6 +21,7 @@ mod driven;
 mod errors;
 mod interrupt;
 mod live;
+mod live_estimator;
 mod pickle;
 mod pyjson;
 mod recording;
@@ -33,6 +34,7 @@ pub use batch::SimBatch;
 pub use bias::BiasModel;
 pub use controller::{ControllerParams, ParamsSection, TactileController};
 pub use live::LiveLoop;
+pub use live_estimator::LiveEstimator;
 pub use sim::Sim;
 
 use pyo3::prelude::*;
@@ -58,8 +60,8 @@ pub mod native {
     use super::workflows::{run_bench, run_demo};
     #[pymodule_export]
     use super::{
-        _debug_panic, Arm, BiasModel, ControllerParams, LiveLoop, ParamsSection, Sim, SimBatch,
-        TactileController,
+        _debug_panic, Arm, BiasModel, ControllerParams, LiveEstimator, LiveLoop, ParamsSection,
+        Sim, SimBatch, TactileController,
     };
 
     use pyo3::prelude::*;

@@ -51,7 +51,7 @@ fn live_input_error(e: &RsLiveInputError) -> PyErr {
 /// A message field as float64 values into `out` (its length is the field's): a float64
 /// numpy array is copied, any other sequence of numbers converted. Finiteness and ranges are
 /// the arm's to check (it names the joint).
-fn read_values(field: &str, obj: &Bound<'_, PyAny>, out: &mut Vec<f64>) -> PyResult<()> {
+pub(crate) fn read_values(field: &str, obj: &Bound<'_, PyAny>, out: &mut Vec<f64>) -> PyResult<()> {
     out.clear();
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
         // SAFETY: the GIL is held and the data is copied out at once.

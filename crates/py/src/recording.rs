@@ -261,6 +261,39 @@ fn estimate_dict<'py>(
     Ok(d)
 }
 
+/// The `model` argument of `estimate` and `LiveEstimator`: a `BiasModel`, or the path of a
+/// model file loaded for `robot`.
+pub(crate) fn model_arg(model: &Bound<'_, PyAny>, robot: &Robot) -> PyResult<AnyBiasModel> {
+    if let Ok(m) = model.cast::<BiasModel>() {
+        Ok(m.borrow().model.clone())
+    } else if let Ok(path) = model.extract::<PathBuf>() {
+        AnyBiasModel::load_with_robot(&path, robot).map_err(calibration_error)
+    } else {
+        Err(input_error(
+            "argument 'model' must be a BiasModel or the path of a model file",
+        ))
+    }
+}
+
+/// The `params` argument of `estimate` and `LiveEstimator`: a `ControllerParams`, a bundled
+/// set's name or a TOML path; the defaults when absent.
+pub(crate) fn params_arg(
+    params: Option<&Bound<'_, PyAny>>,
+) -> PyResult<tg_controller::ControllerParams> {
+    let Some(p) = params else {
+        return Ok(tg_controller::ControllerParams::default());
+    };
+    if let Ok(p) = p.cast::<ControllerParams>() {
+        Ok(p.borrow().params.clone())
+    } else if let Ok(name) = p.extract::<String>() {
+        app::load_params(&name).map_err(pipeline_error)
+    } else {
+        Err(input_error(
+            "argument 'params' must be a ControllerParams, a parameter set name or a TOML path",
+        ))
+    }
+}
+
 /// Offline estimation of a recorded session (`tactile-grasp estimate`): the bias model and the
 /// controller's estimator replayed over the log's joint samples at the log's rate, with the
 /// controller's contact test. `data`: a ROS 2 bag of JointState or a recording; `model`: a
@@ -290,29 +323,8 @@ pub(crate) fn estimate<'py>(
     guard(|| {
         let time = time_source(time)?;
         let robot = Robot::mico();
-        let model: AnyBiasModel = if let Ok(m) = model.cast::<BiasModel>() {
-            m.borrow().model.clone()
-        } else if let Ok(path) = model.extract::<PathBuf>() {
-            AnyBiasModel::load_with_robot(&path, &robot).map_err(calibration_error)?
-        } else {
-            return Err(input_error(
-                "argument 'model' must be a BiasModel or the path of a model file",
-            ));
-        };
-        let params = match params {
-            None => tg_controller::ControllerParams::default(),
-            Some(p) => {
-                if let Ok(p) = p.cast::<ControllerParams>() {
-                    p.borrow().params.clone()
-                } else if let Ok(name) = p.extract::<String>() {
-                    app::load_params(&name).map_err(pipeline_error)?
-                } else {
-                    return Err(input_error(
-                        "argument 'params' must be a ControllerParams, a parameter set name or a TOML path",
-                    ));
-                }
-            }
-        };
+        let model = model_arg(model, &robot)?;
+        let params = params_arg(params)?;
         let (log, run) = read_interruptible(
             py,
             |cancel| -> Result<_, tg_app::PipelineError> {

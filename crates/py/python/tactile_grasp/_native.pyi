@@ -332,6 +332,37 @@ class LiveLoop:
     def summary(self) -> dict[str, Any]: ...
     def finish(self) -> dict[str, Any]: ...
 
+# The native estimator behind the ROS 2 estimator node: `estimate` one joint state at a time.
+@final
+class LiveEstimator:
+    def __new__(
+        cls,
+        model: BiasModel | _Path,
+        *,
+        rate_hz: float,
+        params: ControllerParams | str | None = None,
+    ) -> LiveEstimator: ...
+    @property
+    def joint_names(self) -> list[str]: ...
+    @property
+    def base_link(self) -> str: ...
+    @property
+    def hand_link(self) -> str: ...
+    @property
+    def rate_hz(self) -> float: ...
+    @property
+    def samples(self) -> int: ...
+    def update(
+        self,
+        sec: int,
+        nanosec: int,
+        names: Sequence[str],
+        position: _Vector,
+        velocity: _Vector,
+        effort: _Vector,
+    ) -> dict[str, Any] | Literal["duplicate", "out_of_order"]: ...
+    def counts(self) -> dict[str, int]: ...
+
 # Not shareable: step/reset during another thread's run_grasp raise ConcurrentUseError.
 @final
 class Sim:

@@ -275,6 +275,33 @@ class TruthTrace:
     def to_dict(self) -> dict[str, list[Any]]:
         return dict(vars(self))
 
+    def record(self, sim: Any, obs: dict[str, Any], stamp: float, received: bool, object_start_z: float | None) -> bool:
+        """One period of ``sim`` (a ``tactile_grasp.Sim`` after its step gave ``obs``),
+        published at ``stamp`` (s); ``received``: a command was applied in it. Shared with
+        the ROS 2 simulated arm (:mod:`tactile_grasp.ros2.sim_arm`). False, and nothing
+        kept, once the trace holds :data:`TRACE_LIMIT` periods: memory stays bounded on a
+        day-long run."""
+        if len(self.t) >= TRACE_LIMIT:
+            return False
+        truth = sim.ground_truth
+        self.t.append(float(obs["t"]))
+        self.stamp.append(stamp)
+        self.wrench_true_hand.append(np.asarray(truth["contact_wrench_hand"], dtype=float).tolist())
+        self.contact_true.append(bool(truth["contacts"]["robot_object"]))
+        self.fixture_true.append(bool(truth["contacts"]["robot_fixture"]))
+        pose = truth["object_pose"]
+        rise = 0.0 if pose is None or object_start_z is None else float(pose[2][3]) - object_start_z
+        self.object_rise.append(rise)
+        self.command_received.append(received)
+        return True
+
+
+def object_start_z(sim: Any) -> float | None:
+    """The height of ``sim``'s object at its reset, m (None without an object): what the
+    trace's ``object_rise`` is measured from."""
+    pose = sim.ground_truth["object_pose"]
+    return None if pose is None else float(pose[2][3])
+
 
 def _true_mass(object_spec: str, seed: int) -> float | None:
     """The object's true mass, kg. The native ``Sim`` has no accessor for it; the grade of a
@@ -322,8 +349,7 @@ class SimDriver:
         self.arm = tg.Arm.mico()
         self.fifo = CommandFifo()
         self.q_home = np.array(self.sim.observation["q"], dtype=float)
-        pose = self.sim.ground_truth["object_pose"]
-        self.object_start_z = None if pose is None else float(pose[2][3])
+        self.object_start_z = object_start_z(self.sim)
         self.mass_true_kg = _true_mass(options.object, options.seed) if options.truth else None
         self.trace = TruthTrace() if options.truth else None
         self.stamp_at_reset: float | None = None
@@ -572,22 +598,8 @@ class SimDriver:
             self.joint_state_pub.publish(js)
 
     def _record(self, obs: dict[str, Any], stamp: float, received: bool) -> None:
-        trace = self.trace
-        if trace is None:
-            return
-        if len(trace.t) >= TRACE_LIMIT:
+        if self.trace is not None and not self.trace.record(self.sim, obs, stamp, received, self.object_start_z):
             self.untraced += 1
-            return
-        truth = self.sim.ground_truth
-        trace.t.append(float(obs["t"]))
-        trace.stamp.append(stamp)
-        trace.wrench_true_hand.append(np.asarray(truth["contact_wrench_hand"], dtype=float).tolist())
-        trace.contact_true.append(bool(truth["contacts"]["robot_object"]))
-        trace.fixture_true.append(bool(truth["contacts"]["robot_fixture"]))
-        pose = truth["object_pose"]
-        rise = 0.0 if pose is None or self.object_start_z is None else float(pose[2][3]) - self.object_start_z
-        trace.object_rise.append(rise)
-        trace.command_received.append(received)
 
     def truth(self) -> dict[str, Any]:
         """The content of ``truth.json``."""

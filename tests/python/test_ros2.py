@@ -1,0 +1,343 @@
+"""The ROS 2 nodes against an independent ROS 2 peer, in a private network namespace.
+
+Every process runs inside one network namespace whose only interface is loopback
+(tactile_grasp.ros2.harness.PrivateNetwork: ``unshare -n`` as root, children through
+``nsenter -n``), so no DDS traffic leaves the machine. The nodes are rclpy on Fast DDS (the PyPI
+wheels); the peer (``python -m tactile_grasp.ros2.dds_peer``) is Eclipse Cyclone DDS's own
+Python binding speaking raw DDS, with the ROS 2 names and IDL types written by hand; the type
+hashes come from an rclpy probe in its own process (``ros2_graph_probe.py``: what discovery
+read from the publications' USER_DATA) and are compared with what ``rosbags`` computes from the
+message definitions.
+
+- confinement: the namespace has no interface but lo; a participant inside does not see one on
+  the machine's own network (and does see one inside);
+- the estimator node on 7 s of a simulated grasp's joint states at 1 kHz: every message
+  answered (none dropped), its wrench and sigma equal to ``tactile_grasp.estimate``'s on the same
+  messages within 1e-9, the contact event at the same time, the frames, types and hashes;
+- the closed loop: the simulated arm, the controller node and the peer listening: the grasp is
+  a tactile success graded against the arm's truth (``grade_live``), as in-process.
+
+Under ``CI=true`` these tests run or fail; elsewhere, without the ``ros2`` extra or root, they
+skip saying what is missing. Every wait is bounded; the harness kills every process.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import tactile_grasp as tg
+from conftest import JOINT_STATE_DEF
+from tactile_grasp.ros1 import live
+from tactile_grasp.ros1.harness import Child
+from tactile_grasp.ros2.harness import PrivateNetwork, require_ros2
+
+mcap_ros2_writer = pytest.importorskip("mcap_ros2.writer")
+
+PROBE = Path(__file__).with_name("ros2_graph_probe.py")
+#: The demo's scene and seed (as the ROS 1 tests).
+OBJECT = "soda_can_backstop"
+SEED = 0
+#: Seconds of the simulated grasp the peer plays: the approach, the tare and the contact (at
+#: 5.8 s) in 7000 messages.
+EPISODE_SECONDS = 7.0
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+ESTIMATOR = "/tactile_grasp_estimator"
+CONTROLLER = "/tactile_grasp_controller"
+STARTUP_TIMEOUT = 30.0
+#: The closed loop's processes (the simulated arm, the controller) run at this niceness: on the
+#: shared 2-core machine, at the default one, a build beside them stalls a 100 Hz tick past the
+#: watchdog's 20 ms now and then, as it would stall a real arm's loop; a loop's computer gives
+#: it the priority instead.
+LOOP_NICE = -10
+#: The controller's watchdog in the closed loop, periods (30 ms; the node's default is 2, 20 ms):
+#: the simulated arm is Python on the same two cores, and its 100 Hz publication wakes up to
+#: 13 ms late under a build, a jitter a real arm's driver does not have.
+LOOP_WATCHDOG_PERIODS = 3.0
+GRASP_TIMEOUT = 60.0
+
+
+@pytest.fixture(scope="module")
+def net() -> Iterator[PrivateNetwork]:
+    require_ros2()
+    with PrivateNetwork() as n:
+        yield n
+
+
+@dataclass(frozen=True)
+class Setup:
+    folder: Path
+    model: Path
+    bias: tg.BiasModel
+    episode: Path
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory: pytest.TempPathFactory) -> Setup:
+    """A physics-baseline model from 20 s of free motion, and the joint states of the demo's
+    grasp simulated in-process at 1 kHz (the first EPISODE_SECONDS)."""
+    folder = tmp_path_factory.mktemp("ros2-setup")
+    data = tg.Sim.collect_free_motion(20.0, seed=0)
+    bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"])
+    bias.save(folder / "model.safetensors")
+    ctrl = tg.TactileController(bias, rate_hz=1000.0)
+    tg.Sim(OBJECT, SEED, control_rate_hz=1000).run_grasp(ctrl, max_time=EPISODE_SECONDS, record=folder / "grasp.mcap")
+    js = tg.read_joint_states(folder / "grasp.mcap")
+    n = round(EPISODE_SECONDS * 1000)
+    np.savez(
+        folder / "episode.npz",
+        t=js["t"][:n],
+        names=np.array(js["joint_names"]),
+        q=js["q"][:n],
+        qd=js["qd"][:n],
+        tau=js["tau"][:n],
+    )
+    return Setup(folder, folder / "model.safetensors", bias, folder / "episode.npz")
+
+
+def rosbags_hash(type_name: str) -> str:
+    """The RIHS01 type hash of ``type_name`` as ``rosbags`` computes it from the definitions."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return str(get_typestore(Stores.ROS2_KILTED).hash_rihs01(type_name))
+
+
+def graph_probe(net: PrivateNetwork, out: Path, topics: dict[str, str]) -> Child:
+    args = [str(PROBE), "--out", str(out), "--timeout", str(STARTUP_TIMEOUT)]
+    for topic, type_name in topics.items():
+        args += ["--expect", f"{topic}={type_name}"]
+    return net.spawn(args, name=f"probe-{out.stem}", module=None)
+
+
+def assert_types_and_hashes(found: dict[str, list[dict[str, str]]], topics: dict[str, str], node: str) -> None:
+    for topic, type_name in topics.items():
+        endpoints = [e for e in found[topic] if e["node"] == node.strip("/")]
+        assert endpoints, (topic, found[topic])
+        for e in endpoints:
+            assert e["type"] == type_name, (topic, e)
+            assert e["hash"] == rosbags_hash(type_name), (topic, e)
+
+
+def write_bag(path: Path, episode: Path, stamps_ns: list[int]) -> None:
+    """The messages the peer sent, as a ROS 2 bag (the official mcap_ros2 writer)."""
+    ep = np.load(episode)
+    names = [str(n) for n in ep["names"]]
+    with open(path, "wb") as f:
+        w = mcap_ros2_writer.Writer(f)
+        schema = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_DEF)
+        for k, ns in enumerate(stamps_ns):
+            msg = {
+                "header": {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": ""},
+                "name": names,
+                "position": [float(v) for v in ep["q"][k]],
+                "velocity": [float(v) for v in ep["qd"][k]],
+                "effort": [float(v) for v in ep["tau"][k]],
+            }
+            w.write_message("/joint_states", schema, msg, log_time=ns, sequence=k)
+        w.finish()
+
+
+# -- confinement ----------------------------------------------------------------------------------
+
+
+def test_the_namespace_has_only_loopback_and_sees_nothing_outside(net: PrivateNetwork, tmp_path: Path) -> None:
+    assert net.interfaces() == ["lo"]
+    routes = net.run(["ip", "-o", "addr"]).stdout
+    assert "127.0.0.1" in routes and all(" lo " in line for line in routes.splitlines()), routes
+    # A participant outside, on the machine's own network namespace, restricted to localhost so
+    # that the test itself sends nothing further; and the same inside, as a control.
+    outside_env = {**net.env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    topic_out, topic_in = "/confinement/outside", "/confinement/inside"
+    outside = Child(
+        [sys.executable, str(PROBE), "--publish", topic_out, "--duration", "15", "--out", str(tmp_path / "o.json")],
+        env=outside_env,
+        log_dir=tmp_path,
+        name="outside",
+    )
+    inside = net.spawn(
+        [str(PROBE), "--publish", topic_in, "--duration", "15", "--out", str(tmp_path / "i.json")],
+        name="inside",
+        module=None,
+    )
+    with outside, inside:
+        seen_in = net.spawn([str(PROBE), "--expect", f"{topic_in}={WRENCH}", "--timeout", "10", "--out", str(tmp_path / "a.json")], name="a", module=None)
+        assert seen_in.wait(20) == 0, seen_in.output()
+        seen_out = net.spawn([str(PROBE), "--expect", f"{topic_out}={WRENCH}", "--timeout", "4", "--out", str(tmp_path / "b.json")], name="b", module=None)
+        assert seen_out.wait(20) == 1, seen_out.output()
+    assert json.loads((tmp_path / "a.json").read_text())[topic_in]
+    assert json.loads((tmp_path / "b.json").read_text()) == {}
+
+
+# -- the estimator --------------------------------------------------------------------------------
+
+ESTIMATOR_TOPICS = {
+    f"{ESTIMATOR}/wrench": WRENCH,
+    f"{ESTIMATOR}/wrench_base": WRENCH,
+    f"{ESTIMATOR}/wrench_sigma": WRENCH,
+    f"{ESTIMATOR}/external_torque": "sensor_msgs/msg/JointState",
+    f"{ESTIMATOR}/events": "std_msgs/msg/String",
+}
+
+
+@pytest.fixture(scope="module")
+def estimated(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    folder = tmp_path_factory.mktemp("estimator")
+    node = net.spawn(
+        ["estimator", "--ros-args", "-p", f"model:={setup.model}", "-p", f"summary:={folder / 'summary.json'}"],
+        name="estimator",
+    )
+    with node:
+        probe = graph_probe(net, folder / "graph.json", ESTIMATOR_TOPICS)
+        listen = [a for t, ty in ESTIMATOR_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
+        peer = net.spawn(
+            ["play", "--episode", str(setup.episode), "--out", str(folder / "peer.json"), "--linger", "2", *listen],
+            name="peer",
+            module="tactile_grasp.ros2.dds_peer",
+        )
+        assert peer.wait(STARTUP_TIMEOUT + 2 * EPISODE_SECONDS) == 0, peer.output() + node.output()
+        assert probe.wait(STARTUP_TIMEOUT) == 0, probe.output()
+        node.signal(signal.SIGINT)
+        assert node.wait(10) == 0, node.output()
+    return {
+        "peer": json.loads((folder / "peer.json").read_text()),
+        "graph": json.loads((folder / "graph.json").read_text()),
+        "summary": json.loads((folder / "summary.json").read_text()),
+        "folder": folder,
+    }
+
+
+def test_every_joint_state_is_answered_none_dropped(estimated: dict[str, Any]) -> None:
+    peer, summary = estimated["peer"], estimated["summary"]
+    sent = peer["sent"]
+    assert sent == round(EPISODE_SECONDS * 1000)
+    for topic in (f"{ESTIMATOR}/wrench", f"{ESTIMATOR}/wrench_base", f"{ESTIMATOR}/wrench_sigma", f"{ESTIMATOR}/external_torque"):
+        assert len(peer["received"][topic]) == sent, topic
+    assert summary["counts"] == {"received": sent, "published": sent, "ignored": 0, "rejected": 0}
+    assert summary["latency_ms"]["p50"] < 5.0, summary["latency_ms"]
+
+
+def test_the_live_wrench_equals_estimate_on_the_same_messages(estimated: dict[str, Any], setup: Setup) -> None:
+    peer = estimated["peer"]
+    bag = estimated["folder"] / "sent.mcap"
+    write_bag(bag, setup.episode, peer["sent_stamps_ns"])
+    offline = tg.estimate(bag, setup.model)
+    rows = {(r[0] * 10**9 + r[1]): r for r in peer["received"][f"{ESTIMATOR}/wrench"]}
+    sigma = {(r[0] * 10**9 + r[1]): r for r in peer["received"][f"{ESTIMATOR}/wrench_sigma"]}
+    stamps = peer["sent_stamps_ns"]
+    live_wrench = np.array([rows[ns][3:] for ns in stamps])
+    live_sigma = np.array([sigma[ns][3:] for ns in stamps])
+    np.testing.assert_allclose(live_wrench, offline["wrench_filtered"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(live_sigma, offline["sigma_hand"], rtol=0, atol=1e-9)
+    # Not a comparison of zeros: the contact's force is in the episode.
+    assert np.abs(offline["wrench_filtered"][:, :3]).max() > 1.0
+    hand = tg.Arm.mico().tip_link
+    assert {rows[ns][2] for ns in stamps} == {hand}
+    base = {r[2] for r in peer["received"][f"{ESTIMATOR}/wrench_base"]}
+    assert base == {tg.Arm.mico().base_link}
+    events = [json.loads(r[0]) for r in peer["received"][f"{ESTIMATOR}/events"]]
+    assert [e["kind"] for e in events] == [e["kind"] for e in offline["events"]] and events
+    for got, want in zip(events, offline["events"]):
+        assert abs(got["t"] - want["t"]) < 1e-9
+    torques = peer["received"][f"{ESTIMATOR}/external_torque"]
+    assert torques[0][2] == list(tg.Arm.mico().joint_names)
+
+
+def test_the_estimator_topics_have_ros2s_type_names_and_hashes(estimated: dict[str, Any]) -> None:
+    assert_types_and_hashes(estimated["graph"], ESTIMATOR_TOPICS, ESTIMATOR)
+    # The hash of WrenchStamped as ROS 2 (Jazzy, Kilted) publishes it, stated.
+    assert rosbags_hash(WRENCH).startswith("RIHS01_8dc3deaf")
+
+
+# -- the closed loop ------------------------------------------------------------------------------
+
+CONTROLLER_TOPICS = {
+    f"{CONTROLLER}/wrench": WRENCH,
+    f"{CONTROLLER}/events": "std_msgs/msg/String",
+    "/velocity_controller/commands": "std_msgs/msg/Float64MultiArray",
+    "/finger_controller/commands": "std_msgs/msg/Float64MultiArray",
+}
+
+
+@pytest.fixture(scope="module")
+def closed_loop(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    folder = tmp_path_factory.mktemp("closed-loop")
+    out, truth = folder / "out", folder / "truth.json"
+    arm = net.spawn(
+        ["sim-arm", "--ros-args", "-p", f"object:={OBJECT}", "-p", f"seed:={SEED}", "-p", f"truth:={truth}"],
+        name="sim-arm",
+        nice=LOOP_NICE,
+    )
+    with arm:
+        probe = graph_probe(net, folder / "graph.json", {**CONTROLLER_TOPICS, "/joint_states": "sensor_msgs/msg/JointState"})
+        listen = [a for t, ty in CONTROLLER_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
+        peer = net.spawn(
+            ["listen", "--out", str(folder / "peer.json"), "--max-time", str(GRASP_TIMEOUT), *listen],
+            name="peer",
+            module="tactile_grasp.ros2.dds_peer",
+        )
+        controller = net.spawn(
+            ["controller", "--ros-args", "-p", f"model:={setup.model}", "-p", f"out:={out}",
+             "-p", f"watchdog_periods:={LOOP_WATCHDOG_PERIODS}"],
+            name="controller",
+            nice=LOOP_NICE,
+        )
+        with peer, controller:
+            code = controller.wait(STARTUP_TIMEOUT + GRASP_TIMEOUT)
+            assert probe.wait(STARTUP_TIMEOUT) == 0, probe.output()
+            peer.signal(signal.SIGTERM)
+            assert peer.wait(10) == 0, peer.output()
+        arm.signal(signal.SIGINT)
+        assert arm.wait(20) == 0, arm.output()
+    return {
+        "code": code,
+        "output": controller.output(),
+        "summary": json.loads((out / "summary.json").read_text()),
+        "truth": json.loads(truth.read_text()),
+        "recording": out / "run.mcap",
+        "peer": json.loads((folder / "peer.json").read_text()),
+        "graph": json.loads((folder / "graph.json").read_text()),
+    }
+
+
+def test_the_grasp_through_ros2_is_a_tactile_success(closed_loop: dict[str, Any], setup: Setup) -> None:
+    assert closed_loop["code"] == live.EXIT_FINAL, closed_loop["output"]
+    summary = closed_loop["summary"]
+    assert summary["fault"] is None and summary["node"]["end"] == "final", summary
+    outcome = tg.grade_live(closed_loop["truth"], summary, closed_loop["recording"])
+    assert outcome["tactile_success"], outcome
+    assert not outcome["false_contact"] and not outcome["closing_on_air"]
+    assert max(closed_loop["truth"]["trace"]["object_rise"]) > 0.03
+    ctrl = tg.TactileController(setup.bias, live.resolve_params("default", "regulated"), rate_hz=100.0)
+    in_process = tg.Sim(OBJECT, seed=SEED, control_rate_hz=100).run_grasp(ctrl)["outcome"]
+    assert in_process["tactile_success"]
+    f_live, f_sim = outcome["window_true"][2], in_process["window_true"][2]
+    assert abs(f_live - f_sim) <= 0.1 * abs(f_sim), (f_live, f_sim)
+
+
+def test_the_commands_reach_the_peer_bounded_and_ending_at_zero(closed_loop: dict[str, Any]) -> None:
+    received = closed_loop["peer"]["received"]
+    velocities = [r[1] for r in received["/velocity_controller/commands"]]
+    limits = np.asarray(tg.Arm.mico().velocity_limits)
+    assert len(velocities) > 100
+    assert all(len(v) == 6 and np.all(np.isfinite(v)) and np.all(np.abs(v) <= limits + 1e-12) for v in velocities)
+    assert any(np.any(v) for v in velocities) and not np.any(velocities[-1])
+    fingers = [r[1] for r in received["/finger_controller/commands"]]
+    assert all(len(f) == 2 for f in fingers) and max(f[0] for f in fingers) > 0.1
+    kinds = [json.loads(r[0])["kind"] for r in received[f"{CONTROLLER}/events"]]
+    assert "contact" in kinds and "grasped" in kinds, kinds
+    assert len(received[f"{CONTROLLER}/wrench"]) > 100
+
+
+def test_the_controller_and_arm_topics_have_ros2s_type_names_and_hashes(closed_loop: dict[str, Any]) -> None:
+    graph = closed_loop["graph"]
+    assert_types_and_hashes(graph, {k: v for k, v in CONTROLLER_TOPICS.items() if k.startswith(CONTROLLER)}, CONTROLLER)
+    assert_types_and_hashes(graph, {k: v for k, v in CONTROLLER_TOPICS.items() if "_controller/" in k and not k.startswith(CONTROLLER)}, CONTROLLER)
+    assert_types_and_hashes(graph, {"/joint_states": "sensor_msgs/msg/JointState"}, "/tactile_grasp_sim_arm")
