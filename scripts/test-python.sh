@@ -21,16 +21,16 @@ rm -rf "$venv"
 # maturin must never try to download a Rust toolchain; the machine's cargo builds the extension.
 export MATURIN_NO_INSTALL_RUST=1
 
-# The third-party requirements (the `test`, `ray` and `urdf` extras of pyproject.toml) are
+# The third-party requirements (the `test`, `ray`, `urdf` and `ros2` extras of pyproject.toml) are
 # installed by uv, from PyPI like pip but with parallel downloads and a cache that works here
 # (this machine's index sends no cacheable responses, so pip downloaded about 400 MB on every
 # run: 3.5 min of the test command, against 35 s for uv from a cold cache and 15 s warm).
-# ray and urdf are optional extras for users; the test run installs them so that the Ray sweep
-# and the example-robot-data comparison with Pinocchio run here.
-echo "== uv pip install -r pyproject.toml --extra test --extra ray --extra urdf"
+# ray, urdf and ros2 are optional extras for users; the test run installs them so that the Ray
+# sweep, the example-robot-data comparison with Pinocchio and the ROS 2 nodes' tests run here.
+echo "== uv pip install -r pyproject.toml --extra test --extra ray --extra urdf --extra ros2"
 start=$(date +%s)
 python -m pip install --quiet --disable-pip-version-check uv
-uv pip install --quiet -r pyproject.toml --extra test --extra ray --extra urdf
+uv pip install --quiet -r pyproject.toml --extra test --extra ray --extra urdf --extra ros2
 echo "   installed in $(( $(date +%s) - start )) s"
 
 # The package itself is installed by pip exactly as a user's `pip install .`: a PEP 517 build

@@ -341,3 +341,21 @@ def test_the_controller_and_arm_topics_have_ros2s_type_names_and_hashes(closed_l
     assert_types_and_hashes(graph, {k: v for k, v in CONTROLLER_TOPICS.items() if k.startswith(CONTROLLER)}, CONTROLLER)
     assert_types_and_hashes(graph, {k: v for k, v in CONTROLLER_TOPICS.items() if "_controller/" in k and not k.startswith(CONTROLLER)}, CONTROLLER)
     assert_types_and_hashes(graph, {"/joint_states": "sensor_msgs/msg/JointState"}, "/tactile_grasp_sim_arm")
+
+
+# -- the rate script ------------------------------------------------------------------------------
+
+
+def test_the_rate_script_runs_short_with_none_dropped(net: PrivateNetwork) -> None:
+    """scripts/ros2_rate.py, whose 60 s run at 1 kHz gives docs/PERFORMANCE.md's figures, for 2 s."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "ros2_rate.py"
+    spec = importlib.util.spec_from_file_location("ros2_rate", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    report = module.measure(2.0, echo=True)
+    assert report["sent"] == 2000 and report["dropped"] == 0, report
+    assert report["node_published"] == 2000 and report["wrenches_back_at_peer"] == 2000, report
+    assert 0.0 < report["latency_ms"]["p50"] <= report["latency_ms"]["p99"] <= report["latency_ms"]["max"]

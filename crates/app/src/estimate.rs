@@ -327,11 +327,11 @@ pub struct LiveReading {
 /// [`estimate`] one joint state at a time, for a live node: the same policy (bias model,
 /// estimator, contact test) ticked by the same [`ControlLoop`] on a one-sample [`Replay`] of each
 /// new sample, so that on the same samples it gives the same rows as the offline run, bit for
-/// bit (`tests/live_estimate.rs`). The rate is the caller's: the nominal rate of the joint
-/// states (offline, the log's median interval).
+/// bit (`tests/python/test_live_estimator.py`). The rate is the caller's: the nominal rate of
+/// the joint states (offline, the log's median interval).
 ///
-/// After construction an update allocates nothing but the per-joint torques it returns through
-/// [`LiveEstimator::tau_int`] and [`LiveEstimator::tau_bias`] (borrowed, not copied).
+/// After construction an accepted update allocates nothing; the per-joint torques are borrowed
+/// through [`LiveEstimator::tau_int`] and [`LiveEstimator::tau_bias`].
 pub struct LiveEstimator<B: BiasModel> {
     policy: EstimatorPolicy<B>,
     control: ControlLoop,

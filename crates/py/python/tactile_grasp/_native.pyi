@@ -12,6 +12,7 @@ __all__ = [
     "Arm",
     "BiasModel",
     "ControllerParams",
+    "LiveEstimator",
     "LiveLoop",
     "ParamsSection",
     "Sim",

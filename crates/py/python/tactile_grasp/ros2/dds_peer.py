@@ -142,7 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         names = [str(n) for n in ep["names"]]
         start_ns = a.start_ns or time.time_ns()
         period = 1.0 / a.rate
-        due = time.monotonic()
+        due = started = time.monotonic()
         late: list[float] = []
         for k in range(len(ep["t"])):
             if stop["now"]:
@@ -157,9 +157,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             ns = start_ns + round(float(ep["t"][k]) * 1e9)
             peer.write_joint_state(ns, names, ep["q"][k], ep["qd"][k], ep["tau"][k])
             result["sent_stamps_ns"].append(ns)
-            if k % 20 == 0:
+            if k % 20 == 0 and peer.readers:
                 peer.poll()
         result["sent"] = len(result["sent_stamps_ns"])
+        result["play_seconds"] = time.monotonic() - started
         result["late_ms"] = _percentiles_ms(late)
         end = time.monotonic() + a.linger
         while time.monotonic() < end:
