@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import signal
 import sys
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,6 +54,8 @@ WRENCH = "geometry_msgs/msg/WrenchStamped"
 ESTIMATOR = "/tactile_grasp_estimator"
 CONTROLLER = "/tactile_grasp_controller"
 STARTUP_TIMEOUT = 30.0
+#: Seconds the simulated arm runs on after the controller's exit.
+HOLD_AFTER_EXIT = 3.0
 #: The closed loop's processes (the simulated arm, the controller) run at this niceness: on the
 #: shared 2-core machine, at the default one, a build beside them stalls a 100 Hz tick past the
 #: watchdog's 20 ms now and then, as it would stall a real arm's loop; a loop's computer gives
@@ -277,23 +280,33 @@ def closed_loop(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.Temp
     )
     with arm:
         probe = graph_probe(net, folder / "graph.json", {**CONTROLLER_TOPICS, "/joint_states": "sensor_msgs/msg/JointState"})
-        listen = [a for t, ty in CONTROLLER_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
-        peer = net.spawn(
-            ["listen", "--out", str(folder / "peer.json"), "--max-time", str(GRASP_TIMEOUT), *listen],
-            name="peer",
-            module="tactile_grasp.ros2.dds_peer",
-        )
         controller = net.spawn(
             ["controller", "--ros-args", "-p", f"model:={setup.model}", "-p", f"out:={out}",
              "-p", f"watchdog_periods:={LOOP_WATCHDOG_PERIODS}"],
             name="controller",
             nice=LOOP_NICE,
         )
-        with peer, controller:
-            code = controller.wait(STARTUP_TIMEOUT + GRASP_TIMEOUT)
+        with controller:
+            # The Cyclone peer joins once the loop runs (the approach lasts 6 s): Fast DDS asks
+            # a newly discovered Cyclone endpoint for its type, rejects Cyclone's answer for
+            # types with sequences, and a node then discovering its arm meanwhile was seen to
+            # miss it for 10 s (1 run in 5).
+            controller.wait_for(lambda: "ticking" in controller.output(), "the first tick", STARTUP_TIMEOUT)
             assert probe.wait(STARTUP_TIMEOUT) == 0, probe.output()
-            peer.signal(signal.SIGTERM)
-            assert peer.wait(10) == 0, peer.output()
+            listen = [a for t, ty in CONTROLLER_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
+            peer = net.spawn(
+                ["listen", "--out", str(folder / "peer.json"), "--max-time", str(GRASP_TIMEOUT), *listen],
+                name="peer",
+                module="tactile_grasp.ros2.dds_peer",
+            )
+            with peer:
+                code = controller.wait(STARTUP_TIMEOUT + GRASP_TIMEOUT)
+                peer.signal(signal.SIGTERM)
+                assert peer.wait(10) == 0, peer.output()
+        # The arm holds the can after the controller's exit, as a real one would: the
+        # simulation's success needs 2 s of hold after the lift (tg-sim's HOLD_TIME), which
+        # the controller's "lifted" (its own end) may leave short.
+        time.sleep(HOLD_AFTER_EXIT)
         arm.signal(signal.SIGINT)
         assert arm.wait(20) == 0, arm.output()
     return {
@@ -359,3 +372,18 @@ def test_the_rate_script_runs_short_with_none_dropped(net: PrivateNetwork) -> No
     assert report["sent"] == 2000 and report["dropped"] == 0, report
     assert report["node_published"] == 2000 and report["wrenches_back_at_peer"] == 2000, report
     assert 0.0 < report["latency_ms"]["p50"] <= report["latency_ms"]["p99"] <= report["latency_ms"]["max"]
+
+
+def test_bad_parameters_are_refused_naming_them(net: PrivateNetwork, tmp_path: Path) -> None:
+    cases = [
+        (["estimator"], "parameter 'model'"),
+        (["controller", "--ros-args", "-p", f"model:={tmp_path / 'm.safetensors'}", "-p", f"out:={tmp_path}", "-p", "rule:=sideways"], "parameter 'rule'"),
+        (["controller", "--ros-args", "-p", "model:=x", "-p", f"out:={tmp_path}", "-p", "watchdog_periods:=0.5"], "parameter 'watchdog_periods'"),
+        (["sim-arm"], "parameter 'object'"),
+        (["sim-arm", "--ros-args", "-p", "object:=no_such_object"], "no_such_object"),
+    ]
+    children = [net.spawn(args, name=f"refused-{k}") for k, (args, _) in enumerate(cases)]
+    for child, (_, message) in zip(children, cases):
+        with child:
+            assert child.wait(STARTUP_TIMEOUT) == live.EXIT_REFUSED, child.output()
+            assert message in child.output(), child.output()

@@ -230,6 +230,7 @@ class ControllerNode:
             self._end("refused", str(e))
             print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
             return
+        self.node.get_logger().info("the arm is there: ticking")
         try:
             self._tick_until_done()
         except BaseException as e:  # noqa: BLE001 - the arm must get its zeros whatever broke

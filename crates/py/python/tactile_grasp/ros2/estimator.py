@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from tactile_grasp.ros1.live import resolve_params
 from tactile_grasp.ros2._rclpy import fill_wrench, import_rclpy, sensor_data_qos, set_stamp
 
 #: The node's name (its topics are ``/tactile_grasp_estimator/...``).
@@ -97,7 +98,7 @@ def build_estimator(settings: dict[str, Any]) -> Any:
 
     if not settings["model"]:
         raise tg.InputError("parameter 'model': required (a trained bias model, .safetensors)")
-    params = tg.TactileController(tg.BiasModel.none(), settings["params"]).params
+    params = resolve_params(settings["params"], "params")
     if settings["tare_time"] >= 0.0:
         params = params.replace({"estimator.tare_time": float(settings["tare_time"])})
     return tg.LiveEstimator(settings["model"], rate_hz=float(settings["rate_hz"]), params=params)
