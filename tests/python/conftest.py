@@ -3,6 +3,11 @@ package: these tests never import from the source tree)."""
 
 from __future__ import annotations
 
+import re
+import shlex
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -72,3 +77,18 @@ MSG: builtin_interfaces/Time
 int32 sec
 uint32 nanosec
 """
+
+
+#: The page whose commands the ROS tests run as a user would.
+REAL_ARM = Path(__file__).resolve().parents[2] / "docs" / "REAL_ARM.md"
+
+
+def documented(marker: str, module: str, **placeholders: Any) -> list[str]:
+    """The command of docs/REAL_ARM.md after ``<!-- marker -->`` with its ``{object}``,
+    ``{model}``, ``{out}`` filled in: the arguments after ``python -m MODULE``. The tests run
+    what the page tells a user to run."""
+    found = re.search(rf"<!-- {marker} -->\n```\w*\n(.+)\n```", REAL_ARM.read_text())
+    assert found, f"no command after <!-- {marker} --> in {REAL_ARM}"
+    argv = shlex.split(found.group(1))
+    assert argv[:3] == ["python", "-m", module], argv
+    return [arg.format(**placeholders) for arg in argv[3:]]

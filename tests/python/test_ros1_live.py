@@ -26,8 +26,6 @@ install (``scripts/install-ros1.sh``). Every wait is bounded; the harness kills 
 from __future__ import annotations
 
 import json
-import re
-import shlex
 import signal
 import statistics
 import time
@@ -41,6 +39,7 @@ import numpy as np
 import pytest
 
 import tactile_grasp as tg
+from conftest import documented as documented_command
 from tactile_grasp.ros1 import live
 from tactile_grasp.ros1.harness import Child, RosMaster, require_ros1
 
@@ -49,7 +48,6 @@ OBJECT = "soda_can_backstop"
 SEED = 0
 PERIOD = 0.01
 PROBE = Path(__file__).with_name("ros1_probe.py")
-DOCS = Path(__file__).resolve().parents[2] / "docs" / "REAL_ARM.md"
 #: Bounds of one episode: start-up (three Python processes on a loaded 2-core machine), a grasp.
 STARTUP_TIMEOUT = 30.0
 GRASP_TIMEOUT = 60.0
@@ -124,14 +122,8 @@ class Episode:
 
 
 def documented(marker: str, **placeholders: Any) -> list[str]:
-    """The command of docs/REAL_ARM.md after ``<!-- marker -->`` with its ``{object}``,
-    ``{model}``, ``{out}`` filled in: the arguments after ``python -m tactile_grasp.ros1``. The
-    tests run what the page tells a user to run."""
-    found = re.search(rf"<!-- {marker} -->\n```\w*\n(.+)\n```", DOCS.read_text())
-    assert found, f"no command after <!-- {marker} --> in {DOCS}"
-    argv = shlex.split(found.group(1))
-    assert argv[:3] == ["python", "-m", "tactile_grasp.ros1"], argv
-    return [arg.format(**placeholders) for arg in argv[3:]]
+    """The ROS 1 command of docs/REAL_ARM.md after ``<!-- marker -->`` (conftest.documented)."""
+    return documented_command(marker, "tactile_grasp.ros1", **placeholders)
 
 
 def start(

@@ -36,7 +36,7 @@ import numpy as np
 import pytest
 
 import tactile_grasp as tg
-from conftest import JOINT_STATE_DEF
+from conftest import JOINT_STATE_DEF, documented
 from tactile_grasp.ros1 import live
 from tactile_grasp.ros1.harness import Child
 from tactile_grasp.ros2.harness import PrivateNetwork, require_ros2
@@ -194,7 +194,7 @@ ESTIMATOR_TOPICS = {
 def estimated(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     folder = tmp_path_factory.mktemp("estimator")
     node = net.spawn(
-        ["estimator", "--ros-args", "-p", f"model:={setup.model}", "-p", f"summary:={folder / 'summary.json'}"],
+        [*documented("ros2-estimator", "tactile_grasp.ros2", model=setup.model), "-p", f"summary:={folder / 'summary.json'}"],
         name="estimator",
     )
     with node:
@@ -272,16 +272,17 @@ CONTROLLER_TOPICS = {
 @pytest.fixture(scope="module")
 def closed_loop(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     folder = tmp_path_factory.mktemp("closed-loop")
+    # The documented commands: the arm's truth is {out}/truth.json, the controller's {out}.
     out, truth = folder / "out", folder / "truth.json"
     arm = net.spawn(
-        ["sim-arm", "--ros-args", "-p", f"object:={OBJECT}", "-p", f"seed:={SEED}", "-p", f"truth:={truth}"],
+        [*documented("ros2-sim-arm", "tactile_grasp.ros2", object=OBJECT, out=folder), "-p", f"seed:={SEED}"],
         name="sim-arm",
         nice=LOOP_NICE,
     )
     with arm:
         probe = graph_probe(net, folder / "graph.json", {**CONTROLLER_TOPICS, "/joint_states": "sensor_msgs/msg/JointState"})
         controller = net.spawn(
-            ["controller", "--ros-args", "-p", f"model:={setup.model}", "-p", f"out:={out}",
+            [*documented("ros2-controller", "tactile_grasp.ros2", model=setup.model, out=out),
              "-p", f"watchdog_periods:={LOOP_WATCHDOG_PERIODS}"],
             name="controller",
             nice=LOOP_NICE,
