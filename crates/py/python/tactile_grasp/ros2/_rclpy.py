@@ -59,11 +59,6 @@ def sensor_data_qos(depth: int) -> object:
     )
 
 
-def stamp_ns(stamp: object) -> int:
-    """A ``builtin_interfaces/Time`` as integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
-
-
 def set_stamp(stamp: object, ns: int) -> None:
     """Writes integer nanoseconds into a ``builtin_interfaces/Time``."""
     sec, nanosec = divmod(int(ns), 1_000_000_000)

@@ -36,13 +36,6 @@ import numpy as np
 CYCLONE_CONFIG = "<Domain><Compatibility><IgnoreTypeInformation>1.15</IgnoreTypeInformation></Compatibility></Domain>"
 
 
-def _types() -> dict[str, Any]:
-    """The IDL types of the ROS 2 messages the nodes use, by ROS type name."""
-    from tactile_grasp.ros2 import _idl
-
-    return _idl.TYPES
-
-
 def _row(type_name: str, msg: Any) -> list[Any]:
     """A received message as a JSON row."""
     if type_name == "geometry_msgs/msg/WrenchStamped":
@@ -78,7 +71,9 @@ class Peer:
         from cyclonedds.util import duration
 
         os.environ.setdefault("CYCLONEDDS_URI", CYCLONE_CONFIG)
-        self.types = _types()
+        from tactile_grasp.ros2 import _idl
+
+        self.types = _idl.TYPES
         self.dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
         reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(20000))
         self.readers: dict[str, tuple[str, Any]] = {}
