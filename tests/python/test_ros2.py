@@ -56,15 +56,6 @@ CONTROLLER = "/tactile_grasp_controller"
 STARTUP_TIMEOUT = 30.0
 #: Seconds the simulated arm runs on after the controller's exit.
 HOLD_AFTER_EXIT = 3.0
-#: The closed loop's processes (the simulated arm, the controller) run at this niceness: on the
-#: shared 2-core machine, at the default one, a build beside them stalls a 100 Hz tick past the
-#: watchdog's 20 ms now and then, as it would stall a real arm's loop; a loop's computer gives
-#: it the priority instead.
-LOOP_NICE = -10
-#: The controller's watchdog in the closed loop, periods (30 ms; the node's default is 2, 20 ms):
-#: the simulated arm is Python on the same two cores, and its 100 Hz publication wakes up to
-#: 13 ms late under a build, a jitter a real arm's driver does not have.
-LOOP_WATCHDOG_PERIODS = 3.0
 GRASP_TIMEOUT = 60.0
 
 
@@ -277,15 +268,12 @@ def closed_loop(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.Temp
     arm = net.spawn(
         [*documented("ros2-sim-arm", "tactile_grasp.ros2", object=OBJECT, out=folder), "-p", f"seed:={SEED}"],
         name="sim-arm",
-        nice=LOOP_NICE,
     )
     with arm:
         probe = graph_probe(net, folder / "graph.json", {**CONTROLLER_TOPICS, "/joint_states": "sensor_msgs/msg/JointState"})
         controller = net.spawn(
-            [*documented("ros2-controller", "tactile_grasp.ros2", model=setup.model, out=out),
-             "-p", f"watchdog_periods:={LOOP_WATCHDOG_PERIODS}"],
+            documented("ros2-controller", "tactile_grasp.ros2", model=setup.model, out=out),
             name="controller",
-            nice=LOOP_NICE,
         )
         with controller:
             # The Cyclone peer joins once the loop runs (the approach lasts 6 s): Fast DDS asks
@@ -303,7 +291,7 @@ def closed_loop(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.Temp
             with peer:
                 code = controller.wait(STARTUP_TIMEOUT + GRASP_TIMEOUT)
                 peer.signal(signal.SIGTERM)
-                assert peer.wait(10) == 0, peer.output()
+                assert peer.wait(10) == 0, peer.output() + controller.output()
         # The arm holds the can after the controller's exit, as a real one would: the
         # simulation's success needs 2 s of hold after the lift (tg-sim's HOLD_TIME), which
         # the controller's "lifted" (its own end) may leave short.
@@ -325,6 +313,10 @@ def test_the_grasp_through_ros2_is_a_tactile_success(closed_loop: dict[str, Any]
     assert closed_loop["code"] == live.EXIT_FINAL, closed_loop["output"]
     summary = closed_loop["summary"]
     assert summary["fault"] is None and summary["node"]["end"] == "final", summary
+    # The loop ran as ros2_control's does, under SCHED_FIFO 50 (the tests run as root), with
+    # the ROS 1 node's watchdog of two periods.
+    assert summary["node"]["scheduler"] == "SCHED_FIFO 50", summary["node"]
+    assert summary["node"]["settings"]["watchdog_periods"] == 2.0
     outcome = tg.grade_live(closed_loop["truth"], summary, closed_loop["recording"])
     assert outcome["tactile_success"], outcome
     assert not outcome["false_contact"] and not outcome["closing_on_air"]
@@ -380,7 +372,9 @@ def test_bad_parameters_are_refused_naming_them(net: PrivateNetwork, tmp_path: P
         (["estimator"], "parameter 'model'"),
         (["controller", "--ros-args", "-p", f"model:={tmp_path / 'm.safetensors'}", "-p", f"out:={tmp_path}", "-p", "rule:=sideways"], "parameter 'rule'"),
         (["controller", "--ros-args", "-p", "model:=x", "-p", f"out:={tmp_path}", "-p", "watchdog_periods:=0.5"], "parameter 'watchdog_periods'"),
+        (["controller", "--ros-args", "-p", "model:=x", "-p", f"out:={tmp_path}", "-p", "thread_priority:=100"], "parameter 'thread_priority'"),
         (["sim-arm"], "parameter 'object'"),
+        (["sim-arm", "--ros-args", "-p", "object:=soda_can", "-p", "thread_priority:=-1"], "thread priority -1 is outside 0..99"),
         (["sim-arm", "--ros-args", "-p", "object:=no_such_object"], "no_such_object"),
     ]
     children = [net.spawn(args, name=f"refused-{k}") for k, (args, _) in enumerate(cases)]

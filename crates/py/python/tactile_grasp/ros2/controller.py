@@ -25,7 +25,9 @@ required), ``out`` (required), ``params`` (a bundled set or a TOML file), ``rule
 rule, as the ROS 1 node's ``--rule``), ``rate_hz`` (the control rate, 100 Hz by default),
 ``robot_name`` (the joint names' prefix), ``joint_state_topic``, ``velocity_controller``,
 ``finger_controller``, ``watchdog_periods`` (the loop's watchdog, 2 periods), ``max_time`` (s,
-0: none).
+0: none), ``thread_priority`` (``SCHED_FIFO`` priority of the loop's threads, 50 as ros2_control's
+controller manager; 0: the normal scheduler; without the permission a warning, then the normal
+scheduler).
 
 A ``JointGroupVelocityController`` holds its last command until the next one, so every end (the
 final state, a fault, a stop, ``max_time``, SIGINT, SIGTERM) streams zero velocities for
@@ -46,6 +48,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
 from tactile_grasp.ros1 import kinova
 from tactile_grasp.ros1.live import (
     EXIT_FAULT,
@@ -84,6 +87,7 @@ DEFAULTS: dict[str, Any] = {
     "finger_controller": "finger_controller",
     "max_time": 0.0,
     "watchdog_periods": 2.0,
+    "thread_priority": DEFAULT_PRIORITY,
 }
 
 
@@ -108,6 +112,8 @@ def check_settings(settings: dict[str, Any]) -> None:
         raise Refused(f"parameter 'rate_hz': {rate} Hz is outside 10..1000 Hz")
     if not (math.isfinite(settings["watchdog_periods"]) and 1.0 <= settings["watchdog_periods"] <= 10.0):
         raise Refused(f"parameter 'watchdog_periods': {settings['watchdog_periods']} is outside 1..10 periods")
+    if not 0 <= settings["thread_priority"] <= 99:
+        raise Refused(f"parameter 'thread_priority': {settings['thread_priority']} is outside 0..99 (0: the normal scheduler)")
     if not (math.isfinite(settings["max_time"]) and settings["max_time"] >= 0.0):
         raise Refused(f"parameter 'max_time': {settings['max_time']} s must be >= 0 (0: no limit)")
     out = Path(settings["out"])
@@ -409,6 +415,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
             return EXIT_REFUSED
         ros = ControllerNode(node, loop, settings, signals)
+        # The loop's threads (the timer, the executor's, the middleware's) under SCHED_FIFO, as
+        # ros2_control's controller manager runs its update loop: the watchdog's two periods
+        # then hold on a busy machine.
+        refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
+        if refused_rt is not None:
+            node.get_logger().warning(refused_rt)
+        scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
         # Logged before the first tick: rclpy's first log line sets its logging up (tens of ms),
         # which the tick thread must not pay at the first contact.
         node.get_logger().info(
@@ -429,6 +442,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "end_detail": ros.end_detail,
                 "error": ros.error,
                 "exit_code": code,
+                "scheduler": scheduler,
                 **ros.counts,
             }
             write_summary(out, _finite(summary))

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo
 from tactile_grasp.ros1 import kinova
 from tactile_grasp.ros1.live import _Signals, _sleep_until
 from tactile_grasp.ros1.sim_driver import TruthTrace, _percentiles, _true_mass, object_start_z, write_json_atomically
@@ -55,6 +56,7 @@ DEFAULTS: dict[str, Any] = {
     "joint_state_topic": "/joint_states",
     "velocity_controller": "velocity_controller",
     "finger_controller": "finger_controller",
+    "thread_priority": DEFAULT_PRIORITY,
 }
 
 
@@ -208,9 +210,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_REFUSED
         try:
             arm = SimArm(node, settings, signals)
-        except tg.TactileGraspError as e:
+            # The arm stands in for hardware, whose joint states come on time: its loop gets
+            # the real-time priority ros2_control's controller manager takes.
+            refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
+        except (tg.TactileGraspError, ValueError) as e:
             print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
             return EXIT_REFUSED
+        if refused_rt is not None:
+            node.get_logger().warning(refused_rt)
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, name=f"{NODE_NAME} executor", daemon=True)
         spinner.start()
