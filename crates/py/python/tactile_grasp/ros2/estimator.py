@@ -23,8 +23,9 @@ estimate``), so on the same joint states it publishes the offline rows.
 Parameters (ROS 2 parameters, read at start): ``model`` (a trained bias model, required),
 ``params`` (a bundled set name or a TOML file), ``tare_time`` (s; negative: the set's),
 ``joint_state_topic`` (default ``/joint_states``), ``rate_hz`` (the joint states' nominal rate,
-default 1000), ``summary`` (a JSON file written at exit: counts and the arrival-to-publication
-latency; empty: none).
+default 1000), ``summary`` (a JSON file written at exit: counts, the arrival-to-publication
+latency and the scheduler; empty: none), ``thread_priority`` (``SCHED_FIFO`` priority of the
+node's threads, 50; 0: the normal scheduler; see :mod:`tactile_grasp._realtime`).
 
 A message the arm's rules reject (a missing joint, a non-finite or out-of-range value) is logged
 and counted; it changes nothing. Exit: 0 after SIGINT or SIGTERM, 2 when refused at start.
@@ -42,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
 from tactile_grasp.ros1.live import resolve_params
 from tactile_grasp.ros2._rclpy import fill_wrench, import_rclpy, sensor_data_qos, set_stamp
 
@@ -84,6 +86,7 @@ def _declare(node: Any) -> dict[str, Any]:
         "joint_state_topic": "/joint_states",
         "rate_hz": 1000.0,
         "summary": "",
+        "thread_priority": DEFAULT_PRIORITY,
     }
     return {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
 
@@ -115,6 +118,8 @@ class EstimatorNode:
 
         self.node = node
         self.est = estimator
+        #: The scheduler the node's threads run under (set by :func:`main`).
+        self.scheduler = "unknown"
         self.settings = settings
         self.hand, self.base = estimator.hand_link, estimator.base_link
         self.joint_names = list(estimator.joint_names)
@@ -165,6 +170,7 @@ class EstimatorNode:
         return {
             "node": NODE_NAME,
             "settings": self.settings,
+            "scheduler": self.scheduler,
             "counts": self.counts,
             "input": self.est.counts(),
             "latency_ms": self.latencies.summary_ms(),
@@ -195,10 +201,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         settings = _declare(node)
         try:
             estimator = build_estimator(settings)
+            if not 0 <= int(settings["thread_priority"]) <= 99:
+                raise tg.InputError(f"parameter 'thread_priority': {settings['thread_priority']} is outside 0..99 (0: the normal scheduler)")
         except tg.TactileGraspError as e:
             print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
             return EXIT_REFUSED
         ros = EstimatorNode(node, estimator, settings)
+        # ros2_control's force_torque_sensor_broadcaster runs in the controller manager's
+        # SCHED_FIFO loop; this node's threads get the same, so 1 kHz holds on a busy machine.
+        refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
+        if refused_rt is not None:
+            node.get_logger().warning(refused_rt)
+        ros.scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
         node.get_logger().info(
             f"estimating from {settings['joint_state_topic']} at {settings['rate_hz']:g} Hz, model {settings['model']}"
         )
