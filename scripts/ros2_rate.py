@@ -4,7 +4,8 @@ state's arrival to its wrench published.
 
 Plays ``--seconds`` of a simulated free motion of the Mico's 6 joints at ``--rate`` Hz into the
 estimator node, from an rclpy publisher (``--echo``: from the Cyclone DDS peer, which also
-receives every wrench back; it serialises in Python and falls below 1 kHz beside a load) (the physics-baseline model, 20 s of free motion), all
+receives every wrench back; it serialises in Python and falls below 1 kHz beside a load), with
+a bias model trained on 20 s of free motion (``--kind``, the residual ensemble by default), all
 inside a private network namespace with only loopback (root), and reports what was sent and at
 what rate, what the node received and published (with ``--echo``, what came back), and the
 node's latency
@@ -99,8 +100,17 @@ def _busy(until: float) -> None:
         x += 1
 
 
+#: The bias model kinds ``--kind`` takes (the residual ensemble, the costliest to serve, by default).
+KINDS = ("residual-mlp", "model-based", "full-state-mlp", "paper-mlp")
+
+
 def measure(
-    seconds: float, rate_hz: float = 1000.0, load: int = 0, echo: bool = False, shm: bool = False
+    seconds: float,
+    rate_hz: float = 1000.0,
+    load: int = 0,
+    echo: bool = False,
+    shm: bool = False,
+    kind: str = "residual-mlp",
 ) -> dict[str, Any]:
     """One run (see the module doc); the report as a dict."""
     transports = {} if shm else {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
@@ -110,7 +120,7 @@ def measure(
     with tempfile.TemporaryDirectory(prefix="tg-ros2-rate-") as tmp:
         folder = Path(tmp)
         data = tg.Sim.collect_free_motion(20.0, seed=0)
-        bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"])
+        bias = tg.BiasModel.train(kind, data["q"], data["qd"], data["tau"], t=data["t"])
         bias.save(folder / "model.safetensors")
         motion = tg.Sim.collect_free_motion(seconds, seed=1, control_rate_hz=int(rate_hz))
         names = np.array(tg.Arm.mico().joint_names)
@@ -163,6 +173,7 @@ def measure(
         "seconds": seconds,
         "rate_hz": rate_hz,
         "joints": len(names),
+        "model_kind": kind,
         "load_processes": load,
         "fast_dds_transports": "default (shared memory and UDP)" if shm else "UDPv4",
         "sent": sent,
@@ -181,6 +192,7 @@ def main() -> int:
     p.add_argument("--seconds", type=float, default=60.0)
     p.add_argument("--rate", type=float, default=1000.0)
     p.add_argument("--load", type=int, default=0, help="busy processes beside the run")
+    p.add_argument("--kind", choices=KINDS, default=KINDS[0], help="the bias model the node serves (default residual-mlp)")
     p.add_argument("--echo", action="store_true", help="the peer also receives every wrench back (costs it CPU)")
     p.add_argument("--shm", action="store_true", help="Fast DDS's default transports (shared memory between processes)")
     p.add_argument("--out", type=Path, default=None, help="the report as JSON")
@@ -188,7 +200,7 @@ def main() -> int:
     a = p.parse_args()
     if a.play is not None:
         return play(a.play, a.rate, a.out)
-    report = measure(a.seconds, a.rate, a.load, a.echo, a.shm)
+    report = measure(a.seconds, a.rate, a.load, a.echo, a.shm, a.kind)
     text = json.dumps(report, indent=2)
     print(text)
     if a.out is not None:
