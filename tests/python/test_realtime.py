@@ -13,9 +13,11 @@ from tactile_grasp._realtime import configure_sched_fifo
 
 CHILD = """
 import os, threading, sys
-from tactile_grasp._realtime import configure_sched_fifo, scheduler_name
+from tactile_grasp._realtime import configure_sched_fifo, restore_normal_scheduler, scheduler_name
 before = threading.Thread(target=lambda: threading.Event().wait(1.0)); before.start()
 err = configure_sched_fifo(int(sys.argv[1]))
+if len(sys.argv) > 2:
+    restore_normal_scheduler()
 after_policy = []
 t = threading.Thread(target=lambda: after_policy.append(os.sched_getscheduler(0))); t.start(); t.join()
 tids = [int(t) for t in os.listdir("/proc/self/task")]
@@ -25,8 +27,9 @@ before.join()
 """
 
 
-def run_child(priority: int) -> tuple[object, ...]:
-    out = subprocess.run([sys.executable, "-c", CHILD, str(priority)], capture_output=True, text=True, timeout=30, check=True)
+def run_child(priority: int, *, restore: bool = False) -> tuple[object, ...]:
+    argv = [sys.executable, "-c", CHILD, str(priority), *(["restore"] if restore else [])]
+    out = subprocess.run(argv, capture_output=True, text=True, timeout=30, check=True)
     return eval(out.stdout.strip())  # noqa: S307 - our own child's repr
 
 
@@ -38,6 +41,12 @@ def test_every_thread_and_every_later_one_runs_fifo() -> None:
         return
     assert err is None and name == "SCHED_FIFO 7"
     assert policies == [os.SCHED_FIFO] and later == os.SCHED_FIFO
+
+
+def test_a_node_shutting_down_returns_every_thread_to_the_normal_scheduler() -> None:
+    err, name, policies, later = run_child(7, restore=True)
+    assert err is None or os.geteuid() != 0
+    assert name == "SCHED_OTHER" and policies == [os.SCHED_OTHER] and later == os.SCHED_OTHER
 
 
 def test_priority_zero_leaves_the_scheduler() -> None:

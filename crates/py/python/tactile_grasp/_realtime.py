@@ -35,16 +35,7 @@ def configure_sched_fifo(priority: int) -> str | None:
     if not hasattr(os, "SCHED_FIFO"):
         return "this system has no SCHED_FIFO; running on the normal scheduler"
     try:
-        threads = [int(t) for t in os.listdir("/proc/self/task")]
-    except OSError:
-        threads = [0]
-    param = os.sched_param(priority)
-    try:
-        for tid in threads:
-            try:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, param)
-            except ProcessLookupError:
-                continue  # a thread that ended meanwhile
+        _set_every_thread(os.SCHED_FIFO, priority)
     except OSError as e:
         return (
             f"could not enable SCHED_FIFO at priority {priority} ({e.strerror}); running on the "
@@ -65,3 +56,28 @@ def scheduler_name() -> str:
     if policy in (getattr(os, "SCHED_FIFO", None), getattr(os, "SCHED_RR", None)):
         return f"{name} {os.sched_getparam(0).sched_priority}"
     return name
+
+
+def restore_normal_scheduler() -> None:
+    """Every thread of this process back on the normal scheduler (``SCHED_OTHER``), as a node
+    starts to shut down: the middleware's threads may poll while they wind down, which under
+    ``SCHED_FIFO`` (no time slices) can hold a core and the thread they wait for. Does nothing
+    where there is no ``SCHED_OTHER``; never raises."""
+    if hasattr(os, "SCHED_OTHER"):
+        try:
+            _set_every_thread(os.SCHED_OTHER, 0)
+        except OSError:
+            pass
+
+
+def _set_every_thread(policy: int, priority: int) -> None:
+    try:
+        threads = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        threads = [0]
+    param = os.sched_param(priority)
+    for tid in threads:
+        try:
+            os.sched_setscheduler(tid, policy, param)
+        except ProcessLookupError:
+            continue  # a thread that ended meanwhile

@@ -45,7 +45,6 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
 from tactile_grasp.ros1 import kinova
 from tactile_grasp.ros1._ros import import_rospy
 
@@ -121,7 +120,6 @@ class Settings:
     rate_hz: float = RATE_HZ
     effort: str = "joint_state"
     max_time: float | None = None
-    thread_priority: int = DEFAULT_PRIORITY
 
 
 def parse_args(argv: Sequence[str]) -> Settings:
@@ -148,12 +146,6 @@ def parse_args(argv: Sequence[str]) -> Settings:
         help="where the joint torques come from: out/joint_state's effort, or out/joint_torques",
     )
     parser.add_argument("--max-time", type=float, default=None, help="stop after this many seconds of ticks")
-    parser.add_argument(
-        "--thread-priority",
-        type=int,
-        default=DEFAULT_PRIORITY,
-        help="SCHED_FIFO priority of the node's threads (1..99, 0: the normal scheduler; default 50, as ros2_control)",
-    )
     args = parser.parse_args(list(argv))
     return Settings(
         model=args.model,
@@ -164,7 +156,6 @@ def parse_args(argv: Sequence[str]) -> Settings:
         rate_hz=args.rate,
         effort=args.effort,
         max_time=args.max_time,
-        thread_priority=args.thread_priority,
     )
 
 
@@ -173,8 +164,7 @@ def check_settings(settings: Settings) -> None:
 
     Raises:
         Refused: the rate is not kinova-ros's 100 Hz, the robot name is not a ROS name,
-            ``--max-time`` is not positive, the thread priority is outside 0..99, or the output
-            folder holds files of something else.
+            ``--max-time`` is not positive, or the output folder holds files of something else.
     """
     if settings.rate_hz != RATE_HZ:
         raise Refused(
@@ -190,8 +180,6 @@ def check_settings(settings: Settings) -> None:
         )
     if settings.max_time is not None and not (math.isfinite(settings.max_time) and settings.max_time > 0):
         raise Refused(f"--max-time {settings.max_time}: must be a positive number of seconds")
-    if not 0 <= settings.thread_priority <= 99:
-        raise Refused(f"--thread-priority {settings.thread_priority}: outside 0..99 (0: the normal scheduler)")
     out = Path(settings.out)
     if out.exists() and not out.is_dir():
         raise Refused(f"--out {out}: exists and is not a folder")
@@ -785,12 +773,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"tactile_grasp_live: refused: {e}", file=sys.stderr)
             return EXIT_REFUSED
         node = LiveNode(settings, loop, rospy, signals)
-        # rospy's threads and the timer's under SCHED_FIFO (the ROS 2 node's rule, as
-        # ros2_control runs its loop): the watchdog's two periods then hold on a busy machine.
-        refused_rt = configure_sched_fifo(settings.thread_priority)
-        if refused_rt is not None:
-            print(f"tactile_grasp_live: warning: {refused_rt}", file=sys.stderr)
-        scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
         try:
             node.run()
         finally:
@@ -804,7 +786,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "error": node.error,
                 "exit_code": code,
                 "first_nonzero_command_stamp": node.first_nonzero_at,
-                "scheduler": scheduler,
                 **node.counts,
             }
             write_summary(out, _finite(summary))

@@ -84,7 +84,6 @@ from typing import Any
 
 import numpy as np
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo
 from tactile_grasp.exceptions import TactileGraspError
 from tactile_grasp.ros1.kinova import (
     COMMAND_BUFFER,
@@ -134,7 +133,6 @@ class DriverOptions:
     delay_fraction: float = 0.1
     fault_seed: int | None = None
     die_at: float | None = None
-    thread_priority: int = DEFAULT_PRIORITY
 
 
 def _fraction(text: str) -> float:
@@ -164,13 +162,6 @@ def _seed(text: str) -> int:
     value = int(text)
     if not 0 <= value < 2**64:
         raise argparse.ArgumentTypeError(f"{text} is not a seed in [0, 2^64)")
-    return value
-
-
-def _priority(text: str) -> int:
-    value = int(text)
-    if not 0 <= value <= 99:
-        raise argparse.ArgumentTypeError(f"{text} is outside 0..99 (0: the normal scheduler)")
     return value
 
 
@@ -208,12 +199,6 @@ def build_parser(prog: str = "python -m tactile_grasp.ros1 sim-driver") -> argpa
     p.add_argument("--delay-fraction", type=_fraction, default=0.1, help="fraction delayed by --delay-ms (0.1)")
     p.add_argument("--fault-seed", type=_seed, help="seed of --drop and --delay (default: --seed)")
     p.add_argument("--die-at", type=_non_negative, help="exit abruptly (no cleanup) at this simulation time, s")
-    p.add_argument(
-        "--thread-priority",
-        type=_priority,
-        default=DEFAULT_PRIORITY,
-        help="SCHED_FIFO priority of the driver's threads (0: the normal scheduler; default 50: it stands in for the arm's DSP)",
-    )
     return p
 
 
@@ -234,7 +219,6 @@ def parse_args(argv: Sequence[str] | None = None) -> DriverOptions:
         delay_fraction=a.delay_fraction,
         fault_seed=a.fault_seed,
         die_at=a.die_at,
-        thread_priority=a.thread_priority,
     )
 
 
@@ -693,11 +677,6 @@ class SimDriver:
         rospy = self.rospy
         if o.delay_ms > 0.0:
             threading.Thread(target=self._delay_loop, name="delayed-joint-states", daemon=True).start()
-        # The driver stands in for the arm's DSP, whose 10 ms loop does not wait for a
-        # compiler: its threads (rospy's among them) run under SCHED_FIFO, as the live node's.
-        refused_rt = configure_sched_fifo(o.thread_priority)
-        if refused_rt is not None:
-            rospy.logwarn(f"sim-driver: {refused_rt}")
         period = COMMAND_PERIOD
         deadline = time.monotonic()
         ready = False

@@ -48,7 +48,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, restore_normal_scheduler, scheduler_name
 from tactile_grasp.ros1 import kinova
 from tactile_grasp.ros1.live import (
     EXIT_FAULT,
@@ -450,6 +450,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{NODE_NAME}: fault: {ros.fault}", file=sys.stderr)
         return code
     finally:
+        restore_normal_scheduler()
         # The executor's thread ends before the node it spins is destroyed.
         executor.shutdown(timeout_sec=1.0)
         if spinner is not None:

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, restore_normal_scheduler, scheduler_name
 from tactile_grasp.ros1.live import resolve_params
 from tactile_grasp.ros2._rclpy import fill_wrench, import_rclpy, sensor_data_qos, set_stamp
 
@@ -225,5 +225,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             path.write_text(json.dumps(ros.summary(), indent=2) + "\n")
         return EXIT_OK
     finally:
+        restore_normal_scheduler()
         node.destroy_node()
         rclpy.try_shutdown()

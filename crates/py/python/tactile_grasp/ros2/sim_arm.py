@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, restore_normal_scheduler
 from tactile_grasp.ros1 import kinova
 from tactile_grasp.ros1.live import _Signals, _sleep_until
 from tactile_grasp.ros1.sim_driver import TruthTrace, _percentiles, _true_mass, object_start_z, write_json_atomically
@@ -229,6 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 write_json_atomically(Path(settings["truth"]), arm.truth())
         return code
     finally:
+        restore_normal_scheduler()
         # The executor's thread ends before the node it spins is destroyed.
         executor.shutdown(timeout_sec=1.0)
         if spinner is not None:
