@@ -233,10 +233,19 @@ pub enum UrdfWarning {
         /// The principal moments, ascending, kg m^2.
         moments: [f64; 3],
     },
+    /// A joint with a second copy of a child element it has at most once (two `<origin>`s, as
+    /// FloBaRoID's KUKA LWR4+ URDF has): the first is used and the others are ignored, as
+    /// urdfdom (ROS, Pinocchio) does.
+    DuplicateElement {
+        /// The joint.
+        joint: String,
+        /// The element, such as `origin`.
+        element: String,
+    },
 }
 
 impl UrdfWarning {
-    /// The link the warning is about.
+    /// The link the warning is about (the joint, for [`UrdfWarning::DuplicateElement`]).
     pub fn link(&self) -> &str {
         match self {
             UrdfWarning::PointMass { link, .. }
@@ -244,6 +253,7 @@ impl UrdfWarning {
             | UrdfWarning::InertiaRoundOff { link, .. }
             | UrdfWarning::InertiaNotPositive { link, .. }
             | UrdfWarning::TriangleInequality { link, .. } => link,
+            UrdfWarning::DuplicateElement { joint, .. } => joint,
         }
     }
 }
@@ -278,6 +288,11 @@ impl std::fmt::Display for UrdfWarning {
                 f,
                 "link '{link}' has principal moments {a:.3e}, {b:.3e}, {c:.3e} kg m^2 that \
                  violate the triangle inequality (physically impossible, kept as written)"
+            ),
+            UrdfWarning::DuplicateElement { joint, element } => write!(
+                f,
+                "joint '{joint}' has more than one <{element}> element: the first is used and \
+                 the others are ignored, as urdfdom does (delete the extra ones to silence this)"
             ),
         }
     }
@@ -370,7 +385,7 @@ impl Description {
                 file: None,
                 message: e.to_string(),
             })?;
-        let mut warnings = Vec::new();
+        let mut warnings = scanned.warnings;
         let mut index = HashMap::new();
         let mut links = Vec::with_capacity(urdf.links.len());
         for link in &urdf.links {
@@ -460,6 +475,36 @@ impl Description {
                     .collect::<Vec<_>>()
                     .join(", "),
             })
+    }
+
+    /// The root link: the one link that is no joint's child, the default base of a chain.
+    ///
+    /// ```
+    /// use tg_kinematics::Description;
+    /// assert_eq!(Description::mico().root_link().unwrap(), "root");
+    /// ```
+    ///
+    /// # Errors
+    /// [`KinematicsError::InvalidTree`] for a URDF without links or with several roots (a
+    /// forest), naming them.
+    pub fn root_link(&self) -> Result<&str, KinematicsError> {
+        let roots: Vec<&str> = (0..self.links.len())
+            .filter(|&l| self.parent_joint[l].is_none())
+            .map(|l| self.links[l].name.as_str())
+            .collect();
+        match roots.as_slice() {
+            [one] => Ok(one),
+            [] => Err(KinematicsError::InvalidTree {
+                message: "the URDF has no root link".into(),
+            }),
+            many => Err(KinematicsError::InvalidTree {
+                message: format!(
+                    "the URDF has {} root links ({}): name the chain's base link",
+                    many.len(),
+                    many.join(", ")
+                ),
+            }),
+        }
     }
 
     /// The joint whose child is `link`, if any.

@@ -97,12 +97,31 @@ pub fn read_urdf_file(path: &Path, limits: &UrdfLimits) -> Result<String, Kinema
     })
 }
 
-/// What the scan learnt: the byte ranges of visual-only elements to drop before parsing.
+/// What the scan learnt: the byte ranges of elements to drop before parsing, and why.
 #[derive(Debug, Default)]
 pub(crate) struct Scan {
-    /// `<visual>` children of `<link>` and top-level `<material>` elements.
+    /// `<visual>` children of `<link>` and top-level `<material>` elements, and the second and
+    /// later copies of a joint's single-valued child elements ([`SINGLE_JOINT_CHILDREN`]),
+    /// sorted and disjoint.
     pub(crate) visual_spans: Vec<(usize, usize)>,
+    /// One warning per dropped duplicate element.
+    pub(crate) warnings: Vec<crate::UrdfWarning>,
 }
+
+/// The children a URDF `<joint>` has at most once. urdfdom reads each with
+/// `FirstChildElement`, so a second copy is ignored there: the scan drops it as well (and says
+/// so), rather than letting serde refuse the whole file with "duplicate field".
+const SINGLE_JOINT_CHILDREN: [&[u8]; 9] = [
+    b"origin",
+    b"parent",
+    b"child",
+    b"axis",
+    b"calibration",
+    b"dynamics",
+    b"limit",
+    b"safety_controller",
+    b"mimic",
+];
 
 /// Checks `text` against `limits` in one flat pass and finds the visual-only elements.
 ///
@@ -119,6 +138,9 @@ pub(crate) fn scan(text: &str, limits: &UrdfLimits) -> Result<Scan, KinematicsEr
     let mut elements = 0usize;
     // Name of the open element at depth 1 (the robot's child), for the spans to strip.
     let mut top_child: &[u8] = b"";
+    // Its start tag, and the single-valued joint children it has had so far.
+    let mut top_tag: &[u8] = b"";
+    let mut seen_children: Vec<&[u8]> = Vec::new();
     // Start offset and depth of the visual-only element being skipped.
     let mut stripping: Option<(usize, usize)> = None;
     let mut i = 0;
@@ -133,7 +155,21 @@ pub(crate) fn scan(text: &str, limits: &UrdfLimits) -> Result<Scan, KinematicsEr
         } else if rest.starts_with(b"<?") {
             skip_to(b"?>")
         } else if rest.starts_with(b"<!") {
-            skip_declaration(b, start)
+            let end = skip_declaration(b, start);
+            // A URDF has no DTD. Entity declarations are what "billion laughs" documents are
+            // made of; RustyXML refuses an internal subset today, but that is its choice, not a
+            // limit of ours, so they are refused here before any parser sees them.
+            let decl = &b[start..end.unwrap_or(b.len())];
+            if find(decl, b"<!ENTITY").is_some() || rest.starts_with(b"<!ENTITY") {
+                return Err(KinematicsError::MalformedUrdf {
+                    file: None,
+                    message: format!(
+                        "an XML entity declaration (<!ENTITY) at byte {start}: a URDF has no \
+                         DTD, and entity expansion is not accepted"
+                    ),
+                });
+            }
+            end
         } else if rest.starts_with(b"</") {
             let end = tag_end(b, start);
             if let Some(end) = end {
@@ -155,8 +191,26 @@ pub(crate) fn scan(text: &str, limits: &UrdfLimits) -> Result<Scan, KinematicsEr
                 }
                 let name = tag_name(&b[start + 1..end]);
                 let self_closing = b[end - 2] == b'/';
+                let duplicate = stripping.is_none()
+                    && depth == 2
+                    && top_child == b"joint"
+                    && SINGLE_JOINT_CHILDREN.contains(&name)
+                    && {
+                        let again = seen_children.contains(&name);
+                        if !again {
+                            seen_children.push(name);
+                        }
+                        again
+                    };
+                if duplicate {
+                    out.warnings.push(crate::UrdfWarning::DuplicateElement {
+                        joint: attribute(top_tag, b"name").unwrap_or_default(),
+                        element: String::from_utf8_lossy(name).into_owned(),
+                    });
+                }
                 if stripping.is_none()
-                    && ((depth == 1 && name == b"material")
+                    && (duplicate
+                        || (depth == 1 && name == b"material")
                         || (depth == 2 && top_child == b"link" && name == b"visual"))
                 {
                     if self_closing {
@@ -164,6 +218,10 @@ pub(crate) fn scan(text: &str, limits: &UrdfLimits) -> Result<Scan, KinematicsEr
                     } else {
                         stripping = Some((start, depth));
                     }
+                }
+                if depth == 1 {
+                    top_tag = &b[start..end];
+                    seen_children.clear();
                 }
                 if !self_closing {
                     if depth == 1 {
@@ -246,6 +304,38 @@ fn skip_declaration(b: &[u8], start: usize) -> Option<usize> {
     None
 }
 
+/// The value of attribute `name` in a start tag's bytes (`<joint name="j" ...>`), entities
+/// left as written.
+fn attribute(tag: &[u8], name: &[u8]) -> Option<String> {
+    let mut i = 1 + tag_name(&tag[1..]).len() + 1;
+    while i < tag.len() {
+        while i < tag.len() && tag[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let key_start = i;
+        while i < tag.len() && !(tag[i] == b'=' || tag[i].is_ascii_whitespace() || tag[i] == b'>') {
+            i += 1;
+        }
+        let key = &tag[key_start..i];
+        while i < tag.len() && (tag[i].is_ascii_whitespace() || tag[i] == b'=') {
+            i += 1;
+        }
+        let quote = *tag.get(i)?;
+        if quote != b'"' && quote != b'\'' {
+            return None;
+        }
+        let value_start = i + 1;
+        let len = tag[value_start..].iter().position(|&c| c == quote)?;
+        if key == name {
+            return Some(
+                String::from_utf8_lossy(&tag[value_start..value_start + len]).into_owned(),
+            );
+        }
+        i = value_start + len + 1;
+    }
+    None
+}
+
 /// The element name of a start tag's bytes (after `<`, up to and including `>`).
 fn tag_name(tag: &[u8]) -> &[u8] {
     let end = tag
@@ -261,7 +351,7 @@ mod tests {
 
     #[test]
     fn the_scan_counts_depth_and_elements_and_skips_markup_that_is_not_a_tag() {
-        let text = "<?xml version='1.0'?><!DOCTYPE robot [<!ENTITY a 'b'>]><!-- <x><y><z> -->\
+        let text = "<?xml version='1.0'?><!DOCTYPE robot [<!ELEMENT a (b)>]><!-- <x><y><z> -->\
                     <robot name='r'><link name='a>b'><![CDATA[<q><q>]]><inertial/></link></robot>";
         let tight = UrdfLimits {
             max_depth: 2,
@@ -325,6 +415,37 @@ mod tests {
             ),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_joints_second_origin_is_cut_out_with_a_warning_and_entities_are_refused() {
+        let text = "<robot name='r'><link name='a'/><link name='b'/>\
+                    <joint name=\"j 1\" type='fixed'><origin xyz='1 0 0'/><origin xyz='2 0 0'>\
+                    </origin><parent link='a'/><child link='b'/></joint></robot>";
+        let s = scan(text, &UrdfLimits::default()).unwrap();
+        assert_eq!(
+            without_spans(text, &s.visual_spans),
+            "<robot name='r'><link name='a'/><link name='b'/><joint name=\"j 1\" type='fixed'>\
+             <origin xyz='1 0 0'/><parent link='a'/><child link='b'/></joint></robot>"
+        );
+        assert_eq!(
+            s.warnings,
+            [crate::UrdfWarning::DuplicateElement {
+                joint: "j 1".into(),
+                element: "origin".into()
+            }]
+        );
+        // Two joints with one origin each: nothing to drop.
+        let two = "<robot name='r'><joint name='a'><origin/></joint><joint name='b'><origin/>\
+                   </joint></robot>";
+        assert!(scan(two, &UrdfLimits::default())
+            .unwrap()
+            .warnings
+            .is_empty());
+        let laughs = "<?xml version='1.0'?><!DOCTYPE r [<!ENTITY a 'aa'><!ENTITY b '&a;&a;'>]>\
+                      <robot name='&b;'/>";
+        let err = scan(laughs, &UrdfLimits::default()).unwrap_err();
+        assert!(err.to_string().contains("<!ENTITY"), "{err}");
     }
 
     #[test]
