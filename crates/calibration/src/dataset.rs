@@ -1,4 +1,5 @@
-//! Free-motion data sets: samples of (t, q, qd, tau_s) recorded without contact.
+//! Free-motion data sets: samples of (t, q, qd, tau_s), optionally qdd, recorded without
+//! contact.
 
 use std::fmt::Write as _;
 use std::io::{BufReader, Read, Write};
@@ -17,8 +18,14 @@ use crate::rng;
 /// fitted to and evaluated on. The constructor checks lengths and finiteness once, so every
 /// consumer can trust the buffers.
 ///
-/// CSV files have the header `t,q1..qn,qd1..qn,tau1..taun` (any column order), one sample per
-/// line, and are read with [`FreeMotionDataset::load_csv`].
+/// A data set may also carry joint accelerations qdd (rad/s², [`Self::with_qdd`]) when the log
+/// has them (FloBaRoID's KUKA logs do); [`Self::qdd`] is `None` otherwise, and every consumer
+/// that needs them differentiates qd instead.
+///
+/// CSV files have the header `t,q1..qn,qd1..qdn,tau1..taun`, optionally followed by
+/// `qdd1..qddn` (any column order; n is read from the header, any n from 1 to
+/// [`crate::limits::MAX_DOF`]), one sample per line, and are read with
+/// [`FreeMotionDataset::load_csv`].
 ///
 /// ```
 /// use tg_calibration::FreeMotionDataset;
@@ -42,6 +49,7 @@ pub struct FreeMotionDataset {
     q: Vec<f64>,
     qd: Vec<f64>,
     tau: Vec<f64>,
+    qdd: Option<Vec<f64>>,
     joint_names: Option<Vec<String>>,
 }
 
@@ -146,8 +154,67 @@ impl FreeMotionDataset {
             q,
             qd,
             tau,
+            qdd: None,
             joint_names: None,
         })
+    }
+
+    /// Attaches joint accelerations, rad/s², row-major `[len, dof]` like `q`.
+    ///
+    /// ```
+    /// use tg_calibration::FreeMotionDataset;
+    /// let data = FreeMotionDataset::from_columns(1, vec![0.0, 0.1], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2])
+    ///     .unwrap()
+    ///     .with_qdd(vec![0.5, -0.5])
+    ///     .unwrap();
+    /// assert_eq!(data.qdd_row(1), Some(&[-0.5][..]));
+    /// assert!(data.clone().with_qdd(vec![f64::NAN, 0.0]).is_err());
+    /// ```
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] for another length than `len * dof`,
+    /// [`CalibrationError::NonFiniteData`] naming the sample and joint of the first NaN or
+    /// infinity, [`CalibrationError::OutOfRange`] past [`crate::limits::MAX_ABS_QDD`].
+    pub fn with_qdd(mut self, qdd: Vec<f64>) -> Result<Self, CalibrationError> {
+        let n = self.dof;
+        if qdd.len() != self.len() * n {
+            return Err(CalibrationError::DimensionMismatch {
+                argument: "qdd",
+                expected: self.len() * n,
+                actual: qdd.len(),
+            });
+        }
+        if let Some(k) = qdd.iter().position(|v| !v.is_finite()) {
+            return Err(CalibrationError::NonFiniteData {
+                field: "qdd",
+                sample: k / n,
+                joint: k % n,
+            });
+        }
+        let limit = limits::data_limit("qdd");
+        if let Some(k) = qdd.iter().position(|v| v.abs() > limit) {
+            return Err(CalibrationError::OutOfRange {
+                field: "qdd",
+                sample: k / n,
+                joint: k % n,
+                value: qdd[k],
+                limit,
+            });
+        }
+        self.qdd = Some(qdd);
+        Ok(self)
+    }
+
+    /// Joint accelerations, row-major `[len, dof]`, rad/s², when the data carry them.
+    pub fn qdd(&self) -> Option<&[f64]> {
+        self.qdd.as_deref()
+    }
+
+    /// Joint accelerations of sample `k`, when the data carry them.
+    pub fn qdd_row(&self, k: usize) -> Option<&[f64]> {
+        self.qdd
+            .as_deref()
+            .map(|a| &a[k * self.dof..(k + 1) * self.dof])
     }
 
     /// Attaches joint names (stored into trained model files).
@@ -247,6 +314,7 @@ impl FreeMotionDataset {
             q: gather(&self.q),
             qd: gather(&self.qd),
             tau: gather(&self.tau),
+            qdd: self.qdd.as_deref().map(gather),
             joint_names: self.joint_names.clone(),
         })
     }
@@ -258,7 +326,8 @@ impl FreeMotionDataset {
     /// few millimetres per second), but free-motion data accelerate by up to 2 rad/s²; the
     /// inertial torque is then a trajectory-dependent part of the target. A network can absorb it
     /// along trajectories that repeat, and that does not carry to configurations the data did
-    /// not visit. q̈ is the central difference of q̇ over about ±5 ms, within runs of samples
+    /// not visit. q̈ is the logged acceleration when the data carry one ([`Self::qdd`]), else
+    /// the central difference of q̇ over about ±5 ms, within runs of samples
     /// evenly spaced in time (a gap larger than 1.5 median steps starts a new run; at a run's
     /// ends the difference is one-sided, and a run of one sample keeps q̈ = 0). The masses and inertias are the URDF's; a real arm's
     /// URDF errors stay in the target, as they would without this.
@@ -328,15 +397,19 @@ impl FreeMotionDataset {
         let (mut qdd, mut with, mut without) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let zero = vec![0.0; n];
         for k in 0..len {
-            // Central where the run allows, one-sided at its ends.
-            let (back, ahead) = (half.min(k - start[k]), half.min(end[k] - 1 - k));
-            if back + ahead == 0 {
-                continue;
-            }
-            let (a, b) = (k - back, k + ahead);
-            let span = self.t[b] - self.t[a];
-            for j in 0..n {
-                qdd[j] = (self.qd[b * n + j] - self.qd[a * n + j]) / span;
+            if let Some(logged) = self.qdd_row(k) {
+                qdd.copy_from_slice(logged);
+            } else {
+                // Central where the run allows, one-sided at its ends.
+                let (back, ahead) = (half.min(k - start[k]), half.min(end[k] - 1 - k));
+                if back + ahead == 0 {
+                    continue;
+                }
+                let (a, b) = (k - back, k + ahead);
+                let span = self.t[b] - self.t[a];
+                for j in 0..n {
+                    qdd[j] = (self.qd[b * n + j] - self.qd[a * n + j]) / span;
+                }
             }
             let (q, qd) = (self.q_row(k), self.qd_row(k));
             robot.inverse_dynamics(q, qd, &qdd, &mut ws, &mut with)?;
@@ -591,10 +664,20 @@ impl FreeMotionDataset {
         }
     }
 
-    /// The CSV header for `dof` joints: `t,q1..qn,qd1..qn,tau1..taun`.
+    /// The CSV header for `dof` joints: `t,q1..qn,qd1..qdn,tau1..taun`.
     pub fn csv_header(dof: usize) -> String {
+        Self::csv_header_with(dof, false)
+    }
+
+    /// The CSV header for `dof` joints, with `,qdd1..qddn` after the torques when `qdd`.
+    pub fn csv_header_with(dof: usize, qdd: bool) -> String {
         let mut h = String::from("t");
-        for prefix in ["q", "qd", "tau"] {
+        let prefixes: &[&str] = if qdd {
+            &["q", "qd", "tau", "qdd"]
+        } else {
+            &["q", "qd", "tau"]
+        };
+        for prefix in prefixes {
             for j in 1..=dof {
                 let _ = write!(h, ",{prefix}{j}");
             }
@@ -608,12 +691,17 @@ impl FreeMotionDataset {
     /// # Errors
     /// Whatever the writer returns.
     pub fn write_csv(&self, mut out: impl Write) -> std::io::Result<()> {
-        writeln!(out, "{}", Self::csv_header(self.dof))?;
+        writeln!(
+            out,
+            "{}",
+            Self::csv_header_with(self.dof, self.qdd.is_some())
+        )?;
         let mut line = String::new();
         for k in 0..self.len() {
             line.clear();
             let _ = write!(line, "{}", self.t[k]);
-            for buf in [self.q_row(k), self.qd_row(k), self.tau_row(k)] {
+            let qdd = self.qdd_row(k).unwrap_or(&[]);
+            for buf in [self.q_row(k), self.qd_row(k), self.tau_row(k), qdd] {
                 for v in buf {
                     let _ = write!(line, ",{v}");
                 }
@@ -662,9 +750,21 @@ impl FreeMotionDataset {
         Self::read_csv_with_warnings(file, path)
     }
 
-    /// Reads CSV text with the header `t,q1..qn,qd1..qn,tau1..taun` in any column order; `n`
-    /// is inferred from the header. Blank lines are skipped; fields may carry surrounding
-    /// spaces. `source` names the input in errors.
+    /// Reads CSV text with the header `t,q1..qn,qd1..qdn,tau1..taun` and optionally
+    /// `qdd1..qddn`, in any column order; `n` is inferred from the header (the count of
+    /// `q<j>` columns). Blank lines are skipped; fields may carry surrounding spaces. `source`
+    /// names the input in errors.
+    ///
+    /// ```
+    /// use tg_calibration::FreeMotionDataset;
+    /// let text = "t,q1,q2,qd1,qd2,tau1,tau2,qdd1,qdd2\n0,0.1,0.2,0,0,1,2,0.5,-0.5\n";
+    /// let data = FreeMotionDataset::read_csv(text.as_bytes(), "a.csv")?;
+    /// assert_eq!(data.qdd_row(0), Some(&[0.5, -0.5][..]));
+    /// // Some acceleration columns but not all: the first missing one is named.
+    /// let err = FreeMotionDataset::read_csv("t,q1,qd1,tau1,qdd2\n".as_bytes(), "b.csv").unwrap_err();
+    /// assert!(err.to_string().contains("b.csv"), "{err}");
+    /// # Ok::<(), tg_calibration::CalibrationError>(())
+    /// ```
     ///
     /// # Errors
     /// [`CalibrationError::Csv`] naming `source`, the 1-based line and the column for: a
@@ -771,10 +871,15 @@ impl FreeMotionDataset {
                 ),
             ));
         }
-        const FIELDS: [&str; 4] = ["t", "q", "qd", "tau"];
+        const FIELDS: [&str; 5] = ["t", "q", "qd", "tau", "qdd"];
         let field_of_slot = |slot: usize| FIELDS[if slot == 0 { 0 } else { 1 + (slot - 1) / dof }];
+        // The accelerations are all there or not at all.
+        let has_qdd = names
+            .iter()
+            .any(|n| parse_name(n).is_some_and(|(b, _)| b == 4));
+        let buffers = if has_qdd { 4 } else { 3 };
         let mut slot_of_col = Vec::with_capacity(names.len());
-        let mut seen = vec![false; 1 + 3 * dof];
+        let mut seen = vec![false; 1 + buffers * dof];
         for (k, name) in names.iter().enumerate() {
             let slot = match parse_name(name) {
                 Some((0, _)) => 0,
@@ -783,7 +888,11 @@ impl FreeMotionDataset {
                     return Err(csv_err(
                         header_line,
                         format!("{}", k + 1),
-                        format!("unknown column '{name}' (expected t, q1..q{dof}, qd1..qd{dof}, tau1..tau{dof})"),
+                        format!(
+                            "unknown column '{name}' (expected t, q1..q{dof}, qd1..qd{dof}, \
+                             tau1..tau{dof} and optionally qdd1..qdd{dof}; the {dof} joints are \
+                             counted from the q<j> columns)"
+                        ),
                     ))
                 }
             };
@@ -800,9 +909,18 @@ impl FreeMotionDataset {
         if let Some(missing) = seen.iter().position(|s| !s) {
             let name = match missing {
                 0 => "t".to_string(),
-                s => format!("{}{}", ["q", "qd", "tau"][(s - 1) / dof], (s - 1) % dof + 1),
+                s => format!(
+                    "{}{}",
+                    ["q", "qd", "tau", "qdd"][(s - 1) / dof],
+                    (s - 1) % dof + 1
+                ),
             };
-            return Err(csv_err(header_line, name, "missing column".into()));
+            let why = if missing > 3 * dof {
+                "missing column (the header has other qdd<j> columns: all of qdd1..qddN or none)"
+            } else {
+                "missing column"
+            };
+            return Err(csv_err(header_line, name, why.into()));
         }
         // A field that does not parse, or a row with too few fields: what a cut leaves.
         let parse_row = |line: &str, line_no: usize, row: &mut [f64]| {
@@ -854,7 +972,8 @@ impl FreeMotionDataset {
             Ok(())
         };
         let (mut t, mut q, mut qd, mut tau) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut row = vec![0.0; 1 + 3 * dof];
+        let mut qdd = Vec::new();
+        let mut row = vec![0.0; 1 + buffers * dof];
         let mut warnings = Vec::new();
         let mut lines = lines.peekable();
         while let Some((i, line)) = lines.next() {
@@ -885,9 +1004,14 @@ impl FreeMotionDataset {
             t.push(row[0]);
             q.extend_from_slice(&row[1..1 + dof]);
             qd.extend_from_slice(&row[1 + dof..1 + 2 * dof]);
-            tau.extend_from_slice(&row[1 + 2 * dof..]);
+            tau.extend_from_slice(&row[1 + 2 * dof..1 + 3 * dof]);
+            if has_qdd {
+                qdd.extend_from_slice(&row[1 + 3 * dof..]);
+            }
         }
-        Ok((Self::from_columns(dof, t, q, qd, tau)?, warnings))
+        let data = Self::from_columns(dof, t, q, qd, tau)?;
+        let data = if has_qdd { data.with_qdd(qdd)? } else { data };
+        Ok((data, warnings))
     }
 }
 
@@ -925,13 +1049,15 @@ impl<R: Read> Read for LastByte<R> {
     }
 }
 
-/// `t` -> (0, 0), `q3` -> (1, 3), `qd3` -> (2, 3), `tau3` -> (3, 3).
+/// `t` -> (0, 0), `q3` -> (1, 3), `qd3` -> (2, 3), `tau3` -> (3, 3), `qdd3` -> (4, 3).
 fn parse_name(name: &str) -> Option<(usize, usize)> {
     if name == "t" {
         return Some((0, 0));
     }
     let (buffer, digits) = if let Some(d) = name.strip_prefix("tau") {
         (3, d)
+    } else if let Some(d) = name.strip_prefix("qdd") {
+        (4, d)
     } else if let Some(d) = name.strip_prefix("qd") {
         (2, d)
     } else if let Some(d) = name.strip_prefix('q') {

@@ -151,6 +151,18 @@ pub enum CalibrationError {
         /// What differs.
         message: String,
     },
+    /// The robot description stored in a model file cannot be read (a URDF that does not
+    /// parse, exceeds the URDF limits, or has no chain between the stored links): the model is
+    /// refused rather than used with whatever robot the caller has.
+    #[error("{file}: the robot stored in the model cannot be read ({message}); {used}")]
+    UnreadableRobot {
+        /// The model file.
+        file: PathBuf,
+        /// What the URDF loader said.
+        message: String,
+        /// The robot the caller offered, or that none was.
+        used: String,
+    },
     /// The least-squares fit of the model-based baseline failed for one joint.
     #[error("least-squares fit of joint {joint} failed: {message}")]
     FitFailed {
@@ -317,6 +329,7 @@ impl CalibrationError {
             | CalibrationError::UnexpectedTensor { .. }
             | CalibrationError::ShapeMismatch { .. }
             | CalibrationError::UnsupportedDtype { .. }
+            | CalibrationError::UnreadableRobot { .. }
             | CalibrationError::InvalidTensorValue { .. } => "format",
         }
     }

@@ -85,7 +85,7 @@ pub use models::{
 };
 pub use optim::{Optimizer, Trainer};
 pub use persist::TensorDtype;
-pub use robot_source::RobotSource;
+pub use robot_source::{same_robot, RobotSource};
 pub use train::{train, EpochReport, TrainConfig, TrainReport};
 
 /// The model file's identity in its metadata (`FORMAT.md`).

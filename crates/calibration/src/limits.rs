@@ -50,6 +50,9 @@ pub const MAX_ABS_QD: f64 = 10.0;
 /// Largest |tau| accepted in a data set, N m: 6 times the Mico's largest effort limit (80 N m)
 /// plus the sensors' +-10 N m offsets.
 pub const MAX_ABS_TAU: f64 = 500.0;
+/// Largest |qdd| accepted in a data set, rad/s^2: far above an arm's (the Franka log of
+/// `../shared/data/real` peaks at 6.3 rad/s^2, Franka's documented limits are 10-20).
+pub const MAX_ABS_QDD: f64 = 1000.0;
 /// Largest time stamp magnitude in a data set, s (about 31 years).
 pub const MAX_ABS_T: f64 = 1e9;
 
@@ -68,12 +71,13 @@ pub fn check_dof(field: &'static str, dof: usize) -> Result<(), CalibrationError
     }
 }
 
-/// The largest magnitude accepted in data buffer `field` ("t", "q", "qd", "tau").
+/// The largest magnitude accepted in data buffer `field` ("t", "q", "qd", "qdd", "tau").
 pub(crate) fn data_limit(field: &str) -> f64 {
     match field {
         "t" => MAX_ABS_T,
         "q" => MAX_ABS_Q,
         "qd" => MAX_ABS_QD,
+        "qdd" => MAX_ABS_QDD,
         _ => MAX_ABS_TAU,
     }
 }

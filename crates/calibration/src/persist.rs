@@ -109,6 +109,9 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
     if let Some(d) = model.direction() {
         meta.insert("direction".into(), json(&d));
     }
+    if let Some((robot, source)) = model.robot() {
+        encode_robot(robot, source, &mut meta);
+    }
     let mut tensors = Vec::new();
     match model {
         AnyBiasModel::None(_) => {}
@@ -130,7 +133,7 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
         }
         AnyBiasModel::ModelBased(m) => {
             meta.insert("features".into(), BASELINE_FEATURES.into());
-            encode_baseline(m, "", &mut tensors, &mut meta);
+            encode_baseline(m, "", &mut tensors);
         }
         AnyBiasModel::ResidualMlp(m) => {
             meta.insert("features".into(), RESIDUAL_FEATURES.into());
@@ -140,7 +143,7 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
             meta.insert("activation".into(), "relu".into());
             meta.insert("normalization".into(), RESIDUAL_RULE.into());
             meta.insert("aleatoric_std".into(), json(&m.aleatoric_std()));
-            encode_baseline(m.baseline(), "baseline.", &mut tensors, &mut meta);
+            encode_baseline(m.baseline(), "baseline.", &mut tensors);
             for (k, member) in m.members().iter().enumerate() {
                 push_layers(&mut tensors, &format!("members.{k}."), member);
             }
@@ -164,18 +167,14 @@ const RESIDUAL_FEATURES: &str = "sin_cos_dir_absdir_qd";
 const RESIDUAL_RULE: &str =
     "y = baseline + mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean";
 
-/// The robot metadata and the parameter tensors of a model-based baseline.
-fn encode_baseline(
-    m: &ModelBasedBias,
-    prefix: &str,
-    tensors: &mut Vec<Tensor>,
-    meta: &mut HashMap<String, String>,
-) {
-    let g = m.robot().gravity();
+/// The robot metadata: where the robot came from (and its URDF), its chain's links, gravity.
+fn encode_robot(robot: &Robot, source: &RobotSource, meta: &mut HashMap<String, String>) {
+    let g = robot.gravity();
     meta.insert("gravity".into(), json(&[g.x, g.y, g.z]));
-    meta.insert("base_link".into(), m.robot().base_link().into());
-    meta.insert("tip_link".into(), m.robot().tip_link().into());
-    let robot = match m.source() {
+    meta.insert("base_link".into(), robot.base_link().into());
+    meta.insert("tip_link".into(), robot.tip_link().into());
+    meta.insert("robot_name".into(), robot.name().into());
+    let kind = match source {
         RobotSource::BundledMico => "bundled-mico",
         RobotSource::Urdf { urdf, .. } => {
             meta.insert("urdf".into(), urdf.clone());
@@ -183,7 +182,11 @@ fn encode_baseline(
         }
         RobotSource::External => "external",
     };
-    meta.insert("robot".into(), robot.into());
+    meta.insert("robot".into(), kind.into());
+}
+
+/// The parameter tensors of a model-based baseline (its robot is in the metadata).
+fn encode_baseline(m: &ModelBasedBias, prefix: &str, tensors: &mut Vec<Tensor>) {
     let p = m.params();
     for (name, v) in [
         ("gravity_scale", &p.gravity_scale),
@@ -563,6 +566,20 @@ fn decode(
         st,
         used: HashSet::new(),
     };
+    // The robot first: a model that does not know its robot, or knows another, is refused
+    // before its weights are read.
+    let needs_robot = matches!(kind, BiasKind::ModelBased | BiasKind::ResidualMlp);
+    let arm = if kind == BiasKind::None {
+        None
+    } else {
+        stored_robot(&meta, robot, needs_robot)?
+    };
+    if kind != BiasKind::None {
+        if let Some(fits) = arm.as_ref().map(|(r, _)| r).or(robot) {
+            check_fits(file, fits, dof, &joint_names)?;
+        }
+    }
+    let robot = arm.clone();
     let mut model: AnyBiasModel = match kind {
         BiasKind::None => {
             // A file of kind none that carries weights is a mislabelled model: running it
@@ -578,28 +595,18 @@ fn decode(
             let terms = baseline_terms(&meta, "features")?;
             let params = read_params(&mut reader, "", dof, terms)?;
             reader.finish(kind.name(), "[]")?;
-            baseline(
-                &meta,
-                params,
-                robot,
-                dof,
-                &joint_names,
-                meta.direction()?,
-                residual_std,
-            )?
-            .into()
+            baseline(&meta, params, robot, dof, meta.direction()?, residual_std)?.into()
         }
         BiasKind::ResidualMlp => {
-            let base = ResidualBase {
-                robot,
-                dof,
-                joint_names: &joint_names,
-            };
+            let base = ResidualBase { robot, dof };
             decode_residual_mlp(&meta, &mut reader, base, residual_std)?.into()
         }
     };
     if kind != BiasKind::None {
         model.set_joint_names(joint_names)?;
+    }
+    if let (Some((stored, source)), BiasKind::PaperMlp | BiasKind::FullStateMlp) = (arm, kind) {
+        model = model.with_robot(&stored, source)?;
     }
     Ok(model)
 }
@@ -743,17 +750,16 @@ fn decode_full_state_mlp(
 }
 
 /// What the baseline of a residual model is built on besides the file.
-struct ResidualBase<'a> {
-    robot: Option<&'a Robot>,
+struct ResidualBase {
+    robot: Option<(Robot, RobotSource)>,
     dof: usize,
-    joint_names: &'a Option<Vec<String>>,
 }
 
 /// A physical baseline plus an ensemble of networks on its residual.
 fn decode_residual_mlp(
     meta: &Meta<'_>,
     reader: &mut Reader<'_>,
-    base: ResidualBase<'_>,
+    base: ResidualBase,
     residual_std: Vec<f64>,
 ) -> Result<ResidualMlpBias, CalibrationError> {
     let (file, dof) = (meta.file, base.dof);
@@ -802,15 +808,7 @@ fn decode_residual_mlp(
         &format!("{k} x {}", json(&sizes)),
     )?;
     let d = meta.direction()?;
-    let baseline = baseline(
-        meta,
-        params,
-        base.robot,
-        dof,
-        base.joint_names,
-        d,
-        vec![0.0; dof],
-    )?;
+    let baseline = baseline(meta, params, base.robot, dof, d, vec![0.0; dof])?;
     ResidualMlpBias::new(baseline, members, input, output, aleatoric, residual_std)
 }
 
@@ -887,34 +885,41 @@ fn read_params(
 }
 
 /// The model-based model (or the residual model's baseline) from its parameters and the robot
-/// the metadata names (or `given`), checked against the file's dof and joint names.
+/// [`stored_robot`] rebuilt.
 fn baseline(
     meta: &Meta<'_>,
     params: PhysicalParams,
-    given: Option<&Robot>,
+    robot: Option<(Robot, RobotSource)>,
     dof: usize,
-    joint_names: &Option<Vec<String>>,
     direction: Direction,
     residual_std: Vec<f64>,
 ) -> Result<ModelBasedBias, CalibrationError> {
-    let file = meta.file;
-    let gravity: [f64; 3] = meta.json("gravity")?;
-    if gravity.iter().any(|g| !g.is_finite()) {
-        return Err(bad_meta(
-            file,
-            "gravity",
-            format!("{gravity:?} is not finite"),
-        ));
-    }
-    let (robot, source) = rebuild_robot(meta, given)?;
-    let robot = robot.with_gravity(Vector3::from(gravity));
+    let Some((robot, source)) = robot else {
+        return Err(CalibrationError::RobotRequired {
+            kind: "model-based",
+            message: format!(
+                "{} was fitted to an external robot; load it with load_with_robot / from_bytes_with_robot",
+                meta.file.display()
+            ),
+        });
+    };
+    check_fits(meta.file, &robot, dof, &None)?;
+    Ok(ModelBasedBias::new(&robot, params, direction, residual_std)?.with_source(source))
+}
+
+/// Refuses a robot with another joint count or other joint names than the model's.
+fn check_fits(
+    file: &Path,
+    robot: &Robot,
+    dof: usize,
+    joint_names: &Option<Vec<String>>,
+) -> Result<(), CalibrationError> {
     if robot.dof() != dof {
         return Err(CalibrationError::RobotMismatch {
             message: format!(
-                "{}: the model has {dof} joints, robot '{}' has {}",
+                "{}: the model has {dof} joints, robot {}",
                 file.display(),
-                robot.name(),
-                robot.dof()
+                crate::robot_source::describe(robot)
             ),
         });
     }
@@ -923,19 +928,34 @@ fn baseline(
         if have != names.iter().map(String::as_str).collect::<Vec<_>>() {
             return Err(CalibrationError::RobotMismatch {
                 message: format!(
-                    "{}: the model's joints are {names:?}, the robot's {have:?}",
-                    file.display()
+                    "{}: the model's joints are {names:?}, those of robot {} are {have:?}",
+                    file.display(),
+                    crate::robot_source::describe(robot)
                 ),
             });
         }
     }
-    Ok(ModelBasedBias::new(&robot, params, direction, residual_std)?.with_source(source))
+    Ok(())
 }
 
-fn rebuild_robot(
+/// The robot a file stores, rebuilt (with its gravity) and checked against `given`:
+///
+/// - none stored (a network's file written without a robot): `None`; an error when `required`
+///   (the kinds with the physics baseline);
+/// - the bundled Mico or an embedded URDF: rebuilt, and refused with
+///   [`CalibrationError::UnreadableRobot`] when the URDF cannot be read (it is read even when
+///   the caller gives a robot: a model that cannot say what it was fitted to is not used);
+///   a `given` robot must be the same ([`crate::same_robot`]), else
+///   [`CalibrationError::RobotMismatch`] naming both;
+/// - an external robot: the `given` one with the stored gravity, or `None` without one.
+fn stored_robot(
     meta: &Meta<'_>,
     given: Option<&Robot>,
-) -> Result<(Robot, RobotSource), CalibrationError> {
+    required: bool,
+) -> Result<Option<(Robot, RobotSource)>, CalibrationError> {
+    if !required && !meta.map.contains_key("robot") {
+        return Ok(None);
+    }
     let source = match meta.get("robot")? {
         "bundled-mico" => RobotSource::BundledMico,
         "urdf" => RobotSource::Urdf {
@@ -952,25 +972,51 @@ fn rebuild_robot(
             ))
         }
     };
-    if let Some(robot) = given {
-        return Ok((robot.clone(), source));
+    let gravity: [f64; 3] = meta.json("gravity")?;
+    if gravity.iter().any(|g| !g.is_finite()) {
+        return Err(bad_meta(
+            meta.file,
+            "gravity",
+            format!("{gravity:?} is not finite"),
+        ));
     }
-    let robot = match &source {
-        RobotSource::BundledMico => bundled_mico().clone(),
+    let gravity = Vector3::from(gravity);
+    let stored = match &source {
+        RobotSource::BundledMico => Some(bundled_mico().with_gravity(gravity)),
         RobotSource::Urdf {
             urdf,
             base_link,
             tip_link,
-        } => Robot::from_urdf_str(urdf, base_link, tip_link)?,
-        RobotSource::External => {
-            return Err(CalibrationError::RobotRequired {
-                kind: "model-based",
-                message: format!(
-                    "{} was fitted to an external robot; load it with load_with_robot / from_bytes_with_robot",
-                    meta.file.display()
-                ),
-            })
+        } => {
+            let robot = Robot::from_urdf_str(urdf, base_link, tip_link).map_err(|e| {
+                CalibrationError::UnreadableRobot {
+                    file: meta.file.to_path_buf(),
+                    message: format!(
+                        "its URDF{} with the chain '{base_link}' -> '{tip_link}': {e}",
+                        meta.map
+                            .get("robot_name")
+                            .map_or(String::new(), |n| format!(" of robot '{n}'"))
+                    ),
+                    used: match given {
+                        Some(g) => format!(
+                            "it is not used with robot {}",
+                            crate::robot_source::describe(g)
+                        ),
+                        None => "no robot was given".into(),
+                    },
+                }
+            })?;
+            Some(robot.with_gravity(gravity))
         }
+        RobotSource::External => None,
+        // RobotSource is non-exhaustive for other crates only.
     };
-    Ok((robot, source))
+    match (stored, given) {
+        (Some(stored), Some(given)) if !crate::same_robot(&stored, given) => {
+            Err(crate::robot_source::mismatch(meta.file, &stored, given))
+        }
+        (Some(stored), _) => Ok(Some((stored, source))),
+        (None, Some(given)) => Ok(Some((given.with_gravity(gravity), source))),
+        (None, None) => Ok(None),
+    }
 }

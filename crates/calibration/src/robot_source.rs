@@ -8,7 +8,8 @@ use std::sync::OnceLock;
 
 use tg_kinematics::Robot;
 
-/// Where the robot of a model-based bias came from, so a saved model can rebuild it.
+/// Where the robot of a model came from, so a saved model can rebuild it (and refuse another
+/// arm).
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum RobotSource {
@@ -67,4 +68,73 @@ pub(crate) fn is_bundled_mico(robot: &Robot) -> bool {
         (robot.forward(&q, &mut wa), mico.forward(&q, &mut wb)),
         (Ok(a), Ok(b)) if a == b
     )
+}
+
+/// Whether `a` and `b` are the same robot model, gravity aside (it is stored separately):
+/// the same name, links, joints (names, kinds, limits), placements and inertials, bit for bit
+/// ([`Robot::fingerprint`]).
+///
+/// ```
+/// use tg_calibration::same_robot;
+/// use tg_kinematics::{nalgebra::Vector3, Robot};
+/// let mico = Robot::mico();
+/// assert!(same_robot(&mico, &mico.with_gravity(Vector3::new(0.0, 0.0, -9.7))));
+/// ```
+pub fn same_robot(a: &Robot, b: &Robot) -> bool {
+    a.fingerprint() == b.with_gravity(a.gravity()).fingerprint()
+}
+
+/// `'name' (n joints, base -> tip)`: how errors name a robot.
+pub(crate) fn describe(robot: &Robot) -> String {
+    format!(
+        "'{}' ({} joints, base link '{}', tip link '{}')",
+        robot.name(),
+        robot.dof(),
+        robot.base_link(),
+        robot.tip_link()
+    )
+}
+
+/// The first thing that tells two different robots apart, for an error message.
+pub(crate) fn difference(stored: &Robot, given: &Robot) -> String {
+    let names = |r: &Robot| -> Vec<String> { r.joints().iter().map(|j| j.name.clone()).collect() };
+    if stored.dof() != given.dof() {
+        "their joint counts differ".into()
+    } else if names(stored) != names(given) {
+        format!(
+            "their joints differ: {:?} against {:?}",
+            names(stored),
+            names(given)
+        )
+    } else if stored.base_link() != given.base_link() || stored.tip_link() != given.tip_link() {
+        "their chains run between other links".into()
+    } else if let Some(i) =
+        (0..stored.dof()).find(|&i| stored.body_inertial(i) != given.body_inertial(i))
+    {
+        format!(
+            "their inertials differ (first at the body of joint '{}')",
+            stored.joints()[i].name
+        )
+    } else if stored.name() != given.name() {
+        "their URDFs name the robot differently".into()
+    } else {
+        "their joint placements, axes or limits differ".into()
+    }
+}
+
+/// The error for a model fitted to `stored` and used with `given`.
+pub(crate) fn mismatch(
+    file: &std::path::Path,
+    stored: &Robot,
+    given: &Robot,
+) -> crate::CalibrationError {
+    crate::CalibrationError::RobotMismatch {
+        message: format!(
+            "{}: the model was fitted to robot {}, not to robot {}: {}",
+            file.display(),
+            describe(stored),
+            describe(given),
+            difference(stored, given)
+        ),
+    }
 }

@@ -250,3 +250,138 @@ fn split_far_holds_out_the_farthest_configurations() {
         va.q()
     );
 }
+
+/// A 7-joint log with accelerations, as FloBaRoID's KUKA runs carry them.
+fn seven_with_qdd(n: usize) -> FreeMotionDataset {
+    let dof = 7;
+    let t = (0..n).map(|k| k as f64 * 0.005).collect();
+    let q = (0..n * dof).map(|k| 0.01 * k as f64 - 0.3).collect();
+    let qd = (0..n * dof)
+        .map(|k| 0.02 * ((k % 11) as f64 - 5.0))
+        .collect();
+    let tau = (0..n * dof)
+        .map(|k| ((k % 13) as f64).sqrt() - 1.0)
+        .collect();
+    let qdd = (0..n * dof).map(|k| 0.1 * ((k % 7) as f64 - 3.0)).collect();
+    FreeMotionDataset::from_columns(dof, t, q, qd, tau)
+        .unwrap()
+        .with_qdd(qdd)
+        .unwrap()
+}
+
+#[test]
+fn seven_joints_with_accelerations_round_trip_through_csv() {
+    let data = seven_with_qdd(20);
+    let mut csv = Vec::new();
+    data.write_csv(&mut csv).unwrap();
+    let text = String::from_utf8(csv).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(
+        header.ends_with(",tau7,qdd1,qdd2,qdd3,qdd4,qdd5,qdd6,qdd7"),
+        "{header}"
+    );
+    let back = FreeMotionDataset::read_csv(text.as_bytes(), "kuka.csv").unwrap();
+    assert_eq!(back, data);
+    assert_eq!(back.dof(), 7);
+    assert_eq!(back.qdd_row(3), data.qdd_row(3));
+    // Without the qdd columns the same file reads with qdd = None, and 12 joints read too.
+    let no_qdd = FreeMotionDataset::from_columns(
+        12,
+        vec![0.0, 0.01],
+        vec![0.1; 24],
+        vec![0.0; 24],
+        vec![1.0; 24],
+    )
+    .unwrap();
+    let mut csv = Vec::new();
+    no_qdd.write_csv(&mut csv).unwrap();
+    let back = FreeMotionDataset::read_csv(&csv[..], "twelve.csv").unwrap();
+    assert_eq!((back.dof(), back.qdd()), (12, None));
+}
+
+#[test]
+fn accelerations_are_checked_and_carried_by_select_and_split() {
+    let data = seven_with_qdd(40);
+    let picked = data.select(&[5, 2]).unwrap();
+    assert_eq!(picked.qdd_row(0), data.qdd_row(5));
+    assert_eq!(picked.qdd_row(1), data.qdd_row(2));
+    let (train, val) = data.split(0.25, 5, 3).unwrap();
+    assert_eq!(train.qdd().unwrap().len(), train.len() * 7);
+    assert_eq!(val.qdd().unwrap().len(), val.len() * 7);
+    // Wrong length, NaN, out of range.
+    let base =
+        FreeMotionDataset::from_columns(7, vec![0.0], vec![0.0; 7], vec![0.0; 7], vec![0.0; 7])
+            .unwrap();
+    assert!(matches!(
+        base.clone().with_qdd(vec![0.0; 6]),
+        Err(CalibrationError::DimensionMismatch {
+            argument: "qdd",
+            ..
+        })
+    ));
+    let mut bad = vec![0.0; 7];
+    bad[4] = f64::NAN;
+    assert!(matches!(
+        base.clone().with_qdd(bad),
+        Err(CalibrationError::NonFiniteData {
+            field: "qdd",
+            sample: 0,
+            joint: 4
+        })
+    ));
+    let mut far = vec![0.0; 7];
+    far[6] = 1e6;
+    assert!(matches!(
+        base.with_qdd(far),
+        Err(CalibrationError::OutOfRange {
+            field: "qdd",
+            joint: 6,
+            ..
+        })
+    ));
+}
+
+#[test]
+fn bad_acceleration_columns_name_file_line_and_column() {
+    // Part of the qdd columns: the first missing one is named, with the rule.
+    let (line, column, message) = csv_error("t,q1,q2,qd1,qd2,tau1,tau2,qdd1\n0,0,0,0,0,0,0,0\n");
+    assert_eq!((line, column.as_str()), (1, "qdd2"));
+    assert!(message.contains("all of qdd1..qddN or none"), "{message}");
+    // qdd3 of a 2-joint file is unknown, by position.
+    let (line, column, message) =
+        csv_error("t,q1,q2,qd1,qd2,tau1,tau2,qdd1,qdd2,qdd3\n0,0,0,0,0,0,0,0,0,0\n");
+    assert_eq!((line, column.as_str()), (1, "10"));
+    assert!(message.contains("qdd3"), "{message}");
+    // A bad value on line 3, column qdd2.
+    let (line, column, message) = csv_error(
+        "t,q1,q2,qd1,qd2,tau1,tau2,qdd1,qdd2\n0,0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0,fast\n",
+    );
+    assert_eq!((line, column.as_str()), (3, "qdd2"));
+    assert!(message.contains("'fast' is not a number"), "{message}");
+    let (line, column, message) = csv_error("t,q1,qd1,tau1,qdd1\n0,0,0,0,2e9\n");
+    assert_eq!((line, column.as_str()), (2, "qdd1"));
+    assert!(message.contains("physical range"), "{message}");
+}
+
+/// With logged accelerations `without_inertia` takes them rather than differentiating qd: a
+/// log whose qd is constant but whose qdd says 1 rad/s² on joint 1 gets the inertial torque
+/// of that acceleration removed.
+#[test]
+fn without_inertia_uses_logged_accelerations() {
+    let robot = tg_kinematics::Robot::mico();
+    let n = 50;
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.001).collect();
+    let q: Vec<f64> = (0..n)
+        .flat_map(|_| [0.0, 2.9, 1.3, -2.1, 1.4, 0.0])
+        .collect();
+    let qd = vec![0.0; n * 6];
+    let tau = vec![0.0; n * 6];
+    let data = FreeMotionDataset::from_columns(6, t, q, qd, tau).unwrap();
+    let differentiated = data.without_inertia(&robot).unwrap();
+    assert!(differentiated.tau().iter().all(|v| *v == 0.0));
+    let qdd: Vec<f64> = (0..n)
+        .flat_map(|_| [1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        .collect();
+    let logged = data.with_qdd(qdd).unwrap().without_inertia(&robot).unwrap();
+    assert!(logged.tau_row(10)[0] < -1e-4, "{:?}", logged.tau_row(10));
+}

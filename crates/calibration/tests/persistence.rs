@@ -196,6 +196,15 @@ fn bad_files_are_typed_errors_naming_file_and_tensor() {
     p.meta
         .insert("residual_std".into(), "[0, 0, 0, 0, 0, 0, 0]".into());
     p.meta.remove("joint_names");
+    // The file stores its (6-joint) robot, which is checked before the tensors.
+    assert!(matches!(
+        load_err(&p.bytes()),
+        CalibrationError::RobotMismatch { .. }
+    ));
+    // Without it (as files written before networks stored one), the tensors are.
+    for key in ["robot", "gravity", "base_link", "tip_link", "robot_name"] {
+        p.meta.remove(key);
+    }
     match load_err(&p.bytes()) {
         CalibrationError::MissingTensor { tensor, .. } => assert_eq!(tensor, "joint6.0.weight"),
         e => panic!("dof: {e}"),

@@ -414,6 +414,7 @@ pub(crate) fn calibration_error(e: CalibrationError) -> PyErr {
         | CalibrationError::UnexpectedTensor { .. }
         | CalibrationError::ShapeMismatch { .. }
         | CalibrationError::UnsupportedDtype { .. }
+        | CalibrationError::UnreadableRobot { .. }
         | CalibrationError::InvalidTensorValue { .. } => FileFormatError::new_err(message),
         _ => TactileGraspError::new_err(message),
     }

@@ -208,6 +208,56 @@ impl From<ResidualMlpBias> for AnyBiasModel {
 }
 
 impl AnyBiasModel {
+    /// The robot the model was fitted to and where it came from, when the model knows it:
+    /// always for the kinds with the physics baseline, for the networks when trained with a
+    /// robot or loaded from a file that stores one; never for [`BiasKind::None`].
+    pub fn robot(&self) -> Option<(&tg_kinematics::Robot, &crate::RobotSource)> {
+        match self {
+            AnyBiasModel::None(_) => None,
+            AnyBiasModel::ModelBased(m) => Some((m.robot(), m.source())),
+            AnyBiasModel::ResidualMlp(m) => Some((m.baseline().robot(), m.baseline().source())),
+            AnyBiasModel::PaperMlp(m) => m.arm.as_ref().map(|(r, s)| (r, s)),
+            AnyBiasModel::FullStateMlp(m) => m.arm.as_ref().map(|(r, s)| (r, s)),
+        }
+    }
+
+    /// The model with its robot recorded (what a model file stores, so that loading it with
+    /// another arm is refused): for example the URDF the command line was given.
+    ///
+    /// # Errors
+    /// [`CalibrationError::RobotMismatch`] naming both robots when `robot` is not the one the
+    /// model's physics baseline was fitted to ([`crate::same_robot`]), or has another joint
+    /// count than the model.
+    pub fn with_robot(
+        mut self,
+        robot: &tg_kinematics::Robot,
+        source: crate::RobotSource,
+    ) -> Result<Self, CalibrationError> {
+        let at = std::path::Path::new("<model>");
+        if let Some((have, _)) = self.robot() {
+            if !crate::same_robot(have, robot) {
+                return Err(crate::robot_source::mismatch(at, have, robot));
+            }
+        }
+        if !matches!(self, AnyBiasModel::None(_)) && robot.dof() != self.dof() {
+            return Err(CalibrationError::RobotMismatch {
+                message: format!(
+                    "the model has {} joints, robot {}",
+                    self.dof(),
+                    crate::robot_source::describe(robot)
+                ),
+            });
+        }
+        match &mut self {
+            AnyBiasModel::None(_) => {}
+            AnyBiasModel::ModelBased(m) => *m = m.clone().with_source(source),
+            AnyBiasModel::ResidualMlp(m) => m.set_robot_source(source),
+            AnyBiasModel::PaperMlp(m) => m.arm = Some((robot.clone(), source)),
+            AnyBiasModel::FullStateMlp(m) => m.arm = Some((robot.clone(), source)),
+        }
+        Ok(self)
+    }
+
     /// The model kind.
     pub fn kind(&self) -> BiasKind {
         match self {

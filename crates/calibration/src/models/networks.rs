@@ -17,6 +17,8 @@ pub struct PaperMlpBias {
     pub(super) direction: Direction,
     pub(super) residual_std: Vec<f64>,
     pub(super) joint_names: Option<Vec<String>>,
+    /// The robot the model was fitted to, when known (stored in the model file).
+    pub(super) arm: Option<(tg_kinematics::Robot, crate::RobotSource)>,
     shape: WorkspaceShape,
 }
 
@@ -68,6 +70,7 @@ impl PaperMlpBias {
             direction,
             residual_std,
             joint_names: None,
+            arm: None,
             shape,
         })
     }
@@ -120,6 +123,8 @@ pub struct FullStateMlpBias {
     pub(super) direction: Direction,
     pub(super) residual_std: Vec<f64>,
     pub(super) joint_names: Option<Vec<String>>,
+    /// The robot the model was fitted to, when known (stored in the model file).
+    pub(super) arm: Option<(tg_kinematics::Robot, crate::RobotSource)>,
     shape: WorkspaceShape,
 }
 
@@ -160,6 +165,7 @@ impl FullStateMlpBias {
             direction,
             residual_std,
             joint_names: None,
+            arm: None,
         })
     }
 

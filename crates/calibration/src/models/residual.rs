@@ -189,6 +189,11 @@ impl ResidualMlpBias {
         })
     }
 
+    /// Records where the baseline's robot came from (stored in the model file).
+    pub(crate) fn set_robot_source(&mut self, source: crate::RobotSource) {
+        self.baseline = self.baseline.clone().with_source(source);
+    }
+
     /// The physics baseline.
     pub fn baseline(&self) -> &ModelBasedBias {
         &self.baseline

@@ -402,6 +402,11 @@ fn finish(
         .map(<[String]>::to_vec)
         .or_else(|| robot.map(|r| r.joints().iter().map(|j| j.name.clone()).collect()));
     model.set_joint_names(names)?;
+    // The networks do not need the robot to predict, but their file names it, so that using
+    // the model with another arm is refused.
+    if let (Some(r), BiasKind::PaperMlp | BiasKind::FullStateMlp) = (robot, kind) {
+        model = model.with_robot(r, crate::RobotSource::detect(r))?;
+    }
     if history.is_empty() {
         let report = EpochReport {
             kind,
