@@ -41,9 +41,17 @@ pub(crate) struct CollectArgs {
     /// `bench`) or a set file.
     #[arg(long)]
     pub(crate) objects: Option<PathBuf>,
+    /// The arm. The simulation models the bundled Kinova Mico only, so another arm is refused
+    /// (record its free motion on the real arm instead and give it to `train --data`).
+    #[command(flatten)]
+    pub(crate) arm: shared::ArmArgs,
 }
 
 pub(crate) fn run(args: CollectArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
+    if args.arm.is_given() {
+        let robot = args.arm.robot()?;
+        tg_app::collect::check_simulated_arm(&robot)?;
+    }
     let config = SimConfig {
         control_rate_hz: args.rate.hz(),
         ..Default::default()

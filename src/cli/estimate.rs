@@ -4,8 +4,6 @@ use std::path::PathBuf;
 
 use clap::Args;
 use tg_app::estimate;
-use tg_calibration::AnyBiasModel;
-use tg_kinematics::Robot;
 
 use super::shared;
 
@@ -20,6 +18,10 @@ pub(crate) struct EstimateArgs {
     pub(crate) model: PathBuf,
     #[command(flatten)]
     pub(crate) log: shared::LogArgs,
+    /// The arm, when the model does not store it (an older network's file, or a model fitted to
+    /// an external robot); a model that stores its robot uses it and refuses another.
+    #[command(flatten)]
+    pub(crate) arm: shared::ArmArgs,
     /// Controller parameter set name (default, table1, table1-published, experiment) or TOML
     /// file: the estimator's low-pass, threshold and tare, and the contact test's thresholds.
     #[arg(long, default_value = "default")]
@@ -32,8 +34,7 @@ pub(crate) struct EstimateArgs {
 
 pub(crate) fn run(args: EstimateArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
     let params = shared::load_params(&args.params)?;
-    let robot = Robot::mico();
-    let model = AnyBiasModel::load_with_robot(&args.model, &robot)?;
+    let (model, robot) = shared::model_and_robot(&args.model, &args.arm)?;
     // Claimed before the log is read, as `grasp` does: a demo's folder or a foreign one is
     // refused before the work, and the files in it must not block or overwrite an input.
     tg_app::output::claim_out_dir(&args.out, "estimate")?;
@@ -45,7 +46,7 @@ pub(crate) fn run(args: EstimateArgs, quiet: bool, cancel: &tg_app::Cancel) -> a
     ];
     tg_app::output::check_out_file(&mcap, "the estimate", &inputs)?;
     tg_app::output::check_out_file(&csv, "the estimate", &inputs)?;
-    let log = shared::read_log(&args.data, &args.log, cancel)?;
+    let log = shared::read_log(&args.data, &args.log, &robot, cancel)?;
     let run = estimate::estimate(&log, model, robot.clone(), &params)?;
     run.write_mcap(
         &mcap,

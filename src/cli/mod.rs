@@ -77,6 +77,10 @@ mod tests {
             "tactile-grasp inspect --json run.mcap",
             "tactile-grasp train --data bag --topic /m1n6s200_driver/out/joint_state --time log --out m.safetensors",
             "tactile-grasp estimate --data bag.mcap --model m.safetensors --params table1 --out o",
+            "tactile-grasp train --data x.csv --urdf panda.urdf --tip panda_hand_tcp --out m.safetensors",
+            "tactile-grasp train --data x.csv --urdf kuka.urdf --base lwr_base_link --tip lwr_7_link --out m",
+            "tactile-grasp estimate --data b.mcap --model m --urdf kuka.urdf --tip lwr_7_link",
+            "tactile-grasp collect --out x.csv --urdf mico.urdf --tip m1n6s200_end_effector",
         ] {
             Args::try_parse_from(line.split_whitespace()).unwrap_or_else(|e| panic!("{line}: {e}"));
         }
@@ -87,6 +91,20 @@ mod tests {
         assert!(Args::try_parse_from(["tactile-grasp", "train", "--kind", "paper-mlp"]).is_err());
         assert!(Args::try_parse_from(["tactile-grasp", "grasp", "--rate", "fast"]).is_err());
         assert!(Args::try_parse_from(["tactile-grasp", "fly"]).is_err());
+        // --tip and --base name links of --urdf: alone they are refused.
+        for flag in ["--tip", "--base"] {
+            assert!(Args::try_parse_from([
+                "tactile-grasp",
+                "train",
+                "--data",
+                "x.csv",
+                "--out",
+                "m",
+                flag,
+                "link"
+            ])
+            .is_err());
+        }
         assert!(Args::try_parse_from(["tactile-grasp", "estimate", "--data", "b.mcap"]).is_err());
         assert!(Args::try_parse_from([
             "tactile-grasp",

@@ -1,7 +1,7 @@
 //! What several subcommands share: argument types, file locations, the training progress bars
 //! and the loading of free-motion data.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use std::sync::Mutex;
 
@@ -9,8 +9,9 @@ use super::progress;
 use anyhow::Context;
 use clap::ValueEnum;
 use tg_app::calibrate::TrainProgress;
-use tg_calibration::{BiasKind, FreeMotionDataset};
+use tg_calibration::{BiasKind, FreeMotionDataset, RobotSource};
 use tg_controller::ControllerParams;
+use tg_kinematics::{Description, Robot};
 use tg_sim::ObjectSet;
 
 /// The bundled object set that `bench`, the demo's covering excitation and `collect
@@ -123,6 +124,116 @@ pub(crate) struct LogArgs {
     pub(crate) time: Time,
 }
 
+/// The arm: `--urdf PATH --tip LINK [--base LINK]`, the bundled Kinova Mico without them.
+/// Shared by every subcommand that works on an arm's joints (`collect`, `train`, `estimate`,
+/// `evaluate`).
+#[derive(Clone, Debug, Default, clap::Args)]
+pub(crate) struct ArmArgs {
+    /// The arm's URDF (any serial arm; default: the bundled Kinova Mico m1n6s200). Only the
+    /// inertial and joint elements are read; meshes need not exist.
+    #[arg(long, value_name = "PATH")]
+    pub(crate) urdf: Option<PathBuf>,
+    /// The hand link, where the wrench is expressed (needed with --urdf, e.g. panda_hand_tcp).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub(crate) tip: Option<String>,
+    /// The chain's base link, the frame of gravity and of the base wrench (default: the URDF's
+    /// root link).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub(crate) base: Option<String>,
+}
+
+impl ArmArgs {
+    /// Whether an arm other than the default was named.
+    pub(crate) fn is_given(&self) -> bool {
+        self.urdf.is_some()
+    }
+
+    /// The robot: the chain of `--urdf` from `--base` (default its root link) to `--tip`, or
+    /// the bundled Mico.
+    pub(crate) fn robot(&self) -> anyhow::Result<Robot> {
+        Ok(self.arm()?.0)
+    }
+
+    /// The robot and where it came from (what a model file stores). The URDF's warnings (a
+    /// joint's second `<origin>` ignored, a doubtful inertia) are printed on stderr, each
+    /// naming the file.
+    pub(crate) fn arm(&self) -> anyhow::Result<(Robot, RobotSource)> {
+        let Some(path) = &self.urdf else {
+            return Ok((Robot::mico(), RobotSource::BundledMico));
+        };
+        let urdf = tg_kinematics::read_urdf_file(path, &tg_kinematics::UrdfLimits::default())?;
+        let description = Description::from_urdf_str(&urdf)
+            .with_context(|| format!("reading the URDF {}", path.display()))?;
+        for w in description.warnings() {
+            eprintln!("warning: {}: {w}", path.display());
+        }
+        let base = match &self.base {
+            Some(b) => b.clone(),
+            None => description
+                .root_link()
+                .with_context(|| format!("the base link of {} (--base)", path.display()))?
+                .to_string(),
+        };
+        let Some(tip) = &self.tip else {
+            let leaves: Vec<&str> = (0..description.links.len())
+                .filter(|&l| description.child_joints(l).next().is_none())
+                .map(|l| description.links[l].name.as_str())
+                .collect();
+            anyhow::bail!(
+                "--urdf {} needs --tip LINK, the hand link the wrench is expressed at (the \
+                 URDF's end links: {})",
+                path.display(),
+                leaves.join(", ")
+            );
+        };
+        let robot = description
+            .chain(&base, tip)
+            .with_context(|| format!("the chain {base} -> {tip} of {}", path.display()))?;
+        let source = RobotSource::Urdf {
+            urdf,
+            base_link: base,
+            tip_link: tip.clone(),
+        };
+        Ok((robot, source))
+    }
+}
+
+/// A model file and the arm it runs on: the robot the model stores (checked against `--urdf`
+/// when both are there: a model fitted to another arm is refused, naming both), else the arm
+/// of `arm` (the bundled Mico by default). For `estimate` and `evaluate`.
+pub(crate) fn model_and_robot(
+    path: &Path,
+    arm: &ArmArgs,
+) -> anyhow::Result<(tg_calibration::AnyBiasModel, Robot)> {
+    use tg_calibration::{AnyBiasModel, CalibrationError};
+    let hint = |e: CalibrationError| -> anyhow::Error {
+        match e {
+            CalibrationError::RobotRequired { .. } => anyhow::Error::new(e).context(
+                "the model does not store its robot: name the arm with --urdf PATH --tip LINK",
+            ),
+            e => e.into(),
+        }
+    };
+    if arm.is_given() {
+        let robot = arm.robot()?;
+        let model = AnyBiasModel::load_with_robot(path, &robot).map_err(hint)?;
+        let robot = model.robot().map_or(robot, |(r, _)| r.clone());
+        return Ok((model, robot));
+    }
+    let model = AnyBiasModel::load(path).map_err(hint)?;
+    let robot = match model.robot() {
+        Some((r, _)) => r.clone(),
+        None => {
+            // A file that names no robot (kind none, an older network's file): the default
+            // arm, checked against the file's joints.
+            let robot = Robot::mico();
+            AnyBiasModel::load_with_robot(path, &robot).map_err(hint)?;
+            robot
+        }
+    };
+    Ok((model, robot))
+}
+
 /// One progress bar per bias kind while [`tg_app::calibrate::calibrate_parallel`] trains, fed
 /// from the training threads.
 pub(crate) struct TrainBars {
@@ -183,13 +294,15 @@ impl TrainBars {
     }
 }
 
-/// Loads free-motion data from a CSV (`t,q1..q6,qd1..qd6,tau1..tau6`), a recording of this
-/// project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of JointState messages, which
-/// is told by its content, never by its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an
-/// error with its conversion command.
+/// Loads free-motion data from a CSV (`t,q1..qN,qd1..qdN,tau1..tauN[,qdd1..qddN]`), a
+/// recording of this project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of
+/// JointState messages (the joints of `robot`, by name), which is told by its content, never by
+/// its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an error with its conversion
+/// command.
 pub(crate) fn load_dataset(
     path: &Path,
     log: &LogArgs,
+    robot: &Robot,
     cancel: &tg_app::Cancel,
 ) -> anyhow::Result<FreeMotionDataset> {
     match tg_ros::detect(path)? {
@@ -209,7 +322,7 @@ pub(crate) fn load_dataset(
             Ok(data)
         }
         _ => {
-            let joint_log = read_log(path, log, cancel)?;
+            let joint_log = read_log(path, log, robot, cancel)?;
             let c = joint_log.samples;
             let dof = c.dof();
             Ok(FreeMotionDataset::from_columns(dof, c.t, c.q, c.qd, c.tau)?
@@ -218,16 +331,18 @@ pub(crate) fn load_dataset(
     }
 }
 
-/// The Mico's joint samples from a log, with what was chosen said on stderr.
+/// The joint samples of `robot` from a log, with what was chosen said on stderr.
 pub(crate) fn read_log(
     path: &Path,
     log: &LogArgs,
+    robot: &Robot,
     cancel: &tg_app::Cancel,
 ) -> anyhow::Result<tg_ros::JointLog> {
-    let joint_log = tg_app::estimate::read_joint_log_cancellable(
+    let joint_log = tg_app::estimate::read_robot_joint_log(
         path,
         log.topic.as_deref(),
         log.time.source(),
+        robot,
         cancel,
     )?;
     eprintln!(

@@ -11,13 +11,17 @@ use super::shared::{self, Kind};
 
 #[derive(Debug, Args)]
 pub(crate) struct TrainArgs {
-    /// Free-motion data: a CSV with header `t,q1..q6,qd1..qd6,tau1..tau6` (SI units), a
-    /// recording with `/joint_states`, or a ROS 2 bag (MCAP file or rosbag2 directory) of
-    /// sensor_msgs/msg/JointState with the joint torques in `effort` (docs/REAL_ARM.md).
+    /// Free-motion data: a CSV with header `t,q1..qN,qd1..qdN,tau1..tauN` and optionally
+    /// `qdd1..qddN` (SI units, N the arm's joints), a recording with `/joint_states`, or a ROS 2
+    /// bag (MCAP file or rosbag2 directory) of sensor_msgs/msg/JointState with the joint torques
+    /// in `effort` (docs/REAL_ARM.md).
     #[arg(long)]
     pub(crate) data: PathBuf,
     #[command(flatten)]
     pub(crate) log: shared::LogArgs,
+    /// The arm (stored in the model file, so that `estimate` uses it and refuses another).
+    #[command(flatten)]
+    pub(crate) arm: shared::ArmArgs,
     /// Model kind.
     #[arg(long, value_enum, default_value = "paper-mlp")]
     pub(crate) kind: Kind,
@@ -68,7 +72,27 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
         set_epochs(&mut cfg, kind, e)?;
     }
     cfg.seed = args.seed;
-    let dataset = shared::load_dataset(&args.data, &args.log, cancel)?;
+    // The arm before the data: a URDF mistake should not wait for a large log to load.
+    let (robot, source) = args.arm.arm()?;
+    let dataset = shared::load_dataset(&args.data, &args.log, &robot, cancel)?;
+    if dataset.dof() != robot.dof() {
+        anyhow::bail!(
+            "{} has {} joints, the arm '{}' ({}) has {}: {}",
+            args.data.display(),
+            dataset.dof(),
+            robot.name(),
+            args.arm
+                .urdf
+                .as_ref()
+                .map_or("the bundled Mico".to_string(), |p| p.display().to_string()),
+            robot.dof(),
+            if args.arm.is_given() {
+                "check --urdf, --base and --tip"
+            } else {
+                "name the arm with --urdf PATH --tip LINK"
+            }
+        );
+    }
     // Before the split: the split's blocks assume time order too, and the file is named here.
     dataset
         .check_time_order("data set")
@@ -89,7 +113,7 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
         &train_set,
         &val_set,
         &cfg,
-        &tg_kinematics::Robot::mico(),
+        &robot,
         cancel,
         &|event| bars.update(event),
     )
@@ -111,7 +135,9 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
     for w in report.iter().flat_map(|t| &t.warnings) {
         eprintln!("warning: {w}");
     }
-    run.model.save(&args.out)?;
+    // The model file names its robot: the bundled Mico, or the URDF text and chain given.
+    let model = run.model.clone().with_robot(&robot, source)?;
+    model.save(&args.out)?;
     let e = &run.evaluation;
     println!("{} model written to {}", kind.name(), args.out.display());
     print!("{}", e.rms_summary());

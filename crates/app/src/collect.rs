@@ -146,6 +146,31 @@ pub fn collect_covering(
     collect_sessions(config, &plan, CALIBRATION_SESSIONS, cancel)
 }
 
+/// Refuses an arm the simulation cannot collect on: it models the bundled Kinova Mico only (its
+/// multibody, gripper, 6-joint commands and sensor model are the Mico's), so `robot` must be the
+/// Mico's chain ([`tg_calibration::same_robot`], gravity aside).
+///
+/// # Errors
+/// [`PipelineError::Invalid`] naming the arm and saying what to do instead.
+pub fn check_simulated_arm(robot: &Robot) -> Result<(), PipelineError> {
+    let mico = Robot::mico();
+    if tg_calibration::same_robot(&mico, robot) {
+        return Ok(());
+    }
+    Err(PipelineError::Invalid(format!(
+        "the simulation models only the bundled Kinova Mico ({} joints, '{}' -> '{}'), not \
+         the arm '{}' ({} joints, '{}' -> '{}'): collect cannot simulate it. Record free \
+         motion on that arm and give it to `train --data LOG --urdf ... --tip ...`",
+        mico.dof(),
+        mico.base_link(),
+        mico.tip_link(),
+        robot.name(),
+        robot.dof(),
+        robot.base_link(),
+        robot.tip_link()
+    )))
+}
+
 /// The calibration data set of a simulation log, with the Mico's joint names.
 ///
 /// # Errors

@@ -122,11 +122,22 @@ pub fn read_joint_log_cancellable(
     time: TimeSource,
     cancel: &crate::Cancel,
 ) -> Result<JointLog, PipelineError> {
-    let joints = Robot::mico()
-        .joints()
-        .iter()
-        .map(|j| j.name.clone())
-        .collect();
+    read_robot_joint_log(path, topic, time, &Robot::mico(), cancel)
+}
+
+/// [`read_joint_log_cancellable`] for any arm: the joints of `robot`, by its URDF's joint
+/// names, in its chain's order.
+///
+/// # Errors
+/// As [`read_joint_log_cancellable`].
+pub fn read_robot_joint_log(
+    path: &Path,
+    topic: Option<&str>,
+    time: TimeSource,
+    robot: &Robot,
+    cancel: &crate::Cancel,
+) -> Result<JointLog, PipelineError> {
+    let joints = robot.joints().iter().map(|j| j.name.clone()).collect();
     Ok(JointLog::read_cancellable(
         path,
         &JointLogOptions {
