@@ -84,6 +84,46 @@ impl Arm {
         Arm::from_robot(Robot::mico(), ArmSource::Mico)
     }
 
+    /// Where the arm came from, as a model file stores it.
+    pub(crate) fn robot_source(&self) -> tg_calibration::RobotSource {
+        match &self.source {
+            ArmSource::Mico => tg_calibration::RobotSource::BundledMico,
+            ArmSource::Urdf {
+                text,
+                base_link,
+                tip_link,
+                ..
+            } => tg_calibration::RobotSource::Urdf {
+                urdf: text.clone(),
+                base_link: base_link.clone(),
+                tip_link: tip_link.clone(),
+            },
+        }
+    }
+
+    /// The arm of a model's stored robot: `None` for an external one (no URDF to rebuild it
+    /// from when pickled).
+    pub(crate) fn from_stored(
+        robot: &Robot,
+        source: &tg_calibration::RobotSource,
+    ) -> Option<Self> {
+        let source = match source {
+            tg_calibration::RobotSource::BundledMico => ArmSource::Mico,
+            tg_calibration::RobotSource::Urdf {
+                urdf,
+                base_link,
+                tip_link,
+            } => ArmSource::Urdf {
+                text: urdf.clone(),
+                path: None,
+                base_link: base_link.clone(),
+                tip_link: tip_link.clone(),
+            },
+            _ => return None,
+        };
+        Some(Arm::from_robot(robot.clone(), source))
+    }
+
     /// URDF text to an arm, warnings emitted (also what unpickling runs).
     pub(crate) fn from_urdf_text(
         py: Python<'_>,

@@ -391,6 +391,14 @@ impl BiasModel {
                 return Err(e);
             }
             let (model, report) = result.map_err(calibration_error)?;
+            // The model file names the arm (the URDF text and chain of `Arm.from_urdf`), so
+            // that loading it with another arm is refused.
+            let model = match &arm {
+                Some(a) if kind != BiasKind::None => model
+                    .with_robot(&a.robot, a.robot_source())
+                    .map_err(calibration_error)?,
+                _ => model,
+            };
             // What the data leave undetermined, loudly: one TrainingWarning per warning of
             // the report (which keeps them in `training_report['warnings']` too).
             for w in &report.warnings {
@@ -535,12 +543,15 @@ impl BiasModel {
 
     /// Loads a model file written by `save`, by the command line, or by PyTorch
     /// (`safetensors.torch.save_file` with the metadata of docs/PYTHON.md). A model-based model
-    /// fitted to a robot other than the bundled Mico or an embedded URDF needs `arm`.
+    /// fitted to a robot other than the bundled Mico or an embedded URDF needs `arm`. A model
+    /// knows its robot: with `arm`, a file that stores another robot (other joints, chain or
+    /// inertials) is refused.
     ///
     /// Raises:
     ///     MissingFileError: no such file.
     ///     FileFormatError: not a tactile-grasp bias model (the message names the tensor or
-    ///         metadata key at fault).
+    ///         metadata key at fault), or its stored robot description cannot be read.
+    ///     ModelError: `arm` is not the robot the model stores (the message names both).
     #[staticmethod]
     #[pyo3(signature = (path, arm = None))]
     fn load(path: PathBuf, arm: Option<PyRef<'_, Arm>>) -> PyResult<Self> {
@@ -594,6 +605,16 @@ impl BiasModel {
     #[getter]
     fn dof(&self) -> usize {
         self.model.dof()
+    }
+
+    /// The arm the model was fitted to, as the model file stores it (the bundled Mico or the
+    /// URDF and chain given to `train`), or None when it does not name one (kind "none", a file
+    /// written without it, or a robot known only by reference).
+    #[getter]
+    fn arm(&self) -> Option<Arm> {
+        self.model
+            .robot()
+            .and_then(|(robot, source)| Arm::from_stored(robot, source))
     }
 
     /// Joint names stored with the model, if any.

@@ -13,6 +13,7 @@ use tg_kinematics::Robot;
 use tg_recorder::{ReadOptions, Recording};
 use tg_ros::{JointLog, RosError, TimeSource};
 
+use crate::arm::Arm;
 use crate::arrays::{matrix_out, vec_out};
 use crate::bias::BiasModel;
 use crate::controller::ControllerParams;
@@ -201,9 +202,9 @@ fn joint_log_dict<'py>(py: Python<'py>, log: &JointLog) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
-/// The Mico's joint samples from a ROS 2 bag (MCAP file or rosbag2 directory) of
-/// `sensor_msgs/msg/JointState`, or from a recording: `q`, `qd`, `tau` (N x 6, the URDF's joint
-/// order, matched by name; finger joints ignored), `t` (s since the first sample), `start_ns`,
+/// An arm's joint samples (`arm`, default the bundled Mico) from a ROS 2 bag (MCAP file or
+/// rosbag2 directory) of `sensor_msgs/msg/JointState`, or from a recording: `q`, `qd`, `tau`
+/// (N x dof, the URDF's joint order, matched by name; other joints such as fingers ignored), `t` (s since the first sample), `start_ns`,
 /// `topic`, `time` (`"header"` or `"log"`, what was used) and `time_note` (why, when it is not
 /// what was asked: zero header stamps). `topic` defaults to the bag's only JointState topic;
 /// `time="header"` uses the message stamps, `"log"` the bag's receive time. Feed `q, qd, tau`
@@ -212,18 +213,20 @@ fn joint_log_dict<'py>(py: Python<'py>, log: &JointLog) -> PyResult<Bound<'py, P
 /// (`FileFormatError` naming the topic, the message and the `time=` that fixes it). A truncated
 /// file warns (`TruncatedInputWarning`).
 #[pyfunction]
-#[pyo3(signature = (path, topic=None, time="header"))]
+#[pyo3(signature = (path, topic=None, time="header", arm=None))]
 pub(crate) fn read_joint_states<'py>(
     py: Python<'py>,
     path: PathBuf,
     topic: Option<String>,
     time: &str,
+    arm: Option<PyRef<'py, Arm>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let time = time_source(time)?;
+        let robot = arm.as_deref().map_or_else(Robot::mico, |a| a.robot.clone());
         let log = read_interruptible(
             py,
-            |c| app::read_joint_log_cancellable(&path, topic.as_deref(), time, c),
+            |c| app::read_robot_joint_log(&path, topic.as_deref(), time, &robot, c),
             pipeline_error,
         )?;
         log_warnings(py, &log.warnings)?;
@@ -276,8 +279,12 @@ fn estimate_dict<'py>(
 /// raises `InputError` naming the joint and the driver topic that fixes it. With `out`, also
 /// writes `out/estimate.mcap`
 /// (Foxglove) and `out/estimate.csv`.
+///
+/// The arm is the one the model stores (`BiasModel.arm`); `arm` is needed only for a model that
+/// stores none (the bundled Mico otherwise), and a model that stores another arm than `arm` is
+/// refused (`ModelError` naming both).
 #[pyfunction]
-#[pyo3(signature = (data, model, topic=None, time="header", params=None, out=None))]
+#[pyo3(signature = (data, model, topic=None, time="header", params=None, out=None, arm=None))]
 pub(crate) fn estimate<'py>(
     py: Python<'py>,
     data: PathBuf,
@@ -286,18 +293,36 @@ pub(crate) fn estimate<'py>(
     time: &str,
     params: Option<&Bound<'py, PyAny>>,
     out: Option<PathBuf>,
+    arm: Option<PyRef<'py, Arm>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let time = time_source(time)?;
-        let robot = Robot::mico();
+        let given = arm.as_deref().map(|a| a.robot.clone());
         let model: AnyBiasModel = if let Ok(m) = model.cast::<BiasModel>() {
-            m.borrow().model.clone()
+            let model = m.borrow().model.clone();
+            if let Some(g) = &given {
+                // Only the check: the model keeps the source it has.
+                model
+                    .clone()
+                    .with_robot(g, tg_calibration::RobotSource::External)
+                    .map_err(calibration_error)?;
+            }
+            model
         } else if let Ok(path) = model.extract::<PathBuf>() {
-            AnyBiasModel::load_with_robot(&path, &robot).map_err(calibration_error)?
+            match &given {
+                Some(g) => AnyBiasModel::load_with_robot(&path, g),
+                None => AnyBiasModel::load(&path),
+            }
+            .map_err(calibration_error)?
         } else {
             return Err(input_error(
                 "argument 'model' must be a BiasModel or the path of a model file",
             ));
+        };
+        let robot = match (model.robot(), given) {
+            (Some((r, _)), _) => r.clone(),
+            (None, Some(g)) => g,
+            (None, None) => Robot::mico(),
         };
         let params = match params {
             None => tg_controller::ControllerParams::default(),
@@ -316,7 +341,8 @@ pub(crate) fn estimate<'py>(
         let (log, run) = read_interruptible(
             py,
             |cancel| -> Result<_, tg_app::PipelineError> {
-                let log = app::read_joint_log_cancellable(&data, topic.as_deref(), time, cancel)?;
+                let log =
+                    app::read_robot_joint_log(&data, topic.as_deref(), time, &robot, cancel)?;
                 let run = app::estimate(&log, model, robot.clone(), &params)?;
                 if let Some(dir) = &out {
                     std::fs::create_dir_all(dir).map_err(|source| tg_app::PipelineError::Io {

@@ -161,6 +161,8 @@ class BiasModel:
     @property
     def dof(self) -> int: ...
     @property
+    def arm(self) -> Arm | None: ...
+    @property
     def joint_names(self) -> list[str] | None: ...
     @property
     def residual_std(self) -> NDArray[np.float64]: ...
@@ -422,7 +424,10 @@ def read_recording(
 ) -> dict[str, dict[str, Any]]: ...
 def recording_info(path: _Path) -> dict[str, Any]: ...
 def read_joint_states(
-    path: _Path, topic: str | None = None, time: Literal["header", "log"] = "header"
+    path: _Path,
+    topic: str | None = None,
+    time: Literal["header", "log"] = "header",
+    arm: Arm | None = None,
 ) -> dict[str, Any]: ...
 def estimate(
     data: _Path,
@@ -431,6 +436,7 @@ def estimate(
     time: Literal["header", "log"] = "header",
     params: ControllerParams | str | None = None,
     out: _Path | None = None,
+    arm: Arm | None = None,
 ) -> dict[str, Any]: ...
 
 # The command line's `demo` and `bench` (tg_app's workflows); no figures (the wheel draws none).
