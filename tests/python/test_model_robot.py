@@ -16,6 +16,13 @@ import safetensors.numpy
 
 import tactile_grasp as tg
 
+# Made-up motion determines only part of a model-based fit, and the identified KUKA URDF's
+# inertias are physically doubtful: both warn, neither is what these tests are about.
+pytestmark = [
+    pytest.mark.filterwarnings("ignore::tactile_grasp.TrainingWarning"),
+    pytest.mark.filterwarnings("ignore:.*triangle inequality:tactile_grasp.UrdfWarning"),
+]
+
 
 def _seven_urdf() -> str:
     """A 7-joint column of revolute joints (alternating z and y axes), 1 kg links."""
