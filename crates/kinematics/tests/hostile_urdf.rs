@@ -164,6 +164,30 @@ fn run_corpus() -> Vec<String> {
         Description::from_urdf_str(&wide),
         &limit("max_elements"),
     );
+    // "Billion laughs": nine levels of ten-fold entity references (10^9 'a's once expanded),
+    // as a DOCTYPE internal subset or a bare declaration: refused before any parser expands it.
+    let mut entities = String::from("<!ENTITY e0 'aaaaaaaaaa'>");
+    for k in 1..9 {
+        entities += &format!("<!ENTITY e{k} '{}'>", format!("&e{};", k - 1).repeat(10));
+    }
+    for text in [
+        format!("<?xml version='1.0'?><!DOCTYPE robot [{entities}]><robot name='&e8;'/>"),
+        format!("{entities}<robot name='&e8;'/>"),
+        mico::URDF.replacen("<robot", &format!("<!DOCTYPE robot [{entities}]><robot"), 1),
+    ] {
+        check(
+            "entity declarations",
+            Description::from_urdf_str(&text),
+            &|r: &Result<_, _>| match r {
+                Err(KinematicsError::MalformedUrdf { message, .. })
+                    if message.contains("<!ENTITY") =>
+                {
+                    Ok(())
+                }
+                other => Err(format!("{other:?}")),
+            },
+        );
+    }
     // Unterminated markup stops the scan; the parser reports it.
     for text in [
         "<robot name='r'><link name='a",

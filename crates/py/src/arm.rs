@@ -103,10 +103,7 @@ impl Arm {
 
     /// The arm of a model's stored robot: `None` for an external one (no URDF to rebuild it
     /// from when pickled).
-    pub(crate) fn from_stored(
-        robot: &Robot,
-        source: &tg_calibration::RobotSource,
-    ) -> Option<Self> {
+    pub(crate) fn from_stored(robot: &Robot, source: &tg_calibration::RobotSource) -> Option<Self> {
         let source = match source {
             tg_calibration::RobotSource::BundledMico => ArmSource::Mico,
             tg_calibration::RobotSource::Urdf {

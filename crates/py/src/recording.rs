@@ -341,8 +341,7 @@ pub(crate) fn estimate<'py>(
         let (log, run) = read_interruptible(
             py,
             |cancel| -> Result<_, tg_app::PipelineError> {
-                let log =
-                    app::read_robot_joint_log(&data, topic.as_deref(), time, &robot, cancel)?;
+                let log = app::read_robot_joint_log(&data, topic.as_deref(), time, &robot, cancel)?;
                 let run = app::estimate(&log, model, robot.clone(), &params)?;
                 if let Some(dir) = &out {
                     std::fs::create_dir_all(dir).map_err(|source| tg_app::PipelineError::Io {
