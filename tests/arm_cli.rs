@@ -279,6 +279,58 @@ fn a_seven_joint_arm_trains_and_estimates_from_its_urdf_and_the_model_refuses_th
         &["'seven' (7 joints", "'m1n6s200' (6 joints"],
     );
 
+    // A network's file that stores no robot (as written before networks stored one): the
+    // default arm does not fit it, and the error says to name the arm.
+    let bytes = std::fs::read(&mlp).unwrap();
+    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let mut meta = header.metadata().clone().unwrap();
+    for key in [
+        "robot",
+        "urdf",
+        "gravity",
+        "base_link",
+        "tip_link",
+        "robot_name",
+    ] {
+        meta.remove(key);
+    }
+    let bare = dir.join("bare.safetensors");
+    std::fs::write(
+        &bare,
+        safetensors::serialize(st.tensors(), Some(meta)).unwrap(),
+    )
+    .unwrap();
+    refused(
+        &run(&[
+            "estimate",
+            "--data",
+            s(&log),
+            "--model",
+            s(&bare),
+            "--out",
+            s(&dir.join("e6")),
+        ]),
+        &[
+            "stores no robot",
+            "--urdf PATH --tip LINK",
+            "the model has 7 joints",
+        ],
+    );
+    ok(&run(&[
+        "estimate",
+        "--data",
+        s(&log),
+        "--model",
+        s(&bare),
+        "--urdf",
+        s(&urdf),
+        "--tip",
+        "l7",
+        "--out",
+        s(&dir.join("e7")),
+    ]));
+
     // Data of another joint count than the arm: refused before training.
     refused(
         &run(&[

@@ -227,7 +227,12 @@ pub(crate) fn model_and_robot(
             // A file that names no robot (kind none, an older network's file): the default
             // arm, checked against the file's joints.
             let robot = Robot::mico();
-            AnyBiasModel::load_with_robot(path, &robot).map_err(hint)?;
+            AnyBiasModel::load_with_robot(path, &robot)
+                .map_err(hint)
+                .context(
+                    "the model stores no robot and does not fit the bundled Mico: name its arm \
+                     with --urdf PATH --tip LINK",
+                )?;
             robot
         }
     };
