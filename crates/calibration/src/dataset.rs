@@ -43,6 +43,8 @@ pub struct FreeMotionDataset {
     qd: Vec<f64>,
     tau: Vec<f64>,
     joint_names: Option<Vec<String>>,
+    /// Joint accelerations, row-major `[len, dof]`, rad/s², when the log has them.
+    qdd: Option<Vec<f64>>,
 }
 
 /// Summary statistics of one channel.
@@ -147,6 +149,7 @@ impl FreeMotionDataset {
             qd,
             tau,
             joint_names: None,
+            qdd: None,
         })
     }
 
@@ -164,6 +167,46 @@ impl FreeMotionDataset {
         }
         self.joint_names = Some(names);
         Ok(self)
+    }
+
+    /// Attaches joint accelerations (rad/s², row-major `[len, dof]`), logged or estimated; the
+    /// inertial torque of [`Self::without_inertia`] then uses them instead of a difference of q̇.
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] for a length other than `len * dof`,
+    /// [`CalibrationError::NonFiniteData`] naming the sample and joint of the first NaN or
+    /// infinity.
+    pub fn with_qdd(mut self, qdd: Vec<f64>) -> Result<Self, CalibrationError> {
+        // Interim (issue 32, part B): part A owns this API; these three methods are its names.
+        let n = self.dof;
+        if qdd.len() != self.len() * n {
+            return Err(CalibrationError::DimensionMismatch {
+                argument: "qdd",
+                expected: self.len() * n,
+                actual: qdd.len(),
+            });
+        }
+        if let Some(k) = qdd.iter().position(|v| !v.is_finite()) {
+            return Err(CalibrationError::NonFiniteData {
+                field: "qdd",
+                sample: k / n,
+                joint: k % n,
+            });
+        }
+        self.qdd = Some(qdd);
+        Ok(self)
+    }
+
+    /// Joint accelerations, row-major `[len, dof]`, rad/s², when attached ([`Self::with_qdd`]).
+    pub fn qdd(&self) -> Option<&[f64]> {
+        self.qdd.as_deref()
+    }
+
+    /// Joint accelerations of sample `k`, when attached.
+    pub fn qdd_row(&self, k: usize) -> Option<&[f64]> {
+        self.qdd
+            .as_deref()
+            .map(|a| &a[k * self.dof..(k + 1) * self.dof])
     }
 
     /// Joint names, when known.
@@ -248,6 +291,7 @@ impl FreeMotionDataset {
             qd: gather(&self.qd),
             tau: gather(&self.tau),
             joint_names: self.joint_names.clone(),
+            qdd: self.qdd.as_deref().map(gather),
         })
     }
 
@@ -258,7 +302,7 @@ impl FreeMotionDataset {
     /// few millimetres per second), but free-motion data accelerate by up to 2 rad/s²; the
     /// inertial torque is then a trajectory-dependent part of the target. A network can absorb it
     /// along trajectories that repeat, and that does not carry to configurations the data did
-    /// not visit. q̈ is the central difference of q̇ over about ±5 ms, within runs of samples
+    /// not visit. q̈ is the data set's own ([`Self::with_qdd`]) when it has one, else the central difference of q̇ over about ±5 ms, within runs of samples
     /// evenly spaced in time (a gap larger than 1.5 median steps starts a new run; at a run's
     /// ends the difference is one-sided, and a run of one sample keeps q̈ = 0). The masses and inertias are the URDF's; a real arm's
     /// URDF errors stay in the target, as they would without this.
@@ -329,14 +373,18 @@ impl FreeMotionDataset {
         let zero = vec![0.0; n];
         for k in 0..len {
             // Central where the run allows, one-sided at its ends.
-            let (back, ahead) = (half.min(k - start[k]), half.min(end[k] - 1 - k));
-            if back + ahead == 0 {
-                continue;
-            }
-            let (a, b) = (k - back, k + ahead);
-            let span = self.t[b] - self.t[a];
-            for j in 0..n {
-                qdd[j] = (self.qd[b * n + j] - self.qd[a * n + j]) / span;
+            if let Some(logged) = self.qdd_row(k) {
+                qdd.copy_from_slice(logged);
+            } else {
+                let (back, ahead) = (half.min(k - start[k]), half.min(end[k] - 1 - k));
+                if back + ahead == 0 {
+                    continue;
+                }
+                let (a, b) = (k - back, k + ahead);
+                let span = self.t[b] - self.t[a];
+                for j in 0..n {
+                    qdd[j] = (self.qd[b * n + j] - self.qd[a * n + j]) / span;
+                }
             }
             let (q, qd) = (self.q_row(k), self.qd_row(k));
             robot.inverse_dynamics(q, qd, &qdd, &mut ws, &mut with)?;

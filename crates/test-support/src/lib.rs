@@ -6,6 +6,8 @@
 //! - [`kinematics`]: configurations inside a robot's limits, a URDF without collisions for `k`.
 //! - [`scripted::ScriptedGrasp`]: the open-loop grasp baseline (an oracle policy that knows the
 //!   gap) of the simulation's tests, benchmarks and examples.
+//! - [`real_data`]: where the real arms' logs are (`TG_REAL_DATA`, else `../shared/data/real`),
+//!   and a skip that fails under `CI=true`.
 //! - [`scenes::edge_of_reach_set`]: a set with a scene whose `far` start cannot be reached.
 //! - [`synthetic`]: free-motion data with a known bias, for the calibration's tests and benches.
 //! - [`training`]: for the same, a training run never cancelled, an optimiser step's fixed batch
@@ -18,6 +20,7 @@
 
 pub mod alloc;
 pub mod kinematics;
+pub mod real_data;
 pub mod scenes;
 pub mod scripted;
 pub mod synthetic;
