@@ -4,7 +4,9 @@ mod bench;
 mod collect;
 mod demo;
 mod estimate;
+mod evaluate;
 mod grasp;
+mod holdout_args;
 mod inspect;
 mod progress;
 mod shared;
@@ -41,6 +43,9 @@ pub(crate) enum Command {
     Bench(bench::BenchArgs),
     /// Summarise a recording or a ROS 2 bag.
     Inspect(inspect::InspectArgs),
+    /// A bias model on a free-motion log (a CSV, a real arm's log): per-joint torque RMS and
+    /// nMSE, the hand wrench in free motion, sigma coverage; evaluation.json in --out.
+    Evaluate(evaluate::EvaluateArgs),
     /// The hand wrench (with sigma) and contact events of a recorded session (a ROS 2 bag of
     /// JointState or a recording), from a bias model: MCAP for Foxglove and CSV.
     Estimate(estimate::EstimateArgs),
@@ -57,6 +62,7 @@ pub(crate) fn run(args: Args, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a, args.quiet, cancel),
         Command::Inspect(a) => inspect::run(a, cancel),
         Command::Estimate(a) => estimate::run(a, args.quiet, cancel),
+        Command::Evaluate(a) => evaluate::run(a, args.quiet, cancel),
     }
 }
 
@@ -77,6 +83,8 @@ mod tests {
             "tactile-grasp inspect --json run.mcap",
             "tactile-grasp train --data bag --topic /m1n6s200_driver/out/joint_state --time log --out m.safetensors",
             "tactile-grasp estimate --data bag.mcap --model m.safetensors --params table1 --out o",
+            "tactile-grasp evaluate --model m.safetensors --data franka/ --out e --urdf panda.urdf --tip panda_hand_tcp --subset validation --holdout last",
+            "tactile-grasp train --data x.npz --kind model-based --out m.safetensors --urdf a.urdf --tip hand --holdout last --block-seconds 2",
         ] {
             Args::try_parse_from(line.split_whitespace()).unwrap_or_else(|e| panic!("{line}: {e}"));
         }

@@ -183,8 +183,9 @@ impl TrainBars {
     }
 }
 
-/// Loads free-motion data from a CSV (`t,q1..q6,qd1..qd6,tau1..tau6`), a recording of this
-/// project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of JointState messages, which
+/// Loads free-motion data from a CSV (`t,q1..q6,qd1..qd6,tau1..tau6`), a real arm's log of
+/// another tool (a Franka folder of Gaz et al. 2019 or a FloBaRoID `.npz`: `tg_logs`), a
+/// recording of this project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of JointState messages, which
 /// is told by its content, never by its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an
 /// error with its conversion command.
 pub(crate) fn load_dataset(
@@ -192,6 +193,26 @@ pub(crate) fn load_dataset(
     log: &LogArgs,
     cancel: &tg_app::Cancel,
 ) -> anyhow::Result<FreeMotionDataset> {
+    // The real arms' logs of other tools: a Franka folder of Gaz et al., a FloBaRoID .npz.
+    if matches!(
+        tg_logs::detect(path),
+        Ok(tg_logs::LogFormat::FrankaGaz2019 | tg_logs::LogFormat::KukaFlobaroid)
+    ) {
+        let data = tg_logs::load_any(path)?;
+        eprintln!(
+            "{}: {} samples of {} joints over {:.1} s{}",
+            path.display(),
+            data.len(),
+            data.dof(),
+            data.t().last().copied().unwrap_or(0.0) - data.t().first().copied().unwrap_or(0.0),
+            if data.qdd().is_some() {
+                ", with joint accelerations"
+            } else {
+                ""
+            }
+        );
+        return Ok(data);
+    }
     match tg_ros::detect(path)? {
         tg_ros::LogFormat::Other => {
             if log.topic.is_some() {
@@ -279,5 +300,61 @@ pub(crate) fn print_summary(s: &tg_calibration::DatasetSummary) {
             tau.std,
             100.0 * s.standstill_fraction[j]
         );
+    }
+}
+
+/// The arm: `--urdf PATH --tip LINK [--base LINK]` (any serial chain of a URDF); absent, the
+/// command's default (the model's stored robot, or the bundled Mico).
+///
+/// Interim (issue 32, part B): a minimal version of part A's `ArmArgs`; A's replaces it.
+#[derive(Clone, Debug, Default, clap::Args)]
+pub(crate) struct ArmArgs {
+    /// The arm's URDF (default: the bundled Kinova Mico, or the robot stored in the model).
+    #[arg(long)]
+    pub(crate) urdf: Option<std::path::PathBuf>,
+    /// The link the hand wrench is expressed at (needed with --urdf).
+    #[arg(long, requires = "urdf")]
+    pub(crate) tip: Option<String>,
+    /// The chain's base link (default: the URDF's root link).
+    #[arg(long, requires = "urdf")]
+    pub(crate) base: Option<String>,
+}
+
+impl ArmArgs {
+    /// The robot of `--urdf`, or `None` without it.
+    pub(crate) fn robot(&self) -> anyhow::Result<Option<tg_kinematics::Robot>> {
+        let Some(urdf) = &self.urdf else {
+            return Ok(None);
+        };
+        let Some(tip) = &self.tip else {
+            anyhow::bail!(
+                "--urdf {} needs --tip LINK: the link the hand wrench is expressed at",
+                urdf.display()
+            );
+        };
+        let description = tg_kinematics::Description::from_urdf_file(urdf)
+            .with_context(|| format!("loading the arm's URDF {}", urdf.display()))?;
+        let base = match &self.base {
+            Some(b) => b.clone(),
+            // The root above the tip: follow the parent joints up.
+            None => {
+                let mut link = description
+                    .link_index(tip)
+                    .with_context(|| format!("--tip {tip} in {}", urdf.display()))?;
+                let mut hops = 0;
+                while let Some(j) = description.parent_joint(link) {
+                    link = j.parent;
+                    hops += 1;
+                    if hops > description.links.len() {
+                        anyhow::bail!("{}: the links above {tip} form a loop", urdf.display());
+                    }
+                }
+                description.links[link].name.clone()
+            }
+        };
+        let robot = description
+            .chain(&base, tip)
+            .with_context(|| format!("the chain {base} -> {tip} of {}", urdf.display()))?;
+        Ok(Some(robot))
     }
 }

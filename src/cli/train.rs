@@ -4,9 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use tg_app::calibrate::{calibrate_parallel_until, SPLIT_BLOCK};
+use tg_app::calibrate::calibrate_parallel_until;
 use tg_calibration::{BiasKind, TrainConfig};
 
+use super::holdout_args::HoldoutArgs;
 use super::shared::{self, Kind};
 
 #[derive(Debug, Args)]
@@ -32,12 +33,13 @@ pub(crate) struct TrainArgs {
     /// fitted in one pass.
     #[arg(long)]
     pub(crate) epochs: Option<usize>,
-    /// Seed of the split, the initialisation and the shuffle.
+    /// Seed of the initialisation and the shuffle (not of the held-out data: see --holdout).
     #[arg(long, default_value_t = 0)]
     pub(crate) seed: u64,
-    /// Held-out fraction for validation.
-    #[arg(long, default_value_t = 0.2)]
-    pub(crate) validation: f64,
+    #[command(flatten)]
+    pub(crate) holdout: HoldoutArgs,
+    #[command(flatten)]
+    pub(crate) arm: shared::ArmArgs,
 }
 
 pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
@@ -73,23 +75,25 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
     dataset
         .check_time_order("data set")
         .with_context(|| format!("training data {}", args.data.display()))?;
-    let (train_set, val_set) = dataset.split(args.validation, SPLIT_BLOCK, args.seed)?;
+    let (train_set, val_set) = args.holdout.holdout().split(&dataset)?;
     if !quiet {
         // Also where the bars are hidden (a pipe, a log): what runs, and what Ctrl-C does.
         eprintln!(
-            "training {} on {} samples (validating on {}); Ctrl-C stops it and writes no model",
+            "training {} on {} samples (validating on {}: {}); Ctrl-C stops it and writes no model",
             kind.name(),
             train_set.len(),
-            val_set.len()
+            val_set.len(),
+            args.holdout.holdout().describe()
         );
     }
+    let robot = args.arm.robot()?.unwrap_or_else(tg_kinematics::Robot::mico);
     let bars = shared::TrainBars::new(quiet);
     let runs = calibrate_parallel_until(
         &[kind],
         &train_set,
         &val_set,
         &cfg,
-        &tg_kinematics::Robot::mico(),
+        &robot,
         cancel,
         &|event| bars.update(event),
     )
@@ -154,4 +158,51 @@ fn set_epochs(cfg: &mut TrainConfig, kind: BiasKind, epochs: usize) -> anyhow::R
     }
     cfg.validate().context("--epochs")?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+    use tg_calibration::FreeMotionDataset;
+
+    use crate::cli::{Args, Command};
+
+    /// 30 s of a 2-joint log at 100 Hz.
+    fn log() -> FreeMotionDataset {
+        let t: Vec<f64> = (0..3000).map(|k| k as f64 / 100.0).collect();
+        let q: Vec<f64> = t.iter().flat_map(|s| [s.sin(), s.cos()]).collect();
+        let qd: Vec<f64> = t.iter().flat_map(|s| [s.cos(), -s.sin()]).collect();
+        let tau = q.clone();
+        FreeMotionDataset::from_columns(2, t, q, qd, tau).unwrap()
+    }
+
+    fn split_with(line: &str) -> (FreeMotionDataset, FreeMotionDataset) {
+        let Command::Train(args) = Args::try_parse_from(line.split_whitespace())
+            .unwrap()
+            .command
+        else {
+            panic!("not train: {line}");
+        };
+        args.holdout.holdout().split(&log()).unwrap()
+    }
+
+    #[test]
+    fn the_validation_rows_are_the_same_for_every_seed() {
+        let base = "tactile-grasp train --data x.csv --kind residual-mlp --out m.safetensors";
+        let (train1, val1) = split_with(&format!("{base} --seed 1"));
+        for seed in [2, 3, 17] {
+            let (train, val) = split_with(&format!("{base} --seed {seed}"));
+            assert_eq!(val, val1, "seed {seed}");
+            assert_eq!(train, train1, "seed {seed}");
+        }
+        assert_eq!(val1.len(), 600);
+        // The seeded block shuffle that train used before did move them: the test can fail.
+        let data = log();
+        let (_, old1) = data.split(0.2, 500, 1).unwrap();
+        let (_, old2) = data.split(0.2, 500, 2).unwrap();
+        assert_ne!(old1.t(), old2.t());
+        // --holdout last holds out the end of the log.
+        let (_, last) = split_with(&format!("{base} --seed 1 --holdout last"));
+        assert!(last.t().iter().all(|t| *t >= 0.8 * 29.99));
+    }
 }

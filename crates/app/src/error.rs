@@ -37,6 +37,9 @@ pub enum PipelineError {
     /// A log handed in: a ROS 2 bag or a recording read as one (topic, joints, bag format).
     #[error(transparent)]
     Ros(#[from] tg_ros::RosError),
+    /// A free-motion log of another tool (the real arms' logs: `tg_logs`).
+    #[error(transparent)]
+    Log(#[from] tg_logs::LogError),
     /// The run was cancelled ([`Cancel`](crate::Cancel)) before it ended.
     #[error("interrupted: the run was cancelled before it ended")]
     Cancelled,

@@ -21,6 +21,7 @@ pub mod collect;
 pub mod demo;
 pub mod error;
 pub mod estimate;
+pub mod evaluate;
 pub mod grade;
 pub mod grasp;
 pub mod live;

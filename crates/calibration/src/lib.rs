@@ -12,8 +12,9 @@
 //! - [`train`] fits any kind to a [`FreeMotionDataset`] with a [`TrainConfig`] (the paper's
 //!   50 epochs of batch 20 by default) and reports each epoch to a callback; [`evaluate`]
 //!   measures the residual in joint space and as a hand wrench, and how often the predicted
-//!   sigma covers it. [`FreeMotionDataset::split_far`] holds out the configurations farthest
-//!   from the rest, to measure extrapolation.
+//!   sigma covers it. [`TimeBlockHoldout`] holds out time blocks that no seed moves (what
+//!   `tactile-grasp train` validates on); [`FreeMotionDataset::split_far`] holds out the
+//!   configurations farthest from the rest, to measure extrapolation.
 //! - [`Mlp`] and [`Trainer`] are the pure-Rust network and its mini-batch Adam/SGD trainer,
 //!   allocation-free per step and bit-for-bit reproducible for a seed.
 //! - Model files are safetensors with PyTorch `nn.Sequential` `state_dict` names; see
@@ -61,6 +62,7 @@ mod dataset;
 mod direction;
 mod error;
 mod eval;
+mod holdout;
 mod kernels;
 pub mod limits;
 mod mlp;
@@ -77,6 +79,9 @@ pub use dataset::{ChannelStats, CsvWarning, DatasetSummary, FreeMotionDataset};
 pub use direction::Direction;
 pub use error::CalibrationError;
 pub use eval::{evaluate, Evaluation, WrenchError};
+pub use holdout::{
+    HoldoutPlacement, TimeBlockHoldout, DEFAULT_BLOCK_S, DEFAULT_VALIDATION_FRACTION,
+};
 pub use kernels::{avx2_available, Simd};
 pub use mlp::{Mlp, Normalization, NormalizedMlp};
 pub use models::{

@@ -522,6 +522,16 @@ pub(crate) fn pipeline_error(e: PipelineError) -> PyErr {
         PipelineError::Recorder(r) => recorder_error(r),
         PipelineError::Ros(r) => ros_error(r),
         PipelineError::Invalid(_) => InputError::new_err(message),
+        PipelineError::Log(l) => log_error(l),
         _ => TactileGraspError::new_err(message),
+    }
+}
+
+/// The mapping of the real-log readers' errors: a file that cannot be read as its own kind;
+/// content that is not what the format says is a file-format problem.
+pub(crate) fn log_error(e: tg_logs::LogError) -> PyErr {
+    match e {
+        tg_logs::LogError::Input(f) => input_file_error(&f),
+        other => FileFormatError::new_err(other.to_string()),
     }
 }

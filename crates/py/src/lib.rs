@@ -21,6 +21,7 @@ mod driven;
 mod errors;
 mod interrupt;
 mod live;
+mod logs;
 mod pickle;
 mod pyjson;
 mod recording;
@@ -52,6 +53,8 @@ pub mod native {
     use super::bench::{_bench_episode, _bench_set};
     #[pymodule_export]
     use super::live::grade_live;
+    #[pymodule_export]
+    use super::logs::{evaluate, read_log};
     #[pymodule_export]
     use super::recording::{estimate, read_joint_states, read_recording, recording_info};
     #[pymodule_export]

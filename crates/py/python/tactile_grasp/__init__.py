@@ -12,6 +12,8 @@ rows first, all about the hand-frame origin.
 - :func:`read_recording`, :func:`recording_info`: MCAP recordings of grasp episodes and ROS 2 bags.
 - :func:`read_joint_states`, :func:`estimate`: a real arm's ROS 2 bag of JointState: its joint
   samples, and the hand wrench and contact events estimated offline (docs/REAL_ARM.md).
+- :func:`read_log`, :func:`evaluate`: free-motion logs of real arms (Franka of Gaz et al. 2019,
+  KUKA LWR4+ of FloBaRoID, or a CSV) and a bias model scored on one (``tactile-grasp evaluate``).
 - :func:`run_demo`, :func:`run_bench`: the command line's ``demo`` and ``bench``: the same
   files (without the SVG figures: the wheel has no plotting code), summary and tables.
 
@@ -36,8 +38,10 @@ from tactile_grasp._native import (  # noqa: E402
     TactileController,
     __version__,
     estimate,
+    evaluate,
     grade_live,
     read_joint_states,
+    read_log,
     read_recording,
     recording_info,
     run_bench,
@@ -90,8 +94,10 @@ __all__ = [
     "TrainingWarning",
     "__version__",
     "estimate",
+    "evaluate",
     "grade_live",
     "read_joint_states",
+    "read_log",
     "read_recording",
     "recording_info",
     "run_bench",

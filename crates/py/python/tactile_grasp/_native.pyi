@@ -22,8 +22,10 @@ __all__ = [
     "_bench_set",
     "_debug_panic",
     "estimate",
+    "evaluate",
     "grade_live",
     "read_joint_states",
+    "read_log",
     "read_recording",
     "recording_info",
     "run_bench",
@@ -431,6 +433,18 @@ def estimate(
     time: Literal["header", "log"] = "header",
     params: ControllerParams | str | None = None,
     out: _Path | None = None,
+) -> dict[str, Any]: ...
+
+# Free-motion logs of real arms (tg_logs) and a model scored on one (`tactile-grasp evaluate`).
+def read_log(path: _Path) -> dict[str, Any]: ...
+def evaluate(
+    model: BiasModel | _Path,
+    data: _Path | Mapping[str, Any],
+    out: _Path | None = None,
+    *,
+    arm: Arm | None = None,
+    damping: float = 0.001,
+    inertia: Literal["mass", "rigid-body", "none"] | None = None,
 ) -> dict[str, Any]: ...
 
 # The command line's `demo` and `bench` (tg_app's workflows); no figures (the wheel draws none).
