@@ -54,7 +54,9 @@ def test_the_kuka_runs_read_with_their_logged_accelerations() -> None:
 
 def test_evaluate_the_identified_urdf_on_kuka_run_2() -> None:
     folder = real_data("kuka-lwr4-flobaroid")
-    arm = tg.Arm.from_urdf(folder / "kuka_lwr4_identified.urdf", "box", "lwr_7_link")
+    # The identification's inertias break the triangle inequality: loaded as written, said so.
+    with pytest.warns(tg.UrdfWarning, match="triangle inequality"):
+        arm = tg.Arm.from_urdf(folder / "kuka_lwr4_identified.urdf", "box", "lwr_7_link")
     run2 = folder / "measurements_2.npz"
     result = tg.evaluate("urdf", run2, arm=arm)
     for key in (
@@ -88,7 +90,7 @@ def test_evaluate_writes_what_it_returns(tmp_path: Path) -> None:
     t = np.arange(3000) * 1e-3
     q = np.tile([4.8, 2.9, 1.0, 4.2, 1.4, 1.3], (3000, 1)) + 0.3 * np.sin(t)[:, None]
     qd = 0.3 * np.cos(t)[:, None] * np.ones((1, 6))
-    tau = np.array([arm.gravity_torques(x) for x in q]) + 0.2
+    tau = np.array([arm.gravity_torques(x) for x in q]) + 0.2 + 0.1 * np.tanh(qd / 0.01)
     data = {"t": t, "q": q, "qd": qd, "tau": tau}
     model = tg.BiasModel.train("model-based", q, qd, tau, t=t, arm=arm, remove_inertia=False)
     result = tg.evaluate(model, data, out=tmp_path / "e", inertia="none")
@@ -96,9 +98,9 @@ def test_evaluate_writes_what_it_returns(tmp_path: Path) -> None:
     assert written == result
     assert result["model_kind"] == "model-based"
     assert max(result["torque_rms_nm"]) < 1e-3
-    # Scored without the offset the model learned, the figures show it.
+    # The arm alone leaves the offset and the friction the model learned.
     urdf = tg.evaluate("urdf", data, arm=arm, inertia="none")
-    assert np.allclose(urdf["torque_rms_nm"], 0.2, atol=1e-9)
+    assert min(urdf["torque_rms_nm"]) > 0.2
 
 
 def test_malformed_logs_name_the_file_and_the_field(tmp_path: Path) -> None:

@@ -106,8 +106,11 @@ fn dataset_from_dict(d: &Bound<'_, PyDict>) -> PyResult<FreeMotionDataset> {
 /// the model's output plus the arm's motion torque `inertia`: `"mass"` M(q) q̈ (what training
 /// takes out), `"rigid-body"` M(q) q̈ + C(q, q̇) q̇, `"none"`; None: rigid-body for `"urdf"`, else
 /// mass. The hand wrench is the damped least-squares (J Jᵀ + λ² I)⁻¹ J r, λ = `damping`.
+// The signature's default is a literal, so that Python shows it: the library's default.
+const _: () = assert!(tg_app::evaluate::DEFAULT_DAMPING == 1e-3);
+
 #[pyfunction]
-#[pyo3(signature = (model, data, out = None, *, arm = None, damping = tg_app::evaluate::DEFAULT_DAMPING, inertia = None))]
+#[pyo3(signature = (model, data, out = None, *, arm = None, damping = 1e-3, inertia = None))]
 pub(crate) fn evaluate<'py>(
     py: Python<'py>,
     model: &Bound<'py, PyAny>,
