@@ -299,17 +299,38 @@ impl TrainBars {
     }
 }
 
-/// Loads free-motion data from a CSV (`t,q1..qN,qd1..qdN,tau1..tauN[,qdd1..qddN]`), a
-/// recording of this project, or a ROS 2 bag (an MCAP file or a rosbag2 directory) of
-/// JointState messages (the joints of `robot`, by name), which is told by its content, never by
-/// its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an error with its conversion
-/// command.
+/// Loads free-motion data from a CSV (`t,q1..qN,qd1..qdN,tau1..tauN[,qdd1..qddN]`), a real
+/// arm's log of another tool (a Franka folder of Gaz et al. 2019 or a FloBaRoID `.npz`:
+/// `tg_logs`), a recording of this project, or a ROS 2 bag (an MCAP file or a rosbag2
+/// directory) of JointState messages (the joints of `robot`, by name), which is told by its
+/// content, never by its extension alone: a ROS 1 `.bag` or a sqlite3 bag is an error with its
+/// conversion command.
 pub(crate) fn load_dataset(
     path: &Path,
     log: &LogArgs,
     robot: &Robot,
     cancel: &tg_app::Cancel,
 ) -> anyhow::Result<FreeMotionDataset> {
+    // The real arms' logs of other tools: a Franka folder of Gaz et al., a FloBaRoID .npz.
+    if matches!(
+        tg_logs::detect(path),
+        Ok(tg_logs::LogFormat::FrankaGaz2019 | tg_logs::LogFormat::KukaFlobaroid)
+    ) {
+        let data = tg_logs::load_any(path)?;
+        eprintln!(
+            "{}: {} samples of {} joints over {:.1} s{}",
+            path.display(),
+            data.len(),
+            data.dof(),
+            data.t().last().copied().unwrap_or(0.0) - data.t().first().copied().unwrap_or(0.0),
+            if data.qdd().is_some() {
+                ", with joint accelerations"
+            } else {
+                ""
+            }
+        );
+        return Ok(data);
+    }
     match tg_ros::detect(path)? {
         tg_ros::LogFormat::Other => {
             if log.topic.is_some() {

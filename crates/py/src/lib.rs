@@ -22,6 +22,7 @@ mod errors;
 mod interrupt;
 mod live;
 mod live_estimator;
+mod logs;
 mod pickle;
 mod pyjson;
 mod recording;
@@ -54,6 +55,8 @@ pub mod native {
     use super::bench::{_bench_episode, _bench_set};
     #[pymodule_export]
     use super::live::grade_live;
+    #[pymodule_export]
+    use super::logs::{evaluate, read_log};
     #[pymodule_export]
     use super::recording::{estimate, read_joint_states, read_recording, recording_info};
     #[pymodule_export]
