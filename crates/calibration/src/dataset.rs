@@ -43,6 +43,8 @@ pub struct FreeMotionDataset {
     qd: Vec<f64>,
     tau: Vec<f64>,
     joint_names: Option<Vec<String>>,
+    /// Joint accelerations (rad/s², `len * dof`), when logged or estimated.
+    qdd: Option<Vec<f64>>,
 }
 
 /// Summary statistics of one channel.
@@ -147,7 +149,46 @@ impl FreeMotionDataset {
             qd,
             tau,
             joint_names: None,
+            qdd: None,
         })
+    }
+
+    /// Attaches joint accelerations (rad/s², `len * dof`, sample-major), as logged or as
+    /// estimated from q̇ ([`crate::estimate_qdd`]).
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] for another length,
+    /// [`CalibrationError::NonFiniteData`] naming the sample and joint of the first NaN.
+    pub fn with_qdd(mut self, qdd: Vec<f64>) -> Result<Self, CalibrationError> {
+        let n = self.dof;
+        if qdd.len() != self.t.len() * n {
+            return Err(CalibrationError::DimensionMismatch {
+                argument: "qdd",
+                expected: self.t.len() * n,
+                actual: qdd.len(),
+            });
+        }
+        if let Some(k) = qdd.iter().position(|v| !v.is_finite()) {
+            return Err(CalibrationError::NonFiniteData {
+                field: "qdd",
+                sample: k / n,
+                joint: k % n,
+            });
+        }
+        self.qdd = Some(qdd);
+        Ok(self)
+    }
+
+    /// The joint accelerations, sample-major, if the data carry them.
+    pub fn qdd(&self) -> Option<&[f64]> {
+        self.qdd.as_deref()
+    }
+
+    /// The joint accelerations of sample `k`, if the data carry them.
+    pub fn qdd_row(&self, k: usize) -> Option<&[f64]> {
+        self.qdd
+            .as_deref()
+            .map(|a| &a[k * self.dof..(k + 1) * self.dof])
     }
 
     /// Attaches joint names (stored into trained model files).
@@ -248,6 +289,7 @@ impl FreeMotionDataset {
             qd: gather(&self.qd),
             tau: gather(&self.tau),
             joint_names: self.joint_names.clone(),
+            qdd: self.qdd.as_deref().map(gather),
         })
     }
 

@@ -56,6 +56,7 @@
 //! ```
 #![warn(missing_docs, unreachable_pub)]
 
+mod accel;
 mod bias;
 mod dataset;
 mod direction;
@@ -72,6 +73,7 @@ pub mod rng;
 mod robot_source;
 mod train;
 
+pub use accel::{estimate_qdd, with_qdd_or_estimated, DEFAULT_QDD_HALF_WINDOW_S};
 pub use bias::{BiasModel, BiasWorkspace, NoBias, WorkspaceShape};
 pub use dataset::{ChannelStats, CsvWarning, DatasetSummary, FreeMotionDataset};
 pub use direction::Direction;
@@ -80,13 +82,15 @@ pub use eval::{evaluate, Evaluation, WrenchError};
 pub use kernels::{avx2_available, Simd};
 pub use mlp::{Mlp, Normalization, NormalizedMlp};
 pub use models::{
-    AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    ResidualMlpBias,
+    AnyBiasModel, BiasKind, FullStateMlpBias, IdentifiedBias, ModelBasedBias, MotionResidualBias,
+    PaperMlpBias, PhysicalParams, ResidualMlpBias, Support, MOTION_FEATURES_PER_JOINT,
 };
 pub use optim::{Optimizer, Trainer};
 pub use persist::TensorDtype;
 pub use robot_source::RobotSource;
-pub use train::{train, EpochReport, TrainConfig, TrainReport};
+pub use train::{
+    train, EpochReport, TrainConfig, TrainReport, IDENTIFICATION_RIDGE, SUPPORT_WIDTH,
+};
 
 /// The model file's identity in its metadata (`FORMAT.md`).
 pub mod format {

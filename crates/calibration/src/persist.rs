@@ -15,8 +15,8 @@ use crate::error::CalibrationError;
 use crate::limits;
 use crate::mlp::{Mlp, Normalization, NormalizedMlp};
 use crate::models::{
-    AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, PaperMlpBias, PhysicalParams,
-    ResidualMlpBias,
+    AnyBiasModel, BiasKind, FullStateMlpBias, IdentifiedBias, ModelBasedBias, MotionResidualBias,
+    PaperMlpBias, PhysicalParams, ResidualMlpBias, Support,
 };
 use crate::robot_source::{bundled_mico, RobotSource};
 
@@ -146,8 +146,61 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
             }
             push_normalization(&mut tensors, "", m.input(), m.output());
         }
+        AnyBiasModel::Identified(m) => {
+            meta.insert("features".into(), IDENTIFIED_FEATURES.into());
+            encode_identified(m, "", &mut tensors, &mut meta);
+        }
+        AnyBiasModel::MotionResidual(m) => {
+            meta.insert("features".into(), MOTION_FEATURES.into());
+            meta.insert("baseline".into(), IDENTIFIED_FEATURES.into());
+            meta.insert("layers".into(), json(&m.members()[0].sizes()));
+            meta.insert("members".into(), m.members().len().to_string());
+            meta.insert("activation".into(), "relu".into());
+            meta.insert("normalization".into(), MOTION_RULE.into());
+            meta.insert("aleatoric_std".into(), json(&m.aleatoric_std()));
+            meta.insert("baseline_std".into(), json(&m.baseline_std()));
+            meta.insert("support_width".into(), json(&m.support().width));
+            encode_identified(m.baseline(), "baseline.", &mut tensors, &mut meta);
+            for (k, member) in m.members().iter().enumerate() {
+                push_layers(&mut tensors, &format!("members.{k}."), member);
+            }
+            push_normalization(&mut tensors, "", m.input(), m.output());
+            let sup = m.support();
+            for (name, v) in [
+                ("support_lo", &sup.lo),
+                ("support_hi", &sup.hi),
+                ("support_scale", &sup.scale),
+            ] {
+                tensors.push(Tensor {
+                    name: name.into(),
+                    shape: vec![v.len()],
+                    data: v.clone(),
+                });
+            }
+        }
     }
     (tensors, meta)
+}
+
+/// The `features` of an identified model and the `baseline` of a motion-residual one.
+const IDENTIFIED_FEATURES: &str = "inertial_parameters_offset_coulomb_viscous_asymmetry";
+/// The `features` of a motion-residual model.
+const MOTION_FEATURES: &str = "sin_cos_dir_absdir_qd_qdd";
+const MOTION_RULE: &str = "y = baseline(q, qd, qdd) + w(q, qd, qdd) * (mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean), w = support weight";
+
+/// An identified model: its friction terms as a model-based baseline, and `theta` `[n, 10]`.
+fn encode_identified(
+    m: &IdentifiedBias,
+    prefix: &str,
+    tensors: &mut Vec<Tensor>,
+    meta: &mut HashMap<String, String>,
+) {
+    encode_baseline(m.friction(), prefix, tensors, meta);
+    tensors.push(Tensor {
+        name: format!("{prefix}theta"),
+        shape: vec![m.dof(), tg_kinematics::PARAMS_PER_BODY],
+        data: m.theta().to_vec(),
+    });
 }
 
 /// The `features` of a model-based model and the `baseline` of a residual one: the terms of
@@ -597,6 +650,25 @@ fn decode(
             };
             decode_residual_mlp(&meta, &mut reader, base, residual_std)?.into()
         }
+        BiasKind::Identified => {
+            meta.expect("features", IDENTIFIED_FEATURES)?;
+            let base = ResidualBase {
+                robot,
+                dof,
+                joint_names: &joint_names,
+            };
+            let m = decode_identified(&meta, &mut reader, &base, "", residual_std)?;
+            reader.finish(kind.name(), "[]")?;
+            m.into()
+        }
+        BiasKind::MotionResidual => {
+            let base = ResidualBase {
+                robot,
+                dof,
+                joint_names: &joint_names,
+            };
+            decode_motion_residual(&meta, &mut reader, base, residual_std)?.into()
+        }
     };
     if kind != BiasKind::None {
         model.set_joint_names(joint_names)?;
@@ -973,4 +1045,104 @@ fn rebuild_robot(
         }
     };
     Ok((robot, source))
+}
+
+/// An identified model (or a motion-residual model's baseline) under `prefix`.
+fn decode_identified(
+    meta: &Meta<'_>,
+    reader: &mut Reader<'_>,
+    base: &ResidualBase<'_>,
+    prefix: &str,
+    residual_std: Vec<f64>,
+) -> Result<IdentifiedBias, CalibrationError> {
+    let dof = base.dof;
+    let params = read_params(reader, prefix, dof, BaselineTerms::Ripple)?;
+    let theta = reader.get(
+        &format!("{prefix}theta"),
+        &[dof, tg_kinematics::PARAMS_PER_BODY],
+    )?;
+    let friction = baseline(
+        meta,
+        params,
+        base.robot,
+        dof,
+        base.joint_names,
+        meta.direction()?,
+        vec![0.0; dof],
+    )?;
+    IdentifiedBias::new(friction, theta, residual_std)
+        .map_err(|e| bad_meta(meta.file, "features", e.to_string()))
+}
+
+/// The identified baseline plus an ensemble on (q, qd, qdd) with its support.
+fn decode_motion_residual(
+    meta: &Meta<'_>,
+    reader: &mut Reader<'_>,
+    base: ResidualBase<'_>,
+    residual_std: Vec<f64>,
+) -> Result<MotionResidualBias, CalibrationError> {
+    let (file, dof) = (meta.file, base.dof);
+    meta.expect("features", MOTION_FEATURES)?;
+    meta.expect("baseline", IDENTIFIED_FEATURES)?;
+    let sizes = meta.layers()?;
+    let f = crate::models::MOTION_FEATURES_PER_JOINT * dof;
+    if sizes[0] != f || sizes[sizes.len() - 1] != dof {
+        return Err(bad_meta(
+            file,
+            "layers",
+            format!("{sizes:?}: a motion-residual model of {dof} joints maps {f} inputs to {dof} outputs"),
+        ));
+    }
+    let k: usize = meta
+        .get("members")?
+        .parse()
+        .map_err(|e| bad_meta(file, "members", format!("{e}")))?;
+    if !(1..=limits::MAX_MEMBERS).contains(&k) {
+        return Err(bad_meta(
+            file,
+            "members",
+            format!("{k} is not in 1..={}", limits::MAX_MEMBERS),
+        ));
+    }
+    let mut stds = Vec::new();
+    for key in ["aleatoric_std", "baseline_std"] {
+        let v: Vec<f64> = meta.json(key)?;
+        if v.len() != dof || v.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(bad_meta(
+                file,
+                key,
+                format!("{v:?}: needs {dof} finite values >= 0"),
+            ));
+        }
+        stds.push(v);
+    }
+    let width: f64 = meta.json("support_width")?;
+    let baseline = decode_identified(meta, reader, &base, "baseline.", vec![0.0; dof])?;
+    let members = (0..k)
+        .map(|m| reader.layers(&format!("members.{m}."), &sizes))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (input, output) = reader.normalization("", &sizes)?;
+    let support = Support {
+        lo: reader.get("support_lo", &[3 * dof])?,
+        hi: reader.get("support_hi", &[3 * dof])?,
+        scale: reader.get_positive("support_scale", &[3 * dof])?,
+        width,
+    };
+    reader.finish(
+        BiasKind::MotionResidual.name(),
+        &format!("{k} x {}", json(&sizes)),
+    )?;
+    let baseline_std = stds.pop().expect("two");
+    let aleatoric = stds.pop().expect("two");
+    MotionResidualBias::new(
+        baseline,
+        members,
+        input,
+        output,
+        aleatoric,
+        baseline_std,
+        support,
+        residual_std,
+    )
+    .map_err(|e| bad_meta(file, "support", e.to_string()))
 }

@@ -435,7 +435,7 @@ impl Robot {
     }
 }
 
-fn check_len(
+pub(crate) fn check_len(
     argument: &'static str,
     values: &[f64],
     expected: usize,

@@ -39,6 +39,7 @@ mod error;
 mod ik;
 mod limits;
 pub mod mico;
+mod regressor;
 mod robot;
 
 pub use algorithms::{
@@ -52,4 +53,5 @@ pub use error::KinematicsError;
 pub use ik::{IkOptions, IkReport};
 pub use limits::{read_urdf_file, UrdfLimits};
 pub use nalgebra;
+pub use regressor::PARAMS_PER_BODY;
 pub use robot::{ChainJoint, JointFrames, Robot, Workspace, STANDARD_GRAVITY};

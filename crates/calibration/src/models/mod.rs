@@ -3,10 +3,13 @@
 //! baseline's parameters and [`ModelBasedBias`]), `residual` ([`ResidualMlpBias`]); here the
 //! features the networks see, the kinds and the enum.
 
+mod identified;
 mod networks;
 mod physical;
 mod residual;
 
+pub(crate) use identified::motion_features;
+pub use identified::{IdentifiedBias, MotionResidualBias, Support, MOTION_FEATURES_PER_JOINT};
 pub use networks::{FullStateMlpBias, PaperMlpBias};
 pub(crate) use physical::harmonic;
 pub use physical::{ModelBasedBias, PhysicalParams, MAX_RIPPLE_ORDER_IN_FILE};
@@ -100,17 +103,32 @@ pub enum BiasKind {
     /// The model-based baseline plus an MLP ensemble on its residual, with a per-input sigma
     /// ([`ResidualMlpBias`]).
     ResidualMlp,
+    /// Identified rigid-body dynamics (inertial parameters fitted towards the URDF's) plus
+    /// friction, a function of (q, qd, qdd) ([`IdentifiedBias`]).
+    Identified,
+    /// The identified baseline plus an ensemble on (q, qd, qdd) that falls back on the
+    /// baseline away from its training data, with a sigma that grows there
+    /// ([`MotionResidualBias`]).
+    MotionResidual,
 }
 
 impl BiasKind {
     /// Every kind, in the order of the evaluation tables.
-    pub const ALL: [BiasKind; 5] = [
+    pub const ALL: [BiasKind; 7] = [
         BiasKind::None,
         BiasKind::ModelBased,
         BiasKind::PaperMlp,
         BiasKind::FullStateMlp,
         BiasKind::ResidualMlp,
+        BiasKind::Identified,
+        BiasKind::MotionResidual,
     ];
+
+    /// Whether the kind models the whole torque of motion, tau(q, qd, qdd), and trains on
+    /// the sensed torque with the data's accelerations (no inertia taken out first).
+    pub fn is_motion_aware(self) -> bool {
+        matches!(self, BiasKind::Identified | BiasKind::MotionResidual)
+    }
 
     /// The stable name ("none", "model-based", "paper-mlp", "full-state-mlp", "residual-mlp"),
     /// as returned by
@@ -122,6 +140,8 @@ impl BiasKind {
             BiasKind::PaperMlp => "paper-mlp",
             BiasKind::FullStateMlp => "full-state-mlp",
             BiasKind::ResidualMlp => "residual-mlp",
+            BiasKind::Identified => "identified",
+            BiasKind::MotionResidual => "motion-residual",
         }
     }
 }
@@ -142,7 +162,7 @@ impl std::str::FromStr for BiasKind {
             .ok_or_else(|| CalibrationError::InvalidConfig {
                 field: "kind",
                 message: format!(
-                    "unknown bias model kind '{s}' (none, model-based, paper-mlp, full-state-mlp, residual-mlp)"
+                    "unknown bias model kind '{s}' (none, model-based, paper-mlp, full-state-mlp, residual-mlp, identified, motion-residual)"
                 ),
             })
     }
@@ -178,6 +198,22 @@ pub enum AnyBiasModel {
     FullStateMlp(FullStateMlpBias),
     /// The baseline plus the residual ensemble.
     ResidualMlp(ResidualMlpBias),
+    /// Identified dynamics plus friction.
+    Identified(IdentifiedBias),
+    /// The identified baseline plus the ensemble that knows where its data were.
+    MotionResidual(MotionResidualBias),
+}
+
+impl From<IdentifiedBias> for AnyBiasModel {
+    fn from(m: IdentifiedBias) -> Self {
+        AnyBiasModel::Identified(m)
+    }
+}
+
+impl From<MotionResidualBias> for AnyBiasModel {
+    fn from(m: MotionResidualBias) -> Self {
+        AnyBiasModel::MotionResidual(m)
+    }
 }
 
 impl From<NoBias> for AnyBiasModel {
@@ -216,6 +252,8 @@ impl AnyBiasModel {
             AnyBiasModel::PaperMlp(_) => BiasKind::PaperMlp,
             AnyBiasModel::FullStateMlp(_) => BiasKind::FullStateMlp,
             AnyBiasModel::ResidualMlp(_) => BiasKind::ResidualMlp,
+            AnyBiasModel::Identified(_) => BiasKind::Identified,
+            AnyBiasModel::MotionResidual(_) => BiasKind::MotionResidual,
         }
     }
 
@@ -227,6 +265,8 @@ impl AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => Some(m.direction),
             AnyBiasModel::FullStateMlp(m) => Some(m.direction),
             AnyBiasModel::ResidualMlp(m) => Some(m.direction()),
+            AnyBiasModel::Identified(m) => Some(m.direction()),
+            AnyBiasModel::MotionResidual(m) => Some(m.direction()),
         }
     }
 
@@ -238,6 +278,8 @@ impl AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.joint_names.as_deref(),
             AnyBiasModel::FullStateMlp(m) => m.joint_names.as_deref(),
             AnyBiasModel::ResidualMlp(m) => m.joint_names.as_deref(),
+            AnyBiasModel::Identified(m) => m.joint_names.as_deref(),
+            AnyBiasModel::MotionResidual(m) => m.joint_names.as_deref(),
         }
     }
 
@@ -253,6 +295,8 @@ impl AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.joint_names = names,
             AnyBiasModel::FullStateMlp(m) => m.joint_names = names,
             AnyBiasModel::ResidualMlp(m) => m.joint_names = names,
+            AnyBiasModel::Identified(m) => m.joint_names = names,
+            AnyBiasModel::MotionResidual(m) => m.joint_names = names,
         }
         Ok(())
     }
@@ -264,6 +308,8 @@ impl AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.residual_std = residual_std,
             AnyBiasModel::FullStateMlp(m) => m.residual_std = residual_std,
             AnyBiasModel::ResidualMlp(m) => m.residual_std = residual_std,
+            AnyBiasModel::Identified(m) => m.residual_std = residual_std,
+            AnyBiasModel::MotionResidual(m) => m.residual_std = residual_std,
         }
     }
 
@@ -275,6 +321,8 @@ impl AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m,
             AnyBiasModel::FullStateMlp(m) => m,
             AnyBiasModel::ResidualMlp(m) => m,
+            AnyBiasModel::Identified(m) => m,
+            AnyBiasModel::MotionResidual(m) => m,
         }
     }
 }
@@ -287,6 +335,8 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.dof(),
             AnyBiasModel::FullStateMlp(m) => m.dof(),
             AnyBiasModel::ResidualMlp(m) => m.dof(),
+            AnyBiasModel::Identified(m) => m.dof(),
+            AnyBiasModel::MotionResidual(m) => m.dof(),
         }
     }
 
@@ -297,6 +347,8 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.workspace_shape(),
             AnyBiasModel::FullStateMlp(m) => m.workspace_shape(),
             AnyBiasModel::ResidualMlp(m) => m.workspace_shape(),
+            AnyBiasModel::Identified(m) => m.workspace_shape(),
+            AnyBiasModel::MotionResidual(m) => m.workspace_shape(),
         }
     }
 
@@ -307,6 +359,8 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.workspace(),
             AnyBiasModel::FullStateMlp(m) => m.workspace(),
             AnyBiasModel::ResidualMlp(m) => m.workspace(),
+            AnyBiasModel::Identified(m) => m.workspace(),
+            AnyBiasModel::MotionResidual(m) => m.workspace(),
         }
     }
 
@@ -318,6 +372,8 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.predict(q, qd, ws, tau_bias),
             AnyBiasModel::FullStateMlp(m) => m.predict(q, qd, ws, tau_bias),
             AnyBiasModel::ResidualMlp(m) => m.predict(q, qd, ws, tau_bias),
+            AnyBiasModel::Identified(m) => m.predict(q, qd, ws, tau_bias),
+            AnyBiasModel::MotionResidual(m) => m.predict(q, qd, ws, tau_bias),
         }
     }
 
@@ -336,6 +392,8 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
             AnyBiasModel::FullStateMlp(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
             AnyBiasModel::ResidualMlp(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
+            AnyBiasModel::Identified(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
+            AnyBiasModel::MotionResidual(m) => m.predict_with_std(q, qd, ws, tau_bias, tau_std),
         }
     }
 
@@ -346,10 +404,114 @@ impl BiasModel for AnyBiasModel {
             AnyBiasModel::PaperMlp(m) => m.residual_std(),
             AnyBiasModel::FullStateMlp(m) => m.residual_std(),
             AnyBiasModel::ResidualMlp(m) => m.residual_std(),
+            AnyBiasModel::Identified(m) => m.residual_std(),
+            AnyBiasModel::MotionResidual(m) => m.residual_std(),
         }
     }
 
     fn kind_name(&self) -> &'static str {
         self.kind().name()
+    }
+}
+
+/// The URDF's inertial torque M(q) qdd into `out` (`n`), with `scratch` (`n`) and the
+/// robot's workspace: what [`crate::FreeMotionDataset::without_inertia`] takes out of the data
+/// the quasi-static kinds train on, and so what they need added back to predict a torque of
+/// motion.
+fn add_urdf_inertia(
+    robot: &tg_kinematics::Robot,
+    kin: &mut tg_kinematics::Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    out: &mut [f64],
+) {
+    let n = out.len().min(crate::limits::MAX_DOF);
+    let (mut with, mut without) = ([0.0; crate::limits::MAX_DOF], [0.0; crate::limits::MAX_DOF]);
+    let zeros = [0.0; crate::limits::MAX_DOF];
+    let ok = robot
+        .inverse_dynamics(q, qd, qdd, kin, &mut with[..n])
+        .and_then(|()| robot.inverse_dynamics(q, qd, &zeros[..n], kin, &mut without[..n]));
+    if ok.is_err() {
+        out.fill(f64::NAN);
+        return;
+    }
+    for j in 0..n {
+        out[j] += with[j] - without[j];
+    }
+}
+
+impl AnyBiasModel {
+    /// The whole joint torque of free motion at (q, qd, qdd), the acceleration-aware
+    /// prediction an evaluation on moving data needs (the controller keeps
+    /// [`BiasModel::predict`]). The motion-aware kinds ([`BiasKind::is_motion_aware`]) model
+    /// it themselves; the quasi-static kinds, trained with the URDF's inertia taken out
+    /// ([`crate::TrainConfig::remove_inertia`]), predict their bias plus the URDF's
+    /// M(q) qdd when `inertia` names the robot and a workspace of it (pass `None` for a model
+    /// trained without removing inertia). Allocation-free; NaN for a foreign workspace.
+    ///
+    /// ```
+    /// use tg_calibration::{AnyBiasModel, NoBias};
+    /// use tg_kinematics::Robot;
+    /// let robot = Robot::mico();
+    /// let mut kin = robot.workspace();
+    /// let model = AnyBiasModel::from(NoBias::new(vec![0.0; 6]));
+    /// let mut ws = model.workspace();
+    /// let mut tau = [0.0; 6];
+    /// let q = [4.8, 2.9, 1.0, 4.2, 1.4, 1.3];
+    /// model.predict_torques(&q, &[0.0; 6], &[1.0; 6], &mut ws, Some((&robot, &mut kin)), &mut tau);
+    /// assert!(tau[0] > 0.0); // joint 1's inertia about its axis
+    /// ```
+    pub fn predict_torques(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        ws: &mut BiasWorkspace,
+        inertia: Option<(&tg_kinematics::Robot, &mut tg_kinematics::Workspace)>,
+        out: &mut [f64],
+    ) {
+        match self {
+            AnyBiasModel::Identified(m) => m.predict_torques(q, qd, qdd, ws, out),
+            AnyBiasModel::MotionResidual(m) => {
+                m.predict_torques_with_std(q, qd, qdd, ws, out, None)
+            }
+            other => {
+                other.predict(q, qd, ws, out);
+                if let Some((robot, kin)) = inertia {
+                    add_urdf_inertia(robot, kin, q, qd, qdd, out);
+                }
+            }
+        }
+    }
+
+    /// [`AnyBiasModel::predict_torques`] with the per-input sigma of
+    /// [`BiasModel::predict_with_std`] (the motion-residual kind's grows away from its
+    /// training data).
+    pub fn predict_torques_with_std(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        ws: &mut BiasWorkspace,
+        inertia: Option<(&tg_kinematics::Robot, &mut tg_kinematics::Workspace)>,
+        out: &mut [f64],
+        std: &mut [f64],
+    ) {
+        match self {
+            AnyBiasModel::Identified(m) => {
+                m.predict_torques(q, qd, qdd, ws, out);
+                std.copy_from_slice(m.residual_std());
+            }
+            AnyBiasModel::MotionResidual(m) => {
+                m.predict_torques_with_std(q, qd, qdd, ws, out, Some(std))
+            }
+            other => {
+                other.predict_with_std(q, qd, ws, out, std);
+                if let Some((robot, kin)) = inertia {
+                    add_urdf_inertia(robot, kin, q, qd, qdd, out);
+                }
+            }
+        }
     }
 }

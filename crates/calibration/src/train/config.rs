@@ -168,8 +168,8 @@ impl TrainConfig {
     pub fn epochs_of(&self, kind: BiasKind) -> usize {
         match kind {
             BiasKind::PaperMlp | BiasKind::FullStateMlp => self.epochs,
-            BiasKind::ResidualMlp => self.residual_epochs,
-            BiasKind::None | BiasKind::ModelBased => 0,
+            BiasKind::ResidualMlp | BiasKind::MotionResidual => self.residual_epochs,
+            BiasKind::None | BiasKind::ModelBased | BiasKind::Identified => 0,
         }
     }
 
@@ -185,11 +185,12 @@ impl TrainConfig {
     /// assert!(unused[0].contains("'epochs'") && unused[0].contains("residual_epochs"));
     /// ```
     pub fn unused_settings(&self, kind: BiasKind) -> Vec<String> {
-        use BiasKind::{FullStateMlp, ModelBased, PaperMlp, ResidualMlp};
+        use BiasKind::{FullStateMlp, ModelBased, MotionResidual, PaperMlp, ResidualMlp};
         let d = TrainConfig::default();
         let networks: &[BiasKind] = &[PaperMlp, FullStateMlp];
-        let trained: &[BiasKind] = &[PaperMlp, FullStateMlp, ResidualMlp];
-        let residual: &[BiasKind] = &[ResidualMlp];
+        let trained: &[BiasKind] = &[PaperMlp, FullStateMlp, ResidualMlp, MotionResidual];
+        let residual: &[BiasKind] = &[ResidualMlp, MotionResidual];
+        let gain: &[BiasKind] = &[ResidualMlp];
         let baseline: &[BiasKind] = &[ModelBased, ResidualMlp];
         let fields: [(&str, bool, &[BiasKind], &str); 11] = [
             (
@@ -244,7 +245,7 @@ impl TrainConfig {
             (
                 "residual_gain_holdout",
                 self.residual_gain_holdout != d.residual_gain_holdout,
-                residual,
+                gain,
                 "",
             ),
             (
@@ -258,7 +259,7 @@ impl TrainConfig {
             .into_iter()
             .filter(|(_, set, kinds, _)| *set && !kinds.contains(&kind))
             .map(|(field, _, _, instead)| {
-                let hint = if kind == ResidualMlp && !instead.is_empty() {
+                let hint = if residual.contains(&kind) && !instead.is_empty() {
                     format!(" (the residual ensemble uses '{instead}')")
                 } else {
                     String::new()

@@ -6,6 +6,7 @@
 mod config;
 mod degenerate;
 mod epochs;
+mod motion;
 mod physical;
 mod residual;
 
@@ -24,6 +25,7 @@ use crate::models::{AnyBiasModel, BiasKind, FullStateMlpBias, ModelBasedBias, Pa
 pub use config::TrainConfig;
 use degenerate::{check_report_finite, check_trainable};
 use epochs::{full_state_job, paper_jobs, EpochLog, NetJob, NetJobs};
+pub use motion::{IDENTIFICATION_RIDGE, SUPPORT_WIDTH};
 use physical::fit_physical;
 pub use physical::MAX_RIPPLE_ORDER;
 use residual::{calibrate_uncertainty, gain_holdout, ResidualJob};
@@ -157,6 +159,10 @@ pub fn train(
     let mut warnings = cfg.unused_settings(kind);
     warnings.extend(constant_efforts);
     check_trainable(train, val, &mut warnings)?;
+    if kind.is_motion_aware() {
+        let robot = baseline_robot(robot, kind.name())?;
+        return motion::train_motion(kind, train, val, cfg, robot, warnings, progress);
+    }
     let n = train.dof();
     let quasi_static;
     let (train, val) = match robot {
@@ -189,6 +195,9 @@ pub fn train(
             fit_residual(robot, &mut run)?
         }
         BiasKind::PaperMlp | BiasKind::FullStateMlp => fit_networks(kind, &mut run)?,
+        BiasKind::Identified | BiasKind::MotionResidual => {
+            unreachable!("the motion-aware kinds returned above")
+        }
     };
     finish(kind, fitted, robot, run)
 }

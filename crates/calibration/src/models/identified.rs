@@ -1,0 +1,566 @@
+//! The motion-aware models: [`IdentifiedBias`], the arm's rigid-body dynamics with identified
+//! inertial parameters plus friction, and [`MotionResidualBias`], that baseline plus an
+//! ensemble on what it leaves, which falls back on the baseline away from its training data.
+//!
+//! Both predict the whole joint torque of free motion, tau(q, qd, qdd)
+//! ([`IdentifiedBias::predict_torques`]); through [`BiasModel::predict`] (the controller's
+//! (q, qd) interface) they predict it at qdd = 0, the quasi-static bias a grasp needs.
+
+use tg_kinematics::{Robot, Workspace, PARAMS_PER_BODY};
+
+use super::{check_residual_std, ModelBasedBias};
+use crate::bias::{refuse, BiasModel, BiasWorkspace, WorkspaceShape};
+use crate::direction::Direction;
+use crate::error::CalibrationError;
+use crate::mlp::{Mlp, Normalization};
+use crate::robot_source::RobotSource;
+
+/// Number of features per joint of [`MotionResidualBias`]:
+/// `[sin q, cos q, dir(qd), |dir(qd)|, qd, qdd]`.
+pub const MOTION_FEATURES_PER_JOINT: usize = 6;
+
+/// The features of [`MotionResidualBias`], in blocks of `n`:
+/// `[sin q, cos q, dir(qd), |dir(qd)|, qd, qdd]`.
+#[inline]
+pub(crate) fn motion_features(
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    direction: &Direction,
+    out: &mut [f64],
+) {
+    let n = q.len();
+    for j in 0..n {
+        let (s, c) = q[j].sin_cos();
+        let d = direction.apply(qd[j]);
+        out[j] = s;
+        out[n + j] = c;
+        out[2 * n + j] = d;
+        out[3 * n + j] = d.abs();
+        out[4 * n + j] = qd[j];
+        out[5 * n + j] = qdd[j];
+    }
+}
+
+/// Identified rigid-body dynamics plus friction (Gaz et al., RA-L 2019, eqs. 1 and 11; the
+/// friction terms of [`crate::PhysicalParams`]):
+/// `tau_j = [Y(q, qd, qdd) theta]_j + offset_j + coulomb_j dir(qd_j)
+/// + asymmetry_j |dir(qd_j)| + viscous_j qd_j + eccentricity_j (sin q_j, cos q_j)`.
+///
+/// `theta` holds ten inertial parameters per body
+/// ([`tg_kinematics::Robot::inertial_parameters`]); they are fitted by least squares with a
+/// ridge penalty towards the URDF's values (a physically plausible prior, as Gaz et al.'s
+/// penalty method), so that what the excitation does not determine stays at the URDF. The
+/// friction and the robot (its kinematics, its [`RobotSource`] for the model file) live in an
+/// inner [`ModelBasedBias`] whose gravity term is replaced by the identified dynamics.
+#[derive(Clone, Debug)]
+pub struct IdentifiedBias {
+    pub(super) friction: ModelBasedBias,
+    theta: Vec<f64>,
+    pub(super) residual_std: Vec<f64>,
+    pub(super) joint_names: Option<Vec<String>>,
+    /// `n` zeros (the qdd of the quasi-static prediction), then the `n` dynamics torques.
+    shape: WorkspaceShape,
+}
+
+impl IdentifiedBias {
+    /// The model from its friction terms (a [`ModelBasedBias`] whose `gravity_scale` must be
+    /// 1: the identified dynamics replace the URDF's gravity) and the inertial parameters.
+    ///
+    /// # Errors
+    /// [`CalibrationError::DimensionMismatch`] for `theta` not of `10 n` values or a
+    /// `residual_std` of another length; [`CalibrationError::InvalidConfig`] for a non-finite
+    /// `theta` or a gravity scale other than 1.
+    pub fn new(
+        friction: ModelBasedBias,
+        theta: Vec<f64>,
+        residual_std: Vec<f64>,
+    ) -> Result<Self, CalibrationError> {
+        let n = friction.dof();
+        if theta.len() != PARAMS_PER_BODY * n {
+            return Err(CalibrationError::DimensionMismatch {
+                argument: "theta",
+                expected: PARAMS_PER_BODY * n,
+                actual: theta.len(),
+            });
+        }
+        if let Some(i) = theta.iter().position(|v| !v.is_finite()) {
+            return Err(CalibrationError::InvalidConfig {
+                field: "theta",
+                message: format!("parameter {i} (body {}) is {}", i / 10, theta[i]),
+            });
+        }
+        if friction.params.gravity_scale.iter().any(|g| *g != 1.0) {
+            return Err(CalibrationError::InvalidConfig {
+                field: "gravity_scale",
+                message: "an identified model's dynamics carry gravity; the scale must be 1".into(),
+            });
+        }
+        check_residual_std(&residual_std, n)?;
+        Ok(IdentifiedBias {
+            joint_names: friction.joint_names.clone(),
+            shape: WorkspaceShape::new("identified", n)
+                .with_buffer(2 * n)
+                .with_kinematics(),
+            friction,
+            theta,
+            residual_std,
+        })
+    }
+
+    /// The inertial parameters, ten per body.
+    pub fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+
+    /// The friction terms and the robot, as a model-based model (gravity scale 1).
+    pub fn friction(&self) -> &ModelBasedBias {
+        &self.friction
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.friction.robot
+    }
+
+    /// Where the robot came from.
+    pub fn source(&self) -> &RobotSource {
+        self.friction.source()
+    }
+
+    /// The direction convention.
+    pub fn direction(&self) -> Direction {
+        self.friction.direction
+    }
+
+    /// The whole joint torque at (q, qd, qdd) into `out`, with `dyn_out` (`n`) and `kin` as
+    /// scratch. NaN when the dynamics fail (inputs the caller did not validate).
+    #[inline]
+    fn torques_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        kin: &mut Workspace,
+        dyn_out: &mut [f64],
+        out: &mut [f64],
+    ) {
+        let robot = &self.friction.robot;
+        if robot
+            .inverse_dynamics_with_parameters(q, qd, qdd, &self.theta, kin, dyn_out)
+            .is_err()
+        {
+            out.fill(f64::NAN);
+            return;
+        }
+        let p = &self.friction.params;
+        let d = &self.friction.direction;
+        for j in 0..out.len() {
+            let (s, c) = q[j].sin_cos();
+            out[j] = p.torque(j, dyn_out[j], s, c, d.apply(qd[j]), qd[j]);
+        }
+    }
+
+    /// The whole joint torque of free motion at (q, qd, qdd), allocation-free. A workspace of
+    /// another shape gives NaN.
+    pub fn predict_torques(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        ws: &mut BiasWorkspace,
+        out: &mut [f64],
+    ) {
+        let n = self.dof();
+        let Some((buffer, Some(kin))) = ws.parts_for(&self.shape) else {
+            return refuse(out);
+        };
+        self.torques_into(q, qd, qdd, kin, &mut buffer[n..2 * n], out);
+    }
+
+    pub(super) fn predict_torques_unchecked_parts(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        kin: &mut Workspace,
+        scratch: &mut [f64],
+        out: &mut [f64],
+    ) {
+        self.torques_into(q, qd, qdd, kin, scratch, out);
+    }
+}
+
+impl BiasModel for IdentifiedBias {
+    fn dof(&self) -> usize {
+        self.friction.dof()
+    }
+
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+
+    fn workspace(&self) -> BiasWorkspace {
+        BiasWorkspace::new(self.shape.clone(), Some(&self.friction.robot))
+    }
+
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let n = self.dof();
+        let Some((buffer, Some(kin))) = ws.parts_for(&self.shape) else {
+            return refuse(tau_bias);
+        };
+        let (zeros, dyn_out) = buffer.split_at_mut(n);
+        zeros.fill(0.0);
+        self.torques_into(q, qd, zeros, kin, dyn_out, tau_bias);
+    }
+
+    fn residual_std(&self) -> &[f64] {
+        &self.residual_std
+    }
+
+    fn kind_name(&self) -> &'static str {
+        "identified"
+    }
+}
+
+/// Where the training data were, for the fallback: per raw input `(q, qd, qdd)` of every joint
+/// (`3 n` values), the training range `[lo, hi]` and a scale (the training std, floored).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Support {
+    /// Lower ends, `[q_1..n, qd_1..n, qdd_1..n]`.
+    pub lo: Vec<f64>,
+    /// Upper ends.
+    pub hi: Vec<f64>,
+    /// Scales (> 0) that distances outside the range are measured in.
+    pub scale: Vec<f64>,
+    /// The distance (in scales) at which the correction's weight falls to exp(-1).
+    pub width: f64,
+}
+
+impl Support {
+    /// The weight in [0, 1] of the learned correction at this input: 1 inside the training
+    /// ranges, exp(-(d / width)^2) at distance d (root sum of squares of the per-input
+    /// distances past the range, in scales) outside.
+    #[inline]
+    pub fn weight(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> f64 {
+        let n = q.len();
+        let mut d2 = 0.0;
+        for (block, x) in [q, qd, qdd].into_iter().enumerate() {
+            for j in 0..n {
+                let i = block * n + j;
+                let v = x[j];
+                let out = if v < self.lo[i] {
+                    self.lo[i] - v
+                } else if v > self.hi[i] {
+                    v - self.hi[i]
+                } else {
+                    0.0
+                };
+                let z = out / self.scale[i];
+                d2 += z * z;
+            }
+        }
+        if d2 == 0.0 {
+            1.0
+        } else {
+            (-d2 / (self.width * self.width)).exp()
+        }
+    }
+
+    fn validate(&self, n: usize) -> Result<(), CalibrationError> {
+        for (field, v) in [
+            ("support_lo", &self.lo),
+            ("support_hi", &self.hi),
+            ("support_scale", &self.scale),
+        ] {
+            if v.len() != 3 * n {
+                return Err(CalibrationError::DimensionMismatch {
+                    argument: field,
+                    expected: 3 * n,
+                    actual: v.len(),
+                });
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(CalibrationError::InvalidConfig {
+                    field,
+                    message: "values must be finite".into(),
+                });
+            }
+        }
+        if self.scale.iter().any(|s| *s <= 0.0)
+            || self.lo.iter().zip(&self.hi).any(|(l, h)| l > h)
+            || !(self.width.is_finite() && self.width > 0.0)
+        {
+            return Err(CalibrationError::InvalidConfig {
+                field: "support",
+                message: "scales and width must be > 0 and lo <= hi".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The identified baseline plus a deep ensemble on its residual, over the features
+/// `[sin q, cos q, dir(qd), |dir(qd)|, qd, qdd]` of every joint, that knows where its training
+/// data were (issue 32, item 6):
+///
+/// `tau = baseline(q, qd, qdd) + w(x) mean_k net_k(x)`, with `w` the [`Support`] weight (1 on
+/// the training ranges, falling to 0 away from them), and per joint
+/// `sigma^2 = w^2 (aleatoric^2 + var_k net_k(x)) + (1 - w^2) baseline_std^2`: inside the data
+/// the ensemble's spread plus the noise the held-out data showed; away from them the
+/// baseline's own held-out error, which is larger (the correction would not be needed
+/// otherwise). Far from the data the model is its physics baseline and says so.
+#[derive(Clone, Debug)]
+pub struct MotionResidualBias {
+    baseline: IdentifiedBias,
+    members: Vec<Mlp>,
+    input: Normalization,
+    output: Normalization,
+    aleatoric_std: Vec<f64>,
+    baseline_std: Vec<f64>,
+    support: Support,
+    pub(super) residual_std: Vec<f64>,
+    pub(super) joint_names: Option<Vec<String>>,
+    /// Buffer: baseline scratch (`2 n`: zeros, dynamics), features (`6 n`), normalised
+    /// features (`6 n`), the members' outputs (`K n`), network scratch.
+    shape: WorkspaceShape,
+}
+
+impl MotionResidualBias {
+    /// A model from its parts; members all `[6 n, ..., n]`.
+    ///
+    /// # Errors
+    /// [`CalibrationError::InvalidConfig`] naming `members`, `input`, `output`, `support` or
+    /// a std vector; [`CalibrationError::DimensionMismatch`] for vectors of the wrong length.
+    pub fn new(
+        baseline: IdentifiedBias,
+        members: Vec<Mlp>,
+        input: Normalization,
+        output: Normalization,
+        aleatoric_std: Vec<f64>,
+        baseline_std: Vec<f64>,
+        support: Support,
+        residual_std: Vec<f64>,
+    ) -> Result<Self, CalibrationError> {
+        let n = baseline.dof();
+        let f = MOTION_FEATURES_PER_JOINT * n;
+        let Some(first) = members.first() else {
+            return Err(CalibrationError::InvalidConfig {
+                field: "members",
+                message: "a motion-residual model needs at least one member network".into(),
+            });
+        };
+        let sizes = first.sizes().to_vec();
+        if first.n_inputs() != f || first.n_outputs() != n {
+            return Err(CalibrationError::InvalidConfig {
+                field: "members",
+                message: format!(
+                    "member widths {sizes:?}; a motion-residual model of {n} joints maps {f} inputs to {n} outputs"
+                ),
+            });
+        }
+        if let Some(k) = members.iter().position(|m| m.sizes() != sizes.as_slice()) {
+            return Err(CalibrationError::InvalidConfig {
+                field: "members",
+                message: format!("member {k} has other widths than member 0 {sizes:?}"),
+            });
+        }
+        for (field, norm, dim) in [("input", &input, f), ("output", &output, n)] {
+            if norm.dim() != dim
+                || norm.std.len() != dim
+                || norm.std.iter().any(|s| !(s.is_finite() && *s > 0.0))
+                || norm.mean.iter().any(|m| !m.is_finite())
+            {
+                return Err(CalibrationError::InvalidConfig {
+                    field,
+                    message: format!(
+                        "normalisation of {dim} features with finite means and stds > 0 expected"
+                    ),
+                });
+            }
+        }
+        check_residual_std(&aleatoric_std, n)?;
+        check_residual_std(&baseline_std, n)?;
+        check_residual_std(&residual_std, n)?;
+        support.validate(n)?;
+        let k = members.len();
+        let scratch = members.iter().map(Mlp::scratch_len).max().unwrap_or(0);
+        let shape = members.iter().fold(
+            WorkspaceShape::new("motion-residual", n)
+                .with_buffer(2 * n + 2 * f + k * n + scratch)
+                .with_kinematics(),
+            |shape, m| shape.with_network(m.sizes()),
+        );
+        Ok(MotionResidualBias {
+            joint_names: baseline.joint_names.clone(),
+            baseline,
+            members,
+            input,
+            output,
+            aleatoric_std,
+            baseline_std,
+            support,
+            residual_std,
+            shape,
+        })
+    }
+
+    /// The identified baseline.
+    pub fn baseline(&self) -> &IdentifiedBias {
+        &self.baseline
+    }
+
+    /// The ensemble members (normalised units).
+    pub fn members(&self) -> &[Mlp] {
+        &self.members
+    }
+
+    /// The input normalisation (`6 n` features).
+    pub fn input(&self) -> &Normalization {
+        &self.input
+    }
+
+    /// The output normalisation (`n` residual torques).
+    pub fn output(&self) -> &Normalization {
+        &self.output
+    }
+
+    /// Per-joint aleatoric std, N m.
+    pub fn aleatoric_std(&self) -> &[f64] {
+        &self.aleatoric_std
+    }
+
+    /// Per-joint held-out RMS of the baseline alone, N m: the sigma far from the data.
+    pub fn baseline_std(&self) -> &[f64] {
+        &self.baseline_std
+    }
+
+    /// Where the training data were.
+    pub fn support(&self) -> &Support {
+        &self.support
+    }
+
+    /// The direction convention (the baseline's).
+    pub fn direction(&self) -> Direction {
+        self.baseline.direction()
+    }
+
+    pub(crate) fn set_uncertainty(
+        &mut self,
+        aleatoric_std: Vec<f64>,
+        baseline_std: Vec<f64>,
+        residual_std: Vec<f64>,
+    ) {
+        self.aleatoric_std = aleatoric_std;
+        self.baseline_std = baseline_std;
+        self.residual_std = residual_std;
+    }
+
+    /// The whole joint torque and its sigma at (q, qd, qdd), allocation-free (`std` may be
+    /// skipped). A workspace of another shape gives NaN.
+    pub fn predict_torques_with_std(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        ws: &mut BiasWorkspace,
+        out: &mut [f64],
+        std: Option<&mut [f64]>,
+    ) {
+        let n = self.baseline.dof();
+        let f = MOTION_FEATURES_PER_JOINT * n;
+        let k = self.members.len();
+        let Some((buffer, Some(kin))) = ws.parts_for(&self.shape) else {
+            if let Some(s) = std {
+                refuse(s);
+            }
+            return refuse(out);
+        };
+        let (scratch_b, rest) = buffer.split_at_mut(2 * n);
+        let (raw, rest) = rest.split_at_mut(f);
+        let (x, rest) = rest.split_at_mut(f);
+        let (outputs, scratch) = rest.split_at_mut(k * n);
+        self.baseline
+            .predict_torques_unchecked_parts(q, qd, qdd, kin, &mut scratch_b[n..], out);
+        let w = self.support.weight(q, qd, qdd);
+        if w < 1e-12 {
+            // Far from the data: the baseline alone, without running the networks.
+            if let Some(s) = std {
+                s.copy_from_slice(&self.baseline_std);
+            }
+            return;
+        }
+        motion_features(q, qd, qdd, &self.baseline.direction(), raw);
+        for i in 0..f {
+            x[i] = (raw[i] - self.input.mean[i]) / self.input.std[i];
+        }
+        for (m, o) in self.members.iter().zip(outputs.chunks_exact_mut(n)) {
+            m.forward_unchecked(x, 1, o, scratch);
+        }
+        let kf = k as f64;
+        for j in 0..n {
+            let mean = (0..k).map(|m| outputs[m * n + j]).sum::<f64>() / kf;
+            let s = self.output.std[j];
+            out[j] += w * (mean * s + self.output.mean[j]);
+        }
+        if let Some(sd) = std {
+            for j in 0..n {
+                let mean = (0..k).map(|m| outputs[m * n + j]).sum::<f64>() / kf;
+                let var = if k > 1 {
+                    (0..k)
+                        .map(|m| (outputs[m * n + j] - mean).powi(2))
+                        .sum::<f64>()
+                        / (kf - 1.0)
+                } else {
+                    0.0
+                };
+                let s = self.output.std[j];
+                let (a, b) = (self.aleatoric_std[j], self.baseline_std[j]);
+                let w2 = w * w;
+                sd[j] = (w2 * (a * a + var * s * s) + (1.0 - w2) * b * b).sqrt();
+            }
+        }
+    }
+}
+
+impl BiasModel for MotionResidualBias {
+    fn dof(&self) -> usize {
+        self.baseline.dof()
+    }
+
+    fn workspace_shape(&self) -> &WorkspaceShape {
+        &self.shape
+    }
+
+    fn workspace(&self) -> BiasWorkspace {
+        BiasWorkspace::new(self.shape.clone(), Some(self.baseline.robot()))
+    }
+
+    /// At qdd = 0 (the quasi-static bias).
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+        let zeros = [0.0; crate::limits::MAX_DOF];
+        let n = q.len().min(crate::limits::MAX_DOF);
+        self.predict_torques_with_std(q, qd, &zeros[..n], ws, tau_bias, None);
+    }
+
+    fn predict_with_std(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        ws: &mut BiasWorkspace,
+        tau_bias: &mut [f64],
+        tau_std: &mut [f64],
+    ) {
+        let zeros = [0.0; crate::limits::MAX_DOF];
+        let n = q.len().min(crate::limits::MAX_DOF);
+        self.predict_torques_with_std(q, qd, &zeros[..n], ws, tau_bias, Some(tau_std));
+    }
+
+    fn residual_std(&self) -> &[f64] {
+        &self.residual_std
+    }
+
+    fn kind_name(&self) -> &'static str {
+        "motion-residual"
+    }
+}
