@@ -238,11 +238,11 @@ pub struct Support {
 }
 
 impl Support {
-    /// The weight in [0, 1] of the learned correction at this input: 1 inside the training
-    /// ranges, exp(-(d / width)^2) at distance d (root sum of squares of the per-input
-    /// distances past the range, in scales) outside.
+    /// The squared distance of this input from the training ranges, in [`Support::width`]s:
+    /// 0 inside every range, else the sum over the `3 n` inputs of the squared distance past
+    /// the range, in scales, divided by width^2.
     #[inline]
-    pub fn weight(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> f64 {
+    pub fn distance2(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> f64 {
         let n = q.len();
         let mut d2 = 0.0;
         for (block, x) in [q, qd, qdd].into_iter().enumerate() {
@@ -260,10 +260,18 @@ impl Support {
                 d2 += z * z;
             }
         }
+        d2 / (self.width * self.width)
+    }
+
+    /// The weight in [0, 1] of the learned correction at this input: exp(-distance2), 1 inside
+    /// the training ranges.
+    #[inline]
+    pub fn weight(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> f64 {
+        let d2 = self.distance2(q, qd, qdd);
         if d2 == 0.0 {
             1.0
         } else {
-            (-d2 / (self.width * self.width)).exp()
+            (-d2).exp()
         }
     }
 
@@ -304,12 +312,16 @@ impl Support {
 /// `[sin q, cos q, dir(qd), |dir(qd)|, qd, qdd]` of every joint, that knows where its training
 /// data were (issue 32, item 6):
 ///
-/// `tau = baseline(q, qd, qdd) + w(x) mean_k net_k(x)`, with `w` the [`Support`] weight (1 on
-/// the training ranges, falling to 0 away from them), and per joint
-/// `sigma^2 = w^2 (aleatoric^2 + var_k net_k(x)) + (1 - w^2) baseline_std^2`: inside the data
-/// the ensemble's spread plus the noise the held-out data showed; away from them the
+/// `tau = baseline(q, qd, qdd) + w(x) mean_k net_k(x)`, with `w = exp(-d^2)` the [`Support`]
+/// weight (1 on the training ranges, falling to 0 away from them; d the distance in widths),
+/// and per joint
+/// `sigma^2 = w^2 (aleatoric^2 + var_k net_k(x)) + (1 - w^2) baseline_std^2 (1 + d^2)^2`: inside
+/// the data the ensemble's spread plus the noise the held-out data showed; away from them the
 /// baseline's own held-out error, which is larger (the correction would not be needed
-/// otherwise). Far from the data the model is its physics baseline and says so.
+/// otherwise), growing with the distance, because identified parameters extrapolate too: what
+/// the excitation confounded with them (a sensor error that looks like gravity over part of a
+/// joint's range) is wrong elsewhere. Far from the data the model is its physics baseline and
+/// says so.
 #[derive(Clone, Debug)]
 pub struct MotionResidualBias {
     baseline: IdentifiedBias,
@@ -482,11 +494,16 @@ impl MotionResidualBias {
         let (outputs, scratch) = rest.split_at_mut(k * n);
         self.baseline
             .predict_torques_unchecked_parts(q, qd, qdd, kin, &mut scratch_b[n..], out);
-        let w = self.support.weight(q, qd, qdd);
+        let d2 = self.support.distance2(q, qd, qdd);
+        let w = if d2 == 0.0 { 1.0 } else { (-d2).exp() };
+        // The baseline's variance grows as (1 + d^2)^2: its std linearly in d^2.
+        let growth = (1.0 + d2) * (1.0 + d2);
         if w < 1e-12 {
             // Far from the data: the baseline alone, without running the networks.
             if let Some(s) = std {
-                s.copy_from_slice(&self.baseline_std);
+                for (s, b) in s.iter_mut().zip(&self.baseline_std) {
+                    *s = b * growth.sqrt();
+                }
             }
             return;
         }
@@ -517,7 +534,7 @@ impl MotionResidualBias {
                 let s = self.output.std[j];
                 let (a, b) = (self.aleatoric_std[j], self.baseline_std[j]);
                 let w2 = w * w;
-                sd[j] = (w2 * (a * a + var * s * s) + (1.0 - w2) * b * b).sqrt();
+                sd[j] = (w2 * (a * a + var * s * s) + (1.0 - w2) * b * b * growth).sqrt();
             }
         }
     }
