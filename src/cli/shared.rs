@@ -40,6 +40,12 @@ pub(crate) enum Kind {
     /// Residual learning: the physics baseline plus an ensemble of MLPs trained on what it
     /// leaves, with a per-input predictive sigma.
     ResidualMlp,
+    /// Identified rigid-body dynamics (inertial parameters fitted towards the URDF's, Gaz et al.
+    /// 2019) plus friction, on (q, qd, qdd); qdd estimated from qd when the log has none.
+    Identified,
+    /// The identified baseline plus an MLP ensemble on (q, qd, qdd) that falls back on the
+    /// baseline away from its training data, its sigma growing there.
+    MotionResidual,
     /// The simulated sensor's exact deterministic bias: the physical floor (simulation only).
     Oracle,
 }
@@ -53,6 +59,8 @@ impl Kind {
             Kind::PaperMlp => Some(BiasKind::PaperMlp),
             Kind::FullStateMlp => Some(BiasKind::FullStateMlp),
             Kind::ResidualMlp => Some(BiasKind::ResidualMlp),
+            Kind::Identified => Some(BiasKind::Identified),
+            Kind::MotionResidual => Some(BiasKind::MotionResidual),
             Kind::Oracle => None,
         }
     }

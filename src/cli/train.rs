@@ -146,8 +146,8 @@ pub(crate) fn run(args: TrainArgs, quiet: bool, cancel: &tg_app::Cancel) -> anyh
 fn set_epochs(cfg: &mut TrainConfig, kind: BiasKind, epochs: usize) -> anyhow::Result<()> {
     match kind {
         BiasKind::PaperMlp | BiasKind::FullStateMlp => cfg.epochs = epochs,
-        BiasKind::ResidualMlp => cfg.residual_epochs = epochs,
-        BiasKind::ModelBased | BiasKind::None => anyhow::bail!(
+        BiasKind::ResidualMlp | BiasKind::MotionResidual => cfg.residual_epochs = epochs,
+        BiasKind::ModelBased | BiasKind::None | BiasKind::Identified => anyhow::bail!(
             "--epochs does not apply to --kind {}: it is a least-squares fit in one pass, without epochs",
             kind.name()
         ),

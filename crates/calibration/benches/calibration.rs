@@ -9,8 +9,9 @@ use std::hint::black_box;
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
 use tg_calibration::{
-    AnyBiasModel, BiasKind, BiasModel, FreeMotionDataset, Mlp, ModelBasedBias, Optimizer,
-    PhysicalParams, ResidualMlpBias, Simd, TrainConfig, Trainer,
+    AnyBiasModel, BiasKind, BiasModel, Direction, FreeMotionDataset, IdentifiedBias, Mlp,
+    ModelBasedBias, MotionResidualBias, Normalization, Optimizer, PhysicalParams, ResidualMlpBias,
+    Simd, Support, TrainConfig, Trainer,
 };
 use tg_kinematics::Robot;
 use tg_test_support::synthetic::{free_motion, SyntheticBias};
@@ -197,5 +198,127 @@ fn training_epochs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, inference, training_steps, training_epochs);
+/// A 7-joint arm (Panda-like proportions: alternating +-90 degree twists, 0.3-0.4 m links,
+/// 0.6-4 kg bodies) as URDF text, for the 7-joint inference figures.
+fn seven_joint_urdf() -> String {
+    let mut s = String::from("<robot name='arm7'><link name='base'/>");
+    for i in 1..=7 {
+        let (rpy, z) = if i % 2 == 0 {
+            ("1.5708 0 0", 0.0)
+        } else {
+            ("-1.5708 0 0", 0.33)
+        };
+        let m = 4.0 - 0.5 * i as f64;
+        s += &format!(
+            "<link name='l{i}'><inertial><origin xyz='0.01 -0.02 0.05'/><mass value='{m}'/>\
+             <inertia ixx='0.02' ixy='0.001' ixz='0' iyy='0.02' iyz='0' izz='0.01'/></inertial></link>\
+             <joint name='j{i}' type='revolute'><parent link='{}'/><child link='l{i}'/>\
+             <origin xyz='0 0 {z}' rpy='{rpy}'/><axis xyz='0 0 1'/>\
+             <limit lower='-2.8' upper='2.8' effort='87' velocity='2.2'/></joint>",
+            if i == 1 { "base".to_string() } else { format!("l{}", i - 1) }
+        );
+    }
+    s + "</robot>"
+}
+
+/// Per-sample inference of the 7-joint residual models (issue 32: <= 3 us): the residual MLP
+/// on (q, qd) and the motion-residual model on (q, qd, qdd) with its sigma, default widths
+/// (5 members of one hidden layer of 32).
+fn inference_7_joint(c: &mut Criterion) {
+    let robot = Robot::from_urdf_str(&seven_joint_urdf(), "base", "l7").unwrap();
+    let n = 7;
+    let direction = Direction::default();
+    let baseline =
+        ModelBasedBias::new(&robot, PhysicalParams::nominal(n), direction, vec![0.1; n]).unwrap();
+    let members = |inputs: usize| -> Vec<Mlp> {
+        (0..5)
+            .map(|k| Mlp::new(&[inputs, 32, n], k).unwrap())
+            .collect()
+    };
+    let residual = ResidualMlpBias::new(
+        baseline.clone(),
+        members(5 * n),
+        Normalization::identity(5 * n),
+        Normalization::identity(n),
+        vec![0.05; n],
+        vec![0.06; n],
+    )
+    .unwrap();
+    let identified =
+        IdentifiedBias::new(baseline, robot.inertial_parameters(), vec![0.1; n]).unwrap();
+    let support = Support {
+        lo: vec![-1.0; 3 * n],
+        hi: vec![1.0; 3 * n],
+        scale: vec![0.5; 3 * n],
+        width: 1.0,
+    };
+    let motion = MotionResidualBias::new(
+        identified.clone(),
+        members(6 * n),
+        Normalization::identity(6 * n),
+        Normalization::identity(n),
+        vec![0.05; n],
+        vec![0.2; n],
+        support,
+        vec![0.06; n],
+    )
+    .unwrap();
+    let inputs: Vec<[f64; 21]> = (0..997)
+        .map(|k| {
+            let s = k as f64 * 0.013;
+            let mut x = [0.0; 21];
+            for j in 0..n {
+                x[j] = (s + j as f64).sin();
+                x[n + j] = 1.2 * (1.3 * s + j as f64).cos();
+                x[2 * n + j] = 0.8 * (0.7 * s - j as f64).sin();
+            }
+            x
+        })
+        .collect();
+    let mut group = c.benchmark_group("inference-7-joint-sample");
+    let residual: AnyBiasModel = residual.into();
+    let motion: AnyBiasModel = motion.into();
+    let identified: AnyBiasModel = identified.into();
+    let (mut out, mut sigma, mut k) = ([0.0; 7], [0.0; 7], 0);
+    let mut ws = residual.workspace();
+    group.bench_function("residual-mlp-predict-with-std", |b| {
+        b.iter(|| {
+            k = (k + 1) % inputs.len();
+            let x = black_box(&inputs[k]);
+            residual.predict_with_std(&x[..7], &x[7..14], &mut ws, &mut out, &mut sigma);
+            black_box(sigma[0])
+        })
+    });
+    for (name, model) in [
+        ("identified-predict-torques", &identified),
+        ("motion-residual-predict-torques-with-std", &motion),
+    ] {
+        let mut ws = model.workspace();
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) % inputs.len();
+                let x = black_box(&inputs[k]);
+                model.predict_torques_with_std(
+                    &x[..7],
+                    &x[7..14],
+                    &x[14..],
+                    &mut ws,
+                    None,
+                    &mut out,
+                    &mut sigma,
+                );
+                black_box(sigma[0])
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    inference,
+    inference_7_joint,
+    training_steps,
+    training_epochs
+);
 criterion_main!(benches);

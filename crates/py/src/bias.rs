@@ -34,6 +34,11 @@ use crate::pyjson::to_py;
 /// - ``"residual-mlp"``: the model-based baseline plus an ensemble of 5 MLPs on what it leaves,
 ///   with a per-input sigma that grows away from the training data (its own epochs and batch:
 ///   ``epochs`` and ``batch_size`` do not apply; ``hidden`` sets each member's widths).
+/// - ``"identified"``: the arm's rigid-body dynamics with inertial parameters identified by
+///   least squares towards the URDF's (Gaz et al. 2019) plus friction; trained on the sensed
+///   torque with qdd (estimated from qd and ``t``), it predicts at qdd = 0 here.
+/// - ``"motion-residual"``: the identified baseline plus an ensemble on (q, qd, qdd) that falls
+///   back on the baseline away from its training data, with a sigma that grows there.
 /// - ``"none"``: tau_bias = 0.
 ///
 /// dir(qd) is the smooth sign tanh(qd / eps) (default eps = 0.01 rad/s) or a deadband sign.
@@ -121,7 +126,7 @@ impl WorkspacePool {
 fn parse_kind(kind: &str) -> PyResult<BiasKind> {
     kind.parse().map_err(|_| {
         input_error(format!(
-            "argument 'kind' must be one of 'paper-mlp', 'full-state-mlp', 'model-based', 'residual-mlp', 'none', got '{kind}'"
+            "argument 'kind' must be one of 'paper-mlp', 'full-state-mlp', 'model-based', 'residual-mlp', 'identified', 'motion-residual', 'none', got '{kind}'"
         ))
     })
 }
@@ -350,7 +355,7 @@ impl BiasModel {
             if let Some(h) = hidden {
                 match kind {
                     BiasKind::FullStateMlp => cfg.full_state_hidden = h,
-                    BiasKind::ResidualMlp => cfg.residual_hidden = h,
+                    BiasKind::ResidualMlp | BiasKind::MotionResidual => cfg.residual_hidden = h,
                     _ => cfg.paper_hidden = h,
                 }
             }
@@ -584,7 +589,8 @@ impl BiasModel {
         })
     }
 
-    /// "none", "model-based", "paper-mlp", "full-state-mlp" or "residual-mlp".
+    /// "none", "model-based", "paper-mlp", "full-state-mlp", "residual-mlp", "identified" or
+    /// "motion-residual".
     #[getter]
     fn kind(&self) -> &'static str {
         self.model.kind().name()

@@ -27,7 +27,7 @@ fn kind(argument: &str, name: &str) -> PyResult<BiasKind> {
     name.parse().map_err(|_| {
         input_error(format!(
             "argument '{argument}' must be one of 'none', 'model-based', 'paper-mlp', \
-             'full-state-mlp', 'residual-mlp', got '{name}'"
+             'full-state-mlp', 'residual-mlp', 'identified', 'motion-residual', got '{name}'"
         ))
     })
 }

@@ -333,9 +333,52 @@ pub struct MotionResidualBias {
     support: Support,
     pub(super) residual_std: Vec<f64>,
     pub(super) joint_names: Option<Vec<String>>,
+    /// For members of one hidden layer (the default): their first layers stacked into one
+    /// `[6 n -> K h1]` layer with the input normalisation folded in, and their output layers
+    /// as `[K, h1, n]` weights then `[K, n]` biases (derived from `members`, not stored), so
+    /// that a tick runs one wide matrix-vector product instead of K narrow ones, as
+    /// [`crate::ResidualMlpBias`] does.
+    fused: Option<(Mlp, Vec<f64>)>,
     /// Buffer: baseline scratch (`2 n`: zeros, dynamics), features (`6 n`), normalised
-    /// features (`6 n`), the members' outputs (`K n`), network scratch.
+    /// features (`6 n`), the members' outputs (`K n`), the fused hidden layer (`K h1`), network
+    /// scratch.
     shape: WorkspaceShape,
+}
+
+/// The fused layers of [`MotionResidualBias`] when every member has one hidden layer.
+fn fuse(
+    members: &[Mlp],
+    input: &Normalization,
+) -> Result<Option<(Mlp, Vec<f64>)>, CalibrationError> {
+    if members.iter().any(|m| m.n_layers() != 2) {
+        return Ok(None);
+    }
+    let f = members[0].n_inputs();
+    let (h1, n) = (members[0].sizes()[1], members[0].n_outputs());
+    let mut weights: Vec<f64> = members.iter().flat_map(|m| m.torch_weight(0)).collect();
+    let mut biases: Vec<f64> = members.iter().flat_map(|m| m.bias(0).to_vec()).collect();
+    for (row, b) in weights.chunks_exact_mut(f).zip(&mut biases) {
+        for ((w, m), sd) in row.iter_mut().zip(&input.mean).zip(&input.std) {
+            *b -= *w * m / sd;
+            *w /= sd;
+        }
+    }
+    let mut first = Mlp::zeros(&[f, members.len() * h1])?;
+    first.set_torch_layer(0, &weights, &biases)?;
+    let mut out = Vec::with_capacity(members.len() * (h1 + 1) * n);
+    for m in members {
+        // torch weight of the output layer: [n, h1]; stored here as [h1, n].
+        let w = m.torch_weight(1);
+        for h in 0..h1 {
+            for j in 0..n {
+                out.push(w[j * h1 + h]);
+            }
+        }
+    }
+    for m in members {
+        out.extend_from_slice(m.bias(1));
+    }
+    Ok(Some((first, out)))
 }
 
 impl MotionResidualBias {
@@ -396,10 +439,17 @@ impl MotionResidualBias {
         check_residual_std(&residual_std, n)?;
         support.validate(n)?;
         let k = members.len();
-        let scratch = members.iter().map(Mlp::scratch_len).max().unwrap_or(0);
+        let fused = fuse(&members, &input)?;
+        let hidden = fused.as_ref().map_or(0, |(first, _)| first.n_outputs());
+        let scratch = members
+            .iter()
+            .map(Mlp::scratch_len)
+            .chain(fused.iter().map(|(first, _)| first.scratch_len()))
+            .max()
+            .unwrap_or(0);
         let shape = members.iter().fold(
             WorkspaceShape::new("motion-residual", n)
-                .with_buffer(2 * n + 2 * f + k * n + scratch)
+                .with_buffer(2 * n + 2 * f + k * n + hidden + scratch)
                 .with_kinematics(),
             |shape, m| shape.with_network(m.sizes()),
         );
@@ -413,6 +463,7 @@ impl MotionResidualBias {
             baseline_std,
             support,
             residual_std,
+            fused,
             shape,
         })
     }
@@ -491,7 +542,12 @@ impl MotionResidualBias {
         let (scratch_b, rest) = buffer.split_at_mut(2 * n);
         let (raw, rest) = rest.split_at_mut(f);
         let (x, rest) = rest.split_at_mut(f);
-        let (outputs, scratch) = rest.split_at_mut(k * n);
+        let (outputs, rest) = rest.split_at_mut(k * n);
+        let hidden_len = self
+            .fused
+            .as_ref()
+            .map_or(0, |(first, _)| first.n_outputs());
+        let (hidden, scratch) = rest.split_at_mut(hidden_len);
         self.baseline
             .predict_torques_unchecked_parts(q, qd, qdd, kin, &mut scratch_b[n..], out);
         let d2 = self.support.distance2(q, qd, qdd);
@@ -508,11 +564,31 @@ impl MotionResidualBias {
             return;
         }
         motion_features(q, qd, qdd, &self.baseline.direction(), raw);
-        for i in 0..f {
-            x[i] = (raw[i] - self.input.mean[i]) / self.input.std[i];
-        }
-        for (m, o) in self.members.iter().zip(outputs.chunks_exact_mut(n)) {
-            m.forward_unchecked(x, 1, o, scratch);
+        if let Some((first, out_layers)) = &self.fused {
+            first.forward_unchecked(raw, 1, hidden, scratch);
+            let h1 = hidden_len / k;
+            let (w, b) = out_layers.split_at(k * h1 * n);
+            outputs.copy_from_slice(b);
+            for ((o, hk), wk) in outputs
+                .chunks_exact_mut(n)
+                .zip(hidden.chunks_exact(h1))
+                .zip(w.chunks_exact(h1 * n))
+            {
+                for (hv, row) in hk.iter().zip(wk.chunks_exact(n)) {
+                    // ReLU (NaN and -0 become +0, as the kernels').
+                    let a = if *hv > 0.0 { *hv } else { 0.0 };
+                    for (ov, wv) in o.iter_mut().zip(row) {
+                        *ov += a * wv;
+                    }
+                }
+            }
+        } else {
+            for i in 0..f {
+                x[i] = (raw[i] - self.input.mean[i]) / self.input.std[i];
+            }
+            for (m, o) in self.members.iter().zip(outputs.chunks_exact_mut(n)) {
+                m.forward_unchecked(x, 1, o, scratch);
+            }
         }
         let kf = k as f64;
         for j in 0..n {
@@ -579,5 +655,72 @@ impl BiasModel for MotionResidualBias {
 
     fn kind_name(&self) -> &'static str {
         "motion-residual"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::PhysicalParams;
+
+    /// The fused first layer (normalisation folded in) and the output loop give the member-by-
+    /// member result, to rounding, with and without the sigma, inside and outside the support.
+    #[test]
+    fn the_fused_layers_are_the_members_one_by_one() {
+        let robot = Robot::mico();
+        let n = 6;
+        let friction = ModelBasedBias::new(
+            &robot,
+            PhysicalParams::nominal(n),
+            Direction::default(),
+            vec![0.0; n],
+        )
+        .unwrap();
+        let baseline =
+            IdentifiedBias::new(friction, robot.inertial_parameters(), vec![0.0; n]).unwrap();
+        let members: Vec<Mlp> = (0..4).map(|k| Mlp::new(&[36, 16, 6], k).unwrap()).collect();
+        let input = Normalization {
+            mean: (0..36).map(|i| 0.01 * i as f64).collect(),
+            std: (0..36).map(|i| 0.5 + 0.02 * i as f64).collect(),
+        };
+        let support = Support {
+            lo: vec![2.0; 18],
+            hi: vec![4.0; 18],
+            scale: vec![0.3; 18],
+            width: 1.0,
+        };
+        let fast = MotionResidualBias::new(
+            baseline,
+            members,
+            input,
+            Normalization::identity(n),
+            vec![0.05; n],
+            vec![0.3; n],
+            support,
+            vec![0.06; n],
+        )
+        .unwrap();
+        assert!(fast.fused.is_some());
+        let slow = MotionResidualBias {
+            fused: None,
+            ..fast.clone()
+        };
+        let (mut wf, mut wsl) = (fast.workspace(), slow.workspace());
+        for k in 0..40 {
+            let s = k as f64 * 0.29;
+            let q: Vec<f64> = (0..n).map(|j| 3.0 + 1.5 * (s + j as f64).sin()).collect();
+            let qd: Vec<f64> = (0..n).map(|j| (1.3 * s + j as f64).cos()).collect();
+            let qdd: Vec<f64> = (0..n).map(|j| 3.0 * (0.7 * s - j as f64).sin()).collect();
+            let (mut a, mut sa, mut b, mut sb) = ([0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]);
+            fast.predict_torques_with_std(&q, &qd, &qdd, &mut wf, &mut a, Some(&mut sa));
+            slow.predict_torques_with_std(&q, &qd, &qdd, &mut wsl, &mut b, Some(&mut sb));
+            for j in 0..n {
+                assert!(
+                    (a[j] - b[j]).abs() < 1e-9 * (1.0 + b[j].abs()),
+                    "{k} {j}: {a:?} {b:?}"
+                );
+                assert!((sa[j] - sb[j]).abs() < 1e-9 * (1.0 + sb[j].abs()));
+            }
+        }
     }
 }

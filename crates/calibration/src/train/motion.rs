@@ -43,12 +43,51 @@ const MAX_IDENTIFICATION_SAMPLES: usize = 20_000;
 /// ([`Support::width`]).
 pub const SUPPORT_WIDTH: f64 = 1.0;
 
-/// Least squares of tau = Y(q, qd, qdd) theta + friction over `train` (which must carry qdd),
-/// with the ridge [`IDENTIFICATION_RIDGE`] pulling theta towards the robot's URDF values.
+/// Weighted least squares of tau = Y(q, qd, qdd) theta + friction over `train` (which must
+/// carry qdd), with the ridge [`IDENTIFICATION_RIDGE`] pulling theta towards the robot's URDF
+/// values. Two passes: the second weights each joint's rows by the inverse of the first pass's
+/// residual RMS on that joint, as identification does (Gaz et al. Sec. IV; Khalil and Dombre
+/// 12.6): the bodies near the hand act on every joint, and unweighted the large torques of the
+/// shoulder would decide the wrist's parameters.
 pub(super) fn fit_identified(
     robot: &Robot,
     train: &FreeMotionDataset,
     cfg: &TrainConfig,
+) -> Result<IdentifiedBias, CalibrationError> {
+    let n = train.dof();
+    let first = solve_identified(robot, train, cfg, &vec![1.0; n])?;
+    let mut ws = first.workspace();
+    let mut tau = vec![0.0; n];
+    let mut r2 = vec![0.0; n];
+    let qdd = train.qdd().unwrap_or_default();
+    for k in 0..train.len() {
+        first.predict_torques(
+            train.q_row(k),
+            train.qd_row(k),
+            &qdd[k * n..(k + 1) * n],
+            &mut ws,
+            &mut tau,
+        );
+        for j in 0..n {
+            r2[j] += (train.tau_row(k)[j] - tau[j]).powi(2);
+        }
+    }
+    let len = train.len().max(1) as f64;
+    let weights: Vec<f64> = r2
+        .iter()
+        .map(|v| 1.0 / (v / len).sqrt().max(1e-3))
+        .collect();
+    solve_identified(robot, train, cfg, &weights)
+}
+
+/// One weighted, ridge-regularised least-squares pass of [`fit_identified`]; `weights` per
+/// joint (N m^-1). The ridge is scaled by the mean squared weight so that its strength
+/// relative to the data does not depend on the weights' units.
+fn solve_identified(
+    robot: &Robot,
+    train: &FreeMotionDataset,
+    cfg: &TrainConfig,
+    weights: &[f64],
 ) -> Result<IdentifiedBias, CalibrationError> {
     let n = train.dof();
     let Some(qdd) = train.qdd() else {
@@ -67,23 +106,26 @@ pub(super) fn fit_identified(
     let stride = train.len().div_ceil(MAX_IDENTIFICATION_SAMPLES).max(1);
     let mut rows = 0usize;
     let mut row = vec![0.0; p];
+    let mut nz: Vec<usize> = Vec::with_capacity(p);
     for k in (0..train.len()).step_by(stride) {
         let (q, qd) = (train.q_row(k), train.qd_row(k));
         robot.dynamics_regressor(q, qd, &qdd[k * n..(k + 1) * n], &mut ws, &mut y)?;
         for j in 0..n {
+            let w = weights[j];
             row.fill(0.0);
-            row[..nt].copy_from_slice(&y[j * nt..(j + 1) * nt]);
+            for (r, v) in row[..nt].iter_mut().zip(&y[j * nt..(j + 1) * nt]) {
+                *r = w * v;
+            }
             let d = cfg.direction.apply(qd[j]);
             let f = nt + FRICTION_TERMS * j;
-            row[f] = 1.0;
-            row[f + 1] = d;
-            row[f + 2] = d.abs();
-            row[f + 3] = qd[j];
-            let b = train.tau_row(k)[j];
+            row[f] = w;
+            row[f + 1] = w * d;
+            row[f + 2] = w * d.abs();
+            row[f + 3] = w * qd[j];
+            let b = w * train.tau_row(k)[j];
             // Only the body columns of joints >= j and joint j's friction are non-zero.
-            let nz: Vec<usize> = (PARAMS_PER_BODY * j..nt)
-                .chain(f..f + FRICTION_TERMS)
-                .collect();
+            nz.clear();
+            nz.extend((PARAMS_PER_BODY * j..nt).chain(f..f + FRICTION_TERMS));
             for &a in &nz {
                 atb[a] += row[a] * b;
                 for &c in &nz {
@@ -93,7 +135,8 @@ pub(super) fn fit_identified(
         }
         rows += 1;
     }
-    let weight = IDENTIFICATION_RIDGE * rows as f64;
+    let mean_w2 = weights.iter().map(|w| w * w).sum::<f64>() / n as f64;
+    let weight = IDENTIFICATION_RIDGE * rows as f64 * mean_w2;
     let mut rhs_prior = DVector::<f64>::zeros(p);
     for i in 0..nt {
         let w = weight / PRIOR_SCALE[i % PARAMS_PER_BODY].powi(2);
@@ -102,7 +145,7 @@ pub(super) fn fit_identified(
     }
     // The friction terms are free; a whisper of ridge keeps a joint that never moved solvable.
     for i in nt..p {
-        ata[(i, i)] += 1e-9 * rows as f64 + 1e-12;
+        ata[(i, i)] += (1e-9 * rows as f64 + 1e-12) * mean_w2;
     }
     let rhs = atb + rhs_prior;
     let solution = match ata.clone().cholesky() {
