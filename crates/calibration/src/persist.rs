@@ -183,7 +183,8 @@ fn encode(model: &AnyBiasModel) -> (Vec<Tensor>, HashMap<String, String>) {
 }
 
 /// The `features` of an identified model and the `baseline` of a motion-residual one.
-const IDENTIFIED_FEATURES: &str = "inertial_parameters_offset_coulomb_viscous_asymmetry";
+const IDENTIFIED_FEATURES: &str =
+    "inertial_parameters_offset_coulomb_viscous_asymmetry_eccentricity";
 /// The `features` of a motion-residual model.
 const MOTION_FEATURES: &str = "sin_cos_dir_absdir_qd_qdd";
 const MOTION_RULE: &str = "y = baseline(q, qd, qdd) + w(q, qd, qdd) * (mean_k(members[k]((x - input_mean) / input_std)) * output_std + output_mean), w = support weight";

@@ -44,8 +44,9 @@ pub(crate) fn motion_features(
 
 /// Identified rigid-body dynamics plus friction (Gaz et al., RA-L 2019, eqs. 1 and 11; the
 /// friction terms of [`crate::PhysicalParams`]):
-/// `tau_j = [Y(q, qd, qdd) theta]_j + offset_j + coulomb_j dir(qd_j)
-/// + asymmetry_j |dir(qd_j)| + viscous_j qd_j + eccentricity_j (sin q_j, cos q_j)`.
+/// `tau_j = [Y(q, qd, qdd) theta]_j + offset_j + coulomb_j dir(qd_j) +
+/// asymmetry_j |dir(qd_j)| + viscous_j qd_j + e_sin_j sin q_j + e_cos_j cos q_j`, the last two
+/// terms the sensor's once-per-turn error.
 ///
 /// `theta` holds ten inertial parameters per body
 /// ([`tg_kinematics::Robot::inertial_parameters`]); they are fitted by least squares with a

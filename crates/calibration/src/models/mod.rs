@@ -451,7 +451,7 @@ impl AnyBiasModel {
     /// trained without removing inertia). Allocation-free; NaN for a foreign workspace.
     ///
     /// ```
-    /// use tg_calibration::{AnyBiasModel, NoBias};
+    /// use tg_calibration::{AnyBiasModel, BiasModel, NoBias};
     /// use tg_kinematics::Robot;
     /// let robot = Robot::mico();
     /// let mut kin = robot.workspace();

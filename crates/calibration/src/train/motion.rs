@@ -32,8 +32,10 @@ pub const IDENTIFICATION_RIDGE: f64 = 0.01;
 const PRIOR_SCALE: [f64; PARAMS_PER_BODY] =
     [1.0, 0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01];
 
-/// Friction columns per joint: offset, Coulomb, its asymmetry, viscous.
-const FRICTION_TERMS: usize = 4;
+/// Columns per joint besides the dynamics: offset, Coulomb friction, its asymmetry, viscous
+/// friction, and the sensor's once-per-turn error (sin q, cos q; on the KUKA log's wrist it is
+/// most of what the URDF leaves).
+const FRICTION_TERMS: usize = 6;
 
 /// Most samples the identification accumulates (evenly strided beyond): the normal equations
 /// of 16 n unknowns do not need more, and a 1 kHz log of minutes would cost seconds.
@@ -122,6 +124,9 @@ fn solve_identified(
             row[f + 1] = w * d;
             row[f + 2] = w * d.abs();
             row[f + 3] = w * qd[j];
+            let (sn, cs) = q[j].sin_cos();
+            row[f + 4] = w * sn;
+            row[f + 5] = w * cs;
             let b = w * train.tau_row(k)[j];
             // Only the body columns of joints >= j and joint j's friction are non-zero.
             nz.clear();
@@ -180,6 +185,8 @@ fn solve_identified(
         coulomb: fr(1),
         coulomb_asymmetry: fr(2),
         viscous: fr(3),
+        eccentricity_sin: fr(4),
+        eccentricity_cos: fr(5),
         ..PhysicalParams::nominal(n)
     };
     let friction = ModelBasedBias::new(robot, params, cfg.direction, vec![0.0; n])?;
