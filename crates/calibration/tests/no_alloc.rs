@@ -68,6 +68,25 @@ fn predict_does_not_allocate_for_any_kind() {
                 .unwrap();
         });
         assert_eq!(n, 0, "{kind}: predict_with_std allocated {n} times");
+        // The torque of motion (issue 32), with the URDF's inertia for the quasi-static kinds.
+        let mut kin = robot.workspace();
+        let qdd = [0.7, -0.4, 1.1, 0.2, -0.9, 0.5];
+        let n = allocations(|| {
+            for k in 0..va.len() {
+                model.predict_torques_with_std(
+                    va.q_row(k),
+                    va.qd_row(k),
+                    &qdd,
+                    &mut ws,
+                    Some((&robot, &mut kin)),
+                    &mut out,
+                    &mut sigma,
+                );
+                std::hint::black_box((&out, &sigma));
+            }
+        });
+        assert_eq!(n, 0, "{kind}: predict_torques_with_std allocated {n} times");
+        assert!(out.iter().all(|v| v.is_finite()), "{kind}: {out:?}");
         assert!(
             sigma.iter().all(|s| s.is_finite() && *s >= 0.0),
             "{kind}: {sigma:?}"
