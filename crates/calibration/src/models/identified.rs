@@ -179,16 +179,38 @@ impl IdentifiedBias {
         self.torques_into(q, qd, qdd, kin, &mut buffer[n..2 * n], out);
     }
 
-    pub(super) fn predict_torques_unchecked_parts(
+    /// As [`IdentifiedBias::predict_torques`], reusing sin q, cos q and dir(qd) from the
+    /// motion features `feats` (blocks of n) instead of a second sin_cos and tanh per joint.
+    pub(super) fn torques_with_features(
         &self,
         q: &[f64],
         qd: &[f64],
         qdd: &[f64],
+        feats: &[f64],
         kin: &mut Workspace,
         scratch: &mut [f64],
         out: &mut [f64],
     ) {
-        self.torques_into(q, qd, qdd, kin, scratch, out);
+        let n = out.len();
+        let robot = &self.friction.robot;
+        if robot
+            .inverse_dynamics_with_parameters(q, qd, qdd, &self.theta, kin, scratch)
+            .is_err()
+        {
+            out.fill(f64::NAN);
+            return;
+        }
+        let p = &self.friction.params;
+        for j in 0..n {
+            out[j] = p.torque(
+                j,
+                scratch[j],
+                feats[j],
+                feats[n + j],
+                feats[2 * n + j],
+                qd[j],
+            );
+        }
     }
 }
 
@@ -549,8 +571,9 @@ impl MotionResidualBias {
             .as_ref()
             .map_or(0, |(first, _)| first.n_outputs());
         let (hidden, scratch) = rest.split_at_mut(hidden_len);
+        motion_features(q, qd, qdd, &self.baseline.direction(), raw);
         self.baseline
-            .predict_torques_unchecked_parts(q, qd, qdd, kin, &mut scratch_b[n..], out);
+            .torques_with_features(q, qd, qdd, raw, kin, &mut scratch_b[n..], out);
         let d2 = self.support.distance2(q, qd, qdd);
         let w = if d2 == 0.0 { 1.0 } else { (-d2).exp() };
         // The baseline's variance grows as (1 + d^2)^2: its std linearly in d^2.
@@ -564,7 +587,6 @@ impl MotionResidualBias {
             }
             return;
         }
-        motion_features(q, qd, qdd, &self.baseline.direction(), raw);
         if let Some((first, out_layers)) = &self.fused {
             first.forward_unchecked(raw, 1, hidden, scratch);
             let h1 = hidden_len / k;
