@@ -516,7 +516,9 @@ impl MotionResidualBias {
         &self.aleatoric_std
     }
 
-    /// Per-joint held-out RMS of the baseline alone, N m: the sigma far from the data.
+    /// Per joint, N m, the sigma far from the data (before its growth with the distance): the
+    /// baseline's held-out RMS combined with the RMS of what the identification moved the
+    /// torques away from the URDF's (the physics that the data, not the prior, decided).
     pub fn baseline_std(&self) -> &[f64] {
         &self.baseline_std
     }

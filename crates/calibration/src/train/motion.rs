@@ -431,6 +431,42 @@ fn motion_rms(model: &AnyBiasModel, set: &FreeMotionDataset) -> (Vec<f64>, Vec<f
     )
 }
 
+/// Per joint, the RMS over `set` of Y (theta - theta_urdf): the torque the identified
+/// parameters add to the URDF's.
+fn identification_shift(
+    model: &IdentifiedBias,
+    robot: &Robot,
+    set: &FreeMotionDataset,
+) -> Result<Vec<f64>, CalibrationError> {
+    let n = set.dof();
+    let delta: Vec<f64> = model
+        .theta()
+        .iter()
+        .zip(robot.inertial_parameters())
+        .map(|(a, b)| a - b)
+        .collect();
+    let mut ws = robot.workspace();
+    let mut out = vec![0.0; n];
+    let mut r2 = vec![0.0; n];
+    let zeros = vec![0.0; n];
+    for k in 0..set.len() {
+        let qdd = set.qdd_row(k).unwrap_or(&zeros);
+        robot.inverse_dynamics_with_parameters(
+            set.q_row(k),
+            set.qd_row(k),
+            qdd,
+            &delta,
+            &mut ws,
+            &mut out,
+        )?;
+        for j in 0..n {
+            r2[j] += out[j] * out[j];
+        }
+    }
+    let len = set.len().max(1) as f64;
+    Ok(r2.iter().map(|v| (v / len).sqrt()).collect())
+}
+
 /// Trains a motion-aware kind on the sensed torques and the data's accelerations (estimated
 /// from qd when the data do not carry them).
 pub(super) fn train_motion(
@@ -480,7 +516,13 @@ pub(super) fn train_motion(
     let (rms, residual_std) = match &mut model {
         AnyBiasModel::MotionResidual(m) => {
             let base: AnyBiasModel = m.baseline().clone().into();
-            let (base_rms, _) = motion_rms(&base, &val);
+            let (held_out, _) = motion_rms(&base, &val);
+            // Far from the data the baseline's error is not its held-out error: what the
+            // excitation confounded with the identified parameters (a sensor error that looks
+            // like gravity over part of a joint's range) is wrong elsewhere. The sigma there
+            // also carries the size of what the identification moved away from the URDF.
+            let shift = identification_shift(m.baseline(), robot, &val)?;
+            let base_rms: Vec<f64> = (0..n).map(|j| held_out[j].hypot(shift[j])).collect();
             m.set_uncertainty(vec![0.0; n], base_rms.clone(), vec![0.0; n]);
             let probe: AnyBiasModel = m.clone().into();
             let (rms, spread2) = motion_rms(&probe, &val);
