@@ -90,18 +90,17 @@ pub struct PredictedTorques {
     pub inertia: String,
 }
 
-/// The torque a model predicts the sensors read on each sample of `data`: the model's bias at
-/// (q, q̇) plus the robot's motion torque of `inertia`: with [`Inertia::Mass`] the one training
-/// takes out, `data.tau − data.without_inertia(robot).tau` (M(q) q̈, q̈ from the log when it has
-/// one, else a central difference of q̇), with [`Inertia::RigidBody`] RNEA(q, q̇, q̈) − g(q).
-///
-/// This is the one place where a prediction in motion is made: an acceleration-aware model
-/// hooks in here.
+/// The torque a model predicts the sensors read on each sample of `data`, through
+/// [`AnyBiasModel::predict_torques_with_std`] (the one prediction in motion): the motion-aware
+/// kinds ([`tg_calibration::BiasKind::is_motion_aware`]) model the whole torque themselves; a
+/// quasi-static kind predicts its bias at (q, q̇) plus the robot's motion torque of `inertia`:
+/// with [`Inertia::Mass`] M(q) q̈ (what training takes out), with [`Inertia::RigidBody`]
+/// RNEA(q, q̇, q̈) − g(q), with [`Inertia::None`] nothing. q̈ is the log's own when it has one,
+/// else [`tg_calibration::estimate_qdd`] over ±40 ms.
 ///
 /// # Errors
 /// [`PipelineError::Calibration`] when the model, the data and the robot disagree on the joints,
-/// or the dynamics fail; [`PipelineError::Invalid`] for [`Inertia::RigidBody`] on a log without
-/// q̈.
+/// the stamps are out of order or the dynamics fail.
 pub fn predict_torques(
     model: &AnyBiasModel,
     data: &FreeMotionDataset,
@@ -113,68 +112,61 @@ pub fn predict_torques(
     let qdd_source = if data.qdd().is_some() {
         "qdd of the data set (logged, or estimated by the log's reader)"
     } else {
-        "qdd from a central difference of qd over about 10 ms"
+        "qdd by a least-squares slope of qd over 40 ms"
     };
-    let (mut tau, inertia) = match inertia {
-        Inertia::Mass => {
-            let quasi_static = data.without_inertia(robot)?;
-            let inertial: Vec<f64> = data
-                .tau()
-                .iter()
-                .zip(quasi_static.tau())
-                .map(|(a, b)| a - b)
-                .collect();
-            (inertial, format!("M(q) qdd of the robot, {qdd_source}"))
+    let data = tg_calibration::with_qdd_or_estimated(data)?;
+    let qdd = data.qdd().unwrap_or_default();
+    let motion_aware = model.kind().is_motion_aware();
+    let inertia_words = if motion_aware {
+        format!(
+            "the {} model's own (it models the torque of motion), {qdd_source}",
+            model.kind().name()
+        )
+    } else {
+        match inertia {
+            Inertia::Mass => format!("M(q) qdd of the robot, {qdd_source}"),
+            Inertia::RigidBody => format!("M(q) qdd + C(q, qd) qd of the robot, {qdd_source}"),
+            Inertia::None => "none (the model's output alone)".into(),
         }
-        Inertia::RigidBody => {
-            let Some(qdd) = data.qdd() else {
-                return Err(PipelineError::Invalid(
-                    "the rigid-body torque needs the log's joint accelerations (qdd), and this \
-                     log has none"
-                        .into(),
-                ));
-            };
-            let mut ws = robot.workspace();
-            let (mut rnea, mut g) = (vec![0.0; n], vec![0.0; n]);
-            let mut out = vec![0.0; data.len() * n];
-            for k in 0..data.len() {
-                let (q, qd) = (data.q_row(k), data.qd_row(k));
-                robot.inverse_dynamics(q, qd, &qdd[k * n..(k + 1) * n], &mut ws, &mut rnea)?;
-                robot.gravity_torques(q, &mut ws, &mut g)?;
-                for j in 0..n {
-                    out[k * n + j] = rnea[j] - g[j];
-                }
-            }
-            (
-                out,
-                format!("M(q) qdd + C(q, qd) qd of the robot, {qdd_source}"),
-            )
-        }
-        Inertia::None => (
-            vec![0.0; data.len() * n],
-            "none (the model's output alone)".into(),
-        ),
     };
+    let mut tau = vec![0.0; data.len() * n];
     let mut sigma = vec![0.0; data.len() * n];
     let mut ws = model.workspace();
-    let mut bias = vec![0.0; n];
+    let mut kin = robot.workspace();
+    let (mut rnea, mut g) = (vec![0.0; n], vec![0.0; n]);
     for k in 0..data.len() {
         let rows = k * n..(k + 1) * n;
-        model.predict_with_std(
-            data.q_row(k),
-            data.qd_row(k),
+        let (q, qd, a) = (data.q_row(k), data.qd_row(k), &qdd[rows.clone()]);
+        let mass = (!motion_aware && inertia == Inertia::Mass).then_some((robot, &mut kin));
+        model.predict_torques_with_std(
+            q,
+            qd,
+            a,
             &mut ws,
-            &mut bias,
+            mass,
+            &mut tau[rows.clone()],
             &mut sigma[rows.clone()],
         );
-        for (t, b) in tau[rows].iter_mut().zip(&bias) {
-            *t += b;
+        if !motion_aware && inertia == Inertia::RigidBody {
+            robot.inverse_dynamics(q, qd, a, &mut kin, &mut rnea)?;
+            robot.gravity_torques(q, &mut kin, &mut g)?;
+            for ((t, r), g) in tau[rows].iter_mut().zip(&rnea).zip(&g) {
+                *t += r - g;
+            }
         }
+    }
+    if let Some(k) = tau.iter().position(|v| !v.is_finite()) {
+        return Err(PipelineError::Invalid(format!(
+            "the predicted torque of sample {} joint {} is not finite (the robot's dynamics \
+             failed there)",
+            k / n,
+            k % n + 1
+        )));
     }
     Ok(PredictedTorques {
         tau,
         sigma,
-        inertia,
+        inertia: inertia_words,
     })
 }
 
