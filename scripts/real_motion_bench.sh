@@ -6,7 +6,17 @@
 # example-robot-data (PANDA_URDF, default: searched in that Python's site-packages).
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
-data="${TG_REAL_DATA:-$repo/../shared/data/real}"
+# The real logs' folder: $TG_REAL_DATA, else the first shared/data/real above the repository.
+data="${TG_REAL_DATA:-}"
+if [ -z "$data" ]; then
+  dir="$repo"
+  while [ -z "$data" ]; do
+    [ -d "$dir/shared/data/real" ] && data="$dir/shared/data/real"
+    [ "$dir" = / ] && break
+    dir="$(dirname "$dir")"
+  done
+  data="${data:-$repo/../shared/data/real}"
+fi
 out="${1:-$(mktemp -d)}"; shift || true
 py="${PYTHON:-python3}"
 mkdir -p "$out"

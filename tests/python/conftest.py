@@ -3,6 +3,7 @@ package: these tests never import from the source tree)."""
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
 from pathlib import Path
@@ -92,3 +93,37 @@ def documented(marker: str, module: str, **placeholders: Any) -> list[str]:
     argv = shlex.split(found.group(1))
     assert argv[:3] == ["python", "-m", module], argv
     return [arg.format(**placeholders) for arg in argv[3:]]
+
+
+# The real arms' logs (never copied into the repository): `TG_REAL_DATA` when set, else the first
+# `shared/data/real` in an ancestor of the repository root, as crates/test-support's real_data.
+REPO = Path(__file__).resolve().parents[2]
+
+
+def real_data_root() -> Path:
+    """The real logs' folder: ``$TG_REAL_DATA``, else the first existing ``shared/data/real``
+    in the repository root or one of its ancestors (else the parent's, missing)."""
+    given = os.environ.get("TG_REAL_DATA")
+    if given:
+        return Path(given)
+    for ancestor in (REPO, *REPO.parents):
+        candidate = ancestor / "shared" / "data" / "real"
+        if candidate.is_dir():
+            return candidate
+    return REPO.parent / "shared" / "data" / "real"
+
+
+def real_data(relative: str) -> Path:
+    """``relative`` in the real logs' folder; when missing, a failure under ``CI=true`` and a
+    loud skip otherwise."""
+    path = real_data_root() / relative
+    if path.exists():
+        return path
+    message = (
+        f"the real-data file {path} is missing (set TG_REAL_DATA to the folder holding "
+        "franka-panda-gaz2019/ and kuka-lwr4-flobaroid/)"
+    )
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{message}; under CI=true this is a failure, not a skip")
+    print(f"\n*** SKIPPED: {message} ***\n")
+    pytest.skip(f"*** SKIPPED: {message} ***")

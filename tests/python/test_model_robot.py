@@ -1,12 +1,11 @@
 """A model knows its robot (issue 32): `BiasModel.train(..., arm=)` stores the arm in the model,
 `BiasModel.load(..., arm=)` / `from_bytes` refuse another arm naming both robots, a stored robot
 description that cannot be read (a hostile, deeply nested URDF) is refused, and `estimate` takes
-the model's arm. The KUKA LWR4+ URDFs of ``../shared/data/real`` (or ``$TG_REAL_DATA``) load,
+the model's arm. The KUKA LWR4+ URDFs of the real logs' folder (``TG_REAL_DATA``) load,
 the nominal one with a warning about its second ``<origin>``."""
 
 from __future__ import annotations
 
-import os
 import pickle
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import pytest
 import safetensors.numpy
 
 import tactile_grasp as tg
+from conftest import real_data
 
 # Made-up motion determines only part of a model-based fit, and the identified KUKA URDF's
 # inertias are physically doubtful: both warn, neither is what these tests are about.
@@ -137,21 +137,10 @@ def test_estimate_takes_the_models_arm_and_refuses_another(seven_model: tg.BiasM
         tg.estimate("no-such-log.mcap", seven_model, arm=tg.Arm.mico())
 
 
-def _real_data(relative: str) -> Path | None:
-    root = Path(os.environ.get("TG_REAL_DATA", Path(__file__).resolve().parents[2].parent / "shared/data/real"))
-    path = root / relative
-    if path.exists():
-        return path
-    message = f"the real-data file {path} is missing (set TG_REAL_DATA)"
-    if os.environ.get("CI") == "true":
-        pytest.fail(message + "; under CI=true this is a failure, not a skip")
-    pytest.skip("*** SKIPPED: " + message + " ***")
-    return None
-
 
 def test_the_kuka_urdfs_load_and_a_model_refuses_the_other_one(tmp_path: Path) -> None:
-    nominal_path = _real_data("kuka-lwr4-flobaroid/kuka_lwr4.urdf")
-    identified_path = _real_data("kuka-lwr4-flobaroid/kuka_lwr4_identified.urdf")
+    nominal_path = real_data("kuka-lwr4-flobaroid/kuka_lwr4.urdf")
+    identified_path = real_data("kuka-lwr4-flobaroid/kuka_lwr4_identified.urdf")
     assert nominal_path is not None and identified_path is not None
     with pytest.warns(tg.UrdfWarning, match="joint 'box_lwr_base_joint' has more than one <origin>"):
         nominal = tg.Arm.from_urdf(nominal_path, "box", "lwr_7_link")

@@ -1,31 +1,19 @@
-"""The real arms' logs of ``../shared/data/real`` (``TG_REAL_DATA`` overrides the folder) through
+"""The real arms' logs (the real logs' folder, ``TG_REAL_DATA``; conftest.real_data finds it) through
 ``tactile_grasp.read_log`` and ``tactile_grasp.evaluate``. Without the logs these tests FAIL under
 ``CI=true`` and skip loudly otherwise; the malformed-file tests need no data."""
 
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import tactile_grasp as tg
+from conftest import real_data
 
-REPO = Path(__file__).resolve().parents[2]
 
-
-def real_data(relative: str) -> Path:
-    root = Path(os.environ.get("TG_REAL_DATA") or REPO.parent / "shared" / "data" / "real")
-    path = root / relative
-    if not path.exists():
-        message = f"the real log {path} is missing (set TG_REAL_DATA to the folder of ../shared/data/real)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{message}; CI=true, so this fails instead of skipping")
-        print(f"\n*** SKIPPED *** {message}\n")
-        pytest.skip(message)
-    return path
 
 
 def test_the_franka_log_reads_with_estimated_accelerations() -> None:

@@ -2,8 +2,8 @@
 //! 32), first 80 % / last 20 % (t >= 16.8 s): identified dynamics and the motion-residual
 //! model beat Gaz et al.'s identified model on every joint, and the motion-residual sigma
 //! covers its error. Subsampled (every 4th sample) and small networks, so that it runs in
-//! seconds. The data directory is `TG_REAL_DATA`, default `<repo>/../shared/data/real`; when it
-//! is missing the test fails under `CI=true` and says loudly that it skipped otherwise.
+//! seconds. The data directory is found by `tg_test_support::real_data`; when it is missing the
+//! test fails under `CI=true` and says loudly that it skipped otherwise.
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -17,26 +17,11 @@ use tg_kinematics::Robot;
 /// Gaz et al.'s identified model on the last 20 % of this log (the data README), N m.
 const GAZ_RMS: [f64; 7] = [0.743, 1.703, 0.738, 0.983, 0.142, 0.149, 0.065];
 
+/// The Franka log's folder ([`tg_test_support::real_data`]: `TG_REAL_DATA`, else the first
+/// `shared/data/real` above the repository; a failure under `CI=true` when missing).
 fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("TG_REAL_DATA").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real"),
-        PathBuf::from,
-    );
-    let franka = dir.join("franka-panda-gaz2019");
-    if franka.join("exciting_traj_torques.txt").is_file() {
-        return Some(franka);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!(
-            "the real logs are missing at {} (set TG_REAL_DATA)",
-            dir.display()
-        );
-    }
-    eprintln!(
-        "\n*** SKIPPED: the real logs are not at {} (set TG_REAL_DATA); this test fails under CI=true ***\n",
-        dir.display()
-    );
-    None
+    tg_test_support::real_data::real_data("franka-panda-gaz2019/exciting_traj_torques.txt")
+        .and_then(|f| f.parent().map(std::path::Path::to_path_buf))
 }
 
 fn column(dir: &std::path::Path, name: &str) -> Vec<f64> {
