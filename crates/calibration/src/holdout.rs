@@ -13,6 +13,10 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::FreeMotionDataset;
 use crate::error::CalibrationError;
 
+/// How close to a block boundary a stamp counts as on it, s: far below any sample interval
+/// (10 kHz at most), far above the round-off between a log's stamp formats.
+const STAMP_TOLERANCE_S: f64 = 1e-6;
+
 /// Length of a time block of [`HoldoutPlacement::Spread`], s: long against the correlation of
 /// neighbouring samples (a 1 kHz log's samples 1 ms apart are nearly equal, and a velocity
 /// filter spans tens of ms), short against a log, so that a fifth of a 60 s log is twelve blocks
@@ -150,11 +154,15 @@ impl TimeBlockHoldout {
         let (t0, span) = (t[0], t[len - 1] - t[0]);
         let is_val: Vec<bool> = match self.placement {
             HoldoutPlacement::Last => {
-                let from = t0 + (1.0 - f) * span;
+                // Within a microsecond of the boundary counts as past it: the same log's stamps
+                // as integer nanoseconds (a bag) and as decimal text (a CSV) then split alike.
+                let from = t0 + (1.0 - f) * span - STAMP_TOLERANCE_S;
                 t.iter().map(|&s| s >= from).collect()
             }
             HoldoutPlacement::Spread => {
-                let block_of = |s: f64| ((s - t0) / self.block_s).floor() as usize;
+                // A stamp within a microsecond of a block's start is in that block (see Last).
+                let block_of =
+                    |s: f64| ((s - t0 + STAMP_TOLERANCE_S) / self.block_s).floor() as usize;
                 let blocks = block_of(t[len - 1]) + 1;
                 if blocks < 2 {
                     return Err(CalibrationError::NotEnoughData {
