@@ -112,8 +112,11 @@ def main(plan_path: str, out_path: str) -> int:
                 delay = deadline - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-                velocity.publish(command)
+                # Stamped before the publication: the driver may take the command and stamp
+                # its period before this process runs again, and no command may be seen taken
+                # before it was sent.
                 sent.append(rospy.get_time())
+                velocity.publish(command)
                 deadline += period
             r["sent"] = sent
         elif op == "service":
