@@ -20,8 +20,13 @@ if len(sys.argv) > 2:
     restore_normal_scheduler()
 after_policy = []
 t = threading.Thread(target=lambda: after_policy.append(os.sched_getscheduler(0))); t.start(); t.join()
-tids = [int(t) for t in os.listdir("/proc/self/task")]
-policies = {tid: os.sched_getscheduler(tid) for tid in tids}
+# A joined thread's task may linger in /proc for a moment after join() returns.
+policies = {}
+for tid in (int(t) for t in os.listdir("/proc/self/task")):
+    try:
+        policies[tid] = os.sched_getscheduler(tid)
+    except ProcessLookupError:
+        pass
 print(repr((err, scheduler_name(), sorted(set(policies.values())), after_policy[0])))
 before.join()
 """
