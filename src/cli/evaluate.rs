@@ -43,6 +43,10 @@ pub(crate) struct EvaluateArgs {
     /// lambda of the hand wrench (J J^T + lambda^2 I)^-1 J r of the torque residual r.
     #[arg(long, default_value_t = DEFAULT_DAMPING)]
     pub(crate) damping: f64,
+    /// Cutoff of the first-order low-pass of the low-passed hand wrench, Hz (0: none); default
+    /// the estimator's own (`estimator.low_pass_hz` of the default parameters, 20 Hz).
+    #[arg(long)]
+    pub(crate) low_pass_hz: Option<f64>,
     /// Which samples are scored.
     #[arg(long, value_enum, default_value = "all")]
     pub(crate) subset: Subset,
@@ -117,6 +121,9 @@ pub(crate) fn run(args: EvaluateArgs, quiet: bool, cancel: &tg_app::Cancel) -> a
             InertiaArg::None => Inertia::None,
         },
         data_label: format!("{} ({part})", args.data.display()),
+        low_pass_hz: args
+            .low_pass_hz
+            .unwrap_or_else(tg_app::evaluate::default_low_pass_hz),
     };
     let kind = if urdf_only {
         "urdf".to_string()

@@ -3,7 +3,7 @@
 use std::ops::ControlFlow;
 
 use tg_calibration::{
-    evaluate, train, AnyBiasModel, BiasKind, EpochReport, Evaluation, FreeMotionDataset,
+    evaluate, train, AnyBiasModel, BiasKind, BiasModel, EpochReport, Evaluation, FreeMotionDataset,
     TrainConfig, TrainReport,
 };
 use tg_kinematics::Robot;
@@ -53,8 +53,9 @@ pub struct CalibrationRun {
 }
 
 /// Trains each requested kind on `train_set`, evaluates it on `val_set` (without the inertial
-/// torque when `cfg.remove_inertia`, as the models were trained: see
-/// [`tg_calibration::FreeMotionDataset::without_inertia`]). `progress` sees every epoch of
+/// torque when `cfg.remove_inertia`, as the quasi-static models were trained: see
+/// [`tg_calibration::FreeMotionDataset::without_inertia`]; the motion-aware kinds train on the
+/// torques as logged and are scored on their whole prediction, q̈ included). `progress` sees every epoch of
 /// every kind.
 ///
 /// # Errors
@@ -98,9 +99,10 @@ fn calibrate_until(
         tg_calibration::plausibility::check_dataset("the training set", train_set)
             .map_err(tg_calibration::CalibrationError::from)?;
     // The inertia comes out once here, for training and scoring alike, rather than once more
-    // inside every `train` call.
+    // inside every `train` call. Only for the quasi-static kinds: the motion-aware ones model
+    // the torque of motion themselves and train on the torques as logged.
     let quasi_static;
-    let (fit_set, scored, cfg) = if cfg.remove_inertia {
+    let (fit_set, scored, cfg_static) = if cfg.remove_inertia {
         quasi_static = (
             train_set.without_inertia(robot)?,
             val_set.without_inertia(robot)?,
@@ -116,6 +118,11 @@ fn calibrate_until(
     kinds
         .iter()
         .map(|&kind| {
+            let (fit_set, scored, cfg) = if kind.is_motion_aware() {
+                (train_set, val_set, cfg)
+            } else {
+                (fit_set, scored, cfg_static)
+            };
             let (model, report) = if kind == BiasKind::None {
                 let raw = evaluate(
                     &tg_calibration::NoBias::new(vec![0.0; train_set.dof()]),
@@ -140,7 +147,15 @@ fn calibrate_until(
                 }
                 (m, Some(r))
             };
-            let evaluation = evaluate(model.as_dyn(), scored, Some(robot))?;
+            let evaluation = if kind.is_motion_aware() {
+                evaluate(
+                    model.as_dyn(),
+                    &without_model_motion(&model, scored)?,
+                    Some(robot),
+                )?
+            } else {
+                evaluate(model.as_dyn(), scored, Some(robot))?
+            };
             Ok(CalibrationRun {
                 model,
                 train: report,
@@ -148,6 +163,44 @@ fn calibrate_until(
             })
         })
         .collect()
+}
+
+/// `data` with the torque of motion that a motion-aware `model` predicts taken out,
+/// τ − (τ̂(q, q̇, q̈) − τ̂(q, q̇, 0)): the set on which the model's quasi-static prediction
+/// (the [`tg_calibration::BiasModel`] interface, at q̈ = 0) leaves exactly what its whole
+/// prediction leaves on `data`, as [`FreeMotionDataset::without_inertia`] does with the URDF's
+/// M(q) q̈ for the quasi-static kinds. q̈ is the data's own, else estimated as in training.
+fn without_model_motion(
+    model: &AnyBiasModel,
+    data: &FreeMotionDataset,
+) -> Result<FreeMotionDataset, PipelineError> {
+    let data = tg_calibration::with_qdd_or_estimated(data)?;
+    let n = data.dof();
+    let qdd = data.qdd().unwrap_or_default();
+    let mut ws = model.workspace();
+    let (mut moving, mut still) = (vec![0.0; n], vec![0.0; n]);
+    let zero = vec![0.0; n];
+    let mut tau = data.tau().to_vec();
+    for k in 0..data.len() {
+        let (q, qd) = (data.q_row(k), data.qd_row(k));
+        model.predict_torques(q, qd, &qdd[k * n..(k + 1) * n], &mut ws, None, &mut moving);
+        model.predict_torques(q, qd, &zero, &mut ws, None, &mut still);
+        for j in 0..n {
+            tau[k * n + j] -= moving[j] - still[j];
+        }
+    }
+    let mut out = FreeMotionDataset::from_columns(
+        n,
+        data.t().to_vec(),
+        data.q().to_vec(),
+        data.qd().to_vec(),
+        tau,
+    )?
+    .with_qdd(qdd.to_vec())?;
+    if let Some(names) = data.joint_names() {
+        out = out.with_joint_names(names.to_vec())?;
+    }
+    Ok(out)
 }
 
 /// [`calibrate`] with the kinds trained in parallel, one thread each (every trainer is

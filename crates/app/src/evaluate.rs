@@ -10,7 +10,11 @@
 //! when it has one, else a difference of q̇; [`Inertia`]). The residual r = τ − τ̂ is scored per joint and as
 //! the damped least-squares wrench F = (J Jᵀ + λ² I)⁻¹ J r at the hand (the paper's eqs. 9-10,
 //! with a constant λ, the data README's 1e-3 by default, over every sample: no sample is left out
-//! near a singularity, so that figures compare with the published ones).
+//! near a singularity, so that figures compare with the published ones). That per-sample wrench is
+//! what the published figures measure; the controller reads it through the estimator's
+//! first-order low-pass (`estimator.low_pass_hz`, 20 Hz by default), which the report scores too
+//! ([`LogEvaluation::hand_force_low_passed_rms_n`]): on a real arm's sensors the content above the
+//! cutoff is noise and vibration that no model of (q, q̇, q̈) predicts.
 
 use std::path::Path;
 
@@ -37,6 +41,9 @@ pub struct EvaluateConfig {
     pub inertia: Inertia,
     /// What the data are, for the report (a path, "last 20 % of ...").
     pub data_label: String,
+    /// Cutoff of the first-order low-pass of the low-passed hand wrench, Hz (0: none): by
+    /// default the estimator's own ([`tg_controller::EstimatorParams::low_pass_hz`]).
+    pub low_pass_hz: f64,
 }
 
 impl Default for EvaluateConfig {
@@ -45,8 +52,16 @@ impl Default for EvaluateConfig {
             damping: DEFAULT_DAMPING,
             inertia: Inertia::Mass,
             data_label: String::new(),
+            low_pass_hz: default_low_pass_hz(),
         }
     }
+}
+
+/// The estimator's default low-pass cutoff, Hz: what the controller reads the hand wrench through.
+pub fn default_low_pass_hz() -> f64 {
+    tg_controller::ControllerParams::default()
+        .estimator
+        .low_pass_hz
 }
 
 /// The robot's motion torque that [`predict_torques`] adds to a bias model's output.
@@ -212,6 +227,14 @@ pub struct LogEvaluation {
     pub hand_force_rms_n: f64,
     /// The same for the wrench's moment about the tip link's origin, N m.
     pub hand_torque_rms_nm: f64,
+    /// RMS over the samples of |f| of the hand wrench after the estimator's first-order
+    /// low-pass at [`low_pass_hz`](Self::low_pass_hz) on the log's stamps, started from the
+    /// first sample as the estimator starts: the force the controller reads in free motion, N.
+    pub hand_force_low_passed_rms_n: f64,
+    /// The same for the moment, N m.
+    pub hand_torque_low_passed_rms_nm: f64,
+    /// The low-pass's cutoff, Hz (0: none, the low-passed figures equal the per-sample ones).
+    pub low_pass_hz: f64,
     /// Fraction of all joints' samples with |τ − τ̂| ≤ σ (0.683 for a calibrated Gaussian σ).
     pub coverage_1sigma: f64,
     /// The same for 2σ (0.954).
@@ -269,6 +292,10 @@ impl LogEvaluation {
             self.damping, self.hand_force_rms_n, self.hand_torque_rms_nm
         );
         out += &format!(
+            "  through the estimator's {} Hz low-pass:           force {:.2} N, torque {:.3} N m (RMS)\n",
+            self.low_pass_hz, self.hand_force_low_passed_rms_n, self.hand_torque_low_passed_rms_nm
+        );
+        out += &format!(
             "  sigma coverage: {:.1} % at 1 sigma, {:.1} % at 2 sigma\n",
             100.0 * self.coverage_1sigma,
             100.0 * self.coverage_2sigma
@@ -312,6 +339,12 @@ pub fn evaluate_log(
             "the log has no sample to score".into(),
         ));
     }
+    if !(cfg.low_pass_hz.is_finite() && cfg.low_pass_hz >= 0.0) {
+        return Err(PipelineError::Invalid(format!(
+            "low-pass cutoff {} Hz is not a finite number >= 0",
+            cfg.low_pass_hz
+        )));
+    }
     if !(cfg.damping.is_finite() && cfg.damping >= 0.0) {
         return Err(PipelineError::Invalid(format!(
             "damping {} is not a finite number >= 0",
@@ -354,6 +387,8 @@ pub fn evaluate_log(
     };
     let mut ws = robot.workspace();
     let (mut f_sq, mut m_sq) = (0.0, 0.0);
+    let (mut lf_sq, mut lm_sq) = (0.0, 0.0);
+    let mut low_passed = None;
     for k in 0..len {
         let w = robot.wrench_from_torques(
             data.q_row(k),
@@ -364,6 +399,16 @@ pub fn evaluate_log(
         let h = w.hand;
         f_sq += h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
         m_sq += h[3] * h[3] + h[4] * h[4] + h[5] * h[5];
+        let y = match low_passed {
+            None => h,
+            Some(y) => {
+                let dt = data.t()[k] - data.t()[k - 1];
+                y + (h - y) * tg_controller::low_pass_gain(cfg.low_pass_hz, dt)
+            }
+        };
+        low_passed = Some(y);
+        lf_sq += y.fixed_rows::<3>(0).norm_squared();
+        lm_sq += y.fixed_rows::<3>(3).norm_squared();
     }
     let mean_all = |v: &[f64]| v.iter().sum::<f64>() / n as f64;
     let evaluation = LogEvaluation {
@@ -375,6 +420,9 @@ pub fn evaluate_log(
             .collect(),
         hand_force_rms_n: (f_sq / len as f64).sqrt(),
         hand_torque_rms_nm: (m_sq / len as f64).sqrt(),
+        hand_force_low_passed_rms_n: (lf_sq / len as f64).sqrt(),
+        hand_torque_low_passed_rms_nm: (lm_sq / len as f64).sqrt(),
+        low_pass_hz: cfg.low_pass_hz,
         coverage_1sigma: mean_all(&cov1),
         coverage_2sigma: mean_all(&cov2),
         damping: cfg.damping,
@@ -424,6 +472,11 @@ fn check_finite(e: &LogEvaluation) -> Result<(), PipelineError> {
     for (what, v) in [
         ("hand force RMS", e.hand_force_rms_n),
         ("hand torque RMS", e.hand_torque_rms_nm),
+        ("low-passed hand force RMS", e.hand_force_low_passed_rms_n),
+        (
+            "low-passed hand torque RMS",
+            e.hand_torque_low_passed_rms_nm,
+        ),
     ] {
         if !v.is_finite() {
             return Err(PipelineError::Invalid(format!(

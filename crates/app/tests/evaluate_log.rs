@@ -10,6 +10,11 @@ use tg_kinematics::Robot;
 /// 2 s of Mico free motion at 1 kHz whose torques are exactly the URDF's g(q) + M(q) q̈ plus
 /// `offset` on joint 1, with q̈ attached.
 fn mico_motion(offset: f64) -> FreeMotionDataset {
+    mico_motion_with(|_| offset)
+}
+
+/// As [`mico_motion`], with the offset on joint 1 a function of the sample's index.
+fn mico_motion_with(offset: impl Fn(usize) -> f64) -> FreeMotionDataset {
     let robot = Robot::mico();
     let mut ws = robot.workspace();
     let (mut t, mut q, mut qd, mut qdd, mut tau) = (vec![], vec![], vec![], vec![], vec![]);
@@ -32,7 +37,9 @@ fn mico_motion(offset: f64) -> FreeMotionDataset {
         let mut g = [0.0; 6];
         robot.gravity_torques(&qk, &mut ws, &mut g).unwrap();
         t.push(s);
-        tau.extend((0..6).map(|j| g[j] + with[j] - without[j] + if j == 0 { offset } else { 0.0 }));
+        tau.extend(
+            (0..6).map(|j| g[j] + with[j] - without[j] + if j == 0 { offset(k) } else { 0.0 }),
+        );
         q.extend(qk);
         qd.extend(qdk);
         qdd.extend(qddk);
@@ -164,6 +171,45 @@ fn an_offset_is_scored_per_joint_and_at_the_hand_with_the_damping_stated() {
     assert_eq!(json["torque_rms_nm"].as_array().unwrap().len(), 6);
     assert_eq!(json["samples"], 2000);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The low-passed hand force is the estimator's first-order low-pass: a steady joint error
+/// passes it nearly whole (its wrench varies with the Jacobian along the motion), an error that flips sign every sample (500 Hz at 1 kHz) is cut to its gain's
+/// share, a(2 - a)^-1 in RMS ratio at a 20 Hz cutoff: 0.068.
+#[test]
+fn the_low_passed_hand_force_keeps_a_steady_error_and_cuts_a_fast_one() {
+    let robot = Robot::mico();
+    let model = urdf_only_model(&robot).unwrap();
+    let cfg = EvaluateConfig {
+        low_pass_hz: 20.0,
+        ..EvaluateConfig::default()
+    };
+    let steady = evaluate_log(&model, "urdf", &mico_motion(0.25), &robot, &cfg).unwrap();
+    assert_eq!(steady.low_pass_hz, 20.0);
+    let ratio = steady.hand_force_low_passed_rms_n / steady.hand_force_rms_n;
+    assert!((0.95..=1.0 + 1e-9).contains(&ratio), "steady: {ratio}");
+    let flipping = mico_motion_with(|k| if k % 2 == 0 { 0.25 } else { -0.25 });
+    let fast = evaluate_log(&model, "urdf", &flipping, &robot, &cfg).unwrap();
+    let a = 1.0 - (-2.0 * std::f64::consts::PI * 20.0 * 1e-3_f64).exp();
+    let want = a / (2.0 - a);
+    let ratio = fast.hand_force_low_passed_rms_n / fast.hand_force_rms_n;
+    assert!(
+        (ratio - want).abs() < 0.1 * want,
+        "fast: {ratio}, want {want}"
+    );
+    // 0 turns the low-pass off; a negative cutoff is refused by name.
+    let off = EvaluateConfig {
+        low_pass_hz: 0.0,
+        ..cfg.clone()
+    };
+    let raw = evaluate_log(&model, "urdf", &flipping, &robot, &off).unwrap();
+    assert!((raw.hand_force_low_passed_rms_n - raw.hand_force_rms_n).abs() < 1e-12);
+    let bad = EvaluateConfig {
+        low_pass_hz: -1.0,
+        ..cfg
+    };
+    let err = evaluate_log(&model, "urdf", &flipping, &robot, &bad).unwrap_err();
+    assert!(err.to_string().contains("low-pass"), "{err}");
 }
 
 #[test]

@@ -85,7 +85,7 @@ pub const FREE_SPACE_FRACTION: f64 = 0.5;
 /// The gain a of the exact discretisation y += a (x - y) of a first-order low-pass at
 /// `cutoff_hz` sampled every `dt` s (1: no filtering, for a cutoff of 0), so that its time
 /// constant is the same at every rate.
-pub(crate) fn low_pass_gain(cutoff_hz: f64, dt: f64) -> f64 {
+pub fn low_pass_gain(cutoff_hz: f64, dt: f64) -> f64 {
     if cutoff_hz > 0.0 {
         1.0 - (-2.0 * std::f64::consts::PI * cutoff_hz * dt).exp()
     } else {

@@ -44,7 +44,7 @@ mod snapshot;
 pub use closing::{closing_rate, convergence_measure, ContactDetector};
 pub use controller::{ControllerState, GraspStatus, TactileController, FINGER_CLOSURE_RANGE};
 pub use error::{ControllerError, FailureReason, FaultReason};
-pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
+pub use estimator::{low_pass_gain, TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
 pub use mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
 // The loop's sample and command, defined with the loop so that any plant speaks them.

@@ -31,11 +31,16 @@ pub const FRANKA_JOINTS: [&str; 7] = [
 const MAX_TEXT_BYTES: u64 = 1 << 30;
 
 /// Reads the Franka log of Gaz et al. in `dir` ([`FRANKA_FILES`]), with joint accelerations
-/// estimated by [`AccelerationEstimate::default`] (the log has none).
+/// estimated the way training and `evaluate` estimate them for any log without them
+/// ([`tg_calibration::estimate_qdd`] over ±40 ms on the stamps as logged; the log has none).
 ///
 /// The time stamps start at 0 and jitter (0.7-8.8 ms between samples); they must strictly
-/// increase. The data set keeps them as logged (no resampling); only q̈ is computed on a
-/// uniform grid.
+/// increase. The data set keeps them as logged (no resampling). The data README's estimate, a
+/// Savitzky-Golay derivative on a 1 ms grid, is [`franka_gaz2019_with`]: interpolating the
+/// jittered samples onto the grid makes it noisier (0.4-0.6 rad/s² RMS from the ±40 ms slope,
+/// against signals of 1.0-1.6 rad/s²), and that noise enters every model through M(q) q̈: the
+/// identified physics baseline leaves 3.8 N at the hand with it on the last 20 %, 2.6 N with
+/// the slope.
 ///
 /// # Errors
 /// [`LogError::Input`] for a missing or unreadable file; [`LogError::Number`] for a line that
@@ -44,10 +49,18 @@ const MAX_TEXT_BYTES: u64 = 1 << 30;
 /// [`LogError::TimeNotIncreasing`]; [`LogError::Dataset`] for values outside the data set's
 /// physical ranges.
 pub fn franka_gaz2019(dir: impl AsRef<Path>) -> Result<FreeMotionDataset, LogError> {
-    franka_gaz2019_with(dir, &AccelerationEstimate::default())
+    let dir = dir.as_ref();
+    let data = read_franka(dir)?;
+    tg_calibration::estimate_qdd(&data, tg_calibration::DEFAULT_QDD_HALF_WINDOW_S)
+        .and_then(|qdd| data.with_qdd(qdd))
+        .map_err(|source| LogError::Dataset {
+            path: dir.to_path_buf(),
+            source: Box::new(source),
+        })
 }
 
-/// [`franka_gaz2019`] with another acceleration estimate.
+/// [`franka_gaz2019`] with q̈ by a Savitzky-Golay derivative of q̇ on a uniform grid
+/// ([`AccelerationEstimate`]; its default is the data README's 41 samples at 1 ms).
 ///
 /// # Errors
 /// As [`franka_gaz2019`], and [`LogError::UnknownFormat`] for settings that cannot work (an
@@ -63,6 +76,16 @@ pub fn franka_gaz2019_with(
             message: format!("acceleration estimate: {problem}"),
         });
     }
+    let data = read_franka(dir)?;
+    let qdd = savgol_derivative(data.t(), data.qd(), data.dof(), estimate);
+    data.with_qdd(qdd).map_err(|source| LogError::Dataset {
+        path: dir.to_path_buf(),
+        source: Box::new(source),
+    })
+}
+
+/// The log's samples, without accelerations.
+fn read_franka(dir: &Path) -> Result<FreeMotionDataset, LogError> {
     let dof = FRANKA_JOINTS.len();
     let (t_path, t) = read_column(dir, FRANKA_FILES[0], "time")?;
     let len = t.len();
@@ -108,15 +131,12 @@ pub fn franka_gaz2019_with(
     let tau = columns.pop().unwrap_or_default();
     let qd = columns.pop().unwrap_or_default();
     let q = columns.pop().unwrap_or_default();
-    let qdd = savgol_derivative(&t, &qd, dof, estimate);
-    let dataset = |source| LogError::Dataset {
-        path: dir.to_path_buf(),
-        source: Box::new(source),
-    };
     FreeMotionDataset::from_columns(dof, t, q, qd, tau)
         .and_then(|d| d.with_joint_names(FRANKA_JOINTS.iter().map(|s| s.to_string()).collect()))
-        .and_then(|d| d.with_qdd(qdd))
-        .map_err(dataset)
+        .map_err(|source| LogError::Dataset {
+            path: dir.to_path_buf(),
+            source: Box::new(source),
+        })
 }
 
 /// The numbers of `dir/file`, one a line (blank lines skipped), with the file's path.

@@ -41,38 +41,12 @@ fn franka_log_reads_whole_with_estimated_accelerations() {
     assert!((20.0..22.0).contains(&duration), "{duration} s");
     let qd_max = d.qd().iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!((1.6..2.0).contains(&qd_max), "max |qd| {qd_max}");
-    let qdd = d.qdd().unwrap();
-    let qdd_max = qdd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!((5.0..8.0).contains(&qdd_max), "max |qdd| {qdd_max}");
-    // The first sample is the trajectory's q0 (gen_q0.txt), as logged.
-    assert_eq!(d.q_row(0)[0], -0.9584);
-    // The Savitzky-Golay estimate is the derivative of the logged q̇: integrated over the
-    // stamps (trapezoids) it gives q̇ back, to a small fraction of q̇'s own RMS. (Sample to
-    // sample it differs from any other estimate by the sensor noise above ~20 Hz that each
-    // filter passes differently; the integral is where the gain and the timing show.)
-    let mut integral = vec![0.0; d.len() * 7];
-    for k in 1..d.len() {
-        let h = d.t()[k] - d.t()[k - 1];
-        for j in 0..7 {
-            integral[k * 7 + j] =
-                integral[(k - 1) * 7 + j] + 0.5 * h * (qdd[(k - 1) * 7 + j] + qdd[k * 7 + j]);
-        }
+    // Both estimates of q̈ (the default slope, the README's Savitzky-Golay) are derivatives of
+    // the logged q̇.
+    let sg = tg_logs::franka_gaz2019_with(&dir, &tg_logs::AccelerationEstimate::default()).unwrap();
+    for d in [&d, &sg] {
+        check_qdd(d);
     }
-    let drift: Vec<f64> = (0..d.len() * 7)
-        .map(|i| integral[i] - (d.qd()[i] - d.qd()[i % 7]))
-        .collect();
-    let (signal, error) = (rms(d.qd(), 7), rms(&drift, 7));
-    for j in 0..7 {
-        assert!(
-            error[j] < 0.02 * signal[j],
-            "joint {}: {} vs {}",
-            j + 1,
-            error[j],
-            signal[j]
-        );
-    }
-    // The signal itself is not small: the inertial torque matters here.
-    assert!(rms(qdd, 7).iter().all(|r| *r > 0.5), "{:?}", rms(qdd, 7));
     // load_any tells the folder from the path.
     assert_eq!(tg_logs::load_any(&dir).unwrap(), d);
 }
@@ -118,4 +92,41 @@ fn kuka_runs_read_with_logged_accelerations_and_repeat_each_other() {
     let dq: Vec<f64> = a.q().iter().zip(b.q()).map(|(x, y)| x - y).collect();
     let max_dq = dq.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(max_dq < 0.05, "max |q2 - q1| {max_dq} rad");
+}
+
+/// `d`'s q̈ is the derivative of its q̇, large enough to matter.
+fn check_qdd(d: &FreeMotionDataset) {
+    let qdd = d.qdd().unwrap();
+    let qdd_max = qdd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    // (4.2 rad/s² by the ±40 ms slope, 6.3 by the noisier Savitzky-Golay.)
+    assert!((3.5..8.0).contains(&qdd_max), "max |qdd| {qdd_max}");
+    // The first sample is the trajectory's q0 (gen_q0.txt), as logged.
+    assert_eq!(d.q_row(0)[0], -0.9584);
+    // The estimate is the derivative of the logged q̇: integrated over the
+    // stamps (trapezoids) it gives q̇ back, to a small fraction of q̇'s own RMS. (Sample to
+    // sample it differs from any other estimate by the sensor noise above ~20 Hz that each
+    // filter passes differently; the integral is where the gain and the timing show.)
+    let mut integral = vec![0.0; d.len() * 7];
+    for k in 1..d.len() {
+        let h = d.t()[k] - d.t()[k - 1];
+        for j in 0..7 {
+            integral[k * 7 + j] =
+                integral[(k - 1) * 7 + j] + 0.5 * h * (qdd[(k - 1) * 7 + j] + qdd[k * 7 + j]);
+        }
+    }
+    let drift: Vec<f64> = (0..d.len() * 7)
+        .map(|i| integral[i] - (d.qd()[i] - d.qd()[i % 7]))
+        .collect();
+    let (signal, error) = (rms(d.qd(), 7), rms(&drift, 7));
+    for j in 0..7 {
+        assert!(
+            error[j] < 0.02 * signal[j],
+            "joint {}: {} vs {}",
+            j + 1,
+            error[j],
+            signal[j]
+        );
+    }
+    // The signal itself is not small: the inertial torque matters here.
+    assert!(rms(qdd, 7).iter().all(|r| *r > 0.5), "{:?}", rms(qdd, 7));
 }

@@ -104,12 +104,14 @@ fn dataset_from_dict(d: &Bound<'_, PyDict>) -> PyResult<FreeMotionDataset> {
 /// robot (default: the model's own, else the bundled Mico for 6 joints). The torque predicted is
 /// the model's output plus the arm's motion torque `inertia`: `"mass"` M(q) q̈ (what training
 /// takes out), `"rigid-body"` M(q) q̈ + C(q, q̇) q̇, `"none"`; None: rigid-body for `"urdf"`, else
-/// mass. The hand wrench is the damped least-squares (J Jᵀ + λ² I)⁻¹ J r, λ = `damping`.
+/// mass. The hand wrench is the damped least-squares (J Jᵀ + λ² I)⁻¹ J r, λ = `damping`;
+/// `hand_force_low_passed_rms_n` scores it through a first-order low-pass at `low_pass_hz`
+/// (None: the estimator's default, 20 Hz; 0: none), the force the controller reads.
 // The signature's default is a literal, so that Python shows it: the library's default.
 const _: () = assert!(tg_app::evaluate::DEFAULT_DAMPING == 1e-3);
 
 #[pyfunction]
-#[pyo3(signature = (model, data, out = None, *, arm = None, damping = 1e-3, inertia = None))]
+#[pyo3(signature = (model, data, out = None, *, arm = None, damping = 1e-3, inertia = None, low_pass_hz = None))]
 pub(crate) fn evaluate<'py>(
     py: Python<'py>,
     model: &Bound<'py, PyAny>,
@@ -118,6 +120,7 @@ pub(crate) fn evaluate<'py>(
     arm: Option<PyRef<'py, Arm>>,
     damping: f64,
     inertia: Option<&str>,
+    low_pass_hz: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     guard(|| {
         let given: Option<Robot> = arm.as_deref().map(|a| a.robot.clone());
@@ -161,10 +164,14 @@ pub(crate) fn evaluate<'py>(
                 )))
             }
         };
+        if let Some(hz) = low_pass_hz {
+            crate::arrays::finite_scalar("low_pass_hz", hz)?;
+        }
         let cfg = EvaluateConfig {
             damping,
             inertia,
             data_label: label,
+            low_pass_hz: low_pass_hz.unwrap_or_else(tg_app::evaluate::default_low_pass_hz),
         };
         let evaluation = py
             .detach(|| evaluate_log(&m, &kind, &dataset, &robot, &cfg))

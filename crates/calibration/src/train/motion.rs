@@ -400,6 +400,85 @@ impl EpochTrainer for MotionJob {
     }
 }
 
+/// The fraction of held-out residuals the 1-sigma band of a calibrated Gaussian holds.
+const ONE_SIGMA_COVERAGE: f64 = 0.6827;
+
+/// Per joint, the aleatoric std a that makes the model's 1-sigma band hold
+/// [`ONE_SIGMA_COVERAGE`] of `set`'s residuals. The sigma is
+/// sqrt(w^2 (a^2 + spread^2) + (1 - w^2) b^2 (1 + d^2)^2), w the support's weight: the members'
+/// spread where the data were, the baseline's error b (`base_rms`) away from them. Matching the
+/// mean variance to the mean squared residual instead lets the few samples far from the data,
+/// whose sigma is large, take the whole budget: on the Franka log's last 20 % that left the
+/// band around a quarter of the residuals. The coverage is monotone in a, so a bisection finds
+/// it; 0 when the spread alone covers enough.
+fn calibrate_aleatoric(
+    m: &mut MotionResidualBias,
+    base_rms: &[f64],
+    set: &FreeMotionDataset,
+) -> Vec<f64> {
+    let n = set.dof();
+    // sigma^2(a) = var0 + w2 a^2: two probes, at a = 0 and a = 1, give var0 and w2 per sample.
+    let mut probe = |a: f64| {
+        m.set_uncertainty(vec![a; n], base_rms.to_vec(), vec![0.0; n]);
+        let model: AnyBiasModel = m.clone().into();
+        let mut ws = model.workspace();
+        let (mut tau, mut std) = (vec![0.0; n], vec![0.0; n]);
+        let zeros = vec![0.0; n];
+        let mut rows = Vec::with_capacity(set.len() * n);
+        for k in 0..set.len() {
+            let qdd = set.qdd_row(k).unwrap_or(&zeros);
+            model.predict_torques_with_std(
+                set.q_row(k),
+                set.qd_row(k),
+                qdd,
+                &mut ws,
+                None,
+                &mut tau,
+                &mut std,
+            );
+            for j in 0..n {
+                rows.push(((set.tau_row(k)[j] - tau[j]).abs(), std[j] * std[j]));
+            }
+        }
+        rows
+    };
+    let at0 = probe(0.0);
+    let at1 = probe(1.0);
+    let len = set.len().max(1) as f64;
+    (0..n)
+        .map(|j| {
+            let samples = || (0..set.len()).map(|k| (at0[k * n + j], at1[k * n + j].1));
+            let coverage = |a: f64| {
+                samples()
+                    .filter(|((r, v0), v1)| *r * *r <= v0 + (v1 - v0).max(0.0) * a * a)
+                    .count() as f64
+                    / len
+            };
+            if coverage(0.0) >= ONE_SIGMA_COVERAGE {
+                return 0.0;
+            }
+            let mut hi = samples()
+                .map(|((r, _), _)| r)
+                .fold(0.0f64, f64::max)
+                .max(1e-9);
+            if coverage(hi) < ONE_SIGMA_COVERAGE {
+                // Too few samples near the data to reach it: the largest residual.
+                return hi;
+            }
+            let mut lo = 0.0;
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if coverage(mid) >= ONE_SIGMA_COVERAGE {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            hi
+        })
+        .collect()
+}
+
 /// Per joint, the RMS over `set` of tau minus the model's torque of motion, and the mean
 /// square of its predicted sigma.
 fn motion_rms(model: &AnyBiasModel, set: &FreeMotionDataset) -> (Vec<f64>, Vec<f64>) {
@@ -523,15 +602,11 @@ pub(super) fn train_motion(
             // also carries the size of what the identification moved away from the URDF.
             let shift = identification_shift(m.baseline(), robot, &val)?;
             let base_rms: Vec<f64> = (0..n).map(|j| held_out[j].hypot(shift[j])).collect();
-            m.set_uncertainty(vec![0.0; n], base_rms.clone(), vec![0.0; n]);
+            let aleatoric = calibrate_aleatoric(m, &base_rms, &val);
+            m.set_uncertainty(aleatoric.clone(), base_rms.clone(), vec![0.0; n]);
             let probe: AnyBiasModel = m.clone().into();
-            let (rms, spread2) = motion_rms(&probe, &val);
-            let aleatoric: Vec<f64> = (0..n)
-                .map(|j| (rms[j].powi(2) - spread2[j]).max(0.0).sqrt())
-                .collect();
-            let total: Vec<f64> = (0..n)
-                .map(|j| (aleatoric[j].powi(2) + spread2[j]).sqrt())
-                .collect();
+            let (rms, mean_var) = motion_rms(&probe, &val);
+            let total: Vec<f64> = mean_var.iter().map(|v| v.sqrt()).collect();
             m.set_uncertainty(aleatoric, base_rms, total.clone());
             (rms, total)
         }

@@ -483,6 +483,7 @@ def evaluate(
     arm: Arm | None = None,
     damping: float = 0.001,
     inertia: Literal["mass", "rigid-body", "none"] | None = None,
+    low_pass_hz: float | None = None,
 ) -> dict[str, Any]: ...
 
 # The command line's `demo` and `bench` (tg_app's workflows); no figures (the wheel draws none).
