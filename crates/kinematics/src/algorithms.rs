@@ -256,51 +256,7 @@ impl Robot {
         check_input("qdd", qdd, n)?;
         check_len("out", out, n)?;
         self.forward_unchecked(q, ws);
-        // Forward pass in the base frame; the base accelerates at -g to account for gravity.
-        let mut omega = Vector3::zeros();
-        let mut alpha = Vector3::zeros();
-        let mut acc = -self.model.gravity;
-        let mut prev = Vector3::zeros();
-        for (i, k) in self.model.kernels.iter().enumerate() {
-            let z = ws.rot[i].column(2).into_owned();
-            let r = ws.pos[i] - prev;
-            acc += alpha.cross(&r) + omega.cross(&omega.cross(&r));
-            if k.prismatic {
-                // The frame origin slides along z: relative and Coriolis accelerations.
-                acc += z * qdd[i] + omega.cross(&z) * (2.0 * qd[i]);
-            } else {
-                alpha += z * qdd[i] + omega.cross(&z) * qd[i];
-                omega += z * qd[i];
-            }
-            prev = ws.pos[i];
-            // Force and moment (about the centre of mass) needed by body i.
-            let c = ws.rot[i] * k.com;
-            let a_c = acc + alpha.cross(&c) + omega.cross(&omega.cross(&c));
-            // Euler's equation in the body frame: cheaper than rotating the inertia tensor.
-            let r_t = ws.rot[i].transpose();
-            let (alpha_local, omega_local) = (r_t * alpha, r_t * omega);
-            let spin = k.inertia * omega_local;
-            ws.vec_b[i] = a_c * k.mass;
-            ws.vec_c[i] = ws.rot[i] * (k.inertia * alpha_local + omega_local.cross(&spin));
-            ws.vec_d[i] = c;
-        }
-        // Backward pass: accumulate the wrench each joint transmits, about its frame origin.
-        let mut force = Vector3::zeros();
-        let mut moment = Vector3::zeros();
-        let mut next_origin = Vector3::zeros();
-        for (i, k) in self.model.kernels.iter().enumerate().rev() {
-            let origin = ws.pos[i];
-            moment += (next_origin - origin).cross(&force);
-            moment += ws.vec_c[i] + ws.vec_d[i].cross(&ws.vec_b[i]);
-            force += ws.vec_b[i];
-            next_origin = origin;
-            let z = ws.rot[i].column(2);
-            out[i] = if k.prismatic {
-                z.dot(&force)
-            } else {
-                z.dot(&moment)
-            };
-        }
+        self.rnea_from_frames(|i| qd[i], |i| qdd[i], -self.model.gravity, ws, out);
         check_output("tau", out)
     }
 
@@ -448,6 +404,68 @@ pub(crate) fn check_len(
             expected,
             actual: values.len(),
         })
+    }
+}
+
+impl Robot {
+    /// The recursive Newton-Euler kernel on the frames of the last [`Robot::forward_unchecked`]:
+    /// writes into `out` the joint torques for joint velocities `qd(i)`, accelerations `qdd(i)`
+    /// and a base accelerating at `base_acc` (-g for gravity, zero without). The velocities and
+    /// accelerations are functions of the joint index so that callers pass a unit vector or
+    /// zeros without a buffer ([`Robot::mass_matrix`]).
+    pub(crate) fn rnea_from_frames(
+        &self,
+        qd: impl Fn(usize) -> f64,
+        qdd: impl Fn(usize) -> f64,
+        base_acc: Vector3<f64>,
+        ws: &mut Workspace,
+        out: &mut [f64],
+    ) {
+        // Forward pass in the base frame; the base accelerates at -g to account for gravity.
+        let mut omega = Vector3::zeros();
+        let mut alpha = Vector3::zeros();
+        let mut acc = base_acc;
+        let mut prev = Vector3::zeros();
+        for (i, k) in self.model.kernels.iter().enumerate() {
+            let z = ws.rot[i].column(2).into_owned();
+            let r = ws.pos[i] - prev;
+            acc += alpha.cross(&r) + omega.cross(&omega.cross(&r));
+            if k.prismatic {
+                // The frame origin slides along z: relative and Coriolis accelerations.
+                acc += z * qdd(i) + omega.cross(&z) * (2.0 * qd(i));
+            } else {
+                alpha += z * qdd(i) + omega.cross(&z) * qd(i);
+                omega += z * qd(i);
+            }
+            prev = ws.pos[i];
+            // Force and moment (about the centre of mass) needed by body i.
+            let c = ws.rot[i] * k.com;
+            let a_c = acc + alpha.cross(&c) + omega.cross(&omega.cross(&c));
+            // Euler's equation in the body frame: cheaper than rotating the inertia tensor.
+            let r_t = ws.rot[i].transpose();
+            let (alpha_local, omega_local) = (r_t * alpha, r_t * omega);
+            let spin = k.inertia * omega_local;
+            ws.vec_b[i] = a_c * k.mass;
+            ws.vec_c[i] = ws.rot[i] * (k.inertia * alpha_local + omega_local.cross(&spin));
+            ws.vec_d[i] = c;
+        }
+        // Backward pass: accumulate the wrench each joint transmits, about its frame origin.
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        let mut next_origin = Vector3::zeros();
+        for (i, k) in self.model.kernels.iter().enumerate().rev() {
+            let origin = ws.pos[i];
+            moment += (next_origin - origin).cross(&force);
+            moment += ws.vec_c[i] + ws.vec_d[i].cross(&ws.vec_b[i]);
+            force += ws.vec_b[i];
+            next_origin = origin;
+            let z = ws.rot[i].column(2);
+            out[i] = if k.prismatic {
+                z.dot(&force)
+            } else {
+                z.dot(&moment)
+            };
+        }
     }
 }
 

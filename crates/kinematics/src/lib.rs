@@ -1,5 +1,6 @@
 //! Kinematics and rigid-body dynamics of a serial arm from its URDF, for joint-torque tactile
 //! sensing: forward kinematics, geometric Jacobians, gravity torques, recursive Newton-Euler,
+//! the mass matrix and the velocity product C(q, qd) qd,
 //! the paper's wrench estimate F = (J J^T)^-1 J tau (damped near singularities) and the inverse
 //! map from a hand twist to joint velocities.
 //!
@@ -35,6 +36,7 @@
 
 mod algorithms;
 mod description;
+mod dynamics;
 mod error;
 mod ik;
 mod limits;
