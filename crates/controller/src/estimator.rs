@@ -1,12 +1,13 @@
 //! The tactile estimator: joint torques -> bias-corrected torques -> hand-frame wrench, with a
 //! low-pass, the paper's threshold filter, the Jacobian's conditioning and a per-axis uncertainty.
 
-use tg_calibration::{BiasModel, BiasWorkspace};
+use tg_calibration::{BiasKind, BiasModel, BiasWorkspace};
 use tg_kinematics::nalgebra::{Isometry3, Matrix6xX, Vector6};
 use tg_kinematics::{rotate6, Conditioning, Damping, KinematicsError, Robot, Workspace};
 
 use crate::error::{ControllerError, FaultReason};
-use crate::params::{ClosingParams, ControllerParams, EstimatorParams};
+use crate::momentum::MomentumObserver;
+use crate::params::{ClosingParams, ControllerParams, EstimatorParams, MotionModel};
 
 /// One tick's wrench estimate. Wrenches are `[f; tau]` about the hand origin (N, N m); the sensed
 /// wrench is the reaction of the environment on the hand (pushing along hand +z gives f_z < 0).
@@ -109,6 +110,13 @@ pub(crate) fn time_constant_gain(time_constant: f64, dt: f64) -> f64 {
 /// rate); then the threshold filter: a component below its deadband reads 0, one above passes
 /// unchanged. Nothing here allocates after [`TactileEstimator::new`].
 ///
+/// With `estimator.motion = "momentum-observer"` the external torque is the
+/// [`MomentumObserver`]'s residual instead: tau_ext = r - tau_tare, r following
+/// M(q) qdd + C(q, qd) qd + tau_bias - tau_s at the bandwidth `estimator.observer_gain`
+/// (the velocity product left out for a motion-aware bias, whose prediction at qdd = 0 holds
+/// its own), with M and C qd of the estimator's robot. The solve, the low-pass, the threshold,
+/// the tare, the zero tracking and the sigma are the same.
+///
 /// The tare tau_tare is the mean of tau_ext over the first `estimator.tare_time` seconds,
 /// per joint: a torque sensor's zero drifts in its own joint, so a zero taken there stays
 /// right when the arm moves on to another configuration, where a hand-frame zero would be
@@ -170,6 +178,19 @@ pub struct TactileEstimator<B: BiasModel> {
     last: WrenchReading,
     /// The hand pose at the last update's q, from that update's wrench solve.
     hand_pose: Isometry3<f64>,
+    /// The momentum observer and its buffers (`estimator.motion = "momentum-observer"`).
+    motion: Option<MotionState>,
+}
+
+/// What the momentum observer needs besides its own state: M(q) and C(q, qd) qd of this tick,
+/// its input, and whether the bias model predicts the velocity product itself.
+#[derive(Debug)]
+struct MotionState {
+    observer: MomentumObserver,
+    mass: Vec<f64>,
+    coriolis: Vec<f64>,
+    quasi_static: Vec<f64>,
+    bias_has_coriolis: bool,
 }
 
 /// What one estimator tick computed, for the controller: the reading, and the hand pose and
@@ -228,6 +249,19 @@ impl<B: BiasModel> TactileEstimator<B> {
         let deadband = Vector6::from(e.deadband());
         let dt = 1.0 / rate_hz;
         let low_pass_gain = low_pass_gain(e.low_pass_hz, dt);
+        let motion = match e.motion {
+            MotionModel::QuasiStatic => None,
+            MotionModel::MomentumObserver => Some(MotionState {
+                observer: MomentumObserver::new(n, e.observer_gain, rate_hz)?,
+                mass: vec![0.0; n * n],
+                coriolis: vec![0.0; n],
+                quasi_static: vec![0.0; n],
+                // The motion-aware kinds predict tau(q, qd, 0) = C qd + g + d themselves.
+                bias_has_coriolis: BiasKind::ALL
+                    .iter()
+                    .any(|k| k.is_motion_aware() && k.name() == kind),
+            }),
+        };
         Ok(TactileEstimator {
             ws: robot.workspace(),
             robot,
@@ -260,6 +294,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             zero_tracking_armed: true,
             last: WrenchReading::default(),
             hand_pose: Isometry3::identity(),
+            motion,
         })
     }
 
@@ -307,6 +342,25 @@ impl<B: BiasModel> TactileEstimator<B> {
             // the configuration changes between the tare and the touch (zero while taring).
             self.tau_ext[i] = -self.tau_int[i] - self.tare_tau[i];
         }
+        if let Some(m) = &mut self.motion {
+            self.robot
+                .mass_matrix(q, &mut self.ws, &mut m.mass)
+                .map_err(kinematics_fault)?;
+            if m.bias_has_coriolis {
+                m.coriolis.fill(0.0);
+            } else {
+                self.robot
+                    .coriolis_torques(q, qd, &mut self.ws, &mut m.coriolis)
+                    .map_err(kinematics_fault)?;
+            }
+            for i in 0..n {
+                m.quasi_static[i] = m.coriolis[i] - self.tau_int[i];
+            }
+            let r = m.observer.update(&m.mass, qd, &m.quasi_static)?;
+            for i in 0..n {
+                self.tau_ext[i] = r[i] - self.tare_tau[i];
+            }
+        }
         let solve = self
             .robot
             .wrench_from_torques_with_uncertainty(
@@ -316,22 +370,7 @@ impl<B: BiasModel> TactileEstimator<B> {
                 &self.damping,
                 &mut self.ws,
             )
-            .map_err(|e| match e {
-                KinematicsError::DimensionMismatch {
-                    argument,
-                    expected,
-                    actual,
-                } => FaultReason::WrongLength {
-                    argument,
-                    expected,
-                    actual,
-                },
-                KinematicsError::NonFiniteInput { argument, index } => {
-                    FaultReason::NonFinite { argument, index }
-                }
-                // Nothing else can come out of a checked call on a valid robot and workspace.
-                _ => FaultReason::NumericalFailure,
-            })?;
+            .map_err(kinematics_fault)?;
         let (est, sigma_hand) = (solve.estimate, solve.std_hand);
         let hand_pose = solve.hand_pose();
         let sigma_excess_hand = excess_sigma(
@@ -423,6 +462,9 @@ impl<B: BiasModel> TactileEstimator<B> {
         io.flag(&mut self.zero_tracking_armed);
         io.reading_of(&mut self.last);
         io.isometry(&mut self.hand_pose);
+        if let Some(m) = &mut self.motion {
+            m.observer.visit_state(io);
+        }
     }
 
     /// Forgets the low-pass state and the tare (the next samples start both afresh).
@@ -436,6 +478,23 @@ impl<B: BiasModel> TactileEstimator<B> {
         self.tare_sum = Vector6::zeros();
         self.tare = Vector6::zeros();
         self.last = WrenchReading::default();
+        if let Some(m) = &mut self.motion {
+            m.observer.reset();
+        }
+    }
+
+    /// How the estimator treats the arm's motion (`estimator.motion`).
+    pub fn motion(&self) -> MotionModel {
+        match self.motion {
+            Some(_) => MotionModel::MomentumObserver,
+            None => MotionModel::QuasiStatic,
+        }
+    }
+
+    /// The momentum observer, with `estimator.motion = "momentum-observer"`: its
+    /// [`MomentumObserver::residual`] is the last tick's external joint torque before the tare.
+    pub fn observer(&self) -> Option<&MomentumObserver> {
+        self.motion.as_ref().map(|m| &m.observer)
     }
 
     /// Stops the zero tracking until the next [`TactileEstimator::reset`]: from now on the hand
@@ -589,6 +648,26 @@ impl ZeroTracking {
         for (zero, tau) in tare.iter_mut().zip(tau_ext) {
             *zero += self.gain * tau;
         }
+    }
+}
+
+/// The fault of a kinematics call on the estimator's own robot and workspace.
+fn kinematics_fault(e: KinematicsError) -> FaultReason {
+    match e {
+        KinematicsError::DimensionMismatch {
+            argument,
+            expected,
+            actual,
+        } => FaultReason::WrongLength {
+            argument,
+            expected,
+            actual,
+        },
+        KinematicsError::NonFiniteInput { argument, index } => {
+            FaultReason::NonFinite { argument, index }
+        }
+        // Nothing else can come out of a checked call on a valid robot and workspace.
+        _ => FaultReason::NumericalFailure,
     }
 }
 

@@ -37,6 +37,7 @@ mod error;
 mod estimator;
 mod laws;
 mod mapping;
+mod momentum;
 mod params;
 mod policy;
 mod snapshot;
@@ -47,10 +48,12 @@ pub use error::{ControllerError, FailureReason, FaultReason};
 pub use estimator::{TactileEstimator, WrenchReading, FREE_SPACE_FRACTION};
 pub use laws::TactileLaws;
 pub use mapping::{speed_cap_scale, JointVelocityMapper, MappingReport};
+pub use momentum::MomentumObserver;
 // The loop's sample and command, defined with the loop so that any plant speaks them.
 pub use params::{
     limits, Bound, ClosingParams, ClosingRule, ControllerParams, DampingParams, EstimatorParams,
-    LawParams, LiftParams, Param, ParamKind, ParamValue, Range, SafetyParams, ZRotationLaw,
+    LawParams, LiftParams, MotionModel, Param, ParamKind, ParamValue, Range, SafetyParams,
+    ZRotationLaw, DEFAULT_OBSERVER_GAIN,
 };
 pub use snapshot::{MAGIC as SNAPSHOT_MAGIC, VERSION as SNAPSHOT_VERSION};
 pub use tg_plant::{Command, SensorSample};

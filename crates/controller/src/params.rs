@@ -60,6 +60,47 @@ impl ZRotationLaw {
     }
 }
 
+/// How the estimator treats the arm's motion (`estimator.motion`, see `docs/CONTROLLER.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MotionModel {
+    /// The arm is taken to be at rest: tau_ext = b(q, qd) - tau_s. Its inertial and Coriolis
+    /// torques read as a phantom wrench in fast motion (the paper's estimator, the default).
+    #[default]
+    QuasiStatic,
+    /// The generalized momentum observer ([`crate::MomentumObserver`]) of bandwidth
+    /// `estimator.observer_gain`, with the bias model inside it: the arm's inertial and
+    /// Coriolis torques are taken out, with no joint acceleration measured.
+    MomentumObserver,
+}
+
+impl MotionModel {
+    /// The models, in declaration order (so `ALL[m as usize] == m`).
+    const ALL: [Self; 2] = [Self::QuasiStatic, Self::MomentumObserver];
+    /// Their names, as in TOML and Python, in the same order.
+    pub const NAMES: [&'static str; 2] = ["quasi-static", "momentum-observer"];
+
+    /// The model's name, e.g. `quasi-static`.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The model of this name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        let i = Self::NAMES.iter().position(|n| *n == name)?;
+        Some(Self::ALL[i])
+    }
+}
+
+/// The default `estimator.observer_gain`, 1/s (a missing key): a 20 ms time constant, as
+/// fast as the default 20 Hz low-pass after it lets through (8 ms) would not improve on much,
+/// and slow enough to average the velocity's quantisation (`docs/CONTROLLER.md`).
+pub const DEFAULT_OBSERVER_GAIN: f64 = 50.0;
+
+fn default_observer_gain() -> f64 {
+    DEFAULT_OBSERVER_GAIN
+}
+
 /// How the finger target closure is driven once the hand is in contact.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -192,6 +233,16 @@ pub struct EstimatorParams {
     /// [[`MIN_ZERO_TRACKING_TIME`](limits::MIN_ZERO_TRACKING_TIME), [`MAX_ZERO_TRACKING_TIME`](limits::MAX_ZERO_TRACKING_TIME)].
     #[serde(default)]
     pub zero_tracking_time: f64,
+    /// How the arm's motion is treated: `"quasi-static"` (the default, and a missing key) or
+    /// `"momentum-observer"` ([`MotionModel`]).
+    #[serde(default)]
+    pub motion: MotionModel,
+    /// Bandwidth K_O of the momentum observer, 1/s (used with `motion = "momentum-observer"`):
+    /// the external torque reaches 63 % of a step in 1/K_O. In (0,
+    /// [`MAX_OBSERVER_GAIN`](limits::MAX_OBSERVER_GAIN)]; a missing key is
+    /// [`DEFAULT_OBSERVER_GAIN`].
+    #[serde(default = "default_observer_gain")]
+    pub observer_gain: f64,
 }
 
 impl EstimatorParams {

@@ -53,6 +53,9 @@ pub const MAX_BETA_WZ: f64 = 0.5;
 pub const MAX_DAMPING_RATIO: f64 = 100.0;
 /// Upper bound of `estimator.low_pass_hz`: the Nyquist frequency of 1 kHz sampling.
 pub const MAX_LOW_PASS_HZ: f64 = 500.0;
+/// Upper bound of `estimator.observer_gain`, 1/s: a 1 ms time constant, one tick at 1 kHz;
+/// a faster observer passes the velocity's differentiation noise unfiltered.
+pub const MAX_OBSERVER_GAIN: f64 = 1000.0;
 /// Upper bound of `safety.retreat_time`, s (at most 5 cm of retreat at 1 cm/s).
 pub const MAX_RETREAT_TIME: f64 = 5.0;
 /// Upper bound of `lift.height`, m.

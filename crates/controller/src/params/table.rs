@@ -9,7 +9,7 @@
 use std::fmt;
 
 use super::limits::*;
-use super::{ClosingRule, ControllerParams, ZRotationLaw};
+use super::{ClosingRule, ControllerParams, MotionModel, ZRotationLaw};
 use crate::error::ControllerError;
 
 /// One end of an allowed range.
@@ -563,6 +563,8 @@ pub(super) static PARAMS: &[Param] = table! {
         number!(tare_time, "s", Range::closed(0.0, MAX_TARE_TIME)),
         number!(zero_tracking_time, "s",
             Range::closed(MIN_ZERO_TRACKING_TIME, MAX_ZERO_TRACKING_TIME).or_off()),
+        choice!(motion, MotionModel),
+        number!(observer_gain, "1/s", Range::open_closed(0.0, MAX_OBSERVER_GAIN)),
     }
     damping {
         number!(manipulability_threshold, "m^3", NON_NEGATIVE),
