@@ -9,8 +9,8 @@ use tg_calibration::{
     PhysicalParams, ResidualMlpBias, WorkspaceShape,
 };
 use tg_controller::{
-    ClosingRule, Command, ControllerParams, JointVelocityMapper, SensorSample, TactileController,
-    TactileEstimator, TactileLaws,
+    ClosingRule, Command, ControllerParams, JointVelocityMapper, MomentumObserver, MotionModel,
+    SensorSample, TactileController, TactileEstimator, TactileLaws, DEFAULT_OBSERVER_GAIN,
 };
 use tg_kinematics::nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot};
@@ -339,5 +339,54 @@ fn parts(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, ticks, parts);
+/// The momentum observer's tick as the estimator runs it (M(q), the observer update; C(q, qd)
+/// qd too, for a bias without it), on the 6-joint Mico and the 7-joint Panda fixture, and the Mico's whole estimator
+/// tick with `estimator.motion = "momentum-observer"`.
+fn observer(c: &mut Criterion) {
+    let panda = Robot::from_urdf_file(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../calibration/tests/data/panda_dynamics.urdf"
+        ),
+        "panda_link0",
+        "panda_hand_tcp",
+    )
+    .unwrap();
+    for robot in [Robot::mico(), panda] {
+        let n = robot.dof();
+        let mut ws = robot.workspace();
+        let mut obs = MomentumObserver::new(n, DEFAULT_OBSERVER_GAIN, 1000.0).unwrap();
+        let (mut mass, mut coriolis) = (vec![0.0; n * n], vec![0.0; n]);
+        let q: Vec<f64> = (0..n).map(|i| 0.3 + 0.2 * i as f64).collect();
+        let mut qd = vec![0.4; n];
+        c.bench_function(&format!("observer_tick/{n}-joint"), |b| {
+            b.iter(|| {
+                qd[0] = -qd[0];
+                robot
+                    .mass_matrix(black_box(&q), &mut ws, &mut mass)
+                    .unwrap();
+                robot
+                    .coriolis_torques(black_box(&q), &qd, &mut ws, &mut coriolis)
+                    .unwrap();
+                black_box(obs.update(&mass, &qd, &coriolis).unwrap()[0])
+            })
+        });
+    }
+    let robot = Robot::mico();
+    let mut p = params();
+    p.estimator.motion = MotionModel::MomentumObserver;
+    let bias = NoBias::new(vec![0.05; 6]);
+    let tau = sensed_torques(&robot, &bias, &Touch::Pressed.wrench());
+    let mut est = TactileEstimator::new(robot, bias, &p, 1000.0).unwrap();
+    c.bench_function("parts/estimator-momentum-observer", |b| {
+        b.iter(|| {
+            black_box(
+                est.update(black_box(&Q0), black_box(&[0.1; 6]), black_box(&tau))
+                    .unwrap(),
+            )
+        })
+    });
+}
+
+criterion_group!(benches, ticks, parts, observer);
 criterion_main!(benches);

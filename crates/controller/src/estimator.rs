@@ -1,7 +1,7 @@
 //! The tactile estimator: joint torques -> bias-corrected torques -> hand-frame wrench, with a
 //! low-pass, the paper's threshold filter, the Jacobian's conditioning and a per-axis uncertainty.
 
-use tg_calibration::{BiasKind, BiasModel, BiasWorkspace};
+use tg_calibration::{BiasModel, BiasWorkspace};
 use tg_kinematics::nalgebra::{Isometry3, Matrix6xX, Vector6};
 use tg_kinematics::{rotate6, Conditioning, Damping, KinematicsError, Robot, Workspace};
 
@@ -112,9 +112,10 @@ pub(crate) fn time_constant_gain(time_constant: f64, dt: f64) -> f64 {
 ///
 /// With `estimator.motion = "momentum-observer"` the external torque is the
 /// [`MomentumObserver`]'s residual instead: tau_ext = r - tau_tare, r following
-/// M(q) qdd + C(q, qd) qd + tau_bias - tau_s at the bandwidth `estimator.observer_gain`
-/// (the velocity product left out for a motion-aware bias, whose prediction at qdd = 0 holds
-/// its own), with M and C qd of the estimator's robot. The solve, the low-pass, the threshold,
+/// M(q) qdd + tau_bias - tau_s at the bandwidth `estimator.observer_gain`, with M of the
+/// estimator's robot and no acceleration measured. The bias holds the rest of the free-motion
+/// torque, C(q, qd) qd + g(q) + friction (training takes only M(q) qdd out of the sensed torque,
+/// and the motion-aware kinds predict tau(q, qd, 0)). The solve, the low-pass, the threshold,
 /// the tare, the zero tracking and the sigma are the same.
 ///
 /// The tare tau_tare is the mean of tau_ext over the first `estimator.tare_time` seconds,
@@ -182,15 +183,13 @@ pub struct TactileEstimator<B: BiasModel> {
     motion: Option<MotionState>,
 }
 
-/// What the momentum observer needs besides its own state: M(q) and C(q, qd) qd of this tick,
-/// its input, and whether the bias model predicts the velocity product itself.
+/// What the momentum observer needs besides its own state: M(q) of this tick and its input,
+/// the quasi-static external torque tau_bias - tau_s.
 #[derive(Debug)]
 struct MotionState {
     observer: MomentumObserver,
     mass: Vec<f64>,
-    coriolis: Vec<f64>,
     quasi_static: Vec<f64>,
-    bias_has_coriolis: bool,
 }
 
 /// What one estimator tick computed, for the controller: the reading, and the hand pose and
@@ -254,12 +253,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             MotionModel::MomentumObserver => Some(MotionState {
                 observer: MomentumObserver::new(n, e.observer_gain, rate_hz)?,
                 mass: vec![0.0; n * n],
-                coriolis: vec![0.0; n],
                 quasi_static: vec![0.0; n],
-                // The motion-aware kinds predict tau(q, qd, 0) = C qd + g + d themselves.
-                bias_has_coriolis: BiasKind::ALL
-                    .iter()
-                    .any(|k| k.is_motion_aware() && k.name() == kind),
             }),
         };
         Ok(TactileEstimator {
@@ -346,15 +340,8 @@ impl<B: BiasModel> TactileEstimator<B> {
             self.robot
                 .mass_matrix(q, &mut self.ws, &mut m.mass)
                 .map_err(kinematics_fault)?;
-            if m.bias_has_coriolis {
-                m.coriolis.fill(0.0);
-            } else {
-                self.robot
-                    .coriolis_torques(q, qd, &mut self.ws, &mut m.coriolis)
-                    .map_err(kinematics_fault)?;
-            }
             for i in 0..n {
-                m.quasi_static[i] = m.coriolis[i] - self.tau_int[i];
+                m.quasi_static[i] = -self.tau_int[i];
             }
             let r = m.observer.update(&m.mass, qd, &m.quasi_static)?;
             for i in 0..n {

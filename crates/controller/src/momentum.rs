@@ -7,24 +7,26 @@
 //! (tau_s the sensed joint torque, d the friction and the sensors' offsets), the residual
 //!   r(t) = K_O [p(t) - p(0) - integral (tau_s - b + C^T qd + r) dt]
 //! obeys rdot = K_O (tau_ext - r): r is tau_ext through a first-order low-pass of bandwidth
-//! K_O. Here b is the bias model's prediction in the project's convention, which includes the
-//! gravity torque (at rest tau_s = b, `TactileEstimator`'s tau_int = tau_s - b): b stands for
-//! g + d, and the estimator's quasi-static external torque is b - tau_s.
+//! K_O. The formula's b is the friction and offsets d alone. The project's bias models predict
+//! more: in its convention tau_int = tau_s - b (`TactileEstimator`; at rest tau_s = b), and
+//! training takes only M(q) qdd out of the sensed torque of free motion, so a model's
+//! b(q, qd) stands for C(q, qd) qd + g(q) + d (the motion-aware kinds predict tau(q, qd, 0),
+//! the same). The estimator's quasi-static external torque is e = b - tau_s, and the observer
+//! only has to add M(q) qdd to it: with b in that form the integrand is
+//! tau_s - b + Mdot qd (C^T qd = Mdot qd - C qd), and no Coriolis term is computed here.
 //!
 //! # Discretisation: on momentum differences
-//! The observer is written on (p_k, M_k) differences rather than with C^T qd. Over one tick,
-//! p_k - p_{k-1} - integral of Mdot qd = (M_k + M_{k-1}) / 2 (qd_k - qd_{k-1}) for the
-//! trapezoidal rule on Mdot qd, and Mdot qd - C^T qd = C qd; so the observer's input over the
-//! tick is u_k = (M_k + M_{k-1}) / 2 (qd_k - qd_{k-1}) / dt + e_k with
-//! e_k = C(q, qd) qd + b - tau_s (the quasi-static estimate plus the velocity product, both
-//! at tick k), and r follows u through the exact discretisation of the first-order lag,
-//! r_k = r_{k-1} + a (u_k - r_{k-1}), a = 1 - exp(-K_O dt). Why: it needs M and the velocity
-//! product C qd, both straight from RNEA (`Robot::mass_matrix`, `Robot::coriolis_torques`),
-//! and neither the Coriolis matrix C nor Mdot; it is stable at any gain and rate (the explicit
-//! Euler form r_k = r_{k-1} + K_O dt (u_k - r_{k-1}) is not once K_O dt > 2, and differs from
-//! this one by O((K_O dt)^2)); and at rest it reads exactly the quasi-static estimate.
-//! For a bias that already models the velocity product (the motion-aware kinds, whose
-//! prediction at qdd = 0 is C qd + g + d), the caller leaves C qd out of e_k.
+//! The observer is written on (p_k, M_k) differences rather than with Mdot or C^T qd. Over one
+//! tick, p_k - p_{k-1} - integral of Mdot qd = (M_k + M_{k-1}) / 2 (qd_k - qd_{k-1}) for the
+//! trapezoidal rule on Mdot qd; so the observer's input over the tick is
+//! u_k = (M_k + M_{k-1}) / 2 (qd_k - qd_{k-1}) / dt + e_k with e_k = b - tau_s at tick k, and
+//! r follows u through the exact discretisation of the first-order lag,
+//! r_k = r_{k-1} + a (u_k - r_{k-1}), a = 1 - exp(-K_O dt). Why: it needs M alone, straight
+//! from RNEA (`Robot::mass_matrix`), neither the Coriolis matrix nor Mdot; it is stable at any
+//! gain and rate (the explicit Euler form r_k = r_{k-1} + K_O dt (u_k - r_{k-1}) is not once
+//! K_O dt > 2, and differs from this one by O((K_O dt)^2)); and at rest it reads exactly the
+//! quasi-static estimate. A bias without the velocity product (a gravity-only model) gets it
+//! from `Robot::coriolis_torques`, added to e_k by the caller.
 //!
 //! The observer is the filtered-acceleration estimate in another form: u_k holds M qdd as a
 //! backward difference of qd, applied to the momentum before the low-pass. What it buys over a
@@ -95,8 +97,8 @@ impl MomentumObserver {
     }
 
     /// One tick: `mass` is M(q_k) (n^2 values, column-major), `qd` the joint velocities
-    /// (rad/s) and `quasi_static` e_k, the external torque the arm would have at rest
-    /// (C qd + b - tau_s, see the module's documentation), N m. Returns r_k, the external
+    /// (rad/s) and `quasi_static` e_k, the external torque the arm would have without
+    /// accelerating (b - tau_s, see the module's documentation), N m. Returns r_k, the external
     /// joint torque estimate. The first tick after [`MomentumObserver::new`] or
     /// [`MomentumObserver::reset`] returns e_k (p(0) taken there, the arm assumed not
     /// accelerating), so there is no start-up transient.
@@ -112,12 +114,42 @@ impl MomentumObserver {
         qd: &[f64],
         quasi_static: &[f64],
     ) -> Result<&[f64], FaultReason> {
+        self.update_after(mass, qd, quasi_static, self.dt)
+    }
+
+    /// [`MomentumObserver::update`] for a tick `dt` s after the previous one, for logs whose
+    /// time stamps jitter (a real arm's): the gain a = 1 - exp(-K_O dt) and the momentum's
+    /// rate of change are taken over that `dt`, not the nominal rate's.
+    ///
+    /// # Errors
+    /// As [`MomentumObserver::update`], and [`FaultReason::OutOfRange`] naming `dt` when it
+    /// is not finite and positive.
+    pub fn update_after(
+        &mut self,
+        mass: &[f64],
+        qd: &[f64],
+        quasi_static: &[f64],
+        dt: f64,
+    ) -> Result<&[f64], FaultReason> {
         let n = self.n;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(FaultReason::OutOfRange {
+                argument: "dt",
+                value: dt,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
         check_slice("mass", mass, n * n)?;
         check_slice("qd", qd, n)?;
         check_slice("quasi_static", quasi_static, n)?;
         if self.started {
-            let inv_dt = 1.0 / self.dt;
+            let inv_dt = 1.0 / dt;
+            let alpha = if dt == self.dt {
+                self.alpha
+            } else {
+                1.0 - (-self.gain * dt).exp()
+            };
             for i in 0..n {
                 // Row i of (M_k + M_{k-1}) / 2 (qd_k - qd_{k-1}); M is symmetric, so its column
                 // i is its row i.
@@ -130,7 +162,7 @@ impl MomentumObserver {
                     dp += 0.5 * (now[j] + before[j]) * (qd[j] - self.qd_prev[j]);
                 }
                 let u = dp * inv_dt + quasi_static[i];
-                self.next[i] = self.r[i] + self.alpha * (u - self.r[i]);
+                self.next[i] = self.r[i] + alpha * (u - self.r[i]);
             }
         } else {
             self.next.copy_from_slice(quasi_static);

@@ -108,3 +108,46 @@ fn step_does_not_allocate_in_any_state() {
     }
     assert_eq!(allocations, 0, "allocations in step over states {seen:?}");
 }
+
+/// The momentum observer's tick (`estimator.motion = "momentum-observer"`) allocates nothing:
+/// on its own, inside the estimator, and inside the controller's step, through a reset.
+#[test]
+fn the_momentum_observer_tick_does_not_allocate() {
+    use tg_controller::{MomentumObserver, MotionModel, TactileEstimator};
+    assert!(counter_is_installed());
+    let robot = Robot::mico();
+    let mut ws = robot.workspace();
+    let mut obs = MomentumObserver::new(6, 50.0, 1000.0).unwrap();
+    let (mut mass, mut coriolis) = ([0.0; 36], [0.0; 6]);
+    let mut p = ControllerParams::named("table1").unwrap();
+    p.estimator.motion = MotionModel::MomentumObserver;
+    let mut est =
+        TactileEstimator::new(robot.clone(), NoBias::new(vec![0.05; 6]), &p, 1000.0).unwrap();
+    let mut ctrl = controller(p, 1000.0);
+    let mut env = MicoLoop::new(
+        Q0,
+        SpringContact::normal(0.01, 1000.0),
+        Fingers::new(Some(0.55)),
+        1000.0,
+    );
+    let mut cmd = Command::new(6);
+    let before = allocations_on_this_thread();
+    for k in 0..2000 {
+        let qd = [0.1 * (k as f64 * 0.01).sin(); 6];
+        robot.mass_matrix(&Q0, &mut ws, &mut mass).unwrap();
+        robot
+            .coriolis_torques(&Q0, &qd, &mut ws, &mut coriolis)
+            .unwrap();
+        std::hint::black_box(obs.update(&mass, &qd, &coriolis).unwrap());
+        std::hint::black_box(est.update(&Q0, &qd, &[0.0; 6]).unwrap());
+        env.sense();
+        ctrl.step(&env.sample(), &mut cmd);
+        env.apply(&cmd);
+        if k == 1000 {
+            obs.reset();
+            est.reset();
+            ctrl.reset();
+        }
+    }
+    assert_eq!(allocations_on_this_thread() - before, 0);
+}

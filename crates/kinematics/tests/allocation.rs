@@ -18,6 +18,7 @@ fn kernels_do_not_allocate() {
     let twist = Vector6::new(0.0, 0.0, 0.0055, 0.0, 0.0, 0.01);
     let damping = Damping::default();
     let mut out = [0.0; 6];
+    let mut mass = [0.0; 36];
     assert!(counter_is_installed());
     let before = allocations_on_this_thread();
     for _ in 0..100 {
@@ -32,6 +33,8 @@ fn kernels_do_not_allocate() {
         robot
             .wrench_from_torques(&q, &tau, &damping, &mut ws)
             .unwrap();
+        robot.mass_matrix(&q, &mut ws, &mut mass).unwrap();
+        robot.coriolis_torques(&q, &qd, &mut ws, &mut out).unwrap();
         let with_std = robot
             .wrench_from_torques_with_uncertainty(&q, &tau, &[0.05; 6], &damping, &mut ws)
             .unwrap();
