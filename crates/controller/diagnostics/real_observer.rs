@@ -15,7 +15,10 @@
 //! - observer: the momentum observer on e = tau(q, qd, 0) - tau_s (the bias inside it) with
 //!   the mass matrix of the URDF fixture or of the model itself (column i =
 //!   tau(q, 0, e_i) - tau(q, 0, 0), the identified inertia), each at a few gains K_O, on the
-//!   log's own time steps (0.7-8.8 ms, [`MomentumObserver::update_after`]).
+//!   log's own time steps (0.7-8.8 ms, [`MomentumObserver::update_after`]);
+//! - filtered qdd, low-passed: the first road's r through the observer's own first-order lag
+//!   at each K_O (the observer's figure is a low-passed one, so this is the comparison at
+//!   equal bandwidth).
 //!
 //! The hand force is the RMS over the scored samples of |f| of the damped least-squares wrench
 //! (J J^T + lambda^2 I)^-1 J r, lambda = 1e-3 (the data README's), base frame.
@@ -131,6 +134,9 @@ fn run(
             ));
         }
     }
+    // The filtered-qdd residual through a first-order lag at each gain, and its score.
+    let mut lags: Vec<Option<Vec<f64>>> = vec![None; GAINS.len()];
+    let mut lagged: Vec<HandForce<'_>> = GAINS.iter().map(|_| HandForce::new(robot)).collect();
     for k in 0..data.len() {
         let (q, qd, tau_s) = (data.q_row(k), data.qd_row(k), data.tau_row(k));
         let qdd = data.qdd_row(k).ok_or("the log has no qdd")?;
@@ -152,6 +158,16 @@ fn run(
         } else {
             data.t()[k] - data.t()[k - 1]
         };
+        for ((gain, state), score) in GAINS.iter().zip(&mut lags).zip(&mut lagged) {
+            let a = 1.0 - (-gain * dt).exp();
+            let y = state.get_or_insert_with(|| r.clone());
+            for j in 0..n {
+                y[j] += a * (r[j] - y[j]);
+            }
+            if scored {
+                score.add(q, y)?;
+            }
+        }
         for (_, own, obs, score) in &mut observers {
             let mass = if *own { &m_model } else { &m_urdf };
             let out = obs
@@ -167,6 +183,12 @@ fn run(
     figures.insert("quasi-static".to_string(), quasi.rms());
     for (label, _, _, score) in &observers {
         figures.insert(label.clone(), score.rms());
+    }
+    for (gain, score) in GAINS.iter().zip(&lagged) {
+        figures.insert(
+            format!("filtered qdd, low-passed at K_O = {gain} 1/s"),
+            score.rms(),
+        );
     }
     Ok(figures)
 }
