@@ -2,7 +2,9 @@
 //! estimate, in the rapier simulation where the true contact wrench on the hand is known: fast
 //! free motion (no contact: every newton read is phantom) and a contact made at speed.
 
-use tg_calibration::{BiasModel, BiasWorkspace, WorkspaceShape};
+mod common;
+
+use common::GravityBias;
 use tg_controller::{ControllerParams, MotionModel, TactileEstimator, WrenchReading};
 use tg_kinematics::nalgebra::Vector6;
 use tg_kinematics::{Damping, Frame, Robot, Workspace};
@@ -17,58 +19,13 @@ fn no_bias() -> SimConfig {
     }
 }
 
-/// The perfect bias of the unbiased simulated sensors in the project's convention: the
-/// free-motion torque without M(q) qdd, that is C(q, qd) qd + g(q) = RNEA(q, qd, 0) of the
-/// URDF (what training on free motion would converge to).
-#[derive(Debug)]
-struct RigidBody {
-    robot: Robot,
-    shape: WorkspaceShape,
-    std: Vec<f64>,
-}
-
-impl BiasModel for RigidBody {
-    fn dof(&self) -> usize {
-        self.robot.dof()
-    }
-
-    fn workspace_shape(&self) -> &WorkspaceShape {
-        &self.shape
-    }
-
-    fn workspace(&self) -> BiasWorkspace {
-        BiasWorkspace::new(self.shape.clone(), Some(&self.robot))
-    }
-
-    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
-        match ws.parts_for(&self.shape) {
-            Some((_, Some(kin))) => self
-                .robot
-                .inverse_dynamics(q, qd, &[0.0; 6], kin, tau_bias)
-                .unwrap_or_else(|_| tau_bias.fill(f64::NAN)),
-            _ => tau_bias.fill(f64::NAN),
-        }
-    }
-
-    fn residual_std(&self) -> &[f64] {
-        &self.std
-    }
-
-    fn kind_name(&self) -> &'static str {
-        "rigid-body"
-    }
-}
-
 /// The estimator with the rigid-body bias (the simulated sensors are unbiased, so the only
 /// error left is the arm's acceleration), no tare, no zero tracking, no deadband: the reading
 /// is the low-passed wrench of each motion model.
-fn estimator(motion: MotionModel) -> TactileEstimator<RigidBody> {
+fn estimator(motion: MotionModel) -> TactileEstimator<GravityBias> {
     let robot = Robot::mico();
-    let bias = RigidBody {
-        robot: robot.clone(),
-        shape: WorkspaceShape::new("rigid-body", 6).with_kinematics(),
-        std: vec![0.05; 6],
-    };
+    // The perfect bias of the unbiased simulated sensors: C(q, qd) qd + g(q) of the URDF.
+    let bias = GravityBias::rigid_body(&robot);
     let mut p = ControllerParams::default();
     p.estimator.tare_time = 0.0;
     p.estimator.zero_tracking_time = 0.0;
@@ -79,7 +36,7 @@ fn estimator(motion: MotionModel) -> TactileEstimator<RigidBody> {
 }
 
 /// Both estimators on one observation.
-fn read(both: &mut [TactileEstimator<RigidBody>; 2], sim: &Sim) -> [WrenchReading; 2] {
+fn read(both: &mut [TactileEstimator<GravityBias>; 2], sim: &Sim) -> [WrenchReading; 2] {
     let obs = *sim.observation();
     [0, 1].map(|k| both[k].update(&obs.q, &obs.qd, &obs.tau_measured).unwrap())
 }

@@ -2,12 +2,12 @@
 //! product C(q, qd) qd, what a generalized momentum observer needs (p = M(q) qd). Neither
 //! allocates: both run on the [`Workspace`] and write into the caller's slice.
 //!
-//! The mass matrix is built from n passes of the recursive Newton-Euler kernel
-//! ([`Robot::inverse_dynamics`]'s own), column j = RNEA(q, 0, e_j) without gravity, rather than
-//! by the composite-rigid-body algorithm: it reuses the one kernel the tests already check
-//! against the regressor and the simulation, it allocates nothing, and at n <= 7 its O(n^2)
-//! cost (n forward-backward sweeps after one forward kinematics) is a few microseconds
-//! (`docs/PERFORMANCE.md`), well inside a 1 kHz tick. CRBA would save about half of that.
+//! The mass matrix comes from the composite-rigid-body algorithm (Walker and Orin 1982;
+//! Featherstone, "Rigid Body Dynamics Algorithms", ch. 6), written in the base frame: one
+//! backward sweep accumulates each subtree's mass, first moment and rotational inertia about
+//! the base origin, and M_ij (i <= j) is joint i's share of the momentum that a unit velocity
+//! of joint j gives subtree j. n columns of RNEA(q, 0, e_j) would give the same matrix (the
+//! tests check it against RNEA) at the cost of n full sweeps.
 //!
 //! The term C(q, qd)^T qd of the continuous-time observer is not computed: the observer in
 //! `tg-controller` (`momentum.rs`) is discretised on momentum differences, where
@@ -15,7 +15,7 @@
 //! (M_k + M_{k-1}) / 2 (qd_k - qd_{k-1}); what is left of the Coriolis term is the velocity
 //! product C qd, which RNEA gives directly ([`Robot::coriolis_torques`]).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::algorithms::check_len;
 use crate::error::{check_input, check_output, KinematicsError};
@@ -51,16 +51,38 @@ impl Robot {
         check_input("q", q, n)?;
         check_len("out", out, n * n)?;
         self.forward_unchecked(q, ws);
-        for (j, column) in out.chunks_exact_mut(n).enumerate() {
-            let unit = |i: usize| if i == j { 1.0 } else { 0.0 };
-            self.rnea_from_frames(|_| 0.0, unit, Vector3::zeros(), ws, column);
-        }
-        // The sweeps give M exactly symmetric but for rounding: make it so.
-        for j in 0..n {
-            for i in j + 1..n {
-                let mean = 0.5 * (out[j * n + i] + out[i * n + j]);
-                out[j * n + i] = mean;
-                out[i * n + j] = mean;
+        // Backward sweep: subtree j's mass, first moment h = sum m c and rotational inertia
+        // about the base origin J_O = sum (R I R^T + m (|c|^2 1 - c c^T)), base frame.
+        let mut mass = 0.0;
+        let mut moment = Vector3::zeros();
+        let mut inertia = Matrix3::zeros();
+        for (j, k) in self.model.kernels.iter().enumerate().rev() {
+            let rot = &ws.rot[j];
+            let c = ws.pos[j] + rot * k.com;
+            mass += k.mass;
+            moment += c * k.mass;
+            inertia += rot * k.inertia * rot.transpose()
+                + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * k.mass;
+            // The subtree's momentum for a unit velocity of joint j: angular velocity w and the
+            // velocity v of the point at the base origin moving with the subtree.
+            let z = ws.rot[j].column(2).into_owned();
+            let (w, v) = if k.prismatic {
+                (Vector3::zeros(), z)
+            } else {
+                (z, ws.pos[j].cross(&z))
+            };
+            let linear = v * mass + w.cross(&moment);
+            let angular = inertia * w + moment.cross(&v);
+            // Joint i <= j moves with its own unit twist: its share is the power of the momentum.
+            for (i, ki) in self.model.kernels.iter().enumerate().take(j + 1) {
+                let zi = ws.rot[i].column(2);
+                let m_ij = if ki.prismatic {
+                    zi.dot(&linear)
+                } else {
+                    zi.dot(&(angular - ws.pos[i].cross(&linear)))
+                };
+                out[j * n + i] = m_ij;
+                out[i * n + j] = m_ij;
             }
         }
         check_output("mass_matrix", out)

@@ -1,5 +1,6 @@
 //! The mass matrix and the velocity product against the recursive Newton-Euler inverse dynamics,
-//! on random states of the 6-joint Mico and the 7-joint Panda fixture:
+//! on random states of the 6-joint Mico, the 7-joint Panda fixture and a gantry with prismatic
+//! joints:
 //! M qdd + C qd + g == RNEA(q, qd, qdd), M symmetric positive definite, and Mdot - 2 C skew
 //! (C from the Christoffel symbols of finite differences of M).
 
@@ -12,6 +13,34 @@ fn panda() -> Robot {
         "/../calibration/tests/data/panda_dynamics.urdf"
     );
     Robot::from_urdf_file(urdf, "panda_link0", "panda_hand_tcp").unwrap()
+}
+
+/// A chain with prismatic joints around a revolute one (the mass matrix's other branch).
+fn gantry() -> Robot {
+    let body = |name: &str, x: f64, m: f64| {
+        format!(
+            r#"<link name="{name}"><inertial><origin xyz="{x} 0.05 0"/><mass value="{m}"/>
+            <inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>"#
+        )
+    };
+    let joint = |name: &str, kind: &str, parent: &str, child: &str, axis: &str| {
+        format!(
+            r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>
+            <origin xyz="0.1 0 0.2" rpy="0.2 0 0.1"/><axis xyz="{axis}"/>
+            <limit lower="-2" upper="2" effort="50" velocity="1"/></joint>"#
+        )
+    };
+    let urdf = format!(
+        r#"<robot name="gantry"><link name="base"/>{}{}{}<link name="tool"/>{}{}{}
+        <joint name="flange" type="fixed"><parent link="c"/><child link="tool"/></joint></robot>"#,
+        body("a", 0.1, 3.0),
+        body("b", 0.2, 1.5),
+        body("c", 0.05, 0.5),
+        joint("x", "prismatic", "base", "a", "1 0 0"),
+        joint("yaw", "revolute", "a", "b", "0 0 1"),
+        joint("z", "prismatic", "b", "c", "0.6 0 0.8"),
+    );
+    Robot::from_urdf_str(&urdf, "base", "tool").unwrap()
 }
 
 /// A small deterministic generator (xorshift64*): uniform in [lo, hi).
@@ -42,7 +71,7 @@ fn mass(robot: &Robot, q: &[f64]) -> DMatrix<f64> {
 
 #[test]
 fn mass_matrix_and_velocity_product_rebuild_inverse_dynamics() {
-    for (robot, seed) in [(Robot::mico(), 1), (panda(), 2)] {
+    for (robot, seed) in [(Robot::mico(), 1), (panda(), 2), (gantry(), 5)] {
         let n = robot.dof();
         let mut ws = robot.workspace();
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15 ^ seed);

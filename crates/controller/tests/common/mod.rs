@@ -10,12 +10,15 @@ use tg_kinematics::{Frame, Robot, Workspace};
 /// A well-conditioned Mico pose (manipulability 7.6e-3) with the hand z axis nearly horizontal.
 pub const Q0: [f64; 6] = [4.8, 3.3, 1.3, 4.2, 1.4, 1.3];
 
-/// tau_bias = g(q): the exact gravity torques, so tau_int = -J^T F holds exactly.
+/// tau_bias = g(q): the exact gravity torques, so tau_int = -J^T F holds exactly at rest.
+/// [`GravityBias::rigid_body`] adds the velocity product C(q, qd) qd: the exact bias of free
+/// motion in the project's convention (what training leaves once M(q) qdd is taken out).
 #[derive(Debug)]
 pub struct GravityBias {
     pub robot: Robot,
     pub std: Vec<f64>,
     pub shape: WorkspaceShape,
+    pub velocity_product: bool,
 }
 
 impl GravityBias {
@@ -24,6 +27,15 @@ impl GravityBias {
             robot: robot.clone(),
             std: vec![0.05; robot.dof()],
             shape: WorkspaceShape::new("test-gravity", robot.dof()).with_kinematics(),
+            velocity_product: false,
+        }
+    }
+
+    /// g(q) + C(q, qd) qd = RNEA(q, qd, 0), for a 6-joint robot.
+    pub fn rigid_body(robot: &Robot) -> Self {
+        GravityBias {
+            velocity_product: true,
+            ..Self::new(robot)
         }
     }
 }
@@ -38,12 +50,18 @@ impl BiasModel for GravityBias {
     fn workspace(&self) -> BiasWorkspace {
         BiasWorkspace::new(self.shape.clone(), Some(&self.robot))
     }
-    fn predict(&self, q: &[f64], _qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
+    fn predict(&self, q: &[f64], qd: &[f64], ws: &mut BiasWorkspace, tau_bias: &mut [f64]) {
         let Some((_, Some(kin))) = ws.parts_for(&self.shape) else {
             tau_bias.fill(f64::NAN);
             return;
         };
-        self.robot.gravity_torques(q, kin, tau_bias).unwrap();
+        if self.velocity_product {
+            self.robot
+                .inverse_dynamics(q, qd, &[0.0; 6], kin, tau_bias)
+                .unwrap();
+        } else {
+            self.robot.gravity_torques(q, kin, tau_bias).unwrap();
+        }
     }
     fn residual_std(&self) -> &[f64] {
         &self.std
