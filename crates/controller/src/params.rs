@@ -92,9 +92,9 @@ impl MotionModel {
     }
 }
 
-/// The default `estimator.observer_gain`, 1/s (a missing key): a 20 ms time constant, as
-/// fast as the default 20 Hz low-pass after it lets through (8 ms) would not improve on much,
-/// and slow enough to average the velocity's quantisation (`docs/CONTROLLER.md`).
+/// The default `estimator.observer_gain`, 1/s (also for a missing key): a 20 ms time
+/// constant, within the 50 ms `closing.contact_hold_time` a contact must hold anyway, and slow
+/// enough to smooth the differentiated velocity (`docs/CONTROLLER.md`, `docs/CALIBRATION.md`).
 pub const DEFAULT_OBSERVER_GAIN: f64 = 50.0;
 
 fn default_observer_gain() -> f64 {
