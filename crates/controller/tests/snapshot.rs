@@ -13,13 +13,13 @@ use tg_controller::{
 /// the bytes into a fresh one and steps both on the same samples for `follow` ticks, checking
 /// command and state bit for bit. Returns the statuses seen and the snapshot sizes.
 fn continue_from_snapshots(
+    params: &ControllerParams,
     mut env: MicoLoop,
     rate: f64,
     ticks: usize,
     every: usize,
     follow: usize,
 ) -> (std::collections::BTreeSet<&'static str>, Vec<usize>) {
-    let params = ControllerParams::named("table1").unwrap();
     let mut a = controller(params.clone(), rate);
     let (mut cmd_a, mut cmd_b) = (Command::new(6), Command::new(6));
     let mut copy: Option<(tg_controller::TactileController<_>, usize)> = None;
@@ -57,6 +57,7 @@ fn continue_from_snapshots(
 
 #[test]
 fn a_restored_controller_continues_bit_identically_in_every_phase() {
+    let table1 = ControllerParams::named("table1").unwrap();
     for rate in [1000.0, 100.0] {
         let env = MicoLoop::new(
             Q0,
@@ -65,7 +66,8 @@ fn a_restored_controller_continues_bit_identically_in_every_phase() {
             rate,
         );
         let ticks = (15.0 * rate) as usize;
-        let (seen, sizes) = continue_from_snapshots(env, rate, ticks, ticks / 30, ticks / 40);
+        let (seen, sizes) =
+            continue_from_snapshots(&table1, env, rate, ticks, ticks / 30, ticks / 40);
         for status in ["approaching", "closing", "grasped", "lifting", "lifted"] {
             assert!(seen.contains(status), "{status} not reached: {seen:?}");
         }
@@ -79,7 +81,7 @@ fn a_restored_controller_continues_bit_identically_in_every_phase() {
             rate,
         );
         let ticks = (2.0 * rate) as usize;
-        let (seen, _) = continue_from_snapshots(env, rate, ticks, ticks / 20, ticks / 20);
+        let (seen, _) = continue_from_snapshots(&table1, env, rate, ticks, ticks / 20, ticks / 20);
         assert!(
             seen.contains("retreating") && seen.contains("failed"),
             "{seen:?}"
@@ -156,4 +158,24 @@ fn bytes_that_are_not_this_controllers_snapshot_are_refused_and_leave_it_reset()
         assert_eq!(b.state().t, 0.0, "not reset after a refused snapshot");
         assert_eq!(b.state().status.name(), "approaching");
     }
+}
+
+/// With `estimator.motion = "momentum-observer"` the observer's state is in the snapshot too.
+#[test]
+fn a_restored_controller_with_the_momentum_observer_continues_bit_identically() {
+    let mut params = ControllerParams::named("table1").unwrap();
+    params.estimator.motion = tg_controller::MotionModel::MomentumObserver;
+    let rate = 1000.0;
+    let env = MicoLoop::new(
+        Q0,
+        SpringContact::normal(0.01, 1000.0),
+        Fingers::new(Some(0.55)),
+        rate,
+    );
+    let ticks = (15.0 * rate) as usize;
+    let (seen, sizes) = continue_from_snapshots(&params, env, rate, ticks, ticks / 30, ticks / 40);
+    for status in ["approaching", "closing", "grasped"] {
+        assert!(seen.contains(status), "{status} not reached: {seen:?}");
+    }
+    assert!(sizes.iter().all(|s| *s == sizes[0]), "sizes {sizes:?}");
 }
