@@ -115,8 +115,9 @@ pub(crate) fn time_constant_gain(time_constant: f64, dt: f64) -> f64 {
 /// M(q) qdd + tau_bias - tau_s at the bandwidth `estimator.observer_gain`, with M of the
 /// estimator's robot and no acceleration measured. The bias holds the rest of the free-motion
 /// torque, C(q, qd) qd + g(q) + friction (training takes only M(q) qdd out of the sensed torque,
-/// and the motion-aware kinds predict tau(q, qd, 0)). The solve, the low-pass, the threshold,
-/// the tare, the zero tracking and the sigma are the same.
+/// and the motion-aware kinds predict tau(q, qd, 0)); a kind that cannot express C qd (the
+/// model-based regressors) leaves it in the observer's reading as in the quasi-static one. The
+/// solve, the low-pass, the threshold, the tare, the zero tracking and the sigma are the same.
 ///
 /// The tare tau_tare is the mean of tau_ext over the first `estimator.tare_time` seconds,
 /// per joint: a torque sensor's zero drifts in its own joint, so a zero taken there stays

@@ -21,8 +21,8 @@
 //! trapezoidal rule on Mdot qd; so the observer's input over the tick is
 //! u_k = (M_k + M_{k-1}) / 2 (qd_k - qd_{k-1}) / dt + e_k with e_k = b - tau_s at tick k, and
 //! r follows u through the exact discretisation of the first-order lag,
-//! r_k = r_{k-1} + a (u_k - r_{k-1}), a = 1 - exp(-K_O dt). Why: it needs M alone, straight
-//! from RNEA (`Robot::mass_matrix`), neither the Coriolis matrix nor Mdot; it is stable at any
+//! r_k = r_{k-1} + a (u_k - r_{k-1}), a = 1 - exp(-K_O dt). Why: it needs M alone
+//! (`Robot::mass_matrix`, the composite-rigid-body algorithm), neither the Coriolis matrix nor Mdot; it is stable at any
 //! gain and rate (the explicit Euler form r_k = r_{k-1} + K_O dt (u_k - r_{k-1}) is not once
 //! K_O dt > 2, and differs from this one by O((K_O dt)^2)); and at rest it reads exactly the
 //! quasi-static estimate. A bias without the velocity product (a gravity-only model) gets it
