@@ -124,12 +124,7 @@ fn the_momentum_observer_tick_does_not_allocate() {
     let mut est =
         TactileEstimator::new(robot.clone(), NoBias::new(vec![0.05; 6]), &p, 1000.0).unwrap();
     let mut ctrl = controller(p, 1000.0);
-    let mut env = MicoLoop::new(
-        Q0,
-        SpringContact::normal(0.01, 1000.0),
-        Fingers::new(Some(0.55)),
-        1000.0,
-    );
+    let mut env = MicoLoop::grasp_scene(1000.0);
     let mut cmd = Command::new(6);
     let before = allocations_on_this_thread();
     for k in 0..2000 {

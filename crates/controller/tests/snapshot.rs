@@ -59,12 +59,7 @@ fn continue_from_snapshots(
 fn a_restored_controller_continues_bit_identically_in_every_phase() {
     let table1 = ControllerParams::named("table1").unwrap();
     for rate in [1000.0, 100.0] {
-        let env = MicoLoop::new(
-            Q0,
-            SpringContact::normal(0.01, 1000.0),
-            Fingers::new(Some(0.55)),
-            rate,
-        );
+        let env = MicoLoop::grasp_scene(rate);
         let ticks = (15.0 * rate) as usize;
         let (seen, sizes) =
             continue_from_snapshots(&table1, env, rate, ticks, ticks / 30, ticks / 40);
@@ -117,12 +112,7 @@ fn a_faulted_controller_restores_its_fault() {
 fn bytes_that_are_not_this_controllers_snapshot_are_refused_and_leave_it_reset() {
     let params = ControllerParams::named("table1").unwrap();
     let mut a = controller(params.clone(), 1000.0);
-    let mut env = MicoLoop::new(
-        Q0,
-        SpringContact::normal(0.01, 1000.0),
-        Fingers::new(Some(0.55)),
-        1000.0,
-    );
+    let mut env = MicoLoop::grasp_scene(1000.0);
     let mut cmd = Command::new(6);
     for _ in 0..200 {
         env.sense();
@@ -166,12 +156,7 @@ fn a_restored_controller_with_the_momentum_observer_continues_bit_identically() 
     let mut params = ControllerParams::named("table1").unwrap();
     params.estimator.motion = tg_controller::MotionModel::MomentumObserver;
     let rate = 1000.0;
-    let env = MicoLoop::new(
-        Q0,
-        SpringContact::normal(0.01, 1000.0),
-        Fingers::new(Some(0.55)),
-        rate,
-    );
+    let env = MicoLoop::grasp_scene(rate);
     let ticks = (15.0 * rate) as usize;
     let (seen, sizes) = continue_from_snapshots(&params, env, rate, ticks, ticks / 30, ticks / 40);
     for status in ["approaching", "closing", "grasped"] {

@@ -210,6 +210,17 @@ pub struct MicoLoop {
 }
 
 impl MicoLoop {
+    /// The full attempt's scene: from Q0, a 1000 N/m spring 10 mm ahead, an object the fingers
+    /// grip at 0.55.
+    pub fn grasp_scene(rate_hz: f64) -> Self {
+        MicoLoop::new(
+            Q0,
+            SpringContact::normal(0.01, 1000.0),
+            Fingers::new(Some(0.55)),
+            rate_hz,
+        )
+    }
+
     pub fn new(q0: [f64; 6], contact: SpringContact, fingers: Fingers, rate_hz: f64) -> Self {
         let robot = Robot::mico();
         let mut ws = robot.workspace();
