@@ -6,7 +6,8 @@ use tg_kinematics::nalgebra::{Isometry3, Matrix6xX, Vector6};
 use tg_kinematics::{rotate6, Conditioning, Damping, KinematicsError, Robot, Workspace};
 
 use crate::error::{ControllerError, FaultReason};
-use crate::params::{ClosingParams, ControllerParams, EstimatorParams};
+use crate::momentum::MomentumObserver;
+use crate::params::{ClosingParams, ControllerParams, EstimatorParams, MotionModel};
 
 /// One tick's wrench estimate. Wrenches are `[f; tau]` about the hand origin (N, N m); the sensed
 /// wrench is the reaction of the environment on the hand (pushing along hand +z gives f_z < 0).
@@ -109,6 +110,15 @@ pub(crate) fn time_constant_gain(time_constant: f64, dt: f64) -> f64 {
 /// rate); then the threshold filter: a component below its deadband reads 0, one above passes
 /// unchanged. Nothing here allocates after [`TactileEstimator::new`].
 ///
+/// With `estimator.motion = "momentum-observer"` the external torque is the
+/// [`MomentumObserver`]'s residual instead: tau_ext = r - tau_tare, r following
+/// M(q) qdd + tau_bias - tau_s at the bandwidth `estimator.observer_gain`, with M of the
+/// estimator's robot and no acceleration measured. The bias holds the rest of the free-motion
+/// torque, C(q, qd) qd + g(q) + friction (training takes only M(q) qdd out of the sensed torque,
+/// and the motion-aware kinds predict tau(q, qd, 0)); a kind that cannot express C qd (the
+/// model-based regressors) leaves it in the observer's reading as in the quasi-static one. The
+/// solve, the low-pass, the threshold, the tare, the zero tracking and the sigma are the same.
+///
 /// The tare tau_tare is the mean of tau_ext over the first `estimator.tare_time` seconds,
 /// per joint: a torque sensor's zero drifts in its own joint, so a zero taken there stays
 /// right when the arm moves on to another configuration, where a hand-frame zero would be
@@ -170,6 +180,17 @@ pub struct TactileEstimator<B: BiasModel> {
     last: WrenchReading,
     /// The hand pose at the last update's q, from that update's wrench solve.
     hand_pose: Isometry3<f64>,
+    /// The momentum observer and its buffers (`estimator.motion = "momentum-observer"`).
+    motion: Option<MotionState>,
+}
+
+/// What the momentum observer needs besides its own state: M(q) of this tick and its input,
+/// the quasi-static external torque tau_bias - tau_s.
+#[derive(Debug)]
+struct MotionState {
+    observer: MomentumObserver,
+    mass: Vec<f64>,
+    quasi_static: Vec<f64>,
 }
 
 /// What one estimator tick computed, for the controller: the reading, and the hand pose and
@@ -228,6 +249,14 @@ impl<B: BiasModel> TactileEstimator<B> {
         let deadband = Vector6::from(e.deadband());
         let dt = 1.0 / rate_hz;
         let low_pass_gain = low_pass_gain(e.low_pass_hz, dt);
+        let motion = match e.motion {
+            MotionModel::QuasiStatic => None,
+            MotionModel::MomentumObserver => Some(MotionState {
+                observer: MomentumObserver::new(n, e.observer_gain, rate_hz)?,
+                mass: vec![0.0; n * n],
+                quasi_static: vec![0.0; n],
+            }),
+        };
         Ok(TactileEstimator {
             ws: robot.workspace(),
             robot,
@@ -260,6 +289,7 @@ impl<B: BiasModel> TactileEstimator<B> {
             zero_tracking_armed: true,
             last: WrenchReading::default(),
             hand_pose: Isometry3::identity(),
+            motion,
         })
     }
 
@@ -307,6 +337,18 @@ impl<B: BiasModel> TactileEstimator<B> {
             // the configuration changes between the tare and the touch (zero while taring).
             self.tau_ext[i] = -self.tau_int[i] - self.tare_tau[i];
         }
+        if let Some(m) = &mut self.motion {
+            self.robot
+                .mass_matrix(q, &mut self.ws, &mut m.mass)
+                .map_err(kinematics_fault)?;
+            for i in 0..n {
+                m.quasi_static[i] = -self.tau_int[i];
+            }
+            let r = m.observer.update(&m.mass, qd, &m.quasi_static)?;
+            for i in 0..n {
+                self.tau_ext[i] = r[i] - self.tare_tau[i];
+            }
+        }
         let solve = self
             .robot
             .wrench_from_torques_with_uncertainty(
@@ -316,22 +358,7 @@ impl<B: BiasModel> TactileEstimator<B> {
                 &self.damping,
                 &mut self.ws,
             )
-            .map_err(|e| match e {
-                KinematicsError::DimensionMismatch {
-                    argument,
-                    expected,
-                    actual,
-                } => FaultReason::WrongLength {
-                    argument,
-                    expected,
-                    actual,
-                },
-                KinematicsError::NonFiniteInput { argument, index } => {
-                    FaultReason::NonFinite { argument, index }
-                }
-                // Nothing else can come out of a checked call on a valid robot and workspace.
-                _ => FaultReason::NumericalFailure,
-            })?;
+            .map_err(kinematics_fault)?;
         let (est, sigma_hand) = (solve.estimate, solve.std_hand);
         let hand_pose = solve.hand_pose();
         let sigma_excess_hand = excess_sigma(
@@ -423,6 +450,9 @@ impl<B: BiasModel> TactileEstimator<B> {
         io.flag(&mut self.zero_tracking_armed);
         io.reading_of(&mut self.last);
         io.isometry(&mut self.hand_pose);
+        if let Some(m) = &mut self.motion {
+            m.observer.visit_state(io);
+        }
     }
 
     /// Forgets the low-pass state and the tare (the next samples start both afresh).
@@ -436,6 +466,23 @@ impl<B: BiasModel> TactileEstimator<B> {
         self.tare_sum = Vector6::zeros();
         self.tare = Vector6::zeros();
         self.last = WrenchReading::default();
+        if let Some(m) = &mut self.motion {
+            m.observer.reset();
+        }
+    }
+
+    /// How the estimator treats the arm's motion (`estimator.motion`).
+    pub fn motion(&self) -> MotionModel {
+        match self.motion {
+            Some(_) => MotionModel::MomentumObserver,
+            None => MotionModel::QuasiStatic,
+        }
+    }
+
+    /// The momentum observer, with `estimator.motion = "momentum-observer"`: its
+    /// [`MomentumObserver::residual`] is the last tick's external joint torque before the tare.
+    pub fn observer(&self) -> Option<&MomentumObserver> {
+        self.motion.as_ref().map(|m| &m.observer)
     }
 
     /// Stops the zero tracking until the next [`TactileEstimator::reset`]: from now on the hand
@@ -589,6 +636,26 @@ impl ZeroTracking {
         for (zero, tau) in tare.iter_mut().zip(tau_ext) {
             *zero += self.gain * tau;
         }
+    }
+}
+
+/// The fault of a kinematics call on the estimator's own robot and workspace.
+fn kinematics_fault(e: KinematicsError) -> FaultReason {
+    match e {
+        KinematicsError::DimensionMismatch {
+            argument,
+            expected,
+            actual,
+        } => FaultReason::WrongLength {
+            argument,
+            expected,
+            actual,
+        },
+        KinematicsError::NonFiniteInput { argument, index } => {
+            FaultReason::NonFinite { argument, index }
+        }
+        // Nothing else can come out of a checked call on a valid robot and workspace.
+        _ => FaultReason::NumericalFailure,
     }
 }
 
