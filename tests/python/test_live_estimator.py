@@ -91,3 +91,80 @@ def test_bad_settings_are_refused_by_name(model: tg.BiasModel) -> None:
         tg.LiveEstimator(model, rate_hz=float("nan"))
     with pytest.raises(tg.TactileGraspError):
         tg.LiveEstimator(model, rate_hz=1000.0, params="no_such_set")
+
+
+# -- any arm: the robot the model file stores ----------------------------------------------------
+
+#: The Franka Panda's dynamics (the calibration crate's fixture) and its chain to the hand.
+PANDA_URDF = Path(__file__).resolve().parents[2] / "crates" / "calibration" / "tests" / "data" / "panda_dynamics.urdf"
+PANDA_BASE, PANDA_HAND = "panda_link0", "panda_hand"
+#: franka_ros's ready pose, away from the singularities (rad).
+PANDA_READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+
+
+def panda() -> tg.Arm:
+    return tg.Arm.from_urdf(PANDA_URDF, PANDA_BASE, PANDA_HAND)
+
+
+def panda_free_motion(n: int, push_from: int | None = None, inertia: bool = False) -> dict[str, np.ndarray]:
+    """Synthetic free motion of the Panda at 1 kHz around its ready pose, with
+    sensors that read 1.1 x gravity, an offset and Coulomb friction (with ``inertia``, the arm's
+    inertial torque too, which training takes out); with ``push_from``, 3 N m more on joint 2
+    from that sample on (a contact). The Mico's is conftest.free_motion."""
+    arm = panda()
+    rng = np.random.default_rng(1)
+    t = np.arange(n) * 1e-3
+    phase, freq = rng.uniform(0, 2 * np.pi, 7), rng.uniform(0.3, 0.8, 7)
+    q = PANDA_READY + 0.3 * np.sin(2 * np.pi * freq * t[:, None] + phase)
+    qd = 0.3 * 2 * np.pi * freq * np.cos(2 * np.pi * freq * t[:, None] + phase)
+    tau = 1.1 * np.array([arm.gravity_torques(x) for x in q]) + 0.05 + 0.3 * np.tanh(qd / 0.01)
+    if inertia:
+        qdd = -0.3 * (2 * np.pi * freq) ** 2 * np.sin(2 * np.pi * freq * t[:, None] + phase)
+        tau += np.array([arm.inverse_dynamics(a, b, c) - arm.inverse_dynamics(a, b, 0 * c) for a, b, c in zip(q, qd, qdd)])
+    if push_from is not None:
+        tau[push_from:, 1] += 3.0
+    return {"t": t, "q": q, "qd": qd, "tau": tau}
+
+
+def save_panda_model(path: Path) -> Path:
+    """A physics-baseline model of the Panda trained on 3 s of its free motion, saved: the file
+    stores the Panda's URDF and links."""
+    data = panda_free_motion(3000, inertia=True)
+    tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"], arm=panda()).save(path)
+    return path
+
+
+def test_a_seven_joint_model_serves_its_own_arm(tmp_path: Path) -> None:
+    path = save_panda_model(tmp_path / "panda.safetensors")
+    est = tg.LiveEstimator(path, rate_hz=1000.0)
+    names = panda().joint_names
+    assert est.joint_names == names and len(names) == 7
+    assert (est.base_link, est.hand_link) == (PANDA_BASE, PANDA_HAND)
+    data = panda_free_motion(1500, push_from=1000)
+    order = [6, 2, 0, 5, 1, 4, 3]
+    rows = []
+    for k in range(len(data["t"])):
+        r = est.update(10 + k // 1000, k % 1000 * 1_000_000, [names[i] for i in order], data["q"][k][order], data["qd"][k][order], data["tau"][k][order])
+        assert isinstance(r, dict)
+        rows.append(r)
+    wrench = np.array([r["wrench_filtered"] for r in rows])
+    assert np.all(np.isfinite(wrench)) and len(rows[-1]["tau_int"]) == 7
+    # The push shows as a force at the hand, and as joint 2's interaction torque.
+    assert np.abs(wrench[:900, :3]).max() < 0.5 < np.abs(wrench[-1, :3]).max()
+    assert rows[-1]["tau_int"][1] == pytest.approx(3.0, abs=0.5)
+    with pytest.raises(tg.LiveInputError, match="panda_joint7"):
+        est.update(20, 0, names[:6], data["q"][0][:6], data["qd"][0][:6], data["tau"][0][:6])
+    # The same arm given is the model's; another (chain or arm) is refused naming both.
+    assert tg.LiveEstimator(path, rate_hz=1000.0, arm=panda()).joint_names == names
+    with pytest.raises(tg.ModelError, match=r"'panda'.*tip link 'panda_hand'.*tip link 'panda_link8'"):
+        tg.LiveEstimator(path, rate_hz=1000.0, arm=tg.Arm.from_urdf(PANDA_URDF, PANDA_BASE, "panda_link8"))
+    with pytest.raises(tg.ModelError, match=r"'panda'.*'m1n6s200'"):
+        tg.LiveEstimator(path, rate_hz=1000.0, arm=tg.Arm.mico())
+
+
+def test_a_model_fitted_to_the_mico_serves_the_mico(model: tg.BiasModel) -> None:
+    est = tg.LiveEstimator(model, rate_hz=1000.0)
+    mico = tg.Arm.mico()
+    assert est.joint_names == mico.joint_names and (est.base_link, est.hand_link) == (mico.base_link, mico.tip_link)
+    with pytest.raises(tg.ModelError, match="robot mismatch"):
+        tg.LiveEstimator(model, rate_hz=1000.0, arm=panda())

@@ -14,6 +14,9 @@ message definitions.
 - the estimator node on 7 s of a simulated grasp's joint states at 1 kHz: every message
   answered (none dropped), its wrench and sigma equal to ``tactile_grasp.estimate``'s on the same
   messages within 1e-9, the contact event at the same time, the frames, types and hashes;
+- any arm: a 7-joint model of the Panda (its URDF stored in the model file) served by the same
+  node: wrenches in the Panda's hand frame, equal to ``estimate``'s; a joint state missing a
+  joint is rejected naming it;
 - the closed loop: the simulated arm, the controller node and the peer listening: the grasp is
   a tactile success graded against the arm's truth (``grade_live``), as in-process.
 
@@ -37,6 +40,7 @@ import pytest
 
 import tactile_grasp as tg
 from conftest import JOINT_STATE_DEF, documented
+from test_live_estimator import PANDA_BASE, PANDA_HAND, PANDA_URDF, panda, panda_free_motion, save_panda_model
 from tactile_grasp.ros1 import live
 from tactile_grasp.ros1.harness import Child
 from tactile_grasp.ros2.harness import PrivateNetwork, require_ros2
@@ -250,6 +254,85 @@ def test_the_estimator_topics_have_ros2s_type_names_and_hashes(estimated: dict[s
     assert rosbags_hash(WRENCH).startswith("RIHS01_8dc3deaf")
 
 
+# -- any arm: the Panda ----------------------------------------------------------------------------
+
+#: Seconds of the Panda's joint states the peer plays (the tare, then a push from 1.2 s), and
+#: the messages it then sends without panda_joint7.
+PANDA_SECONDS = 2.0
+PANDA_MISSING = 20
+
+
+def panda_episode(path: Path, n: int, names: list[str], push_from: int | None = None) -> Path:
+    data = panda_free_motion(n, push_from=push_from)
+    k = len(names)
+    np.savez(path, t=data["t"], names=np.array(names), q=data["q"][:, :k], qd=data["qd"][:, :k], tau=data["tau"][:, :k])
+    return path
+
+
+@pytest.fixture(scope="module")
+def panda_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return save_panda_model(tmp_path_factory.mktemp("panda") / "panda.safetensors")
+
+
+@pytest.fixture(scope="module")
+def panda_estimated(net: PrivateNetwork, panda_model: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The documented estimator command on the Panda's model, given the Panda's URDF and links
+    too (the override, matching the model's), fed by the peer: PANDA_SECONDS of joint states,
+    then PANDA_MISSING without panda_joint7."""
+    folder = tmp_path_factory.mktemp("panda-estimator")
+    names = panda().joint_names
+    episode = panda_episode(folder / "episode.npz", round(PANDA_SECONDS * 1000), names, push_from=1200)
+    missing = panda_episode(folder / "missing.npz", PANDA_MISSING, names[:6])
+    arm = ["-p", f"urdf:={PANDA_URDF}", "-p", f"base_link:={PANDA_BASE}", "-p", f"tip_link:={PANDA_HAND}"]
+    node = net.spawn(
+        [*documented("ros2-estimator", "tactile_grasp.ros2", model=panda_model), *arm, "-p", f"summary:={folder / 'summary.json'}"],
+        name="panda-estimator",
+    )
+    with node:
+        listen = [a for t, ty in ESTIMATOR_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
+        for ep in (episode, missing):
+            peer = net.spawn(
+                ["play", "--episode", str(ep), "--out", str(folder / f"{ep.stem}.json"), "--linger", "2", *listen],
+                name=f"peer-{ep.stem}",
+                module="tactile_grasp.ros2.dds_peer",
+            )
+            assert peer.wait(STARTUP_TIMEOUT + 2 * PANDA_SECONDS) == 0, peer.output() + node.output()
+        node.signal(signal.SIGINT)
+        assert node.wait(10) == 0, node.output()
+    return {
+        "peer": json.loads((folder / "episode.json").read_text()),
+        "missing": json.loads((folder / "missing.json").read_text()),
+        "summary": json.loads((folder / "summary.json").read_text()),
+        "output": node.output(),
+        "episode": episode,
+        "folder": folder,
+    }
+
+
+def test_a_seven_joint_model_is_served_in_its_own_arms_frames(panda_estimated: dict[str, Any], panda_model: Path) -> None:
+    peer, summary = panda_estimated["peer"], panda_estimated["summary"]
+    sent, missing = peer["sent"], panda_estimated["missing"]["sent"]
+    assert sent == round(PANDA_SECONDS * 1000) and missing == PANDA_MISSING
+    received = peer["received"][f"{ESTIMATOR}/wrench"]
+    assert len(received) == sent
+    assert {r[2] for r in received} == {PANDA_HAND}
+    assert {r[2] for r in peer["received"][f"{ESTIMATOR}/wrench_base"]} == {PANDA_BASE}
+    torques = peer["received"][f"{ESTIMATOR}/external_torque"]
+    assert torques[-1][2] == panda().joint_names and len(torques[-1][5]) == 7
+    # The same rows as estimate on the same messages, finite, and the push is in them.
+    bag = panda_estimated["folder"] / "sent.mcap"
+    write_bag(bag, panda_estimated["episode"], peer["sent_stamps_ns"])
+    offline = tg.estimate(bag, panda_model)
+    rows = {(r[0] * 10**9 + r[1]): r for r in received}
+    live = np.array([rows[ns][3:] for ns in peer["sent_stamps_ns"]])
+    assert np.all(np.isfinite(live))
+    np.testing.assert_allclose(live, offline["wrench_filtered"], rtol=0, atol=1e-9)
+    assert np.abs(live[:1100, :3]).max() < 0.1 < np.abs(live[-1, :3]).max()
+    # The joint states without panda_joint7 are rejected by name, each, and change nothing.
+    assert summary["counts"] == {"received": sent + missing, "published": sent, "ignored": 0, "rejected": missing}
+    assert "joint panda_joint7 is missing" in panda_estimated["output"]
+
+
 # -- the closed loop ------------------------------------------------------------------------------
 
 CONTROLLER_TOPICS = {
@@ -367,12 +450,17 @@ def test_the_rate_script_runs_short_with_none_dropped(net: PrivateNetwork) -> No
     assert 0.0 < report["latency_ms"]["p50"] <= report["latency_ms"]["p99"] <= report["latency_ms"]["max"]
 
 
-def test_bad_parameters_are_refused_naming_them(net: PrivateNetwork, tmp_path: Path) -> None:
+def test_bad_parameters_are_refused_naming_them(net: PrivateNetwork, tmp_path: Path, panda_model: Path) -> None:
     cases = [
         (["estimator"], "parameter 'model'"),
         (["controller", "--ros-args", "-p", f"model:={tmp_path / 'm.safetensors'}", "-p", f"out:={tmp_path}", "-p", "rule:=sideways"], "parameter 'rule'"),
         (["controller", "--ros-args", "-p", "model:=x", "-p", f"out:={tmp_path}", "-p", "watchdog_periods:=0.5"], "parameter 'watchdog_periods'"),
         (["controller", "--ros-args", "-p", "model:=x", "-p", f"out:={tmp_path}", "-p", "thread_priority:=100"], "parameter 'thread_priority'"),
+        (["estimator", "--ros-args", "-p", f"model:={panda_model}", "-p", f"urdf:={PANDA_URDF}"], "parameter 'base_link'"),
+        (
+            ["estimator", "--ros-args", "-p", f"model:={panda_model}", "-p", f"urdf:={PANDA_URDF}", "-p", f"base_link:={PANDA_BASE}", "-p", "tip_link:=panda_link8"],
+            "tip link 'panda_hand'), not to robot 'panda' (7 joints, base link 'panda_link0', tip link 'panda_link8')",
+        ),
         (["sim-arm"], "parameter 'object'"),
         (["sim-arm", "--ros-args", "-p", "object:=soda_can", "-p", "thread_priority:=-1"], "thread priority -1 is outside 0..99"),
         (["sim-arm", "--ros-args", "-p", "object:=no_such_object"], "no_such_object"),

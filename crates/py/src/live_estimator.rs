@@ -6,18 +6,23 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tg_app::estimate::LiveEstimator as RsLiveEstimator;
 use tg_calibration::AnyBiasModel;
-use tg_kinematics::Robot;
 use tg_live::{LiveArm, LiveConfig, MAX_NAMES};
 use tg_plant::Plant as _;
 
+use crate::arm::Arm;
 use crate::arrays::vec_out;
 use crate::errors::{exclusive, guard, pipeline_error, Checked, LiveInputError};
 use crate::live::read_values;
-use crate::recording::{model_arg, params_arg};
+use crate::recording::{model_and_arm, params_arg};
 
 /// `tactile_grasp.estimate` one joint state at a time: the same bias model, estimator and
 /// contact test, ticked by the same control loop on each new sample, so that on the same
 /// messages it gives `estimate`'s rows (to the last bit: the tests compare within 1e-9).
+///
+/// The arm is the one the model stores (`BiasModel.arm`: the Mico for a model fitted to it, a
+/// URDF's chain for one trained with `arm=`), any number of joints; `arm` is needed only for a
+/// model that stores none, and a model that stores another arm than `arm` is refused
+/// (`ModelError`, the robot mismatch naming both).
 ///
 /// Each message goes through the live arm's rules first (tg-live, as `LiveLoop`'s): matched to
 /// the robot's joints by name, checked (finite, within a real arm's ranges, lengths that
@@ -46,15 +51,15 @@ pub struct LiveEstimator {
 #[pymethods]
 impl LiveEstimator {
     #[new]
-    #[pyo3(signature = (model, *, rate_hz, params = None))]
+    #[pyo3(signature = (model, *, rate_hz, params = None, arm = None))]
     fn py_new(
         model: &Bound<'_, PyAny>,
         rate_hz: Checked<f64>,
         params: Option<&Bound<'_, PyAny>>,
+        arm: Option<PyRef<'_, Arm>>,
     ) -> PyResult<Self> {
         guard(|| {
-            let robot = Robot::mico();
-            let model = model_arg(model, &robot)?;
+            let (model, robot) = model_and_arm(model, arm.as_deref().map(|a| &a.robot))?;
             let params = params_arg(params)?;
             let rate_hz = rate_hz.0;
             let joint_names: Vec<String> = robot.joints().iter().map(|j| j.name.clone()).collect();

@@ -264,21 +264,7 @@ fn estimate_dict<'py>(
     Ok(d)
 }
 
-/// The `model` argument of `estimate` and `LiveEstimator`: a `BiasModel`, or the path of a
-/// model file loaded for `robot`.
-pub(crate) fn model_arg(model: &Bound<'_, PyAny>, robot: &Robot) -> PyResult<AnyBiasModel> {
-    if let Ok(m) = model.cast::<BiasModel>() {
-        Ok(m.borrow().model.clone())
-    } else if let Ok(path) = model.extract::<PathBuf>() {
-        AnyBiasModel::load_with_robot(&path, robot).map_err(calibration_error)
-    } else {
-        Err(input_error(
-            "argument 'model' must be a BiasModel or the path of a model file",
-        ))
-    }
-}
-
-/// The `model` argument with the `arm` argument of `estimate`: the arm is the one the model
+/// The `model` argument with the `arm` argument of `estimate` and `LiveEstimator`: the arm is the one the model
 /// stores; `arm` is needed only for a model that stores none (the bundled Mico otherwise), and a
 /// model that stores another arm than `arm` is refused (`ModelError` naming both).
 pub(crate) fn model_and_arm(

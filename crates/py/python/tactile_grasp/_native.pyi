@@ -346,6 +346,7 @@ class LiveEstimator:
         *,
         rate_hz: float,
         params: ControllerParams | str | None = None,
+        arm: Arm | None = None,
     ) -> LiveEstimator: ...
     @property
     def joint_names(self) -> list[str]: ...

@@ -6,8 +6,11 @@ contact events of a torque-sensing arm, live.
 bias model, estimator and contact test as ``tactile_grasp.estimate`` (``tactile-grasp
 estimate``), so on the same joint states it publishes the offline rows.
 
+The arm is the one the model file stores (the Mico for a model fitted to it, a URDF's chain for
+one trained with ``--urdf``), any number of joints.
+
 - in: ``joint_state_topic`` (``sensor_msgs/msg/JointState``: rad, rad/s, effort = measured joint
-  torques N m, matched to the URDF's joint names), with the sensor-data QoS (best effort,
+  torques N m, matched by name to the model's URDF joints), with the sensor-data QoS (best effort,
   volatile; a reliable publisher matches it) and a history of :data:`JOINT_STATE_DEPTH`
   messages: every sample counts for the estimate (its filter and the tare), so a pause of the
   executor up to 0.1 s at 1 kHz drops none (rclpy's sensor-data profile keeps 5);
@@ -21,6 +24,8 @@ estimate``), so on the same joint states it publishes the offline rows.
   ``released``).
 
 Parameters (ROS 2 parameters, read at start): ``model`` (a trained bias model, required),
+``urdf``, ``base_link``, ``tip_link`` (all three or none: the arm, for a model that stores none;
+one that stores another is refused, the robot mismatch naming both),
 ``params`` (a bundled set name or a TOML file), ``tare_time`` (s; negative: the set's),
 ``joint_state_topic`` (default ``/joint_states``), ``rate_hz`` (the joint states' nominal rate,
 default 1000), ``summary`` (a JSON file written at exit: counts, the arrival-to-publication
@@ -81,6 +86,9 @@ class Latencies:
 def _declare(node: Any) -> dict[str, Any]:
     defaults: dict[str, Any] = {
         "model": "",
+        "urdf": "",
+        "base_link": "",
+        "tip_link": "",
         "params": "default",
         "tare_time": -1.0,
         "joint_state_topic": "/joint_states",
@@ -104,7 +112,29 @@ def build_estimator(settings: dict[str, Any]) -> Any:
     params = resolve_params(settings["params"], "params")
     if settings["tare_time"] >= 0.0:
         params = params.replace({"estimator.tare_time": float(settings["tare_time"])})
-    return tg.LiveEstimator(settings["model"], rate_hz=float(settings["rate_hz"]), params=params)
+    return tg.LiveEstimator(settings["model"], rate_hz=float(settings["rate_hz"]), params=params, arm=arm_of(settings))
+
+
+def arm_of(settings: dict[str, Any]) -> Any:
+    """The arm of the ``urdf``, ``base_link`` and ``tip_link`` parameters (None when all three
+    are empty: the model's own).
+
+    Raises:
+        tactile_grasp.InputError: some of the three are set and some not (the missing named).
+        tactile_grasp.TactileGraspError: the URDF cannot be read or has no such chain.
+    """
+    import tactile_grasp as tg
+
+    given = {name: str(settings[name]) for name in ("urdf", "base_link", "tip_link")}
+    if not any(given.values()):
+        return None
+    missing = [name for name, value in given.items() if not value]
+    if missing:
+        raise tg.InputError(
+            f"parameter '{missing[0]}': required with {', '.join(repr(n) for n, v in given.items() if v)} "
+            "(the arm is a URDF file and the chain's base and tip links, or none: the model's own)"
+        )
+    return tg.Arm.from_urdf(given["urdf"], given["base_link"], given["tip_link"])
 
 
 class EstimatorNode:
@@ -214,7 +244,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             node.get_logger().warning(refused_rt)
         ros.scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
         node.get_logger().info(
-            f"estimating from {settings['joint_state_topic']} at {settings['rate_hz']:g} Hz, model {settings['model']}"
+            f"estimating from {settings['joint_state_topic']} at {settings['rate_hz']:g} Hz, model {settings['model']}, "
+            f"{len(estimator.joint_names)} joints from {estimator.base_link} to {estimator.hand_link}"
         )
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
