@@ -40,6 +40,7 @@ import pytest
 
 import tactile_grasp as tg
 from conftest import documented as documented_command
+from ros_fixtures import GRASP_TIMEOUT, STARTUP_TIMEOUT, Trained, mico_model, started
 from tactile_grasp.ros1 import live
 from tactile_grasp.ros1.harness import Child, RosMaster, require_ros1
 
@@ -48,9 +49,6 @@ OBJECT = "soda_can_backstop"
 SEED = 0
 PERIOD = 0.01
 PROBE = Path(__file__).with_name("ros1_probe.py")
-#: Bounds of one episode: start-up (three Python processes on a loaded 2-core machine), a grasp.
-STARTUP_TIMEOUT = 30.0
-GRASP_TIMEOUT = 60.0
 #: How long the driver runs on after the node's exit in a graded episode: the arm holds the can
 #: at zero velocity with the fingers closed, as a real arm does, and the truth's success (the
 #: can 5 cm up for 2 s) sees the end of a hold that began during the lift (as scripts/ros1_scenes.py).
@@ -59,26 +57,16 @@ HOLD_AFTER_EXIT = 2.5
 
 @pytest.fixture(scope="module")
 def master() -> Iterator[RosMaster]:
-    require_ros1()
-    with RosMaster() as m:
-        yield m
+    yield from started(require_ros1, RosMaster)
 
 
-@dataclass(frozen=True)
-class Setup:
-    model: Path
-    bias: tg.BiasModel
+#: The model the node runs (ros_fixtures.mico_model).
+Setup = Trained
 
 
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory: pytest.TempPathFactory) -> Setup:
-    """A physics-baseline model from 20 s of free motion (the node runs it with its defaults:
-    the bundled parameters and the demo's regulated closing rule)."""
-    folder = tmp_path_factory.mktemp("live-setup")
-    data = tg.Sim.collect_free_motion(20.0, seed=0)
-    bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"])
-    bias.save(folder / "model.safetensors")
-    return Setup(folder / "model.safetensors", bias)
+    return mico_model(tmp_path_factory.mktemp("live-setup"))
 
 
 @dataclass

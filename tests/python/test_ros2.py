@@ -40,6 +40,7 @@ import pytest
 
 import tactile_grasp as tg
 from conftest import JOINT_STATE_DEF, documented
+from ros_fixtures import GRASP_TIMEOUT, STARTUP_TIMEOUT, mico_model, started
 from test_live_estimator import PANDA_BASE, PANDA_HAND, PANDA_URDF, panda, panda_free_motion, save_panda_model
 from tactile_grasp.ros1 import live
 from tactile_grasp.ros1.harness import Child
@@ -57,17 +58,13 @@ EPISODE_SECONDS = 7.0
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 ESTIMATOR = "/tactile_grasp_estimator"
 CONTROLLER = "/tactile_grasp_controller"
-STARTUP_TIMEOUT = 30.0
 #: Seconds the simulated arm runs on after the controller's exit.
 HOLD_AFTER_EXIT = 3.0
-GRASP_TIMEOUT = 60.0
 
 
 @pytest.fixture(scope="module")
 def net() -> Iterator[PrivateNetwork]:
-    require_ros2()
-    with PrivateNetwork() as n:
-        yield n
+    yield from started(require_ros2, PrivateNetwork)
 
 
 @dataclass(frozen=True)
@@ -83,10 +80,8 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> Setup:
     """A physics-baseline model from 20 s of free motion, and the joint states of the demo's
     grasp simulated in-process at 1 kHz (the first EPISODE_SECONDS)."""
     folder = tmp_path_factory.mktemp("ros2-setup")
-    data = tg.Sim.collect_free_motion(20.0, seed=0)
-    bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"])
-    bias.save(folder / "model.safetensors")
-    ctrl = tg.TactileController(bias, rate_hz=1000.0)
+    trained = mico_model(folder)
+    ctrl = tg.TactileController(trained.bias, rate_hz=1000.0)
     tg.Sim(OBJECT, SEED, control_rate_hz=1000).run_grasp(ctrl, max_time=EPISODE_SECONDS, record=folder / "grasp.mcap")
     js = tg.read_joint_states(folder / "grasp.mcap")
     n = round(EPISODE_SECONDS * 1000)
@@ -98,7 +93,7 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> Setup:
         qd=js["qd"][:n],
         tau=js["tau"][:n],
     )
-    return Setup(folder, folder / "model.safetensors", bias, folder / "episode.npz")
+    return Setup(folder, trained.model, trained.bias, folder / "episode.npz")
 
 
 def rosbags_hash(type_name: str) -> str:
@@ -185,31 +180,46 @@ ESTIMATOR_TOPICS = {
 }
 
 
-@pytest.fixture(scope="module")
-def estimated(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    folder = tmp_path_factory.mktemp("estimator")
+def serve(
+    net: PrivateNetwork, folder: Path, model: Path, episodes: list[Path], seconds: float, params: list[str], probe: bool
+) -> dict[str, Any]:
+    """The documented estimator command on ``model`` (plus ``params``), fed by the peer the
+    joint states of each episode in turn (at most ``seconds`` each), the peer listening to every
+    output; with ``probe``, the graph probe beside. Returns each play's peer JSON by episode
+    name, the summary, the node's output and (with ``probe``) the graph."""
     node = net.spawn(
-        [*documented("ros2-estimator", "tactile_grasp.ros2", model=setup.model), "-p", f"summary:={folder / 'summary.json'}"],
-        name="estimator",
+        [*documented("ros2-estimator", "tactile_grasp.ros2", model=model), *params, "-p", f"summary:={folder / 'summary.json'}"],
+        name=f"estimator-{folder.name}",
     )
     with node:
-        probe = graph_probe(net, folder / "graph.json", ESTIMATOR_TOPICS)
+        prober = graph_probe(net, folder / "graph.json", ESTIMATOR_TOPICS) if probe else None
         listen = [a for t, ty in ESTIMATOR_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
-        peer = net.spawn(
-            ["play", "--episode", str(setup.episode), "--out", str(folder / "peer.json"), "--linger", "2", *listen],
-            name="peer",
-            module="tactile_grasp.ros2.dds_peer",
-        )
-        assert peer.wait(STARTUP_TIMEOUT + 2 * EPISODE_SECONDS) == 0, peer.output() + node.output()
-        assert probe.wait(STARTUP_TIMEOUT) == 0, probe.output()
+        for episode in episodes:
+            peer = net.spawn(
+                ["play", "--episode", str(episode), "--out", str(folder / f"{episode.stem}.json"), "--linger", "2", *listen],
+                name=f"peer-{episode.stem}",
+                module="tactile_grasp.ros2.dds_peer",
+            )
+            assert peer.wait(STARTUP_TIMEOUT + 2 * seconds) == 0, peer.output() + node.output()
+        if prober is not None:
+            assert prober.wait(STARTUP_TIMEOUT) == 0, prober.output()
         node.signal(signal.SIGINT)
         assert node.wait(10) == 0, node.output()
-    return {
-        "peer": json.loads((folder / "peer.json").read_text()),
-        "graph": json.loads((folder / "graph.json").read_text()),
+    served = {
+        "peers": {e.stem: json.loads((folder / f"{e.stem}.json").read_text()) for e in episodes},
         "summary": json.loads((folder / "summary.json").read_text()),
+        "output": node.output(),
         "folder": folder,
     }
+    if probe:
+        served["graph"] = json.loads((folder / "graph.json").read_text())
+    return served
+
+
+@pytest.fixture(scope="module")
+def estimated(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    served = serve(net, tmp_path_factory.mktemp("estimator"), setup.model, [setup.episode], EPISODE_SECONDS, [], probe=True)
+    return {**served, "peer": served["peers"][setup.episode.stem]}
 
 
 def test_every_joint_state_is_answered_none_dropped(estimated: dict[str, Any]) -> None:
@@ -284,29 +294,8 @@ def panda_estimated(net: PrivateNetwork, panda_model: Path, tmp_path_factory: py
     episode = panda_episode(folder / "episode.npz", round(PANDA_SECONDS * 1000), names, push_from=1200)
     missing = panda_episode(folder / "missing.npz", PANDA_MISSING, names[:6])
     arm = ["-p", f"urdf:={PANDA_URDF}", "-p", f"base_link:={PANDA_BASE}", "-p", f"tip_link:={PANDA_HAND}"]
-    node = net.spawn(
-        [*documented("ros2-estimator", "tactile_grasp.ros2", model=panda_model), *arm, "-p", f"summary:={folder / 'summary.json'}"],
-        name="panda-estimator",
-    )
-    with node:
-        listen = [a for t, ty in ESTIMATOR_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
-        for ep in (episode, missing):
-            peer = net.spawn(
-                ["play", "--episode", str(ep), "--out", str(folder / f"{ep.stem}.json"), "--linger", "2", *listen],
-                name=f"peer-{ep.stem}",
-                module="tactile_grasp.ros2.dds_peer",
-            )
-            assert peer.wait(STARTUP_TIMEOUT + 2 * PANDA_SECONDS) == 0, peer.output() + node.output()
-        node.signal(signal.SIGINT)
-        assert node.wait(10) == 0, node.output()
-    return {
-        "peer": json.loads((folder / "episode.json").read_text()),
-        "missing": json.loads((folder / "missing.json").read_text()),
-        "summary": json.loads((folder / "summary.json").read_text()),
-        "output": node.output(),
-        "episode": episode,
-        "folder": folder,
-    }
+    served = serve(net, folder, panda_model, [episode, missing], PANDA_SECONDS, arm, probe=False)
+    return {**served, "peer": served["peers"]["episode"], "missing": served["peers"]["missing"], "episode": episode}
 
 
 def test_a_seven_joint_model_is_served_in_its_own_arms_frames(panda_estimated: dict[str, Any], panda_model: Path) -> None:
@@ -331,6 +320,24 @@ def test_a_seven_joint_model_is_served_in_its_own_arms_frames(panda_estimated: d
     # The joint states without panda_joint7 are rejected by name, each, and change nothing.
     assert summary["counts"] == {"received": sent + missing, "published": sent, "ignored": 0, "rejected": missing}
     assert "joint panda_joint7 is missing" in panda_estimated["output"]
+
+
+def test_the_estimators_arm_parameters_are_all_three_and_the_models_arm(panda_model: Path) -> None:
+    """What the node refuses at start (exit 2, the message on stderr as the cases of
+    test_bad_parameters_are_refused_naming_them), checked in this process: the node's own
+    build_estimator, without a ROS graph."""
+    from tactile_grasp.ros2.estimator import build_estimator
+
+    settings = {"model": str(panda_model), "urdf": str(PANDA_URDF), "base_link": "", "tip_link": "",
+                "params": "default", "tare_time": -1.0, "rate_hz": 1000.0}
+    with pytest.raises(tg.InputError, match="parameter 'base_link': required with 'urdf'"):
+        build_estimator(settings)
+    wrong_chain = {**settings, "base_link": PANDA_BASE, "tip_link": "panda_link8"}
+    with pytest.raises(tg.ModelError, match=r"tip link 'panda_hand'\), not to robot 'panda' \(7 joints, base link 'panda_link0', tip link 'panda_link8'\)"):
+        build_estimator(wrong_chain)
+    est = build_estimator({**settings, "base_link": PANDA_BASE, "tip_link": PANDA_HAND})
+    assert est.hand_link == PANDA_HAND and len(est.joint_names) == 7
+    assert build_estimator({**settings, "urdf": ""}).joint_names == est.joint_names
 
 
 # -- the closed loop ------------------------------------------------------------------------------
@@ -450,17 +457,12 @@ def test_the_rate_script_runs_short_with_none_dropped(net: PrivateNetwork) -> No
     assert 0.0 < report["latency_ms"]["p50"] <= report["latency_ms"]["p99"] <= report["latency_ms"]["max"]
 
 
-def test_bad_parameters_are_refused_naming_them(net: PrivateNetwork, tmp_path: Path, panda_model: Path) -> None:
+def test_bad_parameters_are_refused_naming_them(net: PrivateNetwork, tmp_path: Path) -> None:
     cases = [
         (["estimator"], "parameter 'model'"),
         (["controller", "--ros-args", "-p", f"model:={tmp_path / 'm.safetensors'}", "-p", f"out:={tmp_path}", "-p", "rule:=sideways"], "parameter 'rule'"),
         (["controller", "--ros-args", "-p", "model:=x", "-p", f"out:={tmp_path}", "-p", "watchdog_periods:=0.5"], "parameter 'watchdog_periods'"),
         (["controller", "--ros-args", "-p", "model:=x", "-p", f"out:={tmp_path}", "-p", "thread_priority:=100"], "parameter 'thread_priority'"),
-        (["estimator", "--ros-args", "-p", f"model:={panda_model}", "-p", f"urdf:={PANDA_URDF}"], "parameter 'base_link'"),
-        (
-            ["estimator", "--ros-args", "-p", f"model:={panda_model}", "-p", f"urdf:={PANDA_URDF}", "-p", f"base_link:={PANDA_BASE}", "-p", "tip_link:=panda_link8"],
-            "tip link 'panda_hand'), not to robot 'panda' (7 joints, base link 'panda_link0', tip link 'panda_link8')",
-        ),
         (["sim-arm"], "parameter 'object'"),
         (["sim-arm", "--ros-args", "-p", "object:=soda_can", "-p", "thread_priority:=-1"], "thread priority -1 is outside 0..99"),
         (["sim-arm", "--ros-args", "-p", "object:=no_such_object"], "no_such_object"),

@@ -120,7 +120,31 @@ def listening_addresses(port: int) -> list[str]:
     return found
 
 
-class Child:
+_W = TypeVar("_W", bound="_WithBlock")
+
+
+class _WithBlock:
+    """A ``with`` block that starts (the block's value is :meth:`start`'s) and stops."""
+
+    def start(self: _W) -> _W:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self: _W) -> _W:
+        return self.start()
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.stop()
+
+
+class Child(_WithBlock):
     """A child process with its stdout and stderr in files, in its own process group (so its
     own children die with it). Use it as a context manager, or call :meth:`kill`."""
 
@@ -222,15 +246,12 @@ class Child:
         _live_children.discard(self)
         return code
 
-    def __enter__(self) -> Child:
+    def start(self) -> Child:
+        """The child runs from its construction: the ``with`` block only kills it at its end."""
         return self
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
+    def stop(self) -> None:
+        """:meth:`kill`."""
         self.kill()
 
 
@@ -249,7 +270,37 @@ def spawn(
     return Child(argv, env=env, log_dir=Path(log_dir), name=name, cwd=Path(cwd) if cwd else None)
 
 
-class RosMaster:
+class ChildHost(_WithBlock):
+    """What :class:`RosMaster` and ``tactile_grasp.ros2.harness.PrivateNetwork`` share: a
+    folder (``root``: a temp dir of its own unless given), the environment of the children
+    (``env``), and the children started through it, killed when it stops (before the host's
+    own process, :meth:`_stop_host`)."""
+
+    def __init__(self, root: str | os.PathLike[str] | None, prefix: str) -> None:
+        self._own_root = root is None
+        self.root = Path(tempfile.mkdtemp(prefix=prefix)) if root is None else Path(root)
+        self.env: dict[str, str] = {}
+        self._children: list[Child] = []
+
+    def _adopt(self, child: Child) -> Child:
+        self._children.append(child)
+        return child
+
+    def _stop_host(self) -> None:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        """Kills the children started through it, then its own process; removes the temp dir
+        it made."""
+        for child in reversed(self._children):
+            child.kill()
+        self._children.clear()
+        self._stop_host()
+        if self._own_root:
+            shutil.rmtree(self.root, ignore_errors=True)
+
+
+class RosMaster(ChildHost):
     """``rosmaster --core`` on 127.0.0.1 and a free port, for the duration of a ``with`` block.
 
     Attributes (after start): ``port``, ``uri`` (``http://127.0.0.1:PORT``), ``root`` (a temp
@@ -257,14 +308,11 @@ class RosMaster:
     """
 
     def __init__(self, *, startup_timeout: float = 15.0, root: str | os.PathLike[str] | None = None) -> None:
+        super().__init__(root, "tg-ros1-")
         self.startup_timeout = startup_timeout
-        self._own_root = root is None
-        self.root = Path(tempfile.mkdtemp(prefix="tg-ros1-")) if root is None else Path(root)
         self.port = 0
         self.uri = ""
-        self.env: dict[str, str] = {}
         self._process: Child | None = None
-        self._children: list[Child] = []
 
     def start(self) -> RosMaster:
         """Starts the master and waits until it answers ``getPid``.
@@ -339,34 +387,14 @@ class RosMaster:
     ) -> Child:
         """:func:`spawn` with this master's environment (plus ``env``), logs under
         ``root/logs``; the child is killed when the master stops at the latest."""
-        child = spawn(
-            args, env={**self.env, **(env or {})}, log_dir=self.root / "logs", name=name, module=module, cwd=cwd
+        return self._adopt(
+            spawn(args, env={**self.env, **(env or {})}, log_dir=self.root / "logs", name=name, module=module, cwd=cwd)
         )
-        self._children.append(child)
-        return child
 
-    def stop(self) -> None:
-        """Kills the children started through :meth:`spawn`, then the master; removes the temp
-        dir it made."""
-        for child in reversed(self._children):
-            child.kill()
-        self._children.clear()
+    def _stop_host(self) -> None:
         if self._process is not None:
             self._process.kill()
             self._process = None
-        if self._own_root:
-            shutil.rmtree(self.root, ignore_errors=True)
-
-    def __enter__(self) -> RosMaster:
-        return self.start()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.stop()
 
 
 @atexit.register

@@ -31,9 +31,7 @@ at zero, finishes the recording ``OUT/run.mcap`` and writes ``OUT/summary.json``
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
 import re
 import signal
 import sys
@@ -45,24 +43,22 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+# The node's exit codes (the module doc) are the loop nodes' (shared with ROS 2's controller).
+from tactile_grasp._loop_node import (  # noqa: F401 - the exit codes are re-exported
+    EXIT_FAULT,
+    EXIT_FINAL,
+    EXIT_REFUSED,
+    EXIT_SIGINT,
+    EXIT_SIGTERM,
+    EXIT_STOPPED,
+    LoopNode,
+)
 from tactile_grasp.ros1 import kinova
 from tactile_grasp.ros1._ros import import_rospy
 
+
 #: The node's name (its topics are ``/tactile_grasp_live/...``; ``__name:=`` renames it).
 NODE_NAME = "tactile_grasp_live"
-
-#: The controller reached its final state (grasped, or failed: ``summary.json`` says which).
-EXIT_FINAL = 0
-#: The loop latched a fault: the watchdog, bad joint states, constant efforts, the driver gone.
-EXIT_FAULT = 1
-#: Refused before the arm moved: bad settings, the driver's parameters or rate, no driver.
-EXIT_REFUSED = 2
-#: Stopped from outside: the ``~stop`` topic or service, or ``--max-time``.
-EXIT_STOPPED = 3
-#: Interrupted by SIGINT (128 + 2, the shell's convention).
-EXIT_SIGINT = 130
-#: Terminated by SIGTERM (128 + 15).
-EXIT_SIGTERM = 143
 
 #: The one command rate kinova-ros accepts, Hz.
 RATE_HZ = 1.0 / kinova.COMMAND_PERIOD
@@ -76,11 +72,6 @@ ZERO_TAIL = 5
 FINGER_GOAL_INTERVAL = 0.1
 #: ...and only when the target moved by more than this many actuator units (of 6800).
 FINGER_GOAL_STEP = 50.0
-#: The timer's phase: its first deadline falls this long after a joint state's arrival, so each
-#: tick acts on a sample about this old rather than one of a random age up to a period. Set
-#: once: the driver's clock and the node's both tick at 10 ms, and a slow drift of the phase
-#: changes the latency only, never the rate.
-TICK_PHASE = 0.002
 #: Joint states timed before the first motion, to check the driver's rate.
 RATE_CHECK_SAMPLES = 20
 #: The median joint-state interval may exceed the period by this factor (drops and jitter).
@@ -241,58 +232,41 @@ class _Signals:
             self.received = signum
 
 
-class LiveNode:
+class LiveNode(LoopNode):
     """The node's ROS side around one :class:`tactile_grasp.LiveLoop`: the subscriptions, the
-    timer thread, the publications and the end of the run.
+    timer thread and the publications (the end of the run: :class:`LoopNode`).
 
-    Every call into the loop and its controller holds :attr:`lock` (the subscribers' threads
-    offer samples, the timer thread ticks; the native objects refuse a second thread's call
-    rather than wait), and what never changes is read once, here.
+    The subscribers' threads offer samples, the timer thread ticks, each holding :attr:`lock`.
     """
 
+    node_name = NODE_NAME
+
     def __init__(self, settings: Settings, loop: Any, rospy: Any, signals: _Signals) -> None:
+        super().__init__(loop, signals, ("finger_goals", "joint_states", "rejected_joint_states", "joint_states_without_torques"))
         self.settings = settings
-        self.loop = loop
         self.rospy = rospy
-        self.signals = signals
         self.names = kinova.DriverNames(settings.robot_name)
-        self.period = loop.period
-        self.controller = loop.controller
-        self.dof = self.controller.dof
-        self.hand_frame = self.controller.arm.tip_link
-        self.base_frame = self.controller.arm.base_link
-        self.lock = threading.Lock()
         self.ended = threading.Event()
-        self._stop_request: str | None = None
         self._velocity_scale = 1.0
         self._tool_torque_scale = 180.0 / math.pi
         self._rate_samples: list[float] = []
         self._rate_ready = threading.Event()
         self._live = False
-        self._closed = False
         self._torques: tuple[float, list[float]] | None = None
         self._newest_stamp: float | None = None
-        self._last_arrival: float | None = None
         self._arm_index = {n: i for i, n in enumerate(self.names.arm_joints)}
-        self.counts = {
-            "ticks": 0,
-            "skipped_late": 0,
-            "commands": 0,
-            "nonzero_commands": 0,
-            "finger_goals": 0,
-            "joint_states": 0,
-            "rejected_joint_states": 0,
-            "joint_states_without_torques": 0,
-        }
-        self.first_nonzero_at: float | None = None
-        #: How the run ended: "final", "fault", "refused", "stop", "signal" (None while it runs).
-        self.end: str | None = None
-        #: What ended it: the controller's status, the stop's or the refusal's reason, the signal.
-        self.end_detail: str | None = None
-        self.signum: int | None = None
-        self.error: str | None = None
-        #: The loop's latched fault, once :meth:`close` has run.
-        self.fault: str | None = None
+
+    def time_limit(self) -> tuple[float | None, str]:
+        return self.settings.max_time, "--max-time"
+
+    def log_info(self, text: str) -> None:
+        self.rospy.loginfo(text)
+
+    def log_error(self, text: str) -> None:
+        self.rospy.logerr(text)
+
+    def string_msg(self, data: str) -> Any:
+        return self._string_msg(data)
 
     # -- set-up -------------------------------------------------------------------------------
 
@@ -463,11 +437,6 @@ class LiveNode:
         self.request_stop("stop service")
         return std_srvs.TriggerResponse(success=True, message="stopping: zero velocity from the next tick")
 
-    def request_stop(self, reason: str) -> None:
-        """Stop the arm at the next tick (any thread)."""
-        if self._stop_request is None:
-            self._stop_request = reason
-
     def run(self) -> None:
         """Check the driver, then tick until the end (the main thread; returns when the zero
         tail is sent, or at once after a refusal)."""
@@ -491,56 +460,16 @@ class LiveNode:
         if self.end in ("fault", "stop", "signal"):
             self.cancel_fingers()
 
-    def _end(self, end: str, detail: str, signum: int | None = None) -> None:
-        """Record how the run ended (the first call wins) and stop the loop unless it is final."""
-        if self.end is not None:
-            return
-        self.end, self.end_detail, self.signum = end, detail, signum
-        if end in ("refused", "stop", "signal"):
-            with self.lock:
-                self.loop.stop(f"{end}: {detail}")
-
-    def close(self) -> dict[str, Any]:
-        """Finish the recording and return the loop's summary; later joint states are dropped."""
-        with self.lock:
-            self._closed = True
-            summary: dict[str, Any] = self.loop.finish()
-        self.fault = summary["fault"]
-        return summary
-
-    def exit_code(self) -> int:
-        """The process's exit code for how the run ended (see the module doc), after :meth:`close`."""
-        if self.end == "signal":
-            return EXIT_SIGINT if self.signum == signal.SIGINT else EXIT_SIGTERM
-        if self.end == "refused":
-            return EXIT_REFUSED
-        if self.end == "fault" or self.fault is not None or self.error is not None:
-            return EXIT_FAULT
-        if self.end == "stop":
-            return EXIT_STOPPED
-        return EXIT_FINAL
-
     # -- the timer thread -----------------------------------------------------------------------
 
     def run_ticks(self) -> None:
         """Tick at the loop's rate until the end and the zero tail are sent (the timer thread)."""
         start = time.monotonic()
-        first = start
-        if self._last_arrival is not None:
-            since = self.rospy.get_time() - self._last_arrival
-            first = start + (TICK_PHASE - since) % self.period
-        schedule = _Schedule(self.period, first)
+        schedule = _Schedule(self.period, self._phase(start, self.rospy.get_time()))
         try:
             self._tick_until_done(schedule, start)
         except BaseException as e:  # noqa: BLE001 - the arm must get its zeros whatever broke
-            self.error = f"{type(e).__name__}: {e}"
-            self.rospy.logerr(f"the tick failed, stopping the arm: {self.error}")
-            self.end, self.end_detail = "fault", self.error
-            try:
-                with self.lock:
-                    self.loop.stop(f"node error: {self.error}")
-            finally:
-                self._stream_zeros(_Schedule(self.period, time.monotonic() + self.period))
+            self._fail_safe(e, lambda: self._stream_zeros(_Schedule(self.period, time.monotonic() + self.period)))
         finally:
             self.counts["skipped_late"] = schedule.skipped
             self.ended.set()
@@ -556,35 +485,12 @@ class LiveNode:
                 # of being late.
                 if not schedule.keep():
                     continue
-                velocity, target = self.loop.tick(self.rospy.get_time())
-                done = self.loop.done
-                status = self.loop.status
-                fault = self.loop.fault
-                events = self.loop.take_events()
-            self.counts["ticks"] += 1
-            if done:
-                if self.end is None:
-                    self._end("fault" if status == "fault" else "final", fault or status)
-                self._stream_zeros(schedule)
-                self._publish_events(events)
-                self._publish_status(status)
+                velocity, target, done, status, fault, events = self._take_tick(self.rospy.get_time())
+            if self._end_of_tick(done, status, fault, events, lambda: self._stream_zeros(schedule)):
                 return
             self._send(velocity)
             finger.update(target, status)
-            self._publish_wrenches()
-            self._publish_events(events)
-            if status != last_status:
-                self._publish_status(status)
-                last_status = status
-
-    def _apply_requests(self, elapsed: float) -> None:
-        """A signal, a stop request or --max-time stop the loop before this tick."""
-        if self.signals.received is not None:
-            self._end("signal", signal.Signals(self.signals.received).name, signum=self.signals.received)
-        elif self._stop_request is not None:
-            self._end("stop", self._stop_request)
-        elif self.settings.max_time is not None and elapsed >= self.settings.max_time:
-            self._end("stop", f"--max-time {self.settings.max_time:g} s")
+            last_status = self._publish_tick(events, status, last_status)
 
     def _send(self, velocity: Sequence[float], *, acted: bool = True) -> None:
         """Publish one command (rad/s in, the driver's deg/s out); ``acted``: a tick's command,
@@ -592,15 +498,7 @@ class LiveNode:
         joints = [kinova.deg(float(v)) for v in velocity][:7]
         joints += [0.0] * (7 - len(joints))
         self.velocity_pub.publish(self.msgs.JointVelocity(*joints))
-        sent = self.rospy.get_time()
-        if acted:
-            with self.lock:
-                self.loop.mark_sent(sent)
-        self.counts["commands"] += 1
-        if any(v != 0.0 for v in joints):
-            self.counts["nonzero_commands"] += 1
-            if self.first_nonzero_at is None:
-                self.first_nonzero_at = sent
+        self._count_sent(joints, self.rospy.get_time(), acted)
 
     def _stream_zeros(self, schedule: _Schedule) -> None:
         """The last tick's zero at once, then :data:`ZERO_TAIL` more on the tick's schedule."""
@@ -629,14 +527,6 @@ class LiveNode:
             msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(x) for x in w[:3])
             msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(x) for x in w[3:])
             pub.publish(msg)
-
-    def _publish_events(self, events: Sequence[tuple[float, str, str]]) -> None:
-        for t, kind, detail in events:
-            self.rospy.loginfo(f"t={t:.3f} s {kind}: {detail}")
-            self.events_pub.publish(self._string_msg(json.dumps({"t": t, "kind": kind, "detail": detail})))
-
-    def _publish_status(self, status: str) -> None:
-        self.status_pub.publish(self._string_msg(status))
 
     def cancel_fingers(self) -> None:
         """Stop the fingers where they are (after a fault or a stop, not after a grasp)."""
@@ -705,26 +595,6 @@ def _sleep_until(deadline: float) -> None:
         time.sleep(delay)
 
 
-def write_summary(out: Path, summary: dict[str, Any]) -> Path:
-    """``OUT/summary.json``, written then renamed so that a reader never sees half of it."""
-    path = out / "summary.json"
-    tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
-    return path
-
-
-def _finite(value: Any) -> Any:
-    """``value`` with every non-finite float replaced by None (JSON has no NaN)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node; returns the exit code (see the module doc)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -773,25 +643,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"tactile_grasp_live: refused: {e}", file=sys.stderr)
             return EXIT_REFUSED
         node = LiveNode(settings, loop, rospy, signals)
-        try:
-            node.run()
-        finally:
-            summary = node.close()
-            code = node.exit_code()
-            summary["node"] = {
-                "settings": asdict(settings),
-                "driver": names.driver,
-                "end": node.end,
-                "end_detail": node.end_detail,
-                "error": node.error,
-                "exit_code": code,
-                "first_nonzero_command_stamp": node.first_nonzero_at,
-                **node.counts,
-            }
-            write_summary(out, _finite(summary))
-            if node.fault is not None:
-                print(f"tactile_grasp_live: fault: {node.fault}", file=sys.stderr)
-        return code
+        return node.run_and_report(
+            out,
+            {"settings": asdict(settings), "driver": names.driver},
+            lambda: {"first_nonzero_command_stamp": node.first_nonzero_at},
+        )
     finally:
         rospy.signal_shutdown("tactile_grasp_live: done")
         signals.restore()

@@ -9,8 +9,13 @@ ROS 1 or ROS 2 nodes, never both.
 from __future__ import annotations
 
 import sys
+import threading
+from collections.abc import Callable, Sequence
 from types import ModuleType
+from typing import Any
 
+from tactile_grasp._loop_node import EXIT_REFUSED
+from tactile_grasp._realtime import restore_normal_scheduler
 from tactile_grasp.exceptions import RosUnavailableError
 
 #: What a machine without the ROS 2 wheels needs.
@@ -73,3 +78,68 @@ def fill_wrench(msg: object, ns: int, frame: str, w: object) -> object:
     f, t = msg.wrench.force, msg.wrench.torque  # type: ignore[attr-defined]
     f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)  # type: ignore[union-attr]
     return msg
+
+
+class NodeRun:
+    """What :func:`run_node` gives a node's body: ``rclpy``, the node, a single-threaded
+    executor and the signals (``signals.received``: the first SIGINT or SIGTERM, or None)."""
+
+    def __init__(self, rclpy: Any, name: str, signals: Any) -> None:
+        self.rclpy, self.name, self.signals = rclpy, name, signals
+        self.node = rclpy.create_node(name)
+        self.executor = rclpy.executors.SingleThreadedExecutor()
+        self.spinner: threading.Thread | None = None
+
+    def spin_in_thread(self) -> None:
+        """Spin the executor on the node in a daemon thread (joined when the run ends)."""
+        self.executor.add_node(self.node)
+        self.spinner = threading.Thread(
+            target=self.executor.spin, name=f"{self.name} executor", daemon=True
+        )
+        self.spinner.start()
+
+
+def refuse(node_name: str, reason: object) -> int:
+    """``NODE: refused: REASON`` on stderr; returns the exit code of a refusal."""
+    print(f"{node_name}: refused: {reason}", file=sys.stderr)
+    return EXIT_REFUSED
+
+
+def run_node(
+    node_name: str,
+    argv: Sequence[str] | None,
+    body: Callable[[NodeRun], int],
+    *,
+    switch_interval: float | None = None,
+) -> int:
+    """Start rclpy with ``argv`` (``sys.argv`` when None; rclpy's signal handlers off, ours on:
+    SIGINT and SIGTERM are recorded for the body to act on), create the node ``node_name``, run
+    ``body`` and return its exit code; then, whatever happened, the normal scheduler again, the
+    executor shut down (its thread joined) before the node is destroyed, rclpy shut down and
+    the signal handlers restored. ``switch_interval`` (s): the interpreter's thread switch
+    interval, for a timer that must wake on time while another thread runs Python (a waking
+    thread waits for the GIL up to it, 5 ms by default). Without rclpy: refused (exit 2).
+    """
+    from tactile_grasp.ros1.live import _Signals
+
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        rclpy = import_rclpy()
+    except RosUnavailableError as e:
+        return refuse(node_name, e)
+    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    if switch_interval is not None:
+        sys.setswitchinterval(switch_interval)
+    signals = _Signals()
+    signals.install()
+    run = NodeRun(rclpy, node_name, signals)
+    try:
+        return body(run)
+    finally:
+        restore_normal_scheduler()
+        run.executor.shutdown(timeout_sec=1.0)
+        if run.spinner is not None:
+            run.spinner.join(timeout=2.0)
+        run.node.destroy_node()
+        rclpy.try_shutdown()
+        signals.restore()

@@ -38,7 +38,6 @@ Exit codes: those of the ROS 1 node (:data:`tactile_grasp.ros1.live.EXIT_FINAL` 
 
 from __future__ import annotations
 
-import json
 import math
 import signal
 import sys
@@ -48,26 +47,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, restore_normal_scheduler, scheduler_name
+from tactile_grasp._loop_node import LoopNode
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
 from tactile_grasp.ros1 import kinova
-from tactile_grasp.ros1.live import (
-    EXIT_FAULT,
-    EXIT_FINAL,
-    EXIT_REFUSED,
-    EXIT_SIGINT,
-    EXIT_SIGTERM,
-    EXIT_STOPPED,
-    LATE_TICK,
-    RULES,
-    TICK_PHASE,
-    ZERO_TAIL,
-    _finite,
-    _Signals,
-    _sleep_until,
-    resolve_params,
-    write_summary,
-)
-from tactile_grasp.ros2._rclpy import fill_wrench, import_rclpy
+from tactile_grasp.ros1.live import LATE_TICK, RULES, ZERO_TAIL, _Signals, _sleep_until, resolve_params
+from tactile_grasp.ros2._rclpy import NodeRun, fill_wrench, refuse, run_node
 
 #: The node's name (its topics are ``/tactile_grasp_controller/...``).
 NODE_NAME = "tactile_grasp_controller"
@@ -121,10 +105,13 @@ def check_settings(settings: dict[str, Any]) -> None:
         raise Refused(f"parameter 'out': {out} exists and is not a folder")
 
 
-class ControllerNode:
+class ControllerNode(LoopNode):
     """The ROS side around one :class:`tactile_grasp.LiveLoop`: the subscription, the timer
-    loop (the main thread), the publications and the end of the run. Every call into the loop
-    and its controller holds :attr:`lock` (the executor's thread offers samples)."""
+    loop (the main thread) and the publications (the end of the run: :class:`LoopNode`). Every
+    call into the loop and its controller holds :attr:`lock` (the executor's thread offers
+    samples)."""
+
+    node_name = NODE_NAME
 
     def __init__(self, node: Any, loop: Any, settings: dict[str, Any], signals: _Signals) -> None:
         from geometry_msgs.msg import WrenchStamped
@@ -133,14 +120,9 @@ class ControllerNode:
         from std_msgs.msg import Empty, Float64MultiArray, String
         from std_srvs.srv import Trigger
 
-        self.node, self.loop, self.settings, self.signals = node, loop, settings, signals
+        super().__init__(loop, signals, ("joint_states", "rejected_joint_states"))
+        self.node, self.settings = node, settings
         self.names = kinova.DriverNames(settings["robot_name"])
-        self.period = loop.period
-        self.controller = loop.controller
-        self.dof = self.controller.dof
-        self.hand_frame = self.controller.arm.tip_link
-        self.base_frame = self.controller.arm.base_link
-        self.lock = threading.Lock()
         self.WrenchStamped, self.Float64MultiArray, self.String = WrenchStamped, Float64MultiArray, String
         self.velocity_topic = f"/{settings['velocity_controller']}/commands"
         self.finger_topic = f"/{settings['finger_controller']}/commands"
@@ -155,17 +137,20 @@ class ControllerNode:
         node.create_service(Trigger, "~/stop", self._on_stop_service)
         node.create_subscription(JointState, settings["joint_state_topic"], self._on_joint_state, qos_profile_sensor_data)
         self._first_state = threading.Event()
-        self._last_arrival: float | None = None
         self._newest_ns: int | None = None
-        self._closed = False
-        self._stop_request: str | None = None
-        self.counts = {"ticks": 0, "skipped_late": 0, "commands": 0, "nonzero_commands": 0,
-                       "joint_states": 0, "rejected_joint_states": 0}
-        self.end: str | None = None
-        self.end_detail: str | None = None
-        self.signum: int | None = None
-        self.error: str | None = None
-        self.fault: str | None = None
+
+    def time_limit(self) -> tuple[float | None, str]:
+        max_time = self.settings["max_time"]
+        return (max_time if max_time > 0.0 else None), "max_time"
+
+    def log_info(self, text: str) -> None:
+        self.node.get_logger().info(text)
+
+    def log_error(self, text: str) -> None:
+        self.node.get_logger().error(text)
+
+    def string_msg(self, data: str) -> Any:
+        return self.String(data=data)
 
     def now(self) -> float:
         """ROS time, s: the clock of the joint states' stamps."""
@@ -199,11 +184,6 @@ class ControllerNode:
         response.success = True
         response.message = "stopping: zero velocity from the next tick"
         return response
-
-    def request_stop(self, reason: str) -> None:
-        """Stop the arm at the next tick (any thread)."""
-        if self._stop_request is None:
-            self._stop_request = reason
 
     # -- the run --------------------------------------------------------------------------------
 
@@ -240,34 +220,13 @@ class ControllerNode:
         try:
             self._tick_until_done()
         except BaseException as e:  # noqa: BLE001 - the arm must get its zeros whatever broke
-            self.error = f"{type(e).__name__}: {e}"
-            self.node.get_logger().error(f"the tick failed, stopping the arm: {self.error}")
-            self.end, self.end_detail = "fault", self.error
-            try:
-                with self.lock:
-                    self.loop.stop(f"node error: {self.error}")
-            finally:
-                self._stream_zeros(time.monotonic())
-
-    def _end(self, end: str, detail: str, signum: int | None = None) -> None:
-        """Record how the run ended (the first call wins) and stop the loop unless it is final."""
-        if self.end is not None:
-            return
-        self.end, self.end_detail, self.signum = end, detail, signum
-        if end in ("refused", "stop", "signal"):
-            with self.lock:
-                self.loop.stop(f"{end}: {detail}")
+            self._fail_safe(e, lambda: self._stream_zeros(time.monotonic()))
 
     def _tick_until_done(self) -> None:
         period = self.period
         start = time.monotonic()
-        deadline = start
-        with self.lock:
-            last_arrival = self._last_arrival
-        if last_arrival is not None:
-            # Phased after the joint states' arrival, as the ROS 1 node: each tick acts on a
-            # sample about TICK_PHASE old rather than one of a random age up to a period.
-            deadline = start + (TICK_PHASE - (self.now() - last_arrival)) % period
+        # Phased after the joint states' arrival, as the ROS 1 node.
+        deadline = self._phase(start, self.now())
         last_status: str | None = None
         while True:
             _sleep_until(deadline)
@@ -278,48 +237,20 @@ class ControllerNode:
                 continue
             self._apply_requests(woke - start)
             with self.lock:
-                velocity, target = self.loop.tick(self.now())
-                done, status, fault = self.loop.done, self.loop.status, self.loop.fault
-                events = self.loop.take_events()
-            self.counts["ticks"] += 1
-            if done:
-                if self.end is None:
-                    self._end("fault" if status == "fault" else "final", fault or status)
-                self._stream_zeros(deadline)
-                self._publish_events(events)
-                self._publish_status(status)
+                velocity, target, done, status, fault, events = self._take_tick(self.now())
+            if self._end_of_tick(done, status, fault, events, lambda: self._stream_zeros(deadline)):
                 return
             self._send(velocity)
             self._send_fingers(target)
-            self._publish_wrenches()
-            self._publish_events(events)
-            if status != last_status:
-                self._publish_status(status)
-                last_status = status
+            last_status = self._publish_tick(events, status, last_status)
             deadline += period
-
-    def _apply_requests(self, elapsed: float) -> None:
-        """A signal, a stop request or ``max_time`` stop the loop before this tick."""
-        max_time = self.settings["max_time"]
-        if self.signals.received is not None:
-            self._end("signal", signal.Signals(self.signals.received).name, signum=self.signals.received)
-        elif self._stop_request is not None:
-            self._end("stop", self._stop_request)
-        elif max_time > 0.0 and elapsed >= max_time:
-            self._end("stop", f"max_time {max_time:g} s")
 
     def _send(self, velocity: Sequence[float], *, acted: bool = True) -> None:
         """Publish one joint-velocity command (rad/s); ``acted``: a tick's command, whose send
         time the loop takes for its latency (the zero tail acts on no sample)."""
         values = [float(v) for v in velocity]
         self.velocity_pub.publish(self.Float64MultiArray(data=values))
-        sent = self.now()
-        if acted:
-            with self.lock:
-                self.loop.mark_sent(sent)
-        self.counts["commands"] += 1
-        if any(v != 0.0 for v in values):
-            self.counts["nonzero_commands"] += 1
+        self._count_sent(values, self.now(), acted)
 
     def _send_fingers(self, closure: float) -> None:
         angle = kinova.angle_from_closure(float(closure))
@@ -343,118 +274,52 @@ class ControllerNode:
         self.wrench_base_pub.publish(fill_wrench(self.WrenchStamped(), ns, self.base_frame, base))
         self.sigma_pub.publish(fill_wrench(self.WrenchStamped(), ns, self.hand_frame, sigma))
 
-    def _publish_events(self, events: Sequence[tuple[float, str, str]]) -> None:
-        for t, kind, detail in events:
-            self.node.get_logger().info(f"t={t:.3f} s {kind}: {detail}")
-            self.events_pub.publish(self.String(data=json.dumps({"t": t, "kind": kind, "detail": detail})))
-
-    def _publish_status(self, status: str) -> None:
-        self.status_pub.publish(self.String(data=status))
-
-    def close(self) -> dict[str, Any]:
-        """Finish the recording and return the loop's summary; later joint states are dropped."""
-        with self.lock:
-            self._closed = True
-            summary: dict[str, Any] = self.loop.finish()
-        self.fault = summary["fault"]
-        return summary
-
-    def exit_code(self) -> int:
-        """The process's exit code for how the run ended, after :meth:`close`."""
-        if self.end == "signal":
-            return EXIT_SIGINT if self.signum == signal.SIGINT else EXIT_SIGTERM
-        if self.end == "refused":
-            return EXIT_REFUSED
-        if self.end == "fault" or self.fault is not None or self.error is not None:
-            return EXIT_FAULT
-        if self.end == "stop":
-            return EXIT_STOPPED
-        return EXIT_FINAL
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node; returns the exit code (see the module doc)."""
-    argv = list(sys.argv if argv is None else argv)
+    # The timer (the main thread) must wake on time although the executor's thread runs Python too.
+    return run_node(NODE_NAME, argv, _run, switch_interval=0.0005)
+
+
+def _run(run: NodeRun) -> int:
     import tactile_grasp as tg
 
+    node = run.node
+    settings = {name: node.declare_parameter(name, value).value for name, value in DEFAULTS.items()}
+    names = kinova.DriverNames(settings["robot_name"])
     try:
-        rclpy = import_rclpy()
-    except tg.RosUnavailableError as e:
-        print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-        return EXIT_REFUSED
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    # The timer (the main thread) must wake on time although the executor's thread runs
-    # Python too: a waking thread waits for the GIL up to the switch interval (5 ms by default).
-    sys.setswitchinterval(0.0005)
-    signals = _Signals()
-    signals.install()
-    node = rclpy.create_node(NODE_NAME)
-    executor = rclpy.executors.SingleThreadedExecutor()
-    spinner: threading.Thread | None = None
-    try:
-        settings = {name: node.declare_parameter(name, value).value for name, value in DEFAULTS.items()}
-        names = kinova.DriverNames(settings["robot_name"])
-        try:
-            check_settings(settings)
-            params = resolve_params(settings["params"], settings["rule"])
-            controller = tg.TactileController(tg.BiasModel.load(settings["model"]), params, rate_hz=settings["rate_hz"])
-            out = Path(settings["out"])
-            out.mkdir(parents=True, exist_ok=True)
-            loop = tg.LiveLoop(
-                controller,
-                joint_names=names.arm_joints,
-                finger_joints=names.finger_joints,
-                finger_angle_closed=kinova.FINGER_ANGLE_CLOSED,
-                watchdog_periods=settings["watchdog_periods"],
-                effort_hint=f"{settings['joint_state_topic']}'s effort must be the measured joint torques",
-                record=out / "run.mcap",
-                run_info={"node": node.get_fully_qualified_name(), "model": settings["model"],
-                          "params": settings["params"], "transport": "ROS 2 (rclpy)"},
-            )
-        except (Refused, tg.TactileGraspError) as e:
-            print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-            return EXIT_REFUSED
-        ros = ControllerNode(node, loop, settings, signals)
-        # The loop's threads (the timer, the executor's, the middleware's) under SCHED_FIFO, as
-        # ros2_control's controller manager runs its update loop: the watchdog's two periods
-        # then hold on a busy machine.
-        refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
-        if refused_rt is not None:
-            node.get_logger().warning(refused_rt)
-        scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
-        # Logged before the first tick: rclpy's first log line sets its logging up (tens of ms),
-        # which the tick thread must not pay at the first contact.
-        node.get_logger().info(
-            f"commanding {ros.velocity_topic} and {ros.finger_topic} at {settings['rate_hz']:g} Hz "
-            f"from {settings['joint_state_topic']}, model {settings['model']}"
+        check_settings(settings)
+        params = resolve_params(settings["params"], settings["rule"])
+        controller = tg.TactileController(tg.BiasModel.load(settings["model"]), params, rate_hz=settings["rate_hz"])
+        out = Path(settings["out"])
+        out.mkdir(parents=True, exist_ok=True)
+        loop = tg.LiveLoop(
+            controller,
+            joint_names=names.arm_joints,
+            finger_joints=names.finger_joints,
+            finger_angle_closed=kinova.FINGER_ANGLE_CLOSED,
+            watchdog_periods=settings["watchdog_periods"],
+            effort_hint=f"{settings['joint_state_topic']}'s effort must be the measured joint torques",
+            record=out / "run.mcap",
+            run_info={"node": node.get_fully_qualified_name(), "model": settings["model"],
+                      "params": settings["params"], "transport": "ROS 2 (rclpy)"},
         )
-        executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, name=f"{NODE_NAME} executor", daemon=True)
-        spinner.start()
-        try:
-            ros.run()
-        finally:
-            summary = ros.close()
-            code = ros.exit_code()
-            summary["node"] = {
-                "settings": settings,
-                "end": ros.end,
-                "end_detail": ros.end_detail,
-                "error": ros.error,
-                "exit_code": code,
-                "scheduler": scheduler,
-                **ros.counts,
-            }
-            write_summary(out, _finite(summary))
-            if ros.fault is not None:
-                print(f"{NODE_NAME}: fault: {ros.fault}", file=sys.stderr)
-        return code
-    finally:
-        restore_normal_scheduler()
-        # The executor's thread ends before the node it spins is destroyed.
-        executor.shutdown(timeout_sec=1.0)
-        if spinner is not None:
-            spinner.join(timeout=2.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-        signals.restore()
+    except (Refused, tg.TactileGraspError) as e:
+        return refuse(NODE_NAME, e)
+    ros = ControllerNode(node, loop, settings, run.signals)
+    # The loop's threads (the timer, the executor's, the middleware's) under SCHED_FIFO, as
+    # ros2_control's controller manager runs its update loop: the watchdog's two periods
+    # then hold on a busy machine.
+    refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
+    if refused_rt is not None:
+        node.get_logger().warning(refused_rt)
+    scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
+    # Logged before the first tick: rclpy's first log line sets its logging up (tens of ms),
+    # which the tick thread must not pay at the first contact.
+    node.get_logger().info(
+        f"commanding {ros.velocity_topic} and {ros.finger_topic} at {settings['rate_hz']:g} Hz "
+        f"from {settings['joint_state_topic']}, model {settings['model']}"
+    )
+    run.spin_in_thread()
+    return ros.run_and_report(out, {"settings": settings}, lambda: {"scheduler": scheduler})

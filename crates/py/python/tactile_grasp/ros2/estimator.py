@@ -39,8 +39,6 @@ and counted; it changes nothing. Exit: 0 after SIGINT or SIGTERM, 2 when refused
 from __future__ import annotations
 
 import json
-import signal
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -48,9 +46,9 @@ from typing import Any
 
 import numpy as np
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, restore_normal_scheduler, scheduler_name
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
 from tactile_grasp.ros1.live import resolve_params
-from tactile_grasp.ros2._rclpy import fill_wrench, import_rclpy, sensor_data_qos, set_stamp
+from tactile_grasp.ros2._rclpy import NodeRun, fill_wrench, refuse, run_node, sensor_data_qos, set_stamp
 
 #: The node's name (its topics are ``/tactile_grasp_estimator/...``).
 NODE_NAME = "tactile_grasp_estimator"
@@ -210,52 +208,35 @@ class EstimatorNode:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; returns the exit code (see the module doc)."""
-    argv = list(sys.argv if argv is None else argv)
+    return run_node(NODE_NAME, argv, _run)
+
+
+def _run(run: NodeRun) -> int:
     import tactile_grasp as tg
 
+    node = run.node
+    settings = _declare(node)
     try:
-        rclpy = import_rclpy()
-    except tg.RosUnavailableError as e:
-        print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-        return EXIT_REFUSED
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    stop = {"signal": None}
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop["signal"] = signum
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, on_signal)
-    node = rclpy.create_node(NODE_NAME)
-    try:
-        settings = _declare(node)
-        try:
-            estimator = build_estimator(settings)
-            if not 0 <= int(settings["thread_priority"]) <= 99:
-                raise tg.InputError(f"parameter 'thread_priority': {settings['thread_priority']} is outside 0..99 (0: the normal scheduler)")
-        except tg.TactileGraspError as e:
-            print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-            return EXIT_REFUSED
-        ros = EstimatorNode(node, estimator, settings)
-        # ros2_control's force_torque_sensor_broadcaster runs in the controller manager's
-        # SCHED_FIFO loop; this node's threads get the same, so 1 kHz holds on a busy machine.
-        refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
-        if refused_rt is not None:
-            node.get_logger().warning(refused_rt)
-        ros.scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
-        node.get_logger().info(
-            f"estimating from {settings['joint_state_topic']} at {settings['rate_hz']:g} Hz, model {settings['model']}, "
-            f"{len(estimator.joint_names)} joints from {estimator.base_link} to {estimator.hand_link}"
-        )
-        executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
-        while stop["signal"] is None:
-            executor.spin_once(timeout_sec=0.1)
-        if settings["summary"]:
-            path = Path(settings["summary"])
-            path.write_text(json.dumps(ros.summary(), indent=2) + "\n")
-        return EXIT_OK
-    finally:
-        restore_normal_scheduler()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        estimator = build_estimator(settings)
+        if not 0 <= int(settings["thread_priority"]) <= 99:
+            raise tg.InputError(f"parameter 'thread_priority': {settings['thread_priority']} is outside 0..99 (0: the normal scheduler)")
+    except tg.TactileGraspError as e:
+        return refuse(NODE_NAME, e)
+    ros = EstimatorNode(node, estimator, settings)
+    # ros2_control's force_torque_sensor_broadcaster runs in the controller manager's
+    # SCHED_FIFO loop; this node's threads get the same, so 1 kHz holds on a busy machine.
+    refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
+    if refused_rt is not None:
+        node.get_logger().warning(refused_rt)
+    ros.scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
+    node.get_logger().info(
+        f"estimating from {settings['joint_state_topic']} at {settings['rate_hz']:g} Hz, model {settings['model']}, "
+        f"{len(estimator.joint_names)} joints from {estimator.base_link} to {estimator.hand_link}"
+    )
+    run.executor.add_node(node)
+    while run.signals.received is None:
+        run.executor.spin_once(timeout_sec=0.1)
+    if settings["summary"]:
+        path = Path(settings["summary"])
+        path.write_text(json.dumps(ros.summary(), indent=2) + "\n")
+    return EXIT_OK

@@ -23,13 +23,10 @@ import random
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
-from pathlib import Path
-from types import TracebackType
 
-from tactile_grasp.ros1.harness import Child
+from tactile_grasp.ros1.harness import Child, ChildHost
 
 #: What a machine without the test's ROS 2 needs.
 INSTALL_HINT = (
@@ -80,7 +77,7 @@ def require_ros2() -> None:
     pytest.skip(f"ROS 2 tests skipped: {reason}")
 
 
-class PrivateNetwork:
+class PrivateNetwork(ChildHost):
     """A network namespace with only loopback, for the duration of a ``with`` block.
 
     Attributes (after start): ``pid`` (the holder process whose namespace the children join),
@@ -88,14 +85,11 @@ class PrivateNetwork:
     """
 
     def __init__(self, *, domain_id: int | None = None, root: str | os.PathLike[str] | None = None) -> None:
-        self._own_root = root is None
-        self.root = Path(tempfile.mkdtemp(prefix="tg-ros2-")) if root is None else Path(root)
+        super().__init__(root, "tg-ros2-")
         # 0..101 are the domain ids whose ports every DDS maps without clashes; a random one
         # keeps two namespaces' runs apart in the logs too.
         self.domain_id = random.randint(1, 100) if domain_id is None else domain_id
-        self.env: dict[str, str] = {}
         self._holder: subprocess.Popen[bytes] | None = None
-        self._children: list[Child] = []
 
     @property
     def pid(self) -> int:
@@ -171,30 +165,11 @@ class PrivateNetwork:
         ``nice`` < 0 (root): a larger share of the CPU, as a control loop gets on a real arm's
         computer (``nice -n``)."""
         argv = [*(["nice", "-n", str(nice)] if nice else []), sys.executable, *(["-m", module] if module else []), *args]
-        child = Child(self.command(argv), env={**self.env, **(env or {})}, log_dir=self.root / "logs", name=name)
-        self._children.append(child)
-        return child
+        return self._adopt(Child(self.command(argv), env={**self.env, **(env or {})}, log_dir=self.root / "logs", name=name))
 
-    def stop(self) -> None:
-        """Kills the children, then the holder (the namespace goes with it); removes the temp
-        dir it made."""
-        for child in reversed(self._children):
-            child.kill()
-        self._children.clear()
+    def _stop_host(self) -> None:
+        """The holder: the namespace goes with it."""
         if self._holder is not None:
             self._holder.kill()
             self._holder.wait()
             self._holder = None
-        if self._own_root:
-            shutil.rmtree(self.root, ignore_errors=True)
-
-    def __enter__(self) -> PrivateNetwork:
-        return self.start()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.stop()

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import signal
-import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -32,11 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, restore_normal_scheduler
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo
 from tactile_grasp.ros1 import kinova
 from tactile_grasp.ros1.live import _Signals, _sleep_until
 from tactile_grasp.ros1.sim_driver import TruthTrace, _percentiles, _true_mass, object_start_z, write_json_atomically
-from tactile_grasp.ros2._rclpy import import_rclpy, set_stamp
+from tactile_grasp.ros2._rclpy import NodeRun, refuse, run_node, set_stamp
 
 #: The node's name.
 NODE_NAME = "tactile_grasp_sim_arm"
@@ -185,55 +184,32 @@ class SimArm:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node; returns the exit code (see the module doc)."""
-    argv = list(sys.argv if argv is None else argv)
+    return run_node(NODE_NAME, argv, _run, switch_interval=0.0005)
+
+
+def _run(run: NodeRun) -> int:
     import tactile_grasp as tg
 
+    node = run.node
+    settings = {name: node.declare_parameter(name, value).value for name, value in DEFAULTS.items()}
+    if not settings["object"]:
+        return refuse(NODE_NAME, f"parameter 'object': required (one of {', '.join(tg.Sim.object_names())} or a TOML file)")
+    if not (10 <= int(settings["rate_hz"]) <= 1000):
+        return refuse(NODE_NAME, f"parameter 'rate_hz': {settings['rate_hz']} is outside 10..1000 Hz")
     try:
-        rclpy = import_rclpy()
-    except tg.RosUnavailableError as e:
-        print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-        return EXIT_REFUSED
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    sys.setswitchinterval(0.0005)
-    signals = _Signals()
-    signals.install()
-    node = rclpy.create_node(NODE_NAME)
-    executor = rclpy.executors.SingleThreadedExecutor()
-    spinner: threading.Thread | None = None
+        arm = SimArm(node, settings, run.signals)
+        # The arm stands in for hardware, whose joint states come on time: its loop gets
+        # the real-time priority ros2_control's controller manager takes.
+        refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
+    except (tg.TactileGraspError, ValueError) as e:
+        return refuse(NODE_NAME, e)
+    if refused_rt is not None:
+        node.get_logger().warning(refused_rt)
+    run.spin_in_thread()
+    code = EXIT_OK
     try:
-        settings = {name: node.declare_parameter(name, value).value for name, value in DEFAULTS.items()}
-        if not settings["object"]:
-            print(f"{NODE_NAME}: refused: parameter 'object': required (one of {', '.join(tg.Sim.object_names())} or a TOML file)", file=sys.stderr)
-            return EXIT_REFUSED
-        if not (10 <= int(settings["rate_hz"]) <= 1000):
-            print(f"{NODE_NAME}: refused: parameter 'rate_hz': {settings['rate_hz']} is outside 10..1000 Hz", file=sys.stderr)
-            return EXIT_REFUSED
-        try:
-            arm = SimArm(node, settings, signals)
-            # The arm stands in for hardware, whose joint states come on time: its loop gets
-            # the real-time priority ros2_control's controller manager takes.
-            refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
-        except (tg.TactileGraspError, ValueError) as e:
-            print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-            return EXIT_REFUSED
-        if refused_rt is not None:
-            node.get_logger().warning(refused_rt)
-        executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, name=f"{NODE_NAME} executor", daemon=True)
-        spinner.start()
-        code = EXIT_OK
-        try:
-            code = arm.run()
-        finally:
-            if settings["truth"]:
-                write_json_atomically(Path(settings["truth"]), arm.truth())
-        return code
+        code = arm.run()
     finally:
-        restore_normal_scheduler()
-        # The executor's thread ends before the node it spins is destroyed.
-        executor.shutdown(timeout_sec=1.0)
-        if spinner is not None:
-            spinner.join(timeout=2.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-        signals.restore()
+        if settings["truth"]:
+            write_json_atomically(Path(settings["truth"]), arm.truth())
+    return code
