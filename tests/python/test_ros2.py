@@ -14,6 +14,9 @@ message definitions.
 - the estimator node on 7 s of a simulated grasp's joint states at 1 kHz: every message
   answered (none dropped), its wrench and sigma equal to ``tactile_grasp.estimate``'s on the same
   messages within 1e-9, the contact event at the same time, the frames, types and hashes;
+- any arm: a 7-joint model of the Panda (its URDF stored in the model file) served by the same
+  node: wrenches in the Panda's hand frame, equal to ``estimate``'s; a joint state missing a
+  joint is rejected naming it;
 - the closed loop: the simulated arm, the controller node and the peer listening: the grasp is
   a tactile success graded against the arm's truth (``grade_live``), as in-process.
 
@@ -37,6 +40,8 @@ import pytest
 
 import tactile_grasp as tg
 from conftest import JOINT_STATE_DEF, documented
+from ros_fixtures import GRASP_TIMEOUT, STARTUP_TIMEOUT, mico_model, started
+from test_live_estimator import PANDA_BASE, PANDA_HAND, PANDA_URDF, panda, panda_free_motion, save_panda_model
 from tactile_grasp.ros1 import live
 from tactile_grasp.ros1.harness import Child
 from tactile_grasp.ros2.harness import PrivateNetwork, require_ros2
@@ -53,17 +58,13 @@ EPISODE_SECONDS = 7.0
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 ESTIMATOR = "/tactile_grasp_estimator"
 CONTROLLER = "/tactile_grasp_controller"
-STARTUP_TIMEOUT = 30.0
 #: Seconds the simulated arm runs on after the controller's exit.
 HOLD_AFTER_EXIT = 3.0
-GRASP_TIMEOUT = 60.0
 
 
 @pytest.fixture(scope="module")
 def net() -> Iterator[PrivateNetwork]:
-    require_ros2()
-    with PrivateNetwork() as n:
-        yield n
+    yield from started(require_ros2, PrivateNetwork)
 
 
 @dataclass(frozen=True)
@@ -79,10 +80,8 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> Setup:
     """A physics-baseline model from 20 s of free motion, and the joint states of the demo's
     grasp simulated in-process at 1 kHz (the first EPISODE_SECONDS)."""
     folder = tmp_path_factory.mktemp("ros2-setup")
-    data = tg.Sim.collect_free_motion(20.0, seed=0)
-    bias = tg.BiasModel.train("model-based", data["q"], data["qd"], data["tau"], t=data["t"])
-    bias.save(folder / "model.safetensors")
-    ctrl = tg.TactileController(bias, rate_hz=1000.0)
+    trained = mico_model(folder)
+    ctrl = tg.TactileController(trained.bias, rate_hz=1000.0)
     tg.Sim(OBJECT, SEED, control_rate_hz=1000).run_grasp(ctrl, max_time=EPISODE_SECONDS, record=folder / "grasp.mcap")
     js = tg.read_joint_states(folder / "grasp.mcap")
     n = round(EPISODE_SECONDS * 1000)
@@ -94,7 +93,7 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> Setup:
         qd=js["qd"][:n],
         tau=js["tau"][:n],
     )
-    return Setup(folder, folder / "model.safetensors", bias, folder / "episode.npz")
+    return Setup(folder, trained.model, trained.bias, folder / "episode.npz")
 
 
 def rosbags_hash(type_name: str) -> str:
@@ -181,31 +180,46 @@ ESTIMATOR_TOPICS = {
 }
 
 
-@pytest.fixture(scope="module")
-def estimated(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    folder = tmp_path_factory.mktemp("estimator")
+def serve(
+    net: PrivateNetwork, folder: Path, model: Path, episodes: list[Path], seconds: float, params: list[str], probe: bool
+) -> dict[str, Any]:
+    """The documented estimator command on ``model`` (plus ``params``), fed by the peer the
+    joint states of each episode in turn (at most ``seconds`` each), the peer listening to every
+    output; with ``probe``, the graph probe beside. Returns each play's peer JSON by episode
+    name, the summary, the node's output and (with ``probe``) the graph."""
     node = net.spawn(
-        [*documented("ros2-estimator", "tactile_grasp.ros2", model=setup.model), "-p", f"summary:={folder / 'summary.json'}"],
-        name="estimator",
+        [*documented("ros2-estimator", "tactile_grasp.ros2", model=model), *params, "-p", f"summary:={folder / 'summary.json'}"],
+        name=f"estimator-{folder.name}",
     )
     with node:
-        probe = graph_probe(net, folder / "graph.json", ESTIMATOR_TOPICS)
+        prober = graph_probe(net, folder / "graph.json", ESTIMATOR_TOPICS) if probe else None
         listen = [a for t, ty in ESTIMATOR_TOPICS.items() for a in ("--listen", f"{t}={ty}")]
-        peer = net.spawn(
-            ["play", "--episode", str(setup.episode), "--out", str(folder / "peer.json"), "--linger", "2", *listen],
-            name="peer",
-            module="tactile_grasp.ros2.dds_peer",
-        )
-        assert peer.wait(STARTUP_TIMEOUT + 2 * EPISODE_SECONDS) == 0, peer.output() + node.output()
-        assert probe.wait(STARTUP_TIMEOUT) == 0, probe.output()
+        for episode in episodes:
+            peer = net.spawn(
+                ["play", "--episode", str(episode), "--out", str(folder / f"{episode.stem}.json"), "--linger", "2", *listen],
+                name=f"peer-{episode.stem}",
+                module="tactile_grasp.ros2.dds_peer",
+            )
+            assert peer.wait(STARTUP_TIMEOUT + 2 * seconds) == 0, peer.output() + node.output()
+        if prober is not None:
+            assert prober.wait(STARTUP_TIMEOUT) == 0, prober.output()
         node.signal(signal.SIGINT)
         assert node.wait(10) == 0, node.output()
-    return {
-        "peer": json.loads((folder / "peer.json").read_text()),
-        "graph": json.loads((folder / "graph.json").read_text()),
+    served = {
+        "peers": {e.stem: json.loads((folder / f"{e.stem}.json").read_text()) for e in episodes},
         "summary": json.loads((folder / "summary.json").read_text()),
+        "output": node.output(),
         "folder": folder,
     }
+    if probe:
+        served["graph"] = json.loads((folder / "graph.json").read_text())
+    return served
+
+
+@pytest.fixture(scope="module")
+def estimated(net: PrivateNetwork, setup: Setup, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    served = serve(net, tmp_path_factory.mktemp("estimator"), setup.model, [setup.episode], EPISODE_SECONDS, [], probe=True)
+    return {**served, "peer": served["peers"][setup.episode.stem]}
 
 
 def test_every_joint_state_is_answered_none_dropped(estimated: dict[str, Any]) -> None:
@@ -248,6 +262,82 @@ def test_the_estimator_topics_have_ros2s_type_names_and_hashes(estimated: dict[s
     assert_types_and_hashes(estimated["graph"], ESTIMATOR_TOPICS, ESTIMATOR)
     # The hash of WrenchStamped as ROS 2 (Jazzy, Kilted) publishes it, stated.
     assert rosbags_hash(WRENCH).startswith("RIHS01_8dc3deaf")
+
+
+# -- any arm: the Panda ----------------------------------------------------------------------------
+
+#: Seconds of the Panda's joint states the peer plays (the tare, then a push from 1.2 s), and
+#: the messages it then sends without panda_joint7.
+PANDA_SECONDS = 2.0
+PANDA_MISSING = 20
+
+
+def panda_episode(path: Path, n: int, names: list[str], push_from: int | None = None) -> Path:
+    data = panda_free_motion(n, push_from=push_from)
+    k = len(names)
+    np.savez(path, t=data["t"], names=np.array(names), q=data["q"][:, :k], qd=data["qd"][:, :k], tau=data["tau"][:, :k])
+    return path
+
+
+@pytest.fixture(scope="module")
+def panda_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return save_panda_model(tmp_path_factory.mktemp("panda") / "panda.safetensors")
+
+
+@pytest.fixture(scope="module")
+def panda_estimated(net: PrivateNetwork, panda_model: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The documented estimator command on the Panda's model, given the Panda's URDF and links
+    too (the override, matching the model's), fed by the peer: PANDA_SECONDS of joint states,
+    then PANDA_MISSING without panda_joint7."""
+    folder = tmp_path_factory.mktemp("panda-estimator")
+    names = panda().joint_names
+    episode = panda_episode(folder / "episode.npz", round(PANDA_SECONDS * 1000), names, push_from=1200)
+    missing = panda_episode(folder / "missing.npz", PANDA_MISSING, names[:6])
+    arm = ["-p", f"urdf:={PANDA_URDF}", "-p", f"base_link:={PANDA_BASE}", "-p", f"tip_link:={PANDA_HAND}"]
+    served = serve(net, folder, panda_model, [episode, missing], PANDA_SECONDS, arm, probe=False)
+    return {**served, "peer": served["peers"]["episode"], "missing": served["peers"]["missing"], "episode": episode}
+
+
+def test_a_seven_joint_model_is_served_in_its_own_arms_frames(panda_estimated: dict[str, Any], panda_model: Path) -> None:
+    peer, summary = panda_estimated["peer"], panda_estimated["summary"]
+    sent, missing = peer["sent"], panda_estimated["missing"]["sent"]
+    assert sent == round(PANDA_SECONDS * 1000) and missing == PANDA_MISSING
+    received = peer["received"][f"{ESTIMATOR}/wrench"]
+    assert len(received) == sent
+    assert {r[2] for r in received} == {PANDA_HAND}
+    assert {r[2] for r in peer["received"][f"{ESTIMATOR}/wrench_base"]} == {PANDA_BASE}
+    torques = peer["received"][f"{ESTIMATOR}/external_torque"]
+    assert torques[-1][2] == panda().joint_names and len(torques[-1][5]) == 7
+    # The same rows as estimate on the same messages, finite, and the push is in them.
+    bag = panda_estimated["folder"] / "sent.mcap"
+    write_bag(bag, panda_estimated["episode"], peer["sent_stamps_ns"])
+    offline = tg.estimate(bag, panda_model)
+    rows = {(r[0] * 10**9 + r[1]): r for r in received}
+    live = np.array([rows[ns][3:] for ns in peer["sent_stamps_ns"]])
+    assert np.all(np.isfinite(live))
+    np.testing.assert_allclose(live, offline["wrench_filtered"], rtol=0, atol=1e-9)
+    assert np.abs(live[:1100, :3]).max() < 0.1 < np.abs(live[-1, :3]).max()
+    # The joint states without panda_joint7 are rejected by name, each, and change nothing.
+    assert summary["counts"] == {"received": sent + missing, "published": sent, "ignored": 0, "rejected": missing}
+    assert "joint panda_joint7 is missing" in panda_estimated["output"]
+
+
+def test_the_estimators_arm_parameters_are_all_three_and_the_models_arm(panda_model: Path) -> None:
+    """What the node refuses at start (exit 2, the message on stderr as the cases of
+    test_bad_parameters_are_refused_naming_them), checked in this process: the node's own
+    build_estimator, without a ROS graph."""
+    from tactile_grasp.ros2.estimator import build_estimator
+
+    settings = {"model": str(panda_model), "urdf": str(PANDA_URDF), "base_link": "", "tip_link": "",
+                "params": "default", "tare_time": -1.0, "rate_hz": 1000.0}
+    with pytest.raises(tg.InputError, match="parameter 'base_link': required with 'urdf'"):
+        build_estimator(settings)
+    wrong_chain = {**settings, "base_link": PANDA_BASE, "tip_link": "panda_link8"}
+    with pytest.raises(tg.ModelError, match=r"tip link 'panda_hand'\), not to robot 'panda' \(7 joints, base link 'panda_link0', tip link 'panda_link8'\)"):
+        build_estimator(wrong_chain)
+    est = build_estimator({**settings, "base_link": PANDA_BASE, "tip_link": PANDA_HAND})
+    assert est.hand_link == PANDA_HAND and len(est.joint_names) == 7
+    assert build_estimator({**settings, "urdf": ""}).joint_names == est.joint_names
 
 
 # -- the closed loop ------------------------------------------------------------------------------

@@ -6,8 +6,11 @@ contact events of a torque-sensing arm, live.
 bias model, estimator and contact test as ``tactile_grasp.estimate`` (``tactile-grasp
 estimate``), so on the same joint states it publishes the offline rows.
 
+The arm is the one the model file stores (the Mico for a model fitted to it, a URDF's chain for
+one trained with ``--urdf``), any number of joints.
+
 - in: ``joint_state_topic`` (``sensor_msgs/msg/JointState``: rad, rad/s, effort = measured joint
-  torques N m, matched to the URDF's joint names), with the sensor-data QoS (best effort,
+  torques N m, matched by name to the model's URDF joints), with the sensor-data QoS (best effort,
   volatile; a reliable publisher matches it) and a history of :data:`JOINT_STATE_DEPTH`
   messages: every sample counts for the estimate (its filter and the tare), so a pause of the
   executor up to 0.1 s at 1 kHz drops none (rclpy's sensor-data profile keeps 5);
@@ -21,6 +24,8 @@ estimate``), so on the same joint states it publishes the offline rows.
   ``released``).
 
 Parameters (ROS 2 parameters, read at start): ``model`` (a trained bias model, required),
+``urdf``, ``base_link``, ``tip_link`` (all three or none: the arm, for a model that stores none;
+one that stores another is refused, the robot mismatch naming both),
 ``params`` (a bundled set name or a TOML file), ``tare_time`` (s; negative: the set's),
 ``joint_state_topic`` (default ``/joint_states``), ``rate_hz`` (the joint states' nominal rate,
 default 1000), ``summary`` (a JSON file written at exit: counts, the arrival-to-publication
@@ -34,8 +39,6 @@ and counted; it changes nothing. Exit: 0 after SIGINT or SIGTERM, 2 when refused
 from __future__ import annotations
 
 import json
-import signal
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -43,9 +46,9 @@ from typing import Any
 
 import numpy as np
 
-from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, restore_normal_scheduler, scheduler_name
+from tactile_grasp._realtime import DEFAULT_PRIORITY, configure_sched_fifo, scheduler_name
 from tactile_grasp.ros1.live import resolve_params
-from tactile_grasp.ros2._rclpy import fill_wrench, import_rclpy, sensor_data_qos, set_stamp
+from tactile_grasp.ros2._rclpy import NodeRun, fill_wrench, refuse, run_node, sensor_data_qos, set_stamp
 
 #: The node's name (its topics are ``/tactile_grasp_estimator/...``).
 NODE_NAME = "tactile_grasp_estimator"
@@ -81,6 +84,9 @@ class Latencies:
 def _declare(node: Any) -> dict[str, Any]:
     defaults: dict[str, Any] = {
         "model": "",
+        "urdf": "",
+        "base_link": "",
+        "tip_link": "",
         "params": "default",
         "tare_time": -1.0,
         "joint_state_topic": "/joint_states",
@@ -104,7 +110,29 @@ def build_estimator(settings: dict[str, Any]) -> Any:
     params = resolve_params(settings["params"], "params")
     if settings["tare_time"] >= 0.0:
         params = params.replace({"estimator.tare_time": float(settings["tare_time"])})
-    return tg.LiveEstimator(settings["model"], rate_hz=float(settings["rate_hz"]), params=params)
+    return tg.LiveEstimator(settings["model"], rate_hz=float(settings["rate_hz"]), params=params, arm=arm_of(settings))
+
+
+def arm_of(settings: dict[str, Any]) -> Any:
+    """The arm of the ``urdf``, ``base_link`` and ``tip_link`` parameters (None when all three
+    are empty: the model's own).
+
+    Raises:
+        tactile_grasp.InputError: some of the three are set and some not (the missing named).
+        tactile_grasp.TactileGraspError: the URDF cannot be read or has no such chain.
+    """
+    import tactile_grasp as tg
+
+    given = {name: str(settings[name]) for name in ("urdf", "base_link", "tip_link")}
+    if not any(given.values()):
+        return None
+    missing = [name for name, value in given.items() if not value]
+    if missing:
+        raise tg.InputError(
+            f"parameter '{missing[0]}': required with {', '.join(repr(n) for n, v in given.items() if v)} "
+            "(the arm is a URDF file and the chain's base and tip links, or none: the model's own)"
+        )
+    return tg.Arm.from_urdf(given["urdf"], given["base_link"], given["tip_link"])
 
 
 class EstimatorNode:
@@ -180,51 +208,35 @@ class EstimatorNode:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; returns the exit code (see the module doc)."""
-    argv = list(sys.argv if argv is None else argv)
+    return run_node(NODE_NAME, argv, _run)
+
+
+def _run(run: NodeRun) -> int:
     import tactile_grasp as tg
 
+    node = run.node
+    settings = _declare(node)
     try:
-        rclpy = import_rclpy()
-    except tg.RosUnavailableError as e:
-        print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-        return EXIT_REFUSED
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    stop = {"signal": None}
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop["signal"] = signum
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, on_signal)
-    node = rclpy.create_node(NODE_NAME)
-    try:
-        settings = _declare(node)
-        try:
-            estimator = build_estimator(settings)
-            if not 0 <= int(settings["thread_priority"]) <= 99:
-                raise tg.InputError(f"parameter 'thread_priority': {settings['thread_priority']} is outside 0..99 (0: the normal scheduler)")
-        except tg.TactileGraspError as e:
-            print(f"{NODE_NAME}: refused: {e}", file=sys.stderr)
-            return EXIT_REFUSED
-        ros = EstimatorNode(node, estimator, settings)
-        # ros2_control's force_torque_sensor_broadcaster runs in the controller manager's
-        # SCHED_FIFO loop; this node's threads get the same, so 1 kHz holds on a busy machine.
-        refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
-        if refused_rt is not None:
-            node.get_logger().warning(refused_rt)
-        ros.scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
-        node.get_logger().info(
-            f"estimating from {settings['joint_state_topic']} at {settings['rate_hz']:g} Hz, model {settings['model']}"
-        )
-        executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
-        while stop["signal"] is None:
-            executor.spin_once(timeout_sec=0.1)
-        if settings["summary"]:
-            path = Path(settings["summary"])
-            path.write_text(json.dumps(ros.summary(), indent=2) + "\n")
-        return EXIT_OK
-    finally:
-        restore_normal_scheduler()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        estimator = build_estimator(settings)
+        if not 0 <= int(settings["thread_priority"]) <= 99:
+            raise tg.InputError(f"parameter 'thread_priority': {settings['thread_priority']} is outside 0..99 (0: the normal scheduler)")
+    except tg.TactileGraspError as e:
+        return refuse(NODE_NAME, e)
+    ros = EstimatorNode(node, estimator, settings)
+    # ros2_control's force_torque_sensor_broadcaster runs in the controller manager's
+    # SCHED_FIFO loop; this node's threads get the same, so 1 kHz holds on a busy machine.
+    refused_rt = configure_sched_fifo(int(settings["thread_priority"]))
+    if refused_rt is not None:
+        node.get_logger().warning(refused_rt)
+    ros.scheduler = scheduler_name() if refused_rt is None else f"{scheduler_name()} ({refused_rt})"
+    node.get_logger().info(
+        f"estimating from {settings['joint_state_topic']} at {settings['rate_hz']:g} Hz, model {settings['model']}, "
+        f"{len(estimator.joint_names)} joints from {estimator.base_link} to {estimator.hand_link}"
+    )
+    run.executor.add_node(node)
+    while run.signals.received is None:
+        run.executor.spin_once(timeout_sec=0.1)
+    if settings["summary"]:
+        path = Path(settings["summary"])
+        path.write_text(json.dumps(ros.summary(), indent=2) + "\n")
+    return EXIT_OK
