@@ -1,6 +1,7 @@
 //! Argument parsing and dispatch, one module per subcommand.
 
 mod bench;
+mod bench_real;
 mod collect;
 mod demo;
 mod estimate;
@@ -41,6 +42,10 @@ pub(crate) enum Command {
     /// Randomised grasp trials over an object set for each calibration mode, z-rotation law and
     /// control rate.
     Bench(bench::BenchArgs),
+    /// Every bias kind trained and scored on the real arms' free-motion logs (Franka first
+    /// 80 % / last 20 %, KUKA run 1 / run 2), beside the published figures, with a learning
+    /// curve; bench_real.json and SVG figures in --out.
+    BenchReal(bench_real::BenchRealArgs),
     /// Summarise a recording or a ROS 2 bag.
     Inspect(inspect::InspectArgs),
     /// A bias model on a free-motion log (a CSV, a real arm's log): per-joint torque RMS and
@@ -60,6 +65,7 @@ pub(crate) fn run(args: Args, cancel: &tg_app::Cancel) -> anyhow::Result<()> {
         Command::Train(a) => train::run(a, args.quiet, cancel),
         Command::Grasp(a) => grasp::run(a, args.quiet, cancel),
         Command::Bench(a) => bench::run(a, args.quiet, cancel),
+        Command::BenchReal(a) => bench_real::run(a, args.quiet, cancel),
         Command::Inspect(a) => inspect::run(a, cancel),
         Command::Estimate(a) => estimate::run(a, args.quiet, cancel),
         Command::Evaluate(a) => evaluate::run(a, args.quiet, cancel),
@@ -79,6 +85,8 @@ mod tests {
             "tactile-grasp grasp --object soda_can --calibration none",
             "tactile-grasp grasp --object crates/sim/data/objects/soda_can.toml --calibration none",
             "tactile-grasp bench --objects bench_small --trials 2",
+            "tactile-grasp bench-real --out o",
+            "tactile-grasp bench-real --out o --data d --panda-urdf p.urdf --kinds identified,residual-mlp --quick",
             "tactile-grasp inspect run.mcap",
             "tactile-grasp inspect --json run.mcap",
             "tactile-grasp train --data bag --topic /m1n6s200_driver/out/joint_state --time log --out m.safetensors",

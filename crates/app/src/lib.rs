@@ -15,6 +15,7 @@
 #![warn(missing_docs, unreachable_pub)]
 
 pub mod bench;
+pub mod bench_real;
 pub mod calibrate;
 pub mod cancel;
 pub mod collect;

@@ -88,7 +88,7 @@ fn on_the_real_franka_log_the_motion_kinds_beat_gaz_et_al_on_every_joint() {
     let Some(dir) = data_dir() else { return };
     let urdf = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/panda_dynamics.urdf"
+        "/../../data/panda/panda_dynamics.urdf"
     );
     let robot = Robot::from_urdf_file(urdf, "panda_link0", "panda_hand_tcp").unwrap();
     let data = franka(&dir);

@@ -8,7 +8,9 @@
 //! - [`kuka_flobaroid`]: a KUKA LWR4+ measurement of FloBaRoID: a `.npz` archive of `.npy`
 //!   arrays with the logged accelerations;
 //! - [`load_any`]: a CSV data set, a Franka folder or a KUKA `.npz`, told from the path
-//!   ([`detect`]).
+//!   ([`detect`]);
+//! - [`real_data`]: where the real logs' folder is (`TG_REAL_DATA`, else a search of the
+//!   ancestor folders).
 //!
 //! Every malformed input is a [`LogError`] naming the file and the field (array, line, sample,
 //! joint): a missing file, a wrong number of values, a value that is not a number or not
@@ -29,6 +31,7 @@ mod error;
 mod franka;
 mod kuka;
 mod npy;
+pub mod real_data;
 mod savgol;
 #[cfg(test)]
 mod tests;

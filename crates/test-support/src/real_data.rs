@@ -2,18 +2,16 @@
 //! copied into the repository), and the rule for tests that read them: when the folder is
 //! missing such a test FAILS under `CI=true` and prints a loud skip message otherwise.
 //!
-//! The folder is `$TG_REAL_DATA` when set (and not empty), else the first `shared/data/real`
-//! that exists in an ancestor of the repository root (the workspace root, its parent, ...), so
-//! a worktree nested a few folders deep and a clone beside the shared folder both find it.
+//! The folder is found by `tg_logs::real_data` (the command line's rule) from the repository
+//! root: `$TG_REAL_DATA` when set (and not empty), else the first `shared/data/real` that exists
+//! in an ancestor of the repository root (the workspace root, its parent, ...), so a worktree
+//! nested a few folders deep and a clone beside the shared folder both find it.
 //! `tests/python/conftest.py` applies the same rule for the Python tests.
 
 use std::path::{Path, PathBuf};
 
-/// The environment variable that overrides the folder.
-pub const REAL_DATA_ENV: &str = "TG_REAL_DATA";
-
-/// The folder's path below an ancestor of the repository root.
-const BELOW_ANCESTOR: [&str; 3] = ["shared", "data", "real"];
+/// The environment variable that overrides the folder ([`tg_logs::real_data::REAL_DATA_ENV`]).
+pub use tg_logs::real_data::REAL_DATA_ENV;
 
 /// The repository root: this crate is `<root>/crates/test-support`.
 fn repository_root() -> PathBuf {
@@ -23,22 +21,17 @@ fn repository_root() -> PathBuf {
         .collect()
 }
 
-/// `$TG_REAL_DATA`, else the first existing `shared/data/real` in an ancestor of the repository
-/// root (the root itself first), else `<root>/../shared/data/real` (missing: for the messages).
+/// [`tg_logs::real_data::real_data_root`] from the repository root, else
+/// `<root>/../shared/data/real` (missing: for the messages).
 pub fn real_data_root() -> PathBuf {
-    if let Some(dir) = std::env::var_os(REAL_DATA_ENV).filter(|d| !d.is_empty()) {
-        return PathBuf::from(dir);
-    }
     let root = repository_root();
-    let below = |a: &Path| {
-        BELOW_ANCESTOR
+    tg_logs::real_data::real_data_root(std::slice::from_ref(&root)).unwrap_or_else(|| {
+        tg_logs::real_data::BELOW_ANCESTOR
             .iter()
-            .fold(a.to_path_buf(), |p, s| p.join(s))
-    };
-    root.ancestors()
-        .map(below)
-        .find(|p| p.is_dir())
-        .unwrap_or_else(|| below(root.parent().unwrap_or(&root)))
+            .fold(root.parent().unwrap_or(&root).to_path_buf(), |p, s| {
+                p.join(s)
+            })
+    })
 }
 
 /// The file or folder `relative` under [`real_data_root`], or `None` after a loud skip

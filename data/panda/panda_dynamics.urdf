@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
 <!-- The Franka Emika Panda of example-robot-data 6.0.0 (PyPI; robots/panda_description/urdf/panda.urdf,
      Apache-2.0, see its LICENSE), reduced to the links' inertials and the joints (visuals, collisions and
-     meshes removed): the arm the tests of crates/calibration score on the real Franka log of Gaz et al. -->
+     meshes removed): the arm `tactile-grasp bench-real` (its default Panda) and the tests score on the
+     real Franka log of Gaz et al. -->
 <robot name="panda">
   <link name="panda_link0">
     <inertial>
