@@ -92,3 +92,58 @@ pub fn locate(explicit: Option<&Path>) -> Result<PathBuf, RealDataMissing> {
         Err(RealDataMissing { path, how })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("tg-real-data-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn the_search_finds_the_nearest_ancestors_folder_and_nothing_else() {
+        let dir = scratch("search");
+        let deep = dir.join("a/b/c");
+        std::fs::create_dir_all(&deep).unwrap();
+        // Nothing under `dir` yet (the machine may have one above the temp folder).
+        assert!(!matches!(
+            find_in_ancestors(std::slice::from_ref(&deep)),
+            Some(p) if p.starts_with(&dir)
+        ));
+        let near = dir.join("a/shared/data/real");
+        std::fs::create_dir_all(&near).unwrap();
+        std::fs::create_dir_all(dir.join("shared/data/real")).unwrap();
+        assert_eq!(
+            find_in_ancestors(std::slice::from_ref(&deep)),
+            Some(near.clone())
+        );
+        // The first start that finds one wins.
+        let other = scratch("search-other");
+        std::fs::create_dir_all(other.join("shared/data/real")).unwrap();
+        assert_eq!(
+            find_in_ancestors(&[other.clone(), deep]),
+            Some(other.join("shared/data/real"))
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::remove_dir_all(&other).unwrap();
+    }
+
+    #[test]
+    fn a_missing_given_folder_is_an_error_naming_it_and_the_variable() {
+        let dir = scratch("missing");
+        let missing = dir.join("nope");
+        let e = locate(Some(&missing)).unwrap_err();
+        assert_eq!(e.path, missing);
+        let text = e.to_string();
+        assert!(
+            text.contains("nope") && text.contains(REAL_DATA_ENV),
+            "{text}"
+        );
+        assert_eq!(locate(Some(&dir)).unwrap(), dir);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
