@@ -30,8 +30,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 use tg_calibration::{
-    estimate_qdd, train, AnyBiasModel, BiasKind, FreeMotionDataset, HoldoutPlacement,
-    TimeBlockHoldout, TrainConfig, DEFAULT_QDD_HALF_WINDOW_S,
+    train, AnyBiasModel, BiasKind, FreeMotionDataset, HoldoutPlacement, TimeBlockHoldout,
+    TrainConfig,
 };
 use tg_kinematics::{Description, Robot};
 
@@ -160,6 +160,11 @@ pub struct ModelFigures {
     pub hand_force_rms_n: f64,
     /// RMS of the hand torque in free motion, N m.
     pub hand_torque_rms_nm: f64,
+    /// RMS of the hand force through the estimator's first-order low-pass (the force the
+    /// controller reads), N.
+    pub hand_force_low_passed_rms_n: f64,
+    /// The low-pass's cutoff, Hz.
+    pub low_pass_hz: f64,
     /// Fraction of residuals within 1σ (0 for `urdf`: it has no σ).
     pub coverage_1sigma: f64,
     /// Fraction within 2σ.
@@ -178,6 +183,8 @@ impl ModelFigures {
             mean_nmse: e.nmse.iter().sum::<f64>() / e.nmse.len().max(1) as f64,
             hand_force_rms_n: e.hand_force_rms_n,
             hand_torque_rms_nm: e.hand_torque_rms_nm,
+            hand_force_low_passed_rms_n: e.hand_force_low_passed_rms_n,
+            low_pass_hz: e.low_pass_hz,
             coverage_1sigma: e.coverage_1sigma,
             coverage_2sigma: e.coverage_2sigma,
         }
@@ -353,11 +360,9 @@ fn load_franka(cfg: &RealBenchConfig) -> Result<Arm, PipelineError> {
             "data/panda/panda_dynamics.urdf".to_string(),
         ),
     };
+    // The reader's q̈ is the least-squares slope of q̇ over ±40 ms on the actual stamps, where
+    // the identified dynamics leave their smallest held-out error.
     let data = tg_logs::franka_gaz2019(cfg.data.join(FRANKA_DIR))?;
-    // q̈ by a least-squares slope of q̇ over ±40 ms on the actual stamps, where the identified
-    // dynamics leave their smallest held-out error ([`DEFAULT_QDD_HALF_WINDOW_S`]).
-    let qdd = estimate_qdd(&data, DEFAULT_QDD_HALF_WINDOW_S)?;
-    let data = data.with_qdd(qdd)?;
     let stride = if cfg.quick { QUICK_STRIDE } else { 1 };
     let data = thin(&data, stride)?;
     let holdout = last(FRANKA_TEST_FRACTION);
@@ -451,6 +456,7 @@ fn eval_cfg(cfg: &RealBenchConfig, inertia: Inertia, label: &str) -> EvaluateCon
         damping: cfg.damping,
         inertia,
         data_label: label.to_string(),
+        ..EvaluateConfig::default()
     }
 }
 
@@ -789,11 +795,12 @@ impl RealBenchReport {
                 arm.arm, arm.urdf, arm.split, arm.test.samples
             );
             out += &format!(
-                "  {:30} {:48} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6}\n",
+                "  {:30} {:48} {:>7} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6}\n",
                 "model",
                 "torque RMS per joint [N m]",
                 "nMSE",
                 "F [N]",
+                "F lp [N]",
                 "M [Nm]",
                 "1sig",
                 "2sig",
@@ -801,11 +808,12 @@ impl RealBenchReport {
             );
             for m in &arm.models {
                 out += &format!(
-                    "  {:30} {:48} {:7.4} {:7.2} {:7.3} {:5.2} {:5.2} {:6.1}\n",
+                    "  {:30} {:48} {:7.4} {:7.2} {:7.2} {:7.3} {:5.2} {:5.2} {:6.1}\n",
                     m.label,
                     joints(&m.torque_rms_nm, 3),
                     m.mean_nmse,
                     m.hand_force_rms_n,
+                    m.hand_force_low_passed_rms_n,
                     m.hand_torque_rms_nm,
                     m.coverage_1sigma,
                     m.coverage_2sigma,
