@@ -96,7 +96,7 @@ def test_bad_settings_are_refused_by_name(model: tg.BiasModel) -> None:
 # -- any arm: the robot the model file stores ----------------------------------------------------
 
 #: The Franka Panda's dynamics (the calibration crate's fixture) and its chain to the hand.
-PANDA_URDF = Path(__file__).resolve().parents[2] / "crates" / "calibration" / "tests" / "data" / "panda_dynamics.urdf"
+PANDA_URDF = Path(__file__).resolve().parents[2] / "data" / "panda" / "panda_dynamics.urdf"
 PANDA_BASE, PANDA_HAND = "panda_link0", "panda_hand"
 #: franka_ros's ready pose, away from the singularities (rad).
 PANDA_READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])

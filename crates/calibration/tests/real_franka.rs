@@ -122,3 +122,52 @@ fn on_the_real_franka_log_the_motion_kinds_beat_gaz_et_al_on_every_joint() {
         }
     }
 }
+
+/// Off its data on a real arm: trained on the first half-period of the trajectory (t < 6.65 s,
+/// the series repeats every 13.3 s), scored on the second (6.65-13.3 s), states the training
+/// never visited. The learned correction must do no worse than the physics baseline it starts
+/// from (it falls back on it, within 5 % per joint), and its sigma, grown there, must cover its
+/// error: measured with the full log and default networks, 99 % at 1 sigma against the
+/// baseline's constant sigma's 61 %.
+#[test]
+fn off_its_data_the_learned_correction_falls_back_on_its_baseline_and_says_so() {
+    let Some(dir) = data_dir() else { return };
+    let urdf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/panda/panda_dynamics.urdf"
+    );
+    let robot = Robot::from_urdf_file(urdf, "panda_link0", "panda_hand_tcp").unwrap();
+    let data = franka(&dir);
+    let tr = pick(&data, |k, t| t < 6.0 && k % 4 == 0);
+    let va = pick(&data, |k, t| (6.0..6.65).contains(&t) && k % 4 == 0);
+    let off = pick(&data, |k, t| (6.65..13.3).contains(&t) && k % 4 == 0);
+    let cfg = TrainConfig {
+        residual_hidden: vec![16],
+        residual_members: 3,
+        residual_epochs: 8,
+        ..TrainConfig::default()
+    };
+    let fit = |kind| {
+        train(kind, &tr, &va, &cfg, Some(&robot), &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap()
+        .0
+    };
+    let (base_rms, base_c1, _) = score(&fit(BiasKind::Identified), &off);
+    let (rms, c1, c2) = score(&fit(BiasKind::MotionResidual), &off);
+    for j in 0..7 {
+        assert!(
+            rms[j] <= 1.05 * base_rms[j],
+            "joint {}: {:.3} N m against the baseline's {:.3}",
+            j + 1,
+            rms[j],
+            base_rms[j]
+        );
+    }
+    assert!(
+        c1 >= 0.683 && c1 > base_c1,
+        "1-sigma coverage {c1} (baseline {base_c1})"
+    );
+    assert!(c2 >= 0.9, "2-sigma coverage {c2}");
+}

@@ -346,7 +346,7 @@ fn observer(c: &mut Criterion) {
     let panda = Robot::from_urdf_file(
         concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../calibration/tests/data/panda_dynamics.urdf"
+            "/../../data/panda/panda_dynamics.urdf"
         ),
         "panda_link0",
         "panda_hand_tcp",

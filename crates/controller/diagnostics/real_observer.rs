@@ -5,7 +5,7 @@
 //! `cargo run --release -p tg-controller --example diag_real_observer [-- --franka DIR]
 //! [--kinds identified,motion-residual] [--out FILE.json]`; the log is found as the tests find
 //! it (`TG_REAL_DATA`, else a `shared/data/real` above the repository), the robot is the Panda
-//! fixture `crates/calibration/tests/data/panda_dynamics.urdf`, tip `panda_hand_tcp`.
+//! URDF `data/panda/panda_dynamics.urdf`, tip `panda_hand_tcp`.
 //!
 //! Each kind is trained on t < 15.12 s (validation 15.12-16.8 s), as `diag_real_motion`. Then
 //! over the whole log, in time order:
@@ -210,7 +210,7 @@ fn main() -> Res<()> {
     };
     let urdf = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../calibration/tests/data/panda_dynamics.urdf"
+        "/../../data/panda/panda_dynamics.urdf"
     );
     let robot = Robot::from_urdf_file(urdf, "panda_link0", "panda_hand_tcp")?;
     let data = tg_logs::franka_gaz2019(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;

@@ -10,7 +10,7 @@ use tg_kinematics::{KinematicsError, Robot};
 fn panda() -> Robot {
     let urdf = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../calibration/tests/data/panda_dynamics.urdf"
+        "/../../data/panda/panda_dynamics.urdf"
     );
     Robot::from_urdf_file(urdf, "panda_link0", "panda_hand_tcp").unwrap()
 }
