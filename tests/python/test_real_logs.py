@@ -89,9 +89,10 @@ def test_evaluate_writes_what_it_returns(tmp_path: Path) -> None:
     # The arm alone leaves the offset and the friction the model learned.
     urdf = tg.evaluate("urdf", data, arm=arm, inertia="none")
     assert min(urdf["torque_rms_nm"]) > 0.2
-    # Through the estimator's low-pass (20 Hz by default) a steady error stays; 0 turns it off.
+    # Through the estimator's low-pass (20 Hz by default) a steady error stays (the friction's
+    # sign flips are smoothed: within 1 % either way); 0 turns it off.
     assert urdf["low_pass_hz"] == 20.0
-    assert 0.9 * urdf["hand_force_rms_n"] <= urdf["hand_force_low_passed_rms_n"] <= urdf["hand_force_rms_n"] + 1e-9
+    assert urdf["hand_force_low_passed_rms_n"] == pytest.approx(urdf["hand_force_rms_n"], rel=0.01)
     off = tg.evaluate("urdf", data, arm=arm, inertia="none", low_pass_hz=0.0)
     assert off["hand_force_low_passed_rms_n"] == pytest.approx(off["hand_force_rms_n"], rel=1e-12)
     with pytest.raises(tg.InputError, match="low_pass_hz"):
