@@ -421,26 +421,10 @@ fn calibrate_aleatoric(
     let mut probe = |a: f64| {
         m.set_uncertainty(vec![a; n], base_rms.to_vec(), vec![0.0; n]);
         let model: AnyBiasModel = m.clone().into();
-        let mut ws = model.workspace();
-        let (mut tau, mut std) = (vec![0.0; n], vec![0.0; n]);
-        let zeros = vec![0.0; n];
-        let mut rows = Vec::with_capacity(set.len() * n);
-        for k in 0..set.len() {
-            let qdd = set.qdd_row(k).unwrap_or(&zeros);
-            model.predict_torques_with_std(
-                set.q_row(k),
-                set.qd_row(k),
-                qdd,
-                &mut ws,
-                None,
-                &mut tau,
-                &mut std,
-            );
-            for j in 0..n {
-                rows.push(((set.tau_row(k)[j] - tau[j]).abs(), std[j] * std[j]));
-            }
-        }
-        rows
+        motion_residuals(&model, set)
+            .into_iter()
+            .map(|(r, v)| (r.abs(), v))
+            .collect::<Vec<_>>()
     };
     let at0 = probe(0.0);
     let at1 = probe(1.0);
@@ -479,14 +463,14 @@ fn calibrate_aleatoric(
         .collect()
 }
 
-/// Per joint, the RMS over `set` of tau minus the model's torque of motion, and the mean
-/// square of its predicted sigma.
-fn motion_rms(model: &AnyBiasModel, set: &FreeMotionDataset) -> (Vec<f64>, Vec<f64>) {
+/// For every sample and joint of `set` (row-major), tau minus the model's torque of motion and
+/// the square of its predicted sigma.
+fn motion_residuals(model: &AnyBiasModel, set: &FreeMotionDataset) -> Vec<(f64, f64)> {
     let n = set.dof();
     let mut ws = model.workspace();
-    let (mut r2, mut s2) = (vec![0.0; n], vec![0.0; n]);
     let (mut tau, mut std) = (vec![0.0; n], vec![0.0; n]);
     let zeros = vec![0.0; n];
+    let mut rows = Vec::with_capacity(set.len() * n);
     for k in 0..set.len() {
         let qdd = set.qdd_row(k).unwrap_or(&zeros);
         model.predict_torques_with_std(
@@ -499,9 +483,20 @@ fn motion_rms(model: &AnyBiasModel, set: &FreeMotionDataset) -> (Vec<f64>, Vec<f
             &mut std,
         );
         for j in 0..n {
-            r2[j] += (set.tau_row(k)[j] - tau[j]).powi(2);
-            s2[j] += std[j] * std[j];
+            rows.push((set.tau_row(k)[j] - tau[j], std[j] * std[j]));
         }
+    }
+    rows
+}
+
+/// Per joint, the RMS over `set` of tau minus the model's torque of motion, and the mean
+/// square of its predicted sigma.
+fn motion_rms(model: &AnyBiasModel, set: &FreeMotionDataset) -> (Vec<f64>, Vec<f64>) {
+    let n = set.dof();
+    let (mut r2, mut s2) = (vec![0.0; n], vec![0.0; n]);
+    for (i, (r, v)) in motion_residuals(model, set).into_iter().enumerate() {
+        r2[i % n] += r * r;
+        s2[i % n] += v;
     }
     let len = set.len().max(1) as f64;
     (
